@@ -1,0 +1,1 @@
+"""Host harness: serial protocol client, emulated-board launchers, on-device checks."""

@@ -1,0 +1,5 @@
+import sys
+
+from smartcup.cli import main
+
+sys.exit(main())

@@ -1,0 +1,74 @@
+"""The one command-line entry point: ``smartcup <command> ...``.
+
+Each subcommand lives in ``smartcup.commands.<name>`` and provides
+``register(subparsers) -> None`` which adds its parser and sets
+``func=run`` where ``run(args) -> int`` returns the exit status.
+Every :class:`~smartcup.errors.SmartcupError` (and a few well-understood
+OS errors) becomes a one-line ``smartcup: error: ...`` and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from smartcup import __version__
+from smartcup.errors import SmartcupError
+
+# Order is the order shown in --help.
+COMMANDS = [
+    "simulate",
+    "train",
+    "evaluate",
+    "export",
+    "predict",
+    "verify",
+    "emulate",
+    "flash",
+    "stream",
+    "demo",
+    "bench",
+]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="smartcup",
+        description="Smart Suction Cup yaw-angle inference: simulate, train, export, verify, stream.",
+    )
+    parser.add_argument("--version", action="version", version=f"smartcup {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for name in COMMANDS:
+        try:
+            mod = importlib.import_module(f"smartcup.commands.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name == f"smartcup.commands.{name}":
+                continue  # command not built yet
+            raise
+        mod.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except SmartcupError as exc:
+        print(f"smartcup: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("smartcup: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+    except (FileNotFoundError, IsADirectoryError, PermissionError) as exc:
+        print(f"smartcup: error: {exc.strerror}: {exc.filename}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
