@@ -1,0 +1,25 @@
+# Builds the firmware without PlatformIO, with the host compiler and Debian's
+# cross-compilers. One fragment per port/target in mk/*.mk; each adds its
+# targets to ALL_TARGETS and documents them in a `help` line.
+#
+#   make -C firmware <target> [BUILD=dir] [MODEL_HEADER_DIR=dir]
+#
+# MODEL_HEADER_DIR: directory holding smartcup_model.h (default: include/, the
+# committed header of the default model).
+
+BUILD ?= build
+MODEL_HEADER_DIR ?= include
+CORE_DIR := lib/smartcup/src
+APP_DIR := src/app
+WARN := -std=c99 -Wall -Wextra -Werror -pedantic
+ALL_TARGETS :=
+
+.PHONY: all help clean
+all: real-all
+
+include $(sort $(wildcard mk/*.mk))
+
+real-all: $(ALL_TARGETS)
+
+clean:
+	rm -rf $(BUILD)
