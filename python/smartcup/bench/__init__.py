@@ -1,0 +1,1 @@
+"""Speed and size benchmarks: instruction counts, cycles, sizes, host throughput, peers."""
