@@ -31,8 +31,18 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Path:
         shutil.copy2(REPO / rel, src / rel)
     target = work / "site"
     subprocess.run(
-        [sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation",
-         "--target", str(target), str(src)],
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "-q",
+            "--no-deps",
+            "--no-build-isolation",
+            "--target",
+            str(target),
+            str(src),
+        ],
         check=True,
         capture_output=True,
     )
@@ -42,14 +52,21 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def _run(target: Path, code: str) -> str:
     env = dict(os.environ, PYTHONPATH=str(target))
     out = subprocess.run(
-        [sys.executable, "-c", code], cwd=target.parent, env=env, check=True,
-        capture_output=True, text=True,
+        [sys.executable, "-c", code],
+        cwd=target.parent,
+        env=env,
+        check=True,
+        capture_output=True,
+        text=True,
     )
     return out.stdout
 
 
 def test_cli_help_from_plain_install(installed: Path) -> None:
-    out = _run(installed, "import sys; from smartcup.cli import main; sys.argv=['smartcup','--help']; main()" )
+    out = _run(
+        installed,
+        "import sys; from smartcup.cli import main; sys.argv=['smartcup','--help']; main()",
+    )
     assert "COMMAND" in out or "usage" in out
 
 
@@ -73,17 +90,23 @@ def test_resources_come_from_the_installed_package(installed: Path) -> None:
 def test_every_tracked_package_file_is_installed(installed: Path) -> None:
     tracked = subprocess.run(
         ["git", "ls-files", "python/smartcup", "codegen", "hil"],
-        cwd=REPO, check=True, capture_output=True, text=True,
+        cwd=REPO,
+        check=True,
+        capture_output=True,
+        text=True,
     ).stdout.split()
-    roots = {"python/smartcup": installed / "smartcup", "codegen": installed / "smartcup" / "codegen",
-             "hil": installed / "smartcup" / "hil"}
+    roots = {
+        "python/smartcup": installed / "smartcup",
+        "codegen": installed / "smartcup" / "codegen",
+        "hil": installed / "smartcup" / "hil",
+    }
     missing = []
     for t in tracked:
         if not t.endswith((".py", ".j2", ".json")):
             continue
         for prefix, root in roots.items():
             if t.startswith(prefix + "/"):
-                if not (root / t[len(prefix) + 1:]).is_file():
+                if not (root / t[len(prefix) + 1 :]).is_file():
                     missing.append(t)
                 break
     assert missing == []
