@@ -1,0 +1,85 @@
+"""Which model the benchmark measures, and the input vectors it feeds.
+
+The benchmark measures the committed default model (or ``--model PATH``).
+:func:`random_model` makes a valid, untrained model of the same shape from a
+seed: the tests of the benchmark tooling use it so they do not depend on a
+trained model (it exercises exactly the same code paths).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smartcup.errors import SmartcupError
+from smartcup.modelfile import MLPModel, forward_numpy, load_model
+from smartcup.paths import default_model_path
+
+P_MAX_PA = 172_368.925
+"""Sensor full scale (25 psi) in Pa."""
+
+
+def bench_model(path: str | Path | None = None) -> MLPModel:
+    p = Path(path) if path is not None else default_model_path()
+    if not p.exists():
+        raise SmartcupError(f"model file {p} not found (train one or pass --model PATH)")
+    return load_model(p)
+
+
+def random_model(seed: int = 0, hidden: tuple[int, ...] = (16, 32, 16)) -> MLPModel:
+    """An untrained model with He-initialised weights and plausible input scaling."""
+    rng = np.random.default_rng(seed)
+    dims = [4, *hidden, 2]
+    mean = rng.uniform(-4000.0, -1000.0, 4).astype(np.float32)
+    std = rng.uniform(800.0, 3000.0, 4).astype(np.float32)
+    layers = []
+    for i in range(len(dims) - 1):
+        w = (rng.standard_normal((dims[i + 1], dims[i])) * np.sqrt(2.0 / dims[i])).astype(
+            np.float32
+        )
+        b = (rng.standard_normal(dims[i + 1]) * 0.1).astype(np.float32)
+        layers.append((w, b))
+    abs_max = (np.abs(mean) + 4 * std).astype(np.float32)
+    model = MLPModel(
+        hidden=list(hidden),
+        head="sincos",
+        mean=mean,
+        std=std,
+        abs_max_pa=abs_max,
+        layers=layers,
+        act_max=np.ones(len(hidden), dtype=np.float32),
+        seed=seed,
+        data={"name": f"random_model(seed={seed})", "samples": 0, "sha256": ""},
+    )
+    # calibration: the maximum post-ReLU value per hidden layer on inputs like the vectors
+    g = bench_vectors_pa(model, 2000, seed=seed + 1)
+    a = (g - model.mean.astype(np.float64)) / model.std.astype(np.float64)
+    act_max = []
+    for w, b in layers[:-1]:
+        a = np.maximum(a @ w.astype(np.float64).T + b, 0.0)
+        act_max.append(float(a.max()))
+    model.act_max = np.asarray(act_max, dtype=np.float32)
+    return model
+
+
+def bench_vectors_pa(model: MLPModel, n: int, seed: int = 12345) -> NDArray[np.float64]:
+    """``n`` gauge-pressure vectors (Pa) like the model's inputs, seeded.
+
+    Drawn from N(mean, std) of the model's training inputs per chamber, clipped
+    to the model's calibrated range ``+-abs_max_pa`` and rounded to 0.01 Pa
+    (the integer path's resolution), so every implementation sees the same
+    realistic inputs.
+    """
+    rng = np.random.default_rng(seed)
+    mean = model.mean.astype(np.float64)
+    std = model.std.astype(np.float64)
+    lim = np.maximum(model.abs_max_pa.astype(np.float64), 1.0)
+    g = mean + std * rng.standard_normal((n, model.inputs))
+    g = np.clip(g, -lim, lim)
+    return np.rint(g * 100.0) / 100.0
+
+
+def float_outputs(model: MLPModel, g_pa: NDArray[np.float64]) -> NDArray[np.float64]:
+    return forward_numpy(model, g_pa)
