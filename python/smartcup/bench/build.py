@@ -130,7 +130,8 @@ class Image:
         return flash, ram
 
     def symbol_size(self, name: str) -> int:
-        for line in _run([self.target.size.replace("size", "nm"), "-S", str(self.elf)]).stdout.splitlines():
+        nm = self.target.size.replace("size", "nm")
+        for line in _run([nm, "-S", str(self.elf)]).stdout.splitlines():
             parts = line.split()
             if len(parts) == 4 and parts[3] == name:
                 return int(parts[1], 16)

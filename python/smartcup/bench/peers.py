@@ -61,7 +61,9 @@ def sklearn_mlp(model: MLPModel):
     try:
         from sklearn.neural_network import MLPRegressor
     except ImportError as exc:  # pragma: no cover
-        raise SmartcupError("the emlearn peer needs scikit-learn: pip install 'smartcup[bench]'") from exc
+        raise SmartcupError(
+            "the emlearn peer needs scikit-learn: pip install 'smartcup[bench]'"
+        ) from exc
     if model.head != "sincos":
         raise SmartcupError(f"the emlearn peer supports the sincos head, not {model.head!r}")
     est = MLPRegressor(hidden_layer_sizes=tuple(model.hidden), activation="relu")
@@ -80,7 +82,9 @@ def emlearn_code(model: MLPModel) -> str:
     try:
         from emlearn import net
     except ImportError as exc:  # pragma: no cover
-        raise SmartcupError("the emlearn peer needs emlearn: pip install 'smartcup[bench]'") from exc
+        raise SmartcupError(
+            "the emlearn peer needs emlearn: pip install 'smartcup[bench]'"
+        ) from exc
     est = sklearn_mlp(model)
     # As emlearn.net.convert_sklearn_mlp reads an estimator:
     activations = [est.activation] * (len(est.coefs_) - 1) + [est.out_activation_]
