@@ -52,43 +52,55 @@ uint32_t sim_mprls_counts(uint32_t p_cpa)
     return c > 0xFFFFFFu ? 0xFFFFFFu : (uint32_t)c;
 }
 
-/* Channels whose sensor answers at 0x18 right now. */
+/* Channels whose sensor answers at 0x18 right now (a sensor with a bus
+ * error answers too, and spoils the transaction). */
 static uint8_t responding_sensors(void)
 {
     uint8_t mask = 0;
     uint8_t i;
-    if (mux_fault == SIM_FAULT_NACK) {
+    if (mux_fault == SC_FAULT_NACK) {
         return 0; /* a dead mux connects nothing */
     }
     for (i = 0; i < SIM_N_SENSORS; ++i) {
-        if ((mux_ctrl & (1u << i)) && sensors[i].fault != SIM_FAULT_NACK) {
+        if ((mux_ctrl & (1u << i)) && sensors[i].fault != SC_FAULT_NACK) {
             mask = (uint8_t)(mask | (1u << i));
         }
     }
     return mask;
 }
 
+static int bus_error(uint8_t mask)
+{
+    uint8_t i;
+    for (i = 0; i < SIM_N_SENSORS; ++i) {
+        if ((mask & (1u << i)) && sensors[i].fault == SC_FAULT_BUS_ERROR) {
+            return 1;
+        }
+    }
+    return 0;
+}
+
 static uint8_t mprls_status(sim_mprls_t *s)
 {
     uint8_t st = MPRLS_ST_POWERED;
     if (s->converting) {
-        if (s->fault == SIM_FAULT_BUSY ||
+        if (s->fault == SC_FAULT_BUSY_FOREVER ||
             (uint32_t)(emu_arm_micros() - s->start_us) < SIM_MPRLS_CONVERSION_US) {
             st |= MPRLS_ST_BUSY;
         } else {
             s->converting = 0;
         }
-    } else if (s->fault == SIM_FAULT_BUSY) {
+    } else if (s->fault == SC_FAULT_BUSY_FOREVER) {
         st |= MPRLS_ST_BUSY;
     }
     switch (s->fault) {
-    case SIM_FAULT_MEMORY:
+    case SC_FAULT_INTEGRITY:
         st |= MPRLS_ST_MEMORY;
         break;
-    case SIM_FAULT_SATURATED:
+    case SC_FAULT_SATURATION:
         st |= MPRLS_ST_SATURATED;
         break;
-    case SIM_FAULT_UNPOWERED:
+    case SC_FAULT_NOT_POWERED:
         st &= (uint8_t)~MPRLS_ST_POWERED;
         break;
     default:
@@ -100,7 +112,7 @@ static uint8_t mprls_status(sim_mprls_t *s)
 static void mprls_read(sim_mprls_t *s, uint8_t *out, size_t len)
 {
     uint8_t bytes[4];
-    uint32_t counts = s->fault == SIM_FAULT_SATURATED ? 0xFFFFFFu : s->counts;
+    uint32_t counts = s->counts;
     size_t i;
     bytes[0] = mprls_status(s);
     bytes[1] = (uint8_t)(counts >> 16);
@@ -128,8 +140,11 @@ int hal_i2c_write(uint8_t addr7, const uint8_t *data, size_t len)
     uint8_t i;
     uint8_t mask;
     if (addr7 == SIM_MUX_ADDR) {
-        if (mux_fault == SIM_FAULT_NACK) {
+        if (mux_fault == SC_FAULT_NACK) {
             return HAL_I2C_NACK_ADDR;
+        }
+        if (mux_fault == SC_FAULT_BUS_ERROR) {
+            return HAL_I2C_BUS_ERROR;
         }
         if (len >= 1u) {
             /* The last byte written wins; bits 4..7 are not implemented. */
@@ -141,6 +156,9 @@ int hal_i2c_write(uint8_t addr7, const uint8_t *data, size_t len)
         mask = responding_sensors();
         if (mask == 0u) {
             return HAL_I2C_NACK_ADDR;
+        }
+        if (bus_error(mask)) {
+            return HAL_I2C_BUS_ERROR;
         }
         for (i = 0; i < SIM_N_SENSORS; ++i) {
             if (mask & (1u << i)) {
@@ -158,8 +176,11 @@ int hal_i2c_read(uint8_t addr7, uint8_t *data, size_t len)
     uint8_t i;
     uint8_t mask;
     if (addr7 == SIM_MUX_ADDR) {
-        if (mux_fault == SIM_FAULT_NACK) {
+        if (mux_fault == SC_FAULT_NACK) {
             return HAL_I2C_NACK_ADDR;
+        }
+        if (mux_fault == SC_FAULT_BUS_ERROR) {
+            return HAL_I2C_BUS_ERROR;
         }
         for (k = 0; k < len; ++k) {
             data[k] = mux_ctrl;
@@ -170,6 +191,9 @@ int hal_i2c_read(uint8_t addr7, uint8_t *data, size_t len)
         mask = responding_sensors();
         if (mask == 0u) {
             return HAL_I2C_NACK_ADDR;
+        }
+        if (bus_error(mask)) {
+            return HAL_I2C_BUS_ERROR;
         }
         for (k = 0; k < len; ++k) {
             data[k] = 0xFFu; /* idle bus level; each device pulls bits low */
@@ -195,12 +219,23 @@ int hal_sim_set_pressure(uint8_t chamber, uint32_t p_cpa)
 
 int hal_sim_set_fault(uint8_t target, uint8_t fault)
 {
-    if (fault >= SIM_FAULT_COUNT) {
+    uint8_t i;
+    if (fault > SC_FAULT_MAX) {
         return -2;
     }
-    if (target == SIM_TARGET_MUX) {
-        if (fault != SIM_FAULT_NONE && fault != SIM_FAULT_NACK) {
-            return -2; /* the mux can only be present or absent */
+    if (target == SC_FAULT_TARGET_ALL) {
+        if (fault != SC_FAULT_NONE) {
+            return -2;
+        }
+        mux_fault = SC_FAULT_NONE;
+        for (i = 0; i < SIM_N_SENSORS; ++i) {
+            sensors[i].fault = SC_FAULT_NONE;
+        }
+        return 0;
+    }
+    if (target == SC_FAULT_TARGET_MUX) {
+        if (fault != SC_FAULT_NONE && fault != SC_FAULT_NACK && fault != SC_FAULT_BUS_ERROR) {
+            return -2; /* the mux has no status byte */
         }
         mux_fault = fault;
         return 0;

@@ -15,17 +15,9 @@
 #define SIM_MPRLS_ADDR 0x18u
 #define SIM_N_SENSORS 4u
 
-/* hal_sim_set_fault() targets: 0..3 = the MPRLS on mux channel 0..3, 4 = the mux. */
-#define SIM_TARGET_MUX 4u
-
-/* hal_sim_set_fault() fault kinds. */
-#define SIM_FAULT_NONE 0u       /* chip healthy */
-#define SIM_FAULT_NACK 1u       /* chip absent: its address is NACKed */
-#define SIM_FAULT_BUSY 2u       /* MPRLS: busy bit never clears */
-#define SIM_FAULT_MEMORY 3u     /* MPRLS: memory integrity error (status 0x04) */
-#define SIM_FAULT_SATURATED 4u  /* MPRLS: math saturation (status 0x01) */
-#define SIM_FAULT_UNPOWERED 5u  /* MPRLS: power bit (0x40) clear */
-#define SIM_FAULT_COUNT 6u
+/* hal_sim_set_fault() targets and fault kinds: SC_FAULT_* of
+ * src/app/sc_proto.h (docs/protocol.md, SET_FAULT). */
+#include "app/sc_proto.h"
 
 /* MPRLS status bits (datasheet). */
 #define MPRLS_ST_POWERED 0x40u
