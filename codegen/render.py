@@ -1,0 +1,147 @@
+"""Render the fixed-point model header ``smartcup_model.h`` from an integer model.
+
+``render_header(int_model, meta) -> str`` is deterministic: the same integer model and
+metadata always give the same bytes (no timestamps, no paths). ``header_meta`` derives the
+metadata (description, data and accuracy of the training run) from the float model file.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+from typing import Any
+
+import jinja2
+import numpy as np
+
+from smartcup.fixedpoint.constants import HEAD_CODES, NO_ANGLE, P_MAX_CPA
+from smartcup.fixedpoint.intmodel import IntModel
+from smartcup.fixedpoint.modelhash import model_hash, model_hash_bytes
+from smartcup.fixedpoint.overflow import prove
+
+TEMPLATE_DIR = Path(__file__).resolve().parent / "templates"
+HEADER_TEMPLATE = "smartcup_model.h.j2"
+N_TESTS = 8
+
+
+def _c_int(v: int) -> str:
+    v = int(v)
+    if v == -(2**31):
+        return "(-2147483647 - 1)"
+    return str(v)
+
+
+def _rows(values: np.ndarray | list[int], per_line: int, fmt=_c_int) -> list[str]:
+    vals = [fmt(v) for v in np.asarray(values).ravel().tolist()]
+    return [", ".join(vals[i : i + per_line]) for i in range(0, len(vals), per_line)]
+
+
+def _fmt_rmse(x: Any) -> str:
+    if isinstance(x, (int, float)) and not isinstance(x, bool):
+        return f"{float(x):.2f} deg"
+    return "n/a"
+
+
+def header_meta(model: Any, model_bytes: bytes | None = None) -> dict[str, Any]:
+    """Header comment metadata from a float :class:`smartcup.modelfile.MLPModel`."""
+    tr = model.training or {}
+    data = model.data or {}
+    if model_bytes is None:
+        from smartcup.modelfile import model_to_bytes
+
+        model_bytes = model_to_bytes(model)
+    dims = "-".join(str(d) for d in [model.inputs, *model.hidden, model.outputs])
+    opt = tr.get("optimizer", "?")
+    return {
+        "description": f"MLP {dims}, ReLU, head {model.head}, {opt}, "
+        f"{tr.get('epochs', '?')} epochs, created by {model.created_by or '?'}",
+        "model_sha256": hashlib.sha256(model_bytes).hexdigest(),
+        "data_name": str(data.get("name", "?")),
+        "data_samples": data.get("samples", "?"),
+        "data_sha256": str(data.get("sha256", "?")),
+        "train_samples": tr.get("train_samples", "?"),
+        "val_samples": tr.get("val_samples", "?"),
+        "seed": model.seed,
+        "val_rmse": _fmt_rmse(tr.get("val_rmse_deg")),
+        "mb_rmse": _fmt_rmse(tr.get("model_based_val_rmse_deg")),
+    }
+
+
+def test_vectors(im: IntModel) -> list[dict[str, Any]]:
+    """The header's self-test vectors (deterministic) with expected outputs of both methods."""
+    from smartcup.fixedpoint import reference as ref
+
+    # typical magnitude: the input stage's range (1.25 x calibrated max), in cPa
+    span = [int(32767 << int(k)) for k in im.in_shift]
+    s0 = min(span)
+    rows: list[tuple[str, list[int], int]] = [
+        ("all zero", [0, 0, 0, 0], 0),
+        ("inside the dead-band", [-900, -1100, -1000, -1000], 2000),
+        ("sealed on 1+4, open on 2+3", [-s0 // 2, -s0 // 40, -s0 // 30, -s0 // 3], 1500),
+        ("one chamber open (3)", [-s0 // 2, -s0 // 2, 0, -s0 // 2], 0),
+        ("all chambers equal", [-s0 // 3] * 4, 0),
+        ("saturating inputs", [-(2**31), 2**31 - 1, -P_MAX_CPA - 1, P_MAX_CPA + 1], 0),
+    ]
+    rng = np.random.default_rng(20240113)
+    while len(rows) < N_TESTS:
+        g = [int(-rng.integers(0, s)) for s in span]
+        rows.append((f"pseudo-random {len(rows) - 5}", g, 1000 * (len(rows) % 2)))
+    g = np.array([r[1] for r in rows], dtype=np.int64)
+    db = np.array([r[2] for r in rows], dtype=np.int64)
+    eq1 = ref.eq1_predict(g, db)
+    mlp = ref.mlp_predict(im, g)
+    assert int(eq1[1]) == NO_ANGLE
+    return [
+        {"name": rows[i][0], "g": ", ".join(_c_int(v) for v in rows[i][1]), "db": f"{rows[i][2]}u",
+         "eq1": f"{int(eq1[i])}u", "mlp": f"{int(mlp[i])}u", "g_list": rows[i][1],
+         "db_int": rows[i][2], "eq1_int": int(eq1[i]), "mlp_int": int(mlp[i])}
+        for i in range(len(rows))
+    ]
+
+
+def render_header(im: IntModel, meta: dict[str, Any]) -> str:
+    """The complete smartcup_model.h text for ``im``."""
+    bounds = prove(im)
+    env = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
+        undefined=jinja2.StrictUndefined,
+        keep_trailing_newline=True,
+        autoescape=False,
+    )
+    layers = []
+    woff = boff = qoff = 0
+    for lay in im.layers:
+        d = {
+            "n_in": lay.n_in, "n_out": lay.n_out, "hidden": lay.hidden,
+            "woff": woff, "boff": boff, "qoff": qoff,
+            "w_rows": [", ".join(str(int(v)) for v in row) for row in lay.w.tolist()],
+            "b_rows": _rows(lay.b, 8),
+        }
+        if lay.hidden:
+            d["m_rows"] = _rows(lay.m, 8)
+            d["s_rows"] = _rows(lay.s, 16)
+            qoff += lay.n_out
+        layers.append(d)
+        woff += lay.n_in * lay.n_out
+        boff += lay.n_out
+    hb = model_hash_bytes(im)
+    text = env.get_template(HEADER_TEMPLATE).render(
+        meta=meta,
+        fv=im.format_version,
+        head_code=HEAD_CODES[im.head],
+        dims=list(im.dims),
+        n_layers=len(im.layers),
+        max_width=max(im.dims),
+        n_weights=woff,
+        n_biases=boff,
+        n_hidden_units=qoff,
+        trace_len=im.trace_len,
+        hash_hex=model_hash(im),
+        hash_init=", ".join(f"0x{b:02x}" for b in hb),
+        shifts=[int(k) for k in im.in_shift],
+        shifts_text=", ".join(str(int(k)) for k in im.in_shift),
+        acc_bounds=", ".join(str(b.acc_max) for b in bounds),
+        layers=layers,
+        tests=test_vectors(im),
+    )
+    return text

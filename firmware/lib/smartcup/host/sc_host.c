@@ -1,0 +1,60 @@
+/* Host-only batch entry points for the Python harness (smartcup.c_engine, ctypes).
+ * Not part of the firmware library build (PlatformIO builds src/ only). */
+#include <stddef.h>
+#include <stdint.h>
+
+#include "smartcup.h"
+#include "smartcup_model.h"
+
+/* eq1[k], mlp[k] for the k-th vector g[4k..4k+3] with dead-band deadband[k]. */
+void sc_host_predict_batch(const int32_t *g, const uint32_t *deadband, size_t n, uint16_t *eq1,
+                           uint16_t *mlp)
+{
+    size_t k;
+    for (k = 0; k < n; k++) {
+        eq1[k] = sc_eq1_predict(&g[4 * k], deadband[k]);
+        mlp[k] = sc_mlp_predict(&g[4 * k]);
+    }
+}
+
+/* The MLP through the plain reference kernels only. */
+void sc_host_mlp_ref_batch(const int32_t *g, size_t n, uint16_t *mlp)
+{
+    size_t k;
+    for (k = 0; k < n; k++) {
+        mlp[k] = sc_mlp_predict_ref(&g[4 * k]);
+    }
+}
+
+/* Full traces, stride values per vector; returns the trace length. */
+size_t sc_host_trace_batch(const int32_t *g, size_t n, int32_t *trace, size_t stride)
+{
+    size_t k, len = 0;
+    for (k = 0; k < n; k++) {
+        len = sc_mlp_trace(&g[4 * k], &trace[k * stride], stride);
+    }
+    return len;
+}
+
+void sc_host_atan2_batch(const int32_t *y, const int32_t *x, size_t n, uint16_t *out)
+{
+    size_t k;
+    for (k = 0; k < n; k++) {
+        out[k] = sc_atan2_cdeg(y[k], x[k]);
+    }
+}
+
+size_t sc_host_trace_len(void)
+{
+    return SC_MODEL_TRACE_LEN;
+}
+
+void sc_host_model_info(sc_model_info_t *info)
+{
+    sc_model_info(info);
+}
+
+size_t sc_host_model_info_size(void)
+{
+    return sizeof(sc_model_info_t);
+}

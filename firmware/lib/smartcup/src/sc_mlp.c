@@ -1,0 +1,165 @@
+/* The integer MLP, model info and self-test. The only translation unit that
+ * includes the model tables of smartcup_model.h. */
+#define SC_MODEL_DEFINE_TABLES
+#include "smartcup_model.h"
+
+#include "sc_internal.h"
+#include "smartcup.h"
+
+#if !defined(SC_MODEL_FORMAT_VERSION) || SC_MODEL_FORMAT_VERSION != SC_FORMAT_VERSION
+#error "smartcup_model.h has a different format version than this core: re-export it"
+#endif
+#if SC_MODEL_HEAD != SC_HEAD_SINCOS || SC_MODEL_N_OUT != 2 || SC_MODEL_N_IN != 4
+#error "smartcup_model.h: this core needs 4 inputs and the sincos head"
+#endif
+#if SC_MODEL_N_LAYERS + 1 > SC_INFO_MAX_DIMS
+#error "smartcup_model.h: too many layers"
+#endif
+
+#ifndef SC_DENSE_KERNEL
+#define SC_DENSE_KERNEL sc_dense_ref
+#endif
+#ifndef SC_REQUANT_KERNEL
+#define SC_REQUANT_KERNEL sc_requant_ref
+#endif
+
+typedef struct {
+    int32_t *out;
+    size_t cap;
+    size_t pos;
+} sc_trace_t;
+
+static void trace_put32(sc_trace_t *t, const int32_t *v, uint16_t n)
+{
+    uint16_t i;
+    if (t == NULL) {
+        return;
+    }
+    for (i = 0; i < n; i++, t->pos++) {
+        if (t->pos < t->cap) {
+            t->out[t->pos] = v[i];
+        }
+    }
+}
+
+static void trace_put16(sc_trace_t *t, const int16_t *v, uint16_t n)
+{
+    uint16_t i;
+    if (t == NULL) {
+        return;
+    }
+    for (i = 0; i < n; i++, t->pos++) {
+        if (t->pos < t->cap) {
+            t->out[t->pos] = v[i];
+        }
+    }
+}
+
+static uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense, sc_requant_fn requant,
+                        sc_trace_t *trace)
+{
+    int16_t act[2][SC_MODEL_MAX_WIDTH];
+    int32_t acc[SC_MODEL_MAX_WIDTH];
+    uint8_t cur = 0;
+    uint8_t l;
+    uint16_t i;
+    size_t woff = 0, boff = 0, qoff = 0;
+    uint16_t angle;
+
+    /* 1. input stage: q0 = sat_int16(rshift_round(clamp(g), k)) */
+    for (i = 0; i < SC_MODEL_N_IN; i++) {
+        int32_t q = sc_rshift_round32(sc_clamp_gauge(gauge_cpa[i]),
+                                      SC_READ_U8(&sc_model_in_shift[i]));
+        if (q > 32767) {
+            q = 32767;
+        } else if (q < -32768) {
+            q = -32768;
+        }
+        act[0][i] = (int16_t)q;
+    }
+    trace_put16(trace, act[0], SC_MODEL_N_IN);
+
+    /* 2./3. dense layers; hidden ones requantised to int16 0..SC_ACT_MAX */
+    for (l = 0; l < SC_MODEL_N_LAYERS; l++) {
+        uint16_t n_in = SC_READ_U8(&sc_model_dims[l]);
+        uint16_t n_out = SC_READ_U8(&sc_model_dims[l + 1u]);
+        dense(&sc_model_w[woff], &sc_model_b[boff], act[cur], n_in, n_out, acc);
+        trace_put32(trace, acc, n_out);
+        if (l + 1u < SC_MODEL_N_LAYERS) {
+            requant(acc, &sc_model_m[qoff], &sc_model_s[qoff], n_out, act[cur ^ 1u]);
+            cur ^= 1u;
+            trace_put16(trace, act[cur], n_out);
+            qoff += n_out;
+        }
+        woff += (size_t)n_in * n_out;
+        boff += n_out;
+    }
+
+    /* 4. head sincos: the angle of (acc[0], acc[1]) */
+    angle = sc_atan2_cdeg(acc[1], acc[0]);
+    if (trace != NULL) {
+        int32_t a32 = angle;
+        trace_put32(trace, &a32, 1);
+    }
+    return angle;
+}
+
+uint16_t sc_mlp_predict(const int32_t gauge_cpa[4])
+{
+    return mlp_run(gauge_cpa, SC_DENSE_KERNEL, SC_REQUANT_KERNEL, NULL);
+}
+
+uint16_t sc_mlp_predict_ref(const int32_t gauge_cpa[4])
+{
+    return mlp_run(gauge_cpa, sc_dense_ref, sc_requant_ref, NULL);
+}
+
+size_t sc_mlp_trace(const int32_t gauge_cpa[4], int32_t *out, size_t cap)
+{
+    sc_trace_t t;
+    t.out = out;
+    t.cap = out == NULL ? 0 : cap;
+    t.pos = 0;
+    (void)mlp_run(gauge_cpa, SC_DENSE_KERNEL, SC_REQUANT_KERNEL, &t);
+    return t.pos;
+}
+
+void sc_model_info(sc_model_info_t *info)
+{
+    uint8_t i;
+    info->format_version = SC_MODEL_FORMAT_VERSION;
+    info->core_version = SC_CORE_VERSION;
+    info->head = SC_MODEL_HEAD;
+    info->n_layers = SC_MODEL_N_LAYERS;
+    for (i = 0; i < SC_INFO_MAX_DIMS; i++) { /* one loop: no memset idiom */
+        info->dims[i] = i <= SC_MODEL_N_LAYERS ? SC_READ_U8(&sc_model_dims[i]) : 0u;
+    }
+    for (i = 0; i < 8u; i++) {
+        info->hash[i] = SC_READ_U8(&sc_model_hash[i]);
+    }
+    info->trace_len = SC_MODEL_TRACE_LEN;
+    info->n_tests = SC_MODEL_N_TESTS;
+}
+
+uint8_t sc_selftest(uint8_t *first_fail)
+{
+    uint8_t t, k, fails = 0;
+    if (first_fail != NULL) {
+        *first_fail = 0xFFu;
+    }
+    for (t = 0; t < SC_MODEL_N_TESTS; t++) {
+        int32_t g[4];
+        for (k = 0; k < 4u; k++) {
+            g[k] = SC_READ_I32(&sc_model_test_g[t * 4u + k]);
+        }
+        if (sc_eq1_predict(g, SC_READ_U32(&sc_model_test_deadband[t])) !=
+                SC_READ_U16(&sc_model_test_eq1[t]) ||
+            sc_mlp_predict(g) != SC_READ_U16(&sc_model_test_mlp[t])) {
+            if (fails == 0 && first_fail != NULL) {
+                *first_fail = t;
+            }
+            fails++;
+        }
+    }
+    return fails;
+}

@@ -1,0 +1,135 @@
+"""Vectorised numpy int64 reference of the integer path (docs/fixed-point.md).
+
+This module *is* the specification of every operation; the C core must equal it bit for
+bit. Every function takes gauge pressures ``g`` as an (N, 4) integer array in cPa.
+
+Dense layers use float64 matrix products for speed. That is exact: every product
+``W * a`` is an integer of magnitude <= 127 * 32768 < 2**22 and the overflow proof bounds
+every partial sum below 2**31, so every intermediate is an integer below 2**53 and float64
+represents it (and each rounding step of the sum) exactly.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from smartcup.fixedpoint.atan2 import atan2_cdeg_np
+from smartcup.fixedpoint.constants import (
+    ACT_MAX,
+    INT16_MAX,
+    INT16_MIN,
+    NO_ANGLE,
+    P_MAX_CPA,
+)
+from smartcup.fixedpoint.intmodel import IntModel
+
+
+def rshift_round(v: np.ndarray, s: np.ndarray | int) -> np.ndarray:
+    """floor((v + 2**(s-1)) / 2**s) for s >= 1, v for s == 0 (round half toward +inf).
+
+    numpy's >> on int64 is an arithmetic (floor) shift, as the spec requires."""
+    v = np.asarray(v, dtype=np.int64)
+    s = np.asarray(s, dtype=np.int64)
+    half = np.where(s > 0, np.left_shift(np.int64(1), np.maximum(s - 1, 0)), 0)
+    return np.right_shift(v + half, s)
+
+
+def clamp_gauge(g: np.ndarray) -> np.ndarray:
+    """Step 0: clamp every gauge pressure to +-SC_P_MAX_CPA (int64 result)."""
+    g = np.asarray(g, dtype=np.int64)
+    if g.ndim != 2 or g.shape[1] != 4:
+        raise ValueError(f"gauge pressures must have shape (N, 4), got {g.shape}")
+    return np.clip(g, -P_MAX_CPA, P_MAX_CPA)
+
+
+def eq1_vector(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(vx, vy) of eq. 1 on clamped gauge pressures (vacuum negative, so P_i = -g_i)."""
+    g = clamp_gauge(g)
+    g1, g2, g3, g4 = g[:, 0], g[:, 1], g[:, 2], g[:, 3]
+    return (g2 + g3) - (g1 + g4), (g1 + g2) - (g3 + g4)
+
+
+def eq1_predict(g: np.ndarray, deadband_cpa: np.ndarray | int = 0) -> np.ndarray:
+    """Integer eq. 1: uint16 centidegrees, NO_ANGLE (0xFFFF) inside the dead-band."""
+    vx, vy = eq1_vector(g)
+    db = np.broadcast_to(np.asarray(deadband_cpa, dtype=np.int64), vx.shape)
+    if db.size and (int(db.min()) < 0 or int(db.max()) > 0xFFFFFFFF):
+        raise ValueError("deadband_cpa must be a uint32")
+    # vx**2 + vy**2 < 2**54 and deadband**2 < 2**64: compare in Python-exact terms via
+    # uint64 (both sides are non-negative and fit).
+    mag2 = (vx * vx + vy * vy).astype(np.uint64)
+    dbu = db.astype(np.uint64)
+    inside = (dbu > 0) & (mag2 < dbu * dbu)
+    ang = atan2_cdeg_np(vy, vx)
+    return np.where(inside, np.uint16(NO_ANGLE), ang).astype(np.uint16)
+
+
+def input_stage(model: IntModel, g: np.ndarray) -> np.ndarray:
+    """q0 = sat_int16(rshift_round(clamp(g), SC_IN_SHIFT)) as int64 (N, n_in)."""
+    g = clamp_gauge(g)
+    return np.clip(rshift_round(g, model.in_shift.astype(np.int64)), INT16_MIN, INT16_MAX)
+
+
+def _prepared(model: IntModel) -> list[tuple[np.ndarray, ...]]:
+    """Per layer: W^T and B as float64, M, 2**(S-1) and S as int64 (cached on the model)."""
+    prep = getattr(model, "_ref_prepared", None)
+    if prep is None:
+        prep = []
+        for lay in model.layers:
+            wt = np.ascontiguousarray(lay.w.astype(np.float64).T)
+            b = lay.b.astype(np.float64)
+            if lay.hidden:
+                s = lay.s.astype(np.int64)
+                half = np.where(s > 0, np.left_shift(np.int64(1), np.maximum(s - 1, 0)), 0)
+                prep.append((wt, b, lay.m.astype(np.int64), half, s))
+            else:
+                prep.append((wt, b))
+        object.__setattr__(model, "_ref_prepared", prep)  # frozen dataclass: cache only
+    return prep
+
+
+def mlp_forward(model: IntModel, g: np.ndarray, trace: bool = False
+                ) -> tuple[np.ndarray, np.ndarray | None]:
+    """Integer MLP. Returns (angle uint16 (N,), trace int64 (N, trace_len) or None).
+
+    The trace is q0, then per hidden layer acc and a, then the head accumulators, then the
+    angle (docs/fixed-point.md, "Trace order")."""
+    if model.head != "sincos":
+        raise ValueError(f"no integer path for head {model.head!r}")
+    a = input_stage(model, g)
+    parts = [a] if trace else []
+    for p in _prepared(model):
+        # exact: all intermediates are integers < 2**53 (module docstring)
+        acc = (a.astype(np.float64) @ p[0] + p[1]).astype(np.int64)
+        if trace:
+            parts.append(acc)
+        if len(p) == 5:
+            v = acc * p[2]
+            v += p[3]
+            v >>= p[4]  # floor shift: rshift_round(acc * M, S)
+            np.maximum(v, 0, out=v)
+            np.minimum(v, ACT_MAX, out=v)
+            a = v
+            if trace:
+                parts.append(a)
+    angle = atan2_cdeg_np(acc[:, 1], acc[:, 0])
+    if not trace:
+        return angle, None
+    parts.append(angle.astype(np.int64)[:, None])
+    return angle, np.concatenate(parts, axis=1)
+
+
+def mlp_predict(model: IntModel, g: np.ndarray) -> np.ndarray:
+    """Integer MLP angle, uint16 centidegrees."""
+    return mlp_forward(model, g)[0]
+
+
+def pa_to_cpa(pa: np.ndarray) -> np.ndarray:
+    """Pressure in Pa (float) -> int64 cPa, ``rint(pa * 100)`` (round half to even)."""
+    return np.rint(np.asarray(pa, dtype=np.float64) * 100.0).astype(np.int64)
+
+
+def cdeg_to_deg(cdeg: np.ndarray) -> np.ndarray:
+    """uint16 centidegrees -> float degrees; NO_ANGLE -> NaN."""
+    c = np.asarray(cdeg)
+    return np.where(c == NO_ANGLE, np.nan, c.astype(np.float64) / 100.0)

@@ -1,0 +1,375 @@
+"""Bit-exactness verification of an engine against the Python integer reference.
+
+Engine-independent parts (the host C engine and, later, device engines share them):
+
+- :func:`generate_vectors` builds the vector set: boundaries, every dataset sample, random;
+- :class:`Engine` is what an engine provides (model hash, batch predictions, optional trace);
+- :func:`compare_chunk` compares one chunk of engine outputs with the reference and
+  locates the first divergence (output, or layer and channel with traces);
+- :func:`run_verification` streams the vectors in chunks through both and returns a
+  :class:`VerifyResult` (``.to_json()`` for ``--json``).
+
+Engines register in :data:`ENGINES` (name -> factory(int_model, options) -> Engine).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from smartcup.errors import SmartcupError
+from smartcup.fixedpoint import reference as ref
+from smartcup.fixedpoint.constants import INT32_MAX, INT32_MIN, NO_ANGLE, P_MAX_CPA
+from smartcup.fixedpoint.intmodel import IntModel
+from smartcup.fixedpoint.modelhash import model_hash
+
+DEFAULT_VECTORS = 1_000_000
+CHUNK = 16384
+
+
+# ------------------------------------------------------------------ the vector set
+
+
+@dataclass
+class VectorSet:
+    """Gauge vectors (N, 4) int32 cPa with a per-vector eq. 1 dead-band (N,) uint32, and
+    the name of the group each vector came from (``groups[k] = (name, start, stop)``)."""
+
+    g: np.ndarray
+    deadband: np.ndarray
+    groups: list[tuple[str, int, int]] = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return int(self.g.shape[0])
+
+    def group_of(self, k: int) -> str:
+        for name, a, b in self.groups:
+            if a <= k < b:
+                return name
+        return "?"
+
+    def chunks(self, size: int = CHUNK) -> Iterator[tuple[int, np.ndarray, np.ndarray]]:
+        for a in range(0, len(self), size):
+            yield a, self.g[a : a + size], self.deadband[a : a + size]
+
+
+def _product(values: list[int]) -> np.ndarray:
+    v = np.asarray(values, dtype=np.int64)
+    grid = np.stack(np.meshgrid(v, v, v, v, indexing="ij"), axis=-1)
+    return grid.reshape(-1, 4)
+
+
+def boundary_vectors(im: IntModel | None = None) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """Deterministic boundary groups: (name, g (n, 4), deadband (n,))."""
+    pmax = P_MAX_CPA
+    out: list[tuple[str, np.ndarray, np.ndarray]] = []
+    # every combination of special values per chamber: zero, +-1, full scale, one past it
+    # (saturating), int32 extremes; p and tare at 0 / full scale give 0 and +-full scale.
+    special = [INT32_MIN, INT32_MIN + 1, -pmax - 1, -pmax, -1, 0, 1, pmax, pmax + 1, INT32_MAX]
+    g = _product(special)
+    dbs = np.array([0, 1, 2000, 0xFFFFFFFF], dtype=np.int64)
+    out.append(("special values (zero, full scale, tare extremes, saturating)", g,
+                dbs[np.arange(len(g)) % len(dbs)]))
+    lin = np.unique(np.concatenate([np.linspace(-pmax, pmax, 2001).round().astype(np.int64),
+                                    np.arange(-2048, 2049)]))
+    out.append(("all chambers equal", np.repeat(lin[:, None], 4, axis=1), np.zeros(len(lin))))
+    # one chamber open (0), the other three sealed at -x; also one at full vacuum
+    xs = np.unique(np.geomspace(1, pmax, 400).round().astype(np.int64))
+    rows = []
+    for c in range(4):
+        blk = -np.repeat(xs[:, None], 4, axis=1)
+        blk[:, c] = 0
+        rows.append(blk)
+        blk2 = np.zeros((len(xs), 4), dtype=np.int64)
+        blk2[:, c] = -xs
+        rows.append(blk2)
+    g = np.concatenate(rows)
+    out.append(("one chamber open / one sealed", g, np.zeros(len(g))))
+    # eq. 1 vectors on the octant boundaries (|vx| == |vy|, vx == 0, vy == 0) and
+    # dead-band ties (|v| == deadband exactly, and one either side)
+    s = np.arange(-3000, 3001, 7, dtype=np.int64)
+    oct_rows = [np.stack([s, 0 * s, s, 0 * s], 1), np.stack([s, 0 * s, 0 * s, 0 * s], 1),
+                np.stack([0 * s, s, 0 * s, 0 * s], 1), np.stack([s, s, 0 * s, 0 * s], 1)]
+    g = np.concatenate(oct_rows)
+    vx, vy = ref.eq1_vector(g)
+    r = np.floor(np.sqrt((vx * vx + vy * vy).astype(np.float64))).astype(np.int64)
+    db = np.concatenate([r, r + 1, np.maximum(r - 1, 0), np.zeros_like(r)])
+    out.append(("eq. 1 octant boundaries and dead-band ties", np.tile(g, (4, 1)), db))
+    if im is not None:
+        # input-stage rounding ties: g = (2j + 1) * 2**(k-1) exactly, both signs
+        ks = [int(k) for k in im.in_shift]
+        j = np.arange(-600, 600, dtype=np.int64)
+        cols = [((2 * j + 1) << (k - 1)) if k > 0 else j for k in ks]
+        g = np.stack(cols, axis=1)
+        g = np.concatenate([g, g[:, ::-1] if len(set(ks)) == 1 else g])
+        g = np.clip(g, -pmax, pmax)
+        out.append(("input rounding ties", g, np.zeros(len(g))))
+    return [(n, np.asarray(a, dtype=np.int64), np.asarray(d, dtype=np.int64)) for n, a, d in out]
+
+
+def dataset_gauge_cpa(dataset: Any) -> np.ndarray:
+    """Every sample of a dataset as gauge cPa: rint(100 * (p - p_atm))."""
+    gpa = getattr(dataset, "gauge_pa", None)
+    if callable(gpa):
+        gpa = gpa()
+    if gpa is None:
+        gpa = np.asarray(dataset.p, dtype=np.float64) - np.asarray(dataset.p_atm)[:, None]
+    return ref.pa_to_cpa(gpa)
+
+
+def random_vectors(n: int, rng: np.random.Generator, im: IntModel | None = None
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Half: p and tare uniform in 0..SC_P_MAX_CPA (g = p - tare, the whole sensor range);
+    half (with a model): g uniform over the model's int16 input range, where the network
+    is not saturated. Dead-band 0 for half the vectors, else uniform up to 1.5 |v|."""
+    n_in = n // 2 if im is not None else n
+    p = rng.integers(0, P_MAX_CPA + 1, size=(n_in, 4))
+    t = rng.integers(0, P_MAX_CPA + 1, size=(n_in, 4))
+    parts = [p - t]
+    if im is not None:
+        span = np.array([min(32767 << int(k), P_MAX_CPA) for k in im.in_shift], dtype=np.int64)
+        parts.append(rng.integers(-span, span + 1, size=(n - n_in, 4)))
+    g = np.concatenate(parts)
+    vx, vy = ref.eq1_vector(g)
+    mag = np.sqrt((vx * vx + vy * vy).astype(np.float64))
+    db = np.where(rng.random(n) < 0.5, 0.0, np.floor(rng.random(n) * 1.5 * mag))
+    return g, np.minimum(db, 0xFFFFFFFF).astype(np.int64)
+
+
+def generate_vectors(n: int = DEFAULT_VECTORS, seed: int = 0, im: IntModel | None = None,
+                     dataset: Any = None) -> VectorSet:
+    """Boundaries, then every dataset sample, then random vectors up to ``n`` in total
+    (the set is larger than ``n`` only if boundaries + dataset already exceed it)."""
+    groups: list[tuple[str, np.ndarray, np.ndarray]] = list(boundary_vectors(im))
+    if dataset is not None:
+        gd = dataset_gauge_cpa(dataset)
+        groups.append(("dataset samples", gd, np.zeros(len(gd), dtype=np.int64)))
+    used = sum(len(g) for _, g, _ in groups)
+    if n - used > 0:
+        g, db = random_vectors(n - used, np.random.default_rng(seed), im)
+        groups.append(("random", g, db))
+    gs, dbs, spans, pos = [], [], [], 0
+    for name, g, db in groups:
+        gs.append(g)
+        dbs.append(db)
+        spans.append((name, pos, pos + len(g)))
+        pos += len(g)
+    return VectorSet(np.concatenate(gs).astype(np.int32), np.concatenate(dbs).astype(np.uint32),
+                     spans)
+
+
+# ------------------------------------------------------------------ engines
+
+
+@dataclass
+class EngineOutputs:
+    eq1: np.ndarray  # (n,) uint16
+    mlp: np.ndarray  # (n,) uint16
+    trace: np.ndarray | None = None  # (n, trace_len) or None
+
+
+class Engine(Protocol):
+    """What verification needs from an engine (host C core, a device over serial, ...)."""
+
+    name: str
+    supports_trace: bool
+
+    def model_hash(self) -> str: ...
+
+    def run(self, g: np.ndarray, deadband: np.ndarray, trace: bool) -> EngineOutputs: ...
+
+    def trace(self, g: np.ndarray) -> np.ndarray: ...
+
+    def close(self) -> None: ...
+
+
+EngineFactory = Callable[[IntModel, dict[str, Any]], Engine]
+ENGINES: dict[str, EngineFactory] = {}
+
+
+def register_engine(name: str, factory: EngineFactory) -> None:
+    ENGINES[name] = factory
+
+
+class HostEngine:
+    """The C core built with the host compiler, through ctypes (smartcup.c_engine)."""
+
+    name = "host"
+    supports_trace = True
+
+    def __init__(self, im: IntModel, options: dict[str, Any] | None = None) -> None:
+        from smartcup.c_engine import load_core
+
+        opts = options or {}
+        self.core = load_core(im, defines=tuple(opts.get("defines", ())))
+
+    def model_hash(self) -> str:
+        return str(self.core.model_info()["hash"])
+
+    def run(self, g: np.ndarray, deadband: np.ndarray, trace: bool) -> EngineOutputs:
+        eq1, mlp = self.core.predict(g, deadband)
+        return EngineOutputs(eq1, mlp, self.core.trace(g) if trace else None)
+
+    def trace(self, g: np.ndarray) -> np.ndarray:
+        return self.core.trace(g)
+
+    def close(self) -> None:
+        pass
+
+
+register_engine("host", HostEngine)
+
+
+# ------------------------------------------------------------------ comparison
+
+
+@dataclass
+class Mismatch:
+    index: int
+    group: str
+    g: list[int]
+    deadband: int
+    where: str  # "eq1", "mlp" or "trace"
+    expected: int
+    got: int
+    diverged_at: str = ""  # e.g. "acc2[5] (trace index 41)"
+
+    def describe(self) -> str:
+        s = (f"first mismatch: vector {self.index} ({self.group}) g_cpa={self.g} "
+             f"deadband_cpa={self.deadband}: {self.where} expected {self.expected}, got {self.got}")
+        if self.diverged_at:
+            s += f"; paths diverged at {self.diverged_at}"
+        return s
+
+
+@dataclass
+class VerifyResult:
+    engine: str
+    vectors: int
+    model_hash: str
+    mismatches: int = 0
+    eq1_mismatches: int = 0
+    mlp_mismatches: int = 0
+    trace_mismatches: int | None = None
+    seconds: float = 0.0
+    first: Mismatch | None = None
+
+    @property
+    def vectors_per_s(self) -> float:
+        return self.vectors / self.seconds if self.seconds > 0 else float("inf")
+
+    def to_json(self) -> dict[str, Any]:
+        d: dict[str, Any] = {
+            "engine": self.engine, "vectors": self.vectors, "mismatches": self.mismatches,
+            "model_hash": self.model_hash,
+            "methods": {"model_based_int": {"mismatches": self.eq1_mismatches},
+                        "mlp_int": {"mismatches": self.mlp_mismatches}},
+            "seconds": round(self.seconds, 3), "vectors_per_s": round(self.vectors_per_s, 1),
+        }
+        if self.trace_mismatches is not None:
+            d["trace_mismatches"] = self.trace_mismatches
+        if self.first is not None:
+            d["first_mismatch"] = {k: v for k, v in self.first.__dict__.items()}
+        return d
+
+
+def locate_divergence(im: IntModel, expected: np.ndarray, got: np.ndarray) -> str:
+    """Name the first differing trace entry, e.g. 'acc2[5] (trace index 41)'."""
+    diff = np.flatnonzero(np.asarray(expected, dtype=np.int64) != np.asarray(got, dtype=np.int64))
+    if diff.size == 0:
+        return ""
+    k = int(diff[0])
+    for name, start, length in im.trace_layout():
+        if start <= k < start + length:
+            return f"{name}[{k - start}] (trace index {k}: expected {int(expected[k])}, got " \
+                   f"{int(got[k])})"
+    return f"trace index {k}"
+
+
+def compare_chunk(im: IntModel, offset: int, g: np.ndarray, db: np.ndarray,
+                  out: EngineOutputs, want_trace: bool) -> tuple[np.ndarray, ...]:
+    """Reference vs engine for one chunk: boolean arrays (eq1_bad, mlp_bad, trace_bad) plus
+    the reference outputs (eq1, mlp, trace or None)."""
+    r_eq1 = ref.eq1_predict(g, db)
+    r_mlp, r_trace = ref.mlp_forward(im, g, trace=want_trace)
+    eq1_bad = np.asarray(out.eq1, dtype=np.int64) != r_eq1
+    mlp_bad = np.asarray(out.mlp, dtype=np.int64) != r_mlp
+    if want_trace and out.trace is not None:
+        trace_bad = (np.asarray(out.trace, dtype=np.int64) != r_trace).any(axis=1)
+    else:
+        trace_bad = np.zeros(len(g), dtype=bool)
+    return eq1_bad, mlp_bad, trace_bad, r_eq1, r_mlp, r_trace
+
+
+def run_verification(engine: Engine, im: IntModel, vectors: VectorSet, layers: bool = False,
+                     chunk: int = CHUNK, progress: bool = True) -> VerifyResult:
+    """Stream ``vectors`` through the engine and the reference; count every mismatch and
+    describe the first one (with the layer where the paths diverged when the engine can
+    trace)."""
+    want = model_hash(im)
+    got_hash = engine.model_hash()
+    if got_hash != want:
+        raise SmartcupError(
+            f"{engine.name} engine runs model {got_hash}, the reference model is {want}: "
+            "flash or export the same model first"
+        )
+    if layers and not engine.supports_trace:
+        raise SmartcupError(f"the {engine.name} engine cannot trace layers (--layers)")
+    res = VerifyResult(engine.name, len(vectors), want,
+                       trace_mismatches=0 if layers else None)
+    try:
+        from threadpoolctl import threadpool_limits
+
+        limiter: Any = threadpool_limits(1)  # small matmuls: BLAS threads only contend
+    except ImportError:  # pragma: no cover - threadpoolctl comes with scikit-learn
+        import contextlib
+
+        limiter = contextlib.nullcontext()
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(vectors), unit="vec", unit_scale=True, disable=None, leave=False,
+                   desc=f"verify {engine.name}")
+    t0 = time.perf_counter()
+    with limiter:
+        for off, g, db in vectors.chunks(chunk):
+            out = engine.run(g, db, layers)
+            eq1_bad, mlp_bad, trace_bad, r_eq1, r_mlp, r_trace = compare_chunk(
+                im, off, g, db, out, layers)
+            res.eq1_mismatches += int(eq1_bad.sum())
+            res.mlp_mismatches += int(mlp_bad.sum())
+            any_bad = eq1_bad | mlp_bad | trace_bad
+            if layers:
+                res.trace_mismatches = (res.trace_mismatches or 0) + int(trace_bad.sum())
+            res.mismatches += int(any_bad.sum())
+            if res.first is None and any_bad.any():
+                k = int(np.flatnonzero(any_bad)[0])
+                if eq1_bad[k]:
+                    where, exp, got = "eq1", int(r_eq1[k]), int(out.eq1[k])
+                elif mlp_bad[k]:
+                    where, exp, got = "mlp", int(r_mlp[k]), int(out.mlp[k])
+                else:
+                    where, exp, got = "trace", int(r_mlp[k]), int(out.mlp[k])
+                res.first = Mismatch(off + k, vectors.group_of(off + k),
+                                     [int(v) for v in g[k]], int(db[k]), where, exp, got)
+                if where != "eq1" and engine.supports_trace:
+                    e_tr = r_trace[k] if r_trace is not None else \
+                        ref.mlp_forward(im, g[k : k + 1], trace=True)[1][0]
+                    g_tr = out.trace[k] if out.trace is not None else engine.trace(g[k : k + 1])[0]
+                    res.first.diverged_at = locate_divergence(im, e_tr, g_tr)
+                elif where == "eq1":
+                    vx, vy = ref.eq1_vector(g[k : k + 1])
+                    res.first.diverged_at = (
+                        f"eq. 1 (vx={int(vx[0])}, vy={int(vy[0])}"
+                        + (", dead-band)" if exp == NO_ANGLE or got == NO_ANGLE else ", atan2)"))
+            if bar is not None:
+                bar.update(len(g))
+    res.seconds = time.perf_counter() - t0
+    if bar is not None:
+        bar.close()
+    return res
