@@ -1,0 +1,353 @@
+/*
+ * Application core: state machine (IDLE / STREAMING), LED, tare, inference
+ * on every sensor cycle, text stream and binary stream, deferred replies.
+ * docs/protocol.md is the specification.
+ */
+#include <string.h>
+
+#include "app.h"
+#include "app_internal.h"
+#include "hal.h"
+#include "sensors.h"
+#include "smartcup.h"
+
+#define LED_BLINK_MS 500u
+#define RX_BURST 64u
+
+sc_app_t sc_app;
+
+static uint8_t led_state;
+static uint32_t led_t;
+
+/* ---- text output ---------------------------------------------------------- */
+
+static void put_str(uint8_t *buf, uint8_t *pos, const char *s)
+{
+    while (*s) {
+        buf[(*pos)++] = (uint8_t)*s++;
+    }
+}
+
+static void put_dec(uint8_t *buf, uint8_t *pos, uint32_t v)
+{
+    char tmp[10];
+    uint8_t n = 0;
+    do {
+        tmp[n++] = (char)('0' + (char)(v % 10u));
+        v /= 10u;
+    } while (v);
+    while (n) {
+        buf[(*pos)++] = (uint8_t)tmp[--n];
+    }
+}
+
+/* v / 100 with exactly two decimals, no rounding. */
+static void put_fixed2(uint8_t *buf, uint8_t *pos, uint32_t v)
+{
+    put_dec(buf, pos, v / 100u);
+    buf[(*pos)++] = '.';
+    buf[(*pos)++] = (uint8_t)('0' + (v / 10u) % 10u);
+    buf[(*pos)++] = (uint8_t)('0' + v % 10u);
+}
+
+static void put_hex4(uint8_t *buf, uint8_t *pos, uint16_t v)
+{
+    static const char hex[] = "0123456789abcdef";
+    int s;
+    for (s = 12; s >= 0; s -= 4) {
+        buf[(*pos)++] = (uint8_t)hex[(v >> s) & 0xFu];
+    }
+}
+
+static void write_line(const char *s)
+{
+    hal_uart_write((const uint8_t *)s, strlen(s));
+}
+
+static void banner(void)
+{
+    app_core_info_t ci;
+    uint8_t pos = 0, i;
+    uint8_t *b = sc_txbuf;
+    const char *name = hal_board_name();
+    app_core_info(&ci);
+    put_str(b, &pos, "# smartcup firmware " SC_FW_VERSION_STRING " board ");
+    for (i = 0; i < 15u && name != NULL && name[i] != '\0'; i++) {
+        b[pos++] = (uint8_t)name[i];
+    }
+    put_str(b, &pos, " protocol 1\r\n");
+    hal_uart_write(b, pos);
+    pos = 0;
+    put_str(b, &pos, "# model ");
+    for (i = 0; i < 8u; i++) {
+        static const char hex[] = "0123456789abcdef";
+        b[pos++] = (uint8_t)hex[ci.hash[i] >> 4];
+        b[pos++] = (uint8_t)hex[ci.hash[i] & 0xFu];
+    }
+    put_str(b, &pos, " format ");
+    put_dec(b, &pos, ci.format_version);
+    put_str(b, &pos, " core ");
+    for (i = 0; i < 3u; i++) {
+        put_dec(b, &pos, ci.core_version[i]);
+        if (i < 2u) {
+            b[pos++] = '.';
+        }
+    }
+    put_str(b, &pos, "\r\n");
+    hal_uart_write(b, pos);
+    write_line("# text: s=stream i=idle t=tare; fields: p0 p1 p2 p3 [Pa] eq1 mlp [deg] "
+               "status [hex]\r\n");
+}
+
+static void text_sample(const sc_sample_t *s)
+{
+    uint8_t pos = 0, i;
+    uint8_t *b = sc_txbuf;
+    for (i = 0; i < SC_N_CH; i++) {
+        if (s->valid & (1u << i)) {
+            put_fixed2(b, &pos, s->p_cpa[i]);
+        } else {
+            put_str(b, &pos, "nan");
+        }
+        b[pos++] = ' ';
+    }
+    if (s->eq1 == SC_NO_ANGLE_CDEG) {
+        put_str(b, &pos, "nan");
+    } else {
+        put_fixed2(b, &pos, s->eq1);
+    }
+    b[pos++] = ' ';
+    if (s->mlp == SC_NO_ANGLE_CDEG) {
+        put_str(b, &pos, "nan");
+    } else {
+        put_fixed2(b, &pos, s->mlp);
+    }
+    b[pos++] = ' ';
+    put_hex4(b, &pos, s->status);
+    b[pos++] = '\r';
+    b[pos++] = '\n';
+    hal_uart_write(b, pos);
+}
+
+static void text_tare(int ok)
+{
+    uint8_t pos = 0, i;
+    uint8_t *b = sc_txbuf;
+    if (!ok) {
+        write_line("# tare failed\r\n");
+        return;
+    }
+    put_str(b, &pos, "# tare");
+    for (i = 0; i < SC_N_CH; i++) {
+        b[pos++] = ' ';
+        put_fixed2(b, &pos, (uint32_t)sc_app.tare[i]);
+    }
+    put_str(b, &pos, "\r\n");
+    hal_uart_write(b, pos);
+}
+
+/* ---- state ------------------------------------------------------------------- */
+
+void app_init(void)
+{
+    memset(&sc_app, 0, sizeof sc_app);
+    memset(&sc_counters, 0, sizeof sc_counters);
+    sc_app.deadband_cpa = SC_DEADBAND_DEFAULT_CPA;
+    sc_app.bin_decim = 1;
+    led_state = 0;
+    led_t = hal_millis();
+    hal_led(0);
+    sc_rx_reset();
+    sc_sensors_init();
+    banner();
+}
+
+uint32_t app_cycles_started(void)
+{
+    return sc_sensors_started();
+}
+
+void app_start_tare(uint8_t n, uint8_t how, uint8_t seq)
+{
+    uint8_t i;
+    sc_app.tare_pending = how;
+    sc_app.tare_seq = seq;
+    sc_app.tare_n = n;
+    sc_app.tare_got = 0;
+    sc_app.tare_tries = 0;
+    sc_app.tare_after = app_cycles_started();
+    for (i = 0; i < SC_N_CH; i++) {
+        sc_app.tare_sum[i] = 0;
+    }
+}
+
+void app_text_command(uint8_t b)
+{
+    if (b == 's') {
+        sc_app.text_stream = 1;
+    } else if (b == 'i') {
+        sc_app.text_stream = 0;
+    } else if (b == 't') {
+        if (sc_app.tare_pending) {
+            write_line("# tare busy\r\n");
+        } else {
+            app_start_tare(SC_TARE_DEFAULT_N, 2, 0);
+        }
+    }
+}
+
+void app_encode_record(const sc_sample_t *s, uint8_t out[SC_RECORD_LEN])
+{
+    uint8_t i;
+    sc_put_u32(&out[0], s->cycle);
+    sc_put_u32(&out[4], s->t_ms);
+    for (i = 0; i < SC_N_CH; i++) {
+        sc_put_u32(&out[8u + 4u * i], s->p_cpa[i]);
+        sc_put_i32(&out[24u + 4u * i], s->g_cpa[i]);
+        out[40u + i] = s->raw_status[i];
+    }
+    out[44] = s->valid;
+    out[45] = 0;
+    sc_put_u16(&out[46], s->status);
+    sc_put_u16(&out[48], s->eq1);
+    sc_put_u16(&out[50], s->mlp);
+}
+
+static void compute(const sc_reading_t *r, uint32_t now, sc_sample_t *s)
+{
+    uint8_t i;
+    s->cycle = sc_sensors_started();
+    s->t_ms = now;
+    s->valid = r->valid;
+    s->status = r->status;
+    for (i = 0; i < SC_N_CH; i++) {
+        s->p_cpa[i] = (r->valid & (1u << i)) ? r->p_cpa[i] : 0u;
+        s->raw_status[i] = r->raw_status[i];
+        s->g_cpa[i] = 0;
+        if (sc_app.tared && (r->valid & (1u << i))) {
+            /* p <= 17236893 and 0 <= tare < 2^25: no overflow */
+            s->g_cpa[i] = (int32_t)s->p_cpa[i] - sc_app.tare[i];
+            if (s->g_cpa[i] > SC_P_MAX_CPA || s->g_cpa[i] < -SC_P_MAX_CPA) {
+                s->status |= SC_ST_CLAMPED;
+            }
+        }
+    }
+    if (!sc_app.tared) {
+        s->status |= SC_ST_NOT_TARED;
+    }
+    if (sc_app.tared && r->valid == 0x0Fu) {
+        s->eq1 = sc_eq1_predict(s->g_cpa, sc_app.deadband_cpa);
+        if (s->eq1 == SC_NO_ANGLE) {
+            s->status |= SC_ST_DEADBAND;
+        }
+        s->mlp = sc_mlp_predict(s->g_cpa);
+    } else {
+        s->eq1 = SC_NO_ANGLE_CDEG;
+        s->mlp = SC_NO_ANGLE_CDEG;
+        s->status |= SC_ST_NO_ANGLE;
+    }
+}
+
+static void tare_step(const sc_sample_t *s)
+{
+    uint8_t i, n = sc_app.tare_n, how = sc_app.tare_pending;
+    if (!how || s->cycle <= sc_app.tare_after) {
+        return;
+    }
+    sc_app.tare_tries++;
+    if (s->valid == 0x0Fu) {
+        for (i = 0; i < SC_N_CH; i++) {
+            sc_app.tare_sum[i] += s->p_cpa[i];
+        }
+        sc_app.tare_got++;
+    }
+    if (sc_app.tare_got >= n) {
+        for (i = 0; i < SC_N_CH; i++) {
+            sc_app.tare[i] = (int32_t)((sc_app.tare_sum[i] + n / 2u) / n);
+        }
+        sc_app.tared = 1;
+        sc_app.tare_pending = 0;
+        if (how == 1u) {
+            for (i = 0; i < SC_N_CH; i++) {
+                sc_put_i32(&sc_txbuf[4u * i], sc_app.tare[i]);
+            }
+            sc_send_frame(SC_CMD_TARE | SC_REPLY_FLAG, sc_app.tare_seq, sc_txbuf, 16);
+        } else {
+            text_tare(1);
+        }
+    } else if (sc_app.tare_tries >= 4u * n + 4u) {
+        sc_app.tare_pending = 0;
+        if (how == 1u) {
+            sc_send_error(sc_app.tare_seq, SC_ERR_SENSOR, SC_CMD_TARE);
+        } else {
+            text_tare(0);
+        }
+    }
+}
+
+static void cycle_done(const sc_reading_t *r, uint32_t now)
+{
+    sc_sample_t s;
+    compute(r, now, &s);
+    if (sc_app.text_stream) {
+        text_sample(&s);
+    }
+    if (sc_app.bin_stream) {
+        if (sc_app.bin_phase == 0u) {
+            app_encode_record(&s, sc_txbuf);
+            sc_send_frame(SC_CMD_STREAM_DATA, sc_app.bin_seq, sc_txbuf, SC_RECORD_LEN);
+            sc_app.bin_seq++;
+            sc_app.bin_sent++;
+        }
+        sc_app.bin_phase++;
+        if (sc_app.bin_phase >= sc_app.bin_decim) {
+            sc_app.bin_phase = 0;
+        }
+    }
+    if (sc_app.sample_pending && s.cycle > sc_app.sample_after) {
+        sc_app.sample_pending = 0;
+        app_encode_record(&s, sc_txbuf);
+        sc_send_frame(SC_CMD_SAMPLE | SC_REPLY_FLAG, sc_app.sample_seq, sc_txbuf,
+                      SC_RECORD_LEN);
+    }
+    tare_step(&s);
+}
+
+static void led_step(uint32_t now)
+{
+    if (sc_app.text_stream || sc_app.bin_stream) {
+        if (!led_state) {
+            led_state = 1;
+            hal_led(1);
+        }
+        led_t = now;
+    } else if ((uint32_t)(now - led_t) >= LED_BLINK_MS) {
+        led_t = now;
+        led_state = (uint8_t)!led_state;
+        hal_led(led_state);
+    }
+}
+
+void app_poll(void)
+{
+    uint8_t b;
+    uint8_t n = 0;
+    uint32_t now;
+    while (n < RX_BURST && hal_uart_read(&b)) {
+        sc_rx_byte(b, hal_millis());
+        n++;
+    }
+    now = hal_millis();
+    sc_rx_tick(now);
+    if (sc_app.text_stream || sc_app.bin_stream || sc_app.sample_pending ||
+        sc_app.tare_pending || sc_sensors_busy()) {
+        sc_reading_t r;
+        if (sc_sensors_poll(now, &r)) {
+            cycle_done(&r, now);
+        }
+    }
+    led_step(now);
+    if (n == 0u) {
+        hal_idle();
+    }
+}

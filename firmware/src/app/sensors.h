@@ -1,0 +1,28 @@
+#ifndef SMARTCUP_SENSORS_H
+#define SMARTCUP_SENSORS_H
+#include <stdint.h>
+/*
+ * Non-blocking sensor cycle over the PCA9546A + 4 MPRLS (docs/protocol.md,
+ * "The sensor cycle"). Each call does one step and a bounded number of I2C
+ * transactions (at most 8).
+ */
+#define SC_SENS_WAIT_MS 5u     /* conversion time before the first read */
+#define SC_SENS_REPOLL_MS 1u   /* busy re-poll interval */
+#define SC_SENS_TIMEOUT_MS 20u /* busy timeout after the start */
+
+typedef struct {
+    uint32_t p_cpa[4];      /* valid chambers only, else 0 */
+    uint8_t raw_status[4];  /* last status byte read, 0xFF if none */
+    uint8_t valid;          /* bit i: chamber i valid */
+    uint16_t status;        /* SC_ST_* sensor bits incl. CHi_INVALID */
+} sc_reading_t;
+
+void sc_sensors_init(void);
+/* 1 while a cycle is in progress (started, not finished). */
+int sc_sensors_busy(void);
+/* Cycles started since init (the running one included). */
+uint32_t sc_sensors_started(void);
+/* Advances the cycle; starts a new one when idle. Returns 1 and fills *out
+ * when a cycle just completed. */
+int sc_sensors_poll(uint32_t now_ms, sc_reading_t *out);
+#endif
