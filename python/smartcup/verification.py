@@ -4,8 +4,9 @@ Engine-independent parts (the host C engine and, later, device engines share the
 
 - :func:`generate_vectors` builds the vector set: boundaries, every dataset sample, random;
 - :class:`Engine` is what an engine provides (model hash, batch predictions, optional trace);
-- :func:`compare_chunk` compares one chunk of engine outputs with the reference and
-  locates the first divergence (output, or layer and channel with traces);
+- :func:`reference_outputs` and :func:`compare_outputs` compare one chunk of engine outputs
+  with the reference; :func:`locate_divergence` names the first differing intermediate
+  (layer and channel) from two traces;
 - :func:`run_verification` streams the vectors in chunks through both and returns a
   :class:`VerifyResult` (``.to_json()`` for ``--json``).
 
@@ -127,17 +128,19 @@ def random_vectors(n: int, rng: np.random.Generator, im: IntModel | None = None
     half (with a model): g uniform over the model's int16 input range, where the network
     is not saturated. Dead-band 0 for half the vectors, else uniform up to 1.5 |v|."""
     n_in = n // 2 if im is not None else n
-    p = rng.integers(0, P_MAX_CPA + 1, size=(n_in, 4))
-    t = rng.integers(0, P_MAX_CPA + 1, size=(n_in, 4))
+    p = rng.integers(0, P_MAX_CPA + 1, size=(n_in, 4), dtype=np.int32)
+    t = rng.integers(0, P_MAX_CPA + 1, size=(n_in, 4), dtype=np.int32)
     parts = [p - t]
     if im is not None:
         span = np.array([min(32767 << int(k), P_MAX_CPA) for k in im.in_shift], dtype=np.int64)
-        parts.append(rng.integers(-span, span + 1, size=(n - n_in, 4)))
+        parts.append(rng.integers(-span, span + 1, size=(n - n_in, 4)).astype(np.int32))
     g = np.concatenate(parts)
-    vx, vy = ref.eq1_vector(g)
-    mag = np.sqrt((vx * vx + vy * vy).astype(np.float64))
+    gf = g.astype(np.float64)
+    vx = (gf[:, 1] + gf[:, 2]) - (gf[:, 0] + gf[:, 3])  # eq. 1 (unclamped: g is in range)
+    vy = (gf[:, 0] + gf[:, 1]) - (gf[:, 2] + gf[:, 3])
+    mag = np.hypot(vx, vy)
     db = np.where(rng.random(n) < 0.5, 0.0, np.floor(rng.random(n) * 1.5 * mag))
-    return g, np.minimum(db, 0xFFFFFFFF).astype(np.int64)
+    return g, db.astype(np.uint32)
 
 
 def generate_vectors(n: int = DEFAULT_VECTORS, seed: int = 0, im: IntModel | None = None,
@@ -290,19 +293,25 @@ def locate_divergence(im: IntModel, expected: np.ndarray, got: np.ndarray) -> st
     return f"trace index {k}"
 
 
-def compare_chunk(im: IntModel, offset: int, g: np.ndarray, db: np.ndarray,
-                  out: EngineOutputs, want_trace: bool) -> tuple[np.ndarray, ...]:
-    """Reference vs engine for one chunk: boolean arrays (eq1_bad, mlp_bad, trace_bad) plus
-    the reference outputs (eq1, mlp, trace or None)."""
+def reference_outputs(im: IntModel, g: np.ndarray, db: np.ndarray, want_trace: bool
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """The Python integer reference of one chunk: (eq1, mlp, trace or None)."""
     r_eq1 = ref.eq1_predict(g, db)
     r_mlp, r_trace = ref.mlp_forward(im, g, trace=want_trace)
+    return r_eq1, r_mlp, r_trace
+
+
+def compare_outputs(r_eq1: np.ndarray, r_mlp: np.ndarray, r_trace: np.ndarray | None,
+                    out: EngineOutputs, want_trace: bool
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Boolean arrays (eq1_bad, mlp_bad, trace_bad) of one chunk: engine vs reference."""
     eq1_bad = np.asarray(out.eq1, dtype=np.int64) != r_eq1
     mlp_bad = np.asarray(out.mlp, dtype=np.int64) != r_mlp
-    if want_trace and out.trace is not None:
+    if want_trace and out.trace is not None and r_trace is not None:
         trace_bad = (np.asarray(out.trace, dtype=np.int64) != r_trace).any(axis=1)
     else:
-        trace_bad = np.zeros(len(g), dtype=bool)
-    return eq1_bad, mlp_bad, trace_bad, r_eq1, r_mlp, r_trace
+        trace_bad = np.zeros(len(r_eq1), dtype=bool)
+    return eq1_bad, mlp_bad, trace_bad
 
 
 def run_verification(engine: Engine, im: IntModel, vectors: VectorSet, layers: bool = False,
@@ -336,11 +345,16 @@ def run_verification(engine: Engine, im: IntModel, vectors: VectorSet, layers: b
         bar = tqdm(total=len(vectors), unit="vec", unit_scale=True, disable=None, leave=False,
                    desc=f"verify {engine.name}")
     t0 = time.perf_counter()
-    with limiter:
+    # The engine runs in a worker thread (ctypes and serial I/O release the GIL) while the
+    # main thread computes the reference of the same chunk.
+    from concurrent.futures import ThreadPoolExecutor
+
+    with limiter, ThreadPoolExecutor(max_workers=1) as pool:
         for off, g, db in vectors.chunks(chunk):
-            out = engine.run(g, db, layers)
-            eq1_bad, mlp_bad, trace_bad, r_eq1, r_mlp, r_trace = compare_chunk(
-                im, off, g, db, out, layers)
+            fut = pool.submit(engine.run, g, db, layers)
+            r_eq1, r_mlp, r_trace = reference_outputs(im, g, db, layers)
+            out = fut.result()
+            eq1_bad, mlp_bad, trace_bad = compare_outputs(r_eq1, r_mlp, r_trace, out, layers)
             res.eq1_mismatches += int(eq1_bad.sum())
             res.mlp_mismatches += int(mlp_bad.sum())
             any_bad = eq1_bad | mlp_bad | trace_bad
