@@ -51,7 +51,7 @@ def random_model(seed: int = 0, hidden: tuple[int, ...] = (16, 32, 16)) -> MLPMo
         layers=layers,
         act_max=np.ones(len(hidden), dtype=np.float32),
         seed=seed,
-        data={"name": f"random_model(seed={seed})", "samples": 0, "sha256": ""},
+        data={"name": f"random_model(seed={seed})", "samples": 0, "sha256": "0" * 64},
     )
     # calibration: the maximum post-ReLU value per hidden layer on inputs like the vectors
     g = bench_vectors_pa(model, 2000, seed=seed + 1)

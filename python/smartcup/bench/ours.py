@@ -1,0 +1,70 @@
+"""Our integer core as a bench implementation: the C core + the model's header.
+
+The sources are exactly the firmware's (``firmware/lib/smartcup/src/*.c``) with
+the header that ``smartcup export --header`` writes for the model
+(``smartcup.codegen.render``), so the figures are those of the firmware build.
+Measured functions: ``uint16_t sc_eq1_predict(const int32_t g[4], uint32_t
+deadband)`` and ``uint16_t sc_mlp_predict(const int32_t g[4])``.
+
+Kernel variants (``KERNELS``): ``ref`` = the plain reference kernels
+(``sc_dense_ref``/``sc_requant_ref``); ``opt`` = the optimised kernels of
+``sc_kernels_*.c`` for the target (selected by ``sc_kernels.h``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from smartcup.bench.build import Source
+from smartcup.errors import SmartcupError
+from smartcup.modelfile import MLPModel
+from smartcup.paths import firmware_dir
+
+
+def core_dir() -> Path:
+    return firmware_dir() / "lib" / "smartcup" / "src"
+
+
+def int_model(model: MLPModel):
+    from smartcup.fixedpoint.quantize import quantize
+
+    return quantize(model)
+
+
+def model_header(model: MLPModel) -> str:
+    from smartcup.codegen.render import header_meta, render_header
+
+    return render_header(int_model(model), header_meta(model))
+
+
+def core_sources(model: MLPModel) -> list[Source]:
+    d = core_dir()
+    files = sorted(d.glob("*.c"))
+    if not files:
+        raise SmartcupError(f"no C core sources in {d}")
+    srcs = [Source(f.name, f.read_text()) for f in files]
+    srcs.append(Source("smartcup_model.h", model_header(model)))
+    return srcs
+
+
+def kernel_defines(variant: str) -> tuple[str, ...]:
+    """-D flags selecting the kernels of a variant."""
+    if variant == "ref":
+        return ("SC_DENSE_KERNEL=sc_dense_ref", "SC_REQUANT_KERNEL=sc_requant_ref")
+    if variant == "opt":
+        return ("SC_USE_OPT_KERNELS=1",)
+    raise ValueError(variant)
+
+
+def has_opt_kernels() -> bool:
+    return (core_dir() / "sc_kernels.h").exists()
+
+
+def reference_outputs(model: MLPModel, g_cpa: np.ndarray, deadband: int = 0):
+    """(eq1, mlp) angles of the Python integer reference for int32 cPa vectors."""
+    from smartcup.fixedpoint.reference import eq1_predict, mlp_predict
+
+    g = np.asarray(g_cpa, dtype=np.int64)
+    return eq1_predict(g, deadband), mlp_predict(int_model(model), g)

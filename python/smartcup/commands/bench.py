@@ -1,0 +1,77 @@
+"""``smartcup bench``: speed and size of our integer core beside emlearn and plain float C.
+
+Prints one table; ``--json PATH`` writes the same figures as a list of rows
+``{"target", "opt", "impl", "what", "metric", "value"}`` (see smartcup.bench.run
+for every key and metric). ``--quick`` measures fewer vectors, only -Os and
+a 100,000-vector verify (for tests and a first look).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from smartcup.errors import SmartcupError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "bench",
+        help="instructions, cycles, flash/RAM/stack and host throughput, ours vs peers",
+        description=(
+            "Measure the integer core (eq. 1 and the MLP) and its peers (emlearn, plain float "
+            "C) on the same trained network: executed instructions on Cortex-M4/M0+ "
+            "(unicorn), cycles on the ATmega328P (simavr), flash/RAM/stack bytes, and host "
+            "predictions/s; prints one table."
+        ),
+    )
+    p.add_argument("--json", metavar="PATH", help="also write the rows as JSON to PATH")
+    p.add_argument("--quick", action="store_true",
+                   help="fewer vectors, -Os only, verify of 100,000 vectors")
+    p.add_argument("--model", metavar="PATH", help="model file (default: the committed model)")
+    p.add_argument("--only", metavar="SECTIONS", default="arm,avr,host",
+                   help="comma-separated subset of arm,avr,host (default: all)")
+    p.add_argument("--no-verify", action="store_true", help="skip timing `smartcup verify`")
+    p.set_defaults(func=run)
+
+
+def _git_commit() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                             text=True, cwd=Path(__file__).resolve().parent, timeout=10)
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def run(args: argparse.Namespace) -> int:
+    from smartcup.bench.models import bench_model
+    from smartcup.bench.run import run_bench
+    from smartcup.bench.table import format_table
+
+    sections = tuple(s.strip() for s in args.only.split(",") if s.strip())
+    bad = [s for s in sections if s not in ("arm", "avr", "host")]
+    if bad or not sections:
+        raise SmartcupError(f"--only: unknown section(s) {', '.join(bad) or '(none)'}; "
+                            "use arm, avr, host")
+    model_path = Path(args.model) if args.model else None
+    model = bench_model(model_path)
+    t0 = time.time()
+
+    def log(msg: str) -> None:
+        print(f"[{time.time() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)
+
+    rows = run_bench(model, quick=args.quick, model_path=model_path, log=log,
+                     sections=sections, verify=not args.no_verify)
+    stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    print(f"smartcup bench, {stamp}, commit {_git_commit()}, {platform.machine()} "
+          f"{platform.processor() or platform.system()}, {'quick' if args.quick else 'full'}")
+    print(format_table(rows))
+    if args.json:
+        Path(args.json).write_text(json.dumps(rows, indent=1) + "\n")
+    return 0
