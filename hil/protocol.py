@@ -1,0 +1,740 @@
+"""The smartcup serial protocol, host side (docs/protocol.md is the specification).
+
+- :func:`cobs_encode` / :func:`cobs_decode`, :func:`crc16`: bit-exact with the firmware's
+  cobs.c / crc16.c.
+- :func:`encode_frame` / :func:`decode_frame`: raw frames ``00 cmd seq payload crc16-LE``,
+  on the wire ``00 COBS(raw) 00``.
+- :class:`StreamSplitter`: splits a received byte stream into frames and text lines.
+- :class:`Device`: a client over any pyserial URL (``/dev/pts/N``, ``socket://host:port``,
+  ``loop://``) or an already open serial-like object; retries, timeouts, resync by PING.
+  Every failure is a :class:`SmartcupError` subclass with a one-line message.
+"""
+
+from __future__ import annotations
+
+import binascii
+import contextlib
+import struct
+import time
+from collections import deque
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+from smartcup.errors import SmartcupError
+
+PROTO_VERSION = 1
+MAX_PAYLOAD = 240
+RAW_OVERHEAD = 5
+MAX_RAW = MAX_PAYLOAD + RAW_OVERHEAD
+MAX_ENCODED = MAX_RAW + (MAX_RAW + 253) // 254
+RX_TIMEOUT_MS = 100
+
+CMD_PING = 0x01
+CMD_INFO = 0x02
+CMD_TARE = 0x03
+CMD_PREDICT = 0x04
+CMD_SAMPLE = 0x05
+CMD_SET_SIM_PRESSURE = 0x06
+CMD_SET_FAULT = 0x07
+CMD_SELFTEST = 0x08
+CMD_STREAM_START = 0x09
+CMD_STREAM_STOP = 0x0A
+CMD_TRACE = 0x0B
+CMD_SET_DEADBAND = 0x0C
+REPLY_FLAG = 0x80
+CMD_STREAM_DATA = 0xA0
+CMD_ERROR = 0xFF
+
+ERR_BAD_CRC = 0x01
+ERR_BAD_COBS = 0x02
+ERR_TOO_SHORT = 0x03
+ERR_OVERSIZE = 0x04
+ERR_UNKNOWN_CMD = 0x05
+ERR_BAD_LENGTH = 0x06
+ERR_UNSUPPORTED = 0x07
+ERR_BUSY = 0x08
+ERR_BAD_VALUE = 0x09
+ERR_SENSOR = 0x0A
+ERR_BAD_SYNC = 0x0B
+
+ERROR_NAMES = {
+    ERR_BAD_CRC: "BAD_CRC", ERR_BAD_COBS: "BAD_COBS", ERR_TOO_SHORT: "TOO_SHORT",
+    ERR_OVERSIZE: "OVERSIZE", ERR_UNKNOWN_CMD: "UNKNOWN_CMD", ERR_BAD_LENGTH: "BAD_LENGTH",
+    ERR_UNSUPPORTED: "UNSUPPORTED", ERR_BUSY: "BUSY", ERR_BAD_VALUE: "BAD_VALUE",
+    ERR_SENSOR: "SENSOR", ERR_BAD_SYNC: "BAD_SYNC",
+}
+FRAMING_ERRORS = frozenset({ERR_BAD_CRC, ERR_BAD_COBS, ERR_TOO_SHORT, ERR_OVERSIZE,
+                            ERR_BAD_SYNC})
+
+PREDICT_MAX = 14
+TARE_DEFAULT_N = 8
+TARE_MAX_N = 32
+TARE_MAX_CPA = 33554431
+DEADBAND_DEFAULT_CPA = 1000
+DEADBAND_MAX_CPA = 17236893
+
+FAULT_TARGET_MUX = 4
+FAULT_TARGET_ALL = 0xFF
+FAULT_NONE = 0
+FAULT_NACK = 1
+FAULT_BUSY_FOREVER = 2
+FAULT_INTEGRITY = 3
+FAULT_SATURATION = 4
+FAULT_NOT_POWERED = 5
+FAULT_BUS_ERROR = 6
+FAULT_NAMES = {
+    "none": FAULT_NONE, "nack": FAULT_NACK, "busy": FAULT_BUSY_FOREVER,
+    "integrity": FAULT_INTEGRITY, "saturation": FAULT_SATURATION,
+    "not_powered": FAULT_NOT_POWERED, "bus_error": FAULT_BUS_ERROR,
+}
+
+RECORD_LEN = 52
+INFO_LEN = 128
+NO_ANGLE = 0xFFFF
+BOARD_NAMES = {0: "host", 1: "emu-arm", 2: "emu-avr", 3: "feather-esp32s3", 4: "uno"}
+
+
+# ---- errors ----------------------------------------------------------------------------
+
+class ProtocolError(SmartcupError):
+    """Malformed bytes (bad COBS, CRC, length) or a reply that breaks the protocol."""
+
+
+class DeviceTimeoutError(SmartcupError):
+    """The device did not answer in time (after all retries)."""
+
+
+class DeviceDisconnectedError(SmartcupError):
+    """The serial link went away."""
+
+
+class DeviceError(SmartcupError):
+    """The device answered with an error frame."""
+
+    def __init__(self, code: int, cmd: int, request: int | None = None) -> None:
+        self.code = code
+        self.cmd = cmd
+        name = ERROR_NAMES.get(code, f"0x{code:02x}")
+        what = f"command 0x{request:02x}" if request is not None else f"command 0x{cmd:02x}"
+        super().__init__(f"device refused {what}: {name}")
+
+    @property
+    def name(self) -> str:
+        return ERROR_NAMES.get(self.code, f"0x{self.code:02x}")
+
+
+# ---- COBS, CRC, frames -------------------------------------------------------------------
+
+def crc16(data: bytes) -> int:
+    """CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF): binascii.crc_hqx(data, 0xFFFF)."""
+    return binascii.crc_hqx(data, 0xFFFF)
+
+
+def cobs_encode(data: bytes) -> bytes:
+    """COBS (Cheshire-Baker): no 0x00 in the output; at most len + len // 254 + 1 bytes."""
+    out = bytearray([0])
+    code_pos = 0
+    code = 1
+    for b in data:
+        if b == 0:
+            out[code_pos] = code
+            code_pos = len(out)
+            out.append(0)
+            code = 1
+        else:
+            out.append(b)
+            code += 1
+            if code == 0xFF:
+                out[code_pos] = code
+                code_pos = len(out)
+                out.append(0)
+                code = 1
+    out[code_pos] = code
+    return bytes(out)
+
+
+def cobs_decode(data: bytes) -> bytes:
+    """Inverse of :func:`cobs_encode`; ProtocolError on a 0x00 byte or a code byte that
+    points past the end."""
+    out = bytearray()
+    i, n = 0, len(data)
+    while i < n:
+        code = data[i]
+        i += 1
+        if code == 0:
+            raise ProtocolError("bad COBS: zero code byte")
+        if code - 1 > n - i:
+            raise ProtocolError("bad COBS: block runs past the end")
+        block = data[i:i + code - 1]
+        if 0 in block:
+            raise ProtocolError("bad COBS: zero byte inside a block")
+        out += block
+        i += code - 1
+        if code != 0xFF and i < n:
+            out.append(0)
+    return bytes(out)
+
+
+def raw_frame(cmd: int, seq: int, payload: bytes = b"") -> bytes:
+    """``00 cmd seq payload crc16-LE`` (not yet COBS encoded)."""
+    if not 0 <= cmd <= 0xFF or not 0 <= seq <= 0xFF:
+        raise ValueError("cmd and seq must be bytes")
+    if len(payload) > MAX_PAYLOAD:
+        raise ValueError(f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD}")
+    body = bytes((0, cmd, seq)) + bytes(payload)
+    return body + struct.pack("<H", crc16(body))
+
+
+def encode_frame(cmd: int, seq: int, payload: bytes = b"") -> bytes:
+    """Wire bytes of one frame: ``00 COBS(raw) 00``."""
+    return b"\x00" + cobs_encode(raw_frame(cmd, seq, payload)) + b"\x00"
+
+
+@dataclass(frozen=True)
+class Frame:
+    cmd: int
+    seq: int
+    payload: bytes
+
+
+def decode_raw(raw: bytes) -> Frame:
+    """Checks length, CRC and sync of a decoded raw frame."""
+    if len(raw) < RAW_OVERHEAD:
+        raise ProtocolError(f"frame too short ({len(raw)} bytes)")
+    if len(raw) > MAX_RAW:
+        raise ProtocolError(f"frame too long ({len(raw)} bytes)")
+    (crc,) = struct.unpack_from("<H", raw, len(raw) - 2)
+    if crc16(raw[:-2]) != crc:
+        raise ProtocolError("bad CRC")
+    if raw[0] != 0:
+        raise ProtocolError("bad sync byte")
+    return Frame(raw[1], raw[2], bytes(raw[3:-2]))
+
+
+def decode_frame(chunk: bytes) -> Frame:
+    """One COBS chunk (the bytes between two 0x00, starting with 0x01) -> Frame."""
+    return decode_raw(cobs_decode(chunk))
+
+
+@dataclass(frozen=True)
+class TextLine:
+    text: str
+
+
+@dataclass(frozen=True)
+class BadChunk:
+    data: bytes
+    reason: str
+
+
+class StreamSplitter:
+    """Splits the device's byte stream: chunks between 0x00 bytes that start with 0x01 are
+    frames; everything else is text, emitted line by line (at LF, or at a 0x00)."""
+
+    def __init__(self, max_text: int = 1024) -> None:
+        self._buf = bytearray()
+        self._discard = False
+        self.max_text = max_text
+        self.bad_chunks = 0
+
+    def feed(self, data: bytes) -> list[Frame | TextLine | BadChunk]:
+        out: list[Frame | TextLine | BadChunk] = []
+        buf = self._buf
+        for b in data:
+            if b == 0:
+                if self._discard:
+                    self._discard = False
+                elif buf:
+                    out.append(self._chunk(bytes(buf)))
+                buf.clear()
+                continue
+            if self._discard:
+                continue
+            buf.append(b)
+            if buf[0] == 0x01:
+                if len(buf) > MAX_ENCODED:
+                    self.bad_chunks += 1
+                    out.append(BadChunk(bytes(buf), "oversize frame"))
+                    buf.clear()
+                    self._discard = True
+            elif b == 0x0A or len(buf) >= self.max_text:
+                out.append(self._text(bytes(buf)))
+                buf.clear()
+        return out
+
+    def _text(self, data: bytes) -> TextLine:
+        return TextLine(data.decode("utf-8", "replace").rstrip("\r\n"))
+
+    def _chunk(self, data: bytes) -> Frame | TextLine | BadChunk:
+        if data[0] != 0x01:
+            return self._text(data)
+        try:
+            return decode_frame(data)
+        except ProtocolError as exc:
+            self.bad_chunks += 1
+            return BadChunk(data, str(exc))
+
+
+# ---- reply types -------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Counters:
+    frames_ok: int
+    crc_errors: int
+    framing_errors: int
+    oversize: int
+    unknown_cmd: int
+    bad_length: int
+    garbage: int
+    rx_timeouts: int
+    i2c_errors: int
+    busy_timeouts: int
+    status_errors: int
+
+
+@dataclass(frozen=True)
+class Info:
+    protocol_version: int
+    firmware_version: tuple[int, int, int]
+    core_version: tuple[int, int, int]
+    board_id: int
+    board_name: str
+    model_hash: str
+    format_version: int
+    head: int
+    n_layers: int
+    dims: tuple[int, ...]
+    tared: bool
+    text_stream: bool
+    binary_stream: bool
+    simulated: bool
+    trace_supported: bool
+    max_payload: int
+    trace_len: int
+    n_tests: int
+    deadband_cpa: int
+    tare_cpa: tuple[int, int, int, int]
+    stack_unused: int | None
+    uptime_ms: int
+    cycles: int
+    counters: Counters
+
+    @classmethod
+    def parse(cls, p: bytes) -> Info:
+        if len(p) != INFO_LEN:
+            raise ProtocolError(f"INFO reply of {len(p)} bytes, expected {INFO_LEN}")
+        flags = p[43]
+        n_layers = p[34]
+        dims = tuple(p[35:35 + min(n_layers + 1, 8)])
+        stack = struct.unpack_from("<I", p, 72)[0]
+        return cls(
+            protocol_version=p[0],
+            firmware_version=(p[1], p[2], p[3]),
+            core_version=(p[4], p[5], p[6]),
+            board_id=p[7],
+            board_name=p[8:24].split(b"\x00", 1)[0].decode("ascii", "replace"),
+            model_hash=p[24:32].hex(),
+            format_version=p[32],
+            head=p[33],
+            n_layers=n_layers,
+            dims=dims,
+            tared=bool(flags & 1),
+            text_stream=bool(flags & 2),
+            binary_stream=bool(flags & 4),
+            simulated=bool(flags & 8),
+            trace_supported=bool(flags & 16),
+            max_payload=struct.unpack_from("<H", p, 44)[0],
+            trace_len=struct.unpack_from("<H", p, 46)[0],
+            n_tests=p[48],
+            deadband_cpa=struct.unpack_from("<I", p, 52)[0],
+            tare_cpa=struct.unpack_from("<4i", p, 56),
+            stack_unused=None if stack == 0xFFFFFFFF else stack,
+            uptime_ms=struct.unpack_from("<I", p, 76)[0],
+            cycles=struct.unpack_from("<I", p, 80)[0],
+            counters=Counters(*struct.unpack_from("<11I", p, 84)),
+        )
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One sensor cycle (SAMPLE reply and STREAM_DATA frames)."""
+
+    cycle: int
+    t_ms: int
+    p_cpa: tuple[int, int, int, int]
+    gauge_cpa: tuple[int, int, int, int]
+    raw_status: tuple[int, int, int, int]
+    valid: int
+    status: int
+    eq1: int
+    mlp: int
+    seq: int = 0
+
+    @classmethod
+    def parse(cls, p: bytes, seq: int = 0) -> Sample:
+        if len(p) != RECORD_LEN:
+            raise ProtocolError(f"sample record of {len(p)} bytes, expected {RECORD_LEN}")
+        cycle, t_ms = struct.unpack_from("<II", p, 0)
+        return cls(
+            cycle=cycle, t_ms=t_ms,
+            p_cpa=struct.unpack_from("<4I", p, 8),
+            gauge_cpa=struct.unpack_from("<4i", p, 24),
+            raw_status=tuple(p[40:44]),  # type: ignore[arg-type]
+            valid=p[44],
+            status=struct.unpack_from("<H", p, 46)[0],
+            eq1=struct.unpack_from("<H", p, 48)[0],
+            mlp=struct.unpack_from("<H", p, 50)[0],
+            seq=seq,
+        )
+
+    def chamber_valid(self, i: int) -> bool:
+        return bool(self.valid & (1 << i))
+
+    @property
+    def all_valid(self) -> bool:
+        return self.valid == 0x0F
+
+
+@dataclass(frozen=True)
+class SelftestResult:
+    n_vectors: int
+    n_passed: int
+    first_failed: int | None
+
+    @property
+    def ok(self) -> bool:
+        return self.n_vectors > 0 and self.n_passed == self.n_vectors
+
+
+# ---- the client ----------------------------------------------------------------------------
+
+class SerialLike(Protocol):
+    timeout: float | None
+
+    def read(self, size: int = 1) -> bytes: ...
+    def write(self, data: bytes) -> int | None: ...
+    def close(self) -> None: ...
+
+
+def _open_url(url: str, baudrate: int) -> Any:
+    import serial
+
+    try:
+        return serial.serial_for_url(url, baudrate=baudrate, timeout=0.02, write_timeout=5.0)
+    except (serial.SerialException, OSError, ValueError) as exc:
+        raise DeviceDisconnectedError(f"cannot open {url}: {exc}") from None
+
+
+class Device:
+    """A smartcup device (real or emulated) on a serial link.
+
+    ``port``: a pyserial URL or an open serial-like object (read/write/close with a
+    ``timeout`` attribute). ``timeout``: seconds to wait for one reply; ``retries``:
+    retransmissions after a timeout (each with a fresh seq; a late reply to an earlier
+    attempt is accepted). ``window``: PREDICT frames in flight at once (1 for boards with
+    small UART buffers such as the Uno).
+    """
+
+    def __init__(self, port: str | SerialLike, *, baudrate: int = 115200, timeout: float = 1.0,
+                 retries: int = 2, window: int = 1) -> None:
+        self.url = port if isinstance(port, str) else getattr(port, "name", "<serial>")
+        self._ser: Any = _open_url(port, baudrate) if isinstance(port, str) else port
+        self.timeout = timeout
+        self.retries = retries
+        self.window = max(1, int(window))
+        self._split = StreamSplitter()
+        self._seq = 0
+        self._replies: dict[int, Frame] = {}
+        self.stream_frames: deque[Sample] = deque(maxlen=100_000)
+        self.text_lines: deque[str] = deque(maxlen=10_000)
+        self.framing_errors_seen = 0
+        self.closed = False
+
+    # -- plumbing
+    def close(self) -> None:
+        if not self.closed:
+            self.closed = True
+            with contextlib.suppress(Exception):  # closing a vanished port must not raise
+                self._ser.close()
+
+    def __enter__(self) -> Device:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _next_seq(self) -> int:
+        self._seq = self._seq % 255 + 1  # 1..255: seq 0 is reserved for framing errors
+        return self._seq
+
+    def write_raw(self, data: bytes) -> None:
+        """Writes bytes unchanged (garbage, text commands, hand-made frames)."""
+        if self.closed:
+            raise DeviceDisconnectedError(f"{self.url}: device closed")
+        try:
+            self._ser.write(data)
+            flush = getattr(self._ser, "flush", None)
+            if flush is not None:
+                flush()
+        except Exception as exc:
+            raise DeviceDisconnectedError(f"{self.url}: write failed ({exc})") from None
+
+    def send(self, cmd: int, payload: bytes = b"", seq: int | None = None) -> int:
+        """Sends one request frame; returns its seq."""
+        s = self._next_seq() if seq is None else seq
+        self.write_raw(encode_frame(cmd, s, payload))
+        return s
+
+    def _read_some(self, wait: float) -> bytes:
+        if self.closed:
+            raise DeviceDisconnectedError(f"{self.url}: device closed")
+        try:
+            want = 0.0 if wait <= 0 else 0.02
+            if self._ser.timeout != want:  # pyserial reconfigures the port on every change
+                self._ser.timeout = want
+            data = self._ser.read(1)
+            if data:
+                waiting = int(getattr(self._ser, "in_waiting", 0) or 0)
+                if waiting:
+                    data += self._ser.read(min(waiting, 65536))
+        except Exception as exc:
+            raise DeviceDisconnectedError(f"{self.url}: read failed ({exc})") from None
+        return bytes(data or b"")
+
+    def pump(self, wait: float = 0.0) -> int:
+        """Reads what arrives within ``wait`` seconds; files frames, stream records and
+        text lines. Returns the number of items received."""
+        data = self._read_some(wait)
+        if not data:
+            return 0
+        items = self._split.feed(data)
+        for it in items:
+            if isinstance(it, Frame):
+                if it.cmd == CMD_STREAM_DATA:
+                    try:
+                        self.stream_frames.append(Sample.parse(it.payload, it.seq))
+                    except ProtocolError:
+                        self.framing_errors_seen += 1
+                elif it.cmd == CMD_ERROR and it.seq == 0:
+                    self.framing_errors_seen += 1
+                    self._replies[0] = it
+                else:
+                    self._replies[it.seq] = it
+            elif isinstance(it, TextLine):
+                self.text_lines.append(it.text)
+            else:
+                self.framing_errors_seen += 1
+        return len(items)
+
+    def _wait_reply(self, seqs: set[int], deadline: float, request: int) -> Frame | None:
+        grace: float | None = None
+        while True:
+            for s in list(seqs):
+                fr = self._replies.pop(s, None)
+                if fr is None:
+                    continue
+                if fr.cmd == CMD_ERROR:
+                    code = fr.payload[0] if fr.payload else 0
+                    if code == ERR_BUSY and len(seqs) > 1:
+                        continue  # a retry hit our own pending request: keep waiting
+                    raise DeviceError(code, fr.payload[1] if len(fr.payload) > 1 else 0,
+                                      request)
+                if fr.cmd != (request | REPLY_FLAG):
+                    raise ProtocolError(
+                        f"reply 0x{fr.cmd:02x} to request 0x{request:02x} (seq {s})")
+                return fr
+            if self._replies.pop(0, None) is not None and grace is None:
+                # some frame was lost or corrupted (maybe ours): wait a little, then resend
+                grace = time.monotonic() + 0.1
+            now = time.monotonic()
+            end = min(deadline, grace) if grace is not None else deadline
+            if now >= end:
+                return None
+            self.pump(end - now)
+
+    def request(self, cmd: int, payload: bytes = b"", *, timeout: float | None = None,
+                retries: int | None = None) -> bytes:
+        """Sends a request and returns the reply payload. Retransmits after a timeout (or
+        a framing error report); DeviceTimeoutError when every attempt went unanswered."""
+        timeout = self.timeout if timeout is None else timeout
+        retries = self.retries if retries is None else retries
+        self._replies.clear()  # late replies to abandoned requests
+        seqs: set[int] = set()
+        for _attempt in range(retries + 1):
+            seqs.add(self.send(cmd, payload))
+            fr = self._wait_reply(seqs, time.monotonic() + timeout, cmd)
+            if fr is not None:
+                return fr.payload
+        raise DeviceTimeoutError(
+            f"{self.url}: no reply to command 0x{cmd:02x} after {retries + 1} attempt(s) "
+            f"of {timeout:g} s")
+
+    def sync(self, attempts: int = 20, timeout: float = 0.3) -> None:
+        """Resynchronises: drains input, stops the text stream, PINGs until answered."""
+        self.write_raw(b"\x00i\x00")
+        for _ in range(attempts):
+            token = struct.pack("<I", int(time.monotonic() * 1e6) & 0xFFFFFFFF)
+            try:
+                if self.request(CMD_PING, token, timeout=timeout, retries=0) == token:
+                    self._replies.clear()
+                    return
+            except (DeviceTimeoutError, DeviceError, ProtocolError):
+                continue
+        raise DeviceTimeoutError(f"{self.url}: device did not answer PING ({attempts} attempts)")
+
+    # -- commands
+    def ping(self, data: bytes = b"") -> bytes:
+        reply = self.request(CMD_PING, data)
+        if reply != data:
+            raise ProtocolError("PING echo differs from what was sent")
+        return reply
+
+    def info(self) -> Info:
+        return Info.parse(self.request(CMD_INFO))
+
+    def tare(self, n: int | None = None, values: Sequence[int] | None = None
+             ) -> tuple[int, int, int, int]:
+        """Averages ``n`` sensor cycles (default 8) or sets ``values`` (4 x cPa)."""
+        if values is not None:
+            if len(values) != 4:
+                raise ValueError("tare needs 4 values")
+            payload = struct.pack("<4i", *values)
+            wait = self.timeout
+        elif n is not None:
+            payload = bytes([n])
+            wait = self.timeout + 0.1 * n
+        else:
+            payload = b""
+            wait = self.timeout + 0.1 * TARE_DEFAULT_N
+        return struct.unpack("<4i", self.request(CMD_TARE, payload, timeout=wait))
+
+    def predict(self, gauges: Iterable[Sequence[int]]) -> list[tuple[int, int]]:
+        """Both predictions for each gauge vector (4 x int32 cPa), batched 14 per frame,
+        ``window`` frames in flight."""
+        vecs = [tuple(int(x) for x in g) for g in gauges]
+        batches = [vecs[i:i + PREDICT_MAX] for i in range(0, len(vecs), PREDICT_MAX)]
+        out: list[tuple[int, int]] = []
+        if self.window == 1:
+            for b in batches:
+                out.extend(self._predict_reply(b, self.request(CMD_PREDICT, _predict_payload(b))))
+            return out
+        pending: deque[tuple[int, list[tuple[int, ...]]]] = deque()
+        it = iter(batches)
+        done = False
+        while pending or not done:
+            while not done and len(pending) < self.window:
+                b = next(it, None)
+                if b is None:
+                    done = True
+                    break
+                pending.append((self.send(CMD_PREDICT, _predict_payload(b)), b))
+            if not pending:
+                break
+            s, b = pending[0]
+            fr = self._wait_reply({s}, time.monotonic() + self.timeout, CMD_PREDICT)
+            if fr is None:
+                # a frame was lost: finish every batch in flight and the rest one by one
+                rest = [pb for _s, pb in pending] + list(it)
+                for pb in rest:
+                    out.extend(self._predict_reply(
+                        pb, self.request(CMD_PREDICT, _predict_payload(pb))))
+                return out
+            pending.popleft()
+            out.extend(self._predict_reply(b, fr.payload))
+        return out
+
+    @staticmethod
+    def _predict_reply(batch: Sequence[Sequence[int]], p: bytes) -> list[tuple[int, int]]:
+        n = len(batch)
+        if len(p) != 1 + 4 * n or p[0] != n:
+            raise ProtocolError(f"PREDICT reply of {len(p)} bytes for {n} vectors")
+        vals = struct.unpack_from(f"<{2 * n}H", p, 1)
+        return [(vals[2 * k], vals[2 * k + 1]) for k in range(n)]
+
+    def sample(self) -> Sample:
+        return Sample.parse(self.request(CMD_SAMPLE, timeout=self.timeout + 0.1))
+
+    def set_sim_pressure(self, p_cpa: Sequence[int]) -> None:
+        if len(p_cpa) != 4:
+            raise ValueError("set_sim_pressure needs 4 pressures")
+        self.request(CMD_SET_SIM_PRESSURE, struct.pack("<4I", *(int(p) for p in p_cpa)))
+
+    def set_fault(self, target: int, fault: int | str) -> None:
+        f = FAULT_NAMES[fault] if isinstance(fault, str) else int(fault)
+        self.request(CMD_SET_FAULT, bytes([target, f]))
+
+    def clear_faults(self) -> None:
+        self.request(CMD_SET_FAULT, bytes([FAULT_TARGET_ALL, FAULT_NONE]))
+
+    def selftest(self) -> SelftestResult:
+        p = self.request(CMD_SELFTEST)
+        if len(p) != 5:
+            raise ProtocolError(f"SELFTEST reply of {len(p)} bytes")
+        n, ok = struct.unpack_from("<HH", p)
+        return SelftestResult(n, ok, None if p[4] == 0xFF else p[4])
+
+    def stream_start(self, decimation: int = 1) -> None:
+        self.stream_frames.clear()
+        self.request(CMD_STREAM_START, b"" if decimation == 1 else bytes([decimation]))
+
+    def stream_stop(self) -> int:
+        p = self.request(CMD_STREAM_STOP)
+        return struct.unpack("<I", p)[0]
+
+    def read_stream(self, timeout: float = 1.0) -> Sample | None:
+        """The next STREAM_DATA record, or None after ``timeout`` seconds."""
+        deadline = time.monotonic() + timeout
+        while not self.stream_frames:
+            now = time.monotonic()
+            if now >= deadline:
+                return None
+            self.pump(deadline - now)
+        return self.stream_frames.popleft()
+
+    def iter_stream(self, timeout: float = 1.0) -> Iterator[Sample]:
+        """Stream records until one does not arrive within ``timeout`` (DeviceTimeoutError)."""
+        while True:
+            s = self.read_stream(timeout)
+            if s is None:
+                raise DeviceTimeoutError(f"{self.url}: stream stalled for {timeout:g} s")
+            yield s
+
+    def trace(self, gauge: Sequence[int]) -> list[int]:
+        """The MLP's full int32 trace vector for one gauge vector (paged, 28 per frame)."""
+        vals: list[int] = []
+        total = None
+        while total is None or len(vals) < total:
+            p = self.request(CMD_TRACE, struct.pack("<H4i", len(vals), *gauge))
+            t, off, cnt = struct.unpack_from("<HHB", p)
+            if off != len(vals) or len(p) != 5 + 4 * cnt or cnt == 0:
+                raise ProtocolError("TRACE reply out of order")
+            total = t
+            vals.extend(struct.unpack_from(f"<{cnt}i", p, 5))
+        return vals
+
+    def set_deadband(self, cpa: int) -> int:
+        return struct.unpack("<I", self.request(CMD_SET_DEADBAND, struct.pack("<I", cpa)))[0]
+
+    def read_text_line(self, timeout: float = 1.0) -> str | None:
+        deadline = time.monotonic() + timeout
+        while not self.text_lines:
+            now = time.monotonic()
+            if now >= deadline:
+                return None
+            self.pump(deadline - now)
+        return self.text_lines.popleft()
+
+
+def _predict_payload(batch: Sequence[Sequence[int]]) -> bytes:
+    if not 1 <= len(batch) <= PREDICT_MAX:
+        raise ValueError(f"PREDICT batches hold 1..{PREDICT_MAX} vectors")
+    flat = [v for g in batch for v in g]
+    if len(flat) != 4 * len(batch):
+        raise ValueError("every gauge vector needs 4 values")
+    return bytes([len(batch)]) + struct.pack(f"<{len(flat)}i", *flat)
+
+
+def angle_deg(cdeg: int) -> float:
+    """Centidegrees -> degrees; NO_ANGLE -> NaN."""
+    return float("nan") if cdeg == NO_ANGLE else cdeg / 100.0
