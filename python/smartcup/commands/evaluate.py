@@ -1,0 +1,87 @@
+"""``smartcup evaluate``: the paper's table (RMSE of phi, eq. 1 vs MLP, mean +/- std).
+
+Without --model: K runs (--runs, default 5), run k re-splits 80/20 with seed
+--seed + k and retrains the MLP. With --model PATH: one run of that model on its
+own validation split (all rows if the dataset is not the one it was trained on).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from smartcup.commands.train import DEFAULT_DATA, add_train_options, config_from_args
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from smartcup.engines import load_plugins
+    from smartcup.evaluation import METHODS
+
+    load_plugins()
+    p = sub.add_parser(
+        "evaluate",
+        help="reproduce the paper's table (eq. 1 vs MLP)",
+        description=__doc__.split(": ", 1)[1],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--data", default=DEFAULT_DATA, metavar="CSV", help=f"dataset CSV (default: {DEFAULT_DATA})"
+    )
+    p.add_argument("--runs", type=int, default=5, help="number of runs K (default: 5)")
+    p.add_argument("--seed", type=int, default=0, help="seed of run 0 (default: 0)")
+    p.add_argument(
+        "--model",
+        metavar="PATH",
+        help="evaluate this trained model instead of retraining (one run)",
+    )
+    p.add_argument(
+        "--methods",
+        metavar="LIST",
+        help=f"comma list of methods (default: all: {','.join(METHODS)})",
+    )
+    p.add_argument("--json", metavar="PATH", help="write the numbers as JSON")
+    p.add_argument(
+        "--plot",
+        metavar="PATH",
+        help="write a PNG like the paper's Fig. 2 (run 0's validation split)",
+    )
+    add_train_options(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from smartcup.dataset import load_dataset
+    from smartcup.errors import SmartcupError
+    from smartcup.evaluation import evaluate, evaluate_model, format_table
+    from smartcup.modelfile import atomic_write_bytes, load_model
+
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None
+    if args.runs < 1:
+        raise SmartcupError("--runs must be >= 1")
+    ds = load_dataset(args.data)
+    if args.model:
+        rep = evaluate_model(load_model(args.model), ds, methods)
+    else:
+        rep = evaluate(
+            ds, args.runs, args.seed, config_from_args(args, args.seed), methods, progress=True
+        )
+    print(format_table(rep))
+    if args.json:
+        atomic_write_bytes(
+            args.json, (json.dumps(rep.to_json(), indent=2, sort_keys=True) + "\n").encode()
+        )
+    if args.plot:
+        run0 = rep.runs[0]
+        if "mlp" not in run0.predictions or "model_based" not in run0.predictions:
+            raise SmartcupError("--plot needs the methods mlp and model_based")
+        from smartcup.plots import fig2_png
+
+        true = ds.phi_deg[run0.val_idx]
+        fig2_png(
+            true,
+            run0.predictions["mlp"],
+            run0.predictions["model_based"],
+            args.plot,
+            title=f"{ds.name}: validation split, {len(true)} samples",
+        )
+    return 0

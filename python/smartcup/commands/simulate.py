@@ -1,0 +1,138 @@
+"""``smartcup simulate``: write a simulated sweep in the dataset CSV format.
+
+Default: the paper's protocol (offsets 7..14 mm, yaw 0..355 deg in 5 deg steps,
+25,273 samples over 576 poses, cup radius 10 mm, seed 0) to ``data/sweep.csv``
+(relative to the current directory), with a ``pose_id`` column.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+
+from smartcup.errors import SmartcupError
+
+DEFAULT_OUT = "data/sweep.csv"
+
+
+def parse_offsets(text: str) -> list[float]:
+    """'7,8.5,10' or 'A:B' (inclusive, 1 mm steps) or 'A:B:STEP', combinable with commas."""
+    out: list[float] = []
+    try:
+        for part in text.split(","):
+            part = part.strip()
+            if not part:
+                continue
+            if ":" in part:
+                bits = [float(x) for x in part.split(":")]
+                if len(bits) not in (2, 3):
+                    raise ValueError(part)
+                a, b = bits[0], bits[1]
+                step = bits[2] if len(bits) == 3 else 1.0
+                if step <= 0 or b < a:
+                    raise ValueError(part)
+                n = int(np.floor((b - a) / step + 1e-9)) + 1
+                out.extend(float(a + i * step) for i in range(n))
+            else:
+                out.append(float(part))
+    except ValueError:
+        raise SmartcupError(
+            f"--offsets: cannot parse {text!r} (use e.g. 7:14, 7:14:0.5 or 7,9,11)"
+        ) from None
+    if not out or any(not np.isfinite(x) or x < 0 for x in out):
+        raise SmartcupError(f"--offsets: need one or more offsets >= 0 mm, got {text!r}")
+    return out
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "simulate",
+        help="simulate a sweep of the cup at a plate edge (dataset CSV)",
+        description=__doc__.split("\n\n")[0].split(": ", 1)[1]
+        + " Defaults reproduce the paper's protocol; see smartcup.simulator for the model.",
+    )
+    p.add_argument(
+        "--out", default=DEFAULT_OUT, metavar="PATH", help=f"output CSV (default: {DEFAULT_OUT})"
+    )
+    p.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    p.add_argument("--radius-mm", type=float, default=10.0, help="cup radius (default: 10)")
+    p.add_argument(
+        "--offsets",
+        default="7:14",
+        metavar="LIST",
+        help="lateral offsets in mm: A:B[:STEP] inclusive or a comma list (default: 7:14)",
+    )
+    p.add_argument(
+        "--yaw-step",
+        type=float,
+        default=5.0,
+        metavar="DEG",
+        help="yaw step in degrees over [0, 360) (default: 5)",
+    )
+    p.add_argument(
+        "--samples",
+        type=int,
+        default=25273,
+        help="total samples, spread over the poses (default: 25273, the paper's)",
+    )
+    p.add_argument(
+        "--samples-per-pose",
+        type=int,
+        default=None,
+        metavar="N",
+        help="exactly N samples per pose (overrides --samples)",
+    )
+    p.add_argument("--json", metavar="PATH", help="also write a JSON summary here")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from smartcup.dataset import Dataset, write_dataset
+    from smartcup.modelfile import atomic_write_bytes
+    from smartcup.simulator import SimParams, simulate
+
+    if args.radius_mm <= 0:
+        raise SmartcupError("--radius-mm must be > 0")
+    if not 0 < args.yaw_step <= 360:
+        raise SmartcupError("--yaw-step must be in (0, 360]")
+    if args.samples_per_pose is not None and args.samples_per_pose < 1:
+        raise SmartcupError("--samples-per-pose must be >= 1")
+    params = SimParams(
+        radius_mm=args.radius_mm,
+        offsets_mm=tuple(parse_offsets(args.offsets)),
+        yaw_step_deg=args.yaw_step,
+        samples=args.samples,
+        samples_per_pose=args.samples_per_pose,
+    )
+    try:
+        res = simulate(params, seed=args.seed, progress=True)
+    except ValueError as exc:
+        raise SmartcupError(str(exc)) from None
+    ds = Dataset(res.p, res.p_atm, res.phi_deg, res.delta_mm, res.pose_id, name=args.out)
+    sha = write_dataset(args.out, ds)
+    n_poses = int(res.pose_id.max()) + 1
+    print(
+        f"wrote {args.out}: {len(ds)} samples, {n_poses} poses, seed {args.seed}, sha256 {sha[:16]}"
+    )
+    if args.json:
+        from smartcup.angles import rmse_deg
+        from smartcup.model_based import predict_eq1_deg
+
+        summary = {
+            "path": args.out,
+            "samples": len(ds),
+            "poses": n_poses,
+            "seed": args.seed,
+            "sha256": sha,
+            "params": params.to_dict(),
+            "cup": {k: [float(x) for x in v] for k, v in vars(res.cup).items()},
+            "model_based_rmse_deg": rmse_deg(predict_eq1_deg(ds.gauge_pa), ds.phi_deg),
+        }
+        atomic_write_bytes(
+            args.json, (json.dumps(summary, indent=2, sort_keys=True) + "\n").encode()
+        )
+    sys.stdout.flush()
+    return 0

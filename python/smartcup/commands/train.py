@@ -1,0 +1,122 @@
+"""``smartcup train``: train the float MLP on a dataset CSV and write the model file."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from smartcup.errors import SmartcupError
+
+DEFAULT_DATA = "data/sweep.csv"
+DEFAULT_OUT = "data/model.json"
+
+
+def add_train_options(p: argparse.ArgumentParser) -> None:
+    """Training hyper-parameters shared by train and evaluate."""
+    from smartcup.training import TrainConfig
+
+    d = TrainConfig()
+    p.add_argument(
+        "--head",
+        choices=["sincos", "sigmoid360"],
+        default=d.head,
+        help=f"output head (default: {d.head}; sigmoid360 = the lab's head)",
+    )
+    p.add_argument("--epochs", type=int, default=d.epochs, help=f"epochs (default: {d.epochs})")
+    p.add_argument(
+        "--batch-size",
+        type=int,
+        default=d.batch_size,
+        help=f"mini-batch size (default: {d.batch_size})",
+    )
+    p.add_argument(
+        "--lr", type=float, default=d.lr, help=f"RMSprop learning rate (default: {d.lr:g})"
+    )
+    p.add_argument("--rho", type=float, default=d.rho, help=f"RMSprop rho (default: {d.rho})")
+    p.add_argument(
+        "--split",
+        choices=["sample", "pose"],
+        default=d.split,
+        help="80/20 split over samples (the paper's) or whole poses (needs pose_id)"
+        f" (default: {d.split})",
+    )
+
+
+def config_from_args(args: argparse.Namespace, seed: int):
+    from smartcup.training import TrainConfig
+
+    if args.epochs < 1 or args.batch_size < 1:
+        raise SmartcupError("--epochs and --batch-size must be >= 1")
+    if not args.lr > 0:
+        raise SmartcupError("--lr must be > 0")
+    return TrainConfig(
+        head=args.head,
+        epochs=args.epochs,
+        batch_size=args.batch_size,
+        lr=args.lr,
+        rho=args.rho,
+        split=args.split,
+        seed=seed,
+        record_seconds=getattr(args, "record_time", False),
+    )
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "train",
+        help="train the float MLP and write a model file",
+        description=__doc__.split(": ", 1)[1],
+    )
+    p.add_argument(
+        "--data", default=DEFAULT_DATA, metavar="CSV", help=f"dataset CSV (default: {DEFAULT_DATA})"
+    )
+    p.add_argument(
+        "--out",
+        default=DEFAULT_OUT,
+        metavar="PATH",
+        help=f"model file to write (default: {DEFAULT_OUT})",
+    )
+    p.add_argument("--seed", type=int, default=0, help="split/initialisation seed (default: 0)")
+    add_train_options(p)
+    p.add_argument(
+        "--record-time",
+        action="store_true",
+        help="store the training wall time in the model file (the file then "
+        "differs between identical runs)",
+    )
+    p.add_argument("--json", metavar="PATH", help="write the training summary as JSON")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from smartcup.dataset import load_dataset
+    from smartcup.modelfile import atomic_write_bytes, save_model
+    from smartcup.training import fit
+
+    ds = load_dataset(args.data)
+    cfg = config_from_args(args, args.seed)
+    res = fit(ds, cfg, progress=True)
+    save_model(res.model, args.out)
+    t = res.model.training
+    print(
+        f"wrote {args.out}: head {cfg.head}, {t['train_samples']} train / "
+        f"{t['val_samples']} validation samples, {res.seconds:.1f} s"
+    )
+    print(
+        f"validation RMSE: mlp {t['val_rmse_deg']:.2f} deg, "
+        f"model_based {t['model_based_val_rmse_deg']:.2f} deg"
+    )
+    if args.json:
+        summary = dict(t)
+        summary.update(
+            {
+                "model": args.out,
+                "data": args.data,
+                "seed": args.seed,
+                "seconds": round(res.seconds, 3),
+            }
+        )
+        atomic_write_bytes(
+            args.json, (json.dumps(summary, indent=2, sort_keys=True) + "\n").encode()
+        )
+    return 0

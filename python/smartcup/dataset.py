@@ -1,0 +1,249 @@
+"""The dataset CSV format: load, validate, write.
+
+One row per sample, a header line naming the columns (any order):
+
+=========== ===============================================================
+p1_pa..p4_pa absolute chamber pressures, Pa, chambers 1..4 (serial fields 0..3)
+p_atm_pa     atmospheric / tare pressure for that sample, Pa
+phi_deg      true yaw, degrees in [0, 360) (tool frame, toward the plate)
+delta_mm     lateral offset = exposed lip length, mm (>= 0)
+=========== ===============================================================
+
+Extra columns are allowed and ignored, except ``pose_id`` (an integer pose label,
+used by ``--split pose`` and written by ``smartcup simulate``). For
+``smartcup predict`` the columns ``phi_deg`` and ``delta_mm`` are optional.
+
+Validation (each a one-line :class:`~smartcup.errors.DatasetError` naming the file,
+the row and the column): missing columns, wrong number of cells, non-numeric
+cells, NaN/inf, pressures (p1..p4 and p_atm) outside the sensor's 0..172,369 Pa
+range, angles outside [0, 360), negative offsets, an empty file or one with no
+data rows. Rows are counted 1-based over data rows (the header is not a row), so
+"row 7" is line 8 of the file; messages give both.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from smartcup.errors import DatasetError
+from smartcup.modelfile import atomic_write_bytes
+
+PRESSURE_COLUMNS = ("p1_pa", "p2_pa", "p3_pa", "p4_pa")
+ATM_COLUMN = "p_atm_pa"
+PHI_COLUMN = "phi_deg"
+DELTA_COLUMN = "delta_mm"
+POSE_COLUMN = "pose_id"
+COLUMNS = (*PRESSURE_COLUMNS, ATM_COLUMN, PHI_COLUMN, DELTA_COLUMN)
+P_MIN_PA = 0.0
+P_MAX_PA = 172369.0  # 25 psi = 172,368.925 Pa (MPRLS full scale), rounded up
+
+
+@dataclass
+class Dataset:
+    """Samples as numpy arrays; ``phi_deg``/``delta_mm``/``pose_id`` may be None."""
+
+    p: NDArray[np.float64]  # (N, 4) absolute chamber pressures, Pa
+    p_atm: NDArray[np.float64]  # (N,)
+    phi_deg: NDArray[np.float64] | None = None
+    delta_mm: NDArray[np.float64] | None = None
+    pose_id: NDArray[np.int64] | None = None
+    name: str = "<memory>"
+    sha256: str = ""
+
+    def __len__(self) -> int:
+        return int(self.p.shape[0])
+
+    @property
+    def gauge_pa(self) -> NDArray[np.float64]:
+        """Gauge pressures p_i - p_atm (N, 4), Pa; negative under vacuum."""
+        return self.p - self.p_atm[:, None]
+
+    def subset(self, idx: ArrayLike) -> Dataset:
+        i = np.asarray(idx)
+        return Dataset(
+            p=self.p[i],
+            p_atm=self.p_atm[i],
+            phi_deg=None if self.phi_deg is None else self.phi_deg[i],
+            delta_mm=None if self.delta_mm is None else self.delta_mm[i],
+            pose_id=None if self.pose_id is None else self.pose_id[i],
+            name=self.name,
+            sha256=self.sha256,
+        )
+
+
+def sha256_file(path: str | os.PathLike[str]) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _where(path: str, row: int, col: str, line: int | None = None) -> str:
+    ln = row + 1 if line is None else line
+    return f"{path}: row {row} (data row, 1-based; line {ln}), column {col}"
+
+
+def load_dataset(path: str | os.PathLike[str], require_labels: bool = True) -> Dataset:
+    """Read and validate a dataset CSV. ``require_labels``: phi_deg and delta_mm needed."""
+    p = str(path)
+    try:
+        raw = Path(p).read_bytes()
+    except FileNotFoundError:
+        raise DatasetError(f"{p}: dataset file not found") from None
+    except IsADirectoryError:
+        raise DatasetError(f"{p}: is a directory, not a CSV file") from None
+    except OSError as exc:
+        raise DatasetError(f"{p}: cannot read: {exc.strerror}") from None
+    return parse_dataset(raw, p, require_labels)
+
+
+def parse_dataset(raw: bytes, name: str, require_labels: bool = True) -> Dataset:
+    sha = hashlib.sha256(raw).hexdigest()
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise DatasetError(f"{name}: not UTF-8 text (byte {exc.start})") from None
+    if not text.strip():
+        raise DatasetError(f"{name}: empty file (expected a header line with {','.join(COLUMNS)})")
+    reader = csv.reader(io.StringIO(text, newline=""))
+    try:
+        header = next(reader)
+    except csv.Error as exc:
+        raise DatasetError(f"{name}: line 1 (header): {exc}") from None
+    header = [h.strip() for h in header]
+    seen: set[str] = set()
+    for h in header:
+        if h in seen:
+            raise DatasetError(f"{name}: header: duplicate column {h!r}")
+        seen.add(h)
+    required = list(COLUMNS) if require_labels else [*PRESSURE_COLUMNS, ATM_COLUMN]
+    missing = [c for c in required if c not in seen]
+    if missing:
+        raise DatasetError(
+            f"{name}: header: missing column{'s' if len(missing) > 1 else ''} "
+            f"{', '.join(missing)} (have: {', '.join(header)})"
+        )
+    wanted = [c for c in (*COLUMNS, POSE_COLUMN) if c in seen]
+    index = {c: header.index(c) for c in wanted}
+    ncol = len(header)
+    values: dict[str, list[float]] = {c: [] for c in wanted}
+    row = 0
+    try:
+        for cells in reader:
+            if not cells or (len(cells) == 1 and not cells[0].strip()):
+                continue  # blank line
+            row += 1
+            if len(cells) != ncol:
+                raise DatasetError(
+                    f"{name}: row {row} (data row, 1-based; line {reader.line_num}): "
+                    f"{len(cells)} cells, header has {ncol}"
+                )
+            for c in wanted:
+                cell = cells[index[c]].strip()
+                try:
+                    v = float(cell)
+                except ValueError:
+                    raise DatasetError(
+                        f"{_where(name, row, c, reader.line_num)}: not a number: {cell[:40]!r}"
+                    ) from None
+                if not math.isfinite(v):
+                    raise DatasetError(
+                        f"{_where(name, row, c, reader.line_num)}: {cell!r} is not finite"
+                    )
+                _check_range(name, row, reader.line_num, c, v)
+                values[c].append(v)
+    except csv.Error as exc:
+        raise DatasetError(f"{name}: line {reader.line_num}: malformed CSV: {exc}") from None
+    if row == 0:
+        raise DatasetError(f"{name}: no data rows after the header")
+    p = np.column_stack([np.asarray(values[c], dtype=np.float64) for c in PRESSURE_COLUMNS])
+    pose = None
+    if POSE_COLUMN in values:
+        pv = np.asarray(values[POSE_COLUMN], dtype=np.float64)
+        bad = np.flatnonzero(pv != np.round(pv))
+        if bad.size:
+            raise DatasetError(
+                f"{_where(name, int(bad[0]) + 1, POSE_COLUMN)}: pose id must be an integer"
+            )
+        pose = pv.astype(np.int64)
+    return Dataset(
+        p=p,
+        p_atm=np.asarray(values[ATM_COLUMN], dtype=np.float64),
+        phi_deg=np.asarray(values[PHI_COLUMN], dtype=np.float64) if PHI_COLUMN in values else None,
+        delta_mm=(
+            np.asarray(values[DELTA_COLUMN], dtype=np.float64) if DELTA_COLUMN in values else None
+        ),
+        pose_id=pose,
+        name=name,
+        sha256=sha,
+    )
+
+
+def _check_range(name: str, row: int, line: int, col: str, v: float) -> None:
+    if col in PRESSURE_COLUMNS or col == ATM_COLUMN:
+        if not P_MIN_PA <= v <= P_MAX_PA:
+            where = _where(name, row, col, line)
+            raise DatasetError(f"{where}: pressure {v:g} Pa outside the sensor range 0..172369 Pa")
+    elif col == PHI_COLUMN:
+        if not 0.0 <= v < 360.0:
+            where = _where(name, row, col, line)
+            raise DatasetError(f"{where}: angle {v:g} deg outside [0, 360)")
+    elif col == DELTA_COLUMN and v < 0.0:
+        where = _where(name, row, col, line)
+        raise DatasetError(f"{where}: offset {v:g} mm is negative")
+
+
+def _fmt(v: float, decimals: int | None) -> str:
+    if decimals is None:
+        return repr(float(v)) if v != int(v) else str(int(v))
+    return f"{v:.{decimals}f}"
+
+
+def dataset_to_csv_bytes(ds: Dataset, extra: Mapping[str, ArrayLike] | None = None) -> bytes:
+    """CSV text of a dataset: pressures with 2 decimals (like the lab firmware)."""
+    cols: list[tuple[str, NDArray, int | None]] = [
+        (c, ds.p[:, k], 2) for k, c in enumerate(PRESSURE_COLUMNS)
+    ]
+    cols.append((ATM_COLUMN, ds.p_atm, 2))
+    if ds.phi_deg is not None:
+        cols.append((PHI_COLUMN, ds.phi_deg, None))
+    if ds.delta_mm is not None:
+        cols.append((DELTA_COLUMN, ds.delta_mm, None))
+    if ds.pose_id is not None:
+        cols.append((POSE_COLUMN, ds.pose_id, None))
+    for k, v in (extra or {}).items():
+        cols.append((k, np.asarray(v), None))
+    out = io.StringIO()
+    out.write(",".join(c for c, _, _ in cols) + "\n")
+    n = len(ds)
+    str_cols = []
+    for _, arr, dec in cols:
+        if dec is not None:
+            str_cols.append([f"{x:.{dec}f}" for x in np.asarray(arr, dtype=np.float64)])
+        elif np.issubdtype(np.asarray(arr).dtype, np.integer):
+            str_cols.append([str(int(x)) for x in arr])
+        else:
+            str_cols.append([_fmt(float(x), None) for x in arr])
+    for i in range(n):
+        out.write(",".join(c[i] for c in str_cols) + "\n")
+    return out.getvalue().encode()
+
+
+def write_dataset(
+    path: str | os.PathLike[str], ds: Dataset, extra: Mapping[str, ArrayLike] | None = None
+) -> str:
+    """Write ``ds`` atomically (temp file + rename); returns the file's SHA-256."""
+    data = dataset_to_csv_bytes(ds, extra)
+    atomic_write_bytes(path, data)
+    return hashlib.sha256(data).hexdigest()

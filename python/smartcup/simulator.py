@@ -1,0 +1,279 @@
+"""A physically grounded simulator of the Smart Suction Cup at a plate edge.
+
+The paper's data is not public, so this module produces the same kind of sweep:
+lateral offsets 7..14 mm, yaw 0..355 deg in 5 deg steps, ~44 samples per pose,
+25,273 samples in all (the paper's count), written in the dataset CSV format
+(see :mod:`smartcup.dataset`) plus a ``pose_id`` column.
+
+Model, per pose (offset delta, yaw phi):
+
+1. Geometry (:mod:`smartcup.geometry`): the covered fraction f_k of each chamber's
+   sector, for the cup's *actual* walls (rotated by per-cup wall errors) and the
+   *actual* pose (the commanded pose plus robot placement jitter).
+2. The published empirical pressure model of the authors' 2-D haptic-search
+   simulator (../shared/REFERENCE.md), written in covered fractions: with
+   c = a * A_cup = 4.007e4 m^-2 * pi * (5 mm)^2 = 3.147 and b = 0.6895,
+   f = mean_k f_k, P_avg = 10^(c f + b), P_m = c + 2 b,
+   alpha_k = (f_k - f) / 2, V_k = 10^(alpha_k P_m) * P_avg^(1 - alpha_k).
+   (For R = 5 mm this is the reference's formula exactly: A_k / A_ch = f_k and
+   sum(A) / A_cup = f.) It gives 6.86 kPa fully covered, 674 / 50 Pa for two
+   covered / two open chambers and 4.9 Pa uncovered.
+3. Non-idealities a real cup has and eq. 1 ignores (all drawn from one seeded
+   ``numpy.random.Generator`` tree, so a seed fixes every number):
+   - per-chamber gain spread (fixed per cup): V_k *= g_k;
+   - wall-angle errors (fixed per cup): each of the four internal walls is rotated
+     by a few degrees, so the sectors are not exactly 90 deg nor centred at +-45;
+   - per-sensor offsets (fixed per cup): the dataset carries one tare p_atm per
+     row, so the sensors' offsets relative to it stay in the gauge pressures;
+   - seal variability (per pose and chamber): the lip's contact with the plate
+     differs every time the cup is placed, a log-normal factor on V_k;
+   - pump level variation (per pose): a common log-normal factor;
+   - robot placement jitter (per pose): the actual offset and yaw differ from the
+     commanded (labelled) ones by a small Gaussian error;
+   - atmospheric variation: p_atm = 101325 Pa + N(0, sigma) per pose, plus a slow
+     drift during the pose that the tare does not see;
+   - 30 Hz pump ripple (the pump board's PWM), proportional to each chamber's
+     vacuum, with a per-chamber phase lag (tubing);
+   - sensor noise (Gaussian, 6 Pa as in the reference model) on every raw sample at
+     the sample rate (~125 Hz), then the lab's 7-sample moving average.
+   The tare written to ``p_atm_pa`` is what the lab measures before every pose: the
+   mean of a few pump-off samples (averaged over the four sensors).
+
+Outputs are absolute pressures ``p_i = p_atm + offset_i - V_k + ripple + noise``
+rounded to 0.01 Pa (the lab firmware prints two decimals).
+
+Default radius: 10 mm. The covered fraction of the cup depends only on delta / R.
+With R = 10 mm the paper's band 7..14 mm is centred on the edge crossing the cup
+centre (delta = R), spanning covered fractions 0.69 .. 0.25. Over that band the
+model gives a best-sealed chamber between ~1.3 kPa and ~200 Pa and a worst-sealed
+one between ~240 Pa and ~13 Pa: the cup leaks (no grasp) yet the chambers differ
+by tens to hundreds of times the 6 Pa noise. Beyond ~17 mm (f < 0.1) every
+chamber falls toward the noise floor, and at delta < 7 mm (f > 0.7) the vacuum
+approaches the sealed level, so 7..14 mm is where the chambers are both leaking and
+informative. (A smaller R, say 8 mm, would put 14 mm at f = 0.07 with the best
+chamber at ~20 Pa, i.e. mostly noise; a larger one, 15 mm, keeps f > 0.5 and
+leaves most of the band nearly sealed.)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smartcup.geometry import covered_fractions
+
+P_ATM_NOMINAL_PA = 101325.0
+SENSOR_MAX_PA = 172368.925  # 25 psi, MPRLS full scale
+
+# Published empirical model (REFERENCE), a = 4.007e4 m^-2 fitted for R = 5 mm.
+MODEL_A_PER_M2 = 4.007e4
+MODEL_B = 0.6895
+MODEL_C = MODEL_A_PER_M2 * math.pi * 0.005**2  # a * A_cup in covered-fraction form
+
+PAPER_SAMPLES = 25273
+PAPER_OFFSETS_MM = tuple(float(x) for x in range(7, 15))
+PAPER_YAW_STEP_DEG = 5.0
+
+
+def empirical_vacuum_pa(fractions: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Vacuum V_k (Pa, positive when sealed) from covered fractions (..., 4)."""
+    f = np.asarray(fractions, dtype=np.float64)
+    fa = f.mean(axis=-1, keepdims=True)
+    log_p_avg = MODEL_C * fa + MODEL_B
+    p_m = MODEL_C + 2.0 * MODEL_B
+    alpha = (f - fa) / 2.0
+    return 10.0 ** (alpha * p_m + (1.0 - alpha) * log_p_avg)
+
+
+@dataclass
+class SimParams:
+    """Every knob of the simulator. Defaults: the paper's protocol, calibrated."""
+
+    radius_mm: float = 10.0
+    offsets_mm: Sequence[float] = PAPER_OFFSETS_MM
+    yaw_step_deg: float = PAPER_YAW_STEP_DEG
+    samples: int = PAPER_SAMPLES  # total, spread over the poses as evenly as possible
+    samples_per_pose: int | None = None  # overrides `samples` when set
+    sample_rate_hz: float = 125.0
+    moving_average: int = 7
+    tare_samples: int = 10
+    # per cup
+    gain_sigma: float = 0.12
+    wall_sigma_deg: float = 3.0
+    sensor_offset_sigma_pa: float = 50.0
+    # per pose
+    seal_sigma: float = 0.1  # log-normal sigma (natural log) per chamber
+    pump_sigma: float = 0.05
+    yaw_jitter_deg: float = 1.0
+    offset_jitter_mm: float = 0.4
+    p_atm_sigma_pa: float = 300.0
+    p_atm_drift_sigma_pa: float = 2.0  # per pose, drift over the pose
+    # per sample
+    flow_sigma: float = 0.5  # leak-flow fluctuation per chamber / the pose's mean vacuum
+    flow_tau_s: float = 0.03  # its correlation time (AR(1))
+    noise_sigma_pa: float = 6.0
+    ripple_fraction: float = 0.03  # 30 Hz ripple amplitude / vacuum
+    ripple_hz: float = 30.0
+    ripple_phase_sigma_deg: float = 20.0  # per-chamber phase lag spread (per cup)
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["offsets_mm"] = [float(x) for x in self.offsets_mm]
+        return d
+
+
+@dataclass
+class CupParams:
+    """The manufacturing/sensor parameters of one simulated cup."""
+
+    gains: NDArray[np.float64]
+    wall_offsets_deg: NDArray[np.float64]
+    sensor_offsets_pa: NDArray[np.float64]
+    ripple_phase_rad: NDArray[np.float64]
+
+
+@dataclass
+class SimResult:
+    """Simulated samples (arrays of length N) and the cup that produced them."""
+
+    p: NDArray[np.float64]  # (N, 4) absolute chamber pressures, Pa
+    p_atm: NDArray[np.float64]  # (N,) tare, Pa
+    phi_deg: NDArray[np.float64]  # (N,) commanded (true) yaw
+    delta_mm: NDArray[np.float64]  # (N,) commanded offset
+    pose_id: NDArray[np.int64]  # (N,)
+    cup: CupParams
+    params: SimParams = field(default_factory=SimParams)
+
+
+def draw_cup(params: SimParams, rng: np.random.Generator) -> CupParams:
+    gains = 1.0 + params.gain_sigma * rng.standard_normal(4)
+    gains = np.clip(gains, 0.3, 3.0)
+    walls = params.wall_sigma_deg * rng.standard_normal(4)
+    walls = np.clip(walls, -20.0, 20.0)
+    offsets = params.sensor_offset_sigma_pa * rng.standard_normal(4)
+    phases = np.radians(params.ripple_phase_sigma_deg) * rng.standard_normal(4)
+    return CupParams(gains, walls, offsets, phases)
+
+
+def pose_grid(params: SimParams) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Commanded (delta_mm, phi_deg) of every pose: offsets outer, yaw inner."""
+    if params.yaw_step_deg <= 0 or params.yaw_step_deg > 360:
+        raise ValueError("yaw step must be in (0, 360] degrees")
+    n_yaw = math.floor(360.0 / params.yaw_step_deg + 1e-9)
+    yaws = np.arange(n_yaw) * float(params.yaw_step_deg)
+    yaws = yaws[yaws < 360.0]
+    offs = np.asarray([float(x) for x in params.offsets_mm])
+    d, p = np.meshgrid(offs, yaws, indexing="ij")
+    return d.ravel(), p.ravel()
+
+
+def samples_per_pose(params: SimParams, n_poses: int, rng: np.random.Generator) -> NDArray:
+    """How many samples each pose gets (sums to params.samples unless per-pose is set)."""
+    if params.samples_per_pose is not None:
+        if params.samples_per_pose < 1:
+            raise ValueError("samples per pose must be >= 1")
+        return np.full(n_poses, int(params.samples_per_pose), dtype=np.int64)
+    if params.samples < n_poses:
+        raise ValueError(f"{params.samples} samples is fewer than one per pose ({n_poses} poses)")
+    base, extra = divmod(int(params.samples), n_poses)
+    counts = np.full(n_poses, base, dtype=np.int64)
+    counts[rng.permutation(n_poses)[:extra]] += 1
+    return counts
+
+
+def _ar1(rng: np.random.Generator, m: int, tau_samples: float) -> NDArray[np.float64]:
+    """(m, 4) unit-variance AR(1) noise with correlation time ``tau_samples``."""
+    if tau_samples <= 0:
+        return rng.standard_normal((m, 4))
+    rho = math.exp(-1.0 / tau_samples)
+    e = rng.standard_normal((m, 4)) * math.sqrt(1.0 - rho * rho)
+    x = np.empty((m, 4))
+    x[0] = rng.standard_normal(4)
+    for j in range(1, m):
+        x[j] = rho * x[j - 1] + e[j]
+    return x
+
+
+def simulate(params: SimParams | None = None, seed: int = 0, progress: bool = False) -> SimResult:
+    """Simulate the sweep described by ``params``; the same seed gives the same numbers."""
+    params = params or SimParams()
+    if params.radius_mm <= 0:
+        raise ValueError("radius must be > 0 mm")
+    if params.moving_average < 1:
+        raise ValueError("moving average must be >= 1 sample")
+    ss = np.random.SeedSequence(int(seed))
+    rng_cup, rng_pose, rng_sample = (np.random.default_rng(s) for s in ss.spawn(3))
+    cup = draw_cup(params, rng_cup)
+
+    d_cmd, phi_cmd = pose_grid(params)
+    n_poses = d_cmd.size
+    counts = samples_per_pose(params, n_poses, rng_pose)
+
+    # Per-pose random effects, drawn in one go (order fixed -> deterministic).
+    d_act = d_cmd + params.offset_jitter_mm * rng_pose.standard_normal(n_poses)
+    phi_act = phi_cmd + params.yaw_jitter_deg * rng_pose.standard_normal(n_poses)
+    seal = np.exp(params.seal_sigma * rng_pose.standard_normal((n_poses, 4)))
+    pump = np.exp(params.pump_sigma * rng_pose.standard_normal(n_poses))
+    p_atm_true = P_ATM_NOMINAL_PA + params.p_atm_sigma_pa * rng_pose.standard_normal(n_poses)
+    drift = params.p_atm_drift_sigma_pa * rng_pose.standard_normal(n_poses)
+    ripple_t0 = rng_pose.uniform(0.0, 1.0, n_poses)  # start phase, in ripple periods
+
+    fr = np.empty((n_poses, 4))
+    poses = range(n_poses)
+    if progress:
+        from tqdm import tqdm
+
+        poses = tqdm(poses, desc="simulate", unit="pose", leave=False, disable=None)
+    for i in poses:
+        fr[i] = covered_fractions(d_act[i], phi_act[i], params.radius_mm, cup.wall_offsets_deg)
+    vac = empirical_vacuum_pa(fr) * cup.gains * seal * pump[:, None]  # (P, 4)
+
+    n_total = int(counts.sum())
+    p = np.empty((n_total, 4))
+    p_atm = np.empty(n_total)
+    pose_of = np.repeat(np.arange(n_poses), counts)
+    w = int(params.moving_average)
+    kernel = np.ones(w) / w
+    start = 0
+    for i in range(n_poses):
+        n = int(counts[i])
+        m = n + w - 1  # raw samples, so that n full moving-average windows exist
+        t = np.arange(m) / params.sample_rate_hz
+        # Tare: mean of `tare_samples` pump-off readings, averaged over the sensors.
+        tare_noise = params.noise_sigma_pa * rng_sample.standard_normal(params.tare_samples)
+        tare = p_atm_true[i] + float(np.mean(cup.sensor_offsets_pa)) + float(np.mean(tare_noise))
+        ripple_arg = 2 * math.pi * (params.ripple_hz * t[:, None] + ripple_t0[i])
+        ripple = 1.0 + params.ripple_fraction * np.sin(ripple_arg - cup.ripple_phase_rad)
+        flow = (params.flow_sigma * float(vac[i].mean())) * _ar1(
+            rng_sample, m, params.flow_tau_s * params.sample_rate_hz
+        )
+        raw = (
+            p_atm_true[i]
+            + drift[i] * (t[:, None] / max(t[-1], 1e-9))
+            + cup.sensor_offsets_pa
+            - (vac[i] + flow) * ripple
+            + params.noise_sigma_pa * rng_sample.standard_normal((m, 4))
+        )
+        if w > 1:
+            avg = np.stack([np.convolve(raw[:, k], kernel, mode="valid") for k in range(4)], 1)
+        else:
+            avg = raw
+        p[start : start + n] = avg
+        p_atm[start : start + n] = tare
+        start += n
+
+    p = np.clip(np.round(p, 2), 0.0, SENSOR_MAX_PA)
+    p_atm = np.clip(np.round(p_atm, 2), 0.0, SENSOR_MAX_PA)
+    return SimResult(
+        p=p,
+        p_atm=p_atm,
+        phi_deg=phi_cmd[pose_of].astype(np.float64),
+        delta_mm=d_cmd[pose_of].astype(np.float64),
+        pose_id=pose_of.astype(np.int64),
+        cup=cup,
+        params=params,
+    )

@@ -1,0 +1,241 @@
+"""Training the float MLP: seeded 80/20 split, RMSprop, deterministic.
+
+``train(dataset, TrainConfig(...))`` returns an :class:`~smartcup.modelfile.MLPModel`
+that records architecture, input scaling (mean/std/abs_max_pa from the training
+split), calibration (max post-ReLU value per hidden layer over the training split,
+used by the fixed-point exporter), training settings, seed, the dataset's SHA-256
+and the validation RMSE of the MLP and of eq. 1.
+
+Determinism: the same data, config and seed give bit-identical weights (and so an
+identical model file): the split and the initialisation come from the seed, torch
+runs single-threaded with deterministic algorithms while training, and the batch
+order comes from a seeded torch.Generator.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from collections.abc import Iterator
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from smartcup import __version__
+from smartcup.angles import rmse_deg
+from smartcup.dataset import Dataset
+from smartcup.errors import SmartcupError
+from smartcup.mlp import DEFAULT_HIDDEN, SmartcupMLP, head_to_deg_torch, layers_from_torch
+from smartcup.model_based import predict_eq1_deg
+from smartcup.modelfile import MLPModel, predict_deg
+
+
+@dataclass
+class TrainConfig:
+    head: str = "sincos"
+    epochs: int = 60
+    batch_size: int = 64
+    lr: float = 3.5e-4 * 4
+    rho: float = 0.9
+    train_fraction: float = 0.8
+    split: str = "sample"  # "sample" (the paper's random 80/20) or "pose"
+    seed: int = 0
+    hidden: tuple[int, ...] = DEFAULT_HIDDEN
+    record_seconds: bool = False  # wall time in the model file breaks byte-reproducibility
+
+    def loss_name(self) -> str:
+        if self.head == "sincos":
+            return "mse_cos_sin"
+        return "mean_wrapped_sq_deg"
+
+
+def split_indices(
+    n: int,
+    seed: int,
+    train_fraction: float = 0.8,
+    groups: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Seeded train/validation split of ``n`` rows (sorted index arrays).
+
+    With ``groups`` (e.g. pose ids), whole groups go to one side.
+    """
+    if not 0.0 < train_fraction < 1.0:
+        raise SmartcupError(f"train fraction must be in (0, 1), got {train_fraction}")
+    if n < 2:
+        raise SmartcupError(f"need at least 2 samples to split, got {n}")
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x5EED]))
+    if groups is None:
+        perm = rng.permutation(n)
+        n_train = min(max(round(train_fraction * n), 1), n - 1)
+        tr, va = perm[:n_train], perm[n_train:]
+    else:
+        uniq = np.unique(groups)
+        if uniq.size < 2:
+            raise SmartcupError("a pose split needs at least 2 poses")
+        perm = rng.permutation(uniq)
+        k = min(max(round(train_fraction * uniq.size), 1), uniq.size - 1)
+        is_tr = np.isin(groups, perm[:k])
+        tr, va = np.flatnonzero(is_tr), np.flatnonzero(~is_tr)
+    return np.sort(tr), np.sort(va)
+
+
+def dataset_split(ds: Dataset, cfg: TrainConfig) -> tuple[np.ndarray, np.ndarray]:
+    if cfg.split == "sample":
+        groups = None
+    elif cfg.split == "pose":
+        if ds.pose_id is None:
+            raise SmartcupError(f"{ds.name}: --split pose needs a pose_id column")
+        groups = ds.pose_id
+    else:
+        raise SmartcupError(f"unknown split {cfg.split!r} (sample or pose)")
+    return split_indices(len(ds), cfg.seed, cfg.train_fraction, groups)
+
+
+@contextlib.contextmanager
+def deterministic_torch(seed: int) -> Iterator[None]:
+    """Single thread + deterministic algorithms + seeded RNG, restored afterwards."""
+    threads = torch.get_num_threads()
+    det = torch.are_deterministic_algorithms_enabled()
+    torch.set_num_threads(1)
+    torch.use_deterministic_algorithms(True)
+    torch.manual_seed(int(seed))
+    try:
+        yield
+    finally:
+        torch.use_deterministic_algorithms(det)
+        torch.set_num_threads(threads)
+
+
+def _loss(head: str, out: torch.Tensor, phi_rad: torch.Tensor) -> torch.Tensor:
+    if head == "sincos":
+        target = torch.stack([torch.cos(phi_rad), torch.sin(phi_rad)], dim=1)
+        return torch.mean((out - target) ** 2)
+    # lab head: mean of the squared wrapped angle error, degrees
+    pred = 360.0 * torch.sigmoid(out[:, 0])
+    d = torch.abs(pred - torch.rad2deg(phi_rad))
+    d = torch.minimum(d, 360.0 - d)
+    return torch.mean(d * d)
+
+
+@dataclass
+class TrainResult:
+    model: MLPModel
+    seconds: float
+    train_idx: np.ndarray
+    val_idx: np.ndarray
+
+
+def train(
+    ds: Dataset,
+    cfg: TrainConfig | None = None,
+    progress: bool = False,
+    split: tuple[np.ndarray, np.ndarray] | None = None,
+) -> MLPModel:
+    """Train an MLP on ``ds`` (needs phi_deg) and return the model record."""
+    return fit(ds, cfg, progress, split).model
+
+
+def fit(
+    ds: Dataset,
+    cfg: TrainConfig | None = None,
+    progress: bool = False,
+    split: tuple[np.ndarray, np.ndarray] | None = None,
+) -> TrainResult:
+    """Train an MLP; also return the wall time and the split used."""
+    cfg = cfg or TrainConfig()
+    if ds.phi_deg is None:
+        raise SmartcupError(f"{ds.name}: training needs a phi_deg column")
+    if cfg.epochs < 1 or cfg.batch_size < 1:
+        raise SmartcupError("epochs and batch size must be >= 1")
+    if cfg.head not in ("sincos", "sigmoid360"):
+        raise SmartcupError(f"unknown head {cfg.head!r} (sincos or sigmoid360)")
+    tr, va = split if split is not None else dataset_split(ds, cfg)
+    g = ds.gauge_pa.astype(np.float32)
+    phi = ds.phi_deg.astype(np.float32)
+    g_tr, phi_tr = g[tr], phi[tr]
+    mean = g_tr.astype(np.float64).mean(axis=0).astype(np.float32)
+    std = g_tr.astype(np.float64).std(axis=0).astype(np.float32)
+    std = np.where(std > 1e-3, std, np.float32(1.0)).astype(np.float32)
+    abs_max = np.abs(g_tr).max(axis=0).astype(np.float32)
+
+    t0 = time.perf_counter()
+    with deterministic_torch(cfg.seed):
+        net = SmartcupMLP(cfg.hidden, cfg.head, 4, mean, std)
+        opt = torch.optim.RMSprop(net.parameters(), lr=cfg.lr, alpha=cfg.rho)
+        x_all = torch.from_numpy(g_tr)
+        y_all = torch.from_numpy(np.radians(phi_tr.astype(np.float64)).astype(np.float32))
+        gen = torch.Generator().manual_seed(int(cfg.seed))
+        n = x_all.shape[0]
+        epochs = range(cfg.epochs)
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(epochs, desc="train", unit="epoch", leave=False, disable=None)
+            epochs = bar
+        net.train()
+        for _ in epochs:
+            perm = torch.randperm(n, generator=gen)
+            total = 0.0
+            for s in range(0, n, cfg.batch_size):
+                idx = perm[s : s + cfg.batch_size]
+                opt.zero_grad(set_to_none=True)
+                loss = _loss(cfg.head, net(x_all[idx]), y_all[idx])
+                loss.backward()
+                opt.step()
+                total += float(loss.detach()) * idx.numel()
+            if bar is not None:
+                bar.set_postfix(loss=f"{total / n:.4g}")
+        net.eval()
+        with torch.no_grad():
+            acts = net.hidden_activations(x_all)
+            act_max = np.array([float(a.max()) for a in acts], dtype=np.float32)
+    seconds = time.perf_counter() - t0
+
+    model = MLPModel(
+        hidden=list(cfg.hidden),
+        head=cfg.head,
+        mean=mean,
+        std=std,
+        abs_max_pa=abs_max,
+        layers=layers_from_torch(net),
+        act_max=act_max,
+        training={},
+        seed=int(cfg.seed),
+        data={"sha256": ds.sha256, "name": Path(ds.name).name, "samples": len(ds)},
+        created_by=f"smartcup {__version__}",
+    )
+    g_va = ds.gauge_pa[va]
+    val_rmse = rmse_deg(predict_deg(model, g_va), ds.phi_deg[va]) if va.size else float("nan")
+    mb_rmse = rmse_deg(predict_eq1_deg(g_va), ds.phi_deg[va]) if va.size else float("nan")
+    model.training = {
+        "optimizer": "RMSprop",
+        "lr": cfg.lr,
+        "rho": cfg.rho,
+        "epochs": cfg.epochs,
+        "batch_size": cfg.batch_size,
+        "loss": cfg.loss_name(),
+        "train_fraction": cfg.train_fraction,
+        "split": cfg.split,
+        "train_samples": int(tr.size),
+        "val_samples": int(va.size),
+        "val_rmse_deg": round(float(val_rmse), 6),
+        "model_based_val_rmse_deg": round(float(mb_rmse), 6),
+    }
+    if cfg.record_seconds:
+        model.training["seconds"] = round(seconds, 1)
+    return TrainResult(model, seconds, tr, va)
+
+
+def predict_torch_deg(net: SmartcupMLP, gauge_pa: np.ndarray) -> np.ndarray:
+    with torch.no_grad():
+        out = net(torch.from_numpy(np.asarray(gauge_pa, dtype=np.float32)))
+        return head_to_deg_torch(net.head, out).double().numpy()
+
+
+def config_dict(cfg: TrainConfig) -> dict:
+    d = asdict(cfg)
+    d["hidden"] = list(cfg.hidden)
+    return d
