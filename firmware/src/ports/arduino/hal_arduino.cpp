@@ -31,6 +31,14 @@ extern "C" {
 #define HAL_BAUD 115200UL
 /* Longest time a single I2C transfer may take before the bus is reset. */
 #define HAL_I2C_TIMEOUT_US 3000UL
+/* Wire's transfer buffer: BUFFER_LENGTH on AVR, I2C_BUFFER_LENGTH on ESP32. */
+#if defined(BUFFER_LENGTH)
+#define HAL_WIRE_BUFFER BUFFER_LENGTH
+#elif defined(I2C_BUFFER_LENGTH)
+#define HAL_WIRE_BUFFER I2C_BUFFER_LENGTH
+#else
+#define HAL_WIRE_BUFFER 32
+#endif
 
 /* ---- emu-avr side channel ----------------------------------------------------
  * The simavr runner (firmware/tools/simavr_runner) intercepts the ATmega328P
@@ -120,7 +128,7 @@ static int i2c_timed_out(void)
 extern "C" int hal_i2c_write(uint8_t addr7, const uint8_t *data, size_t len)
 {
     uint8_t r;
-    if (len > BUFFER_LENGTH)
+    if (len > HAL_WIRE_BUFFER)
         return HAL_I2C_BUS_ERROR;
     Wire.beginTransmission(addr7);
     if (len > 0 && Wire.write(data, len) != len) {
@@ -142,7 +150,7 @@ extern "C" int hal_i2c_write(uint8_t addr7, const uint8_t *data, size_t len)
 extern "C" int hal_i2c_read(uint8_t addr7, uint8_t *data, size_t len)
 {
     size_t n, i;
-    if (len == 0 || len > BUFFER_LENGTH)
+    if (len == 0 || len > HAL_WIRE_BUFFER)
         return HAL_I2C_BUS_ERROR;
     n = Wire.requestFrom(addr7, (uint8_t)len, (uint8_t)1);
     if (i2c_timed_out()) {
