@@ -67,7 +67,7 @@ def header_meta(model: Any, model_bytes: bytes | None = None) -> dict[str, Any]:
     }
 
 
-def test_vectors(im: IntModel) -> list[dict[str, Any]]:
+def selftest_vectors(im: IntModel) -> list[dict[str, Any]]:
     """The header's self-test vectors (deterministic) with expected outputs of both methods."""
     from smartcup.fixedpoint import reference as ref
 
@@ -142,6 +142,6 @@ def render_header(im: IntModel, meta: dict[str, Any]) -> str:
         shifts_text=", ".join(str(int(k)) for k in im.in_shift),
         acc_bounds=", ".join(str(b.acc_max) for b in bounds),
         layers=layers,
-        tests=test_vectors(im),
+        tests=selftest_vectors(im),
     )
     return text

@@ -59,12 +59,18 @@ CORE_FILE_host-clang := core.o
 .PHONY: core-all core-sizes $(addprefix core-,$(CORE_TARGETS))
 core-all: $(addprefix core-,$(CORE_TARGETS))
 
-# One line per target: "<target> flash=<text+data> ram=<data+bss> text= data= bss="
+# One line per target: "<target> flash=<text+data> ram=<data+bss> text= data= bss=", from
+# `size -A`: text = .text* + .rodata*, data = .data*, bss = .bss* (linker padding sections
+# such as ARM's .persistent are not counted: they hold no core variable).
 core-sizes: core-all
 	@for t in $(CORE_TARGETS); do \
 	  f=$(CORE_OUT)/$$t/core.elf; [ -f $$f ] || f=$(CORE_OUT)/$$t/core.o; \
 	  sz=size; case $$t in avr-*) sz=avr-size;; m*) sz=arm-none-eabi-size;; esac; \
-	  $$sz $$f | awk -v t=$$t 'NR==2 {printf "%-12s flash=%d ram=%d text=%d data=%d bss=%d\n", t, $$1+$$2, $$2+$$3, $$1, $$2, $$3}'; \
+	  $$sz -A $$f | awk -v t=$$t ' \
+	    $$1 ~ /^\.(text|rodata|progmem)/ {tx += $$2} \
+	    $$1 ~ /^\.data/ {dt += $$2} \
+	    $$1 ~ /^\.bss/ {bs += $$2} \
+	    END {printf "%-12s flash=%d ram=%d text=%d data=%d bss=%d\n", t, tx+dt, dt+bs, tx, dt, bs}'; \
 	done
 
 ALL_TARGETS += core-all

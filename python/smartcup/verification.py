@@ -143,15 +143,30 @@ def random_vectors(n: int, rng: np.random.Generator, im: IntModel | None = None
     return g, db.astype(np.uint32)
 
 
+def _thin(g: np.ndarray, db: np.ndarray, keep: int) -> tuple[np.ndarray, np.ndarray]:
+    """``keep`` evenly spaced rows (deterministic)."""
+    if keep >= len(g):
+        return g, db
+    idx = np.unique(np.linspace(0, len(g) - 1, max(keep, 0)).round().astype(np.int64))
+    return g[idx], db[idx]
+
+
 def generate_vectors(n: int = DEFAULT_VECTORS, seed: int = 0, im: IntModel | None = None,
                      dataset: Any = None) -> VectorSet:
-    """Boundaries, then every dataset sample, then random vectors up to ``n`` in total
-    (the set is larger than ``n`` only if boundaries + dataset already exceed it)."""
+    """Exactly ``n`` vectors: the boundary groups, then every dataset sample, then random
+    vectors filling up to ``n``. If boundaries + dataset alone exceed ``n`` (small runs,
+    e.g. on a device), every group is thinned evenly to its share of ``n``."""
     groups: list[tuple[str, np.ndarray, np.ndarray]] = list(boundary_vectors(im))
     if dataset is not None:
         gd = dataset_gauge_cpa(dataset)
         groups.append(("dataset samples", gd, np.zeros(len(gd), dtype=np.int64)))
     used = sum(len(g) for _, g, _ in groups)
+    if used > n:
+        shares = [len(g) * n // used for _, g, _ in groups]
+        groups = [(name, *_thin(g, db, k)) for (name, g, db), k in zip(groups, shares,
+                                                                       strict=True)]
+        groups = [x for x in groups if len(x[1])]
+        used = sum(len(g) for _, g, _ in groups)
     if n - used > 0:
         g, db = random_vectors(n - used, np.random.default_rng(seed), im)
         groups.append(("random", g, db))
@@ -161,6 +176,9 @@ def generate_vectors(n: int = DEFAULT_VECTORS, seed: int = 0, im: IntModel | Non
         dbs.append(db)
         spans.append((name, pos, pos + len(g)))
         pos += len(g)
+    if not gs:
+        z = np.zeros((0, 4), dtype=np.int32)
+        return VectorSet(z, np.zeros(0, dtype=np.uint32), [])
     return VectorSet(np.concatenate(gs).astype(np.int32), np.concatenate(dbs).astype(np.uint32),
                      spans)
 

@@ -3,8 +3,8 @@
 A 65-entry table of atan(k/64) in 1/1024 degree, linear interpolation on a
 16-bit ratio, octant and quadrant folding, rounding to centidegrees. The C core
 (``sc_atan2_cdeg``) computes the same integers. Worst error against
-``math.atan2`` (measured by :func:`max_error_deg`): below 0.0075 deg, see the
-tests.
+``math.atan2`` (measured by :func:`max_error_deg`): 0.0074 deg. Defined for every
+int32 x, y (the numpy version is exact for them: num << 16 < 2**48).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from smartcup.fixedpoint.constants import ATAN2_MAX_ABS
+from smartcup.fixedpoint.constants import ATAN2_MAX_ABS, INT32_MAX, INT32_MIN
 
 #: T[k] = round(degrees(atan(k / 64)) * 1024), k = 0..64 (Python round on the float).
 ATAN_TABLE: tuple[int, ...] = tuple(
@@ -28,9 +28,9 @@ _T_NEXT = np.append(_T[1:], _T[64])  # T[i+1]; unused for i == 64
 def atan2_cdeg(y: int, x: int) -> int:
     """Scalar integer atan2: angle of (x, y) in centidegrees, 0..35999."""
     y, x = int(y), int(x)
+    if not (INT32_MIN <= x <= INT32_MAX and INT32_MIN <= y <= INT32_MAX):
+        raise ValueError(f"atan2_cdeg: x, y must be int32, got x={x}, y={y}")
     ax, ay = abs(x), abs(y)
-    if ax > ATAN2_MAX_ABS or ay > ATAN2_MAX_ABS:
-        raise ValueError(f"atan2_cdeg: |x|, |y| must be <= 2**30 - 1, got x={x}, y={y}")
     if ax == 0 and ay == 0:
         return 0
     if ay > ax:
@@ -60,12 +60,12 @@ def atan2_cdeg(y: int, x: int) -> int:
 
 
 def atan2_cdeg_np(y: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """Vectorised :func:`atan2_cdeg`; returns uint16. Inputs must satisfy |x|, |y| < 2**30."""
+    """Vectorised :func:`atan2_cdeg` on int32 values (any array shape); returns uint16."""
     y = np.asarray(y, dtype=np.int64)
     x = np.asarray(x, dtype=np.int64)
     ax, ay = np.abs(x), np.abs(y)
-    if ax.size and (int(ax.max()) > ATAN2_MAX_ABS or int(ay.max()) > ATAN2_MAX_ABS):
-        raise ValueError("atan2_cdeg_np: |x|, |y| must be <= 2**30 - 1")
+    if ax.size and (int(ax.max()) > -INT32_MIN or int(ay.max()) > -INT32_MIN):
+        raise ValueError("atan2_cdeg_np: x, y must be int32")
     swap = ay > ax
     num = np.where(swap, ax, ay)
     den = np.where(swap, ay, ax)
