@@ -1,0 +1,255 @@
+/* The application: text stream lines, tare, deferred SAMPLE, binary stream,
+ * faults in the text and binary output, LED. */
+#include <stdlib.h>
+#include <string.h>
+
+#include "app.h"
+#include "app_internal.h"
+#include "mprls.h"
+#include "sensors.h"
+#include "sim_bus.h"
+#include "smartcup.h"
+#include "test_hal.h"
+
+static char text[1u << 16];
+
+/* First data line (not starting with '#') of the text output, or NULL. */
+static const char *first_data_line(char *buf, size_t cap)
+{
+    char *s;
+    t_parse(NULL, 0, NULL, text, sizeof text);
+    s = text;
+    while (*s) {
+        char *e = strstr(s, "\r\n");
+        if (!e) {
+            return NULL;
+        }
+        if (*s != '#') {
+            size_t n = (size_t)(e - s) + 2u;
+            if (n >= cap) {
+                return NULL;
+            }
+            memcpy(buf, s, n);
+            buf[n] = 0;
+            return buf;
+        }
+        s = e + 2;
+    }
+    return NULL;
+}
+
+static void sample(t_frame_t *f, uint8_t seq)
+{
+    t_out_clear();
+    t_send(SC_CMD_SAMPLE, seq, NULL, 0);
+    t_run_ms(15);
+    CHECK(t_last_frame(f));
+    CHECK(f->cmd == (SC_CMD_SAMPLE | SC_REPLY_FLAG) && f->seq == seq && f->len == SC_RECORD_LEN);
+}
+
+void test_app(void)
+{
+    char line[128];
+    const char *l;
+    t_frame_t f, fr[64];
+    size_t n, i;
+    uint8_t p[16];
+
+    /* banner: human-readable lines starting with '#' */
+    t_reset();
+    t_parse(NULL, 0, NULL, text, sizeof text);
+    CHECK(strncmp(text, "# smartcup firmware " SC_FW_VERSION_STRING " board test protocol 1\r\n",
+                  strlen("# smartcup firmware " SC_FW_VERSION_STRING " board test protocol 1\r\n")) == 0);
+    CHECK(strstr(text, "\r\n# model ") != NULL);
+
+    /* IDLE: no sensor traffic, LED blinks */
+    t_run_ms(1200);
+    CHECK_EQ(sim_bus_stats()->conversions, 0);
+    t_run_ms(1);
+    {
+        int before = t_led;
+        t_run_ms(500);
+        CHECK(t_led != before);
+    }
+
+    /* text stream: exact line, untared */
+    sim_bus_set_pressure(0, 10132500u);
+    sim_bus_set_pressure(1, 10032500u);
+    sim_bus_set_pressure(2, 9000001u);
+    sim_bus_set_pressure(3, 17236893u);
+    t_out_clear();
+    t_feed_str("s");
+    t_run_ms(7);
+    CHECK_EQ(t_led, 1);
+    l = first_data_line(line, sizeof line);
+    CHECK(l != NULL);
+    {
+        char exp[128];
+        uint32_t q2 = mprls_counts_to_cpa(sim_counts_from_cpa(9000001u));
+        sprintf(exp, "101325.00 100325.00 %lu.%02lu 172368.93 nan nan 4800\r\n",
+                (unsigned long)(q2 / 100u), (unsigned long)(q2 % 100u));
+        CHECK(l && strcmp(l, exp) == 0);
+        if (l && strcmp(l, exp) != 0) {
+            fprintf(stderr, "got %s want %s", l, exp);
+        }
+    }
+    /* 166 Hz or so: 1 s of streaming gives 150..200 lines */
+    t_out_clear();
+    t_run_ms(1000);
+    t_parse(NULL, 0, NULL, text, sizeof text);
+    {
+        size_t lines = 0;
+        const char *s = text;
+        while ((s = strstr(s, "\r\n")) != NULL) {
+            lines++;
+            s += 2;
+        }
+        CHECK(lines >= 150u && lines <= 200u);
+    }
+    t_feed_str("i");
+    t_run_ms(10);
+    t_out_clear();
+    t_run_ms(50);
+    CHECK_EQ(t_out_len(), 0);
+
+    /* text tare: '# tare ...' then angles computed */
+    for (i = 0; i < 4; i++) {
+        sim_bus_set_pressure((uint8_t)i, 10132500u);
+    }
+    t_out_clear();
+    t_feed_str("t");
+    t_run_ms(80);
+    t_parse(NULL, 0, NULL, text, sizeof text);
+    CHECK(strstr(text, "# tare 101325.00 101325.00 101325.00 101325.00\r\n") != NULL);
+    CHECK_EQ(sc_app.tared, 1);
+
+    /* SAMPLE after SET_SIM_PRESSURE sees the new pressures; angles = core */
+    sc_put_u32(&p[0], 10132500u - 80000u);
+    sc_put_u32(&p[4], 10132500u - 80000u);
+    sc_put_u32(&p[8], 10132500u - 1000u);
+    sc_put_u32(&p[12], 10132500u - 1000u);
+    t_send(SC_CMD_SET_SIM_PRESSURE, 40, p, 16);
+    sample(&f, 41);
+    {
+        int32_t g[4];
+        for (i = 0; i < 4; i++) {
+            uint32_t pc = sc_get_u32(&f.payload[8 + 4 * i]);
+            CHECK_EQ(pc, mprls_counts_to_cpa(sim_counts_from_cpa(sc_get_u32(&p[4 * i]))));
+            g[i] = sc_get_i32(&f.payload[24 + 4 * i]);
+            CHECK_EQ(g[i], (int32_t)pc - 10132500);
+        }
+        CHECK_EQ(f.payload[44], 0x0F);
+        CHECK_EQ(sc_get_u16(&f.payload[46]), 0);
+        CHECK_EQ(sc_get_u16(&f.payload[48]), sc_eq1_predict(g, SC_DEADBAND_DEFAULT_CPA));
+        CHECK_EQ(sc_get_u16(&f.payload[50]), sc_mlp_predict(g));
+        CHECK(sc_get_u16(&f.payload[48]) != SC_NO_ANGLE);
+    }
+    /* a second SAMPLE while one is pending: BUSY, and the first still answered */
+    t_out_clear();
+    t_send(SC_CMD_SAMPLE, 42, NULL, 0);
+    t_send(SC_CMD_SAMPLE, 43, NULL, 0);
+    t_run_ms(15);
+    n = t_parse(fr, 64, NULL, NULL, 0);
+    CHECK_EQ(n, 2);
+    CHECK(fr[0].cmd == SC_CMD_ERROR && fr[0].seq == 43 && fr[0].payload[0] == SC_ERR_BUSY);
+    CHECK(fr[1].cmd == (SC_CMD_SAMPLE | SC_REPLY_FLAG) && fr[1].seq == 42);
+
+    /* a faulty chamber: nan in the text line, status bits, no angle, no stale value */
+    sim_bus_set_fault(2, SC_FAULT_NACK);
+    sample(&f, 44);
+    CHECK_EQ(f.payload[44], 0x0B);
+    CHECK_EQ(sc_get_u32(&f.payload[16]), 0);
+    CHECK_EQ(sc_get_u16(&f.payload[46]), 0x0004 | SC_ST_SENSOR_NACK | SC_ST_NO_ANGLE);
+    CHECK_EQ(sc_get_u16(&f.payload[48]), SC_NO_ANGLE);
+    CHECK_EQ(f.payload[42], 0xFF);
+    t_out_clear();
+    t_feed_str("s");
+    t_run_ms(7);
+    l = first_data_line(line, sizeof line);
+    CHECK(l != NULL && strstr(l, " nan nan 4024\r\n") != NULL);
+    {
+        /* the lab's client: float() of the first four fields; chamber 2 is NaN */
+        char *tok = l ? strtok(line, " ") : NULL;
+        int k = 0;
+        while (tok && k < 4) {
+            double v = strtod(tok, NULL);
+            if (k == 2) {
+                CHECK(v != v);
+            } else {
+                CHECK(v > 90000.0 && v < 110000.0);
+            }
+            tok = strtok(NULL, " ");
+            k++;
+        }
+        CHECK_EQ(k, 4);
+    }
+    t_feed_str("i");
+    sim_bus_set_fault(SC_FAULT_TARGET_ALL, SC_FAULT_NONE);
+    t_run_ms(10);
+    sample(&f, 45);
+    CHECK_EQ(f.payload[44], 0x0F);
+    CHECK_EQ(sc_get_u16(&f.payload[46]), 0);
+
+    /* binary tare: averaging and explicit */
+    t_out_clear();
+    t_send(SC_CMD_TARE, 50, NULL, 0);
+    t_send(SC_CMD_TARE, 51, NULL, 0); /* busy */
+    t_run_ms(80);
+    n = t_parse(fr, 64, NULL, NULL, 0);
+    CHECK_EQ(n, 2);
+    CHECK(fr[0].cmd == SC_CMD_ERROR && fr[0].seq == 51 && fr[0].payload[0] == SC_ERR_BUSY);
+    CHECK(fr[1].cmd == (SC_CMD_TARE | SC_REPLY_FLAG) && fr[1].seq == 50 && fr[1].len == 16);
+    CHECK_EQ(sc_get_i32(&fr[1].payload[0]),
+             (int32_t)mprls_counts_to_cpa(sim_counts_from_cpa(10132500u - 80000u)));
+    for (i = 0; i < 4; i++) {
+        sc_put_i32(&p[4 * i], 10000000 + (int32_t)i);
+    }
+    t_out_clear();
+    t_send(SC_CMD_TARE, 52, p, 16);
+    t_run_ms(1);
+    CHECK(t_last_frame(&f) && f.seq == 52 && f.len == 16 && sc_get_i32(&f.payload[12]) == 10000003);
+    CHECK_EQ(sc_app.tare[3], 10000003);
+    /* averaging tare with a dead sensor gives up with SENSOR, old tare kept */
+    sim_bus_set_fault(0, SC_FAULT_NACK);
+    t_out_clear();
+    p[0] = 2;
+    t_send(SC_CMD_TARE, 53, p, 1);
+    t_run_ms(200);
+    CHECK(t_last_frame(&f) && f.cmd == SC_CMD_ERROR && f.seq == 53 &&
+          f.payload[0] == SC_ERR_SENSOR && f.payload[1] == SC_CMD_TARE);
+    CHECK_EQ(sc_app.tare[3], 10000003);
+    sim_bus_set_fault(SC_FAULT_TARGET_ALL, SC_FAULT_NONE);
+
+    /* binary stream: decimation 2, seq counts up, stop reports the count */
+    t_out_clear();
+    p[0] = 2;
+    t_send(SC_CMD_STREAM_START, 60, p, 1);
+    t_run_ms(200);
+    t_send(SC_CMD_STREAM_STOP, 61, NULL, 0);
+    t_run_ms(2);
+    n = t_parse(fr, 64, NULL, NULL, 0);
+    CHECK(n >= 15u && n <= 25u);
+    CHECK(fr[0].cmd == (SC_CMD_STREAM_START | SC_REPLY_FLAG));
+    for (i = 1; i + 1 < n && i < 64; i++) {
+        CHECK_EQ(fr[i].cmd, SC_CMD_STREAM_DATA);
+        CHECK_EQ(fr[i].seq, i - 1);
+        CHECK_EQ(fr[i].len, SC_RECORD_LEN);
+        if (i > 1) {
+            CHECK_EQ(sc_get_u32(fr[i].payload), sc_get_u32(fr[i - 1].payload) + 2u);
+        }
+    }
+    CHECK(fr[n - 1].cmd == (SC_CMD_STREAM_STOP | SC_REPLY_FLAG) &&
+          sc_get_u32(fr[n - 1].payload) == n - 2);
+    t_out_clear();
+    t_run_ms(50);
+    CHECK_EQ(t_out_len(), 0);
+
+    /* INFO counters see the sensor errors */
+    t_out_clear();
+    t_send(SC_CMD_INFO, 70, NULL, 0);
+    t_run_ms(1);
+    CHECK(t_last_frame(&f) && f.len == SC_INFO_LEN);
+    CHECK(sc_get_u32(&f.payload[116]) > 0); /* i2c errors */
+    CHECK_EQ(f.payload[43] & 0x01, 0x01);   /* tared */
+    CHECK_EQ(sc_get_i32(&f.payload[68]), 10000003);
+}
