@@ -66,7 +66,8 @@ class Rows:
 
     def add(self, target: str, opt: str, impl: str, what: str, metric: str, value: float,
             **extra: Any) -> None:
-        v: float | int = round(float(value), 3)
+        x = float(value)
+        v: float | int = round(x, 3) if abs(x) >= 1 else float(f"{x:.4g}")
         if float(v).is_integer():
             v = int(v)
         self.rows.append({"target": target, "opt": opt, "impl": impl, "what": what,
