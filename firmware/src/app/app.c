@@ -21,11 +21,35 @@ static uint32_t led_t;
 
 /* ---- text output ---------------------------------------------------------- */
 
-static void put_str(uint8_t *buf, uint8_t *pos, const char *s)
+/* Constant strings live in flash on AVR (SC_PROGMEM from smartcup.h): RAM is
+ * 2 KB there. put_fstr() reads them through SC_READ_U8. */
+#define FSTR(name, text) static const char name[] SC_PROGMEM = text
+
+FSTR(s_fw, "# smartcup firmware " SC_FW_VERSION_STRING " board ");
+FSTR(s_proto, " protocol 1\r\n");
+FSTR(s_model, "# model ");
+FSTR(s_format, " format ");
+FSTR(s_core, " core ");
+FSTR(s_help, "# text: s=stream i=idle t=tare; fields: p0 p1 p2 p3 [Pa] eq1 mlp [deg] "
+             "status [hex]\r\n");
+FSTR(s_nan, "nan");
+FSTR(s_crlf, "\r\n");
+FSTR(s_tare, "# tare");
+FSTR(s_tare_failed, "# tare failed\r\n");
+FSTR(s_tare_busy, "# tare busy\r\n");
+
+static void put_fstr(uint8_t *buf, uint8_t *pos, const char *s)
 {
-    while (*s) {
-        buf[(*pos)++] = (uint8_t)*s++;
+    uint8_t c;
+    while ((c = SC_READ_U8((const uint8_t *)s)) != 0u) {
+        buf[(*pos)++] = c;
+        s++;
     }
+}
+
+static char hex_digit(uint8_t d)
+{
+    return (char)(d < 10u ? (unsigned)'0' + d : (unsigned)'a' + d - 10u);
 }
 
 static void put_dec(uint8_t *buf, uint8_t *pos, uint32_t v)
@@ -52,16 +76,17 @@ static void put_fixed2(uint8_t *buf, uint8_t *pos, uint32_t v)
 
 static void put_hex4(uint8_t *buf, uint8_t *pos, uint16_t v)
 {
-    static const char hex[] = "0123456789abcdef";
     int s;
     for (s = 12; s >= 0; s -= 4) {
-        buf[(*pos)++] = (uint8_t)hex[(v >> s) & 0xFu];
+        buf[(*pos)++] = (uint8_t)hex_digit((uint8_t)((v >> s) & 0xFu));
     }
 }
 
-static void write_line(const char *s)
+static void write_fline(const char *s)
 {
-    hal_uart_write((const uint8_t *)s, strlen(s));
+    uint8_t pos = 0;
+    put_fstr(sc_txbuf, &pos, s);
+    hal_uart_write(sc_txbuf, pos);
 }
 
 static void banner(void)
@@ -71,32 +96,30 @@ static void banner(void)
     uint8_t *b = sc_txbuf;
     const char *name = hal_board_name();
     app_core_info(&ci);
-    put_str(b, &pos, "# smartcup firmware " SC_FW_VERSION_STRING " board ");
+    put_fstr(b, &pos, s_fw);
     for (i = 0; i < 15u && name != NULL && name[i] != '\0'; i++) {
         b[pos++] = (uint8_t)name[i];
     }
-    put_str(b, &pos, " protocol 1\r\n");
+    put_fstr(b, &pos, s_proto);
     hal_uart_write(b, pos);
     pos = 0;
-    put_str(b, &pos, "# model ");
+    put_fstr(b, &pos, s_model);
     for (i = 0; i < 8u; i++) {
-        static const char hex[] = "0123456789abcdef";
-        b[pos++] = (uint8_t)hex[ci.hash[i] >> 4];
-        b[pos++] = (uint8_t)hex[ci.hash[i] & 0xFu];
+        b[pos++] = (uint8_t)hex_digit((uint8_t)(ci.hash[i] >> 4));
+        b[pos++] = (uint8_t)hex_digit((uint8_t)(ci.hash[i] & 0xFu));
     }
-    put_str(b, &pos, " format ");
+    put_fstr(b, &pos, s_format);
     put_dec(b, &pos, ci.format_version);
-    put_str(b, &pos, " core ");
+    put_fstr(b, &pos, s_core);
     for (i = 0; i < 3u; i++) {
         put_dec(b, &pos, ci.core_version[i]);
         if (i < 2u) {
             b[pos++] = '.';
         }
     }
-    put_str(b, &pos, "\r\n");
+    put_fstr(b, &pos, s_crlf);
     hal_uart_write(b, pos);
-    write_line("# text: s=stream i=idle t=tare; fields: p0 p1 p2 p3 [Pa] eq1 mlp [deg] "
-               "status [hex]\r\n");
+    write_fline(s_help);
 }
 
 static void text_sample(const sc_sample_t *s)
@@ -107,18 +130,18 @@ static void text_sample(const sc_sample_t *s)
         if (s->valid & (1u << i)) {
             put_fixed2(b, &pos, s->p_cpa[i]);
         } else {
-            put_str(b, &pos, "nan");
+            put_fstr(b, &pos, s_nan);
         }
         b[pos++] = ' ';
     }
     if (s->eq1 == SC_NO_ANGLE_CDEG) {
-        put_str(b, &pos, "nan");
+        put_fstr(b, &pos, s_nan);
     } else {
         put_fixed2(b, &pos, s->eq1);
     }
     b[pos++] = ' ';
     if (s->mlp == SC_NO_ANGLE_CDEG) {
-        put_str(b, &pos, "nan");
+        put_fstr(b, &pos, s_nan);
     } else {
         put_fixed2(b, &pos, s->mlp);
     }
@@ -134,15 +157,15 @@ static void text_tare(int ok)
     uint8_t pos = 0, i;
     uint8_t *b = sc_txbuf;
     if (!ok) {
-        write_line("# tare failed\r\n");
+        write_fline(s_tare_failed);
         return;
     }
-    put_str(b, &pos, "# tare");
+    put_fstr(b, &pos, s_tare);
     for (i = 0; i < SC_N_CH; i++) {
         b[pos++] = ' ';
         put_fixed2(b, &pos, (uint32_t)sc_app.tare[i]);
     }
-    put_str(b, &pos, "\r\n");
+    put_fstr(b, &pos, s_crlf);
     hal_uart_write(b, pos);
 }
 
@@ -189,7 +212,7 @@ void app_text_command(uint8_t b)
         sc_app.text_stream = 0;
     } else if (b == 't') {
         if (sc_app.tare_pending) {
-            write_line("# tare busy\r\n");
+            write_fline(s_tare_busy);
         } else {
             app_start_tare(SC_TARE_DEFAULT_N, 2, 0);
         }

@@ -111,7 +111,7 @@ static uint8_t vbyte(const vframe_t *f, size_t k)
     return f->crc[k - f->len];
 }
 
-static uint8_t tx_stage[32];
+static uint8_t tx_stage[16];
 static uint8_t tx_n;
 
 static void tx_put(uint8_t b)
