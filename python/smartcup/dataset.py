@@ -247,3 +247,13 @@ def write_dataset(
     data = dataset_to_csv_bytes(ds, extra)
     atomic_write_bytes(path, data)
     return hashlib.sha256(data).hexdigest()
+
+
+def load_data(path: str | os.PathLike[str], require_labels: bool = True) -> Dataset:
+    """A dataset CSV, or the lab's MATLAB logs (a ``.mat`` file or a directory of them)."""
+    p = Path(path)
+    if p.suffix.lower() == ".mat" or p.is_dir():
+        from smartcup.matlab import load_mat_logs, mat_files
+
+        return load_mat_logs(mat_files(p))
+    return load_dataset(path, require_labels)

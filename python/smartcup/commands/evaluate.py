@@ -25,7 +25,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument(
-        "--data", default=DEFAULT_DATA, metavar="CSV", help=f"dataset CSV (default: {DEFAULT_DATA})"
+        "--data",
+        default=DEFAULT_DATA,
+        metavar="CSV",
+        help=f"dataset CSV, or .mat log(s) (default: {DEFAULT_DATA})",
     )
     p.add_argument("--runs", type=int, default=5, help="number of runs K (default: 5)")
     p.add_argument("--seed", type=int, default=0, help="seed of run 0 (default: 0)")
@@ -50,7 +53,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from smartcup.dataset import load_dataset
+    from smartcup.dataset import load_data
     from smartcup.errors import SmartcupError
     from smartcup.evaluation import evaluate, evaluate_model, format_table
     from smartcup.modelfile import atomic_write_bytes, load_model
@@ -58,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     methods = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None
     if args.runs < 1:
         raise SmartcupError("--runs must be >= 1")
-    ds = load_dataset(args.data)
+    ds = load_data(args.data)
     if args.model:
         rep = evaluate_model(load_model(args.model), ds, methods)
     else:

@@ -69,7 +69,7 @@ def format_columns(cols: dict[str, np.ndarray]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from smartcup.dataset import load_dataset
+    from smartcup.dataset import load_data
     from smartcup.engines import ENGINES
     from smartcup.errors import SmartcupError
     from smartcup.modelfile import atomic_write_bytes, load_model
@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     if args.deadband_pa < 0 or not np.isfinite(args.deadband_pa):
         raise SmartcupError("--deadband-pa must be >= 0")
     model = load_model(args.model or default_model_path())
-    ds = load_dataset(args.data, require_labels=False)
+    ds = load_data(args.data, require_labels=False)
     cols = ENGINES[args.engine].fn(model, ds, float(args.deadband_pa))
     for k, v in cols.items():
         if np.shape(v) != (len(ds),):

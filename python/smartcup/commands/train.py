@@ -68,7 +68,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         description=__doc__.split(": ", 1)[1],
     )
     p.add_argument(
-        "--data", default=DEFAULT_DATA, metavar="CSV", help=f"dataset CSV (default: {DEFAULT_DATA})"
+        "--data",
+        default=DEFAULT_DATA,
+        metavar="CSV",
+        help=f"dataset CSV, or .mat log(s) (default: {DEFAULT_DATA})",
     )
     p.add_argument(
         "--out",
@@ -89,11 +92,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from smartcup.dataset import load_dataset
+    from smartcup.dataset import load_data
     from smartcup.modelfile import atomic_write_bytes, save_model
     from smartcup.training import fit
 
-    ds = load_dataset(args.data)
+    ds = load_data(args.data)
     cfg = config_from_args(args, args.seed)
     res = fit(ds, cfg, progress=True)
     save_model(res.model, args.out)

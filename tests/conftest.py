@@ -1,0 +1,47 @@
+"""Shared pytest fixtures (generic: small simulated data sets, the CLI in-process)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+for sub in ("python", ""):
+    p = str(ROOT / sub) if sub else str(ROOT)
+    if p not in sys.path:
+        sys.path.insert(0, p)
+
+
+@pytest.fixture(scope="session")
+def repo_root() -> Path:
+    return ROOT
+
+
+@pytest.fixture(scope="session")
+def small_sweep_csv(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A small simulated sweep (offsets 7, 10.5, 14 mm; yaw every 15 deg; 12 samples
+    per pose = 864 rows) in the dataset CSV format, written once per session."""
+    from smartcup.dataset import Dataset, write_dataset
+    from smartcup.simulator import SimParams, simulate
+
+    res = simulate(
+        SimParams(offsets_mm=(7.0, 10.5, 14.0), yaw_step_deg=15.0, samples_per_pose=12), seed=3
+    )
+    path = tmp_path_factory.mktemp("data") / "small_sweep.csv"
+    write_dataset(path, Dataset(res.p, res.p_atm, res.phi_deg, res.delta_mm, res.pose_id))
+    return path
+
+
+@pytest.fixture()
+def run_cli(capsys: pytest.CaptureFixture[str]):
+    """Run ``smartcup ARGS...`` in-process; returns (exit status, stdout, stderr)."""
+    from smartcup.cli import main
+
+    def _run(*args: str) -> tuple[int, str, str]:
+        code = main([str(a) for a in args])
+        out, err = capsys.readouterr()
+        return code, out, err
+
+    return _run
