@@ -1,0 +1,147 @@
+"""Bit-exactness through the sensor path of a board with simulated sensor chips.
+
+The host sets the four chamber pressures in the emulated chips (SET_SIM_PRESSURE,
+so the same code serves emu-arm and emu-avr), asks for one sensor cycle (SAMPLE)
+and checks, for every vector:
+
+- every chamber is valid and its pressure *as the firmware read it* over I2C
+  equals what the chips were set to after the datasheet transfer function
+  (:func:`smartcup.hil.sensors.sensor_roundtrip_cpa`): no stale or corrupted
+  reading;
+- the gauge pressures are those pressures minus the tare;
+- both angles equal the Python integer reference
+  (:func:`smartcup.verification.reference_outputs`) for those gauge pressures
+  and the device's dead-band.
+
+The pressures cover the boundaries of the sensor range, plausible cup readings
+(vacuum below the tare) and uniform values over the whole 0..25 psi range.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from smartcup.hil import protocol as pr
+from smartcup.hil import sensors as sn
+
+from smartcup.errors import SmartcupError
+
+#: Tare baseline: standard atmosphere plus small per-chamber sensor offsets, cPa.
+TARE_BASE_CPA = (10132500, 10131000, 10134025, 10129977)
+
+
+@dataclass
+class SensorPathResult:
+    vectors: int = 0
+    eq1_mismatches: int = 0
+    mlp_mismatches: int = 0
+    pressure_mismatches: int = 0
+    invalid: int = 0
+    seconds: float = 0.0
+    tare: tuple[int, ...] = ()
+    first: str | None = None
+    details: list[str] = field(default_factory=list)
+
+    @property
+    def mismatches(self) -> int:
+        return self.eq1_mismatches + self.mlp_mismatches + self.pressure_mismatches + self.invalid
+
+    @property
+    def vectors_per_s(self) -> float:
+        return self.vectors / self.seconds if self.seconds > 0 else 0.0
+
+    def to_json(self) -> dict[str, Any]:
+        return {"vectors": self.vectors, "mismatches": self.mismatches,
+                "eq1_mismatches": self.eq1_mismatches, "mlp_mismatches": self.mlp_mismatches,
+                "pressure_mismatches": self.pressure_mismatches, "invalid": self.invalid,
+                "seconds": round(self.seconds, 3), "vectors_per_s": round(self.vectors_per_s, 1),
+                "tare_cpa": list(self.tare), "first_mismatch": self.first}
+
+
+def sensor_vectors(n: int, seed: int = 0) -> np.ndarray:
+    """``n`` absolute pressure vectors (n, 4) in cPa within the sensor's range."""
+    fs = sn.FULL_SCALE_CPA
+    base = np.array(TARE_BASE_CPA, dtype=np.int64)
+    fixed = [
+        base,                                   # at the tare: gauge ~0 (dead-band)
+        np.zeros(4, np.int64),                  # 0 psi on every chamber
+        np.full(4, fs, np.int64),               # full scale
+        np.array([0, fs, 0, fs], np.int64),
+        np.array([fs, 0, fs, 0], np.int64),
+        base - np.array([2000000, 0, 0, 0]),    # one chamber sealed
+        base - np.array([0, 0, 600000, 600000]),
+        base - 1500000,                         # fully sealed
+    ]
+    fixed = fixed[:n]
+    rng = np.random.default_rng(seed)
+    m = n - len(fixed)
+    half = m // 2
+    # plausible cup readings: 0..60 kPa of vacuum below the tare, per chamber
+    cup = base - rng.integers(0, 6_000_000, size=(half, 4), endpoint=True)
+    anyp = rng.integers(0, fs, size=(m - half, 4), endpoint=True)
+    out = np.concatenate([np.array(fixed, dtype=np.int64).reshape(-1, 4), cup, anyp])
+    return np.clip(out, 0, fs).astype(np.int64)
+
+
+def verify_sensor_path(dev: pr.Device, im: Any, n: int, seed: int = 0,
+                       tare_samples: int = 4) -> SensorPathResult:
+    """Run ``n`` vectors through the simulated chips; see the module docstring."""
+    from smartcup.verification import reference_outputs
+
+    res = SensorPathResult()
+    info = dev.info()
+    if not info.simulated:
+        raise SmartcupError(f"{info.board_name} has no simulated sensors: the sensor path "
+                            "needs an emulated board")
+    deadband = int(info.deadband_cpa)
+    dev.clear_faults()
+    dev.set_sim_pressure(list(TARE_BASE_CPA))
+    tare = dev.tare(n=tare_samples)
+    want_tare = tuple(sn.sensor_roundtrip_cpa(p) for p in TARE_BASE_CPA)
+    if tuple(tare) != want_tare:
+        raise SmartcupError(f"tare {tare} differs from the pressures set {want_tare}")
+    res.tare = tuple(tare)
+    vecs = sensor_vectors(n, seed)
+    t0 = time.perf_counter()
+    read = np.zeros((len(vecs), 4), dtype=np.int64)
+    gauge = np.zeros((len(vecs), 4), dtype=np.int64)
+    eq1 = np.zeros(len(vecs), dtype=np.int64)
+    mlp = np.zeros(len(vecs), dtype=np.int64)
+    for k, p in enumerate(vecs):
+        dev.set_sim_pressure([int(v) for v in p])
+        s = dev.sample()
+        want = tuple(sn.sensor_roundtrip_cpa(int(v)) for v in p)
+        if not s.all_valid or s.status & sn.ST_CH_INVALID_MASK:
+            res.invalid += 1
+            res.details.append(f"vector {k}: status {s.status:#06x} valid {s.valid:#x}")
+        elif s.p_cpa != want:
+            res.pressure_mismatches += 1
+            res.details.append(f"vector {k}: read {s.p_cpa}, set {want}")
+        read[k] = s.p_cpa
+        gauge[k] = s.gauge_cpa
+        eq1[k] = s.eq1
+        mlp[k] = s.mlp
+    res.seconds = time.perf_counter() - t0
+    res.vectors = len(vecs)
+    g = read - np.array(tare, dtype=np.int64)
+    bad_g = (gauge != g).any(axis=1)
+    res.pressure_mismatches += int(bad_g.sum())
+    r_eq1, r_mlp, _ = reference_outputs(im, g, np.full(len(g), deadband, np.int64), False)
+    bad_eq1 = eq1 != np.asarray(r_eq1, dtype=np.int64)
+    bad_mlp = mlp != np.asarray(r_mlp, dtype=np.int64)
+    res.eq1_mismatches = int(bad_eq1.sum())
+    res.mlp_mismatches = int(bad_mlp.sum())
+    for k in np.flatnonzero(bad_eq1 | bad_mlp | bad_g)[:5]:
+        res.details.append(
+            f"vector {int(k)}: pressures {tuple(int(v) for v in read[k])} gauge "
+            f"{tuple(int(v) for v in g[k])}: device eq1 {int(eq1[k])} mlp {int(mlp[k])}, "
+            f"reference eq1 {int(r_eq1[k])} mlp {int(r_mlp[k])}")
+    if res.details:
+        res.first = res.details[0]
+    return res
+
+
+__all__ = ["SensorPathResult", "sensor_vectors", "verify_sensor_path"]
