@@ -61,6 +61,8 @@ int chips_start(chips_t *c, uint8_t addr8, uint64_t now)
     c->addr7 = (uint8_t)(addr8 >> 1);
     c->read = (uint8_t)(addr8 & 1u);
     c->n_start++;
+    if (!c->read)
+        c->n_start_write++;
     if (c->addr7 == CHIPS_MUX_ADDR) {
         if (c->mux_fault == CHIPS_FAULT_NACK)
             return 0;

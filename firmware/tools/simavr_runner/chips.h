@@ -71,7 +71,7 @@ typedef struct {
     uint8_t targets;         /* bit i: sensor i addressed; bit 4: mux */
     uint8_t bus_error;       /* the addressed device has CHIPS_FAULT_BUS_ERROR */
     /* bus statistics */
-    uint32_t n_start, n_bytes;
+    uint32_t n_start, n_start_write, n_bytes;
 } chips_t;
 
 void chips_init(chips_t *c, uint64_t conv_cycles);

@@ -442,13 +442,14 @@ static void print_state(void)
 {
     say("{\"cycle\": %llu, \"mux_ctrl\": %u, \"mux_fault\": %u, "
         "\"p_cpa\": [%u, %u, %u, %u], \"fault\": [%u, %u, %u, %u], "
-        "\"conversions\": [%u, %u, %u, %u], \"i2c_starts\": %u, \"i2c_bytes\": %u, "
+        "\"conversions\": [%u, %u, %u, %u], \"i2c_starts\": %u, \"i2c_write_starts\": %u, "
+        "\"i2c_bytes\": %u, "
         "\"tx_dropped\": %llu}",
         (unsigned long long)avr->cycle, chips.mux_ctrl, chips.mux_fault, chips.s[0].p_cpa,
         chips.s[1].p_cpa, chips.s[2].p_cpa, chips.s[3].p_cpa, chips.s[0].fault,
         chips.s[1].fault, chips.s[2].fault, chips.s[3].fault, chips.s[0].conversions,
         chips.s[1].conversions, chips.s[2].conversions, chips.s[3].conversions,
-        chips.n_start, chips.n_bytes, (unsigned long long)tx_dropped);
+        chips.n_start, chips.n_start_write, chips.n_bytes, (unsigned long long)tx_dropped);
 }
 
 static void control_command(char *line)
