@@ -2,6 +2,7 @@
 
     smartcup verify --engine host [--model PATH] [--vectors N] [--data CSV] [--layers]
                     [--json PATH] [--seed S]
+    smartcup verify --port URL | --board emu-arm [--model PATH] [--vectors N] [--window N] ...
 
 The vector set, engines and comparison live in smartcup.verification; an engine
 registered there (``register_engine``) is selectable with ``--engine``. Device engines
@@ -23,6 +24,9 @@ from smartcup import verification as ver
 
 def add_engine_options(p: argparse.ArgumentParser) -> None:
     """Engine-specific options (device engines add --port/--board here)."""
+    from smartcup.hil.device_verify import add_device_options
+
+    add_device_options(p)
 
 
 def engine_options(args: argparse.Namespace) -> dict[str, Any]:
@@ -73,6 +77,12 @@ def load_int_model(path: Path | None):
 def run(args: argparse.Namespace) -> int:
     from smartcup.errors import SmartcupError
 
+    if getattr(args, "port", None) or getattr(args, "board", None):
+        from smartcup.hil.device_verify import device_run
+
+        return device_run(args)  # --port/--board: the device engine
+    if args.vectors is None:
+        args.vectors = ver.DEFAULT_VECTORS
     if args.vectors < 0:
         raise SmartcupError("--vectors must be >= 0")
     _, im = load_int_model(args.model)

@@ -1,0 +1,342 @@
+"""Live angle predictions from a device: text (lab format) or binary stream.
+
+- :func:`parse_text_line` reads a stream line the way the lab's host code does
+  (``split(' ')``, ``float()`` of the fields) and returns a :class:`StreamRow`.
+- :class:`SweepDriver` plays a sweep of :mod:`smartcup.simulator` into an emulated
+  board's simulated chips through SET_SIM_PRESSURE (tare per pose, as the lab does),
+  so the real sensor loop produces the stream; it knows the true yaw of every
+  pressure vector it set.
+- :class:`StreamSession` starts the stream, yields rows, and stops it (``i`` or
+  STREAM_STOP) on exit.
+- Sinks: :class:`CsvSink` (flushed after every row, so a vanished device loses
+  nothing already received), :class:`TableSink`, :class:`PlotSink`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import sys
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO
+
+from smartcup.hil import protocol as pr
+from smartcup.hil.sensors import sensor_roundtrip_cpa, status_names
+
+NAN = float("nan")
+
+
+@dataclass(frozen=True)
+class StreamRow:
+    t_s: float  # host time since the stream started
+    p_pa: tuple[float, float, float, float]  # absolute, NaN if invalid
+    eq1_deg: float  # NaN: no angle
+    mlp_deg: float
+    status: int
+    cycle: int | None = None  # binary stream only
+    device_ms: int | None = None  # binary stream only
+    sim_phi_deg: float | None = None  # emulated sweep: the true yaw
+
+    CSV_HEADER = ("t_s,p0_pa,p1_pa,p2_pa,p3_pa,eq1_deg,mlp_deg,status,cycle,device_ms,"
+                  "sim_phi_deg")
+
+    def csv(self) -> str:
+        def f(x: float | None, nd: int = 2) -> str:
+            if x is None:
+                return ""
+            return "nan" if math.isnan(x) else f"{x:.{nd}f}"
+
+        return ",".join([
+            f"{self.t_s:.4f}", *(f(p) for p in self.p_pa), f(self.eq1_deg), f(self.mlp_deg),
+            f"{self.status:04x}", "" if self.cycle is None else str(self.cycle),
+            "" if self.device_ms is None else str(self.device_ms), f(self.sim_phi_deg),
+        ])
+
+
+def parse_text_line(line: str, t_s: float = 0.0) -> StreamRow | None:
+    """``p0 p1 p2 p3 eq1 mlp status`` -> row; None for lines that do not parse (the
+    start-up banner, ``# ...`` lines), exactly like the lab's client skips them."""
+    parts = line.strip().split(" ")
+    if len(parts) < 4 or parts[0].startswith("#"):
+        return None
+    try:
+        p = tuple(float(x) for x in parts[:4])
+        eq1 = float(parts[4]) if len(parts) > 4 else NAN
+        mlp = float(parts[5]) if len(parts) > 5 else NAN
+        status = int(parts[6], 16) if len(parts) > 6 else 0
+    except ValueError:
+        return None
+    return StreamRow(t_s, p, eq1, mlp, status)  # type: ignore[arg-type]
+
+
+def row_from_sample(s: pr.Sample, t_s: float) -> StreamRow:
+    p = tuple(s.p_cpa[i] / 100.0 if s.chamber_valid(i) else NAN for i in range(4))
+    return StreamRow(t_s, p, pr.angle_deg(s.eq1), pr.angle_deg(s.mlp), s.status,  # type: ignore[arg-type]
+                     s.cycle, s.t_ms)
+
+
+class SweepDriver:
+    """A yaw sweep of the simulator at one lateral offset, played into the chips.
+
+    Every ``1 / rate_hz`` s the next simulated sample's four absolute pressures go to
+    SET_SIM_PRESSURE; at each new pose the tare is set to that pose's ``p_atm`` (the
+    dataset convention g = p - p_atm, docs/fixed-point.md).
+    """
+
+    def __init__(self, dev: pr.Device, delta_mm: float = 10.0, yaw_step_deg: float = 5.0,
+                 samples_per_pose: int = 4, rate_hz: float = 50.0, seed: int = 0,
+                 repeat: bool = True) -> None:
+        from smartcup.simulator import SimParams, simulate
+
+        sim = simulate(SimParams(offsets_mm=[delta_mm], yaw_step_deg=yaw_step_deg,
+                                 samples_per_pose=samples_per_pose), seed=seed)
+        self.dev = dev
+        self.p_cpa = [[round(v * 100) for v in row] for row in sim.p]
+        self.tare_cpa = [round(v * 100) for v in sim.p_atm]
+        self.phi = [float(v) for v in sim.phi_deg]
+        self.pose = [int(v) for v in sim.pose_id]
+        self.delta_mm = delta_mm
+        self.period = 1.0 / rate_hz
+        self.repeat = repeat
+        self.k = 0
+        self.laps = 0
+        self._next = 0.0
+        self._pose = -1
+        # pressure vector as the firmware will report it -> true yaw
+        self.truth: dict[tuple[int, ...], float] = {}
+
+    @property
+    def seconds_per_lap(self) -> float:
+        return len(self.p_cpa) * self.period
+
+    @property
+    def done(self) -> bool:
+        return not self.repeat and self.laps > 0
+
+    def start(self) -> None:
+        self._pose = -1
+        self.k = 0
+        self._apply(0)
+        self._next = time.monotonic() + self.period
+
+    def _apply(self, k: int) -> None:
+        if self.pose[k] != self._pose:
+            self._pose = self.pose[k]
+            self.dev.tare(values=[self.tare_cpa[k]] * 4)
+        p = self.p_cpa[k]
+        self.truth[tuple(sensor_roundtrip_cpa(v) for v in p)] = self.phi[k]
+        self.dev.set_sim_pressure(p)
+
+    def step(self) -> None:
+        """Sets the next sample when its time has come (call often)."""
+        if self.done or time.monotonic() < self._next:
+            return
+        self.k += 1
+        if self.k >= len(self.p_cpa):
+            self.laps += 1
+            if not self.repeat:
+                return
+            self.k = 0
+        self._apply(self.k)
+        self._next += self.period
+
+    def true_phi(self, p_pa: tuple[float, ...]) -> float | None:
+        if any(math.isnan(v) for v in p_pa):
+            return None
+        return self.truth.get(tuple(round(v * 100) for v in p_pa))
+
+
+class StreamSession:
+    """Runs the device's stream (text by default, like the lab; or binary) and yields rows."""
+
+    def __init__(self, dev: pr.Device, binary: bool = False, sweep: SweepDriver | None = None
+                 ) -> None:
+        self.dev = dev
+        self.binary = binary
+        self.sweep = sweep
+        self.running = False
+        self.rows_out = 0
+
+    def start(self) -> None:
+        self.dev.sync()
+        if self.sweep is not None:
+            self.sweep.start()
+        if self.binary:
+            self.dev.stream_start()
+        else:
+            self.dev.text_lines.clear()
+            self.dev.write_raw(b"s")
+        self.running = True
+
+    def stop(self) -> None:
+        """Stops the stream; quiet if the device is already gone."""
+        if not self.running:
+            return
+        self.running = False
+        with contextlib.suppress(pr.DeviceDisconnectedError, pr.DeviceTimeoutError, pr.DeviceError,
+                                 pr.ProtocolError):
+            if self.binary:
+                self.dev.stream_stop()
+            else:
+                self.dev.write_raw(b"i")
+
+    def rows(self, duration: float | None = None) -> Iterator[StreamRow]:
+        t0 = time.monotonic()
+        while duration is None or time.monotonic() - t0 < duration:
+            if self.sweep is not None:
+                if self.sweep.done:
+                    return
+                self.sweep.step()
+            self.dev.pump(0.005)
+            now = time.monotonic() - t0
+            if self.binary:
+                while self.dev.stream_frames:
+                    row = row_from_sample(self.dev.stream_frames.popleft(), now)
+                    yield self._truth(row)
+            else:
+                while self.dev.text_lines:
+                    row = parse_text_line(self.dev.text_lines.popleft(), now)
+                    if row is not None:
+                        yield self._truth(row)
+
+    def _truth(self, row: StreamRow) -> StreamRow:
+        self.rows_out += 1
+        if self.sweep is None:
+            return row
+        phi = self.sweep.true_phi(row.p_pa)
+        if phi is None:
+            return row
+        return StreamRow(row.t_s, row.p_pa, row.eq1_deg, row.mlp_deg, row.status, row.cycle,
+                         row.device_ms, phi)
+
+    def __enter__(self) -> StreamSession:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+
+# ---------------------------------------------------------------------- sinks
+
+
+class CsvSink:
+    """Writes every row and flushes at once (rows survive a vanished device or a crash)."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        self.f: IO[str] = open(self.path, "w", newline="")  # noqa: SIM115 - closed in close()
+        self.f.write(StreamRow.CSV_HEADER + "\n")
+        self.f.flush()
+        self.rows = 0
+
+    def add(self, row: StreamRow) -> None:
+        self.f.write(row.csv() + "\n")
+        self.f.flush()
+        self.rows += 1
+
+    def close(self) -> None:
+        self.f.close()
+
+
+class TableSink:
+    """A readable fixed-width table on stdout (every ``every``-th row)."""
+
+    def __init__(self, out: IO[str] | None = None, every: int = 1, truth: bool = False) -> None:
+        self.out = out or sys.stdout
+        self.every = max(1, every)
+        self.truth = truth
+        self.n = 0
+        hdr = (f"{'t [s]':>8} {'p0 [Pa]':>10} {'p1 [Pa]':>10} {'p2 [Pa]':>10} {'p3 [Pa]':>10} "
+               f"{'eq1 [deg]':>9} {'mlp [deg]':>9}" + (f" {'true':>6}" if truth else "")
+               + "  status")
+        print(hdr, file=self.out, flush=True)
+
+    def add(self, row: StreamRow) -> None:
+        self.n += 1
+        if (self.n - 1) % self.every:
+            return
+
+        def a(x: float) -> str:
+            return f"{'-':>9}" if math.isnan(x) else f"{x:9.2f}"
+
+        ps = " ".join(f"{'nan':>10}" if math.isnan(p) else f"{p:10.2f}" for p in row.p_pa)
+        truth = ""
+        if self.truth:
+            truth = f" {row.sim_phi_deg:6.1f}" if row.sim_phi_deg is not None else f" {'':>6}"
+        names = ",".join(status_names(row.status))
+        print(f"{row.t_s:8.3f} {ps} {a(row.eq1_deg)} {a(row.mlp_deg)}{truth}  "
+              f"{row.status:04x} {names}".rstrip(), file=self.out, flush=True)
+
+    def close(self) -> None:
+        pass
+
+
+class PlotSink:
+    """Angles over time as a PNG, rewritten about once a second (a live view in any image
+    viewer) and at the end."""
+
+    def __init__(self, path: Path, interval_s: float = 1.0) -> None:
+        self.path = Path(path)
+        self.interval = interval_s
+        self.t: list[float] = []
+        self.eq1: list[float] = []
+        self.mlp: list[float] = []
+        self.truth: list[float] = []
+        self._last = time.monotonic()
+
+    def add(self, row: StreamRow) -> None:
+        self.t.append(row.t_s)
+        self.eq1.append(row.eq1_deg)
+        self.mlp.append(row.mlp_deg)
+        self.truth.append(NAN if row.sim_phi_deg is None else row.sim_phi_deg)
+        if time.monotonic() - self._last >= self.interval:
+            self.render()
+
+    def render(self) -> None:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        self._last = time.monotonic()
+        fig, ax = plt.subplots(figsize=(8, 4), dpi=100)
+        if any(not math.isnan(v) for v in self.truth):
+            ax.plot(self.t, self.truth, "k-", lw=1, label="true yaw (simulated sweep)")
+        ax.plot(self.t, self.eq1, ".", ms=2, label="eq. 1 (device, integer)")
+        ax.plot(self.t, self.mlp, ".", ms=2, label="MLP (device, integer)")
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("yaw angle [deg]")
+        ax.set_ylim(-5, 365)
+        ax.legend(loc="upper left", fontsize=8)
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
+        tmp = self.path.with_name(self.path.name + ".tmp.png")
+        fig.savefig(tmp)
+        plt.close(fig)
+        tmp.replace(self.path)
+
+    def close(self) -> None:
+        if self.t:
+            self.render()
+
+
+def open_device(url: str, timeout: float = 1.0) -> pr.Device:
+    return pr.Device(url, timeout=timeout)
+
+
+__all__ = [
+    "CsvSink",
+    "PlotSink",
+    "StreamRow",
+    "StreamSession",
+    "SweepDriver",
+    "TableSink",
+    "open_device",
+    "parse_text_line",
+    "row_from_sample",
+]
+
