@@ -1,0 +1,370 @@
+#include "fuzz_common.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "sc_proto.h"
+#include "sc_status.h"
+
+#define P_MAX_CPA 17236893u
+#define TRACE_WINDOW 28u
+
+void fz_fail(const char *msg)
+{
+    fprintf(stderr, "smartcup fuzz invariant violated: %s\n", msg);
+    abort();
+}
+
+uint16_t fz_crc16(const uint8_t *d, size_t n)
+{
+    /* CRC-16/CCITT-FALSE, MSB first, table-less; a different formulation
+     * from the firmware's (bit loop on the data byte). */
+    uint16_t crc = 0xFFFFu;
+    size_t i;
+    int k;
+    for (i = 0; i < n; i++) {
+        for (k = 7; k >= 0; k--) {
+            unsigned bit = ((d[i] >> k) & 1u) ^ ((crc >> 15) & 1u);
+            crc = (uint16_t)(crc << 1);
+            if (bit) {
+                crc ^= 0x1021u;
+            }
+        }
+    }
+    return crc;
+}
+
+long fz_cobs_decode(const uint8_t *in, size_t n, uint8_t *out, size_t cap)
+{
+    size_t i = 0, o = 0;
+    while (i < n) {
+        unsigned c = in[i++], k;
+        if (c == 0u || i + (c - 1u) > n) {
+            return -1;
+        }
+        for (k = 1; k < c; k++) {
+            if (in[i] == 0u || o >= cap) {
+                return -1;
+            }
+            out[o++] = in[i++];
+        }
+        if (c < 0xFFu && i < n) {
+            if (o >= cap) {
+                return -1;
+            }
+            out[o++] = 0;
+        }
+    }
+    return (long)o;
+}
+
+size_t fz_encode_frame(uint8_t cmd, uint8_t seq, const uint8_t *p, size_t len, uint16_t crc_xor,
+                       uint8_t *out)
+{
+    uint8_t raw[3 + 256 + 2];
+    size_t n = 0, i, o = 0, code_pos;
+    uint16_t crc;
+    raw[n++] = 0;
+    raw[n++] = cmd;
+    raw[n++] = seq;
+    for (i = 0; i < len && i < 256u; i++) {
+        raw[n++] = p[i];
+    }
+    crc = (uint16_t)(fz_crc16(raw, n) ^ crc_xor);
+    raw[n++] = (uint8_t)crc;
+    raw[n++] = (uint8_t)(crc >> 8);
+    out[o++] = 0;
+    code_pos = o++;
+    for (i = 0; i < n; i++) {
+        if (raw[i] == 0) {
+            out[code_pos] = (uint8_t)(o - code_pos);
+            code_pos = o++;
+        } else {
+            out[o++] = raw[i];
+            if (o - code_pos == 0xFFu) {
+                out[code_pos] = 0xFFu;
+                code_pos = o++;
+            }
+        }
+    }
+    out[code_pos] = (uint8_t)(o - code_pos);
+    out[o++] = 0;
+    return o;
+}
+
+static uint32_t le32(const uint8_t *p)
+{
+    return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) |
+           ((uint32_t)p[3] << 24);
+}
+
+static uint16_t le16(const uint8_t *p)
+{
+    return (uint16_t)(p[0] | (p[1] << 8));
+}
+
+static void check_angle(uint16_t a)
+{
+    FZ_ASSERT(a < 36000u || a == SC_NO_ANGLE_CDEG, "angle out of range");
+}
+
+void fz_record(const uint8_t *p, fz_record_t *r)
+{
+    unsigned i;
+    r->cycle = le32(p);
+    r->t_ms = le32(p + 4);
+    for (i = 0; i < 4u; i++) {
+        r->p[i] = le32(p + 8 + 4 * i);
+        r->g[i] = (int32_t)le32(p + 24 + 4 * i);
+        r->raw_status[i] = p[40 + i];
+    }
+    r->valid = p[44];
+    r->reserved = p[45];
+    r->status = le16(p + 46);
+    r->eq1 = le16(p + 48);
+    r->mlp = le16(p + 50);
+    FZ_ASSERT((r->valid & 0xF0u) == 0u, "record: valid mask has bits above 3");
+    FZ_ASSERT(r->reserved == 0u, "record: reserved byte not 0");
+    FZ_ASSERT((r->status & SC_ST_RESERVED) == 0u, "record: reserved status bit");
+    FZ_ASSERT((r->status & SC_ST_CH_INVALID_MASK) == (~r->valid & 0x0Fu),
+              "record: CHi_INVALID bits disagree with the valid mask");
+    FZ_ASSERT(((r->status & 0x07F0u) != 0u) == ((r->status & 0x000Fu) != 0u),
+              "record: an invalid chamber without a reason bit (or a reason without one)");
+    for (i = 0; i < 4u; i++) {
+        if (!(r->valid & (1u << i))) {
+            FZ_ASSERT(r->p[i] == 0u && r->g[i] == 0, "record: invalid chamber reports a value");
+        } else {
+            FZ_ASSERT(r->p[i] <= P_MAX_CPA, "record: pressure above full scale");
+            FZ_ASSERT(r->raw_status[i] == 0x40u, "record: valid chamber with a bad status byte");
+        }
+    }
+    check_angle(r->eq1);
+    check_angle(r->mlp);
+    if (r->valid != 0x0Fu || (r->status & SC_ST_NOT_TARED)) {
+        FZ_ASSERT(r->eq1 == SC_NO_ANGLE_CDEG && r->mlp == SC_NO_ANGLE_CDEG,
+                  "record: angle sent without four valid chambers and a tare");
+        FZ_ASSERT((r->status & SC_ST_NO_ANGLE) != 0u, "record: NO_ANGLE missing");
+    } else {
+        FZ_ASSERT((r->status & SC_ST_NO_ANGLE) == 0u, "record: NO_ANGLE with angles computed");
+        FZ_ASSERT(r->mlp != SC_NO_ANGLE_CDEG, "record: no MLP angle although computable");
+        FZ_ASSERT((r->eq1 == SC_NO_ANGLE_CDEG) == ((r->status & SC_ST_DEADBAND) != 0u),
+                  "record: DEADBAND disagrees with eq1");
+    }
+    if (r->status & SC_ST_NOT_TARED) {
+        for (i = 0; i < 4u; i++) {
+            FZ_ASSERT(r->g[i] == 0, "record: gauge pressure without a tare");
+        }
+    }
+}
+
+static void check_frame(const fz_frame_t *f)
+{
+    const uint8_t *p = f->payload;
+    size_t n = f->len;
+    fz_record_t r;
+    unsigned k;
+    FZ_ASSERT(n <= SC_MAX_PAYLOAD, "reply payload longer than 240");
+    switch (f->cmd) {
+    case SC_CMD_PING | SC_REPLY_FLAG:
+        break;
+    case SC_CMD_INFO | SC_REPLY_FLAG:
+        FZ_ASSERT(n == 128u, "INFO length");
+        FZ_ASSERT(p[0] == SC_PROTO_VERSION, "INFO protocol version");
+        FZ_ASSERT(le16(p + 44) == SC_MAX_PAYLOAD, "INFO max payload");
+        FZ_ASSERT(p[49] == 0 && p[50] == 0 && p[51] == 0, "INFO reserved bytes");
+        FZ_ASSERT(le32(p + 52) <= SC_DEADBAND_MAX_CPA, "INFO dead-band");
+        FZ_ASSERT(p[23] == 0, "INFO board name not NUL-terminated");
+        break;
+    case SC_CMD_TARE | SC_REPLY_FLAG:
+        FZ_ASSERT(n == 16u, "TARE length");
+        for (k = 0; k < 4u; k++) {
+            FZ_ASSERT(le32(p + 4 * k) <= (uint32_t)SC_TARE_MAX_CPA, "TARE value range");
+        }
+        break;
+    case SC_CMD_PREDICT | SC_REPLY_FLAG:
+        FZ_ASSERT(n >= 5u && p[0] >= 1u && p[0] <= SC_PREDICT_MAX && n == 1u + 4u * p[0],
+                  "PREDICT reply length");
+        for (k = 0; k < p[0]; k++) {
+            check_angle(le16(p + 1 + 4 * k));
+            FZ_ASSERT(le16(p + 3 + 4 * k) < 36000u, "PREDICT: MLP gave no angle");
+        }
+        break;
+    case SC_CMD_SAMPLE | SC_REPLY_FLAG:
+    case SC_CMD_STREAM_DATA:
+        FZ_ASSERT(n == 52u, "sample record length");
+        fz_record(p, &r);
+        break;
+    case SC_CMD_SET_SIM_PRESSURE | SC_REPLY_FLAG:
+    case SC_CMD_SET_FAULT | SC_REPLY_FLAG:
+    case SC_CMD_STREAM_START | SC_REPLY_FLAG:
+        FZ_ASSERT(n == 0u, "empty reply has a payload");
+        break;
+    case SC_CMD_SELFTEST | SC_REPLY_FLAG:
+        FZ_ASSERT(n == 5u, "SELFTEST length");
+        FZ_ASSERT(le16(p) == le16(p + 2) && p[4] == 0xFFu, "SELFTEST failed");
+        break;
+    case SC_CMD_STREAM_STOP | SC_REPLY_FLAG:
+        FZ_ASSERT(n == 4u, "STREAM_STOP length");
+        break;
+    case SC_CMD_TRACE | SC_REPLY_FLAG: {
+        unsigned total, off, count;
+        FZ_ASSERT(n >= 5u, "TRACE length");
+        total = le16(p);
+        off = le16(p + 2);
+        count = p[4];
+        FZ_ASSERT(off < total, "TRACE offset");
+        FZ_ASSERT(count == (total - off < TRACE_WINDOW ? total - off : TRACE_WINDOW),
+                  "TRACE count");
+        FZ_ASSERT(n == 5u + 4u * count, "TRACE length/count");
+        break;
+    }
+    case SC_CMD_SET_DEADBAND | SC_REPLY_FLAG:
+        FZ_ASSERT(n == 4u && le32(p) <= SC_DEADBAND_MAX_CPA, "SET_DEADBAND reply");
+        break;
+    case SC_CMD_ERROR:
+        FZ_ASSERT(n == 2u, "error reply length");
+        FZ_ASSERT(p[0] >= SC_ERR_BAD_CRC && p[0] <= SC_ERR_BAD_SYNC, "unknown error code");
+        if (p[0] == SC_ERR_BAD_CRC || p[0] == SC_ERR_BAD_COBS || p[0] == SC_ERR_TOO_SHORT ||
+            p[0] == SC_ERR_BAD_SYNC) {
+            FZ_ASSERT(f->seq == 0u && p[1] == 0u, "framing error with a seq or cmd");
+        }
+        break;
+    default:
+        fz_fail("reply with an unknown cmd");
+    }
+}
+
+/* "123.45" / "nan" (2 decimals, no sign); returns the value in 1/100 or -1 for nan. */
+static long parse_fixed2(const uint8_t *s, size_t n)
+{
+    long v = 0;
+    size_t i;
+    if (n == 3u && memcmp(s, "nan", 3) == 0) {
+        return -1;
+    }
+    FZ_ASSERT(n >= 4u && s[n - 3] == '.', "text: number without 2 decimals");
+    for (i = 0; i < n; i++) {
+        if (i == n - 3) {
+            continue;
+        }
+        FZ_ASSERT(s[i] >= '0' && s[i] <= '9', "text: bad digit");
+        FZ_ASSERT(v < 100000000L, "text: number too long");
+        v = v * 10 + (s[i] - '0');
+    }
+    FZ_ASSERT(n - 3 == 1u || s[0] != '0', "text: leading zero");
+    return v;
+}
+
+static void check_text_line(const uint8_t *s, size_t n)
+{
+    size_t i, f = 0, start = 0;
+    long v[6];
+    unsigned status = 0;
+    if (n > 0 && s[0] == '#') {
+        for (i = 0; i < n; i++) {
+            FZ_ASSERT(s[i] >= 0x20u && s[i] < 0x7Fu, "text: comment not printable");
+        }
+        return;
+    }
+    for (i = 0; i <= n; i++) {
+        if (i == n || s[i] == ' ') {
+            FZ_ASSERT(f < 7u, "text: more than 7 fields");
+            if (f < 6u) {
+                v[f] = parse_fixed2(s + start, i - start);
+            } else {
+                size_t k;
+                FZ_ASSERT(i - start == 4u, "text: status not 4 hex digits");
+                for (k = start; k < i; k++) {
+                    unsigned d;
+                    if (s[k] >= '0' && s[k] <= '9') {
+                        d = (unsigned)(s[k] - '0');
+                    } else {
+                        FZ_ASSERT(s[k] >= 'a' && s[k] <= 'f', "text: status not lower hex");
+                        d = (unsigned)(s[k] - 'a' + 10);
+                    }
+                    status = status * 16u + d;
+                }
+            }
+            f++;
+            start = i + 1;
+        }
+    }
+    FZ_ASSERT(f == 7u, "text: data line without 7 fields");
+    for (i = 0; i < 4u; i++) {
+        FZ_ASSERT((v[i] < 0) == ((status & (1u << i)) != 0u), "text: nan disagrees with status");
+        FZ_ASSERT(v[i] <= (long)P_MAX_CPA, "text: pressure above full scale");
+    }
+    FZ_ASSERT(v[4] < 36000 && v[5] < 36000, "text: angle out of range");
+    if (status & 0x000Fu) {
+        FZ_ASSERT(v[4] < 0 && v[5] < 0, "text: angle printed with an invalid chamber");
+    }
+    if (status & SC_ST_NO_ANGLE) {
+        FZ_ASSERT(v[4] < 0 && v[5] < 0, "text: angle printed with NO_ANGLE");
+    } else {
+        FZ_ASSERT(v[5] >= 0, "text: no MLP angle without NO_ANGLE");
+    }
+}
+
+static void check_text(const uint8_t *s, size_t n)
+{
+    size_t i, start = 0;
+    FZ_ASSERT(s[0] != 0x01u, "text chunk starting with 0x01");
+    FZ_ASSERT(n >= 2u && s[n - 2] == '\r' && s[n - 1] == '\n', "text chunk not whole lines");
+    for (i = 0; i + 1 < n; i++) {
+        if (s[i] == '\r') {
+            FZ_ASSERT(s[i + 1] == '\n', "text: CR without LF");
+            check_text_line(s + start, i - start);
+            start = i + 2;
+            i++;
+        } else {
+            FZ_ASSERT(s[i] != '\n', "text: LF without CR");
+        }
+    }
+}
+
+size_t fz_take_output(fz_frame_t *frames, size_t cap)
+{
+    static uint8_t raw[FZ_OUT_CAP];
+    size_t i = 0, nf = 0;
+    while (i < fz_out_len) {
+        size_t j = i;
+        if (fz_out[i] == 0u) {
+            i++;
+            continue;
+        }
+        while (j < fz_out_len && fz_out[j] != 0u) {
+            j++;
+        }
+        if (fz_out[i] == 0x01u) {
+            long n = fz_cobs_decode(&fz_out[i], j - i, raw, sizeof raw);
+            fz_frame_t f;
+            FZ_ASSERT(j < fz_out_len, "frame not terminated by 0x00");
+            FZ_ASSERT(i > 0 && fz_out[i - 1] == 0u, "frame not preceded by 0x00");
+            FZ_ASSERT(n >= 0, "reply is not valid COBS");
+            FZ_ASSERT(n >= 5, "reply shorter than 5 bytes");
+            FZ_ASSERT(raw[0] == 0u, "reply sync byte not 0");
+            FZ_ASSERT(fz_crc16(raw, (size_t)n - 2u) == le16(&raw[n - 2]), "reply CRC bad");
+            f.cmd = raw[1];
+            f.seq = raw[2];
+            f.len = (size_t)n - 5u;
+            FZ_ASSERT(f.len <= sizeof f.payload, "reply too long");
+            memcpy(f.payload, &raw[3], f.len);
+            check_frame(&f);
+            if (nf < cap) {
+                frames[nf] = f;
+            }
+            nf++;
+        } else {
+            check_text(&fz_out[i], j - i);
+        }
+        i = j;
+    }
+    fz_out_len = 0;
+    return nf < cap ? nf : cap;
+}
+
+int fz_same_frame(const fz_frame_t *f, uint8_t cmd, uint8_t seq, const uint8_t *p, size_t len)
+{
+    return f->cmd == cmd && f->seq == seq && f->len == len && (len == 0 || memcmp(f->payload, p, len) == 0);
+}

@@ -1,0 +1,702 @@
+/*
+ * libFuzzer target: the command dispatcher, with the application running
+ * (sensor cycles over the host port's simulated PCA9546A + MPRLS bus,
+ * deferred replies, streams, tare, faults), on a virtual clock that starts
+ * 256 ms before hal_millis() wraps.
+ *
+ * Input: a sequence of records
+ *   [sel] [seq] [len] [flags] [len bytes]
+ *   sel < 0xE0: cmd = sel % 14 (0 and 13 are unknown commands); else cmd = sel,
+ *     except 0xF0..0xFF: "line noise": the len bytes go to the receiver as
+ *     text/garbage (0x01 replaced by 0x02, so no frame starts);
+ *   flags bits 0..1: how the request enters: 0 sc_dispatch (raw frame, good
+ *     CRC), 1 sc_dispatch_cmd, 2 the receiver (COBS-encoded bytes),
+ *     3 a corrupted raw frame (bad CRC, bad sync or too short);
+ *   flags bits 2..7: milliseconds of app_poll() to run afterwards.
+ * The payload is copied into a heap block of exactly len bytes, so any read
+ * past it is an ASan error: no command reads memory it was not given.
+ *
+ * Invariants checked on every output (beyond fz_take_output):
+ *  - exactly one immediate reply per request, with its seq, except a SAMPLE /
+ *    averaging TARE that became pending; the error code is the one an
+ *    independent model of docs/protocol.md predicts (lengths, ranges, BUSY);
+ *  - PING echoes, PREDICT / TRACE equal the C core on the request's vectors,
+ *    SET_* replies echo what is in force, INFO's counters equal the model's;
+ *  - every sample record (SAMPLE, STREAM_DATA) of a cycle during which the
+ *    simulated faults did not change is exactly what the faults and
+ *    pressures at its start imply: which chambers are valid, which reason
+ *    bits, the pressures (no stale value), gauge = p - tare, the angles of
+ *    those gauges, and the error counters moved by exactly that cycle's
+ *    failures;
+ *  - STREAM_DATA seq has no gaps, cycle steps by the decimation, none after
+ *    STREAM_STOP, whose count matches; SAMPLE is served by a later cycle;
+ *  - at the end, with faults cleared, every pending reply arrives within
+ *    3.5 s, a SAMPLE shows all chambers recovered, and a PING is answered.
+ */
+#include <stdlib.h>
+#include <string.h>
+
+#include "app.h"
+#include "app_internal.h"
+#include "fuzz_common.h"
+#include "mprls.h"
+#include "sensors.h"
+#include "sim_bus.h"
+#include "smartcup.h"
+
+static fz_frame_t frames[FZ_MAX_FRAMES];
+
+typedef struct {
+    uint8_t mux;
+    uint8_t sens[4];
+    uint32_t p[4];
+} simstate_t;
+
+static struct {
+    simstate_t sim;
+    /* counters */
+    uint32_t frames_ok, crc_errors, framing_errors, oversize, unknown_cmd, bad_length, garbage;
+    /* current cycle */
+    uint32_t cyc_no;
+    int cyc_clean;
+    simstate_t cyc_sim;
+    sc_counters_t cyc_cnt;
+    /* streams and deferred replies */
+    int stream_on;
+    uint32_t stream_seq, stream_sent, stream_last_cycle;
+    uint8_t stream_decim;
+    int sample_pending;
+    uint8_t sample_seq;
+    uint32_t sample_after;
+    int tare_pending; /* binary averaging TARE awaiting its reply */
+    uint8_t tare_seq;
+    /* last record seen by the final recovery check */
+    int got_sample;
+    fz_record_t last_sample;
+} m;
+
+static uint16_t trace_total(void)
+{
+    sc_model_info_t mi;
+    memset(&mi, 0, sizeof mi);
+    sc_model_info(&mi);
+    return mi.trace_len;
+}
+
+static uint32_t le32(const uint8_t *p)
+{
+    return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) |
+           ((uint32_t)p[3] << 24);
+}
+
+static int32_t lei32(const uint8_t *p)
+{
+    return (int32_t)le32(p);
+}
+
+static int fault_valid(uint8_t target, uint8_t fault)
+{
+    if (fault > SC_FAULT_MAX) {
+        return 0;
+    }
+    if (target < 4u) {
+        return 1;
+    }
+    if (target == SC_FAULT_TARGET_MUX) {
+        return fault == SC_FAULT_NONE || fault == SC_FAULT_NACK || fault == SC_FAULT_BUS_ERROR;
+    }
+    return target == SC_FAULT_TARGET_ALL && fault == SC_FAULT_NONE;
+}
+
+/* The error code docs/protocol.md prescribes (0: success or deferred). */
+static uint8_t expected_code(uint8_t cmd, const uint8_t *p, size_t len)
+{
+    size_t i;
+    if (len > SC_MAX_PAYLOAD) {
+        return SC_ERR_OVERSIZE;
+    }
+    switch (cmd) {
+    case SC_CMD_PING:
+        return 0;
+    case SC_CMD_INFO:
+    case SC_CMD_SELFTEST:
+    case SC_CMD_STREAM_STOP:
+        return len == 0u ? 0 : SC_ERR_BAD_LENGTH;
+    case SC_CMD_TARE:
+        if (len != 0u && len != 1u && len != 16u) {
+            return SC_ERR_BAD_LENGTH;
+        }
+        if (sc_app.tare_pending) {
+            return SC_ERR_BUSY;
+        }
+        if (len == 16u) {
+            for (i = 0; i < 4u; i++) {
+                int32_t t = lei32(p + 4 * i);
+                if (t < 0 || t > SC_TARE_MAX_CPA) {
+                    return SC_ERR_BAD_VALUE;
+                }
+            }
+        }
+        if (len == 1u && (p[0] == 0u || p[0] > SC_TARE_MAX_N)) {
+            return SC_ERR_BAD_VALUE;
+        }
+        return 0;
+    case SC_CMD_PREDICT:
+        if (len < 1u) {
+            return SC_ERR_BAD_LENGTH;
+        }
+        if (p[0] == 0u || p[0] > SC_PREDICT_MAX) {
+            return SC_ERR_BAD_VALUE;
+        }
+        return len == 1u + 16u * p[0] ? 0 : SC_ERR_BAD_LENGTH;
+    case SC_CMD_SAMPLE:
+        if (len != 0u) {
+            return SC_ERR_BAD_LENGTH;
+        }
+        return m.sample_pending ? SC_ERR_BUSY : 0;
+    case SC_CMD_SET_SIM_PRESSURE:
+        return len == 16u ? 0 : SC_ERR_BAD_LENGTH;
+    case SC_CMD_SET_FAULT:
+        if (len != 2u) {
+            return SC_ERR_BAD_LENGTH;
+        }
+        return fault_valid(p[0], p[1]) ? 0 : SC_ERR_BAD_VALUE;
+    case SC_CMD_STREAM_START:
+        if (len > 1u) {
+            return SC_ERR_BAD_LENGTH;
+        }
+        return (len == 1u && p[0] == 0u) ? SC_ERR_BAD_VALUE : 0;
+    case SC_CMD_TRACE:
+        if (len != 18u) {
+            return SC_ERR_BAD_LENGTH;
+        }
+        return (uint16_t)(p[0] | (p[1] << 8)) >= trace_total() ? SC_ERR_BAD_VALUE : 0;
+    case SC_CMD_SET_DEADBAND:
+        if (len != 4u) {
+            return SC_ERR_BAD_LENGTH;
+        }
+        return le32(p) > SC_DEADBAND_MAX_CPA ? SC_ERR_BAD_VALUE : 0;
+    default:
+        return SC_ERR_UNKNOWN_CMD;
+    }
+}
+
+static void count_error(const fz_frame_t *f)
+{
+    if (f->cmd != SC_CMD_ERROR) {
+        return;
+    }
+    switch (f->payload[0]) {
+    case SC_ERR_BAD_LENGTH:
+        m.bad_length++;
+        break;
+    case SC_ERR_UNKNOWN_CMD:
+        m.unknown_cmd++;
+        break;
+    case SC_ERR_OVERSIZE:
+        m.oversize++;
+        break;
+    case SC_ERR_BAD_CRC:
+        m.crc_errors++;
+        break;
+    case SC_ERR_BAD_COBS:
+    case SC_ERR_TOO_SHORT:
+    case SC_ERR_BAD_SYNC:
+        m.framing_errors++;
+        break;
+    default:
+        break;
+    }
+}
+
+static void check_counters(const sc_counters_t *c)
+{
+    FZ_ASSERT(c->frames_ok == m.frames_ok, "counter frames_ok");
+    FZ_ASSERT(c->crc_errors == m.crc_errors, "counter crc_errors");
+    FZ_ASSERT(c->framing_errors == m.framing_errors, "counter framing_errors");
+    FZ_ASSERT(c->oversize == m.oversize, "counter oversize");
+    FZ_ASSERT(c->unknown_cmd == m.unknown_cmd, "counter unknown_cmd");
+    FZ_ASSERT(c->bad_length == m.bad_length, "counter bad_length");
+    FZ_ASSERT(c->garbage == m.garbage, "counter garbage");
+    FZ_ASSERT(c->rx_timeouts == 0u, "counter rx_timeouts without a pause");
+}
+
+/* What the cycle's start state implies for chamber i: SC_ST_* reason bits
+ * (0: valid) and the pressure. */
+static uint16_t expect_chamber(const simstate_t *s, unsigned i, uint32_t *p)
+{
+    uint32_t counts = sim_counts_from_cpa(s->p[i]);
+    uint16_t bits = 0;
+    *p = 0;
+    if (s->mux != SC_FAULT_NONE) {
+        return SC_ST_MUX_NACK;
+    }
+    switch (s->sens[i]) {
+    case SC_FAULT_NACK:
+    case SC_FAULT_BUS_ERROR:
+        return SC_ST_SENSOR_NACK;
+    case SC_FAULT_BUSY_FOREVER:
+        return SC_ST_BUSY_TIMEOUT;
+    case SC_FAULT_INTEGRITY:
+        bits = SC_ST_INTEGRITY;
+        break;
+    case SC_FAULT_SATURATION:
+        bits = SC_ST_SATURATION;
+        break;
+    case SC_FAULT_NOT_POWERED:
+        bits = SC_ST_NOT_POWERED;
+        break;
+    default:
+        break;
+    }
+    if (counts < MPRLS_COUNTS_MIN || counts > MPRLS_COUNTS_MAX) {
+        bits |= SC_ST_OUT_OF_RANGE;
+    }
+    if (!bits) {
+        *p = mprls_counts_to_cpa(counts);
+    }
+    return bits;
+}
+
+typedef struct {
+    int tared;
+    int32_t tare[4];
+    uint32_t deadband;
+} pre_t;
+
+static void check_record(const fz_record_t *r, const pre_t *pre)
+{
+    unsigned i;
+    uint16_t clamp = 0;
+    FZ_ASSERT(r->cycle == m.cyc_no && r->cycle == sc_sensors_started(),
+              "record of a cycle other than the one just completed");
+    FZ_ASSERT(r->t_ms == fz_now, "record timestamp is not the end of its cycle");
+    FZ_ASSERT(((r->status & SC_ST_NOT_TARED) != 0u) == !pre->tared, "NOT_TARED wrong");
+    if (m.cyc_clean) {
+        uint16_t why = 0;
+        uint8_t valid = 0;
+        uint32_t i2c = 0, busy = 0, stat = 0;
+        for (i = 0; i < 4u; i++) {
+            uint32_t p;
+            uint16_t b = expect_chamber(&m.cyc_sim, i, &p);
+            why |= b;
+            if (!b) {
+                valid |= (uint8_t)(1u << i);
+                FZ_ASSERT(r->p[i] == p, "fresh pressure differs from the simulated one (stale?)");
+            } else if (b == SC_ST_BUSY_TIMEOUT) {
+                busy++;
+            } else if (b == SC_ST_SENSOR_NACK || b == SC_ST_MUX_NACK) {
+                i2c++;
+                FZ_ASSERT(r->raw_status[i] == 0xFFu, "status byte reported for an unread chamber");
+            } else {
+                stat++;
+            }
+        }
+        FZ_ASSERT(r->valid == valid, "valid mask differs from the injected faults");
+        FZ_ASSERT((r->status & 0x07F0u) == why, "reason bits differ from the injected faults");
+        FZ_ASSERT(sc_counters.i2c_errors - m.cyc_cnt.i2c_errors == i2c, "i2c error counter");
+        FZ_ASSERT(sc_counters.busy_timeouts - m.cyc_cnt.busy_timeouts == busy,
+                  "busy timeout counter");
+        FZ_ASSERT(sc_counters.status_errors - m.cyc_cnt.status_errors == stat,
+                  "status error counter");
+    }
+    for (i = 0; i < 4u; i++) {
+        if (pre->tared && (r->valid & (1u << i))) {
+            int32_t g = (int32_t)r->p[i] - pre->tare[i];
+            FZ_ASSERT(r->g[i] == g, "gauge is not p - tare");
+            if (g > SC_P_MAX_CPA || g < -SC_P_MAX_CPA) {
+                clamp = SC_ST_CLAMPED;
+            }
+        }
+    }
+    FZ_ASSERT((r->status & SC_ST_CLAMPED) == clamp, "CLAMPED wrong");
+    if (pre->tared && r->valid == 0x0Fu) {
+        FZ_ASSERT(r->eq1 == sc_eq1_predict(r->g, pre->deadband), "eq1 is not of these gauges");
+        FZ_ASSERT(r->mlp == sc_mlp_predict(r->g), "mlp is not of these gauges");
+    }
+}
+
+static void handle_async(const fz_frame_t *f, const pre_t *pre)
+{
+    fz_record_t r;
+    if (f->cmd == SC_CMD_STREAM_DATA) {
+        FZ_ASSERT(m.stream_on, "STREAM_DATA while the stream is off");
+        FZ_ASSERT(f->seq == (uint8_t)m.stream_seq, "STREAM_DATA seq gap");
+        fz_record(f->payload, &r);
+        check_record(&r, pre);
+        if (m.stream_seq > 0u) {
+            FZ_ASSERT(r.cycle == m.stream_last_cycle + m.stream_decim,
+                      "STREAM_DATA cycle does not step by the decimation");
+        }
+        m.stream_last_cycle = r.cycle;
+        m.stream_seq++;
+        m.stream_sent++;
+    } else if (f->cmd == (SC_CMD_SAMPLE | SC_REPLY_FLAG)) {
+        FZ_ASSERT(m.sample_pending && f->seq == m.sample_seq, "unexpected SAMPLE reply");
+        fz_record(f->payload, &r);
+        check_record(&r, pre);
+        FZ_ASSERT(r.cycle > m.sample_after, "SAMPLE served by a cycle started before it");
+        m.sample_pending = 0;
+        m.got_sample = 1;
+        m.last_sample = r;
+    } else if (f->cmd == (SC_CMD_TARE | SC_REPLY_FLAG) ||
+               (f->cmd == SC_CMD_ERROR && f->payload[0] == SC_ERR_SENSOR)) {
+        unsigned i;
+        FZ_ASSERT(m.tare_pending && f->seq == m.tare_seq, "unexpected TARE reply");
+        m.tare_pending = 0;
+        if (f->cmd == SC_CMD_ERROR) {
+            FZ_ASSERT(f->payload[1] == SC_CMD_TARE, "SENSOR error not naming TARE");
+        } else {
+            FZ_ASSERT(sc_app.tared, "TARE reply but not tared");
+            for (i = 0; i < 4u; i++) {
+                FZ_ASSERT(lei32(f->payload + 4 * i) == sc_app.tare[i], "TARE reply value");
+            }
+        }
+    } else {
+        fz_fail("unsolicited frame that is no stream record or deferred reply");
+    }
+}
+
+static void poll_ms(unsigned ms)
+{
+    unsigned k;
+    for (k = 0; k < ms; k++) {
+        pre_t pre;
+        size_t nf, j;
+        uint32_t started = sc_sensors_started();
+        sc_counters_t before = sc_counters;
+        unsigned i;
+        pre.tared = sc_app.tared;
+        for (i = 0; i < 4u; i++) {
+            pre.tare[i] = sc_app.tare[i];
+        }
+        pre.deadband = sc_app.deadband_cpa;
+        fz_now += 1u;
+        app_poll();
+        nf = fz_take_output(frames, FZ_MAX_FRAMES);
+        for (j = 0; j < nf; j++) {
+            handle_async(&frames[j], &pre);
+        }
+        if (sc_sensors_started() != started) {
+            FZ_ASSERT(sc_sensors_started() == started + 1u, "cycle counter jumped");
+            m.cyc_no = sc_sensors_started();
+            m.cyc_clean = 1;
+            m.cyc_sim = m.sim;
+            m.cyc_cnt = before;
+        }
+    }
+}
+
+static void check_immediate(uint8_t cmd, uint8_t seq, const uint8_t *p, size_t len,
+                            uint8_t code, size_t nf)
+{
+    const fz_frame_t *f = &frames[0];
+    FZ_ASSERT(nf == 1u, "request did not get exactly one immediate reply");
+    FZ_ASSERT(f->seq == seq, "reply seq");
+    if (code) {
+        FZ_ASSERT(f->cmd == SC_CMD_ERROR && f->payload[0] == code && f->payload[1] == cmd,
+                  "error reply differs from the specification");
+        return;
+    }
+    FZ_ASSERT(f->cmd == (cmd | SC_REPLY_FLAG), "success reply cmd");
+    switch (cmd) {
+    case SC_CMD_PING:
+        FZ_ASSERT(fz_same_frame(f, cmd | SC_REPLY_FLAG, seq, p, len), "PING echo");
+        break;
+    case SC_CMD_INFO: {
+        sc_counters_t c;
+        const uint8_t *q = f->payload + 84;
+        c.frames_ok = le32(q);
+        c.crc_errors = le32(q + 4);
+        c.framing_errors = le32(q + 8);
+        c.oversize = le32(q + 12);
+        c.unknown_cmd = le32(q + 16);
+        c.bad_length = le32(q + 20);
+        c.garbage = le32(q + 24);
+        c.rx_timeouts = le32(q + 28);
+        check_counters(&c);
+        FZ_ASSERT(le32(q + 32) == sc_counters.i2c_errors &&
+                      le32(q + 36) == sc_counters.busy_timeouts &&
+                      le32(q + 40) == sc_counters.status_errors,
+                  "INFO sensor counters");
+        FZ_ASSERT(le32(f->payload + 80) == sc_sensors_started(), "INFO cycles");
+        FZ_ASSERT(le32(f->payload + 76) == fz_now, "INFO uptime");
+        FZ_ASSERT(((f->payload[43] >> 2) & 1u) == (unsigned)m.stream_on, "INFO stream flag");
+        FZ_ASSERT(le32(f->payload + 52) == sc_app.deadband_cpa, "INFO dead-band");
+        break;
+    }
+    case SC_CMD_TARE: {
+        unsigned i;
+        FZ_ASSERT(len == 16u, "immediate TARE reply to an averaging request");
+        for (i = 0; i < 4u; i++) {
+            FZ_ASSERT(le32(f->payload + 4 * i) == le32(p + 4 * i), "explicit TARE echo");
+        }
+        break;
+    }
+    case SC_CMD_PREDICT: {
+        unsigned k, i;
+        FZ_ASSERT(f->payload[0] == p[0], "PREDICT count");
+        for (k = 0; k < p[0]; k++) {
+            int32_t g[4];
+            const uint8_t *o = f->payload + 1 + 4 * k;
+            for (i = 0; i < 4u; i++) {
+                g[i] = lei32(p + 1 + 16 * k + 4 * i);
+            }
+            FZ_ASSERT((uint16_t)(o[0] | (o[1] << 8)) == sc_eq1_predict(g, sc_app.deadband_cpa),
+                      "PREDICT eq1");
+            FZ_ASSERT((uint16_t)(o[2] | (o[3] << 8)) == sc_mlp_predict(g), "PREDICT mlp");
+        }
+        break;
+    }
+    case SC_CMD_TRACE: {
+        unsigned total = (unsigned)(f->payload[0] | (f->payload[1] << 8)), i;
+        unsigned off = (unsigned)(f->payload[2] | (f->payload[3] << 8)), count = f->payload[4];
+        int32_t g[4];
+        FZ_ASSERT(total == trace_total() && off == (unsigned)(p[0] | (p[1] << 8)),
+                  "TRACE header");
+        for (i = 0; i < 4u; i++) {
+            g[i] = lei32(p + 2 + 4 * i);
+        }
+        if (off + count == total) {
+            FZ_ASSERT(lei32(f->payload + 5 + 4 * (count - 1u)) == (int32_t)sc_mlp_predict(g),
+                      "TRACE angle differs from PREDICT");
+        }
+        break;
+    }
+    case SC_CMD_SET_DEADBAND:
+        FZ_ASSERT(le32(f->payload) == le32(p) && sc_app.deadband_cpa == le32(p), "dead-band");
+        break;
+    case SC_CMD_STREAM_STOP:
+        FZ_ASSERT(le32(f->payload) == m.stream_sent, "STREAM_STOP count");
+        break;
+    default:
+        break;
+    }
+}
+
+/* The model's view of a successful command. */
+static void apply_success(uint8_t cmd, const uint8_t *p, size_t len)
+{
+    unsigned i;
+    switch (cmd) {
+    case SC_CMD_SET_FAULT:
+        if (p[0] == SC_FAULT_TARGET_ALL) {
+            m.sim.mux = 0;
+            memset(m.sim.sens, 0, sizeof m.sim.sens);
+        } else if (p[0] == SC_FAULT_TARGET_MUX) {
+            m.sim.mux = p[1];
+        } else {
+            m.sim.sens[p[0]] = p[1];
+        }
+        if (sc_sensors_busy()) {
+            m.cyc_clean = 0; /* the faults changed during this cycle */
+        }
+        break;
+    case SC_CMD_SET_SIM_PRESSURE:
+        for (i = 0; i < 4u; i++) {
+            m.sim.p[i] = le32(p + 4 * i);
+        }
+        break;
+    case SC_CMD_STREAM_START:
+        m.stream_on = 1;
+        m.stream_seq = 0;
+        m.stream_sent = 0;
+        m.stream_decim = len == 1u ? p[0] : 1u;
+        break;
+    case SC_CMD_STREAM_STOP:
+        m.stream_on = 0;
+        break;
+    default:
+        break;
+    }
+}
+
+static void request(uint8_t cmd, uint8_t seq, const uint8_t *src, size_t len, unsigned how)
+{
+    uint8_t *p = (uint8_t *)malloc(len ? len : 1u);
+    uint8_t code = 0;
+    int was_sample = sc_app.sample_pending, was_tare = sc_app.tare_pending != 0;
+    size_t nf;
+    if (len) {
+        memcpy(p, src, len);
+    }
+    if (how != 3u) {
+        code = expected_code(cmd, p, len);
+    }
+    if (how == 0u || how == 3u) {
+        size_t n = len + 5u;
+        uint8_t *raw = (uint8_t *)malloc(n);
+        uint16_t crc;
+        raw[0] = 0;
+        raw[1] = cmd;
+        raw[2] = seq;
+        if (len) {
+            memcpy(raw + 3, p, len);
+        }
+        crc = fz_crc16(raw, n - 2u);
+        raw[n - 2u] = (uint8_t)crc;
+        raw[n - 1u] = (uint8_t)(crc >> 8);
+        if (how == 3u) {
+            switch (seq % 3u) {
+            case 0:
+                raw[n - 1u] ^= (uint8_t)(1u + (seq >> 2)); /* bad CRC */
+                if (n > SC_MAX_RAW) {
+                    code = SC_ERR_OVERSIZE;
+                } else {
+                    code = SC_ERR_BAD_CRC;
+                }
+                break;
+            case 1:
+                raw[0] = (uint8_t)(1u + (seq >> 2)); /* bad sync, CRC over it good */
+                crc = fz_crc16(raw, n - 2u);
+                raw[n - 2u] = (uint8_t)crc;
+                raw[n - 1u] = (uint8_t)(crc >> 8);
+                code = n > SC_MAX_RAW ? SC_ERR_OVERSIZE : SC_ERR_BAD_SYNC;
+                break;
+            default:
+                n = len % 5u; /* too short */
+                code = SC_ERR_TOO_SHORT;
+                break;
+            }
+        } else if (n <= SC_MAX_RAW) {
+            m.frames_ok++;
+        }
+        {
+            uint8_t *exact = (uint8_t *)malloc(n ? n : 1u);
+            memcpy(exact, raw, n);
+            sc_dispatch(exact, n);
+            free(exact);
+        }
+        free(raw);
+        if (n > SC_MAX_RAW) {
+            code = SC_ERR_OVERSIZE;
+        }
+    } else if (how == 1u) {
+        sc_dispatch_cmd(cmd, seq, p, len);
+    } else {
+        static uint8_t wire[600];
+        size_t wn = fz_encode_frame(cmd, seq, p, len, 0, wire), i;
+        if (wn - 2u > SC_MAX_ENCODED) {
+            code = SC_ERR_OVERSIZE;
+        } else {
+            m.frames_ok++;
+        }
+        for (i = 0; i < wn; i++) {
+            sc_rx_byte(wire[i], fz_now);
+        }
+    }
+    nf = fz_take_output(frames, FZ_MAX_FRAMES);
+    if (nf > 0u) {
+        count_error(&frames[0]);
+    }
+    if (how == 3u || (how != 1u && code == SC_ERR_OVERSIZE)) {
+        /* framing error: seq 0, cmd 0 */
+        FZ_ASSERT(nf == 1u && frames[0].cmd == SC_CMD_ERROR && frames[0].seq == 0u &&
+                      frames[0].payload[0] == code && frames[0].payload[1] == 0u,
+                  "corrupted frame: wrong framing error");
+    } else if (!was_sample && sc_app.sample_pending) {
+        FZ_ASSERT(cmd == SC_CMD_SAMPLE && code == 0u && nf == 0u, "SAMPLE deferral");
+        m.sample_pending = 1;
+        m.sample_seq = seq;
+        m.sample_after = sc_sensors_started();
+    } else if (!was_tare && sc_app.tare_pending) {
+        FZ_ASSERT(cmd == SC_CMD_TARE && code == 0u && len <= 1u && nf == 0u, "TARE deferral");
+        m.tare_pending = 1;
+        m.tare_seq = seq;
+    } else {
+        check_immediate(cmd, seq, p, len, code, nf);
+        if (code == 0u) {
+            apply_success(cmd, p, len);
+        }
+    }
+    check_counters(&sc_counters);
+    free(p);
+}
+
+static void line_noise(const uint8_t *src, size_t len)
+{
+    size_t i;
+    int was_tare = sc_app.tare_pending != 0;
+    for (i = 0; i < len; i++) {
+        uint8_t b = src[i] == 0x01u ? 0x02u : src[i];
+        if (b != 0u && b != 's' && b != 'i' && b != 't' && b != '\r' && b != '\n' && b != ' ') {
+            m.garbage++;
+        }
+        sc_rx_byte(b, fz_now);
+    }
+    FZ_ASSERT(fz_take_output(frames, FZ_MAX_FRAMES) == 0u, "line noise produced a frame");
+    (void)was_tare;
+    check_counters(&sc_counters);
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    size_t pos = 0;
+    unsigned i, k;
+    uint8_t wire[64];
+    size_t wn, nf;
+
+    memset(&m, 0, sizeof m);
+    for (i = 0; i < 4u; i++) {
+        m.sim.p[i] = SIM_DEFAULT_P_CPA;
+    }
+    fz_now = 0xFFFFFF00u;
+    fz_out_len = 0;
+    fz_in = NULL;
+    sim_bus_reset();
+    app_init();
+    fz_take_output(frames, FZ_MAX_FRAMES);
+
+    while (pos + 4u <= size) {
+        uint8_t sel = data[pos], seq = data[pos + 1], flags = data[pos + 3];
+        size_t len = data[pos + 2];
+        pos += 4u;
+        if (len > size - pos) {
+            len = size - pos;
+        }
+        if (sel >= 0xF0u) {
+            line_noise(data + pos, len);
+        } else {
+            uint8_t cmd = sel < 0xE0u ? (uint8_t)(sel % 14u) : sel;
+            request(cmd, seq, data + pos, len, flags & 3u);
+        }
+        pos += len;
+        poll_ms(flags >> 2);
+    }
+
+    /* Recovery and liveness: clear every fault, let pending replies arrive. */
+    {
+        static const uint8_t clear[2] = {SC_FAULT_TARGET_ALL, SC_FAULT_NONE};
+        request(SC_CMD_SET_FAULT, 0xF1u, clear, 2, 1);
+    }
+    for (k = 0; k < 3500u && (m.sample_pending || m.tare_pending); k++) {
+        poll_ms(1);
+    }
+    FZ_ASSERT(!m.sample_pending && !m.tare_pending, "a deferred reply never came");
+    m.got_sample = 0;
+    request(SC_CMD_SAMPLE, 0xF2u, NULL, 0, 1);
+    for (k = 0; k < 100u && !m.got_sample; k++) {
+        poll_ms(1);
+    }
+    FZ_ASSERT(m.got_sample, "SAMPLE after clearing the faults never answered");
+    if (m.cyc_clean) {
+        uint8_t expect = 0;
+        for (i = 0; i < 4u; i++) {
+            uint32_t p;
+            if (!expect_chamber(&m.sim, i, &p)) {
+                expect |= (uint8_t)(1u << i);
+            }
+        }
+        FZ_ASSERT(m.last_sample.valid == expect, "chambers did not recover after the faults cleared");
+    }
+    wn = fz_encode_frame(SC_CMD_PING, 0xF3u, (const uint8_t *)"ok", 2, 0, wire);
+    for (i = 0; i < wn; i++) {
+        sc_rx_byte(wire[i], fz_now);
+    }
+    nf = fz_take_output(frames, FZ_MAX_FRAMES);
+    FZ_ASSERT(nf == 1u && fz_same_frame(&frames[0], SC_CMD_PING | SC_REPLY_FLAG, 0xF3u,
+                                        (const uint8_t *)"ok", 2),
+              "final PING not answered");
+    return 0;
+}
