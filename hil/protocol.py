@@ -448,6 +448,8 @@ class Device:
         self._replies: dict[int, Frame] = {}
         self.stream_frames: deque[Sample] = deque(maxlen=100_000)
         self.text_lines: deque[str] = deque(maxlen=10_000)
+        #: error frames with seq 0: the device could not decode some frame (ours or noise)
+        self.framing_errors: deque[Frame] = deque(maxlen=1000)
         self.framing_errors_seen = 0
         self.closed = False
 
@@ -518,7 +520,7 @@ class Device:
                         self.framing_errors_seen += 1
                 elif it.cmd == CMD_ERROR and it.seq == 0:
                     self.framing_errors_seen += 1
-                    self._replies[0] = it
+                    self.framing_errors.append(it)
                 else:
                     self._replies[it.seq] = it
             elif isinstance(it, TextLine):
@@ -529,6 +531,7 @@ class Device:
 
     def _wait_reply(self, seqs: set[int], deadline: float, request: int) -> Frame | None:
         grace: float | None = None
+        seen = self.framing_errors_seen
         while True:
             for s in list(seqs):
                 fr = self._replies.pop(s, None)
@@ -544,7 +547,7 @@ class Device:
                     raise ProtocolError(
                         f"reply 0x{fr.cmd:02x} to request 0x{request:02x} (seq {s})")
                 return fr
-            if self._replies.pop(0, None) is not None and grace is None:
+            if self.framing_errors_seen != seen and grace is None:
                 # some frame was lost or corrupted (maybe ours): wait a little, then resend
                 grace = time.monotonic() + 0.1
             now = time.monotonic()

@@ -67,28 +67,31 @@ int hal_uart_read(uint8_t *byte)
 
 void hal_uart_write(const uint8_t *data, size_t len)
 {
-    int stalls = 0;
     while (len > 0u) {
         ssize_t n = write(out_fd, data, len);
         if (n > 0) {
             data += n;
             len -= (size_t)n;
-            stalls = 0;
             continue;
         }
         if (n < 0 && errno == EINTR) {
             continue;
         }
-        if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK) && stalls < 10) {
+        if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) {
+            /* A full pty: wait while a host has the slave open (like a UART whose
+             * host reads slowly); drop once nobody is connected (POLLHUP), like a
+             * UART with no cable. */
             struct pollfd p;
             p.fd = out_fd;
             p.events = POLLOUT;
             p.revents = 0;
-            poll(&p, 1, 100);
-            stalls++;
+            if (poll(&p, 1, 100) > 0 && (p.revents & (POLLHUP | POLLERR)) &&
+                !(p.revents & POLLOUT)) {
+                return;
+            }
             continue;
         }
-        return; /* nobody reads (closed pipe/pty): drop, like a UART with no cable */
+        return; /* closed pipe or socket: nobody reads */
     }
 }
 
