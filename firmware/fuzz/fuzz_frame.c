@@ -18,7 +18,7 @@
  *    PING echoes exactly, unknown commands get UNKNOWN_CMD;
  *  - after any input, a valid PING (after a 0x00) is answered exactly.
  */
-#include "../src/app/frame.c"
+#include "frame.c" /* found through -I$(APP_DIR) */
 
 #include <stdlib.h>
 

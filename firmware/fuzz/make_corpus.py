@@ -150,6 +150,7 @@ def dispatch_corpus() -> dict[str, bytes]:
                        + rec(SET_FAULT, 6, b"\x04\x02") + rec(SET_FAULT, 7, b"\x00\x07")
                        + rec(STREAM_START, 8, b"\x00") + rec(TRACE, 9, b"\x87\x00" + bytes(16))
                        + rec(SET_DEADBAND, 10, u32s(17236894)) + rec(TARE, 11, i32s(-1, 0, 0, 0)))
+    c["predict_short"] = rec(PREDICT, 1, b"\x02" + bytes(17)) + rec(PREDICT, 2, b"\x01" + bytes(15))
     c["oversize_cmd"] = bytes([PING, 1, 250, 1]) + bytes(250) + bytes([PING, 2, 245, 0]) + bytes(
         245) + bytes([PING, 3, 241, 2]) + bytes(241)
     return c
