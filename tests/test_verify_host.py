@@ -77,6 +77,12 @@ def test_cli_layers_and_dataset(model_file, tmp_path, capsys):
     assert rc == 0, capsys.readouterr()
     d = json.loads(out.read_text())
     assert d["trace_mismatches"] == 0 and d["vectors"] == 5000
+    from smartcup.dataset import load_dataset
+    from smartcup.verification import dataset_gauge_cpa
+
+    vs = generate_vectors(100, im=quantize(random_model(31)), dataset=load_dataset(csv))
+    assert len(vs) == 300  # every dataset sample, even beyond N
+    assert np.array_equal(vs.g.astype(np.int64), dataset_gauge_cpa(load_dataset(csv)))
 
 
 def test_flipped_rounding_is_caught_with_location(model_file, tmp_path, capsys):

@@ -153,20 +153,24 @@ def _thin(g: np.ndarray, db: np.ndarray, keep: int) -> tuple[np.ndarray, np.ndar
 
 def generate_vectors(n: int = DEFAULT_VECTORS, seed: int = 0, im: IntModel | None = None,
                      dataset: Any = None) -> VectorSet:
-    """Exactly ``n`` vectors: the boundary groups, then every dataset sample, then random
-    vectors filling up to ``n``. If boundaries + dataset alone exceed ``n`` (small runs,
-    e.g. on a device), every group is thinned evenly to its share of ``n``."""
+    """``n`` vectors: the boundary groups, then every dataset sample, then random vectors
+    filling up to ``n``. Every dataset sample is always included (the set has
+    ``max(n, dataset size)`` vectors); when boundaries + dataset exceed ``n`` (small runs,
+    e.g. on a device) the boundary groups are thinned evenly to the room left."""
     groups: list[tuple[str, np.ndarray, np.ndarray]] = list(boundary_vectors(im))
+    data_groups: list[tuple[str, np.ndarray, np.ndarray]] = []
     if dataset is not None:
         gd = dataset_gauge_cpa(dataset)
-        groups.append(("dataset samples", gd, np.zeros(len(gd), dtype=np.int64)))
+        data_groups.append(("dataset samples", gd, np.zeros(len(gd), dtype=np.int64)))
+    room = max(n - sum(len(g) for _, g, _ in data_groups), 0)
     used = sum(len(g) for _, g, _ in groups)
-    if used > n:
-        shares = [len(g) * n // used for _, g, _ in groups]
+    if used > room:
+        shares = [len(g) * room // used for _, g, _ in groups]
         groups = [(name, *_thin(g, db, k)) for (name, g, db), k in zip(groups, shares,
                                                                        strict=True)]
         groups = [x for x in groups if len(x[1])]
-        used = sum(len(g) for _, g, _ in groups)
+    groups += data_groups
+    used = sum(len(g) for _, g, _ in groups)
     if n - used > 0:
         g, db = random_vectors(n - used, np.random.default_rng(seed), im)
         groups.append(("random", g, db))

@@ -50,7 +50,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="total number of vectors (default 1,000,000; boundaries and --data "
                    "samples first, random vectors fill up to N)")
     p.add_argument("--data", type=Path, default=None, metavar="CSV",
-                   help="also verify every sample of this dataset")
+                   help="also verify every sample of this dataset (always all of them, even "
+                   "beyond N)")
     p.add_argument("--layers", action="store_true",
                    help="compare every intermediate of the MLP (trace), not only the outputs")
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write a JSON summary")
