@@ -60,3 +60,11 @@ def test_output_range():
     assert c.dtype == np.uint16
     assert int(c.max()) <= 35999
     assert wrapped_error_deg(c, y, x).max() < 0.0075
+
+
+def test_exhaustive_small_grid():
+    # every (x, y) with |x|, |y| <= 400: small vectors, where the 16-bit ratio is coarsest
+    v = np.arange(-400, 401)
+    y, x = (a.ravel() for a in np.meshgrid(v, v))
+    keep = (x != 0) | (y != 0)
+    assert wrapped_error_deg(atan2_cdeg_np(y[keep], x[keep]), y[keep], x[keep]).max() < 0.0075
