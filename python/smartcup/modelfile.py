@@ -150,6 +150,8 @@ def _vec(x: Any, n: int, name: str, positive: bool = False, nonneg: bool = False
     a = np.asarray(x, dtype=np.float64)
     if not np.all(np.isfinite(a)):
         raise _BadError(f"{name} contains a non-finite value")
+    if np.any(np.abs(a) > np.finfo(np.float32).max):
+        raise _BadError(f"{name} overflows float32")
     a32 = a.astype(np.float32)
     if not np.all(np.isfinite(a32)):
         raise _BadError(f"{name} overflows float32")

@@ -255,7 +255,7 @@ def simulate(params: SimParams | None = None, seed: int = 0, progress: bool = Fa
             p_atm_true[i]
             + drift[i] * (t[:, None] / max(t[-1], 1e-9))
             + cup.sensor_offsets_pa
-            - (vac[i] + flow) * ripple
+            - np.maximum(vac[i] + flow, 0.0) * ripple  # a leak cannot push air in
             + params.noise_sigma_pa * rng_sample.standard_normal((m, 4))
         )
         if w > 1:
