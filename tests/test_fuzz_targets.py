@@ -1,0 +1,132 @@
+"""libFuzzer targets of the firmware (firmware/fuzz/, built by firmware/mk/fuzz.mk on the
+host port with ASan + UBSan): each runs for a bounded time in CI and must finish without
+a crash, sanitizer report, invariant violation, leak or timeout. A mutated firmware tree
+shows the harness does catch an off-by-one in the receiver, a stale reading reported as
+fresh and a missing length check.
+
+SMARTCUP_FUZZ_SECONDS (default 40) sets the time per target."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from smartcup.paths import firmware_dir
+
+FW = firmware_dir()
+TARGETS = ("fuzz_frame", "fuzz_dispatch")
+SECONDS = int(os.environ.get("SMARTCUP_FUZZ_SECONDS", "40"))
+ENV = dict(os.environ, ASAN_OPTIONS="detect_leaks=1:abort_on_error=1",
+           UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1")
+
+
+def _need_clang() -> None:
+    if shutil.which("clang") is None:
+        pytest.fail("clang not installed (Debian: clang libclang-rt-14-dev; see .ci/setup)")
+
+
+def _build(fw: Path, build: Path) -> dict[str, Path]:
+    res = subprocess.run(["make", "-s", "-C", str(fw), "fuzz", f"BUILD={build}"],
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, (res.stdout + res.stderr)[-3000:]
+    return {t: build / "fuzz" / t for t in TARGETS}
+
+
+@pytest.fixture(scope="module")
+def fuzzers(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    _need_clang()
+    return _build(FW, tmp_path_factory.mktemp("fuzzbuild"))
+
+
+def _run(exe: Path, args: list[str], cwd: Path, timeout: float) -> tuple[int, str]:
+    res = subprocess.run([str(exe), *args], cwd=cwd, capture_output=True, text=True,
+                         timeout=timeout, env=ENV)
+    return res.returncode, res.stdout + res.stderr
+
+
+def test_every_command_has_a_seed() -> None:
+    """The committed corpus holds a valid frame of every request of docs/protocol.md."""
+    names = {p.name for p in (FW / "fuzz" / "corpus" / "fuzz_frame").iterdir()}
+    for cmd in ("ping", "info", "tare", "predict", "sample", "set_sim_pressure",
+                "set_fault", "selftest", "stream_start", "stream_stop", "trace",
+                "set_deadband"):
+        assert any(n.startswith(cmd) for n in names), cmd
+    for t in TARGETS:
+        assert len(list((FW / "fuzz" / "corpus" / t).iterdir())) >= 30
+
+
+@pytest.mark.parametrize("target", TARGETS)
+def test_seed_corpus_passes(fuzzers: dict[str, Path], target: str, tmp_path: Path) -> None:
+    rc, out = _run(fuzzers[target], ["-runs=0", str(FW / "fuzz" / "corpus" / target)],
+                   tmp_path, 120)
+    assert rc == 0, out[-3000:]
+    assert "Done" in out
+
+
+@pytest.mark.parametrize("target", TARGETS)
+def test_fuzz_bounded_run(fuzzers: dict[str, Path], target: str, tmp_path: Path) -> None:
+    corpus = tmp_path / "corpus"
+    shutil.copytree(FW / "fuzz" / "corpus" / target, corpus)
+    rc, out = _run(fuzzers[target],
+                   [f"-max_total_time={SECONDS}", "-timeout=10", "-rss_limit_mb=2048",
+                    "-print_final_stats=1", f"-artifact_prefix={tmp_path}/", str(corpus)],
+                   tmp_path, SECONDS + 120)
+    artifacts = [p.name for p in tmp_path.iterdir()
+                 if p.name.startswith(("crash-", "leak-", "timeout-", "oom-"))]
+    assert rc == 0 and not artifacts, f"finding {artifacts}:\n{out[-4000:]}"
+    assert "ERROR:" not in out and "invariant violated" not in out
+    execs = int(re.search(r"stat::number_of_executed_units:\s*(\d+)", out).group(1))
+    cov = re.findall(r"cov: (\d+) ft: (\d+)", out)[-1]
+    print(f"{target}: {execs} executions in {SECONDS} s, cov {cov[0]} ft {cov[1]}")
+    assert execs > 1000
+
+
+# ---- the harness catches real bugs -----------------------------------------------------
+
+MUTATIONS = {
+    # receiver: buffer-full test off by one -> writes one byte past rx_buf
+    "src/app/frame.c": [("} else if (rx_len >= SC_MAX_ENCODED) {",
+                         "} else if (rx_len > SC_MAX_ENCODED) {")],
+    # sensor cycle: a busy-timeout chamber reports its last (stale) counts as fresh
+    "src/app/sensors.c": [("            if (timed_out) {\n"
+                           "                sc_counters.busy_timeouts++;\n"
+                           "                fail(i, SC_ST_BUSY_TIMEOUT);\n            }\n"
+                           "            continue;",
+                           "            if (!timed_out) {\n                continue;\n"
+                           "            }")],
+    # dispatcher: PREDICT without its exact-length check reads past the payload
+    "src/app/dispatch.c": [("    if (len != 1u + 16u * (size_t)n) {\n        bad_length(seq, "
+                            "SC_CMD_PREDICT);\n        return;\n    }\n", "")],
+}
+
+
+@pytest.fixture(scope="module")
+def mutated(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    _need_clang()
+    root = tmp_path_factory.mktemp("mutant")
+    fw = root / "firmware"
+    shutil.copytree(FW, fw, ignore=shutil.ignore_patterns("build", ".pio"))
+    for rel, edits in MUTATIONS.items():
+        p = fw / rel
+        text = p.read_text()
+        for old, new in edits:
+            assert old in text, f"mutation target changed in {rel}: update MUTATIONS"
+            text = text.replace(old, new, 1)
+        p.write_text(text)
+    return _build(fw, root / "build")
+
+
+@pytest.mark.parametrize(("target", "seed", "expect"), [
+    ("fuzz_frame", "oversize", r"out of bounds|global-buffer-overflow"),
+    ("fuzz_dispatch", "fault_t2_f2", r"invariant violated"),
+    ("fuzz_dispatch", "predict_short", r"heap-buffer-overflow"),
+])
+def test_harness_catches_mutants(mutated: dict[str, Path], target: str, seed: str,
+                                 expect: str, tmp_path: Path) -> None:
+    rc, out = _run(mutated[target], [str(FW / "fuzz" / "corpus" / target / seed)], tmp_path, 60)
+    assert rc != 0 and re.search(expect, out), out[-3000:]
