@@ -241,8 +241,13 @@ def add_device_options(p: Any) -> None:
                    "(e.g. /dev/ttyACM0, socket://127.0.0.1:PORT)")
     x.add_argument("--board", choices=boards(), default=None,
                    help="boot this emulated board (built with --model's header) and verify it")
-    g.add_argument("--window", type=int, default=WINDOW, metavar="N",
-                   help=f"PREDICT frames in flight (default {WINDOW}; 1 for small UART buffers)")
+    g.add_argument("--window", type=int, default=None, metavar="N",
+                   help=f"PREDICT frames in flight (default {WINDOW}, or the board's own, e.g. 1 "
+                   "for emu-avr; 1 for small UART buffers)")
+    g.add_argument("--sensor-vectors", type=int, default=None, metavar="N",
+                   help="also verify N vectors through the simulated sensor chips "
+                   "(SET_SIM_PRESSURE + SAMPLE; default: the board's own, 5,000 for emu-avr, "
+                   "else 0)")
     # The host default (1,000,000) would take minutes over a UART.
     p.set_defaults(vectors=None)
 
@@ -262,8 +267,20 @@ def device_run(args: Any) -> int:
     n = DEVICE_DEFAULT_VECTORS if args.vectors is None else args.vectors
     if n < 0:
         raise SmartcupError("--vectors must be >= 0")
+    launcher = None
+    if args.board:
+        from smartcup.hil.launchers import get_launcher
+
+        launcher = get_launcher(args.board)
+    if args.window is None:
+        args.window = getattr(launcher, "verify_window", WINDOW)
     if args.window < 1:
         raise SmartcupError("--window must be >= 1")
+    n_sensor = args.sensor_vectors
+    if n_sensor is None:
+        n_sensor = getattr(launcher, "verify_sensor_vectors", 0)
+    if n_sensor < 0:
+        raise SmartcupError("--sensor-vectors must be >= 0")
     _, im = load_int_model(args.model)
     want = model_hash(im)
     desc = str(args.model) if args.model else "the default model"
@@ -285,6 +302,11 @@ def device_run(args: Any) -> int:
         res = ver.run_verification(engine, im, vectors, layers=args.layers)
         latency = engine.measure_latency()
         frames = engine.pipe.frames
+        sres = None
+        if n_sensor:
+            from smartcup.hil.sensor_path import verify_sensor_path
+
+            sres = verify_sensor_path(engine.dev, im, n_sensor, seed=args.seed)
         info_after = engine.dev.info()
     what = "eq. 1 + MLP outputs" + (" + every MLP intermediate" if args.layers else "")
     print(f"verify --engine device ({engine.board} at {url}): model {res.model_hash}, "
@@ -296,10 +318,17 @@ def device_run(args: Any) -> int:
           f"({frames} frames, {res.seconds:.2f} s)")
     print(f"  round trip (1-vector PREDICT): median {latency['median_ms']:.2f} ms, "
           f"p99 {latency['p99_ms']:.2f} ms")
+    if sres is not None:
+        print(f"  sensor path (simulated chips -> I2C -> firmware): {sres.vectors} vectors, "
+              f"mismatches {sres.mismatches} (model_based_int {sres.eq1_mismatches}, mlp_int "
+              f"{sres.mlp_mismatches}, pressures {sres.pressure_mismatches}, invalid "
+              f"{sres.invalid}), {sres.vectors_per_s:,.0f} vectors/s")
     if info_after.stack_unused is not None:
         print(f"  device stack never used: {info_after.stack_unused} bytes")
     if res.first is not None:
         print("  " + res.first.describe(), file=sys.stderr)
+    if sres is not None and sres.first is not None:
+        print("  sensor path: " + sres.first, file=sys.stderr)
     if args.json is not None:
         from smartcup.modelfile import atomic_write_bytes
 
@@ -309,5 +338,7 @@ def device_run(args: Any) -> int:
                   "latency_ms": {k: round(v, 3) for k, v in latency.items()},
                   "firmware_version": ".".join(map(str, engine.info.firmware_version)),
                   "stack_unused": info_after.stack_unused})
+        if sres is not None:
+            d["sensor_path"] = sres.to_json()
         atomic_write_bytes(args.json, (json.dumps(d, indent=1) + "\n").encode())
-    return 1 if res.mismatches else 0
+    return 1 if res.mismatches or (sres is not None and sres.mismatches) else 0

@@ -153,6 +153,9 @@ class EmuAvrLauncher(lch.BoardLauncher):
     #: PREDICT frames in flight for ``smartcup verify``: the Uno's Serial RX buffer
     #: is 64 bytes, so one frame at a time (as on a real Uno).
     verify_window = 1
+    #: ``smartcup verify --board emu-avr`` also runs this many vectors through the
+    #: emulated chips (the sensor path), see :mod:`smartcup.hil.sensor_path`.
+    verify_sensor_vectors = 5000
 
     def __init__(self, profile: dict[str, int] | None = None, fast: bool = False) -> None:
         #: functions to time exactly (name -> byte address), see :func:`elf_symbols`

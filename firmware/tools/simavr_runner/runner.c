@@ -111,6 +111,9 @@ static uint8_t tx_buf[1 << 16];
 static size_t tx_len;
 static uint64_t tx_dropped;
 static uint64_t rx_busy_until; /* cycle until which simavr's UART has RX bytes */
+static uint64_t tx_busy_until; /* cycle until which the UART is still sending */
+static uint64_t last_rx_cycle, last_tx_cycle; /* last byte from / to the host */
+#define HOST_WAIT_S 1u
 #define UART_BAUD 115200u
 
 /* ---- control channel ----------------------------------------------------- */
@@ -354,6 +357,7 @@ static void uart_feed(void)
 {
     while (!uart_xoff && rx_pos < rx_len) {
         avr_raise_irq(uart_in_irq, rx_buf[rx_pos++]);
+        last_rx_cycle = avr->cycle;
         /* simavr delivers it one 10-bit frame time after the previous one */
         rx_busy_until = (rx_busy_until > avr->cycle ? rx_busy_until : avr->cycle) +
                         (uint64_t)avr->frequency * 10u / UART_BAUD;
@@ -366,6 +370,9 @@ static void uart_out(avr_irq_t *irq, uint32_t value, void *param)
 {
     (void)irq;
     (void)param;
+    last_tx_cycle = avr->cycle;
+    tx_busy_until = (tx_busy_until > avr->cycle ? tx_busy_until : avr->cycle) +
+                    (uint64_t)avr->frequency * 10u / UART_BAUD;
     if (client_fd < 0) {
         tx_dropped++;
         return;
@@ -577,14 +584,20 @@ static int64_t ahead_ns(uint64_t at_cycle)
  * Pacing: a sleep lasts as long on the wall clock as in simulated time (so an
  * idle or streaming board keeps real time and costs no host CPU), minus any
  * lead the simulation lost earlier; computation runs at full simulator speed.
- * While simavr's UART still holds received bytes to deliver at the baud rate,
- * sleeps are not waited for, so a frame from the host is taken in at once.
- * Any host input ends the wait early. */
+ * Sleeps are not waited for while the UART is still moving bytes (received
+ * bytes simavr delivers at the baud rate, or bytes being sent), nor while the
+ * host awaits an answer (its last byte is newer than the device's last byte,
+ * for at most HOST_WAIT_S of simulated time): a request is served at full
+ * simulator speed, an idle or streaming board keeps real time. Any host input
+ * ends a wait early.
+ */
 static void on_sleep(avr_t *a, avr_cycle_count_t how_long)
 {
     int64_t ahead;
     sleep_cycles += how_long + 1;
-    if (fast_mode || a->cycle < rx_busy_until) {
+    if (fast_mode || a->cycle < rx_busy_until || a->cycle < tx_busy_until ||
+        (last_rx_cycle > last_tx_cycle &&
+         a->cycle - last_rx_cycle < (uint64_t)a->frequency * HOST_WAIT_S)) {
         sleep_debt_ns = 0;
         if (a->cycle >= next_poll) {
             io_poll(0);
