@@ -91,8 +91,8 @@ def test_header_of_another_format_version_does_not_compile(im, tmp_path):
         "#define SC_MODEL_FORMAT_VERSION 1", "#define SC_MODEL_FORMAT_VERSION 2")
     (tmp_path / "smartcup_model.h").write_text(text)
     src = c_engine.core_dir() / "src" / "sc_mlp.c"
-    res = subprocess.run(["cc", "-std=c99", "-c", f"-I{c_engine.core_dir() / 'src'}",
-                          f"-I{tmp_path}", str(src), "-o", str(tmp_path / "x.o")],
-                         capture_output=True, text=True)
+    inc = c_engine.core_dir() / "src"
+    res = subprocess.run([c_engine.find_compiler(), "-std=c99", "-c", f"-I{inc}", f"-I{tmp_path}",
+                          str(src), "-o", str(tmp_path / "x.o")], capture_output=True, text=True)
     assert res.returncode != 0
     assert "different format version" in res.stderr
