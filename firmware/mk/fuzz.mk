@@ -18,20 +18,31 @@ FUZZ_SAN := -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined 
 	-fno-omit-frame-pointer
 FUZZ_INC := -Isrc -I$(APP_DIR) -Isrc/ports/host -I$(CORE_DIR) -I$(MODEL_HEADER_DIR) -I$(FUZZ_DIR)
 FUZZ_CFLAGS := $(WARN) -g -O1 $(FUZZ_INC)
-# The checker and the fuzz HAL carry no coverage instrumentation (their branches
-# say nothing about the firmware); everything else does.
+# The checker, the fuzz HAL and the C core (its arithmetic is verified against
+# the Python reference elsewhere; SELFTEST would otherwise eat most of the time)
+# carry ASan + UBSan but no coverage instrumentation; the app core and the
+# simulated bus carry both.
+FUZZ_CORE_SRCS := $(sort $(wildcard $(CORE_DIR)/*.c))
 FUZZ_CHECK := $(FUZZ_DIR)/fuzz_hal.c $(FUZZ_DIR)/fuzz_common.c
-FUZZ_COMMON := src/ports/host/sim_bus.c $(sort $(wildcard $(CORE_DIR)/*.c))
+FUZZ_COMMON := src/ports/host/sim_bus.c
 FUZZ_APP_ALL := $(sort $(wildcard $(APP_DIR)/*.c))
 # fuzz_frame.c includes frame.c itself (to check the receiver's private state)
 FUZZ_APP_fuzz_frame := $(filter-out $(APP_DIR)/frame.c,$(FUZZ_APP_ALL))
 FUZZ_APP_fuzz_dispatch := $(FUZZ_APP_ALL)
 FUZZ_DEPS := $(wildcard $(FUZZ_DIR)/*.h src/*.h $(APP_DIR)/*.h $(APP_DIR)/*.c src/ports/host/*.h \
-	$(CORE_DIR)/*.h) $(MODEL_HEADER_DIR)/smartcup_model.h $(FUZZ_COMMON) $(FUZZ_CHECK) mk/fuzz.mk
+	$(CORE_DIR)/*.h) $(MODEL_HEADER_DIR)/smartcup_model.h $(FUZZ_COMMON) $(FUZZ_CHECK) $(FUZZ_CORE_SRCS) mk/fuzz.mk
 FUZZ_NOCOV := -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
 
-FUZZ_CHECK_OBJS := $(FUZZ_OUT)/fuzz_hal.o $(FUZZ_OUT)/fuzz_common.o
-FUZZ_CHECK_COV := $(FUZZ_OUT)/cov/fuzz_hal.o $(FUZZ_OUT)/cov/fuzz_common.o
+FUZZ_CORE_OBJS := $(patsubst $(CORE_DIR)/%.c,$(FUZZ_OUT)/core/%.o,$(FUZZ_CORE_SRCS))
+FUZZ_CHECK_OBJS := $(FUZZ_OUT)/fuzz_hal.o $(FUZZ_OUT)/fuzz_common.o $(FUZZ_CORE_OBJS)
+FUZZ_CHECK_COV := $(FUZZ_OUT)/cov/fuzz_hal.o $(FUZZ_OUT)/cov/fuzz_common.o \
+	$(patsubst $(CORE_DIR)/%.c,$(FUZZ_OUT)/cov/core/%.o,$(FUZZ_CORE_SRCS))
+$(FUZZ_OUT)/core/%.o: $(CORE_DIR)/%.c $(FUZZ_DEPS)
+	@mkdir -p $(@D)
+	$(FUZZ_CC) $(FUZZ_CFLAGS) $(FUZZ_NOCOV) -c $< -o $@
+$(FUZZ_OUT)/cov/core/%.o: $(CORE_DIR)/%.c $(FUZZ_DEPS)
+	@mkdir -p $(@D)
+	$(FUZZ_CC) $(FUZZ_CFLAGS) -c $< -o $@
 $(FUZZ_OUT)/%.o: $(FUZZ_DIR)/%.c $(FUZZ_DEPS)
 	@mkdir -p $(@D)
 	$(FUZZ_CC) $(FUZZ_CFLAGS) $(FUZZ_NOCOV) -c $< -o $@
