@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import math
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -141,7 +142,8 @@ class SweepDriver:
                 return
             self.k = 0
         self._apply(self.k)
-        self._next += self.period
+        # after a stall (a slow host), resume the pace instead of bursting to catch up
+        self._next = max(self._next + self.period, time.monotonic())
 
     def true_phi(self, p_pa: tuple[float, ...]) -> float | None:
         if any(math.isnan(v) for v in p_pa):
@@ -277,7 +279,8 @@ class TableSink:
 
 class PlotSink:
     """Angles over time as a PNG, rewritten about once a second (a live view in any image
-    viewer) and at the end."""
+    viewer) and at the end. Rendering runs in a worker thread so the stream never waits
+    for matplotlib."""
 
     def __init__(self, path: Path, interval_s: float = 1.0) -> None:
         self.path = Path(path)
@@ -287,27 +290,36 @@ class PlotSink:
         self.mlp: list[float] = []
         self.truth: list[float] = []
         self._last = time.monotonic()
+        self._worker: threading.Thread | None = None
+        # import now: a first import inside the worker would hold the GIL for ~0.3 s
+        import matplotlib.backends.backend_agg
+        import matplotlib.figure  # noqa: F401
 
     def add(self, row: StreamRow) -> None:
         self.t.append(row.t_s)
         self.eq1.append(row.eq1_deg)
         self.mlp.append(row.mlp_deg)
         self.truth.append(NAN if row.sim_phi_deg is None else row.sim_phi_deg)
-        if time.monotonic() - self._last >= self.interval:
-            self.render()
+        busy = self._worker is not None and self._worker.is_alive()
+        if not busy and time.monotonic() - self._last >= self.interval:
+            self._last = time.monotonic()
+            data = (list(self.t), list(self.eq1), list(self.mlp), list(self.truth))
+            self._worker = threading.Thread(target=self.render, args=data, daemon=True)
+            self._worker.start()
 
-    def render(self) -> None:
-        import matplotlib
+    def render(self, t: list[float], eq1: list[float], mlp: list[float],
+               truth: list[float]) -> None:
+        # The object-oriented API (no pyplot state), safe outside the main thread.
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        self._last = time.monotonic()
-        fig, ax = plt.subplots(figsize=(8, 4), dpi=100)
-        if any(not math.isnan(v) for v in self.truth):
-            ax.plot(self.t, self.truth, "k-", lw=1, label="true yaw (simulated sweep)")
-        ax.plot(self.t, self.eq1, ".", ms=2, label="eq. 1 (device, integer)")
-        ax.plot(self.t, self.mlp, ".", ms=2, label="MLP (device, integer)")
+        fig = Figure(figsize=(8, 4), dpi=100)
+        FigureCanvasAgg(fig)
+        ax = fig.add_subplot()
+        if any(not math.isnan(v) for v in truth):
+            ax.plot(t, truth, "k-", lw=1, label="true yaw (simulated sweep)")
+        ax.plot(t, eq1, ".", ms=2, label="eq. 1 (device, integer)")
+        ax.plot(t, mlp, ".", ms=2, label="MLP (device, integer)")
         ax.set_xlabel("time [s]")
         ax.set_ylabel("yaw angle [deg]")
         ax.set_ylim(-5, 365)
@@ -316,12 +328,13 @@ class PlotSink:
         fig.tight_layout()
         tmp = self.path.with_name(self.path.name + ".tmp.png")
         fig.savefig(tmp)
-        plt.close(fig)
         tmp.replace(self.path)
 
     def close(self) -> None:
+        if self._worker is not None:
+            self._worker.join()
         if self.t:
-            self.render()
+            self.render(self.t, self.eq1, self.mlp, self.truth)
 
 
 def open_device(url: str, timeout: float = 1.0) -> pr.Device:
