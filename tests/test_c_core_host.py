@@ -96,3 +96,27 @@ def test_header_of_another_format_version_does_not_compile(im, tmp_path):
                           str(src), "-o", str(tmp_path / "x.o")], capture_output=True, text=True)
     assert res.returncode != 0
     assert "different format version" in res.stderr
+
+
+def test_property_any_int32_inputs(im, core):
+    """Hypothesis: for arbitrary int32 gauge vectors and dead-bands, C == reference."""
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    i32 = st.integers(-(2**31), 2**31 - 1)
+
+    @settings(max_examples=300, deadline=None)
+    @given(st.lists(st.tuples(i32, i32, i32, i32), min_size=1, max_size=8),
+           st.integers(0, 2**32 - 1), st.tuples(i32, i32))
+    def check(rows, db, yx):
+        g = np.array(rows, dtype=np.int64)
+        eq1, mlp = core.predict(g, db)
+        assert eq1.tolist() == ref.eq1_predict(g, db).tolist()
+        r_mlp, r_tr = ref.mlp_forward(im, g, trace=True)
+        assert mlp.tolist() == r_mlp.tolist()
+        assert core.trace(g).tolist() == r_tr.tolist()
+        from smartcup.fixedpoint.atan2 import atan2_cdeg
+
+        assert int(core.atan2(np.array([yx[0]]), np.array([yx[1]]))[0]) == atan2_cdeg(*yx)
+
+    check()
