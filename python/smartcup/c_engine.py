@@ -26,7 +26,7 @@ from smartcup.errors import SmartcupError
 from smartcup.fixedpoint.intmodel import IntModel
 from smartcup.paths import cache_dir, firmware_dir
 
-BUILD_FLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-pedantic")
+BUILD_FLAGS = ("-std=c99", "-O3", "-fPIC", "-shared", "-Wall", "-Wextra", "-pedantic")
 SANITIZE_FLAGS = ("-fsanitize=undefined,address", "-fno-sanitize-recover=all", "-g", "-O1")
 
 
