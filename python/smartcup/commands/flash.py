@@ -73,13 +73,18 @@ def _run(cmd: list[str], env: dict[str, str] | None = None) -> None:
         raise SmartcupError(f"{' '.join(cmd[:3])} ... failed with status {rc}")
 
 
-def pio_upload(board: str, port: str) -> None:
-    from smartcup.paths import cache_dir, firmware_dir
-
+def find_pio() -> str:
     pio = shutil.which("pio") or shutil.which("platformio")
     if pio is None:
         raise SmartcupError("PlatformIO not found: install it with `pip install platformio` "
                             "(it needs internet access to fetch the board's platform once)")
+    return pio
+
+
+def pio_upload(board: str, port: str) -> None:
+    from smartcup.paths import cache_dir, firmware_dir
+
+    pio = find_pio()
     env = dict(os.environ)
     # Build outside the (possibly read-only, pip-installed) source tree.
     env.setdefault("PLATFORMIO_WORKSPACE_DIR", str(cache_dir() / "pio" / board))
@@ -100,26 +105,18 @@ def flash_emulated(board: str, model: Path | None) -> int:
     from smartcup.hil.launchers import launch, model_header_dir
     from smartcup.hil.protocol import Device
 
-    with launch(board, model_header_dir=model_header_dir(model)) as eb:
-        dev = Device(eb.url)
-        try:
-            info = dev.info()
-        finally:
-            dev.close()
+    with launch(board, model_header_dir=model_header_dir(model)) as eb, \
+            Device(eb.url, timeout=2.0) as dev:
+        info = dev.info()
+        st = dev.selftest()
     print(f"{board}: image {eb.image}")
-    print(f"{board}: boots and answers: {_describe(info)}")
+    fw = ".".join(map(str, info.firmware_version))
+    print(f"{board}: boots and answers: board {info.board_name}, firmware {fw}, "
+          f"model {info.model_hash}, self-test {st.n_passed}/{st.n_vectors} passed")
+    if not st.ok:
+        raise SmartcupError(f"{board}: the model header's self-test failed "
+                            f"({st.n_passed}/{st.n_vectors})")
     return 0
-
-
-def _describe(info: object) -> str:
-    get = (lambda k: info.get(k)) if isinstance(info, dict) else (lambda k: getattr(info, k, None))
-    parts = []
-    for key, label in (("board_name", "board"), ("fw_version", "firmware"),
-                       ("model_hash", "model")):
-        v = get(key)
-        if v is not None:
-            parts.append(f"{label} {'.'.join(map(str, v)) if isinstance(v, tuple) else v}")
-    return ", ".join(parts) or str(info)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -128,10 +125,19 @@ def run(args: argparse.Namespace) -> int:
     if args.model is not None:
         raise SmartcupError("--model applies to emulated boards; for hardware run "
                             "`smartcup export --header firmware/include/smartcup_model.h` first")
+    # first what to install, then what to plug in
+    use_avrdude = args.board == "uno" and not (shutil.which("pio") or shutil.which("platformio"))
+    if use_avrdude:
+        from smartcup.hil.launchers import require_tool
+
+        require_tool("avrdude", "avrdude")
+        require_tool("avr-gcc", "gcc-avr avr-libc arduino-core-avr")
+    else:
+        find_pio()
     port = args.port or find_port(args.board)
     if args.port and not Path(args.port).exists():
         raise SmartcupError(f"serial port {args.port} does not exist: plug the board in")
-    if args.board == "uno" and not (shutil.which("pio") or shutil.which("platformio")):
+    if use_avrdude:
         avrdude_upload(port)
     else:
         pio_upload(args.board, port)
