@@ -257,7 +257,7 @@ def format_table(rep: Report) -> str:
     lines.append(f"{'method':<18}{'RMSE phi (deg)':>20}{'paper (deg)':>20}")
     for m in rep.methods:
         e = j["methods"][m]
-        mine = _pm(e["rmse_deg_mean"], e["rmse_deg_std"])
+        mine = _pm(e["rmse_deg_mean"], e["rmse_deg_std"] if k > 1 else None)
         paper = (
             _pm(e["paper_rmse_deg_mean"], e["paper_rmse_deg_std"])
             if "paper_rmse_deg_mean" in e
@@ -281,7 +281,9 @@ def format_table(rep: Report) -> str:
 def _pm(m: float | None, s: float | None) -> str:
     if m is None:
         return "n/a"
-    return f"{m:.2f} +/- {(s or 0.0):.2f}"
+    if s is None:  # a single run has no spread
+        return f"{m:.2f}"
+    return f"{m:.2f} +/- {s:.2f}"
 
 
 def _cell(v: float | None) -> str:
