@@ -96,6 +96,11 @@ def verify_sensor_path(dev: pr.Device, im: Any, n: int, seed: int = 0,
     if not info.simulated:
         raise SmartcupError(f"{info.board_name} has no simulated sensors: the sensor path "
                             "needs an emulated board")
+    from smartcup.fixedpoint.modelhash import model_hash
+
+    if info.model_hash != model_hash(im):
+        raise SmartcupError(f"{info.board_name} runs model {info.model_hash}, the reference "
+                            f"is model {model_hash(im)}: build the board with the same model")
     deadband = int(info.deadband_cpa)
     dev.clear_faults()
     dev.set_sim_pressure(list(TARE_BASE_CPA))

@@ -1,0 +1,118 @@
+"""emu-avr: the Arduino firmware (Uno build) on simavr is bit-exact with the Python
+integer reference through both paths, over the CLI, and its UART bridge carries
+the lab's text protocol and every byte value unchanged."""
+
+from __future__ import annotations
+
+import json
+import socket
+import time
+
+import numpy as np
+import pytest
+from smartcup.hil import protocol as pr
+from smartcup.hil import sensors as sn
+
+pytestmark = [pytest.mark.emu, pytest.mark.cross]
+
+
+def _default_model():
+    from smartcup.paths import default_model_path
+
+    return default_model_path()
+
+
+def test_cli_verify_both_paths_5000(tmp_path, capsys):
+    """``smartcup verify --board emu-avr``: 5,000 injected vectors (PREDICT frames) and
+    5,000 through the emulated chips (SET_SIM_PRESSURE, I2C, SAMPLE), 0 mismatches."""
+    from smartcup.cli import main
+
+    out = tmp_path / "verify.json"
+    rc = main(["verify", "--board", "emu-avr", "--vectors", "5000", "--model",
+               str(_default_model()), "--json", str(out)])
+    text = capsys.readouterr().out
+    d = json.loads(out.read_text())
+    assert rc == 0, text
+    assert d["board"] == "emu-avr"
+    assert d["vectors"] == 5000 and d["mismatches"] == 0
+    assert d["frames"] >= 5000 // pr.PREDICT_MAX
+    sp = d["sensor_path"]
+    assert sp["vectors"] == 5000 and sp["mismatches"] == 0
+    assert sp["pressure_mismatches"] == 0 and sp["invalid"] == 0
+    assert d["stack_unused"] > 0  # stack painting: some stack was never touched
+    assert "sensor path" in text
+
+
+@pytest.fixture(scope="module")
+def board():
+    from smartcup.hil.launchers import launch, model_header_dir
+
+    with launch("emu-avr", model_header_dir=model_header_dir(_default_model())) as eb:
+        yield eb
+
+
+def test_identity_and_selftest(board):
+    with pr.Device(board.url, timeout=2.0) as dev:
+        dev.sync()
+        info = dev.info()
+        assert info.board_name == "emu-avr" and info.board_id == 2
+        assert info.simulated
+        assert dev.selftest().ok  # the header's embedded vectors, on the 8-bit core
+
+
+def test_uart_carries_every_byte_value(board):
+    """PING echoes through COBS framing with payloads covering 0x00..0xFF."""
+    with pr.Device(board.url, timeout=2.0) as dev:
+        dev.sync()
+        data = bytes(range(256))
+        for k in range(0, 256, 64):
+            assert dev.ping(data[k:k + 64]) == data[k:k + 64]
+
+
+def test_lab_host_code_reads_the_text_stream(board):
+    """As the lab's host code: 'i' then 's', readline, split on spaces, float() the first
+    four fields; the pressures are those set in the emulated chips."""
+    from smartcup.hil.launch_avr import control
+
+    p = [10132500, 10020000, 9950000, 10100000]
+    control(board).set_pressures(p)
+    host, port = board.url.removeprefix("socket://").split(":")
+    with socket.create_connection((host, int(port)), timeout=5) as s:
+        f = s.makefile("rwb")
+        f.write(b"i")
+        f.write(b"s")
+        f.flush()
+        rows = []
+        deadline = time.monotonic() + 20
+        while len(rows) < 5 and time.monotonic() < deadline:
+            line = f.readline().decode(errors="replace")
+            fields = line.split(" ")
+            try:
+                rows.append([float(x) for x in fields[:4]])
+            except ValueError:
+                continue  # banner / comment lines are skipped, as by the lab's code
+        f.write(b"i")
+        f.flush()
+    assert len(rows) == 5
+    want = [sn.sensor_roundtrip_cpa(v) / 100 for v in p]
+    for r in rows:
+        assert r == pytest.approx(want, abs=0.005)  # printed with 2 decimals: exact to 0.01
+
+
+def test_cycle_counts_of_marked_regions(board):
+    """The runner times every app_poll (marker 0) and the sensor loop; a PREDICT of 14
+    vectors is one app_poll long enough to hold 14 MLP runs."""
+    from smartcup.hil.launch_avr import control
+
+    ctl = control(board)
+    with pr.Device(board.url, timeout=5.0) as dev:
+        dev.sync()
+        ctl.reset_cycles()
+        g = np.random.default_rng(3).integers(-2_000_000, 200_000, size=(14, 4))
+        dev.predict(g.tolist())
+        st = ctl.cycles()
+    polls = st["regions"]["mark0"]
+    assert st["freq"] == 16_000_000
+    assert polls["count"] > 0
+    assert polls["incl_max"] >= polls["pure_max"] > 14 * 1000
+    assert polls["pure_min"] <= polls["cpu_min"] <= polls["incl_min"]
