@@ -513,6 +513,8 @@ class Device:
         items = self._split.feed(data)
         for it in items:
             if isinstance(it, Frame):
+                if it.cmd < REPLY_FLAG:
+                    continue  # a request, not a reply: our own echo (loop://, a hub)
                 if it.cmd == CMD_STREAM_DATA:
                     try:
                         self.stream_frames.append(Sample.parse(it.payload, it.seq))

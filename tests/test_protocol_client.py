@@ -1,0 +1,125 @@
+"""The Device client: timeouts, retries after a corrupted request, late replies, a device
+that vanishes, garbage from the device, all as one-line SmartcupErrors."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import pytest
+import serial
+from smartcup.hil import protocol as proto
+from smartcup.hil.hostport import HostFirmware
+
+from smartcup.errors import SmartcupError
+
+
+def test_loop_url_times_out_cleanly() -> None:
+    """loop:// echoes our own requests: they are not replies, so the client times out."""
+    with proto.Device("loop://", timeout=0.1, retries=1) as d:
+        t = time.monotonic()
+        with pytest.raises(proto.DeviceTimeoutError) as ei:
+            d.ping(b"x")
+        assert time.monotonic() - t < 1.0
+        assert isinstance(ei.value, SmartcupError)
+        assert "after 2 attempt(s)" in str(ei.value) and "\n" not in str(ei.value)
+
+
+def test_bad_url_is_a_clear_error() -> None:
+    with pytest.raises(proto.DeviceDisconnectedError) as ei:
+        proto.Device("/dev/does-not-exist-smartcup")
+    assert "cannot open /dev/does-not-exist-smartcup" in str(ei.value)
+
+
+class FlakyLink:
+    """Wraps a serial port; corrupts or drops chosen writes (the UART line)."""
+
+    def __init__(self, inner: Any, corrupt: set[int], drop: set[int]) -> None:
+        self.inner, self.corrupt, self.drop, self.n = inner, corrupt, drop, 0
+
+    @property
+    def timeout(self) -> float | None:
+        return self.inner.timeout
+
+    @timeout.setter
+    def timeout(self, v: float | None) -> None:
+        self.inner.timeout = v
+
+    @property
+    def in_waiting(self) -> int:
+        return self.inner.in_waiting
+
+    def read(self, n: int = 1) -> bytes:
+        return self.inner.read(n)
+
+    def write(self, data: bytes) -> int:
+        k, self.n = self.n, self.n + 1
+        if k in self.drop:
+            return len(data)
+        if k in self.corrupt:
+            b = bytearray(data)
+            b[len(b) // 2] ^= 0x10
+            data = bytes(b)
+        return self.inner.write(data)
+
+    def close(self) -> None:
+        self.inner.close()
+
+
+@pytest.fixture(scope="module")
+def fw() -> Any:
+    with HostFirmware("pty") as f:
+        yield f
+
+
+def test_retry_after_corrupted_and_dropped_requests(fw: HostFirmware) -> None:
+    ser = serial.serial_for_url(fw.url, timeout=0.02)
+    link = FlakyLink(ser, corrupt={1}, drop={2})
+    with proto.Device(link, timeout=0.3, retries=2) as d:
+        d.sync()  # write 0: "\\0i\\0", write 1 is the first PING: corrupted
+        assert d.framing_errors_seen >= 1  # the device reported the corrupted frame
+        assert d.ping(b"dropped first") == b"dropped first"  # write 2 dropped, 3 answered
+        assert link.n >= 4
+        assert d.info().counters.crc_errors + d.info().counters.framing_errors >= 1
+
+
+def test_late_reply_to_an_earlier_attempt_is_accepted(fw: HostFirmware) -> None:
+    """A SAMPLE retried while the first is still pending: the BUSY error for the retry is
+    skipped and the first attempt's reply is returned."""
+    with proto.Device(fw.url, timeout=1.0) as d:
+        d.sync()
+        # 3 ms per attempt is shorter than a sensor cycle: attempts time out and are
+        # retried, the retries get BUSY, and the first attempt's reply wins
+        before = d._seq
+        payload = d.request(proto.CMD_SAMPLE, timeout=0.003, retries=40)
+        assert (d._seq - before) % 255 >= 2  # it was retried
+        s = proto.Sample.parse(payload)
+        assert s.all_valid
+        assert d.ping(b"after") == b"after"
+
+
+def test_device_vanishing_mid_session() -> None:
+    f = HostFirmware("pty")
+    try:
+        d = proto.Device(f.url, timeout=0.3, retries=0)
+        d.sync()
+        f.close()  # the board disappears
+        with pytest.raises(SmartcupError) as ei:
+            for _ in range(5):
+                d.ping(b"anyone?")
+        assert isinstance(ei.value, proto.DeviceDisconnectedError | proto.DeviceTimeoutError)
+        assert "\n" not in str(ei.value)
+        d.close()
+        d.close()  # idempotent
+    finally:
+        f.close()
+        f.close_log()
+
+
+def test_device_error_names_the_command(fw: HostFirmware) -> None:
+    with proto.Device(fw.url) as d:
+        d.sync()
+        with pytest.raises(proto.DeviceError) as ei:
+            d.request(0x33)
+        assert ei.value.name == "UNKNOWN_CMD"
+        assert str(ei.value) == "device refused command 0x33: UNKNOWN_CMD"
