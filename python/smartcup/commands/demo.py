@@ -74,7 +74,7 @@ def stream_rmse(path: Path) -> tuple[int, dict[str, float]]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from smartcup.hil.launchers import launch
+    from smartcup.hil.launchers import get_launcher, launch
 
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
@@ -96,8 +96,9 @@ def run(args: argparse.Namespace) -> int:
     with launch(args.board, model_header_dir=hdr_dir) as board:
         print(f"    {args.board} at {board.url} (image {board.image})", flush=True)
         _step(6, total, f"verify on {args.board}: {args.vectors} vectors -> {out / 'verify.json'}")
+        window = getattr(get_launcher(args.board), "verify_window", None)
         _cli("verify", "--port", board.url, "--model", model, "--vectors", args.vectors,
-             "--json", out / "verify.json")
+             "--json", out / "verify.json", *(("--window", window) if window else ()))
         _step(7, total, f"stream a simulated sweep -> {out / 'stream.csv'}, {out / 'stream.png'}")
         _cli("stream", "--port", board.url, "--csv", out / "stream.csv", "--plot",
              out / "stream.png", "--quiet", "--seed", args.seed)
