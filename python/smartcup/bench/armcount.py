@@ -146,16 +146,18 @@ class ArmImage:
         """
         arm = self._arm
         uc = self.uc
-        if len(args) > 4:
-            raise SmartcupError("at most 4 integer arguments")
-        for i, a in enumerate(args):
+        for i, a in enumerate(args[:4]):
             uc.reg_write(arm.UC_ARM_REG_R0 + i, a & 0xFFFF_FFFF)
+        extra = [a & 0xFFFF_FFFF for a in args[4:]]  # AAPCS: the rest on the stack
+        sp = self.stack_top - 8 * ((len(extra) + 1) // 2)
         for i, x in enumerate(fargs):
             bits = struct.unpack("<I", struct.pack("<f", x))[0]
             uc.reg_write(arm.UC_ARM_REG_S0 + i, bits)
         if paint_stack:
             uc.mem_write(self.stack_top - self.stack_size, b"\xa5" * self.stack_size)
-        uc.reg_write(arm.UC_ARM_REG_SP, self.stack_top)
+        if extra:
+            uc.mem_write(sp, struct.pack(f"<{len(extra)}I", *extra))
+        uc.reg_write(arm.UC_ARM_REG_SP, sp)
         uc.reg_write(arm.UC_ARM_REG_LR, SENTINEL | 1)
         self._count = 0
         if count and self._hook_handle is None:

@@ -6,9 +6,9 @@ the header that ``smartcup export --header`` writes for the model
 Measured functions: ``uint16_t sc_eq1_predict(const int32_t g[4], uint32_t
 deadband)`` and ``uint16_t sc_mlp_predict(const int32_t g[4])``.
 
-Kernel variants (``KERNELS``): ``ref`` = the plain reference kernels
-(``sc_dense_ref``/``sc_requant_ref``); ``opt`` = the optimised kernels of
-``sc_kernels_*.c`` for the target (selected by ``sc_kernels.h``).
+Kernel variants: ``opt`` = the firmware's default, the optimised kernels of
+``sc_kernels_*.c`` for the target (selected by ``sc_kernels.h``); ``ref`` = the
+plain reference kernels (``-DSC_USE_REF_KERNELS``).
 """
 
 from __future__ import annotations
@@ -50,16 +50,18 @@ def core_sources(model: MLPModel) -> list[Source]:
 
 
 def kernel_defines(variant: str) -> tuple[str, ...]:
-    """-D flags selecting the kernels of a variant."""
+    """-D flags selecting the kernels of a variant (the optimised ones are the default)."""
     if variant == "ref":
-        return ("SC_DENSE_KERNEL=sc_dense_ref", "SC_REQUANT_KERNEL=sc_requant_ref")
+        return ("SC_USE_REF_KERNELS",)
     if variant == "opt":
-        return ("SC_USE_OPT_KERNELS=1",)
+        return ()
     raise ValueError(variant)
 
 
 def has_opt_kernels() -> bool:
-    return (core_dir() / "sc_kernels.h").exists()
+    """True when the core selects target kernels (sc_mlp.c includes sc_kernels.h)."""
+    mlp = core_dir() / "sc_mlp.c"
+    return (core_dir() / "sc_kernels.h").exists() and "sc_kernels.h" in mlp.read_text()
 
 
 def reference_outputs(model: MLPModel, g_cpa: np.ndarray, deadband: int = 0):

@@ -258,8 +258,7 @@ def bench_host(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], Non
 
     g32 = g_cpa.astype(np.int32)
     for impl, variant in _ours_impls():
-        defines = ("SC_USE_OPT_KERNELS=1",) if variant == "opt" else ()
-        core = load_core(im, defines=defines)
+        core = load_core(im, defines=ours.kernel_defines(variant))
         rows.add("host", "-O2", impl, "eq1+mlp", "predictions_per_s",
                  host.best_rate(lambda core=core: core.predict(g32, 0), n), n=n)
     log("host float-torch / float-onnx")

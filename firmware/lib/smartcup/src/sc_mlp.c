@@ -5,6 +5,7 @@
 
 #include "sc_internal.h"
 #include "smartcup.h"
+#include "sc_kernels.h" /* kernel selection (SC_DENSE_KERNEL, SC_REQUANT_KERNEL) */
 
 #if !defined(SC_MODEL_FORMAT_VERSION) || SC_MODEL_FORMAT_VERSION != SC_FORMAT_VERSION
 #error "smartcup_model.h has a different format version than this core: re-export it"

@@ -1,0 +1,281 @@
+"""Every optimised kernel equals the plain reference kernels bit for bit.
+
+- host: sc_dense_rows2 / sc_requant_split (the host build's defaults) against
+  sc_dense_ref / sc_requant_ref on random layers (negative inputs, odd sizes,
+  every shift 1..62), and the MLP against the Python integer reference;
+- Cortex-M4 (unicorn): sc_dense_dsp and sc_requant_umlal against the reference
+  kernels in the same image, and sc_mlp_predict against the Python reference;
+- Cortex-M0+ (unicorn): sc_dense_v6m and sc_requant_split likewise;
+- ATmega328P (simavr): sc_dense_avr / sc_requant_avr against the reference kernels
+  on tables in flash, and sc_mlp_predict against the Python reference.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import shutil
+import struct
+
+import numpy as np
+import pytest
+
+from smartcup.bench import build, models, ours
+from smartcup.bench.build import Source
+
+RNG_SEED = 2024
+
+
+def _layer_cases(rng: np.random.Generator, n_cases: int):
+    """Random dense layers whose sums respect the export's bound |b| + sum|w||a| < 2^31."""
+    cases = []
+    shapes = [(4, 16), (16, 32), (32, 16), (16, 2), (5, 3), (7, 1), (2, 5), (1, 1), (34, 6)]
+    for k in range(n_cases):
+        n_in, n_out = shapes[k % len(shapes)]
+        w = rng.integers(-128, 128, (n_out, n_in)).astype(np.int8)
+        if k % 3 == 0:  # a layer input (signed)
+            a = rng.integers(-32768, 32768, n_in).astype(np.int16)
+        else:  # a hidden layer (ReLU outputs, many zeros)
+            a = np.where(rng.random(n_in) < 0.4, 0, rng.integers(0, 32768, n_in)).astype(np.int16)
+        b = rng.integers(-(2**28), 2**28, n_out).astype(np.int32)
+        cases.append((w, b, a))
+    return cases
+
+
+def _requant_cases(rng: np.random.Generator, n: int):
+    acc = rng.integers(-(2**31), 2**31, n).astype(np.int64)
+    acc[: n // 4] = rng.integers(-(2**16), 2**24, n // 4)  # around the working range
+    acc[0:4] = [0, 1, -1, 2**31 - 1]
+    m = rng.integers(2**14, 2**15, n).astype(np.int32)
+    s = (np.arange(n) % 62 + 1).astype(np.uint8)  # every shift 1..62
+    return acc.astype(np.int32), m, s
+
+
+def _ref_dense(w, b, a):
+    return (b.astype(np.int64) + w.astype(np.int64) @ a.astype(np.int64)).astype(np.int32)
+
+
+def _ref_requant(acc, m, s):
+    from smartcup.fixedpoint.reference import rshift_round
+
+    v = rshift_round(acc.astype(np.int64) * m.astype(np.int64), s.astype(np.int64))
+    return np.clip(v, 0, 32767).astype(np.int16)
+
+
+# ----------------------------------------------------------------------------- host
+
+
+@pytest.fixture(scope="module")
+def host_core():
+    if shutil.which("cc") is None and shutil.which("gcc") is None:
+        pytest.skip("no host C compiler")
+    from smartcup.c_engine import load_core
+
+    model = models.random_model(11)
+    return model, load_core(ours.int_model(model))
+
+
+def test_host_kernels_equal_reference(host_core) -> None:
+    _, core = host_core
+    lib = core.lib
+    vp = ctypes.c_void_p
+    for name in ("sc_dense_rows2", "sc_dense_ref"):
+        getattr(lib, name).argtypes = [vp, vp, vp, ctypes.c_uint16, ctypes.c_uint16, vp]
+    for name in ("sc_requant_split", "sc_requant_ref"):
+        getattr(lib, name).argtypes = [vp, vp, vp, ctypes.c_uint16, vp]
+    rng = np.random.default_rng(RNG_SEED)
+    for w, b, a in _layer_cases(rng, 200):
+        outs = []
+        for name in ("sc_dense_rows2", "sc_dense_ref"):
+            out = np.zeros(len(b), dtype=np.int32)
+            getattr(lib, name)(w.ctypes.data, b.ctypes.data, a.ctypes.data, w.shape[1],
+                               w.shape[0], out.ctypes.data)
+            outs.append(out)
+        assert np.array_equal(outs[0], outs[1])
+        assert np.array_equal(outs[1], _ref_dense(w, b, a))
+    acc, m, s = _requant_cases(rng, 20000)
+    outs = []
+    for name in ("sc_requant_split", "sc_requant_ref"):
+        out = np.zeros(len(acc), dtype=np.int16)
+        getattr(lib, name)(acc.ctypes.data, m.ctypes.data, s.ctypes.data, len(acc),
+                           out.ctypes.data)
+        outs.append(out)
+    assert np.array_equal(outs[0], outs[1])
+    assert np.array_equal(outs[0], _ref_requant(acc, m, s))
+
+
+def test_host_mlp_with_optimised_kernels_equals_python(host_core) -> None:
+    model, core = host_core
+    from smartcup.fixedpoint.reference import mlp_predict
+
+    rng = np.random.default_rng(RNG_SEED + 1)
+    g = np.concatenate([
+        np.rint(models.bench_vectors_pa(model, 20000, seed=3) * 100),
+        rng.integers(-17236893, 17236894, (20000, 4)),
+    ]).astype(np.int64)
+    _, mlp = core.predict(g, 0)
+    assert np.array_equal(mlp, core.mlp_ref(g))
+    assert np.array_equal(mlp, mlp_predict(ours.int_model(model), g))
+
+
+# ----------------------------------------------------------------------------- Cortex-M
+
+ARM_ENTRY_PROTOS = [
+    "void sc_dense_ref(const int8_t *, const int32_t *, const int16_t *, uint16_t, uint16_t, "
+    "int32_t *)",
+    "void sc_requant_ref(const int32_t *, const int32_t *, const uint8_t *, uint16_t, "
+    "int16_t *)",
+    "uint16_t sc_mlp_predict(const int32_t *)",
+]
+
+
+def _arm_image(target: str, model, kernels: list[tuple[str, str]]):
+    if shutil.which("arm-none-eabi-gcc") is None:
+        pytest.skip("arm-none-eabi-gcc not installed")
+    from smartcup.bench.armcount import ArmImage
+
+    protos = list(ARM_ENTRY_PROTOS)
+    calls = ["sc_dense_ref(0, 0, 0, 0, 0, 0)", "sc_requant_ref(0, 0, 0, 0, 0)",
+             "(void)sc_mlp_predict(0)"]
+    for kind, name in kernels:
+        if kind == "dense":
+            protos.append(ARM_ENTRY_PROTOS[0].replace("sc_dense_ref", name))
+            calls.append(f"{name}(0, 0, 0, 0, 0, 0)")
+        else:
+            protos.append(ARM_ENTRY_PROTOS[1].replace("sc_requant_ref", name))
+            calls.append(f"{name}(0, 0, 0, 0, 0)")
+    srcs = [*ours.core_sources(model), build.entry_source(protos, calls)]
+    im = build.build_image(build.TARGETS[target], "-Os", "t-kernels", srcs,
+                           include_dirs=[ours.core_dir()])
+    return ArmImage(im.elf)
+
+
+def _arm_dense(a, name, w, b, x):
+    base = a.scratch
+    wa, ba, xa, oa = base, base + 0x4000, base + 0x6000, base + 0x7000
+    a.write(wa, w.tobytes())
+    a.write(ba, b.tobytes())
+    a.write(xa + 2, x.tobytes())  # odd halfword address: unaligned activation loads
+    a.write(oa, bytes(4 * len(b)))
+    a.call(name, [wa, ba, xa + 2, w.shape[1], w.shape[0], oa], count=False)
+    return np.frombuffer(a.read(oa, 4 * len(b)), dtype=np.int32)
+
+
+def _arm_requant(a, name, acc, m, s):
+    base = a.scratch
+    aa, ma, sa, oa = base, base + 0x4000, base + 0x8000, base + 0x9000
+    a.write(aa, acc.tobytes())
+    a.write(ma, m.tobytes())
+    a.write(sa, s.tobytes())
+    a.call(name, [aa, ma, sa, len(acc), oa], count=False)
+    return np.frombuffer(a.read(oa, 2 * len(acc)), dtype=np.int16)
+
+
+@pytest.mark.cross
+@pytest.mark.parametrize(
+    ("target", "dense", "requant"),
+    [("cortex-m4", "sc_dense_dsp", "sc_requant_umlal"),
+     ("cortex-m0plus", "sc_dense_v6m", "sc_requant_split")],
+)
+def test_cortex_m_kernels_equal_reference(target: str, dense: str, requant: str) -> None:
+    model = models.random_model(12)
+    a = _arm_image(target, model, [("dense", dense), ("requant", requant)])
+    rng = np.random.default_rng(RNG_SEED + 2)
+    for w, b, x in _layer_cases(rng, 60):
+        got = _arm_dense(a, dense, w, b, x)
+        assert np.array_equal(got, _arm_dense(a, "sc_dense_ref", w, b, x))
+        assert np.array_equal(got, _ref_dense(w, b, x))
+    for _ in range(3):
+        acc, m, s = _requant_cases(rng, 2000)
+        got = _arm_requant(a, requant, acc, m, s)
+        assert np.array_equal(got, _arm_requant(a, "sc_requant_ref", acc, m, s))
+        assert np.array_equal(got, _ref_requant(acc, m, s))
+
+
+@pytest.mark.cross
+@pytest.mark.parametrize("target", ["cortex-m4", "cortex-m0plus"])
+def test_cortex_m_mlp_equals_python(target: str) -> None:
+    model = models.bench_model()
+    a = _arm_image(target, model, [])
+    rng = np.random.default_rng(RNG_SEED + 3)
+    g = np.concatenate([
+        np.rint(models.bench_vectors_pa(model, 300, seed=4) * 100),
+        rng.integers(-17236893, 17236894, (100, 4)),
+    ]).astype(np.int64)
+    _, want = ours.reference_outputs(model, g)
+    for row, exp in zip(g, want, strict=True):
+        a.write(a.scratch, struct.pack("<4i", *row))
+        assert a.call("sc_mlp_predict", [a.scratch], count=False).r0 == int(exp)
+
+
+# ----------------------------------------------------------------------------- AVR
+
+
+def _c_array(ctype: str, name: str, values, progmem: bool) -> str:
+    vals = ", ".join(str(int(v)) + ("L" if ctype.endswith("32_t") else "") for v in values)
+    attr = " PROGMEM" if progmem else ""
+    const = "const " if progmem else ""
+    return f"static {const}{ctype} {name}[{len(values)}]{attr} = {{ {vals} }};\n"
+
+
+@pytest.mark.cross
+@pytest.mark.emu
+def test_avr_kernels_equal_reference() -> None:
+    if shutil.which("avr-gcc") is None:
+        pytest.skip("avr-gcc not installed")
+    from smartcup.bench import avr
+
+    rng = np.random.default_rng(RNG_SEED + 4)
+    cases = _layer_cases(rng, 18)
+    acc, m, s = _requant_cases(rng, 124)
+    text = ["#include <avr/pgmspace.h>\n#include <stdint.h>\n#include \"smartcup.h\"\n"
+            "#include \"sc_kernels.h\"\n"]
+    body = []
+    for k, (w, b, x) in enumerate(cases):
+        text.append(_c_array("int8_t", f"w{k}", w.ravel(), True))
+        text.append(_c_array("int32_t", f"b{k}", b, True))
+        text.append(_c_array("int16_t", f"x{k}", x, False))
+        body.append(f"    if (g[0] == {k}) {{ sc_dense_avr(w{k}, b{k}, x{k}, {w.shape[1]}, "
+                    f"{w.shape[0]}, o1); sc_dense_ref(w{k}, b{k}, x{k}, {w.shape[1]}, "
+                    f"{w.shape[0]}, o2); n = {w.shape[0]}; }}\n")
+    text.append(_c_array("int32_t", "racc", acc, False))
+    text.append(_c_array("int32_t", "rm", m, True))
+    text.append(_c_array("uint8_t", "rs", s, True))
+    text.append("static int32_t o1[32], o2[32];\nstatic int16_t q1[124], q2[124];\n"
+                "uint16_t t_case(const int32_t *g);\n"
+                "uint16_t t_case(const int32_t *g)\n{\n    uint16_t bad = 0, n = 0, i;\n")
+    text.extend(body)
+    text.append(f"    if (g[0] == {len(cases)}) {{\n"
+                "        sc_requant_avr(racc, rm, rs, 124, q1);\n"
+                "        sc_requant_ref(racc, rm, rs, 124, q2);\n"
+                "        for (i = 0; i < 124; i++) { bad += q1[i] != q2[i]; }\n"
+                "        return bad;\n    }\n"
+                "    for (i = 0; i < n; i++) { bad += o1[i] != o2[i]; }\n"
+                "    return (uint16_t)(bad + (n == 0 ? 1000u : 0u));\n}\n")
+    model = models.random_model(13)
+    srcs = [*ours.core_sources(model), Source("t_kernels.c", "".join(text))]
+    spec = avr.AvrCall("uint16_t t_case(const int32_t *g)", "t_case(buf)", "int32_t", "uint16_t")
+    vec = np.array([[k, 0, 0, 0] for k in range(len(cases) + 1)])
+    res = avr.measure(build.TARGETS["atmega328p"], "-Os", "t-kernels", srcs, spec, vec,
+                      include_dirs=[ours.core_dir()])
+    assert res.results == [0] * (len(cases) + 1)
+
+
+@pytest.mark.cross
+@pytest.mark.emu
+def test_avr_mlp_equals_python() -> None:
+    if shutil.which("avr-gcc") is None:
+        pytest.skip("avr-gcc not installed")
+    from smartcup.bench import avr
+
+    model = models.bench_model()
+    rng = np.random.default_rng(RNG_SEED + 5)
+    g = np.concatenate([
+        np.rint(models.bench_vectors_pa(model, 150, seed=6) * 100),
+        rng.integers(-17236893, 17236894, (50, 4)),
+    ]).astype(np.int64)
+    _, want = ours.reference_outputs(model, g)
+    spec = avr.AvrCall("uint16_t sc_mlp_predict(const int32_t *g)", "sc_mlp_predict(buf)",
+                       "int32_t", "uint16_t")
+    res = avr.measure(build.TARGETS["atmega328p"], "-O2", "t-mlp", ours.core_sources(model),
+                      spec, g, include_dirs=[ours.core_dir()])
+    assert [int(v) for v in res.results] == [int(v) for v in want]
