@@ -492,8 +492,9 @@ class Device:
         if self.closed:
             raise DeviceDisconnectedError(f"{self.url}: device closed")
         try:
-            want = 0.0 if wait <= 0 else 0.02
-            if self._ser.timeout != want:  # pyserial reconfigures the port on every change
+            # few distinct values: pyserial reconfigures the port on every change
+            want = 0.0 if wait <= 0 else (0.02 if wait >= 0.02 else 0.001)
+            if self._ser.timeout != want:
                 self._ser.timeout = want
             data = self._ser.read(1)
             if data:
