@@ -114,6 +114,8 @@ static uint64_t rx_busy_until; /* cycle until which simavr's UART has RX bytes *
 static uint64_t tx_busy_until; /* cycle until which the UART is still sending */
 static uint64_t last_rx_cycle, last_tx_cycle; /* last byte from / to the host */
 #define HOST_WAIT_S 1u
+static unsigned reply_budget; /* bytes of an answer still to be sent at full speed */
+#define REPLY_BYTES 320u      /* more than the largest frame (246 bytes encoded) */
 #define UART_BAUD 115200u
 
 /* ---- control channel ----------------------------------------------------- */
@@ -370,6 +372,13 @@ static void uart_out(avr_irq_t *irq, uint32_t value, void *param)
 {
     (void)irq;
     (void)param;
+    /* an answer starts when the host was waiting; it may run on for a frame */
+    if (last_rx_cycle > last_tx_cycle)
+        reply_budget = REPLY_BYTES;
+    else if (reply_budget > 0 && avr->cycle > tx_busy_until)
+        reply_budget = 0; /* the UART went idle: the answer is complete */
+    if (reply_budget > 0)
+        reply_budget--;
     last_tx_cycle = avr->cycle;
     tx_busy_until = (tx_busy_until > avr->cycle ? tx_busy_until : avr->cycle) +
                     (uint64_t)avr->frequency * 10u / UART_BAUD;
@@ -584,18 +593,18 @@ static int64_t ahead_ns(uint64_t at_cycle)
  * Pacing: a sleep lasts as long on the wall clock as in simulated time (so an
  * idle or streaming board keeps real time and costs no host CPU), minus any
  * lead the simulation lost earlier; computation runs at full simulator speed.
- * Sleeps are not waited for while the UART is still moving bytes (received
- * bytes simavr delivers at the baud rate, or bytes being sent), nor while the
- * host awaits an answer (its last byte is newer than the device's last byte,
- * for at most HOST_WAIT_S of simulated time): a request is served at full
- * simulator speed, an idle or streaming board keeps real time. Any host input
- * ends a wait early.
+ * Sleeps are not waited for while simavr's UART still delivers received bytes
+ * at the baud rate, while the host awaits an answer (its last byte is newer
+ * than the device's last byte, for at most HOST_WAIT_S of simulated time), nor
+ * while that answer (up to REPLY_BYTES) is being sent: a request is served at
+ * full simulator speed, an idle or streaming board keeps real time. Any host
+ * input ends a wait early.
  */
 static void on_sleep(avr_t *a, avr_cycle_count_t how_long)
 {
     int64_t ahead;
     sleep_cycles += how_long + 1;
-    if (fast_mode || a->cycle < rx_busy_until || a->cycle < tx_busy_until ||
+    if (fast_mode || a->cycle < rx_busy_until || (reply_budget > 0 && a->cycle < tx_busy_until) ||
         (last_rx_cycle > last_tx_cycle &&
          a->cycle - last_rx_cycle < (uint64_t)a->frequency * HOST_WAIT_S)) {
         sleep_debt_ns = 0;
