@@ -117,6 +117,7 @@ def make_image(
     tmp.mkdir(parents=True)
     cmd = [
         "make",
+        f"-j{min(os.cpu_count() or 1, 8)}",
         "-C",
         str(fw),
         target,
