@@ -83,16 +83,38 @@ def test_retry_after_corrupted_and_dropped_requests(fw: HostFirmware) -> None:
         assert d.info().counters.crc_errors + d.info().counters.framing_errors >= 1
 
 
+class SlowLink(FlakyLink):
+    """Holds back everything the device sends until ``hold`` seconds after ``arm()``."""
+
+    def __init__(self, inner: Any) -> None:
+        super().__init__(inner, set(), set())
+        self.release = 0.0
+
+    def arm(self, hold: float) -> None:
+        self.release = time.monotonic() + hold
+
+    @property
+    def in_waiting(self) -> int:
+        return 0 if time.monotonic() < self.release else self.inner.in_waiting
+
+    def read(self, n: int = 1) -> bytes:
+        if time.monotonic() < self.release:
+            time.sleep(0.001)
+            return b""
+        return self.inner.read(n)
+
+
 def test_late_reply_to_an_earlier_attempt_is_accepted(fw: HostFirmware) -> None:
-    """A SAMPLE retried while the first is still pending: the BUSY error for the retry is
-    skipped and the first attempt's reply is returned."""
-    with proto.Device(fw.url, timeout=1.0) as d:
+    """Replies held back longer than one attempt's timeout: the SAMPLE is retried; the
+    retries get BUSY (while the first is pending) or replies of their own, and the reply
+    to any attempt is accepted; none is mistaken for an error."""
+    link = SlowLink(serial.serial_for_url(fw.url, timeout=0.02))
+    with proto.Device(link, timeout=1.0) as d:
         d.sync()
-        # 3 ms per attempt is shorter than a sensor cycle: attempts time out and are
-        # retried, the retries get BUSY, and the first attempt's reply wins
-        before = d._seq
-        payload = d.request(proto.CMD_SAMPLE, timeout=0.003, retries=40)
-        assert (d._seq - before) % 255 >= 2  # it was retried
+        before = link.n
+        link.arm(0.1)
+        payload = d.request(proto.CMD_SAMPLE, timeout=0.02, retries=20)
+        assert link.n - before >= 3  # sent at least three times
         s = proto.Sample.parse(payload)
         assert s.all_valid
         assert d.ping(b"after") == b"after"
