@@ -86,3 +86,21 @@ def test_wall_offsets_change_sectors():
     f = covered_fractions(R, 45.0, R, [2.0, 0.0, 0.0, -3.0])
     areas = np.array([e - s for s, e in b]) / 360.0
     assert float((f * areas).sum()) == pytest.approx(0.5, abs=TOL)
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(0.0, 2 * R), st.floats(0.0, 360.0))
+def test_symmetries(delta, phi):
+    f = covered_fractions(delta, phi, R)
+    assert np.all((f >= 0) & (f <= 1))
+    # rotating the plate by +90 deg hands each chamber's coverage to its ccw neighbour
+    np.testing.assert_allclose(covered_fractions(delta, phi + 90.0, R), f[[1, 2, 3, 0]], atol=1e-9)
+    # mirroring y (phi -> -phi) swaps chambers 1 <-> 4 and 2 <-> 3
+    np.testing.assert_allclose(covered_fractions(delta, -phi, R), f[[3, 2, 1, 0]], atol=1e-9)
+    # more exposed lip never covers more
+    g = covered_fractions(min(delta + 0.5, 2 * R), phi, R)
+    assert np.all(g <= f + 1e-12)

@@ -70,7 +70,7 @@ def _area_positive_s(r: float, s: float, t0: float, t1: float) -> float:
     beta = math.acos(s / r)  # in (0, pi/2]
     half_chord = math.sqrt(max(r * r - s * s, 0.0))
     total = 0.0
-    for k in (-1, 0, 1):
+    for k in (-1, 0, 1, 2):  # t0, t1 (+ pi for the mirrored edge) lie within [-pi, 3 pi)
         lo = max(t0, -beta + 2 * math.pi * k)
         hi = min(t1, beta + 2 * math.pi * k)
         if hi <= lo:
@@ -95,9 +95,11 @@ def _g(r: float, s: float, t: float, beta: float, half_chord: float) -> float:
 def sector_covered_area(r: float, s: float, t0: float, t1: float) -> float:
     """Area of the sector {radius <= r, angle in [t0, t1]} on the side x >= s.
 
-    Radians, frame with the plate normal along +x; ``0 < t1 - t0 <= pi``.
+    Radians, frame with the plate normal along +x; ``0 < t1 - t0 <= pi``; any t0.
     """
     full = 0.5 * r * r * (t1 - t0)
+    shift = 2 * math.pi * math.floor((t0 + math.pi) / (2 * math.pi))
+    t0, t1 = t0 - shift, t1 - shift  # t0 in [-pi, pi), t1 < 2 pi
     if s >= r:
         return 0.0
     if s <= -r:
