@@ -145,3 +145,25 @@ def test_device_error_names_the_command(fw: HostFirmware) -> None:
             d.request(0x33)
         assert ei.value.name == "UNKNOWN_CMD"
         assert str(ei.value) == "device refused command 0x33: UNKNOWN_CMD"
+
+
+def test_host_crash_mid_stream_next_host_resyncs(fw: HostFirmware) -> None:
+    """A host that vanishes with both streams running: the next host syncs, gets its
+    replies among the stream frames, and stops the stream."""
+    a = proto.Device(fw.url, timeout=1.0)
+    a.sync()
+    a.stream_start()
+    a.write_raw(b"s")
+    assert a.read_stream(1.0) is not None
+    a.close()  # crash: nothing stopped
+    time.sleep(0.2)  # the device keeps streaming into the void meanwhile
+    with proto.Device(fw.url, timeout=1.0) as b:
+        b.sync()
+        assert b.ping(b"new host") == b"new host"
+        info = b.info()
+        assert info.binary_stream and not info.text_stream  # sync sent 'i'
+        assert b.stream_stop() > 0
+        b.pump(0.05)
+        b.stream_frames.clear()
+        b.pump(0.1)
+        assert not b.stream_frames
