@@ -423,6 +423,11 @@ class EmuArmLauncher(BoardLauncher):
     description = "Cortex-M4 on QEMU mps2-an386, simulated PCA9546A + 4 MPRLS"
     transports = ("tcp", "pty")
     qemu = "qemu-system-arm"
+    # smartcup verify --board emu-arm: PREDICT frames in flight (the port throttles QEMU's
+    # UART when its 1 KiB RX ring is full, so no byte is lost), and vectors also checked
+    # through the simulated chips (SET_SIM_PRESSURE + SAMPLE, ~75 /s).
+    verify_window = 48
+    verify_sensor_vectors = 500
 
     def check_tools(self) -> None:
         require_tool(self.qemu)

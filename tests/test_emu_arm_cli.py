@@ -94,6 +94,7 @@ def test_verify_board_emu_arm_ci_size(run_cli, tmp_path):
     assert d["methods"]["mlp_int"]["mismatches"] == 0
     assert d["frames"] > 0 and d["latency_ms"]["median_ms"] > 0
     assert "mismatches: 0" in stdout and "frames/s" in stdout
+    assert d["sensor_path"]["mismatches"] == 0 and d["sensor_path"]["vectors"] == 500
 
 
 def test_verify_refuses_a_device_with_another_model(run_cli, tmp_path, emulate):
