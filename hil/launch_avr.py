@@ -4,7 +4,8 @@ The firmware is the Uno build (``make -C firmware uno``: avr-gcc against Debian'
 Arduino AVR core, the same sources as ``[env:uno]`` and ``[env:feather_esp32s3]``).
 It runs in ``firmware/tools/simavr_runner`` (``make -C firmware simavr-runner``),
 which emulates a PCA9546A mux at 0x70 and four MPRLS sensors at 0x18 on the TWI
-bus and bridges UART0 to one TCP client on loopback (TCP_NODELAY).
+bus and bridges UART0 to one TCP client on loopback (TCP_NODELAY), or to a pty
+(``--transport pty``: a /dev/pts path for serial tools that take no URL).
 
 The firmware's SET_SIM_PRESSURE / SET_FAULT commands reach the emulated chips
 through a side channel (general purpose I/O registers the runner intercepts), so
@@ -149,7 +150,7 @@ class EmuAvrLauncher(lch.BoardLauncher):
 
     name = "emu-avr"
     description = "ATmega328P (Arduino Uno build) on simavr, emulated PCA9546A + 4 MPRLS"
-    transports = ("tcp",)
+    transports = ("tcp", "pty")
     #: PREDICT frames in flight for ``smartcup verify``: the Uno's Serial RX buffer
     #: is 64 bytes, so one frame at a time (as on a real Uno).
     verify_window = 1
@@ -179,7 +180,7 @@ class EmuAvrLauncher(lch.BoardLauncher):
         return lch.make_image("simavr-runner", "tools/simavr_runner", tools=("cc",))
 
     def start(self, image: Path, transport: str) -> tuple[subprocess.Popen[bytes], str]:
-        argv = [str(self.runner()), "--port", "0"]
+        argv = [str(self.runner())] + (["--pty"] if transport == "pty" else ["--port", "0"])
         if self.fast:
             argv.append("--fast")
         for name, addr in sorted(self.profile.items()):

@@ -116,3 +116,27 @@ def test_cycle_counts_of_marked_regions(board):
     assert polls["count"] > 0
     assert polls["incl_max"] >= polls["pure_max"] > 14 * 1000
     assert polls["pure_min"] <= polls["cpu_min"] <= polls["incl_min"]
+
+
+def test_pty_transport_with_plain_pyserial():
+    """``--transport pty``: a /dev/pts path that serial.Serial() opens like a real port
+    (the lab's host code passes a port name, not a URL)."""
+    import serial
+    from smartcup.hil.launchers import launch
+
+    with launch("emu-avr", transport="pty") as eb:
+        assert eb.url.startswith("/dev/")
+        with serial.Serial(eb.url, 115200, timeout=2) as s:
+            s.write(b"i")
+            s.write(b"s")
+            rows = 0
+            deadline = time.monotonic() + 20
+            while rows < 3 and time.monotonic() < deadline:
+                fields = s.readline().decode(errors="replace").split(" ")
+                try:
+                    [float(x) for x in fields[:4]]
+                except ValueError:
+                    continue
+                rows += 1
+            s.write(b"i")
+        assert rows == 3

@@ -2,14 +2,17 @@
  * smartcup simavr runner: runs the Arduino firmware (ATmega328P, 16 MHz) in
  * simavr with the cup board's I2C chips emulated on the TWI bus.
  *
- *   simavr_runner [--port N] [--freq HZ] [--fast] [--func NAME=ADDR]... FIRMWARE.elf|.hex
+ *   simavr_runner [--port N | --pty] [--freq HZ] [--fast] [--func NAME=ADDR]... FIRMWARE.elf|.hex
  *
  * UART0 <-> one TCP client on 127.0.0.1:PORT (TCP_NODELAY; pyserial URL
  * socket://127.0.0.1:PORT). The CPU starts when the first client connects; later
  * clients may disconnect and reconnect (bytes sent while none is connected are
- * dropped, like an unplugged cable). Host->device bytes enter simavr's UART
- * only while it signals XON, and simavr delivers them at the baud rate, so the
- * firmware sees the timing of a real 115200 baud line.
+ * dropped, like an unplugged cable). --pty: a pseudo-terminal instead (raw mode;
+ * the first line names it, e.g. "ready uart=/dev/pts/3"); the CPU starts when
+ * the slave is first opened, output is dropped while no one has it open.
+ * Host->device bytes enter simavr's UART only while it signals XON, and simavr
+ * delivers them at the baud rate, so the firmware sees the timing of a real
+ * 115200 baud line.
  *
  * Control channel: stdin/stdout, one line per command, one line per answer.
  * The first stdout line is "ready uart=socket://127.0.0.1:PORT". simavr's own
@@ -46,6 +49,7 @@
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <poll.h>
+#include <pty.h>
 #include <signal.h>
 #include <stdarg.h>
 #include <stdint.h>
@@ -53,6 +57,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/socket.h>
+#include <termios.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -103,6 +108,7 @@ static uint32_t shift_reg;
 
 /* ---- UART bridge --------------------------------------------------------- */
 static int listen_fd = -1, client_fd = -1;
+static int pty_fd = -1; /* --pty: the master side; client_fd = pty_fd while the slave is open */
 static avr_irq_t *uart_in_irq;
 static int uart_xoff;
 static uint8_t rx_buf[4096];
@@ -411,7 +417,7 @@ static void uart_xoff_cb(avr_irq_t *irq, uint32_t value, void *param)
 
 static void drop_client(void)
 {
-    if (client_fd >= 0)
+    if (client_fd >= 0 && client_fd != pty_fd)
         close(client_fd);
     client_fd = -1;
     tx_len = 0;
@@ -527,10 +533,23 @@ static void io_poll(int64_t timeout_ns)
     fds[nf].fd = STDIN_FILENO;
     fds[nf].events = POLLIN;
     i_ctl = nf++;
+    if (client_fd < 0 && pty_fd >= 0) {
+        /* a pty master reports POLLHUP while no one has the slave open: look
+         * without waiting on it, and wait at most 5 ms before looking again */
+        struct pollfd pf;
+        pf.fd = pty_fd;
+        pf.events = POLLIN;
+        if (poll(&pf, 1, 0) >= 0 && !(pf.revents & POLLHUP))
+            client_fd = pty_fd;
+        else if (timeout_ns > 5000000)
+            timeout_ns = 5000000;
+    }
     if (client_fd < 0) {
-        fds[nf].fd = listen_fd;
-        fds[nf].events = POLLIN;
-        i_lis = nf++;
+        if (pty_fd < 0) {
+            fds[nf].fd = listen_fd;
+            fds[nf].events = POLLIN;
+            i_lis = nf++;
+        }
     } else {
         fds[nf].fd = client_fd;
         /* read from the host only when simavr can take the bytes */
@@ -557,7 +576,7 @@ static void io_poll(int64_t timeout_ns)
                 rx_pos = 0;
                 uart_feed();
             } else if (n == 0 || (errno != EAGAIN && errno != EINTR)) {
-                drop_client();
+                drop_client(); /* closed (a pty slave closed: EIO) */
             }
         } else if (fds[i_cli].revents & (POLLHUP | POLLERR)) {
             drop_client();
@@ -669,7 +688,7 @@ static int load_firmware(const char *path, uint32_t freq)
 
 static void usage(void)
 {
-    fprintf(stderr, "usage: simavr_runner [--port N] [--freq HZ] [--fast] "
+    fprintf(stderr, "usage: simavr_runner [--port N | --pty] [--freq HZ] [--fast] "
                     "[--func NAME=ADDR]... FIRMWARE.elf|FIRMWARE.hex\n");
     exit(2);
 }
@@ -677,7 +696,7 @@ static void usage(void)
 int main(int argc, char **argv)
 {
     const char *fw = NULL;
-    int port = 0, i;
+    int port = 0, i, use_pty = 0;
     uint32_t freq = 16000000;
     uint32_t flags = 0;
     struct sockaddr_in sa;
@@ -689,6 +708,8 @@ int main(int argc, char **argv)
             port = atoi(argv[++i]);
         } else if (!strcmp(argv[i], "--freq") && i + 1 < argc) {
             freq = (uint32_t)strtoul(argv[++i], NULL, 0);
+        } else if (!strcmp(argv[i], "--pty")) {
+            use_pty = 1;
         } else if (!strcmp(argv[i], "--fast")) {
             fast_mode = 1;
         } else if (!strcmp(argv[i], "--func") && i + 1 < argc) {
@@ -748,23 +769,41 @@ int main(int argc, char **argv)
     avr_register_io_write(avr, GPIOR1_ADDR, gpior1_write, NULL);
     avr_register_io_write(avr, GPIOR2_ADDR, gpior2_write, NULL);
 
-    listen_fd = socket(AF_INET, SOCK_STREAM, 0);
-    setsockopt(listen_fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one));
-    memset(&sa, 0, sizeof(sa));
-    sa.sin_family = AF_INET;
-    sa.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    sa.sin_port = htons((uint16_t)port);
-    if (listen_fd < 0 || bind(listen_fd, (struct sockaddr *)&sa, sizeof(sa)) != 0 ||
-        listen(listen_fd, 4) != 0 || getsockname(listen_fd, (struct sockaddr *)&sa, &sl) != 0) {
-        fprintf(stderr, "simavr_runner: cannot listen on 127.0.0.1:%d: %s\n", port,
-                strerror(errno));
-        return 1;
+    if (use_pty) {
+        int slave = -1;
+        struct termios tio;
+        const char *name;
+        if (openpty(&pty_fd, &slave, NULL, NULL, NULL) != 0) {
+            fprintf(stderr, "simavr_runner: openpty: %s\n", strerror(errno));
+            return 1;
+        }
+        if (tcgetattr(slave, &tio) == 0) {
+            cfmakeraw(&tio);
+            tcsetattr(slave, TCSANOW, &tio);
+        }
+        name = ttyname(slave);
+        fcntl(pty_fd, F_SETFL, fcntl(pty_fd, F_GETFL) | O_NONBLOCK);
+        say("ready uart=%s", name ? name : "?");
+        close(slave);
+    } else {
+        listen_fd = socket(AF_INET, SOCK_STREAM, 0);
+        setsockopt(listen_fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one));
+        memset(&sa, 0, sizeof(sa));
+        sa.sin_family = AF_INET;
+        sa.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+        sa.sin_port = htons((uint16_t)port);
+        if (listen_fd < 0 || bind(listen_fd, (struct sockaddr *)&sa, sizeof(sa)) != 0 ||
+            listen(listen_fd, 4) != 0 || getsockname(listen_fd, (struct sockaddr *)&sa, &sl) != 0) {
+            fprintf(stderr, "simavr_runner: cannot listen on 127.0.0.1:%d: %s\n", port,
+                    strerror(errno));
+            return 1;
+        }
+        say("ready uart=socket://127.0.0.1:%u", (unsigned)ntohs(sa.sin_port));
     }
-    say("ready uart=socket://127.0.0.1:%u", (unsigned)ntohs(sa.sin_port));
 
     /* The CPU starts with the first connection, so no start-up output is lost. */
     while (client_fd < 0 && !quit_requested)
-        io_poll(100000000);
+        io_poll(100000000); /* pty: looks every 5 ms */
     wall0_ns = wall_ns();
     cycle0 = avr->cycle;
 
