@@ -148,7 +148,9 @@ def test_sensor_path_is_bit_exact_with_the_reference(dev, int_model):
     (3, pr.FAULT_INTEGRITY, sn.ST_INTEGRITY),
     (0, pr.FAULT_SATURATION, sn.ST_SATURATION),
     (0, pr.FAULT_NOT_POWERED, sn.ST_NOT_POWERED),
+    (1, pr.FAULT_BUS_ERROR, sn.ST_SENSOR_NACK),
     (pr.FAULT_TARGET_MUX, pr.FAULT_NACK, sn.ST_MUX_NACK),
+    (pr.FAULT_TARGET_MUX, pr.FAULT_BUS_ERROR, sn.ST_MUX_NACK),
 ])
 def test_simulated_chip_faults_are_flagged_and_recover(dev, target, fault, bit):
     dev.tare(values=[ATM] * 4)
@@ -218,3 +220,12 @@ def test_garbage_and_malformed_frames_then_valid_frames_are_answered(board):
         c = d.info().counters
         assert c.crc_errors >= 1 and c.oversize >= 1 and c.unknown_cmd >= 1
         assert c.bad_length >= 1 and c.framing_errors >= 2
+
+
+def test_pty_transport_serves_the_lab_client():
+    from smartcup.hil.launchers import launch
+
+    with launch("emu-arm", transport="pty") as eb:
+        assert eb.url.startswith("/dev/pts/")
+        rows = lab_client_lines(eb.url, 10)
+    assert len(rows) == 10 and all(r == [ATM / 100] * 4 for r in rows)
