@@ -13,6 +13,7 @@ import argparse
 import importlib
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from smartcup import __version__
 from smartcup.errors import SmartcupError
@@ -33,10 +34,21 @@ COMMANDS = [
 ]
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the CLI's error style: a usage error is one line
+    ``smartcup: error: ...`` on stderr and exit status 2 (subparsers inherit it)."""
+
+    def error(self, message: str) -> NoReturn:
+        sub = self.prog.removeprefix("smartcup").strip()
+        where = f"{sub}: " if sub else ""
+        self.exit(2, f"smartcup: error: {where}{message} (see '{self.prog} --help')\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="smartcup",
-        description="Smart Suction Cup yaw-angle inference: simulate, train, export, verify, stream.",
+        description="Smart Suction Cup yaw-angle inference: simulate, train, export, verify, "
+        "stream.",
     )
     parser.add_argument("--version", action="version", version=f"smartcup {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
