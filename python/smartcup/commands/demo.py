@@ -46,11 +46,15 @@ def _step(n: int, total: int, what: str) -> None:
 
 
 def _cli(*args: object) -> None:
-    from smartcup.cli import main
+    from smartcup.cli import build_parser
     from smartcup.errors import SmartcupError
 
     argv = [str(a) for a in args]
-    code = main(argv)
+    ns = build_parser().parse_args(argv)
+    try:  # the step's own error becomes part of the one error line
+        code = int(ns.func(ns) or 0)
+    except SmartcupError as exc:
+        raise SmartcupError(f"demo step `smartcup {' '.join(argv)}` failed: {exc}") from None
     if code != 0:
         raise SmartcupError(f"demo step `smartcup {' '.join(argv)}` failed (exit {code})")
 
