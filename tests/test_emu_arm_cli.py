@@ -20,8 +20,8 @@ pytestmark = [pytest.mark.emu, pytest.mark.cross]
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def cli(*args: str, **kw) -> subprocess.Popen[str]:
-    env = dict(os.environ)
+def cli(*args: str, env: dict[str, str] | None = None, **kw) -> subprocess.Popen[str]:
+    env = dict(env if env is not None else os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "python"), str(ROOT),
                                          env.get("PYTHONPATH", "")])
     return subprocess.Popen([sys.executable, "-m", "smartcup", *args], stdout=subprocess.PIPE,
@@ -160,3 +160,25 @@ def test_stream_ctrl_c_stops_cleanly_and_device_stays_usable(emulate, tmp_path):
         d.sync()
         info = d.info()
         assert not info.binary_stream and not info.text_stream  # STREAM_STOP was sent
+
+
+def test_missing_emulator_or_compiler_names_the_debian_package(tmp_path):
+    """No QEMU / no cross-compiler on PATH: one line saying what to install."""
+    bindir = tmp_path / "bin"
+    bindir.mkdir()
+    (bindir / "python3").symlink_to(sys.executable)
+    env_base = {"SMARTCUP_CACHE": str(tmp_path / "cache")}
+    p = cli("emulate", "--board", "emu-arm", env={**os.environ, **env_base, "PATH": str(bindir)})
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 2
+    assert "qemu-system-arm not found" in err and "apt-get install qemu-system-arm" in err
+    # QEMU present, compiler absent (and nothing cached yet)
+    import shutil
+
+    (bindir / "qemu-system-arm").symlink_to(shutil.which("qemu-system-arm"))
+    (bindir / "make").symlink_to(shutil.which("make"))
+    p = cli("emulate", "--board", "emu-arm", env={**os.environ, **env_base, "PATH": str(bindir)})
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 2
+    assert "arm-none-eabi-gcc not found" in err and "gcc-arm-none-eabi" in err
+    assert "Traceback" not in err
