@@ -125,6 +125,8 @@ ARM_ENTRY_PROTOS = [
     "void sc_requant_ref(const int32_t *, const int32_t *, const uint8_t *, uint16_t, "
     "int16_t *)",
     "uint16_t sc_mlp_predict(const int32_t *)",
+    "uint16_t sc_eq1_predict(const int32_t *, uint32_t)",
+    "uint16_t sc_atan2_cdeg(int32_t, int32_t)",
 ]
 
 
@@ -135,7 +137,7 @@ def _arm_image(target: str, model, kernels: list[tuple[str, str]]):
 
     protos = list(ARM_ENTRY_PROTOS)
     calls = ["sc_dense_ref(0, 0, 0, 0, 0, 0)", "sc_requant_ref(0, 0, 0, 0, 0)",
-             "(void)sc_mlp_predict(0)"]
+             "(void)sc_mlp_predict(0)", "(void)sc_eq1_predict(0, 0)", "(void)sc_atan2_cdeg(0, 0)"]
     for kind, name in kernels:
         if kind == "dense":
             protos.append(ARM_ENTRY_PROTOS[0].replace("sc_dense_ref", name))
@@ -201,10 +203,28 @@ def test_cortex_m_mlp_equals_python(target: str) -> None:
         np.rint(models.bench_vectors_pa(model, 300, seed=4) * 100),
         rng.integers(-17236893, 17236894, (100, 4)),
     ]).astype(np.int64)
-    _, want = ours.reference_outputs(model, g)
-    for row, exp in zip(g, want, strict=True):
+    want_eq1, want = ours.reference_outputs(model, g)
+    for row, exp, exp1 in zip(g, want, want_eq1, strict=True):
         a.write(a.scratch, struct.pack("<4i", *row))
         assert a.call("sc_mlp_predict", [a.scratch], count=False).r0 == int(exp)
+        assert a.call("sc_eq1_predict", [a.scratch, 0], count=False).r0 == int(exp1)
+
+
+@pytest.mark.cross
+@pytest.mark.parametrize("target", ["cortex-m4", "cortex-m0plus"])
+def test_cortex_m_atan2_equals_python(target: str) -> None:
+    """sc_atan2_cdeg (UDIV division on the M4, the restoring loop on the M0+)."""
+    from smartcup.fixedpoint.atan2 import atan2_cdeg
+
+    a = _arm_image(target, models.random_model(14), [])
+    rng = np.random.default_rng(RNG_SEED + 6)
+    big = rng.integers(-(2**31), 2**31, (1500, 2))
+    small = rng.integers(-70000, 70000, (1500, 2))  # den below and around 2^16
+    edges = [(-(2**31), -(2**31)), (2**31 - 1, -(2**31)), (1, 2**31 - 1), (65535, 65536),
+             (-(2**31), 3), (0, 0), (0, -5), (7, 7), (-65536, 65535), (1, -1)]
+    for y, x in [*map(tuple, big), *map(tuple, small), *edges]:
+        got = a.call("sc_atan2_cdeg", [int(y), int(x)], count=False).r0
+        assert got == atan2_cdeg(int(y), int(x)), (y, x)
 
 
 # ----------------------------------------------------------------------------- AVR

@@ -74,3 +74,53 @@ def format_table(rows: list[dict[str, Any]]) -> str:
         out.append("")
         out.extend(f"note: {n}" for n in notes)
     return "\n".join(out)
+
+
+# (label, target, opt, impl, what, metric, op, limit); opt None = every opt measured
+GOALS = (
+    ("Cortex-M4 MLP <= 2,000 instructions", "cortex-m4", None, "smartcup-int", "mlp",
+     "instructions", "<=", 2000),
+    ("Cortex-M4 eq. 1 <= 150 instructions", "cortex-m4", None, "smartcup-int", "eq1",
+     "instructions", "<=", 150),
+    ("Cortex-M0+ MLP <= 5,000 instructions", "cortex-m0plus", None, "smartcup-int", "mlp",
+     "instructions", "<=", 5000),
+    ("ATmega328P MLP <= 20,000 cycles", "atmega328p", None, "smartcup-int", "mlp", "cycles",
+     "<=", 20000),
+    ("Cortex-M4 -Os core+model <= 3 KB flash", "cortex-m4", "-Os", "smartcup-int",
+     "core+model", "flash_bytes", "<=", 3072),
+    ("Cortex-M4 -Os core+model <= 256 B static RAM", "cortex-m4", "-Os", "smartcup-int",
+     "core+model", "ram_bytes", "<=", 256),
+    ("ATmega328P core+model <= 4 KB flash", "atmega328p", None, "smartcup-int", "core+model",
+     "flash_bytes", "<=", 4096),
+    ("Cortex-M0+ >= 5x fewer instructions than emlearn", "cortex-m0plus", None, "smartcup-int",
+     "mlp", "ratio_vs_emlearn", "<=", 0.2),
+    ("ATmega328P >= 5x fewer cycles than emlearn", "atmega328p", None, "smartcup-int", "mlp",
+     "ratio_vs_emlearn", "<=", 0.2),
+    ("Cortex-M4F no slower than emlearn", "cortex-m4", None, "smartcup-int", "mlp",
+     "ratio_vs_emlearn", "<=", 1.0),
+    ("host >= 1,000,000 integer-reference predictions/s", "host", None, "python-int", "mlp",
+     "predictions_per_s", ">=", 1_000_000),
+    ("host verify of 1,000,000 vectors <= 5 s", "host", None, "smartcup-int", "verify",
+     "verify_seconds", "<=", 5.0),
+)
+
+
+def goal_lines(rows: list[dict[str, Any]]) -> list[str]:
+    """One line per goal and opt level: the figure and whether it is met."""
+    out = []
+    for label, target, opt, impl, what, metric, op, limit in GOALS:
+        for r in rows:
+            if (r["target"], r["impl"], r["what"], r["metric"]) != (target, impl, what, metric):
+                continue
+            if opt is not None and r["opt"] != opt:
+                continue
+            if metric.startswith("ratio_vs_") and r.get("of") not in ("instructions", "cycles"):
+                continue
+            if metric == "verify_seconds" and r.get("n", 0) < 1_000_000:
+                label_n = f"{label} (measured on {r.get('n')} vectors)"
+            else:
+                label_n = label
+            v = r["value"]
+            ok = v <= limit if op == "<=" else v >= limit
+            out.append(f"{'met   ' if ok else 'MISSED'}  {label_n} [{r['opt'] or '-'}]: {_fmt(v)}")
+    return out

@@ -52,7 +52,7 @@ def _git_commit() -> str:
 def run(args: argparse.Namespace) -> int:
     from smartcup.bench.models import bench_model
     from smartcup.bench.run import run_bench
-    from smartcup.bench.table import format_table
+    from smartcup.bench.table import format_table, goal_lines
 
     sections = tuple(s.strip() for s in args.only.split(",") if s.strip())
     bad = [s for s in sections if s not in ("arm", "avr", "host")]
@@ -72,6 +72,10 @@ def run(args: argparse.Namespace) -> int:
     print(f"smartcup bench, {stamp}, commit {_git_commit()}, {platform.machine()} "
           f"{platform.processor() or platform.system()}, {'quick' if args.quick else 'full'}")
     print(format_table(rows))
+    goals = goal_lines(rows)
+    if goals:
+        print("\ngoals (issue 6):")
+        print("\n".join(goals))
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=1) + "\n")
     return 0

@@ -1,5 +1,6 @@
 /* Integer atan2 in centidegrees (docs/fixed-point.md, "Integer atan2"). */
 #include "smartcup.h"
+#include "sc_kernels.h" /* SC_DIV_Q16: a faster exact division where the target has one */
 
 /* T[k] = round(degrees(atan(k / 64)) * 1024), k = 0..64: units of 1/1024 degree. */
 static const uint16_t sc_atan_table[65] SC_PROGMEM = {
@@ -35,6 +36,10 @@ uint16_t sc_atan2_cdeg(int32_t y, int32_t x)
     if (num == den) {
         r = 65536u;
     } else {
+#if defined(SC_DIV_Q16)
+        r = SC_DIV_Q16(num, den);
+        (void)k;
+#else
         uint32_t rem = num;
         r = 0;
         for (k = 0; k < 16; k++) {
@@ -45,6 +50,7 @@ uint16_t sc_atan2_cdeg(int32_t y, int32_t x)
                 r |= 1u;
             }
         }
+#endif
     }
     {
         uint32_t i = r >> 10;

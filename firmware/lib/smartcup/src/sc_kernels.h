@@ -8,6 +8,7 @@
  *   Cortex-M0/M0+ (ARMv6-M)       sc_dense_v6m   + sc_requant_split  (sc_kernels_arm.c, _c.c)
  *   AVR                           sc_dense_avr   + sc_requant_avr    (sc_kernels_avr.c)
  *   anything else (host)          sc_dense_rows2 + sc_requant_split  (sc_kernels_c.c)
+ * On ARMv7-M the atan2 division uses UDIV (SC_DIV_Q16 below).
  * Every one equals the plain reference kernels bit for bit (tests/test_bench_kernels.py).
  * -DSC_USE_REF_KERNELS selects the reference kernels; -DSC_DENSE_KERNEL=name /
  * -DSC_REQUANT_KERNEL=name select any kernel explicitly.
@@ -66,5 +67,33 @@ void sc_requant_avr(const int32_t *acc, const int32_t *m, const uint8_t *s, uint
 #endif
 #endif /* SC_REQUANT_KERNEL */
 #endif /* SC_USE_REF_KERNELS */
+
+/* Exact r = floor(num * 2^16 / den) for 0 <= num < den (the atan2 ratio), used by
+ * sc_atan2.c instead of its 16-step restoring division where a divider exists.
+ * ARMv7-M (UDIV): for den >= 2^16 with k = clz(den), D = den >> (16 - k) is in
+ * [2^15, 2^16) and q = (num << k) / D satisfies q* <= q <= q* + 2 for the true
+ * q* (D * 2^(16-k) <= den < (D + 1) * 2^(16-k) and num << k < (D + 1) * 2^16, so
+ * q - q* < (num << k) / (D (D + 1)) + 1 < 2^16 / D + 1 <= 3); at most two steps
+ * down while q * den > num * 2^16 (a 64-bit UMULL compare) give q*. */
+#if !defined(SC_USE_REF_KERNELS) && !defined(SC_DIV_Q16)
+#if defined(__arm__) && (defined(__ARM_ARCH_7EM__) || defined(__ARM_ARCH_7M__))
+static inline uint32_t sc_div_q16_udiv(uint32_t num, uint32_t den)
+{
+    uint32_t k, q;
+    uint64_t target;
+    if (den < 65536u) {
+        return (num << 16) / den;
+    }
+    k = (uint32_t)__builtin_clz(den);
+    q = (num << k) / (den >> (16u - k));
+    target = (uint64_t)num << 16;
+    while ((uint64_t)q * den > target) {
+        q--;
+    }
+    return q;
+}
+#define SC_DIV_Q16(num, den) sc_div_q16_udiv((num), (den))
+#endif
+#endif /* SC_DIV_Q16 */
 
 #endif /* SC_KERNELS_H */

@@ -14,11 +14,10 @@
  * reference's sum exactly (the export proves it below 2^31 in magnitude).
  * A layer with a negative activation (the input layer) and n <= 32 runs on
  * a + 32768 (unsigned) and subtracts 32768 * sum_i w_i per row; an odd or larger n
- * takes sc_dense_rows2.
+ * takes sc_dense_ref.
  *
- * sc_requant_avr: sc_requant_split's formula (see sc_kernels_c.c) shaped for
- * avr-gcc: two 16x16->32 multiplies, the shift by s - 16 split into a byte move
- * and at most 7 bit shifts.
+ * sc_requant_avr: sc_requant_split's formula (see sc_kernels_c.c) in 32-bit
+ * arithmetic only, shaped for avr-gcc (see below).
  */
 #include "sc_internal.h"
 #include "sc_kernels.h"
@@ -105,7 +104,7 @@ void sc_dense_avr(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t
     uint8_t nonneg = 1;
 
     if (n_in == 0u || n_in > 128u || (n_in & 1u)) {
-        sc_dense_rows2(w, b, in, n_in, n_out, acc);
+        sc_dense_ref(w, b, in, n_in, n_out, acc);
         return;
     }
     for (i = 0; i < n_in; i++) {
@@ -122,7 +121,7 @@ void sc_dense_avr(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t
         }
         dense_unsigned(w, b, biased, n_in, n_out, acc, 1);
     } else {
-        sc_dense_rows2(w, b, in, n_in, n_out, acc);
+        sc_dense_ref(w, b, in, n_in, n_out, acc);
     }
 }
 
@@ -153,8 +152,16 @@ static inline uint32_t mul_u16(uint16_t a, uint16_t b)
 static const uint16_t sc_pow2_16[16] PROGMEM = {
     1u, 2u, 4u, 8u, 16u, 32u, 64u, 128u, 256u, 512u, 1024u, 2048u, 4096u, 8192u, 16384u, 32768u};
 
-/* Requantisation for AVR: the split formula of sc_requant_split (sc_kernels_c.c)
- * with 16x16->32 multiplies, byte-wise shifts and an early exit for saturation. */
+/* Requantisation for AVR, in 32-bit arithmetic only (no int64 code is linked), for
+ * the format's multipliers 2^14 <= m < 2^15 (docs/fixed-point.md; the export never
+ * writes others) and every shift 0..255. With t = acc > 0, V = t * m + 2^(s-1):
+ *   16 <= s <= 46: sc_requant_split's formula (see sc_kernels_c.c), the shift by
+ *                  s - 16 split into a byte move and at most 7 bit shifts;
+ *   s >= 47:       V < 2^46 + 2^(s-1) <= 2^s: 0;
+ *   0 <= s <= 15:  t >= 2^16 gives t * m >= 2^30 >= 32768 * 2^s: saturated;
+ *                  else V = tl * m + 2^(s-1) < 2^31 + 2^14 fits in uint32 (for
+ *                  s == 0 the result is t * m itself).
+ * t <= 0: V < 2^(s-1) + 1 <= 2^s, result <= 0: ReLU gives 0. */
 void sc_requant_avr(const int32_t *acc, const int32_t *m, const uint8_t *s, uint16_t n,
                     int16_t *out)
 {
@@ -162,26 +169,39 @@ void sc_requant_avr(const int32_t *acc, const int32_t *m, const uint8_t *s, uint
     for (j = 0; j < n; j++) {
         int32_t t = acc[j];
         uint8_t sh = SC_READ_U8(&s[j]);
-        int32_t mj = SC_READ_I32(&m[j]);
+        uint16_t mm = (uint16_t)SC_READ_I32(&m[j]);
         uint16_t r;
-        if (t <= 0 && mj >= 0) {
+        if (t <= 0 || sh >= 47u) {
             r = 0;
-        } else if (t > 0 && sh >= 17u && sh <= 32u && mj >= 0 && mj < 32768) {
-            uint16_t mm = (uint16_t)mj;
+        } else if (sh >= 16u) {
             uint32_t p = mul_u16((uint16_t)((uint32_t)t >> 16), mm);
             uint32_t q = mul_u16((uint16_t)t, mm);
-            uint8_t e = (uint8_t)(sh - 16u); /* 1..16 */
-            uint32_t hi = p + (uint16_t)(q >> 16);
-            hi += pgm_read_word(&sc_pow2_16[e - 1u]); /* 2^(s-17) */
-            if (e >= 8u) {
-                hi >>= 8;
-                e = (uint8_t)(e - 8u);
+            uint8_t e = (uint8_t)(sh - 16u); /* 0..30 */
+            uint32_t hi;
+            if (e == 0u) {
+                hi = p + (uint16_t)((q + 0x8000u) >> 16);
+            } else {
+                hi = p + (uint16_t)(q >> 16);
+                if (e <= 16u) {
+                    hi += pgm_read_word(&sc_pow2_16[e - 1u]); /* 2^(s-17) */
+                } else {
+                    hi += (uint32_t)pgm_read_word(&sc_pow2_16[e - 17u]) << 16;
+                }
+                while (e >= 8u) {
+                    hi >>= 8;
+                    e = (uint8_t)(e - 8u);
+                }
+                hi >>= e;
             }
-            hi >>= e;
             r = hi > (uint32_t)SC_ACT_MAX ? (uint16_t)SC_ACT_MAX : (uint16_t)hi;
+        } else if ((uint32_t)t >> 16) {
+            r = SC_ACT_MAX;
         } else {
-            int64_t v = sc_rshift_round64((int64_t)t * mj, sh);
-            r = v < 0 ? 0u : (v > SC_ACT_MAX ? (uint16_t)SC_ACT_MAX : (uint16_t)v);
+            uint32_t v = mul_u16((uint16_t)t, mm);
+            if (sh != 0u) {
+                v = (v + ((uint32_t)1 << (sh - 1u))) >> sh;
+            }
+            r = v > (uint32_t)SC_ACT_MAX ? (uint16_t)SC_ACT_MAX : (uint16_t)v;
         }
         out[j] = (int16_t)r;
     }
