@@ -77,8 +77,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return 0
-    except (FileNotFoundError, IsADirectoryError, PermissionError) as exc:
-        print(f"smartcup: error: {exc.strerror}: {exc.filename}", file=sys.stderr)
+    except OSError as exc:  # e.g. an output path under a regular file: no traceback
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"smartcup: error: {exc.strerror or exc}{where}", file=sys.stderr)
         return 2
 
 
