@@ -1,7 +1,8 @@
 """Host throughput: predictions/s of every implementation, and `verify` wall time.
 
-All figures are batch throughputs on one process (the best of ``repeats``
-timed runs over the same ``n`` seeded vectors, after one warm-up run):
+All figures are batch throughputs on one process (the best of 3 timed runs,
+1 for batches of 200,000 or more, over the same ``n`` seeded vectors, after one
+warm-up run):
 
 - ``python-int``: the Python integer reference (numpy, vectorised),
   ``smartcup.fixedpoint.reference`` (MLP and eq. 1);
@@ -37,7 +38,9 @@ from smartcup.modelfile import MLPModel
 from smartcup.paths import cache_dir
 
 
-def best_rate(fn: Callable[[], object], n: int, repeats: int = 3) -> float:
+def best_rate(fn: Callable[[], object], n: int, repeats: int | None = None) -> float:
+    if repeats is None:
+        repeats = 1 if n >= 200_000 else 3
     fn()  # warm-up
     best = float("inf")
     for _ in range(repeats):
@@ -128,7 +131,7 @@ def peer_angles(dll: ctypes.CDLL, impl: str, g_pa: np.ndarray) -> np.ndarray:
     return out
 
 
-def peer_rate(dll: ctypes.CDLL, impl: str, g_pa: np.ndarray, repeats: int = 3) -> float:
+def peer_rate(dll: ctypes.CDLL, impl: str, g_pa: np.ndarray, repeats: int | None = None) -> float:
     """Predictions/s of a peer's angle function over a batch (a C loop, one ctypes call)."""
     return best_rate(lambda: peer_angles(dll, impl, g_pa), len(g_pa), repeats)
 

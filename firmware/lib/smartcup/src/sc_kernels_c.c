@@ -14,8 +14,12 @@
  *   s >= 17: floor(V / 2^16) = P + floor(Q / 2^16) + 2^(s-17)
  * (2^(s-1) is then a multiple of 2^16), all below 2^31; then
  * floor(V / 2^s) = floor(floor(V / 2^16) / 2^(s-16)) (floors compose).
- * s >= 47: V < 2^46 + 2^(s-1) <= 2^s, so the result is 0. t <= 0: V < 2^s, the
- * result is <= 0 and ReLU makes it 0. Anything else takes the reference formula.
+ * s >= 47: V < 2^46 + 2^(s-1) <= 2^s, so the result is 0. t <= 0 (m >= 0):
+ * V < 2^s, the result is <= 0 and ReLU makes it 0. 0 <= s <= 15: t >= 2^16 gives
+ * t * m >= 2^16 * 2^14 = 2^30 >= 32768 * 2^s (saturated) unless m == 0; else
+ * t * m < 2^31 and V fits in uint32 (for s == 0 the result is t * m). A multiplier
+ * outside 0 <= m < 2^15 (format 1 writes 2^14 <= m < 2^15) takes the reference
+ * formula.
  */
 #include "sc_internal.h"
 #include "sc_kernels.h"
@@ -56,28 +60,34 @@ void sc_requant_split(const int32_t *acc, const int32_t *m, const uint8_t *s, ui
     uint16_t j;
     for (j = 0; j < n; j++) {
         int32_t t = acc[j];
-        uint8_t sh = SC_READ_U8(&s[j]);
+        uint32_t sh = SC_READ_U8(&s[j]);
         int32_t mj = SC_READ_I32(&m[j]);
         uint32_t r;
-        if (t <= 0 && mj >= 0) {
-            r = 0;
-        } else if (t > 0 && sh >= 16u && sh <= 46u && mj >= 0 && mj < 32768) {
-            uint32_t th = (uint32_t)t >> 16;
-            uint32_t tl = (uint32_t)t & 0xFFFFu;
-            uint32_t p = (uint32_t)((uint16_t)th) * (uint16_t)mj;
-            uint32_t q = (uint32_t)((uint16_t)tl) * (uint16_t)mj;
-            uint32_t hi;
-            if (sh == 16u) {
-                hi = p + ((q + 0x8000u) >> 16);
-            } else {
-                hi = p + (q >> 16) + ((uint32_t)1 << (sh - 17u));
-            }
-            r = hi >> (sh - 16u);
-        } else if (t > 0 && sh >= 47u && mj >= 0 && mj < 32768) {
-            r = 0;
-        } else {
-            int64_t v = sc_rshift_round64((int64_t)t * mj, sh);
+        if ((uint32_t)mj >= 32768u) {
+            /* not a format-1 multiplier: the reference formula */
+            int64_t v = sc_rshift_round64((int64_t)t * mj, (uint8_t)sh);
             r = v < 0 ? 0u : (v > SC_ACT_MAX ? (uint32_t)SC_ACT_MAX : (uint32_t)v);
+        } else if (t <= 0 || sh >= 47u) {
+            r = 0;
+        } else if (sh >= 17u) {
+            uint32_t mm = (uint32_t)mj;
+            uint32_t hi = ((uint32_t)t >> 16) * mm + ((((uint32_t)t & 0xFFFFu) * mm) >> 16) +
+                          ((uint32_t)1 << (sh - 17u));
+            r = hi >> (sh - 16u);
+        } else if (sh == 16u) {
+            uint32_t mm = (uint32_t)mj;
+            r = ((uint32_t)t >> 16) * mm + (((((uint32_t)t & 0xFFFFu) * mm) + 0x8000u) >> 16);
+        } else if ((uint32_t)t >> 16) {
+            r = (uint32_t)SC_ACT_MAX; /* t * m >= 2^30 >= 32768 * 2^s */
+            if (mj == 0) {
+                r = 0;
+            }
+        } else {
+            uint32_t v = (uint32_t)t * (uint32_t)mj; /* < 2^16 * 2^15 */
+            if (sh != 0u) {
+                v = (v + ((uint32_t)1 << (sh - 1u))) >> sh;
+            }
+            r = v;
         }
         out[j] = (int16_t)(r > (uint32_t)SC_ACT_MAX ? (uint32_t)SC_ACT_MAX : r);
     }
