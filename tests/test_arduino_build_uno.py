@@ -99,3 +99,7 @@ def test_platformio_ini_envs():
     assert (FW / "include" / "smartcup_model.h").is_file()
     mk = (FW / "mk" / "avr.mk").read_text()
     assert "$(wildcard $(AVR_APP_DIR)/*.c)" in mk and "PORT_DIR := src/ports/arduino" in mk
+    # the Uno's Serial RX ring: the same size in both builds
+    rx = re.search(r"UNO_SERIAL_RX \?= (\d+)", mk).group(1)
+    assert f"-DSERIAL_RX_BUFFER_SIZE={rx}" in uno["build_flags"]
+    assert uno["build_flags"].startswith("${env.build_flags}")

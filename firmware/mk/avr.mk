@@ -19,6 +19,9 @@ AVR_APP_DIR ?= $(APP_DIR)
 # Uno budget: 32 KiB flash minus the 0.5 KiB optiboot bootloader, 2 KiB SRAM.
 UNO_FLASH_MAX := 32256
 UNO_RAM_MAX := 2048
+# HardwareSerial RX ring (the core's default is 64 bytes): requests arriving while a
+# sensor cycle or a PREDICT batch keeps the loop busy must not overflow it.
+UNO_SERIAL_RX ?= 128
 
 UNO_DIR := $(BUILD)/uno
 ARD_CORE := $(ARDUINO_AVR)/cores/arduino
@@ -27,6 +30,7 @@ ARD_WIRE := $(ARDUINO_AVR)/libraries/Wire/src
 PORT_DIR := src/ports/arduino
 
 AVR_TARGET := -mmcu=atmega328p -DF_CPU=16000000L -DARDUINO=10807 -DARDUINO_AVR_UNO \
+	-DSERIAL_RX_BUFFER_SIZE=$(UNO_SERIAL_RX) \
 	-DARDUINO_ARCH_AVR
 AVR_OPT := -Os -g -ffunction-sections -fdata-sections
 AVR_ARD_INC := -I $(ARD_CORE) -I $(ARD_VARIANT) -I $(ARD_WIRE) \
