@@ -137,7 +137,21 @@ def make_image(
         shutil.rmtree(tmp, ignore_errors=True)
     if not image.is_file():
         raise SmartcupError(f"building {target} did not produce {image}")
+    _prune(out.parent, target, keep=KEEP_BUILDS)
     return image
+
+
+#: Finished builds kept per target in the cache (older source versions are removed).
+KEEP_BUILDS = 4
+
+
+def _prune(root: Path, target: str, keep: int) -> None:
+    pat = re.compile(re.escape(target) + r"-[0-9a-f]{16}")
+    builds = [p for p in root.iterdir()
+              if pat.fullmatch(p.name) and p.is_dir() and (p / "ok").is_file()]
+    builds.sort(key=lambda p: (p / "ok").stat().st_mtime, reverse=True)
+    for old in builds[keep:]:
+        shutil.rmtree(old, ignore_errors=True)
 
 
 def model_header_dir(model_path: Path | None) -> Path | None:
