@@ -7,7 +7,8 @@
  * channels 0..3; several may be connected at once), a read returns it.
  * MPRLS (0x18, visible on a connected channel): writing 0xAA 0x00 0x00
  * starts a conversion that keeps the busy bit set for 5 ms; a read returns
- * the status byte followed by the 24-bit big-endian counts. When several
+ * the status byte followed by the 24-bit big-endian counts (the previous
+ * result until the conversion has finished). When several
  * connected channels hold a responding sensor, the open-drain bus ANDs their
  * bytes, as on the real bus.
  */
@@ -25,7 +26,8 @@
 
 typedef struct {
     uint32_t p_cpa;       /* pressure the host set (absolute, cPa) */
-    uint32_t counts;      /* last conversion result */
+    uint32_t counts;      /* result of the last finished conversion */
+    uint32_t pending;     /* result of the running conversion */
     uint32_t start_us;    /* when the running conversion started */
     uint8_t converting;   /* a conversion was started and may still be running */
     uint8_t fault;
@@ -35,10 +37,10 @@ typedef struct {
 #define SIM_DEFAULT_P_CPA 10132500u
 
 static sim_mprls_t sensors[SIM_N_SENSORS] = {
-    {SIM_DEFAULT_P_CPA, 0, 0, 0, 0},
-    {SIM_DEFAULT_P_CPA, 0, 0, 0, 0},
-    {SIM_DEFAULT_P_CPA, 0, 0, 0, 0},
-    {SIM_DEFAULT_P_CPA, 0, 0, 0, 0},
+    {SIM_DEFAULT_P_CPA, 0, 0, 0, 0, 0},
+    {SIM_DEFAULT_P_CPA, 0, 0, 0, 0, 0},
+    {SIM_DEFAULT_P_CPA, 0, 0, 0, 0, 0},
+    {SIM_DEFAULT_P_CPA, 0, 0, 0, 0, 0},
 };
 static uint8_t mux_ctrl;
 static uint8_t mux_fault;
@@ -89,6 +91,7 @@ static uint8_t mprls_status(sim_mprls_t *s)
             st |= MPRLS_ST_BUSY;
         } else {
             s->converting = 0;
+            s->counts = s->pending; /* the data registers change only now */
         }
     } else if (s->fault == SC_FAULT_BUSY_FOREVER) {
         st |= MPRLS_ST_BUSY;
@@ -112,9 +115,10 @@ static uint8_t mprls_status(sim_mprls_t *s)
 static void mprls_read(sim_mprls_t *s, uint8_t *out, size_t len)
 {
     uint8_t bytes[4];
-    uint32_t counts = s->counts;
+    uint32_t counts;
     size_t i;
-    bytes[0] = mprls_status(s);
+    bytes[0] = mprls_status(s); /* may finish the conversion */
+    counts = s->counts;         /* while busy: the previous (stale) result */
     bytes[1] = (uint8_t)(counts >> 16);
     bytes[2] = (uint8_t)(counts >> 8);
     bytes[3] = (uint8_t)counts;
@@ -128,7 +132,7 @@ static void mprls_write(sim_mprls_t *s, const uint8_t *data, size_t len)
 {
     if (len >= 1u && data[0] == MPRLS_CMD_MEASURE) {
         /* The sample is taken at the start of the conversion. */
-        s->counts = sim_mprls_counts(s->p_cpa);
+        s->pending = sim_mprls_counts(s->p_cpa);
         s->start_us = emu_arm_micros();
         s->converting = 1;
     }
