@@ -75,6 +75,8 @@ def run(args: argparse.Namespace) -> int:
         stack.callback(dev.close)
         dev.sync()
         info = dev.info()
+        if info.binary_stream:
+            dev.stream_stop()  # left running by an earlier client
         sweep = None
         if info.simulated and not args.no_sweep:
             sweep = SweepDriver(dev, delta_mm=args.offset_mm, seed=args.seed,
