@@ -140,3 +140,22 @@ def test_pty_transport_with_plain_pyserial():
                 rows += 1
             s.write(b"i")
         assert rows == 3
+
+
+def test_inter_byte_timeout_runs_in_real_time(board):
+    """A frame written in two parts 40 ms apart is answered (the firmware's inter-byte
+    timeout is 100 ms of device time, and the runner keeps device time at the wall clock
+    while a frame is incomplete); after a 400 ms gap the stale half is dropped and the next
+    frame is answered."""
+    with pr.Device(board.url, timeout=2.0) as dev:
+        dev.sync()
+        wire = pr.encode_frame(pr.CMD_PING, 7, b"split")
+        dev.write_raw(wire[:6])
+        time.sleep(0.04)
+        dev.write_raw(wire[6:])
+        assert dev._wait_reply({7}, time.monotonic() + 2, pr.CMD_PING).payload == b"split"
+        before = dev.info().counters.rx_timeouts
+        dev.write_raw(wire[:6])
+        time.sleep(0.4)
+        assert dev.ping(b"next") == b"next"
+        assert dev.info().counters.rx_timeouts == before + 1

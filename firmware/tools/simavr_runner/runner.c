@@ -119,6 +119,7 @@ static uint64_t tx_dropped;
 static uint64_t rx_busy_until; /* cycle until which simavr's UART has RX bytes */
 static uint64_t tx_busy_until; /* cycle until which the UART is still sending */
 static uint64_t last_rx_cycle, last_tx_cycle; /* last byte from / to the host */
+static uint8_t last_rx_byte = 0xFF;
 #define HOST_WAIT_S 1u
 static unsigned reply_budget; /* bytes of an answer still to be sent at full speed */
 #define REPLY_BYTES 320u      /* more than the largest frame (246 bytes encoded) */
@@ -364,6 +365,7 @@ static void twi_out(avr_irq_t *irq, uint32_t value, void *param)
 static void uart_feed(void)
 {
     while (!uart_xoff && rx_pos < rx_len) {
+        last_rx_byte = rx_buf[rx_pos];
         avr_raise_irq(uart_in_irq, rx_buf[rx_pos++]);
         last_rx_cycle = avr->cycle;
         /* simavr delivers it one 10-bit frame time after the previous one */
@@ -613,8 +615,10 @@ static int64_t ahead_ns(uint64_t at_cycle)
  * idle or streaming board keeps real time and costs no host CPU), minus any
  * lead the simulation lost earlier; computation runs at full simulator speed.
  * Sleeps are not waited for while simavr's UART still delivers received bytes
- * at the baud rate, while the host awaits an answer (its last byte is newer
- * than the device's last byte, for at most HOST_WAIT_S of simulated time), nor
+ * at the baud rate, while the host awaits an answer (its last byte ended a
+ * frame, 0x00, and is newer than the device's last byte; for at most
+ * HOST_WAIT_S of simulated time; so the firmware's inter-byte timeout inside a
+ * frame still runs in real time), nor
  * while that answer (up to REPLY_BYTES) is being sent: a request is served at
  * full simulator speed, an idle or streaming board keeps real time. Any host
  * input ends a wait early.
@@ -624,7 +628,7 @@ static void on_sleep(avr_t *a, avr_cycle_count_t how_long)
     int64_t ahead;
     sleep_cycles += how_long + 1;
     if (fast_mode || a->cycle < rx_busy_until || (reply_budget > 0 && a->cycle < tx_busy_until) ||
-        (last_rx_cycle > last_tx_cycle &&
+        (last_rx_cycle > last_tx_cycle && last_rx_byte == 0x00 &&
          a->cycle - last_rx_cycle < (uint64_t)a->frequency * HOST_WAIT_S)) {
         sleep_debt_ns = 0;
         if (a->cycle >= next_poll) {
