@@ -218,7 +218,15 @@ class DeviceEngine:
 
 
 def check_model(engine: DeviceEngine, want_hash: str, model_desc: str) -> None:
-    """Refuse to verify a device that runs another model (clear one-line error)."""
+    """Refuse to verify a device that runs another model or model format (clear one-line
+    error)."""
+    from smartcup.fixedpoint.constants import FORMAT_VERSION
+
+    if engine.info.format_version != FORMAT_VERSION:
+        raise MismatchError(
+            f"device {engine.board} at {engine.url} runs a model of format version "
+            f"{engine.info.format_version}, this smartcup speaks format {FORMAT_VERSION}: "
+            f"flash firmware built by this smartcup (smartcup flash --board ...)")
     if engine.info.model_hash != want_hash:
         raise MismatchError(
             f"device {engine.board} at {engine.url} runs model {engine.info.model_hash}, "
