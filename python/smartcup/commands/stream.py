@@ -32,6 +32,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     x = p.add_mutually_exclusive_group(required=True)
     x.add_argument("--port", metavar="URL", help="serial port or pyserial URL of the device")
     x.add_argument("--board", choices=boards(), help="boot this emulated board and stream it")
+    p.add_argument("--model", type=Path, default=None,
+                   help="with --board: build the firmware with this model file "
+                   "(default: the committed model)")
     p.add_argument("--csv", type=Path, default=None, metavar="PATH",
                    help="write every row to this CSV file (flushed per row)")
     p.add_argument("--plot", type=Path, default=None, metavar="PATH",
@@ -55,7 +58,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from smartcup.errors import SmartcupError
     from smartcup.hil import protocol as pr
-    from smartcup.hil.launchers import launch
+    from smartcup.hil.launchers import launch, model_header_dir
     from smartcup.hil.streaming import (
         CsvSink,
         PlotSink,
@@ -65,12 +68,15 @@ def run(args: argparse.Namespace) -> int:
         open_device,
     )
 
+    if args.model is not None and not args.board:
+        raise SmartcupError("--model applies with --board (a device on --port runs its own)")
     if args.duration is not None and args.duration <= 0:
         raise SmartcupError("--duration must be > 0 seconds")
     with contextlib.ExitStack() as stack:
         url = args.port
         if args.board:
-            url = stack.enter_context(launch(args.board)).url
+            url = stack.enter_context(
+                launch(args.board, model_header_dir=model_header_dir(args.model))).url
         dev = open_device(url)
         stack.callback(dev.close)
         dev.sync()
