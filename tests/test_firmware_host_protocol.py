@@ -217,3 +217,26 @@ def test_tcp_transport() -> None:
         assert d.ping(b"tcp") == b"tcp"
         assert d.info().board_name == "host"
         d.close()
+
+
+def test_stdio_mode_pipes_and_eof() -> None:
+    """Default mode: UART on stdin/stdout; the process ends cleanly at EOF on stdin."""
+    import subprocess
+
+    from smartcup.hil.hostport import build_host
+
+    exe = build_host(sanitize=True)
+    req = (b"garbage\xff" + proto.encode_frame(proto.CMD_PING, 5, b"pipe")
+           + proto.encode_frame(proto.CMD_INFO, 6) + proto.encode_frame(proto.CMD_SAMPLE, 7))
+    res = subprocess.run([str(exe)], input=req, capture_output=True, timeout=20)
+    assert res.returncode == 0, res.stderr.decode(errors="replace")
+    items = proto.StreamSplitter().feed(res.stdout)
+    texts = [it.text for it in items if isinstance(it, proto.TextLine)]
+    frames = [it for it in items if isinstance(it, proto.Frame)]
+    assert texts[0].startswith("# smartcup firmware 0.1.0 board host protocol 1")
+    assert frames[0] == proto.Frame(proto.CMD_PING | proto.REPLY_FLAG, 5, b"pipe")
+    info = proto.Info.parse(frames[1].payload)
+    assert info.counters.garbage == 8 and info.counters.frames_ok == 2
+    # the deferred SAMPLE reply is still sent after EOF
+    assert frames[2].cmd == proto.CMD_SAMPLE | proto.REPLY_FLAG and frames[2].seq == 7
+    assert proto.Sample.parse(frames[2].payload).all_valid

@@ -185,6 +185,11 @@ void app_init(void)
     banner();
 }
 
+int app_busy(void)
+{
+    return sc_app.sample_pending || sc_app.tare_pending || sc_sensors_busy();
+}
+
 uint32_t app_cycles_started(void)
 {
     return sc_sensors_started();

@@ -31,6 +31,9 @@ void app_init(void);
 /* Runs one step: drains pending UART bytes through the receiver, advances
  * the sensor state machine, emits stream output, blinks the LED. */
 void app_poll(void);
+/* 1 while a deferred reply (SAMPLE, averaging TARE) is still to be sent: a port
+ * that wants to stop (e.g. the host port at end of input) polls until 0. */
+int app_busy(void);
 
 #ifdef __cplusplus
 }

@@ -25,6 +25,7 @@
 #include <unistd.h>
 
 #include "app.h"
+#include "hal.h"
 #include "hal_host.h"
 #include "sim_bus.h"
 
@@ -79,16 +80,14 @@ static int listen_tcp(int port)
 
 int main(int argc, char **argv)
 {
-    int i, fd = -1, stdio_mode = 1;
+    int i, fd = -1;
     signal(SIGPIPE, SIG_IGN);
     sim_bus_reset();
     for (i = 1; i < argc; i++) {
         if (strcmp(argv[i], "--pty") == 0) {
             fd = open_pty();
-            stdio_mode = 0;
         } else if (strcmp(argv[i], "--tcp") == 0 && i + 1 < argc) {
             fd = listen_tcp(atoi(argv[++i]));
-            stdio_mode = 0;
         } else if (strcmp(argv[i], "--conv-ms") == 0 && i + 1 < argc) {
             sim_bus_set_conv_ms((uint32_t)atoi(argv[++i]));
         } else {
@@ -105,10 +104,13 @@ int main(int argc, char **argv)
     for (;;) {
         app_poll();
         if (hal_host_eof()) {
-            if (stdio_mode) {
-                return 0;
+            /* end of input (stdin closed, TCP client gone): send the replies still
+             * deferred (SAMPLE, TARE: at most ~3 s), then stop */
+            uint32_t t0 = hal_millis();
+            while (app_busy() && (uint32_t)(hal_millis() - t0) < 5000u) {
+                app_poll();
             }
-            return 0; /* TCP client went away */
+            return 0;
         }
     }
 }
