@@ -33,7 +33,7 @@ import numpy as np
 from smartcup.dataset import Dataset
 from smartcup.modelfile import MLPModel
 
-PLUGIN_MODULES: tuple[str, ...] = ("smartcup.fixedpoint.plugin", "smartcup.c_engine_plugin")
+PLUGIN_MODULES: tuple[str, ...] = ("smartcup.fixedpoint.plugin",)
 
 EngineFn = Callable[[MLPModel, Dataset, float], dict[str, np.ndarray]]
 ExporterFn = Callable[[MLPModel, str, str, Any], str]
