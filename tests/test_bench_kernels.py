@@ -1,6 +1,6 @@
 """Every optimised kernel equals the plain reference kernels bit for bit.
 
-- host: sc_dense_rows2 / sc_requant_split (the host build's defaults) against
+- host: sc_dense_rows2 / sc_requant_split (through their own symbols) against
   sc_dense_ref / sc_requant_ref on random layers (negative inputs, odd sizes,
   every shift 1..62), and the MLP against the Python integer reference;
 - Cortex-M4 (unicorn): sc_dense_dsp and sc_requant_umlal against the reference
@@ -103,7 +103,7 @@ def test_host_kernels_equal_reference(host_core) -> None:
     assert np.array_equal(outs[0], _ref_requant(acc, m, s))
 
 
-def test_host_mlp_with_optimised_kernels_equals_python(host_core) -> None:
+def test_host_mlp_equals_python(host_core) -> None:
     model, core = host_core
     from smartcup.fixedpoint.reference import mlp_predict
 

@@ -7,7 +7,9 @@
  *   Cortex-M3 (ARMv7-M)           sc_dense_ref   + sc_requant_umlal
  *   Cortex-M0/M0+ (ARMv6-M)       sc_dense_v6m   + sc_requant_split  (sc_kernels_arm.c, _c.c)
  *   AVR                           sc_dense_avr   + sc_requant_avr    (sc_kernels_avr.c)
- *   anything else (host)          sc_dense_rows2 + sc_requant_split  (sc_kernels_c.c)
+ *   anything else (64-bit hosts)  sc_dense_ref   + sc_requant_ref    (they are the fastest
+ *                                 there; sc_dense_rows2/sc_requant_split of sc_kernels_c.c are
+ *                                 tested on the host through their own symbols)
  * On ARMv7-M the atan2 division uses UDIV (SC_DIV_Q16 below).
  * Every one equals the plain reference kernels bit for bit (tests/test_bench_kernels.py).
  * -DSC_USE_REF_KERNELS selects the reference kernels; -DSC_DENSE_KERNEL=name /
@@ -54,7 +56,7 @@ void sc_requant_avr(const int32_t *acc, const int32_t *m, const uint8_t *s, uint
 #elif defined(__AVR__)
 #define SC_DENSE_KERNEL sc_dense_avr
 #else
-#define SC_DENSE_KERNEL sc_dense_rows2
+#define SC_DENSE_KERNEL sc_dense_ref
 #endif
 #endif /* SC_DENSE_KERNEL */
 #if !defined(SC_REQUANT_KERNEL)
@@ -62,8 +64,10 @@ void sc_requant_avr(const int32_t *acc, const int32_t *m, const uint8_t *s, uint
 #define SC_REQUANT_KERNEL sc_requant_umlal
 #elif defined(__AVR__)
 #define SC_REQUANT_KERNEL sc_requant_avr
-#else
+#elif defined(__arm__) && defined(__ARM_ARCH_6M__)
 #define SC_REQUANT_KERNEL sc_requant_split
+#else
+#define SC_REQUANT_KERNEL sc_requant_ref
 #endif
 #endif /* SC_REQUANT_KERNEL */
 #endif /* SC_USE_REF_KERNELS */

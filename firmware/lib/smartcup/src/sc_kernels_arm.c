@@ -120,26 +120,16 @@ void sc_dense_dsp(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t
 {
     uint32_t j = 0;
     const uint32_t n = n_in;
-    const uint32_t groups = n >> 2;
     const uint32_t n4 = n & ~3u;
 
-    for (; j + 4u <= n_out; j += 4u) {
-        const int8_t *w0 = w + j * n;
-        int32_t *s = acc + j;
-        uint32_t i;
-        s[0] = b[j];
-        s[1] = b[j + 1u];
-        s[2] = b[j + 2u];
-        s[3] = b[j + 3u];
-        if (groups != 0u) {
-            dense4_groups(w0, n, in, groups, s);
-        }
-        for (i = n4; i < n; i++) {
-            int32_t x = in[i];
-            s[0] += (int32_t)w0[i] * x;
-            s[1] += (int32_t)w0[n + i] * x;
-            s[2] += (int32_t)w0[2u * n + i] * x;
-            s[3] += (int32_t)w0[3u * n + i] * x;
+    if (n4 == n && n != 0u) { /* blocks of four rows need n a multiple of 4 */
+        for (; j + 4u <= n_out; j += 4u) {
+            int32_t *s = acc + j;
+            s[0] = b[j];
+            s[1] = b[j + 1u];
+            s[2] = b[j + 2u];
+            s[3] = b[j + 3u];
+            dense4_groups(w + j * n, n, in, n >> 2, s);
         }
     }
     for (; j < n_out; j++) {
@@ -171,21 +161,19 @@ void sc_requant_umlal(const int32_t *acc, const int32_t *m, const uint8_t *s, ui
         int32_t t = *acc++;
         int32_t mj = *m++;
         uint32_t k = 32u - (uint32_t)*s++; /* 0..16 for 16 <= s <= 32 */
-        int32_t r;
+        int32_t hi;
         if (k <= 16u && (uint32_t)mj < 32768u) {
-            /* m << k < 2^31: one SMLAL, exact for any sign of acc; USAT is ReLU+clamp */
+            /* m << k < 2^31: one SMLAL, exact for any sign of acc */
             uint32_t lo = 0x80000000u;
-            int32_t hi = 0;
+            hi = 0;
             __asm__("smlal %0, %1, %2, %3"
                     : "+r"(lo), "+r"(hi)
                     : "r"(t), "r"((int32_t)((uint32_t)mj << k)));
-            *out++ = (int16_t)__usat(hi, 15);
-            continue;
         } else {
             int64_t v = sc_rshift_round64((int64_t)t * mj, (uint8_t)(32u - k));
-            r = v < 0 ? 0 : (v > SC_ACT_MAX ? SC_ACT_MAX : (int32_t)v);
+            hi = v > SC_ACT_MAX ? SC_ACT_MAX : (v < 0 ? 0 : (int32_t)v);
         }
-        *out++ = (int16_t)(r < 0 ? 0 : (r > SC_ACT_MAX ? SC_ACT_MAX : r));
+        *out++ = (int16_t)__usat(hi, 15); /* ReLU and the clamp to 32767 */
     }
 }
 
