@@ -159,3 +159,22 @@ def test_inter_byte_timeout_runs_in_real_time(board):
         time.sleep(0.4)
         assert dev.ping(b"next") == b"next"
         assert dev.info().counters.rx_timeouts == before + 1
+
+
+def test_cli_stream_sweep_through_the_emulated_chips(tmp_path):
+    """``smartcup stream --board emu-avr``: a simulated sweep set in the emulated chips
+    comes back as valid rows whose pressures vary and whose angles are numbers."""
+    import csv
+
+    from smartcup.cli import main
+
+    out = tmp_path / "stream.csv"
+    rc = main(["stream", "--board", "emu-avr", "--model", str(_default_model()), "--csv",
+               str(out), "--duration", "3", "--quiet"])
+    assert rc == 0
+    rows = list(csv.DictReader(out.open()))
+    assert len(rows) > 50
+    valid = [r for r in rows if r["status"] in ("0000", "2000")]  # ok, or eq. 1 dead-band
+    assert len(valid) > 0.9 * len(rows)
+    assert len({r["p0_pa"] for r in rows}) > 5  # the sweep moves the pressures
+    assert all(r["mlp_deg"] != "nan" for r in valid)
