@@ -19,17 +19,23 @@ import time
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import torch
 
 from smartcup import __version__
 from smartcup.angles import rmse_deg
 from smartcup.dataset import Dataset
 from smartcup.errors import SmartcupError
-from smartcup.mlp import DEFAULT_HIDDEN, SmartcupMLP, head_to_deg_torch, layers_from_torch
 from smartcup.model_based import predict_eq1_deg
 from smartcup.modelfile import MLPModel, predict_deg
+
+if TYPE_CHECKING:  # torch is imported lazily: it costs seconds at start-up
+    import torch
+
+    from smartcup.mlp import SmartcupMLP
+
+DEFAULT_HIDDEN = (16, 32, 16)  # the paper's hidden layers (as smartcup.mlp.DEFAULT_HIDDEN)
 
 
 @dataclass
@@ -96,6 +102,8 @@ def dataset_split(ds: Dataset, cfg: TrainConfig) -> tuple[np.ndarray, np.ndarray
 @contextlib.contextmanager
 def deterministic_torch(seed: int) -> Iterator[None]:
     """Single thread + deterministic algorithms + seeded RNG, restored afterwards."""
+    import torch
+
     threads = torch.get_num_threads()
     det = torch.are_deterministic_algorithms_enabled()
     torch.set_num_threads(1)
@@ -109,6 +117,8 @@ def deterministic_torch(seed: int) -> Iterator[None]:
 
 
 def _loss(head: str, out: torch.Tensor, phi_rad: torch.Tensor) -> torch.Tensor:
+    import torch
+
     if head == "sincos":
         target = torch.stack([torch.cos(phi_rad), torch.sin(phi_rad)], dim=1)
         return torch.mean((out - target) ** 2)
@@ -144,6 +154,10 @@ def fit(
     split: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> TrainResult:
     """Train an MLP; also return the wall time and the split used."""
+    import torch
+
+    from smartcup.mlp import SmartcupMLP, layers_from_torch
+
     cfg = cfg or TrainConfig()
     if ds.phi_deg is None:
         raise SmartcupError(f"{ds.name}: training needs a phi_deg column")
@@ -230,6 +244,10 @@ def fit(
 
 
 def predict_torch_deg(net: SmartcupMLP, gauge_pa: np.ndarray) -> np.ndarray:
+    import torch
+
+    from smartcup.mlp import head_to_deg_torch
+
     with torch.no_grad():
         out = net(torch.from_numpy(np.asarray(gauge_pa, dtype=np.float32)))
         return head_to_deg_torch(net.head, out).double().numpy()
