@@ -178,3 +178,41 @@ def test_cli_stream_sweep_through_the_emulated_chips(tmp_path):
     assert len(valid) > 0.9 * len(rows)
     assert len({r["p0_pa"] for r in rows}) > 5  # the sweep moves the pressures
     assert all(r["mlp_deg"] != "nan" for r in valid)
+
+
+def test_cli_flash_and_emulate(tmp_path, capsys):
+    """``smartcup flash --board emu-avr`` builds and boot-checks the image;
+    ``smartcup emulate --board emu-avr`` prints a URL first, serves it, and stops cleanly
+    (runner gone) on Ctrl-C."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from smartcup.cli import main
+
+    assert main(["flash", "--board", "emu-avr"]) == 0
+    assert "emu-avr: boots and answers" in capsys.readouterr().out
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(root / "python"), str(root), os.environ.get("PYTHONPATH", "")]))
+    proc = subprocess.Popen([sys.executable, "-m", "smartcup", "emulate", "--board", "emu-avr"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        url = proc.stdout.readline().strip()
+        assert url.startswith("socket://127.0.0.1:")
+        with pr.Device(url, timeout=2.0) as dev:
+            dev.sync()
+            assert dev.info().board_name == "emu-avr"
+        children = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True,
+                                  text=True).stdout.split()
+        assert children  # the runner is the emulate process's child
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(15) == 0 or proc.returncode in (130, -signal.SIGINT)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    for pid in children:  # the simavr runner went away with it
+        assert not Path(f"/proc/{pid}").exists() or "simavr_runner" not in Path(
+            f"/proc/{pid}/cmdline").read_text(errors="replace")
