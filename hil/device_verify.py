@@ -182,6 +182,7 @@ class DeviceEngine:
         self._db = self._orig_db
         self.pipe = PredictPipe(self.ser, url, window)
         self.latency_s: list[float] = []
+        self.outputs: list[tuple[np.ndarray, np.ndarray]] = []
 
     def model_hash(self) -> str:
         return self.info.model_hash
@@ -190,6 +191,7 @@ class DeviceEngine:
         from smartcup.verification import EngineOutputs
 
         eq1, mlp, self._db = self.pipe.run(g, deadband, self._db)
+        self.outputs.append((eq1, mlp))  # chunks arrive in order (run_verification)
         return EngineOutputs(eq1, mlp, np.array([self.trace(g[k:k + 1])[0] for k in range(len(g))])
                              if trace else None)
 
@@ -215,6 +217,34 @@ class DeviceEngine:
         except SmartcupError:
             pass
         self.dev.close()
+
+
+#: Mismatching vectors listed one per line (all are counted).
+MAX_LISTED = 20
+
+
+def list_mismatches(vectors: Any, outputs: list[tuple[np.ndarray, np.ndarray]], im: Any,
+                    limit: int = MAX_LISTED) -> list[str]:
+    """One line per mismatching vector (the first ``limit``), from the device's recorded
+    outputs and the reference recomputed on the same vectors."""
+    from smartcup.verification import reference_outputs
+
+    if not outputs:
+        return []
+    eq1 = np.concatenate([o[0] for o in outputs])
+    mlp = np.concatenate([o[1] for o in outputs])
+    g, db = vectors.g[:len(eq1)], vectors.deadband[:len(eq1)]
+    r_eq1, r_mlp, _ = reference_outputs(im, g, db, False)
+    bad = np.flatnonzero((eq1 != r_eq1) | (mlp != r_mlp))
+    lines = []
+    for k in bad[:limit]:
+        lines.append(f"mismatch: vector {k} ({vectors.group_of(int(k))}) g_cpa="
+                     f"{[int(v) for v in g[k]]} deadband_cpa={int(db[k])}: eq1 expected "
+                     f"{int(r_eq1[k])} got {int(eq1[k])}, mlp expected {int(r_mlp[k])} got "
+                     f"{int(mlp[k])}")
+    if len(bad) > limit:
+        lines.append(f"... and {len(bad) - limit} more mismatching vectors")
+    return lines
 
 
 def check_model(engine: DeviceEngine, want_hash: str, model_desc: str) -> None:
@@ -335,6 +365,9 @@ def device_run(args: Any) -> int:
         print(f"  device stack never used: {info_after.stack_unused} bytes")
     if res.first is not None:
         print("  " + res.first.describe(), file=sys.stderr)
+    if res.mismatches:
+        for line in list_mismatches(vectors, engine.outputs, im, limit=MAX_LISTED):
+            print("  " + line, file=sys.stderr)
     if sres is not None and sres.first is not None:
         print("  sensor path: " + sres.first, file=sys.stderr)
     if args.json is not None:
