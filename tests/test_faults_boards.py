@@ -185,12 +185,17 @@ def test_transient_faults_during_a_stream(dev: pr.Device) -> None:
     take(5)
     dev.set_fault(1, pr.FAULT_BUSY_FOREVER)
     dev.set_sim_pressure(B)
-    during = take(8)
+    c_fault = dev.info().cycles  # cycles numbered above this started with the fault on
+    take(8)
+    c_pre1 = dev.info().cycles  # cycles numbered below this ended before the clear
     dev.set_fault(1, pr.FAULT_NONE)
     dev.set_fault(3, pr.FAULT_INTEGRITY)
-    mid = take(8)
+    c_mid = dev.info().cycles
+    take(8)
+    c_pre3 = dev.info().cycles
     dev.set_fault(3, pr.FAULT_NONE)
-    tail = take(8)
+    c_clear = dev.info().cycles
+    take(8)
     sent = dev.stream_stop()
     while (s := dev.read_stream(0.1)) is not None:  # frames sent before the STOP reply
         recs.append(s)
@@ -204,15 +209,19 @@ def test_transient_faults_during_a_stream(dev: pr.Device) -> None:
             else:
                 assert r.p_cpa[i] == 0 and r.gauge_cpa[i] == 0
         assert (r.mlp == pr.NO_ANGLE) == (not r.all_valid)
-    assert any(r.status & sn.ST_BUSY_TIMEOUT and not r.chamber_valid(1) for r in during)
-    assert not any(r.chamber_valid(1) for r in during[2:])
-    assert any(r.status & sn.ST_INTEGRITY and not r.chamber_valid(3) for r in mid)
-    # recovered by itself, with the pressure set during the fault (never the stale A)
-    for r in tail[3:]:
+    # a cycle reads its chips ~5 ms after it starts: the one running at an INFO may see
+    # the fault change, so each phase takes the cycles strictly inside it
+    during = [r for r in recs if c_fault < r.cycle < c_pre1]
+    mid = [r for r in recs if c_mid < r.cycle < c_pre3]
+    tail = [r for r in recs if r.cycle > c_clear]
+    assert during and mid and len(tail) >= 3
+    for r in during:  # busy forever: flagged, never a value
+        assert not r.chamber_valid(1) and r.status & sn.ST_BUSY_TIMEOUT
+    for r in mid:  # chamber 1 recovered with the current pressure, 3 flagged
+        assert r.chamber_valid(1) and r.p_cpa[1] == rt(B[1])
+        assert not r.chamber_valid(3) and r.status & sn.ST_INTEGRITY
+    for r in tail:  # recovered by itself, with the pressure set during the fault
         assert r.all_valid and r.p_cpa == tuple(map(rt, B)) and r.mlp != pr.NO_ANGLE
-    for r in [*mid[2:], *tail]:
-        if r.chamber_valid(1):
-            assert r.p_cpa[1] == rt(B[1])
 
 
 def test_text_stream_prints_nan_for_a_failed_chamber(dev: pr.Device) -> None:
@@ -236,7 +245,8 @@ def test_text_stream_prints_nan_for_a_failed_chamber(dev: pr.Device) -> None:
         assert st & REASONS == sn.ST_SENSOR_NACK and st & sn.ST_CH_INVALID_MASK == 0b0100
         assert [float(x) for x in (f[0], f[1], f[3])] == [rt(A[i]) / 100 for i in (0, 1, 3)]
     dev.set_fault(2, pr.FAULT_NONE)
-    last = data_lines(4)[-1]
+    dev.text_lines.clear()  # lines of cycles before the clear
+    last = data_lines(3)[-1]  # (the first may come from a cycle started before it)
     assert float(last[2]) == rt(A[2]) / 100 and last[5] != "nan"
     assert int(last[6], 16) & (REASONS | sn.ST_CH_INVALID_MASK | sn.ST_NO_ANGLE) == 0
     dev.write_raw(b"i")
