@@ -54,6 +54,19 @@ void sc_dense_rows2(const int8_t *w, const int32_t *b, const int16_t *in, uint16
     }
 }
 
+#if defined(__GNUC__)
+#define SC_NOINLINE __attribute__((noinline))
+#else
+#define SC_NOINLINE
+#endif
+
+/* The reference formula, out of line so the fast loop keeps its registers. */
+static SC_NOINLINE uint32_t requant_slow(int32_t t, int32_t mj, uint8_t sh)
+{
+    int64_t v = sc_rshift_round64((int64_t)t * mj, sh);
+    return v < 0 ? 0u : (v > SC_ACT_MAX ? (uint32_t)SC_ACT_MAX : (uint32_t)v);
+}
+
 void sc_requant_split(const int32_t *acc, const int32_t *m, const uint8_t *s, uint16_t n,
                       int16_t *out)
 {
@@ -64,9 +77,7 @@ void sc_requant_split(const int32_t *acc, const int32_t *m, const uint8_t *s, ui
         int32_t mj = SC_READ_I32(&m[j]);
         uint32_t r;
         if ((uint32_t)mj >= 32768u) {
-            /* not a format-1 multiplier: the reference formula */
-            int64_t v = sc_rshift_round64((int64_t)t * mj, (uint8_t)sh);
-            r = v < 0 ? 0u : (v > SC_ACT_MAX ? (uint32_t)SC_ACT_MAX : (uint32_t)v);
+            r = requant_slow(t, mj, (uint8_t)sh); /* not a format-1 multiplier */
         } else if (t <= 0 || sh >= 47u) {
             r = 0;
         } else if (sh >= 17u) {
