@@ -183,3 +183,50 @@ def test_arduino_port_under_sanitizers(sanitized_shim: Path, fault: str | None) 
         log = err.read().decode("utf-8", "replace")
     assert proc.returncode == 0, log[-3000:]
     assert "runtime error" not in log and "AddressSanitizer" not in log, log[-3000:]
+
+
+PLUGIN = '''
+"""pytest plugin: every shared C library a test builds with subprocess.run is built by
+gcc with ASan + UBSan instead (the ASan runtime is preloaded into this process)."""
+import subprocess
+from pathlib import Path
+
+_run = subprocess.run
+_SAN = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all",
+        "-fno-omit-frame-pointer", "-g"]
+BUILT = []
+
+
+def run(cmd, *a, **k):
+    if (isinstance(cmd, list) and cmd and "-shared" in map(str, cmd)
+            and Path(str(cmd[0])).name in ("cc", "gcc", "clang")):
+        cmd = ["gcc"] + [c for c in cmd[1:] if not str(c).startswith("-fsanitize")] + _SAN
+        BUILT.append(cmd)
+    return _run(cmd, *a, **k)
+
+
+subprocess.run = run
+
+
+def pytest_terminal_summary(terminalreporter):
+    terminalreporter.write_line(f"sanitized shared libraries built: {len(BUILT)}")
+'''
+
+
+def test_ctypes_c_unit_tests_rerun_under_asan(tmp_path: Path) -> None:
+    """The C units other tests load through ctypes (the emu-arm simulated chips, only
+    under UBSan there; COBS/CRC/MPRLS/sim bus, unsanitized there) rerun with their own
+    tests, built with ASan + UBSan."""
+    (tmp_path / "sanitize_shared.py").write_text(PLUGIN)
+    env = dict(os.environ, LD_PRELOAD=_gcc_runtime("libasan.so"),
+               ASAN_OPTIONS="detect_leaks=0:abort_on_error=1",
+               UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1",
+               PYTHONPATH=os.pathsep.join([str(tmp_path), str(ROOT / "python"), str(ROOT)]))
+    res = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "sanitize_shared",
+                          "-p", "no:cacheprovider", "tests/test_emu_arm_sim_chips.py",
+                          "tests/test_protocol_codec.py"],
+                         cwd=ROOT, capture_output=True, text=True, env=env, timeout=900)
+    out = res.stdout + res.stderr
+    assert res.returncode == 0, out[-4000:]
+    assert "sanitized shared libraries built: 2" in out, out[-2000:]
+    assert "runtime error" not in out and "AddressSanitizer" not in out
