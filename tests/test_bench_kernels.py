@@ -130,7 +130,7 @@ ARM_ENTRY_PROTOS = [
 ]
 
 
-def _arm_image(target: str, model, kernels: list[tuple[str, str]]):
+def _arm_image(target: str, model, kernels: list[tuple[str, str]], opt: str = "-Os"):
     if shutil.which("arm-none-eabi-gcc") is None:
         pytest.skip("arm-none-eabi-gcc not installed")
     from smartcup.bench.armcount import ArmImage
@@ -146,7 +146,7 @@ def _arm_image(target: str, model, kernels: list[tuple[str, str]]):
             protos.append(ARM_ENTRY_PROTOS[1].replace("sc_requant_ref", name))
             calls.append(f"{name}(0, 0, 0, 0, 0)")
     srcs = [*ours.core_sources(model), build.entry_source(protos, calls)]
-    im = build.build_image(build.TARGETS[target], "-Os", "t-kernels", srcs,
+    im = build.build_image(build.TARGETS[target], opt, "t-kernels", srcs,
                            include_dirs=[ours.core_dir()])
     return ArmImage(im.elf)
 
@@ -173,14 +173,15 @@ def _arm_requant(a, name, acc, m, s):
 
 
 @pytest.mark.cross
+@pytest.mark.parametrize("opt", ["-O2", "-Os"])
 @pytest.mark.parametrize(
     ("target", "dense", "requant"),
     [("cortex-m4", "sc_dense_dsp", "sc_requant_umlal"),
      ("cortex-m0plus", "sc_dense_v6m", "sc_requant_split")],
 )
-def test_cortex_m_kernels_equal_reference(target: str, dense: str, requant: str) -> None:
+def test_cortex_m_kernels_equal_reference(target: str, dense: str, requant: str, opt: str) -> None:
     model = models.random_model(12)
-    a = _arm_image(target, model, [("dense", dense), ("requant", requant)])
+    a = _arm_image(target, model, [("dense", dense), ("requant", requant)], opt)
     rng = np.random.default_rng(RNG_SEED + 2)
     for w, b, x in _layer_cases(rng, 60):
         got = _arm_dense(a, dense, w, b, x)

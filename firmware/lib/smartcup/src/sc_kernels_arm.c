@@ -132,14 +132,16 @@ void sc_dense_dsp(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t
             dense4_groups(w + j * n, n, in, n >> 2, s);
         }
     }
-    for (; j < n_out; j++) {
+    for (; j < n_out; j++) { /* rows left over (the 2-output head) */
         const int8_t *w0 = w + j * n;
         int32_t s0 = b[j];
         uint32_t i = 0;
+#if !defined(__OPTIMIZE_SIZE__) /* -Os: plain MACs only, 64 bytes smaller */
         for (; i < n4; i += 4u) {
             uint32_t a01 = ld32(in + i), a23 = ld32(in + i + 2u);
             SC_MAC4(s0, ld32(w0 + i), pack_lo(a01, a23), pack_hi(a01, a23));
         }
+#endif
         for (; i < n; i++) {
             s0 += (int32_t)w0[i] * (int32_t)in[i];
         }
