@@ -20,6 +20,7 @@ STUB = r"""
 #include <stdint.h>
 uint32_t fake_us;
 uint32_t emu_arm_micros(void) { return fake_us; }
+void emu_arm_activity(void) {}
 """
 
 OK, NACK_ADDR, BUS_ERROR = 0, 1, 3

@@ -1,7 +1,17 @@
 /*
  * emu-arm board support: CMSDK UART0 (interrupt-driven RX into a ring buffer,
- * polled TX), SysTick millisecond clock, WFI idle, LED, board identity and
- * main(). The simulated sensor chips live apart in sim_chips.c.
+ * polled TX), the clock, WFI idle, LED, board identity and main(). The
+ * simulated sensor chips live apart in sim_chips.c.
+ *
+ * Time: CMSDK APB timer 0 counts the 25 MHz clock freely (its wrap interrupt,
+ * every 171.8 s, extends it to 64 bits); hal_millis() and emu_arm_micros()
+ * are derived from it, so they are exact whatever wakes the CPU.
+ * Wake-ups: SysTick interrupts every 1 ms, so hal_idle() returns within 1 ms.
+ * Only after QUIET_MS without UART or I2C traffic (the firmware is idle: no
+ * stream, no pending command) does SysTick slow to one interrupt per SLOW_MS;
+ * a received byte switches back at once (in the RX interrupt), as does any TX
+ * or I2C transaction. An emulator with a 1 kHz tick costs QEMU ~6 % of a host
+ * core, with 100 Hz ~1 %.
  */
 #include <stddef.h>
 #include <stdint.h>
@@ -13,6 +23,20 @@
 /* FPGA I/O block of the MPS2: LED register (bit 0 = LED0). */
 #define FPGAIO_LED REG32(0x40028000u)
 
+/* CMSDK APB timer 0 (IRQ 8 on AN385/AN386). */
+#define TIMER0_CTRL REG32(0x40000000u)
+#define TIMER0_VALUE REG32(0x40000004u)
+#define TIMER0_RELOAD REG32(0x40000008u)
+#define TIMER0_INTSTATUS REG32(0x4000000Cu) /* write 1 to clear */
+#define TIMER_CTRL_EN 0x1u
+#define TIMER_CTRL_IRQEN 0x8u
+#define TIMER0_IRQN 8u
+
+#define TICK_FAST (SYSCLK_HZ / 1000u - 1u) /* 1 ms */
+#define SLOW_MS 10u
+#define TICK_SLOW (SYSCLK_HZ / 1000u * SLOW_MS - 1u)
+#define QUIET_MS 250u
+
 
 #define RX_RING_SIZE 1024u /* power of two */
 
@@ -23,7 +47,10 @@ static volatile uint32_t rx_tail; /* written by the main loop */
  * the UART, so QEMU stops delivering (lossless back-pressure, like the USB
  * CDC link of the real board). Cleared by hal_uart_read() once there is room. */
 static volatile uint32_t rx_throttled;
-static volatile uint32_t ms_ticks;
+static volatile uint32_t clk_hi;    /* wraps of timer 0 */
+static volatile uint32_t activity;  /* UART or I2C traffic since the last hal_idle */
+static volatile uint32_t tick_slow; /* SysTick at SLOW_MS */
+static uint32_t last_activity_ms;
 
 static void irq_disable(void) { __asm__ volatile("cpsid i" ::: "memory"); }
 static void irq_enable(void) { __asm__ volatile("cpsie i" ::: "memory"); }
@@ -44,13 +71,71 @@ static void rx_drain(void)
     }
 }
 
+/* Back to 1 ms wake-ups (interrupts masked or in an interrupt handler). */
+static void tick_fast(void)
+{
+    if (tick_slow) {
+        tick_slow = 0u;
+        SYST_RVR = TICK_FAST;
+        SYST_CVR = 0u; /* restart the period now */
+    }
+}
+
+void emu_arm_activity(void)
+{
+    activity = 1u;
+    if (tick_slow) {
+        irq_disable();
+        tick_fast();
+        irq_enable();
+    }
+}
+
 void UART0_RX_Handler(void)
 {
     UART0_INTSTATUS = UART_INT_RX;
     rx_drain();
+    activity = 1u;
+    tick_fast();
 }
 
-void SysTick_Handler(void) { ms_ticks = ms_ticks + 1u; }
+void SysTick_Handler(void)
+{
+    /* Nothing to count: the tick only ends WFI (time comes from timer 0). */
+}
+
+void TIMER0_Handler(void)
+{
+    TIMER0_INTSTATUS = 1u;
+    clk_hi = clk_hi + 1u;
+}
+
+static uint32_t primask_save_disable(void)
+{
+    uint32_t pm;
+    __asm__ volatile("mrs %0, primask\n\tcpsid i" : "=r"(pm)::"memory");
+    return pm;
+}
+
+static void primask_restore(uint32_t pm)
+{
+    __asm__ volatile("msr primask, %0" ::"r"(pm) : "memory");
+}
+
+/* 25 MHz clock cycles since reset. */
+static uint64_t clk_cycles(void)
+{
+    uint32_t pm = primask_save_disable();
+    uint32_t hi = clk_hi;
+    uint32_t v = TIMER0_VALUE;
+    if (TIMER0_INTSTATUS & 1u) {
+        /* wrapped, interrupt not yet taken: count it, and read past the wrap */
+        v = TIMER0_VALUE;
+        hi += 1u;
+    }
+    primask_restore(pm);
+    return ((uint64_t)hi << 32) | (uint64_t)(0xFFFFFFFFu - v);
+}
 
 int hal_uart_read(uint8_t *byte)
 {
@@ -73,6 +158,7 @@ int hal_uart_read(uint8_t *byte)
 void hal_uart_write(const uint8_t *data, size_t len)
 {
     size_t i;
+    emu_arm_activity();
     for (i = 0; i < len; ++i) {
         while (UART0_STATE & UART_STATE_TXFULL) {
         }
@@ -80,27 +166,26 @@ void hal_uart_write(const uint8_t *data, size_t len)
     }
 }
 
-uint32_t hal_millis(void) { return ms_ticks; }
+uint32_t hal_millis(void) { return (uint32_t)(clk_cycles() / (SYSCLK_HZ / 1000u)); }
 
-uint32_t emu_arm_micros(void)
-{
-    uint32_t ms;
-    uint32_t cvr;
-    do {
-        ms = ms_ticks;
-        cvr = SYST_CVR;
-    } while (ms != ms_ticks);
-    return ms * 1000u + (SYST_RVR - cvr) / (SYSCLK_HZ / 1000000u);
-}
+uint32_t emu_arm_micros(void) { return (uint32_t)(clk_cycles() / (SYSCLK_HZ / 1000000u)); }
 
 void hal_led(int on) { FPGAIO_LED = on ? 1u : 0u; }
 
 void hal_idle(void)
 {
+    uint32_t now = hal_millis();
     /* Masking first closes the race with an RX interrupt between the check
-     * and WFI; a pending interrupt still wakes WFI and runs after cpsie.
-     * SysTick wakes us at least every millisecond. */
+     * and WFI; a pending interrupt still wakes WFI and runs after cpsie. */
     irq_disable();
+    if (activity) {
+        activity = 0u;
+        last_activity_ms = now;
+    } else if (!tick_slow && now - last_activity_ms >= QUIET_MS) {
+        tick_slow = 1u;
+        SYST_RVR = TICK_SLOW;
+        SYST_CVR = 0u;
+    }
     if (rx_tail == rx_head) {
         __asm__ volatile("wfi");
     }
@@ -115,8 +200,17 @@ uint32_t hal_stack_unused(void) { return emu_arm_stack_unused(); }
 
 static void board_init(void)
 {
-    /* SysTick from the 25 MHz processor clock: one interrupt per millisecond. */
-    SYST_RVR = SYSCLK_HZ / 1000u - 1u;
+    /* Timer 0: free-running 32-bit count of the 25 MHz clock. */
+    TIMER0_CTRL = 0u;
+    TIMER0_RELOAD = 0xFFFFFFFFu;
+    TIMER0_VALUE = 0xFFFFFFFFu;
+    TIMER0_INTSTATUS = 1u;
+    TIMER0_CTRL = TIMER_CTRL_EN | TIMER_CTRL_IRQEN;
+    NVIC_ICPR0 = 1u << TIMER0_IRQN;
+    NVIC_ISER0 = 1u << TIMER0_IRQN;
+
+    /* SysTick from the 25 MHz processor clock: a wake-up every millisecond. */
+    SYST_RVR = TICK_FAST;
     SYST_CVR = 0u;
     SYST_CSR = SYST_CSR_ENABLE | SYST_CSR_TICKINT | SYST_CSR_CLKSOURCE;
 

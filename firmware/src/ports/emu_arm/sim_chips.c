@@ -143,6 +143,7 @@ int hal_i2c_write(uint8_t addr7, const uint8_t *data, size_t len)
 {
     uint8_t i;
     uint8_t mask;
+    emu_arm_activity();
     if (addr7 == SIM_MUX_ADDR) {
         if (mux_fault == SC_FAULT_NACK) {
             return HAL_I2C_NACK_ADDR;
@@ -179,6 +180,7 @@ int hal_i2c_read(uint8_t addr7, uint8_t *data, size_t len)
     size_t k;
     uint8_t i;
     uint8_t mask;
+    emu_arm_activity();
     if (addr7 == SIM_MUX_ADDR) {
         if (mux_fault == SC_FAULT_NACK) {
             return HAL_I2C_NACK_ADDR;

@@ -33,5 +33,7 @@ uint32_t sim_mprls_counts(uint32_t p_cpa);
 
 /* Microseconds since reset (board.c), wraps at 2^32. */
 uint32_t emu_arm_micros(void);
+/* Marks bus traffic: keeps the 1 ms wake-up tick running (board.c). */
+void emu_arm_activity(void);
 
 #endif /* EMU_ARM_SIM_CHIPS_H */

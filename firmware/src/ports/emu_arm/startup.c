@@ -14,6 +14,7 @@ void Reset_Handler(void);
 void Default_Handler(void);
 void SysTick_Handler(void);
 void UART0_RX_Handler(void);
+void TIMER0_Handler(void);
 
 /* The first word is the initial stack pointer, the rest are handlers. */
 typedef union {
@@ -36,6 +37,7 @@ __attribute__((section(".isr_vector"), used)) static const vector_t vectors[16 +
     [14] = {.handler = Default_Handler}, /* PendSV */
     [15] = {.handler = SysTick_Handler},
     [16 + 0] = {.handler = UART0_RX_Handler},
+    [16 + 8] = {.handler = TIMER0_Handler},
 };
 
 static uint32_t current_sp(void)
