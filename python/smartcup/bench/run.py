@@ -36,6 +36,8 @@ from smartcup.errors import MismatchError, SmartcupError
 from smartcup.modelfile import MLPModel, predict_deg
 
 ARM_TARGETS = ("cortex-m4", "cortex-m0plus")
+PY_CHUNK = 16_384
+"""Batch size for the Python integer reference: its fastest (cache-sized numpy arrays)."""
 AVR_TARGET = "atmega328p"
 EMLEARN_AVR_MCU = "atmega1284p"
 PEERS = ("emlearn", "float-c")
@@ -249,10 +251,21 @@ def bench_host(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], Non
     g_cpa = np.rint(g_pa * 100.0).astype(np.int64)
     im = ours.int_model(model)
     log("host python-int")
-    rows.add("host", "", "python-int", "mlp", "predictions_per_s",
-             host.best_rate(lambda: mlp_predict(im, g_cpa), n), n=n)
-    rows.add("host", "", "python-int", "eq1", "predictions_per_s",
-             host.best_rate(lambda: eq1_predict(g_cpa, 0), n), n=n)
+    chunk = PY_CHUNK
+
+    def py_mlp() -> None:
+        for i in range(0, n, chunk):
+            mlp_predict(im, g_cpa[i : i + chunk])
+
+    def py_eq1() -> None:
+        for i in range(0, n, chunk):
+            eq1_predict(g_cpa[i : i + chunk], 0)
+
+    note = {"note": f"numpy, batches of {chunk:,} vectors"}
+    rows.add("host", "", "python-int", "mlp", "predictions_per_s", host.best_rate(py_mlp, n),
+             n=n, **note)
+    rows.add("host", "", "python-int", "eq1", "predictions_per_s", host.best_rate(py_eq1, n),
+             n=n, **note)
     log("host smartcup-int (C core, ctypes)")
     from smartcup.c_engine import load_core
 
