@@ -26,6 +26,7 @@
 #if defined(__AVR__)
 
 #include <avr/pgmspace.h>
+#include <string.h>
 
 /* acc[j] = b[j] + sum_i w[j][i] * a_i for unsigned 16-bit inputs a (n even,
  * 2 <= n <= 128, and sum w' a < 2^31, which holds for n <= 32 or a < 2^15);
@@ -44,12 +45,13 @@ static void dense_unsigned(const int8_t *w, const int32_t *b, const uint16_t *in
     }
     corr = sum_a << 7; /* <= 128 * 65535 * 128 < 2^31 */
     for (j = 0; j < n_out; j++, row += n_in) {
-        uint32_t lo = 0, hi = 0, s;
+        uint32_t lo = 0, hi = 0;
+        uint32_t v = (uint32_t)SC_READ_I32(&b[j]) - corr; /* modulo 2^32 */
         const uint16_t *a = in;
         const int8_t *p = row;
         uint8_t cnt = (uint8_t)(n_in >> 1);
         uint8_t wq, al, ah, zero;
-        int32_t d;
+        int32_t r;
         __asm__ volatile(
             "clr %[z]\n"
             "1:\n\t"
@@ -80,20 +82,29 @@ static void dense_unsigned(const int8_t *w, const int32_t *b, const uint16_t *in
             "dec %[cnt]\n\t"
             "brne 1b\n\t"
             "clr __zero_reg__\n\t"
-            : [lo] "+r"(lo), [hi] "+r"(hi), [cnt] "+r"(cnt), [wq] "=&d"(wq), [al] "=&r"(al),
-              [ah] "=&r"(ah), [z] "=&r"(zero), "+z"(p), "+x"(a)
+            /* v += lo + (hi << 8), modulo 2^32 (lo < 2^24, hi < 2^24) */
+            "add %A[v], %A[lo]\n\t"
+            "adc %B[v], %B[lo]\n\t"
+            "adc %C[v], %C[lo]\n\t"
+            "adc %D[v], %[z]\n\t"
+            "add %B[v], %A[hi]\n\t"
+            "adc %C[v], %B[hi]\n\t"
+            "adc %D[v], %C[hi]\n\t"
+            : [lo] "+r"(lo), [hi] "+r"(hi), [v] "+r"(v), [cnt] "+r"(cnt), [wq] "=&d"(wq),
+              [al] "=&r"(al), [ah] "=&r"(ah), [z] "=&r"(zero), "+z"(p), "+x"(a)
             :
             : "r0", "memory");
-        s = lo + (hi << 8); /* sum_i w'_i a_i */
-        d = s >= corr ? (int32_t)(s - corr) : -(int32_t)(corr - s);
+        /* v = b + sum_i w_i a_i modulo 2^32; the export proves the true value is below
+         * 2^31 in magnitude, so its bits are the int32 result (copied, not converted) */
         if (sub32768) {
             int16_t sw = 0;
             for (i = 0; i < n_in; i++) {
                 sw += SC_READ_I8(&row[i]);
             }
-            d -= (int32_t)sw * 32768L;
+            v -= (uint32_t)((int32_t)sw * 32768L); /* |sw| <= 32 * 128: no overflow */
         }
-        acc[j] = SC_READ_I32(&b[j]) + d;
+        memcpy(&r, &v, sizeof r);
+        acc[j] = r;
     }
 }
 
