@@ -48,6 +48,7 @@ static volatile uint32_t rx_tail; /* written by the main loop */
  * CDC link of the real board). Cleared by hal_uart_read() once there is room. */
 static volatile uint32_t rx_throttled;
 static volatile uint32_t clk_hi;    /* wraps of timer 0 */
+static volatile uint32_t ms_soft;   /* 1 ms ticks, valid while the tick is fast */
 static volatile uint32_t activity;  /* UART or I2C traffic since the last hal_idle */
 static volatile uint32_t tick_slow; /* SysTick at SLOW_MS */
 static uint32_t last_activity_ms;
@@ -71,13 +72,16 @@ static void rx_drain(void)
     }
 }
 
+static uint64_t clk_cycles(void);
+
 /* Back to 1 ms wake-ups (interrupts masked or in an interrupt handler). */
 static void tick_fast(void)
 {
     if (tick_slow) {
-        tick_slow = 0u;
+        ms_soft = (uint32_t)(clk_cycles() / (SYSCLK_HZ / 1000u));
         SYST_RVR = TICK_FAST;
-        SYST_CVR = 0u; /* restart the period now */
+        SYST_CVR = 0u; /* restart the period now: ms_soft counts whole ms from here */
+        tick_slow = 0u;
     }
 }
 
@@ -101,7 +105,9 @@ void UART0_RX_Handler(void)
 
 void SysTick_Handler(void)
 {
-    /* Nothing to count: the tick only ends WFI (time comes from timer 0). */
+    /* With the fast tick, count milliseconds in RAM: hal_millis() then costs no
+     * device register read (a QEMU exit under its global lock) in the busy loop. */
+    ms_soft = ms_soft + 1u;
 }
 
 void TIMER0_Handler(void)
@@ -166,7 +172,13 @@ void hal_uart_write(const uint8_t *data, size_t len)
     }
 }
 
-uint32_t hal_millis(void) { return (uint32_t)(clk_cycles() / (SYSCLK_HZ / 1000u)); }
+uint32_t hal_millis(void)
+{
+    if (!tick_slow) {
+        return ms_soft; /* lags timer 0 by less than 1 ms, never runs ahead */
+    }
+    return (uint32_t)(clk_cycles() / (SYSCLK_HZ / 1000u));
+}
 
 uint32_t emu_arm_micros(void) { return (uint32_t)(clk_cycles() / (SYSCLK_HZ / 1000000u)); }
 
@@ -182,7 +194,7 @@ void hal_idle(void)
         activity = 0u;
         last_activity_ms = now;
     } else if (!tick_slow && now - last_activity_ms >= QUIET_MS) {
-        tick_slow = 1u;
+        tick_slow = 1u; /* hal_millis() reads timer 0 from now on (>= ms_soft) */
         SYST_RVR = TICK_SLOW;
         SYST_CVR = 0u;
     }
