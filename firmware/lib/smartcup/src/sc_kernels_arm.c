@@ -252,6 +252,52 @@ __attribute__((naked, noinline)) static void dense4_v6m(const int8_t *w0 __attri
         ".syntax divided\n");
 }
 
+/* Two output rows (weights at w0 and w0 + n) over n inputs (n >= 1), as dense4_v6m:
+ * 11 instructions per 2 MACs. */
+__attribute__((naked, noinline)) static void dense2_v6m(const int8_t *w0 __attribute__((unused)),
+                                                      uint32_t n __attribute__((unused)),
+                                                      const int16_t *a __attribute__((unused)),
+                                                      int32_t *s __attribute__((unused)))
+{
+    __asm__ volatile(
+        ".syntax unified\n\t"
+        "push {r4, r5, r6, r7, lr}\n\t"
+        "mov r4, r8\n\t"
+        "mov r5, r9\n\t"
+        "push {r4, r5}\n\t"
+        "push {r3}\n\t"
+        "ldr r4, [r3, #0]\n\t"
+        "mov r8, r4\n\t"
+        "ldr r4, [r3, #4]\n\t"
+        "mov r9, r4\n\t"
+        "lsls r3, r1, #1\n\t"
+        "adds r3, r3, r2\n\t"
+        "mov r12, r3\n\t" /* end of the activations */
+        "movs r5, #0\n"
+        "1:\n\t"
+        "ldrsh r6, [r2, r5]\n\t"
+        "adds r2, #2\n\t"
+        "ldrsb r7, [r0, r5]\n\t"
+        "muls r7, r6, r7\n\t"
+        "add r8, r7\n\t"
+        "ldrsb r7, [r0, r1]\n\t"
+        "muls r7, r6, r7\n\t"
+        "add r9, r7\n\t"
+        "adds r0, #1\n\t"
+        "cmp r2, r12\n\t"
+        "bne 1b\n\t"
+        "pop {r3}\n\t"
+        "mov r4, r8\n\t"
+        "str r4, [r3, #0]\n\t"
+        "mov r4, r9\n\t"
+        "str r4, [r3, #4]\n\t"
+        "pop {r4, r5}\n\t"
+        "mov r8, r4\n\t"
+        "mov r9, r5\n\t"
+        "pop {r4, r5, r6, r7, pc}\n\t"
+        ".syntax divided\n");
+}
+
 void sc_dense_v6m(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
                   uint16_t n_out, int32_t *acc)
 {
@@ -270,6 +316,13 @@ void sc_dense_v6m(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t
         s[2] = b[j + 2u];
         s[3] = b[j + 3u];
         dense4_v6m(w + j * n, n, in, s);
+    }
+    if (j + 2u <= n_out) {
+        int32_t *s = acc + j;
+        s[0] = b[j];
+        s[1] = b[j + 1u];
+        dense2_v6m(w + j * n, n, in, s);
+        j += 2u;
     }
     for (; j < n_out; j++) {
         const int8_t *w0 = w + j * n;
