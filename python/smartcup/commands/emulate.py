@@ -44,13 +44,13 @@ def run(args: argparse.Namespace) -> int:
 
     board = launch(args.board, transport=args.transport,
                    model_header_dir=model_header_dir(args.model))
-    with board:
-        print(board.url, flush=True)
-        print(f"{board.board} running (pid {board.pid}, image {board.image}); "
-              "Ctrl-C to stop", file=sys.stderr, flush=True)
-        try:
+    try:
+        with board:
+            print(board.url, flush=True)
+            print(f"{board.board} running (pid {board.pid}, image {board.image}); "
+                  "Ctrl-C to stop", file=sys.stderr, flush=True)
             status = board.process.wait()
-        except (KeyboardInterrupt, SystemExit):
-            print(f"{board.board} stopped", file=sys.stderr, flush=True)
-            return 0
+    except (KeyboardInterrupt, SystemExit):  # SIGINT, or SIGTERM/SIGHUP via the launcher
+        print(f"{board.board} stopped", file=sys.stderr, flush=True)
+        return 0
     raise SmartcupError(f"{board.board} emulator exited unexpectedly (status {status})")
