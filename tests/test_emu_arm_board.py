@@ -85,6 +85,22 @@ def test_uptime_follows_wall_clock(dev):
     assert 0.8 * wall * 1000 <= b - a <= 1.3 * wall * 1000
 
 
+def test_uptime_is_monotonic_across_idle_tick_changes(dev):
+    # After 250 ms without traffic the port slows its wake-up tick to 10 ms; a received
+    # byte restores 1 ms. hal_millis() comes from a free-running timer either way, so the
+    # uptime never goes back and keeps pace with the wall clock (band as above).
+    t0 = time.monotonic()
+    first = prev = dev.info().uptime_ms
+    for pause in (0.3, 0.01, 0.4, 0.0, 0.3, 0.02):
+        time.sleep(pause)
+        for _ in range(3):
+            up = dev.info().uptime_ms
+            assert up >= prev
+            prev = up
+    wall = time.monotonic() - t0
+    assert 0.8 * wall * 1000 <= prev - first <= 1.3 * wall * 1000
+
+
 def lab_client_lines(url: str, n: int) -> list[list[float]]:
     """Reads the stream exactly as the lab's host code does."""
     ser = serial.serial_for_url(url, baudrate=115200, timeout=2)

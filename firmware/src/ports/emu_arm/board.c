@@ -81,6 +81,7 @@ static void tick_fast(void)
         ms_soft = (uint32_t)(clk_cycles() / (SYSCLK_HZ / 1000u));
         SYST_RVR = TICK_FAST;
         SYST_CVR = 0u; /* restart the period now: ms_soft counts whole ms from here */
+        SCB_ICSR = SCB_ICSR_PENDSTCLR; /* a tick of the slow period must not count */
         tick_slow = 0u;
     }
 }

@@ -47,6 +47,8 @@
 #define NVIC_ICPR0 REG32(0xE000E280u)
 
 /* SCB. */
+#define SCB_ICSR REG32(0xE000ED04u)
+#define SCB_ICSR_PENDSTCLR (1u << 25)
 #define SCB_VTOR REG32(0xE000ED08u)
 
 #endif /* EMU_ARM_CMSDK_H */
