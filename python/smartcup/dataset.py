@@ -9,6 +9,10 @@ phi_deg      true yaw, degrees in [0, 360) (tool frame, toward the plate)
 delta_mm     lateral offset = exposed lip length, mm (>= 0)
 =========== ===============================================================
 
+The file may be UTF-8 with or without a BOM, with LF or CRLF line ends, with
+spaces around cells (a spreadsheet's CSV export loads as is: unnamed padding
+columns, trailing separators and rows of empty cells are skipped). Cells are plain
+decimal numbers (``1e5`` is fine; ``1_0`` or non-ASCII digits are not numbers).
 Extra columns are allowed and ignored, except ``pose_id`` (an integer pose label,
 used by ``--split pose`` and written by ``smartcup simulate``). For
 ``smartcup predict`` the columns ``phi_deg`` and ``delta_mm`` are optional.
@@ -28,6 +32,7 @@ import hashlib
 import io
 import math
 import os
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -46,6 +51,10 @@ POSE_COLUMN = "pose_id"
 COLUMNS = (*PRESSURE_COLUMNS, ATM_COLUMN, PHI_COLUMN, DELTA_COLUMN)
 P_MIN_PA = 0.0
 P_MAX_PA = 172369.0  # 25 psi = 172,368.925 Pa (MPRLS full scale), rounded up
+# A plain decimal number (what spreadsheets and loggers write). Python's float() also
+# takes '1_0' (= 10) and non-ASCII digits; those are rejected as non-numeric.
+_NUMBER_RE = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?", re.ASCII)
+_NONFINITE = {"nan", "+nan", "-nan", "inf", "+inf", "-inf", "infinity", "+infinity", "-infinity"}
 
 
 @dataclass
@@ -122,9 +131,12 @@ def parse_dataset(raw: bytes, name: str, require_labels: bool = True) -> Dataset
     except csv.Error as exc:
         raise DatasetError(f"{name}: line 1 (header): {exc}") from None
     header = [h.strip() for h in header]
+    known = {*COLUMNS, POSE_COLUMN}
     seen: set[str] = set()
     for h in header:
-        if h in seen:
+        # Unnamed or repeated extra columns (a spreadsheet's padding ",,") are ignored;
+        # a repeated column that is read would be ambiguous.
+        if h in seen and h in known:
             raise DatasetError(f"{name}: header: duplicate column {h!r}")
         seen.add(h)
     required = list(COLUMNS) if require_labels else [*PRESSURE_COLUMNS, ATM_COLUMN]
@@ -141,9 +153,17 @@ def parse_dataset(raw: bytes, name: str, require_labels: bool = True) -> Dataset
     row = 0
     try:
         for cells in reader:
-            if not cells or (len(cells) == 1 and not cells[0].strip()):
-                continue  # blank line
+            if all(not c.strip() for c in cells):
+                continue  # blank line, or an empty row of separators (",,,,")
             row += 1
+            if len(cells) > ncol and all(not c.strip() for c in cells[ncol:]):
+                cells = cells[:ncol]  # trailing empty cells (a trailing separator)
+            if len(cells) < ncol:
+                col = header[len(cells)] or f"#{len(cells) + 1}"
+                raise DatasetError(
+                    f"{_where(name, row, col, reader.line_num)}: missing cell "
+                    f"({len(cells)} cells, header has {ncol})"
+                )
             if len(cells) != ncol:
                 raise DatasetError(
                     f"{name}: row {row} (data row, 1-based; line {reader.line_num}): "
@@ -151,12 +171,14 @@ def parse_dataset(raw: bytes, name: str, require_labels: bool = True) -> Dataset
                 )
             for c in wanted:
                 cell = cells[index[c]].strip()
-                try:
+                if _NUMBER_RE.fullmatch(cell):
                     v = float(cell)
-                except ValueError:
+                elif cell.lower() in _NONFINITE:
+                    v = math.nan
+                else:
                     raise DatasetError(
                         f"{_where(name, row, c, reader.line_num)}: not a number: {cell[:40]!r}"
-                    ) from None
+                    )
                 if not math.isfinite(v):
                     raise DatasetError(
                         f"{_where(name, row, c, reader.line_num)}: {cell!r} is not finite"
