@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from smartcup import __version__
 from smartcup.angles import wrap_deg
-from smartcup.errors import ModelFileError
+from smartcup.errors import ModelFileError, SmartcupError
 
 FORMAT = "smartcup-mlp"
 FORMAT_VERSION = 1
@@ -334,11 +334,28 @@ def model_to_bytes(model: MLPModel) -> bytes:
 
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
-    """Write via a temp file in the same directory and rename over ``path``."""
+    """Write via a temp file in the same directory and rename over ``path``.
+
+    Missing parent directories are created. An output path that cannot be written (a
+    directory, a parent that is a file, no permission) is a one-line SmartcupError
+    naming the path, not the temp file's name.
+    """
     target = Path(path)
     d = target.parent if str(target.parent) else Path(".")
-    d.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=d)
+    if target.is_dir():
+        raise SmartcupError(f"{path}: is a directory; give a file name to write")
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SmartcupError(
+            f"{path}: cannot create the directory {d}: {exc.strerror or exc}"
+            + (" (a file is in the way)"
+               if isinstance(exc, (FileExistsError, NotADirectoryError)) else "")
+        ) from None
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=d)
+    except OSError as exc:
+        raise SmartcupError(f"{path}: cannot write: {exc.strerror or exc}") from None
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
