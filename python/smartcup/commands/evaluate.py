@@ -10,7 +10,12 @@ from __future__ import annotations
 import argparse
 import json
 
-from smartcup.commands.train import DEFAULT_DATA, add_train_options, config_from_args
+from smartcup.commands.train import (
+    DEFAULT_DATA,
+    add_train_options,
+    config_from_args,
+    load_training_data,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -53,7 +58,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from smartcup.dataset import load_data
     from smartcup.errors import SmartcupError
     from smartcup.evaluation import evaluate, evaluate_model, format_table
     from smartcup.modelfile import atomic_write_bytes, load_model
@@ -61,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     methods = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None
     if args.runs < 1:
         raise SmartcupError("--runs must be >= 1")
-    ds = load_data(args.data)
+    ds = load_training_data(args.data)
     if args.model:
         rep = evaluate_model(load_model(args.model), ds, methods)
     else:

@@ -42,6 +42,20 @@ def add_train_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+def load_training_data(path: str):
+    """The dataset; a missing default sweep says how to make it."""
+    from pathlib import Path
+
+    from smartcup.dataset import load_data
+
+    if path == DEFAULT_DATA and not Path(path).exists():
+        raise SmartcupError(
+            f"{path}: dataset file not found (run 'smartcup simulate' first, "
+            "or pass --data CSV)"
+        )
+    return load_data(path)
+
+
 def config_from_args(args: argparse.Namespace, seed: int):
     from smartcup.training import TrainConfig
 
@@ -92,11 +106,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from smartcup.dataset import load_data
     from smartcup.modelfile import atomic_write_bytes, save_model
     from smartcup.training import fit
 
-    ds = load_data(args.data)
+    ds = load_training_data(args.data)
     cfg = config_from_args(args, args.seed)
     res = fit(ds, cfg, progress=True)
     save_model(res.model, args.out)

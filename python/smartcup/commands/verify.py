@@ -86,12 +86,16 @@ def run(args: argparse.Namespace) -> int:
         args.vectors = ver.DEFAULT_VECTORS
     if args.vectors < 0:
         raise SmartcupError("--vectors must be >= 0")
+    if args.vectors == 0 and args.data is None:
+        # 0 vectors would "pass" without comparing anything.
+        raise SmartcupError("--vectors 0 without --data: nothing to verify (give N >= 1)")
     _, im = load_int_model(args.model)
     dataset = None
     if args.data is not None:
-        from smartcup.dataset import load_dataset
+        from smartcup.dataset import load_data
 
-        dataset = load_dataset(args.data, require_labels=False)
+        # CSV, or the lab's .mat logs, as everywhere a dataset is read
+        dataset = load_data(args.data, require_labels=False)
     vectors = ver.generate_vectors(args.vectors, seed=args.seed, im=im, dataset=dataset)
     engine = ver.ENGINES[args.engine](im, engine_options(args))
     try:
