@@ -43,16 +43,30 @@ class Method:
     fn: MethodFn
     description: str = ""
     paper: str | None = None  # key into PAPER_RMSE_DEG for the "paper" column
+    # Which models the method can run on (None: all). A method that does not apply to
+    # the model (e.g. the integer path on the lab's sigmoid360 head) is left out of the
+    # default "all methods" set, and an error only when asked for by --methods.
+    applies: Callable[[MLPModel], bool] | None = None
 
 
 METHODS: dict[str, Method] = {}
 
 
 def register_method(
-    name: str, fn: MethodFn, description: str = "", paper: str | None = None
+    name: str,
+    fn: MethodFn,
+    description: str = "",
+    paper: str | None = None,
+    applies: Callable[[MLPModel], bool] | None = None,
 ) -> None:
     """Add (or replace) an evaluation method; rows appear in registration order."""
-    METHODS[name] = Method(name, fn, description, paper)
+    METHODS[name] = Method(name, fn, description, paper, applies)
+
+
+def applicable(names: list[str], model: MLPModel) -> tuple[list[str], list[str]]:
+    """(methods that apply to ``model``, methods left out)."""
+    keep = [m for m in names if METHODS[m].applies is None or METHODS[m].applies(model)]
+    return keep, [m for m in names if m not in keep]
 
 
 register_method(
@@ -177,6 +191,7 @@ def evaluate(
         raise SmartcupError(f"{ds.name}: evaluation needs a phi_deg column")
     cfg = cfg or TrainConfig()
     names = resolve_methods(methods)
+    skipped: list[str] = []
     results = []
     it = range(runs)
     if progress:
@@ -188,6 +203,8 @@ def evaluate(
         ck = replace(cfg, seed=int(seed) + k)
         tr, va = dataset_split(ds, ck)
         res = fit(ds, ck, progress=progress, split=(tr, va))
+        if not methods and k == 0:  # default set: leave out what this head cannot run
+            names, skipped = applicable(names, res.model)
         val = ds.subset(va)
         rmse, by_off, nodir, preds = run_methods(res.model, val, names)
         results.append(RunResult(ck.seed, rmse, by_off, nodir, va, preds, res.seconds))
@@ -206,7 +223,8 @@ def evaluate(
                 "lr": cfg.lr,
                 "head": cfg.head,
                 "split": cfg.split,
-            }
+            },
+            **({"skipped_methods": skipped} if skipped else {}),
         },
     )
 
@@ -230,6 +248,9 @@ def model_split(model: MLPModel, ds: Dataset) -> tuple[np.ndarray, np.ndarray, s
 def evaluate_model(model: MLPModel, ds: Dataset, methods: list[str] | None = None) -> Report:
     """One run with a given model on its validation split (or all rows of other data)."""
     names = resolve_methods(methods)
+    skipped: list[str] = []
+    if not methods:
+        names, skipped = applicable(names, model)
     tr, va, what = model_split(model, ds)
     val = ds.subset(va)
     rmse, by_off, nodir, preds = run_methods(model, val, names)
@@ -240,7 +261,8 @@ def evaluate_model(model: MLPModel, ds: Dataset, methods: list[str] | None = Non
         int(va.size),
         names,
         "model",
-        {"evaluated_on": what},
+        {"evaluated_on": what, "head": model.head,
+         **({"skipped_methods": skipped} if skipped else {})},
     )
 
 
@@ -265,6 +287,9 @@ def format_table(rep: Report) -> str:
         )
         nd = f"  ({e['no_direction']} no direction)" if e["no_direction"] else ""
         lines.append(f"{m:<18}{mine:>20}{paper:>20}{nd}")
+    if j.get("skipped_methods"):
+        head = rep.extra.get("head") or rep.extra.get("train_config", {}).get("head")
+        lines.append(f"(not applicable to head {head}: {', '.join(j['skipped_methods'])})")
     offs = sorted(
         {o for m in rep.methods for o in j["methods"][m]["rmse_deg_by_offset_mm"]}, key=float
     )

@@ -92,7 +92,10 @@ register_engine("int", _int_engine,
 register_engine("c", _c_engine, "integer path, the C core built for the host (adds phi_*_cdeg)")
 register_method("model_based_int", _model_based_int, "eq. 1, integer path (cPa -> cdeg)",
                 "model_based")
-register_method("mlp_int", _mlp_int, "MLP, integer path (int8 weights, int16 activations)", "mlp")
+# The integer MLP exists for the sincos head only (quantize refuses sigmoid360): evaluate
+# leaves mlp_int out of its default methods for other heads instead of failing.
+register_method("mlp_int", _mlp_int, "MLP, integer path (int8 weights, int16 activations)", "mlp",
+                applies=lambda model: model.head == "sincos")
 register_exporter(
     "--header", "PATH",
     "write the fixed-point C header smartcup_model.h (integer model, hash, self-test vectors)",

@@ -1,0 +1,123 @@
+"""Acceptance audit of the Python core's user-facing promises (README, issue 2/3):
+spreadsheet-style CSVs load, bad cells are named, outputs go where asked or fail in one
+line, the evaluate table runs for the lab's head, verify does not pass vacuously."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from smartcup.dataset import load_dataset
+from smartcup.errors import DatasetError
+
+HEADER = "p1_pa,p2_pa,p3_pa,p4_pa,p_atm_pa,phi_deg,delta_mm"
+ROW = "100100,100200,100300,100400,101325,45,10"
+
+
+def _write(tmp_path, data: bytes, name: str = "d.csv"):
+    p = tmp_path / name
+    p.write_bytes(data)
+    return p
+
+
+def test_excel_export_loads(tmp_path):
+    """Excel's "CSV UTF-8": BOM, CRLF, padding columns with no name, a row of empty cells."""
+    text = f"\ufeff{HEADER},,\r\n{ROW},,\r\n{ROW},,\r\n,,,,,,,,\r\n"
+    ds = load_dataset(_write(tmp_path, text.encode("utf-8")))
+    assert len(ds) == 2
+    np.testing.assert_array_equal(ds.p[1], [100100, 100200, 100300, 100400])
+    np.testing.assert_array_equal(ds.phi_deg, [45.0, 45.0])
+
+
+def test_trailing_separator_and_spaces(tmp_path):
+    p = _write(tmp_path, f" {HEADER.replace(',', ' , ')} \n{ROW.replace(',', ' ,')},\n".encode())
+    ds = load_dataset(p)
+    assert len(ds) == 1 and ds.delta_mm[0] == 10.0
+
+
+@pytest.mark.parametrize("cell", ["1_0", "\uff11\uff10", "0x10", "4 5", "--1"])
+def test_not_plain_numbers_are_refused(tmp_path, cell):
+    """float() would take '1_0' (10) and full-width digits; a data file must not."""
+    p = _write(tmp_path, f"{HEADER}\n{ROW}\n{ROW.replace(',45,', f',{cell},')}\n".encode())
+    with pytest.raises(DatasetError, match=r"d\.csv: row 2 .*column phi_deg: not a number"):
+        load_dataset(p)
+
+
+@pytest.mark.parametrize("cell", ["nan", "NaN", "-inf", "Infinity"])
+def test_nonfinite_still_named(tmp_path, cell):
+    p = _write(tmp_path, f"{HEADER}\n{ROW.replace('100300', cell)}\n".encode())
+    with pytest.raises(DatasetError, match=r"row 1 .*column p3_pa: .* is not finite"):
+        load_dataset(p)
+
+
+def test_short_row_names_the_missing_column(tmp_path):
+    p = _write(tmp_path, f"{HEADER}\n{ROW}\n{ROW.rsplit(',', 1)[0]}\n".encode())
+    with pytest.raises(DatasetError, match=r"row 2 .*line 3\), column delta_mm: missing cell"):
+        load_dataset(p)
+
+
+def test_duplicate_known_column_still_refused(tmp_path):
+    p = _write(tmp_path, f"{HEADER},phi_deg\n{ROW},3\n".encode())
+    with pytest.raises(DatasetError, match="duplicate column 'phi_deg'"):
+        load_dataset(p)
+
+
+def test_outputs_into_new_dirs_and_clear_errors(tmp_path, run_cli):
+    data = _write(tmp_path, f"{HEADER}\n{ROW}\n".encode())
+    out = tmp_path / "a" / "b" / "p.csv"
+    assert run_cli("predict", "--data", data, "--out", out)[0] == 0
+    assert out.read_text().splitlines()[0] == "phi_model_based_deg,phi_mlp_deg"
+    code, _, err = run_cli("predict", "--data", data, "--out", tmp_path / "a")
+    assert code == 2 and err.count("\n") == 1
+    assert "is a directory" in err and ".tmp" not in err
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    code, _, err = run_cli("predict", "--data", data, "--out", blocker / "p.csv")
+    assert code == 2 and err.count("\n") == 1 and "cannot create the directory" in err
+
+
+def test_train_before_simulate_says_what_to_do(tmp_path, run_cli, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    for cmd in ("train", "evaluate"):
+        code, _, err = run_cli(cmd)
+        assert code == 2 and err.count("\n") == 1
+        assert "data/sweep.csv" in err and "smartcup simulate" in err
+
+
+def test_verify_zero_vectors_is_not_a_pass(tmp_path, run_cli):
+    code, _, err = run_cli("verify", "--vectors", "0")
+    assert code == 2 and "nothing to verify" in err
+    data = _write(tmp_path, f"{HEADER}\n{ROW}\n{ROW}\n".encode())
+    code, out, _ = run_cli("verify", "--vectors", "0", "--data", data)
+    assert code == 0 and "2 vectors" in out
+
+
+def test_verify_data_reads_mat_logs(tmp_path, run_cli):
+    """README: .mat logs load 'wherever a dataset is read', verify --data included."""
+    sio = pytest.importorskip("scipy.io")
+    data = np.column_stack([np.arange(20.0), np.full((20, 4), 101325.0)])
+    data[10:, 1:] -= [300.0, 100.0, 50.0, 400.0]
+    cols = np.array(["time", "p1", "p2", "p3", "p4"], dtype=object)
+    mat = tmp_path / "log_xoffset_8_theta_45.mat"
+    sio.savemat(mat, {"pressure": {"data": data, "columns": cols}})
+    code, out, err = run_cli("verify", "--vectors", "1", "--data", mat)
+    assert code == 0, err
+    assert "10 vectors" in out  # the 10 samples after the 10 tare samples
+
+
+def test_evaluate_sigmoid360_head_runs(small_sweep_csv, tmp_path, run_cli):
+    """README: evaluate --head sigmoid360 gives a table; the integer MLP (sincos only)
+    is left out with a note instead of the whole command failing."""
+    import json
+
+    js = tmp_path / "e.json"
+    code, out, err = run_cli("evaluate", "--data", small_sweep_csv, "--head", "sigmoid360",
+                             "--epochs", "1", "--runs", "1", "--json", js)
+    assert code == 0, err
+    rep = json.loads(js.read_text())
+    assert {"model_based", "mlp", "model_based_int"} <= set(rep["methods"])
+    assert "mlp_int" not in rep["methods"] and rep["skipped_methods"] == ["mlp_int"]
+    assert "not applicable to head sigmoid360: mlp_int" in out
+    code, _, err = run_cli("evaluate", "--data", small_sweep_csv, "--head", "sigmoid360",
+                           "--epochs", "1", "--runs", "1", "--methods", "mlp_int")
+    assert code == 2 and "sigmoid360" in err and err.count("\n") == 1
