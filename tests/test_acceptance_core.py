@@ -121,3 +121,21 @@ def test_evaluate_sigmoid360_head_runs(small_sweep_csv, tmp_path, run_cli):
     code, _, err = run_cli("evaluate", "--data", small_sweep_csv, "--head", "sigmoid360",
                            "--epochs", "1", "--runs", "1", "--methods", "mlp_int")
     assert code == 2 and "sigmoid360" in err and err.count("\n") == 1
+
+
+def test_mat_log_with_per_sample_p_atm_column(tmp_path):
+    """A .mat log whose matrix carries the CSV's p_atm_pa column: used row by row as the
+    tare, every sample kept (no 10 tare samples dropped)."""
+    sio = pytest.importorskip("scipy.io")
+    from smartcup.matlab import load_mat_pose
+
+    data = np.array([[100100.0, 100200, 100300, 100400, 101325],
+                     [100000.0, 100000, 100000, 100000, 101300]])
+    cols = np.array(["p1_pa", "p2_pa", "p3_pa", "p4_pa", "p_atm_pa"], dtype=object)
+    mat = tmp_path / "run_xoffset_9_theta_30.mat"
+    sio.savemat(mat, {"pressure": {"data": data, "columns": cols}})
+    ds = load_mat_pose(mat)
+    np.testing.assert_array_equal(ds.p, data[:, :4])
+    np.testing.assert_array_equal(ds.p_atm, [101325.0, 101300.0])
+    np.testing.assert_array_equal(ds.gauge_pa[1], [-1300.0] * 4)
+    assert ds.phi_deg.tolist() == [30.0, 30.0] and ds.delta_mm.tolist() == [9.0, 9.0]

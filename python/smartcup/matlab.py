@@ -20,7 +20,9 @@ the first struct with the two fields below) with:
 * optional ``units``: ``'Pa'`` (default), ``'hPa'``, ``'kPa'`` or ``'psi'``: the unit of
   the pressure columns (absolute pressure).
 * optional tare: a field ``p_atm`` (or ``tare``), scalar or one value per chamber,
-  in the same unit. Without it the tare is what the lab's host code does before
+  in the same unit; or a per-sample column named ``p_atm`` (also ``p_atm_pa``,
+  ``patm``), the dataset CSV's convention (no samples dropped). Without either the
+  tare is what the lab's host code does before
   every pose: the mean of the first ``tare_samples`` samples (pump off) of each
   chamber; those samples are then dropped from the data.
 
@@ -47,6 +49,7 @@ from smartcup.errors import DatasetError, SmartcupError
 _NUM = r"([-m]?\d+(?:[.p]\d+)?)"
 NAME_RE = re.compile(rf"_xoffset_{_NUM}_theta_{_NUM}\.mat$", re.IGNORECASE)
 UNITS = {"pa": 1.0, "hpa": 100.0, "kpa": 1000.0, "psi": 6894.757}
+ATM_COLUMNS = ("p_atm", "p_atm_pa", "patm")
 
 
 def _scipy_io():
@@ -177,7 +180,15 @@ def load_mat_pose(
     tare_field = _field(topic, "p_atm")
     if tare_field is None:
         tare_field = _field(topic, "tare")
-    if tare_field is not None:
+    atm_col = [i for i, n in enumerate(names) if n.lower() in ATM_COLUMNS]
+    if tare_field is None and atm_col:
+        # one atmospheric / tare value per sample, as in the dataset CSV's p_atm_pa
+        atm = data[:, atm_col[0]] * scale
+        if not np.all(np.isfinite(atm)):
+            r = int(np.argwhere(~np.isfinite(atm))[0][0])
+            raise DatasetError(f"{p}: sample {r + 1}, column {names[atm_col[0]]}: not finite")
+        tare = atm[:, None]
+    elif tare_field is not None:
         tare = np.broadcast_to(np.asarray(tare_field, dtype=np.float64).ravel() * scale, (4,))
         if np.asarray(tare_field).size not in (1, 4):
             raise DatasetError(f"{p}: p_atm/tare must be a scalar or 4 values")
@@ -201,9 +212,12 @@ def load_mat_pose(
             raise DatasetError(f"{p}: fewer samples than the {w}-sample moving average")
         k = np.ones(w) / w
         gauge = np.stack([np.convolve(gauge[:, j], k, mode="valid") for j in range(4)], 1)
-    t_mean = float(np.mean(tare))
-    p_abs = gauge + t_mean
-    for arr, what in ((p_abs, "pressure"), (np.array([t_mean]), "tare")):
+    if tare.ndim == 2:  # per-sample column: p_atm row by row (trimmed like the average)
+        p_atm = tare[w - 1:, 0] if w > 1 else tare[:, 0]
+    else:
+        p_atm = np.full(gauge.shape[0], float(np.mean(tare)))
+    p_abs = gauge + p_atm[:, None]
+    for arr, what in ((p_abs, "pressure"), (p_atm, "tare")):
         out = (arr < 0) | (arr > P_MAX_PA)
         if out.any():
             r = int(np.argwhere(out)[0][0])
@@ -213,7 +227,7 @@ def load_mat_pose(
     n = p_abs.shape[0]
     return Dataset(
         p=p_abs,
-        p_atm=np.full(n, t_mean),
+        p_atm=p_atm,
         phi_deg=np.full(n, phi),
         delta_mm=np.full(n, delta),
         pose_id=np.zeros(n, dtype=np.int64),
