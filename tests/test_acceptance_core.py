@@ -139,3 +139,20 @@ def test_mat_log_with_per_sample_p_atm_column(tmp_path):
     np.testing.assert_array_equal(ds.p_atm, [101325.0, 101300.0])
     np.testing.assert_array_equal(ds.gauge_pa[1], [-1300.0] * 4)
     assert ds.phi_deg.tolist() == [30.0, 30.0] and ds.delta_mm.tolist() == [9.0, 9.0]
+
+
+def test_bench_json_into_a_new_directory(tmp_path, run_cli, monkeypatch):
+    """bench --json wrote with Path.write_text: a missing directory failed after the whole
+    (minutes long) run, and a failure could leave a half-written file."""
+    import json
+
+    import smartcup.bench.run as bench_run
+
+    row = {"target": "host", "opt": "", "impl": "smartcup-int", "what": "mlp",
+           "metric": "predictions_per_s", "value": 1.0, "n": 1, "note": ""}
+    monkeypatch.setattr(bench_run, "run_bench", lambda *a, **k: [row])
+    out = tmp_path / "new" / "dir" / "bench.json"
+    code, _, err = run_cli("bench", "--only", "host", "--json", out)
+    assert code == 0, err
+    assert json.loads(out.read_text()) == [row]
+    assert not [p for p in out.parent.iterdir() if p.name.endswith(".tmp")]

@@ -77,5 +77,8 @@ def run(args: argparse.Namespace) -> int:
         print("\ngoals (issue 6):")
         print("\n".join(goals))
     if args.json:
-        Path(args.json).write_text(json.dumps(rows, indent=1) + "\n")
+        from smartcup.modelfile import atomic_write_bytes
+
+        # like every output: temp file + rename, missing directories created
+        atomic_write_bytes(args.json, (json.dumps(rows, indent=1) + "\n").encode())
     return 0
