@@ -156,3 +156,13 @@ def test_bench_json_into_a_new_directory(tmp_path, run_cli, monkeypatch):
     assert code == 0, err
     assert json.loads(out.read_text()) == [row]
     assert not [p for p in out.parent.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_pose_id_labels_any_text(tmp_path):
+    """Issue 2: extra columns allowed, e.g. a pose id. Users' pose ids are often names;
+    they load (numbered by first appearance) instead of failing as 'not a number'."""
+    text = f"{HEADER},pose_id\n{ROW},plate_a\n{ROW},plate_b\n{ROW},plate_a\n{ROW},1.5\n"
+    ds = load_dataset(_write(tmp_path, text.encode()))
+    assert ds.pose_id.tolist() == [0, 1, 0, 2]
+    ds = load_dataset(_write(tmp_path, f"{HEADER},pose_id\n{ROW},7\n{ROW},3.0\n".encode()))
+    assert ds.pose_id.tolist() == [7, 3]  # integers stay as written

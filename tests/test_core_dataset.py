@@ -77,10 +77,6 @@ def test_predict_mode_labels_optional(tmp_path):
         (f"{HEADER}\n1,2,3,4,5,6,-7\n", r"row 1 .*column delta_mm: offset -7 mm is negative"),
         (f"{HEADER}\n1,2,3,4,5,6\n", r"row 1 .*6 cells, header has 7"),
         (f"{HEADER},p1_pa\n1,2,3,4,5,6,7,8\n", r"duplicate column 'p1_pa'"),
-        (
-            f"{HEADER},pose_id\n1,2,3,4,5,6,7,1.5\n",
-            r"row 1 .*column pose_id: pose id must be an integer",
-        ),
     ],
 )
 def test_validation_errors(tmp_path, text, pattern):

@@ -13,8 +13,10 @@ The file may be UTF-8 with or without a BOM, with LF or CRLF line ends, with
 spaces around cells (a spreadsheet's CSV export loads as is: unnamed padding
 columns, trailing separators and rows of empty cells are skipped). Cells are plain
 decimal numbers (``1e5`` is fine; ``1_0`` or non-ASCII digits are not numbers).
-Extra columns are allowed and ignored, except ``pose_id`` (an integer pose label,
-used by ``--split pose`` and written by ``smartcup simulate``). For
+Extra columns are allowed and ignored, except ``pose_id`` (a pose label, used by
+``--split pose`` and written by ``smartcup simulate``: integers are kept as they are;
+any other labels, e.g. ``plate3_pose12``, are numbered 0, 1, ... in order of first
+appearance). For
 ``smartcup predict`` the columns ``phi_deg`` and ``delta_mm`` are optional.
 
 Validation (each a one-line :class:`~smartcup.errors.DatasetError` naming the file,
@@ -146,10 +148,12 @@ def parse_dataset(raw: bytes, name: str, require_labels: bool = True) -> Dataset
             f"{name}: header: missing column{'s' if len(missing) > 1 else ''} "
             f"{', '.join(missing)} (have: {', '.join(header)})"
         )
-    wanted = [c for c in (*COLUMNS, POSE_COLUMN) if c in seen]
+    wanted = [c for c in COLUMNS if c in seen]
     index = {c: header.index(c) for c in wanted}
+    pose_index = header.index(POSE_COLUMN) if POSE_COLUMN in seen else None
     ncol = len(header)
     values: dict[str, list[float]] = {c: [] for c in wanted}
+    pose_cells: list[str] = []
     row = 0
     try:
         for cells in reader:
@@ -185,20 +189,14 @@ def parse_dataset(raw: bytes, name: str, require_labels: bool = True) -> Dataset
                     )
                 _check_range(name, row, reader.line_num, c, v)
                 values[c].append(v)
+            if pose_index is not None:
+                pose_cells.append(cells[pose_index].strip())
     except csv.Error as exc:
         raise DatasetError(f"{name}: line {reader.line_num}: malformed CSV: {exc}") from None
     if row == 0:
         raise DatasetError(f"{name}: no data rows after the header")
     p = np.column_stack([np.asarray(values[c], dtype=np.float64) for c in PRESSURE_COLUMNS])
-    pose = None
-    if POSE_COLUMN in values:
-        pv = np.asarray(values[POSE_COLUMN], dtype=np.float64)
-        bad = np.flatnonzero(pv != np.round(pv))
-        if bad.size:
-            raise DatasetError(
-                f"{_where(name, int(bad[0]) + 1, POSE_COLUMN)}: pose id must be an integer"
-            )
-        pose = pv.astype(np.int64)
+    pose = None if pose_index is None else _pose_labels(pose_cells)
     return Dataset(
         p=p,
         p_atm=np.asarray(values[ATM_COLUMN], dtype=np.float64),
@@ -210,6 +208,17 @@ def parse_dataset(raw: bytes, name: str, require_labels: bool = True) -> Dataset
         name=name,
         sha256=sha,
     )
+
+
+_INT_RE = re.compile(r"[+-]?\d+(?:\.0*)?", re.ASCII)
+
+
+def _pose_labels(cells: list[str]) -> NDArray[np.int64]:
+    """pose_id cells -> int64: integers as written, else labels numbered by first use."""
+    if all(_INT_RE.fullmatch(c) and abs(float(c)) < 2**62 for c in cells):
+        return np.array([int(float(c)) for c in cells], dtype=np.int64)
+    ids: dict[str, int] = {}
+    return np.array([ids.setdefault(c, len(ids)) for c in cells], dtype=np.int64)
 
 
 def _check_range(name: str, row: int, line: int, col: str, v: float) -> None:
