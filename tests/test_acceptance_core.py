@@ -166,3 +166,15 @@ def test_pose_id_labels_any_text(tmp_path):
     assert ds.pose_id.tolist() == [0, 1, 0, 2]
     ds = load_dataset(_write(tmp_path, f"{HEADER},pose_id\n{ROW},7\n{ROW},3.0\n".encode()))
     assert ds.pose_id.tolist() == [7, 3]  # integers stay as written
+
+
+def test_training_divergence_and_bad_rho_are_clear(small_sweep_csv, tmp_path, run_cli):
+    """--rho 5 or a huge --lr made NaN weights, reported as '<model>: invalid model:
+    layers[0] contains a non-finite value'."""
+    out = tmp_path / "m.json"
+    code, _, err = run_cli("train", "--data", small_sweep_csv, "--out", out, "--rho", "5")
+    assert code == 2 and "--rho must be in [0, 1)" in err
+    code, _, err = run_cli("train", "--data", small_sweep_csv, "--out", out, "--lr", "1e6",
+                           "--epochs", "2")
+    assert code == 2 and "training diverged" in err and "--lr" in err
+    assert err.count("\n") == 1 and not out.exists()

@@ -208,13 +208,21 @@ def fit(
             act_max = np.array([float(a.max()) for a in acts], dtype=np.float32)
     seconds = time.perf_counter() - t0
 
+    layers = layers_from_torch(net)
+    if not all(np.isfinite(w).all() and np.isfinite(b).all() for w, b in layers) or not (
+        np.isfinite(act_max).all()
+    ):
+        raise SmartcupError(
+            f"training diverged: the network's weights became NaN/inf (lr {cfg.lr:g}, "
+            f"rho {cfg.rho:g}); try a smaller --lr"
+        )
     model = MLPModel(
         hidden=list(cfg.hidden),
         head=cfg.head,
         mean=mean,
         std=std,
         abs_max_pa=abs_max,
-        layers=layers_from_torch(net),
+        layers=layers,
         act_max=act_max,
         training={},
         seed=int(cfg.seed),

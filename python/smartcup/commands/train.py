@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 
 from smartcup.errors import SmartcupError
 
@@ -61,8 +62,10 @@ def config_from_args(args: argparse.Namespace, seed: int):
 
     if args.epochs < 1 or args.batch_size < 1:
         raise SmartcupError("--epochs and --batch-size must be >= 1")
-    if not args.lr > 0:
+    if not args.lr > 0 or not math.isfinite(args.lr):
         raise SmartcupError("--lr must be > 0")
+    if not 0.0 <= args.rho < 1.0:  # RMSprop's smoothing constant of the squared gradients
+        raise SmartcupError("--rho must be in [0, 1)")
     return TrainConfig(
         head=args.head,
         epochs=args.epochs,
