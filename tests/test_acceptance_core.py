@@ -178,3 +178,35 @@ def test_training_divergence_and_bad_rho_are_clear(small_sweep_csv, tmp_path, ru
                            "--epochs", "2")
     assert code == 2 and "training diverged" in err and "--lr" in err
     assert err.count("\n") == 1 and not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (("simulate", "--offsets", "7:inf"), "--offsets: cannot parse"),
+        (("simulate", "--yaw-step", "1e-9"), "fewer than one per pose"),
+        (("simulate", "--yaw-step", "0.001", "--samples-per-pose", "1000"), "at most"),
+        (("simulate", "--radius-mm", "nan"), "--radius-mm must be a finite number"),
+        (("simulate", "--radius-mm", "inf"), "--radius-mm must be a finite number"),
+        (("simulate", "--seed", "-1"), "argument --seed: seed -1 outside"),
+        (("train", "--seed", "-5"), "argument --seed: seed -5 outside"),
+        (("train", "--seed", str(2**64)), "outside 0..2**63-1"),
+        (("evaluate", "--seed", "x"), "invalid seed 'x'"),
+        (("verify", "--seed", "-1", "--vectors", "1"), "argument --seed"),
+        (("predict", "--data", "x.csv", "--deadband-pa", "1e30"), "--deadband-pa must be in"),
+    ],
+)
+def test_bad_numbers_are_one_line_errors(tmp_path, capsys, monkeypatch, args, message):
+    """Each of these was a traceback (OverflowError, MemoryError, ValueError from numpy
+    or torch) or, for a NaN radius, a file of NaN pressures with exit 0."""
+    from smartcup.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    try:
+        code = main(list(args))
+    except SystemExit as exc:  # argparse usage errors exit from parse_args
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and message in err, err
+    assert err.startswith("smartcup: error: ")
+    assert not (tmp_path / "data" / "sweep.csv").exists()

@@ -15,6 +15,7 @@ from smartcup.commands.train import (
     add_train_options,
     config_from_args,
     load_training_data,
+    seed_type,
 )
 
 
@@ -36,7 +37,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help=f"dataset CSV, or .mat log(s) (default: {DEFAULT_DATA})",
     )
     p.add_argument("--runs", type=int, default=5, help="number of runs K (default: 5)")
-    p.add_argument("--seed", type=int, default=0, help="seed of run 0 (default: 0)")
+    p.add_argument("--seed", type=seed_type, default=0, help="seed of run 0 (default: 0)")
     p.add_argument(
         "--model",
         metavar="PATH",
@@ -65,6 +66,8 @@ def run(args: argparse.Namespace) -> int:
     methods = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None
     if args.runs < 1:
         raise SmartcupError("--runs must be >= 1")
+    if args.seed + args.runs - 1 > 2**63 - 1:
+        raise SmartcupError("--seed + --runs - 1 must stay <= 2**63-1")
     ds = load_training_data(args.data)
     if args.model:
         rep = evaluate_model(load_model(args.model), ds, methods)

@@ -14,6 +14,8 @@ import sys
 
 import numpy as np
 
+DEADBAND_MAX_PA = (2**32 - 1) // 100  # 42,949,672 Pa = uint32 cPa
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     from smartcup.engines import ENGINES, load_plugins
@@ -75,8 +77,9 @@ def run(args: argparse.Namespace) -> int:
     from smartcup.modelfile import atomic_write_bytes, load_model
     from smartcup.paths import default_model_path
 
-    if args.deadband_pa < 0 or not np.isfinite(args.deadband_pa):
-        raise SmartcupError("--deadband-pa must be >= 0")
+    if not 0 <= args.deadband_pa <= DEADBAND_MAX_PA:
+        # the integer engines take it as a uint32 in cPa; any |v| is below this anyway
+        raise SmartcupError(f"--deadband-pa must be in 0..{DEADBAND_MAX_PA:,} Pa")
     model = load_model(args.model or default_model_path())
     ds = load_data(args.data, require_labels=False)
     cols = ENGINES[args.engine].fn(model, ds, float(args.deadband_pa))

@@ -13,9 +13,11 @@ import sys
 
 import numpy as np
 
+from smartcup.commands.train import seed_type
 from smartcup.errors import SmartcupError
 
 DEFAULT_OUT = "data/sweep.csv"
+MAX_SAMPLES = 50_000_000  # ~3 GB of CSV; beyond that a run is a mistake, not a sweep
 
 
 def parse_offsets(text: str) -> list[float]:
@@ -32,8 +34,10 @@ def parse_offsets(text: str) -> list[float]:
                     raise ValueError(part)
                 a, b = bits[0], bits[1]
                 step = bits[2] if len(bits) == 3 else 1.0
-                if step <= 0 or b < a:
+                if not all(np.isfinite(bits)) or step <= 0 or b < a:
                     raise ValueError(part)
+                if (b - a) / step > 1e6:
+                    raise SmartcupError(f"--offsets: {part!r} makes over a million offsets")
                 n = int(np.floor((b - a) / step + 1e-9)) + 1
                 out.extend(float(a + i * step) for i in range(n))
             else:
@@ -57,7 +61,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--out", default=DEFAULT_OUT, metavar="PATH", help=f"output CSV (default: {DEFAULT_OUT})"
     )
-    p.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    p.add_argument("--seed", type=seed_type, default=0, help="random seed (default: 0)")
     p.add_argument("--radius-mm", type=float, default=10.0, help="cup radius (default: 10)")
     p.add_argument(
         "--offsets",
@@ -94,12 +98,24 @@ def run(args: argparse.Namespace) -> int:
     from smartcup.modelfile import atomic_write_bytes
     from smartcup.simulator import SimParams, simulate
 
-    if args.radius_mm <= 0:
-        raise SmartcupError("--radius-mm must be > 0")
+    if not (np.isfinite(args.radius_mm) and args.radius_mm > 0):
+        raise SmartcupError("--radius-mm must be a finite number > 0")
     if not 0 < args.yaw_step <= 360:
         raise SmartcupError("--yaw-step must be in (0, 360]")
     if args.samples_per_pose is not None and args.samples_per_pose < 1:
         raise SmartcupError("--samples-per-pose must be >= 1")
+    # Refuse sizes that cannot be simulated before anything is allocated (a tiny
+    # --yaw-step asked numpy for terabytes: a MemoryError traceback).
+    n_yaw = int(np.floor(360.0 / args.yaw_step + 1e-9))  # as smartcup.simulator counts
+    n_yaw -= int(n_yaw > 0 and (n_yaw - 1) * args.yaw_step >= 360.0)
+    n_poses = len(parse_offsets(args.offsets)) * n_yaw
+    total = args.samples if args.samples_per_pose is None else n_poses * args.samples_per_pose
+    if args.samples_per_pose is None and args.samples < n_poses:
+        raise SmartcupError(
+            f"--samples {args.samples} is fewer than one per pose ({n_poses} poses)"
+        )
+    if total > MAX_SAMPLES:
+        raise SmartcupError(f"{total} samples requested; at most {MAX_SAMPLES:,} per run")
     params = SimParams(
         radius_mm=args.radius_mm,
         offsets_mm=tuple(parse_offsets(args.offsets)),

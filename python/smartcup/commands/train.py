@@ -43,6 +43,21 @@ def add_train_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+SEED_MAX = 2**63 - 1  # numpy takes any int >= 0, torch.manual_seed at most 2**64 - 1
+
+
+def seed_type(text: str) -> int:
+    """argparse type of every --seed: an integer in 0..2**63-1 (a usage error otherwise,
+    not a traceback from numpy or torch)."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid seed {text!r}: need an integer") from None
+    if not 0 <= v <= SEED_MAX:
+        raise argparse.ArgumentTypeError(f"seed {v} outside 0..2**63-1")
+    return v
+
+
 def load_training_data(path: str):
     """The dataset; a missing default sweep says how to make it."""
     from pathlib import Path
@@ -96,7 +111,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="PATH",
         help=f"model file to write (default: {DEFAULT_OUT})",
     )
-    p.add_argument("--seed", type=int, default=0, help="split/initialisation seed (default: 0)")
+    p.add_argument("--seed", type=seed_type, default=0,
+                   help="split/initialisation seed (default: 0)")
     add_train_options(p)
     p.add_argument(
         "--record-time",

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from smartcup import verification as ver
+from smartcup.commands.train import seed_type
 
 
 def add_engine_options(p: argparse.ArgumentParser) -> None:
@@ -55,7 +56,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--layers", action="store_true",
                    help="compare every intermediate of the MLP (trace), not only the outputs")
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write a JSON summary")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random vectors (default 0)")
+    p.add_argument("--seed", type=seed_type, default=0,
+                   help="seed of the random vectors (default 0)")
     p.add_argument("--define", action="append", metavar="MACRO", help=argparse.SUPPRESS)
     add_engine_options(p)
     p.set_defaults(func=run)
