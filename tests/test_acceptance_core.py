@@ -210,3 +210,17 @@ def test_bad_numbers_are_one_line_errors(tmp_path, capsys, monkeypatch, args, me
     assert code == 2 and err.count("\n") == 1 and message in err, err
     assert err.startswith("smartcup: error: ")
     assert not (tmp_path / "data" / "sweep.csv").exists()
+
+
+def test_predict_with_blank_label_cells(tmp_path, run_cli):
+    """predict: phi_deg/delta_mm optional; a template whose label cells are empty loads
+    for predict (column dropped) and is still an error for train."""
+    text = f"{HEADER}\n100100,100200,100300,100400,101325,,\n100100,100200,100300,100400,101325,,\n"
+    data = _write(tmp_path, text.encode())
+    ds = load_dataset(data, require_labels=False)
+    assert ds.phi_deg is None and ds.delta_mm is None and len(ds) == 2
+    code, out, err = run_cli("predict", "--data", data)
+    assert code == 0, err
+    assert len(out.splitlines()) == 3
+    with pytest.raises(DatasetError, match=r"row 1 .*column phi_deg: not a number"):
+        load_dataset(data)

@@ -17,7 +17,8 @@ Extra columns are allowed and ignored, except ``pose_id`` (a pose label, used by
 ``--split pose`` and written by ``smartcup simulate``: integers are kept as they are;
 any other labels, e.g. ``plate3_pose12``, are numbered 0, 1, ... in order of first
 appearance). For
-``smartcup predict`` the columns ``phi_deg`` and ``delta_mm`` are optional.
+``smartcup predict`` the columns ``phi_deg`` and ``delta_mm`` are optional (absent, or
+present with empty cells).
 
 Validation (each a one-line :class:`~smartcup.errors.DatasetError` naming the file,
 the row and the column): missing columns, wrong number of cells, non-numeric
@@ -154,6 +155,10 @@ def parse_dataset(raw: bytes, name: str, require_labels: bool = True) -> Dataset
     ncol = len(header)
     values: dict[str, list[float]] = {c: [] for c in wanted}
     pose_cells: list[str] = []
+    # Without require_labels (predict, verify) phi_deg/delta_mm may be present but left
+    # empty (a template with blank label cells); such a column is dropped, not an error.
+    optional = set() if require_labels else {PHI_COLUMN, DELTA_COLUMN}
+    unlabelled: set[str] = set()
     row = 0
     try:
         for cells in reader:
@@ -175,6 +180,10 @@ def parse_dataset(raw: bytes, name: str, require_labels: bool = True) -> Dataset
                 )
             for c in wanted:
                 cell = cells[index[c]].strip()
+                if not cell and c in optional:
+                    unlabelled.add(c)  # an empty optional label: the column is dropped
+                    values[c].append(math.nan)
+                    continue
                 if _NUMBER_RE.fullmatch(cell):
                     v = float(cell)
                 elif cell.lower() in _NONFINITE:
@@ -197,6 +206,8 @@ def parse_dataset(raw: bytes, name: str, require_labels: bool = True) -> Dataset
         raise DatasetError(f"{name}: no data rows after the header")
     p = np.column_stack([np.asarray(values[c], dtype=np.float64) for c in PRESSURE_COLUMNS])
     pose = None if pose_index is None else _pose_labels(pose_cells)
+    for c in unlabelled:
+        del values[c]
     return Dataset(
         p=p,
         p_atm=np.asarray(values[ATM_COLUMN], dtype=np.float64),
