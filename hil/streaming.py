@@ -27,7 +27,18 @@ from typing import IO
 from smartcup.hil import protocol as pr
 from smartcup.hil.sensors import sensor_roundtrip_cpa, status_names
 
+from smartcup.errors import SmartcupError
+
 NAN = float("nan")
+
+
+def _make_parent(path: Path, what: str) -> None:
+    """Creates the output's missing directories (as every other output does)."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SmartcupError(f"{path}: cannot create the {what}'s directory "
+                            f"({exc.strerror or exc})") from None
 
 
 @dataclass(frozen=True)
@@ -84,7 +95,9 @@ class SweepDriver:
 
     Every ``1 / rate_hz`` s the next simulated sample's four absolute pressures go to
     SET_SIM_PRESSURE; at each new pose the tare is set to that pose's ``p_atm`` (the
-    dataset convention g = p - p_atm, docs/fixed-point.md).
+    dataset convention g = p - p_atm, docs/fixed-point.md). Eq. 1 does not change when
+    all four tares shift, the MLP does: a row must never pair one pose's tare with
+    another pose's pressures (see :meth:`_apply`).
     """
 
     def __init__(self, dev: pr.Device, delta_mm: float = 10.0, yaw_step_deg: float = 5.0,
@@ -106,8 +119,9 @@ class SweepDriver:
         self.laps = 0
         self._next = 0.0
         self._pose = -1
-        # pressure vector as the firmware will report it -> true yaw
+        # pressure vector as the firmware will report it -> true yaw, tare of its pose
         self.truth: dict[tuple[int, ...], float] = {}
+        self.tare_of: dict[tuple[int, ...], int] = {}
 
     @property
     def seconds_per_lap(self) -> float:
@@ -117,33 +131,50 @@ class SweepDriver:
     def done(self) -> bool:
         return not self.repeat and self.laps > 0
 
-    def start(self) -> None:
+    def start(self) -> int | None:
         self._pose = -1
         self.k = 0
-        self._apply(0)
+        barrier = self._apply(0)
         self._next = time.monotonic() + self.period
+        return barrier
 
-    def _apply(self, k: int) -> None:
-        if self.pose[k] != self._pose:
-            self._pose = self.pose[k]
-            self.dev.tare(values=[self.tare_cpa[k]] * 4)
+    def due(self) -> bool:
+        """The next sample's time has come (:meth:`step` would set it)."""
+        return not self.done and time.monotonic() >= self._next
+
+    def _apply(self, k: int) -> int | None:
+        """Sets sample ``k``. At a new pose: the pressures first, then the pose's tare,
+        then a SAMPLE, whose reply comes from the first sensor cycle that *started* after
+        the tare was in force; returns that cycle's number (the barrier). A cycle before
+        it may pair the new tare with the old pressures or the new pressures with the old
+        tare (pressures are latched when a conversion starts, the tare is applied when
+        the cycle ends), so rows of such cycles must be dropped (StreamSession does)."""
         p = self.p_cpa[k]
-        self.truth[tuple(sensor_roundtrip_cpa(v) for v in p)] = self.phi[k]
+        rt = tuple(sensor_roundtrip_cpa(v) for v in p)
+        self.truth[rt] = self.phi[k]
+        self.tare_of[rt] = self.tare_cpa[k]
         self.dev.set_sim_pressure(p)
+        if self.pose[k] == self._pose:
+            return None  # same pose, same tare: every cycle is consistent
+        self._pose = self.pose[k]
+        self.dev.tare(values=[self.tare_cpa[k]] * 4)
+        return self.dev.sample().cycle
 
-    def step(self) -> None:
-        """Sets the next sample when its time has come (call often)."""
-        if self.done or time.monotonic() < self._next:
-            return
+    def step(self) -> int | None:
+        """Sets the next sample when its time has come (call often); returns the barrier
+        cycle when it started a new pose (see :meth:`_apply`), else None."""
+        if not self.due():
+            return None
         self.k += 1
         if self.k >= len(self.p_cpa):
             self.laps += 1
             if not self.repeat:
-                return
+                return None
             self.k = 0
-        self._apply(self.k)
+        barrier = self._apply(self.k)
         # after a stall (a slow host), resume the pace instead of bursting to catch up
         self._next = max(self._next + self.period, time.monotonic())
+        return barrier
 
     def true_phi(self, p_pa: tuple[float, ...]) -> float | None:
         if any(math.isnan(v) for v in p_pa):
@@ -161,11 +192,12 @@ class StreamSession:
         self.sweep = sweep
         self.running = False
         self.rows_out = 0
+        self.dropped = 0  # rows of cycles that straddled a pose change (sweep only)
 
     def start(self) -> None:
         self.dev.sync()
         if self.sweep is not None:
-            self.sweep.start()
+            self.sweep.start()  # before the stream starts: no row to drop yet
         if self.binary:
             self.dev.stream_start()
         else:
@@ -191,18 +223,40 @@ class StreamSession:
             if self.sweep is not None:
                 if self.sweep.done:
                     return
-                self.sweep.step()
+                if self.sweep.due():
+                    # rows received so far come from cycles that ended before the change
+                    yield from self._pending(time.monotonic() - t0)
+                    barrier = self.sweep.step()
+                    if barrier is not None:
+                        self._drop_before(barrier)
             self.dev.pump(0.005)
-            now = time.monotonic() - t0
-            if self.binary:
-                while self.dev.stream_frames:
-                    row = row_from_sample(self.dev.stream_frames.popleft(), now)
+            yield from self._pending(time.monotonic() - t0)
+
+    def _pending(self, now: float) -> Iterator[StreamRow]:
+        if self.binary:
+            while self.dev.stream_frames:
+                yield self._truth(row_from_sample(self.dev.stream_frames.popleft(), now))
+        else:
+            while self.dev.text_lines:
+                row = parse_text_line(self.dev.text_lines.popleft(), now)
+                if row is not None:
                     yield self._truth(row)
-            else:
-                while self.dev.text_lines:
-                    row = parse_text_line(self.dev.text_lines.popleft(), now)
-                    if row is not None:
-                        yield self._truth(row)
+
+    def _drop_before(self, barrier: int) -> None:
+        """After a pose change: drops the rows received during it that come from cycles
+        before ``barrier`` (they may mix the two poses). Binary records carry their cycle
+        number; text lines do not, so every line received during the change goes (the
+        barrier cycle's line precedes the SAMPLE reply, later ones may share its read)."""
+        if self.binary:
+            frames = self.dev.stream_frames
+            keep = [f for f in frames if (f.cycle - barrier) & 0xFFFFFFFF < 0x80000000]
+            self.dropped += len(frames) - len(keep)
+            frames.clear()
+            frames.extend(keep)
+        else:
+            self.dropped += sum(1 for ln in self.dev.text_lines
+                                if parse_text_line(ln) is not None)
+            self.dev.text_lines.clear()
 
     def _truth(self, row: StreamRow) -> StreamRow:
         self.rows_out += 1
@@ -230,7 +284,12 @@ class CsvSink:
 
     def __init__(self, path: Path) -> None:
         self.path = Path(path)
-        self.f: IO[str] = open(self.path, "w", newline="")  # noqa: SIM115 - closed in close()
+        _make_parent(self.path, "CSV")
+        try:
+            self.f: IO[str] = open(self.path, "w", newline="")  # noqa: SIM115 - see close()
+        except OSError as exc:
+            raise SmartcupError(f"{self.path}: cannot write the CSV ({exc.strerror or exc})"
+                                ) from None
         self.f.write(StreamRow.CSV_HEADER + "\n")
         self.f.flush()
         self.rows = 0
@@ -291,11 +350,18 @@ class PlotSink:
         self.truth: list[float] = []
         self._last = time.monotonic()
         self._worker: threading.Thread | None = None
+        self._error: str | None = None  # set by a failed render (the worker thread)
+        _make_parent(self.path, "plot")
         # import now: a first import inside the worker would hold the GIL for ~0.3 s
         import matplotlib.backends.backend_agg
         import matplotlib.figure  # noqa: F401
 
+    def _check(self) -> None:
+        if self._error is not None:
+            raise SmartcupError(self._error)
+
     def add(self, row: StreamRow) -> None:
+        self._check()
         self.t.append(row.t_s)
         self.eq1.append(row.eq1_deg)
         self.mlp.append(row.mlp_deg)
@@ -304,8 +370,20 @@ class PlotSink:
         if not busy and time.monotonic() - self._last >= self.interval:
             self._last = time.monotonic()
             data = (list(self.t), list(self.eq1), list(self.mlp), list(self.truth))
-            self._worker = threading.Thread(target=self.render, args=data, daemon=True)
+            self._worker = threading.Thread(target=self._render_safely, args=data, daemon=True)
             self._worker.start()
+
+    def _render_safely(self, *data: list[float]) -> None:
+        """The worker's body: an error becomes one line naming the user's path, raised
+        in the main thread by the next :meth:`add` or :meth:`close` (no traceback)."""
+        try:
+            self.render(*data)
+        except Exception as exc:  # any failure must reach the main thread
+            self._error = self._message(exc)
+
+    def _message(self, exc: Exception) -> str:
+        why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        return f"{self.path}: cannot write the plot ({why})"
 
     def render(self, t: list[float], eq1: list[float], mlp: list[float],
                truth: list[float]) -> None:
@@ -327,14 +405,22 @@ class PlotSink:
         ax.grid(alpha=0.3)
         fig.tight_layout()
         tmp = self.path.with_name(self.path.name + ".tmp.png")
-        fig.savefig(tmp)
-        tmp.replace(self.path)
+        try:
+            fig.savefig(tmp)
+            tmp.replace(self.path)
+        finally:
+            with contextlib.suppress(OSError):
+                tmp.unlink(missing_ok=True)
 
     def close(self) -> None:
         if self._worker is not None:
             self._worker.join()
+        self._check()
         if self.t:
-            self.render(self.t, self.eq1, self.mlp, self.truth)
+            try:
+                self.render(self.t, self.eq1, self.mlp, self.truth)
+            except Exception as exc:  # one clean line, as from the worker
+                raise SmartcupError(self._message(exc)) from None
 
 
 def open_device(url: str, timeout: float = 1.0) -> pr.Device:

@@ -20,6 +20,7 @@ from pathlib import Path
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    from smartcup.commands.train import seed_type
     from smartcup.hil.launchers import boards
 
     p = sub.add_parser(
@@ -37,7 +38,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--epochs", type=int, default=20, help="training epochs (default 20)")
     p.add_argument("--vectors", type=int, default=20000,
                    help="vectors for the on-device verification (default 20,000)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed_type, default=0,
+                   help="seed of every step (0..2**63-1, default 0)")
     p.set_defaults(func=run)
 
 

@@ -21,6 +21,7 @@ from pathlib import Path
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    from smartcup.commands.train import seed_type
     from smartcup.hil.launchers import boards
 
     p = sub.add_parser(
@@ -51,7 +52,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="on an emulated board, do not drive the simulated sweep")
     p.add_argument("--offset-mm", type=float, default=10.0,
                    help="lateral offset of the simulated sweep (default 10 mm)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the simulated sweep")
+    p.add_argument("--seed", type=seed_type, default=0,
+                   help="seed of the simulated sweep (0..2**63-1, default 0)")
     p.set_defaults(func=run)
 
 
@@ -117,6 +119,8 @@ def run(args: argparse.Namespace) -> int:
         except SystemExit:  # SIGTERM via the launcher's handler
             print(f"# stopped after {n} rows", file=sys.stderr)
             return 0
-        print(f"# {n} rows" + (f" written to {csv.path}" if csv is not None else ""),
+        dropped = (f" ({session.dropped} rows of sensor cycles that straddled a pose change "
+                   "dropped)" if session.dropped else "")
+        print(f"# {n} rows" + (f" written to {csv.path}" if csv is not None else "") + dropped,
               file=sys.stderr)
     return 0
