@@ -60,7 +60,8 @@ class PredictPipe:
         self.timeout = timeout
         self.split = pr.StreamSplitter()
         self.seq = 0
-        self.frames = 0
+        self.frames = 0  # every request frame sent (PREDICT and SET_DEADBAND)
+        self.predict_frames = 0  # PREDICT frames alone (issue 4's "frames")
         self.bytes_out = 0
 
     def _send(self, cmd: int, payload: bytes) -> int:
@@ -71,6 +72,7 @@ class PredictPipe:
         except Exception as exc:
             raise pr.DeviceDisconnectedError(f"{self.url}: write failed ({exc})") from None
         self.frames += 1
+        self.predict_frames += cmd == pr.CMD_PREDICT
         self.bytes_out += len(data)
         return self.seq
 
@@ -324,9 +326,9 @@ def device_run(args: Any) -> int:
     desc = str(args.model) if args.model else "the default model"
     dataset = None
     if args.data is not None:
-        from smartcup.dataset import load_dataset
+        from smartcup.dataset import load_data  # CSV or the lab's .mat logs, as on the host
 
-        dataset = load_dataset(args.data, require_labels=False)
+        dataset = load_data(args.data, require_labels=False)
     vectors = prepare_vectors(ver.generate_vectors(n, seed=args.seed, im=im, dataset=dataset))
     with contextlib.ExitStack() as stack:
         url = args.port
@@ -340,6 +342,7 @@ def device_run(args: Any) -> int:
         res = ver.run_verification(engine, im, vectors, layers=args.layers)
         latency = engine.measure_latency()
         frames = engine.pipe.frames
+        predict_frames = engine.pipe.predict_frames
         sres = None
         if n_sensor:
             from smartcup.hil.sensor_path import verify_sensor_path
@@ -353,7 +356,8 @@ def device_run(args: Any) -> int:
           f"mlp_int {res.mlp_mismatches}"
           + (f", trace {res.trace_mismatches}" if res.trace_mismatches is not None else "") + ")")
     print(f"  {res.vectors_per_s:,.0f} vectors/s, {frames / res.seconds:,.0f} frames/s "
-          f"({frames} frames, {res.seconds:.2f} s)")
+          f"({res.vectors} vectors in {predict_frames} PREDICT frames, {frames} frames with "
+          f"SET_DEADBAND, {res.seconds:.2f} s)")
     print(f"  round trip (1-vector PREDICT): median {latency['median_ms']:.2f} ms, "
           f"p99 {latency['p99_ms']:.2f} ms")
     if sres is not None:
@@ -375,6 +379,7 @@ def device_run(args: Any) -> int:
 
         d = res.to_json()
         d.update({"board": engine.board, "url": url, "frames": frames,
+                  "predict_frames": predict_frames,
                   "frames_per_s": round(frames / res.seconds, 1) if res.seconds else None,
                   "latency_ms": {k: round(v, 3) for k, v in latency.items()},
                   "firmware_version": ".".join(map(str, engine.info.firmware_version)),
