@@ -84,15 +84,20 @@ def test_emulate_stops_on_sigterm(emulate):
 
 
 def test_verify_board_emu_arm_ci_size(run_cli, tmp_path):
+    """Issue 4: "at least 20,000 frames with 0 mismatches", read both ways: >= 20,000
+    vectors and >= 20,000 PREDICT frames (random vectors share one dead-band per 14, so
+    250,000 vectors make about 20,700 PREDICT frames besides the SET_DEADBAND ones)."""
     out = tmp_path / "v.json"
-    code, stdout, stderr = run_cli("verify", "--board", "emu-arm", "--vectors", "20000",
+    code, stdout, stderr = run_cli("verify", "--board", "emu-arm", "--vectors", "250000",
                                    "--json", out)
     assert code == 0, stdout + stderr
     d = json.loads(out.read_text())
     assert d["engine"] == "device" and d["board"] == "emu-arm"
     assert d["vectors"] >= 20000 and d["mismatches"] == 0
     assert d["methods"]["mlp_int"]["mismatches"] == 0
-    assert d["frames"] > 0 and d["latency_ms"]["median_ms"] > 0
+    assert d["predict_frames"] >= 20000 and d["frames"] > d["predict_frames"]
+    assert d["latency_ms"]["median_ms"] > 0
+    assert f"{d['predict_frames']} PREDICT frames" in stdout
     assert "mismatches: 0" in stdout and "frames/s" in stdout
     assert d["sensor_path"]["mismatches"] == 0 and d["sensor_path"]["vectors"] == 500
 

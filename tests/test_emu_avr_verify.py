@@ -23,19 +23,21 @@ def _default_model():
 
 
 def test_cli_verify_both_paths_5000(tmp_path, capsys):
-    """``smartcup verify --board emu-avr``: 5,000 injected vectors (PREDICT frames) and
-    5,000 through the emulated chips (SET_SIM_PRESSURE, I2C, SAMPLE), 0 mismatches."""
+    """``smartcup verify --board emu-avr``: issue 5's "at least 5,000 frames" read both
+    ways: >= 5,000 PREDICT frames (34,000 injected vectors make about 5,200) and >= 5,000
+    vectors, plus 5,000 through the emulated chips (SET_SIM_PRESSURE, I2C, SAMPLE), all with
+    0 mismatches."""
     from smartcup.cli import main
 
     out = tmp_path / "verify.json"
-    rc = main(["verify", "--board", "emu-avr", "--vectors", "5000", "--model",
+    rc = main(["verify", "--board", "emu-avr", "--vectors", "34000", "--model",
                str(_default_model()), "--json", str(out)])
     text = capsys.readouterr().out
     d = json.loads(out.read_text())
     assert rc == 0, text
     assert d["board"] == "emu-avr"
-    assert d["vectors"] == 5000 and d["mismatches"] == 0
-    assert d["frames"] >= 5000 // pr.PREDICT_MAX
+    assert d["vectors"] == 34000 and d["mismatches"] == 0
+    assert d["predict_frames"] >= 5000 and d["frames"] > d["predict_frames"]
     sp = d["sensor_path"]
     assert sp["vectors"] == 5000 and sp["mismatches"] == 0
     assert sp["pressure_mismatches"] == 0 and sp["invalid"] == 0
