@@ -90,15 +90,17 @@ def test_lab_host_code_reads_the_text_stream(board):
             line = f.readline().decode(errors="replace")
             fields = line.split(" ")
             try:
-                rows.append([float(x) for x in fields[:4]])
+                [float(x) for x in fields[:4]]  # parses as the lab's code does
+                rows.append(fields[:4])
             except ValueError:
                 continue  # banner / comment lines are skipped, as by the lab's code
         f.write(b"i")
         f.flush()
     assert len(rows) == 5
-    want = [sn.sensor_roundtrip_cpa(v) / 100 for v in p]
+    cpa = [sn.sensor_roundtrip_cpa(v) for v in p]
+    want = [f"{c // 100}.{c % 100:02d}" for c in cpa]  # integer cPa printed exactly
     for r in rows:
-        assert r == pytest.approx(want, abs=0.005)  # printed with 2 decimals: exact to 0.01
+        assert r == want
 
 
 def test_cycle_counts_of_marked_regions(board):

@@ -37,8 +37,8 @@ def test_predict_int_and_c_engines_agree_and_write_raw_columns(tmp_path, small_s
         assert a[col] == b[col], col
     cd = np.array([int(v) for v in a["phi_mlp_cdeg"]])
     assert ((cd >= 0) & (cd < 36000)).all()
-    deg = np.array([float(v) for v in a["phi_mlp_deg"]])
-    assert np.allclose(deg, cd / 100.0, atol=0.006)  # written with 2 decimals or more
+    # the degree column is the integer output written exactly: centidegrees / 100
+    assert a["phi_mlp_deg"] == [f"{c // 100}.{c % 100:02d}0000" for c in cd]
     eq1 = np.array([int(v) for v in a["phi_model_based_cdeg"]])
     assert ((eq1 < 36000) | (eq1 == 0xFFFF)).all()
 
