@@ -22,7 +22,7 @@ def _default_model():
     return default_model_path()
 
 
-def test_cli_verify_both_paths_5000(tmp_path, capsys):
+def test_cli_verify_both_paths(tmp_path, capsys):
     """``smartcup verify --board emu-avr``: issue 5's "at least 5,000 frames" read both
     ways: >= 5,000 PREDICT frames (34,000 injected vectors make about 5,200) and >= 5,000
     vectors, plus 5,000 through the emulated chips (SET_SIM_PRESSURE, I2C, SAMPLE), all with
