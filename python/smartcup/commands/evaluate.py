@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from smartcup.commands._common import add_doc_parser
 from smartcup.commands.train import (
     DEFAULT_DATA,
     add_train_options,
@@ -24,12 +25,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     from smartcup.evaluation import METHODS
 
     load_plugins()
-    p = sub.add_parser(
-        "evaluate",
-        help="reproduce the paper's table (eq. 1 vs MLP)",
-        description=__doc__.split(": ", 1)[1],
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = add_doc_parser(sub, "evaluate", "reproduce the paper's table (eq. 1 vs MLP)", __doc__)
     p.add_argument(
         "--data",
         default=DEFAULT_DATA,

@@ -9,26 +9,16 @@ from __future__ import annotations
 
 import argparse
 
+from smartcup.commands._common import add_doc_parser, add_model_option
 from smartcup.errors import SmartcupError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     from smartcup.engines import EXPORTERS, load_plugins
-    from smartcup.paths import default_model_path
 
     load_plugins()
-    p = sub.add_parser(
-        "export",
-        help="export a trained model (ONNX, C header, ...)",
-        description=__doc__.split(": ", 1)[1],
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    p.add_argument(
-        "--model",
-        default=None,
-        metavar="PATH",
-        help=f"model file (default: the committed default model, {default_model_path()})",
-    )
+    p = add_doc_parser(sub, "export", "export a trained model (ONNX, C header, ...)", __doc__)
+    add_model_option(p)
     # Extension point: one option per registered exporter (smartcup.engines.EXPORTERS).
     for ex in EXPORTERS.values():
         p.add_argument(ex.option, dest=f"export_{ex.dest}", metavar=ex.metavar, help=ex.help)

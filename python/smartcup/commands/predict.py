@@ -14,27 +14,18 @@ import sys
 
 import numpy as np
 
+from smartcup.commands._common import add_doc_parser, add_model_option
+
 DEADBAND_MAX_PA = (2**32 - 1) // 100  # 42,949,672 Pa = uint32 cPa
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     from smartcup.engines import ENGINES, load_plugins
-    from smartcup.paths import default_model_path
 
     load_plugins()
-    p = sub.add_parser(
-        "predict",
-        help="predict the yaw for every row of a CSV",
-        description=__doc__.split(": ", 1)[1],
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = add_doc_parser(sub, "predict", "predict the yaw for every row of a CSV", __doc__)
     p.add_argument("--data", required=True, metavar="CSV", help="input dataset CSV")
-    p.add_argument(
-        "--model",
-        default=None,
-        metavar="PATH",
-        help=f"model file (default: the committed default model, {default_model_path()})",
-    )
+    add_model_option(p)
     p.add_argument("--out", default="-", metavar="PATH", help="output CSV (default: stdout)")
     p.add_argument(
         "--engine",
