@@ -23,17 +23,6 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "python"))
 
 
-def best_rate(fn, n: int, repeats: int = 5) -> float:
-    """Best predictions/s over a few repeats (after one warm-up call)."""
-    fn()
-    best = float("inf")
-    for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return n / best
-
-
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--epochs", type=int, default=None, help="training epochs (default: train's)")
@@ -42,6 +31,7 @@ def main() -> int:
 
     import torch
 
+    from smartcup.bench.host import best_rate
     from smartcup.dataset import Dataset
     from smartcup.mlp import to_torch
     from smartcup.modelfile import load_model, predict_deg
@@ -88,11 +78,11 @@ def main() -> int:
         "train_s": tr.seconds,
         "train_epochs": cfg.epochs,
         "train_samples": int(tr.train_idx.size),
-        "torch_batch_pred_per_s": best_rate(torch_batch, n),
+        "torch_batch_pred_per_s": best_rate(torch_batch, n, 5),
         "torch_single_pred_per_s": best_rate(torch_single, 1000, 3),
-        "onnxruntime_batch_pred_per_s": best_rate(ort_batch, n),
+        "onnxruntime_batch_pred_per_s": best_rate(ort_batch, n, 5),
         "onnxruntime_single_pred_per_s": best_rate(ort_single, 1000, 3),
-        "numpy_float64_batch_pred_per_s": best_rate(lambda: predict_deg(model, g), n),
+        "numpy_float64_batch_pred_per_s": best_rate(lambda: predict_deg(model, g), n, 5),
     }
     print(
         f"machine: {platform.machine()} {platform.processor() or ''} "
