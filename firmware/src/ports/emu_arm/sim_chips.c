@@ -139,17 +139,41 @@ static void mprls_write(sim_mprls_t *s, const uint8_t *data, size_t len)
     /* Other bytes are accepted and ignored, as the sensor does. */
 }
 
+/* How the mux answers its address: OK, or the injected NACK / bus error. */
+static int mux_answer(void)
+{
+    if (mux_fault == SC_FAULT_NACK) {
+        return HAL_I2C_NACK_ADDR;
+    }
+    if (mux_fault == SC_FAULT_BUS_ERROR) {
+        return HAL_I2C_BUS_ERROR;
+    }
+    return HAL_I2C_OK;
+}
+
+/* How the MPRLS address answers; on OK *mask holds the responding sensors. */
+static int mprls_answer(uint8_t *mask)
+{
+    *mask = responding_sensors();
+    if (*mask == 0u) {
+        return HAL_I2C_NACK_ADDR;
+    }
+    if (bus_error(*mask)) {
+        return HAL_I2C_BUS_ERROR;
+    }
+    return HAL_I2C_OK;
+}
+
 int hal_i2c_write(uint8_t addr7, const uint8_t *data, size_t len)
 {
     uint8_t i;
     uint8_t mask;
+    int rc;
     emu_arm_activity();
     if (addr7 == SIM_MUX_ADDR) {
-        if (mux_fault == SC_FAULT_NACK) {
-            return HAL_I2C_NACK_ADDR;
-        }
-        if (mux_fault == SC_FAULT_BUS_ERROR) {
-            return HAL_I2C_BUS_ERROR;
+        rc = mux_answer();
+        if (rc != HAL_I2C_OK) {
+            return rc;
         }
         if (len >= 1u) {
             /* The last byte written wins; bits 4..7 are not implemented. */
@@ -158,12 +182,9 @@ int hal_i2c_write(uint8_t addr7, const uint8_t *data, size_t len)
         return HAL_I2C_OK;
     }
     if (addr7 == SIM_MPRLS_ADDR) {
-        mask = responding_sensors();
-        if (mask == 0u) {
-            return HAL_I2C_NACK_ADDR;
-        }
-        if (bus_error(mask)) {
-            return HAL_I2C_BUS_ERROR;
+        rc = mprls_answer(&mask);
+        if (rc != HAL_I2C_OK) {
+            return rc;
         }
         for (i = 0; i < SIM_N_SENSORS; ++i) {
             if (mask & (1u << i)) {
@@ -180,13 +201,12 @@ int hal_i2c_read(uint8_t addr7, uint8_t *data, size_t len)
     size_t k;
     uint8_t i;
     uint8_t mask;
+    int rc;
     emu_arm_activity();
     if (addr7 == SIM_MUX_ADDR) {
-        if (mux_fault == SC_FAULT_NACK) {
-            return HAL_I2C_NACK_ADDR;
-        }
-        if (mux_fault == SC_FAULT_BUS_ERROR) {
-            return HAL_I2C_BUS_ERROR;
+        rc = mux_answer();
+        if (rc != HAL_I2C_OK) {
+            return rc;
         }
         for (k = 0; k < len; ++k) {
             data[k] = mux_ctrl;
@@ -194,12 +214,9 @@ int hal_i2c_read(uint8_t addr7, uint8_t *data, size_t len)
         return HAL_I2C_OK;
     }
     if (addr7 == SIM_MPRLS_ADDR) {
-        mask = responding_sensors();
-        if (mask == 0u) {
-            return HAL_I2C_NACK_ADDR;
-        }
-        if (bus_error(mask)) {
-            return HAL_I2C_BUS_ERROR;
+        rc = mprls_answer(&mask);
+        if (rc != HAL_I2C_OK) {
+            return rc;
         }
         for (k = 0; k < len; ++k) {
             data[k] = 0xFFu; /* idle bus level; each device pulls bits low */
