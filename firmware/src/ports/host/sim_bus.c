@@ -157,15 +157,38 @@ static int responders(void)
     return mask;
 }
 
+/* How the mux answers its address: OK, or the injected NACK / bus error. */
+static int mux_answer(void)
+{
+    if (mux_fault == SC_FAULT_NACK) {
+        return HAL_I2C_NACK_ADDR;
+    }
+    if (mux_fault == SC_FAULT_BUS_ERROR) {
+        return HAL_I2C_BUS_ERROR;
+    }
+    return HAL_I2C_OK;
+}
+
+/* How the MPRLS address answers; on OK *m holds the responding channels. */
+static int mprls_answer(int *m)
+{
+    *m = responders();
+    if (*m < 0) {
+        return HAL_I2C_BUS_ERROR;
+    }
+    if (*m == 0) {
+        return HAL_I2C_NACK_ADDR;
+    }
+    return HAL_I2C_OK;
+}
+
 int sim_bus_write(uint8_t addr7, const uint8_t *data, size_t len)
 {
     stats.writes++;
     if (addr7 == MUX_ADDR) {
-        if (mux_fault == SC_FAULT_NACK) {
-            return HAL_I2C_NACK_ADDR;
-        }
-        if (mux_fault == SC_FAULT_BUS_ERROR) {
-            return HAL_I2C_BUS_ERROR;
+        int rc = mux_answer();
+        if (rc != HAL_I2C_OK) {
+            return rc;
         }
         if (len > 0u) {
             mux_ctrl = (uint8_t)(data[len - 1u] & 0x0Fu);
@@ -173,14 +196,12 @@ int sim_bus_write(uint8_t addr7, const uint8_t *data, size_t len)
         return HAL_I2C_OK;
     }
     if (addr7 == MPRLS_ADDR) {
-        int m = responders();
+        int m;
         uint8_t i;
         uint32_t now = hal_millis();
-        if (m < 0) {
-            return HAL_I2C_BUS_ERROR;
-        }
-        if (m == 0) {
-            return HAL_I2C_NACK_ADDR;
+        int rc = mprls_answer(&m);
+        if (rc != HAL_I2C_OK) {
+            return rc;
         }
         for (i = 0; i < 4u; i++) {
             if (!(m & (1 << i))) {
@@ -204,11 +225,9 @@ int sim_bus_read(uint8_t addr7, uint8_t *data, size_t len)
     size_t k;
     stats.reads++;
     if (addr7 == MUX_ADDR) {
-        if (mux_fault == SC_FAULT_NACK) {
-            return HAL_I2C_NACK_ADDR;
-        }
-        if (mux_fault == SC_FAULT_BUS_ERROR) {
-            return HAL_I2C_BUS_ERROR;
+        int rc = mux_answer();
+        if (rc != HAL_I2C_OK) {
+            return rc;
         }
         for (k = 0; k < len; k++) {
             data[k] = mux_ctrl;
@@ -216,14 +235,12 @@ int sim_bus_read(uint8_t addr7, uint8_t *data, size_t len)
         return HAL_I2C_OK;
     }
     if (addr7 == MPRLS_ADDR) {
-        int m = responders();
+        int m;
         uint8_t i;
         uint32_t now = hal_millis();
-        if (m < 0) {
-            return HAL_I2C_BUS_ERROR;
-        }
-        if (m == 0) {
-            return HAL_I2C_NACK_ADDR;
+        int rc = mprls_answer(&m);
+        if (rc != HAL_I2C_OK) {
+            return rc;
         }
         for (k = 0; k < len; k++) {
             data[k] = 0xFFu; /* released bus: wired-AND identity */
