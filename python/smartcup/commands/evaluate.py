@@ -12,7 +12,7 @@ import json
 
 from smartcup.commands._common import add_doc_parser
 from smartcup.commands.train import (
-    DEFAULT_DATA,
+    add_data_option,
     add_train_options,
     config_from_args,
     load_training_data,
@@ -26,12 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     load_plugins()
     p = add_doc_parser(sub, "evaluate", "reproduce the paper's table (eq. 1 vs MLP)", __doc__)
-    p.add_argument(
-        "--data",
-        default=DEFAULT_DATA,
-        metavar="CSV",
-        help=f"dataset CSV, or .mat log(s) (default: {DEFAULT_DATA})",
-    )
+    add_data_option(p)
     p.add_argument("--runs", type=int, default=5, help="number of runs K (default: 5)")
     p.add_argument("--seed", type=seed_type, default=0, help="seed of run 0 (default: 0)")
     p.add_argument(

@@ -12,6 +12,16 @@ DEFAULT_DATA = "data/sweep.csv"
 DEFAULT_OUT = "data/model.json"
 
 
+def add_data_option(p: argparse.ArgumentParser) -> None:
+    """``--data``: the training data (CSV or .mat logs), shared by train and evaluate."""
+    p.add_argument(
+        "--data",
+        default=DEFAULT_DATA,
+        metavar="CSV",
+        help=f"dataset CSV, or .mat log(s) (default: {DEFAULT_DATA})",
+    )
+
+
 def add_train_options(p: argparse.ArgumentParser) -> None:
     """Training hyper-parameters shared by train and evaluate."""
     from smartcup.training import TrainConfig
@@ -99,12 +109,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="train the float MLP and write a model file",
         description=__doc__.split(": ", 1)[1],
     )
-    p.add_argument(
-        "--data",
-        default=DEFAULT_DATA,
-        metavar="CSV",
-        help=f"dataset CSV, or .mat log(s) (default: {DEFAULT_DATA})",
-    )
+    add_data_option(p)
     p.add_argument(
         "--out",
         default=DEFAULT_OUT,
