@@ -349,12 +349,10 @@ def device_run(args: Any) -> int:
 
             sres = verify_sensor_path(engine.dev, im, n_sensor, seed=args.seed)
         info_after = engine.dev.info()
-    what = "eq. 1 + MLP outputs" + (" + every MLP intermediate" if args.layers else "")
+    what = ver.checked_outputs(args.layers)
     print(f"verify --engine device ({engine.board} at {url}): model {res.model_hash}, "
           f"{res.vectors} vectors ({what})")
-    print(f"  mismatches: {res.mismatches} (model_based_int {res.eq1_mismatches}, "
-          f"mlp_int {res.mlp_mismatches}"
-          + (f", trace {res.trace_mismatches}" if res.trace_mismatches is not None else "") + ")")
+    print("  " + res.mismatch_summary())
     print(f"  {res.vectors_per_s:,.0f} vectors/s, {frames / res.seconds:,.0f} frames/s "
           f"({res.vectors} vectors in {predict_frames} PREDICT frames, {frames} frames with "
           f"SET_DEADBAND, {res.seconds:.2f} s)")

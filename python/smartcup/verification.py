@@ -287,6 +287,12 @@ class VerifyResult:
     def vectors_per_s(self) -> float:
         return self.vectors / self.seconds if self.seconds > 0 else float("inf")
 
+    def mismatch_summary(self) -> str:
+        """``mismatches: N (model_based_int A, mlp_int B[, trace C])`` for the CLI reports."""
+        trace = f", trace {self.trace_mismatches}" if self.trace_mismatches is not None else ""
+        return (f"mismatches: {self.mismatches} (model_based_int {self.eq1_mismatches}, "
+                f"mlp_int {self.mlp_mismatches}{trace})")
+
     def to_json(self) -> dict[str, Any]:
         d: dict[str, Any] = {
             "engine": self.engine, "vectors": self.vectors, "mismatches": self.mismatches,
@@ -300,6 +306,11 @@ class VerifyResult:
         if self.first is not None:
             d["first_mismatch"] = {k: v for k, v in self.first.__dict__.items()}
         return d
+
+
+def checked_outputs(layers: bool) -> str:
+    """What a verify run compares, for the CLI reports."""
+    return "eq. 1 + MLP outputs" + (" + every MLP intermediate" if layers else "")
 
 
 def locate_divergence(im: IntModel, expected: np.ndarray, got: np.ndarray) -> str:

@@ -104,12 +104,10 @@ def run(args: argparse.Namespace) -> int:
         res = ver.run_verification(engine, im, vectors, layers=args.layers)
     finally:
         engine.close()
-    what = "eq. 1 + MLP outputs" + (" + every MLP intermediate" if args.layers else "")
+    what = ver.checked_outputs(args.layers)
     print(f"verify --engine {res.engine}: model {res.model_hash}, {res.vectors} vectors "
           f"({what})")
-    print(f"  mismatches: {res.mismatches} (model_based_int {res.eq1_mismatches}, "
-          f"mlp_int {res.mlp_mismatches}"
-          + (f", trace {res.trace_mismatches}" if res.trace_mismatches is not None else "") + ")")
+    print("  " + res.mismatch_summary())
     print(f"  {res.vectors_per_s:,.0f} vectors/s ({res.seconds:.2f} s)")
     if res.first is not None:
         print("  " + res.first.describe(), file=sys.stderr)
