@@ -8,10 +8,12 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-for sub in ("python", ""):
-    p = str(ROOT / sub) if sub else str(ROOT)
-    if p not in sys.path:
-        sys.path.insert(0, p)
+# The tests import the installed `smartcup` (pip install . maps codegen/, hil/ and
+# firmware/ into it); python/ must not go on sys.path, where the bare source package
+# would shadow the installed one and lack those subpackages. The repository root is
+# added for the benchmarks/ scripts that some tests run.
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
 
 
 @pytest.fixture(scope="session")
