@@ -200,7 +200,7 @@ def test_cli_flash_and_emulate(tmp_path, capsys):
     assert "emu-avr: boots and answers" in capsys.readouterr().out
     root = Path(__file__).resolve().parents[1]
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        [str(root / "python"), str(root), os.environ.get("PYTHONPATH", "")]))
+        [str(root), os.environ.get("PYTHONPATH", "")]))
     proc = subprocess.Popen([sys.executable, "-m", "smartcup", "emulate", "--board", "emu-avr"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:

@@ -160,7 +160,7 @@ def test_every_subcommand_refuses_bad_input_with_one_line(files: dict[str, Path]
 
 def test_real_entry_point_prints_no_traceback(files: dict[str, Path]) -> None:
     """The console script itself (python -m smartcup): exit 2, one line, no traceback."""
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT / "python"), str(ROOT)]))
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
     res = subprocess.run([sys.executable, "-m", "smartcup", "predict", "--data",
                           str(files["nan"])], capture_output=True, text=True, env=env,
                          timeout=300)

@@ -22,7 +22,7 @@ from smartcup.errors import SmartcupError
 from smartcup.paths import default_model_path, firmware_dir
 
 ROOT = Path(__file__).resolve().parent.parent
-ENV = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT / "python"), str(ROOT)]))
+ENV = dict(os.environ, PYTHONPATH=str(ROOT))
 
 
 def _main(argv: list[str]) -> tuple[int, str]:
