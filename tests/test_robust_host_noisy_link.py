@@ -11,6 +11,7 @@ import csv
 import io
 import math
 import random
+import re
 import socket
 import threading
 from collections.abc import Iterator
@@ -98,8 +99,15 @@ def test_stream_over_a_noisy_line_keeps_only_intact_rows(noisy: NoisyProxy,
     assert len(rows) > 100
     cycles = [int(r["cycle"]) for r in rows]
     assert cycles == sorted(set(cycles))  # no duplicate or reordered record
-    lost = cycles[-1] - cycles[0] + 1 - len(cycles)
-    assert 0 < lost < len(cycles) // 4  # damaged frames dropped, not the stream
+    # A gap in the cycle numbers is a record lost to the noise, or one the session
+    # dropped on purpose because its sensor cycle straddled a SET_SIM_PRESSURE pose
+    # change (it reports how many). One damaged byte costs at most two frames (a lost
+    # or forged 0x00 delimiter merges or splits frames), so the noise accounts for at
+    # most 2 * (flips + drops) missing records, and for at least one.
+    pose = re.search(r"\((\d+) rows of sensor cycles that straddled", err.getvalue())
+    pose_dropped = int(pose.group(1)) if pose else 0
+    lost = cycles[-1] - cycles[0] + 1 - len(cycles) - pose_dropped
+    assert 0 < lost <= 2 * (noisy.flipped + noisy.dropped), (lost, pose_dropped)
     for r in rows:  # every row is an intact record: its fields agree with its status
         st = int(r["status"], 16)
         for i in range(4):
