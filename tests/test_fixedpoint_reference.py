@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from smartcup.fixedpoint import reference as ref
@@ -74,6 +76,42 @@ def test_reference_equals_scalar_implementation_with_trace():
         assert tr[k].tolist() == t
     names = [n for n, _, _ in im.trace_layout()]
     assert names == ["q0", "acc1", "a1", "acc2", "a2", "acc3", "a3", "acc_head", "angle"]
+
+
+def _extreme_requant_model(seed: int, m_hi: int = 2**15):
+    """random_model(seed) with every hidden layer's multipliers drawn from [2**14, m_hi),
+    shifts cycling through 1..62 and biases up to +-2**30, so accumulators reach 2**30,
+    requantised values hit exact ties, every shift and both clamps."""
+    im = quantize(random_model(seed))
+    rng = np.random.default_rng(seed)
+    layers, pos = [], seed
+    for lay in im.layers:
+        b = rng.integers(-(2**30), 2**30, size=lay.n_out).astype(np.int32)
+        if lay.hidden:
+            m = rng.integers(2**14, m_hi, size=lay.n_out).astype(np.int32)
+            s = ((np.arange(lay.n_out) + pos) % 62 + 1).astype(np.uint8)
+            pos += lay.n_out
+            layers.append(replace(lay, b=b, m=m, s=s))
+        else:
+            layers.append(replace(lay, b=b))
+    return replace(im, layers=tuple(layers))
+
+
+def test_float64_requantisation_is_exact_for_every_shift_and_matches_int64():
+    # The reference requantises in float64 when 0 <= M < 2**15 and S <= 62 (the module
+    # docstring proves it exact) and in int64 otherwise: both must equal Python integers.
+    rng = np.random.default_rng(5)
+    g = rng.integers(-P_MAX_CPA, P_MAX_CPA, size=(60, 4))
+    g[:5] = 0  # acc == bias exactly
+    for seed, m_hi in ((1, 2**15), (2, 2**15), (3, 2**16)):  # 2**16: the int64 fallback
+        im = _extreme_requant_model(seed, m_hi)
+        shifts = np.concatenate([lay.s for lay in im.layers if lay.hidden])
+        assert set(shifts.tolist()) == set(range(1, 63))  # 64 hidden channels
+        ang, tr = ref.mlp_forward(im, g, trace=True)
+        for k in range(len(g)):
+            a, t = _scalar_mlp(im, g[k])
+            assert tr[k].tolist() == t
+            assert int(ang[k]) == a
 
 
 def test_pa_to_cpa_rounds_half_even():

@@ -7,6 +7,15 @@ Dense layers use float64 matrix products for speed. That is exact: every product
 ``W * a`` is an integer of magnitude <= 127 * 32768 < 2**22 and the overflow proof bounds
 every partial sum below 2**31, so every intermediate is an integer below 2**53 and float64
 represents it (and each rounding step of the sum) exactly.
+
+The requantisation of a hidden layer stays in float64 too when every multiplier is in
+0 <= M < 2**15 and every shift in 0 <= S <= 62 (format 1 writes 2**14 <= M < 2**15 and
+1 <= S <= 62; other values take the int64 formula). It is exact: |acc * M| < 2**31 * 2**15
+= 2**46 is an exact product; for S <= 52, acc * M + 2**(S-1) < 2**46 + 2**51 < 2**53 is an
+exact sum; for S >= 53 the true value lies in (2**(S-1) - 2**46, 2**(S-1) + 2**46), inside
+(0, 2**S) even after rounding to float64 (spacing 2**(S-53) <= 2**9 there), so both floor
+to 0. Scaling by 2**-S is exact (a power of two, no underflow above 2**-62), and floor
+of an exact quotient is the floor shift; the clamp to 0..32767 is exact.
 """
 
 from __future__ import annotations
@@ -80,8 +89,15 @@ def _prepared(model: IntModel) -> list[tuple[np.ndarray, ...]]:
             b = lay.b.astype(np.float64)
             if lay.hidden:
                 s = lay.s.astype(np.int64)
-                half = np.where(s > 0, np.left_shift(np.int64(1), np.maximum(s - 1, 0)), 0)
-                prep.append((wt, b, lay.m.astype(np.int64), half, s))
+                m = lay.m.astype(np.int64)
+                if (m.size and int(m.min()) >= 0 and int(m.max()) < 2**15 and int(s.min()) >= 0
+                        and int(s.max()) <= 62):  # float64 requantisation is exact
+                    s32 = s.astype(np.int32)
+                    half_f = np.where(s32 > 0, np.ldexp(1.0, np.maximum(s32 - 1, 0)), 0.0)
+                    prep.append((wt, b, m.astype(np.float64), half_f, np.ldexp(1.0, -s32)))
+                else:
+                    half = np.where(s > 0, np.left_shift(np.int64(1), np.maximum(s - 1, 0)), 0)
+                    prep.append((wt, b, m, half, s))
             else:
                 prep.append((wt, b))
         object.__setattr__(model, "_ref_prepared", prep)  # frozen dataclass: cache only
@@ -96,23 +112,31 @@ def mlp_forward(model: IntModel, g: np.ndarray, trace: bool = False
     angle (docs/fixed-point.md, "Trace order")."""
     if model.head != "sincos":
         raise ValueError(f"no integer path for head {model.head!r}")
-    a = input_stage(model, g)
-    parts = [a] if trace else []
+    a = input_stage(model, g).astype(np.float64)
+    parts = [a.astype(np.int64)] if trace else []
     for p in _prepared(model):
         # exact: all intermediates are integers < 2**53 (module docstring)
-        acc = (a.astype(np.float64) @ p[0] + p[1]).astype(np.int64)
+        acc = a @ p[0]
+        acc += p[1]
         if trace:
-            parts.append(acc)
+            parts.append(acc.astype(np.int64))
         if len(p) == 5:
-            v = acc * p[2]
-            v += p[3]
-            v >>= p[4]  # floor shift: rshift_round(acc * M, S)
+            if p[2].dtype == np.float64:  # exact in float64 (module docstring)
+                v = acc * p[2]
+                v += p[3]
+                v *= p[4]
+                np.floor(v, out=v)  # floor shift: rshift_round(acc * M, S)
+            else:
+                v = acc.astype(np.int64) * p[2]
+                v += p[3]
+                v >>= p[4]  # floor shift: rshift_round(acc * M, S)
             np.maximum(v, 0, out=v)
             np.minimum(v, ACT_MAX, out=v)
-            a = v
+            a = v.astype(np.float64, copy=False)
             if trace:
-                parts.append(a)
-    angle = atan2_cdeg_np(acc[:, 1], acc[:, 0])
+                parts.append(v.astype(np.int64))
+    head = acc.astype(np.int64)
+    angle = atan2_cdeg_np(head[:, 1], head[:, 0])
     if not trace:
         return angle, None
     parts.append(angle.astype(np.int64)[:, None])
