@@ -56,8 +56,17 @@ static void trace_put16(sc_trace_t *t, const int16_t *v, uint16_t n)
     }
 }
 
-static uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense, sc_requant_fn requant,
-                        sc_trace_t *trace)
+/* Inlined into each caller, so sc_mlp_predict (trace == NULL, fixed kernels) carries
+ * neither the trace code nor indirect calls; an image that never calls sc_mlp_trace or
+ * sc_mlp_predict_ref does not link their copies (-ffunction-sections --gc-sections). */
+#if defined(__GNUC__)
+#define SC_MLP_INLINE static inline __attribute__((always_inline))
+#else
+#define SC_MLP_INLINE static
+#endif
+
+SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
+                               sc_requant_fn requant, sc_trace_t *trace)
 {
     int16_t act[2][SC_MODEL_MAX_WIDTH];
     int32_t acc[SC_MODEL_MAX_WIDTH];
@@ -78,18 +87,24 @@ static uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense, sc_requan
         }
         act[0][i] = (int16_t)q;
     }
-    trace_put16(trace, act[0], SC_MODEL_N_IN);
+    if (trace != NULL) {
+        trace_put16(trace, act[0], SC_MODEL_N_IN);
+    }
 
     /* 2./3. dense layers; hidden ones requantised to int16 0..SC_ACT_MAX */
     for (l = 0; l < SC_MODEL_N_LAYERS; l++) {
         uint16_t n_in = SC_READ_U8(&sc_model_dims[l]);
         uint16_t n_out = SC_READ_U8(&sc_model_dims[l + 1u]);
         dense(&sc_model_w[woff], &sc_model_b[boff], act[cur], n_in, n_out, acc);
-        trace_put32(trace, acc, n_out);
+        if (trace != NULL) {
+            trace_put32(trace, acc, n_out);
+        }
         if (l + 1u < SC_MODEL_N_LAYERS) {
             requant(acc, &sc_model_m[qoff], &sc_model_s[qoff], n_out, act[cur ^ 1u]);
             cur ^= 1u;
-            trace_put16(trace, act[cur], n_out);
+            if (trace != NULL) {
+                trace_put16(trace, act[cur], n_out);
+            }
             qoff += n_out;
         }
         woff += (size_t)n_in * n_out;
