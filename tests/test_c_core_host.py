@@ -120,3 +120,28 @@ def test_property_any_int32_inputs(im, core):
         assert int(core.atan2(np.array([yx[0]]), np.array([yx[1]]))[0]) == atan2_cdeg(*yx)
 
     check()
+
+
+def test_eq1_deadband_byte_arithmetic_bit_exact(im):
+    """The dead-band compare without 64-bit arithmetic (the AVR default), forced on the
+    host with -DSC_EQ1_DEADBAND_32: random vectors, and dead-bands at, just below and
+    just above |v| for vectors whose |v|^2 is or is not a perfect square."""
+    core32 = c_engine.load_core(im, defines=["SC_EQ1_DEADBAND_32"])
+    rng = np.random.default_rng(31)
+    gr, dbr = random_vectors(50_000, rng, im)
+    g = rng.integers(-(2**25), 2**25, (20_000, 4))  # also beyond the clamp
+    g[:8] = [[-(2**31), 2**31 - 1, -(2**31), 2**31 - 1], [2**31 - 1, -(2**31), 2**31 - 1, -(2**31)],
+             [0, 0, 0, 0], [1, 0, 0, 0], [0, 3, 4, 0], [17236893, 0, 0, -17236893],
+             [-17236893, 17236893, 17236893, -17236893], [5, 5, -5, -5]]
+    vx, vy = ref.eq1_vector(g)
+    mag = np.floor(np.sqrt((vx * vx + vy * vy).astype(np.float64))).astype(np.int64)
+    base = np.concatenate([mag, mag, mag, mag, mag])
+    delta = np.repeat(np.array([-1, 0, 1, 2, -2]), len(mag))
+    dbb = np.clip(base + delta, 0, 2**32 - 1)
+    gg = np.concatenate([gr, np.tile(g, (5, 1))]).astype(np.int32)
+    db = np.concatenate([dbr, dbb]).astype(np.uint32)
+    db[:4] = [1, 2**32 - 1, 2**31, 2**28]
+    eq1, _ = core32.predict(gg, db)
+    want = ref.eq1_predict(gg, db)
+    assert np.array_equal(eq1, want)
+    assert (want == 0xFFFF).sum() > 1000 and (want != 0xFFFF).sum() > 1000

@@ -2,22 +2,87 @@
 #include "sc_internal.h"
 #include "smartcup.h"
 
+/* The dead-band compare vx^2 + vy^2 < db^2 without 64-bit arithmetic: on AVR the
+ * uint64 products and compare link __muldi3/__umulsidi3/__adddi3/__cmpdi2 (~600 B
+ * with the inline code) and avr-gcc's 32-bit code for it is no smaller; byte loops
+ * are. Default there; -DSC_EQ1_DEADBAND_32 selects it anywhere (a host test does). */
+#if defined(__AVR__) && !defined(SC_EQ1_DEADBAND_32)
+#define SC_EQ1_DEADBAND_32
+#endif
+
+#if defined(SC_EQ1_DEADBAND_32)
+/* acc += x^2, acc a little-endian base-256 number of 8 digits: the 16 byte products
+ * x_i x_j (each <= 255^2 < 2^16) are added at digit i + j with the carry propagated
+ * until nothing is left to add: exact schoolbook multiplication. The callers' sums
+ * stay below 2^64 (vx^2 + vy^2 < 2^55; db^2 < 2^64 alone), so no carry leaves
+ * digit 7 and k never passes 7. */
+static void add_square(uint8_t acc[8], uint32_t x)
+{
+    uint8_t d[4];
+    uint8_t i, j, k;
+    for (i = 0; i < 4u; i++) {
+        d[i] = (uint8_t)x;
+        x >>= 8;
+    }
+    for (i = 0; i < 4u; i++) {
+        for (j = 0; j < 4u; j++) {
+            uint16_t c = (uint16_t)((uint16_t)d[i] * d[j]);
+            for (k = (uint8_t)(i + j); c != 0u; k++) {
+                c = (uint16_t)(c + acc[k]);
+                acc[k] = (uint8_t)c;
+                c >>= 8;
+            }
+        }
+    }
+}
+
+/* vx^2 + vy^2 < db^2 exactly, for |vx|, |vy| < 2^27, in byte arithmetic: both sides
+ * as 8-digit numbers, compared from the most significant digit down. */
+#if defined(__GNUC__)
+__attribute__((noinline)) /* its own frame: sc_eq1_predict keeps few registers */
+#endif
+static uint8_t inside_deadband(int32_t vx, int32_t vy, uint32_t db)
+{
+    uint8_t mag[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    uint8_t lim[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    uint8_t k = 8;
+    add_square(mag, vx < 0 ? (uint32_t)0 - (uint32_t)vx : (uint32_t)vx);
+    add_square(mag, vy < 0 ? (uint32_t)0 - (uint32_t)vy : (uint32_t)vy);
+    add_square(lim, db);
+    do {
+        k--;
+        if (mag[k] != lim[k]) {
+            return (uint8_t)(mag[k] < lim[k]);
+        }
+    } while (k != 0u);
+    return 0; /* equal: not inside */
+}
+#else
+static uint8_t inside_deadband(int32_t vx, int32_t vy, uint32_t db)
+{
+    uint64_t mag2 = (uint64_t)((int64_t)vx * vx) + (uint64_t)((int64_t)vy * vy);
+    return (uint8_t)(mag2 < (uint64_t)db * db);
+}
+#endif
+
 uint16_t sc_eq1_predict(const int32_t gauge_cpa[4], uint32_t deadband_cpa)
 {
-    int32_t g1 = sc_clamp_gauge(gauge_cpa[0]);
-    int32_t g2 = sc_clamp_gauge(gauge_cpa[1]);
-    int32_t g3 = sc_clamp_gauge(gauge_cpa[2]);
-    int32_t g4 = sc_clamp_gauge(gauge_cpa[3]);
-    /* P_i = -g_i: |v| <= 4 * SC_P_MAX_CPA < 2^27 */
-    int32_t vx = (g2 + g3) - (g1 + g4);
-    int32_t vy = (g1 + g2) - (g3 + g4);
+    int32_t g[4];
+    int32_t vx, vy;
+    uint8_t i;
+    for (i = 0; i < 4u; i++) { /* one copy of the clamp, not four */
+        g[i] = sc_clamp_gauge(gauge_cpa[i]);
+    }
+    /* P_i = -g_i: vx = (g2 + g3) - (g1 + g4), vy = (g1 + g2) - (g3 + g4) (chambers
+     * 1..4 = g[0..3]) as u + w and u - w with u = g2 - g4, w = g3 - g1: the same
+     * values; |v| <= 4 * SC_P_MAX_CPA < 2^27, no overflow. */
+    vx = g[1] - g[3];
+    vy = g[2] - g[0];
+    vx += vy;
+    vy = vx - 2 * vy;
 
-    if (deadband_cpa > 0u) {
-        uint64_t mag2 = (uint64_t)((int64_t)vx * vx) + (uint64_t)((int64_t)vy * vy);
-        uint64_t db2 = (uint64_t)deadband_cpa * deadband_cpa;
-        if (mag2 < db2) {
-            return (uint16_t)SC_NO_ANGLE;
-        }
+    if (deadband_cpa > 0u && inside_deadband(vx, vy, deadband_cpa)) {
+        return (uint16_t)SC_NO_ANGLE;
     }
     return sc_atan2_cdeg(vy, vx);
 }
