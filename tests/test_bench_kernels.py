@@ -300,3 +300,34 @@ def test_avr_mlp_equals_python() -> None:
     res = avr.measure(build.TARGETS["atmega328p"], "-O2", "t-mlp", ours.core_sources(model),
                       spec, g, include_dirs=[ours.core_dir()])
     assert [int(v) for v in res.results] == [int(v) for v in want]
+
+
+@pytest.mark.cross
+@pytest.mark.emu
+def test_avr_eq1_deadband_equals_python() -> None:
+    """sc_eq1_predict on the ATmega328P (dead-band compare in byte arithmetic) with
+    dead-bands at, below and above |v|, against the Python reference."""
+    if shutil.which("avr-gcc") is None:
+        pytest.skip("avr-gcc not installed")
+    from smartcup.bench import avr
+    from smartcup.fixedpoint.reference import eq1_predict, eq1_vector
+
+    rng = np.random.default_rng(RNG_SEED + 7)
+    g = rng.integers(-(2**25), 2**25, (60, 4))
+    g[:4] = [[-(2**31), 2**31 - 1, -(2**31), 2**31 - 1], [0, 3, 4, 0], [0, 0, 0, 0],
+             [-17236893, 17236893, 17236893, -17236893]]
+    vx, vy = eq1_vector(g)
+    mag = np.floor(np.sqrt((vx * vx + vy * vy).astype(np.float64))).astype(np.int64)
+    rows = [[*r, int(np.clip(m + d, 0, 2**32 - 1))] for r, m in zip(g, mag, strict=True)
+            for d in (-1, 0, 1, 2)]
+    rows += [[1, 2, 3, 4, 2**32 - 1], [5, -5, 5, -5, 2**31], [7, 0, 0, 0, 1]]
+    vec = np.array(rows, dtype=np.int64)
+    want = eq1_predict(vec[:, :4], vec[:, 4])
+    spec = avr.AvrCall("uint16_t sc_eq1_predict(const int32_t *g, uint32_t db)",
+                       "sc_eq1_predict(buf, (uint32_t)buf[4])", "int32_t", "uint16_t")
+    vec32 = vec.copy()
+    vec32[:, 4] = vec[:, 4].astype(np.uint32).astype(np.int32)  # the bits, as int32
+    res = avr.measure(build.TARGETS["atmega328p"], "-Os", "t-eq1", ours.core_sources(
+        models.random_model(15)), spec, vec32, include_dirs=[ours.core_dir()])
+    assert [int(v) for v in res.results] == [int(v) for v in want]
+    assert 0xFFFF in want.tolist() and (want != 0xFFFF).any()

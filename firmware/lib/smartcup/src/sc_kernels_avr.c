@@ -13,8 +13,8 @@
  * loop share: 19.5 cycles. The final sum b + L + 256 H - 128 sum a is the
  * reference's sum exactly (the export proves it below 2^31 in magnitude).
  * A layer with a negative activation (the input layer) and n <= 32 runs on
- * a + 32768 (unsigned) and subtracts 32768 * sum_i w_i per row; an odd or larger n
- * takes sc_dense_ref.
+ * a + 32768 (unsigned) and subtracts 32768 * sum_i w_i per row
+ * (sc_dense_avr_even); sc_dense_avr sends an odd or larger n to sc_dense_ref.
  *
  * sc_requant_avr: sc_requant_split's formula (see sc_kernels_c.c) in 32-bit
  * arithmetic only, shaped for avr-gcc (see below).
@@ -108,16 +108,16 @@ static void dense_unsigned(const int8_t *w, const int32_t *b, const uint16_t *in
     }
 }
 
-void sc_dense_avr(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
-                  uint16_t n_out, int32_t *acc)
+/* 2 <= n_in <= 128, n_in even, and n_in <= 32 if an input is negative: no fallback,
+ * so an image whose layers all qualify (sc_kernels.h checks the model's dims at
+ * compile time) does not link sc_dense_ref. */
+void sc_dense_avr_even(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
+                       uint16_t n_out, int32_t *acc)
 {
     uint16_t i;
+    uint16_t biased[32];
     uint8_t nonneg = 1;
 
-    if (n_in == 0u || n_in > 128u || (n_in & 1u)) {
-        sc_dense_ref(w, b, in, n_in, n_out, acc);
-        return;
-    }
     for (i = 0; i < n_in; i++) {
         if (in[i] < 0) {
             nonneg = 0;
@@ -125,12 +125,27 @@ void sc_dense_avr(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t
     }
     if (nonneg) {
         dense_unsigned(w, b, (const uint16_t *)in, n_in, n_out, acc, 0);
-    } else if (n_in <= 32u) {
-        uint16_t biased[32];
+    } else {
         for (i = 0; i < n_in; i++) {
             biased[i] = (uint16_t)((uint16_t)in[i] ^ 0x8000u); /* in + 32768 */
         }
         dense_unsigned(w, b, biased, n_in, n_out, acc, 1);
+    }
+}
+
+void sc_dense_avr(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
+                  uint16_t n_out, int32_t *acc)
+{
+    uint16_t i;
+    uint8_t ok = n_in != 0u && n_in <= 128u && !(n_in & 1u);
+
+    for (i = 0; ok && n_in > 32u && i < n_in; i++) {
+        if (in[i] < 0) {
+            ok = 0;
+        }
+    }
+    if (ok) {
+        sc_dense_avr_even(w, b, in, n_in, n_out, acc);
     } else {
         sc_dense_ref(w, b, in, n_in, n_out, acc);
     }
