@@ -67,19 +67,29 @@ static uint8_t inside_deadband(int32_t vx, int32_t vy, uint32_t db)
 
 uint16_t sc_eq1_predict(const int32_t gauge_cpa[4], uint32_t deadband_cpa)
 {
-    int32_t g[4];
     int32_t vx, vy;
+#if defined(__AVR__)
+    /* One copy of the clamp, not four inlined ones (~56 B each on AVR); vx, vy as
+     * u + w and u - w with u = g2 - g4, w = g3 - g1 (chambers 1..4 = g[0..3]): the
+     * same values as below. (Elsewhere the unrolled form is faster and no larger.) */
+    int32_t g[4];
     uint8_t i;
-    for (i = 0; i < 4u; i++) { /* one copy of the clamp, not four */
+    for (i = 0; i < 4u; i++) {
         g[i] = sc_clamp_gauge(gauge_cpa[i]);
     }
-    /* P_i = -g_i: vx = (g2 + g3) - (g1 + g4), vy = (g1 + g2) - (g3 + g4) (chambers
-     * 1..4 = g[0..3]) as u + w and u - w with u = g2 - g4, w = g3 - g1: the same
-     * values; |v| <= 4 * SC_P_MAX_CPA < 2^27, no overflow. */
     vx = g[1] - g[3];
     vy = g[2] - g[0];
     vx += vy;
     vy = vx - 2 * vy;
+#else
+    int32_t g1 = sc_clamp_gauge(gauge_cpa[0]);
+    int32_t g2 = sc_clamp_gauge(gauge_cpa[1]);
+    int32_t g3 = sc_clamp_gauge(gauge_cpa[2]);
+    int32_t g4 = sc_clamp_gauge(gauge_cpa[3]);
+    vx = (g2 + g3) - (g1 + g4);
+    vy = (g1 + g2) - (g3 + g4);
+#endif
+    /* P_i = -g_i: |v| <= 4 * SC_P_MAX_CPA < 2^27, no overflow */
 
     if (deadband_cpa > 0u && inside_deadband(vx, vy, deadband_cpa)) {
         return (uint16_t)SC_NO_ANGLE;
