@@ -142,6 +142,11 @@ def _arm_image(target: str, model, kernels: list[tuple[str, str]], opt: str = "-
         if kind == "dense":
             protos.append(ARM_ENTRY_PROTOS[0].replace("sc_dense_ref", name))
             calls.append(f"{name}(0, 0, 0, 0, 0, 0)")
+        elif kind == "layer":
+            protos.append(f"void {name}(const int8_t *, const int32_t *, const int16_t *, "
+                          "uint16_t, uint16_t, int32_t *, const int32_t *, const uint8_t *, "
+                          "int16_t *)")
+            calls.append(f"{name}(0, 0, 0, 0, 0, 0, 0, 0, 0)")
         else:
             protos.append(ARM_ENTRY_PROTOS[1].replace("sc_requant_ref", name))
             calls.append(f"{name}(0, 0, 0, 0, 0)")
@@ -192,6 +197,58 @@ def test_cortex_m_kernels_equal_reference(target: str, dense: str, requant: str,
         got = _arm_requant(a, requant, acc, m, s)
         assert np.array_equal(got, _arm_requant(a, "sc_requant_ref", acc, m, s))
         assert np.array_equal(got, _ref_requant(acc, m, s))
+
+
+def _arm_layer(a, name, w, b, x, m, s):
+    """sc_layer_fn: acc and (m is not None) the requantised outputs."""
+    base = a.scratch
+    wa, ba, xa, oa, ma, sa, qa = (base, base + 0x4000, base + 0x6000, base + 0x7000,
+                                  base + 0x8000, base + 0x9000, base + 0xA000)
+    a.write(wa, w.tobytes())
+    a.write(ba, b.tobytes())
+    a.write(xa + 2, x.tobytes())
+    a.write(oa, bytes(4 * len(b)))
+    a.write(qa, bytes(2 * len(b) + 4))
+    if m is not None:
+        a.write(ma, m.tobytes())
+        a.write(sa, s.tobytes())
+    a.call(name, [wa, ba, xa + 2, w.shape[1], w.shape[0], oa, 0 if m is None else ma, sa,
+                  qa + 2], count=False)  # odd halfword address: unaligned output stores
+    return (np.frombuffer(a.read(oa, 4 * len(b)), dtype=np.int32),
+            np.frombuffer(a.read(qa + 2, 2 * len(b)), dtype=np.int16))
+
+
+@pytest.mark.cross
+@pytest.mark.parametrize("opt", ["-O2", "-Os"])
+def test_cortex_m4_layer_equals_reference(opt: str) -> None:
+    """sc_layer_dsp (dense + fused requantisation): its fast path (shifts 16..31,
+    multipliers < 2^15), the exact fallback per block of four (any shift 0..62, any
+    multiplier, out of format too) and the rows left over; sc_requant_dsp_exact alone."""
+    a = _arm_image("cortex-m4", models.random_model(15),
+                   [("layer", "sc_layer_dsp"), ("requant", "sc_requant_dsp_exact")], opt)
+    rng = np.random.default_rng(RNG_SEED + 7)
+    for k, (w, b, x) in enumerate(_layer_cases(rng, 90)):
+        n = len(b)
+        m = rng.integers(2**14, 2**15, n).astype(np.int32)
+        s = rng.integers(16, 32, n).astype(np.uint8)
+        if k % 3 == 1:  # some blocks take the fallback
+            s = np.where(rng.random(n) < 0.3, rng.integers(0, 63, n), s).astype(np.uint8)
+        if k % 3 == 2:
+            m = np.where(rng.random(n) < 0.3, rng.integers(-(2**31), 2**31, n), m)
+            m = m.astype(np.int32)
+        acc, q = _arm_layer(a, "sc_layer_dsp", w, b, x, m, s)
+        want = _ref_dense(w, b, x)
+        assert np.array_equal(acc, want)
+        assert np.array_equal(q, _ref_requant(want, m, s))
+        acc, q = _arm_layer(a, "sc_layer_dsp", w, b, x, None, None)
+        assert np.array_equal(acc, want)
+        assert not q.any()  # m == NULL: out untouched
+    for _ in range(3):
+        acc, m, s = _requant_cases(rng, 2000)
+        s[::7] = 0
+        m[1::5] = rng.integers(-(2**31), 2**31, len(m[1::5]))
+        assert np.array_equal(_arm_requant(a, "sc_requant_dsp_exact", acc, m, s),
+                              _ref_requant(acc, m, s))
 
 
 @pytest.mark.cross

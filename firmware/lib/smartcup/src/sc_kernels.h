@@ -3,7 +3,8 @@
  * SC_DENSE_KERNEL / SC_REQUANT_KERNEL).
  *
  * By default the optimised kernels of the target are used:
- *   Cortex-M4/M7 (ARMv7E-M, DSP)  sc_dense_dsp   + sc_requant_umlal  (sc_kernels_arm.c)
+ *   Cortex-M4/M7 (ARMv7E-M, DSP)  sc_layer_dsp (dense and requantisation fused; alone:
+ *                                 sc_dense_dsp   + sc_requant_umlal) (sc_kernels_arm.c)
  *   Cortex-M3 (ARMv7-M)           sc_dense_ref   + sc_requant_umlal
  *   Cortex-M0/M0+ (ARMv6-M)       sc_dense_v6m   + sc_requant_split  (sc_kernels_arm.c, _c.c)
  *   AVR                           sc_dense_avr   + sc_requant_avr    (sc_kernels_avr.c)
@@ -26,7 +27,16 @@ void sc_dense_rows2(const int8_t *w, const int32_t *b, const int16_t *in, uint16
                     uint16_t n_out, int32_t *acc);
 void sc_requant_split(const int32_t *acc, const int32_t *m, const uint8_t *s, uint16_t n,
                       int16_t *out);
+/* A whole layer: the dense sums to acc and, when m != NULL, their requantisation to
+ * out (m, s as for sc_requant_fn); the same results as sc_dense_ref followed by
+ * sc_requant_ref. */
+typedef void (*sc_layer_fn)(const int8_t *w, const int32_t *b, const int16_t *in,
+                            uint16_t n_in, uint16_t n_out, int32_t *acc, const int32_t *m,
+                            const uint8_t *s, int16_t *out);
 #if defined(__arm__) && defined(__ARM_FEATURE_DSP)
+void sc_layer_dsp(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
+                  uint16_t n_out, int32_t *acc, const int32_t *m, const uint8_t *s,
+                  int16_t *out);
 void sc_dense_dsp(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
                   uint16_t n_out, int32_t *acc);
 #endif
@@ -46,6 +56,12 @@ void sc_requant_avr(const int32_t *acc, const int32_t *m, const uint8_t *s, uint
 #endif
 
 #if !defined(SC_USE_REF_KERNELS)
+/* Cortex-M4/M7: one fused layer kernel (sc_layer_dsp) unless kernels are chosen
+ * explicitly. */
+#if !defined(SC_LAYER_KERNEL) && !defined(SC_DENSE_KERNEL) && !defined(SC_REQUANT_KERNEL) && \
+    defined(__arm__) && defined(__ARM_FEATURE_DSP)
+#define SC_LAYER_KERNEL sc_layer_dsp
+#endif
 #if !defined(SC_DENSE_KERNEL)
 #if defined(__arm__) && defined(__ARM_FEATURE_DSP)
 #define SC_DENSE_KERNEL sc_dense_dsp

@@ -2,15 +2,10 @@
  * Optimised Cortex-M kernels of the smartcup core (same results as sc_dense_ref /
  * sc_requant_ref bit for bit; tests: tests/test_bench_kernels.py).
  *
- * sc_dense_dsp (ARMv7E-M, __ARM_FEATURE_DSP): dual 16-bit MACs. Four int8 weights
- * w0..w3 are one 32-bit load; SXTB16 gives the halfword pairs (w0, w2) and, rotated
- * by 8, (w1, w3). The int16 activations a0..a3 are two loads, (a0, a1) and (a2, a3),
- * repacked once per group of four inputs with PKHBT/PKHTB into (a0, a2) and
- * (a1, a3), shared by the four output rows computed together; SMLAD adds both
- * products of a pair to the accumulator. Per 16 MACs: 2 + 2 + 4 * (1 + 2 + 2)
- * instructions. Exact: each product is at most 127 * 32768 < 2^22 and the
- * export proves every partial sum below 2^31, so SMLAD's int32 sums never wrap
- * (SMLAD adds exactly; it only sets Q on signed overflow, which cannot happen).
+ * sc_layer_dsp (ARMv7E-M, __ARM_FEATURE_DSP): a whole layer, the dense sums with
+ * SMLAD/SXTB16 four rows at a time and, for hidden layers, the requantisation of
+ * each block's four sums while they are in registers (SMMULR + USAT); the proofs
+ * are at the function. sc_dense_dsp is its dense-only form.
  *
  * sc_requant_umlal (ARMv7-M): for 16 <= s <= 32 and 0 <= m < 2^15,
  * floor((acc * m + 2^(s-1)) / 2^s) == floor((acc * (m << (32 - s)) + 2^31) / 2^32)
@@ -66,77 +61,53 @@ static inline uint32_t pack_hi(uint32_t a, uint32_t b)
         (s) = __smlad((int16x2_t)sxtb16_ror8(u), (int16x2_t)(x13), (s));           \
     } while (0)
 
-/* Four output rows (weights at w0, w0 + n, w0 + 2n, w0 + 3n) over `groups` groups of
- * four inputs; s[0..3] hold the running sums. Hand-scheduled: per group 26
- * instructions for 16 MACs. */
-__attribute__((noinline)) static void dense4_groups(const int8_t *w0, uint32_t n,
-                                                  const int16_t *a, uint32_t groups,
-                                                  int32_t *s)
+void sc_requant_dsp_exact(const int32_t *acc, const int32_t *m, const uint8_t *s,
+                          uint16_t n, int16_t *out);
+
+/* The exact requantisation for any multiplier and shift (the fallback of
+ * sc_layer_dsp; small, not fast). v = acc * m is exact in int64. v < 0: then
+ * v + 2^(s-1) < 2^s, so the result is <= 0 and ReLU gives 0. v >= 0, s >= 1:
+ * floor((v + 2^(s-1)) / 2^s) = floor((floor(v / 2^(s-1)) + 1) / 2) (nested floors
+ * with integer divisors compose), i.e. s - 1 single-bit shifts, + 1, one more
+ * shift; s == 0: v. */
+void sc_requant_dsp_exact(const int32_t *acc, const int32_t *m, const uint8_t *s,
+                          uint16_t n, int16_t *out)
 {
-    int32_t s0 = s[0], s1 = s[1], s2 = s[2], s3 = s[3];
-    const int8_t *w2 = w0 + 2u * n;
-    uint32_t u, v, x02, x13;
-    __asm__ volatile(
-        "1:\n\t"
-        "ldr %[u], [%[a]], #4\n\t"
-        "ldr %[x13], [%[a]], #4\n\t"
-        "pkhbt %[x02], %[u], %[x13], lsl #16\n\t"
-        "pkhtb %[x13], %[x13], %[u], asr #16\n\t"
-        "ldr %[u], [%[w0], %[n]]\n\t"
-        "sxtb16 %[v], %[u]\n\t"
-        "smlad %[s1], %[v], %[x02], %[s1]\n\t"
-        "sxtb16 %[v], %[u], ror #8\n\t"
-        "smlad %[s1], %[v], %[x13], %[s1]\n\t"
-        "ldr %[u], [%[w0]], #4\n\t"
-        "sxtb16 %[v], %[u]\n\t"
-        "smlad %[s0], %[v], %[x02], %[s0]\n\t"
-        "sxtb16 %[v], %[u], ror #8\n\t"
-        "smlad %[s0], %[v], %[x13], %[s0]\n\t"
-        "ldr %[u], [%[w2], %[n]]\n\t"
-        "sxtb16 %[v], %[u]\n\t"
-        "smlad %[s3], %[v], %[x02], %[s3]\n\t"
-        "sxtb16 %[v], %[u], ror #8\n\t"
-        "smlad %[s3], %[v], %[x13], %[s3]\n\t"
-        "ldr %[u], [%[w2]], #4\n\t"
-        "sxtb16 %[v], %[u]\n\t"
-        "smlad %[s2], %[v], %[x02], %[s2]\n\t"
-        "sxtb16 %[v], %[u], ror #8\n\t"
-        "smlad %[s2], %[v], %[x13], %[s2]\n\t"
-        "subs %[g], %[g], #1\n\t"
-        "bne 1b\n\t"
-        : [s0] "+r"(s0), [s1] "+r"(s1), [s2] "+r"(s2), [s3] "+r"(s3), [a] "+r"(a),
-          [w0] "+r"(w0), [w2] "+r"(w2), [g] "+r"(groups), [u] "=&r"(u), [v] "=&r"(v),
-          [x02] "=&r"(x02), [x13] "=&r"(x13)
-        : [n] "r"(n)
-        : "cc", "memory");
-    s[0] = s0;
-    s[1] = s1;
-    s[2] = s2;
-    s[3] = s3;
+    uint16_t j;
+    for (j = 0; j < n; j++) {
+        uint32_t sh = s[j];
+        int64_t v = (int64_t)acc[j] * m[j];
+        uint64_t r = v < 0 ? 0u : (uint64_t)v;
+        if (sh != 0u) {
+            for (; sh > 1u; sh--) {
+                r >>= 1;
+            }
+            r = (r + 1u) >> 1;
+        }
+        out[j] = (int16_t)(r > (uint64_t)SC_ACT_MAX ? (uint64_t)SC_ACT_MAX : r);
+    }
 }
 
-void sc_dense_dsp(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
-                  uint16_t n_out, int32_t *acc)
-{
-    uint32_t j = 0;
-    const uint32_t n = n_in;
-    const uint32_t n4 = n & ~3u;
+void sc_layer_dsp_rest(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
+                       uint16_t n_out, int32_t *acc, const int32_t *m, const uint8_t *s,
+                       int16_t *out);
 
-    if (n4 == n && n != 0u) { /* blocks of four rows need n a multiple of 4 */
-        for (; j + 4u <= n_out; j += 4u) {
-            int32_t *s = acc + j;
-            s[0] = b[j];
-            s[1] = b[j + 1u];
-            s[2] = b[j + 2u];
-            s[3] = b[j + 3u];
-            dense4_groups(w + j * n, n, in, n >> 2, s);
-        }
-    }
-    for (; j < n_out; j++) { /* rows left over (the 2-output head) */
+/* Rows sc_layer_dsp leaves (the 2-output head, n_out % 4 rows, or every row when
+ * n_in % 4 != 0); m == NULL: no requantisation. */
+void sc_layer_dsp_rest(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
+                       uint16_t n_out, int32_t *acc, const int32_t *m, const uint8_t *s,
+                       int16_t *out)
+{
+    const uint32_t n = n_in;
+#if !defined(__OPTIMIZE_SIZE__)
+    const uint32_t n4 = n & ~3u;
+#endif
+    uint32_t j;
+    for (j = 0; j < n_out; j++) {
         const int8_t *w0 = w + j * n;
         int32_t s0 = b[j];
         uint32_t i = 0;
-#if !defined(__OPTIMIZE_SIZE__) /* -Os: plain MACs only, 64 bytes smaller */
+#if !defined(__OPTIMIZE_SIZE__) /* -Os: plain MACs only, the smallest code */
         for (; i < n4; i += 4u) {
             uint32_t a01 = ld32(in + i), a23 = ld32(in + i + 2u);
             SC_MAC4(s0, ld32(w0 + i), pack_lo(a01, a23), pack_hi(a01, a23));
@@ -147,6 +118,182 @@ void sc_dense_dsp(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t
         }
         acc[j] = s0;
     }
+    if (m != NULL) {
+        sc_requant_dsp_exact(acc, m, s, n_out, out);
+    }
+}
+
+/* A whole layer (sc_layer_fn): the blocks of four output rows here, the rest
+ * (n_out % 4 rows; every row unless n_in is a nonzero multiple of 4) by a tail call
+ * of sc_layer_dsp_rest with the advanced pointers.
+ *
+ * Frame: r3-r11, lr at sp+0..36 (the r3 slot holds the end of the biases of the
+ * blocks), then r0-r3 pushed below the stack arguments, so sp+40.. holds the nine
+ * arguments w, b, in, n_in, n_out, acc, m, s, out in order (the stack arguments
+ * belong to the callee under the AAPCS; n_out's slot becomes n_out % 4 and the
+ * pointers advance, which makes it the argument list of the tail call).
+ * Registers in the loop: s0-s3 = r0-r3, a = r4, w0 = r5, w2 = r6 (row 2), end of
+ * the activations = r7, u = r8, v = r9, x02 = r10, x13 = r11, n = r12, b = lr.
+ *
+ * Dense: per group of four inputs 26 instructions for 16 MACs. Four int8 weights
+ * w0..w3 are one 32-bit load; SXTB16 gives the halfword pairs (w0, w2) and,
+ * rotated by 8, (w1, w3); the activations (a0, a1), (a2, a3) are repacked with
+ * PKHBT/PKHTB into (a0, a2) and (a1, a3), shared by the four rows; SMLAD adds both
+ * products of a pair. Exact: each product is at most 128 * 32768 = 2^22 and the
+ * export proves every partial sum below 2^31, so the int32 sums never wrap (SMLAD
+ * only sets Q on signed overflow, which cannot happen). The sums go to acc (STM).
+ *
+ * Requantisation (m != NULL) of the four sums still in registers. Fast path: all
+ * four shifts in 16..31 and all four multipliers in 0..2^15-1, checked at once: the
+ * shift bytes S4 = s0 | s1 << 8 | s2 << 16 | s3 << 24 are all in 16..31 iff
+ * (S4 & 0xF0F0F0F0) == 0x10101010, and m_i >> 15 == 0 for each (a negative int32
+ * is >= 2^31 unsigned): one OR of the five terms is 0. Then k_i = 32 - s_i is in
+ * 1..16 and 0x20202020 - S4 has no borrows between bytes, so its bytes are the k_i;
+ * LSL by a register uses the register's bottom byte (shifted right by 8 for the
+ * next one). M_i = m_i << k_i = m_i * 2^k_i < 2^31 and
+ *   floor((acc * m + 2^(s-1)) / 2^s) == floor((acc * M + 2^31) / 2^32)
+ * (numerator and denominator multiplied by 2^k): the high word of the exact signed
+ * 64-bit acc * M + 2^31, which is SMMULR. USAT #15 gives ReLU and the clamp to
+ * 32767. Any other block is requantised by sc_requant_dsp_exact (its sums are stored). */
+__attribute__((naked, noinline)) void sc_layer_dsp(
+    const int8_t *w __attribute__((unused)), const int32_t *b __attribute__((unused)),
+    const int16_t *in __attribute__((unused)), uint16_t n_in __attribute__((unused)),
+    uint16_t n_out __attribute__((unused)), int32_t *acc __attribute__((unused)),
+    const int32_t *m __attribute__((unused)), const uint8_t *s __attribute__((unused)),
+    int16_t *out __attribute__((unused)))
+{
+    __asm__ volatile(
+        ".syntax unified\n\t"
+        "uxth r3, r3\n\t"
+        "tst r3, #3\n\t"
+        "bne 6f\n\t"
+        "cmp r3, #0\n\t"
+        "beq 6f\n\t"
+        "ldrh r12, [sp]\n\t" /* n_out */
+        "cmp r12, #4\n\t"
+        "blo 6f\n\t"
+        "push {r0, r1, r2, r3}\n\t"
+        "push {r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}\n\t" /* 56 bytes: 8-aligned */
+        "and r4, r12, #3\n\t"
+        "str r4, [sp, #56]\n\t" /* n_out % 4: the rows of the tail call */
+        "bic r12, r12, #3\n\t"
+        "add r4, r1, r12, lsl #2\n\t"
+        "str r4, [sp, #0]\n\t" /* end of the biases of the blocks */
+        "mov lr, r1\n\t"
+        "mov r5, r0\n\t"
+        "mov r12, r3\n\t"
+        "add r7, r2, r3, lsl #1\n"
+        "1:\n\t"
+        "ldm lr!, {r0, r1, r2, r3}\n\t"
+        "ldr r4, [sp, #48]\n\t"
+        "add r6, r5, r12, lsl #1\n"
+        "2:\n\t"
+        "ldr r8, [r4], #4\n\t"
+        "ldr r11, [r4], #4\n\t"
+        "pkhbt r10, r8, r11, lsl #16\n\t"
+        "pkhtb r11, r11, r8, asr #16\n\t"
+        "ldr r8, [r5, r12]\n\t"
+        "sxtb16 r9, r8\n\t"
+        "smlad r1, r9, r10, r1\n\t"
+        "sxtb16 r9, r8, ror #8\n\t"
+        "smlad r1, r9, r11, r1\n\t"
+        "ldr r8, [r5], #4\n\t"
+        "sxtb16 r9, r8\n\t"
+        "smlad r0, r9, r10, r0\n\t"
+        "sxtb16 r9, r8, ror #8\n\t"
+        "smlad r0, r9, r11, r0\n\t"
+        "ldr r8, [r6, r12]\n\t"
+        "sxtb16 r9, r8\n\t"
+        "smlad r3, r9, r10, r3\n\t"
+        "sxtb16 r9, r8, ror #8\n\t"
+        "smlad r3, r9, r11, r3\n\t"
+        "ldr r8, [r6], #4\n\t"
+        "sxtb16 r9, r8\n\t"
+        "smlad r2, r9, r10, r2\n\t"
+        "sxtb16 r9, r8, ror #8\n\t"
+        "smlad r2, r9, r11, r2\n\t"
+        "cmp r4, r7\n\t"
+        "bne 2b\n\t"
+        "add r5, r5, r12, lsl #1\n\t" /* w0 += 3n: the next block */
+        "add r5, r5, r12\n\t"
+        "ldr r4, [sp, #60]\n\t"
+        "stm r4!, {r0, r1, r2, r3}\n\t"
+        "str r4, [sp, #60]\n\t"
+        "ldr r4, [sp, #64]\n\t"
+        "cmp r4, #0\n\t"
+        "beq 4f\n\t"
+        "ldm r4!, {r6, r8, r9, r10}\n\t" /* m0..m3 */
+        "str r4, [sp, #64]\n\t"
+        "ldr r4, [sp, #68]\n\t"
+        "ldr r11, [r4], #4\n\t" /* S4 */
+        "str r4, [sp, #68]\n\t"
+        "and r4, r11, #0xF0F0F0F0\n\t"
+        "eor r4, r4, #0x10101010\n\t"
+        "orr r4, r4, r6, lsr #15\n\t"
+        "orr r4, r4, r8, lsr #15\n\t"
+        "orr r4, r4, r9, lsr #15\n\t"
+        "orrs r4, r4, r10, lsr #15\n\t"
+        "bne 5f\n\t"
+        "rsb r11, r11, #0x20202020\n\t" /* the k_i */
+        "lsl r6, r6, r11\n\t"
+        "smmulr r0, r0, r6\n\t"
+        "usat r0, #15, r0\n\t"
+        "lsr r11, r11, #8\n\t"
+        "lsl r8, r8, r11\n\t"
+        "smmulr r1, r1, r8\n\t"
+        "usat r1, #15, r1\n\t"
+        "lsr r11, r11, #8\n\t"
+        "lsl r9, r9, r11\n\t"
+        "smmulr r2, r2, r9\n\t"
+        "usat r2, #15, r2\n\t"
+        "lsr r11, r11, #8\n\t"
+        "lsl r10, r10, r11\n\t"
+        "smmulr r3, r3, r10\n\t"
+        "usat r3, #15, r3\n\t"
+        "pkhbt r0, r0, r1, lsl #16\n\t"
+        "pkhbt r2, r2, r3, lsl #16\n\t"
+        "ldr r4, [sp, #72]\n\t"
+        "str r0, [r4], #4\n\t" /* STR may be unaligned on ARMv7-M (not STRD/STM) */
+        "str r2, [r4], #4\n\t"
+        "str r4, [sp, #72]\n"
+        "4:\n\t"
+        "ldr r4, [sp, #0]\n\t"
+        "cmp lr, r4\n\t"
+        "bne 1b\n\t"
+        "str r5, [sp, #40]\n\t" /* w and b of the rows left */
+        "str lr, [sp, #44]\n\t"
+        "ldr r4, [sp, #56]\n\t"
+        "cbz r4, 3f\n\t"
+        "pop {r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}\n\t"
+        "pop {r0, r1, r2, r3}\n"
+        "6:\n\t"
+        "b sc_layer_dsp_rest\n"
+        "3:\n\t"
+        "pop {r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}\n\t"
+        "add sp, sp, #16\n\t"
+        "bx lr\n"
+        "5:\n\t" /* the exact fallback; acc, m and s have advanced, out not */
+        "ldr r0, [sp, #60]\n\t"
+        "subs r0, r0, #16\n\t"
+        "ldr r1, [sp, #64]\n\t"
+        "subs r1, r1, #16\n\t"
+        "ldr r2, [sp, #68]\n\t"
+        "subs r2, r2, #4\n\t"
+        "ldr r4, [sp, #72]\n\t"
+        "adds r3, r4, #8\n\t"
+        "str r3, [sp, #72]\n\t"
+        "movs r3, #4\n\t"
+        "push {r4, r5, r12, lr}\n\t" /* out as the 5th argument at [sp]; 8-aligned */
+        "bl sc_requant_dsp_exact\n\t"
+        "pop {r4, r5, r12, lr}\n\t"
+        "b 4b\n\t"
+        ".syntax divided\n");
+}
+
+void sc_dense_dsp(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
+                  uint16_t n_out, int32_t *acc)
+{
+    sc_layer_dsp(w, b, in, n_in, n_out, acc, NULL, NULL, NULL);
 }
 
 #endif /* __ARM_FEATURE_DSP */

@@ -23,6 +23,9 @@
 #ifndef SC_REQUANT_KERNEL
 #define SC_REQUANT_KERNEL sc_requant_ref
 #endif
+#ifndef SC_LAYER_KERNEL
+#define SC_LAYER_KERNEL NULL /* separate dense and requantisation kernels */
+#endif
 
 typedef struct {
     int32_t *out;
@@ -66,7 +69,7 @@ static void trace_put16(sc_trace_t *t, const int16_t *v, uint16_t n)
 #endif
 
 SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
-                               sc_requant_fn requant, sc_trace_t *trace)
+                               sc_requant_fn requant, sc_layer_fn layer, sc_trace_t *trace)
 {
     int16_t act[2][SC_MODEL_MAX_WIDTH];
     int32_t acc[SC_MODEL_MAX_WIDTH];
@@ -95,12 +98,21 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
     for (l = 0; l < SC_MODEL_N_LAYERS; l++) {
         uint16_t n_in = SC_READ_U8(&sc_model_dims[l]);
         uint16_t n_out = SC_READ_U8(&sc_model_dims[l + 1u]);
-        dense(&sc_model_w[woff], &sc_model_b[boff], act[cur], n_in, n_out, acc);
+        uint8_t hidden = l + 1u < SC_MODEL_N_LAYERS;
+        if (layer != NULL) { /* dense and requantisation in one kernel */
+            layer(&sc_model_w[woff], &sc_model_b[boff], act[cur], n_in, n_out, acc,
+                  hidden ? &sc_model_m[qoff] : NULL, hidden ? &sc_model_s[qoff] : NULL,
+                  act[cur ^ 1u]);
+        } else {
+            dense(&sc_model_w[woff], &sc_model_b[boff], act[cur], n_in, n_out, acc);
+        }
         if (trace != NULL) {
             trace_put32(trace, acc, n_out);
         }
-        if (l + 1u < SC_MODEL_N_LAYERS) {
-            requant(acc, &sc_model_m[qoff], &sc_model_s[qoff], n_out, act[cur ^ 1u]);
+        if (hidden) {
+            if (layer == NULL) {
+                requant(acc, &sc_model_m[qoff], &sc_model_s[qoff], n_out, act[cur ^ 1u]);
+            }
             cur ^= 1u;
             if (trace != NULL) {
                 trace_put16(trace, act[cur], n_out);
@@ -122,12 +134,12 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
 
 uint16_t sc_mlp_predict(const int32_t gauge_cpa[4])
 {
-    return mlp_run(gauge_cpa, SC_DENSE_KERNEL, SC_REQUANT_KERNEL, NULL);
+    return mlp_run(gauge_cpa, SC_DENSE_KERNEL, SC_REQUANT_KERNEL, SC_LAYER_KERNEL, NULL);
 }
 
 uint16_t sc_mlp_predict_ref(const int32_t gauge_cpa[4])
 {
-    return mlp_run(gauge_cpa, sc_dense_ref, sc_requant_ref, NULL);
+    return mlp_run(gauge_cpa, sc_dense_ref, sc_requant_ref, NULL, NULL);
 }
 
 size_t sc_mlp_trace(const int32_t gauge_cpa[4], int32_t *out, size_t cap)
@@ -136,7 +148,7 @@ size_t sc_mlp_trace(const int32_t gauge_cpa[4], int32_t *out, size_t cap)
     t.out = out;
     t.cap = out == NULL ? 0 : cap;
     t.pos = 0;
-    (void)mlp_run(gauge_cpa, SC_DENSE_KERNEL, SC_REQUANT_KERNEL, &t);
+    (void)mlp_run(gauge_cpa, SC_DENSE_KERNEL, SC_REQUANT_KERNEL, SC_LAYER_KERNEL, &t);
     return t.pos;
 }
 
