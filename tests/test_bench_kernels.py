@@ -252,6 +252,56 @@ def test_cortex_m4_layer_equals_reference(opt: str) -> None:
 
 
 @pytest.mark.cross
+@pytest.mark.parametrize("opt", ["-O2", "-Os"])
+def test_cortex_m0plus_layer_equals_reference(opt: str) -> None:
+    """sc_layer_v6m (zero inputs skipped, fused requantisation): its fast path
+    (shifts 16..62, multipliers 0..2^15-1, every shift of that range, sums of either
+    sign and around saturation), the exact fallback per block of four (shifts 0..15,
+    multipliers out of format, negative too) and the rows left over."""
+    a = _arm_image("cortex-m0plus", models.random_model(16), [("layer", "sc_layer_v6m")], opt)
+    rng = np.random.default_rng(RNG_SEED + 8)
+    cases = _layer_cases(rng, 120)
+    x0 = np.zeros(16, dtype=np.int16)  # every input zero: the empty list
+    cases.append((rng.integers(-128, 128, (8, 16)).astype(np.int8),
+                  rng.integers(-(2**28), 2**28, 8).astype(np.int32), x0))
+    cases.append((np.zeros((8, 0), dtype=np.int8),
+                  rng.integers(-(2**28), 2**28, 8).astype(np.int32), x0[:0]))
+    for k, (w, b, x) in enumerate(cases):
+        n = len(b)
+        m = rng.integers(0, 2**15, n).astype(np.int32)
+        m[: n // 2] = rng.integers(2**14, 2**15, n // 2)
+        s = rng.integers(16, 63, n).astype(np.uint8)
+        if k % 4 == 0:  # shifts where the sums land around 0..32767 and saturation
+            s = rng.integers(16, 30, n).astype(np.uint8)
+        if k % 4 == 1:  # some blocks take the fallback
+            s = np.where(rng.random(n) < 0.2, rng.integers(0, 16, n), s).astype(np.uint8)
+        if k % 4 == 2:
+            m = np.where(rng.random(n) < 0.2, rng.integers(-(2**31), 2**31, n), m)
+            m = m.astype(np.int32)
+        acc, q = _arm_layer(a, "sc_layer_v6m", w, b, x, m, s)
+        want = _ref_dense(w, b, x)
+        assert np.array_equal(acc, want)
+        assert np.array_equal(q, _ref_requant(want, m, s)), k
+        acc, q = _arm_layer(a, "sc_layer_v6m", w, b, x, None, None)
+        assert np.array_equal(acc, want)
+        assert not q.any()  # m == NULL: out untouched
+    # the fast path on sums chosen directly: one input of 1 and weight rows e_i
+    for _ in range(40):
+        t = rng.integers(-(2**31), 2**31, 32).astype(np.int64)
+        t[:8] = rng.integers(0, 2**17, 8)
+        t[8:12] = [1, 0, -1, 2**31 - 1]
+        s = rng.integers(16, 63, 32).astype(np.uint8)
+        s[:16] = rng.integers(16, 34, 16)
+        m = rng.integers(0, 2**15, 32).astype(np.int32)
+        m[:4] = [0, 1, 2**15 - 1, 2**14]
+        b = t.astype(np.int32)
+        w = np.zeros((32, 1), dtype=np.int8)
+        acc, q = _arm_layer(a, "sc_layer_v6m", w, b, np.zeros(1, np.int16), m, s)
+        assert np.array_equal(acc, b)
+        assert np.array_equal(q, _ref_requant(b, m, s))
+
+
+@pytest.mark.cross
 @pytest.mark.parametrize("target", ["cortex-m4", "cortex-m0plus"])
 def test_cortex_m_mlp_equals_python(target: str) -> None:
     model = models.bench_model()

@@ -6,7 +6,9 @@
  *   Cortex-M4/M7 (ARMv7E-M, DSP)  sc_layer_dsp (dense and requantisation fused; alone:
  *                                 sc_dense_dsp   + sc_requant_umlal) (sc_kernels_arm.c)
  *   Cortex-M3 (ARMv7-M)           sc_dense_ref   + sc_requant_umlal
- *   Cortex-M0/M0+ (ARMv6-M)       sc_dense_v6m   + sc_requant_split  (sc_kernels_arm.c, _c.c)
+ *   Cortex-M0/M0+ (ARMv6-M)       sc_layer_v6m (dense with zero inputs skipped and requantisation
+ *                                 fused; alone: sc_dense_v6m + sc_requant_split)
+ *                                 (sc_kernels_arm.c, _c.c)
  *   AVR                           sc_dense_avr   + sc_requant_avr    (sc_kernels_avr.c)
  *   anything else (64-bit hosts)  sc_dense_ref   + sc_requant_ref    (they are the fastest
  *                                 there; sc_dense_rows2/sc_requant_split of sc_kernels_c.c are
@@ -47,6 +49,9 @@ void sc_requant_umlal(const int32_t *acc, const int32_t *m, const uint8_t *s, ui
 #if defined(__arm__) && defined(__ARM_ARCH_6M__)
 void sc_dense_v6m(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
                   uint16_t n_out, int32_t *acc);
+void sc_layer_v6m(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
+                  uint16_t n_out, int32_t *acc, const int32_t *m, const uint8_t *s,
+                  int16_t *out);
 #endif
 #if defined(__AVR__)
 void sc_dense_avr(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
@@ -61,6 +66,11 @@ void sc_requant_avr(const int32_t *acc, const int32_t *m, const uint8_t *s, uint
 #if !defined(SC_LAYER_KERNEL) && !defined(SC_DENSE_KERNEL) && !defined(SC_REQUANT_KERNEL) && \
     defined(__arm__) && defined(__ARM_FEATURE_DSP)
 #define SC_LAYER_KERNEL sc_layer_dsp
+#endif
+/* Cortex-M0/M0+: likewise sc_layer_v6m. */
+#if !defined(SC_LAYER_KERNEL) && !defined(SC_DENSE_KERNEL) && !defined(SC_REQUANT_KERNEL) && \
+    defined(__arm__) && defined(__ARM_ARCH_6M__)
+#define SC_LAYER_KERNEL sc_layer_v6m
 #endif
 #if !defined(SC_DENSE_KERNEL)
 #if defined(__arm__) && defined(__ARM_FEATURE_DSP)

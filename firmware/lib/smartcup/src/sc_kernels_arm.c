@@ -445,6 +445,254 @@ __attribute__((naked, noinline)) static void dense2_v6m(const int8_t *w0 __attri
         ".syntax divided\n");
 }
 
+/* Arguments of layer4_v6m (word offsets fixed in its asm): the block pointers
+ * advance in place. */
+typedef struct {
+    const int8_t *w;   /* 0: row 0 of the next block */
+    const int32_t *b;  /* 4: its biases */
+    const int16_t *in; /* 8 */
+    uint32_t n;        /* 12: n_in >= 1 */
+    int32_t *acc;      /* 16 */
+    const int32_t *m;  /* 20: NULL: no requantisation */
+    const uint8_t *s;  /* 24 */
+    int16_t *out;      /* 28 */
+    const int32_t *b_end; /* 32: the end of the biases of the blocks (>= 1 block) */
+} sc_v6m_layer_t;
+
+/* One neuron of a block's requantisation: t (r1..r4) = sum, M = r5, S = r6 (the s
+ * pointer is in r9, the m pointer in r0), r7 scratch. */
+#define SC_V6M_RQ(t, k, mo, slow)                                                          \
+    "ldr r5, [r0, #" mo "]\n\t"                                                      \
+    "lsrs r7, r5, #15\n\t"                                                           \
+    "bne " slow "\n\t" /* m < 0 or m >= 2^15 */                                    \
+    "cmp " t ", #0\n\t"                                                              \
+    "ble .Lv6m_z" k "\n\t" /* ReLU */                                                \
+    "mov r6, r9\n\t"                                                                 \
+    "ldrb r6, [r6, #" k "]\n\t"                                                      \
+    "subs r6, #16\n\t"                                                               \
+    "bcc " slow "\n\t" /* s < 16 */                                                \
+    "uxth r7, " t "\n\t"                                                             \
+    "muls r7, r5, r7\n\t" /* Q = tl * m */                                           \
+    "lsrs r7, r7, #15\n\t"                                                           \
+    "lsrs " t ", " t ", #16\n\t"                                                     \
+    "muls " t ", r5, " t "\n\t" /* P = th * m */                                     \
+    "lsls " t ", " t ", #1\n\t"                                                      \
+    "adds " t ", " t ", r7\n\t" /* floor(t * m / 2^15) */                            \
+    "lsrs " t ", " t ", r6\n\t" /* floor(t * m / 2^(s-1)) */                         \
+    "adds " t ", #1\n\t"                                                             \
+    "lsrs " t ", " t ", #1\n\t"                                                      \
+    "lsrs r7, " t ", #15\n\t"                                                        \
+    "bne .Lv6m_sat" k "\n"                                                           \
+    ".Lv6m_b" k ":\n\t"
+
+#define SC_V6M_STUBS(t, k)                                                           \
+    ".Lv6m_z" k ":\n\t"                                                              \
+    "movs " t ", #0\n\t"                                                             \
+    "b .Lv6m_b" k "\n"                                                               \
+    ".Lv6m_sat" k ":\n\t"                                                            \
+    "movs " t ", #128\n\t"                                                           \
+    "lsls " t ", " t ", #8\n\t"                                                      \
+    "subs " t ", #1\n\t"                                                             \
+    "b .Lv6m_b" k "\n"
+
+/* The blocks of four output rows of a layer (sc_layer_v6m has the proofs).
+ * Frame: r3-r7, lr, r8-r11 (40 bytes), below them the list of the nonzero inputs
+ * (x, i), 8 bytes each, n_in entries reserved. Block loop: row pointers r0-r3,
+ * x = r4, i = r5, product r6, list pointer r7, list end r12, sums r8-r11,
+ * lr = the argument block. */
+__attribute__((naked, noinline)) static void layer4_v6m(sc_v6m_layer_t *a __attribute__((unused)))
+{
+    __asm__ volatile(
+        ".syntax unified\n\t"
+        "push {r3, r4, r5, r6, r7, lr}\n\t"
+        "mov r4, r8\n\t"
+        "mov r5, r9\n\t"
+        "mov r6, r10\n\t"
+        "mov r7, r11\n\t"
+        "push {r4, r5, r6, r7}\n\t"
+        "mov lr, r0\n\t"
+        "ldr r2, [r0, #8]\n\t"
+        "ldr r3, [r0, #12]\n\t"
+        "lsls r4, r3, #3\n\t"
+        "mov r5, sp\n\t"
+        "subs r5, r5, r4\n\t"
+        "mov sp, r5\n\t"
+        "mov r7, sp\n\t"
+        "movs r6, #0\n"
+        ".Lv6m_list:\n\t" /* r2 = in + i, so [r2, r6] = in + 2i */
+        "ldrsh r4, [r2, r6]\n\t"
+        "cmp r4, #0\n\t"
+        "beq .Lv6m_skip\n\t"
+        "stm r7!, {r4, r6}\n"
+        ".Lv6m_skip:\n\t"
+        "adds r2, #1\n\t"
+        "adds r6, #1\n\t"
+        "cmp r6, r3\n\t"
+        "bne .Lv6m_list\n\t"
+        "mov r12, r7\n\t"
+        "b .Lv6m_block\n"
+        /* out of line, within the reach of the conditional branches of neurons 0, 1 */
+        SC_V6M_STUBS("r1", "0")
+        SC_V6M_STUBS("r2", "1")
+        ".Lv6m_slow:\n\t" /* the whole block by the reference; its sums are in acc */
+        "mov r4, r12\n\t"
+        "mov r5, lr\n\t"
+        "push {r4, r5}\n\t"
+        "ldr r4, [r5, #28]\n\t"
+        "push {r4, r5}\n\t" /* out as the 5th argument at [sp]; 8-aligned */
+        "mov r1, r0\n\t"
+        "mov r2, r9\n\t"
+        "ldr r0, [r5, #16]\n\t"
+        "subs r0, #16\n\t"
+        "movs r3, #4\n\t"
+        "bl sc_requant_ref\n\t"
+        "add sp, #8\n\t"
+        "pop {r4, r5}\n\t"
+        "mov r12, r4\n\t"
+        "mov lr, r5\n\t"
+        "mov r7, lr\n\t"
+        "ldr r0, [r7, #20]\n\t"
+        "ldr r6, [r7, #28]\n\t"
+        "b .Lv6m_adv\n"
+        ".Lv6m_block:\n\t"
+        "mov r0, lr\n\t"
+        "ldr r7, [r0, #4]\n\t"
+        "ldm r7!, {r3, r4, r5, r6}\n\t"
+        "str r7, [r0, #4]\n\t"
+        "mov r8, r3\n\t"
+        "mov r9, r4\n\t"
+        "mov r10, r5\n\t"
+        "mov r11, r6\n\t"
+        "ldr r4, [r0, #12]\n\t"
+        "ldr r0, [r0, #0]\n\t"
+        "adds r1, r0, r4\n\t"
+        "adds r2, r1, r4\n\t"
+        "adds r3, r2, r4\n\t"
+        "mov r7, sp\n\t"
+        "cmp r7, r12\n\t"
+        "beq .Lv6m_sums\n"
+        ".Lv6m_mac:\n\t"
+        "ldm r7!, {r4, r5}\n\t"
+        "ldrsb r6, [r0, r5]\n\t"
+        "muls r6, r4, r6\n\t"
+        "add r8, r6\n\t"
+        "ldrsb r6, [r1, r5]\n\t"
+        "muls r6, r4, r6\n\t"
+        "add r9, r6\n\t"
+        "ldrsb r6, [r2, r5]\n\t"
+        "muls r6, r4, r6\n\t"
+        "add r10, r6\n\t"
+        "ldrsb r6, [r3, r5]\n\t"
+        "muls r6, r4, r6\n\t"
+        "add r11, r6\n\t"
+        "cmp r7, r12\n\t"
+        "bne .Lv6m_mac\n"
+        ".Lv6m_sums:\n\t"
+        "mov r7, lr\n\t"
+        "ldr r4, [r7, #12]\n\t"
+        "adds r3, r3, r4\n\t"
+        "str r3, [r7, #0]\n\t" /* w of the next block */
+        "ldr r0, [r7, #16]\n\t"
+        "mov r1, r8\n\t"
+        "mov r2, r9\n\t"
+        "mov r3, r10\n\t"
+        "mov r4, r11\n\t"
+        "stm r0!, {r1, r2, r3, r4}\n\t"
+        "str r0, [r7, #16]\n\t"
+        "ldr r0, [r7, #20]\n\t"
+        "cmp r0, #0\n\t"
+        "beq .Lv6m_next\n\t"
+        "ldr r5, [r7, #24]\n\t"
+        "mov r9, r5\n\t"
+        SC_V6M_RQ("r1", "0", "0", ".Lv6m_slow")
+        SC_V6M_RQ("r2", "1", "4", ".Lv6m_slow")
+        SC_V6M_RQ("r3", "2", "8", ".Lv6m_slow2")
+        SC_V6M_RQ("r4", "3", "12", ".Lv6m_slow2")
+        "mov r7, lr\n\t"
+        "ldr r6, [r7, #28]\n\t"
+        "strh r1, [r6, #0]\n\t"
+        "strh r2, [r6, #2]\n\t"
+        "strh r3, [r6, #4]\n\t"
+        "strh r4, [r6, #6]\n"
+        ".Lv6m_adv:\n\t"
+        "adds r6, #8\n\t"
+        "str r6, [r7, #28]\n\t"
+        "adds r0, #16\n\t"
+        "str r0, [r7, #20]\n\t"
+        "mov r6, r9\n\t"
+        "adds r6, #4\n\t"
+        "str r6, [r7, #24]\n"
+        ".Lv6m_next:\n\t"
+        "ldr r0, [r7, #4]\n\t"
+        "ldr r1, [r7, #32]\n\t"
+        "cmp r0, r1\n\t"
+        "beq .Lv6m_done\n\t"
+        "b .Lv6m_block\n"
+        ".Lv6m_done:\n\t"
+        "ldr r4, [r7, #12]\n\t"
+        "lsls r4, r4, #3\n\t"
+        "add sp, r4\n\t"
+        "pop {r4, r5, r6, r7}\n\t"
+        "mov r8, r4\n\t"
+        "mov r9, r5\n\t"
+        "mov r10, r6\n\t"
+        "mov r11, r7\n\t"
+        "pop {r3, r4, r5, r6, r7, pc}\n"
+        SC_V6M_STUBS("r3", "2")
+        SC_V6M_STUBS("r4", "3")
+        ".Lv6m_slow2:\n\t"
+        "b .Lv6m_slow\n\t"
+        ".syntax divided\n");
+}
+
+/* A whole layer (sc_layer_fn) on ARMv6-M.
+ *
+ * Dense: the nonzero inputs are listed once per layer as (x, i) pairs (about half of
+ * the hidden activations are 0 after ReLU); each block of four rows then takes, per
+ * listed input, one LDM of the pair, and per row LDRSB (row base + i) + MULS + ADD:
+ * 15 instructions per 4 MACs, nothing for a zero input. Exact: a zero input adds 0
+ * to every sum, and the rest are added in the reference's order; the export proves
+ * every partial sum below 2^31 (and the 32-bit sums are exact modulo 2^32 anyway).
+ *
+ * Requantisation (m != NULL) of each block's four sums in registers. Fast path for
+ * 0 <= m < 2^15 and s >= 16 (format 1 writes 2^14 <= m < 2^15):
+ *   t <= 0: t * m <= 0, so t * m + 2^(s-1) < 2^s and ReLU gives 0.
+ *   t > 0: t = th * 2^16 + tl with th < 2^15, tl < 2^16; P = th * m < 2^30 and
+ *   Q = tl * m < 2^31, so v = 2P + floor(Q / 2^15) = floor(t * m / 2^15) < 2^32
+ *   (2^16 P / 2^15 is an integer). LSRS by s - 16 (0..46; 32 or more gives 0, as
+ *   floor(t * m / 2^(s-1)) is then 0 since t * m < 2^46 <= 2^(s-1)) gives
+ *   f = floor(t * m / 2^(s-1)) (floors compose), and
+ *   floor((f + 1) / 2) = floor((t * m + 2^(s-1)) / 2^s); f + 1 < 2^32. Results of
+ *   2^15 or more are clamped to 32767.
+ * Any other multiplier or shift: the block is requantised by sc_requant_ref.
+ * Rows left (n_out % 4, or all when n_in == 0) by sc_dense_v6m and sc_requant_ref. */
+void sc_layer_v6m(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
+                  uint16_t n_out, int32_t *acc, const int32_t *m, const uint8_t *s,
+                  int16_t *out)
+{
+    uint32_t n = n_in, j = 0;
+    if (n != 0u && n_out >= 4u) {
+        sc_v6m_layer_t a;
+        j = n_out & ~3u;
+        a.w = w;
+        a.b = b;
+        a.in = in;
+        a.n = n;
+        a.acc = acc;
+        a.m = m;
+        a.s = s;
+        a.out = out;
+        a.b_end = b + j;
+        layer4_v6m(&a);
+    }
+    if (j < n_out) {
+        sc_dense_v6m(w + j * n, b + j, in, n_in, (uint16_t)(n_out - j), acc + j);
+        if (m != NULL) {
+            sc_requant_ref(acc + j, m + j, s + j, (uint16_t)(n_out - j), out + j);
+        }
+    }
+}
+
 void sc_dense_v6m(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
                   uint16_t n_out, int32_t *acc)
 {
