@@ -445,6 +445,8 @@ __attribute__((naked, noinline)) static void dense2_v6m(const int8_t *w0 __attri
         ".syntax divided\n");
 }
 
+static void dense2_v6m(const int8_t *w0, uint32_t n, const int16_t *a, int32_t *s);
+
 /* Arguments of layer4_v6m (word offsets fixed in its asm): the block pointers
  * advance in place. */
 typedef struct {
@@ -497,7 +499,7 @@ typedef struct {
 
 /* The blocks of four output rows of a layer (sc_layer_v6m has the proofs).
  * Frame: r3-r7, lr, r8-r11 (40 bytes), below them the list of the nonzero inputs
- * (x, i), 8 bytes each, n_in entries reserved. Block loop: row pointers r0-r3,
+ * (x, i), 8 bytes each, n_in + 1 entries reserved. Block loop: row pointers r0-r3,
  * x = r4, i = r5, product r6, list pointer r7, list end r12, sums r8-r11,
  * lr = the argument block. */
 __attribute__((naked, noinline)) static void layer4_v6m(sc_v6m_layer_t *a __attribute__((unused)))
@@ -513,22 +515,40 @@ __attribute__((naked, noinline)) static void layer4_v6m(sc_v6m_layer_t *a __attr
         "mov lr, r0\n\t"
         "ldr r2, [r0, #8]\n\t"
         "ldr r3, [r0, #12]\n\t"
-        "lsls r4, r3, #3\n\t"
+        "adds r4, r3, #1\n\t" /* n + 1 entries: room for the padding */
+        "lsls r4, r4, #3\n\t"
         "mov r5, sp\n\t"
         "subs r5, r5, r4\n\t"
         "mov sp, r5\n\t"
         "mov r7, sp\n\t"
-        "movs r6, #0\n"
+        "subs r6, r3, #1\n\t" /* i = n - 1 down to 0 */
+        "adds r2, r2, r6\n"
         ".Lv6m_list:\n\t" /* r2 = in + i, so [r2, r6] = in + 2i */
         "ldrsh r4, [r2, r6]\n\t"
         "cmp r4, #0\n\t"
         "beq .Lv6m_skip\n\t"
         "stm r7!, {r4, r6}\n"
         ".Lv6m_skip:\n\t"
-        "adds r2, #1\n\t"
-        "adds r6, #1\n\t"
-        "cmp r6, r3\n\t"
-        "bne .Lv6m_list\n\t"
+        "subs r2, #1\n\t"
+        "subs r6, #1\n\t"
+        "bpl .Lv6m_list\n\t"
+        /* pad with (0, 0) (adds 0 to every sum) to an even count >= 2, for the loop
+         * below taking two entries per pass with no test for an empty list */
+        "mov r4, sp\n\t"
+        "subs r4, r7, r4\n\t" /* 8 * count */
+        "movs r5, #0\n\t"
+        "movs r6, #0\n\t"
+        "lsls r4, r4, #28\n\t" /* N: odd count; Z: even count */
+        "bpl .Lv6m_even\n\t"
+        "stm r7!, {r5, r6}\n"
+        ".Lv6m_even:\n\t"
+        "bne .Lv6m_padded\n\t"
+        "mov r4, sp\n\t"
+        "cmp r7, r4\n\t"
+        "bne .Lv6m_padded\n\t"
+        "stm r7!, {r5, r6}\n\t"
+        "stm r7!, {r5, r6}\n"
+        ".Lv6m_padded:\n\t"
         "mov r12, r7\n\t"
         "b .Lv6m_block\n"
         /* out of line, within the reach of the conditional branches of neurons 0, 1 */
@@ -568,10 +588,21 @@ __attribute__((naked, noinline)) static void layer4_v6m(sc_v6m_layer_t *a __attr
         "adds r1, r0, r4\n\t"
         "adds r2, r1, r4\n\t"
         "adds r3, r2, r4\n\t"
-        "mov r7, sp\n\t"
-        "cmp r7, r12\n\t"
-        "beq .Lv6m_sums\n"
+        "mov r7, sp\n"
         ".Lv6m_mac:\n\t"
+        "ldm r7!, {r4, r5}\n\t"
+        "ldrsb r6, [r0, r5]\n\t"
+        "muls r6, r4, r6\n\t"
+        "add r8, r6\n\t"
+        "ldrsb r6, [r1, r5]\n\t"
+        "muls r6, r4, r6\n\t"
+        "add r9, r6\n\t"
+        "ldrsb r6, [r2, r5]\n\t"
+        "muls r6, r4, r6\n\t"
+        "add r10, r6\n\t"
+        "ldrsb r6, [r3, r5]\n\t"
+        "muls r6, r4, r6\n\t"
+        "add r11, r6\n\t"
         "ldm r7!, {r4, r5}\n\t"
         "ldrsb r6, [r0, r5]\n\t"
         "muls r6, r4, r6\n\t"
@@ -630,6 +661,7 @@ __attribute__((naked, noinline)) static void layer4_v6m(sc_v6m_layer_t *a __attr
         "b .Lv6m_block\n"
         ".Lv6m_done:\n\t"
         "ldr r4, [r7, #12]\n\t"
+        "adds r4, r4, #1\n\t"
         "lsls r4, r4, #3\n\t"
         "add sp, r4\n\t"
         "pop {r4, r5, r6, r7}\n\t"
@@ -650,9 +682,11 @@ __attribute__((naked, noinline)) static void layer4_v6m(sc_v6m_layer_t *a __attr
  * Dense: the nonzero inputs are listed once per layer as (x, i) pairs (about half of
  * the hidden activations are 0 after ReLU); each block of four rows then takes, per
  * listed input, one LDM of the pair, and per row LDRSB (row base + i) + MULS + ADD:
- * 15 instructions per 4 MACs, nothing for a zero input. Exact: a zero input adds 0
- * to every sum, and the rest are added in the reference's order; the export proves
- * every partial sum below 2^31 (and the 32-bit sums are exact modulo 2^32 anyway).
+ * 14 instructions per 4 MACs (two entries per pass; the list is padded with (0, 0)
+ * to an even count >= 2), nothing for a zero input. Exact: a zero input adds 0
+ * to every sum; the others are listed (and added) from the last input to the first,
+ * which gives the same sums: the 32-bit adds are exact modulo 2^32 in any order, and
+ * the export proves the true sum below 2^31 in magnitude, so it is that sum.
  *
  * Requantisation (m != NULL) of each block's four sums in registers. Fast path for
  * 0 <= m < 2^15 and s >= 16 (format 1 writes 2^14 <= m < 2^15):
@@ -685,7 +719,14 @@ void sc_layer_v6m(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t
         a.b_end = b + j;
         layer4_v6m(&a);
     }
-    if (j < n_out) {
+    if (n_out - j == 2u && n != 0u) { /* the sincos head */
+        acc[j] = b[j];
+        acc[j + 1u] = b[j + 1u];
+        dense2_v6m(w + j * n, n, in, acc + j);
+        if (m != NULL) {
+            sc_requant_ref(acc + j, m + j, s + j, 2u, out + j);
+        }
+    } else if (j < n_out) {
         sc_dense_v6m(w + j * n, b + j, in, n_in, (uint16_t)(n_out - j), acc + j);
         if (m != NULL) {
             sc_requant_ref(acc + j, m + j, s + j, (uint16_t)(n_out - j), out + j);
