@@ -447,29 +447,29 @@ __attribute__((naked, noinline)) static void dense2_v6m(const int8_t *w0 __attri
 
 static void dense2_v6m(const int8_t *w0, uint32_t n, const int16_t *a, int32_t *s);
 
-/* Arguments of layer4_v6m (word offsets fixed in its asm): the block pointers
- * advance in place. */
+/* Arguments of layer4_v6m (word offsets fixed in its asm); the asm copies the first
+ * seven to its own frame (there the block pointers advance in place) and keeps s in lr. */
 typedef struct {
-    const int8_t *w;   /* 0: row 0 of the next block */
-    const int32_t *b;  /* 4: its biases */
-    const int16_t *in; /* 8 */
-    uint32_t n;        /* 12: n_in >= 1 */
-    int32_t *acc;      /* 16 */
-    const int32_t *m;  /* 20: NULL: no requantisation */
-    const uint8_t *s;  /* 24 */
-    int16_t *out;      /* 28 */
-    const int32_t *b_end; /* 32: the end of the biases of the blocks (>= 1 block) */
+    const int8_t *w;      /* 0: row 0 of the first block */
+    const int32_t *b;     /* 4: its biases */
+    uint32_t n;           /* 8: n_in >= 1 */
+    int32_t *acc;         /* 12 */
+    const int32_t *m;     /* 16: NULL: no requantisation */
+    int16_t *out;         /* 20 */
+    const int32_t *b_end; /* 24: the end of the biases of the blocks (>= 1 block) */
+    const int16_t *in;    /* 28 */
+    const uint8_t *s;     /* 32 */
 } sc_v6m_layer_t;
 
 /* One neuron of a block's requantisation: t (r1..r4) = sum, M = r5, S = r6 (the s
- * pointer is in r9, the m pointer in r0), r7 scratch. */
+ * pointer is in lr, the m pointer in r0), r7 scratch. */
 #define SC_V6M_RQ(t, k, mo, slow)                                                          \
     "ldr r5, [r0, #" mo "]\n\t"                                                      \
     "lsrs r7, r5, #15\n\t"                                                           \
     "bne " slow "\n\t" /* m < 0 or m >= 2^15 */                                    \
     "cmp " t ", #0\n\t"                                                              \
     "ble .Lv6m_z" k "\n\t" /* ReLU */                                                \
-    "mov r6, r9\n\t"                                                                 \
+    "mov r6, lr\n\t"                                                                 \
     "ldrb r6, [r6, #" k "]\n\t"                                                      \
     "subs r6, #16\n\t"                                                               \
     "bcc " slow "\n\t" /* s < 16 */                                                \
@@ -498,10 +498,13 @@ typedef struct {
     "b .Lv6m_b" k "\n"
 
 /* The blocks of four output rows of a layer (sc_layer_v6m has the proofs).
- * Frame: r3-r7, lr, r8-r11 (40 bytes), below them the list of the nonzero inputs
- * (x, i), 8 bytes each, n_in + 1 entries reserved. Block loop: row pointers r0-r3,
- * x = r4, i = r5, product r6, list pointer r7, list end r12, sums r8-r11,
- * lr = the argument block. */
+ * Frame, from the top: r3-r7, lr, r8-r11 (40 bytes); the list of the nonzero inputs
+ * (x, i), 8 bytes each, n_in + 1 entries reserved; 4 bytes of padding (8-byte
+ * alignment at the call of sc_requant_ref); at sp the state: [sp, #0] = row 3 of
+ * the last block (w - n before the first), #4 = b of the next block, #8 = n,
+ * #12 = acc, #16 = m, #20 = out, #24 = b_end; so the list starts at sp + 32.
+ * Block loop: row pointers r0-r3, x = r4, i = r5, product r6, list pointer r7,
+ * list end r12, sums r8-r11, lr = s of the next block. */
 __attribute__((naked, noinline)) static void layer4_v6m(sc_v6m_layer_t *a __attribute__((unused)))
 {
     __asm__ volatile(
@@ -512,15 +515,20 @@ __attribute__((naked, noinline)) static void layer4_v6m(sc_v6m_layer_t *a __attr
         "mov r6, r10\n\t"
         "mov r7, r11\n\t"
         "push {r4, r5, r6, r7}\n\t"
-        "mov lr, r0\n\t"
-        "ldr r2, [r0, #8]\n\t"
-        "ldr r3, [r0, #12]\n\t"
+        "ldr r3, [r0, #8]\n\t"
         "adds r4, r3, #1\n\t" /* n + 1 entries: room for the padding */
         "lsls r4, r4, #3\n\t"
         "mov r5, sp\n\t"
         "subs r5, r5, r4\n\t"
         "mov sp, r5\n\t"
-        "mov r7, sp\n\t"
+        "ldm r0!, {r1, r2, r3, r4, r5, r6, r7}\n\t" /* w, b, n, acc, m, out, b_end */
+        "subs r1, r1, r3\n\t" /* w - n: "row 3 of the block before" */
+        "sub sp, #4\n\t"
+        "push {r1, r2, r3, r4, r5, r6, r7}\n\t"
+        "ldr r2, [r0, #0]\n\t" /* in */
+        "ldr r1, [r0, #4]\n\t" /* s */
+        "mov lr, r1\n\t"
+        "add r7, sp, #32\n\t"
         "subs r6, r3, #1\n\t" /* i = n - 1 down to 0 */
         "adds r2, r2, r6\n"
         ".Lv6m_list:\n\t" /* r2 = in + i, so [r2, r6] = in + 2i */
@@ -534,7 +542,7 @@ __attribute__((naked, noinline)) static void layer4_v6m(sc_v6m_layer_t *a __attr
         "bpl .Lv6m_list\n\t"
         /* pad with (0, 0) (adds 0 to every sum) to an even count >= 2, for the loop
          * below taking two entries per pass with no test for an empty list */
-        "mov r4, sp\n\t"
+        "add r4, sp, #32\n\t"
         "subs r4, r7, r4\n\t" /* 8 * count */
         "movs r5, #0\n\t"
         "movs r6, #0\n\t"
@@ -543,7 +551,7 @@ __attribute__((naked, noinline)) static void layer4_v6m(sc_v6m_layer_t *a __attr
         "stm r7!, {r5, r6}\n"
         ".Lv6m_even:\n\t"
         "bne .Lv6m_padded\n\t"
-        "mov r4, sp\n\t"
+        "add r4, sp, #32\n\t"
         "cmp r7, r4\n\t"
         "bne .Lv6m_padded\n\t"
         "stm r7!, {r5, r6}\n\t"
@@ -551,6 +559,17 @@ __attribute__((naked, noinline)) static void layer4_v6m(sc_v6m_layer_t *a __attr
         ".Lv6m_padded:\n\t"
         "mov r12, r7\n\t"
         "b .Lv6m_block\n"
+        ".Lv6m_done:\n\t"
+        "ldr r4, [sp, #8]\n\t"
+        "adds r4, r4, #5\n\t" /* n + 1 entries and the 32 bytes of state and padding */
+        "lsls r4, r4, #3\n\t"
+        "add sp, r4\n\t"
+        "pop {r4, r5, r6, r7}\n\t"
+        "mov r8, r4\n\t"
+        "mov r9, r5\n\t"
+        "mov r10, r6\n\t"
+        "mov r11, r7\n\t"
+        "pop {r3, r4, r5, r6, r7, pc}\n"
         /* out of line, within the reach of the conditional branches of neurons 0, 1 */
         SC_V6M_STUBS("r1", "0")
         SC_V6M_STUBS("r2", "1")
@@ -558,11 +577,11 @@ __attribute__((naked, noinline)) static void layer4_v6m(sc_v6m_layer_t *a __attr
         "mov r4, r12\n\t"
         "mov r5, lr\n\t"
         "push {r4, r5}\n\t"
-        "ldr r4, [r5, #28]\n\t"
+        "ldr r4, [sp, #28]\n\t" /* out */
         "push {r4, r5}\n\t" /* out as the 5th argument at [sp]; 8-aligned */
         "mov r1, r0\n\t"
-        "mov r2, r9\n\t"
-        "ldr r0, [r5, #16]\n\t"
+        "mov r2, lr\n\t"
+        "ldr r0, [sp, #28]\n\t" /* acc, past the block */
         "subs r0, #16\n\t"
         "movs r3, #4\n\t"
         "bl sc_requant_ref\n\t"
@@ -570,25 +589,27 @@ __attribute__((naked, noinline)) static void layer4_v6m(sc_v6m_layer_t *a __attr
         "pop {r4, r5}\n\t"
         "mov r12, r4\n\t"
         "mov lr, r5\n\t"
-        "mov r7, lr\n\t"
-        "ldr r0, [r7, #20]\n\t"
-        "ldr r6, [r7, #28]\n\t"
+        "ldr r0, [sp, #16]\n\t"
+        "ldr r6, [sp, #20]\n\t"
         "b .Lv6m_adv\n"
         ".Lv6m_block:\n\t"
-        "mov r0, lr\n\t"
-        "ldr r7, [r0, #4]\n\t"
+        "ldr r7, [sp, #4]\n\t"
+        "ldr r0, [sp, #24]\n\t"
+        "cmp r7, r0\n\t"
+        "beq .Lv6m_done\n\t"
         "ldm r7!, {r3, r4, r5, r6}\n\t"
-        "str r7, [r0, #4]\n\t"
+        "str r7, [sp, #4]\n\t"
         "mov r8, r3\n\t"
         "mov r9, r4\n\t"
         "mov r10, r5\n\t"
         "mov r11, r6\n\t"
-        "ldr r4, [r0, #12]\n\t"
-        "ldr r0, [r0, #0]\n\t"
+        "ldr r4, [sp, #8]\n\t"
+        "ldr r3, [sp, #0]\n\t"
+        "adds r0, r3, r4\n\t"
         "adds r1, r0, r4\n\t"
         "adds r2, r1, r4\n\t"
         "adds r3, r2, r4\n\t"
-        "mov r7, sp\n"
+        "add r7, sp, #32\n"
         ".Lv6m_mac:\n\t"
         "ldm r7!, {r4, r5}\n\t"
         "ldrsb r6, [r0, r5]\n\t"
@@ -617,59 +638,36 @@ __attribute__((naked, noinline)) static void layer4_v6m(sc_v6m_layer_t *a __attr
         "muls r6, r4, r6\n\t"
         "add r11, r6\n\t"
         "cmp r7, r12\n\t"
-        "bne .Lv6m_mac\n"
-        ".Lv6m_sums:\n\t"
-        "mov r7, lr\n\t"
-        "ldr r4, [r7, #12]\n\t"
-        "adds r3, r3, r4\n\t"
-        "str r3, [r7, #0]\n\t" /* w of the next block */
-        "ldr r0, [r7, #16]\n\t"
+        "bne .Lv6m_mac\n\t"
+        "str r3, [sp, #0]\n\t" /* row 3 of this block */
+        "ldr r0, [sp, #12]\n\t"
         "mov r1, r8\n\t"
         "mov r2, r9\n\t"
         "mov r3, r10\n\t"
         "mov r4, r11\n\t"
         "stm r0!, {r1, r2, r3, r4}\n\t"
-        "str r0, [r7, #16]\n\t"
-        "ldr r0, [r7, #20]\n\t"
+        "str r0, [sp, #12]\n\t"
+        "ldr r0, [sp, #16]\n\t"
         "cmp r0, #0\n\t"
-        "beq .Lv6m_next\n\t"
-        "ldr r5, [r7, #24]\n\t"
-        "mov r9, r5\n\t"
+        "beq .Lv6m_block\n\t"
         SC_V6M_RQ("r1", "0", "0", ".Lv6m_slow")
         SC_V6M_RQ("r2", "1", "4", ".Lv6m_slow")
         SC_V6M_RQ("r3", "2", "8", ".Lv6m_slow2")
         SC_V6M_RQ("r4", "3", "12", ".Lv6m_slow2")
-        "mov r7, lr\n\t"
-        "ldr r6, [r7, #28]\n\t"
+        "ldr r6, [sp, #20]\n\t"
         "strh r1, [r6, #0]\n\t"
         "strh r2, [r6, #2]\n\t"
         "strh r3, [r6, #4]\n\t"
         "strh r4, [r6, #6]\n"
         ".Lv6m_adv:\n\t"
         "adds r6, #8\n\t"
-        "str r6, [r7, #28]\n\t"
+        "str r6, [sp, #20]\n\t"
         "adds r0, #16\n\t"
-        "str r0, [r7, #20]\n\t"
-        "mov r6, r9\n\t"
+        "str r0, [sp, #16]\n\t"
+        "mov r6, lr\n\t"
         "adds r6, #4\n\t"
-        "str r6, [r7, #24]\n"
-        ".Lv6m_next:\n\t"
-        "ldr r0, [r7, #4]\n\t"
-        "ldr r1, [r7, #32]\n\t"
-        "cmp r0, r1\n\t"
-        "beq .Lv6m_done\n\t"
+        "mov lr, r6\n\t"
         "b .Lv6m_block\n"
-        ".Lv6m_done:\n\t"
-        "ldr r4, [r7, #12]\n\t"
-        "adds r4, r4, #1\n\t"
-        "lsls r4, r4, #3\n\t"
-        "add sp, r4\n\t"
-        "pop {r4, r5, r6, r7}\n\t"
-        "mov r8, r4\n\t"
-        "mov r9, r5\n\t"
-        "mov r10, r6\n\t"
-        "mov r11, r7\n\t"
-        "pop {r3, r4, r5, r6, r7, pc}\n"
         SC_V6M_STUBS("r3", "2")
         SC_V6M_STUBS("r4", "3")
         ".Lv6m_slow2:\n\t"
@@ -699,7 +697,9 @@ __attribute__((naked, noinline)) static void layer4_v6m(sc_v6m_layer_t *a __attr
  *   floor((f + 1) / 2) = floor((t * m + 2^(s-1)) / 2^s); f + 1 < 2^32. Results of
  *   2^15 or more are clamped to 32767.
  * Any other multiplier or shift: the block is requantised by sc_requant_ref.
- * Rows left (n_out % 4, or all when n_in == 0) by sc_dense_v6m and sc_requant_ref. */
+ * The head's two rows (n_out % 4 == 2) by dense2_v6m and sc_requant_ref; any other
+ * rows left (n_out % 4, or all when n_in == 0) by sc_dense_ref and sc_requant_ref
+ * (not in the shipped models; small flash). */
 void sc_layer_v6m(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
                   uint16_t n_out, int32_t *acc, const int32_t *m, const uint8_t *s,
                   int16_t *out)
@@ -727,7 +727,7 @@ void sc_layer_v6m(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t
             sc_requant_ref(acc + j, m + j, s + j, 2u, out + j);
         }
     } else if (j < n_out) {
-        sc_dense_v6m(w + j * n, b + j, in, n_in, (uint16_t)(n_out - j), acc + j);
+        sc_dense_ref(w + j * n, b + j, in, n_in, (uint16_t)(n_out - j), acc + j);
         if (m != NULL) {
             sc_requant_ref(acc + j, m + j, s + j, (uint16_t)(n_out - j), out + j);
         }
