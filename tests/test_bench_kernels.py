@@ -355,6 +355,18 @@ def test_avr_kernels_equal_reference() -> None:
     rng = np.random.default_rng(RNG_SEED + 4)
     cases = _layer_cases(rng, 18)
     acc, m, s = _requant_cases(rng, 124)
+    # sc_requant_avr's edges: X = floor(t m / 2^(s-1)) at 65534 / 65535 (32767 either
+    # way, the second by saturation), only byte 3, 4 or 5 set before the bit shift, s == 0,
+    # m's extremes
+    edge = [(65535 * 32, 2**14, 20), (65534 * 32 + 31, 2**14, 20), (65535 * 32 - 1, 2**14, 20),
+            (2**24, 2**14, 24), (2**23 - 1, 2**15 - 1, 23), (1, 2**14, 0), (2, 2**15 - 1, 0),
+            (0, 2**14, 0), (-1, 2**14, 0), (2**31 - 1, 2**15 - 1, 62), (2**31 - 1, 2**14, 47),
+            (3, 2**15 - 1, 1), (2**31 - 1, 2**15 - 1, 46), (-(2**31), 2**15 - 1, 8),
+            (2**26, 2**14, 1), (2**26, 2**14, 8), (2**26, 2**14, 9), (2**18, 2**14, 1)]
+    acc = np.concatenate([acc, np.array([e[0] for e in edge], dtype=np.int32)])
+    m = np.concatenate([m, np.array([e[1] for e in edge], dtype=np.int32)])
+    s = np.concatenate([s, np.array([e[2] for e in edge], dtype=np.uint8)])
+    nq = len(acc)
     text = ["#include <avr/pgmspace.h>\n#include <stdint.h>\n#include \"smartcup.h\"\n"
             "#include \"sc_kernels.h\"\n"]
     body = []
@@ -368,14 +380,14 @@ def test_avr_kernels_equal_reference() -> None:
     text.append(_c_array("int32_t", "racc", acc, False))
     text.append(_c_array("int32_t", "rm", m, True))
     text.append(_c_array("uint8_t", "rs", s, True))
-    text.append("static int32_t o1[32], o2[32];\nstatic int16_t q1[124], q2[124];\n"
+    text.append(f"static int32_t o1[32], o2[32];\nstatic int16_t q1[{nq}], q2[{nq}];\n"
                 "uint16_t t_case(const int32_t *g);\n"
                 "uint16_t t_case(const int32_t *g)\n{\n    uint16_t bad = 0, n = 0, i;\n")
     text.extend(body)
     text.append(f"    if (g[0] == {len(cases)}) {{\n"
-                "        sc_requant_avr(racc, rm, rs, 124, q1);\n"
-                "        sc_requant_ref(racc, rm, rs, 124, q2);\n"
-                "        for (i = 0; i < 124; i++) { bad += q1[i] != q2[i]; }\n"
+                f"        sc_requant_avr(racc, rm, rs, {nq}, q1);\n"
+                f"        sc_requant_ref(racc, rm, rs, {nq}, q2);\n"
+                f"        for (i = 0; i < {nq}; i++) {{ bad += q1[i] != q2[i]; }}\n"
                 "        return bad;\n    }\n"
                 "    for (i = 0; i < n; i++) { bad += o1[i] != o2[i]; }\n"
                 "    return (uint16_t)(bad + (n == 0 ? 1000u : 0u));\n}\n")

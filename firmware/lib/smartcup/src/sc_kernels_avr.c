@@ -16,8 +16,8 @@
  * a + 32768 (unsigned) and subtracts 32768 * sum_i w_i per row
  * (sc_dense_avr_even); sc_dense_avr sends an odd or larger n to sc_dense_ref.
  *
- * sc_requant_avr: sc_requant_split's formula (see sc_kernels_c.c) in 32-bit
- * arithmetic only, shaped for avr-gcc (see below).
+ * sc_requant_avr: the 48-bit product t * m and its rounding shift in one asm block
+ * per output (see below).
  */
 #include "sc_internal.h"
 #include "sc_kernels.h"
@@ -29,92 +29,128 @@
 #include <string.h>
 
 /* acc[j] = b[j] + sum_i w[j][i] * a_i for unsigned 16-bit inputs a (n even,
- * 2 <= n <= 128, and sum w' a < 2^31, which holds for n <= 32 or a < 2^15);
- * with sub32768 set, a_i = in_i + 32768 and the result is for in_i: the row's
- * 32768 * sum_i w_i is subtracted. */
+ * 2 <= n <= 128, n_out <= 255, and sum w' a < 2^31, which holds for n <= 32 or
+ * a < 2^15). Each row is b - corr + L + 256 H modulo 2^32 (corr = 128 sum a, see
+ * the top), the sum of the int32 reference when that is below 2^31 in magnitude
+ * (the export proves it), so its bits are stored as they are.
+ * The whole layer is one asm block, so nothing is spilled between rows (in C,
+ * avr-gcc kept ~140 cycles of stack traffic per row): Z walks the weights of all
+ * rows in order (they are contiguous, row-major), X the inputs (reset per row),
+ * and the bias is read and the sum stored with Z / X swapped in for a moment. */
 static void dense_unsigned(const int8_t *w, const int32_t *b, const uint16_t *in, uint16_t n_in,
-                           uint16_t n_out, int32_t *acc, uint8_t sub32768)
+                           uint16_t n_out, int32_t *acc)
 {
-    uint16_t i, j;
+    uint16_t i;
     uint32_t sum_a = 0;
-    const int8_t *row = w;
     uint32_t corr;
+    const int8_t *p = w;
+    const uint16_t *a = in;
+    const int32_t *bp = b;
+    int32_t *op = acc;
+    uint8_t nh = (uint8_t)(n_in >> 1), rows = (uint8_t)n_out;
+    uint8_t l0, l1, l2, h0, h1, h2, cnt, wq, al, ah, zero;
 
     for (i = 0; i < n_in; i++) {
         sum_a += in[i];
     }
     corr = sum_a << 7; /* <= 128 * 65535 * 128 < 2^31 */
-    for (j = 0; j < n_out; j++, row += n_in) {
-        uint32_t lo = 0, hi = 0;
-        uint32_t v = (uint32_t)SC_READ_I32(&b[j]) - corr; /* modulo 2^32 */
-        const uint16_t *a = in;
-        const int8_t *p = row;
-        uint8_t cnt = (uint8_t)(n_in >> 1);
-        uint8_t wq, al, ah, zero;
-        int32_t r;
-        __asm__ volatile(
-            "clr %[z]\n"
-            "1:\n\t"
-            "lpm %[wq], Z+\n\t"
-            "subi %[wq], 0x80\n\t"
-            "ld %[al], X+\n\t"
-            "ld %[ah], X+\n\t"
-            "mul %[wq], %[al]\n\t"
-            "add %A[lo], r0\n\t"
-            "adc %B[lo], r1\n\t"
-            "adc %C[lo], %[z]\n\t"
-            "mul %[wq], %[ah]\n\t"
-            "add %A[hi], r0\n\t"
-            "adc %B[hi], r1\n\t"
-            "adc %C[hi], %[z]\n\t"
-            "lpm %[wq], Z+\n\t"
-            "subi %[wq], 0x80\n\t"
-            "ld %[al], X+\n\t"
-            "ld %[ah], X+\n\t"
-            "mul %[wq], %[al]\n\t"
-            "add %A[lo], r0\n\t"
-            "adc %B[lo], r1\n\t"
-            "adc %C[lo], %[z]\n\t"
-            "mul %[wq], %[ah]\n\t"
-            "add %A[hi], r0\n\t"
-            "adc %B[hi], r1\n\t"
-            "adc %C[hi], %[z]\n\t"
-            "dec %[cnt]\n\t"
-            "brne 1b\n\t"
-            "clr __zero_reg__\n\t"
-            /* v += lo + (hi << 8), modulo 2^32 (lo < 2^24, hi < 2^24) */
-            "add %A[v], %A[lo]\n\t"
-            "adc %B[v], %B[lo]\n\t"
-            "adc %C[v], %C[lo]\n\t"
-            "adc %D[v], %[z]\n\t"
-            "add %B[v], %A[hi]\n\t"
-            "adc %C[v], %B[hi]\n\t"
-            "adc %D[v], %C[hi]\n\t"
-            : [lo] "+r"(lo), [hi] "+r"(hi), [v] "+r"(v), [cnt] "+r"(cnt), [wq] "=&d"(wq),
-              [al] "=&r"(al), [ah] "=&r"(ah), [z] "=&r"(zero), "+z"(p), "+x"(a)
-            :
-            : "r0", "memory");
-        /* v = b + sum_i w_i a_i modulo 2^32; the export proves the true value is below
-         * 2^31 in magnitude, so its bits are the int32 result (copied, not converted) */
-        if (sub32768) {
-            int16_t sw = 0;
-            for (i = 0; i < n_in; i++) {
-                sw += SC_READ_I8(&row[i]);
-            }
-            v -= (uint32_t)((int32_t)sw * 32768L); /* |sw| <= 32 * 128: no overflow */
-        }
-        memcpy(&r, &v, sizeof r);
-        acc[j] = r;
+    if (rows == 0u) {
+        return; /* the row loop runs at least once */
     }
+    __asm__ volatile(
+        "clr %[z]\n"
+        "2:\n\t"
+        "clr %[l0]\n\t"
+        "clr %[l1]\n\t"
+        "clr %[l2]\n\t"
+        "clr %[h0]\n\t"
+        "clr %[h1]\n\t"
+        "clr %[h2]\n\t"
+        "mov %[cnt], %[nh]\n"
+        "1:\n\t"
+        "lpm %[wq], Z+\n\t"
+        "subi %[wq], 0x80\n\t"
+        "ld %[al], X+\n\t"
+        "ld %[ah], X+\n\t"
+        "mul %[wq], %[al]\n\t"
+        "add %[l0], r0\n\t"
+        "adc %[l1], r1\n\t"
+        "adc %[l2], %[z]\n\t"
+        "mul %[wq], %[ah]\n\t"
+        "add %[h0], r0\n\t"
+        "adc %[h1], r1\n\t"
+        "adc %[h2], %[z]\n\t"
+        "lpm %[wq], Z+\n\t"
+        "subi %[wq], 0x80\n\t"
+        "ld %[al], X+\n\t"
+        "ld %[ah], X+\n\t"
+        "mul %[wq], %[al]\n\t"
+        "add %[l0], r0\n\t"
+        "adc %[l1], r1\n\t"
+        "adc %[l2], %[z]\n\t"
+        "mul %[wq], %[ah]\n\t"
+        "add %[h0], r0\n\t"
+        "adc %[h1], r1\n\t"
+        "adc %[h2], %[z]\n\t"
+        "dec %[cnt]\n\t"
+        "brne 1b\n\t"
+        /* v = b + lo + (hi << 8) - corr modulo 2^32 (lo, hi < 2^24) in l0:l1:l2:cnt;
+         * LPM leaves the flags alone, so the carry chain runs through the loads */
+        "mov %[al], r30\n\t"
+        "mov %[ah], r31\n\t"
+        "movw r30, %[bp]\n\t"
+        "lpm %[wq], Z+\n\t"
+        "add %[l0], %[wq]\n\t"
+        "lpm %[wq], Z+\n\t"
+        "adc %[l1], %[wq]\n\t"
+        "lpm %[wq], Z+\n\t"
+        "adc %[l2], %[wq]\n\t"
+        "lpm %[cnt], Z+\n\t"
+        "adc %[cnt], %[z]\n\t"
+        "movw %[bp], r30\n\t"
+        "add %[l1], %[h0]\n\t"
+        "adc %[l2], %[h1]\n\t"
+        "adc %[cnt], %[h2]\n\t"
+        "sub %[l0], %A[corr]\n\t"
+        "sbc %[l1], %B[corr]\n\t"
+        "sbc %[l2], %C[corr]\n\t"
+        "sbc %[cnt], %D[corr]\n\t"
+        "movw r30, %[op]\n\t"
+        "st Z+, %[l0]\n\t"
+        "st Z+, %[l1]\n\t"
+        "st Z+, %[l2]\n\t"
+        "st Z+, %[cnt]\n\t"
+        "movw %[op], r30\n\t"
+        "mov r30, %[al]\n\t"
+        "mov r31, %[ah]\n\t"
+        /* X back to in: 4 * nh = n_in * 2 bytes */
+        "sub r26, %[nh]\n\t"
+        "sbc r27, %[z]\n\t"
+        "sub r26, %[nh]\n\t"
+        "sbc r27, %[z]\n\t"
+        "sub r26, %[nh]\n\t"
+        "sbc r27, %[z]\n\t"
+        "sub r26, %[nh]\n\t"
+        "sbc r27, %[z]\n\t"
+        "dec %[rows]\n\t"
+        "breq 3f\n\t"
+        "rjmp 2b\n" /* beyond BRNE's reach */
+        "3:\n\t"
+        "clr __zero_reg__\n\t"
+        : [l0] "=&r"(l0), [l1] "=&r"(l1), [l2] "=&r"(l2), [h0] "=&r"(h0), [h1] "=&r"(h1),
+          [h2] "=&r"(h2), [cnt] "=&r"(cnt), [wq] "=&d"(wq), [al] "=&r"(al), [ah] "=&r"(ah),
+          [z] "=&r"(zero), [rows] "+r"(rows), [bp] "+r"(bp), [op] "+r"(op), "+z"(p), "+x"(a)
+        : [nh] "r"(nh), [corr] "r"(corr)
+        : "r0", "memory");
 }
 
-/* 2 <= n_in <= 128, n_in even, and n_in <= 32 if an input is negative: no fallback,
+/* 2 <= n_in <= 128, n_in even, n_in <= 32 if an input is negative, n_out <= 255: no fallback,
  * so an image whose layers all qualify (sc_kernels.h checks the model's dims at
  * compile time) does not link sc_dense_ref. */
 void sc_dense_avr_even(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
                        uint16_t n_out, int32_t *acc)
 {
-    uint16_t i;
+    uint16_t i, j;
     uint16_t biased[32];
     uint8_t nonneg = 1;
 
@@ -124,12 +160,23 @@ void sc_dense_avr_even(const int8_t *w, const int32_t *b, const int16_t *in, uin
         }
     }
     if (nonneg) {
-        dense_unsigned(w, b, (const uint16_t *)in, n_in, n_out, acc, 0);
+        dense_unsigned(w, b, (const uint16_t *)in, n_in, n_out, acc);
     } else {
         for (i = 0; i < n_in; i++) {
             biased[i] = (uint16_t)((uint16_t)in[i] ^ 0x8000u); /* in + 32768 */
         }
-        dense_unsigned(w, b, biased, n_in, n_out, acc, 1);
+        dense_unsigned(w, b, biased, n_in, n_out, acc);
+        /* the sums are for in + 32768: subtract each row's 32768 * sum_i w_i */
+        for (j = 0; j < n_out; j++, w += n_in) {
+            int16_t sw = 0;
+            uint32_t v;
+            for (i = 0; i < n_in; i++) {
+                sw += SC_READ_I8(&w[i]);
+            }
+            memcpy(&v, &acc[j], sizeof v);
+            v -= (uint32_t)(int32_t)sw << 15; /* 32768 * sw modulo 2^32 */
+            memcpy(&acc[j], &v, sizeof v);
+        }
     }
 }
 
@@ -137,7 +184,7 @@ void sc_dense_avr(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t
                   uint16_t n_out, int32_t *acc)
 {
     uint16_t i;
-    uint8_t ok = n_in != 0u && n_in <= 128u && !(n_in & 1u);
+    uint8_t ok = n_in != 0u && n_in <= 128u && !(n_in & 1u) && n_out <= 255u;
 
     for (i = 0; ok && n_in > 32u && i < n_in; i++) {
         if (in[i] < 0) {
@@ -151,85 +198,126 @@ void sc_dense_avr(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t
     }
 }
 
-/* 16 x 16 -> 32 unsigned multiply: four MULs (avr-gcc 5 calls __mulsi3 here). */
-static inline uint32_t mul_u16(uint16_t a, uint16_t b)
-{
-    uint32_t r;
-    __asm__("mul %A1, %A2\n\t"
-            "movw %A0, r0\n\t"
-            "mul %B1, %B2\n\t"
-            "movw %C0, r0\n\t"
-            "mul %A1, %B2\n\t"
-            "add %B0, r0\n\t"
-            "adc %C0, r1\n\t"
-            "clr r1\n\t"
-            "adc %D0, r1\n\t"
-            "mul %B1, %A2\n\t"
-            "add %B0, r0\n\t"
-            "adc %C0, r1\n\t"
-            "clr r1\n\t"
-            "adc %D0, r1\n\t"
-            : "=&r"(r)
-            : "r"(a), "r"(b)
-            : "r0");
-    return r;
-}
-
-static const uint16_t sc_pow2_16[16] PROGMEM = {
-    1u, 2u, 4u, 8u, 16u, 32u, 64u, 128u, 256u, 512u, 1024u, 2048u, 4096u, 8192u, 16384u, 32768u};
-
-/* Requantisation for AVR, in 32-bit arithmetic only (no int64 code is linked), for
- * the format's multipliers 2^14 <= m < 2^15 (docs/fixed-point.md; the export never
- * writes others) and every shift 0..255. With t = acc > 0, V = t * m + 2^(s-1):
- *   16 <= s <= 46: sc_requant_split's formula (see sc_kernels_c.c), the shift by
- *                  s - 16 split into a byte move and at most 7 bit shifts;
- *   s >= 47:       V < 2^46 + 2^(s-1) <= 2^s: 0;
- *   0 <= s <= 15:  t >= 2^16 gives t * m >= 2^30 >= 32768 * 2^s: saturated;
- *                  else V = tl * m + 2^(s-1) < 2^31 + 2^14 fits in uint32 (for
- *                  s == 0 the result is t * m itself).
- * t <= 0: V < 2^(s-1) + 1 <= 2^s, result <= 0: ReLU gives 0. */
+/* Requantisation for AVR, one asm block per output (avr-gcc 5's 32-bit and shift
+ * code for the same formula took ~530 B and ~155 cycles per output). For t = acc,
+ * the format's multiplier 2^14 <= m < 2^15 (docs/fixed-point.md; the export never
+ * writes others: m is read as its low 16 bits, exact for any 0 <= m < 2^16) and
+ * any shift s = 0..255, with P = t * m:
+ *   t < 0:  t * m + 2^(s-1) <= 2^(s-1) - m < 2^s, so the reference's floor is <= 0
+ *           (s == 0: t * m < 0): ReLU gives 0. (t == 0 gives P = 0 below: 0.)
+ *   t >= 0: 0 <= P < 2^31 * 2^16 = 2^47, six bytes (eight 8x8 MULs, every partial
+ *           sum <= P, so nothing carries out of byte 5). With X = floor(P / 2^(s-1))
+ *           for s >= 1 and X = 2P for s == 0 (2P < 2^48),
+ *             floor((P + 2^(s-1)) / 2^s) = floor((X + 1) / 2)
+ *           (floor((y + 1) / 2) = floor((floor(y) + 1) / 2) for real y = P / 2^(s-1)),
+ *           and for s == 0 floor((2P + 1) / 2) = P, the reference's v. X is P shifted
+ *           right by e = s - 1: whole bytes while e >= 8 (zeros shifted in; any e up to
+ *           254 ends with the right X, 0 once e >= 47), then e < 8 bits. The result is
+ *           above 32767 iff X + 1 >= 2^16: iff bytes 3..5 are nonzero before the bit
+ *           shift (X >= 2^24 >> 7), byte 2 after it, or X + 1 == 2^16 (bit 15 of
+ *           (X + 1) >> 1, the carry rotated in): then 32767. */
 void sc_requant_avr(const int32_t *acc, const int32_t *m, const uint8_t *s, uint16_t n,
                     int16_t *out)
 {
     uint16_t j;
     for (j = 0; j < n; j++) {
         int32_t t = acc[j];
-        uint8_t sh = SC_READ_U8(&s[j]);
-        uint16_t mm = (uint16_t)SC_READ_I32(&m[j]);
-        uint16_t r;
-        if (t <= 0 || sh >= 47u) {
-            r = 0;
-        } else if (sh >= 16u) {
-            uint32_t p = mul_u16((uint16_t)((uint32_t)t >> 16), mm);
-            uint32_t q = mul_u16((uint16_t)t, mm);
-            uint8_t e = (uint8_t)(sh - 16u); /* 0..30 */
-            uint32_t hi;
-            if (e == 0u) {
-                hi = p + (uint16_t)((q + 0x8000u) >> 16);
-            } else {
-                hi = p + (uint16_t)(q >> 16);
-                if (e <= 16u) {
-                    hi += pgm_read_word(&sc_pow2_16[e - 1u]); /* 2^(s-17) */
-                } else {
-                    hi += (uint32_t)pgm_read_word(&sc_pow2_16[e - 17u]) << 16;
-                }
-                while (e >= 8u) {
-                    hi >>= 8;
-                    e = (uint8_t)(e - 8u);
-                }
-                hi >>= e;
-            }
-            r = hi > (uint32_t)SC_ACT_MAX ? (uint16_t)SC_ACT_MAX : (uint16_t)hi;
-        } else if ((uint32_t)t >> 16) {
-            r = SC_ACT_MAX;
-        } else {
-            uint32_t v = mul_u16((uint16_t)t, mm);
-            if (sh != 0u) {
-                v = (v + ((uint32_t)1 << (sh - 1u))) >> sh;
-            }
-            r = v > (uint32_t)SC_ACT_MAX ? (uint16_t)SC_ACT_MAX : (uint16_t)v;
-        }
-        out[j] = (int16_t)r;
+        uint8_t e = SC_READ_U8(&s[j]);
+        uint16_t mm = SC_READ_U16((const uint16_t *)(const void *)&m[j]); /* low half */
+        uint32_t pl;
+        uint16_t ph;
+        uint8_t zero;
+        __asm__("clr %[z]\n\t"
+                "clr %A[pl]\n\t"
+                "clr %B[pl]\n\t"
+                "sbrc %D[t], 7\n\t"
+                "rjmp 9f\n\t"
+                "mul %A[t], %A[m]\n\t"
+                "movw %A[pl], r0\n\t"
+                "mul %C[t], %A[m]\n\t"
+                "movw %C[pl], r0\n\t"
+                "mul %D[t], %B[m]\n\t"
+                "movw %A[ph], r0\n\t"
+                "mul %B[t], %A[m]\n\t"
+                "add %B[pl], r0\n\t"
+                "adc %C[pl], r1\n\t"
+                "adc %D[pl], %[z]\n\t"
+                "adc %A[ph], %[z]\n\t"
+                "adc %B[ph], %[z]\n\t"
+                "mul %A[t], %B[m]\n\t"
+                "add %B[pl], r0\n\t"
+                "adc %C[pl], r1\n\t"
+                "adc %D[pl], %[z]\n\t"
+                "adc %A[ph], %[z]\n\t"
+                "adc %B[ph], %[z]\n\t"
+                "mul %B[t], %B[m]\n\t"
+                "add %C[pl], r0\n\t"
+                "adc %D[pl], r1\n\t"
+                "adc %A[ph], %[z]\n\t"
+                "adc %B[ph], %[z]\n\t"
+                "mul %D[t], %A[m]\n\t"
+                "add %D[pl], r0\n\t"
+                "adc %A[ph], r1\n\t"
+                "adc %B[ph], %[z]\n\t"
+                "mul %C[t], %B[m]\n\t"
+                "add %D[pl], r0\n\t"
+                "adc %A[ph], r1\n\t"
+                "adc %B[ph], %[z]\n\t"
+                /* e = s - 1; s == 0: P doubled, e = 0 */
+                "subi %[e], 1\n\t"
+                "brcc 1f\n\t"
+                "lsl %A[pl]\n\t"
+                "rol %B[pl]\n\t"
+                "rol %C[pl]\n\t"
+                "rol %D[pl]\n\t"
+                "rol %A[ph]\n\t"
+                "rol %B[ph]\n\t"
+                "clr %[e]\n\t"
+                "rjmp 1f\n"
+                "2:\n\t" /* one byte */
+                "mov %A[pl], %B[pl]\n\t"
+                "mov %B[pl], %C[pl]\n\t"
+                "mov %C[pl], %D[pl]\n\t"
+                "mov %D[pl], %A[ph]\n\t"
+                "mov %A[ph], %B[ph]\n\t"
+                "clr %B[ph]\n\t"
+                "subi %[e], 8\n"
+                "1:\n\t"
+                "cpi %[e], 8\n\t"
+                "brsh 2b\n\t"
+                "or %D[pl], %A[ph]\n\t"
+                "or %D[pl], %B[ph]\n\t"
+                "brne 8f\n\t"
+                "rjmp 4f\n"
+                "3:\n\t" /* one bit, of bytes 0..2 (3..5 are 0) */
+                "lsr %C[pl]\n\t"
+                "ror %B[pl]\n\t"
+                "ror %A[pl]\n"
+                "4:\n\t"
+                "subi %[e], 1\n\t"
+                "brcc 3b\n\t"
+                "tst %C[pl]\n\t"
+                "brne 8f\n\t"
+                /* (X + 1) >> 1 with the carry of X + 1 as bit 15 */
+                "sec\n\t"
+                "adc %A[pl], %[z]\n\t"
+                "adc %B[pl], %[z]\n\t"
+                "ror %B[pl]\n\t"
+                "brpl 7f\n"
+                "8:\n\t" /* 32767 */
+                "clr %A[pl]\n\t"
+                "dec %A[pl]\n\t"
+                "mov %B[pl], %A[pl]\n\t"
+                "lsr %B[pl]\n\t"
+                "rjmp 9f\n"
+                "7:\n\t"
+                "ror %A[pl]\n"
+                "9:\n\t"
+                "clr __zero_reg__\n\t"
+                : [pl] "=&r"(pl), [ph] "=&r"(ph), [e] "+d"(e), [z] "=&r"(zero)
+                : [t] "r"(t), [m] "r"(mm)
+                : "r0");
+        out[j] = (int16_t)(uint16_t)pl;
     }
 }
 
