@@ -10,7 +10,7 @@
  *                                 fused; alone: sc_dense_v6m + sc_requant_split)
  *                                 (sc_kernels_arm.c, _c.c)
  *   AVR                           sc_dense_avr   + sc_requant_avr    (sc_kernels_avr.c;
- *                                 sc_dense_avr_even when the model's dims allow, below)
+ *                                 sc_dense_avr_small when the model's dims allow, below)
  *   anything else (64-bit hosts)  sc_dense_ref   + sc_requant_ref    (they are the fastest
  *                                 there; sc_dense_rows2/sc_requant_split of sc_kernels_c.c are
  *                                 tested on the host through their own symbols)
@@ -57,31 +57,20 @@ void sc_layer_v6m(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t
 #if defined(__AVR__)
 void sc_dense_avr(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
                   uint16_t n_out, int32_t *acc);
-void sc_dense_avr_even(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
-                       uint16_t n_out, int32_t *acc);
+void sc_dense_avr_small(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
+                        uint16_t n_out, int32_t *acc);
 void sc_requant_avr(const int32_t *acc, const int32_t *m, const uint8_t *s, uint16_t n,
                     int16_t *out);
 #endif
 
 /* AVR: when smartcup_model.h is included (sc_mlp.c) and every layer suits
- * sc_dense_avr_even (an even number of inputs, at most 32 for the signed input layer,
- * at most 128 for the hidden ones), sc_mlp uses it and sc_dense_ref is not linked.
- * The hidden widths are the differences of the bias offsets SC_MODEL_Lk_B_OFFSET
- * (k = 2.. for the layers after the first; at most 7 layers, SC_INFO_MAX_DIMS), so
- * they are all even iff every offset is. */
-#if defined(__AVR__) && defined(SC_MODEL_N_IN) && SC_MODEL_N_IN % 2 == 0 && \
-    SC_MODEL_N_IN <= 32 && SC_MODEL_MAX_WIDTH <= 128 && SC_MODEL_N_LAYERS <= 7
-#if (!defined(SC_MODEL_L2_B_OFFSET) || SC_MODEL_L2_B_OFFSET % 2 == 0) && \
-    (!defined(SC_MODEL_L3_B_OFFSET) || SC_MODEL_L3_B_OFFSET % 2 == 0) && \
-    (!defined(SC_MODEL_L4_B_OFFSET) || SC_MODEL_L4_B_OFFSET % 2 == 0) && \
-    (!defined(SC_MODEL_L5_B_OFFSET) || SC_MODEL_L5_B_OFFSET % 2 == 0) && \
-    (!defined(SC_MODEL_L6_B_OFFSET) || SC_MODEL_L6_B_OFFSET % 2 == 0) && \
-    (!defined(SC_MODEL_L7_B_OFFSET) || SC_MODEL_L7_B_OFFSET % 2 == 0)
-#define SC_AVR_MODEL_DIMS_EVEN 1
-#endif
-#endif
-#ifndef SC_AVR_MODEL_DIMS_EVEN
-#define SC_AVR_MODEL_DIMS_EVEN 0
+ * sc_dense_avr_small (at most 32 inputs), sc_mlp uses it and sc_dense_ref is not
+ * linked. */
+#if defined(__AVR__) && defined(SC_MODEL_N_IN) && SC_MODEL_N_IN <= 32 && \
+    SC_MODEL_MAX_WIDTH <= 32
+#define SC_AVR_MODEL_DIMS_SMALL 1
+#else
+#define SC_AVR_MODEL_DIMS_SMALL 0
 #endif
 
 #if !defined(SC_USE_REF_KERNELS)
@@ -103,8 +92,8 @@ void sc_requant_avr(const int32_t *acc, const int32_t *m, const uint8_t *s, uint
 #define SC_DENSE_KERNEL sc_dense_ref
 #elif defined(__arm__) && defined(__ARM_ARCH_6M__)
 #define SC_DENSE_KERNEL sc_dense_v6m
-#elif defined(__AVR__) && SC_AVR_MODEL_DIMS_EVEN
-#define SC_DENSE_KERNEL sc_dense_avr_even
+#elif defined(__AVR__) && SC_AVR_MODEL_DIMS_SMALL
+#define SC_DENSE_KERNEL sc_dense_avr_small
 #elif defined(__AVR__)
 #define SC_DENSE_KERNEL sc_dense_avr
 #else

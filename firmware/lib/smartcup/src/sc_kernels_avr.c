@@ -7,14 +7,18 @@
  * so the 8x8 MUL results need no sign extension:
  *   sum_i w_i a_i = sum_i w'_i a_i - 128 * sum_i a_i,
  *   sum_i w'_i a_i = L + 256 H,  L = sum w'_i lo(a_i),  H = sum w'_i hi(a_i),
- * with L, H kept in 24-bit register accumulators (for n <= 128 inputs:
- * L <= 128 * 255 * 255 < 2^24, H <= 128 * 255 * 127 < 2^22). 128 * sum a is
- * computed once per layer. Per MAC: LPM, SUBI, 2 x LD, 2 x (MUL + ADD/ADC/ADC),
- * loop share: 19.5 cycles. The final sum b + L + 256 H - 128 sum a is the
- * reference's sum exactly (the export proves it below 2^31 in magnitude).
- * A layer with a negative activation (the input layer) and n <= 32 runs on
- * a + 32768 (unsigned) and subtracts 32768 * sum_i w_i per row
- * (sc_dense_avr_even); sc_dense_avr sends an odd or larger n to sc_dense_ref.
+ * with L, H kept in 24-bit register accumulators (for n <= 32 inputs below 2^16:
+ * L, H <= 32 * 255 * 255 < 2^24). 128 * sum a is computed once per layer.
+ * About half the hidden activations are 0 (ReLU), and a zero input adds nothing
+ * to L, H or sum a: the nonzero inputs are listed once per layer, each with the
+ * number of weights to skip before it, and every row runs over the list only
+ * (per MAC: 3 x LD, ADD/ADC, LPM, SUBI, 2 x (MUL + ADD/ADC/ADC), loop: 25 cycles,
+ * against 19.5 per MAC for every input; the break-even is 78 % nonzero).
+ * The final sum b + L + 256 H - 128 sum a is the reference's sum exactly (the
+ * export proves it below 2^31 in magnitude).
+ * A layer with a negative activation (the input layer) runs on a + 32768
+ * (unsigned) and subtracts 32768 * sum_i w_i per row (sc_dense_avr_small);
+ * sc_dense_avr sends n > 32 (the list's capacity) to sc_dense_ref.
  *
  * sc_requant_avr: the 48-bit product t * m and its rounding shift in one asm block
  * per output (see below).
@@ -28,32 +32,50 @@
 #include <avr/pgmspace.h>
 #include <string.h>
 
-/* acc[j] = b[j] + sum_i w[j][i] * a_i for unsigned 16-bit inputs a (n even,
- * 2 <= n <= 128, n_out <= 255, and sum w' a < 2^31, which holds for n <= 32 or
- * a < 2^15). Each row is b - corr + L + 256 H modulo 2^32 (corr = 128 sum a, see
- * the top), the sum of the int32 reference when that is below 2^31 in magnitude
- * (the export proves it), so its bits are stored as they are.
+#define SC_AVR_LIST_MAX 32u
+
+/* acc[j] = b[j] + sum_i w[j][i] * a_i for the unsigned inputs a_i = in_i ^ flip
+ * (flip 0 or 0x8000: in_i + 32768 modulo 2^16), 1 <= n_in <= 32, n_out <= 255.
+ * list: for each nonzero a_i in order, (gap, lo(a_i), hi(a_i)) with gap the zero
+ * inputs since the previous one; then the gap to the row's end. Each row is
+ * b - corr + L + 256 H modulo 2^32 (corr = 128 sum a), the reference's int32 sum
+ * when that is below 2^31 in magnitude (the export proves it), stored as its bits.
  * The whole layer is one asm block, so nothing is spilled between rows (in C,
  * avr-gcc kept ~140 cycles of stack traffic per row): Z walks the weights of all
- * rows in order (they are contiguous, row-major), X the inputs (reset per row),
- * and the bias is read and the sum stored with Z / X swapped in for a moment. */
-static void dense_unsigned(const int8_t *w, const int32_t *b, const uint16_t *in, uint16_t n_in,
-                           uint16_t n_out, int32_t *acc)
+ * rows in order (contiguous, row-major), skipping the gaps; X the list (reset per
+ * row); the bias is read and the sum stored with Z swapped in for a moment.
+ * noinline: inlined, the caller's live values leave the asm too few registers. */
+__attribute__((noinline)) static void dense_list(const int8_t *w, const int32_t *b, const int16_t *in, uint8_t n_in,
+                       uint8_t n_out, int32_t *acc, uint16_t flip)
 {
-    uint16_t i;
+    uint8_t list[3u * SC_AVR_LIST_MAX + 1u];
+    uint8_t i, k = 0, gap = 0, nnz = 0;
     uint32_t sum_a = 0;
     uint32_t corr;
     const int8_t *p = w;
-    const uint16_t *a = in;
+    const uint8_t *x = list;
     const int32_t *bp = b;
     int32_t *op = acc;
-    uint8_t nh = (uint8_t)(n_in >> 1), rows = (uint8_t)n_out;
+    uint8_t rows = n_out, n3;
     uint8_t l0, l1, l2, h0, h1, h2, cnt, wq, al, ah, zero;
 
     for (i = 0; i < n_in; i++) {
-        sum_a += in[i];
+        uint16_t a = (uint16_t)in[i] ^ flip;
+        if (a != 0u) {
+            sum_a += a;
+            list[k] = gap;
+            list[k + 1u] = (uint8_t)a;
+            list[k + 2u] = (uint8_t)(a >> 8);
+            k = (uint8_t)(k + 3u);
+            nnz++;
+            gap = 0;
+        } else {
+            gap++;
+        }
     }
-    corr = sum_a << 7; /* <= 128 * 65535 * 128 < 2^31 */
+    list[k] = gap;
+    n3 = (uint8_t)(k + 1u); /* <= 97 */
+    corr = sum_a << 7;      /* <= 128 * 65535 * 32 < 2^31 */
     if (rows == 0u) {
         return; /* the row loop runs at least once */
     }
@@ -66,8 +88,12 @@ static void dense_unsigned(const int8_t *w, const int32_t *b, const uint16_t *in
         "clr %[h0]\n\t"
         "clr %[h1]\n\t"
         "clr %[h2]\n\t"
-        "mov %[cnt], %[nh]\n"
+        "mov %[cnt], %[nnz]\n\t"
+        "rjmp 4f\n"
         "1:\n\t"
+        "ld %[ah], X+\n\t" /* gap */
+        "add r30, %[ah]\n\t"
+        "adc r31, %[z]\n\t"
         "lpm %[wq], Z+\n\t"
         "subi %[wq], 0x80\n\t"
         "ld %[al], X+\n\t"
@@ -79,21 +105,13 @@ static void dense_unsigned(const int8_t *w, const int32_t *b, const uint16_t *in
         "mul %[wq], %[ah]\n\t"
         "add %[h0], r0\n\t"
         "adc %[h1], r1\n\t"
-        "adc %[h2], %[z]\n\t"
-        "lpm %[wq], Z+\n\t"
-        "subi %[wq], 0x80\n\t"
-        "ld %[al], X+\n\t"
-        "ld %[ah], X+\n\t"
-        "mul %[wq], %[al]\n\t"
-        "add %[l0], r0\n\t"
-        "adc %[l1], r1\n\t"
-        "adc %[l2], %[z]\n\t"
-        "mul %[wq], %[ah]\n\t"
-        "add %[h0], r0\n\t"
-        "adc %[h1], r1\n\t"
-        "adc %[h2], %[z]\n\t"
-        "dec %[cnt]\n\t"
-        "brne 1b\n\t"
+        "adc %[h2], %[z]\n"
+        "4:\n\t"
+        "dec %[cnt]\n\t" /* nnz <= 32: negative after the last */
+        "brpl 1b\n\t"
+        "ld %[ah], X+\n\t" /* the gap to the row's end */
+        "add r30, %[ah]\n\t"
+        "adc r31, %[z]\n\t"
         /* v = b + lo + (hi << 8) - corr modulo 2^32 (lo, hi < 2^24) in l0:l1:l2:cnt;
          * LPM leaves the flags alone, so the carry chain runs through the loads */
         "mov %[al], r30\n\t"
@@ -123,14 +141,7 @@ static void dense_unsigned(const int8_t *w, const int32_t *b, const uint16_t *in
         "movw %[op], r30\n\t"
         "mov r30, %[al]\n\t"
         "mov r31, %[ah]\n\t"
-        /* X back to in: 4 * nh = n_in * 2 bytes */
-        "sub r26, %[nh]\n\t"
-        "sbc r27, %[z]\n\t"
-        "sub r26, %[nh]\n\t"
-        "sbc r27, %[z]\n\t"
-        "sub r26, %[nh]\n\t"
-        "sbc r27, %[z]\n\t"
-        "sub r26, %[nh]\n\t"
+        "sub r26, %[n3]\n\t" /* X back to the list */
         "sbc r27, %[z]\n\t"
         "dec %[rows]\n\t"
         "breq 3f\n\t"
@@ -139,33 +150,26 @@ static void dense_unsigned(const int8_t *w, const int32_t *b, const uint16_t *in
         "clr __zero_reg__\n\t"
         : [l0] "=&r"(l0), [l1] "=&r"(l1), [l2] "=&r"(l2), [h0] "=&r"(h0), [h1] "=&r"(h1),
           [h2] "=&r"(h2), [cnt] "=&r"(cnt), [wq] "=&d"(wq), [al] "=&r"(al), [ah] "=&r"(ah),
-          [z] "=&r"(zero), [rows] "+r"(rows), [bp] "+r"(bp), [op] "+r"(op), "+z"(p), "+x"(a)
-        : [nh] "r"(nh), [corr] "r"(corr)
+          [z] "=&r"(zero), [rows] "+r"(rows), [bp] "+r"(bp), [op] "+r"(op), "+z"(p), "+x"(x)
+        : [nnz] "r"(nnz), [n3] "r"(n3), [corr] "r"(corr)
         : "r0", "memory");
 }
 
-/* 2 <= n_in <= 128, n_in even, n_in <= 32 if an input is negative, n_out <= 255: no fallback,
- * so an image whose layers all qualify (sc_kernels.h checks the model's dims at
- * compile time) does not link sc_dense_ref. */
-void sc_dense_avr_even(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
-                       uint16_t n_out, int32_t *acc)
+/* 1 <= n_in <= 32, n_out <= 255: no fallback, so an image whose layers all qualify
+ * (sc_kernels.h checks the model's dims at compile time) does not link sc_dense_ref. */
+void sc_dense_avr_small(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
+                        uint16_t n_out, int32_t *acc)
 {
     uint16_t i, j;
-    uint16_t biased[32];
-    uint8_t nonneg = 1;
+    uint16_t flip = 0;
 
     for (i = 0; i < n_in; i++) {
         if (in[i] < 0) {
-            nonneg = 0;
+            flip = 0x8000u;
         }
     }
-    if (nonneg) {
-        dense_unsigned(w, b, (const uint16_t *)in, n_in, n_out, acc);
-    } else {
-        for (i = 0; i < n_in; i++) {
-            biased[i] = (uint16_t)((uint16_t)in[i] ^ 0x8000u); /* in + 32768 */
-        }
-        dense_unsigned(w, b, biased, n_in, n_out, acc);
+    dense_list(w, b, in, (uint8_t)n_in, (uint8_t)n_out, acc, flip);
+    if (flip) {
         /* the sums are for in + 32768: subtract each row's 32768 * sum_i w_i */
         for (j = 0; j < n_out; j++, w += n_in) {
             int16_t sw = 0;
@@ -183,16 +187,8 @@ void sc_dense_avr_even(const int8_t *w, const int32_t *b, const int16_t *in, uin
 void sc_dense_avr(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
                   uint16_t n_out, int32_t *acc)
 {
-    uint16_t i;
-    uint8_t ok = n_in != 0u && n_in <= 128u && !(n_in & 1u) && n_out <= 255u;
-
-    for (i = 0; ok && n_in > 32u && i < n_in; i++) {
-        if (in[i] < 0) {
-            ok = 0;
-        }
-    }
-    if (ok) {
-        sc_dense_avr_even(w, b, in, n_in, n_out, acc);
+    if (n_in != 0u && n_in <= SC_AVR_LIST_MAX && n_out <= 255u) {
+        sc_dense_avr_small(w, b, in, n_in, n_out, acc);
     } else {
         sc_dense_ref(w, b, in, n_in, n_out, acc);
     }
