@@ -49,33 +49,52 @@ __attribute__((noinline)) static void dense_list(const int8_t *w, const int32_t 
                        uint8_t n_out, int32_t *acc, uint16_t flip)
 {
     uint8_t list[3u * SC_AVR_LIST_MAX + 1u];
-    uint8_t i, k = 0, gap = 0, nnz = 0;
-    uint32_t sum_a = 0;
-    uint32_t corr;
+    uint8_t nnz, n3, gap;
+    uint32_t corr = 0;
     const int8_t *p = w;
     const uint8_t *x = list;
+    const int16_t *ip = in;
     const int32_t *bp = b;
     int32_t *op = acc;
-    uint8_t rows = n_out, n3;
+    uint8_t rows = n_out, fl = (uint8_t)(flip >> 8), ni = n_in;
     uint8_t l0, l1, l2, h0, h1, h2, cnt, wq, al, ah, zero;
 
-    for (i = 0; i < n_in; i++) {
-        uint16_t a = (uint16_t)in[i] ^ flip;
-        if (a != 0u) {
-            sum_a += a;
-            list[k] = gap;
-            list[k + 1u] = (uint8_t)a;
-            list[k + 2u] = (uint8_t)(a >> 8);
-            k = (uint8_t)(k + 3u);
-            nnz++;
-            gap = 0;
-        } else {
-            gap++;
-        }
-    }
-    list[k] = gap;
-    n3 = (uint8_t)(k + 1u); /* <= 97 */
-    corr = sum_a << 7;      /* <= 128 * 65535 * 32 < 2^31 */
+    /* The list, nnz, and corr = 128 * sum a (sum a <= 32 * 65535 < 2^21, summed into
+     * bytes 1..3, i.e. 256 * sum a, then halved: no bit is lost, byte 0 gets bit 0). */
+    __asm__ volatile("clr %[nnz]\n\t"
+                     "clr %[gap]\n"
+                     "1:\n\t"
+                     "ld %[al], Z+\n\t"
+                     "ld %[ah], Z+\n\t"
+                     "eor %[ah], %[fl]\n\t"
+                     "cp %[al], __zero_reg__\n\t"
+                     "cpc %[ah], __zero_reg__\n\t"
+                     "brne 2f\n\t"
+                     "inc %[gap]\n\t"
+                     "rjmp 3f\n"
+                     "2:\n\t"
+                     "st X+, %[gap]\n\t"
+                     "st X+, %[al]\n\t"
+                     "st X+, %[ah]\n\t"
+                     "clr %[gap]\n\t"
+                     "inc %[nnz]\n\t"
+                     "add %B[c], %[al]\n\t"
+                     "adc %C[c], %[ah]\n\t"
+                     "adc %D[c], __zero_reg__\n"
+                     "3:\n\t"
+                     "dec %[ni]\n\t"
+                     "brne 1b\n\t"
+                     "st X, %[gap]\n\t"
+                     "lsr %D[c]\n\t"
+                     "ror %C[c]\n\t"
+                     "ror %B[c]\n\t"
+                     "ror %A[c]\n\t"
+                     : [nnz] "=&r"(nnz), [gap] "=&r"(gap), [al] "=&r"(al), [ah] "=&r"(ah),
+                       [c] "+r"(corr), [ni] "+r"(ni), "+z"(ip), "+x"(x)
+                     : [fl] "r"(fl)
+                     : "memory");
+    x = list;
+    n3 = (uint8_t)(3u * nnz + 1u); /* <= 97 */
     if (rows == 0u) {
         return; /* the row loop runs at least once */
     }
