@@ -30,7 +30,6 @@
 #if defined(__AVR__)
 
 #include <avr/pgmspace.h>
-#include <string.h>
 
 #define SC_AVR_LIST_MAX 32u
 
@@ -179,7 +178,7 @@ __attribute__((noinline)) static void dense_list(const int8_t *w, const int32_t 
 void sc_dense_avr_small(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
                         uint16_t n_out, int32_t *acc)
 {
-    uint16_t i, j;
+    uint16_t i;
     uint16_t flip = 0;
 
     for (i = 0; i < n_in; i++) {
@@ -188,18 +187,47 @@ void sc_dense_avr_small(const int8_t *w, const int32_t *b, const int16_t *in, ui
         }
     }
     dense_list(w, b, in, (uint8_t)n_in, (uint8_t)n_out, acc, flip);
-    if (flip) {
-        /* the sums are for in + 32768: subtract each row's 32768 * sum_i w_i */
-        for (j = 0; j < n_out; j++, w += n_in) {
-            int16_t sw = 0;
-            uint32_t v;
-            for (i = 0; i < n_in; i++) {
-                sw += SC_READ_I8(&w[i]);
-            }
-            memcpy(&v, &acc[j], sizeof v);
-            v -= (uint32_t)(int32_t)sw << 15; /* 32768 * sw modulo 2^32 */
-            memcpy(&acc[j], &v, sizeof v);
-        }
+    if (flip && n_out != 0u) {
+        /* The sums are for in + 32768: subtract each row's 32768 sw, sw = sum_i w_i
+         * (|sw| <= 32 * 128, int16), modulo 2^32: 32768 sw = 65536 floor(sw / 2) +
+         * 32768 (sw & 1), so byte 0 stays, byte 1 loses (sw & 1) << 7 and bytes 2..3
+         * floor(sw / 2) (ASR/ROR), with the borrow carried up (LD/ST keep the flags).
+         * In asm: avr-gcc's C for it was ~170 B (a 32-bit << 15). */
+        const int8_t *p = w;
+        int32_t *o = acc;
+        uint8_t rows = (uint8_t)n_out, cnt, t, s0, s1;
+        __asm__ volatile("1:\n\t"
+                         "clr %[s0]\n\t"
+                         "clr %[s1]\n\t"
+                         "mov %[cnt], %[ni]\n"
+                         "2:\n\t"
+                         "lpm %[t], Z+\n\t"
+                         "add %[s0], %[t]\n\t"
+                         "adc %[s1], __zero_reg__\n\t"
+                         "sbrc %[t], 7\n\t"
+                         "dec %[s1]\n\t"
+                         "dec %[cnt]\n\t"
+                         "brne 2b\n\t"
+                         "asr %[s1]\n\t"
+                         "ror %[s0]\n\t"
+                         "clr %[t]\n\t"
+                         "ror %[t]\n\t"
+                         "adiw r26, 1\n\t"
+                         "ld %[cnt], X\n\t"
+                         "sub %[cnt], %[t]\n\t"
+                         "st X+, %[cnt]\n\t"
+                         "ld %[cnt], X\n\t"
+                         "sbc %[cnt], %[s0]\n\t"
+                         "st X+, %[cnt]\n\t"
+                         "ld %[cnt], X\n\t"
+                         "sbc %[cnt], %[s1]\n\t"
+                         "st X+, %[cnt]\n\t"
+                         "dec %[rows]\n\t"
+                         "brne 1b\n\t"
+                         : [cnt] "=&r"(cnt), [t] "=&r"(t), [s0] "=&r"(s0), [s1] "=&r"(s1),
+                           [rows] "+r"(rows), "+z"(p), "+x"(o)
+                         : [ni] "r"((uint8_t)n_in)
+                         : "memory");
     }
 }
 
