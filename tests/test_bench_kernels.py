@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import ctypes
+import math
 import shutil
 import struct
 
@@ -460,3 +461,36 @@ def test_avr_eq1_deadband_equals_python() -> None:
         models.random_model(15)), spec, vec32, include_dirs=[ours.core_dir()])
     assert [int(v) for v in res.results] == [int(v) for v in want]
     assert 0xFFFF in want.tolist() and (want != 0xFFFF).any()
+
+
+@pytest.mark.cross
+@pytest.mark.emu
+def test_avr_atan2_equals_python() -> None:
+    """sc_atan2_cdeg on the ATmega328P (16-bit interpolation and scaling steps)."""
+    if shutil.which("avr-gcc") is None:
+        pytest.skip("avr-gcc not installed")
+    from smartcup.bench import avr
+    from smartcup.fixedpoint.atan2 import atan2_cdeg
+
+    rng = np.random.default_rng(RNG_SEED + 8)
+    big = rng.integers(-(2**31), 2**31, (400, 2))
+    small = rng.integers(-70000, 70000, (400, 2))
+    # r = 65536 (the table's end), r just below it, the axes, every octant boundary
+    edges = [(-(2**31), -(2**31)), (2**31 - 1, -(2**31)), (1, 2**31 - 1), (65535, 65536),
+             (-(2**31), 3), (0, 0), (0, -5), (7, 7), (-65536, 65535), (1, -1), (5, 0),
+             (-5, 0), (0, 9), (-7, -7), (7, -7), (-7, 7), (1023, 1024), (-1024, 1023)]
+    # interpolation ties: (t1 - t0) f = 512 modulo 1024 (num = r, den = 2^16 gives r)
+    table = [round(math.degrees(math.atan(k / 64)) * 1024) for k in range(65)]
+    for i in range(64):
+        d = table[i + 1] - table[i]
+        ties = [f for f in range(1024) if d * f % 1024 == 512]
+        if ties:
+            edges.append((i * 1024 + ties[0], 65536))
+    vec = np.array([*big, *small, *edges], dtype=np.int64)
+    want = [atan2_cdeg(int(y), int(x)) for y, x in vec]
+    spec = avr.AvrCall("uint16_t sc_atan2_cdeg(int32_t y, int32_t x)",
+                       "sc_atan2_cdeg(buf[0], buf[1])", "int32_t", "uint16_t")
+    for opt in ("-Os", "-O2"):
+        res = avr.measure(build.TARGETS["atmega328p"], opt, "t-atan2", ours.core_sources(
+            models.random_model(16)), spec, vec, include_dirs=[ours.core_dir()])
+        assert [int(v) for v in res.results] == want

@@ -52,6 +52,40 @@ uint16_t sc_atan2_cdeg(int32_t y, int32_t x)
         }
 #endif
     }
+#if defined(__AVR__)
+    /* The same values in 16-bit steps where they fit (avr-gcc shifts 32-bit values
+     * by 10 in loops and multiplies them by __mulsi3): r <= 65536, so r >> 10 =
+     * (r >> 8) >> 2 <= 64 and f = r & 1023; (t1 - t0) f < 2^10 * 2^10 and
+     * floor(x / 1024) = floor(floor(x / 256) / 4); and (big * 100 + 512) >> 10 =
+     * (big * 25 + 128) >> 8 (numerator and denominator divided by 4), big * 25 <
+     * 368640 * 25 < 2^24, c <= 36000. */
+    {
+        uint16_t i = (uint16_t)((uint16_t)(r >> 8) >> 2);
+        uint16_t f = (uint16_t)r & 1023u;
+        uint16_t c16;
+        if (i == 64u) {
+            a = SC_READ_U16(&sc_atan_table[64]);
+        } else {
+            uint16_t t0 = SC_READ_U16(&sc_atan_table[i]);
+            uint16_t d = (uint16_t)(SC_READ_U16(&sc_atan_table[i + 1u]) - t0);
+            a = t0 + (uint16_t)((uint16_t)(((uint32_t)d * f + 512u) >> 8) >> 2);
+        }
+        if (swap) {
+            a = 92160u - a;
+        }
+        if (x >= 0) {
+            big = y >= 0 ? a : 368640u - a;
+        } else {
+            big = y >= 0 ? 184320u - a : 184320u + a;
+        }
+        c16 = (uint16_t)((big * 25u + 128u) >> 8);
+        if (c16 >= 36000u) {
+            c16 = (uint16_t)(c16 - 36000u);
+        }
+        (void)c;
+        return c16;
+    }
+#else /* the plain form */
     {
         uint32_t i = r >> 10;
         uint32_t f = r & 1023u;
@@ -76,4 +110,5 @@ uint16_t sc_atan2_cdeg(int32_t y, int32_t x)
         c -= 36000u;
     }
     return (uint16_t)c;
+#endif
 }
