@@ -254,8 +254,10 @@ void sc_dense_avr(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t
  *             floor((P + 2^(s-1)) / 2^s) = floor((X + 1) / 2)
  *           (floor((y + 1) / 2) = floor((floor(y) + 1) / 2) for real y = P / 2^(s-1)),
  *           and for s == 0 floor((2P + 1) / 2) = P, the reference's v. X is P shifted
- *           right by e = s - 1: whole bytes while e >= 8 (zeros shifted in; any e up to
- *           254 ends with the right X, 0 once e >= 47), then e < 8 bits. The result is
+ *           right by e = s - 1: whole bytes while e >= 8 (two at a time while e >= 16;
+ *           zeros shifted in; any e up to 254 ends with the right X, 0 once e >= 47),
+ *           then e < 8 bits (for e = 6, 7: left by 8 - e into byte 3, and bytes 1..3
+ *           taken: the same floor, (B << (8 - e)) >> 8 = B >> e). The result is
  *           above 32767 iff X + 1 >= 2^16: iff bytes 3..5 are nonzero before the bit
  *           shift (X >= 2^24 >> 7), byte 2 after it, or X + 1 == 2^16 (bit 15 of
  *           (X + 1) >> 1, the carry rotated in): then 32767. */
@@ -326,19 +328,44 @@ void sc_requant_avr(const int32_t *acc, const int32_t *m, const uint8_t *s, uint
                 "clr %B[ph]\n\t"
                 "subi %[e], 8\n"
                 "1:\n\t"
+                "cpi %[e], 16\n\t" /* two bytes at once (the usual s is 17..32) */
+                "brlo 5f\n\t"
+                "movw %A[pl], %C[pl]\n\t"
+                "movw %C[pl], %A[ph]\n\t"
+                "clr %A[ph]\n\t"
+                "clr %B[ph]\n\t"
+                "subi %[e], 16\n\t"
+                "rjmp 1b\n"
+                "5:\n\t"
                 "cpi %[e], 8\n\t"
                 "brsh 2b\n\t"
                 "or %D[pl], %A[ph]\n\t"
                 "or %D[pl], %B[ph]\n\t"
                 "brne 8f\n\t"
-                "rjmp 4f\n"
-                "3:\n\t" /* one bit, of bytes 0..2 (3..5 are 0) */
+                /* now bytes 3..5 are 0; e = 6, 7: (bytes 0..3 << (8 - e)) >> 8 instead */
+                "cpi %[e], 6\n\t"
+                "brlo 4f\n\t"
+                "subi %[e], 8\n\t"
+                "neg %[e]\n"
+                "6:\n\t"
+                "lsl %A[pl]\n\t"
+                "rol %B[pl]\n\t"
+                "rol %C[pl]\n\t"
+                "rol %D[pl]\n\t"
+                "dec %[e]\n\t"
+                "brne 6b\n\t"
+                "mov %A[pl], %B[pl]\n\t"
+                "mov %B[pl], %C[pl]\n\t"
+                "mov %C[pl], %D[pl]\n\t"
+                "rjmp 10f\n"
+                "3:\n\t" /* one bit, of bytes 0..2 */
                 "lsr %C[pl]\n\t"
                 "ror %B[pl]\n\t"
                 "ror %A[pl]\n"
                 "4:\n\t"
                 "subi %[e], 1\n\t"
-                "brcc 3b\n\t"
+                "brcc 3b\n"
+                "10:\n\t"
                 "tst %C[pl]\n\t"
                 "brne 8f\n\t"
                 /* (X + 1) >> 1 with the carry of X + 1 as bit 15 */
