@@ -12,8 +12,9 @@
  * About half the hidden activations are 0 (ReLU), and a zero input adds nothing
  * to L, H or sum a: the nonzero inputs are listed once per layer, each with the
  * number of weights to skip before it, and every row runs over the list only
- * (per MAC: 3 x LD, ADD/ADC, LPM, SUBI, 2 x (MUL + ADD/ADC/ADC), loop: 25 cycles,
- * against 19.5 per MAC for every input; the break-even is 78 % nonzero).
+ * (per MAC: 3 x LD, ADD/ADC, LPM, SUBI, 2 x (MUL + ADD/ADC/ADC), two per loop
+ * pass: 23.5 cycles, against 19.5 per MAC for every input; the break-even is 83 %
+ * nonzero).
  * The final sum b + L + 256 H - 128 sum a is the reference's sum exactly (the
  * export proves it below 2^31 in magnitude).
  * A layer with a negative activation (the input layer) runs on a + 32768
@@ -106,7 +107,9 @@ __attribute__((noinline)) static void dense_list(const int8_t *w, const int32_t 
         "clr %[h0]\n\t"
         "clr %[h1]\n\t"
         "clr %[h2]\n\t"
-        "mov %[cnt], %[nnz]\n\t"
+        "mov %[cnt], %[hn]\n\t" /* pairs of entries; an odd one first */
+        "sbrs %[n3], 0\n\t"      /* n3 = 3 nnz + 1 is odd iff nnz is even */
+        "rjmp 5f\n\t"
         "rjmp 4f\n"
         "1:\n\t"
         "ld %[ah], X+\n\t" /* gap */
@@ -123,9 +126,25 @@ __attribute__((noinline)) static void dense_list(const int8_t *w, const int32_t 
         "mul %[wq], %[ah]\n\t"
         "add %[h0], r0\n\t"
         "adc %[h1], r1\n\t"
+        "adc %[h2], %[z]\n\t"
+        "5:\n\t"
+        "ld %[ah], X+\n\t" /* gap */
+        "add r30, %[ah]\n\t"
+        "adc r31, %[z]\n\t"
+        "lpm %[wq], Z+\n\t"
+        "subi %[wq], 0x80\n\t"
+        "ld %[al], X+\n\t"
+        "ld %[ah], X+\n\t"
+        "mul %[wq], %[al]\n\t"
+        "add %[l0], r0\n\t"
+        "adc %[l1], r1\n\t"
+        "adc %[l2], %[z]\n\t"
+        "mul %[wq], %[ah]\n\t"
+        "add %[h0], r0\n\t"
+        "adc %[h1], r1\n\t"
         "adc %[h2], %[z]\n"
         "4:\n\t"
-        "dec %[cnt]\n\t" /* nnz <= 32: negative after the last */
+        "dec %[cnt]\n\t" /* hn <= 16: negative after the last */
         "brpl 1b\n\t"
         "ld %[ah], X+\n\t" /* the gap to the row's end */
         "add r30, %[ah]\n\t"
@@ -169,7 +188,7 @@ __attribute__((noinline)) static void dense_list(const int8_t *w, const int32_t 
         : [l0] "=&r"(l0), [l1] "=&r"(l1), [l2] "=&r"(l2), [h0] "=&r"(h0), [h1] "=&r"(h1),
           [h2] "=&r"(h2), [cnt] "=&r"(cnt), [wq] "=&d"(wq), [al] "=&r"(al), [ah] "=&r"(ah),
           [z] "=&r"(zero), [rows] "+r"(rows), [bp] "+r"(bp), [op] "+r"(op), "+z"(p), "+x"(x)
-        : [nnz] "r"(nnz), [n3] "r"(n3), [corr] "r"(corr)
+        : [hn] "r"((uint8_t)(nnz >> 1)), [n3] "r"(n3), [corr] "r"(corr)
         : "r0", "memory");
 }
 
