@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import ctypes
+import math
 import shutil
 import struct
 
@@ -353,8 +354,30 @@ def test_avr_kernels_equal_reference() -> None:
     from smartcup.bench import avr
 
     rng = np.random.default_rng(RNG_SEED + 4)
-    cases = _layer_cases(rng, 18)
+    cases = _layer_cases(rng, 9)  # RAM: the inputs and results live in .data/.bss
+    # sc_dense_avr_small's list of nonzero inputs: empty, full (32, the capacity), zeros
+    # at both ends, -32768 (0 after the flip), one input; 33 inputs go to sc_dense_ref
+    for n_in, n_out, a in [
+        (16, 5, np.zeros(16)), (32, 3, rng.integers(1, 32768, 32)),
+        (7, 4, [0, 0, 5, 0, 32767, 0, 0]), (6, 3, [-32768, 0, 9, -32768, -1, 0]),
+        (1, 2, [-3]), (1, 1, [0]), (33, 2, rng.integers(0, 32768, 33)),
+    ]:
+        cases.append((rng.integers(-128, 128, (n_out, n_in)).astype(np.int8),
+                      rng.integers(-(2**28), 2**28, n_out).astype(np.int32),
+                      np.asarray(a).astype(np.int16)))
     acc, m, s = _requant_cases(rng, 124)
+    # sc_requant_avr's edges: X = floor(t m / 2^(s-1)) at 65534 / 65535 (32767 either
+    # way, the second by saturation), only byte 3, 4 or 5 set before the bit shift, s == 0,
+    # m's extremes
+    edge = [(65535 * 32, 2**14, 20), (65534 * 32 + 31, 2**14, 20), (65535 * 32 - 1, 2**14, 20),
+            (2**24, 2**14, 24), (2**23 - 1, 2**15 - 1, 23), (1, 2**14, 0), (2, 2**15 - 1, 0),
+            (0, 2**14, 0), (-1, 2**14, 0), (2**31 - 1, 2**15 - 1, 62), (2**31 - 1, 2**14, 47),
+            (3, 2**15 - 1, 1), (2**31 - 1, 2**15 - 1, 46), (-(2**31), 2**15 - 1, 8),
+            (2**26, 2**14, 1), (2**26, 2**14, 8), (2**26, 2**14, 9), (2**18, 2**14, 1)]
+    acc = np.concatenate([acc, np.array([e[0] for e in edge], dtype=np.int32)])
+    m = np.concatenate([m, np.array([e[1] for e in edge], dtype=np.int32)])
+    s = np.concatenate([s, np.array([e[2] for e in edge], dtype=np.uint8)])
+    nq = len(acc)
     text = ["#include <avr/pgmspace.h>\n#include <stdint.h>\n#include \"smartcup.h\"\n"
             "#include \"sc_kernels.h\"\n"]
     body = []
@@ -368,14 +391,14 @@ def test_avr_kernels_equal_reference() -> None:
     text.append(_c_array("int32_t", "racc", acc, False))
     text.append(_c_array("int32_t", "rm", m, True))
     text.append(_c_array("uint8_t", "rs", s, True))
-    text.append("static int32_t o1[32], o2[32];\nstatic int16_t q1[124], q2[124];\n"
+    text.append(f"static int32_t o1[32], o2[32];\nstatic int16_t q1[{nq}], q2[{nq}];\n"
                 "uint16_t t_case(const int32_t *g);\n"
                 "uint16_t t_case(const int32_t *g)\n{\n    uint16_t bad = 0, n = 0, i;\n")
     text.extend(body)
     text.append(f"    if (g[0] == {len(cases)}) {{\n"
-                "        sc_requant_avr(racc, rm, rs, 124, q1);\n"
-                "        sc_requant_ref(racc, rm, rs, 124, q2);\n"
-                "        for (i = 0; i < 124; i++) { bad += q1[i] != q2[i]; }\n"
+                f"        sc_requant_avr(racc, rm, rs, {nq}, q1);\n"
+                f"        sc_requant_ref(racc, rm, rs, {nq}, q2);\n"
+                f"        for (i = 0; i < {nq}; i++) {{ bad += q1[i] != q2[i]; }}\n"
                 "        return bad;\n    }\n"
                 "    for (i = 0; i < n; i++) { bad += o1[i] != o2[i]; }\n"
                 "    return (uint16_t)(bad + (n == 0 ? 1000u : 0u));\n}\n")
@@ -438,3 +461,36 @@ def test_avr_eq1_deadband_equals_python() -> None:
         models.random_model(15)), spec, vec32, include_dirs=[ours.core_dir()])
     assert [int(v) for v in res.results] == [int(v) for v in want]
     assert 0xFFFF in want.tolist() and (want != 0xFFFF).any()
+
+
+@pytest.mark.cross
+@pytest.mark.emu
+def test_avr_atan2_equals_python() -> None:
+    """sc_atan2_cdeg on the ATmega328P (16-bit interpolation and scaling steps)."""
+    if shutil.which("avr-gcc") is None:
+        pytest.skip("avr-gcc not installed")
+    from smartcup.bench import avr
+    from smartcup.fixedpoint.atan2 import atan2_cdeg
+
+    rng = np.random.default_rng(RNG_SEED + 8)
+    big = rng.integers(-(2**31), 2**31, (400, 2))
+    small = rng.integers(-70000, 70000, (400, 2))
+    # r = 65536 (the table's end), r just below it, the axes, every octant boundary
+    edges = [(-(2**31), -(2**31)), (2**31 - 1, -(2**31)), (1, 2**31 - 1), (65535, 65536),
+             (-(2**31), 3), (0, 0), (0, -5), (7, 7), (-65536, 65535), (1, -1), (5, 0),
+             (-5, 0), (0, 9), (-7, -7), (7, -7), (-7, 7), (1023, 1024), (-1024, 1023)]
+    # interpolation ties: (t1 - t0) f = 512 modulo 1024 (num = r, den = 2^16 gives r)
+    table = [round(math.degrees(math.atan(k / 64)) * 1024) for k in range(65)]
+    for i in range(64):
+        d = table[i + 1] - table[i]
+        ties = [f for f in range(1024) if d * f % 1024 == 512]
+        if ties:
+            edges.append((i * 1024 + ties[0], 65536))
+    vec = np.array([*big, *small, *edges], dtype=np.int64)
+    want = [atan2_cdeg(int(y), int(x)) for y, x in vec]
+    spec = avr.AvrCall("uint16_t sc_atan2_cdeg(int32_t y, int32_t x)",
+                       "sc_atan2_cdeg(buf[0], buf[1])", "int32_t", "uint16_t")
+    for opt in ("-Os", "-O2"):
+        res = avr.measure(build.TARGETS["atmega328p"], opt, "t-atan2", ours.core_sources(
+            models.random_model(16)), spec, vec, include_dirs=[ours.core_dir()])
+        assert [int(v) for v in res.results] == want
