@@ -135,10 +135,12 @@ def test_eq1_deadband_byte_arithmetic_bit_exact(im):
              [-17236893, 17236893, 17236893, -17236893], [5, 5, -5, -5]]
     vx, vy = ref.eq1_vector(g)
     mag = np.floor(np.sqrt((vx * vx + vy * vy).astype(np.float64))).astype(np.int64)
-    base = np.concatenate([mag, mag, mag, mag, mag])
-    delta = np.repeat(np.array([-1, 0, 1, 2, -2]), len(mag))
+    big = np.maximum(np.abs(vx), np.abs(vy))  # the pre-checks' edges: max(|vx|, |vy|)
+    l1 = np.abs(vx) + np.abs(vy)  # and |vx| + |vy|
+    base = np.concatenate([mag, mag, mag, mag, mag, big, big, big, l1, l1, l1])
+    delta = np.repeat(np.array([-1, 0, 1, 2, -2, -1, 0, 1, -1, 0, 1]), len(mag))
     dbb = np.clip(base + delta, 0, 2**32 - 1)
-    gg = np.concatenate([gr, np.tile(g, (5, 1))]).astype(np.int32)
+    gg = np.concatenate([gr, np.tile(g, (11, 1))]).astype(np.int32)
     db = np.concatenate([dbr, dbb]).astype(np.uint32)
     db[:4] = [1, 2**32 - 1, 2**31, 2**28]
     eq1, _ = core32.predict(gg, db)

@@ -36,8 +36,12 @@ static void add_square(uint8_t acc[8], uint32_t x)
     }
 }
 
-/* vx^2 + vy^2 < db^2 exactly, for |vx|, |vy| < 2^27, in byte arithmetic: both sides
- * as 8-digit numbers, compared from the most significant digit down. */
+/* vx^2 + vy^2 < db^2 exactly, for |vx|, |vy| < 2^27. Two exact 32-bit pre-checks
+ * decide most cases (ax = |vx|, ay = |vy|; ax + ay < 2^28 fits):
+ *   max(ax, ay) >= db  ->  vx^2 + vy^2 >= max^2 >= db^2: not inside;
+ *   ax + ay < db       ->  vx^2 + vy^2 <= (ax + ay)^2 < db^2: inside;
+ * the rest in byte arithmetic: both sides as 8-digit numbers, compared from the most
+ * significant digit down. */
 #if defined(__GNUC__)
 __attribute__((noinline)) /* its own frame: sc_eq1_predict keeps few registers */
 #endif
@@ -46,8 +50,16 @@ static uint8_t inside_deadband(int32_t vx, int32_t vy, uint32_t db)
     uint8_t mag[8] = {0, 0, 0, 0, 0, 0, 0, 0};
     uint8_t lim[8] = {0, 0, 0, 0, 0, 0, 0, 0};
     uint8_t k = 8;
-    add_square(mag, vx < 0 ? (uint32_t)0 - (uint32_t)vx : (uint32_t)vx);
-    add_square(mag, vy < 0 ? (uint32_t)0 - (uint32_t)vy : (uint32_t)vy);
+    uint32_t ax = vx < 0 ? (uint32_t)0 - (uint32_t)vx : (uint32_t)vx;
+    uint32_t ay = vy < 0 ? (uint32_t)0 - (uint32_t)vy : (uint32_t)vy;
+    if (ax >= db || ay >= db) {
+        return 0;
+    }
+    if (ax + ay < db) {
+        return 1;
+    }
+    add_square(mag, ax);
+    add_square(mag, ay);
     add_square(lim, db);
     do {
         k--;
