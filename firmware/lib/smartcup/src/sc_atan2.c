@@ -16,7 +16,8 @@ uint16_t sc_atan2_cdeg(int32_t y, int32_t x)
     /* magnitudes in uint32: defined for INT32_MIN too */
     uint32_t ax = x < 0 ? (uint32_t)0 - (uint32_t)x : (uint32_t)x;
     uint32_t ay = y < 0 ? (uint32_t)0 - (uint32_t)y : (uint32_t)y;
-    uint32_t num, den, r, a, big, c;
+    uint32_t num, den, r, a, big;
+    uint16_t c; /* 0..36000 before the wrap: big < 368640 */
     uint8_t swap, k;
 
     if (ax == 0 && ay == 0) {
@@ -52,6 +53,7 @@ uint16_t sc_atan2_cdeg(int32_t y, int32_t x)
         }
 #endif
     }
+    /* a = T[i] + round((T[i+1] - T[i]) * f / 1024), i = r >> 10, f = r & 1023 */
 #if defined(__AVR__)
     /* The same values in 16-bit steps where they fit (avr-gcc shifts 32-bit values
      * by 10 in loops and multiplies them by __mulsi3): r <= 65536, so r >> 10 =
@@ -62,7 +64,6 @@ uint16_t sc_atan2_cdeg(int32_t y, int32_t x)
     {
         uint16_t i = (uint16_t)((uint16_t)(r >> 8) >> 2);
         uint16_t f = (uint16_t)r & 1023u;
-        uint16_t c16;
         if (i == 64u) {
             a = SC_READ_U16(&sc_atan_table[64]);
         } else {
@@ -70,22 +71,8 @@ uint16_t sc_atan2_cdeg(int32_t y, int32_t x)
             uint16_t d = (uint16_t)(SC_READ_U16(&sc_atan_table[i + 1u]) - t0);
             a = t0 + (uint16_t)((uint16_t)(((uint32_t)d * f + 512u) >> 8) >> 2);
         }
-        if (swap) {
-            a = 92160u - a;
-        }
-        if (x >= 0) {
-            big = y >= 0 ? a : 368640u - a;
-        } else {
-            big = y >= 0 ? 184320u - a : 184320u + a;
-        }
-        c16 = (uint16_t)((big * 25u + 128u) >> 8);
-        if (c16 >= 36000u) {
-            c16 = (uint16_t)(c16 - 36000u);
-        }
-        (void)c;
-        return c16;
     }
-#else /* the plain form */
+#else
     {
         uint32_t i = r >> 10;
         uint32_t f = r & 1023u;
@@ -97,6 +84,7 @@ uint16_t sc_atan2_cdeg(int32_t y, int32_t x)
             a = t0 + (((t1 - t0) * f + 512u) >> 10);
         }
     }
+#endif
     if (swap) {
         a = 92160u - a;
     }
@@ -105,10 +93,13 @@ uint16_t sc_atan2_cdeg(int32_t y, int32_t x)
     } else {
         big = y >= 0 ? 184320u - a : 184320u + a;
     }
-    c = (big * 100u + 512u) >> 10;
-    if (c >= 36000u) {
-        c -= 36000u;
-    }
-    return (uint16_t)c;
+#if defined(__AVR__)
+    c = (uint16_t)((big * 25u + 128u) >> 8); /* = (big * 100 + 512) >> 10, see above */
+#else
+    c = (uint16_t)((big * 100u + 512u) >> 10);
 #endif
+    if (c >= 36000u) {
+        c = (uint16_t)(c - 36000u);
+    }
+    return c;
 }
