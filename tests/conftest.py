@@ -47,3 +47,18 @@ def run_cli(capsys: pytest.CaptureFixture[str]):
         return code, out, err
 
     return _run
+
+
+@pytest.fixture()
+def lab_mat_log(tmp_path: Path) -> Path:
+    """A lab-style per-pose .mat log: 20 samples of (time, p1..p4), the first 10 at
+    atmosphere (the tare samples), then 10 with the chambers 300/100/50/400 Pa below."""
+    sio = pytest.importorskip("scipy.io")
+    import numpy as np
+
+    data = np.column_stack([np.arange(20.0), np.full((20, 4), 101325.0)])
+    data[10:, 1:] -= [300.0, 100.0, 50.0, 400.0]
+    cols = np.array(["time", "p1", "p2", "p3", "p4"], dtype=object)
+    mat = tmp_path / "log_xoffset_8_theta_45.mat"
+    sio.savemat(mat, {"pressure": {"data": data, "columns": cols}})
+    return mat

@@ -92,14 +92,9 @@ def test_verify_zero_vectors_is_not_a_pass(tmp_path, run_cli):
     assert code == 0 and "2 vectors" in out
 
 
-def test_verify_data_reads_mat_logs(tmp_path, run_cli):
+def test_verify_data_reads_mat_logs(lab_mat_log, run_cli):
     """README: .mat logs load 'wherever a dataset is read', verify --data included."""
-    sio = pytest.importorskip("scipy.io")
-    data = np.column_stack([np.arange(20.0), np.full((20, 4), 101325.0)])
-    data[10:, 1:] -= [300.0, 100.0, 50.0, 400.0]
-    cols = np.array(["time", "p1", "p2", "p3", "p4"], dtype=object)
-    mat = tmp_path / "log_xoffset_8_theta_45.mat"
-    sio.savemat(mat, {"pressure": {"data": data, "columns": cols}})
+    mat = lab_mat_log
     code, out, err = run_cli("verify", "--vectors", "1", "--data", mat)
     assert code == 0, err
     assert "10 vectors" in out  # the 10 samples after the 10 tare samples

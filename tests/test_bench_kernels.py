@@ -346,12 +346,19 @@ def _c_array(ctype: str, name: str, values, progmem: bool) -> str:
     return f"static {const}{ctype} {name}[{len(values)}]{attr} = {{ {vals} }};\n"
 
 
-@pytest.mark.cross
-@pytest.mark.emu
-def test_avr_kernels_equal_reference() -> None:
+def _avr_bench():
+    """smartcup.bench.avr (simavr runs), or a skip where avr-gcc is missing."""
     if shutil.which("avr-gcc") is None:
         pytest.skip("avr-gcc not installed")
     from smartcup.bench import avr
+
+    return avr
+
+
+@pytest.mark.cross
+@pytest.mark.emu
+def test_avr_kernels_equal_reference() -> None:
+    avr = _avr_bench()
 
     rng = np.random.default_rng(RNG_SEED + 4)
     cases = _layer_cases(rng, 9)  # RAM: the inputs and results live in .data/.bss
@@ -414,9 +421,7 @@ def test_avr_kernels_equal_reference() -> None:
 @pytest.mark.cross
 @pytest.mark.emu
 def test_avr_mlp_equals_python() -> None:
-    if shutil.which("avr-gcc") is None:
-        pytest.skip("avr-gcc not installed")
-    from smartcup.bench import avr
+    avr = _avr_bench()
 
     model = models.bench_model()
     rng = np.random.default_rng(RNG_SEED + 5)
@@ -437,9 +442,7 @@ def test_avr_mlp_equals_python() -> None:
 def test_avr_eq1_deadband_equals_python() -> None:
     """sc_eq1_predict on the ATmega328P (dead-band compare in byte arithmetic) with
     dead-bands at, below and above |v|, against the Python reference."""
-    if shutil.which("avr-gcc") is None:
-        pytest.skip("avr-gcc not installed")
-    from smartcup.bench import avr
+    avr = _avr_bench()
     from smartcup.fixedpoint.reference import eq1_predict, eq1_vector
 
     rng = np.random.default_rng(RNG_SEED + 7)
@@ -467,9 +470,7 @@ def test_avr_eq1_deadband_equals_python() -> None:
 @pytest.mark.emu
 def test_avr_atan2_equals_python() -> None:
     """sc_atan2_cdeg on the ATmega328P (16-bit interpolation and scaling steps)."""
-    if shutil.which("avr-gcc") is None:
-        pytest.skip("avr-gcc not installed")
-    from smartcup.bench import avr
+    avr = _avr_bench()
     from smartcup.fixedpoint.atan2 import atan2_cdeg
 
     rng = np.random.default_rng(RNG_SEED + 8)

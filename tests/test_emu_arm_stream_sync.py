@@ -102,15 +102,10 @@ def test_binary_stream_rows_match_the_reference(sweep_tares, int_model):
     check_rows(rows, sweep_tares, int_model)
 
 
-def test_verify_on_the_board_reads_mat_logs(run_cli, tmp_path):
+def test_verify_on_the_board_reads_mat_logs(run_cli, lab_mat_log):
     """``verify --board emu-arm --data log.mat`` loads the lab's log as the host engine
     does (it asked the CSV reader and failed)."""
-    sio = pytest.importorskip("scipy.io")
-    data = np.column_stack([np.arange(20.0), np.full((20, 4), 101325.0)])
-    data[10:, 1:] -= [300.0, 100.0, 50.0, 400.0]
-    cols = np.array(["time", "p1", "p2", "p3", "p4"], dtype=object)
-    mat = tmp_path / "log_xoffset_8_theta_45.mat"
-    sio.savemat(mat, {"pressure": {"data": data, "columns": cols}})
+    mat = lab_mat_log
     code, out, err = run_cli("verify", "--board", "emu-arm", "--vectors", "1", "--data", mat,
                              "--sensor-vectors", "0")
     assert code == 0, err

@@ -74,17 +74,15 @@ void sc_requant_avr(const int32_t *acc, const int32_t *m, const uint8_t *s, uint
 #endif
 
 #if !defined(SC_USE_REF_KERNELS)
-/* Cortex-M4/M7: one fused layer kernel (sc_layer_dsp) unless kernels are chosen
+/* Cortex-M4/M7 and M0/M0+: one fused layer kernel unless kernels are chosen
  * explicitly. */
-#if !defined(SC_LAYER_KERNEL) && !defined(SC_DENSE_KERNEL) && !defined(SC_REQUANT_KERNEL) && \
-    defined(__arm__) && defined(__ARM_FEATURE_DSP)
+#if !defined(SC_LAYER_KERNEL) && !defined(SC_DENSE_KERNEL) && !defined(SC_REQUANT_KERNEL)
+#if defined(__arm__) && defined(__ARM_FEATURE_DSP)
 #define SC_LAYER_KERNEL sc_layer_dsp
-#endif
-/* Cortex-M0/M0+: likewise sc_layer_v6m. */
-#if !defined(SC_LAYER_KERNEL) && !defined(SC_DENSE_KERNEL) && !defined(SC_REQUANT_KERNEL) && \
-    defined(__arm__) && defined(__ARM_ARCH_6M__)
+#elif defined(__arm__) && defined(__ARM_ARCH_6M__)
 #define SC_LAYER_KERNEL sc_layer_v6m
 #endif
+#endif /* SC_LAYER_KERNEL */
 #if !defined(SC_DENSE_KERNEL)
 #if defined(__arm__) && defined(__ARM_FEATURE_DSP)
 #define SC_DENSE_KERNEL sc_dense_dsp
