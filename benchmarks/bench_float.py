@@ -1,6 +1,6 @@
 """Float model speed: training time and predictions/s in torch and onnxruntime.
 
-Run:  PYTHONPATH=python:. python benchmarks/bench_float.py [--epochs N] [--json PATH]
+Run:  python benchmarks/bench_float.py [--epochs N] [--json PATH]
 
 Simulates the default sweep (seed 0), trains the MLP with the default settings
 (timed; single-threaded, deterministic, as ``smartcup train``), then times
@@ -13,14 +13,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import platform
 import sys
 import time
 
 import numpy as np
-
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "python"))
 
 
 def main() -> int:

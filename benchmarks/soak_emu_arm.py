@@ -37,9 +37,6 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path[:0] = [str(ROOT / "python"), str(ROOT)]
-
 REPLY_TIMEOUT = 2.0
 TEXT_CMDS = {ord("s"), ord("i"), ord("t")}
 

@@ -2,18 +2,13 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 # The tests import the installed `smartcup` (pip install . maps codegen/, hil/ and
-# firmware/ into it); python/ must not go on sys.path, where the bare source package
-# would shadow the installed one and lack those subpackages. The repository root is
-# added for the benchmarks/ scripts that some tests run.
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+# firmware/ into it; an editable install for development); nothing here edits sys.path.
 
 
 @pytest.fixture(scope="session")

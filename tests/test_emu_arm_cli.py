@@ -22,8 +22,6 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def cli(*args: str, env: dict[str, str] | None = None, **kw) -> subprocess.Popen[str]:
     env = dict(env if env is not None else os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(ROOT),
-                                         env.get("PYTHONPATH", "")])
     return subprocess.Popen([sys.executable, "-m", "smartcup", *args], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=env, **kw)
 

@@ -188,7 +188,6 @@ def test_cli_flash_and_emulate(tmp_path, capsys):
     """``smartcup flash --board emu-avr`` builds and boot-checks the image;
     ``smartcup emulate --board emu-avr`` prints a URL first, serves it, and stops cleanly
     (runner gone) on Ctrl-C."""
-    import os
     import signal
     import subprocess
     import sys
@@ -198,11 +197,8 @@ def test_cli_flash_and_emulate(tmp_path, capsys):
 
     assert main(["flash", "--board", "emu-avr"]) == 0
     assert "emu-avr: boots and answers" in capsys.readouterr().out
-    root = Path(__file__).resolve().parents[1]
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        [str(root), os.environ.get("PYTHONPATH", "")]))
     proc = subprocess.Popen([sys.executable, "-m", "smartcup", "emulate", "--board", "emu-avr"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         url = proc.stdout.readline().strip()
         assert url.startswith("socket://127.0.0.1:")

@@ -8,7 +8,6 @@ from __future__ import annotations
 import contextlib
 import io
 import json
-import os
 import subprocess
 import sys
 import traceback
@@ -17,8 +16,6 @@ from pathlib import Path
 import pytest
 
 from smartcup.paths import default_model_path
-
-ROOT = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture(scope="module")
@@ -160,9 +157,8 @@ def test_every_subcommand_refuses_bad_input_with_one_line(files: dict[str, Path]
 
 def test_real_entry_point_prints_no_traceback(files: dict[str, Path]) -> None:
     """The console script itself (python -m smartcup): exit 2, one line, no traceback."""
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
     res = subprocess.run([sys.executable, "-m", "smartcup", "predict", "--data",
-                          str(files["nan"])], capture_output=True, text=True, env=env,
+                          str(files["nan"])], capture_output=True, text=True,
                          timeout=300)
     assert res.returncode == 2
     assert res.stderr.strip().count("\n") == 0 and res.stderr.startswith("smartcup: error:")

@@ -21,8 +21,7 @@ from smartcup.hil.hostport import HostFirmware, build_host
 from smartcup.errors import SmartcupError
 from smartcup.paths import default_model_path, firmware_dir
 
-ROOT = Path(__file__).resolve().parent.parent
-ENV = dict(os.environ, PYTHONPATH=str(ROOT))
+ENV = dict(os.environ)
 
 
 def _main(argv: list[str]) -> tuple[int, str]:

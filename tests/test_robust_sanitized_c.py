@@ -83,8 +83,7 @@ def test_ctypes_engine_under_sanitizers() -> None:
     lib = c_engine.build_library(c_engine.default_header_text(im), flags=flags, cc="gcc")
     env = dict(os.environ, LD_PRELOAD=_gcc_runtime("libasan.so"),
                ASAN_OPTIONS="detect_leaks=0:abort_on_error=1",  # CPython itself leaks
-               UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1",
-               PYTHONPATH=str(ROOT))
+               UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1")
     res = subprocess.run([sys.executable, "-c", CHECK, str(lib)], capture_output=True,
                          text=True, env=env, timeout=600)
     out = res.stdout + res.stderr
@@ -221,7 +220,7 @@ def test_ctypes_c_unit_tests_rerun_under_asan(tmp_path: Path) -> None:
     env = dict(os.environ, LD_PRELOAD=_gcc_runtime("libasan.so"),
                ASAN_OPTIONS="detect_leaks=0:abort_on_error=1",
                UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1",
-               PYTHONPATH=os.pathsep.join([str(tmp_path), str(ROOT)]))
+               PYTHONPATH=str(tmp_path))
     res = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "sanitize_shared",
                           "-p", "no:cacheprovider", "tests/test_emu_arm_sim_chips.py",
                           "tests/test_protocol_codec.py"],
