@@ -21,9 +21,10 @@ from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+from smartcup import cupstate as _cupstate
 from smartcup.errors import SmartcupError
 
-PROTO_VERSION = 1
+PROTO_VERSION = 2
 MAX_PAYLOAD = 240
 RAW_OVERHEAD = 5
 MAX_RAW = MAX_PAYLOAD + RAW_OVERHEAD
@@ -42,6 +43,7 @@ CMD_STREAM_START = 0x09
 CMD_STREAM_STOP = 0x0A
 CMD_TRACE = 0x0B
 CMD_SET_DEADBAND = 0x0C
+CMD_SET_THRESHOLDS = 0x0D
 REPLY_FLAG = 0x80
 CMD_STREAM_DATA = 0xA0
 CMD_ERROR = 0xFF
@@ -70,9 +72,19 @@ FRAMING_ERRORS = frozenset({ERR_BAD_CRC, ERR_BAD_COBS, ERR_TOO_SHORT, ERR_OVERSI
 PREDICT_MAX = 14
 TARE_DEFAULT_N = 8
 TARE_MAX_N = 32
-TARE_MAX_CPA = 33554431
+TARE_MAX_CPA = 17236893  # the sensor's full scale (25 psi)
 DEADBAND_DEFAULT_CPA = 1000
 DEADBAND_MAX_CPA = 17236893
+#: SET_THRESHOLDS: each threshold 1..17236893 cPa (sc_cupstate.h)
+THRESHOLD_MIN_CPA = 1
+THRESHOLD_MAX_CPA = 17236893
+DEFAULT_CONTACT_CPA = _cupstate.DEFAULT_CONTACT_CPA
+DEFAULT_SEAL_CPA = _cupstate.DEFAULT_SEAL_CPA
+#: status word bit 15: the tare in force was taken automatically at boot
+AUTO_TARE = 0x8000
+#: cup-state byte (record offset 45): bits 0..1 state code, bit 2 MLP_OUT_OF_ENVELOPE
+STATE_MASK = 0x03
+CUP_MLP_OUT_OF_ENVELOPE = 0x04
 
 FAULT_TARGET_MUX = 4
 FAULT_TARGET_ALL = 0xFF
@@ -90,7 +102,7 @@ FAULT_NAMES = {
 }
 
 RECORD_LEN = 52
-INFO_LEN = 128
+INFO_LEN = 136
 NO_ANGLE = 0xFFFF
 BOARD_NAMES = {0: "host", 1: "emu-arm", 2: "emu-avr", 3: "feather-esp32s3", 4: "uno"}
 
@@ -319,6 +331,9 @@ class Info:
     uptime_ms: int
     cycles: int
     counters: Counters
+    contact_cpa: int
+    seal_cpa: int
+    auto_tared: bool
 
     @classmethod
     def parse(cls, p: bytes) -> Info:
@@ -353,6 +368,9 @@ class Info:
             uptime_ms=struct.unpack_from("<I", p, 76)[0],
             cycles=struct.unpack_from("<I", p, 80)[0],
             counters=Counters(*struct.unpack_from("<11I", p, 84)),
+            contact_cpa=struct.unpack_from("<I", p, 128)[0],
+            seal_cpa=struct.unpack_from("<I", p, 132)[0],
+            auto_tared=bool(flags & 0x20),
         )
 
 
@@ -370,6 +388,8 @@ class Sample:
     eq1: int
     mlp: int
     seq: int = 0
+    #: the cup-state byte as sent (bits 0..1 state, bit 2 MLP_OUT_OF_ENVELOPE)
+    cup_flags: int = 0
 
     @classmethod
     def parse(cls, p: bytes, seq: int = 0) -> Sample:
@@ -386,7 +406,21 @@ class Sample:
             eq1=struct.unpack_from("<H", p, 48)[0],
             mlp=struct.unpack_from("<H", p, 50)[0],
             seq=seq,
+            cup_flags=p[45],
         )
+
+    @property
+    def state(self) -> int:
+        """The cup state code (:class:`smartcup.cupstate.CupState` values)."""
+        return self.cup_flags & STATE_MASK
+
+    @property
+    def state_name(self) -> str:
+        return _cupstate.CupState(self.state).label
+
+    @property
+    def auto_tare(self) -> bool:
+        return bool(self.status & AUTO_TARE)
 
     def chamber_valid(self, i: int) -> bool:
         return bool(self.valid & (1 << i))
@@ -722,6 +756,18 @@ class Device:
     def set_deadband(self, cpa: int) -> int:
         return struct.unpack("<I", self.request(CMD_SET_DEADBAND, struct.pack("<I", cpa)))[0]
 
+    def set_thresholds(self, contact_cpa: int, seal_cpa: int) -> tuple[int, int]:
+        """Sets the cup-state thresholds (each 1..17236893 cPa); returns those in force."""
+        for name, v in (("contact_cpa", contact_cpa), ("seal_cpa", seal_cpa)):
+            if not THRESHOLD_MIN_CPA <= int(v) <= THRESHOLD_MAX_CPA:
+                raise ValueError(f"{name} must be {THRESHOLD_MIN_CPA}..{THRESHOLD_MAX_CPA} cPa")
+        return _thresholds_reply(self.request(
+            CMD_SET_THRESHOLDS, struct.pack("<2I", int(contact_cpa), int(seal_cpa))))
+
+    def thresholds(self) -> tuple[int, int]:
+        """The cup-state thresholds in force: (contact_cpa, seal_cpa)."""
+        return _thresholds_reply(self.request(CMD_SET_THRESHOLDS))
+
     def read_text_line(self, timeout: float = 1.0) -> str | None:
         deadline = time.monotonic() + timeout
         while not self.text_lines:
@@ -730,6 +776,13 @@ class Device:
                 return None
             self.pump(deadline - now)
         return self.text_lines.popleft()
+
+
+def _thresholds_reply(p: bytes) -> tuple[int, int]:
+    if len(p) != 8:
+        raise ProtocolError(f"SET_THRESHOLDS reply of {len(p)} bytes, expected 8")
+    contact, seal = struct.unpack("<2I", p)
+    return int(contact), int(seal)
 
 
 def _predict_payload(batch: Sequence[Sequence[int]]) -> bytes:

@@ -27,6 +27,7 @@ from typing import IO
 from smartcup.hil import protocol as pr
 from smartcup.hil.sensors import sensor_roundtrip_cpa, status_names
 
+from smartcup.cupstate import CupState
 from smartcup.errors import SmartcupError
 
 NAN = float("nan")
@@ -51,9 +52,10 @@ class StreamRow:
     cycle: int | None = None  # binary stream only
     device_ms: int | None = None  # binary stream only
     sim_phi_deg: float | None = None  # emulated sweep: the true yaw
+    state: str = ""  # cup state: unknown|free|contact|sealed ("" if the device sent none)
 
     CSV_HEADER = ("t_s,p0_pa,p1_pa,p2_pa,p3_pa,eq1_deg,mlp_deg,status,cycle,device_ms,"
-                  "sim_phi_deg")
+                  "sim_phi_deg,state")
 
     def csv(self) -> str:
         def f(x: float | None, nd: int = 2) -> str:
@@ -65,11 +67,15 @@ class StreamRow:
             f"{self.t_s:.4f}", *(f(p) for p in self.p_pa), f(self.eq1_deg), f(self.mlp_deg),
             f"{self.status:04x}", "" if self.cycle is None else str(self.cycle),
             "" if self.device_ms is None else str(self.device_ms), f(self.sim_phi_deg),
+            self.state,
         ])
 
 
+_STATE_NAMES = frozenset(c.label for c in CupState)
+
+
 def parse_text_line(line: str, t_s: float = 0.0) -> StreamRow | None:
-    """``p0 p1 p2 p3 eq1 mlp status`` -> row; None for lines that do not parse (the
+    """``p0 p1 p2 p3 eq1 mlp status state`` -> row; None for lines that do not parse (the
     start-up banner, ``# ...`` lines), exactly like the lab's client skips them."""
     parts = line.strip().split(" ")
     if len(parts) < 4 or parts[0].startswith("#"):
@@ -81,13 +87,14 @@ def parse_text_line(line: str, t_s: float = 0.0) -> StreamRow | None:
         status = int(parts[6], 16) if len(parts) > 6 else 0
     except ValueError:
         return None
-    return StreamRow(t_s, p, eq1, mlp, status)  # type: ignore[arg-type]
+    state = parts[7] if len(parts) > 7 and parts[7] in _STATE_NAMES else ""
+    return StreamRow(t_s, p, eq1, mlp, status, state=state)  # type: ignore[arg-type]
 
 
 def row_from_sample(s: pr.Sample, t_s: float) -> StreamRow:
     p = tuple(s.p_cpa[i] / 100.0 if s.chamber_valid(i) else NAN for i in range(4))
     return StreamRow(t_s, p, pr.angle_deg(s.eq1), pr.angle_deg(s.mlp), s.status,  # type: ignore[arg-type]
-                     s.cycle, s.t_ms)
+                     s.cycle, s.t_ms, state=s.state_name)
 
 
 class SweepDriver:
@@ -266,7 +273,7 @@ class StreamSession:
         if phi is None:
             return row
         return StreamRow(row.t_s, row.p_pa, row.eq1_deg, row.mlp_deg, row.status, row.cycle,
-                         row.device_ms, phi)
+                         row.device_ms, phi, row.state)
 
     def __enter__(self) -> StreamSession:
         self.start()
@@ -313,7 +320,7 @@ class TableSink:
         self.n = 0
         hdr = (f"{'t [s]':>8} {'p0 [Pa]':>10} {'p1 [Pa]':>10} {'p2 [Pa]':>10} {'p3 [Pa]':>10} "
                f"{'eq1 [deg]':>9} {'mlp [deg]':>9}" + (f" {'true':>6}" if truth else "")
-               + "  status")
+               + "  status  state")
         print(hdr, file=self.out, flush=True)
 
     def add(self, row: StreamRow) -> None:
@@ -330,7 +337,8 @@ class TableSink:
             truth = f" {row.sim_phi_deg:6.1f}" if row.sim_phi_deg is not None else f" {'':>6}"
         names = ",".join(status_names(row.status))
         print(f"{row.t_s:8.3f} {ps} {a(row.eq1_deg)} {a(row.mlp_deg)}{truth}  "
-              f"{row.status:04x} {names}".rstrip(), file=self.out, flush=True)
+              f"{row.status:04x}  {row.state or '-':<7} {names}".rstrip(), file=self.out,
+              flush=True)
 
     def close(self) -> None:
         pass

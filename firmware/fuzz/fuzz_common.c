@@ -4,6 +4,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "sc_cupstate.h"
 #include "sc_proto.h"
 #include "sc_status.h"
 
@@ -120,13 +121,15 @@ void fz_record(const uint8_t *p, fz_record_t *r)
         r->raw_status[i] = p[40 + i];
     }
     r->valid = p[44];
-    r->reserved = p[45];
+    r->cup = p[45];
     r->status = le16(p + 46);
     r->eq1 = le16(p + 48);
     r->mlp = le16(p + 50);
     FZ_ASSERT((r->valid & 0xF0u) == 0u, "record: valid mask has bits above 3");
-    FZ_ASSERT(r->reserved == 0u, "record: reserved byte not 0");
-    FZ_ASSERT((r->status & SC_ST_RESERVED) == 0u, "record: reserved status bit");
+    FZ_ASSERT((r->cup & ~SC_STATE_MASK) == 0u,
+              "record: cup-state byte has reserved bits (or MLP_OUT_OF_ENVELOPE) set");
+    FZ_ASSERT(!((r->status & SC_ST_AUTO_TARE) && (r->status & SC_ST_NOT_TARED)),
+              "record: AUTO_TARE without a tare");
     FZ_ASSERT((r->status & SC_ST_CH_INVALID_MASK) == (~r->valid & 0x0Fu),
               "record: CHi_INVALID bits disagree with the valid mask");
     FZ_ASSERT(((r->status & 0x07F0u) != 0u) == ((r->status & 0x000Fu) != 0u),
@@ -141,10 +144,14 @@ void fz_record(const uint8_t *p, fz_record_t *r)
     }
     check_angle(r->eq1);
     check_angle(r->mlp);
-    if (r->valid != 0x0Fu || (r->status & SC_ST_NOT_TARED)) {
+    FZ_ASSERT(((r->cup & SC_STATE_MASK) == SC_STATE_UNKNOWN) ==
+                  (r->valid != 0x0Fu || (r->status & SC_ST_NOT_TARED) != 0u),
+              "record: state UNKNOWN iff a chamber is invalid or no tare");
+    if ((r->cup & SC_STATE_MASK) != SC_STATE_CONTACT) {
         FZ_ASSERT(r->eq1 == SC_NO_ANGLE_CDEG && r->mlp == SC_NO_ANGLE_CDEG,
-                  "record: angle sent without four valid chambers and a tare");
+                  "record: angle sent outside CONTACT");
         FZ_ASSERT((r->status & SC_ST_NO_ANGLE) != 0u, "record: NO_ANGLE missing");
+        FZ_ASSERT((r->status & SC_ST_DEADBAND) == 0u, "record: DEADBAND outside CONTACT");
     } else {
         FZ_ASSERT((r->status & SC_ST_NO_ANGLE) == 0u, "record: NO_ANGLE with angles computed");
         FZ_ASSERT(r->mlp != SC_NO_ANGLE_CDEG, "record: no MLP angle although computable");
@@ -169,7 +176,12 @@ static void check_frame(const fz_frame_t *f)
     case SC_CMD_PING | SC_REPLY_FLAG:
         break;
     case SC_CMD_INFO | SC_REPLY_FLAG:
-        FZ_ASSERT(n == 128u, "INFO length");
+        FZ_ASSERT(n == 136u, "INFO length");
+        FZ_ASSERT(le32(p + 128) >= SC_THRESHOLD_MIN_CPA && le32(p + 128) <= SC_THRESHOLD_MAX_CPA &&
+                      le32(p + 132) >= SC_THRESHOLD_MIN_CPA &&
+                      le32(p + 132) <= SC_THRESHOLD_MAX_CPA,
+                  "INFO thresholds out of range");
+        FZ_ASSERT(!(p[43] & 0x20u) || (p[43] & 0x01u), "INFO auto-tare flag without a tare");
         FZ_ASSERT(p[0] == SC_PROTO_VERSION, "INFO protocol version");
         FZ_ASSERT(le16(p + 44) == SC_MAX_PAYLOAD, "INFO max payload");
         FZ_ASSERT(p[49] == 0 && p[50] == 0 && p[51] == 0, "INFO reserved bytes");
@@ -222,6 +234,11 @@ static void check_frame(const fz_frame_t *f)
     case SC_CMD_SET_DEADBAND | SC_REPLY_FLAG:
         FZ_ASSERT(n == 4u && le32(p) <= SC_DEADBAND_MAX_CPA, "SET_DEADBAND reply");
         break;
+    case SC_CMD_SET_THRESHOLDS | SC_REPLY_FLAG:
+        FZ_ASSERT(n == 8u && le32(p) >= SC_THRESHOLD_MIN_CPA && le32(p) <= SC_THRESHOLD_MAX_CPA &&
+                      le32(p + 4) >= SC_THRESHOLD_MIN_CPA && le32(p + 4) <= SC_THRESHOLD_MAX_CPA,
+                  "SET_THRESHOLDS reply");
+        break;
     case SC_CMD_ERROR:
         FZ_ASSERT(n == 2u, "error reply length");
         FZ_ASSERT(p[0] >= SC_ERR_BAD_CRC && p[0] <= SC_ERR_BAD_SYNC, "unknown error code");
@@ -260,7 +277,8 @@ static void check_text_line(const uint8_t *s, size_t n)
 {
     size_t i, f = 0, start = 0;
     long v[6];
-    unsigned status = 0;
+    unsigned status = 0, state = 4;
+    static const char *const names[4] = {"unknown", "free", "contact", "sealed"};
     if (n > 0 && s[0] == '#') {
         for (i = 0; i < n; i++) {
             FZ_ASSERT(s[i] >= 0x20u && s[i] < 0x7Fu, "text: comment not printable");
@@ -269,9 +287,18 @@ static void check_text_line(const uint8_t *s, size_t n)
     }
     for (i = 0; i <= n; i++) {
         if (i == n || s[i] == ' ') {
-            FZ_ASSERT(f < 7u, "text: more than 7 fields");
+            FZ_ASSERT(f < 8u, "text: more than 8 fields");
             if (f < 6u) {
                 v[f] = parse_fixed2(s + start, i - start);
+            } else if (f == 7u) {
+                unsigned k;
+                for (k = 0; k < 4u; k++) {
+                    if (i - start == strlen(names[k]) &&
+                        memcmp(s + start, names[k], i - start) == 0) {
+                        state = k;
+                    }
+                }
+                FZ_ASSERT(state < 4u, "text: field 8 is no state name");
             } else {
                 size_t k;
                 FZ_ASSERT(i - start == 4u, "text: status not 4 hex digits");
@@ -290,7 +317,7 @@ static void check_text_line(const uint8_t *s, size_t n)
             start = i + 1;
         }
     }
-    FZ_ASSERT(f == 7u, "text: data line without 7 fields");
+    FZ_ASSERT(f == 8u, "text: data line without 8 fields");
     for (i = 0; i < 4u; i++) {
         FZ_ASSERT((v[i] < 0) == ((status & (1u << i)) != 0u), "text: nan disagrees with status");
         FZ_ASSERT(v[i] <= (long)P_MAX_CPA, "text: pressure above full scale");
@@ -299,6 +326,10 @@ static void check_text_line(const uint8_t *s, size_t n)
     if (status & 0x000Fu) {
         FZ_ASSERT(v[4] < 0 && v[5] < 0, "text: angle printed with an invalid chamber");
     }
+    FZ_ASSERT(((status & SC_ST_NO_ANGLE) != 0u) == (state != SC_STATE_CONTACT),
+              "text: NO_ANGLE disagrees with the state");
+    FZ_ASSERT((state == SC_STATE_UNKNOWN) == ((status & (0x000Fu | SC_ST_NOT_TARED)) != 0u),
+              "text: state unknown iff a chamber is invalid or no tare");
     if (status & SC_ST_NO_ANGLE) {
         FZ_ASSERT(v[4] < 0 && v[5] < 0, "text: angle printed with NO_ANGLE");
     } else {

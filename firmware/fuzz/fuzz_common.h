@@ -29,7 +29,7 @@ typedef struct {
 typedef struct {
     uint32_t cycle, t_ms, p[4];
     int32_t g[4];
-    uint8_t raw_status[4], valid, reserved;
+    uint8_t raw_status[4], valid, cup;
     uint16_t status, eq1, mlp;
 } fz_record_t;
 

@@ -6,7 +6,7 @@
  *
  * Input: a sequence of records
  *   [sel] [seq] [len] [flags] [len bytes]
- *   sel < 0xE0: cmd = sel % 14 (0 and 13 are unknown commands); else cmd = sel,
+ *   sel < 0xE0: cmd = sel % 15 (0 and 14 are unknown commands); else cmd = sel,
  *     except 0xF0..0xFF: "line noise": the len bytes go to the receiver as
  *     text/garbage (0x01 replaced by 0x02, so no frame starts);
  *   flags bits 0..1: how the request enters: 0 sc_dispatch (raw frame, good
@@ -27,7 +27,10 @@
  *    pressures at its start imply: which chambers are valid, which reason
  *    bits, the pressures (no stale value), gauge = p - tare, the angles of
  *    those gauges, and the error counters moved by exactly that cycle's
- *    failures;
+ *    failures; every record's cup state is the one the thresholds in force
+ *    give (an independent copy of the rule), angles only in CONTACT;
+ *  - the automatic tare: taken only as the mean of 8 all-valid cycles that
+ *    passed the plausibility rule, flagged AUTO_TARE until an explicit tare;
  *  - STREAM_DATA seq has no gaps, cycle steps by the decimation, none after
  *    STREAM_STOP, whose count matches; SAMPLE is served by a later cycle;
  *  - at the end, with faults cleared, every pending reply arrives within
@@ -69,6 +72,10 @@ static struct {
     uint8_t sample_seq;
     uint32_t sample_after;
     int tare_pending; /* binary averaging TARE awaiting its reply */
+    /* the automatic tare's window as the model sees it */
+    unsigned auto_got;
+    int auto_unknown; /* a cycle of the window ran while the faults changed */
+    uint32_t auto_sum[4];
     uint8_t tare_seq;
     /* last record seen by the final recovery check */
     int got_sample;
@@ -176,6 +183,15 @@ static uint8_t expected_code(uint8_t cmd, const uint8_t *p, size_t len)
             return SC_ERR_BAD_LENGTH;
         }
         return le32(p) > SC_DEADBAND_MAX_CPA ? SC_ERR_BAD_VALUE : 0;
+    case SC_CMD_SET_THRESHOLDS:
+        if (len != 0u && len != 8u) {
+            return SC_ERR_BAD_LENGTH;
+        }
+        if (len == 8u && (le32(p) < 1u || le32(p) > 17236893u || le32(p + 4) < 1u ||
+                          le32(p + 4) > 17236893u)) {
+            return SC_ERR_BAD_VALUE;
+        }
+        return 0;
     default:
         return SC_ERR_UNKNOWN_CMD;
     }
@@ -259,10 +275,32 @@ static uint16_t expect_chamber(const simstate_t *s, unsigned i, uint32_t *p)
 }
 
 typedef struct {
-    int tared;
+    int tared, auto_tared;
     int32_t tare[4];
-    uint32_t deadband;
+    uint32_t deadband, contact, seal;
 } pre_t;
+
+/* The cup-state rule of docs/protocol.md, written again from the text. */
+static unsigned model_state(const fz_record_t *r, const pre_t *pre)
+{
+    int64_t sum = 0;
+    int sealed = 1;
+    unsigned i;
+    if (!pre->tared || r->valid != 0x0Fu) {
+        return SC_STATE_UNKNOWN;
+    }
+    for (i = 0; i < 4u; i++) {
+        int64_t vac = -(int64_t)r->g[i];
+        sum += vac;
+        if (vac < (int64_t)pre->seal) {
+            sealed = 0;
+        }
+    }
+    if (sealed) {
+        return SC_STATE_SEALED;
+    }
+    return sum >= (int64_t)pre->contact ? SC_STATE_CONTACT : SC_STATE_FREE;
+}
 
 static void check_record(const fz_record_t *r, const pre_t *pre)
 {
@@ -272,6 +310,8 @@ static void check_record(const fz_record_t *r, const pre_t *pre)
               "record of a cycle other than the one just completed");
     FZ_ASSERT(r->t_ms == fz_now, "record timestamp is not the end of its cycle");
     FZ_ASSERT(((r->status & SC_ST_NOT_TARED) != 0u) == !pre->tared, "NOT_TARED wrong");
+    FZ_ASSERT(((r->status & SC_ST_AUTO_TARE) != 0u) == (pre->tared && pre->auto_tared),
+              "AUTO_TARE wrong");
     if (m.cyc_clean) {
         uint16_t why = 0;
         uint8_t valid = 0;
@@ -310,7 +350,8 @@ static void check_record(const fz_record_t *r, const pre_t *pre)
         }
     }
     FZ_ASSERT((r->status & SC_ST_CLAMPED) == clamp, "CLAMPED wrong");
-    if (pre->tared && r->valid == 0x0Fu) {
+    FZ_ASSERT((r->cup & SC_STATE_MASK) == model_state(r, pre), "cup state differs from the rule");
+    if ((r->cup & SC_STATE_MASK) == SC_STATE_CONTACT) {
         FZ_ASSERT(r->eq1 == sc_eq1_predict(r->g, pre->deadband), "eq1 is not of these gauges");
         FZ_ASSERT(r->mlp == sc_mlp_predict(r->g), "mlp is not of these gauges");
     }
@@ -357,6 +398,61 @@ static void handle_async(const fz_frame_t *f, const pre_t *pre)
     }
 }
 
+/* A cycle just completed while the automatic tare was collecting: the model
+ * adds it to its own window (chambers and pressures from the faults and
+ * pressures at the cycle's start) and predicts acceptance or refusal. */
+static void auto_cycle_done(void)
+{
+    uint32_t p[4];
+    uint8_t valid = 0;
+    unsigned i;
+    int32_t mean[4], lo, hi;
+    int ok;
+    if (!m.cyc_clean) {
+        m.auto_unknown = 1;
+    }
+    for (i = 0; i < 4u; i++) {
+        if (!expect_chamber(&m.cyc_sim, i, &p[i])) {
+            valid |= (uint8_t)(1u << i);
+        }
+    }
+    if (m.auto_unknown) {
+        FZ_ASSERT(!sc_app.tared || sc_app.auto_tared, "a tare appeared, not flagged AUTO");
+        return; /* the window's alignment is not known any more */
+    }
+    if (valid != 0x0Fu) {
+        FZ_ASSERT(!sc_app.tared, "automatic tare taken on a cycle with an invalid chamber");
+        return;
+    }
+    for (i = 0; i < 4u; i++) {
+        m.auto_sum[i] += p[i];
+    }
+    if (++m.auto_got < 8u) {
+        FZ_ASSERT(!sc_app.tared, "automatic tare of a short window");
+        return;
+    }
+    ok = 1;
+    for (i = 0; i < 4u; i++) {
+        mean[i] = (int32_t)((m.auto_sum[i] + 4u) / 8u);
+        ok = ok && mean[i] >= 9000000 && mean[i] <= 10600000;
+    }
+    lo = hi = mean[0];
+    for (i = 1; i < 4u; i++) {
+        lo = mean[i] < lo ? mean[i] : lo;
+        hi = mean[i] > hi ? mean[i] : hi;
+    }
+    ok = ok && hi - lo <= 300000;
+    FZ_ASSERT(sc_app.tared == ok, "automatic tare accepted/refused against the rule");
+    if (ok) {
+        FZ_ASSERT(sc_app.auto_tared, "automatic tare not flagged");
+        for (i = 0; i < 4u; i++) {
+            FZ_ASSERT(sc_app.tare[i] == mean[i], "automatic tare is not the window's mean");
+        }
+    }
+    m.auto_got = 0;
+    memset(m.auto_sum, 0, sizeof m.auto_sum);
+}
+
 static void poll_ms(unsigned ms)
 {
     unsigned k;
@@ -366,13 +462,24 @@ static void poll_ms(unsigned ms)
         uint32_t started = sc_sensors_started();
         sc_counters_t before = sc_counters;
         unsigned i;
+        int was_busy = sc_sensors_busy(), auto_on = !sc_app.tared && !sc_app.tare_pending;
         pre.tared = sc_app.tared;
+        pre.auto_tared = sc_app.auto_tared;
         for (i = 0; i < 4u; i++) {
             pre.tare[i] = sc_app.tare[i];
         }
         pre.deadband = sc_app.deadband_cpa;
+        pre.contact = sc_app.contact_cpa;
+        pre.seal = sc_app.seal_cpa;
         fz_now += 1u;
         app_poll();
+        if (!auto_on) {
+            m.auto_got = 0;
+            m.auto_unknown = 0;
+            memset(m.auto_sum, 0, sizeof m.auto_sum);
+        } else if (was_busy && !sc_sensors_busy()) {
+            auto_cycle_done();
+        }
         nf = fz_take_output(frames, FZ_MAX_FRAMES);
         for (j = 0; j < nf; j++) {
             handle_async(&frames[j], &pre);
@@ -405,6 +512,11 @@ static void check_immediate(uint8_t cmd, uint8_t seq, const uint8_t *p, size_t l
         break;
     case SC_CMD_INFO: {
         sc_counters_t c;
+        FZ_ASSERT(le32(f->payload + 128) == sc_app.contact_cpa &&
+                      le32(f->payload + 132) == sc_app.seal_cpa,
+                  "INFO thresholds");
+        FZ_ASSERT(((f->payload[43] >> 5) & 1u) == (unsigned)(sc_app.tared && sc_app.auto_tared),
+                  "INFO auto-tare flag");
         const uint8_t *q = f->payload + 84;
         c.frames_ok = le32(q);
         c.crc_errors = le32(q + 4);
@@ -465,6 +577,15 @@ static void check_immediate(uint8_t cmd, uint8_t seq, const uint8_t *p, size_t l
     }
     case SC_CMD_SET_DEADBAND:
         FZ_ASSERT(le32(f->payload) == le32(p) && sc_app.deadband_cpa == le32(p), "dead-band");
+        break;
+    case SC_CMD_SET_THRESHOLDS:
+        FZ_ASSERT(f->len == 8u, "SET_THRESHOLDS reply length");
+        if (len == 8u) {
+            FZ_ASSERT(le32(f->payload) == le32(p) && le32(f->payload + 4) == le32(p + 4),
+                      "SET_THRESHOLDS echo");
+        }
+        FZ_ASSERT(le32(f->payload) == sc_app.contact_cpa && le32(f->payload + 4) == sc_app.seal_cpa,
+                  "SET_THRESHOLDS reply is not what is in force");
         break;
     case SC_CMD_STREAM_STOP:
         FZ_ASSERT(le32(f->payload) == m.stream_sent, "STREAM_STOP count");
@@ -658,7 +779,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         if (sel >= 0xF0u) {
             line_noise(data + pos, len);
         } else {
-            uint8_t cmd = sel < 0xE0u ? (uint8_t)(sel % 14u) : sel;
+            uint8_t cmd = sel < 0xE0u ? (uint8_t)(sel % 15u) : sel;
             request(cmd, seq, data + pos, len, flags & 3u);
         }
         pos += len;

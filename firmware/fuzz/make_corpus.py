@@ -17,7 +17,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 
 PING, INFO, TARE, PREDICT, SAMPLE, SET_SIM, SET_FAULT, SELFTEST = range(1, 9)
-STREAM_START, STREAM_STOP, TRACE, SET_DEADBAND = range(9, 13)
+STREAM_START, STREAM_STOP, TRACE, SET_DEADBAND, SET_THRESHOLDS = range(9, 14)
 ATM = 10132500  # cPa
 
 
@@ -82,6 +82,9 @@ REQUESTS: list[tuple[str, int, bytes]] = [
     ("trace_last", TRACE, struct.pack("<H", 134) + i32s(300, -20, 0, -90000)),
     ("set_deadband", SET_DEADBAND, u32s(2500)),
     ("set_deadband_off", SET_DEADBAND, u32s(0)),
+    ("thresholds_read", SET_THRESHOLDS, b""),
+    ("thresholds_set", SET_THRESHOLDS, u32s(2000, 600000)),
+    ("thresholds_extremes", SET_THRESHOLDS, u32s(1, 17236893)),
 ]
 
 
@@ -98,7 +101,7 @@ def frame_corpus() -> dict[str, bytes]:
     c["bad_cobs"] = b"\x00" + b"\x00\x01\x09\x01\x01\x00" + wire(INFO, 5)
     c["too_short"] = b"\x00" + b"\x00\x01\x03\x01\x00" + wire(PING, 6)
     c["oversize"] = b"\x00" + b"\x00\x01" + b"\x7a" * 300 + b"\x00" + wire(PING, 8)
-    c["unknown_cmds"] = b"\x00" + wire(0x00, 1) + wire(0x0D, 2) + wire(0x81, 3) + wire(0xA0, 4)
+    c["unknown_cmds"] = b"\x00" + wire(0x00, 1) + wire(0x0E, 2) + wire(0x81, 3) + wire(0xA0, 4)
     c["bad_lengths"] = b"\x00" + wire(INFO, 1, b"\x00") + wire(SAMPLE, 2, b"\x01") + wire(
         SET_DEADBAND, 3, b"\x01\x02") + wire(PREDICT, 4, b"\x01\x00")
     c["truncated_then_pause"] = bytes([0x80 | 7]) + wire(PING, 1, b"abcdef")[:6] + wire(PING, 2)
@@ -149,7 +152,35 @@ def dispatch_corpus() -> dict[str, bytes]:
                        + rec(PREDICT, 4, b"\x0f") + rec(SET_FAULT, 5, b"\x05\x01")
                        + rec(SET_FAULT, 6, b"\x04\x02") + rec(SET_FAULT, 7, b"\x00\x07")
                        + rec(STREAM_START, 8, b"\x00") + rec(TRACE, 9, b"\x87\x00" + bytes(16))
-                       + rec(SET_DEADBAND, 10, u32s(17236894)) + rec(TARE, 11, i32s(-1, 0, 0, 0)))
+                       + rec(SET_DEADBAND, 10, u32s(17236894)) + rec(TARE, 11, i32s(-1, 0, 0, 0))
+                       + rec(TARE, 12, i32s(0, 0, 0, 17236894)))
+    c["thresholds_bad"] = (rec(SET_THRESHOLDS, 1, b"\x01") + rec(SET_THRESHOLDS, 2, u32s(1))
+                           + rec(SET_THRESHOLDS, 3, bytes(7)) + rec(SET_THRESHOLDS, 4, bytes(9))
+                           + rec(SET_THRESHOLDS, 5, u32s(0, 1500000))
+                           + rec(SET_THRESHOLDS, 6, u32s(8000, 0))
+                           + rec(SET_THRESHOLDS, 7, u32s(17236894, 1))
+                           + rec(SET_THRESHOLDS, 8, u32s(1, 2**32 - 1))
+                           + rec(SET_THRESHOLDS, 9, b"", 0, 2))
+    # the automatic tare at boot: accepted, refused, retried after a refused window
+    c["auto_tare_accepted"] = (rec(SET_SIM, 1, u32s(ATM, ATM - 1500, ATM + 1525, ATM - 2523), 0, 63)
+                               + rec(INFO, 2) + rec(SAMPLE, 3, b"", 0, 12))
+    c["auto_tare_refused"] = (rec(SET_SIM, 1, u32s(8000000, 8000000, 8000000, 8000000), 0, 63)
+                              + rec(SAMPLE, 2, b"", 0, 63) + rec(INFO, 3))
+    c["auto_tare_spread"] = (rec(SET_SIM, 1, u32s(ATM, ATM, ATM, ATM + 400000), 0, 63)
+                             + rec(STREAM_START, 2, b"", 0, 40) + rec(STREAM_STOP, 3))
+    c["auto_tare_retried"] = (rec(SET_SIM, 1, u32s(8000000, 8000000, 8000000, 8000000), 0, 45)
+                              + rec(SET_SIM, 2, u32s(ATM, ATM, ATM, ATM), 0, 63)
+                              + rec(SAMPLE, 3, b"", 0, 12) + rec(TARE, 4, b"", 0, 63))
+    c["auto_tare_fault"] = (rec(SET_FAULT, 1, b"\x01\x01", 0, 20) + rec(SET_FAULT, 2, b"\xff\x00", 0, 63)
+                            + rec(SAMPLE, 3, b"", 0, 12))
+    # every cup state in one stream, thresholds changed on the way
+    c["cup_states"] = (tared + rec(STREAM_START, 3, b"", 0, 20)
+                       + rec(SET_SIM, 4, u32s(ATM - 4000, ATM - 4000, ATM, ATM), 0, 20)
+                       + rec(SET_SIM, 5, u32s(ATM - 1600000, ATM - 1600000, ATM - 1600000,
+                                              ATM - 1600000), 0, 20)
+                       + rec(SET_THRESHOLDS, 6, u32s(100, 2000000), 0, 20)
+                       + rec(SET_SIM, 7, u32s(ATM - 3000, ATM - 3000, ATM - 3000, ATM - 3000), 0, 20)
+                       + rec(STREAM_STOP, 8))
     c["predict_short"] = rec(PREDICT, 1, b"\x02" + bytes(17)) + rec(PREDICT, 2, b"\x01" + bytes(15))
     c["oversize_cmd"] = bytes([PING, 1, 250, 1]) + bytes(250) + bytes([PING, 2, 245, 0]) + bytes(
         245) + bytes([PING, 3, 241, 2]) + bytes(241)

@@ -58,13 +58,17 @@ void test_app(void)
     /* banner: human-readable lines starting with '#' */
     t_reset();
     t_parse(NULL, 0, NULL, text, sizeof text);
-    CHECK(strncmp(text, "# smartcup firmware " SC_FW_VERSION_STRING " board test protocol 1\r\n",
-                  strlen("# smartcup firmware " SC_FW_VERSION_STRING " board test protocol 1\r\n")) == 0);
+    CHECK(strncmp(text, "# smartcup firmware " SC_FW_VERSION_STRING " board test protocol 2\r\n",
+                  strlen("# smartcup firmware " SC_FW_VERSION_STRING " board test protocol 2\r\n")) == 0);
     CHECK(strstr(text, "\r\n# model ") != NULL);
 
-    /* IDLE: no sensor traffic, LED blinks */
+    /* IDLE: the automatic tare's window of 8 cycles at the chips' atmosphere,
+     * then no sensor traffic; the LED blinks */
     t_run_ms(1200);
-    CHECK_EQ(sim_bus_stats()->conversions, 0);
+    CHECK_EQ(sim_bus_stats()->conversions, 4u * SC_AUTO_TARE_SAMPLES);
+    CHECK_EQ(sc_app.tared, 1);
+    CHECK_EQ(sc_app.auto_tared, 1);
+    CHECK_EQ(sc_app.tare[0], (int32_t)mprls_counts_to_cpa(sim_counts_from_cpa(10132500u)));
     t_run_ms(1);
     {
         int before = t_led;
@@ -72,7 +76,9 @@ void test_app(void)
         CHECK(t_led != before);
     }
 
-    /* text stream: exact line, untared */
+    /* text stream: exact line, untared (chambers 23 kPa apart: the automatic
+     * tare refuses every window) */
+    t_reset();
     sim_bus_set_pressure(0, 10132500u);
     sim_bus_set_pressure(1, 10032500u);
     sim_bus_set_pressure(2, 9000001u);
@@ -86,7 +92,7 @@ void test_app(void)
     {
         char exp[128];
         uint32_t q2 = mprls_counts_to_cpa(sim_counts_from_cpa(9000001u));
-        sprintf(exp, "101325.00 100325.00 %lu.%02lu 172368.93 nan nan 4800\r\n",
+        sprintf(exp, "101325.00 100325.00 %lu.%02lu 172368.93 nan nan 4800 unknown\r\n",
                 (unsigned long)(q2 / 100u), (unsigned long)(q2 % 100u));
         CHECK(l && strcmp(l, exp) == 0);
         if (l && strcmp(l, exp) != 0) {
@@ -106,6 +112,7 @@ void test_app(void)
         }
         CHECK(lines >= 150u && lines <= 200u);
     }
+    CHECK_EQ(sc_app.tared, 0);
     t_feed_str("i");
     t_run_ms(10);
     t_out_clear();
@@ -166,7 +173,7 @@ void test_app(void)
     t_feed_str("s");
     t_run_ms(7);
     l = first_data_line(line, sizeof line);
-    CHECK(l != NULL && strstr(l, " nan nan 4024\r\n") != NULL);
+    CHECK(l != NULL && strstr(l, " nan nan 4024 unknown\r\n") != NULL);
     {
         /* the lab's client: float() of the first four fields; chamber 2 is NaN */
         char *tok = l ? strtok(line, " ") : NULL;

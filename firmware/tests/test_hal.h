@@ -65,5 +65,6 @@ void test_cobs_crc(void);
 void test_protocol(void);
 void test_sensors(void);
 void test_app(void);
+void test_cupstate(void);
 
 #endif

@@ -8,6 +8,7 @@ int main(void)
     test_protocol();
     test_sensors();
     test_app();
+    test_cupstate();
     printf("%d checks, %d failures\n", t_checks, t_failures);
     return t_failures ? 1 : 0;
 }

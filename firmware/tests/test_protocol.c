@@ -61,6 +61,8 @@ void test_protocol(void)
     CHECK(memcmp(&f.payload[8], "test\0", 5) == 0);
     CHECK_EQ(sc_get_u16(&f.payload[44]), SC_MAX_PAYLOAD);
     CHECK_EQ(sc_get_u32(&f.payload[52]), SC_DEADBAND_DEFAULT_CPA);
+    CHECK_EQ(sc_get_u32(&f.payload[128]), SC_DEFAULT_CONTACT_CPA);
+    CHECK_EQ(sc_get_u32(&f.payload[132]), SC_DEFAULT_SEAL_CPA);
     CHECK_EQ(sc_get_u32(&f.payload[72]), 1234);
     CHECK_EQ(f.payload[43] & 0x08, 0x08);
     CHECK_EQ(sc_get_u32(&f.payload[84]), 2); /* frames ok: ping + info */
@@ -142,7 +144,7 @@ void test_protocol(void)
 
     /* unknown commands (incl. reply codes and 0x20/0x7F/0xA0) */
     {
-        static const uint8_t cmds[] = {0x00, 0x0D, 0x20, 0x7F, 0x81, 0xA0, 0xFF};
+        static const uint8_t cmds[] = {0x00, 0x0E, 0x20, 0x7F, 0x81, 0xA0, 0xFF};
         for (i = 0; i < sizeof cmds; i++) {
             expect_err(cmds[i], NULL, 0, SC_ERR_UNKNOWN_CMD);
         }
@@ -180,6 +182,9 @@ void test_protocol(void)
         sc_put_i32(p, -1);
         expect_err(SC_CMD_TARE, p, 16, SC_ERR_BAD_VALUE);
         sc_put_i32(p, 0);
+        sc_put_i32(&p[12], SC_TARE_MAX_CPA + 1); /* above the sensor's full scale */
+        expect_err(SC_CMD_TARE, p, 16, SC_ERR_BAD_VALUE);
+        sc_put_i32(&p[12], 0);
         p[0] = 5;
         p[1] = 1;
         expect_err(SC_CMD_SET_FAULT, p, 2, SC_ERR_BAD_VALUE);

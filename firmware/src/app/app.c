@@ -1,6 +1,6 @@
 /*
- * Application core: state machine (IDLE / STREAMING), LED, tare, inference
- * on every sensor cycle, text stream and binary stream, deferred replies.
+ * Application core: state machine (IDLE / STREAMING), LED, tare (explicit and
+ * automatic at boot), cup state and inference on every sensor cycle, text stream and binary stream, deferred replies.
  * docs/protocol.md is the specification.
  */
 #include <string.h>
@@ -26,17 +26,19 @@ static uint32_t led_t;
 #define FSTR(name, text) static const char name[] SC_PROGMEM = text
 
 FSTR(s_fw, "# smartcup firmware " SC_FW_VERSION_STRING " board ");
-FSTR(s_proto, " protocol 1\r\n");
+FSTR(s_proto, " protocol 2\r\n");
 FSTR(s_model, "# model ");
 FSTR(s_format, " format ");
 FSTR(s_core, " core ");
 FSTR(s_help, "# text: s=stream i=idle t=tare; fields: p0 p1 p2 p3 [Pa] eq1 mlp [deg] "
-             "status [hex]\r\n");
+             "status [hex] state\r\n");
 FSTR(s_nan, "nan");
 FSTR(s_crlf, "\r\n");
 FSTR(s_tare, "# tare");
 FSTR(s_tare_failed, "# tare failed\r\n");
 FSTR(s_tare_busy, "# tare busy\r\n");
+/* State names, 8 bytes apart, indexed by SC_STATE_*. */
+FSTR(s_states, "unknown\0free\0\0\0\0contact\0sealed\0");
 
 static void put_fstr(uint8_t *buf, uint8_t *pos, const char *s)
 {
@@ -147,6 +149,8 @@ static void text_sample(const sc_sample_t *s)
     }
     b[pos++] = ' ';
     put_hex4(b, &pos, s->status);
+    b[pos++] = ' ';
+    put_fstr(b, &pos, &s_states[8u * (s->cup & SC_STATE_MASK)]);
     b[pos++] = '\r';
     b[pos++] = '\n';
     hal_uart_write(b, pos);
@@ -176,6 +180,8 @@ void app_init(void)
     memset(&sc_app, 0, sizeof sc_app);
     memset(&sc_counters, 0, sizeof sc_counters);
     sc_app.deadband_cpa = SC_DEADBAND_DEFAULT_CPA;
+    sc_app.contact_cpa = SC_DEFAULT_CONTACT_CPA;
+    sc_app.seal_cpa = SC_DEFAULT_SEAL_CPA;
     sc_app.bin_decim = 1;
     led_state = 0;
     led_t = hal_millis();
@@ -190,6 +196,22 @@ int app_busy(void)
     return sc_app.sample_pending || sc_app.tare_pending || sc_sensors_busy();
 }
 
+/* The automatic tare collects cycles while no tare is in force and no
+ * explicit one is pending (an explicit TARE or 't' always wins). */
+static int auto_tare_active(void)
+{
+    return !sc_app.tared && !sc_app.tare_pending;
+}
+
+static void tare_window_clear(void)
+{
+    uint8_t i;
+    sc_app.tare_got = 0;
+    for (i = 0; i < SC_N_CH; i++) {
+        sc_app.tare_sum[i] = 0;
+    }
+}
+
 uint32_t app_cycles_started(void)
 {
     return sc_sensors_started();
@@ -197,16 +219,12 @@ uint32_t app_cycles_started(void)
 
 void app_start_tare(uint8_t n, uint8_t how, uint8_t seq)
 {
-    uint8_t i;
     sc_app.tare_pending = how;
     sc_app.tare_seq = seq;
     sc_app.tare_n = n;
-    sc_app.tare_got = 0;
     sc_app.tare_tries = 0;
     sc_app.tare_after = app_cycles_started();
-    for (i = 0; i < SC_N_CH; i++) {
-        sc_app.tare_sum[i] = 0;
-    }
+    tare_window_clear();
 }
 
 void app_text_command(uint8_t b)
@@ -235,12 +253,51 @@ void app_encode_record(const sc_sample_t *s, uint8_t out[SC_RECORD_LEN])
         out[40u + i] = s->raw_status[i];
     }
     out[44] = s->valid;
-    out[45] = 0;
+    out[45] = s->cup;
     sc_put_u16(&out[46], s->status);
     sc_put_u16(&out[48], s->eq1);
     sc_put_u16(&out[50], s->mlp);
 }
 
+uint8_t app_classify(const int32_t g[SC_N_CH], uint32_t contact_cpa, uint32_t seal_cpa)
+{
+    /* |g_i| < 2^25, so the sum of the four vacuums fits int32 exactly; the
+     * thresholds are <= 17236893 < 2^31. */
+    int32_t sum = 0;
+    uint8_t i, sealed = 1;
+    for (i = 0; i < SC_N_CH; i++) {
+        if (-g[i] < (int32_t)seal_cpa) {
+            sealed = 0;
+        }
+        sum -= g[i];
+    }
+    if (sealed) {
+        return SC_STATE_SEALED;
+    }
+    return sum >= (int32_t)contact_cpa ? SC_STATE_CONTACT : SC_STATE_FREE;
+}
+
+int app_auto_tare_plausible(const int32_t mean[SC_N_CH])
+{
+    int32_t lo = mean[0], hi = mean[0];
+    uint8_t i;
+    for (i = 0; i < SC_N_CH; i++) {
+        if (mean[i] < (int32_t)SC_AUTO_TARE_MIN_CPA || mean[i] > (int32_t)SC_AUTO_TARE_MAX_CPA) {
+            return 0;
+        }
+        if (mean[i] < lo) {
+            lo = mean[i];
+        }
+        if (mean[i] > hi) {
+            hi = mean[i];
+        }
+    }
+    return hi - lo <= (int32_t)SC_AUTO_TARE_SPREAD_CPA;
+}
+
+/* Order of the checks: chamber validity and tare give UNKNOWN; else the state
+ * from the gauge pressures; both angles only in CONTACT (eq. 1 may still fall
+ * in its dead-band there). */
 static void compute(const sc_reading_t *r, uint32_t now, sc_sample_t *s)
 {
     uint8_t i;
@@ -248,12 +305,15 @@ static void compute(const sc_reading_t *r, uint32_t now, sc_sample_t *s)
     s->t_ms = now;
     s->valid = r->valid;
     s->status = r->status;
+    s->cup = SC_STATE_UNKNOWN;
+    s->eq1 = SC_NO_ANGLE_CDEG;
+    s->mlp = SC_NO_ANGLE_CDEG;
     for (i = 0; i < SC_N_CH; i++) {
         s->p_cpa[i] = (r->valid & (1u << i)) ? r->p_cpa[i] : 0u;
         s->raw_status[i] = r->raw_status[i];
         s->g_cpa[i] = 0;
         if (sc_app.tared && (r->valid & (1u << i))) {
-            /* p <= 17236893 and 0 <= tare < 2^25: no overflow */
+            /* 0 <= p, tare <= 17236893: no overflow */
             s->g_cpa[i] = (int32_t)s->p_cpa[i] - sc_app.tare[i];
             if (s->g_cpa[i] > SC_P_MAX_CPA || s->g_cpa[i] < -SC_P_MAX_CPA) {
                 s->status |= SC_ST_CLAMPED;
@@ -262,23 +322,58 @@ static void compute(const sc_reading_t *r, uint32_t now, sc_sample_t *s)
     }
     if (!sc_app.tared) {
         s->status |= SC_ST_NOT_TARED;
+    } else if (sc_app.auto_tared) {
+        s->status |= SC_ST_AUTO_TARE;
     }
     if (sc_app.tared && r->valid == 0x0Fu) {
+        s->cup = app_classify(s->g_cpa, sc_app.contact_cpa, sc_app.seal_cpa);
+    }
+    if (s->cup == SC_STATE_CONTACT) {
         s->eq1 = sc_eq1_predict(s->g_cpa, sc_app.deadband_cpa);
         if (s->eq1 == SC_NO_ANGLE) {
             s->status |= SC_ST_DEADBAND;
         }
         s->mlp = sc_mlp_predict(s->g_cpa);
     } else {
-        s->eq1 = SC_NO_ANGLE_CDEG;
-        s->mlp = SC_NO_ANGLE_CDEG;
         s->status |= SC_ST_NO_ANGLE;
+    }
+}
+
+/* One cycle of the automatic tare window (only while auto_tare_active()). */
+static void auto_tare_step(const sc_sample_t *s)
+{
+    uint8_t i;
+    int32_t mean[SC_N_CH];
+    if (s->valid != 0x0Fu) {
+        return;
+    }
+    for (i = 0; i < SC_N_CH; i++) {
+        sc_app.tare_sum[i] += s->p_cpa[i];
+    }
+    if (++sc_app.tare_got < SC_AUTO_TARE_SAMPLES) {
+        return;
+    }
+    for (i = 0; i < SC_N_CH; i++) {
+        mean[i] = (int32_t)((sc_app.tare_sum[i] + SC_AUTO_TARE_SAMPLES / 2u) /
+                            SC_AUTO_TARE_SAMPLES);
+    }
+    tare_window_clear();
+    if (app_auto_tare_plausible(mean)) {
+        for (i = 0; i < SC_N_CH; i++) {
+            sc_app.tare[i] = mean[i];
+        }
+        sc_app.tared = 1;
+        sc_app.auto_tared = 1;
     }
 }
 
 static void tare_step(const sc_sample_t *s)
 {
     uint8_t i, n = sc_app.tare_n, how = sc_app.tare_pending;
+    if (auto_tare_active()) {
+        auto_tare_step(s);
+        return;
+    }
     if (!how || s->cycle <= sc_app.tare_after) {
         return;
     }
@@ -294,6 +389,7 @@ static void tare_step(const sc_sample_t *s)
             sc_app.tare[i] = (int32_t)((sc_app.tare_sum[i] + n / 2u) / n);
         }
         sc_app.tared = 1;
+        sc_app.auto_tared = 0;
         sc_app.tare_pending = 0;
         if (how == 1u) {
             for (i = 0; i < SC_N_CH; i++) {
@@ -305,6 +401,7 @@ static void tare_step(const sc_sample_t *s)
         }
     } else if (sc_app.tare_tries >= 4u * n + 4u) {
         sc_app.tare_pending = 0;
+        tare_window_clear(); /* without a tare, the automatic one starts afresh */
         if (how == 1u) {
             sc_send_error(sc_app.tare_seq, SC_ERR_SENSOR, SC_CMD_TARE);
         } else {
@@ -368,7 +465,7 @@ void app_poll(void)
     now = hal_millis();
     sc_rx_tick(now);
     if (sc_app.text_stream || sc_app.bin_stream || sc_app.sample_pending ||
-        sc_app.tare_pending || sc_sensors_busy()) {
+        sc_app.tare_pending || !sc_app.tared || sc_sensors_busy()) {
         sc_reading_t r;
         if (sc_sensors_poll(now, &r)) {
             cycle_done(&r, now);

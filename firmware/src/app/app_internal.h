@@ -9,6 +9,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "sc_cupstate.h"
 #include "sc_proto.h"
 #include "sc_status.h"
 
@@ -18,8 +19,8 @@ extern "C" {
 
 #define SC_N_CH 4u
 #define SC_RECORD_LEN 52u /* sample record (SAMPLE reply, STREAM_DATA) */
-#define SC_INFO_LEN 128u
-#define SC_REPLY_MAX 128u /* largest reply built in the reply buffer */
+#define SC_INFO_LEN 136u
+#define SC_REPLY_MAX 136u /* largest reply built in the reply buffer (INFO) */
 
 /* Error and traffic counters (INFO reply, offsets 84..127). */
 typedef struct {
@@ -66,6 +67,7 @@ typedef struct {
     int32_t g_cpa[SC_N_CH];  /* gauge, unclamped, 0 if invalid or untared */
     uint8_t raw_status[SC_N_CH];
     uint8_t valid;           /* bit i = chamber i valid */
+    uint8_t cup;             /* cup-state byte: SC_STATE_* | SC_CUP_* flags */
     uint16_t status;
     uint16_t eq1;
     uint16_t mlp;
@@ -79,13 +81,17 @@ typedef struct {
     uint8_t bin_seq;
     uint32_t bin_sent;
     uint8_t tared;
+    uint8_t auto_tared;    /* the tare in force is the automatic one */
     int32_t tare[SC_N_CH];
     uint32_t deadband_cpa;
+    uint32_t contact_cpa;  /* cup-state thresholds (sc_cupstate.h) */
+    uint32_t seal_cpa;
     /* deferred SAMPLE */
     uint8_t sample_pending;
     uint8_t sample_seq;
     uint32_t sample_after; /* reply with the first cycle whose number > this */
-    /* deferred averaging TARE */
+    /* deferred averaging TARE; while no tare is in force and none is pending,
+     * tare_got/tare_sum collect the automatic tare's window instead */
     uint8_t tare_pending;  /* 0 none, 1 binary request, 2 text 't' */
     uint8_t tare_seq;
     uint8_t tare_n;
@@ -102,6 +108,10 @@ void app_text_command(uint8_t b);
 uint32_t app_cycles_started(void);
 void app_start_tare(uint8_t n, uint8_t how, uint8_t seq);
 void app_encode_record(const sc_sample_t *s, uint8_t out[SC_RECORD_LEN]);
+/* Cup state (SC_STATE_*) of gauge pressures g (all four valid, tared). */
+uint8_t app_classify(const int32_t g[SC_N_CH], uint32_t contact_cpa, uint32_t seal_cpa);
+/* 1 if four averaged absolute pressures may be taken as the automatic tare. */
+int app_auto_tare_plausible(const int32_t mean[SC_N_CH]);
 
 /* ---- app_core.c: the model/core facts INFO reports ----------------------- */
 typedef struct {

@@ -61,6 +61,9 @@ static void do_info(uint8_t seq)
     if (app_core_trace_supported()) {
         flags |= 0x10u;
     }
+    if (sc_app.tared && sc_app.auto_tared) {
+        flags |= 0x20u;
+    }
     reply[43] = flags;
     sc_put_u16(&reply[44], SC_MAX_PAYLOAD);
     sc_put_u16(&reply[46], ci.trace_len);
@@ -75,6 +78,8 @@ static void do_info(uint8_t seq)
     for (i = 0; i < 11u; i++) {
         sc_put_u32(&reply[84 + 4u * i], c[i]);
     }
+    sc_put_u32(&reply[128], sc_app.contact_cpa);
+    sc_put_u32(&reply[132], sc_app.seal_cpa);
     sc_send_frame(SC_CMD_INFO | SC_REPLY_FLAG, seq, reply, SC_INFO_LEN);
 }
 
@@ -111,6 +116,7 @@ static void do_tare(uint8_t seq, const uint8_t *p, size_t len)
             sc_app.tare[i] = t[i];
         }
         sc_app.tared = 1;
+        sc_app.auto_tared = 0;
         send_tare(seq);
         return;
     }
@@ -290,6 +296,36 @@ static void do_deadband(uint8_t seq, const uint8_t *p, size_t len)
     sc_send_frame(SC_CMD_SET_DEADBAND | SC_REPLY_FLAG, seq, reply, 4);
 }
 
+static void send_thresholds(uint8_t seq)
+{
+    sc_put_u32(&reply[0], sc_app.contact_cpa);
+    sc_put_u32(&reply[4], sc_app.seal_cpa);
+    sc_send_frame(SC_CMD_SET_THRESHOLDS | SC_REPLY_FLAG, seq, reply, 8);
+}
+
+/* 0 bytes: read; 8 bytes: u32 contact_cpa, u32 seal_cpa, each checked before
+ * either is changed. */
+static void do_thresholds(uint8_t seq, const uint8_t *p, size_t len)
+{
+    uint32_t contact, seal;
+    if (len != 0u && len != 8u) {
+        bad_length(seq, SC_CMD_SET_THRESHOLDS);
+        return;
+    }
+    if (len == 8u) {
+        contact = sc_get_u32(&p[0]);
+        seal = sc_get_u32(&p[4]);
+        if (contact < SC_THRESHOLD_MIN_CPA || contact > SC_THRESHOLD_MAX_CPA ||
+            seal < SC_THRESHOLD_MIN_CPA || seal > SC_THRESHOLD_MAX_CPA) {
+            sc_send_error(seq, SC_ERR_BAD_VALUE, SC_CMD_SET_THRESHOLDS);
+            return;
+        }
+        sc_app.contact_cpa = contact;
+        sc_app.seal_cpa = seal;
+    }
+    send_thresholds(seq);
+}
+
 void sc_dispatch_cmd(uint8_t cmd, uint8_t seq, const uint8_t *payload, size_t len)
 {
     if (len > SC_MAX_PAYLOAD) {
@@ -353,6 +389,9 @@ void sc_dispatch_cmd(uint8_t cmd, uint8_t seq, const uint8_t *payload, size_t le
         break;
     case SC_CMD_SET_DEADBAND:
         do_deadband(seq, payload, len);
+        break;
+    case SC_CMD_SET_THRESHOLDS:
+        do_thresholds(seq, payload, len);
         break;
     default:
         sc_counters.unknown_cmd++;

@@ -1,12 +1,12 @@
 /*
- * Binary protocol constants (protocol version 1). The normative description
+ * Binary protocol constants (protocol version 2). The normative description
  * is docs/protocol.md; Python mirrors these numbers in smartcup.hil.protocol
  * (a test parses this file and compares).
  */
 #ifndef SMARTCUP_SC_PROTO_H
 #define SMARTCUP_SC_PROTO_H
 
-#define SC_PROTO_VERSION 1u
+#define SC_PROTO_VERSION 2u
 
 /* Raw frame: [0x00 sync][cmd][seq][payload 0..SC_MAX_PAYLOAD][crc16 LE] */
 #define SC_MAX_PAYLOAD 240u
@@ -28,6 +28,7 @@
 #define SC_CMD_STREAM_STOP 0x0Au
 #define SC_CMD_TRACE 0x0Bu
 #define SC_CMD_SET_DEADBAND 0x0Cu
+#define SC_CMD_SET_THRESHOLDS 0x0Du
 #define SC_REPLY_FLAG 0x80u
 #define SC_CMD_STREAM_DATA 0xA0u /* unsolicited, device -> host */
 #define SC_CMD_ERROR 0xFFu       /* error reply */
@@ -50,7 +51,7 @@
 /* TARE averaging: default and maximum sample count. */
 #define SC_TARE_DEFAULT_N 8u
 #define SC_TARE_MAX_N 32u
-#define SC_TARE_MAX_CPA 33554431L /* explicit tare range 0..2^25-1 cPa */
+#define SC_TARE_MAX_CPA 17236893L /* explicit tare range: the sensor's 0..25 psi */
 #define SC_DEADBAND_DEFAULT_CPA 1000u /* 10 Pa */
 #define SC_DEADBAND_MAX_CPA 17236893u
 

@@ -6,7 +6,7 @@
  *
  * Bits 0..3: chamber i (serial field i) is NOT fresh/valid this cycle; its
  * pressure prints "nan" and both angles print "nan". The other bits say why
- * (union over chambers) or qualify the angles.
+ * (union over chambers) or qualify the angles; bit 15 qualifies the tare.
  */
 #ifndef SMARTCUP_SC_STATUS_H
 #define SMARTCUP_SC_STATUS_H
@@ -22,11 +22,11 @@
 #define SC_ST_SATURATION 0x0100u   /* MPRLS status 0x01 (math saturation) */
 #define SC_ST_NOT_POWERED 0x0200u  /* MPRLS status 0x40 clear */
 #define SC_ST_OUT_OF_RANGE 0x0400u /* counts outside 0x19999A..0xE66666 */
-#define SC_ST_NOT_TARED 0x0800u    /* no tare yet: angles not computed */
+#define SC_ST_NOT_TARED 0x0800u    /* no tare in force: state UNKNOWN, no angles */
 #define SC_ST_CLAMPED 0x1000u      /* some |gauge| > 17236893 cPa, clamped */
-#define SC_ST_DEADBAND 0x2000u     /* eq. 1 inside the dead-band: no angle */
-#define SC_ST_NO_ANGLE 0x4000u     /* angles not computed (invalid or untared) */
-#define SC_ST_RESERVED 0x8000u     /* never set by protocol version 1 */
+#define SC_ST_DEADBAND 0x2000u     /* CONTACT, eq. 1 inside the dead-band: no eq1 */
+#define SC_ST_NO_ANGLE 0x4000u     /* state not CONTACT: neither angle computed */
+#define SC_ST_AUTO_TARE 0x8000u    /* the tare in force was taken at boot */
 
 #define SC_ST_CH_INVALID_MASK 0x000Fu
 #define SC_NO_ANGLE_CDEG 0xFFFFu

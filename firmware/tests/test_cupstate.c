@@ -1,0 +1,502 @@
+/* Cup state (free / contact / sealed / unknown), the thresholds and
+ * SET_THRESHOLDS, and the automatic tare at boot. */
+#include <string.h>
+
+#include "app.h"
+#include "app_internal.h"
+#include "mprls.h"
+#include "sensors.h"
+#include "sim_bus.h"
+#include "smartcup.h"
+#include "test_hal.h"
+
+static char text[1u << 14];
+
+/* What the firmware reads from a chip set to p. */
+static uint32_t rt(uint32_t p)
+{
+    return mprls_counts_to_cpa(sim_counts_from_cpa(p));
+}
+
+static void set_all(uint32_t p0, uint32_t p1, uint32_t p2, uint32_t p3)
+{
+    sim_bus_set_pressure(0, p0);
+    sim_bus_set_pressure(1, p1);
+    sim_bus_set_pressure(2, p2);
+    sim_bus_set_pressure(3, p3);
+}
+
+static void sample(t_frame_t *f, uint8_t seq)
+{
+    t_out_clear();
+    t_send(SC_CMD_SAMPLE, seq, NULL, 0);
+    t_run_ms(15);
+    CHECK(t_last_frame(f));
+    CHECK(f->cmd == (SC_CMD_SAMPLE | SC_REPLY_FLAG) && f->seq == seq && f->len == SC_RECORD_LEN);
+}
+
+static void info(t_frame_t *f)
+{
+    t_out_clear();
+    t_send(SC_CMD_INFO, 90, NULL, 0);
+    t_run_ms(1);
+    CHECK(t_last_frame(f) && f->cmd == (SC_CMD_INFO | SC_REPLY_FLAG) && f->len == SC_INFO_LEN);
+}
+
+static void tare_values(const int32_t t[4])
+{
+    uint8_t p[16], i;
+    t_frame_t f;
+    for (i = 0; i < 4; i++) {
+        sc_put_i32(&p[4 * i], t[i]);
+    }
+    t_out_clear();
+    t_send(SC_CMD_TARE, 91, p, 16);
+    t_run_ms(1);
+    CHECK(t_last_frame(&f) && f.cmd == (SC_CMD_TARE | SC_REPLY_FLAG) && f.len == 16);
+}
+
+/* SET_THRESHOLDS with len bytes of payload; returns the reply frame. */
+static void thresholds(const uint8_t *p, size_t len, t_frame_t *f)
+{
+    t_out_clear();
+    t_send(SC_CMD_SET_THRESHOLDS, 92, p, len);
+    t_run_ms(2);
+    CHECK(t_last_frame(f));
+}
+
+static void expect_thresholds(uint32_t contact, uint32_t seal)
+{
+    t_frame_t f;
+    thresholds(NULL, 0, &f);
+    CHECK(f.cmd == (SC_CMD_SET_THRESHOLDS | SC_REPLY_FLAG) && f.seq == 92 && f.len == 8);
+    CHECK_EQ(sc_get_u32(&f.payload[0]), contact);
+    CHECK_EQ(sc_get_u32(&f.payload[4]), seal);
+    CHECK_EQ(sc_app.contact_cpa, contact);
+    CHECK_EQ(sc_app.seal_cpa, seal);
+}
+
+/* Runs 1 ms at a time until the tare is in force (at most limit ms). */
+static int run_until_tared(uint32_t limit)
+{
+    uint32_t k;
+    for (k = 0; k < limit && !sc_app.tared; k++) {
+        t_run_ms(1);
+    }
+    return sc_app.tared;
+}
+
+/* Runs until cycle n has started (its conversions latched the pressures). */
+static void run_until_started(uint32_t n)
+{
+    uint32_t k;
+    for (k = 0; k < 2000u && sc_sensors_started() < n; k++) {
+        t_run_ms(1);
+    }
+    CHECK_EQ(sc_sensors_started(), n);
+}
+
+/* The last text data line of the captured output ends with " <name>\r\n". */
+static int last_line_state(const char *name)
+{
+    char want[16];
+    const char *s, *last = NULL;
+    t_parse(NULL, 0, NULL, text, sizeof text);
+    for (s = text; (s = strstr(s, "\r\n")) != NULL; s += 2) {
+        last = s;
+    }
+    if (last == NULL) {
+        return 0;
+    }
+    want[0] = ' ';
+    strcpy(&want[1], name); /* the field and the end of the line */
+    last += 2;
+    return (size_t)(last - text) >= strlen(want) &&
+           strncmp(last - strlen(want), want, strlen(want)) == 0;
+}
+
+static void test_classify_edges(void)
+{
+    const int32_t S = (int32_t)SC_DEFAULT_SEAL_CPA, C = (int32_t)SC_DEFAULT_CONTACT_CPA;
+    const uint32_t dc = SC_DEFAULT_CONTACT_CPA, ds = SC_DEFAULT_SEAL_CPA;
+    {
+        int32_t g[4] = {-S, -S, -S, -S};
+        CHECK_EQ(app_classify(g, dc, ds), SC_STATE_SEALED);
+        g[2] = -S + 1; /* one chamber 0.01 Pa short of the seal: contact */
+        CHECK_EQ(app_classify(g, dc, ds), SC_STATE_CONTACT);
+    }
+    {
+        int32_t g[4] = {-C, 0, 0, 0};
+        CHECK_EQ(app_classify(g, dc, ds), SC_STATE_CONTACT);
+        g[0] = -C + 1;
+        CHECK_EQ(app_classify(g, dc, ds), SC_STATE_FREE);
+    }
+    {
+        /* the sum counts: overpressure in one chamber offsets vacuum in another */
+        int32_t g[4] = {-C - 500, 500, -2, 2};
+        CHECK_EQ(app_classify(g, dc, ds), SC_STATE_CONTACT);
+        g[1] = 501;
+        CHECK_EQ(app_classify(g, dc, ds), SC_STATE_FREE);
+    }
+    {
+        int32_t g[4] = {0, 0, 0, 0};
+        CHECK_EQ(app_classify(g, dc, ds), SC_STATE_FREE);
+        CHECK_EQ(app_classify(g, 1u, 1u), SC_STATE_FREE);
+        g[3] = -1;
+        CHECK_EQ(app_classify(g, 1u, 1u), SC_STATE_CONTACT);
+        g[0] = g[1] = g[2] = -1;
+        CHECK_EQ(app_classify(g, 1u, 1u), SC_STATE_SEALED);
+    }
+    {
+        /* the extremes of the gauge range, and of the thresholds */
+        int32_t g[4] = {-17236893, -17236893, -17236893, -17236893};
+        CHECK_EQ(app_classify(g, SC_THRESHOLD_MAX_CPA, SC_THRESHOLD_MAX_CPA), SC_STATE_SEALED);
+        g[0] = 17236893;
+        CHECK_EQ(app_classify(g, SC_THRESHOLD_MAX_CPA, SC_THRESHOLD_MAX_CPA), SC_STATE_CONTACT);
+        g[1] = g[2] = g[3] = 17236893;
+        CHECK_EQ(app_classify(g, 1u, 1u), SC_STATE_FREE);
+    }
+}
+
+static void test_plausible_edges(void)
+{
+    const int32_t lo = (int32_t)SC_AUTO_TARE_MIN_CPA, hi = (int32_t)SC_AUTO_TARE_MAX_CPA;
+    const int32_t sp = (int32_t)SC_AUTO_TARE_SPREAD_CPA;
+    int32_t m[4] = {lo, lo, lo, lo};
+    CHECK(app_auto_tare_plausible(m));
+    m[1] = lo - 1;
+    CHECK(!app_auto_tare_plausible(m));
+    m[0] = m[1] = m[2] = m[3] = hi;
+    CHECK(app_auto_tare_plausible(m));
+    m[3] = hi + 1;
+    CHECK(!app_auto_tare_plausible(m));
+    m[0] = m[1] = m[2] = 10132500;
+    m[3] = 10132500 + sp;
+    CHECK(app_auto_tare_plausible(m));
+    m[3] = 10132500 + sp + 1;
+    CHECK(!app_auto_tare_plausible(m));
+    m[3] = 10132500 - sp - 1;
+    CHECK(!app_auto_tare_plausible(m));
+    m[0] = 0;
+    m[3] = 10132500;
+    CHECK(!app_auto_tare_plausible(m));
+}
+
+static void test_auto_tare(void)
+{
+    static const uint32_t base[4] = {10132500u, 10131000u, 10134025u, 10129977u};
+    t_frame_t f;
+    uint8_t i;
+
+    /* accepted: exactly the first 8 cycles, their mean, AUTO_TARE flagged */
+    t_reset();
+    set_all(base[0], base[1], base[2], base[3]);
+    CHECK(run_until_tared(1000));
+    CHECK_EQ(sc_sensors_started(), SC_AUTO_TARE_SAMPLES);
+    CHECK_EQ(sc_app.auto_tared, 1);
+    for (i = 0; i < 4; i++) {
+        CHECK_EQ(sc_app.tare[i], (int32_t)rt(base[i]));
+    }
+    sample(&f, 1);
+    CHECK_EQ(sc_get_u16(&f.payload[46]), SC_ST_AUTO_TARE | SC_ST_NO_ANGLE);
+    CHECK_EQ(f.payload[45], SC_STATE_FREE);
+    CHECK_EQ(sc_get_u16(&f.payload[48]), SC_NO_ANGLE_CDEG);
+    CHECK_EQ(sc_get_u16(&f.payload[50]), SC_NO_ANGLE_CDEG);
+    info(&f);
+    CHECK_EQ(f.payload[43] & 0x21u, 0x21u);
+    CHECK_EQ(sc_get_i32(&f.payload[64]), (int32_t)rt(base[2]));
+    /* a cup on a surface right after boot: contact and both angles, no 't' */
+    set_all(base[0] - 80000u, base[1] - 80000u, base[2] - 1000u, base[3] - 1000u);
+    sample(&f, 2);
+    CHECK_EQ(f.payload[45], SC_STATE_CONTACT);
+    CHECK_EQ(sc_get_u16(&f.payload[46]), SC_ST_AUTO_TARE);
+    CHECK(sc_get_u16(&f.payload[48]) != SC_NO_ANGLE_CDEG);
+    CHECK(sc_get_u16(&f.payload[50]) != SC_NO_ANGLE_CDEG);
+    /* 't' replaces it: the bit and the INFO flag are cleared */
+    set_all(base[0], base[1], base[2], base[3]);
+    t_feed_str("t");
+    t_run_ms(100);
+    CHECK_EQ(sc_app.tared, 1);
+    CHECK_EQ(sc_app.auto_tared, 0);
+    sample(&f, 3);
+    CHECK_EQ(sc_get_u16(&f.payload[46]) & SC_ST_AUTO_TARE, 0);
+    info(&f);
+    CHECK_EQ(f.payload[43] & 0x21u, 0x01u);
+
+    /* refused: 80 kPa is not the atmosphere; cycles go on, state unknown */
+    t_reset();
+    set_all(8000000u, 8000000u, 8000000u, 8000000u);
+    t_run_ms(500);
+    CHECK_EQ(sc_app.tared, 0);
+    CHECK(sc_sensors_started() >= 4u * SC_AUTO_TARE_SAMPLES);
+    sample(&f, 4);
+    CHECK_EQ(sc_get_u16(&f.payload[46]), SC_ST_NOT_TARED | SC_ST_NO_ANGLE);
+    CHECK_EQ(f.payload[45], SC_STATE_UNKNOWN);
+    info(&f);
+    CHECK_EQ(f.payload[43] & 0x21u, 0);
+    /* refused: chambers 4 kPa apart */
+    t_reset();
+    set_all(10132500u, 10132500u, 10132500u, 10532500u);
+    t_run_ms(500);
+    CHECK_EQ(sc_app.tared, 0);
+
+    /* retried: the first window is implausible, the second is taken */
+    t_reset();
+    set_all(8000000u, 8000000u, 8000000u, 8000000u);
+    run_until_started(SC_AUTO_TARE_SAMPLES); /* cycle 8 latched 80 kPa */
+    set_all(base[0], base[1], base[2], base[3]);
+    CHECK(run_until_tared(1000));
+    CHECK_EQ(sc_sensors_started(), 2u * SC_AUTO_TARE_SAMPLES);
+    for (i = 0; i < 4; i++) {
+        CHECK_EQ(sc_app.tare[i], (int32_t)rt(base[i]));
+    }
+    /* a window straddling the change averages both (10132500 x 4 + 10140000 x 4) */
+    t_reset();
+    set_all(10132500u, 10132500u, 10132500u, 10132500u);
+    run_until_started(SC_AUTO_TARE_SAMPLES / 2u);
+    set_all(10140000u, 10140000u, 10140000u, 10140000u);
+    CHECK(run_until_tared(1000));
+    CHECK_EQ(sc_sensors_started(), SC_AUTO_TARE_SAMPLES);
+    CHECK_EQ(sc_app.tare[0], (int32_t)((4u * rt(10132500u) + 4u * rt(10140000u) + 4u) / 8u));
+
+    /* cycles with an invalid chamber are not counted */
+    t_reset();
+    sim_bus_set_fault(1, SC_FAULT_NACK);
+    run_until_started(3);
+    sim_bus_set_fault(SC_FAULT_TARGET_ALL, SC_FAULT_NONE);
+    CHECK(run_until_tared(1000));
+    /* cycles 1..3 invalid (cycle 3 had sent its start command to a NACKing chip) */
+    CHECK_EQ(sc_sensors_started(), SC_AUTO_TARE_SAMPLES + 3u);
+    CHECK_EQ(sc_app.auto_tared, 1);
+
+    /* an explicit tare wins over a pending automatic one, even implausible */
+    t_reset();
+    set_all(8000000u, 8000000u, 8000000u, 8000000u);
+    t_run_ms(20);
+    {
+        int32_t t[4] = {8000000, 8000000, 8000000, 8000000};
+        tare_values(t);
+    }
+    CHECK_EQ(sc_app.tared, 1);
+    CHECK_EQ(sc_app.auto_tared, 0);
+    /* a failed explicit averaging tare leaves no tare: the automatic one resumes */
+    t_reset();
+    set_all(8000000u, 8000000u, 8000000u, 8000000u);
+    sim_bus_set_fault(0, SC_FAULT_NACK);
+    t_out_clear();
+    t_send(SC_CMD_TARE, 5, NULL, 0);
+    t_run_ms(400);
+    CHECK(t_last_frame(&f) && f.cmd == SC_CMD_ERROR && f.seq == 5 && f.payload[0] == SC_ERR_SENSOR);
+    CHECK_EQ(sc_app.tared, 0);
+    sim_bus_set_fault(SC_FAULT_TARGET_ALL, SC_FAULT_NONE);
+    set_all(base[0], base[1], base[2], base[3]);
+    CHECK(run_until_tared(1000));
+    CHECK_EQ(sc_app.auto_tared, 1);
+    CHECK_EQ(sc_app.tare[3], (int32_t)rt(base[3]));
+
+    /* explicit tare bounds: the sensor's full scale */
+    {
+        int32_t t[4] = {0, 17236893, 1, 10132500};
+        tare_values(t);
+        CHECK_EQ(sc_app.tare[1], 17236893);
+    }
+}
+
+static void test_states_and_thresholds(void)
+{
+    const int32_t r = (int32_t)rt(10132500u);
+    const int32_t S = (int32_t)SC_DEFAULT_SEAL_CPA, C = (int32_t)SC_DEFAULT_CONTACT_CPA;
+    t_frame_t f;
+    uint8_t p[16];
+    int32_t g[4];
+    uint8_t i;
+
+    t_reset();
+    CHECK(run_until_tared(1000));
+    expect_thresholds(SC_DEFAULT_CONTACT_CPA, SC_DEFAULT_SEAL_CPA);
+
+    /* exactly at the contact threshold (chips at 101325 Pa, tare shifted) */
+    {
+        int32_t t[4] = {r + C, r, r, r};
+        tare_values(t);
+    }
+    sample(&f, 10);
+    for (i = 0; i < 4; i++) {
+        g[i] = sc_get_i32(&f.payload[24 + 4 * i]);
+    }
+    CHECK(g[0] == -C && g[1] == 0 && g[2] == 0 && g[3] == 0);
+    CHECK_EQ(f.payload[45], SC_STATE_CONTACT);
+    CHECK_EQ(sc_get_u16(&f.payload[46]), 0);
+    CHECK_EQ(sc_get_u16(&f.payload[48]), sc_eq1_predict(g, SC_DEADBAND_DEFAULT_CPA));
+    CHECK_EQ(sc_get_u16(&f.payload[50]), sc_mlp_predict(g));
+    CHECK(sc_get_u16(&f.payload[48]) != SC_NO_ANGLE_CDEG);
+    {
+        int32_t t[4] = {r + C - 1, r, r, r};
+        tare_values(t);
+    }
+    sample(&f, 11);
+    CHECK_EQ(f.payload[45], SC_STATE_FREE);
+    CHECK_EQ(sc_get_u16(&f.payload[46]), SC_ST_NO_ANGLE);
+    CHECK_EQ(sc_get_u16(&f.payload[48]), SC_NO_ANGLE_CDEG);
+    CHECK_EQ(sc_get_u16(&f.payload[50]), SC_NO_ANGLE_CDEG);
+    /* exactly at the seal threshold */
+    {
+        int32_t t[4] = {r + S, r + S, r + S, r + S};
+        tare_values(t);
+    }
+    sample(&f, 12);
+    CHECK_EQ(f.payload[45], SC_STATE_SEALED);
+    CHECK_EQ(sc_get_u16(&f.payload[46]), SC_ST_NO_ANGLE);
+    CHECK_EQ(sc_get_u16(&f.payload[50]), SC_NO_ANGLE_CDEG);
+    {
+        int32_t t[4] = {r + S, r + S - 1, r + S, r + S};
+        tare_values(t);
+    }
+    sample(&f, 13);
+    CHECK_EQ(f.payload[45], SC_STATE_CONTACT);
+    /* in contact with eq. 1 balanced: DEADBAND, the MLP still answers */
+    {
+        int32_t t[4] = {r + 2000, r + 2000, r + 2000, r + 2000};
+        tare_values(t);
+    }
+    sample(&f, 14);
+    CHECK_EQ(f.payload[45], SC_STATE_CONTACT);
+    CHECK_EQ(sc_get_u16(&f.payload[46]), SC_ST_DEADBAND);
+    CHECK_EQ(sc_get_u16(&f.payload[48]), SC_NO_ANGLE_CDEG);
+    g[0] = g[1] = g[2] = g[3] = -2000;
+    CHECK_EQ(sc_get_u16(&f.payload[50]), sc_mlp_predict(g));
+    CHECK(sc_get_u16(&f.payload[50]) != SC_NO_ANGLE_CDEG);
+
+    /* the text stream names the state in field 8 */
+    t_out_clear();
+    t_feed_str("s");
+    t_run_ms(30);
+    CHECK(last_line_state("contact\r\n"));
+    {
+        int32_t t[4] = {r + S, r + S, r + S, r + S};
+        tare_values(t);
+    }
+    t_out_clear();
+    t_run_ms(30);
+    CHECK(last_line_state("sealed\r\n"));
+    {
+        int32_t t[4] = {r, r, r, r};
+        tare_values(t);
+    }
+    t_out_clear();
+    t_run_ms(30);
+    CHECK(last_line_state("free\r\n"));
+    sim_bus_set_fault(3, SC_FAULT_NACK);
+    t_out_clear();
+    t_run_ms(30);
+    CHECK(last_line_state("unknown\r\n"));
+    sim_bus_set_fault(SC_FAULT_TARGET_ALL, SC_FAULT_NONE);
+    t_feed_str("i");
+    t_run_ms(20);
+
+    /* SET_THRESHOLDS: set, read back, INFO, used by the classification */
+    sc_put_u32(&p[0], 1u);
+    sc_put_u32(&p[4], SC_THRESHOLD_MAX_CPA);
+    thresholds(p, 8, &f);
+    CHECK(f.cmd == (SC_CMD_SET_THRESHOLDS | SC_REPLY_FLAG) && f.len == 8 &&
+          sc_get_u32(&f.payload[0]) == 1u && sc_get_u32(&f.payload[4]) == SC_THRESHOLD_MAX_CPA);
+    expect_thresholds(1u, SC_THRESHOLD_MAX_CPA);
+    info(&f);
+    CHECK_EQ(sc_get_u32(&f.payload[128]), 1u);
+    CHECK_EQ(sc_get_u32(&f.payload[132]), SC_THRESHOLD_MAX_CPA);
+    {
+        int32_t t[4] = {r + 1, r, r, r};
+        tare_values(t); /* a TARE keeps the thresholds */
+    }
+    expect_thresholds(1u, SC_THRESHOLD_MAX_CPA);
+    sample(&f, 15);
+    CHECK_EQ(f.payload[45], SC_STATE_CONTACT);
+    sc_put_u32(&p[0], 2u);
+    sc_put_u32(&p[4], 1u);
+    thresholds(p, 8, &f);
+    sample(&f, 16);
+    CHECK_EQ(f.payload[45], SC_STATE_FREE);
+    {
+        int32_t t[4] = {r + 1, r + 1, r + 1, r + 1};
+        tare_values(t);
+    }
+    sample(&f, 17);
+    CHECK_EQ(f.payload[45], SC_STATE_SEALED);
+
+    /* malformed payloads: nothing changes */
+    {
+        static const size_t lens[] = {1, 4, 7, 9, 16};
+        static const uint32_t bad[][2] = {
+            {0u, 1500000u}, {8000u, 0u}, {17236894u, 1500000u}, {8000u, 17236894u},
+            {0xFFFFFFFFu, 1u}, {1u, 0x80000000u}, {0u, 0u}};
+        uint8_t big[16];
+        size_t k;
+        memset(big, 0x11, sizeof big);
+        for (k = 0; k < sizeof lens / sizeof lens[0]; k++) {
+            thresholds(big, lens[k], &f);
+            CHECK(f.cmd == SC_CMD_ERROR && f.seq == 92 && f.payload[0] == SC_ERR_BAD_LENGTH &&
+                  f.payload[1] == SC_CMD_SET_THRESHOLDS);
+        }
+        for (k = 0; k < sizeof bad / sizeof bad[0]; k++) {
+            sc_put_u32(&p[0], bad[k][0]);
+            sc_put_u32(&p[4], bad[k][1]);
+            thresholds(p, 8, &f);
+            CHECK(f.cmd == SC_CMD_ERROR && f.seq == 92 && f.payload[0] == SC_ERR_BAD_VALUE &&
+                  f.payload[1] == SC_CMD_SET_THRESHOLDS);
+        }
+        expect_thresholds(2u, 1u);
+    }
+    /* reset restores the defaults */
+    t_reset();
+    expect_thresholds(SC_DEFAULT_CONTACT_CPA, SC_DEFAULT_SEAL_CPA);
+}
+
+static void send_tare_all(uint8_t seq, int32_t t)
+{
+    uint8_t p[16], i;
+    for (i = 0; i < 4; i++) {
+        sc_put_i32(&p[4 * i], t);
+    }
+    t_send(SC_CMD_TARE, seq, p, 16);
+}
+
+static void test_record_byte(void)
+{
+    /* bits 2..7 of the cup-state byte are 0 in every record of a stream that
+     * crosses all four states, and bits 0..1 follow the state */
+    t_frame_t fr[200];
+    size_t n, k, seen[4] = {0, 0, 0, 0};
+    t_reset();
+    set_all(8000000u, 8000000u, 8000000u, 8000000u); /* no automatic tare */
+    t_out_clear();
+    t_send(SC_CMD_STREAM_START, 1, NULL, 0);
+    t_run_ms(60);                        /* unknown */
+    send_tare_all(2, 8000000 + 4000);    /* 4 x 40 Pa: contact */
+    t_run_ms(60);
+    send_tare_all(3, 8000000 + 1600000); /* sealed */
+    t_run_ms(60);
+    send_tare_all(4, 8000000);           /* free */
+    t_run_ms(60);
+    t_send(SC_CMD_STREAM_STOP, 5, NULL, 0);
+    t_run_ms(2);
+    n = t_parse(fr, 200, NULL, NULL, 0);
+    CHECK(n > 20u && n < 200u);
+    for (k = 0; k < n; k++) {
+        if (fr[k].cmd == SC_CMD_STREAM_DATA) {
+            CHECK_EQ(fr[k].payload[45] & 0xFCu, 0);
+            seen[fr[k].payload[45] & 3u]++;
+        }
+    }
+    for (k = 0; k < 4; k++) {
+        CHECK(seen[k] >= 5u);
+    }
+}
+
+void test_cupstate(void)
+{
+    test_classify_edges();
+    test_plausible_edges();
+    test_auto_tare();
+    test_states_and_thresholds();
+    test_record_byte();
+}
