@@ -9,9 +9,10 @@ and checks, for every vector:
   (:func:`smartcup.hil.sensors.sensor_roundtrip_cpa`): no stale or corrupted
   reading;
 - the gauge pressures are those pressures minus the tare;
-- both angles equal the Python integer reference
-  (:func:`smartcup.verification.reference_outputs`) for those gauge pressures
-  and the device's dead-band.
+- the cup state equals :func:`smartcup.cupstate.classify_cpa` of those gauge
+  pressures with the device's thresholds (INFO), and both angles equal the Python
+  integer reference (:func:`smartcup.verification.reference_outputs`, the device's
+  dead-band) in CONTACT and "no angle" (0xFFFF) in every other state.
 
 The pressures cover the boundaries of the sensor range, plausible cup readings
 (vacuum below the tare) and uniform values over the whole 0..25 psi range.
@@ -27,6 +28,7 @@ import numpy as np
 from smartcup.hil import protocol as pr
 from smartcup.hil import sensors as sn
 
+from smartcup.cupstate import CupState, classify_cpa
 from smartcup.errors import SmartcupError
 
 #: Tare baseline: standard atmosphere plus small per-chamber sensor offsets, cPa.
@@ -38,7 +40,10 @@ class SensorPathResult:
     vectors: int = 0
     eq1_mismatches: int = 0
     mlp_mismatches: int = 0
+    state_mismatches: int = 0
     pressure_mismatches: int = 0
+    #: vectors per cup state as the reference classifies them (free, contact, sealed)
+    states: dict[str, int] = field(default_factory=dict)
     invalid: int = 0
     seconds: float = 0.0
     tare: tuple[int, ...] = ()
@@ -47,7 +52,8 @@ class SensorPathResult:
 
     @property
     def mismatches(self) -> int:
-        return self.eq1_mismatches + self.mlp_mismatches + self.pressure_mismatches + self.invalid
+        return (self.eq1_mismatches + self.mlp_mismatches + self.state_mismatches
+                + self.pressure_mismatches + self.invalid)
 
     @property
     def vectors_per_s(self) -> float:
@@ -56,6 +62,7 @@ class SensorPathResult:
     def to_json(self) -> dict[str, Any]:
         return {"vectors": self.vectors, "mismatches": self.mismatches,
                 "eq1_mismatches": self.eq1_mismatches, "mlp_mismatches": self.mlp_mismatches,
+                "state_mismatches": self.state_mismatches, "states": dict(self.states),
                 "pressure_mismatches": self.pressure_mismatches, "invalid": self.invalid,
                 "seconds": round(self.seconds, 3), "vectors_per_s": round(self.vectors_per_s, 1),
                 "tare_cpa": list(self.tare), "first_mismatch": self.first}
@@ -102,6 +109,7 @@ def verify_sensor_path(dev: pr.Device, im: Any, n: int, seed: int = 0,
         raise SmartcupError(f"{info.board_name} runs model {info.model_hash}, the reference "
                             f"is model {model_hash(im)}: build the board with the same model")
     deadband = int(info.deadband_cpa)
+    contact, seal = int(info.contact_cpa), int(info.seal_cpa)
     dev.clear_faults()
     dev.set_sim_pressure(list(TARE_BASE_CPA))
     tare = dev.tare(n=tare_samples)
@@ -115,6 +123,7 @@ def verify_sensor_path(dev: pr.Device, im: Any, n: int, seed: int = 0,
     gauge = np.zeros((len(vecs), 4), dtype=np.int64)
     eq1 = np.zeros(len(vecs), dtype=np.int64)
     mlp = np.zeros(len(vecs), dtype=np.int64)
+    state = np.zeros(len(vecs), dtype=np.int64)
     for k, p in enumerate(vecs):
         dev.set_sim_pressure([int(v) for v in p])
         s = dev.sample()
@@ -129,21 +138,31 @@ def verify_sensor_path(dev: pr.Device, im: Any, n: int, seed: int = 0,
         gauge[k] = s.gauge_cpa
         eq1[k] = s.eq1
         mlp[k] = s.mlp
+        state[k] = s.state
     res.seconds = time.perf_counter() - t0
     res.vectors = len(vecs)
     g = read - np.array(tare, dtype=np.int64)
     bad_g = (gauge != g).any(axis=1)
     res.pressure_mismatches += int(bad_g.sum())
+    r_state = classify_cpa(g, contact, seal)
     r_eq1, r_mlp, _ = reference_outputs(im, g, np.full(len(g), deadband, np.int64), False)
-    bad_eq1 = eq1 != np.asarray(r_eq1, dtype=np.int64)
-    bad_mlp = mlp != np.asarray(r_mlp, dtype=np.int64)
+    gate = r_state == CupState.CONTACT
+    r_eq1 = np.where(gate, np.asarray(r_eq1, dtype=np.int64), sn.NO_ANGLE)
+    r_mlp = np.where(gate, np.asarray(r_mlp, dtype=np.int64), sn.NO_ANGLE)
+    bad_eq1 = eq1 != r_eq1
+    bad_mlp = mlp != r_mlp
+    bad_state = state != r_state
     res.eq1_mismatches = int(bad_eq1.sum())
     res.mlp_mismatches = int(bad_mlp.sum())
-    for k in np.flatnonzero(bad_eq1 | bad_mlp | bad_g)[:5]:
+    res.state_mismatches = int(bad_state.sum())
+    res.states = {CupState(c).label: int((r_state == c).sum())
+                  for c in (CupState.FREE, CupState.CONTACT, CupState.SEALED)}
+    for k in np.flatnonzero(bad_eq1 | bad_mlp | bad_g | bad_state)[:5]:
         res.details.append(
             f"vector {int(k)}: pressures {tuple(int(v) for v in read[k])} gauge "
-            f"{tuple(int(v) for v in g[k])}: device eq1 {int(eq1[k])} mlp {int(mlp[k])}, "
-            f"reference eq1 {int(r_eq1[k])} mlp {int(r_mlp[k])}")
+            f"{tuple(int(v) for v in g[k])}: device state {int(state[k])} eq1 {int(eq1[k])} "
+            f"mlp {int(mlp[k])}, reference state {int(r_state[k])} eq1 {int(r_eq1[k])} "
+            f"mlp {int(r_mlp[k])}")
     if res.details:
         res.first = res.details[0]
     return res

@@ -18,6 +18,7 @@ from smartcup.hil import protocol as proto
 from smartcup.hil import sensors as sens
 from smartcup.hil.hostport import HostFirmware
 
+from smartcup.cupstate import CupState, classify_cpa
 from smartcup.fixedpoint import reference as ref
 from smartcup.fixedpoint.modelhash import model_hash
 
@@ -56,6 +57,11 @@ def int_model():  # type: ignore[no-untyped-def]
 def test_lab_text_client_unchanged(fw: HostFirmware, dev: proto.Device) -> None:
     """Written the way the lab's host code reads the stream: send 'i' then 's', readline,
     split on spaces, float() of the first four fields, skip lines that do not parse."""
+    end = time.monotonic() + 2.0
+    while not dev.info().tared and time.monotonic() < end:
+        time.sleep(0.01)
+    info = dev.info()  # the automatic tare of the first cycles after boot, at 101325 Pa
+    assert info.auto_tared and info.tare_cpa == (sens.sensor_roundtrip_cpa(ATM),) * 4
     p = [ATM - 150000, ATM - 2000, ATM - 100, ATM]
     dev.set_sim_pressure(p)
     dev.close()
@@ -73,8 +79,13 @@ def test_lab_text_client_unchanged(fw: HostFirmware, dev: proto.Device) -> None:
                 continue  # banner/comment lines
             assert line.endswith("\r\n") and "  " not in line
             fields = line.rstrip("\r\n").split(" ")
-            assert len(fields) == 7 and len(fields[6]) == 4
+            assert len(fields) == 8 and len(fields[6]) == 4
             assert all(f == "nan" or (len(f.split(".")[1]) == 2) for f in fields[:6])
+            # no 't' sent: the automatic tare at boot (chips at 101325 Pa) is in force,
+            # 1.5 kPa of vacuum on chamber 1 is contact, so both angles are given
+            assert fields[7] == "contact"
+            assert int(fields[6], 16) & sens.ST_AUTO_TARE
+            assert not math.isnan(float(fields[4])) and not math.isnan(float(fields[5]))
         ser.write(b"i")
     finally:
         ser.close()
@@ -97,7 +108,7 @@ def test_text_stream_faults_print_nan(dev: proto.Device) -> None:
     dev.write_raw(b"i")
     assert len(lines) == 5
     for f in lines:
-        assert f[1] == "nan" and f[4] == "nan" and f[5] == "nan"
+        assert f[1] == "nan" and f[4] == "nan" and f[5] == "nan" and f[7] == "unknown"
         st = int(f[6], 16)
         assert st == sens.ST_CH1_INVALID | sens.ST_BUSY_TIMEOUT | sens.ST_NO_ANGLE
         assert not math.isnan(float(f[0]))
@@ -107,6 +118,7 @@ def test_text_stream_faults_print_nan(dev: proto.Device) -> None:
         pass
     s = dev.sample()
     assert s.all_valid and s.status == 0 and s.eq1 != proto.NO_ANGLE
+    assert s.state == CupState.CONTACT
 
 
 def test_sensor_path_equals_reference(dev: proto.Device, int_model) -> None:  # type: ignore[no-untyped-def]
@@ -126,16 +138,22 @@ def test_sensor_path_equals_reference(dev: proto.Device, int_model) -> None:  # 
         assert s.all_valid, s
         assert s.p_cpa == tuple(sens.sensor_roundtrip_cpa(v) for v in p)
         assert s.gauge_cpa == tuple(a - b for a, b in zip(s.p_cpa, tare, strict=True))
-        rows.append((s.gauge_cpa, s.eq1, s.mlp, s.status))
+        rows.append((s.gauge_cpa, s.eq1, s.mlp, s.status, s.state))
     g = np.array([r[0] for r in rows], dtype=np.int64)
-    eq1 = ref.eq1_predict(g, info.deadband_cpa)
-    mlp = ref.mlp_predict(int_model, g)
+    state = classify_cpa(g, info.contact_cpa, info.seal_cpa)
+    contact = state == CupState.CONTACT
+    assert 20 <= int(contact.sum()) < len(rows)  # the MLP is exercised, and the gate too
+    eq1 = np.where(contact, ref.eq1_predict(g, info.deadband_cpa), proto.NO_ANGLE)
+    mlp = np.where(contact, ref.mlp_predict(int_model, g), proto.NO_ANGLE)
+    assert [r[4] for r in rows] == state.tolist()
     assert [r[1] for r in rows] == eq1.tolist()
     assert [r[2] for r in rows] == mlp.tolist()
     for r in rows:
         clamped = any(abs(v) > sens.FULL_SCALE_CPA for v in r[0])
         assert bool(r[3] & sens.ST_CLAMPED) == clamped
-        assert bool(r[3] & sens.ST_DEADBAND) == (r[1] == proto.NO_ANGLE)
+        in_contact = r[4] == CupState.CONTACT
+        assert bool(r[3] & sens.ST_DEADBAND) == (in_contact and r[1] == proto.NO_ANGLE)
+        assert bool(r[3] & sens.ST_NO_ANGLE) == (not in_contact)
 
 
 def test_predict_equals_reference(dev: proto.Device, int_model) -> None:  # type: ignore[no-untyped-def]
@@ -186,7 +204,7 @@ def test_fault_flagged_not_stale_recovers(dev: proto.Device, target: int, fault:
     before = dev.sample()
     assert before.all_valid
     dev.set_fault(target, fault)
-    dev.set_sim_pressure([ATM - 1000] * 4)  # new pressures: a stale reading would show
+    dev.set_sim_pressure([ATM - 2500] * 4)  # new pressures: a stale reading would show
     for _ in range(3):
         s = dev.sample()
         assert s.valid == valid
@@ -195,7 +213,7 @@ def test_fault_flagged_not_stale_recovers(dev: proto.Device, target: int, fault:
         assert s.status & sens.ST_NO_ANGLE and s.eq1 == s.mlp == proto.NO_ANGLE
         for i in range(4):
             if valid & (1 << i):
-                assert s.p_cpa[i] == sens.sensor_roundtrip_cpa(ATM - 1000)
+                assert s.p_cpa[i] == sens.sensor_roundtrip_cpa(ATM - 2500)
             else:
                 assert s.p_cpa[i] == 0 and s.gauge_cpa[i] == 0
                 assert s.raw_status[i] == raw
@@ -203,8 +221,9 @@ def test_fault_flagged_not_stale_recovers(dev: proto.Device, target: int, fault:
     assert c.i2c_errors + c.busy_timeouts + c.status_errors > 0
     dev.clear_faults()
     s = dev.sample()
-    assert s.all_valid and s.status == sens.ST_DEADBAND  # all gauges -1000: |v| < dead-band
-    assert s.p_cpa == (sens.sensor_roundtrip_cpa(ATM - 1000),) * 4
+    # all gauges -2500: contact (100 Pa summed), eq. 1 balanced inside its dead-band
+    assert s.all_valid and s.status == sens.ST_DEADBAND and s.state == CupState.CONTACT
+    assert s.p_cpa == (sens.sensor_roundtrip_cpa(ATM - 2500),) * 4
 
 
 def test_out_of_range_pressure(dev: proto.Device) -> None:

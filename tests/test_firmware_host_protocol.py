@@ -56,7 +56,7 @@ def test_ping_info(dev: proto.Device) -> None:
     assert dev.ping(b"abc\x00\x01def") == b"abc\x00\x01def"
     assert dev.ping(bytes(range(240))) == bytes(range(240))
     info = dev.info()
-    assert info.protocol_version == 1 and info.board_name == "host" and info.board_id == 0
+    assert info.protocol_version == 2 and info.board_name == "host" and info.board_id == 0
     assert info.firmware_version == (0, 1, 0)
     assert info.max_payload == 240 and info.simulated and info.trace_supported
     assert info.dims[0] == 4 and info.n_layers == len(info.dims) - 1
@@ -114,7 +114,7 @@ def test_truncated_then_silence_times_out(dev: proto.Device) -> None:
 
 
 def test_unknown_and_bad_length(dev: proto.Device) -> None:
-    for cmd in (0x00, 0x0D, 0x20, 0x7E, 0x7F, 0x80, 0x81, 0xA0, 0xFE, 0xFF):
+    for cmd in (0x00, 0x0E, 0x20, 0x7E, 0x7F, 0x80, 0x81, 0xA0, 0xFE, 0xFF):
         with pytest.raises(proto.DeviceError) as ei:
             dev.request(cmd, b"\x01\x02")
         assert ei.value.code == proto.ERR_UNKNOWN_CMD and ei.value.cmd == cmd
@@ -233,7 +233,7 @@ def test_stdio_mode_pipes_and_eof() -> None:
     items = proto.StreamSplitter().feed(res.stdout)
     texts = [it.text for it in items if isinstance(it, proto.TextLine)]
     frames = [it for it in items if isinstance(it, proto.Frame)]
-    assert texts[0].startswith("# smartcup firmware 0.1.0 board host protocol 1")
+    assert texts[0].startswith("# smartcup firmware 0.1.0 board host protocol 2")
     assert frames[0] == proto.Frame(proto.CMD_PING | proto.REPLY_FLAG, 5, b"pipe")
     info = proto.Info.parse(frames[1].payload)
     assert info.counters.garbage == 8 and info.counters.frames_ok == 2

@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 from smartcup.hil import protocol as proto
 from smartcup.hil import sensors as sens
 
+from smartcup import cupstate
 from smartcup.paths import firmware_dir
 
 FW = firmware_dir()
@@ -151,6 +152,39 @@ def test_protocol_constants_match_header() -> None:
             checked += 1
     assert checked >= 40
     assert (proto.MAX_RAW, proto.MAX_ENCODED) == (245, 246)
+
+
+def test_cupstate_constants_match_header() -> None:
+    """sc_cupstate.h (state codes, thresholds, automatic tare) equals smartcup.cupstate and
+    smartcup.hil.protocol; the new status bit and command id equal the Python ones."""
+    d = _defines(APP / "sc_cupstate.h")
+    assert {k[len("SC_STATE_"):]: v for k, v in d.items()
+            if k.startswith("SC_STATE_") and k != "SC_STATE_MASK"} == \
+        {c.name: int(c) for c in cupstate.CupState}
+    assert d["SC_STATE_MASK"] == proto.STATE_MASK == 0x03
+    assert d["SC_CUP_MLP_OUT_OF_ENVELOPE"] == proto.CUP_MLP_OUT_OF_ENVELOPE == 0x04
+    assert d["SC_DEFAULT_CONTACT_CPA"] == cupstate.DEFAULT_CONTACT_CPA == proto.DEFAULT_CONTACT_CPA
+    assert d["SC_DEFAULT_SEAL_CPA"] == cupstate.DEFAULT_SEAL_CPA == proto.DEFAULT_SEAL_CPA
+    assert d["SC_THRESHOLD_MIN_CPA"] == proto.THRESHOLD_MIN_CPA == 1
+    assert d["SC_THRESHOLD_MAX_CPA"] == proto.THRESHOLD_MAX_CPA == sens.FULL_SCALE_CPA
+    for name in ("SAMPLES", "MIN_CPA", "MAX_CPA", "SPREAD_CPA"):
+        assert d[f"SC_AUTO_TARE_{name}"] == getattr(cupstate, f"AUTO_TARE_{name}"), name
+    p = _defines(APP / "sc_proto.h")
+    assert (p["SC_DEADBAND_DEFAULT_CPA"] == cupstate.DEFAULT_DEADBAND_CPA
+            == proto.DEADBAND_DEFAULT_CPA)
+    assert p["SC_CMD_SET_THRESHOLDS"] == proto.CMD_SET_THRESHOLDS == 0x0D
+    assert p["SC_TARE_MAX_CPA"] == proto.TARE_MAX_CPA == sens.FULL_SCALE_CPA
+    assert p["SC_PROTO_VERSION"] == proto.PROTO_VERSION == 2
+    st = _defines(APP / "sc_status.h")
+    assert st["SC_ST_AUTO_TARE"] == sens.ST_AUTO_TARE == proto.AUTO_TARE == 0x8000
+    assert _defines(APP / "app_internal.h")["SC_INFO_LEN"] == proto.INFO_LEN == 136
+
+
+def test_cupstate_header_has_no_unchecked_define() -> None:
+    """Every number of sc_cupstate.h is checked above: none is left unparsed."""
+    text = (APP / "sc_cupstate.h").read_text()
+    lines = [ln for ln in text.splitlines() if ln.startswith("#define SC_")]
+    assert len(lines) == len(_defines(APP / "sc_cupstate.h")) == 14
 
 
 # ---- bit-exactness with the C sources ---------------------------------------------------------
