@@ -66,7 +66,7 @@ def test_outputs_into_new_dirs_and_clear_errors(tmp_path, run_cli):
     data = _write(tmp_path, f"{HEADER}\n{ROW}\n".encode())
     out = tmp_path / "a" / "b" / "p.csv"
     assert run_cli("predict", "--data", data, "--out", out)[0] == 0
-    assert out.read_text().splitlines()[0] == "phi_model_based_deg,phi_mlp_deg"
+    assert out.read_text().splitlines()[0] == "phi_model_based_deg,phi_mlp_deg,cup_state"
     code, _, err = run_cli("predict", "--data", data, "--out", tmp_path / "a")
     assert code == 2 and err.count("\n") == 1
     assert "is a directory" in err and ".tmp" not in err

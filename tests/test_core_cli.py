@@ -82,8 +82,10 @@ def test_end_to_end(workdir, run_cli):
         )
         assert code == 0, err
         lines = out_csv.read_text().splitlines()
-        assert lines[0] == "phi_model_based_deg,phi_mlp_deg" and len(lines) == 241
-        preds[engine] = np.array([[float(x) for x in ln.split(",")] for ln in lines[1:]])
+        assert lines[0] == "phi_model_based_deg,phi_mlp_deg,cup_state" and len(lines) == 241
+        # a plate edge at 7..14 mm: the cup is in contact on every row, so no gated cell
+        assert all(ln.endswith(",contact") for ln in lines[1:])
+        preds[engine] = np.array([[float(x) for x in ln.split(",")[:2]] for ln in lines[1:]])
     # float64 numpy vs float32 onnxruntime: see test_core_onnx for the 1e-3 deg bound
     d = np.abs(preds["float"] - preds["onnx"])
     assert np.minimum(d, 360 - d).max() < 1e-3

@@ -17,6 +17,8 @@ import serial
 from smartcup.hil import protocol as pr
 from smartcup.hil import sensors as sn
 
+from smartcup.cupstate import CupState, classify_cpa
+
 pytestmark = [pytest.mark.emu, pytest.mark.cross]
 
 ATM = 10132500  # cPa
@@ -154,8 +156,38 @@ def test_sensor_path_is_bit_exact_with_the_reference(dev, int_model):
         assert s.p_cpa == tuple(sn.sensor_roundtrip_cpa(v) for v in p)
         g = np.array([[s.p_cpa[i] - tare[i] for i in range(4)]], dtype=np.int64)
         assert s.gauge_cpa == tuple(int(v) for v in g[0])
-        assert s.eq1 == int(ref.eq1_predict(g, db)[0])
-        assert s.mlp == int(ref.mlp_predict(int_model, g)[0])
+        state = int(classify_cpa(g)[0])
+        assert s.state == state
+        if k % 4 == 3:
+            assert state == CupState.CONTACT  # most vectors exercise the MLP
+        gate = state == CupState.CONTACT
+        assert s.eq1 == (int(ref.eq1_predict(g, db)[0]) if gate else pr.NO_ANGLE)
+        assert s.mlp == (int(ref.mlp_predict(int_model, g)[0]) if gate else pr.NO_ANGLE)
+
+
+def test_thresholds_and_cup_state_on_the_board(dev):
+    """SET_THRESHOLDS over the wire, INFO's copy, and the state byte following it."""
+    assert dev.thresholds() == (8000, 1_500_000)
+    dev.set_sim_pressure([ATM - 3000] * 4)  # 120 Pa of vacuum summed: contact
+    dev.tare(values=[sn.sensor_roundtrip_cpa(ATM)] * 4)
+    s = dev.sample()
+    assert s.state == CupState.CONTACT and s.cup_flags == CupState.CONTACT
+    assert s.mlp != pr.NO_ANGLE
+    assert dev.set_thresholds(20_000, 2_999) == (20_000, 2_999)
+    info = dev.info()
+    assert (info.contact_cpa, info.seal_cpa) == (20_000, 2_999)
+    s = dev.sample()  # 30 Pa per chamber >= 29.99 Pa: sealed
+    assert s.state == CupState.SEALED and s.eq1 == s.mlp == pr.NO_ANGLE
+    assert dev.set_thresholds(20_000, 1_500_000) == (20_000, 1_500_000)
+    s = dev.sample()  # 120 Pa summed < 200 Pa: free
+    assert s.state == CupState.FREE and s.status & sn.ST_NO_ANGLE
+    with pytest.raises(pr.DeviceError) as ei:
+        dev.request(pr.CMD_SET_THRESHOLDS, struct.pack("<2I", 0, 1))
+    assert ei.value.name == "BAD_VALUE"
+    with pytest.raises(pr.DeviceError) as ei:
+        dev.request(pr.CMD_SET_THRESHOLDS, b"\x01\x02\x03")
+    assert ei.value.name == "BAD_LENGTH"
+    assert dev.set_thresholds(8000, 1_500_000) == (8000, 1_500_000)
 
 
 @pytest.mark.parametrize(("target", "fault", "bit"), [

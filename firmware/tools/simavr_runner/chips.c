@@ -9,8 +9,12 @@
 
 void chips_init(chips_t *c, uint64_t conv_cycles)
 {
+    unsigned i;
     memset(c, 0, sizeof(*c));
     c->conv_cycles = conv_cycles;
+    for (i = 0; i < 4u; i++) {
+        c->s[i].p_cpa = CHIPS_BOOT_P_CPA; /* the firmware's automatic tare sees air */
+    }
 }
 
 uint32_t chips_counts_from_cpa(uint32_t p_cpa)

@@ -77,6 +77,10 @@ typedef struct {
 void chips_init(chips_t *c, uint64_t conv_cycles);
 /* Counts for a pressure (datasheet transfer function, rounded to nearest,
  * clamped to the 24-bit register). */
+/* Pressure of every port after chips_init(): one standard atmosphere, as the
+ * other emulated boards' chips. */
+#define CHIPS_BOOT_P_CPA 10132500u
+
 uint32_t chips_counts_from_cpa(uint32_t p_cpa);
 /* Bus events; `now` is the CPU cycle. Return 1 for ACK, 0 for NACK. */
 int chips_start(chips_t *c, uint8_t addr8, uint64_t now);
