@@ -13,12 +13,14 @@ import pytest
 from smartcup.hil import protocol as pr
 from smartcup.hil import sensors as sn
 
+from smartcup.cupstate import CupState
+
 pytestmark = [pytest.mark.emu, pytest.mark.cross]
 
 T = [10132500, 10132500, 10132500, 10132500]  # tare
 A = [10132500, 10020000, 9950000, 10100000]   # before the fault
 B = [9000000, 9100000, 9200000, 9300000]      # while the fault is active
-C = [10500000, 10400000, 10300000, 10200000]  # after the recovery
+C = [9800000, 9900000, 10000000, 10050000]    # after the recovery (vacuum: contact)
 
 
 def read(p: list[int]) -> tuple[int, ...]:
@@ -92,6 +94,7 @@ def test_fault_flagged_not_stale_and_recovers(dev, name, target, fault, bits):
     assert s.all_valid and s.status & sn.ST_CH_INVALID_MASK == 0
     assert s.p_cpa == read(C)  # fresh values from the first cycle after recovery
     assert s.eq1 != pr.NO_ANGLE and s.mlp != pr.NO_ANGLE
+    assert s.state == CupState.CONTACT
 
 
 def test_fault_through_runner_control_channel(board, dev):

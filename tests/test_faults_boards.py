@@ -21,6 +21,8 @@ import pytest
 from smartcup.hil import protocol as pr
 from smartcup.hil import sensors as sn
 
+from smartcup.cupstate import CupState
+
 A = (10132500, 10020000, 9950000, 10100000)  # before the fault
 B = (9000000, 9100000, 9200000, 9300000)     # set while the fault is active
 C = (9500000, 9400000, 9300000, 9200000)
@@ -208,7 +210,9 @@ def test_transient_faults_during_a_stream(dev: pr.Device) -> None:
                 assert r.p_cpa[i] in (rt(A[i]), rt(B[i]))
             else:
                 assert r.p_cpa[i] == 0 and r.gauge_cpa[i] == 0
-        assert (r.mlp == pr.NO_ANGLE) == (not r.all_valid)
+        # angles only in contact; the state is unknown exactly when a chamber is invalid
+        assert (r.mlp == pr.NO_ANGLE) == (r.state != CupState.CONTACT)
+        assert (r.state == CupState.UNKNOWN) == (not r.all_valid)
     # a cycle reads its chips ~5 ms after it starts: the one running at an INFO may see
     # the fault change, so each phase takes the cycles strictly inside it
     during = [r for r in recs if c_fault < r.cycle < c_pre1]
@@ -222,6 +226,7 @@ def test_transient_faults_during_a_stream(dev: pr.Device) -> None:
         assert not r.chamber_valid(3) and r.status & sn.ST_INTEGRITY
     for r in tail:  # recovered by itself, with the pressure set during the fault
         assert r.all_valid and r.p_cpa == tuple(map(rt, B)) and r.mlp != pr.NO_ANGLE
+        assert r.state == CupState.CONTACT
 
 
 def test_text_stream_prints_nan_for_a_failed_chamber(dev: pr.Device) -> None:
@@ -240,14 +245,15 @@ def test_text_stream_prints_nan_for_a_failed_chamber(dev: pr.Device) -> None:
         return out
 
     for f in data_lines(3)[1:]:
-        assert len(f) == 7 and f[2] == "nan" and f[4] == f[5] == "nan"
+        assert len(f) == 8 and f[2] == "nan" and f[4] == f[5] == "nan" and f[7] == "unknown"
         st = int(f[6], 16)
         assert st & REASONS == sn.ST_SENSOR_NACK and st & sn.ST_CH_INVALID_MASK == 0b0100
         assert [float(x) for x in (f[0], f[1], f[3])] == [rt(A[i]) / 100 for i in (0, 1, 3)]
     dev.set_fault(2, pr.FAULT_NONE)
+    dev.set_sim_pressure(B)  # the cup on a surface (the tare is A): contact, angles
     dev.text_lines.clear()  # lines of cycles before the clear
     last = data_lines(3)[-1]  # (the first may come from a cycle started before it)
-    assert float(last[2]) == rt(A[2]) / 100 and last[5] != "nan"
+    assert float(last[2]) == rt(B[2]) / 100 and last[5] != "nan" and last[7] == "contact"
     assert int(last[6], 16) & (REASONS | sn.ST_CH_INVALID_MASK | sn.ST_NO_ANGLE) == 0
     dev.write_raw(b"i")
 
