@@ -1,11 +1,21 @@
 """``smartcup emulate``: boot an emulated board and keep it running.
 
     smartcup emulate --board emu-arm [--transport tcp|pty] [--model PATH]
+                     [--scene free|edge:OFFSET_MM:YAW_DEG|sweep|none] [--rate-hz HZ]
+                     [--seed S]
 
-The first line of standard output is the board's pyserial URL (e.g.
-``socket://127.0.0.1:40123``), flushed at once, so scripts can read it and any
-serial tool (the lab's host code included) can connect. The board runs until
-SIGINT (Ctrl-C) or SIGTERM; the emulator is always stopped on exit.
+The first line of standard output is the pyserial URL to connect to (e.g.
+``socket://127.0.0.1:40123``, or ``/dev/pts/N`` with ``--transport pty``), flushed
+at once, so scripts can read it and any serial tool (the lab's host code included)
+can connect. The board runs until SIGINT (Ctrl-C) or SIGTERM; the emulator is
+always stopped on exit.
+
+With a scene (default ``sweep``: the cup at a plate edge, yaw turning at 10 deg/s,
+after 0.5 s of free air for the automatic tare) the URL is a proxy
+(:mod:`smartcup.hil.scene`): it forwards bytes both ways and sets the emulated
+chips' pressures from the simulator physics every 1 / --rate-hz s, so a client
+that only reads the text stream sees a cup in contact. ``--scene none`` prints the
+board's own URL and leaves the chips alone.
 """
 
 from __future__ import annotations
@@ -35,6 +45,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="serial transport: loopback TCP with nodelay (default) or a pty")
     p.add_argument("--model", type=Path, default=None,
                    help="build the firmware with this model file (default: the committed model)")
+    p.add_argument("--scene", default="sweep", metavar="SCENE",
+                   help="free | edge:OFFSET_MM:YAW_DEG | sweep (default) | none: what the "
+                   "emulated pressure chips see")
+    p.add_argument("--rate-hz", type=float, default=50.0, metavar="HZ",
+                   help="scene updates of the chips' pressures per second (default: 50)")
+    p.add_argument("--seed", type=int, default=0, help="the scene's cup and noise (default 0)")
     p.set_defaults(func=run)
 
 
@@ -42,15 +58,39 @@ def run(args: argparse.Namespace) -> int:
     from smartcup.errors import SmartcupError
     from smartcup.hil.launchers import launch, model_header_dir
 
+    scene = None
+    if args.scene != "none":
+        from smartcup.hil.scene import parse_scene
+
+        scene = parse_scene(args.scene, seed=args.seed)
+    if not 1.0 <= args.rate_hz <= 500.0:
+        raise SmartcupError("--rate-hz must be in 1..500")
     board = launch(args.board, transport=args.transport,
                    model_header_dir=model_header_dir(args.model))
+    proxy = None
     try:
         with board:
-            print(board.url, flush=True)
+            url = board.url
+            if scene is not None:
+                from smartcup.hil.scene import SceneProxy
+
+                proxy = SceneProxy(board.url, scene, transport=args.transport or "tcp",
+                                   rate_hz=args.rate_hz)
+                url = proxy.url
+            print(url, flush=True)
             print(f"{board.board} running (pid {board.pid}, image {board.image}); "
-                  "Ctrl-C to stop", file=sys.stderr, flush=True)
-            status = board.process.wait()
+                  + (f"scene {args.scene} through a proxy of {board.url}; "
+                     if proxy is not None else "") + "Ctrl-C to stop",
+                  file=sys.stderr, flush=True)
+            if proxy is not None:
+                proxy.serve(alive=board.alive)
+                status = board.process.wait(10)
+            else:
+                status = board.process.wait()
     except (KeyboardInterrupt, SystemExit):  # SIGINT, or SIGTERM/SIGHUP via the launcher
         print(f"{board.board} stopped", file=sys.stderr, flush=True)
         return 0
+    finally:
+        if proxy is not None:
+            proxy.close()
     raise SmartcupError(f"{board.board} emulator exited unexpectedly (status {status})")
