@@ -361,8 +361,10 @@ def device_run(args: Any) -> int:
     if sres is not None:
         print(f"  sensor path (simulated chips -> I2C -> firmware): {sres.vectors} vectors, "
               f"mismatches {sres.mismatches} (model_based_int {sres.eq1_mismatches}, mlp_int "
-              f"{sres.mlp_mismatches}, pressures {sres.pressure_mismatches}, invalid "
-              f"{sres.invalid}), {sres.vectors_per_s:,.0f} vectors/s")
+              f"{sres.mlp_mismatches}, cup state {sres.state_mismatches}, pressures "
+              f"{sres.pressure_mismatches}, invalid {sres.invalid}), "
+              f"{sres.vectors_per_s:,.0f} vectors/s; angles gated to contact: "
+              + ", ".join(f"{k} {v}" for k, v in sres.states.items()))
     if info_after.stack_unused is not None:
         print(f"  device stack never used: {info_after.stack_unused} bytes")
     if res.first is not None:

@@ -100,6 +100,8 @@ def test_verify_board_emu_arm_ci_size(run_cli, tmp_path):
     assert f"{d['predict_frames']} PREDICT frames" in stdout
     assert "mismatches: 0" in stdout and "frames/s" in stdout
     assert d["sensor_path"]["mismatches"] == 0 and d["sensor_path"]["vectors"] == 500
+    assert d["sensor_path"]["state_mismatches"] == 0
+    assert d["sensor_path"]["states"]["contact"] >= 300
 
 
 def test_verify_refuses_a_device_with_another_model(run_cli, tmp_path, emulate):

@@ -41,6 +41,9 @@ def test_cli_verify_both_paths(tmp_path, capsys):
     sp = d["sensor_path"]
     assert sp["vectors"] == 5000 and sp["mismatches"] == 0
     assert sp["pressure_mismatches"] == 0 and sp["invalid"] == 0
+    # every state occurs; two thirds of the vectors are in contact and test both angles
+    assert sp["state_mismatches"] == 0 and sp["states"]["contact"] >= 3000
+    assert sp["states"]["free"] > 0 and sp["states"]["sealed"] > 0
     assert d["stack_unused"] > 0  # stack painting: some stack was never touched
     assert "sensor path" in text
 
