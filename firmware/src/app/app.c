@@ -339,11 +339,13 @@ static void compute(const sc_reading_t *r, uint32_t now, sc_sample_t *s)
     }
 }
 
-/* One cycle of the automatic tare window (only while auto_tare_active()). */
+/* One cycle of the automatic tare window (only while auto_tare_active()).
+ * The candidate mean goes straight into sc_app.tare (not in force while
+ * tared == 0): no array on the stack of the sensor cycle, which is the
+ * deepest path on the Uno. */
 static void auto_tare_step(const sc_sample_t *s)
 {
     uint8_t i;
-    int32_t mean[SC_N_CH];
     if (s->valid != 0x0Fu) {
         return;
     }
@@ -354,14 +356,11 @@ static void auto_tare_step(const sc_sample_t *s)
         return;
     }
     for (i = 0; i < SC_N_CH; i++) {
-        mean[i] = (int32_t)((sc_app.tare_sum[i] + SC_AUTO_TARE_SAMPLES / 2u) /
-                            SC_AUTO_TARE_SAMPLES);
+        sc_app.tare[i] = (int32_t)((sc_app.tare_sum[i] + SC_AUTO_TARE_SAMPLES / 2u) /
+                                   SC_AUTO_TARE_SAMPLES);
     }
     tare_window_clear();
-    if (app_auto_tare_plausible(mean)) {
-        for (i = 0; i < SC_N_CH; i++) {
-            sc_app.tare[i] = mean[i];
-        }
+    if (app_auto_tare_plausible(sc_app.tare)) {
         sc_app.tared = 1;
         sc_app.auto_tared = 1;
     }
