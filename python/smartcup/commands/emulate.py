@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
 
@@ -84,7 +85,10 @@ def run(args: argparse.Namespace) -> int:
                   file=sys.stderr, flush=True)
             if proxy is not None:
                 proxy.serve(alive=board.alive)
-                status = board.process.wait(10)
+                time.sleep(0.2)  # the link closes just before the emulator exits
+                status = board.process.poll()
+                if status is None:
+                    raise SmartcupError(f"{board.board}: its serial link closed")
             else:
                 status = board.process.wait()
     except (KeyboardInterrupt, SystemExit):  # SIGINT, or SIGTERM/SIGHUP via the launcher
