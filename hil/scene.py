@@ -35,6 +35,7 @@ import struct
 import termios
 import time
 import tty
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -314,7 +315,7 @@ class SceneProxy:
                     os.close(fd)
 
     # -- the loop
-    def serve(self, alive: object = None) -> None:
+    def serve(self, alive: Callable[[], bool] | None = None) -> None:
         """Runs until ``alive()`` (if given) returns False or the board goes away."""
         sel = selectors.DefaultSelector()
         sel.register(self.board_fd, selectors.EVENT_READ, "board")
@@ -323,7 +324,7 @@ class SceneProxy:
         if self._master is not None:
             sel.register(self._master, selectors.EVENT_READ, "master")
         next_inject = time.monotonic()
-        while alive is None or alive():  # type: ignore[operator]
+        while alive is None or alive():
             now = time.monotonic()
             if now >= next_inject:
                 if now >= self._paused_until and self.user.idle(now):
