@@ -40,7 +40,12 @@ def test_text_line_and_banner_are_what_the_firmware_prints() -> None:
         d.set_sim_pressure([10132500 - 150000, 10132500 - 2000, 10132500 - 100, 10132500])
         d.sample()
         d.write_raw(b"s")
-        lines = [d.read_text_line(1.0) for _ in range(3)]
+        lines: list[str] = []
+        end = time.monotonic() + 3
+        while len(lines) < 3 and time.monotonic() < end:
+            line = d.read_text_line(0.5)
+            if line is not None and not line.startswith("#"):  # the banner may come late
+                lines.append(line)
         d.write_raw(b"i")
         d.close()
     assert lines[-1] == want_line
