@@ -1,0 +1,216 @@
+"""The serial protocol's numbers and payload layouts (protocol version 2).
+
+GENERATED from codegen/protocol.toml by ``python -m smartcup.codegen.render_protocol``:
+edit the spec, not this file. The firmware gets the same numbers as
+firmware/src/app/sc_proto.h and sc_status.h; docs/protocol.md describes them.
+"""
+
+from __future__ import annotations
+
+import struct
+from typing import NamedTuple
+
+PROTO_VERSION = 2
+
+MAX_PAYLOAD = 240  # largest payload of a frame, bytes
+RAW_OVERHEAD = 5  # sync + cmd + seq + 2 CRC bytes
+RX_TIMEOUT_MS = 100  # a frame's bytes must arrive within this many ms of each other
+REPLY_FLAG = 128  # a reply's command byte is the request's | REPLY_FLAG
+PREDICT_MAX = 14  # PREDICT batch bound: 1 + 16 * n <= MAX_PAYLOAD
+TARE_DEFAULT_N = 8  # TARE averaging: cycles averaged by default
+TARE_MAX_N = 32  # TARE averaging: most cycles averaged
+TARE_MAX_CPA = 17236893  # explicit tare range 0..TARE_MAX_CPA (the sensor's full scale)
+FULL_SCALE_CPA = 17236893  # 25 psi in cPa, the MPRLS full scale
+DEADBAND_DEFAULT_CPA = 1000  # eq. 1 dead-band after reset, 10 Pa
+DEADBAND_MAX_CPA = 17236893  # largest eq. 1 dead-band
+CONTACT_DEFAULT_CPA = 8000  # contact threshold after reset: summed vacuum, 80 Pa
+SEAL_DEFAULT_CPA = 1500000  # seal threshold after reset: every chamber's vacuum, 15 kPa
+THRESHOLD_MIN_CPA = 1  # smallest contact or seal threshold
+THRESHOLD_MAX_CPA = 17236893  # largest contact or seal threshold
+AUTO_TARE_SAMPLES = 8  # valid cycles averaged for the automatic tare at boot
+AUTO_TARE_MIN_CPA = 9000000  # automatic tare: each chamber at least 90 kPa absolute
+AUTO_TARE_MAX_CPA = 10600000  # automatic tare: each chamber at most 106 kPa absolute
+AUTO_TARE_SPREAD_CPA = 300000  # automatic tare: max - min over the chambers at most 3 kPa
+MAX_RAW = MAX_PAYLOAD + RAW_OVERHEAD
+MAX_ENCODED = MAX_RAW + (MAX_RAW + 253) // 254
+
+CMD_PING = 0x01  # echo the payload
+CMD_INFO = 0x02  # versions, board, model, settings, counters
+CMD_TARE = 0x03  # tare by averaging, or set explicitly
+CMD_PREDICT = 0x04  # both predictors on injected gauge vectors
+CMD_SAMPLE = 0x05  # one sensor cycle's record
+CMD_SET_SIM_PRESSURE = 0x06  # emulated chips: set the four pressures
+CMD_SET_FAULT = 0x07  # emulated chips: inject a fault
+CMD_SELFTEST = 0x08  # the model header's test vectors
+CMD_STREAM_START = 0x09  # start the binary stream
+CMD_STREAM_STOP = 0x0A  # stop the binary stream
+CMD_TRACE = 0x0B  # a window of the MLP's intermediate values
+CMD_SET_DEADBAND = 0x0C  # set the eq. 1 dead-band
+CMD_SET_THRESHOLDS = 0x0D  # read or set the contact and seal thresholds
+CMD_STREAM_DATA = 0xA0  # unsolicited stream record, device -> host
+CMD_ERROR = 0xFF  # error reply
+
+ERR_BAD_CRC = 0x01  # CRC-16 does not match
+ERR_BAD_COBS = 0x02  # COBS decoding failed
+ERR_TOO_SHORT = 0x03  # fewer bytes than sync + cmd + seq + CRC
+ERR_OVERSIZE = 0x04  # longer than the largest frame
+ERR_UNKNOWN_CMD = 0x05  # no such command
+ERR_BAD_LENGTH = 0x06  # payload length wrong for the command
+ERR_UNSUPPORTED = 0x07  # not on this board
+ERR_BUSY = 0x08  # a deferred request of this kind is pending
+ERR_BAD_VALUE = 0x09  # a field is out of its range
+ERR_SENSOR = 0x0A  # the sensors gave no valid cycle in time
+ERR_BAD_SYNC = 0x0B  # the frame does not start with the sync byte
+ERROR_NAMES: dict[int, str] = {
+    0x01: "BAD_CRC",
+    0x02: "BAD_COBS",
+    0x03: "TOO_SHORT",
+    0x04: "OVERSIZE",
+    0x05: "UNKNOWN_CMD",
+    0x06: "BAD_LENGTH",
+    0x07: "UNSUPPORTED",
+    0x08: "BUSY",
+    0x09: "BAD_VALUE",
+    0x0A: "SENSOR",
+    0x0B: "BAD_SYNC",
+}
+
+FAULT_TARGET_MUX = 0x04  # targets 0..3 are the MPRLS of chamber i
+FAULT_TARGET_ALL = 0xFF  # with fault NONE: clear every fault
+FAULT_NONE = 0  # clear this target's fault
+FAULT_NACK = 1  # device absent: its address is NACKed
+FAULT_BUSY_FOREVER = 2  # MPRLS: the busy bit never clears
+FAULT_INTEGRITY = 3  # MPRLS: status 0x04 set
+FAULT_SATURATION = 4  # MPRLS: status 0x01 set
+FAULT_NOT_POWERED = 5  # MPRLS: status 0x40 clear
+FAULT_BUS_ERROR = 6  # every transaction with it ends in a bus error
+FAULT_MAX = 6
+
+ST_CH0_INVALID = 0x0001  # chamber 0 not fresh/valid this cycle
+ST_CH1_INVALID = 0x0002  # chamber 1 not fresh/valid this cycle
+ST_CH2_INVALID = 0x0004  # chamber 2 not fresh/valid this cycle
+ST_CH3_INVALID = 0x0008  # chamber 3 not fresh/valid this cycle
+ST_MUX_NACK = 0x0010  # PCA9546A select failed (NACK/bus error)
+ST_SENSOR_NACK = 0x0020  # MPRLS did not ACK / bus error
+ST_BUSY_TIMEOUT = 0x0040  # MPRLS still busy 20 ms after start
+ST_INTEGRITY = 0x0080  # MPRLS status 0x04 or reserved bits set
+ST_SATURATION = 0x0100  # MPRLS status 0x01 (math saturation)
+ST_NOT_POWERED = 0x0200  # MPRLS status 0x40 clear
+ST_OUT_OF_RANGE = 0x0400  # counts outside 0x19999A..0xE66666
+ST_NOT_TARED = 0x0800  # no tare yet: angles not computed
+ST_CLAMPED = 0x1000  # some |gauge| > 17236893 cPa, clamped
+ST_DEADBAND = 0x2000  # eq. 1 inside the dead-band: no angle
+ST_NO_ANGLE = 0x4000  # no angles this cycle
+ST_AUTO_TARE = 0x8000  # the tare in force was taken automatically at boot
+ST_CH_INVALID_MASK = 0x000F
+NO_ANGLE = 0xFFFF  # angle field value: no angle
+
+CUP_UNKNOWN = 0  # a chamber invalid, or no tare
+CUP_FREE = 1  # free air
+CUP_CONTACT = 2  # on a surface, not sealed: directions are given
+CUP_SEALED = 3  # every chamber at least the seal threshold below the tare
+CUP_STATE_MASK = 0x03  # the cup state's two bits
+CUP_MLP_OUT_OF_ENVELOPE = 0x04  # the integer MLP left its calibrated ranges
+CUP_STATE_NAMES: dict[int, str] = {
+    0: "unknown",
+    1: "free",
+    2: "contact",
+    3: "sealed",
+}
+
+INFO_FLAG_TARED = 0x01  # a tare is in force
+INFO_FLAG_TEXT_STREAM = 0x02  # the text stream is on
+INFO_FLAG_BINARY_STREAM = 0x04  # the binary stream is on
+INFO_FLAG_SIMULATED = 0x08  # simulated sensors: SET_SIM_PRESSURE and SET_FAULT work
+INFO_FLAG_TRACE = 0x10  # TRACE is supported
+
+BOARD_NAMES: dict[int, str] = {
+    0: "host",
+    1: "emu-arm",
+    2: "emu-avr",
+    3: "feather-esp32s3",
+    4: "uno",
+}
+
+#: Error counters, in INFO's order.
+COUNTER_NAMES: tuple[str, ...] = (
+    "frames_ok",
+    "crc_errors",
+    "framing_errors",
+    "oversize",
+    "unknown_cmd",
+    "bad_length",
+    "garbage",
+    "rx_timeouts",
+    "i2c_errors",
+    "busy_timeouts",
+    "status_errors",
+)
+
+
+class Field(NamedTuple):
+    """One field of a payload layout: name, offset, type, element count."""
+
+    name: str
+    offset: int
+    type: str
+    count: int
+
+
+RECORD_FIELDS: tuple[Field, ...] = (
+    Field("cycle", 0, "u32", 1),
+    Field("t_ms", 4, "u32", 1),
+    Field("p_cpa", 8, "u32", 4),
+    Field("gauge_cpa", 24, "i32", 4),
+    Field("raw_status", 40, "u8", 4),
+    Field("valid", 44, "u8", 1),
+    Field("cup", 45, "u8", 1),
+    Field("status", 46, "u16", 1),
+    Field("eq1", 48, "u16", 1),
+    Field("mlp", 50, "u16", 1),
+)
+RECORD_LEN = 52
+RECORD_STRUCT = struct.Struct("<II4I4i4BBBHHH")
+
+INFO_FIELDS: tuple[Field, ...] = (
+    Field("protocol_version", 0, "u8", 1),
+    Field("firmware_version", 1, "u8", 3),
+    Field("core_version", 4, "u8", 3),
+    Field("board_id", 7, "u8", 1),
+    Field("board_name", 8, "char", 16),
+    Field("model_hash", 24, "u8", 8),
+    Field("format_version", 32, "u8", 1),
+    Field("head", 33, "u8", 1),
+    Field("n_layers", 34, "u8", 1),
+    Field("dims", 35, "u8", 8),
+    Field("flags", 43, "u8", 1),
+    Field("max_payload", 44, "u16", 1),
+    Field("trace_len", 46, "u16", 1),
+    Field("n_tests", 48, "u8", 1),
+    Field("reserved", 49, "u8", 3),
+    Field("deadband_cpa", 52, "u32", 1),
+    Field("tare_cpa", 56, "i32", 4),
+    Field("stack_unused", 72, "u32", 1),
+    Field("uptime_ms", 76, "u32", 1),
+    Field("cycles", 80, "u32", 1),
+    Field("counters", 84, "u32", 11),
+    Field("contact_cpa", 128, "u32", 1),
+    Field("seal_cpa", 132, "u32", 1),
+)
+INFO_LEN = 136
+INFO_STRUCT = struct.Struct("<B3B3BB16s8BBBB8BBHHB3BI4iIII11III")
+
+
+def unpack(fields: tuple[Field, ...], st: struct.Struct, payload: bytes) -> dict[str, object]:
+    """A payload as {field: value}; fields of count > 1 as tuples (char fields as bytes)."""
+    values = st.unpack(payload)
+    out: dict[str, object] = {}
+    k = 0
+    for f in fields:
+        if f.type == "char" or f.count == 1:
+            out[f.name] = values[k]
+            k += 1
+        else:
+            out[f.name] = tuple(values[k:k + f.count])
+            k += f.count
+    return out
