@@ -6,7 +6,9 @@ writes, under the repository root ``DIR`` (default: the checkout this module liv
 
 * ``firmware/src/app/sc_proto.h``  -- version, limits, commands, errors, faults, boards,
   INFO flags, the counters struct, and the byte offsets of every payload layout;
-* ``firmware/src/app/sc_status.h`` -- the status word's bits, the cup states and flags;
+* ``firmware/src/app/sc_status.h`` -- the status word's bits;
+* ``firmware/src/app/sc_cupstate.h`` -- the cup states, the cup byte's flags, the
+  thresholds and the automatic tare's bounds;
 * ``hil/protocol_spec.py``         -- the same numbers and layouts for the host.
 
 ``--check`` writes nothing and exits 1 if a file differs from its rendering. The output
@@ -44,6 +46,7 @@ TYPES: dict[str, tuple[int, str, str]] = {
 OUTPUTS: dict[str, str] = {
     "firmware/src/app/sc_proto.h": "sc_proto.h.j2",
     "firmware/src/app/sc_status.h": "sc_status.h.j2",
+    "firmware/src/app/sc_cupstate.h": "sc_cupstate.h.j2",
     "hil/protocol_spec.py": "protocol_spec.py.j2",
 }
 
@@ -84,9 +87,20 @@ def layout(fields: list[list[Any]]) -> list[Field]:
     return out
 
 
-def c_literal(v: int) -> str:
-    """A C99 unsigned literal; L suffix where int may be 16 bits (AVR)."""
-    return f"{v}uL" if v > 0xFFFF else f"{v}u"
+def c_literal(v: int, signed: bool = False) -> str:
+    """A C99 literal, unsigned unless ``signed``; L where int may be 16 bits (AVR)."""
+    suffix = ("" if signed else "u") + ("L" if v > 0x7FFF else "")
+    return f"{v}{suffix}"
+
+
+def _constants(section: dict[str, list[Any]]) -> list[tuple[str, int, str, bool]]:
+    """Constants: [value, comment] or [value, comment, "signed"] (compared with int32)."""
+    out = []
+    for k, v in section.items():
+        if len(v) == 3 and v[2] != "signed":
+            raise ValueError(f"constant {k}: the third element may only be \"signed\"")
+        out.append((k, int(v[0]), str(v[1]), len(v) == 3))
+    return out
 
 
 def _entries(section: dict[str, list[Any]]) -> list[tuple[str, int, str]]:
@@ -98,13 +112,14 @@ def context(spec: dict[str, Any]) -> dict[str, Any]:
     faults = _entries(spec["faults"])
     return {
         "version": int(spec["version"]),
-        "constants": _entries(spec["constants"]),
+        "constants": _constants(spec["constants"]),
         "commands": _entries(spec["commands"]),
         "errors": _entries(spec["errors"]),
         "fault_targets": _entries(spec["fault_targets"]),
         "faults": faults,
         "fault_max": max(v for _, v, _ in faults),
         "status": _entries(spec["status"]),
+        "cup_constants": _constants(spec["cup_constants"]),
         "cup_states": _entries(spec["cup_states"]),
         "cup_flags": _entries(spec["cup_flags"]),
         "info_flags": _entries(spec["info_flags"]),

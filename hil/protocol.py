@@ -21,90 +21,92 @@ from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+# Every number of the protocol comes from the one spec (codegen/protocol.toml), rendered
+# into smartcup.hil.protocol_spec and the firmware's C headers.
+from smartcup.hil.protocol_spec import BOARD_NAMES as BOARD_NAMES
+from smartcup.hil.protocol_spec import CMD_ERROR as CMD_ERROR
+from smartcup.hil.protocol_spec import CMD_INFO as CMD_INFO
+from smartcup.hil.protocol_spec import CMD_PING as CMD_PING
+from smartcup.hil.protocol_spec import CMD_PREDICT as CMD_PREDICT
+from smartcup.hil.protocol_spec import CMD_SAMPLE as CMD_SAMPLE
+from smartcup.hil.protocol_spec import CMD_SELFTEST as CMD_SELFTEST
+from smartcup.hil.protocol_spec import CMD_SET_DEADBAND as CMD_SET_DEADBAND
+from smartcup.hil.protocol_spec import CMD_SET_FAULT as CMD_SET_FAULT
+from smartcup.hil.protocol_spec import CMD_SET_SIM_PRESSURE as CMD_SET_SIM_PRESSURE
+from smartcup.hil.protocol_spec import CMD_SET_THRESHOLDS as CMD_SET_THRESHOLDS
+from smartcup.hil.protocol_spec import CMD_STREAM_DATA as CMD_STREAM_DATA
+from smartcup.hil.protocol_spec import CMD_STREAM_START as CMD_STREAM_START
+from smartcup.hil.protocol_spec import CMD_STREAM_STOP as CMD_STREAM_STOP
+from smartcup.hil.protocol_spec import CMD_TARE as CMD_TARE
+from smartcup.hil.protocol_spec import CMD_TRACE as CMD_TRACE
+from smartcup.hil.protocol_spec import CUP_MLP_OUT_OF_ENVELOPE as CUP_MLP_OUT_OF_ENVELOPE
+from smartcup.hil.protocol_spec import DEADBAND_DEFAULT_CPA as DEADBAND_DEFAULT_CPA
+from smartcup.hil.protocol_spec import DEADBAND_MAX_CPA as DEADBAND_MAX_CPA
+from smartcup.hil.protocol_spec import DEFAULT_CONTACT_CPA as DEFAULT_CONTACT_CPA
+from smartcup.hil.protocol_spec import DEFAULT_SEAL_CPA as DEFAULT_SEAL_CPA
+from smartcup.hil.protocol_spec import ERR_BAD_COBS as ERR_BAD_COBS
+from smartcup.hil.protocol_spec import ERR_BAD_CRC as ERR_BAD_CRC
+from smartcup.hil.protocol_spec import ERR_BAD_LENGTH as ERR_BAD_LENGTH
+from smartcup.hil.protocol_spec import ERR_BAD_SYNC as ERR_BAD_SYNC
+from smartcup.hil.protocol_spec import ERR_BAD_VALUE as ERR_BAD_VALUE
+from smartcup.hil.protocol_spec import ERR_BUSY as ERR_BUSY
+from smartcup.hil.protocol_spec import ERR_OVERSIZE as ERR_OVERSIZE
+from smartcup.hil.protocol_spec import ERR_SENSOR as ERR_SENSOR
+from smartcup.hil.protocol_spec import ERR_TOO_SHORT as ERR_TOO_SHORT
+from smartcup.hil.protocol_spec import ERR_UNKNOWN_CMD as ERR_UNKNOWN_CMD
+from smartcup.hil.protocol_spec import ERR_UNSUPPORTED as ERR_UNSUPPORTED
+from smartcup.hil.protocol_spec import ERROR_NAMES as ERROR_NAMES
+from smartcup.hil.protocol_spec import FAULT_BUS_ERROR as FAULT_BUS_ERROR
+from smartcup.hil.protocol_spec import FAULT_BUSY_FOREVER as FAULT_BUSY_FOREVER
+from smartcup.hil.protocol_spec import FAULT_INTEGRITY as FAULT_INTEGRITY
+from smartcup.hil.protocol_spec import FAULT_NACK as FAULT_NACK
+from smartcup.hil.protocol_spec import FAULT_NONE as FAULT_NONE
+from smartcup.hil.protocol_spec import FAULT_NOT_POWERED as FAULT_NOT_POWERED
+from smartcup.hil.protocol_spec import FAULT_SATURATION as FAULT_SATURATION
+from smartcup.hil.protocol_spec import FAULT_TARGET_ALL as FAULT_TARGET_ALL
+from smartcup.hil.protocol_spec import FAULT_TARGET_MUX as FAULT_TARGET_MUX
+from smartcup.hil.protocol_spec import INFO_FIELDS as INFO_FIELDS
+from smartcup.hil.protocol_spec import INFO_FLAG_AUTO_TARED as INFO_FLAG_AUTO_TARED
+from smartcup.hil.protocol_spec import INFO_FLAG_BINARY_STREAM as INFO_FLAG_BINARY_STREAM
+from smartcup.hil.protocol_spec import INFO_FLAG_SIMULATED as INFO_FLAG_SIMULATED
+from smartcup.hil.protocol_spec import INFO_FLAG_TARED as INFO_FLAG_TARED
+from smartcup.hil.protocol_spec import INFO_FLAG_TEXT_STREAM as INFO_FLAG_TEXT_STREAM
+from smartcup.hil.protocol_spec import INFO_FLAG_TRACE as INFO_FLAG_TRACE
+from smartcup.hil.protocol_spec import INFO_LEN as INFO_LEN
+from smartcup.hil.protocol_spec import INFO_STRUCT as INFO_STRUCT
+from smartcup.hil.protocol_spec import MAX_ENCODED as MAX_ENCODED
+from smartcup.hil.protocol_spec import MAX_PAYLOAD as MAX_PAYLOAD
+from smartcup.hil.protocol_spec import MAX_RAW as MAX_RAW
+from smartcup.hil.protocol_spec import NO_ANGLE as NO_ANGLE
+from smartcup.hil.protocol_spec import PREDICT_MAX as PREDICT_MAX
+from smartcup.hil.protocol_spec import PROTO_VERSION as PROTO_VERSION
+from smartcup.hil.protocol_spec import RAW_OVERHEAD as RAW_OVERHEAD
+from smartcup.hil.protocol_spec import RECORD_FIELDS as RECORD_FIELDS
+from smartcup.hil.protocol_spec import RECORD_LEN as RECORD_LEN
+from smartcup.hil.protocol_spec import RECORD_STRUCT as RECORD_STRUCT
+from smartcup.hil.protocol_spec import REPLY_FLAG as REPLY_FLAG
+from smartcup.hil.protocol_spec import RX_TIMEOUT_MS as RX_TIMEOUT_MS
+from smartcup.hil.protocol_spec import ST_AUTO_TARE as ST_AUTO_TARE
+from smartcup.hil.protocol_spec import STATE_MASK as STATE_MASK
+from smartcup.hil.protocol_spec import TARE_DEFAULT_N as TARE_DEFAULT_N
+from smartcup.hil.protocol_spec import TARE_MAX_CPA as TARE_MAX_CPA
+from smartcup.hil.protocol_spec import TARE_MAX_N as TARE_MAX_N
+from smartcup.hil.protocol_spec import THRESHOLD_MAX_CPA as THRESHOLD_MAX_CPA
+from smartcup.hil.protocol_spec import THRESHOLD_MIN_CPA as THRESHOLD_MIN_CPA
+from smartcup.hil.protocol_spec import unpack as unpack
+
 from smartcup import cupstate as _cupstate
 from smartcup.errors import SmartcupError
 
-PROTO_VERSION = 2
-MAX_PAYLOAD = 240
-RAW_OVERHEAD = 5
-MAX_RAW = MAX_PAYLOAD + RAW_OVERHEAD
-MAX_ENCODED = MAX_RAW + (MAX_RAW + 253) // 254
-RX_TIMEOUT_MS = 100
-
-CMD_PING = 0x01
-CMD_INFO = 0x02
-CMD_TARE = 0x03
-CMD_PREDICT = 0x04
-CMD_SAMPLE = 0x05
-CMD_SET_SIM_PRESSURE = 0x06
-CMD_SET_FAULT = 0x07
-CMD_SELFTEST = 0x08
-CMD_STREAM_START = 0x09
-CMD_STREAM_STOP = 0x0A
-CMD_TRACE = 0x0B
-CMD_SET_DEADBAND = 0x0C
-CMD_SET_THRESHOLDS = 0x0D
-REPLY_FLAG = 0x80
-CMD_STREAM_DATA = 0xA0
-CMD_ERROR = 0xFF
-
-ERR_BAD_CRC = 0x01
-ERR_BAD_COBS = 0x02
-ERR_TOO_SHORT = 0x03
-ERR_OVERSIZE = 0x04
-ERR_UNKNOWN_CMD = 0x05
-ERR_BAD_LENGTH = 0x06
-ERR_UNSUPPORTED = 0x07
-ERR_BUSY = 0x08
-ERR_BAD_VALUE = 0x09
-ERR_SENSOR = 0x0A
-ERR_BAD_SYNC = 0x0B
-
-ERROR_NAMES = {
-    ERR_BAD_CRC: "BAD_CRC", ERR_BAD_COBS: "BAD_COBS", ERR_TOO_SHORT: "TOO_SHORT",
-    ERR_OVERSIZE: "OVERSIZE", ERR_UNKNOWN_CMD: "UNKNOWN_CMD", ERR_BAD_LENGTH: "BAD_LENGTH",
-    ERR_UNSUPPORTED: "UNSUPPORTED", ERR_BUSY: "BUSY", ERR_BAD_VALUE: "BAD_VALUE",
-    ERR_SENSOR: "SENSOR", ERR_BAD_SYNC: "BAD_SYNC",
-}
 FRAMING_ERRORS = frozenset({ERR_BAD_CRC, ERR_BAD_COBS, ERR_TOO_SHORT, ERR_OVERSIZE,
                             ERR_BAD_SYNC})
-
-PREDICT_MAX = 14
-TARE_DEFAULT_N = 8
-TARE_MAX_N = 32
-TARE_MAX_CPA = 17236893  # the sensor's full scale (25 psi)
-DEADBAND_DEFAULT_CPA = 1000
-DEADBAND_MAX_CPA = 17236893
-#: SET_THRESHOLDS: each threshold 1..17236893 cPa (sc_cupstate.h)
-THRESHOLD_MIN_CPA = 1
-THRESHOLD_MAX_CPA = 17236893
-DEFAULT_CONTACT_CPA = _cupstate.DEFAULT_CONTACT_CPA
-DEFAULT_SEAL_CPA = _cupstate.DEFAULT_SEAL_CPA
 #: status word bit 15: the tare in force was taken automatically at boot
-AUTO_TARE = 0x8000
-#: cup-state byte (record offset 45): bits 0..1 state code, bit 2 MLP_OUT_OF_ENVELOPE
-STATE_MASK = 0x03
-CUP_MLP_OUT_OF_ENVELOPE = 0x04
-
-FAULT_TARGET_MUX = 4
-FAULT_TARGET_ALL = 0xFF
-FAULT_NONE = 0
-FAULT_NACK = 1
-FAULT_BUSY_FOREVER = 2
-FAULT_INTEGRITY = 3
-FAULT_SATURATION = 4
-FAULT_NOT_POWERED = 5
-FAULT_BUS_ERROR = 6
+AUTO_TARE = ST_AUTO_TARE
 FAULT_NAMES = {
     "none": FAULT_NONE, "nack": FAULT_NACK, "busy": FAULT_BUSY_FOREVER,
     "integrity": FAULT_INTEGRITY, "saturation": FAULT_SATURATION,
     "not_powered": FAULT_NOT_POWERED, "bus_error": FAULT_BUS_ERROR,
 }
-
-RECORD_LEN = 52
-INFO_LEN = 136
-NO_ANGLE = 0xFFFF
-BOARD_NAMES = {0: "host", 1: "emu-arm", 2: "emu-avr", 3: "feather-esp32s3", 4: "uno"}
 
 
 # ---- errors ----------------------------------------------------------------------------
@@ -339,38 +341,40 @@ class Info:
     def parse(cls, p: bytes) -> Info:
         if len(p) != INFO_LEN:
             raise ProtocolError(f"INFO reply of {len(p)} bytes, expected {INFO_LEN}")
-        flags = p[43]
-        n_layers = p[34]
-        dims = tuple(p[35:35 + min(n_layers + 1, 8)])
-        stack = struct.unpack_from("<I", p, 72)[0]
+        f = unpack(INFO_FIELDS, INFO_STRUCT, p)
+        flags = int(f["flags"])  # type: ignore[call-overload]
+        n_layers = int(f["n_layers"])  # type: ignore[call-overload]
+        dims: tuple[int, ...] = f["dims"][:min(n_layers + 1, 8)]  # type: ignore[index]
+        stack = int(f["stack_unused"])  # type: ignore[call-overload]
+        name: bytes = f["board_name"]  # type: ignore[assignment]
         return cls(
-            protocol_version=p[0],
-            firmware_version=(p[1], p[2], p[3]),
-            core_version=(p[4], p[5], p[6]),
-            board_id=p[7],
-            board_name=p[8:24].split(b"\x00", 1)[0].decode("ascii", "replace"),
-            model_hash=p[24:32].hex(),
-            format_version=p[32],
-            head=p[33],
+            protocol_version=f["protocol_version"],  # type: ignore[arg-type]
+            firmware_version=f["firmware_version"],  # type: ignore[arg-type]
+            core_version=f["core_version"],  # type: ignore[arg-type]
+            board_id=f["board_id"],  # type: ignore[arg-type]
+            board_name=name.split(b"\x00", 1)[0].decode("ascii", "replace"),
+            model_hash=bytes(f["model_hash"]).hex(),  # type: ignore[arg-type]
+            format_version=f["format_version"],  # type: ignore[arg-type]
+            head=f["head"],  # type: ignore[arg-type]
             n_layers=n_layers,
             dims=dims,
-            tared=bool(flags & 1),
-            text_stream=bool(flags & 2),
-            binary_stream=bool(flags & 4),
-            simulated=bool(flags & 8),
-            trace_supported=bool(flags & 16),
-            max_payload=struct.unpack_from("<H", p, 44)[0],
-            trace_len=struct.unpack_from("<H", p, 46)[0],
-            n_tests=p[48],
-            deadband_cpa=struct.unpack_from("<I", p, 52)[0],
-            tare_cpa=struct.unpack_from("<4i", p, 56),
+            tared=bool(flags & INFO_FLAG_TARED),
+            text_stream=bool(flags & INFO_FLAG_TEXT_STREAM),
+            binary_stream=bool(flags & INFO_FLAG_BINARY_STREAM),
+            simulated=bool(flags & INFO_FLAG_SIMULATED),
+            trace_supported=bool(flags & INFO_FLAG_TRACE),
+            max_payload=f["max_payload"],  # type: ignore[arg-type]
+            trace_len=f["trace_len"],  # type: ignore[arg-type]
+            n_tests=f["n_tests"],  # type: ignore[arg-type]
+            deadband_cpa=f["deadband_cpa"],  # type: ignore[arg-type]
+            tare_cpa=f["tare_cpa"],  # type: ignore[arg-type]
             stack_unused=None if stack == 0xFFFFFFFF else stack,
-            uptime_ms=struct.unpack_from("<I", p, 76)[0],
-            cycles=struct.unpack_from("<I", p, 80)[0],
-            counters=Counters(*struct.unpack_from("<11I", p, 84)),
-            contact_cpa=struct.unpack_from("<I", p, 128)[0],
-            seal_cpa=struct.unpack_from("<I", p, 132)[0],
-            auto_tared=bool(flags & 0x20),
+            uptime_ms=f["uptime_ms"],  # type: ignore[arg-type]
+            cycles=f["cycles"],  # type: ignore[arg-type]
+            counters=Counters(*f["counters"]),  # type: ignore[misc]
+            contact_cpa=f["contact_cpa"],  # type: ignore[arg-type]
+            seal_cpa=f["seal_cpa"],  # type: ignore[arg-type]
+            auto_tared=bool(flags & INFO_FLAG_AUTO_TARED),
         )
 
 
@@ -395,18 +399,18 @@ class Sample:
     def parse(cls, p: bytes, seq: int = 0) -> Sample:
         if len(p) != RECORD_LEN:
             raise ProtocolError(f"sample record of {len(p)} bytes, expected {RECORD_LEN}")
-        cycle, t_ms = struct.unpack_from("<II", p, 0)
+        f = unpack(RECORD_FIELDS, RECORD_STRUCT, p)
         return cls(
-            cycle=cycle, t_ms=t_ms,
-            p_cpa=struct.unpack_from("<4I", p, 8),
-            gauge_cpa=struct.unpack_from("<4i", p, 24),
-            raw_status=tuple(p[40:44]),  # type: ignore[arg-type]
-            valid=p[44],
-            status=struct.unpack_from("<H", p, 46)[0],
-            eq1=struct.unpack_from("<H", p, 48)[0],
-            mlp=struct.unpack_from("<H", p, 50)[0],
+            cycle=f["cycle"], t_ms=f["t_ms"],  # type: ignore[arg-type]
+            p_cpa=f["p_cpa"],  # type: ignore[arg-type]
+            gauge_cpa=f["gauge_cpa"],  # type: ignore[arg-type]
+            raw_status=f["raw_status"],  # type: ignore[arg-type]
+            valid=f["valid"],  # type: ignore[arg-type]
+            status=f["status"],  # type: ignore[arg-type]
+            eq1=f["eq1"],  # type: ignore[arg-type]
+            mlp=f["mlp"],  # type: ignore[arg-type]
             seq=seq,
-            cup_flags=p[45],
+            cup_flags=f["cup"],  # type: ignore[arg-type]
         )
 
     @property

@@ -23,14 +23,6 @@ TARE_MAX_CPA = 17236893  # explicit tare range 0..TARE_MAX_CPA (the sensor's ful
 FULL_SCALE_CPA = 17236893  # 25 psi in cPa, the MPRLS full scale
 DEADBAND_DEFAULT_CPA = 1000  # eq. 1 dead-band after reset, 10 Pa
 DEADBAND_MAX_CPA = 17236893  # largest eq. 1 dead-band
-CONTACT_DEFAULT_CPA = 8000  # contact threshold after reset: summed vacuum, 80 Pa
-SEAL_DEFAULT_CPA = 1500000  # seal threshold after reset: every chamber's vacuum, 15 kPa
-THRESHOLD_MIN_CPA = 1  # smallest contact or seal threshold
-THRESHOLD_MAX_CPA = 17236893  # largest contact or seal threshold
-AUTO_TARE_SAMPLES = 8  # valid cycles averaged for the automatic tare at boot
-AUTO_TARE_MIN_CPA = 9000000  # automatic tare: each chamber at least 90 kPa absolute
-AUTO_TARE_MAX_CPA = 10600000  # automatic tare: each chamber at most 106 kPa absolute
-AUTO_TARE_SPREAD_CPA = 300000  # automatic tare: max - min over the chambers at most 3 kPa
 MAX_RAW = MAX_PAYLOAD + RAW_OVERHEAD
 MAX_ENCODED = MAX_RAW + (MAX_RAW + 253) // 254
 
@@ -105,13 +97,22 @@ ST_AUTO_TARE = 0x8000  # the tare in force was taken automatically at boot
 ST_CH_INVALID_MASK = 0x000F
 NO_ANGLE = 0xFFFF  # angle field value: no angle
 
-CUP_UNKNOWN = 0  # a chamber invalid, or no tare
-CUP_FREE = 1  # free air
-CUP_CONTACT = 2  # on a surface, not sealed: directions are given
-CUP_SEALED = 3  # every chamber at least the seal threshold below the tare
-CUP_STATE_MASK = 0x03  # the cup state's two bits
+STATE_UNKNOWN = 0  # a chamber invalid, or no tare
+STATE_FREE = 1  # free air
+STATE_CONTACT = 2  # on a surface, not sealed: directions are given
+STATE_SEALED = 3  # every chamber at least the seal threshold below the tare
+STATE_MASK = 0x03
 CUP_MLP_OUT_OF_ENVELOPE = 0x04  # the integer MLP left its calibrated ranges
-CUP_STATE_NAMES: dict[int, str] = {
+DEFAULT_CONTACT_CPA = 8000  # contact threshold after reset: summed vacuum, 80 Pa
+DEFAULT_SEAL_CPA = 1500000  # seal threshold after reset: every chamber's vacuum, 15 kPa
+THRESHOLD_MIN_CPA = 1  # smallest contact or seal threshold
+THRESHOLD_MAX_CPA = 17236893  # largest contact or seal threshold (the sensor's full scale)
+AUTO_TARE_SAMPLES = 8  # valid cycles averaged for the automatic tare at boot
+AUTO_TARE_MIN_CPA = 9000000  # automatic tare: each chamber at least 90 kPa absolute
+AUTO_TARE_MAX_CPA = 10600000  # automatic tare: each chamber at most 106 kPa absolute
+AUTO_TARE_SPREAD_CPA = 300000  # automatic tare: max - min over the chambers at most 3 kPa
+
+STATE_NAMES: dict[int, str] = {
     0: "unknown",
     1: "free",
     2: "contact",
@@ -123,6 +124,7 @@ INFO_FLAG_TEXT_STREAM = 0x02  # the text stream is on
 INFO_FLAG_BINARY_STREAM = 0x04  # the binary stream is on
 INFO_FLAG_SIMULATED = 0x08  # simulated sensors: SET_SIM_PRESSURE and SET_FAULT work
 INFO_FLAG_TRACE = 0x10  # TRACE is supported
+INFO_FLAG_AUTO_TARED = 0x20  # the tare in force is the automatic one
 
 BOARD_NAMES: dict[int, str] = {
     0: "host",

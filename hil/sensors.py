@@ -4,18 +4,40 @@
   every 24-bit count; :func:`cpa_to_counts` equals the simulated chips'
   ``sim_counts_from_cpa`` (firmware/src/ports/host/sim_bus.c). Both are exact integer
   arithmetic, round half up (docs/protocol.md, "The sensor cycle").
-- The ``ST_*`` constants equal ``SC_ST_*`` of firmware/src/app/sc_status.h (a test parses
-  the header and compares).
+- The ``ST_*`` constants and ``FULL_SCALE_CPA`` come from the protocol spec
+  (codegen/protocol.toml), rendered into smartcup.hil.protocol_spec and sc_status.h.
 """
 
 from __future__ import annotations
+
+from smartcup.hil import protocol_spec as _spec
+from smartcup.hil.protocol_spec import FULL_SCALE_CPA as FULL_SCALE_CPA
+from smartcup.hil.protocol_spec import NO_ANGLE as NO_ANGLE
+from smartcup.hil.protocol_spec import ST_AUTO_TARE as ST_AUTO_TARE
+from smartcup.hil.protocol_spec import ST_BUSY_TIMEOUT as ST_BUSY_TIMEOUT
+
+# Status word bits: the protocol spec's (codegen/protocol.toml -> sc_status.h).
+from smartcup.hil.protocol_spec import ST_CH0_INVALID as ST_CH0_INVALID
+from smartcup.hil.protocol_spec import ST_CH1_INVALID as ST_CH1_INVALID
+from smartcup.hil.protocol_spec import ST_CH2_INVALID as ST_CH2_INVALID
+from smartcup.hil.protocol_spec import ST_CH3_INVALID as ST_CH3_INVALID
+from smartcup.hil.protocol_spec import ST_CH_INVALID_MASK as ST_CH_INVALID_MASK
+from smartcup.hil.protocol_spec import ST_CLAMPED as ST_CLAMPED
+from smartcup.hil.protocol_spec import ST_DEADBAND as ST_DEADBAND
+from smartcup.hil.protocol_spec import ST_INTEGRITY as ST_INTEGRITY
+from smartcup.hil.protocol_spec import ST_MUX_NACK as ST_MUX_NACK
+from smartcup.hil.protocol_spec import ST_NO_ANGLE as ST_NO_ANGLE
+from smartcup.hil.protocol_spec import ST_NOT_POWERED as ST_NOT_POWERED
+from smartcup.hil.protocol_spec import ST_NOT_TARED as ST_NOT_TARED
+from smartcup.hil.protocol_spec import ST_OUT_OF_RANGE as ST_OUT_OF_RANGE
+from smartcup.hil.protocol_spec import ST_SATURATION as ST_SATURATION
+from smartcup.hil.protocol_spec import ST_SENSOR_NACK as ST_SENSOR_NACK
 
 #: MPRLS transfer function B: 10 % .. 90 % of 2**24 counts over 0 .. 25 psi.
 COUNTS_MIN = 0x19999A
 COUNTS_MAX = 0xE66666
 COUNTS_SPAN = COUNTS_MAX - COUNTS_MIN  # 0xCCCCCC = 13421772
-#: 25 psi in cPa, rounded half up (25 * 6894.757 Pa = 17236892.5 cPa).
-FULL_SCALE_CPA = 17236893
+#: 25 psi in cPa, rounded half up (25 * 6894.757 Pa = 17236892.5 cPa): FULL_SCALE_CPA.
 #: 25 psi = 172368925 / 10 cPa over COUNTS_SPAN counts, reduced by gcd 5.
 _NUM = 34473785
 _DEN = 26843544
@@ -27,31 +49,11 @@ MPRLS_INTEGRITY = 0x04
 MPRLS_SATURATION = 0x01
 MPRLS_RESERVED = 0x9A
 
-# Status word bits (sc_status.h).
-ST_CH0_INVALID = 0x0001
-ST_CH1_INVALID = 0x0002
-ST_CH2_INVALID = 0x0004
-ST_CH3_INVALID = 0x0008
-ST_MUX_NACK = 0x0010
-ST_SENSOR_NACK = 0x0020
-ST_BUSY_TIMEOUT = 0x0040
-ST_INTEGRITY = 0x0080
-ST_SATURATION = 0x0100
-ST_NOT_POWERED = 0x0200
-ST_OUT_OF_RANGE = 0x0400
-ST_NOT_TARED = 0x0800
-ST_CLAMPED = 0x1000
-ST_DEADBAND = 0x2000
-ST_NO_ANGLE = 0x4000
-ST_AUTO_TARE = 0x8000
-ST_CH_INVALID_MASK = 0x000F
-
+#: Status bit names (without ST_) -> mask, every bit of the status word.
 STATUS_BITS: dict[str, int] = {
-    name[3:]: value for name, value in globals().items()
+    name[3:]: value for name, value in vars(_spec).items()
     if name.startswith("ST_") and name != "ST_CH_INVALID_MASK"
 }
-
-NO_ANGLE = 0xFFFF
 
 
 def counts_to_cpa(counts: int) -> int:

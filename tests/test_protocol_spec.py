@@ -32,16 +32,18 @@ def test_rendering_is_deterministic() -> None:
 
 
 def test_c_and_python_carry_the_same_numbers() -> None:
-    d = {**_defines(APP / "sc_proto.h"), **_defines(APP / "sc_status.h")}
+    d = {**_defines(APP / "sc_proto.h"), **_defines(APP / "sc_status.h"),
+         **_defines(APP / "sc_cupstate.h")}
     spec = rp.load_spec()
     assert d["SC_PROTO_VERSION"] == ps.PROTO_VERSION == spec["version"]
     for section, c_prefix, py_prefix in [
         ("constants", "SC_", ""), ("commands", "SC_CMD_", "CMD_"), ("errors", "SC_ERR_", "ERR_"),
         ("faults", "SC_FAULT_", "FAULT_"), ("fault_targets", "SC_FAULT_TARGET_", "FAULT_TARGET_"),
-        ("status", "SC_ST_", "ST_"), ("cup_states", "SC_CUP_", "CUP_"),
+        ("status", "SC_ST_", "ST_"), ("cup_states", "SC_STATE_", "STATE_"),
+        ("cup_constants", "SC_", ""),
         ("cup_flags", "SC_CUP_", "CUP_"), ("info_flags", "SC_INFO_FLAG_", "INFO_FLAG_"),
     ]:
-        for name, (value, _comment) in spec[section].items():
+        for name, (value, *_rest) in spec[section].items():
             assert d[c_prefix + name] == value, (section, name)
             assert getattr(ps, py_prefix + name) == value, (section, name)
     assert d["SC_MAX_PAYLOAD"] + d["SC_RAW_OVERHEAD"] == ps.MAX_RAW == 245

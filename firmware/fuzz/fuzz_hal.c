@@ -60,7 +60,7 @@ void hal_idle(void)
 
 uint8_t hal_board_id(void)
 {
-    return HAL_BOARD_HOST;
+    return SC_BOARD_HOST;
 }
 
 const char *hal_board_name(void)

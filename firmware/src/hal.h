@@ -11,6 +11,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "app/sc_proto.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -39,11 +41,7 @@ void hal_led(int on);
 void hal_idle(void);
 
 /* ---- board identity -------------------------------------------------------- */
-#define HAL_BOARD_HOST 0
-#define HAL_BOARD_EMU_ARM 1
-#define HAL_BOARD_EMU_AVR 2
-#define HAL_BOARD_FEATHER_ESP32S3 3
-#define HAL_BOARD_UNO 4
+/* One of SC_BOARD_* (app/sc_proto.h, rendered from codegen/protocol.toml). */
 uint8_t hal_board_id(void);
 const char *hal_board_name(void); /* e.g. "emu-arm", at most 15 characters */
 

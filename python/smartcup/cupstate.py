@@ -38,30 +38,33 @@ from enum import IntEnum
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from smartcup.hil import protocol_spec as _spec
+
 
 class CupState(IntEnum):
     """The cup's state; the values are the firmware's codes (2 bits)."""
 
-    UNKNOWN = 0
-    FREE = 1
-    CONTACT = 2
-    SEALED = 3
+    UNKNOWN = _spec.STATE_UNKNOWN
+    FREE = _spec.STATE_FREE
+    CONTACT = _spec.STATE_CONTACT
+    SEALED = _spec.STATE_SEALED
 
     @property
     def label(self) -> str:
         return self.name.lower()
 
 
-#: Defaults of the firmware after reset, and of every host-side predictor.
-DEFAULT_SEAL_CPA = 1_500_000
-DEFAULT_CONTACT_CPA = 8_000
+#: Defaults of the firmware after reset, and of every host-side predictor; the numbers
+#: come from the protocol spec (codegen/protocol.toml), rendered into sc_cupstate.h too.
+DEFAULT_SEAL_CPA = _spec.DEFAULT_SEAL_CPA
+DEFAULT_CONTACT_CPA = _spec.DEFAULT_CONTACT_CPA
 #: Eq. 1 dead-band of the firmware after reset (10 Pa), the host default too.
-DEFAULT_DEADBAND_CPA = 1_000
+DEFAULT_DEADBAND_CPA = _spec.DEADBAND_DEFAULT_CPA
 
-AUTO_TARE_SAMPLES = 8
-AUTO_TARE_MIN_CPA = 9_000_000  # 90 kPa
-AUTO_TARE_MAX_CPA = 10_600_000  # 106 kPa
-AUTO_TARE_SPREAD_CPA = 300_000  # 3 kPa between the chambers (MPRLS accuracy band)
+AUTO_TARE_SAMPLES = _spec.AUTO_TARE_SAMPLES
+AUTO_TARE_MIN_CPA = _spec.AUTO_TARE_MIN_CPA  # 90 kPa
+AUTO_TARE_MAX_CPA = _spec.AUTO_TARE_MAX_CPA  # 106 kPa
+AUTO_TARE_SPREAD_CPA = _spec.AUTO_TARE_SPREAD_CPA  # 3 kPa between the chambers
 
 
 def classify_cpa(gauge_cpa: ArrayLike, contact_cpa: int = DEFAULT_CONTACT_CPA,

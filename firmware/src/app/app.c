@@ -245,18 +245,18 @@ void app_text_command(uint8_t b)
 void app_encode_record(const sc_sample_t *s, uint8_t out[SC_RECORD_LEN])
 {
     uint8_t i;
-    sc_put_u32(&out[0], s->cycle);
-    sc_put_u32(&out[4], s->t_ms);
+    sc_put_u32(&out[SC_RECORD_OFF_CYCLE], s->cycle);
+    sc_put_u32(&out[SC_RECORD_OFF_T_MS], s->t_ms);
     for (i = 0; i < SC_N_CH; i++) {
-        sc_put_u32(&out[8u + 4u * i], s->p_cpa[i]);
-        sc_put_i32(&out[24u + 4u * i], s->g_cpa[i]);
-        out[40u + i] = s->raw_status[i];
+        sc_put_u32(&out[SC_RECORD_OFF_P_CPA + 4u * i], s->p_cpa[i]);
+        sc_put_i32(&out[SC_RECORD_OFF_GAUGE_CPA + 4u * i], s->g_cpa[i]);
+        out[SC_RECORD_OFF_RAW_STATUS + i] = s->raw_status[i];
     }
-    out[44] = s->valid;
-    out[45] = s->cup;
-    sc_put_u16(&out[46], s->status);
-    sc_put_u16(&out[48], s->eq1);
-    sc_put_u16(&out[50], s->mlp);
+    out[SC_RECORD_OFF_VALID] = s->valid;
+    out[SC_RECORD_OFF_CUP] = s->cup;
+    sc_put_u16(&out[SC_RECORD_OFF_STATUS], s->status);
+    sc_put_u16(&out[SC_RECORD_OFF_EQ1], s->eq1);
+    sc_put_u16(&out[SC_RECORD_OFF_MLP], s->mlp);
 }
 
 uint8_t app_classify(const int32_t g[SC_N_CH], uint32_t contact_cpa, uint32_t seal_cpa)

@@ -18,24 +18,9 @@ extern "C" {
 #endif
 
 #define SC_N_CH 4u
-#define SC_RECORD_LEN 52u /* sample record (SAMPLE reply, STREAM_DATA) */
-#define SC_INFO_LEN 136u
-#define SC_REPLY_MAX 136u /* largest reply built in the reply buffer (INFO) */
+#define SC_REPLY_MAX SC_INFO_LEN /* largest reply built in the reply buffer (INFO) */
 
-/* Error and traffic counters (INFO reply, offsets 84..127). */
-typedef struct {
-    uint32_t frames_ok;
-    uint32_t crc_errors;
-    uint32_t framing_errors;
-    uint32_t oversize;
-    uint32_t unknown_cmd;
-    uint32_t bad_length;
-    uint32_t garbage;
-    uint32_t rx_timeouts;
-    uint32_t i2c_errors;
-    uint32_t busy_timeouts;
-    uint32_t status_errors;
-} sc_counters_t;
+/* Error and traffic counters (sc_counters_t, INFO's `counters` field). */
 extern sc_counters_t sc_counters;
 /* The one output buffer (dispatch replies, stream records, text lines):
  * single-threaded, every user builds and sends before returning. */

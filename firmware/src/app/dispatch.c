@@ -26,60 +26,58 @@ static void do_info(uint8_t seq)
     app_core_info_t ci;
     const char *name = hal_board_name();
     uint8_t i, flags = 0;
-    const uint32_t *c = &sc_counters.frames_ok;
     memset(reply, 0, SC_INFO_LEN);
     app_core_info(&ci);
-    reply[0] = SC_PROTO_VERSION;
-    reply[1] = SC_FW_VERSION_MAJOR;
-    reply[2] = SC_FW_VERSION_MINOR;
-    reply[3] = SC_FW_VERSION_PATCH;
-    memcpy(&reply[4], ci.core_version, 3);
-    reply[7] = hal_board_id();
+    reply[SC_INFO_OFF_PROTOCOL_VERSION] = SC_PROTO_VERSION;
+    reply[SC_INFO_OFF_FIRMWARE_VERSION] = SC_FW_VERSION_MAJOR;
+    reply[SC_INFO_OFF_FIRMWARE_VERSION + 1u] = SC_FW_VERSION_MINOR;
+    reply[SC_INFO_OFF_FIRMWARE_VERSION + 2u] = SC_FW_VERSION_PATCH;
+    memcpy(&reply[SC_INFO_OFF_CORE_VERSION], ci.core_version, 3);
+    reply[SC_INFO_OFF_BOARD_ID] = hal_board_id();
     for (i = 0; i < 15u && name != NULL && name[i] != '\0'; i++) {
-        reply[8 + i] = (uint8_t)name[i];
+        reply[SC_INFO_OFF_BOARD_NAME + i] = (uint8_t)name[i];
     }
-    memcpy(&reply[24], ci.hash, 8);
-    reply[32] = ci.format_version;
-    reply[33] = ci.head;
-    reply[34] = ci.n_layers;
-    memcpy(&reply[35], ci.dims, 8);
+    memcpy(&reply[SC_INFO_OFF_MODEL_HASH], ci.hash, 8);
+    reply[SC_INFO_OFF_FORMAT_VERSION] = ci.format_version;
+    reply[SC_INFO_OFF_HEAD] = ci.head;
+    reply[SC_INFO_OFF_N_LAYERS] = ci.n_layers;
+    memcpy(&reply[SC_INFO_OFF_DIMS], ci.dims, 8);
     if (sc_app.tared) {
-        flags |= 0x01u;
+        flags |= SC_INFO_FLAG_TARED;
     }
     if (sc_app.text_stream) {
-        flags |= 0x02u;
+        flags |= SC_INFO_FLAG_TEXT_STREAM;
     }
     if (sc_app.bin_stream) {
-        flags |= 0x04u;
+        flags |= SC_INFO_FLAG_BINARY_STREAM;
     }
     /* Simulated sensor chips: the host and emulated boards (probing through
      * hal_sim_set_fault would change the fault state). */
-    if (reply[7] == HAL_BOARD_HOST || reply[7] == HAL_BOARD_EMU_ARM ||
-        reply[7] == HAL_BOARD_EMU_AVR) {
-        flags |= 0x08u;
+    if (reply[SC_INFO_OFF_BOARD_ID] == SC_BOARD_HOST ||
+        reply[SC_INFO_OFF_BOARD_ID] == SC_BOARD_EMU_ARM ||
+        reply[SC_INFO_OFF_BOARD_ID] == SC_BOARD_EMU_AVR) {
+        flags |= SC_INFO_FLAG_SIMULATED;
     }
     if (app_core_trace_supported()) {
-        flags |= 0x10u;
+        flags |= SC_INFO_FLAG_TRACE;
     }
     if (sc_app.tared && sc_app.auto_tared) {
-        flags |= 0x20u;
+        flags |= SC_INFO_FLAG_AUTO_TARED;
     }
-    reply[43] = flags;
-    sc_put_u16(&reply[44], SC_MAX_PAYLOAD);
-    sc_put_u16(&reply[46], ci.trace_len);
-    reply[48] = ci.n_tests;
-    sc_put_u32(&reply[52], sc_app.deadband_cpa);
+    reply[SC_INFO_OFF_FLAGS] = flags;
+    sc_put_u16(&reply[SC_INFO_OFF_MAX_PAYLOAD], SC_MAX_PAYLOAD);
+    sc_put_u16(&reply[SC_INFO_OFF_TRACE_LEN], ci.trace_len);
+    reply[SC_INFO_OFF_N_TESTS] = ci.n_tests;
+    sc_put_u32(&reply[SC_INFO_OFF_DEADBAND_CPA], sc_app.deadband_cpa);
     for (i = 0; i < SC_N_CH; i++) {
-        sc_put_i32(&reply[56 + 4u * i], sc_app.tared ? sc_app.tare[i] : 0);
+        sc_put_i32(&reply[SC_INFO_OFF_TARE_CPA + 4u * i], sc_app.tared ? sc_app.tare[i] : 0);
     }
-    sc_put_u32(&reply[72], hal_stack_unused());
-    sc_put_u32(&reply[76], hal_millis());
-    sc_put_u32(&reply[80], app_cycles_started());
-    for (i = 0; i < 11u; i++) {
-        sc_put_u32(&reply[84 + 4u * i], c[i]);
-    }
-    sc_put_u32(&reply[128], sc_app.contact_cpa);
-    sc_put_u32(&reply[132], sc_app.seal_cpa);
+    sc_put_u32(&reply[SC_INFO_OFF_STACK_UNUSED], hal_stack_unused());
+    sc_put_u32(&reply[SC_INFO_OFF_UPTIME_MS], hal_millis());
+    sc_put_u32(&reply[SC_INFO_OFF_CYCLES], app_cycles_started());
+    sc_put_counters(&reply[SC_INFO_OFF_COUNTERS], &sc_counters);
+    sc_put_u32(&reply[SC_INFO_OFF_CONTACT_CPA], sc_app.contact_cpa);
+    sc_put_u32(&reply[SC_INFO_OFF_SEAL_CPA], sc_app.seal_cpa);
     sc_send_frame(SC_CMD_INFO | SC_REPLY_FLAG, seq, reply, SC_INFO_LEN);
 }
 

@@ -209,9 +209,9 @@ extern "C" void hal_idle(void)
 extern "C" uint8_t hal_board_id(void)
 {
 #if defined(ARDUINO_ARCH_AVR)
-    return g_emulated ? HAL_BOARD_EMU_AVR : HAL_BOARD_UNO;
+    return g_emulated ? SC_BOARD_EMU_AVR : SC_BOARD_UNO;
 #else
-    return HAL_BOARD_FEATHER_ESP32S3;
+    return SC_BOARD_FEATHER_ESP32S3;
 #endif
 }
 

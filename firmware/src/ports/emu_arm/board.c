@@ -205,7 +205,7 @@ void hal_idle(void)
     irq_enable();
 }
 
-uint8_t hal_board_id(void) { return HAL_BOARD_EMU_ARM; }
+uint8_t hal_board_id(void) { return SC_BOARD_EMU_ARM; }
 
 const char *hal_board_name(void) { return "emu-arm"; }
 

@@ -141,7 +141,7 @@ int hal_i2c_read(uint8_t addr7, uint8_t *data, size_t len)
 
 uint8_t hal_board_id(void)
 {
-    return HAL_BOARD_HOST;
+    return SC_BOARD_HOST;
 }
 
 const char *hal_board_name(void)
