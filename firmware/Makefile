@@ -11,7 +11,10 @@ BUILD ?= build
 MODEL_HEADER_DIR ?= include
 CORE_DIR := lib/smartcup/src
 APP_DIR := src/app
-WARN := -std=c99 -Wall -Wextra -Werror -pedantic
+# TEST_MUTANTS: names of test-only compile switches (e.g. SC_TEST_STALE_BUSY), each a
+# deliberate bug the test suite must catch; empty for every real build.
+TEST_MUTANTS ?=
+WARN := -std=c99 -Wall -Wextra -Werror -pedantic $(addprefix -D,$(TEST_MUTANTS))
 ALL_TARGETS :=
 
 .PHONY: all help clean

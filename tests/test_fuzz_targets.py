@@ -30,8 +30,9 @@ def _need_clang() -> None:
         pytest.fail("clang not installed (Debian: clang libclang-rt-14-dev; see .ci/setup)")
 
 
-def _build(fw: Path, build: Path) -> dict[str, Path]:
-    res = subprocess.run(["make", "-s", "-C", str(fw), "fuzz", f"BUILD={build}"],
+def _build(fw: Path, build: Path, mutants: tuple[str, ...] = ()) -> dict[str, Path]:
+    res = subprocess.run(["make", "-s", "-C", str(fw), "fuzz", f"BUILD={build}",
+                          f"TEST_MUTANTS={' '.join(mutants)}"],
                          capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, (res.stdout + res.stderr)[-3000:]
     return {t: build / "fuzz" / t for t in TARGETS}
@@ -88,37 +89,17 @@ def test_fuzz_bounded_run(fuzzers: dict[str, Path], target: str, tmp_path: Path)
 
 # ---- the harness catches real bugs -----------------------------------------------------
 
-MUTATIONS = {
-    # receiver: buffer-full test off by one -> writes one byte past rx_buf
-    "src/app/frame.c": [("} else if (rx_len >= SC_MAX_ENCODED) {",
-                         "} else if (rx_len > SC_MAX_ENCODED) {")],
-    # sensor cycle: a busy-timeout chamber reports its last (stale) counts as fresh
-    "src/app/sensors.c": [("            if (timed_out) {\n"
-                           "                sc_counters.busy_timeouts++;\n"
-                           "                fail(i, SC_ST_BUSY_TIMEOUT);\n            }\n"
-                           "            continue;",
-                           "            if (!timed_out) {\n                continue;\n"
-                           "            }")],
-    # dispatcher: PREDICT without its exact-length check reads past the payload
-    "src/app/dispatch.c": [("    if (len != 1u + 16u * (size_t)n) {\n        bad_length(seq, "
-                            "SC_CMD_PREDICT);\n        return;\n    }\n", "")],
-}
+#: Test-only compile switches of the firmware, each a deliberate bug:
+#: SC_TEST_RX_OVERRUN    the receiver's buffer-full test off by one (writes past rx_buf);
+#: SC_TEST_STALE_BUSY    a busy-timeout chamber reports its last (stale) counts as fresh;
+#: SC_TEST_PREDICT_NO_LENGTH_CHECK  PREDICT without its exact-length check.
+MUTANTS = ("SC_TEST_RX_OVERRUN", "SC_TEST_STALE_BUSY", "SC_TEST_PREDICT_NO_LENGTH_CHECK")
 
 
 @pytest.fixture(scope="module")
 def mutated(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     _need_clang()
-    root = tmp_path_factory.mktemp("mutant")
-    fw = root / "firmware"
-    shutil.copytree(FW, fw, ignore=shutil.ignore_patterns("build", ".pio"))
-    for rel, edits in MUTATIONS.items():
-        p = fw / rel
-        text = p.read_text()
-        for old, new in edits:
-            assert old in text, f"mutation target changed in {rel}: update MUTATIONS"
-            text = text.replace(old, new, 1)
-        p.write_text(text)
-    return _build(fw, root / "build")
+    return _build(FW, tmp_path_factory.mktemp("mutant"), MUTANTS)
 
 
 @pytest.mark.parametrize(("target", "seed", "expect"), [

@@ -9,7 +9,6 @@ import io
 import json
 import os
 import re
-import shutil
 import subprocess
 import sys
 import time
@@ -116,24 +115,17 @@ def test_verify_refuses_a_device_running_another_model(other_model: Path) -> Non
     assert "runs model" in line and "flash the same model" in line
 
 
-def _patched_firmware(tmp: Path, rel: str, old: str, new: str) -> Path:
-    fw = tmp / "firmware"
-    shutil.copytree(firmware_dir(), fw, ignore=shutil.ignore_patterns("build", ".pio"))
-    p = fw / rel
-    text = p.read_text()
-    assert old in text, f"{rel} changed: update the test"
-    p.write_text(text.replace(old, new, 1))
-    res = subprocess.run(["make", "-s", "-C", str(fw), "host", f"BUILD={tmp / 'b'}"],
-                         capture_output=True, text=True, timeout=300)
+def _mutant_firmware(tmp: Path, mutant: str) -> Path:
+    """The host port built with one test-only compile switch (a deliberate bug)."""
+    res = subprocess.run(["make", "-s", "-C", str(firmware_dir()), "host", f"BUILD={tmp / 'b'}",
+                          f"TEST_MUTANTS={mutant}"], capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr[-2000:]
     return tmp / "b" / "host" / "smartcup_host"
 
 
 def test_verify_refuses_a_device_with_another_format_version(tmp_path: Path) -> None:
     """A device whose firmware reports model format 2 (same hash) is refused."""
-    exe = _patched_firmware(tmp_path, "src/app/app_core.c",
-                            "out->format_version = (uint8_t)mi.format_version;",
-                            "out->format_version = (uint8_t)(mi.format_version + 1u);")
+    exe = _mutant_firmware(tmp_path, "SC_TEST_FORMAT_SKEW")
     with HostFirmware("pty", exe=exe) as fw:
         rc, err = _main(["verify", "--port", fw.url, "--vectors", "20"])
     assert rc != 0

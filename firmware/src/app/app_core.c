@@ -27,7 +27,11 @@ void app_core_info(app_core_info_t *out)
     out->core_version[1] = (uint8_t)(mi.core_version >> 8);
     out->core_version[2] = (uint8_t)mi.core_version;
     memcpy(out->hash, mi.hash, 8);
+#ifndef SC_TEST_FORMAT_SKEW
     out->format_version = (uint8_t)mi.format_version;
+#else /* mutant: the device reports another model format than its header's */
+    out->format_version = (uint8_t)(mi.format_version + 1u);
+#endif
     out->head = mi.head;
     out->n_layers = mi.n_layers;
     for (i = 0; i < 8u; i++) {

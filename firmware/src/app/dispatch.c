@@ -137,10 +137,12 @@ static void do_predict(uint8_t seq, const uint8_t *p, size_t len)
         sc_send_error(seq, SC_ERR_BAD_VALUE, SC_CMD_PREDICT);
         return;
     }
+#ifndef SC_TEST_PREDICT_NO_LENGTH_CHECK /* mutant: PREDICT reads past its payload */
     if (len != 1u + 16u * (size_t)n) {
         bad_length(seq, SC_CMD_PREDICT);
         return;
     }
+#endif
     reply[0] = n;
     for (k = 0; k < n; k++) {
         int32_t g[SC_N_CH];

@@ -12,6 +12,13 @@
 #define RX_TEXT 0u
 #define RX_FRAME 1u
 #define RX_DISCARD 2u
+/* Bytes the receive buffer accepts beyond its size: 0, except in the test mutant
+ * SC_TEST_RX_OVERRUN (an off-by-one that writes one byte past rx_buf). */
+#ifdef SC_TEST_RX_OVERRUN
+#define SC_TEST_RX_SLACK 1u
+#else
+#define SC_TEST_RX_SLACK 0u
+#endif
 
 sc_counters_t sc_counters;
 
@@ -72,7 +79,7 @@ void sc_rx_byte(uint8_t b, uint32_t now_ms)
             rx_state = RX_TEXT;
             frame_end();
             rx_len = 0;
-        } else if (rx_len >= SC_MAX_ENCODED) {
+        } else if (rx_len >= SC_MAX_ENCODED + SC_TEST_RX_SLACK) {
             sc_counters.oversize++;
             rx_state = RX_DISCARD;
             rx_len = 0;

@@ -94,7 +94,13 @@ static void read_pending(uint32_t now)
                 sc_counters.busy_timeouts++;
                 fail(i, SC_ST_BUSY_TIMEOUT);
             }
+#ifndef SC_TEST_STALE_BUSY /* mutant: a timed-out chamber's stale counts pass as fresh */
             continue;
+#else
+            if (!timed_out) {
+                continue;
+            }
+#endif
         }
         pending &= (uint8_t)~(1u << i);
         bad = mprls_check(st, counts);
