@@ -140,6 +140,7 @@ class CCore:
         vp = ctypes.c_void_p
         self.lib.sc_host_predict_batch.argtypes = [vp, vp, sz, vp, vp]
         self.lib.sc_host_mlp_ref_batch.argtypes = [vp, sz, vp]
+        self.lib.sc_host_predict_flags_batch.argtypes = [vp, sz, vp, vp]
         self.lib.sc_host_trace_batch.argtypes = [vp, sz, vp, sz]
         self.lib.sc_host_trace_batch.restype = sz
         self.lib.sc_host_atan2_batch.argtypes = [vp, vp, sz, vp]
@@ -170,6 +171,15 @@ class CCore:
         mlp = np.empty(n, dtype=np.uint16)
         self.lib.sc_host_predict_batch(_ptr(g32), _ptr(db), n, _ptr(eq1), _ptr(mlp))
         return eq1, mlp
+
+    def predict_flags(self, g: Any) -> tuple[np.ndarray, np.ndarray]:
+        """(mlp uint16 centidegrees, out-of-envelope flags uint8) for every vector."""
+        g32 = self._g(g)
+        n = g32.shape[0]
+        mlp = np.empty(n, dtype=np.uint16)
+        flags = np.empty(n, dtype=np.uint8)
+        self.lib.sc_host_predict_flags_batch(_ptr(g32), n, _ptr(mlp), _ptr(flags))
+        return mlp, flags
 
     def mlp_ref(self, g: Any) -> np.ndarray:
         g32 = self._g(g)

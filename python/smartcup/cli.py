@@ -23,6 +23,8 @@ COMMANDS = [
     "simulate",
     "train",
     "evaluate",
+    "record",
+    "calibrate",
     "export",
     "predict",
     "verify",

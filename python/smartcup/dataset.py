@@ -16,7 +16,9 @@ decimal numbers (``1e5`` is fine; ``1_0`` or non-ASCII digits are not numbers).
 Extra columns are allowed and ignored, except ``pose_id`` (a pose label, used by
 ``--split pose`` and written by ``smartcup simulate``: integers are kept as they are;
 any other labels, e.g. ``plate3_pose12``, are numbered 0, 1, ... in order of first
-appearance). For
+appearance), and ``cup_id`` (which cup a row comes from, used by ``--split cup`` and
+written by ``smartcup simulate --cups N`` and ``smartcup record``; numbered like
+``pose_id``). For
 ``smartcup predict`` the columns ``phi_deg`` and ``delta_mm`` are optional (absent, or
 present with empty cells).
 
@@ -51,6 +53,7 @@ ATM_COLUMN = "p_atm_pa"
 PHI_COLUMN = "phi_deg"
 DELTA_COLUMN = "delta_mm"
 POSE_COLUMN = "pose_id"
+CUP_COLUMN = "cup_id"
 COLUMNS = (*PRESSURE_COLUMNS, ATM_COLUMN, PHI_COLUMN, DELTA_COLUMN)
 P_MIN_PA = 0.0
 P_MAX_PA = 172369.0  # 25 psi = 172,368.925 Pa (MPRLS full scale), rounded up
@@ -71,6 +74,7 @@ class Dataset:
     pose_id: NDArray[np.int64] | None = None
     name: str = "<memory>"
     sha256: str = ""
+    cup_id: NDArray[np.int64] | None = None
 
     def __len__(self) -> int:
         return int(self.p.shape[0])
@@ -90,6 +94,7 @@ class Dataset:
             pose_id=None if self.pose_id is None else self.pose_id[i],
             name=self.name,
             sha256=self.sha256,
+            cup_id=None if self.cup_id is None else self.cup_id[i],
         )
 
 
@@ -134,7 +139,7 @@ def parse_dataset(raw: bytes, name: str, require_labels: bool = True) -> Dataset
     except csv.Error as exc:
         raise DatasetError(f"{name}: line 1 (header): {exc}") from None
     header = [h.strip() for h in header]
-    known = {*COLUMNS, POSE_COLUMN}
+    known = {*COLUMNS, POSE_COLUMN, CUP_COLUMN}
     seen: set[str] = set()
     for h in header:
         # Unnamed or repeated extra columns (a spreadsheet's padding ",,") are ignored;
@@ -152,9 +157,11 @@ def parse_dataset(raw: bytes, name: str, require_labels: bool = True) -> Dataset
     wanted = [c for c in COLUMNS if c in seen]
     index = {c: header.index(c) for c in wanted}
     pose_index = header.index(POSE_COLUMN) if POSE_COLUMN in seen else None
+    cup_index = header.index(CUP_COLUMN) if CUP_COLUMN in seen else None
     ncol = len(header)
     values: dict[str, list[float]] = {c: [] for c in wanted}
     pose_cells: list[str] = []
+    cup_cells: list[str] = []
     # Without require_labels (predict, verify) phi_deg/delta_mm may be present but left
     # empty (a template with blank label cells); such a column is dropped, not an error.
     optional = set() if require_labels else {PHI_COLUMN, DELTA_COLUMN}
@@ -200,12 +207,15 @@ def parse_dataset(raw: bytes, name: str, require_labels: bool = True) -> Dataset
                 values[c].append(v)
             if pose_index is not None:
                 pose_cells.append(cells[pose_index].strip())
+            if cup_index is not None:
+                cup_cells.append(cells[cup_index].strip())
     except csv.Error as exc:
         raise DatasetError(f"{name}: line {reader.line_num}: malformed CSV: {exc}") from None
     if row == 0:
         raise DatasetError(f"{name}: no data rows after the header")
     p = np.column_stack([np.asarray(values[c], dtype=np.float64) for c in PRESSURE_COLUMNS])
     pose = None if pose_index is None else _pose_labels(pose_cells)
+    cup = None if cup_index is None else _pose_labels(cup_cells)
     for c in unlabelled:
         del values[c]
     return Dataset(
@@ -218,6 +228,7 @@ def parse_dataset(raw: bytes, name: str, require_labels: bool = True) -> Dataset
         pose_id=pose,
         name=name,
         sha256=sha,
+        cup_id=cup,
     )
 
 
@@ -264,6 +275,8 @@ def dataset_to_csv_bytes(ds: Dataset, extra: Mapping[str, ArrayLike] | None = No
         cols.append((DELTA_COLUMN, ds.delta_mm, None))
     if ds.pose_id is not None:
         cols.append((POSE_COLUMN, ds.pose_id, None))
+    if ds.cup_id is not None:
+        cols.append((CUP_COLUMN, ds.cup_id, None))
     for k, v in (extra or {}).items():
         cols.append((k, np.asarray(v), None))
     out = io.StringIO()

@@ -87,6 +87,7 @@ class RunResult:
     val_idx: np.ndarray
     predictions: dict[str, np.ndarray]
     train_seconds: float = 0.0
+    by_cup: dict[str, dict[str, float]] = field(default_factory=dict)
 
 
 @dataclass
@@ -123,6 +124,13 @@ class Report:
                 },
                 "no_direction": int(sum(r.no_direction[m] for r in self.runs)),
             }
+            cups = sorted({k for r in self.runs for k in r.by_cup.get(m, {})}, key=int)
+            if cups:
+                # a cup is in the validation side of some runs only: mean over those runs
+                entry["rmse_deg_by_cup"] = {
+                    k: _num(np.mean([r.by_cup[m][k] for r in self.runs if k in r.by_cup[m]]))
+                    for k in cups
+                }
             meth = METHODS.get(m)
             if meth is not None and meth.paper in PAPER_RMSE_DEG:
                 pm, ps = PAPER_RMSE_DEG[meth.paper]
@@ -141,8 +149,26 @@ def _offset_key(d: float) -> str:
     return str(int(d)) if float(d).is_integer() else repr(float(d))
 
 
+DEFAULT_OFFSET_BIN_MM = 1.0
+
+
+def offset_bins(delta_mm: np.ndarray, width_mm: float = DEFAULT_OFFSET_BIN_MM) -> np.ndarray:
+    """Bin label of every offset: the bin's lower edge ``floor(d / w) * w`` as text ("7" is
+    [7, 8) mm for 1 mm bins, "7.5" is [7.5, 8) for 0.5 mm bins); width 0 keeps every
+    distinct offset as its own bin."""
+    d = np.asarray(delta_mm, dtype=np.float64)
+    if width_mm == 0:
+        return np.array([_offset_key(x) for x in d], dtype=object)
+    if not (width_mm > 0 and np.isfinite(width_mm)):
+        raise SmartcupError(f"--offset-bins must be a width in mm >= 0, got {width_mm}")
+    # a small tolerance so that 7.999999999 (a float artefact of 8) bins as 8
+    lo = np.floor(d / width_mm + 1e-9) * width_mm
+    lo = np.round(lo, 9)
+    return np.array([_offset_key(x) for x in lo], dtype=object)
+
+
 def run_methods(
-    model: MLPModel, val: Dataset, methods: list[str]
+    model: MLPModel, val: Dataset, methods: list[str], bin_mm: float = DEFAULT_OFFSET_BIN_MM
 ) -> tuple[dict[str, float], dict[str, dict[str, float]], dict[str, int], dict[str, np.ndarray]]:
     if val.phi_deg is None:
         raise SmartcupError(f"{val.name}: evaluation needs a phi_deg column")
@@ -150,6 +176,7 @@ def run_methods(
     by_off: dict[str, dict[str, float]] = {}
     nodir: dict[str, int] = {}
     preds: dict[str, np.ndarray] = {}
+    bins = None if val.delta_mm is None else offset_bins(val.delta_mm, bin_mm)
     for m in methods:
         pred = np.asarray(METHODS[m].fn(model, val), dtype=np.float64)
         if pred.shape != (len(val),):
@@ -158,11 +185,24 @@ def run_methods(
         rmse[m] = rmse_deg(pred, val.phi_deg)
         nodir[m] = int(np.count_nonzero(~np.isfinite(pred)))
         by_off[m] = {}
-        if val.delta_mm is not None:
-            for d in np.unique(val.delta_mm):
-                sel = val.delta_mm == d
-                by_off[m][_offset_key(d)] = rmse_deg(pred[sel], val.phi_deg[sel])
+        if bins is not None:
+            for d in sorted(set(bins.tolist()), key=float):
+                sel = bins == d
+                by_off[m][d] = rmse_deg(pred[sel], val.phi_deg[sel])
     return rmse, by_off, nodir, preds
+
+
+def per_cup(val: Dataset, preds: dict[str, np.ndarray]) -> dict[str, dict[str, float]]:
+    """RMSE of every method on every cup of ``val`` (empty without a cup_id column)."""
+    if val.cup_id is None or val.phi_deg is None:
+        return {}
+    out: dict[str, dict[str, float]] = {}
+    for m, pred in preds.items():
+        out[m] = {}
+        for c in np.unique(val.cup_id):
+            sel = val.cup_id == c
+            out[m][str(int(c))] = rmse_deg(pred[sel], val.phi_deg[sel])
+    return out
 
 
 def resolve_methods(names: list[str] | None) -> list[str]:
@@ -183,6 +223,7 @@ def evaluate(
     cfg: TrainConfig | None = None,
     methods: list[str] | None = None,
     progress: bool = False,
+    bin_mm: float = DEFAULT_OFFSET_BIN_MM,
 ) -> Report:
     """K runs: re-split with seed + k, retrain, evaluate every method on validation."""
     if runs < 1:
@@ -206,8 +247,9 @@ def evaluate(
         if not methods and k == 0:  # default set: leave out what this head cannot run
             names, skipped = applicable(names, res.model)
         val = ds.subset(va)
-        rmse, by_off, nodir, preds = run_methods(res.model, val, names)
-        results.append(RunResult(ck.seed, rmse, by_off, nodir, va, preds, res.seconds))
+        rmse, by_off, nodir, preds = run_methods(res.model, val, names, bin_mm)
+        results.append(RunResult(ck.seed, rmse, by_off, nodir, va, preds, res.seconds,
+                                 per_cup(val, preds) if cfg.split == "cup" else {}))
         n_tr, n_va = int(tr.size), int(va.size)
     return Report(
         len(ds),
@@ -223,7 +265,9 @@ def evaluate(
                 "lr": cfg.lr,
                 "head": cfg.head,
                 "split": cfg.split,
+                "loss": cfg.loss,
             },
+            "offset_bin_mm": bin_mm,
             **({"skipped_methods": skipped} if skipped else {}),
         },
     )
@@ -231,6 +275,9 @@ def evaluate(
 
 def model_split(model: MLPModel, ds: Dataset) -> tuple[np.ndarray, np.ndarray, str]:
     """The model's own (train, val) split of ``ds``, or (all, all) if ds is other data."""
+    if model.data.get("sha256") == ds.sha256 and ds.sha256 and "calibration" in model.training:
+        idx = np.arange(len(ds))
+        return idx, idx, "all rows (the model's calibration recording)"
     if model.data.get("sha256") == ds.sha256 and ds.sha256:
         frac = float(model.training.get("train_fraction", 0.8))
         split = str(model.training.get("split", "sample"))
@@ -239,29 +286,39 @@ def model_split(model: MLPModel, ds: Dataset) -> tuple[np.ndarray, np.ndarray, s
             if ds.pose_id is None:
                 raise SmartcupError(f"{ds.name}: the model used a pose split; need pose_id")
             groups = ds.pose_id
+        elif split == "cup":
+            if ds.cup_id is None:
+                raise SmartcupError(f"{ds.name}: the model used a cup split; need cup_id")
+            groups = ds.cup_id
         tr, va = split_indices(len(ds), model.seed, frac, groups)
         return tr, va, "model validation split"
     idx = np.arange(len(ds))
     return np.array([], dtype=np.int64), idx, "all rows (not the model's training data)"
 
 
-def evaluate_model(model: MLPModel, ds: Dataset, methods: list[str] | None = None) -> Report:
-    """One run with a given model on its validation split (or all rows of other data)."""
+def evaluate_model(model: MLPModel, ds: Dataset, methods: list[str] | None = None,
+                   bin_mm: float = DEFAULT_OFFSET_BIN_MM, by_cup: bool = False) -> Report:
+    """One run with a given model on its validation split (or all rows of other data).
+
+    ``by_cup``: also per-cup figures (needs a cup_id column)."""
     names = resolve_methods(methods)
     skipped: list[str] = []
     if not methods:
         names, skipped = applicable(names, model)
     tr, va, what = model_split(model, ds)
     val = ds.subset(va)
-    rmse, by_off, nodir, preds = run_methods(model, val, names)
+    rmse, by_off, nodir, preds = run_methods(model, val, names, bin_mm)
+    if by_cup and val.cup_id is None:
+        raise SmartcupError(f"{ds.name}: per-cup figures need a cup_id column")
+    cups = per_cup(val, preds) if by_cup else {}
     return Report(
         len(ds),
-        [RunResult(model.seed, rmse, by_off, nodir, va, preds)],
+        [RunResult(model.seed, rmse, by_off, nodir, va, preds, 0.0, cups)],
         int(tr.size),
         int(va.size),
         names,
         "model",
-        {"evaluated_on": what, "head": model.head,
+        {"evaluated_on": what, "head": model.head, "offset_bin_mm": bin_mm,
          **({"skipped_methods": skipped} if skipped else {})},
     )
 
@@ -295,11 +352,39 @@ def format_table(rep: Report) -> str:
     )
     if offs:
         lines.append("")
-        lines.append("RMSE by offset (deg), mean over runs")
+        width = rep.extra.get("offset_bin_mm", DEFAULT_OFFSET_BIN_MM)
+        what = "distinct offsets" if not width else f"{width:g} mm bins, lower edge"
+        lines.append(f"RMSE by offset (deg, {what}), mean over runs")
         lines.append(f"{'offset (mm)':<18}" + "".join(f"{o:>8}" for o in offs))
         for m in rep.methods:
             bo = j["methods"][m]["rmse_deg_by_offset_mm"]
             lines.append(f"{m:<18}" + "".join(_cell(bo.get(o)) for o in offs))
+    cup_methods = [m for m in rep.methods if "rmse_deg_by_cup" in j["methods"][m]]
+    if cup_methods:
+        cups = sorted({c for m in cup_methods for c in j["methods"][m]["rmse_deg_by_cup"]},
+                      key=int)
+        lines.append("")
+        lines.append(f"RMSE by cup (deg), {len(cups)} cups, mean over the runs that held each out")
+        lines.append(f"{'cup':<8}" + "".join(f"{m:>18}" for m in cup_methods))
+        for c in cups:
+            lines.append(f"{c:<8}" + "".join(
+                f"{_cell(j['methods'][m]['rmse_deg_by_cup'].get(c)):>18}" for m in cup_methods))
+        base = "model_based" if "model_based" in cup_methods else None
+        if base is not None:
+            for m in cup_methods:
+                if m == base:
+                    continue
+                bm = j["methods"][m]["rmse_deg_by_cup"]
+                bb = j["methods"][base]["rmse_deg_by_cup"]
+                both = [c for c in cups if bm.get(c) is not None and bb.get(c) is not None]
+                if both:
+                    wins = sum(bm[c] < bb[c] for c in both)
+                    mean_m = float(np.mean([bm[c] for c in both]))
+                    mean_b = float(np.mean([bb[c] for c in both]))
+                    lines.append(
+                        f"{m}: mean over cups {mean_m:.2f} deg vs {base} {mean_b:.2f} "
+                        f"({100 * (1 - mean_m / mean_b):+.1f} % lower), below {base} on "
+                        f"{wins}/{len(both)} cups")
     return "\n".join(lines)
 
 

@@ -59,7 +59,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -102,6 +102,7 @@ class SimParams:
     moving_average: int = 7
     tare_samples: int = 10
     # per cup
+    gain_mean: float = 1.0  # overall level of the chamber gains (pump, lip material)
     gain_sigma: float = 0.12
     wall_sigma_deg: float = 3.0
     sensor_offset_sigma_pa: float = 50.0
@@ -119,10 +120,22 @@ class SimParams:
     ripple_fraction: float = 0.03  # 30 Hz ripple amplitude / vacuum
     ripple_hz: float = 30.0
     ripple_phase_sigma_deg: float = 20.0  # per-chamber phase lag spread (per cup)
+    # leaks (per cup): each chamber independently has a leak with this probability; a
+    # leak makes a fraction U(0, leak_max) of that chamber's covered area act as open
+    leak_prob: float = 0.0
+    leak_max: float = 0.3
+    # continuous offsets: when set, every pose's commanded offset is drawn uniformly
+    # from this (lo, hi) range in mm instead of taking the values of offsets_mm
+    # (offsets_mm then only sets the number of poses per yaw)
+    offset_range_mm: tuple[float, float] | None = None
+    # explicit poses: (offset_mm, yaw_deg) pairs, in this order, instead of the grid
+    poses: Sequence[tuple[float, float]] | None = None
 
     def to_dict(self) -> dict:
         d = asdict(self)
         d["offsets_mm"] = [float(x) for x in self.offsets_mm]
+        if self.poses is not None:
+            d["poses"] = [[float(a), float(b)] for a, b in self.poses]
         return d
 
 
@@ -134,6 +147,7 @@ class CupParams:
     wall_offsets_deg: NDArray[np.float64]
     sensor_offsets_pa: NDArray[np.float64]
     ripple_phase_rad: NDArray[np.float64]
+    leaks: NDArray[np.float64] = field(default_factory=lambda: np.zeros(4))
 
 
 @dataclass
@@ -150,17 +164,28 @@ class SimResult:
 
 
 def draw_cup(params: SimParams, rng: np.random.Generator) -> CupParams:
-    gains = 1.0 + params.gain_sigma * rng.standard_normal(4)
-    gains = np.clip(gains, 0.3, 3.0)
+    gm = float(params.gain_mean)
+    gains = gm * (1.0 + params.gain_sigma * rng.standard_normal(4))
+    gains = np.clip(gains, 0.3 * gm, 3.0 * gm)
     walls = params.wall_sigma_deg * rng.standard_normal(4)
     walls = np.clip(walls, -20.0, 20.0)
     offsets = params.sensor_offset_sigma_pa * rng.standard_normal(4)
     phases = np.radians(params.ripple_phase_sigma_deg) * rng.standard_normal(4)
-    return CupParams(gains, walls, offsets, phases)
+    leaks = np.zeros(4)
+    if params.leak_prob > 0:  # drawn last: a cup without leaks keeps its other numbers
+        has = rng.uniform(0.0, 1.0, 4) < params.leak_prob
+        leaks = np.where(has, rng.uniform(0.0, params.leak_max, 4), 0.0)
+    return CupParams(gains, walls, offsets, phases, leaks)
 
 
 def pose_grid(params: SimParams) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Commanded (delta_mm, phi_deg) of every pose: offsets outer, yaw inner."""
+    """Commanded (delta_mm, phi_deg) of every pose: offsets outer, yaw inner (or the
+    explicit ``params.poses``)."""
+    if params.poses is not None:
+        arr = np.asarray([[float(a), float(b)] for a, b in params.poses], dtype=np.float64)
+        if arr.size == 0:
+            raise ValueError("no poses")
+        return arr[:, 0].copy(), arr[:, 1].copy()
     if params.yaw_step_deg <= 0 or params.yaw_step_deg > 360:
         raise ValueError("yaw step must be in (0, 360] degrees")
     n_yaw = math.floor(360.0 / params.yaw_step_deg + 1e-9)
@@ -198,8 +223,12 @@ def _ar1(rng: np.random.Generator, m: int, tau_samples: float) -> NDArray[np.flo
     return x
 
 
-def simulate(params: SimParams | None = None, seed: int = 0, progress: bool = False) -> SimResult:
-    """Simulate the sweep described by ``params``; the same seed gives the same numbers."""
+def simulate(params: SimParams | None = None, seed: int = 0, progress: bool = False,
+             cup: CupParams | None = None) -> SimResult:
+    """Simulate the sweep described by ``params``; the same seed gives the same numbers.
+
+    ``cup``: simulate this cup instead of the one the seed draws (the poses' and samples'
+    randomness still comes from the seed)."""
     params = params or SimParams()
     if params.radius_mm <= 0:
         raise ValueError("radius must be > 0 mm")
@@ -207,11 +236,17 @@ def simulate(params: SimParams | None = None, seed: int = 0, progress: bool = Fa
         raise ValueError("moving average must be >= 1 sample")
     ss = np.random.SeedSequence(int(seed))
     rng_cup, rng_pose, rng_sample = (np.random.default_rng(s) for s in ss.spawn(3))
-    cup = draw_cup(params, rng_cup)
+    if cup is None:
+        cup = draw_cup(params, rng_cup)
 
     d_cmd, phi_cmd = pose_grid(params)
     n_poses = d_cmd.size
     counts = samples_per_pose(params, n_poses, rng_pose)
+    if params.offset_range_mm is not None:
+        lo, hi = (float(x) for x in params.offset_range_mm)
+        if not 0.0 <= lo <= hi:
+            raise ValueError(f"offset range must satisfy 0 <= lo <= hi, got {lo}..{hi}")
+        d_cmd = np.round(rng_pose.uniform(lo, hi, n_poses), 3)
 
     # Per-pose random effects, drawn in one go (order fixed -> deterministic).
     d_act = d_cmd + params.offset_jitter_mm * rng_pose.standard_normal(n_poses)
@@ -230,6 +265,7 @@ def simulate(params: SimParams | None = None, seed: int = 0, progress: bool = Fa
         poses = tqdm(poses, desc="simulate", unit="pose", leave=False, disable=None)
     for i in poses:
         fr[i] = covered_fractions(d_act[i], phi_act[i], params.radius_mm, cup.wall_offsets_deg)
+    fr = fr * (1.0 - cup.leaks)  # a leak: part of the covered area acts as open
     vac = empirical_vacuum_pa(fr) * cup.gains * seal * pump[:, None]  # (P, 4)
 
     n_total = int(counts.sum())
@@ -276,4 +312,144 @@ def simulate(params: SimParams | None = None, seed: int = 0, progress: bool = Fa
         pose_id=pose_of.astype(np.int64),
         cup=cup,
         params=params,
+    )
+
+
+# ---------------------------------------------------------------- many cups
+
+
+@dataclass(frozen=True)
+class CupRanges:
+    """Ranges the cups of ``simulate --cups N`` are drawn from (uniform unless noted).
+
+    Each cup gets its own radius, per-chamber gain level and spread, wall-angle error
+    spread, leak probability, sensor-offset spread, noise level and seal variability;
+    then :func:`draw_cup` draws its actual gains, walls, offsets and leaks from those.
+    Offsets are continuous, uniform in ``offset_over_radius`` times the cup's radius
+    (the informative band of the paper's 10 mm cup is 0.7..1.4 R, see above).
+    """
+
+    radius_mm: tuple[float, float] = (5.0, 20.0)
+    gain_mean_log10: tuple[float, float] = (-0.2, 0.2)  # level 0.63..1.58, log-uniform
+    gain_sigma: tuple[float, float] = (0.03, 0.15)
+    wall_sigma_deg: tuple[float, float] = (0.0, 5.0)
+    leak_prob: tuple[float, float] = (0.0, 0.3)
+    leak_max: float = 0.3
+    sensor_offset_sigma_pa: tuple[float, float] = (0.0, 20.0)
+    noise_sigma_pa: tuple[float, float] = (3.0, 10.0)
+    seal_sigma: tuple[float, float] = (0.03, 0.2)
+    flow_sigma_log10: tuple[float, float] = (-1.3, -0.3)  # 0.05..0.5, log-uniform
+    offset_over_radius: tuple[float, float] = (0.6, 1.5)
+
+    def to_dict(self) -> dict:
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+
+CUP_RANGES = {
+    "default": CupRanges(),
+    # cups outside every default range (for testing what a model does off its envelope)
+    "outside": CupRanges(
+        radius_mm=(24.0, 30.0),
+        gain_mean_log10=(0.35, 0.6),
+        gain_sigma=(0.3, 0.45),
+        wall_sigma_deg=(6.0, 9.0),
+        leak_prob=(0.4, 0.6),
+        leak_max=0.5,
+        sensor_offset_sigma_pa=(40.0, 80.0),
+        noise_sigma_pa=(12.0, 20.0),
+        seal_sigma=(0.25, 0.35),
+        flow_sigma_log10=(-0.2, -0.1),
+        offset_over_radius=(0.45, 0.6),
+    ),
+}
+
+
+def draw_cup_params(base: SimParams, ranges: CupRanges, rng: np.random.Generator) -> SimParams:
+    """One cup's simulator parameters: ``base`` with every per-cup knob drawn from ``ranges``."""
+
+    def u(r: tuple[float, float]) -> float:
+        return float(rng.uniform(r[0], r[1]))
+
+    radius = u(ranges.radius_mm)
+    lo, hi = ranges.offset_over_radius
+    return replace(
+        base,
+        radius_mm=radius,
+        gain_mean=float(10.0 ** u(ranges.gain_mean_log10)),
+        gain_sigma=u(ranges.gain_sigma),
+        wall_sigma_deg=u(ranges.wall_sigma_deg),
+        leak_prob=u(ranges.leak_prob),
+        leak_max=float(ranges.leak_max),
+        sensor_offset_sigma_pa=u(ranges.sensor_offset_sigma_pa),
+        noise_sigma_pa=u(ranges.noise_sigma_pa),
+        seal_sigma=u(ranges.seal_sigma),
+        flow_sigma=float(10.0 ** u(ranges.flow_sigma_log10)),
+        offset_range_mm=(round(lo * radius, 3), round(hi * radius, 3)),
+    )
+
+
+def population_cup(
+    seed: int, index: int = 0, base: SimParams | None = None, ranges: CupRanges | None = None
+) -> tuple[SimParams, int]:
+    """Cup ``index`` of the population ``seed``: its parameters (``base``'s protocol) and the
+    seed :func:`simulate` takes for it. Its gains, walls, offsets and leaks are fixed by
+    that seed whatever the poses, so the same cup can be swept and recorded."""
+    children = np.random.SeedSequence([int(seed), 0xC0B5]).spawn(int(index) + 1)
+    ss_knobs, ss_sim = children[int(index)].spawn(2)
+    pc = draw_cup_params(base or SimParams(), ranges or CupRanges(),
+                         np.random.default_rng(ss_knobs))
+    return pc, int(ss_sim.generate_state(1, np.uint64)[0] >> np.uint64(1))
+
+
+@dataclass
+class MultiCupResult:
+    """Samples of N cups, concatenated; ``cup_id`` is 0..N-1, pose ids are unique overall."""
+
+    p: NDArray[np.float64]
+    p_atm: NDArray[np.float64]
+    phi_deg: NDArray[np.float64]
+    delta_mm: NDArray[np.float64]
+    pose_id: NDArray[np.int64]
+    cup_id: NDArray[np.int64]
+    cups: list[CupParams]
+    cup_params: list[SimParams]
+
+
+def simulate_cups(
+    n_cups: int,
+    base: SimParams | None = None,
+    seed: int = 0,
+    ranges: CupRanges | None = None,
+    progress: bool = False,
+) -> MultiCupResult:
+    """Simulate ``n_cups`` cups drawn from ``ranges``, each with ``base``'s pose protocol.
+
+    Cup c gets its knobs from the c-th child of ``SeedSequence([seed, 0xC0B5])`` and is then
+    simulated by :func:`simulate` with the seed drawn from its grandchild, so a seed fixes
+    every number and cup c does not depend on how many cups follow it."""
+    if n_cups < 1:
+        raise ValueError("need at least one cup")
+    base = base or SimParams()
+    ranges = ranges or CupRanges()
+    parts: list[SimResult] = []
+    params: list[SimParams] = []
+    it = range(int(n_cups))
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(it, desc="cups", unit="cup", leave=False, disable=None)
+    for c in it:
+        pc, sim_seed = population_cup(seed, c, base, ranges)
+        parts.append(simulate(pc, seed=sim_seed))
+        params.append(pc)
+    pose_base = np.cumsum([0] + [int(r.pose_id.max()) + 1 for r in parts[:-1]])
+    return MultiCupResult(
+        p=np.concatenate([r.p for r in parts]),
+        p_atm=np.concatenate([r.p_atm for r in parts]),
+        phi_deg=np.concatenate([r.phi_deg for r in parts]),
+        delta_mm=np.concatenate([r.delta_mm for r in parts]),
+        pose_id=np.concatenate([r.pose_id + b for r, b in zip(parts, pose_base, strict=True)]),
+        cup_id=np.concatenate([np.full(len(r.p_atm), c, np.int64) for c, r in enumerate(parts)]),
+        cups=[r.cup for r in parts],
+        cup_params=params,
     )

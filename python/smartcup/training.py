@@ -46,14 +46,19 @@ class TrainConfig:
     lr: float = 3.5e-4 * 4
     rho: float = 0.9
     train_fraction: float = 0.8
-    split: str = "sample"  # "sample" (the paper's random 80/20) or "pose"
+    split: str = "sample"  # "sample" (the paper's random 80/20), "pose" or "cup"
     seed: int = 0
     hidden: tuple[int, ...] = DEFAULT_HIDDEN
     record_seconds: bool = False  # wall time in the model file breaks byte-reproducibility
+    # sincos head: "mse" (squared error of (cos, sin), the default) or "angle" (squared
+    # wrapped angle error of atan2(out1, out0), radians: what the RMSE measures)
+    loss: str = "mse"
+    optimizer: str = "rmsprop"  # or "adam"
+    schedule: str = "constant"  # or "cosine" (lr annealed to 0 over the epochs, per epoch)
 
     def loss_name(self) -> str:
         if self.head == "sincos":
-            return "mse_cos_sin"
+            return "mean_wrapped_sq_rad_sincos" if self.loss == "angle" else "mse_cos_sin"
         return "mean_wrapped_sq_deg"
 
 
@@ -79,7 +84,7 @@ def split_indices(
     else:
         uniq = np.unique(groups)
         if uniq.size < 2:
-            raise SmartcupError("a pose split needs at least 2 poses")
+            raise SmartcupError("a pose or cup split needs at least 2 poses / cups")
         perm = rng.permutation(uniq)
         k = min(max(round(train_fraction * uniq.size), 1), uniq.size - 1)
         is_tr = np.isin(groups, perm[:k])
@@ -94,8 +99,12 @@ def dataset_split(ds: Dataset, cfg: TrainConfig) -> tuple[np.ndarray, np.ndarray
         if ds.pose_id is None:
             raise SmartcupError(f"{ds.name}: --split pose needs a pose_id column")
         groups = ds.pose_id
+    elif cfg.split == "cup":
+        if ds.cup_id is None:
+            raise SmartcupError(f"{ds.name}: --split cup needs a cup_id column")
+        groups = ds.cup_id
     else:
-        raise SmartcupError(f"unknown split {cfg.split!r} (sample or pose)")
+        raise SmartcupError(f"unknown split {cfg.split!r} (sample, pose or cup)")
     return split_indices(len(ds), cfg.seed, cfg.train_fraction, groups)
 
 
@@ -116,9 +125,17 @@ def deterministic_torch(seed: int) -> Iterator[None]:
         torch.set_num_threads(threads)
 
 
-def _loss(head: str, out: torch.Tensor, phi_rad: torch.Tensor) -> torch.Tensor:
+def _loss(head: str, out: torch.Tensor, phi_rad: torch.Tensor, kind: str = "mse"
+          ) -> torch.Tensor:
     import torch
 
+    if head == "sincos" and kind == "angle":
+        c, s = torch.cos(phi_rad), torch.sin(phi_rad)
+        # wrapped error = atan2(cross, dot) of the output vector and the true direction;
+        # a small pull of |out| toward 1 keeps the output away from the origin
+        d = torch.atan2(out[:, 1] * c - out[:, 0] * s, out[:, 0] * c + out[:, 1] * s)
+        norm = torch.sqrt(out[:, 0] ** 2 + out[:, 1] ** 2)
+        return torch.mean(d * d) + 1e-3 * torch.mean((norm - 1.0) ** 2)
     if head == "sincos":
         target = torch.stack([torch.cos(phi_rad), torch.sin(phi_rad)], dim=1)
         return torch.mean((out - target) ** 2)
@@ -142,9 +159,10 @@ def train(
     cfg: TrainConfig | None = None,
     progress: bool = False,
     split: tuple[np.ndarray, np.ndarray] | None = None,
+    init: MLPModel | None = None,
 ) -> MLPModel:
     """Train an MLP on ``ds`` (needs phi_deg) and return the model record."""
-    return fit(ds, cfg, progress, split).model
+    return fit(ds, cfg, progress, split, init).model
 
 
 def fit(
@@ -152,8 +170,13 @@ def fit(
     cfg: TrainConfig | None = None,
     progress: bool = False,
     split: tuple[np.ndarray, np.ndarray] | None = None,
+    init: MLPModel | None = None,
 ) -> TrainResult:
-    """Train an MLP; also return the wall time and the split used."""
+    """Train an MLP; also return the wall time and the split used.
+
+    ``init``: start from this model's weights and keep its input scaling (mean/std),
+    i.e. fine-tune it; its abs_max_pa and act_max are kept as lower bounds of the new
+    calibration, so the integer envelope never shrinks."""
     import torch
 
     from smartcup.mlp import SmartcupMLP, layers_from_torch
@@ -165,6 +188,10 @@ def fit(
         raise SmartcupError("epochs and batch size must be >= 1")
     if cfg.head not in ("sincos", "sigmoid360"):
         raise SmartcupError(f"unknown head {cfg.head!r} (sincos or sigmoid360)")
+    if cfg.loss not in ("mse", "angle"):
+        raise SmartcupError(f"unknown loss {cfg.loss!r} (mse or angle)")
+    if cfg.optimizer not in ("rmsprop", "adam") or cfg.schedule not in ("constant", "cosine"):
+        raise SmartcupError(f"unknown optimizer/schedule {cfg.optimizer!r}/{cfg.schedule!r}")
     tr, va = split if split is not None else dataset_split(ds, cfg)
     g = ds.gauge_pa.astype(np.float32)
     phi = ds.phi_deg.astype(np.float32)
@@ -173,11 +200,28 @@ def fit(
     std = g_tr.astype(np.float64).std(axis=0).astype(np.float32)
     std = np.where(std > 1e-3, std, np.float32(1.0)).astype(np.float32)
     abs_max = np.abs(g_tr).max(axis=0).astype(np.float32)
+    if init is not None:
+        if list(init.hidden) != list(cfg.hidden) or init.head != cfg.head:
+            raise SmartcupError(
+                f"the base model is {init.head} {init.hidden}; cannot fine-tune it as "
+                f"{cfg.head} {list(cfg.hidden)}")
+        mean, std = init.mean.copy(), init.std.copy()
+        abs_max = np.maximum(abs_max, init.abs_max_pa).astype(np.float32)
 
     t0 = time.perf_counter()
     with deterministic_torch(cfg.seed):
         net = SmartcupMLP(cfg.hidden, cfg.head, 4, mean, std)
-        opt = torch.optim.RMSprop(net.parameters(), lr=cfg.lr, alpha=cfg.rho)
+        if init is not None:
+            with torch.no_grad():
+                for lin, (w, b) in zip(net.linears, init.layers, strict=True):
+                    lin.weight.copy_(torch.from_numpy(np.ascontiguousarray(w)))
+                    lin.bias.copy_(torch.from_numpy(np.ascontiguousarray(b)))
+        if cfg.optimizer == "adam":
+            opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
+        else:
+            opt = torch.optim.RMSprop(net.parameters(), lr=cfg.lr, alpha=cfg.rho)
+        sched = (torch.optim.lr_scheduler.CosineAnnealingLR(opt, cfg.epochs)
+                 if cfg.schedule == "cosine" else None)
         x_all = torch.from_numpy(g_tr)
         y_all = torch.from_numpy(np.radians(phi_tr.astype(np.float64)).astype(np.float32))
         gen = torch.Generator().manual_seed(int(cfg.seed))
@@ -196,16 +240,20 @@ def fit(
             for s in range(0, n, cfg.batch_size):
                 idx = perm[s : s + cfg.batch_size]
                 opt.zero_grad(set_to_none=True)
-                loss = _loss(cfg.head, net(x_all[idx]), y_all[idx])
+                loss = _loss(cfg.head, net(x_all[idx]), y_all[idx], cfg.loss)
                 loss.backward()
                 opt.step()
                 total += float(loss.detach()) * idx.numel()
+            if sched is not None:
+                sched.step()
             if bar is not None:
                 bar.set_postfix(loss=f"{total / n:.4g}")
         net.eval()
         with torch.no_grad():
             acts = net.hidden_activations(x_all)
             act_max = np.array([float(a.max()) for a in acts], dtype=np.float32)
+            if init is not None:
+                act_max = np.maximum(act_max, init.act_max).astype(np.float32)
     seconds = time.perf_counter() - t0
 
     layers = layers_from_torch(net)
@@ -233,7 +281,7 @@ def fit(
     val_rmse = rmse_deg(predict_deg(model, g_va), ds.phi_deg[va]) if va.size else float("nan")
     mb_rmse = rmse_deg(predict_eq1_deg(g_va), ds.phi_deg[va]) if va.size else float("nan")
     model.training = {
-        "optimizer": "RMSprop",
+        "optimizer": "Adam" if cfg.optimizer == "adam" else "RMSprop",
         "lr": cfg.lr,
         "rho": cfg.rho,
         "epochs": cfg.epochs,
@@ -246,6 +294,8 @@ def fit(
         "val_rmse_deg": round(float(val_rmse), 6),
         "model_based_val_rmse_deg": round(float(mb_rmse), 6),
     }
+    if cfg.schedule != "constant":
+        model.training["schedule"] = cfg.schedule
     if cfg.record_seconds:
         model.training["seconds"] = round(seconds, 1)
     return TrainResult(model, seconds, tr, va)

@@ -3,12 +3,16 @@
 Without --model: K runs (--runs, default 5), run k re-splits 80/20 with seed
 --seed + k and retrains the MLP. With --model PATH: one run of that model on its
 own validation split (all rows if the dataset is not the one it was trained on).
+With --split cup (needs a cup_id column) whole cups are held out and the RMSE of every
+held-out cup is reported (JSON: rmse_deg_by_cup beside rmse_deg_mean); with --model and
+--split cup every cup of the data is reported.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 
 from smartcup.commands._common import add_doc_parser
 from smartcup.commands.train import (
@@ -41,6 +45,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--json", metavar="PATH", help="write the numbers as JSON")
     p.add_argument(
+        "--offset-bins",
+        type=float,
+        default=1.0,
+        metavar="MM",
+        help="width of the offset bins of the by-offset table, mm (default: 1; 0 = one "
+        "column per distinct offset)",
+    )
+    p.add_argument(
         "--plot",
         metavar="PATH",
         help="write a PNG like the paper's Fig. 2 (run 0's validation split)",
@@ -59,12 +71,16 @@ def run(args: argparse.Namespace) -> int:
         raise SmartcupError("--runs must be >= 1")
     if args.seed + args.runs - 1 > 2**63 - 1:
         raise SmartcupError("--seed + --runs - 1 must stay <= 2**63-1")
+    if not (args.offset_bins >= 0 and math.isfinite(args.offset_bins)):
+        raise SmartcupError(f"--offset-bins must be a width in mm >= 0, got {args.offset_bins}")
     ds = load_training_data(args.data)
     if args.model:
-        rep = evaluate_model(load_model(args.model), ds, methods)
+        rep = evaluate_model(load_model(args.model), ds, methods, args.offset_bins,
+                             by_cup=args.split == "cup")
     else:
         rep = evaluate(
-            ds, args.runs, args.seed, config_from_args(args, args.seed), methods, progress=True
+            ds, args.runs, args.seed, config_from_args(args, args.seed), methods, progress=True,
+            bin_mm=args.offset_bins,
         )
     print(format_table(rep))
     if args.json:

@@ -3,6 +3,12 @@
 Default: the paper's protocol (offsets 7..14 mm, yaw 0..355 deg in 5 deg steps,
 25,273 samples over 576 poses, cup radius 10 mm, seed 0) to ``data/sweep.csv``
 (relative to the current directory), with a ``pose_id`` column.
+
+With ``--cups N``: N cups drawn from documented ranges (``smartcup.simulator.CupRanges``:
+radius, chamber gains, wall angles, leaks, sensor offsets and noise, seal variability),
+each swept over the yaw grid at continuous offsets in 0.7..1.4 times its radius, with a
+``cup_id`` column (0..N-1); 5 samples per pose unless --samples/--samples-per-pose say
+otherwise (then per cup).
 """
 
 from __future__ import annotations
@@ -79,8 +85,22 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--samples",
         type=int,
-        default=25273,
-        help="total samples, spread over the poses (default: 25273, the paper's)",
+        default=None,
+        help="total samples (per cup with --cups), spread over the poses "
+        "(default: 25273, the paper's; with --cups 5 per pose)",
+    )
+    p.add_argument(
+        "--cups",
+        type=int,
+        default=None,
+        metavar="N",
+        help="simulate N cups drawn from the cup ranges and add a cup_id column",
+    )
+    p.add_argument(
+        "--ranges",
+        choices=["default", "outside"],
+        default="default",
+        help="with --cups: the cup ranges (default; 'outside' = beyond every default range)",
     )
     p.add_argument(
         "--samples-per-pose",
@@ -104,6 +124,12 @@ def run(args: argparse.Namespace) -> int:
         raise SmartcupError("--yaw-step must be in (0, 360]")
     if args.samples_per_pose is not None and args.samples_per_pose < 1:
         raise SmartcupError("--samples-per-pose must be >= 1")
+    if args.cups is not None and not 1 <= args.cups <= 10_000:
+        raise SmartcupError("--cups must be in 1..10000")
+    if args.cups is not None and args.samples is None and args.samples_per_pose is None:
+        args.samples_per_pose = 5
+    if args.samples is None:
+        args.samples = 25273
     # Refuse sizes that cannot be simulated before anything is allocated (a tiny
     # --yaw-step asked numpy for terabytes: a MemoryError traceback).
     n_yaw = int(np.floor(360.0 / args.yaw_step + 1e-9))  # as smartcup.simulator counts
@@ -114,6 +140,7 @@ def run(args: argparse.Namespace) -> int:
         raise SmartcupError(
             f"--samples {args.samples} is fewer than one per pose ({n_poses} poses)"
         )
+    total *= args.cups or 1
     if total > MAX_SAMPLES:
         raise SmartcupError(f"{total} samples requested; at most {MAX_SAMPLES:,} per run")
     params = SimParams(
@@ -123,6 +150,8 @@ def run(args: argparse.Namespace) -> int:
         samples=args.samples,
         samples_per_pose=args.samples_per_pose,
     )
+    if args.cups is not None:
+        return _run_cups(args, params)
     try:
         res = simulate(params, seed=args.seed, progress=True)
     except ValueError as exc:
@@ -151,4 +180,43 @@ def run(args: argparse.Namespace) -> int:
             args.json, (json.dumps(summary, indent=2, sort_keys=True) + "\n").encode()
         )
     sys.stdout.flush()
+    return 0
+
+
+def _run_cups(args: argparse.Namespace, params) -> int:
+    from smartcup.dataset import Dataset, write_dataset
+    from smartcup.modelfile import atomic_write_bytes
+    from smartcup.simulator import CUP_RANGES, simulate_cups
+
+    ranges = CUP_RANGES[args.ranges]
+    try:
+        res = simulate_cups(args.cups, params, seed=args.seed, ranges=ranges, progress=True)
+    except ValueError as exc:
+        raise SmartcupError(str(exc)) from None
+    ds = Dataset(res.p, res.p_atm, res.phi_deg, res.delta_mm, res.pose_id, name=args.out,
+                 cup_id=res.cup_id)
+    sha = write_dataset(args.out, ds)
+    print(
+        f"wrote {args.out}: {len(ds)} samples, {args.cups} cups ({args.ranges} ranges), "
+        f"{int(res.pose_id.max()) + 1} poses, seed {args.seed}, sha256 {sha[:16]}"
+    )
+    if args.json:
+        from smartcup.angles import rmse_deg
+        from smartcup.model_based import predict_eq1_deg
+
+        cups = []
+        for c, (cup, pc) in enumerate(zip(res.cups, res.cup_params, strict=True)):
+            sel = res.cup_id == c
+            cups.append({
+                "cup_id": c,
+                "params": pc.to_dict(),
+                "cup": {k: [float(x) for x in v] for k, v in vars(cup).items()},
+                "model_based_rmse_deg": rmse_deg(
+                    predict_eq1_deg(ds.gauge_pa[sel]), res.phi_deg[sel]),
+            })
+        summary = {"path": args.out, "samples": len(ds), "cups": cups, "seed": args.seed,
+                   "sha256": sha, "ranges": ranges.to_dict(), "ranges_name": args.ranges}
+        atomic_write_bytes(
+            args.json, (json.dumps(summary, indent=2, sort_keys=True) + "\n").encode()
+        )
     return 0

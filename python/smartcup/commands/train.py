@@ -45,10 +45,30 @@ def add_train_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--rho", type=float, default=d.rho, help=f"RMSprop rho (default: {d.rho})")
     p.add_argument(
+        "--optimizer",
+        choices=["rmsprop", "adam"],
+        default=d.optimizer,
+        help=f"optimizer (default: {d.optimizer}, the paper's)",
+    )
+    p.add_argument(
+        "--schedule",
+        choices=["constant", "cosine"],
+        default=d.schedule,
+        help=f"learning-rate schedule over the epochs (default: {d.schedule})",
+    )
+    p.add_argument(
+        "--loss",
+        choices=["mse", "angle"],
+        default=d.loss,
+        help="sincos head loss: squared error of (cos, sin) or squared wrapped angle error "
+        f"(default: {d.loss})",
+    )
+    p.add_argument(
         "--split",
-        choices=["sample", "pose"],
+        choices=["sample", "pose", "cup"],
         default=d.split,
-        help="80/20 split over samples (the paper's) or whole poses (needs pose_id)"
+        help="80/20 split over samples (the paper's), whole poses (needs pose_id) or "
+        "whole cups (needs cup_id)"
         f" (default: {d.split})",
     )
 
@@ -98,6 +118,9 @@ def config_from_args(args: argparse.Namespace, seed: int):
         lr=args.lr,
         rho=args.rho,
         split=args.split,
+        loss=args.loss,
+        optimizer=args.optimizer,
+        schedule=args.schedule,
         seed=seed,
         record_seconds=getattr(args, "record_time", False),
     )

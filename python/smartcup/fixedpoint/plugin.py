@@ -1,8 +1,9 @@
 """Registers the integer path with the commands (imported by smartcup.engines.load_plugins):
 
 - ``smartcup predict --engine int`` (numpy integer reference) and ``--engine c`` (the C
-  core built for the host): columns phi_model_based_deg, phi_mlp_deg (NaN = no direction)
-  and the raw integers phi_model_based_cdeg, phi_mlp_cdeg (65535 = no direction);
+  core built for the host): columns phi_model_based_deg, phi_mlp_deg (NaN = no direction),
+  the raw integers phi_model_based_cdeg, phi_mlp_cdeg (65535 = no direction) and
+  mlp_out_of_envelope (1 when the integer MLP left its calibrated ranges, else 0);
 - ``smartcup evaluate`` methods ``model_based_int`` and ``mlp_int``;
 - ``smartcup export --header PATH`` (the fixed-point C header).
 """
@@ -37,28 +38,31 @@ def deadband_cpa(deadband_pa: float) -> int:
     return int(np.rint(float(deadband_pa) * 100.0))
 
 
-def _columns(eq1: np.ndarray, mlp: np.ndarray) -> dict[str, np.ndarray]:
+def _columns(eq1: np.ndarray, mlp: np.ndarray, flags: np.ndarray) -> dict[str, np.ndarray]:
     return {
         "phi_model_based_deg": ref.cdeg_to_deg(eq1),
         "phi_mlp_deg": ref.cdeg_to_deg(mlp),
         "phi_model_based_cdeg": np.asarray(eq1, dtype=np.int64),
         "phi_mlp_cdeg": np.asarray(mlp, dtype=np.int64),
+        "mlp_out_of_envelope": (np.asarray(flags) != 0).astype(np.int64),
     }
 
 
 def _int_engine(model: MLPModel, ds: Dataset, deadband_pa: float) -> dict[str, np.ndarray]:
     im = int_model(model)
     g = ref.pa_to_cpa(ds.gauge_pa)
-    return _columns(ref.eq1_predict(g, deadband_cpa(deadband_pa)), ref.mlp_predict(im, g))
+    mlp, flags = ref.mlp_predict_flags(im, g)
+    return _columns(ref.eq1_predict(g, deadband_cpa(deadband_pa)), mlp, flags)
 
 
 def _c_engine(model: MLPModel, ds: Dataset, deadband_pa: float) -> dict[str, np.ndarray]:
     from smartcup.c_engine import load_core
 
     core = load_core(int_model(model))
-    g = ref.pa_to_cpa(ds.gauge_pa)
-    eq1, mlp = core.predict(np.clip(g, -(2**31), 2**31 - 1), deadband_cpa(deadband_pa))
-    return _columns(eq1, mlp)
+    g = np.clip(ref.pa_to_cpa(ds.gauge_pa), -(2**31), 2**31 - 1)
+    eq1, _ = core.predict(g, deadband_cpa(deadband_pa))
+    mlp, flags = core.predict_flags(g)
+    return _columns(eq1, mlp, flags)
 
 
 def _model_based_int(model: MLPModel, ds: Dataset) -> np.ndarray:

@@ -104,15 +104,37 @@ def _prepared(model: IntModel) -> list[tuple[np.ndarray, ...]]:
     return prep
 
 
+#: Out-of-envelope flag bits (docs/fixed-point.md, "Out-of-envelope flag").
+OOE_INPUT = 0x01  # an input reached the int16 limit of the input stage (q0 = -32768 / 32767)
+OOE_ACT = 0x02  # a hidden activation reached SC_ACT_MAX (32767)
+
+
 def mlp_forward(model: IntModel, g: np.ndarray, trace: bool = False
                 ) -> tuple[np.ndarray, np.ndarray | None]:
     """Integer MLP. Returns (angle uint16 (N,), trace int64 (N, trace_len) or None).
 
     The trace is q0, then per hidden layer acc and a, then the head accumulators, then the
     angle (docs/fixed-point.md, "Trace order")."""
+    angle, tr, _ = _forward(model, g, trace, False)
+    return angle, tr
+
+
+def mlp_predict_flags(model: IntModel, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Integer MLP angle (uint16) and out-of-envelope flags (uint8, OOE_INPUT | OOE_ACT)."""
+    angle, _, flags = _forward(model, g, False, True)
+    assert flags is not None
+    return angle, flags
+
+
+def _forward(model: IntModel, g: np.ndarray, trace: bool, want_flags: bool
+             ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
     if model.head != "sincos":
         raise ValueError(f"no integer path for head {model.head!r}")
     a = input_stage(model, g).astype(np.float64)
+    flags = None
+    if want_flags:
+        sat_in = ((a == INT16_MAX) | (a == INT16_MIN)).any(axis=1)
+        flags = np.where(sat_in, OOE_INPUT, 0).astype(np.uint8)
     parts = [a.astype(np.int64)] if trace else []
     for p in _prepared(model):
         # exact: all intermediates are integers < 2**53 (module docstring)
@@ -133,14 +155,30 @@ def mlp_forward(model: IntModel, g: np.ndarray, trace: bool = False
             np.maximum(v, 0, out=v)
             np.minimum(v, ACT_MAX, out=v)
             a = v.astype(np.float64, copy=False)
+            if flags is not None:
+                flags |= np.where((v == ACT_MAX).any(axis=1), OOE_ACT, 0).astype(np.uint8)
             if trace:
                 parts.append(v.astype(np.int64))
     head = acc.astype(np.int64)
     angle = atan2_cdeg_np(head[:, 1], head[:, 0])
     if not trace:
-        return angle, None
+        return angle, None, flags
     parts.append(angle.astype(np.int64)[:, None])
-    return angle, np.concatenate(parts, axis=1)
+    return angle, np.concatenate(parts, axis=1), flags
+
+
+def flags_from_trace(model: IntModel, trace: np.ndarray) -> np.ndarray:
+    """The out-of-envelope flags recomputed from a trace (q0 and every hidden a)."""
+    t = np.asarray(trace, dtype=np.int64)
+    flags = np.zeros(t.shape[0], dtype=np.uint8)
+    for name, start, n in model.trace_layout():
+        seg = t[:, start:start + n]
+        if name == "q0":
+            flags |= np.where(((seg == INT16_MAX) | (seg == INT16_MIN)).any(axis=1),
+                              OOE_INPUT, 0).astype(np.uint8)
+        elif name[0] == "a" and name[1:].isdigit():  # a1, a2, ...: hidden activations
+            flags |= np.where((seg == ACT_MAX).any(axis=1), OOE_ACT, 0).astype(np.uint8)
+    return flags
 
 
 def mlp_predict(model: IntModel, g: np.ndarray) -> np.ndarray:

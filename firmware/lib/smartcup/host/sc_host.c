@@ -17,6 +17,15 @@ void sc_host_predict_batch(const int32_t *g, const uint32_t *deadband, size_t n,
     }
 }
 
+/* The MLP angle and its out-of-envelope flags. */
+void sc_host_predict_flags_batch(const int32_t *g, size_t n, uint16_t *mlp, uint8_t *flags)
+{
+    size_t k;
+    for (k = 0; k < n; k++) {
+        mlp[k] = sc_mlp_predict_flags(&g[4 * k], &flags[k]);
+    }
+}
+
 /* The MLP through the plain reference kernels only. */
 void sc_host_mlp_ref_batch(const int32_t *g, size_t n, uint16_t *mlp)
 {

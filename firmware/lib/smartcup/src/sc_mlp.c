@@ -68,8 +68,24 @@ static void trace_put16(sc_trace_t *t, const int16_t *v, uint16_t n)
 #define SC_MLP_INLINE static
 #endif
 
+/* Out-of-envelope check of one layer's int16 outputs (docs/fixed-point.md): any value
+ * equal to hi, or to lo when check_lo, sets bit. Runs on the layer outputs after the
+ * kernels, so every kernel variant gives the same flags. */
+SC_MLP_INLINE uint8_t envelope_bits(const int16_t *v, uint16_t n, int16_t lo, uint8_t check_lo,
+                                    int16_t hi, uint8_t bit)
+{
+    uint16_t i;
+    for (i = 0; i < n; i++) {
+        if (v[i] == hi || (check_lo && v[i] == lo)) {
+            return bit;
+        }
+    }
+    return 0u;
+}
+
 SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
-                               sc_requant_fn requant, sc_layer_fn layer, sc_trace_t *trace)
+                               sc_requant_fn requant, sc_layer_fn layer, sc_trace_t *trace,
+                               uint8_t *flags)
 {
     int16_t act[2][SC_MODEL_MAX_WIDTH];
     int32_t acc[SC_MODEL_MAX_WIDTH];
@@ -92,6 +108,9 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
     }
     if (trace != NULL) {
         trace_put16(trace, act[0], SC_MODEL_N_IN);
+    }
+    if (flags != NULL) {
+        *flags = envelope_bits(act[0], SC_MODEL_N_IN, -32768, 1u, 32767, SC_MLP_OOE_INPUT);
     }
 
     /* 2./3. dense layers; hidden ones requantised to int16 0..SC_ACT_MAX */
@@ -117,6 +136,9 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
             if (trace != NULL) {
                 trace_put16(trace, act[cur], n_out);
             }
+            if (flags != NULL) {
+                *flags |= envelope_bits(act[cur], n_out, 0, 0u, SC_ACT_MAX, SC_MLP_OOE_ACT);
+            }
             qoff += n_out;
         }
         woff += (size_t)n_in * n_out;
@@ -134,12 +156,23 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
 
 uint16_t sc_mlp_predict(const int32_t gauge_cpa[4])
 {
-    return mlp_run(gauge_cpa, SC_DENSE_KERNEL, SC_REQUANT_KERNEL, SC_LAYER_KERNEL, NULL);
+    return mlp_run(gauge_cpa, SC_DENSE_KERNEL, SC_REQUANT_KERNEL, SC_LAYER_KERNEL, NULL, NULL);
+}
+
+uint16_t sc_mlp_predict_flags(const int32_t gauge_cpa[4], uint8_t *flags)
+{
+    uint8_t f = 0u;
+    uint16_t angle =
+        mlp_run(gauge_cpa, SC_DENSE_KERNEL, SC_REQUANT_KERNEL, SC_LAYER_KERNEL, NULL, &f);
+    if (flags != NULL) {
+        *flags = f;
+    }
+    return angle;
 }
 
 uint16_t sc_mlp_predict_ref(const int32_t gauge_cpa[4])
 {
-    return mlp_run(gauge_cpa, sc_dense_ref, sc_requant_ref, NULL, NULL);
+    return mlp_run(gauge_cpa, sc_dense_ref, sc_requant_ref, NULL, NULL, NULL);
 }
 
 size_t sc_mlp_trace(const int32_t gauge_cpa[4], int32_t *out, size_t cap)
@@ -148,7 +181,7 @@ size_t sc_mlp_trace(const int32_t gauge_cpa[4], int32_t *out, size_t cap)
     t.out = out;
     t.cap = out == NULL ? 0 : cap;
     t.pos = 0;
-    (void)mlp_run(gauge_cpa, SC_DENSE_KERNEL, SC_REQUANT_KERNEL, SC_LAYER_KERNEL, &t);
+    (void)mlp_run(gauge_cpa, SC_DENSE_KERNEL, SC_REQUANT_KERNEL, SC_LAYER_KERNEL, &t, NULL);
     return t.pos;
 }
 

@@ -80,6 +80,15 @@ uint16_t sc_eq1_predict(const int32_t gauge_cpa[4], uint32_t deadband_cpa);
  * by default the plain reference kernels below). */
 uint16_t sc_mlp_predict(const int32_t gauge_cpa[4]);
 
+/* The same MLP (same kernels, same angle) and its out-of-envelope flags: *flags (if not
+ * NULL) gets SC_MLP_OOE_INPUT if an input reached the int16 limit of the input stage
+ * (q0 = -32768 or 32767: the gauge pressure is at or beyond 1.25 times the calibrated
+ * |max|) and SC_MLP_OOE_ACT if a hidden activation reached SC_ACT_MAX (1.25 times the
+ * layer's calibrated maximum); 0 inside the envelope. Checked on the layer outputs. */
+#define SC_MLP_OOE_INPUT 0x01u
+#define SC_MLP_OOE_ACT 0x02u
+uint16_t sc_mlp_predict_flags(const int32_t gauge_cpa[4], uint8_t *flags);
+
 /* The same MLP, always through the plain reference kernels (for testing optimised
  * kernels against it). */
 uint16_t sc_mlp_predict_ref(const int32_t gauge_cpa[4]);

@@ -1,0 +1,67 @@
+"""``smartcup calibrate``: adapt a base model to one cup from a short labelled recording.
+
+    smartcup calibrate --model base.json --data my_cup.csv --out my_cup.json [--seed S]
+
+Fits a per-chamber input transform (gain and offset of each chamber relative to the
+cups the base model knows) through the frozen base network, folds it into the model
+file's input scaling, and optionally fine-tunes the whole network (--fine-tune-epochs).
+The output is an ordinary model file: export it (--header), verify it, predict with it.
+See docs/calibration.md for the workflow with one cup.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+from smartcup.commands._common import add_doc_parser
+from smartcup.errors import SmartcupError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from smartcup.calibration import CalibrationConfig
+    from smartcup.commands.train import seed_type
+
+    d = CalibrationConfig()
+    p = add_doc_parser(sub, "calibrate", "adapt a model to one cup from a short recording",
+                       __doc__)
+    p.add_argument("--model", required=True, metavar="PATH", help="base model file")
+    p.add_argument("--data", required=True, metavar="CSV",
+                   help="labelled recording of the cup (dataset CSV, e.g. from smartcup record)")
+    p.add_argument("--out", required=True, metavar="PATH", help="calibrated model file to write")
+    p.add_argument("--seed", type=seed_type, default=0, help="seed (default: 0)")
+    p.add_argument("--steps", type=int, default=d.steps,
+                   help=f"optimisation steps of the input transform (default: {d.steps})")
+    p.add_argument("--fine-tune-epochs", type=int, default=d.fine_tune_epochs, metavar="E",
+                   help="then fine-tune the whole network for E epochs "
+                   f"(default: {d.fine_tune_epochs} = input transform only)")
+    p.add_argument("--json", metavar="PATH", help="write a JSON summary here")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from smartcup.calibration import CalibrationConfig, calibrate
+    from smartcup.dataset import load_data
+    from smartcup.modelfile import atomic_write_bytes, load_model, save_model
+
+    if args.steps < 0 or args.fine_tune_epochs < 0:
+        raise SmartcupError("--steps and --fine-tune-epochs must be >= 0")
+    base = load_model(args.model)
+    ds = load_data(args.data)
+    res = calibrate(base, ds, CalibrationConfig(steps=args.steps, seed=args.seed,
+                                                fine_tune_epochs=args.fine_tune_epochs))
+    if not all(math.isfinite(v) for v in (*res.gain, *res.offset_pa)):
+        raise SmartcupError("calibration diverged (non-finite transform); try fewer --steps")
+    save_model(res.model, args.out)
+    gains = ", ".join(f"{v:.3f}" for v in res.gain)
+    offs = ", ".join(f"{v:+.1f}" for v in res.offset_pa)
+    print(f"wrote {args.out}: {len(ds)} rows; chamber gains {gains}; offsets {offs} Pa")
+    print(f"RMSE on the recording: base {res.rmse_before:.2f} deg -> calibrated "
+          f"{res.rmse_after:.2f} deg (eq. 1 {res.rmse_eq1:.2f} deg)")
+    if args.json:
+        summary = {"model": args.out, "base": args.model, "data": args.data,
+                   **res.model.training["calibration"]}
+        atomic_write_bytes(args.json,
+                           (json.dumps(summary, indent=2, sort_keys=True) + "\n").encode())
+    return 0
