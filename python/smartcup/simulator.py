@@ -359,7 +359,7 @@ CUP_RANGES = {
         noise_sigma_pa=(12.0, 20.0),
         seal_sigma=(0.25, 0.35),
         flow_sigma_log10=(-0.2, -0.1),
-        offset_over_radius=(0.45, 0.6),
+        offset_over_radius=(0.4, 0.55),
     ),
 }
 

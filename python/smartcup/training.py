@@ -53,6 +53,12 @@ class TrainConfig:
     # sincos head: "mse" (squared error of (cos, sin), the default) or "angle" (squared
     # wrapped angle error of atan2(out1, out0), radians: what the RMSE measures)
     loss: str = "mse"
+    # angle loss: weight of the pull of |out| toward 1 (keeps the head's output vector long
+    # enough that the integer path's rounding cannot turn its angle)
+    norm_weight: float = 0.1
+    # after training: snap the layers one by one to the integer path's int8 weight grid
+    # (freezing each), training the layers after it this many epochs (0 = off)
+    snap_epochs: int = 0
     optimizer: str = "rmsprop"  # or "adam"
     schedule: str = "constant"  # or "cosine" (lr annealed to 0 over the epochs, per epoch)
 
@@ -125,17 +131,17 @@ def deterministic_torch(seed: int) -> Iterator[None]:
         torch.set_num_threads(threads)
 
 
-def _loss(head: str, out: torch.Tensor, phi_rad: torch.Tensor, kind: str = "mse"
-          ) -> torch.Tensor:
+def _loss(head: str, out: torch.Tensor, phi_rad: torch.Tensor, kind: str = "mse",
+          norm_weight: float = 0.1) -> torch.Tensor:
     import torch
 
     if head == "sincos" and kind == "angle":
         c, s = torch.cos(phi_rad), torch.sin(phi_rad)
         # wrapped error = atan2(cross, dot) of the output vector and the true direction;
-        # a small pull of |out| toward 1 keeps the output away from the origin
+        # a pull of |out| toward 1 keeps the output away from the origin
         d = torch.atan2(out[:, 1] * c - out[:, 0] * s, out[:, 0] * c + out[:, 1] * s)
         norm = torch.sqrt(out[:, 0] ** 2 + out[:, 1] ** 2)
-        return torch.mean(d * d) + 1e-3 * torch.mean((norm - 1.0) ** 2)
+        return torch.mean(d * d) + norm_weight * torch.mean((norm - 1.0) ** 2)
     if head == "sincos":
         target = torch.stack([torch.cos(phi_rad), torch.sin(phi_rad)], dim=1)
         return torch.mean((out - target) ** 2)
@@ -240,7 +246,7 @@ def fit(
             for s in range(0, n, cfg.batch_size):
                 idx = perm[s : s + cfg.batch_size]
                 opt.zero_grad(set_to_none=True)
-                loss = _loss(cfg.head, net(x_all[idx]), y_all[idx], cfg.loss)
+                loss = _loss(cfg.head, net(x_all[idx]), y_all[idx], cfg.loss, cfg.norm_weight)
                 loss.backward()
                 opt.step()
                 total += float(loss.detach()) * idx.numel()
@@ -248,6 +254,8 @@ def fit(
                 sched.step()
             if bar is not None:
                 bar.set_postfix(loss=f"{total / n:.4g}")
+        if cfg.snap_epochs > 0:
+            _snap_train(net, cfg, x_all, y_all, gen, abs_max, std)
         net.eval()
         with torch.no_grad():
             acts = net.hidden_activations(x_all)
@@ -296,9 +304,64 @@ def fit(
     }
     if cfg.schedule != "constant":
         model.training["schedule"] = cfg.schedule
+    if cfg.loss == "angle":
+        model.training["norm_weight"] = cfg.norm_weight
+    if cfg.snap_epochs:
+        model.training["snap_epochs"] = cfg.snap_epochs
     if cfg.record_seconds:
         model.training["seconds"] = round(seconds, 1)
     return TrainResult(model, seconds, tr, va)
+
+
+def snap_to_int8_grid(w: np.ndarray, col_scale: np.ndarray | None, one_scale: bool
+                      ) -> np.ndarray:
+    """Float32 weights that the export (docs/fixed-point.md, "Quantisation") turns into int8
+    without rounding: per row (or, for the head, one) scale max|W'| / 127 of the weights
+    W' = W * col_scale (layer 1's folded input scaling), rounded half to even, unfolded."""
+    w64 = np.asarray(w, dtype=np.float64)
+    wf = w64 * col_scale[None, :] if col_scale is not None else w64
+    if one_scale:
+        sc = np.full((wf.shape[0], 1), np.abs(wf).max() / 127.0)
+    else:
+        sc = np.abs(wf).max(axis=1, keepdims=True) / 127.0
+    sc = np.where(sc > 0, sc, 1.0)
+    q = np.rint(wf / sc) * sc
+    return (q / col_scale[None, :] if col_scale is not None else q).astype(np.float32)
+
+
+def _snap_train(net: SmartcupMLP, cfg: TrainConfig, x_all: torch.Tensor, y_all: torch.Tensor,
+                gen: torch.Generator, abs_max: np.ndarray, std: np.ndarray) -> None:
+    """Snap layer 1, train the layers after it ``cfg.snap_epochs`` epochs (Adam, lr / 10),
+    then layer 2, ...; the head last. Each snapped layer stays frozen, so the float model's
+    weights are exactly the integer model's."""
+    import torch
+
+    from smartcup.fixedpoint.quantize import input_shift
+
+    k = np.array([input_shift(float(a)) for a in abs_max], dtype=np.float64)
+    col1 = np.ldexp(1.0, k.astype(np.int64)) / (100.0 * np.asarray(std, dtype=np.float64))
+    lins = list(net.linears)
+    n = x_all.shape[0]
+    for li, lin in enumerate(lins):
+        w = lin.weight.detach().numpy()
+        snapped = snap_to_int8_grid(w, col1 if li == 0 else None, li == len(lins) - 1)
+        with torch.no_grad():
+            lin.weight.copy_(torch.from_numpy(snapped))
+        lin.weight.requires_grad_(False)
+        rest = [p for p in net.parameters() if p.requires_grad]
+        if li == len(lins) - 1 or not rest:
+            break
+        opt = torch.optim.Adam(rest, lr=cfg.lr / 10.0)
+        for _ in range(cfg.snap_epochs):
+            perm = torch.randperm(n, generator=gen)
+            for s in range(0, n, cfg.batch_size):
+                idx = perm[s : s + cfg.batch_size]
+                opt.zero_grad(set_to_none=True)
+                loss = _loss(cfg.head, net(x_all[idx]), y_all[idx], cfg.loss, cfg.norm_weight)
+                loss.backward()
+                opt.step()
+    for p in net.parameters():
+        p.requires_grad_(True)
 
 
 def predict_torch_deg(net: SmartcupMLP, gauge_pa: np.ndarray) -> np.ndarray:

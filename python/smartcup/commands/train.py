@@ -45,6 +45,23 @@ def add_train_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--rho", type=float, default=d.rho, help=f"RMSprop rho (default: {d.rho})")
     p.add_argument(
+        "--norm-weight",
+        type=float,
+        default=d.norm_weight,
+        metavar="W",
+        help="angle loss: weight of the pull of the output vector's length toward 1 "
+        f"(default: {d.norm_weight})",
+    )
+    p.add_argument(
+        "--snap-epochs",
+        type=int,
+        default=d.snap_epochs,
+        metavar="E",
+        help="after training, snap each layer in turn to the integer path's int8 weight grid "
+        "and train the layers after it E epochs, so that the exported integer model has the "
+        f"float model's weights (default: {d.snap_epochs} = off)",
+    )
+    p.add_argument(
         "--optimizer",
         choices=["rmsprop", "adam"],
         default=d.optimizer,
@@ -107,8 +124,12 @@ def config_from_args(args: argparse.Namespace, seed: int):
 
     if args.epochs < 1 or args.batch_size < 1:
         raise SmartcupError("--epochs and --batch-size must be >= 1")
+    if getattr(args, "snap_epochs", 0) < 0:
+        raise SmartcupError("--snap-epochs must be >= 0")
     if not args.lr > 0 or not math.isfinite(args.lr):
         raise SmartcupError("--lr must be > 0")
+    if not (args.norm_weight >= 0 and math.isfinite(args.norm_weight)):
+        raise SmartcupError("--norm-weight must be >= 0")
     if not 0.0 <= args.rho < 1.0:  # RMSprop's smoothing constant of the squared gradients
         raise SmartcupError("--rho must be in [0, 1)")
     return TrainConfig(
@@ -119,6 +140,8 @@ def config_from_args(args: argparse.Namespace, seed: int):
         rho=args.rho,
         split=args.split,
         loss=args.loss,
+        norm_weight=args.norm_weight,
+        snap_epochs=args.snap_epochs,
         optimizer=args.optimizer,
         schedule=args.schedule,
         seed=seed,

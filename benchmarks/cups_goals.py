@@ -1,0 +1,123 @@
+"""The many-cups goal figures (docs/calibration.md, "Measured"): leave-cup-out against eq. 1,
+integer against float per cup, the out-of-envelope flag, and calibration from a short
+recording against a model trained on the cup's full sweep.
+
+    python benchmarks/cups_goals.py --model python/smartcup/data/cups_model.json \
+        --test unseen.csv [--outside outside.csv] [--calib-cups 20] [--json out.json]
+
+``--test`` / ``--outside``: ``smartcup simulate --cups N`` files (cups not used in training,
+and cups beyond the training ranges with ``--ranges outside``). ``--calib-cups K``: for the
+cups of ``smartcup simulate --cups 1 --seed C``, C = 1000..1000+K-1 (= ``smartcup record
+--sim-cup C``), record 72 poses at one offset (the cup's radius), calibrate, and compare on
+an independent sweep of the same cup with a model trained on its full sweep (576 poses x 20
+samples, the default training settings).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import replace
+
+import numpy as np
+
+from smartcup.angles import rmse_deg, wrapped_error_deg
+from smartcup.calibration import CalibrationConfig, calibrate
+from smartcup.dataset import Dataset, load_dataset
+from smartcup.fixedpoint import reference as ref
+from smartcup.fixedpoint.plugin import int_model
+from smartcup.model_based import predict_eq1_deg
+from smartcup.modelfile import load_model, predict_deg
+from smartcup.simulator import draw_cup, population_cup, simulate
+from smartcup.training import TrainConfig, fit
+
+
+def per_cup(model, ds: Dataset) -> dict:
+    im = int_model(model)
+    g = ds.gauge_pa
+    fl = predict_deg(model, g)
+    cdeg, flags = ref.mlp_predict_flags(im, ref.pa_to_cpa(g))
+    it = ref.cdeg_to_deg(cdeg)
+    eq = predict_eq1_deg(g)
+    out: dict = {"cups": {}}
+    for c in np.unique(ds.cup_id):
+        s = ds.cup_id == c
+        out["cups"][int(c)] = {
+            "mlp": rmse_deg(fl[s], ds.phi_deg[s]),
+            "eq1": rmse_deg(eq[s], ds.phi_deg[s]),
+            "mlp_int": rmse_deg(it[s], ds.phi_deg[s]),
+        }
+    m = np.array([v["mlp"] for v in out["cups"].values()])
+    e = np.array([v["eq1"] for v in out["cups"].values()])
+    i = np.array([v["mlp_int"] for v in out["cups"].values()])
+    gap = np.abs(wrapped_error_deg(it, fl))
+    ooe = flags != 0
+    big = gap > 2.0
+    out.update({
+        "n_cups": int(m.size),
+        "mlp_mean": float(m.mean()), "eq1_mean": float(e.mean()),
+        "lower_pct": float(100 * (1 - m.mean() / e.mean())),
+        "cups_below_eq1": int((m < e).sum()),
+        "max_int_float_rmse_diff": float(np.max(np.abs(i - m))),
+        "ooe_rate": float(ooe.mean()),
+        "rows_gap_gt_2deg": int(big.sum()),
+        "ooe_share_of_gap_rows": float(ooe[big].mean()) if big.any() else None,
+    })
+    return out
+
+
+def calibration_goal(model, n: int) -> dict:
+    rows = []
+    for c in range(1000, 1000 + n):
+        pc, seed = population_cup(c)
+        cup = draw_cup(pc, np.random.default_rng(np.random.SeedSequence(seed).spawn(3)[0]))
+        full = simulate(replace(pc, samples_per_pose=20), seed=seed)
+        ev = simulate(replace(pc, samples_per_pose=5), seed=seed + 1, cup=cup)
+        r = round(pc.radius_mm, 1)
+        poses = [(r, 5.0 * k) for k in range(72)]
+        rec = simulate(replace(pc, offset_range_mm=None, poses=poses, samples_per_pose=4),
+                       seed=seed + 2, cup=cup)
+
+        def ds(x):
+            return Dataset(x.p, x.p_atm, x.phi_deg, x.delta_mm, x.pose_id, sha256="0" * 64)
+
+        own = fit(ds(full), TrainConfig(seed=0)).model
+        cal = calibrate(model, ds(rec), CalibrationConfig()).model
+        g, phi = ds(ev).gauge_pa, ev.phi_deg
+        rows.append({"cup": c, "own": rmse_deg(predict_deg(own, g), phi),
+                     "base": rmse_deg(predict_deg(model, g), phi),
+                     "calibrated": rmse_deg(predict_deg(cal, g), phi),
+                     "eq1": rmse_deg(predict_eq1_deg(g), phi)})
+        print(rows[-1], flush=True)
+    own = np.array([x["own"] for x in rows])
+    cal = np.array([x["calibrated"] for x in rows])
+    return {"cups": rows, "own_mean": float(own.mean()), "calibrated_mean": float(cal.mean()),
+            "ratio_of_means": float(cal.mean() / own.mean()),
+            "cups_within_10pct": int((cal <= 1.1 * own).sum()), "n": n}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--model", required=True)
+    ap.add_argument("--test")
+    ap.add_argument("--outside")
+    ap.add_argument("--calib-cups", type=int, default=0)
+    ap.add_argument("--json")
+    a = ap.parse_args()
+    model = load_model(a.model)
+    res: dict = {}
+    for key, path in (("test", a.test), ("outside", a.outside)):
+        if path:
+            r = per_cup(model, load_dataset(path))
+            res[key] = r
+            print(key, {k: v for k, v in r.items() if k != "cups"}, flush=True)
+    if a.calib_cups:
+        res["calibration"] = calibration_goal(model, a.calib_cups)
+        print("calibration", {k: v for k, v in res["calibration"].items() if k != "cups"})
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(res, f, indent=1, sort_keys=True)
+
+
+if __name__ == "__main__":
+    main()
