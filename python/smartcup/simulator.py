@@ -39,6 +39,11 @@ Model, per pose (offset delta, yaw phi):
    The tare written to ``p_atm_pa`` is what the lab measures before every pose: the
    mean of a few pump-off samples (averaged over the four sensors).
 
+Many cups (:func:`simulate_cups`, ``smartcup simulate --cups N``): each cup's knobs
+(radius, chamber gain level and spread, wall-angle errors, leaks, sensor offsets and
+noise, seal variability, leak-flow fluctuation, offset band) are drawn from
+:class:`CupRanges` (docs/calibration.md has the table), then the cup is swept as above.
+
 Outputs are absolute pressures ``p_i = p_atm + offset_i - V_k + ripple + noise``
 rounded to 0.01 Pa (the lab firmware prints two decimals).
 
