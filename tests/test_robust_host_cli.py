@@ -122,6 +122,14 @@ def _cases(f: dict[str, Path]) -> list[tuple[list[str], str | None]]:
         (["stream", "--port", "socket://127.0.0.1:1", "--csv", under_file], "127.0.0.1:1"),
         (["stream", "--port", "/dev/smartcup-nonexistent"], "nonexistent"),
         (["flash", "--board", "uno", "--port", "/dev/smartcup-nonexistent"], "nonexistent"),
+        (["record", "--port", "/dev/smartcup-nonexistent", "--out", under_file + ".csv",
+          "--yaw", "0", "--offset", "10"], "nonexistent"),
+        (["record", "--port", "/dev/smartcup-nonexistent", "--out", under_file + ".csv",
+          "--poses", str(f["dir"]) + "/missing.txt"], "missing.txt"),
+        (["calibrate", "--model", str(f["trunc"]), "--data", good, "--out", under_file],
+         "trunc.json"),
+        (["calibrate", "--model", str(f["trunc"]).replace("trunc", "missing"), "--data", good,
+          "--out", under_file], "not found"),
     ]
 
 

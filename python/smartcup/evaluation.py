@@ -372,7 +372,7 @@ def format_table(rep: Report) -> str:
         base = "model_based" if "model_based" in cup_methods else None
         if base is not None:
             for m in cup_methods:
-                if m == base:
+                if m.startswith(base):  # eq. 1 against itself (float / integer)
                     continue
                 bm = j["methods"][m]["rmse_deg_by_cup"]
                 bb = j["methods"][base]["rmse_deg_by_cup"]
@@ -381,10 +381,11 @@ def format_table(rep: Report) -> str:
                     wins = sum(bm[c] < bb[c] for c in both)
                     mean_m = float(np.mean([bm[c] for c in both]))
                     mean_b = float(np.mean([bb[c] for c in both]))
+                    pct = 100 * (1 - mean_m / mean_b)
+                    rel = f"{pct:.1f} % lower" if pct >= 0 else f"{-pct:.1f} % higher"
                     lines.append(
                         f"{m}: mean over cups {mean_m:.2f} deg vs {base} {mean_b:.2f} "
-                        f"({100 * (1 - mean_m / mean_b):+.1f} % lower), below {base} on "
-                        f"{wins}/{len(both)} cups")
+                        f"({rel}), below {base} on {wins}/{len(both)} cups")
     return "\n".join(lines)
 
 

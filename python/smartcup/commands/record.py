@@ -127,19 +127,22 @@ def _pose_source(args: argparse.Namespace) -> Iterator[tuple[float, float]]:
 
 
 def _pose_lines(path: str) -> Iterator[tuple[float, float]]:
+    """The poses of a file (opened now, so a missing file fails before any device work) or
+    of stdin, read one line at a time (a robot script writes as it moves)."""
     if path == "-":
-        f: IO[str] = sys.stdin
-        name = "<stdin>"
-    else:
-        try:
-            f = open(path, encoding="utf-8")  # noqa: SIM115 - closed below
-        except OSError as exc:
-            raise SmartcupError(f"{path}: cannot read the poses ({exc.strerror or exc})") from None
-        name = path
+        return _read_poses(sys.stdin, "<stdin>")
+    try:
+        f = open(path, encoding="utf-8")  # noqa: SIM115 - closed by _read_poses
+    except OSError as exc:
+        raise SmartcupError(f"{path}: cannot read the poses ({exc.strerror or exc})") from None
+    return _read_poses(f, path)
+
+
+def _read_poses(f: IO[str], name: str) -> Iterator[tuple[float, float]]:
     try:
         n = 0
         while True:
-            line = f.readline()  # one line at a time: a robot script writes as it moves
+            line = f.readline()
             if not line:
                 break
             n += 1
