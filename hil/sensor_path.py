@@ -41,6 +41,10 @@ class SensorPathResult:
     eq1_mismatches: int = 0
     mlp_mismatches: int = 0
     state_mismatches: int = 0
+    #: the MLP_OUT_OF_ENVELOPE bit differs from the reference's flags
+    ooe_mismatches: int = 0
+    #: vectors the reference flags out of envelope (in CONTACT)
+    ooe: int = 0
     pressure_mismatches: int = 0
     #: vectors per cup state as the reference classifies them (free, contact, sealed)
     states: dict[str, int] = field(default_factory=dict)
@@ -53,6 +57,7 @@ class SensorPathResult:
     @property
     def mismatches(self) -> int:
         return (self.eq1_mismatches + self.mlp_mismatches + self.state_mismatches
+                + self.ooe_mismatches
                 + self.pressure_mismatches + self.invalid)
 
     @property
@@ -62,7 +67,9 @@ class SensorPathResult:
     def to_json(self) -> dict[str, Any]:
         return {"vectors": self.vectors, "mismatches": self.mismatches,
                 "eq1_mismatches": self.eq1_mismatches, "mlp_mismatches": self.mlp_mismatches,
-                "state_mismatches": self.state_mismatches, "states": dict(self.states),
+                "state_mismatches": self.state_mismatches,
+                "ooe_mismatches": self.ooe_mismatches, "out_of_envelope": self.ooe,
+                "states": dict(self.states),
                 "pressure_mismatches": self.pressure_mismatches, "invalid": self.invalid,
                 "seconds": round(self.seconds, 3), "vectors_per_s": round(self.vectors_per_s, 1),
                 "tare_cpa": list(self.tare), "first_mismatch": self.first}
@@ -96,6 +103,7 @@ def sensor_vectors(n: int, seed: int = 0) -> np.ndarray:
 def verify_sensor_path(dev: pr.Device, im: Any, n: int, seed: int = 0,
                        tare_samples: int = 4) -> SensorPathResult:
     """Run ``n`` vectors through the simulated chips; see the module docstring."""
+    from smartcup.fixedpoint.reference import mlp_predict_flags
     from smartcup.verification import reference_outputs
 
     res = SensorPathResult()
@@ -124,6 +132,7 @@ def verify_sensor_path(dev: pr.Device, im: Any, n: int, seed: int = 0,
     eq1 = np.zeros(len(vecs), dtype=np.int64)
     mlp = np.zeros(len(vecs), dtype=np.int64)
     state = np.zeros(len(vecs), dtype=np.int64)
+    ooe = np.zeros(len(vecs), dtype=bool)
     for k, p in enumerate(vecs):
         dev.set_sim_pressure([int(v) for v in p])
         s = dev.sample()
@@ -139,6 +148,7 @@ def verify_sensor_path(dev: pr.Device, im: Any, n: int, seed: int = 0,
         eq1[k] = s.eq1
         mlp[k] = s.mlp
         state[k] = s.state
+        ooe[k] = bool(s.cup_flags & pr.CUP_MLP_OUT_OF_ENVELOPE)
     res.seconds = time.perf_counter() - t0
     res.vectors = len(vecs)
     g = read - np.array(tare, dtype=np.int64)
@@ -152,17 +162,21 @@ def verify_sensor_path(dev: pr.Device, im: Any, n: int, seed: int = 0,
     bad_eq1 = eq1 != r_eq1
     bad_mlp = mlp != r_mlp
     bad_state = state != r_state
+    r_ooe = gate & (mlp_predict_flags(im, g)[1] != 0)
+    bad_ooe = ooe != r_ooe
+    res.ooe_mismatches = int(bad_ooe.sum())
+    res.ooe = int(r_ooe.sum())
     res.eq1_mismatches = int(bad_eq1.sum())
     res.mlp_mismatches = int(bad_mlp.sum())
     res.state_mismatches = int(bad_state.sum())
     res.states = {CupState(c).label: int((r_state == c).sum())
                   for c in (CupState.FREE, CupState.CONTACT, CupState.SEALED)}
-    for k in np.flatnonzero(bad_eq1 | bad_mlp | bad_g | bad_state)[:5]:
+    for k in np.flatnonzero(bad_eq1 | bad_mlp | bad_g | bad_state | bad_ooe)[:5]:
         res.details.append(
             f"vector {int(k)}: pressures {tuple(int(v) for v in read[k])} gauge "
             f"{tuple(int(v) for v in g[k])}: device state {int(state[k])} eq1 {int(eq1[k])} "
-            f"mlp {int(mlp[k])}, reference state {int(r_state[k])} eq1 {int(r_eq1[k])} "
-            f"mlp {int(r_mlp[k])}")
+            f"mlp {int(mlp[k])} ooe {int(ooe[k])}, reference state {int(r_state[k])} "
+            f"eq1 {int(r_eq1[k])} mlp {int(r_mlp[k])} ooe {int(r_ooe[k])}")
     if res.details:
         res.first = res.details[0]
     return res

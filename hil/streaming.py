@@ -15,6 +15,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import sys
 import threading
@@ -53,9 +54,10 @@ class StreamRow:
     device_ms: int | None = None  # binary stream only
     sim_phi_deg: float | None = None  # emulated sweep: the true yaw
     state: str = ""  # cup state: unknown|free|contact|sealed ("" if the device sent none)
+    mlp_ooe: int | None = None  # 1: the integer MLP left its calibrated envelope
 
     CSV_HEADER = ("t_s,p0_pa,p1_pa,p2_pa,p3_pa,eq1_deg,mlp_deg,status,cycle,device_ms,"
-                  "sim_phi_deg,state")
+                  "sim_phi_deg,state,mlp_out_of_envelope")
 
     def csv(self) -> str:
         def f(x: float | None, nd: int = 2) -> str:
@@ -67,7 +69,7 @@ class StreamRow:
             f"{self.t_s:.4f}", *(f(p) for p in self.p_pa), f(self.eq1_deg), f(self.mlp_deg),
             f"{self.status:04x}", "" if self.cycle is None else str(self.cycle),
             "" if self.device_ms is None else str(self.device_ms), f(self.sim_phi_deg),
-            self.state,
+            self.state, "" if self.mlp_ooe is None else str(self.mlp_ooe),
         ])
 
 
@@ -75,7 +77,7 @@ _STATE_NAMES = frozenset(c.label for c in CupState)
 
 
 def parse_text_line(line: str, t_s: float = 0.0) -> StreamRow | None:
-    """``p0 p1 p2 p3 eq1 mlp status state`` -> row; None for lines that do not parse (the
+    """``p0 p1 p2 p3 eq1 mlp status state ooe`` -> row; None for lines that do not parse (the
     start-up banner, ``# ...`` lines), exactly like the lab's client skips them."""
     parts = line.strip().split(" ")
     if len(parts) < 4 or parts[0].startswith("#"):
@@ -88,13 +90,16 @@ def parse_text_line(line: str, t_s: float = 0.0) -> StreamRow | None:
     except ValueError:
         return None
     state = parts[7] if len(parts) > 7 and parts[7] in _STATE_NAMES else ""
-    return StreamRow(t_s, p, eq1, mlp, status, state=state)  # type: ignore[arg-type]
+    ooe = int(parts[8]) if len(parts) > 8 and parts[8] in ("0", "1") else None
+    return StreamRow(t_s, p, eq1, mlp, status, state=state,  # type: ignore[arg-type]
+                     mlp_ooe=ooe)
 
 
 def row_from_sample(s: pr.Sample, t_s: float) -> StreamRow:
     p = tuple(s.p_cpa[i] / 100.0 if s.chamber_valid(i) else NAN for i in range(4))
     return StreamRow(t_s, p, pr.angle_deg(s.eq1), pr.angle_deg(s.mlp), s.status,  # type: ignore[arg-type]
-                     s.cycle, s.t_ms, state=s.state_name)
+                     s.cycle, s.t_ms, state=s.state_name,
+                     mlp_ooe=int(bool(s.cup_flags & pr.CUP_MLP_OUT_OF_ENVELOPE)))
 
 
 class SweepDriver:
@@ -272,8 +277,7 @@ class StreamSession:
         phi = self.sweep.true_phi(row.p_pa)
         if phi is None:
             return row
-        return StreamRow(row.t_s, row.p_pa, row.eq1_deg, row.mlp_deg, row.status, row.cycle,
-                         row.device_ms, phi, row.state)
+        return dataclasses.replace(row, sim_phi_deg=phi)
 
     def __enter__(self) -> StreamSession:
         self.start()

@@ -245,7 +245,7 @@ def test_text_stream_prints_nan_for_a_failed_chamber(dev: pr.Device) -> None:
         return out
 
     for f in data_lines(3)[1:]:
-        assert len(f) == 8 and f[2] == "nan" and f[4] == f[5] == "nan" and f[7] == "unknown"
+        assert len(f) == 9 and f[2] == "nan" and f[4] == f[5] == "nan" and f[7] == "unknown"
         st = int(f[6], 16)
         assert st & REASONS == sn.ST_SENSOR_NACK and st & sn.ST_CH_INVALID_MASK == 0b0100
         assert [float(x) for x in (f[0], f[1], f[3])] == [rt(A[i]) / 100 for i in (0, 1, 3)]

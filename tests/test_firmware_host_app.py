@@ -79,7 +79,7 @@ def test_lab_text_client_unchanged(fw: HostFirmware, dev: proto.Device) -> None:
                 continue  # banner/comment lines
             assert line.endswith("\r\n") and "  " not in line
             fields = line.rstrip("\r\n").split(" ")
-            assert len(fields) == 8 and len(fields[6]) == 4
+            assert len(fields) == 9 and len(fields[6]) == 4 and fields[8] in ("0", "1")
             assert all(f == "nan" or (len(f.split(".")[1]) == 2) for f in fields[:6])
             # no 't' sent: the automatic tare at boot (chips at 101325 Pa) is in force,
             # 1.5 kPa of vacuum on chamber 1 is contact, so both angles are given

@@ -152,5 +152,5 @@ def test_text_stream_state_field(fresh: proto.Device) -> None:
         dev.text_lines.clear()
         assert len(lines) == 5
         for f in lines[1:]:  # the first may predate the tare
-            assert len(f) == 8 and f[7] == name
+            assert len(f) == 9 and f[7] == name and f[8] == "0"
             assert (f[5] != "nan") == (name == "contact")

@@ -26,7 +26,7 @@ def test_hex_examples_table_is_generated() -> None:
 
 def test_text_line_and_banner_are_what_the_firmware_prints() -> None:
     text = DOC.read_text()
-    block = text[text.index("p0 p1 p2 p3 eq1 mlp status state\\r\\n"):]
+    block = text[text.index("p0 p1 p2 p3 eq1 mlp status state ooe\\r\\n"):]
     want_line = block.splitlines()[1].removesuffix("\\r\\n")
     banner = re.findall(r"^# smartcup firmware .*$|^# model .*$|^# text: .*$", text, re.M)
     assert len(banner) == 3

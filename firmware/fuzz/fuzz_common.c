@@ -126,8 +126,11 @@ void fz_record(const uint8_t *p, fz_record_t *r)
     r->eq1 = le16(p + 48);
     r->mlp = le16(p + 50);
     FZ_ASSERT((r->valid & 0xF0u) == 0u, "record: valid mask has bits above 3");
-    FZ_ASSERT((r->cup & ~SC_STATE_MASK) == 0u,
-              "record: cup-state byte has reserved bits (or MLP_OUT_OF_ENVELOPE) set");
+    FZ_ASSERT((r->cup & ~(SC_STATE_MASK | SC_CUP_MLP_OUT_OF_ENVELOPE)) == 0u,
+              "record: cup-state byte has reserved bits set");
+    FZ_ASSERT(!(r->cup & SC_CUP_MLP_OUT_OF_ENVELOPE) ||
+                  (r->cup & SC_STATE_MASK) == SC_STATE_CONTACT,
+              "record: MLP_OUT_OF_ENVELOPE outside CONTACT (no MLP ran)");
     FZ_ASSERT(!((r->status & SC_ST_AUTO_TARE) && (r->status & SC_ST_NOT_TARED)),
               "record: AUTO_TARE without a tare");
     FZ_ASSERT((r->status & SC_ST_CH_INVALID_MASK) == (~r->valid & 0x0Fu),
@@ -277,7 +280,7 @@ static void check_text_line(const uint8_t *s, size_t n)
 {
     size_t i, f = 0, start = 0;
     long v[6];
-    unsigned status = 0, state = 4;
+    unsigned status = 0, state = 4, ooe = 0;
     static const char *const names[4] = {"unknown", "free", "contact", "sealed"};
     if (n > 0 && s[0] == '#') {
         for (i = 0; i < n; i++) {
@@ -287,8 +290,12 @@ static void check_text_line(const uint8_t *s, size_t n)
     }
     for (i = 0; i <= n; i++) {
         if (i == n || s[i] == ' ') {
-            FZ_ASSERT(f < 8u, "text: more than 8 fields");
-            if (f < 6u) {
+            FZ_ASSERT(f < 9u, "text: more than 9 fields");
+            if (f == 8u) {
+                FZ_ASSERT(i - start == 1u && (s[start] == '0' || s[start] == '1'),
+                          "text: field 9 is not 0 or 1");
+                ooe = s[start] == '1';
+            } else if (f < 6u) {
                 v[f] = parse_fixed2(s + start, i - start);
             } else if (f == 7u) {
                 unsigned k;
@@ -317,7 +324,9 @@ static void check_text_line(const uint8_t *s, size_t n)
             start = i + 1;
         }
     }
-    FZ_ASSERT(f == 8u, "text: data line without 8 fields");
+    FZ_ASSERT(f == 9u, "text: data line without 9 fields");
+    FZ_ASSERT(!ooe || (state == SC_STATE_CONTACT && v[5] >= 0),
+              "text: out-of-envelope flag without an MLP angle");
     for (i = 0; i < 4u; i++) {
         FZ_ASSERT((v[i] < 0) == ((status & (1u << i)) != 0u), "text: nan disagrees with status");
         FZ_ASSERT(v[i] <= (long)P_MAX_CPA, "text: pressure above full scale");

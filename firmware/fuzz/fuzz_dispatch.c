@@ -353,7 +353,10 @@ static void check_record(const fz_record_t *r, const pre_t *pre)
     FZ_ASSERT((r->cup & SC_STATE_MASK) == model_state(r, pre), "cup state differs from the rule");
     if ((r->cup & SC_STATE_MASK) == SC_STATE_CONTACT) {
         FZ_ASSERT(r->eq1 == sc_eq1_predict(r->g, pre->deadband), "eq1 is not of these gauges");
-        FZ_ASSERT(r->mlp == sc_mlp_predict(r->g), "mlp is not of these gauges");
+        uint8_t ooe = 0;
+        FZ_ASSERT(r->mlp == sc_mlp_predict_flags(r->g, &ooe), "mlp is not of these gauges");
+        FZ_ASSERT(((r->cup & SC_CUP_MLP_OUT_OF_ENVELOPE) != 0u) == (ooe != 0u),
+                  "MLP_OUT_OF_ENVELOPE differs from the core's flags for these gauges");
     }
 }
 

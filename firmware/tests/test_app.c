@@ -92,7 +92,7 @@ void test_app(void)
     {
         char exp[128];
         uint32_t q2 = mprls_counts_to_cpa(sim_counts_from_cpa(9000001u));
-        sprintf(exp, "101325.00 100325.00 %lu.%02lu 172368.93 nan nan 4800 unknown\r\n",
+        sprintf(exp, "101325.00 100325.00 %lu.%02lu 172368.93 nan nan 4800 unknown 0\r\n",
                 (unsigned long)(q2 / 100u), (unsigned long)(q2 % 100u));
         CHECK(l && strcmp(l, exp) == 0);
         if (l && strcmp(l, exp) != 0) {
@@ -173,7 +173,7 @@ void test_app(void)
     t_feed_str("s");
     t_run_ms(7);
     l = first_data_line(line, sizeof line);
-    CHECK(l != NULL && strstr(l, " nan nan 4024 unknown\r\n") != NULL);
+    CHECK(l != NULL && strstr(l, " nan nan 4024 unknown 0\r\n") != NULL);
     {
         /* the lab's client: float() of the first four fields; chamber 2 is NaN */
         char *tok = l ? strtok(line, " ") : NULL;

@@ -353,7 +353,15 @@ static void test_states_and_thresholds(void)
         tare_values(t);
     }
     sample(&f, 13);
-    CHECK_EQ(f.payload[45], SC_STATE_CONTACT);
+    {
+        /* 15 kPa of vacuum is far beyond the calibrated inputs: the MLP still answers,
+         * and the cup byte flags it out of its envelope, as the core does */
+        int32_t go[4] = {-S, -S + 1, -S, -S};
+        uint8_t fl = 0;
+        CHECK_EQ(sc_get_u16(&f.payload[50]), sc_mlp_predict_flags(go, &fl));
+        CHECK(fl != 0u);
+        CHECK_EQ(f.payload[45], SC_STATE_CONTACT | SC_CUP_MLP_OUT_OF_ENVELOPE);
+    }
     /* in contact with eq. 1 balanced: DEADBAND, the MLP still answers */
     {
         int32_t t[4] = {r + 2000, r + 2000, r + 2000, r + 2000};
@@ -367,29 +375,29 @@ static void test_states_and_thresholds(void)
     CHECK_EQ(sc_get_u16(&f.payload[50]), sc_mlp_predict(g));
     CHECK(sc_get_u16(&f.payload[50]) != SC_NO_ANGLE_CDEG);
 
-    /* the text stream names the state in field 8 */
+    /* the text stream names the state in field 8, the envelope flag in field 9 */
     t_out_clear();
     t_feed_str("s");
     t_run_ms(30);
-    CHECK(last_line_state("contact\r\n"));
+    CHECK(last_line_state("contact 0\r\n"));
     {
         int32_t t[4] = {r + S, r + S, r + S, r + S};
         tare_values(t);
     }
     t_out_clear();
     t_run_ms(30);
-    CHECK(last_line_state("sealed\r\n"));
+    CHECK(last_line_state("sealed 0\r\n"));
     {
         int32_t t[4] = {r, r, r, r};
         tare_values(t);
     }
     t_out_clear();
     t_run_ms(30);
-    CHECK(last_line_state("free\r\n"));
+    CHECK(last_line_state("free 0\r\n"));
     sim_bus_set_fault(3, SC_FAULT_NACK);
     t_out_clear();
     t_run_ms(30);
-    CHECK(last_line_state("unknown\r\n"));
+    CHECK(last_line_state("unknown 0\r\n"));
     sim_bus_set_fault(SC_FAULT_TARGET_ALL, SC_FAULT_NONE);
     t_feed_str("i");
     t_run_ms(20);
@@ -483,7 +491,9 @@ static void test_record_byte(void)
     CHECK(n > 20u && n < 200u);
     for (k = 0; k < n; k++) {
         if (fr[k].cmd == SC_CMD_STREAM_DATA) {
-            CHECK_EQ(fr[k].payload[45] & 0xFCu, 0);
+            CHECK_EQ(fr[k].payload[45] & 0xF8u, 0);
+            CHECK(!(fr[k].payload[45] & SC_CUP_MLP_OUT_OF_ENVELOPE) ||
+                  (fr[k].payload[45] & SC_STATE_MASK) == SC_STATE_CONTACT);
             seen[fr[k].payload[45] & 3u]++;
         }
     }

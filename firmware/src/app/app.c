@@ -31,7 +31,7 @@ FSTR(s_model, "# model ");
 FSTR(s_format, " format ");
 FSTR(s_core, " core ");
 FSTR(s_help, "# text: s=stream i=idle t=tare; fields: p0 p1 p2 p3 [Pa] eq1 mlp [deg] "
-             "status [hex] state\r\n");
+             "status [hex] state ooe\r\n");
 FSTR(s_nan, "nan");
 FSTR(s_crlf, "\r\n");
 FSTR(s_tare, "# tare");
@@ -151,6 +151,8 @@ static void text_sample(const sc_sample_t *s)
     put_hex4(b, &pos, s->status);
     b[pos++] = ' ';
     put_fstr(b, &pos, &s_states[8u * (s->cup & SC_STATE_MASK)]);
+    b[pos++] = ' ';
+    b[pos++] = (s->cup & SC_CUP_MLP_OUT_OF_ENVELOPE) ? '1' : '0';
     b[pos++] = '\r';
     b[pos++] = '\n';
     hal_uart_write(b, pos);
@@ -300,7 +302,7 @@ int app_auto_tare_plausible(const int32_t mean[SC_N_CH])
  * in its dead-band there). */
 static void compute(const sc_reading_t *r, uint32_t now, sc_sample_t *s)
 {
-    uint8_t i;
+    uint8_t i, ooe = 0;
     s->cycle = sc_sensors_started();
     s->t_ms = now;
     s->valid = r->valid;
@@ -333,7 +335,10 @@ static void compute(const sc_reading_t *r, uint32_t now, sc_sample_t *s)
         if (s->eq1 == SC_NO_ANGLE) {
             s->status |= SC_ST_DEADBAND;
         }
-        s->mlp = sc_mlp_predict(s->g_cpa);
+        s->mlp = sc_mlp_predict_flags(s->g_cpa, &ooe);
+        if (ooe != 0u) {
+            s->cup |= SC_CUP_MLP_OUT_OF_ENVELOPE;
+        }
     } else {
         s->status |= SC_ST_NO_ANGLE;
     }

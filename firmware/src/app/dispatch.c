@@ -150,7 +150,7 @@ static void do_predict(uint8_t seq, const uint8_t *p, size_t len)
             g[i] = sc_get_i32(&p[1u + 16u * k + 4u * i]);
         }
         sc_put_u16(&reply[1u + 4u * k], sc_eq1_predict(g, sc_app.deadband_cpa));
-        sc_put_u16(&reply[3u + 4u * k], sc_mlp_predict(g));
+        sc_put_u16(&reply[3u + 4u * k], sc_mlp_predict_flags(g, NULL));
     }
     sc_send_frame(SC_CMD_PREDICT | SC_REPLY_FLAG, seq, reply, 1u + 4u * (size_t)n);
 }

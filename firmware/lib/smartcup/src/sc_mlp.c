@@ -215,7 +215,7 @@ uint8_t sc_selftest(uint8_t *first_fail)
         }
         if (sc_eq1_predict(g, SC_READ_U32(&sc_model_test_deadband[t])) !=
                 SC_READ_U16(&sc_model_test_eq1[t]) ||
-            sc_mlp_predict(g) != SC_READ_U16(&sc_model_test_mlp[t])) {
+            sc_mlp_predict_flags(g, NULL) != SC_READ_U16(&sc_model_test_mlp[t])) {
             if (fails == 0 && first_fail != NULL) {
                 *first_fail = t;
             }
