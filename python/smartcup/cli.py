@@ -31,6 +31,7 @@ COMMANDS = [
     "stream",
     "demo",
     "bench",
+    "search",
 ]
 
 

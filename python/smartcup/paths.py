@@ -43,6 +43,11 @@ def default_model_path() -> Path:
     return data_dir() / "default_model.json"
 
 
+def search_model_path() -> Path:
+    """The MLP trained for haptic search (``smartcup train --task search``)."""
+    return data_dir() / "search_model.json"
+
+
 def cache_dir() -> Path:
     """Per-user build cache (compiled C core, firmware images), keyed by source hash."""
     import os

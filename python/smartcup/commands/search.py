@@ -1,0 +1,186 @@
+"""``smartcup search``: closed-loop haptic search, simulated, as a benchmark.
+
+Every (method, controller) cell runs the same seeded trials (worlds, cups, noise): the
+cup starts at the world's pose and follows the controller until the method reports
+SEALED or the step limit. The lab's plain controller with eq. 1 (the anchor) is always
+a cell. Prints a table; --json writes the numbers, --plot a trajectory grid and box
+plots. `--controller help` lists the controllers and their parameters (each one an
+option --<controller>-<parameter>). See docs/search.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from smartcup.commands._common import add_doc_parser
+from smartcup.commands.train import seed_type
+from smartcup.errors import SmartcupError
+
+
+def _opt(ctl: str, param: str) -> str:
+    return f"--{ctl.replace('_', '-')}-{param.replace('_', '-')}"
+
+
+def _dest(ctl: str, param: str) -> str:
+    return f"ctl__{ctl}__{param}"
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from smartcup.search.controllers import CONTROLLERS
+    from smartcup.search.methods import METHOD_NAMES
+
+    p = add_doc_parser(sub, "search", "closed-loop haptic search benchmark (simulated)",
+                       __doc__)
+    p.add_argument("--world", default="lab", metavar="edge|lab|FILE",
+                   help="edge (plate edge), lab (the lab's random polygons) or a file of "
+                   "WKT POLYGONs, one per line, mm (default: lab)")
+    p.add_argument("--method", default="eq1,mlp", metavar="LIST",
+                   help=f"comma list of {','.join(METHOD_NAMES)} (default: eq1,mlp)")
+    p.add_argument("--controller", default="plain,probe", metavar="LIST",
+                   help=f"comma list of {','.join(CONTROLLERS)}, or 'help' "
+                   "(default: plain,probe)")
+    p.add_argument("--trials", type=int, default=100, help="trials per cell (default: 100)")
+    p.add_argument("--steps", type=int, default=100, help="step limit per trial (default: 100)")
+    p.add_argument("--radius-mm", type=float, default=5.0,
+                   help="cup radius in mm (default: 5, the lab's)")
+    p.add_argument("--seed", type=seed_type, default=0, help="seed (default: 0)")
+    p.add_argument("--model", default=None, metavar="PATH",
+                   help="MLP model file (default: the committed search model)")
+    x = p.add_mutually_exclusive_group()
+    x.add_argument("--board", default=None, metavar="B",
+                   help="device methods: boot this emulated board (emu-arm, emu-avr)")
+    x.add_argument("--port", default=None, metavar="URL",
+                   help="device methods: an emulated board already running at URL")
+    p.add_argument("--sealed-vacuum-pa", type=float, default=30000.0,
+                   help="vacuum of a sealed cup (default: 30000 Pa)")
+    p.add_argument("--json", default=None, metavar="PATH", help="write the cells as JSON")
+    p.add_argument("--plot", default=None, metavar="PNG",
+                   help="write a trajectory grid to PNG and box plots beside it "
+                   "(<name>_box.png)")
+    g = p.add_argument_group("controller parameters")
+    for name, cls in CONTROLLERS.items():
+        for param, default, hlp in cls.params():
+            typ = str if isinstance(default, str) else float
+            g.add_argument(_opt(name, param), dest=_dest(name, param), type=typ, default=None,
+                           metavar="V", help=f"{name}: {hlp} (default: {default})")
+    p.set_defaults(func=run)
+
+
+def _split(text: str, what: str) -> list[str]:
+    items = [t.strip() for t in text.split(",") if t.strip()]
+    if not items:
+        raise SmartcupError(f"--{what} needs at least one name")
+    seen: list[str] = []
+    for t in items:
+        if t not in seen:
+            seen.append(t)
+    return seen
+
+
+def run(args: argparse.Namespace) -> int:
+    from smartcup.search.controllers import CONTROLLERS, controllers_help, make_controller
+    from smartcup.search.methods import METHOD_NAMES
+
+    if args.controller.strip() == "help":
+        print(controllers_help())
+        return 0
+    methods = _split(args.method, "method")
+    controllers = _split(args.controller, "controller")
+    for m in methods:
+        if m not in METHOD_NAMES:
+            raise SmartcupError(f"unknown method {m!r} (known: {', '.join(METHOD_NAMES)})")
+    for c in controllers:
+        if c not in CONTROLLERS:
+            raise SmartcupError(f"unknown controller {c!r} (known: {', '.join(CONTROLLERS)}; "
+                                "--controller help lists them)")
+    if args.trials < 1:
+        raise SmartcupError("--trials must be >= 1")
+    if args.steps < 1:
+        raise SmartcupError("--steps must be >= 1")
+    if not (args.radius_mm > 0 and args.radius_mm < 1000):
+        raise SmartcupError("--radius-mm must be in (0, 1000)")
+    if not args.sealed_vacuum_pa > 0:
+        raise SmartcupError("--sealed-vacuum-pa must be > 0")
+    device = [m for m in methods if m.startswith("device")]
+    if device and not (args.board or args.port):
+        raise SmartcupError(f"method {device[0]} needs --board B or --port URL")
+    if (args.board or args.port) and not device:
+        raise SmartcupError("--board/--port apply to the device methods only")
+    # the anchor: the lab's plain controller with eq. 1, always measured
+    if "eq1" not in methods:
+        methods.insert(0, "eq1")
+    if "plain" not in controllers:
+        controllers.insert(0, "plain")
+    params: dict[str, dict[str, Any]] = {}
+    for name, cls in CONTROLLERS.items():
+        for param, _d, _h in cls.params():
+            v = getattr(args, _dest(name, param))
+            if v is not None:
+                if name not in controllers:
+                    raise SmartcupError(f"{_opt(name, param)} given but controller {name} "
+                                        "is not run")
+                params.setdefault(name, {})[param] = v
+    for c in controllers:
+        ctl = make_controller(c, **params.get(c, {}))
+        if ctl.max_travel_per_step() > 1.0 + 1e-9:
+            print(f"# note: {c} may travel {ctl.max_travel_per_step():.3g} mm per step "
+                  "(more than the benchmark's 1 mm)", file=sys.stderr)
+
+    from smartcup.search.worlds import WorldSource
+
+    world = WorldSource(args.world, args.radius_mm)
+    model, model_path = _load_model(args.model)
+
+    from tqdm import tqdm
+
+    from smartcup.search.methods import make_sources
+    from smartcup.search.physics import PhysicsParams
+    from smartcup.search.runner import format_table, run_benchmark
+
+    sources = make_sources(methods, model, model_path=model_path, board=args.board,
+                           url=args.port)
+    try:
+        total = len(sources) * len(controllers) * args.trials
+        with tqdm(total=total, desc="search", unit="trial", leave=False,
+                  disable=None) as bar:
+            cells = run_benchmark(world, sources, controllers, params, args.trials,
+                                  args.steps, args.seed, progress=bar.update,
+                                  physics=PhysicsParams(sealed_vacuum_pa=args.sealed_vacuum_pa))
+    finally:
+        for s in sources:
+            s.close()
+        for s in sources:
+            link = getattr(s, "link", None)
+            if link is not None:
+                link.close()
+    print(f"world {args.world}, radius {args.radius_mm:g} mm, {args.steps} steps, "
+          f"seed {args.seed}, model {model_path}")
+    print(format_table(cells))
+    if args.json:
+        from smartcup.modelfile import atomic_write_bytes
+
+        doc = {"world": args.world, "radius_mm": args.radius_mm, "steps_limit": args.steps,
+               "seed": args.seed, "cells": [c.summary() for c in cells]}
+        atomic_write_bytes(args.json, (json.dumps(doc, indent=2) + "\n").encode())
+    if args.plot:
+        from smartcup.search.plots import boxplot_png, trajectory_png
+        from smartcup.search.runner import plot_trials
+
+        plot = Path(args.plot)
+        trajectory_png(plot_trials(cells), plot,
+                       title=f"world {args.world}, R = {args.radius_mm:g} mm")
+        boxplot_png(cells, plot.with_name(plot.stem + "_box.png"),
+                    title=f"world {args.world}, {args.trials} trials per cell")
+    return 0
+
+
+def _load_model(path: str | None) -> tuple[Any, str]:
+    from smartcup.modelfile import load_model
+    from smartcup.paths import search_model_path
+
+    p = path or str(search_model_path())
+    return load_model(p), p

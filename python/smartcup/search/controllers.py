@@ -1,0 +1,489 @@
+"""Haptic-search controllers and the controller API for a robot.
+
+:class:`HapticSearch` is the one API: feed it every sample the cup gives (an
+:class:`Observation`: the cup state and the direction angles, built from a simulator
+reading, a binary SAMPLE/STREAM_DATA record or a text stream line) and it returns the
+next :class:`Move` ``(dx_mm, dy_mm, dyaw_deg)`` in the tool frame (translate first, then
+rotate the cup about its axis by ``dyaw``), with ``done`` (sealed: stop, grasp) or
+``failed`` (out of steps or travel: give up). ``smartcup search`` drives the same class.
+
+A controller's step rule works in the *search frame*: the tool frame at the first
+sample. HapticSearch turns the tool-frame direction into that frame with the yaw it has
+commanded so far, keeps the odometry there, and turns the controller's move back into
+the current tool frame.
+
+Controllers (``CONTROLLERS``; every parameter is a ``smartcup search`` option
+``--<controller>-<parameter>``):
+
+* ``plain`` (the lab's): move ``step`` along the direction.
+* ``momentum`` (the lab's): ``v = damping v + step d``, each axis of v clipped to
+  ``vmax``; move v.
+* ``yaw``, ``yaw_momentum`` (the lab's): as plain / momentum, and turn ``+yaw_rate``
+  deg every step.
+* ``adaptive`` (ours): step length adapted to the direction's consistency (grow by
+  ``grow`` while the direction keeps within 90 deg of the last one, shrink by ``shrink``
+  when it reverses, within ``min_step``..``max_step``), optional turning, and free-air
+  handling: after losing contact it returns to the last pose in contact (with a shorter
+  step); with no contact yet it searches an Archimedean spiral (``spiral_pitch``) around
+  the start.
+
+With no direction (free air, or an eq. 1 dead-band) the lab's controllers step in a
+uniformly random direction (``free_air=random``: what the lab's normalised noise vector
+amounts to) or stand still (``free_air=stay``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smartcup.cupstate import CupState
+from smartcup.errors import SmartcupError
+
+NO_ANGLE = 0xFFFF
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What one sample tells a controller: the cup state and the direction angles.
+
+    Angles in degrees in the tool frame, ``None`` when the source gives no direction."""
+
+    state: CupState
+    eq1_deg: float | None = None
+    mlp_deg: float | None = None
+    gauge_pa: tuple[float, float, float, float] | None = None  # p - tare, when known
+
+    @property
+    def vacuum_pa(self) -> float | None:
+        """Total vacuum, the sum over the chambers of tare - p (Pa), when known."""
+        return None if self.gauge_pa is None else -float(sum(self.gauge_pa))
+
+    @classmethod
+    def from_sample(cls, s: Any) -> Observation:
+        """From a binary SAMPLE / STREAM_DATA record (:class:`smartcup.hil.protocol.Sample`).
+
+        Uses the record's cup-state byte; a record without one (protocol version 1)
+        counts as CONTACT when it carries an angle and FREE otherwise."""
+        eq1 = None if s.eq1 == NO_ANGLE else s.eq1 / 100.0
+        mlp = None if s.mlp == NO_ANGLE else s.mlp / 100.0
+        st = getattr(s, "state", None)
+        if st is None:
+            st = CupState.CONTACT if (eq1 is not None or mlp is not None) else CupState.FREE
+        g = tuple(v / 100.0 for v in s.gauge_cpa) if s.all_valid else None
+        return cls(CupState(int(st)), eq1, mlp, g)  # type: ignore[arg-type]
+
+    @classmethod
+    def from_text_line(cls, line: str) -> Observation | None:
+        """From a text stream line ``p0 p1 p2 p3 eq1 mlp status [state]``; None if it
+        does not parse (start-up lines, noise)."""
+        parts = line.strip().split(" ")
+        if len(parts) < 6:
+            return None
+        try:
+            vals = [float(x) for x in parts[:6]]
+        except ValueError:
+            return None
+        eq1 = None if math.isnan(vals[4]) else vals[4]
+        mlp = None if math.isnan(vals[5]) else vals[5]
+        if len(parts) >= 8 and parts[7].upper() in CupState.__members__:
+            st = CupState[parts[7].upper()]
+        else:
+            st = CupState.CONTACT if (eq1 is not None or mlp is not None) else CupState.FREE
+        return cls(st, eq1, mlp)
+
+
+@dataclass(frozen=True)
+class Move:
+    """The next move in the tool frame; ``done``/``failed`` end the search (no move)."""
+
+    dx_mm: float = 0.0
+    dy_mm: float = 0.0
+    dyaw_deg: float = 0.0
+    done: bool = False
+    failed: bool = False
+    reason: str = ""
+
+
+def _rot(v: NDArray[np.float64], deg: float) -> NDArray[np.float64]:
+    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
+
+
+def _unit(deg: float) -> NDArray[np.float64]:
+    return np.array([math.cos(math.radians(deg)), math.sin(math.radians(deg))])
+
+
+def _clip_norm(v: NDArray[np.float64], n: float) -> NDArray[np.float64]:
+    m = float(np.hypot(v[0], v[1]))
+    return v * (n / m) if m > n else v
+
+
+@dataclass
+class Controller:
+    """A step rule (search frame). Subclasses declare their parameters as fields."""
+
+    NAME: ClassVar[str] = ""
+    HELP: ClassVar[str] = ""
+    PARAM_HELP: ClassVar[dict[str, str]] = {}
+
+    def reset(self) -> None:
+        """Forget the search so far (new attempt)."""
+
+    def step(self, d: NDArray[np.float64] | None, state: CupState, pos: NDArray[np.float64],
+             vac: float | None, rng: np.random.Generator
+             ) -> tuple[NDArray[np.float64], float]:
+        """(move (2,) in mm, dyaw in deg) given the unit direction ``d`` (or None), the
+        state, the position ``pos`` (odometry; vectors in the search frame) and the total
+        vacuum ``vac`` (Pa, None when unknown)."""
+        raise NotImplementedError
+
+    @classmethod
+    def params(cls) -> list[tuple[str, Any, str]]:
+        return [(f.name, f.default, cls.PARAM_HELP.get(f.name, "")) for f in fields(cls)
+                if not f.name.startswith("_")]
+
+    def max_travel_per_step(self) -> float:
+        """An upper bound of |move| (mm), for the benchmark's 1 mm rule."""
+        raise NotImplementedError
+
+
+def _free_dir(mode: str, rng: np.random.Generator) -> NDArray[np.float64] | None:
+    if mode == "random":
+        return _unit(float(rng.uniform(0.0, 360.0)))
+    return None
+
+
+@dataclass
+class Plain(Controller):
+    NAME: ClassVar[str] = "plain"
+    HELP: ClassVar[str] = "the lab's: move `step` along the direction"
+    PARAM_HELP: ClassVar[dict[str, str]] = {
+        "step_mm": "step length, mm", "yaw_rate": "turn per step, deg",
+        "free_air": "with no direction: random (a random step) or stay"}
+    step_mm: float = 0.5
+    yaw_rate: float = 0.0
+    free_air: str = "random"
+
+    def step(self, d, state, pos, vac, rng):  # type: ignore[override]
+        if d is None:
+            d = _free_dir(self.free_air, rng)
+        mv = np.zeros(2) if d is None else self.step_mm * d
+        return mv, self.yaw_rate
+
+    def max_travel_per_step(self) -> float:
+        return self.step_mm
+
+
+@dataclass
+class Yaw(Plain):
+    NAME: ClassVar[str] = "yaw"
+    HELP: ClassVar[str] = "the lab's: plain, turning +yaw_rate every step"
+    yaw_rate: float = 1.0
+
+
+@dataclass
+class Momentum(Controller):
+    NAME: ClassVar[str] = "momentum"
+    HELP: ClassVar[str] = ("the lab's: v = damping v + step d, each axis clipped to vmax; "
+                           "move v")
+    PARAM_HELP: ClassVar[dict[str, str]] = {
+        "step_mm": "velocity gain per step, mm", "damping": "velocity kept per step",
+        "vmax": "per-axis speed limit, mm/step", "yaw_rate": "turn per step, deg",
+        "free_air": "with no direction: random or stay"}
+    step_mm: float = 0.1
+    damping: float = 0.9
+    vmax: float = 0.7
+    yaw_rate: float = 0.0
+    free_air: str = "random"
+    _v: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2), repr=False)
+
+    def reset(self) -> None:
+        self._v = np.zeros(2)
+
+    def step(self, d, state, pos, vac, rng):  # type: ignore[override]
+        if d is None:
+            d = _free_dir(self.free_air, rng)
+        self._v = self.damping * self._v + (0.0 if d is None else self.step_mm * d)
+        self._v = np.clip(self._v, -self.vmax, self.vmax)
+        return self._v.copy(), self.yaw_rate
+
+    def max_travel_per_step(self) -> float:
+        return math.sqrt(2.0) * self.vmax
+
+
+@dataclass
+class YawMomentum(Momentum):
+    NAME: ClassVar[str] = "yaw_momentum"
+    HELP: ClassVar[str] = "the lab's: momentum, turning +yaw_rate every step"
+    yaw_rate: float = 1.0
+
+
+@dataclass
+class Adaptive(Controller):
+    NAME: ClassVar[str] = "adaptive"
+    HELP: ClassVar[str] = ("ours: step grown while the direction is consistent, shrunk on "
+                           "reversal; return to the last contact / spiral in free air")
+    PARAM_HELP: ClassVar[dict[str, str]] = {
+        "step_mm": "first step, mm", "min_step": "shortest step, mm",
+        "max_step": "longest step, mm (<= 1)", "grow": "step factor while consistent",
+        "shrink": "step factor on a reversal or a lost contact",
+        "reversal_deg": "a turn of more than this is a reversal, deg",
+        "yaw_rate": "turn per step, deg", "spiral_pitch": "free-air spiral pitch, mm"}
+    step_mm: float = 0.5
+    min_step: float = 0.1
+    max_step: float = 1.0
+    grow: float = 1.5
+    shrink: float = 0.5
+    reversal_deg: float = 90.0
+    yaw_rate: float = 0.0
+    spiral_pitch: float = 2.0
+    _s: float = field(default=0.0, repr=False)
+    _last_d: NDArray[np.float64] | None = field(default=None, repr=False)
+    _last_contact: NDArray[np.float64] | None = field(default=None, repr=False)
+    _centre: NDArray[np.float64] | None = field(default=None, repr=False)
+    _theta: float = field(default=0.0, repr=False)
+
+    def reset(self) -> None:
+        self._s = self.step_mm
+        self._last_d = None
+        self._last_contact = None
+        self._centre = None
+        self._theta = 0.0
+
+    def __post_init__(self) -> None:
+        self.reset()
+
+    def _spiral(self, pos: NDArray[np.float64]) -> NDArray[np.float64]:
+        if self._centre is None:
+            self._centre = pos.copy()
+            self._theta = 0.0
+        b = self.spiral_pitch / (2.0 * math.pi)
+        r = b * self._theta
+        self._theta += self.max_step / max(r, self.max_step)
+        r = b * self._theta
+        target = self._centre + r * np.array([math.cos(self._theta), math.sin(self._theta)])
+        return _clip_norm(target - pos, self.max_step)
+
+    def step(self, d, state, pos, vac, rng):  # type: ignore[override]
+        if d is not None:
+            self._centre = None
+            if self._last_d is not None:
+                if float(d @ self._last_d) < math.cos(math.radians(self.reversal_deg)):
+                    self._s = max(self.min_step, self._s * self.shrink)
+                else:
+                    self._s = min(self.max_step, self._s * self.grow)
+            self._last_d = d
+            self._last_contact = pos.copy()
+            return self._s * d, self.yaw_rate
+        if state == CupState.CONTACT:  # in contact, no direction (dead-band): nudge on
+            if self._last_d is not None:
+                return self.min_step * self._last_d, self.yaw_rate
+            return np.zeros(2), self.yaw_rate
+        # free air
+        if self._last_contact is not None:
+            back = self._last_contact - pos
+            self._last_contact = None
+            self._last_d = None
+            self._s = max(self.min_step, self._s * self.shrink)
+            if float(np.hypot(*back)) > 1e-9:
+                self._centre = None
+                return _clip_norm(back, self.max_step), self.yaw_rate
+        return self._spiral(pos), self.yaw_rate
+
+    def max_travel_per_step(self) -> float:
+        return self.max_step
+
+
+@dataclass
+class Probe(Controller):
+    NAME: ClassVar[str] = "probe"
+    HELP: ClassVar[str] = ("ours: compass search on the total vacuum, guided by the direction "
+                           "(probe along it first, then at growing angles); spiral in free air")
+    PARAM_HELP: ClassVar[dict[str, str]] = {
+        "step_mm": "first probe length, mm", "min_step": "shortest probe, mm",
+        "max_step": "longest move, mm (<= 1)", "grow": "probe factor after a gain",
+        "shrink": "probe factor after a full failed round",
+        "margin_pa": "a gain is a total vacuum this much above the best so far, Pa",
+        "yaw_rate": "turn per step, deg", "spiral_pitch": "free-air spiral pitch, mm"}
+    step_mm: float = 0.5
+    min_step: float = 0.1
+    max_step: float = 1.0
+    grow: float = 1.5
+    shrink: float = 0.5
+    margin_pa: float = 30.0
+    yaw_rate: float = 0.0
+    spiral_pitch: float = 2.0
+    _h: float = field(default=0.0, repr=False)
+    _best: NDArray[np.float64] | None = field(default=None, repr=False)
+    _best_vac: float = field(default=0.0, repr=False)
+    _best_d: NDArray[np.float64] = field(default_factory=lambda: np.array([1.0, 0.0]),
+                                         repr=False)
+    _k: int = field(default=0, repr=False)
+    _spiral: Adaptive | None = field(default=None, repr=False)
+
+    OFFSETS_DEG: ClassVar[tuple[float, ...]] = (0.0, 45.0, -45.0, 90.0, -90.0, 135.0, -135.0,
+                                                180.0)
+
+    def reset(self) -> None:
+        self._h = self.step_mm
+        self._best = None
+        self._best_vac = 0.0
+        self._best_d = np.array([1.0, 0.0])
+        self._k = 0
+        self._spiral = Adaptive(min_step=min(self.min_step, self.step_mm),
+                                step_mm=self.step_mm, max_step=self.max_step,
+                                spiral_pitch=self.spiral_pitch)
+
+    def __post_init__(self) -> None:
+        self.reset()
+
+    def _probe(self, pos: NDArray[np.float64]) -> NDArray[np.float64]:
+        assert self._best is not None
+        target = self._best + self._h * _rot(self._best_d, self.OFFSETS_DEG[self._k])
+        return _clip_norm(target - pos, self.max_step)
+
+    def step(self, d, state, pos, vac, rng):  # type: ignore[override]
+        if vac is None:  # no pressures: follow the direction
+            return (np.zeros(2) if d is None else self._h * d), self.yaw_rate
+        if self._best is None:
+            if state != CupState.CONTACT:
+                assert self._spiral is not None
+                return self._spiral.step(None, state, pos, None, rng)[0], self.yaw_rate
+            self._best, self._best_vac, self._k = pos.copy(), vac, 0
+            if d is not None:
+                self._best_d = d
+            return self._probe(pos), self.yaw_rate
+        if vac > self._best_vac + self.margin_pa:
+            if float(np.hypot(*(pos - self._best))) > 1e-12:
+                self._best_d = _unit(math.degrees(math.atan2(*(pos - self._best)[::-1])))
+            self._best, self._best_vac, self._k = pos.copy(), vac, 0
+            if d is not None:
+                self._best_d = d
+            self._h = min(self.max_step, self._h * self.grow)
+            return self._probe(pos), self.yaw_rate
+        self._k += 1
+        if self._k >= len(self.OFFSETS_DEG):
+            self._k = 0
+            self._h = max(self.min_step, self._h * self.shrink)
+        return self._probe(pos), self.yaw_rate
+
+    def max_travel_per_step(self) -> float:
+        return self.max_step
+
+
+CONTROLLERS: dict[str, type[Controller]] = {
+    c.NAME: c for c in (Plain, Momentum, Yaw, YawMomentum, Adaptive, Probe)
+}
+LAB_CONTROLLERS = ("plain", "momentum", "yaw", "yaw_momentum")
+
+
+def make_controller(name: str, **params: Any) -> Controller:
+    try:
+        cls = CONTROLLERS[name]
+    except KeyError:
+        raise SmartcupError(f"unknown controller {name!r} (known: "
+                            f"{', '.join(CONTROLLERS)}; --controller help lists them)") from None
+    known = {n for n, _d, _h in cls.params()}
+    bad = set(params) - known
+    if bad:
+        raise SmartcupError(f"controller {name} has no parameter {sorted(bad)[0]!r}")
+    c = cls(**params)
+    _check_params(c)
+    c.reset()
+    return c
+
+
+def _check_params(c: Controller) -> None:
+    for n, _d, _h in c.params():
+        v = getattr(c, n)
+        if n == "free_air":
+            if v not in ("random", "stay"):
+                raise SmartcupError(f"{c.NAME}: free_air must be random or stay, not {v!r}")
+        elif not (isinstance(v, (int, float)) and math.isfinite(v)):
+            raise SmartcupError(f"{c.NAME}: {n} must be a finite number")
+        elif n != "yaw_rate" and v < 0:
+            raise SmartcupError(f"{c.NAME}: {n} must be >= 0")
+    if isinstance(c, Momentum) and not 0 <= c.damping < 1:
+        raise SmartcupError(f"{c.NAME}: damping must be in [0, 1)")
+    if isinstance(c, Probe) and not (0 < c.min_step <= c.step_mm <= c.max_step
+                                     and c.grow >= 1 and 0 < c.shrink < 1):
+        raise SmartcupError("probe: need 0 < min_step <= step_mm <= max_step, grow >= 1, "
+                            "0 < shrink < 1")
+    if isinstance(c, Adaptive):
+        if not 0 < c.min_step <= c.step_mm <= c.max_step:
+            raise SmartcupError("adaptive: need 0 < min_step <= step_mm <= max_step")
+        if not (c.grow >= 1 and 0 < c.shrink <= 1 and c.spiral_pitch > 0):
+            raise SmartcupError("adaptive: need grow >= 1, 0 < shrink <= 1, spiral_pitch > 0")
+
+
+def controllers_help() -> str:
+    lines = []
+    for name, cls in CONTROLLERS.items():
+        lines.append(f"{name}: {cls.HELP}")
+        for n, d, h in cls.params():
+            lines.append(f"    --{name.replace('_', '-')}-{n.replace('_', '-')} "
+                         f"(default {d}){': ' + h if h else ''}")
+    return "\n".join(lines)
+
+
+class HapticSearch:
+    """The controller API: one :meth:`step` per sample, returns the next :class:`Move`.
+
+    ``controller``: a name of ``CONTROLLERS`` or a :class:`Controller` instance;
+    ``angle``: which direction to follow, ``"mlp"`` or ``"eq1"``; ``max_steps``: moves
+    before giving up (None: no limit); ``max_travel_mm``: path length before giving up
+    (None: no limit; the lab's robot uses 30 mm); ``seed``: the controller's random
+    choices; ``params``: the controller's parameters.
+    """
+
+    def __init__(self, controller: str | Controller = "adaptive", angle: str = "mlp", *,
+                 max_steps: int | None = 100, max_travel_mm: float | None = None,
+                 seed: int = 0, **params: Any) -> None:
+        if angle not in ("mlp", "eq1"):
+            raise SmartcupError(f"angle must be mlp or eq1, not {angle!r}")
+        self.controller = (controller if isinstance(controller, Controller)
+                           else make_controller(controller, **params))
+        self.angle = angle
+        self.max_steps = max_steps
+        self.max_travel_mm = max_travel_mm
+        self.rng = np.random.default_rng(seed)
+        self.reset()
+
+    def reset(self) -> None:
+        self.controller.reset()
+        self.steps = 0
+        self.travel_mm = 0.0
+        self.yaw_deg = 0.0  # commanded since the start (search frame -> tool frame)
+        self.pos = np.zeros(2)  # odometry in the search frame
+        self.finished: Move | None = None
+
+    def step(self, obs: Observation) -> Move:
+        if self.finished is not None:
+            return self.finished
+        if obs.state == CupState.SEALED:
+            self.finished = Move(done=True, reason="sealed")
+            return self.finished
+        if self.max_steps is not None and self.steps >= self.max_steps:
+            self.finished = Move(failed=True, reason="steps")
+            return self.finished
+        if self.max_travel_mm is not None and self.travel_mm >= self.max_travel_mm:
+            self.finished = Move(failed=True, reason="travel")
+            return self.finished
+        if obs.state == CupState.UNKNOWN:  # no valid reading: wait for the next sample
+            return Move(reason="unknown")
+        ang = obs.mlp_deg if self.angle == "mlp" else obs.eq1_deg
+        d = None
+        if ang is not None and obs.state == CupState.CONTACT:
+            d = _rot(_unit(ang), self.yaw_deg)  # tool frame -> search frame
+        mv, dyaw = self.controller.step(d, obs.state, self.pos, obs.vacuum_pa, self.rng)
+        self.pos = self.pos + mv
+        self.travel_mm += float(np.hypot(mv[0], mv[1]))
+        tool = _rot(mv, -self.yaw_deg)
+        self.yaw_deg += float(dyaw)
+        self.steps += 1
+        return Move(float(tool[0]), float(tool[1]), float(dyaw))
