@@ -126,6 +126,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         "differs between identical runs)",
     )
     p.add_argument("--json", metavar="PATH", help="write the training summary as JSON")
+    p.add_argument("--task", choices=["sweep", "search"], default="sweep",
+                   help="sweep: train on --data (default); search: on readings drawn from "
+                   "haptic-search worlds, labelled toward the nearest centre where the cup "
+                   "fits (ignores --data; see docs/search.md)")
+    p.add_argument("--samples", type=int, default=25273,
+                   help="--task search: number of samples (default: 25273)")
+    p.add_argument("--radius-mm", type=float, default=5.0,
+                   help="--task search: cup radius (default: 5 mm)")
     p.set_defaults(func=run)
 
 
@@ -133,7 +141,17 @@ def run(args: argparse.Namespace) -> int:
     from smartcup.modelfile import atomic_write_bytes, save_model
     from smartcup.training import fit
 
-    ds = load_training_data(args.data)
+    if getattr(args, "task", "sweep") == "search":
+        from smartcup.search.labels import search_dataset
+
+        if args.samples < 100:
+            raise SmartcupError("--samples must be >= 100")
+        if not 0 < args.radius_mm < 1000:
+            raise SmartcupError("--radius-mm must be in (0, 1000)")
+        ds = search_dataset(args.samples, args.radius_mm, args.seed)
+        args.data = ds.name
+    else:
+        ds = load_training_data(args.data)
     cfg = config_from_args(args, args.seed)
     res = fit(ds, cfg, progress=True)
     save_model(res.model, args.out)

@@ -309,6 +309,7 @@ class Probe(Controller):
         "max_step": "longest move, mm (<= 1)", "grow": "probe factor after a gain",
         "shrink": "probe factor after a full failed round",
         "margin_pa": "a gain is a total vacuum this much above the best so far, Pa",
+        "escape_steps": "steps straight on (max_step each) to cross a plateau",
         "yaw_rate": "turn per step, deg", "spiral_pitch": "free-air spiral pitch, mm"}
     step_mm: float = 0.5
     min_step: float = 0.1
@@ -316,6 +317,7 @@ class Probe(Controller):
     grow: float = 1.5
     shrink: float = 0.5
     margin_pa: float = 30.0
+    escape_steps: float = 6.0
     yaw_rate: float = 0.0
     spiral_pitch: float = 2.0
     _h: float = field(default=0.0, repr=False)
@@ -324,6 +326,7 @@ class Probe(Controller):
     _best_d: NDArray[np.float64] = field(default_factory=lambda: np.array([1.0, 0.0]),
                                          repr=False)
     _k: int = field(default=0, repr=False)
+    _dash: int = field(default=0, repr=False)
     _spiral: Adaptive | None = field(default=None, repr=False)
 
     OFFSETS_DEG: ClassVar[tuple[float, ...]] = (0.0, 45.0, -45.0, 90.0, -90.0, 135.0, -135.0,
@@ -335,6 +338,7 @@ class Probe(Controller):
         self._best_vac = 0.0
         self._best_d = np.array([1.0, 0.0])
         self._k = 0
+        self._dash = 0
         self._spiral = Adaptive(min_step=min(self.min_step, self.step_mm),
                                 step_mm=self.step_mm, max_step=self.max_step,
                                 spiral_pitch=self.spiral_pitch)
@@ -347,9 +351,15 @@ class Probe(Controller):
         target = self._best + self._h * _rot(self._best_d, self.OFFSETS_DEG[self._k])
         return _clip_norm(target - pos, self.max_step)
 
+    def _dash_move(self) -> NDArray[np.float64]:
+        self._dash -= 1
+        return self.max_step * self._best_d
+
     def step(self, d, state, pos, vac, rng):  # type: ignore[override]
         if vac is None:  # no pressures: follow the direction
             return (np.zeros(2) if d is None else self._h * d), self.yaw_rate
+        if self._dash > 0:  # crossing a plateau: keep going straight
+            return self._dash_move(), self.yaw_rate
         if self._best is None:
             if state != CupState.CONTACT:
                 assert self._spiral is not None
@@ -369,7 +379,13 @@ class Probe(Controller):
         self._k += 1
         if self._k >= len(self.OFFSETS_DEG):
             self._k = 0
-            self._h = max(self.min_step, self._h * self.shrink)
+            if self._h <= self.min_step:  # a plateau (or a local maximum): escape
+                self._h = self.step_mm
+                self._dash = int(self.escape_steps)
+                self._best = None
+                return self._dash_move(), self.yaw_rate
+            else:
+                self._h = max(self.min_step, self._h * self.shrink)
         return self._probe(pos), self.yaw_rate
 
     def max_travel_per_step(self) -> float:

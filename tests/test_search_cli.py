@@ -1,0 +1,104 @@
+"""``smartcup search``: JSON schema, the anchor cell, determinism, plots, errors."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+CELL_KEYS = {"method", "controller", "trials", "infeasible", "sealed", "seal_rate",
+             "steps_median", "steps_p90", "path_mm_median", "failures"}
+
+
+def test_json_schema_and_the_anchor_cell(run_cli, tmp_path):
+    out = tmp_path / "s.json"
+    code, stdout, _err = run_cli("search", "--world", "edge", "--method", "mlp",
+                                 "--controller", "probe", "--trials", "6", "--steps", "40",
+                                 "--seed", "5", "--json", out)
+    assert code == 0
+    doc = json.loads(out.read_text())
+    assert set(doc) == {"world", "radius_mm", "steps_limit", "seed", "cells"}
+    assert (doc["world"], doc["radius_mm"], doc["steps_limit"], doc["seed"]) == (
+        "edge", 5.0, 40, 5)
+    pairs = [(c["method"], c["controller"]) for c in doc["cells"]]
+    assert pairs == [("eq1", "plain"), ("eq1", "probe"), ("mlp", "plain"), ("mlp", "probe")]
+    for c in doc["cells"]:
+        assert set(c) == CELL_KEYS
+        assert c["trials"] == 6 and c["infeasible"] == 0
+        assert c["seal_rate"] == pytest.approx(c["sealed"] / 6)
+        fails = sum(c["failures"].values())
+        assert c["sealed"] + fails == 6
+        if c["sealed"]:
+            assert 0 <= c["steps_median"] <= c["steps_p90"] <= 40
+    assert "eq1" in stdout and "plain" in stdout
+
+
+def test_same_seed_same_json_other_seed_differs(run_cli, tmp_path):
+    a, b, c = tmp_path / "a.json", tmp_path / "b.json", tmp_path / "c.json"
+    args = ("search", "--world", "lab", "--controller", "plain,adaptive", "--trials", "5",
+            "--steps", "30")
+    assert run_cli(*args, "--seed", "1", "--json", a)[0] == 0
+    assert run_cli(*args, "--seed", "1", "--json", b)[0] == 0
+    assert run_cli(*args, "--seed", "2", "--json", c)[0] == 0
+    assert a.read_bytes() == b.read_bytes()
+    assert json.loads(a.read_text())["cells"] != json.loads(c.read_text())["cells"]
+
+
+def test_infeasible_trials_are_counted_apart(run_cli, tmp_path):
+    w = tmp_path / "strip.wkt"
+    w.write_text("POLYGON ((0 0, 8 0, 8 60, 0 60, 0 0))\n")
+    out = tmp_path / "s.json"
+    assert run_cli("search", "--world", w, "--method", "eq1", "--controller", "plain",
+                   "--trials", "3", "--json", out)[0] == 0
+    (cell,) = json.loads(out.read_text())["cells"]
+    assert (cell["infeasible"], cell["sealed"], cell["seal_rate"]) == (3, 0, None)
+    assert cell["steps_median"] is None and cell["failures"] == {}
+
+
+def test_controller_help_lists_every_parameter(run_cli):
+    from smartcup.search.controllers import CONTROLLERS
+
+    code, out, _ = run_cli("search", "--controller", "help")
+    assert code == 0
+    for name, cls in CONTROLLERS.items():
+        assert out.count(f"{name}: ") >= 1
+        for p, _d, _h in cls.params():
+            assert f"--{name.replace('_', '-')}-{p.replace('_', '-')} " in out
+
+
+def test_controller_parameters_on_the_command_line(run_cli, tmp_path):
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    base = ("search", "--world", "edge", "--method", "eq1", "--controller", "plain",
+            "--trials", "4")
+    assert run_cli(*base, "--json", a)[0] == 0
+    assert run_cli(*base, "--plain-step-mm", "1.0", "--json", b)[0] == 0
+    sa = json.loads(a.read_text())["cells"][0]
+    sb = json.loads(b.read_text())["cells"][0]
+    assert sb["path_mm_median"] is not None and sa != sb
+
+
+def test_plot_writes_the_grid_and_the_box_plots(run_cli, tmp_path):
+    png = tmp_path / "fig" / "t.png"
+    assert run_cli("search", "--world", "edge", "--trials", "2", "--steps", "20",
+                   "--plot", png)[0] == 0
+    for p in (png, tmp_path / "fig" / "t_box.png"):
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("args,msg", [
+    (("--method", "eq2"), "unknown method 'eq2'"),
+    (("--controller", "fast"), "unknown controller 'fast'"),
+    (("--trials", "0"), "--trials must be >= 1"),
+    (("--steps", "0"), "--steps must be >= 1"),
+    (("--radius-mm", "-1"), "--radius-mm"),
+    (("--method", "device"), "needs --board B or --port URL"),
+    (("--board", "emu-arm"), "device methods only"),
+    (("--momentum-damping", "0.5"), "controller momentum is not run"),
+    (("--world", "no/such/file.wkt"), "world file not found"),
+    (("--model", "no/such/model.json"), "no/such/model.json"),
+])
+def test_errors_are_one_line(run_cli, args, msg):
+    code, out, err = run_cli("search", "--trials", "1", *args)
+    assert code == 2
+    assert err.startswith("smartcup: error: ") and err.count("\n") == 1, err
+    assert msg in err
