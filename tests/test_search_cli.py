@@ -98,7 +98,7 @@ def test_plot_writes_the_grid_and_the_box_plots(run_cli, tmp_path):
     (("--model", "no/such/model.json"), "no/such/model.json"),
 ])
 def test_errors_are_one_line(run_cli, args, msg):
-    code, out, err = run_cli("search", "--trials", "1", *args)
+    code, _out, err = run_cli("search", "--trials", "1", *args)
     assert code == 2
     assert err.startswith("smartcup: error: ") and err.count("\n") == 1, err
     assert msg in err

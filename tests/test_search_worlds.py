@@ -65,7 +65,7 @@ def test_lab_polygons_follow_the_protocol_and_are_seeded():
         assert a.wkt == lab_polygon(seed).wkt
         assert a.area >= 400.0 - 5 * 1.0  # >= 400 mm^2 before the (<= 1 mm^2) holes
         minx, miny, maxx, maxy = a.bounds
-        assert 0 <= minx and maxx <= 30 and 0 <= miny and maxy <= 30
+        assert minx >= 0 and maxx <= 30 and miny >= 0 and maxy <= 30
         assert len(getattr(a, "interiors", [])) <= 5
 
 

@@ -57,6 +57,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="device methods: an emulated board already running at URL")
     p.add_argument("--sealed-vacuum-pa", type=float, default=30000.0,
                    help="vacuum of a sealed cup (default: 30000 Pa)")
+    p.add_argument("--cup", default="0", metavar="SEED|random",
+                   help="the simulated cup: that of 'smartcup simulate --seed SEED' (default: "
+                   "0, the cup the committed models were trained on) or 'random' (a fresh "
+                   "cup per trial)")
     p.add_argument("--json", default=None, metavar="PATH", help="write the cells as JSON")
     p.add_argument("--plot", default=None, metavar="PNG",
                    help="write a trajectory grid to PNG and box plots beside it "
@@ -105,6 +109,13 @@ def run(args: argparse.Namespace) -> int:
         raise SmartcupError("--radius-mm must be in (0, 1000)")
     if not args.sealed_vacuum_pa > 0:
         raise SmartcupError("--sealed-vacuum-pa must be > 0")
+    if args.cup == "random":
+        cup_seed = None
+    else:
+        try:
+            cup_seed = seed_type(args.cup)
+        except argparse.ArgumentTypeError as exc:
+            raise SmartcupError(f"--cup: {exc} (or 'random')") from None
     device = [m for m in methods if m.startswith("device")]
     if device and not (args.board or args.port):
         raise SmartcupError(f"method {device[0]} needs --board B or --port URL")
@@ -149,7 +160,8 @@ def run(args: argparse.Namespace) -> int:
                   disable=None) as bar:
             cells = run_benchmark(world, sources, controllers, params, args.trials,
                                   args.steps, args.seed, progress=bar.update,
-                                  physics=PhysicsParams(sealed_vacuum_pa=args.sealed_vacuum_pa))
+                                  physics=PhysicsParams(sealed_vacuum_pa=args.sealed_vacuum_pa,
+                                                        cup_seed=cup_seed))
     finally:
         for s in sources:
             s.close()

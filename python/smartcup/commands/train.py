@@ -134,6 +134,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="--task search: number of samples (default: 25273)")
     p.add_argument("--radius-mm", type=float, default=5.0,
                    help="--task search: cup radius (default: 5 mm)")
+    p.add_argument("--cup-seed", type=seed_type, default=0,
+                   help="--task search: simulate the cup of 'smartcup simulate --seed S' "
+                   "(default: 0, the default sweep's cup)")
     p.set_defaults(func=run)
 
 
@@ -148,7 +151,7 @@ def run(args: argparse.Namespace) -> int:
             raise SmartcupError("--samples must be >= 100")
         if not 0 < args.radius_mm < 1000:
             raise SmartcupError("--radius-mm must be in (0, 1000)")
-        ds = search_dataset(args.samples, args.radius_mm, args.seed)
+        ds = search_dataset(args.samples, args.radius_mm, args.seed, cup_seed=args.cup_seed)
         args.data = ds.name
     else:
         ds = load_training_data(args.data)

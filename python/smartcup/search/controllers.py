@@ -310,14 +310,20 @@ class Probe(Controller):
         "shrink": "probe factor after a full failed round",
         "margin_pa": "a gain is a total vacuum this much above the best so far, Pa",
         "escape_steps": "steps straight on (max_step each) to cross a plateau",
+        "inward": "1: on a plateau, escape on along the way from the first contact (when "
+                  "over 1 mm), else as `spin` says",
+        "spin": "1: on a plateau, turn 4 x 90 deg in place and escape along the mean "
+                "direction; 0: escape along the last direction",
         "yaw_rate": "turn per step, deg", "spiral_pitch": "free-air spiral pitch, mm"}
     step_mm: float = 0.5
-    min_step: float = 0.1
+    min_step: float = 0.5
     max_step: float = 1.0
     grow: float = 1.5
     shrink: float = 0.5
     margin_pa: float = 30.0
-    escape_steps: float = 6.0
+    escape_steps: float = 8.0
+    spin: float = 1.0
+    inward: float = 1.0
     yaw_rate: float = 0.0
     spiral_pitch: float = 2.0
     _h: float = field(default=0.0, repr=False)
@@ -327,6 +333,10 @@ class Probe(Controller):
                                          repr=False)
     _k: int = field(default=0, repr=False)
     _dash: int = field(default=0, repr=False)
+    _spin_left: int = field(default=0, repr=False)
+    _escapes: int = field(default=0, repr=False)
+    _first: NDArray[np.float64] | None = field(default=None, repr=False)
+    _spin_dirs: list = field(default_factory=list, repr=False)
     _spiral: Adaptive | None = field(default=None, repr=False)
 
     OFFSETS_DEG: ClassVar[tuple[float, ...]] = (0.0, 45.0, -45.0, 90.0, -90.0, 135.0, -135.0,
@@ -339,6 +349,10 @@ class Probe(Controller):
         self._best_d = np.array([1.0, 0.0])
         self._k = 0
         self._dash = 0
+        self._spin_left = 0
+        self._spin_dirs = []
+        self._escapes = 0
+        self._first = None
         self._spiral = Adaptive(min_step=min(self.min_step, self.step_mm),
                                 step_mm=self.step_mm, max_step=self.max_step,
                                 spiral_pitch=self.spiral_pitch)
@@ -355,9 +369,25 @@ class Probe(Controller):
         self._dash -= 1
         return self.max_step * self._best_d
 
+    def _spin_step(self, d: NDArray[np.float64] | None) -> tuple[NDArray[np.float64], float]:
+        """One reading of the spin (turns of 90 deg in place): the direction's bias from
+        the chambers' unequal gains turns with the cup and cancels in the mean."""
+        if d is not None:
+            self._spin_dirs.append(d)
+        self._spin_left -= 1
+        if self._spin_left > 0:
+            return np.zeros(2), 90.0
+        m = np.mean(self._spin_dirs, axis=0) if self._spin_dirs else np.zeros(2)
+        if float(np.hypot(*m)) > 1e-6:
+            self._best_d = m / float(np.hypot(*m))
+        self._dash = int(self.escape_steps)
+        return self._dash_move(), 90.0  # the fourth turn restores the orientation
+
     def step(self, d, state, pos, vac, rng):  # type: ignore[override]
         if vac is None:  # no pressures: follow the direction
             return (np.zeros(2) if d is None else self._h * d), self.yaw_rate
+        if self._spin_left > 0:
+            return self._spin_step(d)
         if self._dash > 0:  # crossing a plateau: keep going straight
             return self._dash_move(), self.yaw_rate
         if self._best is None:
@@ -365,6 +395,8 @@ class Probe(Controller):
                 assert self._spiral is not None
                 return self._spiral.step(None, state, pos, None, rng)[0], self.yaw_rate
             self._best, self._best_vac, self._k = pos.copy(), vac, 0
+            if self._first is None:
+                self._first = pos.copy()
             if d is not None:
                 self._best_d = d
             return self._probe(pos), self.yaw_rate
@@ -381,8 +413,20 @@ class Probe(Controller):
             self._k = 0
             if self._h <= self.min_step:  # a plateau (or a local maximum): escape
                 self._h = self.step_mm
-                self._dash = int(self.escape_steps)
                 self._best = None
+                inward = pos - self._first if self._first is not None else np.zeros(2)
+                if self.inward and float(np.hypot(*inward)) > 1.0:
+                    # on along the way it came from where it first touched: onto the object
+                    self._best_d = _rot(inward / float(np.hypot(*inward)),
+                                        self.OFFSETS_DEG[self._escapes % 3])
+                    self._escapes += 1
+                    self._dash = int(self.escape_steps)
+                    return self._dash_move(), self.yaw_rate
+                if self.spin:
+                    self._spin_left = 4
+                    self._spin_dirs = []
+                    return self._spin_step(d)
+                self._dash = int(self.escape_steps)
                 return self._dash_move(), self.yaw_rate
             else:
                 self._h = max(self.min_step, self._h * self.shrink)

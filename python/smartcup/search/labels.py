@@ -12,7 +12,8 @@ give no label.
 * corners (20 %): a wedge of opening angle 60..300 deg (convex and concave corners);
 * the lab's random polygons with holes (40 %, :func:`smartcup.search.worlds.lab_polygon`).
 
-For each sample: a fresh cup (:class:`smartcup.search.physics.CupModel`), a centre at
+For each sample: the cup of ``smartcup simulate --seed cup_seed`` (``cup_seed=None``:
+a fresh cup per sample) in a fresh atmosphere, a centre at
 a uniform point of a disc of radius 1.2 R around a uniform point of the surface's
 boundary, a uniform yaw; kept when the float state rule says CONTACT (partly on the
 surface, not sealed) and a label exists. Pressures are written as a dataset with one
@@ -33,7 +34,7 @@ from shapely.ops import nearest_points
 
 from smartcup.cupstate import CupState, classify_pa
 from smartcup.dataset import Dataset
-from smartcup.search.physics import CupModel
+from smartcup.search.physics import CupModel, PhysicsParams
 from smartcup.search.worlds import erode, lab_polygon
 
 
@@ -71,7 +72,7 @@ def _world(kind: int, rng: np.random.Generator) -> BaseGeometry:
 
 
 def search_dataset(n: int, radius_mm: float = 5.0, seed: int = 0,
-                   samples_per_world: int = 50) -> Dataset:
+                   samples_per_world: int = 50, cup_seed: int | None = 0) -> Dataset:
     """``n`` labelled contact readings from search worlds (module docstring)."""
     rng = np.random.default_rng(np.random.SeedSequence(int(seed)))
     p_rows: list[np.ndarray] = []
@@ -97,7 +98,7 @@ def search_dataset(n: int, radius_mm: float = 5.0, seed: int = 0,
             a = float(rng.uniform(0, 2 * math.pi))
             c = (b.x + r * math.cos(a), b.y + r * math.sin(a))
             yaw = float(rng.uniform(0.0, 360.0))
-            cup = CupModel(radius_mm, rng)
+            cup = CupModel(radius_mm, rng, PhysicsParams(cup_seed=cup_seed))
             reading = cup.read(surface, c, yaw, rng)
             if reading.sealed or int(classify_pa(reading.gauge_pa)[0]) != CupState.CONTACT:
                 continue
@@ -115,4 +116,5 @@ def search_dataset(n: int, radius_mm: float = 5.0, seed: int = 0,
     for a in (p, p_atm, phi_a):
         h.update(np.ascontiguousarray(a).tobytes())
     return Dataset(p=p, p_atm=p_atm, phi_deg=phi_a, delta_mm=np.array(delta),
-                   name=f"search-task-r{radius_mm:g}-seed{seed}", sha256=h.hexdigest())
+                   name=f"search-task-r{radius_mm:g}-seed{seed}-cup{cup_seed}",
+                   sha256=h.hexdigest())

@@ -16,7 +16,9 @@
   atmosphere the cup started in, per chamber, as a tare with the pump off measures it).
 
 The cup's manufacturing parameters (gains, wall errors, sensor offsets) come from
-:func:`smartcup.simulator.draw_cup`, one cup per trial.
+:func:`smartcup.simulator.draw_cup`: by default the cup of ``smartcup simulate --seed
+0`` (:func:`sweep_cup`), the one the committed models were trained on, as a robot
+uses the model trained on its own cup; or a fresh cup per trial (``cup=None``).
 """
 
 from __future__ import annotations
@@ -50,6 +52,13 @@ class PhysicsParams:
     noise_sigma_pa: float = 6.0
     p_atm_sigma_pa: float = 300.0
     ideal_cup: bool = False  # no gains, wall errors or offsets (the lab's cup)
+    cup_seed: int | None = 0  # the cup of `smartcup simulate --seed S`; None: one per trial
+
+
+def sweep_cup(seed: int) -> CupParams:
+    """The cup that ``smartcup simulate --seed seed`` simulates (same draws)."""
+    rng_cup = np.random.default_rng(np.random.SeedSequence(int(seed)).spawn(3)[0])
+    return draw_cup(SimParams(), rng_cup)
 
 
 @dataclass(frozen=True)
@@ -100,6 +109,8 @@ class CupModel:
         if self.params.ideal_cup:
             z = np.zeros(4)
             self.cup = CupParams(np.ones(4), z.copy(), z.copy(), z.copy())
+        elif self.params.cup_seed is not None:
+            self.cup = sweep_cup(self.params.cup_seed)
         else:
             self.cup = draw_cup(SimParams(), rng)
         self.p_atm_pa = P_ATM_NOMINAL_PA + self.params.p_atm_sigma_pa * float(
