@@ -57,10 +57,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="device methods: an emulated board already running at URL")
     p.add_argument("--sealed-vacuum-pa", type=float, default=30000.0,
                    help="vacuum of a sealed cup (default: 30000 Pa)")
-    p.add_argument("--cup", default="0", metavar="SEED|random",
+    p.add_argument("--cup", default="0", metavar="SEED|random|ideal",
                    help="the simulated cup: that of 'smartcup simulate --seed SEED' (default: "
-                   "0, the cup the committed models were trained on) or 'random' (a fresh "
-                   "cup per trial)")
+                   "0, the cup the committed models were trained on), 'random' (a fresh "
+                   "cup per trial) or 'ideal' (equal gains, no wall errors or offsets: the "
+                   "lab's simulated cup)")
     p.add_argument("--json", default=None, metavar="PATH", help="write the cells as JSON")
     p.add_argument("--plot", default=None, metavar="PNG",
                    help="write a trajectory grid to PNG and box plots beside it "
@@ -109,13 +110,14 @@ def run(args: argparse.Namespace) -> int:
         raise SmartcupError("--radius-mm must be in (0, 1000)")
     if not args.sealed_vacuum_pa > 0:
         raise SmartcupError("--sealed-vacuum-pa must be > 0")
-    if args.cup == "random":
+    ideal = args.cup == "ideal"
+    if args.cup in ("random", "ideal"):
         cup_seed = None
     else:
         try:
             cup_seed = seed_type(args.cup)
         except argparse.ArgumentTypeError as exc:
-            raise SmartcupError(f"--cup: {exc} (or 'random')") from None
+            raise SmartcupError(f"--cup: {exc} (or 'random' or 'ideal')") from None
     device = [m for m in methods if m.startswith("device")]
     if device and not (args.board or args.port):
         raise SmartcupError(f"method {device[0]} needs --board B or --port URL")
@@ -161,7 +163,7 @@ def run(args: argparse.Namespace) -> int:
             cells = run_benchmark(world, sources, controllers, params, args.trials,
                                   args.steps, args.seed, progress=bar.update,
                                   physics=PhysicsParams(sealed_vacuum_pa=args.sealed_vacuum_pa,
-                                                        cup_seed=cup_seed))
+                                                        cup_seed=cup_seed, ideal_cup=ideal))
     finally:
         for s in sources:
             s.close()
