@@ -54,8 +54,10 @@ def test_seal_test_and_sealed_regime():
     # 0.01 mm over the edge: an uncovered lip of about 0.0094 mm^2 > 5e-4: leaking
     lip = cup.read(PLATE, (4.99, 0.0), 10.0, rng)
     assert not lip.sealed
-    # the leaking law: at most its 6.86 kPa of full cover, times the gain
-    assert (-lip.gauge_pa <= 6860.0 * cup.cup.gains).all()
+    # the leaking law: about its 6,864 Pa of full cover (a chamber a little better covered
+    # than the mean reads up to 10**(alpha (P_m - log P_avg)) more, alpha < 1e-4), times
+    # the gain
+    assert (-lip.gauge_pa <= 6870.0 * cup.cup.gains).all()
     assert (-lip.gauge_pa > 6000.0 * cup.cup.gains).all()
     _, unc = covered(PLATE, (5.0 + 1e-9, 0.0), 0.0, 5.0)
     assert unc <= SEAL_TOLERANCE_MM2
