@@ -87,16 +87,15 @@ def boxplot_png(cells: list[Any], path: str | Path, title: str = "") -> None:
     steps = [[r.steps for r in c.results if r.sealed] or [np.nan] for c in cells]
     paths = [[r.path_mm for r in c.results if r.sealed] or [np.nan] for c in cells]
     rates = [c.summary()["seal_rate"] for c in cells]
-    fig, axs = plt.subplots(1, 3, figsize=(max(8, 1.6 * len(cells) * 3 / 2), 4))
-    axs[0].bar(range(len(cells)), [100 * (r or 0) for r in rates], color="0.5")
-    axs[0].set_xticks(range(len(cells)), labels, fontsize=6, rotation=45)
-    axs[0].set_ylabel("sealed, % of feasible trials")
-    axs[1].boxplot(steps, tick_labels=labels)
+    fig, axs = plt.subplots(3, 1, figsize=(max(6.0, 0.8 * len(cells)), 9), sharex=True)
+    pos = list(range(1, len(cells) + 1))
+    axs[0].bar(pos, [100 * (r or 0) for r in rates], color="0.5")
+    axs[0].set_ylabel("sealed, % of feasible")
+    axs[1].boxplot(steps, positions=pos)
     axs[1].set_ylabel("steps to seal")
-    axs[2].boxplot(paths, tick_labels=labels)
+    axs[2].boxplot(paths, positions=pos)
     axs[2].set_ylabel("path to seal, mm")
-    for ax in axs[1:]:
-        ax.tick_params(axis="x", labelsize=6, rotation=45)
+    axs[2].set_xticks(pos, labels, fontsize=7)
     if title:
         fig.suptitle(title, fontsize=9)
     fig.tight_layout()
