@@ -63,13 +63,13 @@ def test_int_path_agrees_with_the_float_path():
             assert e <= math.degrees(0.08 / v) + 0.0125
         mlp_err.append(abs((b.mlp_deg - d.mlp_deg + 180.0) % 360.0 - 180.0))
     assert n_contact > 50
-    # Measured with the search model on these readings: median 0.7 deg, RMS 5.3 deg, max
-    # 20 deg (readings where the head's (cos, sin) vector is short, so that a rounding
-    # step turns the angle a lot: ambiguous directions, e.g. over a hole). Far wider
-    # than the 0.1 deg of the default model on its sweep (docs/search.md, "Known
-    # limits"); the bounds pin today's behaviour so that a regression shows.
+    # Measured with the search model on these readings: median 1.0 deg, RMS 2.7 deg, max
+    # 11 deg (readings where the head's (cos, sin) vector is short, so that a rounding
+    # step turns the angle a lot: ambiguous directions, e.g. over a hole). Wider than
+    # the 0.1 deg of the default model on its sweep (docs/search.md, "Known limits");
+    # the bounds pin today's behaviour so that a regression shows.
     assert float(np.median(mlp_err)) < 2.0
-    assert math.sqrt(float(np.mean(np.square(mlp_err)))) < 8.0
+    assert math.sqrt(float(np.mean(np.square(mlp_err)))) < 5.0
 
 
 @pytest.mark.emu

@@ -24,6 +24,6 @@ def test_search_model_was_trained_on_the_documented_data():
     from smartcup.search.labels import search_dataset
 
     doc = json.loads(search_model_path().read_text())
-    ds = search_dataset(25273, 5.0, seed=0, cup_seed=0)
-    assert doc["data"] == {"sha256": ds.sha256, "name": ds.name, "samples": 25273}
+    ds = search_dataset(50000, 5.0, seed=0, cup_seed=0)
+    assert doc["data"] == {"sha256": ds.sha256, "name": ds.name, "samples": 50000}
     assert doc["seed"] == 0

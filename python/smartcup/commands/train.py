@@ -130,8 +130,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="sweep: train on --data (default); search: on readings drawn from "
                    "haptic-search worlds, labelled toward the nearest centre where the cup "
                    "fits (ignores --data; see docs/search.md)")
-    p.add_argument("--samples", type=int, default=25273,
-                   help="--task search: number of samples (default: 25273)")
+    p.add_argument("--samples", type=int, default=50000,
+                   help="--task search: number of samples (default: 50000)")
     p.add_argument("--radius-mm", type=float, default=5.0,
                    help="--task search: cup radius (default: 5 mm)")
     p.add_argument("--cup-seed", type=seed_type, default=0,
