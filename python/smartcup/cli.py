@@ -33,6 +33,7 @@ COMMANDS = [
     "stream",
     "demo",
     "bench",
+    "search",
 ]
 
 
