@@ -103,3 +103,16 @@ def test_device_gives_the_int_methods_trajectories_step_for_step():
                     assert c.path == e.path
         finally:
             srcs[1].link.close()
+
+
+def test_device_agreement_counts_identical_trials_only():
+    from smartcup.search.runner import Cell, TrialResult, device_agreement
+
+    a = [TrialResult(True, True, 3, 1.5, None, [(0.0, 0.0, 0.0), (0.5, 0.0, 0.0)]),
+         TrialResult(True, False, 9, 4.0, "steps_contact", [(0.0, 0.0, 0.0)])]
+    b = [TrialResult(True, True, 3, 1.5, None, [(0.0, 0.0, 0.0), (0.5, 0.0, 0.0)]),
+         TrialResult(True, False, 9, 4.0, "steps_contact", [(0.0, 0.0, 0.1)])]
+    cells = [Cell("mlp_int", "probe", a), Cell("device", "probe", b),
+             Cell("device", "plain", b)]  # no twin for plain: not compared
+    assert device_agreement(cells) == [{"device": "device", "reference": "mlp_int",
+                                        "controller": "probe", "trials": 2, "identical": 1}]

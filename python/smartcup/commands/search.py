@@ -152,7 +152,7 @@ def run(args: argparse.Namespace) -> int:
 
     from smartcup.search.methods import make_sources
     from smartcup.search.physics import PhysicsParams
-    from smartcup.search.runner import format_table, run_benchmark
+    from smartcup.search.runner import device_agreement, format_table, run_benchmark
 
     sources = make_sources(methods, model, model_path=model_path, board=args.board,
                            url=args.port)
@@ -174,11 +174,17 @@ def run(args: argparse.Namespace) -> int:
     print(f"world {args.world}, radius {args.radius_mm:g} mm, {args.steps} steps, "
           f"seed {args.seed}, model {model_path}")
     print(format_table(cells))
+    agreement = device_agreement(cells)
+    for a in agreement:
+        print(f"{a['device']} vs {a['reference']} ({a['controller']}): {a['identical']} of "
+              f"{a['trials']} trials identical step for step")
     if args.json:
         from smartcup.modelfile import atomic_write_bytes
 
         doc = {"world": args.world, "radius_mm": args.radius_mm, "steps_limit": args.steps,
                "seed": args.seed, "cells": [c.summary() for c in cells]}
+        if agreement:
+            doc["device_agreement"] = agreement
         atomic_write_bytes(args.json, (json.dumps(doc, indent=2) + "\n").encode())
     if args.plot:
         from smartcup.search.plots import boxplot_png, trajectory_png

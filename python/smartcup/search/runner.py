@@ -150,6 +150,27 @@ def run_benchmark(world_src: WorldSource, sources: list[DirectionSource],
     return cells
 
 
+#: The integer method each device method must equal step for step.
+DEVICE_TWINS = {"device": "mlp_int", "device_eq1": "eq1_int"}
+
+
+def device_agreement(cells: list[Cell]) -> list[dict[str, Any]]:
+    """For every device cell whose integer twin ran with the same controller: how many
+    trials gave the identical trajectory (every pose) and outcome."""
+    by_key = {(c.method, c.controller): c for c in cells}
+    out = []
+    for c in cells:
+        twin = by_key.get((DEVICE_TWINS.get(c.method, ""), c.controller))
+        if twin is None:
+            continue
+        same = sum(1 for a, b in zip(c.results, twin.results, strict=True)
+                   if (a.feasible, a.sealed, a.steps, a.cause, a.path)
+                   == (b.feasible, b.sealed, b.steps, b.cause, b.path))
+        out.append({"device": c.method, "reference": twin.method, "controller": c.controller,
+                    "trials": len(c.results), "identical": same})
+    return out
+
+
 def plot_trials(cells: list[Cell], per_cell: int = 4) -> list[tuple[World, TrialResult, str]]:
     """The first ``per_cell`` feasible trials of every cell (at most 6 cells), for a grid."""
     out = []
