@@ -6,7 +6,10 @@
 3. evaluate it and plot (``evaluate --plot``), 4. export the C header (``export
 --header``), 5. build the firmware with it and boot the emulated board, 6. verify
 on the device bit-exactly (``verify --port``), 7. stream a simulated sweep through
-the emulated sensors (``stream --csv --plot``). Everything lands in ``--out``.
+the emulated sensors (``stream --csv --plot``), 8. run the haptic search in closed loop
+with the firmware in it (``search --method mlp_int,device``: the committed search model
+on the board, driven through its sensor path, step for step equal to the integer
+reference). Everything lands in ``--out``.
 """
 
 from __future__ import annotations
@@ -38,6 +41,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--epochs", type=int, default=20, help="training epochs (default 20)")
     p.add_argument("--vectors", type=int, default=20000,
                    help="vectors for the on-device verification (default 20,000)")
+    p.add_argument("--search-trials", type=int, default=10, metavar="N",
+                   help="haptic-search trials on the board (default 10; 0 skips the step)")
     p.add_argument("--seed", type=seed_type, default=0,
                    help="seed of every step (0..2**63-1, default 0)")
     p.set_defaults(func=run)
@@ -88,7 +93,11 @@ def run(args: argparse.Namespace) -> int:
     hdr_dir.mkdir(exist_ok=True)
     data, model = out / "sweep.csv", out / "model.json"
     t0 = time.monotonic()
-    total = 7
+    if args.search_trials < 0:
+        from smartcup.errors import SmartcupError
+
+        raise SmartcupError("--search-trials must be >= 0")
+    total = 8 if args.search_trials else 7
     _step(1, total, f"simulate {args.samples} samples -> {data}")
     _cli("simulate", "--out", data, "--samples", args.samples, "--seed", args.seed)
     _step(2, total, f"train the MLP ({args.epochs} epochs) -> {model}")
@@ -108,11 +117,18 @@ def run(args: argparse.Namespace) -> int:
         _step(7, total, f"stream a simulated sweep -> {out / 'stream.csv'}, {out / 'stream.png'}")
         _cli("stream", "--port", board.url, "--csv", out / "stream.csv", "--plot",
              out / "stream.png", "--quiet", "--seed", args.seed)
+    if args.search_trials:
+        _step(8, total, f"haptic search on {args.board}, {args.search_trials} lab polygons -> "
+              f"{out / 'search.json'}, {out / 'search.png'}")
+        _cli("search", "--world", "lab", "--method", "mlp_int,device", "--controller",
+             "probe", "--trials", args.search_trials, "--board", args.board, "--seed",
+             args.seed, "--json", out / "search.json", "--plot", out / "search.png")
     n, rmse = stream_rmse(out / "stream.csv")
     print(f"demo done in {time.monotonic() - t0:.0f} s: {n} streamed rows, RMSE vs the simulated "
           f"yaw: eq. 1 {rmse['eq1_deg']:.2f} deg, MLP {rmse['mlp_deg']:.2f} deg "
           "(integer, computed on the emulated board)")
     print(f"outputs in {out}/: sweep.csv model.json evaluate.png evaluate.json "
-          "firmware/smartcup_model.h verify.json stream.csv stream.png")
+          "firmware/smartcup_model.h verify.json stream.csv stream.png"
+          + (" search.json search.png search_box.png" if args.search_trials else ""))
     sys.stdout.flush()
     return 0
