@@ -61,7 +61,7 @@ class PredictPipe:
         self.split = pr.StreamSplitter()
         self.seq = 0
         self.frames = 0  # every request frame sent (PREDICT and SET_DEADBAND)
-        self.predict_frames = 0  # PREDICT frames alone (issue 4's "frames")
+        self.predict_frames = 0  # PREDICT frames alone
         self.bytes_out = 0
 
     def _send(self, cmd: int, payload: bytes) -> int:

@@ -1,5 +1,5 @@
 # The portable C core (lib/smartcup/src) + model header: compile checks and sizes
-# for the five targets of issue 3.
+# for the five targets (host gcc and clang, Cortex-M0+, Cortex-M4, ATmega328P).
 #
 #   make -C firmware core-sizes [MODEL_HEADER_DIR=dir]   build all, print flash/RAM
 #   make -C firmware core-<target>                      one target (see CORE_TARGETS)
