@@ -116,3 +116,131 @@ def test_simavr_counts_cycles_exactly(tmp_path: Path) -> None:
         assert nops.cycles - empty.cycles == 3
         assert loop.cycles - empty.cycles == 30
         assert loop.result == b"\x5a"
+
+
+ASM_DIR = Path(__file__).parent / "asm"
+ASM_ENTRY = build.entry_source(
+    ["uint32_t t_bcond(uint32_t)", "uint32_t t_ldmpc(void)",
+     "uint32_t t_udiv(uint32_t, uint32_t)"],
+    ["(void)t_bcond(0)", "(void)t_ldmpc()", "(void)t_udiv(7, 2)"],
+)
+IT_ENTRY = build.entry_source(
+    ["uint32_t t_itte(uint32_t)", "uint32_t t_itttt(uint32_t)", "uint32_t t_itloop(uint32_t)",
+     "uint32_t t_itret(uint32_t)", "uint32_t t_itpop(uint32_t)"],
+    ["(void)t_itte(0)", "(void)t_itttt(0)", "(void)t_itloop(1)", "(void)t_itret(0)",
+     "(void)t_itpop(0)"],
+)
+
+
+def _asm(name: str) -> Source:
+    return Source(name, (ASM_DIR / name).read_text())
+
+
+def _hook_per_instruction(a, name: str, args: list[int]) -> int:
+    """What a plain unicorn code hook sees (one call per hooked instruction)."""
+    import unicorn
+
+    seen = [0]
+
+    def hook(uc, address, size, user_data):
+        seen[0] += 1
+
+    h = a.uc.hook_add(unicorn.UC_HOOK_CODE, hook)
+    try:
+        a.call(name, args, count=False)
+    finally:
+        a.uc.hook_del(h)
+    return seen[0]
+
+
+@pytest.mark.parametrize("mode", ["block", "trace"])
+def test_it_blocks_are_counted_as_issued(mode: str) -> None:
+    _need("arm-none-eabi-gcc")
+    from smartcup.bench.armcount import ArmImage
+
+    im = build.build_image(build.TARGETS["cortex-m4"], "-O2", "t-it",
+                           [_asm("count_it.S"), IT_ENTRY])
+    a = ArmImage(im.elf)
+    # (function, argument) -> (result, issued instructions)
+    cases = {
+        ("t_itte", 0): (3, 8), ("t_itte", 1): (4, 8),
+        ("t_itttt", 0): (0, 7), ("t_itttt", 5): (15, 7),
+        ("t_itret", 0): (0, 3), ("t_itret", 1): (5, 5),
+        ("t_itpop", 0): (1, 6), ("t_itpop", 3): (2, 6),
+    }
+    for n in (1, 2, 3, 10, 101):
+        cases[("t_itloop", n)] = (sum(1 if k % 2 else 2 for k in range(1, n + 1)), 4 + 6 * n)
+    for (fn, arg), (res, count) in cases.items():
+        r = a.call(fn, [arg], mode=mode)
+        assert (fn, arg, r.r0, r.instructions) == (fn, arg, res, count)
+
+
+def test_plain_code_hook_misses_failed_it_slots() -> None:
+    """The blind spot the counter corrects: unicorn fires no code hook for an IT slot
+    whose condition fails (t_itte(0) fails one slot, t_itttt(0) all four)."""
+    _need("arm-none-eabi-gcc")
+    from smartcup.bench.armcount import ArmImage
+
+    im = build.build_image(build.TARGETS["cortex-m4"], "-O2", "t-it",
+                           [_asm("count_it.S"), IT_ENTRY])
+    a = ArmImage(im.elf)
+    assert _hook_per_instruction(a, "t_itte", [0]) == 8 - 1
+    assert _hook_per_instruction(a, "t_itttt", [0]) == 7 - 4
+    assert _hook_per_instruction(a, "t_itttt", [5]) == 7
+
+
+@pytest.mark.parametrize("target", ["cortex-m4", "cortex-m0plus"])
+@pytest.mark.parametrize("mode", ["block", "trace"])
+def test_branches_ldm_pc_and_libgcc_are_counted(target: str, mode: str) -> None:
+    _need("arm-none-eabi-gcc")
+    from smartcup.bench.armcount import ArmImage
+
+    im = build.build_image(build.TARGETS[target], "-O2", "t-thumb",
+                           [_asm("count_thumb.S"), ASM_ENTRY])
+    a = ArmImage(im.elf)
+    r0 = a.call("t_bcond", [0], mode=mode)
+    r1 = a.call("t_bcond", [1], mode=mode)
+    assert (r0.r0, r0.instructions, r1.r0, r1.instructions) == (0, 3, 9, 4)
+    r = a.call("t_ldmpc", mode=mode, paint_stack=True)
+    assert (r.r0, r.instructions) == (7, 7)
+    assert a.stack_used() == 16
+    # libgcc's division: the helper's instructions are counted (more than the 3 of
+    # t_udiv itself), identically by both modes and by a plain hook where the helper
+    # has no IT block (ARMv6-M has none)
+    for x, y in ((7, 2), (1_000_000, 7), (0xFFFF_FFFF, 3)):
+        r = a.call("t_udiv", [x, y], mode=mode)
+        assert r.r0 == x // y
+        assert r.instructions > 3
+        other = a.call("t_udiv", [x, y], mode="trace" if mode == "block" else "block")
+        assert other.instructions == r.instructions
+        if target == "cortex-m0plus":
+            assert _hook_per_instruction(a, "t_udiv", [x, y]) == r.instructions
+
+
+@pytest.mark.parametrize("target", ["cortex-m4", "cortex-m0plus"])
+def test_both_modes_agree_on_the_core(target: str) -> None:
+    """Block and trace counts are equal on our compiled core (IT blocks in the M4 code)."""
+    _need("arm-none-eabi-gcc")
+    import struct
+
+    import numpy as np
+
+    from smartcup.bench import ours
+    from smartcup.bench.armcount import ArmImage
+    from smartcup.bench.models import bench_vectors_pa, random_model
+    from smartcup.bench.run import OURS_CALLS, OURS_PROTOS
+
+    model = random_model(1)
+    im = build.build_image(build.TARGETS[target], "-O2", "ours",
+                           [*ours.core_sources(model), build.entry_source(OURS_PROTOS, OURS_CALLS)],
+                           include_dirs=[ours.core_dir()])
+    a = ArmImage(im.elf)
+    g = np.rint(bench_vectors_pa(model, 4) * 100.0).astype(np.int64)
+    for v in g:
+        a.write(a.scratch, struct.pack("<4i", *v))
+        for fn, extra in (("sc_eq1_predict", [0]), ("sc_mlp_predict", [])):
+            blk = a.call(fn, [a.scratch, *extra])
+            trc = a.call(fn, [a.scratch, *extra], mode="trace")
+            assert (blk.r0, blk.instructions) == (trc.r0, trc.instructions)
+            if target == "cortex-m0plus":  # no IT blocks in ARMv6-M: a plain hook is exact
+                assert _hook_per_instruction(a, fn, [a.scratch, *extra]) == blk.instructions

@@ -1,4 +1,4 @@
-"""Exact executed-instruction counts of a function in a Cortex-M ELF image (unicorn).
+"""Exact counts of the instructions a Cortex-M core issues for one function call (unicorn).
 
 The image is loaded segment by segment at its link addresses (flash and RAM
 contents straight from the file, ``.bss`` zero), so no start-up code is needed.
@@ -7,18 +7,37 @@ arguments in r0-r3, float arguments in s0-s15 for the hard-float ABI, stack
 pointer at the top of RAM, LR = a sentinel address outside the image) and stops
 when the function returns to the sentinel.
 
-What is counted: every instruction executed from the function's first
-instruction up to and including its return (``bx lr`` / ``pop {.., pc}``),
-callees included (libgcc / libm helpers such as ``__aeabi_fmul``, ``atan2f``,
-``__aeabi_idiv``); instructions of an IT block whose condition fails are
-counted too (they are issued). Counting is done with a unicorn code hook on the
-image's address range, which fires once per executed instruction; a function
-that would run more than ``max_instructions`` is stopped with an error.
+What is counted: every instruction the core issues from the function's first
+instruction up to and including its return (``bx lr``, ``pop {.., pc}``,
+``ldm`` / ``ldr`` to PC), callees included (libgcc / libm helpers such as
+``__aeabi_fmul``, ``atan2f``, ``__aeabi_idiv``). That is the architectural
+instruction count: each instruction once per time it is reached, whatever it
+does, so
+
+- an ``IT`` instruction counts 1, and every instruction of its IT block counts
+  1 whether its condition passes or fails (the core issues a failing one as a
+  no-op; unicorn 2.1 fires no code hook for it, so hook counts miss it);
+- a conditional branch counts 1, taken or not;
+- ``ldm`` / ``stm`` / ``push`` / ``pop`` count 1 each, whatever the register list.
+
+Counting modes (both exact, and equal; the tests prove them on hand-written code):
+
+- ``"block"`` (default, fast): a unicorn block hook fires once per executed
+  translation block (a straight run of code ending at a branch); the
+  instructions in it are counted from a static decode of its bytes (Thumb:
+  a halfword whose top five bits are 0b11101, 0b11110 or 0b11111 starts a
+  32-bit instruction, any other a 16-bit one). A block is entered only at its
+  start and left only at its end (no exceptions are taken here), so every
+  instruction in it is issued, IT-skipped ones included.
+- ``"trace"``: a code hook per instruction; when it sees an ``IT`` (encoding
+  ``0xBFxy``, mask ``y != 0``) it counts the whole block (1 to 4 instructions,
+  from the mask) at once and ignores the hooks of those instructions.
 
 The CPU model is unicorn's Cortex-M4 (Thumb-2, DSP extension, single-precision
 FPU) for every image; a Cortex-M0+ image is compiled with ``-mcpu=cortex-m0plus``
 and so only contains ARMv6-M instructions, which the M4 executes with the same
-architectural semantics, so its count is the M0+ count.
+architectural semantics, so its count is the M0+ count. A function that would
+issue more than ``max_instructions`` is stopped with an error.
 """
 
 from __future__ import annotations
@@ -53,7 +72,7 @@ class CallResult:
     s0: float
     """s0 after return, as float32 (hard-float ABI float results)."""
     instructions: int
-    """Instructions executed from entry to return, callees included."""
+    """Instructions issued from entry to return, callees included (see the module doc)."""
 
 
 class ArmImage:
@@ -108,10 +127,54 @@ class ArmImage:
         uc.mem_map(SENTINEL, _PAGE)
         uc.mem_write(SENTINEL, b"\xfe\xe7" * (_PAGE // 2))  # b . ; emulation stops before it
         self._count = 0
+        self._limit = 0
         self._hook_handle: int | None = None
+        self._hook_mode = ""
+        self._block_sizes: dict[tuple[int, int], int] = {}
+        self._it_pending: list[int] = []
 
-    def _hook(self, uc, address, size, user_data):
+    def _stop_if_over(self, uc) -> None:
+        if self._count > self._limit:
+            uc.emu_stop()
+
+    def _n_thumb(self, address: int, size: int) -> int:
+        """Instructions in ``size`` bytes of Thumb code at ``address`` (static decode)."""
+        key = (address, size)
+        n = self._block_sizes.get(key)
+        if n is None:
+            code = self.read(address, size)
+            n = i = 0
+            while i < size:
+                hw = code[i] | (code[i + 1] << 8) if i + 1 < size else code[i]
+                i += 4 if (hw >> 11) in (0b11101, 0b11110, 0b11111) else 2
+                n += 1
+            self._block_sizes[key] = n
+        return n
+
+    def _hook_block(self, uc, address, size, user_data):
+        self._count += self._n_thumb(address, size)
+        self._stop_if_over(uc)
+
+    def _hook_code(self, uc, address, size, user_data):
+        pending = self._it_pending
+        if pending:
+            if address in pending:  # an IT-block slot, counted with its IT
+                del pending[: pending.index(address) + 1]
+                return
+            pending.clear()
         self._count += 1
+        if size == 2:
+            hw = int.from_bytes(self.read(address, 2), "little")
+            if hw & 0xFF00 == 0xBF00 and hw & 0x000F:  # IT{x{y{z}}}: 1-4 slots
+                mask = hw & 0xF
+                slots = 4 - (mask & -mask).bit_length() + 1
+                a = address + 2
+                for _ in range(slots):
+                    pending.append(a)
+                    first = int.from_bytes(self.read(a, 2), "little")
+                    a += 4 if (first >> 11) in (0b11101, 0b11110, 0b11111) else 2
+                self._count += slots
+        self._stop_if_over(uc)
 
     def address(self, name: str) -> int:
         """Address of a symbol (Thumb bit cleared for functions)."""
@@ -138,12 +201,16 @@ class ArmImage:
         max_instructions: int = 50_000_000,
         count: bool = True,
         paint_stack: bool = False,
+        mode: str = "block",
     ) -> CallResult:
         """Call ``name`` with integer args in r0.. and float args in s0.. .
 
-        ``count=False`` runs without the per-instruction hook (fast; for
-        equality tests); ``instructions`` is then 0.
+        ``mode`` is the counting mode (``"block"`` or ``"trace"``, see the
+        module doc). ``count=False`` runs without any hook (fast; for equality
+        tests); ``instructions`` is then 0.
         """
+        if mode not in ("block", "trace"):
+            raise ValueError(mode)
         arm = self._arm
         uc = self.uc
         for i, a in enumerate(args[:4]):
@@ -160,16 +227,22 @@ class ArmImage:
         uc.reg_write(arm.UC_ARM_REG_SP, sp)
         uc.reg_write(arm.UC_ARM_REG_LR, SENTINEL | 1)
         self._count = 0
-        if count and self._hook_handle is None:
-            lo, hi = self._image_range
-            self._hook_handle = uc.hook_add(
-                self._uc_mod.UC_HOOK_CODE, self._hook, begin=lo, end=hi - 1
-            )
-        elif not count and self._hook_handle is not None:
+        self._limit = max_instructions
+        self._it_pending.clear()
+        want = mode if count else ""
+        if self._hook_handle is not None and self._hook_mode != want:
             uc.hook_del(self._hook_handle)
             self._hook_handle = None
+        if want and self._hook_handle is None:
+            lo, hi = self._image_range
+            kind, fn = ((self._uc_mod.UC_HOOK_BLOCK, self._hook_block) if want == "block"
+                        else (self._uc_mod.UC_HOOK_CODE, self._hook_code))
+            self._hook_handle = uc.hook_add(kind, fn, begin=lo, end=hi - 1)
+        self._hook_mode = want
         try:
-            uc.emu_start(self.address(name) | 1, SENTINEL, count=max_instructions)
+            # without a hook, unicorn's own instruction limit bounds the run
+            uc.emu_start(self.address(name) | 1, SENTINEL,
+                         count=0 if want else max_instructions)
         except self._uc_mod.UcError as exc:
             pc = uc.reg_read(arm.UC_ARM_REG_PC)
             raise SmartcupError(f"{self.path.name}: {name} faulted at 0x{pc:08x}: {exc}") from exc

@@ -85,7 +85,8 @@ SECTIONS {
 
 @dataclass
 class Source:
-    """One C translation unit: its file name and text, and whether it is ours."""
+    """One translation unit (``.c``; ``.S`` = assembler; any other name, e.g. a
+    header, is only written beside them): file name, text, and whether it is ours."""
 
     name: str
     text: str
@@ -231,7 +232,7 @@ def build_image(
     )
     out_dir = cache_dir() / "bench" / f"{label}-{target.name}{opt}-{key}"
     elf = out_dir / f"{label}.elf"
-    c_sources = [s for s in sources if s.name.endswith(".c")]
+    c_sources = [s for s in sources if s.name.endswith((".c", ".S"))]
     objects = [out_dir / (Path(s.name).stem + ".o") for s in c_sources]
     if elf.exists():
         return Image(elf, target, opt, objects)
@@ -244,12 +245,12 @@ def build_image(
     for s in sources:
         (tmp / s.name).write_text(s.text)
     for s in c_sources:
-        flags = STRICT if s.strict else LENIENT
-        _run(
-            [target.cc, *common, *flags, "-fstack-usage", "-c", s.name, "-o",
-             Path(s.name).stem + ".o"],
-            cwd=tmp,
-        )
+        if s.name.endswith(".S"):  # assembler (with the C preprocessor)
+            flags: tuple[str, ...] = ("-Wall", "-Werror")
+        else:
+            flags = (*(STRICT if s.strict else LENIENT), "-fstack-usage")
+        _run([target.cc, *common, *flags, "-c", s.name, "-o", Path(s.name).stem + ".o"],
+             cwd=tmp)
     objs = [Path(s.name).stem + ".o" for s in c_sources]
     link = [target.cc, *target.arch_flags, opt, "-Wl,--gc-sections"]
     if mode == "bare":
