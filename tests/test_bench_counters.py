@@ -153,14 +153,15 @@ def _hook_per_instruction(a, name: str, args: list[int]) -> int:
     return seen[0]
 
 
-@pytest.mark.parametrize("mode", ["block", "trace"])
+@pytest.mark.parametrize("mode", ["block", "python-block", "trace"])
 def test_it_blocks_are_counted_as_issued(mode: str) -> None:
     _need("arm-none-eabi-gcc")
     from smartcup.bench.armcount import ArmImage
 
     im = build.build_image(build.TARGETS["cortex-m4"], "-O2", "t-it",
                            [_asm("count_it.S"), IT_ENTRY])
-    a = ArmImage(im.elf)
+    a = ArmImage(im.elf, native=mode != "python-block")
+    mode = "trace" if mode == "trace" else "block"
     # (function, argument) -> (result, issued instructions)
     cases = {
         ("t_itte", 0): (3, 8), ("t_itte", 1): (4, 8),
@@ -244,3 +245,26 @@ def test_both_modes_agree_on_the_core(target: str) -> None:
             assert (blk.r0, blk.instructions) == (trc.r0, trc.instructions)
             if target == "cortex-m0plus":  # no IT blocks in ARMv6-M: a plain hook is exact
                 assert _hook_per_instruction(a, fn, [a.scratch, *extra]) == blk.instructions
+
+
+def test_m4_cycle_estimate_follows_the_timing_model() -> None:
+    """The documented M4 model (bench.m4timing) on code whose cost is known by hand:
+    1 per ALU op/branch, 2 for a literal load, 1 + N for push/pop of N registers,
+    + 2 (refill) for every taken branch, the final return included."""
+    _need("arm-none-eabi-gcc")
+    from smartcup.bench import m4timing
+    from smartcup.bench.armcount import ArmImage
+
+    if not m4timing.available():
+        pytest.skip("capstone not installed")
+    im = build.build_image(build.TARGETS["cortex-m4"], "-O2", "t-thumb",
+                           [_asm("count_thumb.S"), ASM_ENTRY])
+    for native in (True, False):
+        a = ArmImage(im.elf, timing="cortex-m4", native=native)
+        # cmp, beq (taken: +2), bx (+2)
+        assert a.call("t_bcond", [0]).cycles_est == 1 + 1 + 2 + 1 + 2
+        # cmp, beq (not taken), movs, bx (+2)
+        assert a.call("t_bcond", [1]).cycles_est == 1 + 1 + 1 + 1 + 2
+        # push {4} 5, movs 1, ldr 2, blx 1 (+2); movs 1, bx 1 (+2); pop {4 with pc} 5 (+2)
+        assert a.call("t_ldmpc").cycles_est == 5 + 1 + 2 + 1 + 2 + 1 + 1 + 2 + 5 + 2
+        assert a.call("t_udiv", [9, 2], mode="trace").cycles_est is None

@@ -48,9 +48,93 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from smartcup.errors import SmartcupError
+from smartcup.paths import cache_dir
 
 SENTINEL = 0x3000_0000  # return address: a page of its own holding `b .` (never reached)
 _PAGE = 0x1000
+
+
+EDGE_SLOTS = 4096
+EDGES_C = r"""
+/* smartcup bench: native unicorn block hook recording control-flow edges
+   (previous block, block, block size) with their counts; see bench/armcount.py. */
+#include <stdint.h>
+#include <string.h>
+#define SLOTS 4096u
+typedef struct { uint64_t prev, addr; uint32_t size, pad; uint64_t n; } edge_t;
+typedef struct {
+    int (*stop)(void *uc);
+    uint64_t prev, blocks, limit;
+    uint32_t used, overflow;
+    edge_t e[SLOTS];
+} counter_t;
+void sc_edges_reset(counter_t *c, uint64_t limit)
+{
+    memset(c->e, 0, sizeof c->e);
+    c->prev = 0; c->blocks = 0; c->limit = limit; c->used = 0; c->overflow = 0;
+}
+void sc_edges_block(void *uc, uint64_t addr, uint32_t size, void *user)
+{
+    counter_t *c = (counter_t *)user;
+    uint32_t h = (uint32_t)((addr * 2654435761u) ^ (c->prev * 40503u)) & (SLOTS - 1u);
+    for (uint32_t probe = 0; probe < SLOTS; probe++, h = (h + 1u) & (SLOTS - 1u)) {
+        edge_t *e = &c->e[h];
+        if (e->n == 0) {
+            e->prev = c->prev; e->addr = addr; e->size = size; e->n = 1; c->used++;
+            break;
+        }
+        if (e->addr == addr && e->prev == c->prev && e->size == size) {
+            e->n++;
+            break;
+        }
+        if (probe == SLOTS - 1u) c->overflow = 1;
+    }
+    c->prev = addr;
+    if (++c->blocks > c->limit || c->overflow) c->stop(uc);
+}
+"""
+
+
+def _edges_lib():
+    """Build (once, cached by source hash) and load the native edge recorder; None when no
+    host C compiler is available (the Python block hook is used then)."""
+    import ctypes
+    import hashlib
+    import shutil
+    import subprocess
+
+    digest = hashlib.sha256(EDGES_C.encode()).hexdigest()[:16]
+    out_dir = cache_dir() / "bench" / f"ucedges-{digest}"
+    so = out_dir / "sc_ucedges.so"
+    if not so.exists():
+        cc = shutil.which("cc") or shutil.which("gcc")
+        if cc is None:
+            return None
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / "sc_ucedges.c").write_text(EDGES_C)
+        tmp = out_dir / "sc_ucedges.tmp"
+        proc = subprocess.run([cc, "-O2", "-shared", "-fPIC", "-o", str(tmp),
+                               str(out_dir / "sc_ucedges.c")], capture_output=True, text=True)
+        if proc.returncode != 0:
+            return None
+        tmp.replace(so)
+    return ctypes.CDLL(str(so))
+
+
+def _edge_types():
+    import ctypes
+
+    class Edge(ctypes.Structure):
+        _fields_ = [("prev", ctypes.c_uint64), ("addr", ctypes.c_uint64),
+                    ("size", ctypes.c_uint32), ("pad", ctypes.c_uint32), ("n", ctypes.c_uint64)]
+
+    class Counter(ctypes.Structure):
+        _fields_ = [("stop", ctypes.c_void_p), ("prev", ctypes.c_uint64),
+                    ("blocks", ctypes.c_uint64), ("limit", ctypes.c_uint64),
+                    ("used", ctypes.c_uint32), ("overflow", ctypes.c_uint32),
+                    ("e", Edge * EDGE_SLOTS)]
+
+    return Edge, Counter
 
 
 def _imports():  # unicorn and pyelftools are in the `bench` extra
@@ -73,12 +157,18 @@ class CallResult:
     """s0 after return, as float32 (hard-float ABI float results)."""
     instructions: int
     """Instructions issued from entry to return, callees included (see the module doc)."""
+    cycles_est: int | None = None
+    """Cortex-M4 cycle estimate (block mode of an image opened with timing="cortex-m4")."""
 
 
 class ArmImage:
     """One linked Cortex-M ELF image in a unicorn machine, ready to call functions."""
 
-    def __init__(self, elf_path: str | Path, stack_top: int | None = None) -> None:
+    def __init__(self, elf_path: str | Path, stack_top: int | None = None,
+                 timing: str | None = None, native: bool = True) -> None:
+        """``timing="cortex-m4"`` adds a cycle estimate to each counted call
+        (:mod:`smartcup.bench.m4timing`); ``native=False`` keeps the block hook in
+        Python (the same counts, slower)."""
         unicorn, arm, elf_file_cls = _imports()
         self._uc_mod = unicorn
         self._arm = arm
@@ -130,8 +220,26 @@ class ArmImage:
         self._limit = 0
         self._hook_handle: int | None = None
         self._hook_mode = ""
+        self._hook_native = False
         self._block_sizes: dict[tuple[int, int], int] = {}
+        self._block_cycles: dict[tuple[int, int], int] = {}
+        self._edges: dict[tuple[int, int, int], int] = {}
+        self._prev_block = 0
         self._it_pending: list[int] = []
+        self.timing = timing
+        self._native = None
+        if native:
+            lib = _edges_lib()
+            if lib is not None:
+                import ctypes
+
+                from unicorn.unicorn_py3.unicorn import uclib
+
+                _, counter_cls = _edge_types()
+                counter = counter_cls()
+                counter.stop = ctypes.cast(uclib.uc_emu_stop, ctypes.c_void_p)
+                lib.sc_edges_reset.argtypes = [ctypes.c_void_p, ctypes.c_uint64]
+                self._native = (lib, counter)
 
     def _stop_if_over(self, uc) -> None:
         if self._count > self._limit:
@@ -152,8 +260,78 @@ class ArmImage:
         return n
 
     def _hook_block(self, uc, address, size, user_data):
+        key = (self._prev_block, address, size)
+        self._edges[key] = self._edges.get(key, 0) + 1
+        self._prev_block = address
         self._count += self._n_thumb(address, size)
         self._stop_if_over(uc)
+
+    def _native_add(self) -> int | None:
+        """Install the native edge recorder as the block hook (None: not available)."""
+        if self._native is None:
+            return None
+        import ctypes
+
+        from unicorn.unicorn_py3.unicorn import uc_hook_h, uclib
+
+        lib, counter = self._native
+        handle = uc_hook_h()
+        lo, hi = self._image_range
+        status = uclib.uc_hook_add(
+            self.uc._uch, ctypes.byref(handle), self._uc_mod.UC_HOOK_BLOCK,
+            ctypes.cast(lib.sc_edges_block, ctypes.c_void_p),
+            ctypes.cast(ctypes.byref(counter), ctypes.c_void_p),
+            ctypes.c_uint64(lo), ctypes.c_uint64(hi - 1))
+        if status != 0:
+            return None
+        return int(handle.value)
+
+    def _hook_remove(self) -> None:
+        if self._hook_handle is None:
+            return
+        if self._hook_native:
+            from unicorn.unicorn_py3.unicorn import uclib
+
+            uclib.uc_hook_del(self.uc._uch, self._hook_handle)
+        else:
+            self.uc.hook_del(self._hook_handle)
+        self._hook_handle = None
+
+    def _native_edges(self) -> dict[tuple[int, int, int], int]:
+        import numpy as np
+
+        lib, counter = self._native
+        if counter.overflow:
+            raise SmartcupError(f"{self.path.name}: more than {EDGE_SLOTS} distinct edges")
+        dt = np.dtype([("prev", "<u8"), ("addr", "<u8"), ("size", "<u4"), ("pad", "<u4"),
+                       ("n", "<u8")])
+        arr = np.frombuffer(counter.e, dtype=dt)
+        used = arr[arr["n"] > 0]
+        self._prev_block = int(counter.prev)
+        return {(int(p), int(a), int(z)): int(n)
+                for p, a, z, n in zip(used["prev"], used["addr"], used["size"], used["n"])}
+
+    def _from_edges(self, edges: dict[tuple[int, int, int], int]) -> tuple[int, int | None]:
+        """(instructions, M4 cycle estimate or None) of one run's edge counts."""
+        count = 0
+        for (_, a, z), n in edges.items():
+            count += n * self._n_thumb(a, z)
+        if self.timing != "cortex-m4":
+            return count, None
+        from smartcup.bench import m4timing
+
+        size_of = {a: z for (_, a, z) in edges}
+        cycles = 0
+        for (p, a, z), n in edges.items():
+            key = (a, z)
+            c = self._block_cycles.get(key)
+            if c is None:
+                c = m4timing.block_cycles(self.read(a, z), a)
+                self._block_cycles[key] = c
+            cycles += n * c
+            if p and p + size_of[p] != a:  # entered by a taken branch
+                cycles += n * m4timing.REFILL
+        return count, cycles + m4timing.REFILL  # the final return is a taken branch
 
     def _hook_code(self, uc, address, size, user_data):
         pending = self._it_pending
@@ -229,16 +407,27 @@ class ArmImage:
         self._count = 0
         self._limit = max_instructions
         self._it_pending.clear()
+        self._edges = {}
+        self._prev_block = 0
         want = mode if count else ""
         if self._hook_handle is not None and self._hook_mode != want:
-            uc.hook_del(self._hook_handle)
-            self._hook_handle = None
+            self._hook_remove()
         if want and self._hook_handle is None:
             lo, hi = self._image_range
-            kind, fn = ((self._uc_mod.UC_HOOK_BLOCK, self._hook_block) if want == "block"
-                        else (self._uc_mod.UC_HOOK_CODE, self._hook_code))
-            self._hook_handle = uc.hook_add(kind, fn, begin=lo, end=hi - 1)
+            self._hook_native = False
+            if want == "block":
+                self._hook_handle = self._native_add()
+                self._hook_native = self._hook_handle is not None
+            if self._hook_handle is None:
+                kind, fn = ((self._uc_mod.UC_HOOK_BLOCK, self._hook_block) if want == "block"
+                            else (self._uc_mod.UC_HOOK_CODE, self._hook_code))
+                self._hook_handle = uc.hook_add(kind, fn, begin=lo, end=hi - 1)
         self._hook_mode = want
+        if self._hook_native:
+            import ctypes
+
+            lib, counter = self._native
+            lib.sc_edges_reset(ctypes.byref(counter), max_instructions)
         try:
             # without a hook, unicorn's own instruction limit bounds the run
             uc.emu_start(self.address(name) | 1, SENTINEL,
@@ -246,6 +435,10 @@ class ArmImage:
         except self._uc_mod.UcError as exc:
             pc = uc.reg_read(arm.UC_ARM_REG_PC)
             raise SmartcupError(f"{self.path.name}: {name} faulted at 0x{pc:08x}: {exc}") from exc
+        cycles = None
+        if want == "block":
+            edges = self._native_edges() if self._hook_native else self._edges
+            self._count, cycles = self._from_edges(edges)
         pc = uc.reg_read(arm.UC_ARM_REG_PC)
         if pc & ~1 != SENTINEL:
             raise SmartcupError(
@@ -253,7 +446,11 @@ class ArmImage:
             )
         r0 = uc.reg_read(arm.UC_ARM_REG_R0)
         s0 = struct.unpack("<f", struct.pack("<I", uc.reg_read(arm.UC_ARM_REG_S0)))[0]
-        return CallResult(r0=r0, s0=s0, instructions=self._count)
+        if self._count > max_instructions:
+            raise SmartcupError(
+                f"{self.path.name}: {name} did not return within {max_instructions} instructions"
+            )
+        return CallResult(r0=r0, s0=s0, instructions=self._count, cycles_est=cycles)
 
     def stack_used(self) -> int:
         """Bytes of the painted stack overwritten by the last ``call(paint_stack=True)``."""
