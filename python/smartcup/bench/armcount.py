@@ -300,7 +300,7 @@ class ArmImage:
     def _native_edges(self) -> dict[tuple[int, int, int], int]:
         import numpy as np
 
-        lib, counter = self._native
+        _lib, counter = self._native
         if counter.overflow:
             raise SmartcupError(f"{self.path.name}: more than {EDGE_SLOTS} distinct edges")
         dt = np.dtype([("prev", "<u8"), ("addr", "<u8"), ("size", "<u4"), ("pad", "<u4"),
@@ -309,7 +309,8 @@ class ArmImage:
         used = arr[arr["n"] > 0]
         self._prev_block = int(counter.prev)
         return {(int(p), int(a), int(z)): int(n)
-                for p, a, z, n in zip(used["prev"], used["addr"], used["size"], used["n"])}
+                for p, a, z, n in zip(used["prev"], used["addr"], used["size"], used["n"],
+                                             strict=True)}
 
     def _from_edges(self, edges: dict[tuple[int, int, int], int]) -> tuple[int, int | None]:
         """(instructions, M4 cycle estimate or None) of one run's edge counts."""
