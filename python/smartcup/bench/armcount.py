@@ -456,7 +456,4 @@ class ArmImage:
     def stack_used(self) -> int:
         """Bytes of the painted stack overwritten by the last ``call(paint_stack=True)``."""
         mem = self.read(self.stack_top - self.stack_size, self.stack_size)
-        i = 0
-        while i < len(mem) and mem[i] == 0xA5:
-            i += 1
-        return self.stack_size - i
+        return len(mem.lstrip(b"\xa5"))

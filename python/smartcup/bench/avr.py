@@ -1,8 +1,10 @@
 """Cycles per call on the ATmega328P: a run harness for simavr (see bench.avrcount).
 
-The harness (a normal avr-libc program) copies each input vector from flash to
-a local buffer, paints the free RAM between the end of ``.bss`` and the stack
-with 0xA5, records SP, then runs ``GPIOR0 = 1; r = CALL(buf); GPIOR0 = 2``,
+The harness (a normal avr-libc program) reads the vector count (u16) and then
+each input vector, byte by byte, from ``GPIOR2`` (the runner serves them from a
+file, so any number of vectors fits) into a local buffer, paints the free RAM
+between the end of ``.bss`` and the stack with 0xA5, records SP, then runs
+``GPIOR0 = 1; r = CALL(buf); GPIOR0 = 2``,
 and reports the result bytes and the stack bytes the call used (SP before the
 call minus the lowest overwritten byte, plus one: return address included).
 An empty region measured first gives the markers' own cost, which is
@@ -40,30 +42,14 @@ class AvrResult:
     stack: list[int]
 
 
-def _c_values(values: np.ndarray, ctype: str) -> str:
-    if ctype == "float":
-        from smartcup.codegen.render_float import c_float
-
-        return ", ".join(c_float(v) for v in values)
-    return ", ".join(f"{int(v)}L" for v in values)
-
-
-def harness_source(spec: AvrCall, vectors: np.ndarray) -> Source:
-    n, k = vectors.shape
-    rows = ",\n".join("    { " + _c_values(r, spec.in_type) + " }" for r in vectors)
+def harness_source(spec: AvrCall, k: int) -> Source:
     text = f"""\
 /* smartcup bench: simavr cycle-count harness (generated). */
 #include <avr/io.h>
-#include <avr/pgmspace.h>
 #include <stdint.h>
-#include <string.h>
 
 {spec.prototype};
 extern uint8_t __heap_start;
-
-static const {spec.in_type} bench_vec[{n}][{k}] PROGMEM = {{
-{rows}
-}};
 
 static void emit(const void *p, uint8_t len)
 {{
@@ -76,11 +62,16 @@ static void emit(const void *p, uint8_t len)
 int main(void)
 {{
     {spec.in_type} buf[{k}];
+    uint16_t n = GPIOR2;
+    n |= (uint16_t)((uint16_t)GPIOR2 << 8);
     GPIOR0 = 1;
     GPIOR0 = 2;
     GPIOR0 = 3;
-    for (uint16_t v = 0; v < {n}; v++) {{
-        memcpy_P(buf, bench_vec[v], sizeof buf);
+    for (uint16_t v = 0; v < n; v++) {{
+        uint8_t *in = (uint8_t *)buf;
+        for (uint8_t i = 0; i < sizeof buf; i++) {{
+            in[i] = GPIOR2;
+        }}
         uint8_t *p = &__heap_start;
         uint8_t *top = (uint8_t *)SP - 8;
         while (p < top) {{
@@ -108,17 +99,28 @@ int main(void)
 
 
 def build_run_image(
-    target: Target, opt: str, label: str, sources: list[Source], spec: AvrCall,
-    vectors: np.ndarray, include_dirs=None, defines: tuple[str, ...] = (),
+    target: Target, opt: str, label: str, sources: list[Source], spec: AvrCall, k: int,
+    include_dirs=None, defines: tuple[str, ...] = (),
 ) -> Image:
     return build_image(
-        target, opt, label + "-run", [*sources, harness_source(spec, vectors)],
+        target, opt, label + "-run", [*sources, harness_source(spec, k)],
         include_dirs=include_dirs, defines=defines, mode="run",
     )
 
 
-def run(image: Image, spec: AvrCall, n: int) -> AvrResult:
-    recs = avrcount.run_records(image.elf, mcu=image.target.mcu or "atmega328p")
+def input_bytes(spec: AvrCall, vectors: np.ndarray) -> bytes:
+    """The runner's input: u16 count, then each vector as little-endian int32 or float32."""
+    vec = np.asarray(vectors)
+    dt = "<f4" if spec.in_type == "float" else "<i4"
+    return struct.pack("<H", len(vec)) + vec.astype(dt).tobytes()
+
+
+def run(image: Image, spec: AvrCall, vectors: np.ndarray) -> AvrResult:
+    n = len(vectors)
+    if n > 0xFFFF:
+        raise SmartcupError(f"at most 65,535 vectors per AVR run, not {n}")
+    recs = avrcount.run_records(image.elf, mcu=image.target.mcu or "atmega328p",
+                                input_bytes=input_bytes(spec, vectors))
     if len(recs) != n + 1:
         raise SmartcupError(f"{image.elf.name}: expected {n + 1} records, got {len(recs)}")
     base = recs[0].cycles
@@ -140,5 +142,6 @@ def measure(
     defines: tuple[str, ...] = (),
 ) -> AvrResult:
     vec = np.asarray(vectors)
-    image = build_run_image(target, opt, label, sources, spec, vec, include_dirs, defines)
-    return run(image, spec, len(vec))
+    image = build_run_image(target, opt, label, sources, spec, vec.shape[1], include_dirs,
+                            defines)
+    return run(image, spec, vec)

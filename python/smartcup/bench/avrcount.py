@@ -6,7 +6,9 @@ image and watches three general-purpose I/O registers the bench harness writes:
 - ``GPIOR0 = 1``: region start, ``GPIOR0 = 2``: region end (the runner keeps
   ``cycle(end) - cycle(start)``), ``GPIOR0 = 3``: end of one record (the runner
   prints ``R <cycles> <result bytes in hex>``), ``GPIOR0 = 0xFF``: done;
-- ``GPIOR1 = b``: appends the byte b to the current record's result bytes.
+- ``GPIOR1 = b``: appends the byte b to the current record's result bytes;
+- reading ``GPIOR2``: the next byte of the input file (0 past its end), so a
+  harness can take any number of input vectors without holding them in flash.
 
 Both markers are the same ``out`` instruction, so their own cycles cancel but
 for a constant that the harness measures with an empty region and subtracts.
@@ -35,6 +37,15 @@ RUNNER_C = r"""
 
 #define GPIOR0 0x3E
 #define GPIOR1 0x4A
+#define GPIOR2 0x4B
+
+static unsigned char *input;
+static size_t n_input, pos_input;
+
+static uint8_t on_gpior2(avr_t *avr, avr_io_addr_t addr, void *p) {
+    (void)avr; (void)addr; (void)p;
+    return pos_input < n_input ? input[pos_input++] : 0;
+}
 
 static avr_cycle_count_t t_start, t_region;
 static unsigned char res[64];
@@ -61,7 +72,20 @@ static void on_gpior1(avr_t *avr, avr_io_addr_t addr, uint8_t v, void *p) {
 }
 
 int main(int argc, char **argv) {
-    if (argc != 5) { fprintf(stderr, "usage: %s MCU FREQ ELF MAXCYCLES\n", argv[0]); return 2; }
+    if (argc != 5 && argc != 6) {
+        fprintf(stderr, "usage: %s MCU FREQ ELF MAXCYCLES [INPUT]\n", argv[0]);
+        return 2;
+    }
+    if (argc == 6) {
+        FILE *f = fopen(argv[5], "rb");
+        if (!f) { fprintf(stderr, "cannot read %s\n", argv[5]); return 2; }
+        fseek(f, 0, SEEK_END);
+        long len = ftell(f);
+        fseek(f, 0, SEEK_SET);
+        input = malloc(len > 0 ? (size_t)len : 1u);
+        n_input = len > 0 ? fread(input, 1, (size_t)len, f) : 0;
+        fclose(f);
+    }
     elf_firmware_t fw;
     memset(&fw, 0, sizeof fw);
     if (elf_read_firmware(argv[3], &fw) != 0) {
@@ -76,6 +100,7 @@ int main(int argc, char **argv) {
     avr_load_firmware(avr, &fw);
     avr_register_io_write(avr, GPIOR0, on_gpior0, NULL);
     avr_register_io_write(avr, GPIOR1, on_gpior1, NULL);
+    avr_register_io_read(avr, GPIOR2, on_gpior2, NULL);
     unsigned long long maxc = strtoull(argv[4], NULL, 10);
     int state = cpu_Running;
     while (!done && avr->cycle < maxc) {
@@ -129,16 +154,21 @@ def runner_path() -> Path:
 
 
 def run_records(
-    elf: Path, mcu: str = "atmega328p", freq: int = 16_000_000, max_cycles: int = 2_000_000_000
+    elf: Path, mcu: str = "atmega328p", freq: int = 16_000_000, max_cycles: int = 20_000_000_000,
+    input_bytes: bytes | None = None,
 ) -> list[Record]:
-    """Run an AVR image under the counter; the records it printed, in order."""
+    """Run an AVR image under the counter (``input_bytes``: what reads of GPIOR2 return);
+    the records it printed, in order."""
+    import tempfile
+
     exe = runner_path()
-    proc = subprocess.run(
-        [str(exe), mcu, str(freq), str(elf), str(max_cycles)],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    cmd = [str(exe), mcu, str(freq), str(elf), str(max_cycles)]
+    with tempfile.TemporaryDirectory() as td:
+        if input_bytes is not None:
+            inp = Path(td) / "input.bin"
+            inp.write_bytes(input_bytes)
+            cmd.append(str(inp))
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
     if proc.returncode != 0:
         msg = (proc.stderr.strip().splitlines() or ["no message"])[-1]
         raise SmartcupError(f"simavr run of {elf.name} failed: {msg}")

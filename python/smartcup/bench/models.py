@@ -83,3 +83,44 @@ def bench_vectors_pa(model: MLPModel, n: int, seed: int = 12345) -> NDArray[np.f
 
 def float_outputs(model: MLPModel, g_pa: NDArray[np.float64]) -> NDArray[np.float64]:
     return forward_numpy(model, g_pa)
+
+
+SOURCES = ("train", "sim", "uniform")
+"""The benchmark's vector sources (see :func:`source_vectors_pa`)."""
+TRAIN_SEED = 0
+"""Seed of the default training sweep (``smartcup simulate`` defaults), the committed
+model's training data."""
+SIM_SEED = 1
+"""Seed of the second simulated sweep (same protocol, another cup and other noise)."""
+
+
+def _sweep_gauge_pa(seed: int) -> NDArray[np.float64]:
+    from smartcup.simulator import simulate
+
+    res = simulate(seed=seed)
+    return np.rint((res.p - res.p_atm[:, None]) * 100.0) / 100.0
+
+
+def source_vectors_pa(model: MLPModel, source: str, n: int,
+                      seed: int = 12345) -> NDArray[np.float64]:
+    """``n`` gauge-pressure vectors (Pa, 0.01 Pa resolution) from one source, seeded.
+
+    - ``"train"``: ``n`` rows drawn without replacement (``numpy.random.default_rng(seed)
+      .choice``) from the default training sweep, the 25,273-sample simulation of
+      ``smartcup simulate`` with its defaults and seed 0 (the data the committed model
+      was trained on: same sha256), gauge = p - p_atm;
+    - ``"sim"``: the same draw from the same protocol simulated with seed 1 (another
+      cup: gains, wall errors, offsets, noise);
+    - ``"uniform"``: each chamber uniform over the model's calibrated input range
+      ``[-abs_max_pa, +abs_max_pa]`` (``default_rng(seed).uniform``).
+    """
+    rng = np.random.default_rng(seed)
+    if source in ("train", "sim"):
+        g = _sweep_gauge_pa(TRAIN_SEED if source == "train" else SIM_SEED)
+        if n > len(g):
+            raise SmartcupError(f"{source}: {n} vectors asked, the sweep has {len(g)}")
+        return g[rng.choice(len(g), n, replace=False)]
+    if source == "uniform":
+        lim = np.maximum(model.abs_max_pa.astype(np.float64), 1.0)
+        return np.rint(rng.uniform(-lim, lim, (n, model.inputs)) * 100.0) / 100.0
+    raise SmartcupError(f"unknown vector source {source!r}; use {', '.join(SOURCES)}")

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from smartcup.bench import avr, build, ours, peers
-from smartcup.bench.models import bench_vectors_pa
+from smartcup.bench.models import SOURCES, bench_vectors_pa, source_vectors_pa
 from smartcup.errors import MismatchError, SmartcupError
 from smartcup.modelfile import MLPModel, predict_deg
 
@@ -41,25 +41,26 @@ PY_CHUNK = 16_384
 AVR_TARGET = "atmega328p"
 EMLEARN_AVR_MCU = "atmega1284p"
 PEERS = ("emlearn", "float-c")
+CMSIS_PEERS = ("cmsis-nn-s8", "cmsis-nn-s16")
+"""Optional peers (``--cmsis-nn DIR``)."""
 RATIO_METRICS = (
-    "instructions", "cycles", "flash_bytes", "ram_bytes", "stack_bytes", "predictions_per_s",
+    "instructions", "cycles", "cycles_est", "flash_bytes", "ram_bytes", "stack_bytes",
+    "predictions_per_s",
 )
 
 
 @dataclass
 class Plan:
-    n_ours: int
-    n_peer_m4: int
-    n_peer_m0: int
-    n_avr: int
+    n_vec: int
+    """Vectors per source (the same for ours and every peer)."""
     n_host: int
     n_verify: int
     opts: tuple[str, ...] = build.OPTS
+    sources: tuple[str, ...] = SOURCES
 
 
-QUICK = Plan(n_ours=4, n_peer_m4=2, n_peer_m0=1, n_avr=4, n_host=20_000, n_verify=100_000,
-             opts=("-Os",))
-FULL = Plan(n_ours=64, n_peer_m4=16, n_peer_m0=8, n_avr=32, n_host=1_000_000, n_verify=1_000_000)
+QUICK = Plan(n_vec=8, n_host=20_000, n_verify=100_000, opts=("-Os",))
+FULL = Plan(n_vec=2000, n_host=1_000_000, n_verify=1_000_000)
 
 
 class Rows:
@@ -87,6 +88,30 @@ OURS_PROTOS = ["uint16_t sc_mlp_predict(const int32_t *g)",
                "uint16_t sc_eq1_predict(const int32_t *g, uint32_t d)"]
 OURS_CALLS = ["(void)sc_mlp_predict((const int32_t *)0)",
               "(void)sc_eq1_predict((const int32_t *)0, 0)"]
+FULL_API_ENTRY = build.Source("bench_entry.c", """\
+/* smartcup bench: entry of a bare image referencing every function of smartcup.h. */
+#include <stddef.h>
+#include <stdint.h>
+#include "smartcup.h"
+void bench_entry(void);
+void bench_entry(void)
+{
+    static int32_t g[4], acc[64];
+    static int16_t act[64];
+    static sc_model_info_t info;
+    uint8_t first;
+    (void)sc_atan2_cdeg(g[0], g[1]);
+    (void)sc_eq1_predict(g, 0);
+    (void)sc_mlp_predict(g);
+    (void)sc_mlp_predict_ref(g);
+    (void)sc_mlp_trace(g, acc, 64);
+    sc_dense_ref((const int8_t *)0, acc, act, 4, 16, acc);
+    sc_requant_ref(acc, acc, (const uint8_t *)0, 16, act);
+    sc_model_info(&info);
+    (void)sc_selftest(&first);
+}
+""")
+"""The full firmware API: sizes of everything a firmware can call."""
 
 
 def _peer_sources(model: MLPModel, impl: str) -> tuple[list[build.Source], str]:
@@ -107,68 +132,112 @@ def _angle_err(a: np.ndarray, b: np.ndarray) -> float:
 # ----------------------------------------------------------------------------- ARM
 
 
-def bench_arm(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], None]) -> None:
+def _vectors(model: MLPModel, plan: Plan) -> dict[str, np.ndarray]:
+    """Per source: the gauge vectors in Pa (float64, 0.01 Pa resolution)."""
+    return {src: source_vectors_pa(model, src, plan.n_vec) for src in plan.sources}
+
+
+def _cpa(g_pa: np.ndarray) -> np.ndarray:
+    return np.rint(g_pa * 100.0).astype(np.int64)
+
+
+def _sizes(rows: Rows, target: build.Target, opt: str, impl: str, core: list[build.Source],
+           defines: tuple[str, ...]) -> None:
+    """flash/RAM of the bench subset (eq. 1 + predict) and of the full API."""
+    im = build.build_image(target, opt, "ours", [*core, build.entry_source(OURS_PROTOS,
+                                                                          OURS_CALLS)],
+                           include_dirs=[ours.core_dir()], defines=defines)
+    flash, ram = im.flash_ram()
+    rows.add(target.name, opt, impl, "core+model", "flash_bytes", flash)
+    rows.add(target.name, opt, impl, "core+model", "ram_bytes", ram)
+    full = build.build_image(target, opt, "ours-api", [*core, FULL_API_ENTRY],
+                             include_dirs=[ours.core_dir()], defines=defines)
+    flash, ram = full.flash_ram()
+    rows.add(target.name, opt, impl, "full-api", "flash_bytes", flash)
+    rows.add(target.name, opt, impl, "full-api", "ram_bytes", ram)
+
+
+def _arm_rows(rows: Rows, tname: str, opt: str, impl: str, what: str, src: str,
+              counts: list[int], cycles: list[int | None], stack: int) -> None:
+    n = len(counts)
+    extra = {"n": n, "source": src}
+    rows.add(tname, opt, impl, what, "instructions", np.mean(counts), **extra)
+    rows.add(tname, opt, impl, what, "instructions_max", max(counts), **extra)
+    if cycles and cycles[0] is not None:
+        note = {"note": "cycles_est: Cortex-M4 timing model (docs/bench.md), an estimate"}
+        rows.add(tname, opt, impl, what, "cycles_est", np.mean(cycles), **extra, **note)
+        rows.add(tname, opt, impl, what, "cycles_est_max", max(cycles), **extra, **note)
+    rows.add(tname, opt, impl, what, "stack_bytes", stack, **extra)
+
+
+def bench_arm(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], None],
+              cmsis_nn: Path | None = None) -> None:
     from smartcup.bench.armcount import ArmImage
 
-    g_pa = bench_vectors_pa(model, max(plan.n_ours, plan.n_peer_m4, plan.n_peer_m0))
-    g_cpa = np.rint(g_pa * 100.0).astype(np.int64)
-    ref_eq1, ref_mlp = ours.reference_outputs(model, g_cpa[: plan.n_ours])
-    fdeg = predict_deg(model, g_pa.astype(np.float32).astype(np.float64))
+    vecs = _vectors(model, plan)
+    ref = {src: ours.reference_outputs(model, _cpa(g)) for src, g in vecs.items()}
+    fdeg = {src: predict_deg(model, g.astype(np.float32).astype(np.float64))
+            for src, g in vecs.items()}
     core = ours.core_sources(model)
     for tname in ARM_TARGETS:
         t = build.TARGETS[tname]
+        timing = "cortex-m4" if tname == "cortex-m4" else None
         for opt in plan.opts:
             for impl, variant in _ours_impls():
                 log(f"{tname} {opt} {impl}")
+                defines = ours.kernel_defines(variant)
+                _sizes(rows, t, opt, impl, core, defines)
                 im = build.build_image(
                     t, opt, "ours", [*core, build.entry_source(OURS_PROTOS, OURS_CALLS)],
-                    include_dirs=[ours.core_dir()], defines=ours.kernel_defines(variant))
-                flash, ram = im.flash_ram()
-                rows.add(tname, opt, impl, "core+model", "flash_bytes", flash)
-                rows.add(tname, opt, impl, "core+model", "ram_bytes", ram)
-                a = ArmImage(im.elf)
+                    include_dirs=[ours.core_dir()], defines=defines)
+                a = ArmImage(im.elf, timing=timing)
                 for what, fn, extra in (("eq1", "sc_eq1_predict", [0]),
                                         ("mlp", "sc_mlp_predict", [])):
-                    counts, stack = [], 0
-                    want = ref_eq1 if what == "eq1" else ref_mlp
-                    for k in range(plan.n_ours):
-                        a.write(a.scratch, struct.pack("<4i", *g_cpa[k]))
-                        r = a.call(fn, [a.scratch, *extra], paint_stack=True)
-                        stack = max(stack, a.stack_used())
-                        if r.r0 != int(want[k]):
-                            raise MismatchError(
-                                f"{tname} {opt} {impl} {fn}: vector {k} gave {r.r0}, "
-                                f"the Python reference {int(want[k])}")
-                        counts.append(r.instructions)
-                    n = plan.n_ours
-                    rows.add(tname, opt, impl, what, "instructions", np.mean(counts), n=n)
-                    rows.add(tname, opt, impl, what, "instructions_max", max(counts), n=n)
-                    rows.add(tname, opt, impl, what, "stack_bytes", stack, n=n)
-            n_peer = plan.n_peer_m4 if tname == "cortex-m4" else plan.n_peer_m0
+                    for src, g_pa in vecs.items():
+                        g_cpa = _cpa(g_pa)
+                        want = ref[src][0] if what == "eq1" else ref[src][1]
+                        counts, cycles, stack = [], [], 0
+                        for k in range(len(g_cpa)):
+                            a.write(a.scratch, struct.pack("<4i", *g_cpa[k]))
+                            r = a.call(fn, [a.scratch, *extra], paint_stack=True)
+                            stack = max(stack, a.stack_used())
+                            if r.r0 != int(want[k]):
+                                raise MismatchError(
+                                    f"{tname} {opt} {impl} {fn}: {src} vector {k} gave {r.r0}, "
+                                    f"the Python reference {int(want[k])}")
+                            counts.append(r.instructions)
+                            cycles.append(r.cycles_est)
+                        _arm_rows(rows, tname, opt, impl, what, src, counts, cycles, stack)
+            peer_list: list[tuple[str, list[build.Source], str, list[Path]]] = []
             for impl in PEERS:
-                log(f"{tname} {opt} {impl}")
                 srcs, fn = _peer_sources(model, impl)
-                im = build.build_image(t, opt, impl, [*srcs, _peer_entry(fn)],
-                                       include_dirs=[peers.emlearn_include_dir()])
+                peer_list.append((impl, srcs, fn, [peers.emlearn_include_dir()]))
+            for impl, srcs, fn, inc in peer_list:
+                log(f"{tname} {opt} {impl}")
+                im = build.build_image(t, opt, impl, [*srcs, _peer_entry(fn)], include_dirs=inc)
                 flash, ram = im.flash_ram()
                 rows.add(tname, opt, impl, "mlp", "flash_bytes", flash)
                 rows.add(tname, opt, impl, "mlp", "ram_bytes", ram)
-                a = ArmImage(im.elf)
-                counts, stack, outs = [], 0, []
-                for k in range(n_peer):
-                    a.write(a.scratch, struct.pack("<4f", *g_pa[k]))
-                    r = a.call(fn, [a.scratch], paint_stack=True)
-                    stack = max(stack, a.stack_used())
-                    if tname == "cortex-m4":  # hard-float ABI: result in s0
-                        outs.append(r.s0)
-                    else:
-                        outs.append(struct.unpack("<f", struct.pack("<I", r.r0))[0])
-                    counts.append(r.instructions)
-                rows.add(tname, opt, impl, "mlp", "instructions", np.mean(counts), n=n_peer)
-                rows.add(tname, opt, impl, "mlp", "instructions_max", max(counts), n=n_peer)
-                rows.add(tname, opt, impl, "mlp", "stack_bytes", stack, n=n_peer)
-                rows.add(tname, opt, impl, "mlp", "max_err_deg",
-                         _angle_err(outs, fdeg[:n_peer]), n=n_peer)
+                a = ArmImage(im.elf, timing=timing)
+                for src, g_pa in vecs.items():
+                    counts, cycles, stack, outs = [], [], 0, []
+                    for k in range(len(g_pa)):
+                        a.write(a.scratch, struct.pack("<4f", *g_pa[k]))
+                        r = a.call(fn, [a.scratch], paint_stack=True)
+                        stack = max(stack, a.stack_used())
+                        if tname == "cortex-m4":  # hard-float ABI: result in s0
+                            outs.append(r.s0)
+                        else:
+                            outs.append(struct.unpack("<f", struct.pack("<I", r.r0))[0])
+                        counts.append(r.instructions)
+                        cycles.append(r.cycles_est)
+                    _arm_rows(rows, tname, opt, impl, "mlp", src, counts, cycles, stack)
+                    rows.add(tname, opt, impl, "mlp", "max_err_deg",
+                             _angle_err(outs, fdeg[src]), n=len(outs), source=src)
+            if cmsis_nn is not None:
+                from smartcup.bench import cmsisnn
+
+                cmsisnn.bench(model, cmsis_nn, t, opt, vecs, rows, log, timing)
 
 
 # ----------------------------------------------------------------------------- AVR
@@ -176,39 +245,37 @@ def bench_arm(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], None
 
 def bench_avr(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], None]) -> None:
     t = build.TARGETS[AVR_TARGET]
-    g_pa = bench_vectors_pa(model, plan.n_avr)
-    g_cpa = np.rint(g_pa * 100.0).astype(np.int64)
-    ref_eq1, ref_mlp = ours.reference_outputs(model, g_cpa)
-    fdeg = predict_deg(model, g_pa.astype(np.float32).astype(np.float64))
+    vecs = _vectors(model, plan)
     core = ours.core_sources(model)
-    n = plan.n_avr
     for opt in plan.opts:
         for impl, variant in _ours_impls():
             log(f"{AVR_TARGET} {opt} {impl}")
             defines = ours.kernel_defines(variant)
-            im = build.build_image(
-                t, opt, "ours", [*core, build.entry_source(OURS_PROTOS, OURS_CALLS)],
-                include_dirs=[ours.core_dir()], defines=defines)
-            flash, ram = im.flash_ram()
-            rows.add(AVR_TARGET, opt, impl, "core+model", "flash_bytes", flash)
-            rows.add(AVR_TARGET, opt, impl, "core+model", "ram_bytes", ram)
-            for what, spec, want in (
+            _sizes(rows, t, opt, impl, core, defines)
+            for what, spec in (
                 ("eq1", avr.AvrCall(OURS_PROTOS[1], "sc_eq1_predict(buf, 0)", "int32_t",
-                                    "uint16_t"), ref_eq1),
+                                    "uint16_t")),
                 ("mlp", avr.AvrCall(OURS_PROTOS[0], "sc_mlp_predict(buf)", "int32_t",
-                                    "uint16_t"), ref_mlp),
+                                    "uint16_t")),
             ):
-                res = avr.measure(t, opt, f"ours-{what}", core, spec, g_cpa,
-                                  include_dirs=[ours.core_dir()], defines=defines)
-                bad = [k for k in range(n) if int(res.results[k]) != int(want[k])]
-                if bad:
-                    k = bad[0]
-                    raise MismatchError(
-                        f"{AVR_TARGET} {opt} {impl} {what}: vector {k} gave {res.results[k]}, "
-                        f"the Python reference {int(want[k])}")
-                rows.add(AVR_TARGET, opt, impl, what, "cycles", np.mean(res.cycles), n=n)
-                rows.add(AVR_TARGET, opt, impl, what, "cycles_max", max(res.cycles), n=n)
-                rows.add(AVR_TARGET, opt, impl, what, "stack_bytes", max(res.stack), n=n)
+                image = avr.build_run_image(t, opt, f"ours-{what}", core, spec, 4,
+                                            include_dirs=[ours.core_dir()], defines=defines)
+                for src, g_pa in vecs.items():
+                    g_cpa = _cpa(g_pa)
+                    ref_eq1, ref_mlp = ours.reference_outputs(model, g_cpa)
+                    want = ref_eq1 if what == "eq1" else ref_mlp
+                    res = avr.run(image, spec, g_cpa)
+                    n = len(g_cpa)
+                    bad = [k for k in range(n) if int(res.results[k]) != int(want[k])]
+                    if bad:
+                        k = bad[0]
+                        raise MismatchError(
+                            f"{AVR_TARGET} {opt} {impl} {what}: {src} vector {k} gave "
+                            f"{res.results[k]}, the Python reference {int(want[k])}")
+                    ex = {"n": n, "source": src}
+                    rows.add(AVR_TARGET, opt, impl, what, "cycles", np.mean(res.cycles), **ex)
+                    rows.add(AVR_TARGET, opt, impl, what, "cycles_max", max(res.cycles), **ex)
+                    rows.add(AVR_TARGET, opt, impl, what, "stack_bytes", max(res.stack), **ex)
         for impl in PEERS:
             log(f"{AVR_TARGET} {opt} {impl}")
             srcs, fn = _peer_sources(model, impl)
@@ -229,13 +296,18 @@ def bench_avr(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], None
             rows.add(AVR_TARGET, opt, impl, "mlp", "flash_bytes", flash)
             rows.add(AVR_TARGET, opt, impl, "mlp", "ram_bytes", ram, **note)
             spec = avr.AvrCall(f"float {fn}(const float *g)", f"{fn}(buf)", "float", "float")
-            res = avr.measure(run_t, opt, impl, srcs, spec, g_pa.astype(np.float32),
-                              include_dirs=inc)
-            rows.add(AVR_TARGET, opt, impl, "mlp", "cycles", np.mean(res.cycles), n=n, **note)
-            rows.add(AVR_TARGET, opt, impl, "mlp", "cycles_max", max(res.cycles), n=n, **note)
-            rows.add(AVR_TARGET, opt, impl, "mlp", "stack_bytes", max(res.stack), n=n)
-            rows.add(AVR_TARGET, opt, impl, "mlp", "max_err_deg",
-                     _angle_err(res.results, fdeg), n=n)
+            image = avr.build_run_image(run_t, opt, impl, srcs, spec, 4, include_dirs=inc)
+            for src, g_pa in vecs.items():
+                res = avr.run(image, spec, g_pa.astype(np.float32))
+                fdeg = predict_deg(model, g_pa.astype(np.float32).astype(np.float64))
+                ex = {"n": len(g_pa), "source": src}
+                rows.add(AVR_TARGET, opt, impl, "mlp", "cycles", np.mean(res.cycles), **ex,
+                         **note)
+                rows.add(AVR_TARGET, opt, impl, "mlp", "cycles_max", max(res.cycles), **ex,
+                         **note)
+                rows.add(AVR_TARGET, opt, impl, "mlp", "stack_bytes", max(res.stack), **ex)
+                rows.add(AVR_TARGET, opt, impl, "mlp", "max_err_deg",
+                         _angle_err(res.results, fdeg), **ex)
 
 
 # ----------------------------------------------------------------------------- host
@@ -317,27 +389,31 @@ def add_ratios(rows: Rows) -> None:
     base: dict[tuple, float] = {}
     for r in rows.rows:
         if r["metric"] in RATIO_METRICS:
-            base[(r["target"], r["opt"], r["impl"], r["what"], r["metric"])] = r["value"]
+            base[(r["target"], r["opt"], r["impl"], r["what"], r["metric"],
+                  r.get("source"))] = r["value"]
     # our core's "core+model" size against a peer's "mlp" image (the peer has no eq. 1)
-    for (target, opt, impl, what, metric), v in list(base.items()):
-        if impl != "smartcup-int":
+    for (target, opt, impl, what, metric, src), v in list(base.items()):
+        if impl != "smartcup-int" or what == "full-api":
             continue
-        for peer in PEERS:
+        for peer in [*PEERS, *CMSIS_PEERS]:
             pw = "mlp" if what in ("core+model", "eq1+mlp") else what
-            pv = base.get((target, opt, peer, pw, metric))
+            pv = base.get((target, opt, peer, pw, metric, src))
             if pv is None and target == "host":
-                pv = base.get((target, "-O2", peer, pw, metric))
+                pv = base.get((target, "-O2", peer, pw, metric, src))
             if pv:
-                rows.add(target, opt, impl, what, f"ratio_vs_{peer}", v / pv, of=metric)
+                extra = {} if src is None else {"source": src}
+                rows.add(target, opt, impl, what, f"ratio_vs_{peer}", v / pv, of=metric,
+                         **extra)
 
 
 def run_bench(model: MLPModel, quick: bool = False, model_path: Path | None = None,
               log: Callable[[str], None] = lambda s: None, sections: tuple[str, ...] = (
-                  "arm", "avr", "host"), verify: bool = True) -> list[dict[str, Any]]:
+                  "arm", "avr", "host"), verify: bool = True,
+              cmsis_nn: Path | None = None) -> list[dict[str, Any]]:
     plan = QUICK if quick else FULL
     rows = Rows()
     if "arm" in sections:
-        bench_arm(model, plan, rows, log)
+        bench_arm(model, plan, rows, log, cmsis_nn=cmsis_nn)
     if "avr" in sections:
         bench_avr(model, plan, rows, log)
     if "host" in sections:

@@ -1,9 +1,13 @@
 """``smartcup bench``: speed and size of our integer core beside emlearn and plain float C.
 
 Prints one table; ``--json PATH`` writes the same figures as a list of rows
-``{"target", "opt", "impl", "what", "metric", "value"}`` (see smartcup.bench.run
-for every key and metric). ``--quick`` measures fewer vectors, only -Os and
-a 100,000-vector verify (for tests and a first look).
+``{"target", "opt", "impl", "what", "metric", "value"}`` plus ``"n"`` and
+``"source"`` on measured rows (see smartcup.bench.run for every key and
+metric); ``--markdown PATH`` writes them as the figures document
+(docs/bench.md). ``--quick`` measures 8 vectors per source instead of 2,000,
+only -Os and a 100,000-vector verify (for tests and a first look).
+``--cmsis-nn DIR`` adds CMSIS-NN's s8 and s16 fully-connected kernels, built
+from the checkout DIR, on the same network.
 """
 
 from __future__ import annotations
@@ -31,8 +35,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         ),
     )
     p.add_argument("--json", metavar="PATH", help="also write the rows as JSON to PATH")
+    p.add_argument("--markdown", metavar="PATH",
+                   help="also write the figures document (e.g. docs/bench.md) to PATH")
     p.add_argument("--quick", action="store_true",
-                   help="fewer vectors, -Os only, verify of 100,000 vectors")
+                   help="8 vectors per source (not 2,000), -Os only, verify of 100,000 vectors")
+    p.add_argument("--cmsis-nn", metavar="DIR", dest="cmsis_nn",
+                   help="a CMSIS-NN checkout: add its s8/s16 fully-connected kernels as peers")
     p.add_argument("--model", metavar="PATH", help="model file (default: the committed model)")
     p.add_argument("--only", metavar="SECTIONS", default="arm,avr,host",
                    help="comma-separated subset of arm,avr,host (default: all)")
@@ -59,6 +67,11 @@ def run(args: argparse.Namespace) -> int:
     if bad or not sections:
         raise SmartcupError(f"--only: unknown section(s) {', '.join(bad) or '(none)'}; "
                             "use arm, avr, host")
+    cmsis = None
+    if args.cmsis_nn is not None:
+        from smartcup.bench.cmsisnn import check_dir
+
+        cmsis = check_dir(Path(args.cmsis_nn))
     model_path = Path(args.model) if args.model else None
     model = bench_model(model_path)
     t0 = time.time()
@@ -67,18 +80,23 @@ def run(args: argparse.Namespace) -> int:
         print(f"[{time.time() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)
 
     rows = run_bench(model, quick=args.quick, model_path=model_path, log=log,
-                     sections=sections, verify=not args.no_verify)
+                     sections=sections, verify=not args.no_verify, cmsis_nn=cmsis)
     stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
-    print(f"smartcup bench, {stamp}, commit {_git_commit()}, {platform.machine()} "
-          f"{platform.processor() or platform.system()}, {'quick' if args.quick else 'full'}")
+    title = (f"smartcup bench, {stamp}, commit {_git_commit()}, {platform.machine()} "
+             f"{platform.processor() or platform.system()}, {'quick' if args.quick else 'full'}")
+    print(title)
     print(format_table(rows))
     goals = goal_lines(rows)
     if goals:
-        print("\ngoals (issue 6):")
+        print("\ngoals:")
         print("\n".join(goals))
-    if args.json:
-        from smartcup.modelfile import atomic_write_bytes
+    from smartcup.modelfile import atomic_write_bytes
 
-        # like every output: temp file + rename, missing directories created
+    # like every output: temp file + rename, missing directories created
+    if args.json:
         atomic_write_bytes(args.json, (json.dumps(rows, indent=1) + "\n").encode())
+    if args.markdown:
+        from smartcup.bench.table import figures_doc
+
+        atomic_write_bytes(args.markdown, figures_doc(rows, title, goals).encode())
     return 0
