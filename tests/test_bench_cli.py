@@ -8,13 +8,16 @@ from pathlib import Path
 
 import pytest
 
-from smartcup.bench.models import random_model
+from smartcup.bench.models import SOURCES, random_model
+from smartcup.bench.run import QUICK
 from smartcup.cli import main
 from smartcup.modelfile import save_model
 
 pytestmark = [pytest.mark.cross, pytest.mark.emu]
 
 KEYS = {"target", "opt", "impl", "what", "metric", "value"}
+MEASURED = ("instructions", "instructions_max", "cycles", "cycles_max", "cycles_est",
+            "cycles_est_max", "stack_bytes", "max_err_deg")
 
 
 @pytest.fixture(scope="module")
@@ -56,10 +59,12 @@ def test_every_target_and_figure_is_there(quick_rows) -> None:
     rows, text = quick_rows
     for target in ("cortex-m4", "cortex-m0plus"):
         for what in ("eq1", "mlp"):
-            (r,) = _find(rows, target=target, impl="smartcup-int", what=what,
-                         metric="instructions")
-            assert r["value"] > 0
-            assert r["opt"] == "-Os"
+            for src in SOURCES:
+                (r,) = _find(rows, target=target, impl="smartcup-int", what=what,
+                             metric="instructions", source=src)
+                assert r["value"] > 0
+                assert r["opt"] == "-Os"
+                assert r["n"] == QUICK.n_vec
         for impl in ("emlearn", "float-c"):
             assert _find(rows, target=target, impl=impl, what="mlp", metric="instructions")
         for metric in ("flash_bytes", "ram_bytes"):
@@ -85,3 +90,60 @@ def test_bad_section_is_a_one_line_error(capsys) -> None:
     assert main(["bench", "--only", "gpu"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("smartcup: error:") and len(err.strip().splitlines()) == 1
+
+
+def test_measured_rows_keep_n_and_source(quick_rows) -> None:
+    rows, text = quick_rows
+    seen: dict[tuple, set[str]] = {}
+    for r in rows:
+        if r["target"] == "host" or r["metric"] not in MEASURED:
+            continue
+        assert r["source"] in SOURCES, r
+        assert r["n"] == QUICK.n_vec, r
+        seen.setdefault((r["target"], r["impl"], r["what"], r["metric"]), set()).add(
+            r["source"])
+    assert seen
+    for key, srcs in seen.items():  # every implementation on every source
+        assert srcs == set(SOURCES), key
+    for impl in ("smartcup-int", "emlearn", "float-c"):
+        assert ("cortex-m0plus", impl, "mlp", "instructions") in seen
+        assert ("atmega328p", impl, "mlp", "cycles") in seen
+    head = text.splitlines()[1].split()
+    assert head[:6] == ["target", "opt", "what", "metric", "source", "n"]
+    for src in SOURCES:
+        assert any(line.split()[4:6] == [src, str(QUICK.n_vec)]
+                   for line in text.splitlines()[3:] if len(line.split()) > 6), src
+
+
+def test_sizes_of_the_subset_and_the_full_api(quick_rows) -> None:
+    rows, _ = quick_rows
+    for target in ("cortex-m4", "cortex-m0plus", "atmega328p"):
+        (sub,) = _find(rows, target=target, impl="smartcup-int", what="core+model",
+                       metric="flash_bytes")
+        (full,) = _find(rows, target=target, impl="smartcup-int", what="full-api",
+                        metric="flash_bytes")
+        assert 0 < sub["value"] < full["value"]
+        assert _find(rows, target=target, impl="smartcup-int", what="full-api",
+                     metric="ram_bytes")
+
+
+def test_m4_rows_carry_a_cycle_estimate(quick_rows) -> None:
+    rows, text = quick_rows
+    for src in SOURCES:
+        (ins,) = _find(rows, target="cortex-m4", impl="smartcup-int", what="mlp",
+                       metric="instructions", source=src)
+        (cyc,) = _find(rows, target="cortex-m4", impl="smartcup-int", what="mlp",
+                       metric="cycles_est", source=src)
+        assert cyc["value"] > ins["value"]  # loads and taken branches cost more than 1
+        assert "estimate" in cyc["note"]
+    assert not _find(rows, target="cortex-m0plus", metric="cycles_est")
+    assert "cycles_est" in text and "an estimate" in text
+
+
+@pytest.mark.parametrize("kind", ["missing", "not-a-checkout"])
+def test_bad_cmsis_nn_dir_is_a_one_line_error(kind: str, tmp_path, capsys) -> None:
+    d = tmp_path / "nope" if kind == "missing" else tmp_path
+    assert main(["bench", "--quick", "--only", "arm", "--cmsis-nn", str(d)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("smartcup: error: --cmsis-nn:") and len(err.strip().splitlines()) == 1
+    assert str(d) in err
