@@ -24,6 +24,7 @@ import json
 import re
 import shutil
 import subprocess
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -236,10 +237,10 @@ def build_image(
     objects = [out_dir / (Path(s.name).stem + ".o") for s in c_sources]
     if elf.exists():
         return Image(elf, target, opt, objects)
-    tmp = out_dir.with_name(out_dir.name + ".tmp")
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir(parents=True)
+    # a private build directory, renamed into place when complete: concurrent builds of
+    # the same image (another bench or test process) neither collide nor see a half image
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=out_dir.name + ".", dir=out_dir.parent))
     common = [*target.arch_flags, opt, "-ffunction-sections", "-fdata-sections"]
     common += [f"-I{d}" for d in include_dirs] + [f"-D{d}" for d in defines]
     for s in sources:
@@ -264,7 +265,10 @@ def build_image(
     if target.kind == "arm":
         link += ["-lc", "-lgcc"]
     _run(link, cwd=tmp)
-    if out_dir.exists():
-        shutil.rmtree(out_dir)
-    tmp.rename(out_dir)
+    try:
+        tmp.rename(out_dir)
+    except OSError:  # built meanwhile by another process: same inputs, same image
+        shutil.rmtree(tmp, ignore_errors=True)
+        if not elf.exists():
+            raise
     return Image(elf, target, opt, objects)

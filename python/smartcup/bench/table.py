@@ -162,14 +162,84 @@ def goal_lines(rows: list[dict[str, Any]]) -> list[str]:
     return out
 
 
+METHOD = """\
+## How the figures are made
+
+Command: `smartcup bench [--json PATH] [--markdown PATH] [--quick] [--model PATH]
+[--only arm,avr,host] [--no-verify] [--cmsis-nn DIR]`. This document is written by
+`smartcup bench --markdown docs/bench.md` (the full run); `--json` writes the same rows.
+
+**Implementations.** `smartcup-int`: the C core of `firmware/lib/smartcup/src` with the
+kernels the firmware uses by default and the model's header (`smartcup export --header`);
+`smartcup-int-ref`: the same core built with `-DSC_USE_REF_KERNELS` (plain C kernels);
+`emlearn`: emlearn's generated C for the same float network plus standardisation and
+`atan2f`; `float-c`: a plain float C rendering of the network; with `--cmsis-nn DIR`,
+`cmsis-nn-s8` / `cmsis-nn-s16`: CMSIS-NN's `arm_fully_connected_s8` / `_s16` built from
+the checkout DIR on the same network quantised per tensor (int8 weights; int8 or int16
+activations; the count covers the four fully-connected calls only, not the input
+standardisation nor the atan2). Every implementation is built by the same compiler
+(arm-none-eabi-gcc, avr-gcc) with the same flags (`-O2` and `-Os`,
+`-ffunction-sections -fdata-sections`, `--gc-sections`).
+
+**Vectors.** Each measured figure is a mean (or maximum) over `n` vectors from one
+`source`, the same vectors for every implementation: `train` = 2,000 rows drawn without
+replacement (`numpy.random.default_rng(12345).choice`) from the default training sweep
+(`smartcup simulate` defaults, seed 0: the 25,273 samples the committed model was
+trained on, gauge = p - p_atm at 0.01 Pa); `sim` = the same draw from the sweep simulated
+with seed 1 (another cup, other noise); `uniform` = each chamber uniform over the model's
+calibrated range [-abs_max_pa, +abs_max_pa] (`default_rng(12345).uniform`), rounded to
+0.01 Pa. `--quick` uses 8 vectors per source and `-Os` only. Every counted result is
+checked against the Python integer reference (bit-exact) before it is counted.
+
+**Cortex-M4 / Cortex-M0+ instructions** (unicorn 2, Cortex-M4 CPU model; the M0+ image
+contains only ARMv6-M code): the instructions the core issues from the function's entry
+to its return, callees (libgcc, libm) included. A native block hook records every
+executed translation block and the block before it; a block's instructions are counted by
+a static Thumb decode (a halfword whose top five bits are 0b11101, 0b11110 or 0b11111
+starts a 32-bit instruction). So an IT instruction counts 1 and each slot of its block 1
+whether its condition passes or fails (unicorn fires no code hook for a failing slot:
+a per-instruction hook undercounts), conditional branches 1 taken or not, LDM/POP to PC
+1. A second mode (a per-instruction hook that counts an IT block's slots at the IT) gives
+the same counts; tests/asm/*.S holds the hand-written cases of known count.
+
+**Cortex-M4 `cycles_est` (an estimate).** Each executed block is costed with the
+Cortex-M4 TRM's instruction timings at zero wait states: 1 per data-processing, DSP/SIMD,
+multiply (MUL, SMULL, SMLAL, SMLAD...), IT, not-taken branch; MLA/MLS 2; SDIV/UDIV 7 (of
+2-12); single loads 2, or 1 directly after another single load/store (pipelined); single
+stores 1; LDRD/STRD 3; LDM/STM/PUSH/POP/VLDM/VSTM/VPUSH/VPOP 1 + registers; TBB/TBH 2;
+VMLA/VFMA family 3; VDIV/VSQRT 14; other FPU 1; plus a refill of 2 (the TRM's 1-3) for
+every block entered by a taken branch and for the final return. Not modelled:
+register-dependency stalls, bus contention; failing IT slots are costed as executed.
+
+**ATmega328P cycles** (simavr, cycle accurate): a harness reads each vector from an I/O
+register (served by the runner from a file), marks the call with two `out` instructions
+(their own cost, measured on an empty region, subtracted) and reports the result and the
+stack use. emlearn needs more RAM than the ATmega328P has; its cycles are counted on an
+ATmega1284P (same AVR core and timings).
+
+**Sizes.** `flash_bytes` = code + read-only data + initialised data of everything linked
+for the entry (libgcc/libm helpers included, the bench entry itself excluded);
+`ram_bytes` = .data + .bss; `stack_bytes` = deepest stack use of a call (stack painting,
+return address included). `core+model` = an image calling `sc_mlp_predict` and
+`sc_eq1_predict` only; `full-api` = an image calling every function of `smartcup.h`
+(atan2, eq. 1, predict, predict_ref, trace, the reference kernels, model info, self-test).
+
+**Host.** predictions/s of the Python integer reference (numpy), the C core (ctypes),
+torch and onnxruntime (one batch, one thread), the peers' C batch loops; the wall time of
+`smartcup verify` of 1,000,000 vectors. Host figures vary run to run on a shared machine;
+instruction and cycle counts are exact.
+"""
+
+
 def figures_doc(rows: list[dict[str, Any]], title: str, goals: list[str]) -> str:
     """The figures document (docs/bench.md): how they were made, the table, the goals."""
     out = [
-        "# smartcup bench: figures",
+        "# smartcup bench: speed and size figures",
         "",
-        f"Written by `smartcup bench --markdown docs/bench.md`: {title}.",
-        "How each figure is measured (counters, vector sources, sizes, the Cortex-M4",
-        "timing model) is described in [bench-method.md](bench-method.md).",
+        f"{title}.",
+        "",
+        METHOD,
+        "## Figures",
         "",
         "`source`: train = the default training sweep, sim = a sweep simulated with",
         "another seed, uniform = uniform over the calibrated input range; `n` = vectors",

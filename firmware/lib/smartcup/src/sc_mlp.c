@@ -68,6 +68,18 @@ static void trace_put16(sc_trace_t *t, const int16_t *v, uint16_t n)
 #define SC_MLP_INLINE static
 #endif
 
+/* sc_mlp_predict with a fused layer kernel on ARM unrolls its layer loop at compile
+ * time (the dims and table offsets become constants, the loop bookkeeping goes): about
+ * 70-100 fewer instructions per call. Done where speed is asked for (-O2), and on
+ * ARMv6-M also at -Os (+15 B); AVR and Cortex-M4 at -Os keep the loop (flash first;
+ * AVR's tables are PROGMEM reads that do not fold). */
+#if defined(__arm__) && defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 8 && \
+    (!defined(__OPTIMIZE_SIZE__) || defined(__ARM_ARCH_6M__))
+#define SC_MLP_UNROLL 1
+#else
+#define SC_MLP_UNROLL 0
+#endif
+
 SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
                                sc_requant_fn requant, sc_layer_fn layer, sc_trace_t *trace)
 {
@@ -95,7 +107,31 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
     }
 
     /* 2./3. dense layers; hidden ones requantised to int16 0..SC_ACT_MAX */
-    for (l = 0; l < SC_MODEL_N_LAYERS; l++) {
+#if SC_MLP_UNROLL
+    if (layer != NULL && trace == NULL) { /* the same steps as the loop below */
+        _Pragma("GCC unroll 16")
+        for (l = 0; l < SC_MODEL_N_LAYERS; l++) {
+            uint16_t n_in = SC_READ_U8(&sc_model_dims[l]);
+            uint16_t n_out = SC_READ_U8(&sc_model_dims[l + 1u]);
+            uint8_t hidden = l + 1u < SC_MODEL_N_LAYERS;
+            layer(&sc_model_w[woff], &sc_model_b[boff], act[cur], n_in, n_out, acc,
+                  hidden ? &sc_model_m[qoff] : NULL, hidden ? &sc_model_s[qoff] : NULL,
+                  act[cur ^ 1u]);
+            if (hidden) {
+                cur ^= 1u;
+                qoff += n_out;
+            }
+            woff += (size_t)n_in * n_out;
+            boff += n_out;
+        }
+        l = SC_MODEL_N_LAYERS; /* the loop below is skipped */
+    } else {
+        l = 0;
+    }
+#else
+    l = 0;
+#endif
+    for (; l < SC_MODEL_N_LAYERS; l++) {
         uint16_t n_in = SC_READ_U8(&sc_model_dims[l]);
         uint16_t n_out = SC_READ_U8(&sc_model_dims[l + 1u]);
         uint8_t hidden = l + 1u < SC_MODEL_N_LAYERS;
