@@ -1,11 +1,11 @@
 """Every optimised kernel equals the plain reference kernels bit for bit.
 
-- host: sc_dense_rows2 / sc_requant_split (through their own symbols) against
-  sc_dense_ref / sc_requant_ref on random layers (negative inputs, odd sizes,
-  every shift 1..62), and the MLP against the Python integer reference;
-- Cortex-M4 (unicorn): sc_dense_dsp and sc_requant_umlal against the reference
-  kernels in the same image, and sc_mlp_predict against the Python reference;
-- Cortex-M0+ (unicorn): sc_dense_v6m and sc_requant_split likewise;
+- host: sc_dense_ref / sc_requant_ref against the Python formulas on random layers
+  (negative inputs, odd sizes, every shift 1..62), and the MLP against the Python
+  integer reference;
+- Cortex-M4 (unicorn): sc_layer_dsp, sc_dense_dsp and sc_requant_umlal against the
+  reference kernels in the same image, and sc_mlp_predict against the Python reference;
+- Cortex-M0+ (unicorn): sc_layer_v6m likewise;
 - ATmega328P (simavr): sc_dense_avr / sc_requant_avr against the reference kernels
   on tables in flash, and sc_mlp_predict against the Python reference.
 """
@@ -79,29 +79,19 @@ def test_host_kernels_equal_reference(host_core) -> None:
     _, core = host_core
     lib = core.lib
     vp = ctypes.c_void_p
-    for name in ("sc_dense_rows2", "sc_dense_ref"):
-        getattr(lib, name).argtypes = [vp, vp, vp, ctypes.c_uint16, ctypes.c_uint16, vp]
-    for name in ("sc_requant_split", "sc_requant_ref"):
-        getattr(lib, name).argtypes = [vp, vp, vp, ctypes.c_uint16, vp]
+    lib.sc_dense_ref.argtypes = [vp, vp, vp, ctypes.c_uint16, ctypes.c_uint16, vp]
+    lib.sc_requant_ref.argtypes = [vp, vp, vp, ctypes.c_uint16, vp]
     rng = np.random.default_rng(RNG_SEED)
     for w, b, a in _layer_cases(rng, 200):
-        outs = []
-        for name in ("sc_dense_rows2", "sc_dense_ref"):
-            out = np.zeros(len(b), dtype=np.int32)
-            getattr(lib, name)(w.ctypes.data, b.ctypes.data, a.ctypes.data, w.shape[1],
-                               w.shape[0], out.ctypes.data)
-            outs.append(out)
-        assert np.array_equal(outs[0], outs[1])
-        assert np.array_equal(outs[1], _ref_dense(w, b, a))
+        out = np.zeros(len(b), dtype=np.int32)
+        lib.sc_dense_ref(w.ctypes.data, b.ctypes.data, a.ctypes.data, w.shape[1], w.shape[0],
+                         out.ctypes.data)
+        assert np.array_equal(out, _ref_dense(w, b, a))
     acc, m, s = _requant_cases(rng, 20000)
-    outs = []
-    for name in ("sc_requant_split", "sc_requant_ref"):
-        out = np.zeros(len(acc), dtype=np.int16)
-        getattr(lib, name)(acc.ctypes.data, m.ctypes.data, s.ctypes.data, len(acc),
-                           out.ctypes.data)
-        outs.append(out)
-    assert np.array_equal(outs[0], outs[1])
-    assert np.array_equal(outs[0], _ref_requant(acc, m, s))
+    out = np.zeros(len(acc), dtype=np.int16)
+    lib.sc_requant_ref(acc.ctypes.data, m.ctypes.data, s.ctypes.data, len(acc),
+                       out.ctypes.data)
+    assert np.array_equal(out, _ref_requant(acc, m, s))
 
 
 def test_host_mlp_equals_python(host_core) -> None:
@@ -182,8 +172,7 @@ def _arm_requant(a, name, acc, m, s):
 @pytest.mark.parametrize("opt", ["-O2", "-Os"])
 @pytest.mark.parametrize(
     ("target", "dense", "requant"),
-    [("cortex-m4", "sc_dense_dsp", "sc_requant_umlal"),
-     ("cortex-m0plus", "sc_dense_v6m", "sc_requant_split")],
+    [("cortex-m4", "sc_dense_dsp", "sc_requant_umlal")],
 )
 def test_cortex_m_kernels_equal_reference(target: str, dense: str, requant: str, opt: str) -> None:
     model = models.random_model(12)

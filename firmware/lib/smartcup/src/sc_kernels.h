@@ -7,13 +7,10 @@
  *                                 sc_dense_dsp   + sc_requant_umlal) (sc_kernels_arm.c)
  *   Cortex-M3 (ARMv7-M)           sc_dense_ref   + sc_requant_umlal
  *   Cortex-M0/M0+ (ARMv6-M)       sc_layer_v6m (dense with zero inputs skipped and requantisation
- *                                 fused; alone: sc_dense_v6m + sc_requant_split)
- *                                 (sc_kernels_arm.c, _c.c)
+ *                                 fused) (sc_kernels_arm.c)
  *   AVR                           sc_dense_avr   + sc_requant_avr    (sc_kernels_avr.c;
  *                                 sc_dense_avr_small when the model's dims allow, below)
- *   anything else (64-bit hosts)  sc_dense_ref   + sc_requant_ref    (they are the fastest
- *                                 there; sc_dense_rows2/sc_requant_split of sc_kernels_c.c are
- *                                 tested on the host through their own symbols)
+ *   anything else (64-bit hosts)  sc_dense_ref   + sc_requant_ref    (the fastest there)
  * On ARMv7-M the atan2 division uses UDIV (SC_DIV_Q16 below).
  * Every one equals the plain reference kernels bit for bit (tests/test_bench_kernels.py).
  * -DSC_USE_REF_KERNELS selects the reference kernels; -DSC_DENSE_KERNEL=name /
@@ -26,10 +23,6 @@
 
 #include "smartcup.h"
 
-void sc_dense_rows2(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
-                    uint16_t n_out, int32_t *acc);
-void sc_requant_split(const int32_t *acc, const int32_t *m, const uint8_t *s, uint16_t n,
-                      int16_t *out);
 /* A whole layer: the dense sums to acc and, when m != NULL, their requantisation to
  * out (m, s as for sc_requant_fn); the same results as sc_dense_ref followed by
  * sc_requant_ref. */
@@ -48,8 +41,6 @@ void sc_requant_umlal(const int32_t *acc, const int32_t *m, const uint8_t *s, ui
                       int16_t *out);
 #endif
 #if defined(__arm__) && defined(__ARM_ARCH_6M__)
-void sc_dense_v6m(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
-                  uint16_t n_out, int32_t *acc);
 void sc_layer_v6m(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
                   uint16_t n_out, int32_t *acc, const int32_t *m, const uint8_t *s,
                   int16_t *out);
@@ -88,8 +79,6 @@ void sc_requant_avr(const int32_t *acc, const int32_t *m, const uint8_t *s, uint
 #define SC_DENSE_KERNEL sc_dense_dsp
 #elif defined(__arm__) && (defined(__ARM_ARCH_7EM__) || defined(__ARM_ARCH_7M__))
 #define SC_DENSE_KERNEL sc_dense_ref
-#elif defined(__arm__) && defined(__ARM_ARCH_6M__)
-#define SC_DENSE_KERNEL sc_dense_v6m
 #elif defined(__AVR__) && SC_AVR_MODEL_DIMS_SMALL
 #define SC_DENSE_KERNEL sc_dense_avr_small
 #elif defined(__AVR__)
@@ -103,8 +92,6 @@ void sc_requant_avr(const int32_t *acc, const int32_t *m, const uint8_t *s, uint
 #define SC_REQUANT_KERNEL sc_requant_umlal
 #elif defined(__AVR__)
 #define SC_REQUANT_KERNEL sc_requant_avr
-#elif defined(__arm__) && defined(__ARM_ARCH_6M__)
-#define SC_REQUANT_KERNEL sc_requant_split
 #else
 #define SC_REQUANT_KERNEL sc_requant_ref
 #endif

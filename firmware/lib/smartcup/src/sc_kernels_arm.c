@@ -14,8 +14,9 @@
  * word of one SMLAL (then ReLU and the clamp to 32767). Other shifts or
  * multipliers take the reference formula.
  *
- * sc_dense_v6m (ARMv6-M, Cortex-M0/M0+): four output rows per pass sharing each
- * activation load; LDRSB with register offsets n, 2n, 3n; MULS; sums in r8-r11.
+ * sc_layer_v6m (ARMv6-M, Cortex-M0/M0+): a whole layer over the list of its
+ * nonzero inputs, four rows per pass, with the requantisation in registers; the
+ * proofs are at the function.
  */
 #include "sc_internal.h"
 #include "sc_kernels.h"
@@ -331,76 +332,10 @@ void sc_requant_umlal(const int32_t *acc, const int32_t *m, const uint8_t *s, ui
 
 #if defined(__arm__) && defined(__ARM_ARCH_6M__)
 
-/* Four output rows over n inputs (n >= 1): w0 = row 0's weights (rows n bytes
- * apart), a = the activations, s[0..3] = the running sums. Per input one LDRSH
- * shared by the four rows, each row LDRSB (register offsets 0, n, 2n, 3n) + MULS +
- * ADD into r8-r11: 17 instructions per 4 MACs. Naked: plain AAPCS, r4-r11 saved. */
-__attribute__((naked, noinline)) static void dense4_v6m(const int8_t *w0 __attribute__((unused)),
-                                                      uint32_t n __attribute__((unused)),
-                                                      const int16_t *a __attribute__((unused)),
-                                                      int32_t *s __attribute__((unused)))
-{
-    __asm__ volatile(
-        ".syntax unified\n\t"
-        "push {r4, r5, r6, r7, lr}\n\t"
-        "mov r4, r8\n\t"
-        "mov r5, r9\n\t"
-        "mov r6, r10\n\t"
-        "mov r7, r11\n\t"
-        "push {r4, r5, r6, r7}\n\t"
-        "push {r3}\n\t"
-        "ldr r4, [r3, #0]\n\t"
-        "mov r8, r4\n\t"
-        "ldr r4, [r3, #4]\n\t"
-        "mov r9, r4\n\t"
-        "ldr r4, [r3, #8]\n\t"
-        "mov r10, r4\n\t"
-        "ldr r4, [r3, #12]\n\t"
-        "mov r11, r4\n\t"
-        "lsls r3, r1, #1\n\t"
-        "adds r3, r3, r2\n\t"
-        "mov r12, r3\n\t"  /* end of the activations */
-        "adds r3, r1, r1\n\t" /* 2n */
-        "adds r4, r3, r1\n\t" /* 3n */
-        "movs r5, #0\n"
-        "1:\n\t"
-        "ldrsh r6, [r2, r5]\n\t"
-        "adds r2, #2\n\t"
-        "ldrsb r7, [r0, r5]\n\t"
-        "muls r7, r6, r7\n\t"
-        "add r8, r7\n\t"
-        "ldrsb r7, [r0, r1]\n\t"
-        "muls r7, r6, r7\n\t"
-        "add r9, r7\n\t"
-        "ldrsb r7, [r0, r3]\n\t"
-        "muls r7, r6, r7\n\t"
-        "add r10, r7\n\t"
-        "ldrsb r7, [r0, r4]\n\t"
-        "muls r7, r6, r7\n\t"
-        "add r11, r7\n\t"
-        "adds r0, #1\n\t"
-        "cmp r2, r12\n\t"
-        "bne 1b\n\t"
-        "pop {r3}\n\t"
-        "mov r4, r8\n\t"
-        "str r4, [r3, #0]\n\t"
-        "mov r4, r9\n\t"
-        "str r4, [r3, #4]\n\t"
-        "mov r4, r10\n\t"
-        "str r4, [r3, #8]\n\t"
-        "mov r4, r11\n\t"
-        "str r4, [r3, #12]\n\t"
-        "pop {r4, r5, r6, r7}\n\t"
-        "mov r8, r4\n\t"
-        "mov r9, r5\n\t"
-        "mov r10, r6\n\t"
-        "mov r11, r7\n\t"
-        "pop {r4, r5, r6, r7, pc}\n\t"
-        ".syntax divided\n");
-}
-
-/* Two output rows (weights at w0 and w0 + n) over n inputs (n >= 1), as dense4_v6m:
- * 11 instructions per 2 MACs. */
+/* Two output rows (weights at w0 and w0 + n) over n inputs (n >= 1), w0 = row 0's
+ * weights, a = the activations, s[0..1] = the running sums: per input one LDRSH
+ * shared by the two rows, each row LDRSB + MULS + ADD; 11 instructions per 2 MACs.
+ * Naked: plain AAPCS, r4-r11 saved. */
 __attribute__((naked, noinline)) static void dense2_v6m(const int8_t *w0 __attribute__((unused)),
                                                       uint32_t n __attribute__((unused)),
                                                       const int16_t *a __attribute__((unused)),
@@ -731,43 +666,6 @@ void sc_layer_v6m(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t
         if (m != NULL) {
             sc_requant_ref(acc + j, m + j, s + j, (uint16_t)(n_out - j), out + j);
         }
-    }
-}
-
-void sc_dense_v6m(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
-                  uint16_t n_out, int32_t *acc)
-{
-    uint32_t j = 0;
-    const uint32_t n = n_in;
-    if (n == 0u) {
-        for (; j < n_out; j++) {
-            acc[j] = b[j];
-        }
-        return;
-    }
-    for (; j + 4u <= n_out; j += 4u) {
-        int32_t *s = acc + j;
-        s[0] = b[j];
-        s[1] = b[j + 1u];
-        s[2] = b[j + 2u];
-        s[3] = b[j + 3u];
-        dense4_v6m(w + j * n, n, in, s);
-    }
-    if (j + 2u <= n_out) {
-        int32_t *s = acc + j;
-        s[0] = b[j];
-        s[1] = b[j + 1u];
-        dense2_v6m(w + j * n, n, in, s);
-        j += 2u;
-    }
-    for (; j < n_out; j++) {
-        const int8_t *w0 = w + j * n;
-        int32_t s0 = b[j];
-        uint32_t i;
-        for (i = 0; i < n; i++) {
-            s0 += (int32_t)w0[i] * (int32_t)in[i];
-        }
-        acc[j] = s0;
     }
 }
 
