@@ -20,6 +20,10 @@ MEASURED = ("instructions", "instructions_max", "cycles", "cycles_max", "cycles_
             "cycles_est_max", "stack_bytes", "max_err_deg")
 
 
+DOC: dict[str, Path] = {}
+"""Where the quick run wrote its --markdown document."""
+
+
 @pytest.fixture(scope="module")
 def quick_rows(tmp_path_factory) -> tuple[list[dict], str]:
     for tool in ("arm-none-eabi-gcc", "avr-gcc"):
@@ -34,9 +38,27 @@ def quick_rows(tmp_path_factory) -> tuple[list[dict], str]:
 
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
-        rc = main(["bench", "--quick", "--model", str(model), "--json", str(out)])
+        rc = main(["bench", "--quick", "--model", str(model), "--json", str(out),
+                   "--markdown", str(d / "doc" / "bench.md")])
     assert rc == 0
+    DOC["path"] = d / "doc" / "bench.md"
     return json.loads(Path(out).read_text()), buf.getvalue()
+
+
+def test_markdown_doc_has_the_method_and_every_row(quick_rows) -> None:
+    rows, _ = quick_rows
+    text = DOC["path"].read_text()
+    assert text.startswith("# smartcup bench")
+    assert "## How the figures are made" in text and "cycles_est" in text
+    lines = [ln for ln in text.splitlines() if ln.startswith("| ")]
+    assert lines[0].startswith("| target | opt | what | metric | source | n | smartcup-int |")
+    for src in SOURCES:
+        assert any(f"| {src} | {QUICK.n_vec} |" in ln for ln in lines), src
+    # one markdown line per table line: as many as (target, opt, what, metric, source) keys
+    keys = {(r["target"], r["opt"], r["what"], r.get("of", r["metric"]) if
+             r["metric"].startswith("ratio_vs_") else r["metric"], r.get("source", ""))
+            for r in rows}
+    assert len(lines) - 1 == len(keys)
 
 
 def _find(rows, **kw):

@@ -387,12 +387,16 @@ def bench_host(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], Non
 
 def add_ratios(rows: Rows) -> None:
     base: dict[tuple, float] = {}
+    n_of: dict[tuple, int] = {}
     for r in rows.rows:
         if r["metric"] in RATIO_METRICS:
-            base[(r["target"], r["opt"], r["impl"], r["what"], r["metric"],
-                  r.get("source"))] = r["value"]
+            key = (r["target"], r["opt"], r["impl"], r["what"], r["metric"], r.get("source"))
+            base[key] = r["value"]
+            if "n" in r:
+                n_of[key] = r["n"]
     # our core's "core+model" size against a peer's "mlp" image (the peer has no eq. 1)
-    for (target, opt, impl, what, metric, src), v in list(base.items()):
+    for key, v in list(base.items()):
+        target, opt, impl, what, metric, src = key
         if impl != "smartcup-int" or what == "full-api":
             continue
         for peer in [*PEERS, *CMSIS_PEERS]:
@@ -401,7 +405,7 @@ def add_ratios(rows: Rows) -> None:
             if pv is None and target == "host":
                 pv = base.get((target, "-O2", peer, pw, metric, src))
             if pv:
-                extra = {} if src is None else {"source": src}
+                extra = {} if src is None else {"source": src, "n": n_of[key]}
                 rows.add(target, opt, impl, what, f"ratio_vs_{peer}", v / pv, of=metric,
                          **extra)
 

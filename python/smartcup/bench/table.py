@@ -48,6 +48,7 @@ def table_lines(rows: list[dict[str, Any]]) -> tuple[list[list[str]], list[str]]
     ns: dict[tuple[str, str, str, str, str], Any] = {}
     impls: set[str] = set()
     notes: list[str] = []
+    note_who: dict[str, list[str]] = {}
     for r in rows:
         src = r.get("source", "")
         if r["metric"].startswith("ratio_vs_"):
@@ -60,9 +61,11 @@ def table_lines(rows: list[dict[str, Any]]) -> tuple[list[list[str]], list[str]]
             ns[k] = r["n"]
         impls.add(r["impl"])
         if "note" in r:
-            n = f"{r['target']} {r['impl']}: {r['note']}"
-            if n not in notes:
-                notes.append(n)
+            who = note_who.setdefault(r["note"], [])
+            if not who:
+                notes.append(r["note"])
+            if f"{r['target']} {r['impl']}" not in who:
+                who.append(f"{r['target']} {r['impl']}")
     cols = [i for i in IMPL_ORDER if i in impls] + sorted(impls - set(IMPL_ORDER))
     head = ["target", "opt", "what", "metric", "source", "n", *cols, "ours/emlearn",
             "ours/float-c"]
@@ -74,7 +77,7 @@ def table_lines(rows: list[dict[str, Any]]) -> tuple[list[list[str]], list[str]]
         lines.append([k[0], k[1] or "-", k[2], k[3], k[4] or "-", _fmt(ns.get(k)),
                       *(_fmt(c.get(i)) for i in cols),
                       _fmt(rt.get("emlearn")), _fmt(rt.get("float-c"))])
-    return lines, notes
+    return lines, [f"{', '.join(note_who[n])}: {n}" for n in notes]
 
 
 def format_markdown(rows: list[dict[str, Any]]) -> str:

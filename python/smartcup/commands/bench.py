@@ -83,7 +83,8 @@ def run(args: argparse.Namespace) -> int:
                      sections=sections, verify=not args.no_verify, cmsis_nn=cmsis)
     stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     title = (f"smartcup bench, {stamp}, commit {_git_commit()}, {platform.machine()} "
-             f"{platform.processor() or platform.system()}, {'quick' if args.quick else 'full'}")
+             f"{platform.processor() or platform.system()}, {'quick' if args.quick else 'full'}"
+             + (", with the CMSIS-NN peer (--cmsis-nn)" if cmsis is not None else ""))
     print(title)
     print(format_table(rows))
     goals = goal_lines(rows)
