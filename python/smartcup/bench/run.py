@@ -4,20 +4,25 @@ Row keys (JSON): ``target`` (cortex-m4, cortex-m0plus, atmega328p, host),
 ``opt`` (the compiler's optimisation flag, "-O2"/"-Os"; "" on host rows that
 are not compiled by us), ``impl`` (smartcup-int = our integer core with the
 kernels the firmware uses; smartcup-int-ref = the same core with the plain
-reference kernels; emlearn; float-c; python-int; float-torch; float-onnx),
-``what`` (eq1, mlp, core+model, verify), ``metric`` and ``value``; some rows
-add ``n`` (vectors measured) or ``note``.
+reference kernels; emlearn; float-c; cmsis-nn-s8 / cmsis-nn-s16 with
+``--cmsis-nn``; python-int; float-torch; float-onnx), ``what`` (eq1, mlp,
+core+model = the eq. 1 + predict image, full-api = an image calling every
+function of smartcup.h, verify), ``metric`` and ``value``. Every row measured
+on vectors adds ``n`` (vectors) and ``source`` (train, sim, uniform: see
+``smartcup.bench.models.source_vectors_pa``); some rows add ``note``.
 
-Metrics: ``instructions`` (mean executed instructions per call, exact per
-call, unicorn), ``instructions_max``; ``cycles`` / ``cycles_max`` (simavr);
-``flash_bytes`` (code + read-only + initialised data of everything linked in
-for the function(s), libgcc/libm helpers included), ``ram_bytes`` (static
+Metrics: ``instructions`` (mean instructions the core issues per call, exact
+per call, unicorn; see ``smartcup.bench.armcount``), ``instructions_max``;
+``cycles_est`` / ``cycles_est_max`` (Cortex-M4 only: the timing model of
+``smartcup.bench.m4timing``, an estimate); ``cycles`` / ``cycles_max``
+(simavr, exact); ``flash_bytes`` (code + read-only + initialised data of
+everything linked in, libgcc/libm helpers included), ``ram_bytes`` (static
 data + bss), ``stack_bytes`` (deepest stack use of a call, measured by
 painting, return address included); ``predictions_per_s``;
 ``verify_seconds``; ``max_err_deg`` (worst angle difference to the float
 model on the measured vectors). Ratio rows: ``metric = "ratio_vs_<peer>"``,
-``of = <metric>``, ``value = ours / peer`` (below 1: ours is smaller/fewer;
-for predictions_per_s above 1: ours is faster).
+``of = <metric>``, ``value = ours / peer`` on the same source (below 1: ours
+is smaller/fewer; for predictions_per_s above 1: ours is faster).
 """
 
 from __future__ import annotations
