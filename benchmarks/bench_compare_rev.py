@@ -1,0 +1,75 @@
+"""Cortex-M instructions and flash of the C core at a git revision beside the working tree.
+
+    python benchmarks/bench_compare_rev.py --rev REV [--source sim] [--n 2000]
+
+Builds ``firmware/lib/smartcup/src/*.c`` as of REV and as in the working tree with
+the committed model's header, counts eq. 1 and sc_mlp_predict on the same vectors
+(smartcup.bench.models.source_vectors_pa) with the issued-instruction counter,
+checks every result against the Python integer reference, and prints one line per
+(target, opt, revision): mean and max instructions, and the bench-subset flash.
+"""
+
+from __future__ import annotations
+
+import argparse
+import struct
+import subprocess
+
+import numpy as np
+
+from smartcup.bench import build, ours
+from smartcup.bench.armcount import ArmImage
+from smartcup.bench.models import SOURCES, bench_model, source_vectors_pa
+from smartcup.bench.run import OURS_CALLS, OURS_PROTOS
+from smartcup.paths import firmware_dir
+
+
+def core_at(rev: str, header: str) -> list[build.Source]:
+    root = firmware_dir().parent
+    names = subprocess.run(["git", "ls-tree", "--name-only", rev, "firmware/lib/smartcup/src/"],
+                           capture_output=True, text=True, check=True, cwd=root).stdout.split()
+    srcs = []
+    for n in names:
+        if n.endswith(".c"):
+            text = subprocess.run(["git", "show", f"{rev}:{n}"], capture_output=True,
+                                  text=True, check=True, cwd=root).stdout
+            srcs.append(build.Source(n.rsplit("/", 1)[-1], text))
+    return [*srcs, build.Source("smartcup_model.h", header)]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rev", required=True, help="git revision to compare with")
+    ap.add_argument("--source", default="sim", choices=SOURCES)
+    ap.add_argument("--n", type=int, default=2000, help="vectors (default 2000)")
+    args = ap.parse_args()
+    model = bench_model()
+    g = np.rint(source_vectors_pa(model, args.source, args.n) * 100.0).astype(np.int64)
+    want_eq1, want_mlp = ours.reference_outputs(model, g)
+    cores = {args.rev: core_at(args.rev, ours.model_header(model)),
+             "worktree": ours.core_sources(model)}
+    print(f"source {args.source}, n {args.n}")
+    for tname in ("cortex-m4", "cortex-m0plus"):
+        for opt in build.OPTS:
+            for label, core in cores.items():
+                im = build.build_image(build.TARGETS[tname], opt, "cmp-" + label[:12],
+                                       [*core, build.entry_source(OURS_PROTOS, OURS_CALLS)],
+                                       include_dirs=[ours.core_dir()])
+                a = ArmImage(im.elf)
+                figs = []
+                for fn, extra, want in (("sc_eq1_predict", [0], want_eq1),
+                                        ("sc_mlp_predict", [], want_mlp)):
+                    counts = []
+                    for k, v in enumerate(g):
+                        a.write(a.scratch, struct.pack("<4i", *v))
+                        r = a.call(fn, [a.scratch, *extra])
+                        if r.r0 != int(want[k]):
+                            raise SystemExit(f"{label} {tname} {opt} {fn}: vector {k} differs")
+                        counts.append(r.instructions)
+                    figs.append(f"{fn[3:]} {np.mean(counts):8.1f} max {max(counts):5d}")
+                print(f"{tname:14s} {opt}  {label:10s}  {'  '.join(figs)}  "
+                      f"flash {im.flash_ram()[0]}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
