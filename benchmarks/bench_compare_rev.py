@@ -2,11 +2,12 @@
 
     python benchmarks/bench_compare_rev.py --rev REV [--source sim] [--n 2000]
 
-Builds ``firmware/lib/smartcup/src/*.c`` as of REV and as in the working tree with
-the committed model's header, counts eq. 1 and sc_mlp_predict on the same vectors
-(smartcup.bench.models.source_vectors_pa) with the issued-instruction counter,
-checks every result against the Python integer reference, and prints one line per
-(target, opt, revision): mean and max instructions, and the bench-subset flash.
+Builds ``firmware/lib/smartcup/src`` (``*.c``, ``*.S`` and its headers) as of REV
+and as in the working tree with the committed model's header, counts eq. 1 and
+sc_mlp_predict on the same vectors (smartcup.bench.models.source_vectors_pa) with
+the issued-instruction counter, checks every result against the Python integer
+reference, and prints one line per (target, opt, revision): mean and max
+instructions, and the bench-subset flash.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ def core_at(rev: str, header: str) -> list[build.Source]:
                            capture_output=True, text=True, check=True, cwd=root).stdout.split()
     srcs = []
     for n in names:
-        if n.endswith(".c"):
+        if n.endswith((".c", ".S", ".h")):  # the revision's own headers, found beside
             text = subprocess.run(["git", "show", f"{rev}:{n}"], capture_output=True,
                                   text=True, check=True, cwd=root).stdout
             srcs.append(build.Source(n.rsplit("/", 1)[-1], text))
@@ -54,7 +55,8 @@ def main() -> None:
             for label, core in cores.items():
                 im = build.build_image(build.TARGETS[tname], opt, "cmp-" + label[:12],
                                        [*core, build.entry_source(OURS_PROTOS, OURS_CALLS)],
-                                       include_dirs=[ours.core_dir()])
+                                       include_dirs=[] if label == args.rev
+                                       else [ours.core_dir()])
                 a = ArmImage(im.elf)
                 figs = []
                 for fn, extra, want in (("sc_eq1_predict", [0], want_eq1),

@@ -49,12 +49,13 @@ ARD_SRCS := $(wildcard $(ARD_CORE)/*.c $(ARD_CORE)/*.cpp $(ARD_CORE)/*.S) \
 	$(ARD_WIRE)/Wire.cpp $(ARD_WIRE)/utility/twi.c
 OUR_C_SRCS := $(wildcard $(AVR_APP_DIR)/*.c) $(wildcard $(CORE_DIR)/*.c) \
 	$(wildcard $(PORT_DIR)/*.c)
+OUR_S_SRCS := $(wildcard $(CORE_DIR)/*.S)
 OUR_CXX_SRCS := $(wildcard $(PORT_DIR)/*.cpp)
 
 ard_obj = $(UNO_DIR)/arduino/$(notdir $(1)).o
 our_obj = $(UNO_DIR)/obj/$(subst /,_,$(subst $(abspath .)/,,$(abspath $(1)))).o
 ARD_OBJS := $(foreach s,$(ARD_SRCS),$(call ard_obj,$(s)))
-OUR_OBJS := $(foreach s,$(OUR_C_SRCS) $(OUR_CXX_SRCS),$(call our_obj,$(s)))
+OUR_OBJS := $(foreach s,$(OUR_C_SRCS) $(OUR_S_SRCS) $(OUR_CXX_SRCS),$(call our_obj,$(s)))
 UNO_DEPS := $(wildcard $(AVR_APP_DIR)/*.h $(CORE_DIR)/*.h $(MODEL_HEADER_DIR)/*.h \
 	$(PORT_DIR)/*.h src/hal.h)
 
@@ -66,10 +67,10 @@ endef
 define our_rule
 $(call our_obj,$(1)): $(1) $(UNO_DEPS)
 	@mkdir -p $$(dir $$@)
-	$$(if $$(filter %.c,$(1)),$(AVR_CC) $(OUR_C_FLAGS),$(AVR_CXX) $(OUR_CXX_FLAGS)) -c $$< -o $$@
+	$$(if $$(filter %.c %.S,$(1)),$(AVR_CC) $(OUR_C_FLAGS),$(AVR_CXX) $(OUR_CXX_FLAGS)) -c $$< -o $$@
 endef
 $(foreach s,$(ARD_SRCS),$(eval $(call ard_rule,$(s))))
-$(foreach s,$(OUR_C_SRCS) $(OUR_CXX_SRCS),$(eval $(call our_rule,$(s))))
+$(foreach s,$(OUR_C_SRCS) $(OUR_S_SRCS) $(OUR_CXX_SRCS),$(eval $(call our_rule,$(s))))
 
 .PHONY: uno uno-size simavr-runner
 uno: $(UNO_DIR)/smartcup.hex uno-size

@@ -9,7 +9,7 @@
 # the libgcc helpers they pull in. flash = text + data, RAM = data + bss (stack not
 # included: the MLP keeps its buffers on the stack).
 
-CORE_SRCS := $(sort $(wildcard $(CORE_DIR)/*.c))
+CORE_SRCS := $(sort $(wildcard $(CORE_DIR)/*.c)) $(sort $(wildcard $(CORE_DIR)/*.S))
 CORE_HDRS := $(wildcard $(CORE_DIR)/*.h) $(MODEL_HEADER_DIR)/smartcup_model.h
 CORE_OUT := $(BUILD)/core
 CORE_CFLAGS := $(WARN) -ffunction-sections -fdata-sections -I$(CORE_DIR) -I$(MODEL_HEADER_DIR)

@@ -7,7 +7,7 @@
 #
 # EMU_ARM_APP_SRCS / EMU_ARM_APP_INC replace the application core (bring-up
 # test programs); by default it is src/app/*.c. EMU_ARM_CORE_SRCS likewise
-# for the C core (default lib/smartcup/src/*.c).
+# for the C core (default lib/smartcup/src/*.c and *.S).
 
 EMU_ARM_DIR := src/ports/emu_arm
 EMU_ARM_OUT := $(BUILD)/emu-arm
@@ -15,9 +15,9 @@ EMU_ARM_CC ?= arm-none-eabi-gcc
 EMU_ARM_SIZE ?= arm-none-eabi-size
 EMU_ARM_APP_SRCS ?= $(wildcard $(APP_DIR)/*.c)
 EMU_ARM_APP_INC ?= $(APP_DIR)
-EMU_ARM_CORE_SRCS ?= $(wildcard $(CORE_DIR)/*.c)
+EMU_ARM_CORE_SRCS ?= $(wildcard $(CORE_DIR)/*.c) $(wildcard $(CORE_DIR)/*.S)
 EMU_ARM_SRCS := $(wildcard $(EMU_ARM_DIR)/*.c) $(EMU_ARM_CORE_SRCS) $(EMU_ARM_APP_SRCS)
-EMU_ARM_OBJS := $(addprefix $(EMU_ARM_OUT)/obj/,$(EMU_ARM_SRCS:.c=.o))
+EMU_ARM_OBJS := $(addprefix $(EMU_ARM_OUT)/obj/,$(patsubst %.S,%.o,$(EMU_ARM_SRCS:.c=.o)))
 EMU_ARM_CFLAGS := $(WARN) -mcpu=cortex-m4 -mthumb -mfloat-abi=soft -O2 -g \
 	-ffunction-sections -fdata-sections -MMD -MP \
 	-Isrc -I$(EMU_ARM_DIR) -I$(EMU_ARM_APP_INC) -I$(CORE_DIR) -I$(MODEL_HEADER_DIR) \
@@ -34,6 +34,10 @@ $(EMU_ARM_OUT)/smartcup.elf: $(EMU_ARM_OBJS) $(EMU_ARM_DIR)/mps2_an386.ld
 	$(EMU_ARM_SIZE) $@
 
 $(EMU_ARM_OUT)/obj/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(EMU_ARM_CC) $(EMU_ARM_CFLAGS) -c -o $@ $<
+
+$(EMU_ARM_OUT)/obj/%.o: %.S
 	@mkdir -p $(dir $@)
 	$(EMU_ARM_CC) $(EMU_ARM_CFLAGS) -c -o $@ $<
 

@@ -11,7 +11,7 @@
 HOST_CC ?= cc
 HOST_APP_SRCS = $(sort $(wildcard $(APP_DIR)/*.c))
 HOST_PORT_SRCS = src/ports/host/hal_host.c src/ports/host/sim_bus.c src/ports/host/main.c
-HOST_CORE_SRCS ?= $(sort $(wildcard $(CORE_DIR)/*.c))
+HOST_CORE_SRCS ?= $(sort $(wildcard $(CORE_DIR)/*.c)) $(sort $(wildcard $(CORE_DIR)/*.S))
 HOST_CORE_INC ?= -I$(CORE_DIR) -I$(MODEL_HEADER_DIR)
 HOST_INC = -Isrc -I$(APP_DIR) -Isrc/ports/host $(HOST_CORE_INC)
 HOST_HDRS = $(wildcard src/*.h $(APP_DIR)/*.h src/ports/host/*.h $(CORE_DIR)/*.h) \

@@ -35,8 +35,10 @@ def core_dir() -> Path:
 
 
 def core_sources() -> list[Path]:
-    """The portable core's C files (src/*.c)."""
-    return sorted((core_dir() / "src").glob("*.c"))
+    """The portable core's sources (src/*.c and the kernels in assembler, src/*.S; on a
+    host these assemble to nothing)."""
+    src = core_dir() / "src"
+    return sorted(src.glob("*.c")) + sorted(src.glob("*.S"))
 
 
 def host_sources() -> list[Path]:

@@ -1,14 +1,14 @@
 """Our integer core as a bench implementation: the C core + the model's header.
 
-The sources are exactly the firmware's (``firmware/lib/smartcup/src/*.c``) with
+The sources are exactly the firmware's (``firmware/lib/smartcup/src/*.c`` and ``*.S``) with
 the header that ``smartcup export --header`` writes for the model
 (``smartcup.codegen.render``), so the figures are those of the firmware build.
 Measured functions: ``uint16_t sc_eq1_predict(const int32_t g[4], uint32_t
 deadband)`` and ``uint16_t sc_mlp_predict(const int32_t g[4])``.
 
 Kernel variants: ``opt`` = the firmware's default, the optimised kernels of
-``sc_kernels_*.c`` for the target (selected by ``sc_kernels.h``); ``ref`` = the
-plain reference kernels (``-DSC_USE_REF_KERNELS``).
+``sc_kernels_*.c`` and the ``*.S`` files for the target (selected by ``sc_kernels.h``);
+``ref`` = the plain reference kernels (``-DSC_USE_REF_KERNELS``).
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ def model_header(model: MLPModel) -> str:
 
 def core_sources(model: MLPModel) -> list[Source]:
     d = core_dir()
-    files = sorted(d.glob("*.c"))
+    files = sorted(d.glob("*.c")) + sorted(d.glob("*.S"))
     if not files:
         raise SmartcupError(f"no C core sources in {d}")
     srcs = [Source(f.name, f.read_text()) for f in files]

@@ -3,11 +3,13 @@
  * SC_DENSE_KERNEL / SC_REQUANT_KERNEL).
  *
  * By default the optimised kernels of the target are used:
- *   Cortex-M4/M7 (ARMv7E-M, DSP)  sc_layer_dsp (dense and requantisation fused; alone:
- *                                 sc_dense_dsp   + sc_requant_umlal) (sc_kernels_arm.c)
+ *   Cortex-M4/M7 (ARMv7E-M, DSP)  sc_layer_dsp (dense and requantisation fused,
+ *                                 sc_layer_dsp.S; alone: sc_dense_dsp + sc_requant_umlal,
+ *                                 sc_kernels_arm.c)
  *   Cortex-M3 (ARMv7-M)           sc_dense_ref   + sc_requant_umlal
  *   Cortex-M0/M0+ (ARMv6-M)       sc_layer_v6m (dense with zero inputs skipped and requantisation
- *                                 fused) (sc_kernels_arm.c)
+ *                                 fused) (sc_kernels_arm.c over sc_layer4_v6m.S and
+ *                                 sc_dense2_v6m.S)
  *   AVR                           sc_dense_avr   + sc_requant_avr    (sc_kernels_avr.c;
  *                                 sc_dense_avr_small when the model's dims allow, below)
  *   anything else (64-bit hosts)  sc_dense_ref   + sc_requant_ref    (the fastest there)
@@ -41,6 +43,24 @@ void sc_requant_umlal(const int32_t *acc, const int32_t *m, const uint8_t *s, ui
                       int16_t *out);
 #endif
 #if defined(__arm__) && defined(__ARM_ARCH_6M__)
+/* Arguments of sc_layer4_v6m (word offsets fixed in sc_layer4_v6m.S); the asm copies
+ * the first seven to its own frame (there the block pointers advance in place) and
+ * keeps s in lr. */
+typedef struct {
+    const int8_t *w;      /* 0: row 0 of the first block */
+    const int32_t *b;     /* 4: its biases */
+    uint32_t n;           /* 8: n_in >= 1 */
+    int32_t *acc;         /* 12 */
+    const int32_t *m;     /* 16: NULL: no requantisation */
+    int16_t *out;         /* 20 */
+    const int32_t *b_end; /* 24: the end of the biases of the blocks (>= 1 block) */
+    const int16_t *in;    /* 28 */
+    const uint8_t *s;     /* 32 */
+} sc_v6m_layer_t;
+/* sc_layer_v6m's parts in assembler: the blocks of four rows (sc_layer4_v6m.S) and
+ * the two rows of the sincos head, s[0..1] += rows w0, w0 + n times a (sc_dense2_v6m.S). */
+void sc_layer4_v6m(sc_v6m_layer_t *a);
+void sc_dense2_v6m(const int8_t *w0, uint32_t n, const int16_t *a, int32_t *s);
 void sc_layer_v6m(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
                   uint16_t n_out, int32_t *acc, const int32_t *m, const uint8_t *s,
                   int16_t *out);

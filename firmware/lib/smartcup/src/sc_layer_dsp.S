@@ -1,0 +1,182 @@
+/*
+ * sc_layer_dsp (ARMv7E-M with the DSP extension: Cortex-M4/M7), the fused layer kernel
+ * selected by sc_kernels.h; C prototype there (sc_layer_fn). The rows it leaves and
+ * the exact requantisation fallback are C functions of sc_kernels_arm.c
+ * (sc_layer_dsp_rest, sc_requant_dsp_exact).
+ */
+/* A whole layer (sc_layer_fn): the blocks of four output rows here, the rest
+ * (n_out % 4 rows; every row unless n_in is a nonzero multiple of 4) by a tail call
+ * of sc_layer_dsp_rest with the advanced pointers.
+ *
+ * Frame: r3-r11, lr at sp+0..36 (the r3 slot holds the end of the biases of the
+ * blocks), then r0-r3 pushed below the stack arguments, so sp+40.. holds the nine
+ * arguments w, b, in, n_in, n_out, acc, m, s, out in order (the stack arguments
+ * belong to the callee under the AAPCS; n_out's slot becomes n_out % 4 and the
+ * pointers advance, which makes it the argument list of the tail call).
+ * Registers in the loop: s0-s3 = r0-r3, a = r4, w0 = r5, w2 = r6 (row 2), end of
+ * the activations = r7, u = r8, v = r9, x02 = r10, x13 = r11, n = r12, b = lr.
+ *
+ * Dense: per group of four inputs 26 instructions for 16 MACs. Four int8 weights
+ * w0..w3 are one 32-bit load; SXTB16 gives the halfword pairs (w0, w2) and,
+ * rotated by 8, (w1, w3); the activations (a0, a1), (a2, a3) are repacked with
+ * PKHBT/PKHTB into (a0, a2) and (a1, a3), shared by the four rows; SMLAD adds both
+ * products of a pair. Exact: each product is at most 128 * 32768 = 2^22 and the
+ * export proves every partial sum below 2^31, so the int32 sums never wrap (SMLAD
+ * only sets Q on signed overflow, which cannot happen). The sums go to acc (STM).
+ *
+ * Requantisation (m != NULL) of the four sums still in registers. Fast path: all
+ * four shifts in 16..31 and all four multipliers in 0..2^15-1, checked at once: the
+ * shift bytes S4 = s0 | s1 << 8 | s2 << 16 | s3 << 24 are all in 16..31 iff
+ * (S4 & 0xF0F0F0F0) == 0x10101010, and m_i >> 15 == 0 for each (a negative int32
+ * is >= 2^31 unsigned): one OR of the five terms is 0. Then k_i = 32 - s_i is in
+ * 1..16 and 0x20202020 - S4 has no borrows between bytes, so its bytes are the k_i;
+ * LSL by a register uses the register's bottom byte (shifted right by 8 for the
+ * next one). M_i = m_i << k_i = m_i * 2^k_i < 2^31 and
+ *   floor((acc * m + 2^(s-1)) / 2^s) == floor((acc * M + 2^31) / 2^32)
+ * (numerator and denominator multiplied by 2^k): the high word of the exact signed
+ * 64-bit acc * M + 2^31, which is SMMULR. USAT #15 gives ReLU and the clamp to
+ * 32767. Any other block is requantised by sc_requant_dsp_exact (its sums are stored). */
+
+#if defined(__arm__) && defined(__ARM_FEATURE_DSP)
+	.syntax unified
+	.thumb
+#if defined(__ARM_PCS_VFP)
+	.eabi_attribute 28, 1 /* Tag_ABI_VFP_args: links with hard-float objects */
+#endif
+	.section .text.sc_layer_dsp, "ax", %progbits
+	.align 1
+#if !defined(__OPTIMIZE_SIZE__)
+	.p2align 2,,3 /* as GCC aligns functions at -O2 */
+#endif
+	.global sc_layer_dsp
+	.thumb_func
+	.type sc_layer_dsp, %function
+sc_layer_dsp:
+	uxth r3, r3
+	tst r3, #3
+	bne 6f
+	cmp r3, #0
+	beq 6f
+	ldrh r12, [sp]	/* n_out */
+	cmp r12, #4
+	blo 6f
+	push {r0, r1, r2, r3}
+	push {r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}	/* 56 bytes: 8-aligned */
+	and r4, r12, #3
+	str r4, [sp, #56]	/* n_out % 4: the rows of the tail call */
+	bic r12, r12, #3
+	add r4, r1, r12, lsl #2
+	str r4, [sp, #0]	/* end of the biases of the blocks */
+	mov lr, r1
+	mov r5, r0
+	mov r12, r3
+	add r7, r2, r3, lsl #1
+1:
+	ldm lr!, {r0, r1, r2, r3}
+	ldr r4, [sp, #48]
+	add r6, r5, r12, lsl #1
+2:
+	ldr r8, [r4], #4
+	ldr r11, [r4], #4
+	pkhbt r10, r8, r11, lsl #16
+	pkhtb r11, r11, r8, asr #16
+	ldr r8, [r5, r12]
+	sxtb16 r9, r8
+	smlad r1, r9, r10, r1
+	sxtb16 r9, r8, ror #8
+	smlad r1, r9, r11, r1
+	ldr r8, [r5], #4
+	sxtb16 r9, r8
+	smlad r0, r9, r10, r0
+	sxtb16 r9, r8, ror #8
+	smlad r0, r9, r11, r0
+	ldr r8, [r6, r12]
+	sxtb16 r9, r8
+	smlad r3, r9, r10, r3
+	sxtb16 r9, r8, ror #8
+	smlad r3, r9, r11, r3
+	ldr r8, [r6], #4
+	sxtb16 r9, r8
+	smlad r2, r9, r10, r2
+	sxtb16 r9, r8, ror #8
+	smlad r2, r9, r11, r2
+	cmp r4, r7
+	bne 2b
+	add r5, r6, r12	/* r6 walked row 2 to row 3: w0 + 4n, the next block */
+	ldrd r4, r6, [sp, #60]	/* acc, m */
+	stm r4!, {r0, r1, r2, r3}
+	cmp r6, #0
+	beq 7f
+	ldm r6!, {r8, r9, r10, r11}	/* m0..m3 */
+	strd r4, r6, [sp, #60]
+	ldr r4, [sp, #68]
+	ldr r6, [r4], #4	/* S4 */
+	str r4, [sp, #68]
+	and r4, r6, #0xF0F0F0F0
+	eor r4, r4, #0x10101010
+	orr r4, r4, r8, lsr #15
+	orr r4, r4, r9, lsr #15
+	orr r4, r4, r10, lsr #15
+	orrs r4, r4, r11, lsr #15
+	bne 5f
+	rsb r6, r6, #0x20202020	/* the k_i */
+	lsl r8, r8, r6
+	smmulr r0, r0, r8
+	usat r0, #15, r0
+	lsr r6, r6, #8
+	lsl r9, r9, r6
+	smmulr r1, r1, r9
+	usat r1, #15, r1
+	lsr r6, r6, #8
+	lsl r10, r10, r6
+	smmulr r2, r2, r10
+	usat r2, #15, r2
+	lsr r6, r6, #8
+	lsl r11, r11, r6
+	smmulr r3, r3, r11
+	usat r3, #15, r3
+	pkhbt r0, r0, r1, lsl #16
+	pkhbt r2, r2, r3, lsl #16
+	ldr r4, [sp, #72]
+	str r0, [r4], #4	/* STR may be unaligned on ARMv7-M (not STRD/STM) */
+	str r2, [r4], #4
+	str r4, [sp, #72]
+4:
+	ldr r4, [sp, #0]
+	cmp lr, r4
+	bne 1b
+	str r5, [sp, #40]	/* w and b of the rows left */
+	str lr, [sp, #44]
+	ldr r4, [sp, #56]
+	cbz r4, 3f
+	pop {r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}
+	pop {r0, r1, r2, r3}
+6:
+	b sc_layer_dsp_rest
+7: /* m == NULL: only acc advances */
+	str r4, [sp, #60]
+	b 4b
+3:
+	pop {r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}
+	add sp, sp, #16
+	bx lr
+5: /* the exact fallback; acc, m and s have advanced, out not */
+	ldr r0, [sp, #60]
+	subs r0, r0, #16
+	ldr r1, [sp, #64]
+	subs r1, r1, #16
+	ldr r2, [sp, #68]
+	subs r2, r2, #4
+	ldr r4, [sp, #72]
+	adds r3, r4, #8
+	str r3, [sp, #72]
+	movs r3, #4
+	push {r4, r5, r12, lr}	/* out as the 5th argument at [sp]; 8-aligned */
+	bl sc_requant_dsp_exact
+	pop {r4, r5, r12, lr}
+	b 4b
+	.size sc_layer_dsp, .-sc_layer_dsp
+#endif
+#if defined(__ELF__) && defined(__linux__)
+	.section .note.GNU-stack, "", %progbits /* a host build: no executable stack */
+#endif
