@@ -3,8 +3,9 @@
 - host: sc_dense_ref / sc_requant_ref against the Python formulas on random layers
   (negative inputs, odd sizes, every shift 1..62), and the MLP against the Python
   integer reference;
-- Cortex-M4 (unicorn): sc_layer_dsp, sc_dense_dsp and sc_requant_umlal against the
-  reference kernels in the same image, and sc_mlp_predict against the Python reference;
+- Cortex-M4 (unicorn): sc_layer_dsp (its activations interleaved, SC_ACT_POS) and
+  sc_requant_umlal against the reference kernels in the same image, and sc_mlp_predict
+  and sc_mlp_trace against the Python reference;
 - Cortex-M0+ (unicorn): sc_layer_v6m likewise;
 - ATmega328P (simavr): sc_dense_avr / sc_requant_avr against the reference kernels
   on tables in flash, and sc_mlp_predict against the Python reference.
@@ -29,7 +30,8 @@ RNG_SEED = 2024
 def _layer_cases(rng: np.random.Generator, n_cases: int):
     """Random dense layers whose sums respect the export's bound |b| + sum|w||a| < 2^31."""
     cases = []
-    shapes = [(4, 16), (16, 32), (32, 16), (16, 2), (5, 3), (7, 1), (2, 5), (1, 1), (34, 6)]
+    shapes = [(4, 16), (16, 32), (32, 16), (16, 2), (5, 3), (7, 1), (2, 5), (1, 1), (34, 6),
+              (8, 6), (12, 3), (4, 7)]
     for k in range(n_cases):
         n_in, n_out = shapes[k % len(shapes)]
         w = rng.integers(-128, 128, (n_out, n_in)).astype(np.int8)
@@ -133,6 +135,9 @@ def _arm_image(target: str, model, kernels: list[tuple[str, str]], opt: str = "-
         if kind == "dense":
             protos.append(ARM_ENTRY_PROTOS[0].replace("sc_dense_ref", name))
             calls.append(f"{name}(0, 0, 0, 0, 0, 0)")
+        elif kind == "trace":  # sc_mlp_trace (size_t is unsigned int on 32-bit ARM)
+            protos.append("unsigned int sc_mlp_trace(const int32_t *, int32_t *, unsigned int)")
+            calls.append("(void)sc_mlp_trace(0, 0, 0)")
         elif kind == "layer":
             protos.append(f"void {name}(const int8_t *, const int32_t *, const int16_t *, "
                           "uint16_t, uint16_t, int32_t *, const int32_t *, const uint8_t *, "
@@ -170,18 +175,13 @@ def _arm_requant(a, name, acc, m, s):
 
 @pytest.mark.cross
 @pytest.mark.parametrize("opt", ["-O2", "-Os"])
-@pytest.mark.parametrize(
-    ("target", "dense", "requant"),
-    [("cortex-m4", "sc_dense_dsp", "sc_requant_umlal")],
-)
-def test_cortex_m_kernels_equal_reference(target: str, dense: str, requant: str, opt: str) -> None:
+@pytest.mark.parametrize(("target", "requant"), [("cortex-m4", "sc_requant_umlal")])
+def test_cortex_m_kernels_equal_reference(target: str, requant: str, opt: str) -> None:
     model = models.random_model(12)
-    a = _arm_image(target, model, [("dense", dense), ("requant", requant)], opt)
+    a = _arm_image(target, model, [("requant", requant)], opt)
     rng = np.random.default_rng(RNG_SEED + 2)
-    for w, b, x in _layer_cases(rng, 60):
-        got = _arm_dense(a, dense, w, b, x)
-        assert np.array_equal(got, _arm_dense(a, "sc_dense_ref", w, b, x))
-        assert np.array_equal(got, _ref_dense(w, b, x))
+    for w, b, x in _layer_cases(rng, 20):  # the reference dense kernel of the image
+        assert np.array_equal(_arm_dense(a, "sc_dense_ref", w, b, x), _ref_dense(w, b, x))
     for _ in range(3):
         acc, m, s = _requant_cases(rng, 2000)
         got = _arm_requant(a, requant, acc, m, s)
@@ -189,8 +189,29 @@ def test_cortex_m_kernels_equal_reference(target: str, dense: str, requant: str,
         assert np.array_equal(got, _ref_requant(acc, m, s))
 
 
-def _arm_layer(a, name, w, b, x, m, s):
-    """sc_layer_fn: acc and (m is not None) the requantised outputs."""
+def _interleave(v: np.ndarray) -> np.ndarray:
+    """SC_ACT_POS order (sc_kernels.h): elements 1 and 2 of each full group of four
+    swapped; its own inverse."""
+    v = np.array(v)
+    n4 = len(v) & ~3
+    g = v[:n4].reshape(-1, 4)
+    v[:n4] = g[:, [0, 2, 1, 3]].reshape(-1)
+    return v
+
+
+def test_interleave_is_sc_act_pos() -> None:
+    """The test's permutation is the one of SC_ACT_POS, written out for n = 9."""
+    got = _interleave(np.arange(9))
+    assert got.tolist() == [0, 2, 1, 3, 4, 6, 5, 7, 8]
+    assert np.array_equal(_interleave(got), np.arange(9))
+
+
+def _arm_layer(a, name, w, b, x, m, s, interleaved: bool = False):
+    """sc_layer_fn: acc and (m is not None) the requantised outputs. interleaved: the
+    kernel reads x and writes the outputs in SC_ACT_POS order (both returned and
+    passed in order here)."""
+    if interleaved:
+        x = _interleave(x)
     base = a.scratch
     wa, ba, xa, oa, ma, sa, qa = (base, base + 0x4000, base + 0x6000, base + 0x7000,
                                   base + 0x8000, base + 0x9000, base + 0xA000)
@@ -204,8 +225,9 @@ def _arm_layer(a, name, w, b, x, m, s):
         a.write(sa, s.tobytes())
     a.call(name, [wa, ba, xa + 2, w.shape[1], w.shape[0], oa, 0 if m is None else ma, sa,
                   qa + 2], count=False)  # odd halfword address: unaligned output stores
+    q = np.frombuffer(a.read(qa + 2, 2 * len(b)), dtype=np.int16)
     return (np.frombuffer(a.read(oa, 4 * len(b)), dtype=np.int32),
-            np.frombuffer(a.read(qa + 2, 2 * len(b)), dtype=np.int16))
+            _interleave(q) if interleaved else q)
 
 
 @pytest.mark.cross
@@ -226,11 +248,11 @@ def test_cortex_m4_layer_equals_reference(opt: str) -> None:
         if k % 3 == 2:
             m = np.where(rng.random(n) < 0.3, rng.integers(-(2**31), 2**31, n), m)
             m = m.astype(np.int32)
-        acc, q = _arm_layer(a, "sc_layer_dsp", w, b, x, m, s)
+        acc, q = _arm_layer(a, "sc_layer_dsp", w, b, x, m, s, interleaved=True)
         want = _ref_dense(w, b, x)
         assert np.array_equal(acc, want)
         assert np.array_equal(q, _ref_requant(want, m, s))
-        acc, q = _arm_layer(a, "sc_layer_dsp", w, b, x, None, None)
+        acc, q = _arm_layer(a, "sc_layer_dsp", w, b, x, None, None, interleaved=True)
         assert np.array_equal(acc, want)
         assert not q.any()  # m == NULL: out untouched
     for _ in range(3):
@@ -238,7 +260,7 @@ def test_cortex_m4_layer_equals_reference(opt: str) -> None:
         s[::7] = 0
         m[1::5] = rng.integers(-(2**31), 2**31, len(m[1::5]))
         assert np.array_equal(_arm_requant(a, "sc_requant_dsp_exact", acc, m, s),
-                              _ref_requant(acc, m, s))
+                              _interleave(_ref_requant(acc, m, s)))
 
 
 @pytest.mark.cross
@@ -289,6 +311,31 @@ def test_cortex_m0plus_layer_equals_reference(opt: str) -> None:
         acc, q = _arm_layer(a, "sc_layer_v6m", w, b, np.zeros(1, np.int16), m, s)
         assert np.array_equal(acc, b)
         assert np.array_equal(q, _ref_requant(b, m, s))
+
+
+@pytest.mark.cross
+@pytest.mark.parametrize("opt", ["-O2", "-Os"])
+def test_cortex_m4_trace_equals_python(opt: str) -> None:
+    """sc_mlp_trace on the M4 (whose layer kernel keeps the activations interleaved)
+    gives every intermediate in order, equal to the Python reference's trace."""
+    from smartcup.fixedpoint.reference import mlp_forward
+
+    model = models.bench_model()
+    a = _arm_image("cortex-m4", model, [("trace", "sc_mlp_trace")], opt)
+    rng = np.random.default_rng(RNG_SEED + 11)
+    g = np.concatenate([
+        np.rint(models.bench_vectors_pa(model, 40, seed=6) * 100),
+        rng.integers(-17236893, 17236894, (10, 4)),
+    ]).astype(np.int64)
+    _, want = mlp_forward(ours.int_model(model), g, trace=True)
+    n = want.shape[1]
+    out = a.scratch + 0x100
+    for row, exp in zip(g, want, strict=True):
+        a.write(a.scratch, struct.pack("<4i", *row))
+        a.write(out, bytes(4 * n))
+        assert a.call("sc_mlp_trace", [a.scratch, out, n], count=False).r0 == n
+        got = np.frombuffer(a.read(out, 4 * n), dtype=np.int32)
+        assert np.array_equal(got, exp)
 
 
 @pytest.mark.cross

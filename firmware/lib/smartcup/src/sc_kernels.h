@@ -4,8 +4,7 @@
  *
  * By default the optimised kernels of the target are used:
  *   Cortex-M4/M7 (ARMv7E-M, DSP)  sc_layer_dsp (dense and requantisation fused,
- *                                 sc_layer_dsp.S; alone: sc_dense_dsp + sc_requant_umlal,
- *                                 sc_kernels_arm.c)
+ *                                 sc_layer_dsp.S; activations interleaved, below)
  *   Cortex-M3 (ARMv7-M)           sc_dense_ref   + sc_requant_umlal
  *   Cortex-M0/M0+ (ARMv6-M)       sc_layer_v6m (dense with zero inputs skipped and requantisation
  *                                 fused) (sc_kernels_arm.c over sc_layer4_v6m.S and
@@ -17,6 +16,16 @@
  * Every one equals the plain reference kernels bit for bit (tests/test_bench_kernels.py).
  * -DSC_USE_REF_KERNELS selects the reference kernels; -DSC_DENSE_KERNEL=name /
  * -DSC_REQUANT_KERNEL=name select any kernel explicitly.
+ *
+ * Interleaved activations (SC_ACT_INTERLEAVED = 1, the default kernel of DSP targets;
+ * an explicit -DSC_LAYER_KERNEL=sc_layer_dsp needs -DSC_ACT_INTERLEAVED=1 too): the
+ * layer kernel reads its n inputs and writes its n outputs (int16) with the values of
+ * each full group of four, a[4g..4g+3], stored in the order a[4g], a[4g+2], a[4g+1],
+ * a[4g+3] (the elements past the last full group in order): SC_ACT_POS(i, n) is where
+ * a[i] is stored. The 32-bit words of a group are then the pairs (a0, a2) and (a1, a3)
+ * that SMLAD takes against the halfword pairs SXTB16 makes of four int8 weights. The
+ * permutation swaps two positions, so it is its own inverse. Only the activation
+ * buffers of sc_mlp.c see it; the model tables and every result are unchanged.
  */
 #ifndef SC_KERNELS_H
 #define SC_KERNELS_H
@@ -32,11 +41,10 @@ typedef void (*sc_layer_fn)(const int8_t *w, const int32_t *b, const int16_t *in
                             uint16_t n_in, uint16_t n_out, int32_t *acc, const int32_t *m,
                             const uint8_t *s, int16_t *out);
 #if defined(__arm__) && defined(__ARM_FEATURE_DSP)
+/* in and out interleaved (SC_ACT_POS) */
 void sc_layer_dsp(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
                   uint16_t n_out, int32_t *acc, const int32_t *m, const uint8_t *s,
                   int16_t *out);
-void sc_dense_dsp(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
-                  uint16_t n_out, int32_t *acc);
 #endif
 #if defined(__arm__) && (defined(__ARM_ARCH_7EM__) || defined(__ARM_ARCH_7M__))
 void sc_requant_umlal(const int32_t *acc, const int32_t *m, const uint8_t *s, uint16_t n,
@@ -90,14 +98,13 @@ void sc_requant_avr(const int32_t *acc, const int32_t *m, const uint8_t *s, uint
 #if !defined(SC_LAYER_KERNEL) && !defined(SC_DENSE_KERNEL) && !defined(SC_REQUANT_KERNEL)
 #if defined(__arm__) && defined(__ARM_FEATURE_DSP)
 #define SC_LAYER_KERNEL sc_layer_dsp
+#define SC_ACT_INTERLEAVED 1
 #elif defined(__arm__) && defined(__ARM_ARCH_6M__)
 #define SC_LAYER_KERNEL sc_layer_v6m
 #endif
 #endif /* SC_LAYER_KERNEL */
 #if !defined(SC_DENSE_KERNEL)
-#if defined(__arm__) && defined(__ARM_FEATURE_DSP)
-#define SC_DENSE_KERNEL sc_dense_dsp
-#elif defined(__arm__) && (defined(__ARM_ARCH_7EM__) || defined(__ARM_ARCH_7M__))
+#if defined(__arm__) && (defined(__ARM_ARCH_7EM__) || defined(__ARM_ARCH_7M__))
 #define SC_DENSE_KERNEL sc_dense_ref
 #elif defined(__AVR__) && SC_AVR_MODEL_DIMS_SMALL
 #define SC_DENSE_KERNEL sc_dense_avr_small
@@ -117,6 +124,16 @@ void sc_requant_avr(const int32_t *acc, const int32_t *m, const uint8_t *s, uint
 #endif
 #endif /* SC_REQUANT_KERNEL */
 #endif /* SC_USE_REF_KERNELS */
+
+#if !defined(SC_ACT_INTERLEAVED)
+#define SC_ACT_INTERLEAVED 0
+#endif
+/* Where activation i of n is stored when interleaved (positions 1 and 2 of each full
+ * group of four swapped). */
+#define SC_ACT_POS(i, n)                                                                   \
+    ((uint32_t)(i) < ((uint32_t)(n) & ~3u)                                                 \
+         ? (((uint32_t)(i) & ~3u) | (((uint32_t)(i) & 1u) << 1) | (((uint32_t)(i) >> 1) & 1u)) \
+         : (uint32_t)(i))
 
 /* Exact r = floor(num * 2^16 / den) for 0 <= num < den (the atan2 ratio), used by
  * sc_atan2.c instead of its 16-step restoring division where a divider exists.

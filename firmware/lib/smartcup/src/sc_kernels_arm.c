@@ -5,8 +5,9 @@
  * sc_layer_dsp (ARMv7E-M, __ARM_FEATURE_DSP): a whole layer, the dense sums with
  * SMLAD/SXTB16 four rows at a time and, for hidden layers, the requantisation of
  * each block's four sums while they are in registers (SMMULR + USAT), in
- * sc_layer_dsp.S with its proofs; here the rows it leaves (sc_layer_dsp_rest), its
- * exact fallback (sc_requant_dsp_exact) and its dense-only form sc_dense_dsp.
+ * sc_layer_dsp.S with its proofs; here the rows it leaves (sc_layer_dsp_rest) and
+ * its exact fallback (sc_requant_dsp_exact). Their activations (in, out) are
+ * interleaved (SC_ACT_POS, sc_kernels.h).
  *
  * sc_requant_umlal (ARMv7-M): for 16 <= s <= 32 and 0 <= m < 2^15,
  * floor((acc * m + 2^(s-1)) / 2^s) == floor((acc * (m << (32 - s)) + 2^31) / 2^32)
@@ -26,44 +27,6 @@
 
 #if defined(__arm__) && defined(__ARM_FEATURE_DSP)
 
-#include <arm_acle.h>
-#include <string.h>
-
-static inline uint32_t ld32(const void *p)
-{
-    uint32_t v;
-    memcpy(&v, p, sizeof v); /* LDR: unaligned loads are allowed on ARMv7E-M */
-    return v;
-}
-
-static inline uint32_t sxtb16_ror8(uint32_t x)
-{
-    uint32_t r;
-    __asm__("sxtb16 %0, %1, ror #8" : "=r"(r) : "r"(x));
-    return r;
-}
-
-/* (lo of a, lo of b) and (hi of a, hi of b) */
-static inline uint32_t pack_lo(uint32_t a, uint32_t b)
-{
-    uint32_t r;
-    __asm__("pkhbt %0, %1, %2, lsl #16" : "=r"(r) : "r"(a), "r"(b));
-    return r;
-}
-
-static inline uint32_t pack_hi(uint32_t a, uint32_t b)
-{
-    uint32_t r;
-    __asm__("pkhtb %0, %1, %2, asr #16" : "=r"(r) : "r"(b), "r"(a));
-    return r;
-}
-
-#define SC_MAC4(s, u, x02, x13)                                                    \
-    do {                                                                           \
-        (s) = __smlad((int16x2_t)__sxtb16((int8x4_t)(u)), (int16x2_t)(x02), (s));  \
-        (s) = __smlad((int16x2_t)sxtb16_ror8(u), (int16x2_t)(x13), (s));           \
-    } while (0)
-
 void sc_requant_dsp_exact(const int32_t *acc, const int32_t *m, const uint8_t *s,
                           uint16_t n, int16_t *out);
 
@@ -72,7 +35,7 @@ void sc_requant_dsp_exact(const int32_t *acc, const int32_t *m, const uint8_t *s
  * v + 2^(s-1) < 2^s, so the result is <= 0 and ReLU gives 0. v >= 0, s >= 1:
  * floor((v + 2^(s-1)) / 2^s) = floor((floor(v / 2^(s-1)) + 1) / 2) (nested floors
  * with integer divisors compose), i.e. s - 1 single-bit shifts, + 1, one more
- * shift; s == 0: v. */
+ * shift; s == 0: v. out is interleaved over its n values (SC_ACT_POS). */
 void sc_requant_dsp_exact(const int32_t *acc, const int32_t *m, const uint8_t *s,
                           uint16_t n, int16_t *out)
 {
@@ -87,7 +50,7 @@ void sc_requant_dsp_exact(const int32_t *acc, const int32_t *m, const uint8_t *s
             }
             r = (r + 1u) >> 1;
         }
-        out[j] = (int16_t)(r > (uint64_t)SC_ACT_MAX ? (uint64_t)SC_ACT_MAX : r);
+        out[SC_ACT_POS(j, n)] = (int16_t)(r > (uint64_t)SC_ACT_MAX ? (uint64_t)SC_ACT_MAX : r);
     }
 }
 
@@ -95,42 +58,26 @@ void sc_layer_dsp_rest(const int8_t *w, const int32_t *b, const int16_t *in, uin
                        uint16_t n_out, int32_t *acc, const int32_t *m, const uint8_t *s,
                        int16_t *out);
 
-/* Rows sc_layer_dsp leaves (the 2-output head, n_out % 4 rows, or every row when
- * n_in % 4 != 0); m == NULL: no requantisation. */
+/* Rows sc_layer_dsp leaves (n_out % 4 rows other than the two of a head, or every
+ * row when n_in % 4 != 0 or n_out < 2); m == NULL: no requantisation. in and out are
+ * interleaved over their n_in and n_out values (SC_ACT_POS). */
 void sc_layer_dsp_rest(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
                        uint16_t n_out, int32_t *acc, const int32_t *m, const uint8_t *s,
                        int16_t *out)
 {
     const uint32_t n = n_in;
-#if !defined(__OPTIMIZE_SIZE__)
-    const uint32_t n4 = n & ~3u;
-#endif
-    uint32_t j;
-    for (j = 0; j < n_out; j++) {
+    uint32_t j, i;
+    for (j = 0; j < n_out; j++) { /* plain MACs: no shipped model comes here */
         const int8_t *w0 = w + j * n;
         int32_t s0 = b[j];
-        uint32_t i = 0;
-#if !defined(__OPTIMIZE_SIZE__) /* -Os: plain MACs only, the smallest code */
-        for (; i < n4; i += 4u) {
-            uint32_t a01 = ld32(in + i), a23 = ld32(in + i + 2u);
-            SC_MAC4(s0, ld32(w0 + i), pack_lo(a01, a23), pack_hi(a01, a23));
-        }
-#endif
-        for (; i < n; i++) {
-            s0 += (int32_t)w0[i] * (int32_t)in[i];
+        for (i = 0; i < n; i++) {
+            s0 += (int32_t)w0[i] * (int32_t)in[SC_ACT_POS(i, n)];
         }
         acc[j] = s0;
     }
     if (m != NULL) {
         sc_requant_dsp_exact(acc, m, s, n_out, out);
     }
-}
-
-
-void sc_dense_dsp(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
-                  uint16_t n_out, int32_t *acc)
-{
-    sc_layer_dsp(w, b, in, n_in, n_out, acc, NULL, NULL, NULL);
 }
 
 #endif /* __ARM_FEATURE_DSP */

@@ -4,9 +4,11 @@
  * the exact requantisation fallback are C functions of sc_kernels_arm.c
  * (sc_layer_dsp_rest, sc_requant_dsp_exact).
  */
-/* A whole layer (sc_layer_fn): the blocks of four output rows here, the rest
- * (n_out % 4 rows; every row unless n_in is a nonzero multiple of 4) by a tail call
- * of sc_layer_dsp_rest with the advanced pointers.
+/* A whole layer (sc_layer_fn), its activations interleaved (SC_ACT_POS, sc_kernels.h):
+ * the blocks of four output rows and the two rows of a head (n_out % 4 == 2 with
+ * m == NULL) here; any other rows (1 or 3 left, hidden rows left, or every row unless
+ * n_in is a nonzero multiple of 4 and n_out >= 2) by a tail call of sc_layer_dsp_rest
+ * with the advanced pointers.
  *
  * Frame: r3-r11, lr at sp+0..36 (the r3 slot holds the end of the biases of the
  * blocks), then r0-r3 pushed below the stack arguments, so sp+40.. holds the nine
@@ -16,13 +18,15 @@
  * Registers in the loop: s0-s3 = r0-r3, a = r4, w0 = r5, w2 = r6 (row 2), end of
  * the activations = r7, u = r8, v = r9, x02 = r10, x13 = r11, n = r12, b = lr.
  *
- * Dense: per group of four inputs 26 instructions for 16 MACs. Four int8 weights
- * w0..w3 are one 32-bit load; SXTB16 gives the halfword pairs (w0, w2) and,
- * rotated by 8, (w1, w3); the activations (a0, a1), (a2, a3) are repacked with
- * PKHBT/PKHTB into (a0, a2) and (a1, a3), shared by the four rows; SMLAD adds both
- * products of a pair. Exact: each product is at most 128 * 32768 = 2^22 and the
- * export proves every partial sum below 2^31, so the int32 sums never wrap (SMLAD
- * only sets Q on signed overflow, which cannot happen). The sums go to acc (STM).
+ * Dense: per group of four inputs 22 instructions for 16 MACs, two groups per pass
+ * (one at -Os; an odd count enters the pass at its second group). Four int8 weights
+ * w0..w3 of a row are one 32-bit load; SXTB16 gives the halfword pairs (w0, w2) and,
+ * rotated by 8, (w1, w3); the interleaved activations of the group are the words
+ * (a0, a2) and (a1, a3), shared by the four rows; SMLAD adds both products of a
+ * pair. Exact: each product is at most 128 * 32768 = 2^22 and the export proves
+ * every partial sum below 2^31, so the int32 sums never wrap (SMLAD only sets Q on
+ * signed overflow, which cannot happen). The sums go to acc (STM). The head's two
+ * rows take the same steps with two sums.
  *
  * Requantisation (m != NULL) of the four sums still in registers. Fast path: all
  * four shifts in 16..31 and all four multipliers in 0..2^15-1, checked at once: the
@@ -35,7 +39,9 @@
  *   floor((acc * m + 2^(s-1)) / 2^s) == floor((acc * M + 2^31) / 2^32)
  * (numerator and denominator multiplied by 2^k): the high word of the exact signed
  * 64-bit acc * M + 2^31, which is SMMULR. USAT #15 gives ReLU and the clamp to
- * 32767. Any other block is requantised by sc_requant_dsp_exact (its sums are stored). */
+ * 32767; the outputs are stored interleaved, (q0, q2) then (q1, q3). Any other
+ * block is requantised by sc_requant_dsp_exact (its sums are stored; it writes the
+ * four outputs interleaved too). */
 
 #if defined(__arm__) && defined(__ARM_FEATURE_DSP)
 	.syntax unified
@@ -54,54 +60,85 @@
 sc_layer_dsp:
 	uxth r3, r3
 	tst r3, #3
-	bne 6f
+	bne 6f	/* n_in % 4 != 0: every row by sc_layer_dsp_rest */
 	cmp r3, #0
 	beq 6f
 	ldrh r12, [sp]	/* n_out */
-	cmp r12, #4
+	cmp r12, #2
 	blo 6f
 	push {r0, r1, r2, r3}
 	push {r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}	/* 56 bytes: 8-aligned */
 	and r4, r12, #3
-	str r4, [sp, #56]	/* n_out % 4: the rows of the tail call */
+	str r4, [sp, #56]	/* n_out % 4: the rows after the blocks */
 	bic r12, r12, #3
 	add r4, r1, r12, lsl #2
 	str r4, [sp, #0]	/* end of the biases of the blocks */
 	mov lr, r1
 	mov r5, r0
 	mov r12, r3
-	add r7, r2, r3, lsl #1
+	add r7, r2, r3, lsl #1	/* end of the activations */
+	cmp lr, r4
+	beq 4f	/* no block of four rows */
 1:
-	ldm lr!, {r0, r1, r2, r3}
-	ldr r4, [sp, #48]
-	add r6, r5, r12, lsl #1
+	ldm lr!, {r0, r1, r2, r3}	/* the biases of the block */
+	ldr r4, [sp, #48]	/* in */
+	add r6, r5, r12, lsl #1	/* row 2 */
+#if !defined(__OPTIMIZE_SIZE__) /* two groups per pass; -Os: one */
+	tst r12, #4
+	bne 3f	/* an odd number of groups: the first one is the second half of a pass */
 2:
-	ldr r8, [r4], #4
-	ldr r11, [r4], #4
-	pkhbt r10, r8, r11, lsl #16
-	pkhtb r11, r11, r8, asr #16
-	ldr r8, [r5, r12]
-	sxtb16 r9, r8
+	ldr r10, [r4], #4	/* (a0, a2): the activations are interleaved */
+	ldr r11, [r4], #4	/* (a1, a3) */
+	ldr r8, [r5, r12]	/* row 1: w0..w3 */
+	sxtb16 r9, r8	/* (w0, w2) */
 	smlad r1, r9, r10, r1
-	sxtb16 r9, r8, ror #8
+	sxtb16 r9, r8, ror #8	/* (w1, w3) */
 	smlad r1, r9, r11, r1
-	ldr r8, [r5], #4
+	ldr r8, [r5], #4	/* row 0 */
 	sxtb16 r9, r8
 	smlad r0, r9, r10, r0
 	sxtb16 r9, r8, ror #8
 	smlad r0, r9, r11, r0
-	ldr r8, [r6, r12]
+	ldr r8, [r6, r12]	/* row 3 */
 	sxtb16 r9, r8
 	smlad r3, r9, r10, r3
 	sxtb16 r9, r8, ror #8
 	smlad r3, r9, r11, r3
-	ldr r8, [r6], #4
+	ldr r8, [r6], #4	/* row 2 */
+	sxtb16 r9, r8
+	smlad r2, r9, r10, r2
+	sxtb16 r9, r8, ror #8
+	smlad r2, r9, r11, r2
+#endif
+3:
+	ldr r10, [r4], #4	/* (a0, a2): the activations are interleaved */
+	ldr r11, [r4], #4	/* (a1, a3) */
+	ldr r8, [r5, r12]	/* row 1: w0..w3 */
+	sxtb16 r9, r8	/* (w0, w2) */
+	smlad r1, r9, r10, r1
+	sxtb16 r9, r8, ror #8	/* (w1, w3) */
+	smlad r1, r9, r11, r1
+	ldr r8, [r5], #4	/* row 0 */
+	sxtb16 r9, r8
+	smlad r0, r9, r10, r0
+	sxtb16 r9, r8, ror #8
+	smlad r0, r9, r11, r0
+	ldr r8, [r6, r12]	/* row 3 */
+	sxtb16 r9, r8
+	smlad r3, r9, r10, r3
+	sxtb16 r9, r8, ror #8
+	smlad r3, r9, r11, r3
+	ldr r8, [r6], #4	/* row 2 */
 	sxtb16 r9, r8
 	smlad r2, r9, r10, r2
 	sxtb16 r9, r8, ror #8
 	smlad r2, r9, r11, r2
 	cmp r4, r7
+#if !defined(__OPTIMIZE_SIZE__)
 	bne 2b
+#else
+	bne 3b
+#endif
 	add r5, r6, r12	/* r6 walked row 2 to row 3: w0 + 4n, the next block */
 	ldrd r4, r6, [sp, #60]	/* acc, m */
 	stm r4!, {r0, r1, r2, r3}
@@ -135,32 +172,59 @@ sc_layer_dsp:
 	lsl r11, r11, r6
 	smmulr r3, r3, r11
 	usat r3, #15, r3
-	pkhbt r0, r0, r1, lsl #16
-	pkhbt r2, r2, r3, lsl #16
+	pkhbt r0, r0, r2, lsl #16	/* (q0, q2), (q1, q3): out interleaved */
+	pkhbt r1, r1, r3, lsl #16
 	ldr r4, [sp, #72]
 	str r0, [r4], #4	/* STR may be unaligned on ARMv7-M (not STRD/STM) */
-	str r2, [r4], #4
+	str r1, [r4], #4
 	str r4, [sp, #72]
-4:
+8:
 	ldr r4, [sp, #0]
 	cmp lr, r4
 	bne 1b
-	str r5, [sp, #40]	/* w and b of the rows left */
-	str lr, [sp, #44]
+4:	/* the rows after the blocks: w = r5, b = lr */
 	ldr r4, [sp, #56]
-	cbz r4, 3f
+	cbz r4, 9f
+	ldr r6, [sp, #64]	/* m */
+	cmp r4, #2
+	it eq
+	cmpeq r6, #0
+	bne 10f	/* not the two rows of a head (m == NULL): sc_layer_dsp_rest */
+	ldm lr, {r0, r1}	/* two rows, as a block (rows 0, 1) */
+	ldr r4, [sp, #48]
+	add r6, r5, r12	/* row 1 */
+11:
+	ldr r10, [r4], #4
+	ldr r11, [r4], #4
+	ldr r8, [r5], #4
+	sxtb16 r9, r8
+	smlad r0, r9, r10, r0
+	sxtb16 r9, r8, ror #8
+	smlad r0, r9, r11, r0
+	ldr r8, [r6], #4
+	sxtb16 r9, r8
+	smlad r1, r9, r10, r1
+	sxtb16 r9, r8, ror #8
+	smlad r1, r9, r11, r1
+	cmp r4, r7
+	bne 11b
+	ldr r4, [sp, #60]
+	stm r4, {r0, r1}
+9:
+	pop {r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}
+	add sp, sp, #16
+	bx lr
+10:
+	str r5, [sp, #40]	/* w and b of the rows left: the tail call's arguments */
+	str lr, [sp, #44]
 	pop {r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}
 	pop {r0, r1, r2, r3}
 6:
 	b sc_layer_dsp_rest
-7: /* m == NULL: only acc advances */
+7:	/* m == NULL: only acc advances */
 	str r4, [sp, #60]
-	b 4b
-3:
-	pop {r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}
-	add sp, sp, #16
-	bx lr
-5: /* the exact fallback; acc, m and s have advanced, out not */
+	b 8b
+5:	/* the exact fallback; acc, m and s have advanced, out not */
 	ldr r0, [sp, #60]
 	subs r0, r0, #16
 	ldr r1, [sp, #64]
@@ -174,7 +238,7 @@ sc_layer_dsp:
 	push {r4, r5, r12, lr}	/* out as the 5th argument at [sp]; 8-aligned */
 	bl sc_requant_dsp_exact
 	pop {r4, r5, r12, lr}
-	b 4b
+	b 8b
 	.size sc_layer_dsp, .-sc_layer_dsp
 #endif
 #if defined(__ELF__) && defined(__linux__)

@@ -59,6 +59,26 @@ static void trace_put16(sc_trace_t *t, const int16_t *v, uint16_t n)
     }
 }
 
+#if SC_ACT_INTERLEAVED
+/* trace_put16 of interleaved activations (SC_ACT_POS): the trace is in order. */
+static void trace_put16_il(sc_trace_t *t, const int16_t *v, uint16_t n)
+{
+    uint16_t i;
+    if (t == NULL) {
+        return;
+    }
+    for (i = 0; i < n; i++, t->pos++) {
+        if (t->pos < t->cap) {
+            t->out[t->pos] = v[SC_ACT_POS(i, n)];
+        }
+    }
+}
+#define SC_TRACE_ACT(il, t, v, n)                                                          \
+    ((il) ? trace_put16_il((t), (v), (n)) : trace_put16((t), (v), (n)))
+#else
+#define SC_TRACE_ACT(il, t, v, n) trace_put16((t), (v), (n))
+#endif
+
 /* Inlined into each caller, so sc_mlp_predict (trace == NULL, fixed kernels) carries
  * neither the trace code nor indirect calls; an image that never calls sc_mlp_trace or
  * sc_mlp_predict_ref does not link their copies (-ffunction-sections --gc-sections). */
@@ -80,6 +100,19 @@ static void trace_put16(sc_trace_t *t, const int16_t *v, uint16_t n)
 #define SC_MLP_UNROLL 0
 #endif
 
+/* Input i of the input stage: sat_int16(rshift_round(clamp(g_i), k_i)). */
+SC_MLP_INLINE int16_t input_q(const int32_t gauge_cpa[4], uint16_t i)
+{
+    int32_t q = sc_rshift_round32(sc_clamp_gauge(gauge_cpa[i]),
+                                  SC_READ_U8(&sc_model_in_shift[i]));
+    if (q > 32767) {
+        q = 32767;
+    } else if (q < -32768) {
+        q = -32768;
+    }
+    return (int16_t)q;
+}
+
 SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
                                sc_requant_fn requant, sc_layer_fn layer, sc_trace_t *trace)
 {
@@ -90,20 +123,24 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
     uint16_t i;
     size_t woff = 0, boff = 0, qoff = 0;
     uint16_t angle;
+    /* the fused kernel of DSP targets keeps the activations interleaved */
+    const uint8_t il = layer != NULL && SC_ACT_INTERLEAVED;
 
     /* 1. input stage: q0 = sat_int16(rshift_round(clamp(g), k)) */
-    for (i = 0; i < SC_MODEL_N_IN; i++) {
-        int32_t q = sc_rshift_round32(sc_clamp_gauge(gauge_cpa[i]),
-                                      SC_READ_U8(&sc_model_in_shift[i]));
-        if (q > 32767) {
-            q = 32767;
-        } else if (q < -32768) {
-            q = -32768;
+    if (il && trace == NULL) { /* sc_mlp_predict of the interleaving kernel */
+#if SC_MLP_UNROLL
+        _Pragma("GCC unroll 4") /* the positions fold */
+#endif
+        for (i = 0; i < SC_MODEL_N_IN; i++) {
+            act[0][SC_ACT_POS(i, SC_MODEL_N_IN)] = input_q(gauge_cpa, i);
         }
-        act[0][i] = (int16_t)q;
+    } else {
+        for (i = 0; i < SC_MODEL_N_IN; i++) {
+            act[0][il ? SC_ACT_POS(i, SC_MODEL_N_IN) : i] = input_q(gauge_cpa, i);
+        }
     }
     if (trace != NULL) {
-        trace_put16(trace, act[0], SC_MODEL_N_IN);
+        SC_TRACE_ACT(il, trace, act[0], SC_MODEL_N_IN);
     }
 
     /* 2./3. dense layers; hidden ones requantised to int16 0..SC_ACT_MAX */
@@ -151,7 +188,7 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
             }
             cur ^= 1u;
             if (trace != NULL) {
-                trace_put16(trace, act[cur], n_out);
+                SC_TRACE_ACT(il, trace, act[cur], n_out);
             }
             qoff += n_out;
         }
