@@ -235,7 +235,9 @@ def _arm_layer(a, name, w, b, x, m, s, interleaved: bool = False):
 def test_cortex_m4_layer_equals_reference(opt: str) -> None:
     """sc_layer_dsp (dense + fused requantisation): its fast path (shifts 16..31,
     multipliers < 2^15), the exact fallback per block of four (any shift 0..62, any
-    multiplier, out of format too) and the rows left over; sc_requant_dsp_exact alone."""
+    multiplier, out of format too) and the rows left over; sc_requant_dsp_exact alone.
+    Activations interleaved (SC_ACT_POS) except at -Os."""
+    il = opt != "-Os"
     a = _arm_image("cortex-m4", models.random_model(15),
                    [("layer", "sc_layer_dsp"), ("requant", "sc_requant_dsp_exact")], opt)
     rng = np.random.default_rng(RNG_SEED + 7)
@@ -248,19 +250,20 @@ def test_cortex_m4_layer_equals_reference(opt: str) -> None:
         if k % 3 == 2:
             m = np.where(rng.random(n) < 0.3, rng.integers(-(2**31), 2**31, n), m)
             m = m.astype(np.int32)
-        acc, q = _arm_layer(a, "sc_layer_dsp", w, b, x, m, s, interleaved=True)
+        acc, q = _arm_layer(a, "sc_layer_dsp", w, b, x, m, s, interleaved=il)
         want = _ref_dense(w, b, x)
         assert np.array_equal(acc, want)
         assert np.array_equal(q, _ref_requant(want, m, s))
-        acc, q = _arm_layer(a, "sc_layer_dsp", w, b, x, None, None, interleaved=True)
+        acc, q = _arm_layer(a, "sc_layer_dsp", w, b, x, None, None, interleaved=il)
         assert np.array_equal(acc, want)
         assert not q.any()  # m == NULL: out untouched
     for _ in range(3):
         acc, m, s = _requant_cases(rng, 2000)
         s[::7] = 0
         m[1::5] = rng.integers(-(2**31), 2**31, len(m[1::5]))
+        want = _ref_requant(acc, m, s)
         assert np.array_equal(_arm_requant(a, "sc_requant_dsp_exact", acc, m, s),
-                              _interleave(_ref_requant(acc, m, s)))
+                              _interleave(want) if il else want)
 
 
 @pytest.mark.cross

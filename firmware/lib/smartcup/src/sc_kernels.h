@@ -17,8 +17,9 @@
  * -DSC_USE_REF_KERNELS selects the reference kernels; -DSC_DENSE_KERNEL=name /
  * -DSC_REQUANT_KERNEL=name select any kernel explicitly.
  *
- * Interleaved activations (SC_ACT_INTERLEAVED = 1, the default kernel of DSP targets;
- * an explicit -DSC_LAYER_KERNEL=sc_layer_dsp needs -DSC_ACT_INTERLEAVED=1 too): the
+ * Interleaved activations (SC_ACT_INTERLEAVED = 1: the default kernel of DSP targets
+ * except at -Os, where the kernel repacks pairs with PKH instead, the smaller code; an
+ * explicit -DSC_LAYER_KERNEL=sc_layer_dsp needs SC_ACT_INTERLEAVED to match): the
  * layer kernel reads its n inputs and writes its n outputs (int16) with the values of
  * each full group of four, a[4g..4g+3], stored in the order a[4g], a[4g+2], a[4g+1],
  * a[4g+3] (the elements past the last full group in order): SC_ACT_POS(i, n) is where
@@ -41,7 +42,7 @@ typedef void (*sc_layer_fn)(const int8_t *w, const int32_t *b, const int16_t *in
                             uint16_t n_in, uint16_t n_out, int32_t *acc, const int32_t *m,
                             const uint8_t *s, int16_t *out);
 #if defined(__arm__) && defined(__ARM_FEATURE_DSP)
-/* in and out interleaved (SC_ACT_POS) */
+/* in and out interleaved (SC_ACT_POS) unless built with -Os */
 void sc_layer_dsp(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
                   uint16_t n_out, int32_t *acc, const int32_t *m, const uint8_t *s,
                   int16_t *out);
@@ -98,7 +99,9 @@ void sc_requant_avr(const int32_t *acc, const int32_t *m, const uint8_t *s, uint
 #if !defined(SC_LAYER_KERNEL) && !defined(SC_DENSE_KERNEL) && !defined(SC_REQUANT_KERNEL)
 #if defined(__arm__) && defined(__ARM_FEATURE_DSP)
 #define SC_LAYER_KERNEL sc_layer_dsp
-#define SC_ACT_INTERLEAVED 1
+#if !defined(__OPTIMIZE_SIZE__)
+#define SC_ACT_INTERLEAVED 1 /* sc_layer_dsp.S likewise: in order at -Os */
+#endif
 #elif defined(__arm__) && defined(__ARM_ARCH_6M__)
 #define SC_LAYER_KERNEL sc_layer_v6m
 #endif

@@ -7,7 +7,7 @@
  * each block's four sums while they are in registers (SMMULR + USAT), in
  * sc_layer_dsp.S with its proofs; here the rows it leaves (sc_layer_dsp_rest) and
  * its exact fallback (sc_requant_dsp_exact). Their activations (in, out) are
- * interleaved (SC_ACT_POS, sc_kernels.h).
+ * interleaved (SC_ACT_POS, sc_kernels.h) except at -Os.
  *
  * sc_requant_umlal (ARMv7-M): for 16 <= s <= 32 and 0 <= m < 2^15,
  * floor((acc * m + 2^(s-1)) / 2^s) == floor((acc * (m << (32 - s)) + 2^31) / 2^32)
@@ -27,6 +27,13 @@
 
 #if defined(__arm__) && defined(__ARM_FEATURE_DSP)
 
+/* Where sc_layer_dsp's activation i of n is stored (interleaved unless -Os). */
+#if SC_ACT_INTERLEAVED
+#define SC_DSP_POS(i, n) SC_ACT_POS(i, n)
+#else
+#define SC_DSP_POS(i, n) (i)
+#endif
+
 void sc_requant_dsp_exact(const int32_t *acc, const int32_t *m, const uint8_t *s,
                           uint16_t n, int16_t *out);
 
@@ -35,7 +42,7 @@ void sc_requant_dsp_exact(const int32_t *acc, const int32_t *m, const uint8_t *s
  * v + 2^(s-1) < 2^s, so the result is <= 0 and ReLU gives 0. v >= 0, s >= 1:
  * floor((v + 2^(s-1)) / 2^s) = floor((floor(v / 2^(s-1)) + 1) / 2) (nested floors
  * with integer divisors compose), i.e. s - 1 single-bit shifts, + 1, one more
- * shift; s == 0: v. out is interleaved over its n values (SC_ACT_POS). */
+ * shift; s == 0: v. out is interleaved over its n values (SC_DSP_POS). */
 void sc_requant_dsp_exact(const int32_t *acc, const int32_t *m, const uint8_t *s,
                           uint16_t n, int16_t *out)
 {
@@ -50,7 +57,7 @@ void sc_requant_dsp_exact(const int32_t *acc, const int32_t *m, const uint8_t *s
             }
             r = (r + 1u) >> 1;
         }
-        out[SC_ACT_POS(j, n)] = (int16_t)(r > (uint64_t)SC_ACT_MAX ? (uint64_t)SC_ACT_MAX : r);
+        out[SC_DSP_POS(j, n)] = (int16_t)(r > (uint64_t)SC_ACT_MAX ? (uint64_t)SC_ACT_MAX : r);
     }
 }
 
@@ -59,8 +66,8 @@ void sc_layer_dsp_rest(const int8_t *w, const int32_t *b, const int16_t *in, uin
                        int16_t *out);
 
 /* Rows sc_layer_dsp leaves (n_out % 4 rows other than the two of a head, or every
- * row when n_in % 4 != 0 or n_out < 2); m == NULL: no requantisation. in and out are
- * interleaved over their n_in and n_out values (SC_ACT_POS). */
+ * row when n_in % 4 != 0 or n_out < 2 (< 4 at -Os)); m == NULL: no requantisation.
+ * in and out are interleaved over their n_in and n_out values (SC_DSP_POS). */
 void sc_layer_dsp_rest(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
                        uint16_t n_out, int32_t *acc, const int32_t *m, const uint8_t *s,
                        int16_t *out)
@@ -71,7 +78,7 @@ void sc_layer_dsp_rest(const int8_t *w, const int32_t *b, const int16_t *in, uin
         const int8_t *w0 = w + j * n;
         int32_t s0 = b[j];
         for (i = 0; i < n; i++) {
-            s0 += (int32_t)w0[i] * (int32_t)in[SC_ACT_POS(i, n)];
+            s0 += (int32_t)w0[i] * (int32_t)in[SC_DSP_POS(i, n)];
         }
         acc[j] = s0;
     }

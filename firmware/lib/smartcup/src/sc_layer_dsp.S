@@ -44,6 +44,12 @@
  * four outputs interleaved too). */
 
 #if defined(__arm__) && defined(__ARM_FEATURE_DSP)
+/* SC_ACT_INTERLEAVED of sc_kernels.h: interleaved activations except at -Os */
+#if defined(__OPTIMIZE_SIZE__)
+#define SC_DSP_IL 0
+#else
+#define SC_DSP_IL 1
+#endif
 	.syntax unified
 	.thumb
 #if defined(__ARM_PCS_VFP)
@@ -64,7 +70,11 @@ sc_layer_dsp:
 	cmp r3, #0
 	beq 6f
 	ldrh r12, [sp]	/* n_out */
+#if SC_DSP_IL
 	cmp r12, #2
+#else
+	cmp r12, #4
+#endif
 	blo 6f
 	push {r0, r1, r2, r3}
 	push {r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}	/* 56 bytes: 8-aligned */
@@ -77,13 +87,15 @@ sc_layer_dsp:
 	mov r5, r0
 	mov r12, r3
 	add r7, r2, r3, lsl #1	/* end of the activations */
+#if SC_DSP_IL
 	cmp lr, r4
-	beq 4f	/* no block of four rows */
+	beq 4f	/* no block of four rows (n_out 2 or 3) */
+#endif
 1:
 	ldm lr!, {r0, r1, r2, r3}	/* the biases of the block */
 	ldr r4, [sp, #48]	/* in */
 	add r6, r5, r12, lsl #1	/* row 2 */
-#if !defined(__OPTIMIZE_SIZE__) /* two groups per pass; -Os: one */
+#if SC_DSP_IL /* two groups per pass; -Os: one */
 	tst r12, #4
 	bne 3f	/* an odd number of groups: the first one is the second half of a pass */
 2:
@@ -111,8 +123,15 @@ sc_layer_dsp:
 	smlad r2, r9, r11, r2
 #endif
 3:
+#if SC_DSP_IL
 	ldr r10, [r4], #4	/* (a0, a2): the activations are interleaved */
 	ldr r11, [r4], #4	/* (a1, a3) */
+#else /* in order: (a0, a1), (a2, a3) repacked */
+	ldr r8, [r4], #4
+	ldr r11, [r4], #4
+	pkhbt r10, r8, r11, lsl #16
+	pkhtb r11, r11, r8, asr #16
+#endif
 	ldr r8, [r5, r12]	/* row 1: w0..w3 */
 	sxtb16 r9, r8	/* (w0, w2) */
 	smlad r1, r9, r10, r1
@@ -134,7 +153,7 @@ sc_layer_dsp:
 	sxtb16 r9, r8, ror #8
 	smlad r2, r9, r11, r2
 	cmp r4, r7
-#if !defined(__OPTIMIZE_SIZE__)
+#if SC_DSP_IL
 	bne 2b
 #else
 	bne 3b
@@ -172,11 +191,19 @@ sc_layer_dsp:
 	lsl r11, r11, r6
 	smmulr r3, r3, r11
 	usat r3, #15, r3
+#if SC_DSP_IL
 	pkhbt r0, r0, r2, lsl #16	/* (q0, q2), (q1, q3): out interleaved */
 	pkhbt r1, r1, r3, lsl #16
 	ldr r4, [sp, #72]
 	str r0, [r4], #4	/* STR may be unaligned on ARMv7-M (not STRD/STM) */
 	str r1, [r4], #4
+#else
+	pkhbt r0, r0, r1, lsl #16	/* (q0, q1), (q2, q3) */
+	pkhbt r2, r2, r3, lsl #16
+	ldr r4, [sp, #72]
+	str r0, [r4], #4
+	str r2, [r4], #4
+#endif
 	str r4, [sp, #72]
 8:
 	ldr r4, [sp, #0]
@@ -185,6 +212,7 @@ sc_layer_dsp:
 4:	/* the rows after the blocks: w = r5, b = lr */
 	ldr r4, [sp, #56]
 	cbz r4, 9f
+#if SC_DSP_IL
 	ldr r6, [sp, #64]	/* m */
 	cmp r4, #2
 	it eq
@@ -221,6 +249,19 @@ sc_layer_dsp:
 	pop {r0, r1, r2, r3}
 6:
 	b sc_layer_dsp_rest
+#else
+10:
+	str r5, [sp, #40]	/* w and b of the rows left: the tail call's arguments */
+	str lr, [sp, #44]
+	pop {r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}
+	pop {r0, r1, r2, r3}
+6:
+	b sc_layer_dsp_rest
+9:
+	pop {r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}
+	add sp, sp, #16
+	bx lr
+#endif
 7:	/* m == NULL: only acc advances */
 	str r4, [sp, #60]
 	b 8b
