@@ -24,6 +24,7 @@ import json
 import re
 import shutil
 import subprocess
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -85,7 +86,8 @@ SECTIONS {
 
 @dataclass
 class Source:
-    """One C translation unit: its file name and text, and whether it is ours."""
+    """One translation unit (``.c``; ``.S`` = assembler; any other name, e.g. a
+    header, is only written beside them): file name, text, and whether it is ours."""
 
     name: str
     text: str
@@ -231,25 +233,25 @@ def build_image(
     )
     out_dir = cache_dir() / "bench" / f"{label}-{target.name}{opt}-{key}"
     elf = out_dir / f"{label}.elf"
-    c_sources = [s for s in sources if s.name.endswith(".c")]
+    c_sources = [s for s in sources if s.name.endswith((".c", ".S"))]
     objects = [out_dir / (Path(s.name).stem + ".o") for s in c_sources]
     if elf.exists():
         return Image(elf, target, opt, objects)
-    tmp = out_dir.with_name(out_dir.name + ".tmp")
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir(parents=True)
+    # a private build directory, renamed into place when complete: concurrent builds of
+    # the same image (another bench or test process) neither collide nor see a half image
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=out_dir.name + ".", dir=out_dir.parent))
     common = [*target.arch_flags, opt, "-ffunction-sections", "-fdata-sections"]
     common += [f"-I{d}" for d in include_dirs] + [f"-D{d}" for d in defines]
     for s in sources:
         (tmp / s.name).write_text(s.text)
     for s in c_sources:
-        flags = STRICT if s.strict else LENIENT
-        _run(
-            [target.cc, *common, *flags, "-fstack-usage", "-c", s.name, "-o",
-             Path(s.name).stem + ".o"],
-            cwd=tmp,
-        )
+        if s.name.endswith(".S"):  # assembler (with the C preprocessor)
+            flags: tuple[str, ...] = ("-Wall", "-Werror")
+        else:
+            flags = (*(STRICT if s.strict else LENIENT), "-fstack-usage")
+        _run([target.cc, *common, *flags, "-c", s.name, "-o", Path(s.name).stem + ".o"],
+             cwd=tmp)
     objs = [Path(s.name).stem + ".o" for s in c_sources]
     link = [target.cc, *target.arch_flags, opt, "-Wl,--gc-sections"]
     if mode == "bare":
@@ -263,7 +265,10 @@ def build_image(
     if target.kind == "arm":
         link += ["-lc", "-lgcc"]
     _run(link, cwd=tmp)
-    if out_dir.exists():
-        shutil.rmtree(out_dir)
-    tmp.rename(out_dir)
+    try:
+        tmp.rename(out_dir)
+    except OSError:  # built meanwhile by another process: same inputs, same image
+        shutil.rmtree(tmp, ignore_errors=True)
+        if not elf.exists():
+            raise
     return Image(elf, target, opt, objects)

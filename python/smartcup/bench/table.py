@@ -1,8 +1,10 @@
 """The one printed table of ``smartcup bench``.
 
-One line per (target, opt, what, metric); one column per implementation; then
-the ratio columns ours/emlearn and ours/float-c (``smartcup-int`` divided by
-the peer; below 1 means ours is smaller or fewer, except predictions/s).
+One line per (target, opt, what, metric, vector source); the columns ``source``
+(train / sim / uniform, "-" for sizes) and ``n`` (vectors measured); one column
+per implementation; then the ratio columns ours/emlearn and ours/float-c
+(``smartcup-int`` divided by the peer; below 1 means ours is smaller or fewer,
+except predictions/s).
 """
 
 from __future__ import annotations
@@ -10,11 +12,13 @@ from __future__ import annotations
 from typing import Any
 
 IMPL_ORDER = ("smartcup-int", "smartcup-int-ref", "python-int", "emlearn", "float-c",
-              "float-torch", "float-onnx")
+              "cmsis-nn-s8", "cmsis-nn-s16", "float-torch", "float-onnx")
+SOURCE_ORDER = ("", "train", "sim", "uniform")
 TARGET_ORDER = ("cortex-m4", "cortex-m0plus", "atmega328p", "host")
-WHAT_ORDER = ("eq1", "mlp", "core+model", "eq1+mlp", "verify")
-METRIC_ORDER = ("instructions", "instructions_max", "cycles", "cycles_max", "flash_bytes",
-                "ram_bytes", "stack_bytes", "predictions_per_s", "verify_seconds", "max_err_deg")
+WHAT_ORDER = ("eq1", "mlp", "core+model", "full-api", "eq1+mlp", "verify")
+METRIC_ORDER = ("instructions", "instructions_max", "cycles_est", "cycles_est_max", "cycles",
+                "cycles_max", "flash_bytes", "ram_bytes", "stack_bytes", "predictions_per_s",
+                "verify_seconds", "max_err_deg")
 
 
 def _fmt(v: Any) -> str:
@@ -27,46 +31,75 @@ def _fmt(v: Any) -> str:
     return f"{int(v):,}"
 
 
-def _key(idx: tuple[str, str, str, str]) -> tuple:
-    t, o, w, m = idx
+def _key(idx: tuple[str, str, str, str, str]) -> tuple:
+    t, o, w, m, src = idx
 
     def pos(seq: tuple[str, ...], x: str) -> int:
         return seq.index(x) if x in seq else len(seq)
 
-    return (pos(TARGET_ORDER, t), o, pos(WHAT_ORDER, w), pos(METRIC_ORDER, m), m)
+    return (pos(TARGET_ORDER, t), o, pos(WHAT_ORDER, w), pos(METRIC_ORDER, m), m,
+            pos(SOURCE_ORDER, src))
 
 
-def format_table(rows: list[dict[str, Any]]) -> str:
-    cells: dict[tuple[str, str, str, str], dict[str, Any]] = {}
-    ratios: dict[tuple[str, str, str, str], dict[str, Any]] = {}
+def table_lines(rows: list[dict[str, Any]]) -> tuple[list[list[str]], list[str]]:
+    """(header + one list of cells per line, notes): what both renderings show."""
+    cells: dict[tuple[str, str, str, str, str], dict[str, Any]] = {}
+    ratios: dict[tuple[str, str, str, str, str], dict[str, Any]] = {}
+    ns: dict[tuple[str, str, str, str, str], Any] = {}
     impls: set[str] = set()
     notes: list[str] = []
+    note_who: dict[str, list[str]] = {}
     for r in rows:
+        src = r.get("source", "")
         if r["metric"].startswith("ratio_vs_"):
-            k = (r["target"], r["opt"], r["what"], r.get("of", "?"))
+            k = (r["target"], r["opt"], r["what"], r.get("of", "?"), src)
             ratios.setdefault(k, {})[r["metric"][len("ratio_vs_"):]] = r["value"]
             continue
-        k = (r["target"], r["opt"], r["what"], r["metric"])
+        k = (r["target"], r["opt"], r["what"], r["metric"], src)
         cells.setdefault(k, {})[r["impl"]] = r["value"]
+        if src and "n" in r:
+            ns[k] = r["n"]
         impls.add(r["impl"])
         if "note" in r:
-            n = f"{r['target']} {r['impl']}: {r['note']}"
-            if n not in notes:
-                notes.append(n)
+            who = note_who.setdefault(r["note"], [])
+            if not who:
+                notes.append(r["note"])
+            if f"{r['target']} {r['impl']}" not in who:
+                who.append(f"{r['target']} {r['impl']}")
     cols = [i for i in IMPL_ORDER if i in impls] + sorted(impls - set(IMPL_ORDER))
-    head = ["target", "opt", "what", "metric", *cols, "ours/emlearn", "ours/float-c"]
+    head = ["target", "opt", "what", "metric", "source", "n", *cols, "ours/emlearn",
+            "ours/float-c"]
     lines = [head]
     for k in sorted(set(cells) | set(ratios), key=_key):
         c = cells.get(k, {})
         rt = ratios.get(k, {})
         # "mlp" ratios of a size are on the core+model line; show them where they are
-        lines.append([k[0], k[1] or "-", k[2], k[3], *(_fmt(c.get(i)) for i in cols),
+        lines.append([k[0], k[1] or "-", k[2], k[3], k[4] or "-", _fmt(ns.get(k)),
+                      *(_fmt(c.get(i)) for i in cols),
                       _fmt(rt.get("emlearn")), _fmt(rt.get("float-c"))])
+    return lines, [f"{', '.join(note_who[n])}: {n}" for n in notes]
+
+
+def format_markdown(rows: list[dict[str, Any]]) -> str:
+    """The same table as GitHub markdown (for docs/bench.md)."""
+    lines, notes = table_lines(rows)
+    out = ["| " + " | ".join(lines[0]) + " |",
+           "|" + "|".join("---" if i < 5 else "---:" for i in range(len(lines[0]))) + "|"]
+    out += ["| " + " | ".join(x if x else " " for x in line) + " |" for line in lines[1:]]
+    if notes:
+        out.append("")
+        out += [f"- {n}" for n in notes]
+    return "\n".join(out)
+
+
+def format_table(rows: list[dict[str, Any]]) -> str:
+    lines, notes = table_lines(rows)
+    head = lines[0]
     widths = [max(len(str(line[i])) for line in lines) for i in range(len(head))]
     out = []
     for j, line in enumerate(lines):
         out.append("  ".join(
-            str(x).ljust(widths[i]) if i < 4 else str(x).rjust(widths[i])
+            str(x).ljust(widths[i]) if i < 5 else str(x).rjust(widths[i])
             for i, x in enumerate(line)).rstrip())
         if j == 0:
             out.append("  ".join("-" * w for w in widths))
@@ -82,8 +115,8 @@ GOALS = (
      "instructions", "<=", 2000),
     ("Cortex-M4 eq. 1 <= 150 instructions", "cortex-m4", None, "smartcup-int", "eq1",
      "instructions", "<=", 150),
-    ("Cortex-M0+ MLP <= 5,000 instructions", "cortex-m0plus", None, "smartcup-int", "mlp",
-     "instructions", "<=", 5000),
+    ("Cortex-M0+ MLP <= 5,000 instructions (simulated sweep)", "cortex-m0plus", None,
+     "smartcup-int", "mlp", "instructions", "<=", 5000),
     ("ATmega328P MLP <= 20,000 cycles", "atmega328p", None, "smartcup-int", "mlp", "cycles",
      "<=", 20000),
     ("Cortex-M4 -Os core+model <= 3 KB flash", "cortex-m4", "-Os", "smartcup-int",
@@ -116,11 +149,112 @@ def goal_lines(rows: list[dict[str, Any]]) -> list[str]:
                 continue
             if metric.startswith("ratio_vs_") and r.get("of") not in ("instructions", "cycles"):
                 continue
+            if "simulated sweep" in label and r.get("source") != "sim":
+                continue
+            if "source" in r and "simulated sweep" not in label and r["source"] != "sim":
+                continue  # speed goals are judged on the simulated sweep
             if metric == "verify_seconds" and r.get("n", 0) < 1_000_000:
                 label_n = f"{label} (measured on {r.get('n')} vectors)"
             else:
                 label_n = label
+            if "source" in r:
+                label_n += f" [source {r['source']}, n {r.get('n')}]"
             v = r["value"]
             ok = v <= limit if op == "<=" else v >= limit
             out.append(f"{'met   ' if ok else 'MISSED'}  {label_n} [{r['opt'] or '-'}]: {_fmt(v)}")
     return out
+
+
+METHOD = """\
+## How the figures are made
+
+Command: `smartcup bench [--json PATH] [--markdown PATH] [--quick] [--model PATH]
+[--only arm,avr,host] [--no-verify] [--cmsis-nn DIR]`. This document is written by
+`smartcup bench --markdown docs/bench.md` (the full run); `--json` writes the same rows.
+
+**Implementations.** `smartcup-int`: the C core of `firmware/lib/smartcup/src` with the
+kernels the firmware uses by default and the model's header (`smartcup export --header`);
+`smartcup-int-ref`: the same core built with `-DSC_USE_REF_KERNELS` (plain C kernels);
+`emlearn`: emlearn's generated C for the same float network plus standardisation and
+`atan2f`; `float-c`: a plain float C rendering of the network; with `--cmsis-nn DIR`,
+`cmsis-nn-s8` / `cmsis-nn-s16`: CMSIS-NN's `arm_fully_connected_s8` / `_s16` built from
+the checkout DIR on the same network quantised per tensor (int8 weights; int8 or int16
+activations; the count covers the four fully-connected calls only, not the input
+standardisation nor the atan2). Every implementation is built by the same compiler
+(arm-none-eabi-gcc, avr-gcc) with the same flags (`-O2` and `-Os`,
+`-ffunction-sections -fdata-sections`, `--gc-sections`).
+
+**Vectors.** Each measured figure is a mean (or maximum) over `n` vectors from one
+`source`, the same vectors for every implementation: `train` = 2,000 rows drawn without
+replacement (`numpy.random.default_rng(12345).choice`) from the default training sweep
+(`smartcup simulate` defaults, seed 0: the 25,273 samples the committed model was
+trained on, gauge = p - p_atm at 0.01 Pa); `sim` = the same draw from the sweep simulated
+with seed 1 (another cup, other noise); `uniform` = each chamber uniform over the model's
+calibrated range [-abs_max_pa, +abs_max_pa] (`default_rng(12345).uniform`), rounded to
+0.01 Pa. `--quick` uses 8 vectors per source and `-Os` only. Every counted result is
+checked against the Python integer reference (bit-exact) before it is counted.
+
+**Cortex-M4 / Cortex-M0+ instructions** (unicorn 2, Cortex-M4 CPU model; the M0+ image
+contains only ARMv6-M code): the instructions the core issues from the function's entry
+to its return, callees (libgcc, libm) included. A native block hook records every
+executed translation block and the block before it; a block's instructions are counted by
+a static Thumb decode (a halfword whose top five bits are 0b11101, 0b11110 or 0b11111
+starts a 32-bit instruction). So an IT instruction counts 1 and each slot of its block 1
+whether its condition passes or fails (unicorn fires no code hook for a failing slot:
+a per-instruction hook undercounts), conditional branches 1 taken or not, LDM/POP to PC
+1. A second mode (a per-instruction hook that counts an IT block's slots at the IT) gives
+the same counts; tests/asm/*.S holds the hand-written cases of known count.
+
+**Cortex-M4 `cycles_est` (an estimate).** Each executed block is costed with the
+Cortex-M4 TRM's instruction timings at zero wait states: 1 per data-processing, DSP/SIMD,
+multiply (MUL, SMULL, SMLAL, SMLAD...), IT, not-taken branch; MLA/MLS 2; SDIV/UDIV 7 (of
+2-12); single loads 2, or 1 directly after another single load/store (pipelined); single
+stores 1; LDRD/STRD 3; LDM/STM/PUSH/POP/VLDM/VSTM/VPUSH/VPOP 1 + registers; TBB/TBH 2;
+VMLA/VFMA family 3; VDIV/VSQRT 14; other FPU 1; plus a refill of 2 (the TRM's 1-3) for
+every block entered by a taken branch and for the final return. Not modelled:
+register-dependency stalls, bus contention; failing IT slots are costed as executed.
+
+**ATmega328P cycles** (simavr, cycle accurate): a harness reads each vector from an I/O
+register (served by the runner from a file), marks the call with two `out` instructions
+(their own cost, measured on an empty region, subtracted) and reports the result and the
+stack use. emlearn needs more RAM than the ATmega328P has; its cycles are counted on an
+ATmega1284P (same AVR core and timings).
+
+**Sizes.** `flash_bytes` = code + read-only data + initialised data of everything linked
+for the entry (libgcc/libm helpers included, the bench entry itself excluded);
+`ram_bytes` = .data + .bss; `stack_bytes` = deepest stack use of a call (stack painting,
+return address included). `core+model` = an image calling `sc_mlp_predict` and
+`sc_eq1_predict` only; `full-api` = an image calling every function of `smartcup.h`
+(atan2, eq. 1, predict, predict_ref, trace, the reference kernels, model info, self-test).
+
+**Host.** predictions/s of the Python integer reference (numpy), the C core (ctypes),
+torch and onnxruntime (one batch, one thread), the peers' C batch loops; the wall time of
+`smartcup verify` of 1,000,000 vectors. Host figures vary run to run on a shared machine;
+instruction and cycle counts are exact.
+"""
+
+
+def figures_doc(rows: list[dict[str, Any]], title: str, goals: list[str]) -> str:
+    """The figures document (docs/bench.md): how they were made, the table, the goals."""
+    out = [
+        "# smartcup bench: speed and size figures",
+        "",
+        f"{title}.",
+        "",
+        METHOD,
+        "## Figures",
+        "",
+        "`source`: train = the default training sweep, sim = a sweep simulated with",
+        "another seed, uniform = uniform over the calibrated input range; `n` = vectors",
+        "(the same vectors for every implementation). Instructions are the instructions",
+        "the core issues (IT-block slots whose condition fails included); `cycles_est` is",
+        "a Cortex-M4 estimate from a timing model, not a measurement; AVR `cycles` are",
+        "simavr's exact counts. `core+model` = eq. 1 + MLP predict with the model;",
+        "`full-api` = every function of smartcup.h.",
+        "",
+        format_markdown(rows),
+        "",
+    ]
+    if goals:
+        out += ["## Goals", "", "```", *goals, "```", ""]
+    return "\n".join(out)

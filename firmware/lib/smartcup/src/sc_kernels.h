@@ -3,21 +3,30 @@
  * SC_DENSE_KERNEL / SC_REQUANT_KERNEL).
  *
  * By default the optimised kernels of the target are used:
- *   Cortex-M4/M7 (ARMv7E-M, DSP)  sc_layer_dsp (dense and requantisation fused; alone:
- *                                 sc_dense_dsp   + sc_requant_umlal) (sc_kernels_arm.c)
+ *   Cortex-M4/M7 (ARMv7E-M, DSP)  sc_layer_dsp (dense and requantisation fused,
+ *                                 sc_layer_dsp.S; activations interleaved, below)
  *   Cortex-M3 (ARMv7-M)           sc_dense_ref   + sc_requant_umlal
  *   Cortex-M0/M0+ (ARMv6-M)       sc_layer_v6m (dense with zero inputs skipped and requantisation
- *                                 fused; alone: sc_dense_v6m + sc_requant_split)
- *                                 (sc_kernels_arm.c, _c.c)
+ *                                 fused) (sc_kernels_arm.c over sc_layer4_v6m.S and
+ *                                 sc_dense2_v6m.S)
  *   AVR                           sc_dense_avr   + sc_requant_avr    (sc_kernels_avr.c;
  *                                 sc_dense_avr_small when the model's dims allow, below)
- *   anything else (64-bit hosts)  sc_dense_ref   + sc_requant_ref    (they are the fastest
- *                                 there; sc_dense_rows2/sc_requant_split of sc_kernels_c.c are
- *                                 tested on the host through their own symbols)
+ *   anything else (64-bit hosts)  sc_dense_ref   + sc_requant_ref    (the fastest there)
  * On ARMv7-M the atan2 division uses UDIV (SC_DIV_Q16 below).
  * Every one equals the plain reference kernels bit for bit (tests/test_bench_kernels.py).
  * -DSC_USE_REF_KERNELS selects the reference kernels; -DSC_DENSE_KERNEL=name /
  * -DSC_REQUANT_KERNEL=name select any kernel explicitly.
+ *
+ * Interleaved activations (SC_ACT_INTERLEAVED = 1: the default kernel of DSP targets
+ * except at -Os, where the kernel repacks pairs with PKH instead, the smaller code; an
+ * explicit -DSC_LAYER_KERNEL=sc_layer_dsp needs SC_ACT_INTERLEAVED to match): the
+ * layer kernel reads its n inputs and writes its n outputs (int16) with the values of
+ * each full group of four, a[4g..4g+3], stored in the order a[4g], a[4g+2], a[4g+1],
+ * a[4g+3] (the elements past the last full group in order): SC_ACT_POS(i, n) is where
+ * a[i] is stored. The 32-bit words of a group are then the pairs (a0, a2) and (a1, a3)
+ * that SMLAD takes against the halfword pairs SXTB16 makes of four int8 weights. The
+ * permutation swaps two positions, so it is its own inverse. Only the activation
+ * buffers of sc_mlp.c see it; the model tables and every result are unchanged.
  */
 #ifndef SC_KERNELS_H
 #define SC_KERNELS_H
@@ -26,10 +35,6 @@
 
 #include "smartcup.h"
 
-void sc_dense_rows2(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
-                    uint16_t n_out, int32_t *acc);
-void sc_requant_split(const int32_t *acc, const int32_t *m, const uint8_t *s, uint16_t n,
-                      int16_t *out);
 /* A whole layer: the dense sums to acc and, when m != NULL, their requantisation to
  * out (m, s as for sc_requant_fn); the same results as sc_dense_ref followed by
  * sc_requant_ref. */
@@ -37,19 +42,34 @@ typedef void (*sc_layer_fn)(const int8_t *w, const int32_t *b, const int16_t *in
                             uint16_t n_in, uint16_t n_out, int32_t *acc, const int32_t *m,
                             const uint8_t *s, int16_t *out);
 #if defined(__arm__) && defined(__ARM_FEATURE_DSP)
+/* in and out interleaved (SC_ACT_POS) unless built with -Os */
 void sc_layer_dsp(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
                   uint16_t n_out, int32_t *acc, const int32_t *m, const uint8_t *s,
                   int16_t *out);
-void sc_dense_dsp(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
-                  uint16_t n_out, int32_t *acc);
 #endif
 #if defined(__arm__) && (defined(__ARM_ARCH_7EM__) || defined(__ARM_ARCH_7M__))
 void sc_requant_umlal(const int32_t *acc, const int32_t *m, const uint8_t *s, uint16_t n,
                       int16_t *out);
 #endif
 #if defined(__arm__) && defined(__ARM_ARCH_6M__)
-void sc_dense_v6m(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
-                  uint16_t n_out, int32_t *acc);
+/* Arguments of sc_layer4_v6m (word offsets fixed in sc_layer4_v6m.S); the asm copies
+ * the first seven to its own frame (there the block pointers advance in place) and
+ * keeps s in lr. */
+typedef struct {
+    const int8_t *w;      /* 0: row 0 of the first block */
+    const int32_t *b;     /* 4: its biases */
+    uint32_t n;           /* 8: n_in >= 1 */
+    int32_t *acc;         /* 12 */
+    const int32_t *m;     /* 16: NULL: no requantisation */
+    int16_t *out;         /* 20 */
+    const int32_t *b_end; /* 24: the end of the biases of the blocks (>= 1 block) */
+    const int16_t *in;    /* 28 */
+    const uint8_t *s;     /* 32 */
+} sc_v6m_layer_t;
+/* sc_layer_v6m's parts in assembler: the blocks of four rows (sc_layer4_v6m.S) and
+ * the two rows of the sincos head, s[0..1] += rows w0, w0 + n times a (sc_dense2_v6m.S). */
+void sc_layer4_v6m(sc_v6m_layer_t *a);
+void sc_dense2_v6m(const int8_t *w0, uint32_t n, const int16_t *a, int32_t *s);
 void sc_layer_v6m(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
                   uint16_t n_out, int32_t *acc, const int32_t *m, const uint8_t *s,
                   int16_t *out);
@@ -79,17 +99,16 @@ void sc_requant_avr(const int32_t *acc, const int32_t *m, const uint8_t *s, uint
 #if !defined(SC_LAYER_KERNEL) && !defined(SC_DENSE_KERNEL) && !defined(SC_REQUANT_KERNEL)
 #if defined(__arm__) && defined(__ARM_FEATURE_DSP)
 #define SC_LAYER_KERNEL sc_layer_dsp
+#if !defined(__OPTIMIZE_SIZE__)
+#define SC_ACT_INTERLEAVED 1 /* sc_layer_dsp.S likewise: in order at -Os */
+#endif
 #elif defined(__arm__) && defined(__ARM_ARCH_6M__)
 #define SC_LAYER_KERNEL sc_layer_v6m
 #endif
 #endif /* SC_LAYER_KERNEL */
 #if !defined(SC_DENSE_KERNEL)
-#if defined(__arm__) && defined(__ARM_FEATURE_DSP)
-#define SC_DENSE_KERNEL sc_dense_dsp
-#elif defined(__arm__) && (defined(__ARM_ARCH_7EM__) || defined(__ARM_ARCH_7M__))
+#if defined(__arm__) && (defined(__ARM_ARCH_7EM__) || defined(__ARM_ARCH_7M__))
 #define SC_DENSE_KERNEL sc_dense_ref
-#elif defined(__arm__) && defined(__ARM_ARCH_6M__)
-#define SC_DENSE_KERNEL sc_dense_v6m
 #elif defined(__AVR__) && SC_AVR_MODEL_DIMS_SMALL
 #define SC_DENSE_KERNEL sc_dense_avr_small
 #elif defined(__AVR__)
@@ -103,13 +122,21 @@ void sc_requant_avr(const int32_t *acc, const int32_t *m, const uint8_t *s, uint
 #define SC_REQUANT_KERNEL sc_requant_umlal
 #elif defined(__AVR__)
 #define SC_REQUANT_KERNEL sc_requant_avr
-#elif defined(__arm__) && defined(__ARM_ARCH_6M__)
-#define SC_REQUANT_KERNEL sc_requant_split
 #else
 #define SC_REQUANT_KERNEL sc_requant_ref
 #endif
 #endif /* SC_REQUANT_KERNEL */
 #endif /* SC_USE_REF_KERNELS */
+
+#if !defined(SC_ACT_INTERLEAVED)
+#define SC_ACT_INTERLEAVED 0
+#endif
+/* Where activation i of n is stored when interleaved (positions 1 and 2 of each full
+ * group of four swapped). */
+#define SC_ACT_POS(i, n)                                                                   \
+    ((uint32_t)(i) < ((uint32_t)(n) & ~3u)                                                 \
+         ? (((uint32_t)(i) & ~3u) | (((uint32_t)(i) & 1u) << 1) | (((uint32_t)(i) >> 1) & 1u)) \
+         : (uint32_t)(i))
 
 /* Exact r = floor(num * 2^16 / den) for 0 <= num < den (the atan2 ratio), used by
  * sc_atan2.c instead of its 16-step restoring division where a divider exists.

@@ -59,6 +59,26 @@ static void trace_put16(sc_trace_t *t, const int16_t *v, uint16_t n)
     }
 }
 
+#if SC_ACT_INTERLEAVED
+/* trace_put16 of interleaved activations (SC_ACT_POS): the trace is in order. */
+static void trace_put16_il(sc_trace_t *t, const int16_t *v, uint16_t n)
+{
+    uint16_t i;
+    if (t == NULL) {
+        return;
+    }
+    for (i = 0; i < n; i++, t->pos++) {
+        if (t->pos < t->cap) {
+            t->out[t->pos] = v[SC_ACT_POS(i, n)];
+        }
+    }
+}
+#define SC_TRACE_ACT(il, t, v, n)                                                          \
+    ((il) ? trace_put16_il((t), (v), (n)) : trace_put16((t), (v), (n)))
+#else
+#define SC_TRACE_ACT(il, t, v, n) trace_put16((t), (v), (n))
+#endif
+
 /* Inlined into each caller, so sc_mlp_predict (trace == NULL, fixed kernels) carries
  * neither the trace code nor indirect calls; an image that never calls sc_mlp_trace or
  * sc_mlp_predict_ref does not link their copies (-ffunction-sections --gc-sections). */
@@ -83,6 +103,31 @@ SC_MLP_INLINE uint8_t envelope_bits(const int16_t *v, uint16_t n, int16_t lo, ui
     return 0u;
 }
 
+/* sc_mlp_predict with a fused layer kernel on ARM unrolls its layer loop at compile
+ * time (the dims and table offsets become constants, the loop bookkeeping goes): about
+ * 70-100 fewer instructions per call. Done where speed is asked for (-O2), and on
+ * ARMv6-M also at -Os (+15 B); AVR and Cortex-M4 at -Os keep the loop (flash first;
+ * AVR's tables are PROGMEM reads that do not fold). */
+#if defined(__arm__) && defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 8 && \
+    (!defined(__OPTIMIZE_SIZE__) || defined(__ARM_ARCH_6M__))
+#define SC_MLP_UNROLL 1
+#else
+#define SC_MLP_UNROLL 0
+#endif
+
+/* Input i of the input stage: sat_int16(rshift_round(clamp(g_i), k_i)). */
+SC_MLP_INLINE int16_t input_q(const int32_t gauge_cpa[4], uint16_t i)
+{
+    int32_t q = sc_rshift_round32(sc_clamp_gauge(gauge_cpa[i]),
+                                  SC_READ_U8(&sc_model_in_shift[i]));
+    if (q > 32767) {
+        q = 32767;
+    } else if (q < -32768) {
+        q = -32768;
+    }
+    return (int16_t)q;
+}
+
 SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
                                sc_requant_fn requant, sc_layer_fn layer, sc_trace_t *trace,
                                uint8_t *flags)
@@ -94,27 +139,55 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
     uint16_t i;
     size_t woff = 0, boff = 0, qoff = 0;
     uint16_t angle;
+    /* the fused kernel of DSP targets keeps the activations interleaved */
+    const uint8_t il = layer != NULL && SC_ACT_INTERLEAVED;
 
     /* 1. input stage: q0 = sat_int16(rshift_round(clamp(g), k)) */
-    for (i = 0; i < SC_MODEL_N_IN; i++) {
-        int32_t q = sc_rshift_round32(sc_clamp_gauge(gauge_cpa[i]),
-                                      SC_READ_U8(&sc_model_in_shift[i]));
-        if (q > 32767) {
-            q = 32767;
-        } else if (q < -32768) {
-            q = -32768;
+    if (il && trace == NULL) { /* sc_mlp_predict of the interleaving kernel */
+#if SC_MLP_UNROLL
+        _Pragma("GCC unroll 4") /* the positions fold */
+#endif
+        for (i = 0; i < SC_MODEL_N_IN; i++) {
+            act[0][SC_ACT_POS(i, SC_MODEL_N_IN)] = input_q(gauge_cpa, i);
         }
-        act[0][i] = (int16_t)q;
+    } else {
+        for (i = 0; i < SC_MODEL_N_IN; i++) {
+            act[0][il ? SC_ACT_POS(i, SC_MODEL_N_IN) : i] = input_q(gauge_cpa, i);
+        }
     }
     if (trace != NULL) {
-        trace_put16(trace, act[0], SC_MODEL_N_IN);
+        SC_TRACE_ACT(il, trace, act[0], SC_MODEL_N_IN);
     }
     if (flags != NULL) {
         *flags = envelope_bits(act[0], SC_MODEL_N_IN, -32768, 1u, 32767, SC_MLP_OOE_INPUT);
     }
 
     /* 2./3. dense layers; hidden ones requantised to int16 0..SC_ACT_MAX */
-    for (l = 0; l < SC_MODEL_N_LAYERS; l++) {
+#if SC_MLP_UNROLL
+    if (layer != NULL && trace == NULL && flags == NULL) { /* as the loop below */
+        _Pragma("GCC unroll 16")
+        for (l = 0; l < SC_MODEL_N_LAYERS; l++) {
+            uint16_t n_in = SC_READ_U8(&sc_model_dims[l]);
+            uint16_t n_out = SC_READ_U8(&sc_model_dims[l + 1u]);
+            uint8_t hidden = l + 1u < SC_MODEL_N_LAYERS;
+            layer(&sc_model_w[woff], &sc_model_b[boff], act[cur], n_in, n_out, acc,
+                  hidden ? &sc_model_m[qoff] : NULL, hidden ? &sc_model_s[qoff] : NULL,
+                  act[cur ^ 1u]);
+            if (hidden) {
+                cur ^= 1u;
+                qoff += n_out;
+            }
+            woff += (size_t)n_in * n_out;
+            boff += n_out;
+        }
+        l = SC_MODEL_N_LAYERS; /* the loop below is skipped */
+    } else {
+        l = 0;
+    }
+#else
+    l = 0;
+#endif
+    for (; l < SC_MODEL_N_LAYERS; l++) {
         uint16_t n_in = SC_READ_U8(&sc_model_dims[l]);
         uint16_t n_out = SC_READ_U8(&sc_model_dims[l + 1u]);
         uint8_t hidden = l + 1u < SC_MODEL_N_LAYERS;
@@ -134,7 +207,7 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
             }
             cur ^= 1u;
             if (trace != NULL) {
-                trace_put16(trace, act[cur], n_out);
+                SC_TRACE_ACT(il, trace, act[cur], n_out);
             }
             if (flags != NULL) {
                 *flags |= envelope_bits(act[cur], n_out, 0, 0u, SC_ACT_MAX, SC_MLP_OOE_ACT);
