@@ -439,6 +439,23 @@ def open_device(url: str, timeout: float = 1.0) -> pr.Device:
     return pr.Device(url, timeout=timeout)
 
 
+def connect(stack: contextlib.ExitStack, board: str | None, port: str | None,
+            model: str | Path | None = None) -> pr.Device:
+    """A Device on ``port``, or on the emulated ``board`` booted (built with ``model``)
+    for the lifetime of ``stack``; the stack closes both."""
+    from smartcup.hil.launchers import launch, model_header_dir
+
+    url = port
+    if board:
+        url = stack.enter_context(
+            launch(board, model_header_dir=model_header_dir(
+                None if model is None else Path(model)))).url
+    assert url is not None
+    dev = open_device(url)
+    stack.callback(dev.close)
+    return dev
+
+
 __all__ = [
     "CsvSink",
     "PlotSink",
@@ -446,6 +463,7 @@ __all__ = [
     "StreamSession",
     "SweepDriver",
     "TableSink",
+    "connect",
     "open_device",
     "parse_text_line",
     "row_from_sample",

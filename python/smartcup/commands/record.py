@@ -203,9 +203,8 @@ def _row(s, yaw: float, offset: float, pose: int, cup: int) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from smartcup.hil import protocol as pr
-    from smartcup.hil.launchers import launch, model_header_dir
     from smartcup.hil.sensors import sensor_roundtrip_cpa
-    from smartcup.hil.streaming import open_device
+    from smartcup.hil.streaming import connect
 
     if args.samples_per_pose < 1:
         raise SmartcupError("--samples-per-pose must be >= 1")
@@ -220,12 +219,7 @@ def run(args: argparse.Namespace) -> int:
     n_rows = 0
     f = None
     with contextlib.ExitStack() as stack:
-        url = args.port
-        if args.board:
-            url = stack.enter_context(
-                launch(args.board, model_header_dir=model_header_dir(args.model))).url
-        dev = open_device(url)
-        stack.callback(dev.close)
+        dev = connect(stack, args.board, args.port, args.model)
         try:
             dev.sync()
             info = dev.info()

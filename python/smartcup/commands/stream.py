@@ -60,14 +60,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from smartcup.errors import SmartcupError
     from smartcup.hil import protocol as pr
-    from smartcup.hil.launchers import launch, model_header_dir
     from smartcup.hil.streaming import (
         CsvSink,
         PlotSink,
         StreamSession,
         SweepDriver,
         TableSink,
-        open_device,
+        connect,
     )
 
     if args.model is not None and not args.board:
@@ -75,12 +74,7 @@ def run(args: argparse.Namespace) -> int:
     if args.duration is not None and args.duration <= 0:
         raise SmartcupError("--duration must be > 0 seconds")
     with contextlib.ExitStack() as stack:
-        url = args.port
-        if args.board:
-            url = stack.enter_context(
-                launch(args.board, model_header_dir=model_header_dir(args.model))).url
-        dev = open_device(url)
-        stack.callback(dev.close)
+        dev = connect(stack, args.board, args.port, args.model)
         dev.sync()
         info = dev.info()
         if info.binary_stream:
