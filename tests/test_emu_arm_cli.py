@@ -139,8 +139,9 @@ def test_stream_csv_keeps_rows_when_the_device_vanishes(emulate, tmp_path):
     assert "disconnected" in err and "rows kept in" in err and "Traceback" not in err
     after = read_rows(csv)
     assert len(after) >= len(before) and after[:len(before)] == before
-    for r in after:  # every row is whole: 12 fields, pressures and angles parse
-        assert len(r) == 12 and r[11] in ("unknown", "free", "contact", "sealed")
+    for r in after:  # every row is whole: 13 fields, pressures and angles parse
+        assert len(r) == 13 and r[11] in ("unknown", "free", "contact", "sealed")
+        assert r[12] in ("0", "1")
         [float(x) for x in r[1:7]]
     assert sum(1 for r in after if r[11] == "contact") > 0.9 * len(after)  # at the edge
     # the simulated sweep: the true yaw is known for the rows, and the MLP follows it

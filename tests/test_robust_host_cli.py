@@ -83,6 +83,9 @@ def _cases(f: dict[str, Path]) -> list[tuple[list[str], str | None]]:
         (["evaluate", "--data", good, "--runs", "0"], "--runs"),
         (["bench", "--only", "bogus"], "bogus"),
         (["demo", "--samples", "-3"], "samples"),
+        (["demo", "--search-trials", "-1"], "--search-trials"),
+        (["search", "--trials", "0"], "--trials"),
+        (["search", "--world", str(f["nan"])], "line 1"),
         # datasets: the error names the row
         (["train", "--data", str(f["nan"]), "--epochs", "1"], "row 6"),
         (["train", "--data", str(f["inf"]), "--epochs", "1"], "row 3"),
