@@ -163,3 +163,50 @@ def test_observation_from_a_text_line():
     o = Observation.from_text_line("101325.00 101325.00 101325.00 101325.00 nan nan 0000 free")
     assert o == Observation(CupState.FREE, None, None)
     assert Observation.from_text_line("# smartcup firmware") is None
+
+
+def test_trek_skips_a_probe_target_it_has_already_read():
+    # a gain at (1, 0) whose direction points back at the start (0, 0): probe goes back
+    # there, trek skips that pose and probes 45 deg off it instead
+    moves = {}
+    for name, params in (("probe", {"step_mm": 1.0, "min_step": 1.0}), ("trek", {})):
+        hs = HapticSearch(name, "eq1", **params)
+        hs.step(contact(0.0, vac=1000.0))  # to (1, 0)
+        mv = hs.step(contact(180.0, vac=2000.0))
+        moves[name] = (mv.dx_mm, mv.dy_mm)
+    assert moves["probe"] == (pytest.approx(-1.0), pytest.approx(0.0, abs=1e-12))
+    h = math.sqrt(0.5)
+    assert moves["trek"] == (pytest.approx(-h), pytest.approx(-h))
+
+
+def test_trek_escapes_a_plateau_toward_unvisited_ground():
+    # a flat vacuum (a plateau): both run the same compass round; at the escape trek
+    # takes the candidate whose end (escape_steps x max_step on) is farthest from every
+    # pose it read, where probe (novelty 0) takes its own escape direction
+    a = HapticSearch("trek", "eq1", inward=0, spin=0)
+    b = HapticSearch("trek", "eq1", inward=0, spin=0, novelty=0)
+    visited = []
+    for _ in range(40):
+        visited.append(a.pos.copy())
+        ma, mb = a.step(contact(0.0, vac=1000.0)), b.step(contact(0.0, vac=1000.0))
+        if (ma.dx_mm, ma.dy_mm) != (mb.dx_mm, mb.dy_mm):
+            break
+    else:
+        pytest.fail("no escape within 40 steps")
+    pos, reach = visited[-1], 7.0 * 1.0
+    probe_dir = np.array([mb.dx_mm, mb.dy_mm])
+    cands = [probe_dir] + [np.array([math.cos(math.radians(t)), math.sin(math.radians(t))])
+                           for t in range(0, 360, 45)]
+
+    def clearance(c: np.ndarray) -> float:
+        return min(float(np.hypot(*(pos + reach * c - v))) for v in visited)
+
+    top = max(clearance(c) for c in cands)
+    # the first candidate within 1e-9 mm of the largest clearance (trek's tie rule; here
+    # 135 and 180 deg both clear by 7 mm, up to rounding)
+    want = next(c for c in cands if clearance(c) > top - 1e-9)
+    assert (ma.dx_mm, ma.dy_mm) == (pytest.approx(want[0]), pytest.approx(want[1]))
+    assert clearance(np.array([ma.dx_mm, ma.dy_mm])) > clearance(probe_dir)
+    # the escape goes on straight along the chosen direction
+    mv = a.step(contact(0.0, vac=1000.0))
+    assert (mv.dx_mm, mv.dy_mm) == (pytest.approx(want[0]), pytest.approx(want[1]))

@@ -26,6 +26,10 @@ Controllers (``CONTROLLERS``; every parameter is a ``smartcup search`` option
   handling: after losing contact it returns to the last pose in contact (with a shorter
   step); with no contact yet it searches an Archimedean spiral (``spiral_pitch``) around
   the start.
+* ``probe`` (ours): compass search on the total vacuum, guided by the direction, with
+  escapes across plateaus.
+* ``trek`` (ours): probe with a memory of the poses it read (odometry): probe targets
+  already read are skipped, and a plateau's escape heads for the least visited ground.
 
 With no direction (free air, or an eq. 1 dead-band) the lab's controllers step in a
 uniformly random direction (``free_air=random``: what the lab's normalised noise vector
@@ -436,8 +440,66 @@ class Probe(Controller):
         return self.max_step
 
 
+@dataclass
+class Trek(Probe):
+    NAME: ClassVar[str] = "trek"
+    HELP: ClassVar[str] = ("ours: probe with a memory of the poses visited (odometry): probes "
+                           "skip poses already read, escapes head for unvisited ground")
+    PARAM_HELP: ClassVar[dict[str, str]] = {
+        **Probe.PARAM_HELP,
+        "skip_mm": "a probe target this close to a pose already read is skipped, mm (0: off)",
+        "novelty": "1: on a plateau, escape along the candidate (the probe's escape, the "
+                   "direction read, eight compass directions) whose end is farthest from "
+                   "every pose visited; 0: as probe"}
+    step_mm: float = 1.0
+    min_step: float = 1.0
+    escape_steps: float = 7.0
+    skip_mm: float = 0.3
+    novelty: float = 1.0
+    _visited: list = field(default_factory=list, repr=False)
+
+    def reset(self) -> None:
+        super().reset()
+        self._visited = []
+
+    def _seen(self, target: NDArray[np.float64]) -> bool:
+        return any(float(np.hypot(*(target - v))) < self.skip_mm for v in self._visited)
+
+    def _novel_dir(self, pos: NDArray[np.float64], first: NDArray[np.float64]
+                   ) -> NDArray[np.float64]:
+        """The candidate direction whose escape ends farthest from every visited pose
+        (the first candidate wins ties)."""
+        reach = self.escape_steps * self.max_step
+        cands = [first, self._best_d] + [_unit(a) for a in range(0, 360, 45)]
+        pts = np.array(self._visited)
+        best, best_score = first, -1.0
+        for c in cands:
+            score = float(np.min(np.hypot(*(pts - (pos + reach * c)).T)))
+            if score > best_score + 1e-9:
+                best, best_score = c, score
+        return best
+
+    def step(self, d, state, pos, vac, rng):  # type: ignore[override]
+        self._visited.append(pos.copy())
+        dash_before = self._dash
+        mv, dyaw = super().step(d, state, pos, vac, rng)
+        if vac is None or self._spin_left > 0:
+            return mv, dyaw
+        if self._dash > 0 and dash_before == 0 and self.novelty:  # an escape starts here
+            self._best_d = self._novel_dir(pos, self._best_d)
+            return self.max_step * self._best_d, dyaw
+        if self.skip_mm > 0 and self._best is not None and self._dash == 0:
+            # skip probe targets already read (at most one full round)
+            for _ in range(len(self.OFFSETS_DEG) - 1):
+                if not self._seen(pos + mv) or self._k == len(self.OFFSETS_DEG) - 1:
+                    break
+                self._k += 1
+                mv = self._probe(pos)
+        return mv, dyaw
+
+
 CONTROLLERS: dict[str, type[Controller]] = {
-    c.NAME: c for c in (Plain, Momentum, Yaw, YawMomentum, Adaptive, Probe)
+    c.NAME: c for c in (Plain, Momentum, Yaw, YawMomentum, Adaptive, Probe, Trek)
 }
 LAB_CONTROLLERS = ("plain", "momentum", "yaw", "yaw_momentum")
 
