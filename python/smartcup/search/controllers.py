@@ -448,9 +448,9 @@ class Trek(Probe):
     PARAM_HELP: ClassVar[dict[str, str]] = {
         **Probe.PARAM_HELP,
         "skip_mm": "a probe target this close to a pose already read is skipped, mm (0: off)",
-        "novelty": "1: on a plateau, escape along the candidate (the probe's escape, the "
-                   "direction read, eight compass directions) whose end is farthest from "
-                   "every pose visited; 0: as probe"}
+        "novelty": "1: on a plateau, escape along the candidate (probe's escape direction, "
+                   "then eight compass directions) whose end is farthest from every pose "
+                   "visited; 0: as probe"}
     step_mm: float = 1.0
     min_step: float = 1.0
     escape_steps: float = 7.0
@@ -470,7 +470,7 @@ class Trek(Probe):
         """The candidate direction whose escape ends farthest from every visited pose
         (the first candidate wins ties)."""
         reach = self.escape_steps * self.max_step
-        cands = [first, self._best_d] + [_unit(a) for a in range(0, 360, 45)]
+        cands = [first] + [_unit(a) for a in range(0, 360, 45)]
         pts = np.array(self._visited)
         best, best_score = first, -1.0
         for c in cands:
