@@ -113,6 +113,12 @@ def test_cups_model_on_unseen_cups(tmp_path, run_cli):
     path = Path(smartcup.__file__).parent / "data" / "cups_model.json"
     model = load_model(path)
     assert model.training["split"] == "cup" and model.training["snap_epochs"] == 2
+    # the documented recipe (docs/calibration.md): 200 cups x 72 yaws x 8 offsets x 2
+    # samples, 160 cups trained on, training seed 2
+    assert (model.data["samples"], model.training["train_samples"], model.seed) == (
+        230400, 184320, 2)
+    assert (model.training["epochs"], model.training["batch_size"],
+            model.training["lr"]) == (30, 256, 3e-3)
     data = tmp_path / "unseen.csv"
     assert run_cli("simulate", "--cups", "4", "--seed", "2", "--yaw-step", "10",
                    "--samples-per-pose", "2", "--out", data)[0] == 0
