@@ -1,4 +1,4 @@
-"""Speed and size of the integer core beside emlearn and plain float C (issue 6).
+"""Speed and size of the integer core beside emlearn and plain float C.
 
 Prints the same table as ``smartcup bench`` and every goal with its figure
 (met or missed). Usage: ``python benchmarks/bench_targets.py [--quick] [--json PATH]``.
