@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from smartcup.errors import DatasetError
+from smartcup.errors import DatasetError, read_input_file
 from smartcup.modelfile import atomic_write_bytes
 
 PRESSURE_COLUMNS = ("p1_pa", "p2_pa", "p3_pa", "p4_pa")
@@ -114,15 +114,7 @@ def _where(path: str, row: int, col: str, line: int | None = None) -> str:
 def load_dataset(path: str | os.PathLike[str], require_labels: bool = True) -> Dataset:
     """Read and validate a dataset CSV. ``require_labels``: phi_deg and delta_mm needed."""
     p = str(path)
-    try:
-        raw = Path(p).read_bytes()
-    except FileNotFoundError:
-        raise DatasetError(f"{p}: dataset file not found") from None
-    except IsADirectoryError:
-        raise DatasetError(f"{p}: is a directory, not a CSV file") from None
-    except OSError as exc:
-        raise DatasetError(f"{p}: cannot read: {exc.strerror}") from None
-    return parse_dataset(raw, p, require_labels)
+    return parse_dataset(read_input_file(p, "dataset file", DatasetError), p, require_labels)
 
 
 def parse_dataset(raw: bytes, name: str, require_labels: bool = True) -> Dataset:

@@ -1,4 +1,10 @@
-"""The one exception type that the CLI turns into a one-line error message."""
+"""The one exception type that the CLI turns into a one-line error message, and the one
+way an input file is read into memory with its failures turned into it."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
 
 
 class SmartcupError(Exception):
@@ -19,3 +25,18 @@ class ModelFileError(SmartcupError):
 
 class MismatchError(SmartcupError):
     """Bit-exactness verification found a difference."""
+
+
+def read_input_file(path: str | os.PathLike[str], what: str,
+                    error: type[SmartcupError] = SmartcupError) -> bytes:
+    """The bytes of an input file; a missing, directory or unreadable path raises ``error``
+    with a one-line message that names the path and says what was expected (``what``)."""
+    p = str(path)
+    try:
+        return Path(p).read_bytes()
+    except FileNotFoundError:
+        raise error(f"{p}: {what} not found") from None
+    except IsADirectoryError:
+        raise error(f"{p}: is a directory, not a {what}") from None
+    except OSError as exc:
+        raise error(f"{p}: cannot read {what}: {exc.strerror}") from None

@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from smartcup import __version__
 from smartcup.angles import wrap_deg
-from smartcup.errors import ModelFileError, SmartcupError
+from smartcup.errors import ModelFileError, SmartcupError, read_input_file
 
 FORMAT = "smartcup-mlp"
 FORMAT_VERSION = 1
@@ -299,14 +299,7 @@ def model_from_dict(doc: Any, path: str = "<model>") -> MLPModel:
 def load_model(path: str | os.PathLike[str]) -> MLPModel:
     """Read and validate a model file; any problem is a one-line ModelFileError."""
     p = str(path)
-    try:
-        raw = Path(p).read_bytes()
-    except FileNotFoundError:
-        raise ModelFileError(f"{p}: model file not found") from None
-    except IsADirectoryError:
-        raise ModelFileError(f"{p}: is a directory, not a model file") from None
-    except OSError as exc:
-        raise ModelFileError(f"{p}: cannot read model file: {exc.strerror}") from None
+    raw = read_input_file(p, "model file", ModelFileError)
     if not raw.strip():
         raise ModelFileError(f"{p}: model file is empty")
     try:
