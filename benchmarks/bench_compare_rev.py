@@ -21,7 +21,8 @@ import numpy as np
 from smartcup.bench import build, ours
 from smartcup.bench.armcount import ArmImage
 from smartcup.bench.models import SOURCES, bench_model, source_vectors_pa
-from smartcup.bench.run import OURS_CALLS, OURS_PROTOS
+from smartcup.bench.run import OURS_CALLS, OURS_PROTOS, int_reference
+from smartcup.c_engine import core_src_dir
 from smartcup.paths import firmware_dir
 
 
@@ -46,7 +47,7 @@ def main() -> None:
     args = ap.parse_args()
     model = bench_model()
     g = np.rint(source_vectors_pa(model, args.source, args.n) * 100.0).astype(np.int64)
-    want_eq1, want_mlp = ours.reference_outputs(model, g)
+    want_eq1, want_mlp = int_reference(model, g)
     cores = {args.rev: core_at(args.rev, ours.model_header(model)),
              "worktree": ours.core_sources(model)}
     print(f"source {args.source}, n {args.n}")
@@ -56,7 +57,7 @@ def main() -> None:
                 im = build.build_image(build.TARGETS[tname], opt, "cmp-" + label[:12],
                                        [*core, build.entry_source(OURS_PROTOS, OURS_CALLS)],
                                        include_dirs=[] if label == args.rev
-                                       else [ours.core_dir()])
+                                       else [core_src_dir()])
                 a = ArmImage(im.elf)
                 figs = []
                 for fn, extra, want in (("sc_eq1_predict", [0], want_eq1),

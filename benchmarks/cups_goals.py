@@ -25,7 +25,7 @@ from smartcup.angles import rmse_deg, wrapped_error_deg
 from smartcup.calibration import CalibrationConfig, calibrate
 from smartcup.dataset import Dataset, load_dataset
 from smartcup.fixedpoint import reference as ref
-from smartcup.fixedpoint.plugin import int_model
+from smartcup.fixedpoint.quantize import int_model
 from smartcup.model_based import predict_eq1_deg
 from smartcup.modelfile import load_model, predict_deg
 from smartcup.simulator import draw_cup, population_cup, simulate

@@ -1,10 +1,18 @@
-"""On-device bit-exactness: the ``device`` engine of ``smartcup verify``.
+"""The ``device`` predictor (smartcup.predictors): a board running the integer path.
 
 The device (a real board on a serial port, or an emulated board booted by
 :mod:`smartcup.hil.launchers`) runs both predictors on injected gauge vectors
-(PREDICT frames, 14 vectors each, many frames in flight) and the results are
-compared with the Python integer reference by
-:func:`smartcup.verification.run_verification`.
+(PREDICT frames, 14 vectors each, many frames in flight). :class:`DeviceSession` is
+the predictor's session: ``smartcup predict --engine device`` reads its angles,
+``smartcup verify --port/--board`` compares them with the Python integer reference
+through :func:`smartcup.verification.run_verification` (the same path as the host C
+core; :meth:`DeviceSession.verify_vectors` and :meth:`DeviceSession.verify_report` add
+what only a device has: frame counts, round-trip latency, the sensor path, the stack),
+and ``smartcup search``'s device methods drive its simulated sensor chips
+(:meth:`DeviceSession.use_sensor_path`, :meth:`DeviceSession.sensor_cycle`).
+
+Opening checks the board first: the model format version and the model hash must be
+those of the model on the host (else a one-line :class:`MismatchError`).
 
 PREDICT uses the device's current eq. 1 dead-band, so the engine sorts each chunk
 by dead-band and sends SET_DEADBAND between frames whenever it changes. Because a
@@ -18,12 +26,14 @@ from __future__ import annotations
 import statistics
 import struct
 import time
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 from smartcup.hil import protocol as pr
 
 from smartcup.errors import MismatchError, SmartcupError
+from smartcup.predictors import OUTPUTS, IntegerSession, IntSession, OpenOptions, Outputs
 
 #: PREDICT frames in flight (each 14 vectors, 232 bytes on the wire).
 WINDOW = 48
@@ -159,15 +169,20 @@ class PredictPipe:
         return eq1, mlp, current_db
 
 
-class DeviceEngine:
-    """A device over a pyserial URL as a verification engine (see smartcup.verification)."""
+class DeviceSession(IntegerSession):
+    """A device over a pyserial URL as a session of the ``device`` predictor.
 
-    name = "device"
+    ``DeviceSession(url)`` opens the port as it is (no model check);
+    :meth:`open` is the predictor's opener (boots ``--board``, checks the model)."""
+
     supports_trace = False
 
     def __init__(self, url: str, board: str | None = None, window: int = WINDOW) -> None:
         import serial
 
+        self.name = "device"
+        self.launched: Any = None  # an EmulatedBoard this session booted
+        self.sensor_vectors = 0
         try:
             self.ser = serial.serial_for_url(url, baudrate=115200, timeout=0.05,
                                              write_timeout=30.0)
@@ -186,18 +201,87 @@ class DeviceEngine:
         self.latency_s: list[float] = []
         self.outputs: list[tuple[np.ndarray, np.ndarray]] = []
 
+    @classmethod
+    def open(cls, model: Any, options: OpenOptions) -> DeviceSession:
+        """Boot ``options.board`` (built with ``options.model_path``'s header) or open
+        ``options.port``; check the board runs ``model`` (format version and hash)."""
+        import contextlib
+        from pathlib import Path
+
+        from smartcup.hil.launchers import get_launcher, launch, model_header_dir
+
+        from smartcup.fixedpoint.modelhash import model_hash
+        from smartcup.fixedpoint.quantize import int_model
+
+        if options.port and options.board:
+            raise SmartcupError("give --port URL or --board NAME, not both")
+        if not (options.port or options.board):
+            raise SmartcupError("the device engine needs --port URL or --board NAME")
+        launcher = get_launcher(options.board) if options.board else None
+        window = options.window
+        if window is None:
+            window = getattr(launcher, "verify_window", WINDOW)
+        if window < 1:
+            raise SmartcupError("--window must be >= 1")
+        n_sensor = options.sensor_vectors
+        if n_sensor is None:
+            n_sensor = getattr(launcher, "verify_sensor_vectors", 0)
+        if n_sensor < 0:
+            raise SmartcupError("--sensor-vectors must be >= 0")
+        want = model_hash(int_model(model))
+        desc = str(options.model_path) if options.model_path else "the default model"
+        with contextlib.ExitStack() as stack:
+            url = options.port
+            eb = None
+            if options.board:
+                mp = Path(options.model_path) if options.model_path else None
+                eb = stack.enter_context(launch(options.board,
+                                                model_header_dir=model_header_dir(mp)))
+                url = eb.url
+            assert url is not None
+            s = cls(url, board=options.board, window=window)
+            stack.callback(s.close)
+            s.check_model(want, desc)
+            s.sensor_vectors = n_sensor
+            s.launched = eb
+            stack.pop_all()  # the session owns the board now
+        return s
+
     def model_hash(self) -> str:
         return self.info.model_hash
 
-    def run(self, g: np.ndarray, deadband: np.ndarray, trace: bool) -> Any:
-        from smartcup.verification import EngineOutputs
+    def check_model(self, want_hash: str, model_desc: str) -> None:
+        """Refuse a device that runs another model or model format (one-line error)."""
+        from smartcup.fixedpoint.constants import FORMAT_VERSION
 
-        eq1, mlp, self._db = self.pipe.run(g, deadband, self._db)
+        if self.info.format_version != FORMAT_VERSION:
+            raise MismatchError(
+                f"device {self.board} at {self.url} runs a model of format version "
+                f"{self.info.format_version}, this smartcup speaks format {FORMAT_VERSION}: "
+                f"flash firmware built by this smartcup (smartcup flash --board ...)")
+        if self.info.model_hash != want_hash:
+            raise MismatchError(
+                f"device {self.board} at {self.url} runs model {self.info.model_hash}, "
+                f"{model_desc} is model {want_hash}: flash the same model first "
+                f"(smartcup flash --board ... or pass the device's model with --model)")
+
+    def predict_cpa(self, g: Any, deadband: Any = 0, outputs: Sequence[str] = OUTPUTS,
+                    flags: bool = False, trace: bool = False) -> Outputs:
+        """PREDICT frames; the dead-band per vector (SET_DEADBAND between frames). The
+        replies carry no out-of-envelope flags (``out_of_envelope`` stays None)."""
+        g = np.asarray(g)
+        db = np.broadcast_to(np.asarray(deadband, dtype=np.int64), (len(g),))
+        eq1, mlp, self._db = self.pipe.run(g, db, self._db)
         self.outputs.append((eq1, mlp))  # chunks arrive in order (run_verification)
-        return EngineOutputs(eq1, mlp, np.array([self.trace(g[k:k + 1])[0] for k in range(len(g))])
-                             if trace else None)
+        out = Outputs(eq1_cdeg=eq1 if "eq1" in outputs else None,
+                      mlp_cdeg=mlp if "mlp" in outputs else None)
+        if trace:
+            out.trace = self.trace(g)
+        return out
 
-    def trace(self, g: np.ndarray) -> np.ndarray:
+    def trace(self, g: Any) -> np.ndarray:
+        if not self.supports_trace:
+            return super().trace(g)
         return np.array([self.dev.trace([int(v) for v in row]) for row in g], dtype=np.int64)
 
     def measure_latency(self, n: int = 200) -> dict[str, float]:
@@ -212,13 +296,111 @@ class DeviceEngine:
         return {"median_ms": statistics.median(ms), "p99_ms": ms[min(len(ms) - 1, int(0.99 * n))],
                 "mean_ms": statistics.fmean(ms), "n": n}
 
+    # ------------------------------------------------------------ verification hooks
+
+    def verify_vectors(self, vectors: Any) -> Any:
+        return prepare_vectors(vectors)
+
+    def verify_report(self, res: Any, im: Any, vectors: Any, seed: int = 0) -> Any:
+        """Latency, frame counts, the sensor path (``sensor_vectors`` through the
+        simulated chips), the stack high-water mark and the mismatching vectors."""
+        from smartcup.verification import VerifyReport
+
+        latency = self.measure_latency()
+        frames = self.pipe.frames
+        predict_frames = self.pipe.predict_frames
+        sres = None
+        if self.sensor_vectors:
+            from smartcup.hil.sensor_path import verify_sensor_path
+
+            sres = verify_sensor_path(self.dev, im, self.sensor_vectors, seed=seed)
+        info_after = self.dev.info()
+        rep = VerifyReport(label=f"{res.engine} ({self.board} at {self.url})")
+        rep.lines.append(
+            f"  {res.vectors_per_s:,.0f} vectors/s, {frames / res.seconds:,.0f} frames/s "
+            f"({res.vectors} vectors in {predict_frames} PREDICT frames, {frames} frames with "
+            f"SET_DEADBAND, {res.seconds:.2f} s)")
+        rep.lines.append(f"  round trip (1-vector PREDICT): median {latency['median_ms']:.2f} "
+                         f"ms, p99 {latency['p99_ms']:.2f} ms")
+        if sres is not None:
+            rep.lines.append(
+                f"  sensor path (simulated chips -> I2C -> firmware): {sres.vectors} vectors, "
+                f"mismatches {sres.mismatches} (model_based_int {sres.eq1_mismatches}, mlp_int "
+                f"{sres.mlp_mismatches}, cup state {sres.state_mismatches}, pressures "
+                f"{sres.pressure_mismatches}, invalid {sres.invalid}), "
+                f"{sres.vectors_per_s:,.0f} vectors/s; angles gated to contact: "
+                + ", ".join(f"{k} {v}" for k, v in sres.states.items()))
+        if info_after.stack_unused is not None:
+            rep.lines.append(f"  device stack never used: {info_after.stack_unused} bytes")
+        if res.mismatches:
+            rep.err_lines += ["  " + line for line in
+                              list_mismatches(vectors, self.outputs, im, limit=MAX_LISTED)]
+        if sres is not None and sres.first is not None:
+            rep.err_lines.append("  sensor path: " + sres.first)
+        rep.json = {"board": self.board, "url": self.url, "frames": frames,
+                    "predict_frames": predict_frames,
+                    "frames_per_s": round(frames / res.seconds, 1) if res.seconds else None,
+                    "latency_ms": {k: round(v, 3) for k, v in latency.items()},
+                    "firmware_version": ".".join(map(str, self.info.firmware_version)),
+                    "stack_unused": info_after.stack_unused}
+        if sres is not None:
+            rep.json["sensor_path"] = sres.to_json()
+        rep.failed = sres is not None and sres.mismatches > 0
+        return rep
+
+    # ------------------------------------------------------------ the sensor path (search)
+
+    def use_sensor_path(self) -> None:
+        """Prepare the board for sensor cycles at the firmware defaults: it needs
+        simulated chips and protocol version 2 (the cup state); clears the faults, sets
+        the dead-band and the contact/seal thresholds to the defaults."""
+        from smartcup.cupstate import DEFAULT_CONTACT_CPA, DEFAULT_DEADBAND_CPA, DEFAULT_SEAL_CPA
+
+        if not self.info.simulated:
+            raise SmartcupError(f"{self.info.board_name} has no simulated sensors: the device "
+                                "method needs an emulated board")
+        if self.info.protocol_version < 2:
+            raise SmartcupError(
+                f"{self.info.board_name} speaks protocol version {self.info.protocol_version}, "
+                "which reports no cup state: the device method needs protocol version 2")
+        self.dev.clear_faults()
+        self.dev.set_deadband(DEFAULT_DEADBAND_CPA)
+        self._db = DEFAULT_DEADBAND_CPA
+        self.dev.set_thresholds(DEFAULT_CONTACT_CPA, DEFAULT_SEAL_CPA)
+
+    def set_tare(self, tare_cpa: Sequence[int]) -> None:
+        """An explicit tare (TARE with values); error unless the device took it."""
+        want = tuple(int(v) for v in tare_cpa)
+        got = self.dev.tare(values=list(want))
+        if tuple(got) != want:
+            raise SmartcupError(f"device tare {tuple(got)} differs from the one set {want}")
+
+    def sensor_cycle(self, p_cpa: Sequence[int]) -> Any:
+        """Set the chips to ``p_cpa`` (absolute cPa), run one sensor cycle (SAMPLE); error
+        unless every chamber read back the sensor round trip of what was set."""
+        from smartcup.hil.sensors import sensor_roundtrip_cpa
+
+        p = [int(v) for v in p_cpa]
+        self.dev.set_sim_pressure(p)
+        s = self.dev.sample()
+        want = tuple(sensor_roundtrip_cpa(v) for v in p)
+        if not s.all_valid or tuple(s.p_cpa) != want:
+            raise SmartcupError(f"device read pressures {tuple(s.p_cpa)} (valid {s.valid:#x}), "
+                                f"the chips were set to {want}")
+        return s
+
     def close(self) -> None:
-        try:
-            if self._db != self._orig_db and not self.dev.closed:
-                self.dev.set_deadband(self._orig_db)
-        except SmartcupError:
-            pass
-        self.dev.close()
+        dev = getattr(self, "dev", None)
+        if dev is not None:
+            try:
+                if self._db != self._orig_db and not dev.closed:
+                    dev.set_deadband(self._orig_db)
+            except SmartcupError:
+                pass
+            dev.close()
+        if self.launched is not None:
+            self.launched.close()
+            self.launched = None
 
 
 #: Mismatching vectors listed one per line (all are counted).
@@ -229,14 +411,13 @@ def list_mismatches(vectors: Any, outputs: list[tuple[np.ndarray, np.ndarray]], 
                     limit: int = MAX_LISTED) -> list[str]:
     """One line per mismatching vector (the first ``limit``), from the device's recorded
     outputs and the reference recomputed on the same vectors."""
-    from smartcup.verification import reference_outputs
-
     if not outputs:
         return []
     eq1 = np.concatenate([o[0] for o in outputs])
     mlp = np.concatenate([o[1] for o in outputs])
     g, db = vectors.g[:len(eq1)], vectors.deadband[:len(eq1)]
-    r_eq1, r_mlp, _ = reference_outputs(im, g, db, False)
+    r = IntSession.of_int_model(im).predict_cpa(g, db)
+    r_eq1, r_mlp = r.cdeg("eq1"), r.cdeg("mlp")
     bad = np.flatnonzero((eq1 != r_eq1) | (mlp != r_mlp))
     lines = []
     for k in bad[:limit]:
@@ -249,142 +430,29 @@ def list_mismatches(vectors: Any, outputs: list[tuple[np.ndarray, np.ndarray]], 
     return lines
 
 
-def check_model(engine: DeviceEngine, want_hash: str, model_desc: str) -> None:
-    """Refuse to verify a device that runs another model or model format (clear one-line
-    error)."""
-    from smartcup.fixedpoint.constants import FORMAT_VERSION
-
-    if engine.info.format_version != FORMAT_VERSION:
-        raise MismatchError(
-            f"device {engine.board} at {engine.url} runs a model of format version "
-            f"{engine.info.format_version}, this smartcup speaks format {FORMAT_VERSION}: "
-            f"flash firmware built by this smartcup (smartcup flash --board ...)")
-    if engine.info.model_hash != want_hash:
-        raise MismatchError(
-            f"device {engine.board} at {engine.url} runs model {engine.info.model_hash}, "
-            f"{model_desc} is model {want_hash}: flash the same model first "
-            f"(smartcup flash --board ... or pass the device's model with --model)")
-
-
-#: ``--vectors`` default on a device (PREDICT over a UART is far slower than ctypes).
-DEVICE_DEFAULT_VECTORS = 20_000
-
-
-def add_device_options(p: Any) -> None:
-    """--port / --board for ``smartcup verify`` (either selects the device engine)."""
+def add_device_options(p: Any, verify: bool = True) -> None:
+    """--port / --board (either selects the device engine) and --window; with ``verify``
+    also --sensor-vectors and the device's --vectors default."""
     from smartcup.hil.launchers import boards
 
-    g = p.add_argument_group("device engine (on-device bit-exactness)")
+    g = p.add_argument_group("device engine (on-device bit-exactness)" if verify
+                             else "device engine (--engine device)")
     x = g.add_mutually_exclusive_group()
     x.add_argument("--port", metavar="URL", default=None,
-                   help="verify the device on this serial port / pyserial URL "
-                   "(e.g. /dev/ttyACM0, socket://127.0.0.1:PORT)")
+                   help=("verify the device on this serial port / pyserial URL "
+                         if verify else "the device's serial port / pyserial URL ")
+                   + "(e.g. /dev/ttyACM0, socket://127.0.0.1:PORT)")
     x.add_argument("--board", choices=boards(), default=None,
-                   help="boot this emulated board (built with --model's header) and verify it")
+                   help="boot this emulated board (built with --model's header)"
+                   + (" and verify it" if verify else ""))
     g.add_argument("--window", type=int, default=None, metavar="N",
                    help=f"PREDICT frames in flight (default {WINDOW}, or the board's own, e.g. 1 "
                    "for emu-avr; 1 for small UART buffers)")
+    if not verify:
+        return
     g.add_argument("--sensor-vectors", type=int, default=None, metavar="N",
                    help="also verify N vectors through the simulated sensor chips "
                    "(SET_SIM_PRESSURE + SAMPLE; default: the board's own, 5,000 for emu-avr, "
                    "else 0)")
     # The host default (1,000,000) would take minutes over a UART.
     p.set_defaults(vectors=None)
-
-
-def device_run(args: Any) -> int:
-    """``smartcup verify --port URL | --board NAME``: on-device bit-exactness."""
-    import contextlib
-    import json
-    import sys
-
-    from smartcup.hil.launchers import launch, model_header_dir
-
-    from smartcup import verification as ver
-    from smartcup.commands.verify import load_int_model
-    from smartcup.fixedpoint.modelhash import model_hash
-
-    n = DEVICE_DEFAULT_VECTORS if args.vectors is None else args.vectors
-    if n < 0:
-        raise SmartcupError("--vectors must be >= 0")
-    launcher = None
-    if args.board:
-        from smartcup.hil.launchers import get_launcher
-
-        launcher = get_launcher(args.board)
-    if args.window is None:
-        args.window = getattr(launcher, "verify_window", WINDOW)
-    if args.window < 1:
-        raise SmartcupError("--window must be >= 1")
-    n_sensor = args.sensor_vectors
-    if n_sensor is None:
-        n_sensor = getattr(launcher, "verify_sensor_vectors", 0)
-    if n_sensor < 0:
-        raise SmartcupError("--sensor-vectors must be >= 0")
-    _, im = load_int_model(args.model)
-    want = model_hash(im)
-    desc = str(args.model) if args.model else "the default model"
-    dataset = None
-    if args.data is not None:
-        from smartcup.dataset import load_data  # CSV or the lab's .mat logs, as on the host
-
-        dataset = load_data(args.data, require_labels=False)
-    vectors = prepare_vectors(ver.generate_vectors(n, seed=args.seed, im=im, dataset=dataset))
-    with contextlib.ExitStack() as stack:
-        url = args.port
-        if args.board:
-            eb = stack.enter_context(launch(args.board,
-                                            model_header_dir=model_header_dir(args.model)))
-            url = eb.url
-        engine = DeviceEngine(url, board=args.board, window=args.window)
-        stack.callback(engine.close)
-        check_model(engine, want, desc)
-        res = ver.run_verification(engine, im, vectors, layers=args.layers)
-        latency = engine.measure_latency()
-        frames = engine.pipe.frames
-        predict_frames = engine.pipe.predict_frames
-        sres = None
-        if n_sensor:
-            from smartcup.hil.sensor_path import verify_sensor_path
-
-            sres = verify_sensor_path(engine.dev, im, n_sensor, seed=args.seed)
-        info_after = engine.dev.info()
-    what = ver.checked_outputs(args.layers)
-    print(f"verify --engine device ({engine.board} at {url}): model {res.model_hash}, "
-          f"{res.vectors} vectors ({what})")
-    print("  " + res.mismatch_summary())
-    print(f"  {res.vectors_per_s:,.0f} vectors/s, {frames / res.seconds:,.0f} frames/s "
-          f"({res.vectors} vectors in {predict_frames} PREDICT frames, {frames} frames with "
-          f"SET_DEADBAND, {res.seconds:.2f} s)")
-    print(f"  round trip (1-vector PREDICT): median {latency['median_ms']:.2f} ms, "
-          f"p99 {latency['p99_ms']:.2f} ms")
-    if sres is not None:
-        print(f"  sensor path (simulated chips -> I2C -> firmware): {sres.vectors} vectors, "
-              f"mismatches {sres.mismatches} (model_based_int {sres.eq1_mismatches}, mlp_int "
-              f"{sres.mlp_mismatches}, cup state {sres.state_mismatches}, pressures "
-              f"{sres.pressure_mismatches}, invalid {sres.invalid}), "
-              f"{sres.vectors_per_s:,.0f} vectors/s; angles gated to contact: "
-              + ", ".join(f"{k} {v}" for k, v in sres.states.items()))
-    if info_after.stack_unused is not None:
-        print(f"  device stack never used: {info_after.stack_unused} bytes")
-    if res.first is not None:
-        print("  " + res.first.describe(), file=sys.stderr)
-    if res.mismatches:
-        for line in list_mismatches(vectors, engine.outputs, im, limit=MAX_LISTED):
-            print("  " + line, file=sys.stderr)
-    if sres is not None and sres.first is not None:
-        print("  sensor path: " + sres.first, file=sys.stderr)
-    if args.json is not None:
-        from smartcup.modelfile import atomic_write_bytes
-
-        d = res.to_json()
-        d.update({"board": engine.board, "url": url, "frames": frames,
-                  "predict_frames": predict_frames,
-                  "frames_per_s": round(frames / res.seconds, 1) if res.seconds else None,
-                  "latency_ms": {k: round(v, 3) for k, v in latency.items()},
-                  "firmware_version": ".".join(map(str, engine.info.firmware_version)),
-                  "stack_unused": info_after.stack_unused})
-        if sres is not None:
-            d["sensor_path"] = sres.to_json()
-        atomic_write_bytes(args.json, (json.dumps(d, indent=1) + "\n").encode())
-    return 1 if res.mismatches or (sres is not None and sres.mismatches) else 0

@@ -343,12 +343,12 @@ def register_board(launcher: BoardLauncher) -> None:
 
 def boards() -> list[str]:
     """Names of the registered emulated boards."""
-    _load_plugins()
+    _register_boards()
     return sorted(_REGISTRY)
 
 
 def get_launcher(board: str) -> BoardLauncher:
-    _load_plugins()
+    _register_boards()
     try:
         return _REGISTRY[board]
     except KeyError:
@@ -356,16 +356,10 @@ def get_launcher(board: str) -> BoardLauncher:
         raise SmartcupError(f"unknown emulated board {board!r} (known: {known})") from None
 
 
-def _load_plugins() -> None:
-    """Import the other boards' launcher modules (they call register_board)."""
-    import importlib
-
-    for mod in ("smartcup.hil.launch_avr",):
-        try:
-            importlib.import_module(mod)
-        except ModuleNotFoundError as exc:
-            if exc.name != mod:
-                raise
+def _register_boards() -> None:
+    """Register the boards defined in other modules (they call register_board on import;
+    imported here, not at the top, because they import this module)."""
+    from smartcup.hil import launch_avr  # noqa: F401
 
 
 def wait_ready(url: str, process: subprocess.Popen[bytes], timeout: float = 30.0,

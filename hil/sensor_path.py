@@ -11,7 +11,7 @@ and checks, for every vector:
 - the gauge pressures are those pressures minus the tare;
 - the cup state equals :func:`smartcup.cupstate.classify_cpa` of those gauge
   pressures with the device's thresholds (INFO), and both angles equal the Python
-  integer reference (:func:`smartcup.verification.reference_outputs`, the device's
+  integer reference (the ``int`` predictor of :mod:`smartcup.predictors`, the device's
   dead-band) in CONTACT and "no angle" (0xFFFF) in every other state.
 
 The pressures cover the boundaries of the sensor range, plausible cup readings
@@ -103,8 +103,7 @@ def sensor_vectors(n: int, seed: int = 0) -> np.ndarray:
 def verify_sensor_path(dev: pr.Device, im: Any, n: int, seed: int = 0,
                        tare_samples: int = 4) -> SensorPathResult:
     """Run ``n`` vectors through the simulated chips; see the module docstring."""
-    from smartcup.fixedpoint.reference import mlp_predict_flags
-    from smartcup.verification import reference_outputs
+    from smartcup.predictors import IntSession
 
     res = SensorPathResult()
     info = dev.info()
@@ -155,14 +154,17 @@ def verify_sensor_path(dev: pr.Device, im: Any, n: int, seed: int = 0,
     bad_g = (gauge != g).any(axis=1)
     res.pressure_mismatches += int(bad_g.sum())
     r_state = classify_cpa(g, contact, seal)
-    r_eq1, r_mlp, _ = reference_outputs(im, g, np.full(len(g), deadband, np.int64), False)
+    r = IntSession.of_int_model(im).predict_cpa(g, np.full(len(g), deadband, np.int64),
+                                                flags=True)
+    r_eq1, r_mlp = r.cdeg("eq1"), r.cdeg("mlp")
     gate = r_state == CupState.CONTACT
     r_eq1 = np.where(gate, np.asarray(r_eq1, dtype=np.int64), sn.NO_ANGLE)
     r_mlp = np.where(gate, np.asarray(r_mlp, dtype=np.int64), sn.NO_ANGLE)
     bad_eq1 = eq1 != r_eq1
     bad_mlp = mlp != r_mlp
     bad_state = state != r_state
-    r_ooe = gate & (mlp_predict_flags(im, g)[1] != 0)
+    assert r.out_of_envelope is not None
+    r_ooe = gate & (r.out_of_envelope != 0)
     bad_ooe = ooe != r_ooe
     res.ooe_mismatches = int(bad_ooe.sum())
     res.ooe = int(r_ooe.sum())

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from smartcup.bench.models import SOURCES, random_model
+from smartcup.bench.models import SOURCES, random_bench_model
 from smartcup.bench.run import QUICK
 from smartcup.cli import main
 from smartcup.modelfile import save_model
@@ -31,7 +31,7 @@ def quick_rows(tmp_path_factory) -> tuple[list[dict], str]:
             pytest.skip(f"{tool} not installed")
     d = tmp_path_factory.mktemp("bench")
     model = d / "model.json"
-    save_model(random_model(1), model)
+    save_model(random_bench_model(1), model)
     out = d / "bench.json"
     import contextlib
     import io

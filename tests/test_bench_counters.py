@@ -228,13 +228,14 @@ def test_both_modes_agree_on_the_core(target: str) -> None:
 
     from smartcup.bench import ours
     from smartcup.bench.armcount import ArmImage
-    from smartcup.bench.models import bench_vectors_pa, random_model
+    from smartcup.bench.models import bench_vectors_pa, random_bench_model
     from smartcup.bench.run import OURS_CALLS, OURS_PROTOS
+    from smartcup.c_engine import core_src_dir
 
-    model = random_model(1)
+    model = random_bench_model(1)
     im = build.build_image(build.TARGETS[target], "-O2", "ours",
                            [*ours.core_sources(model), build.entry_source(OURS_PROTOS, OURS_CALLS)],
-                           include_dirs=[ours.core_dir()])
+                           include_dirs=[core_src_dir()])
     a = ArmImage(im.elf)
     g = np.rint(bench_vectors_pa(model, 4) * 100.0).astype(np.int64)
     for v in g:

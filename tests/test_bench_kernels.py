@@ -23,6 +23,9 @@ import pytest
 
 from smartcup.bench import build, models, ours
 from smartcup.bench.build import Source
+from smartcup.bench.run import int_reference
+from smartcup.c_engine import core_src_dir
+from smartcup.fixedpoint.quantize import int_model
 
 RNG_SEED = 2024
 
@@ -73,8 +76,8 @@ def host_core():
         pytest.skip("no host C compiler")
     from smartcup.c_engine import load_core
 
-    model = models.random_model(11)
-    return model, load_core(ours.int_model(model))
+    model = models.random_bench_model(11)
+    return model, load_core(int_model(model))
 
 
 def test_host_kernels_equal_reference(host_core) -> None:
@@ -107,7 +110,7 @@ def test_host_mlp_equals_python(host_core) -> None:
     ]).astype(np.int64)
     _, mlp = core.predict(g, 0)
     assert np.array_equal(mlp, core.mlp_ref(g))
-    assert np.array_equal(mlp, mlp_predict(ours.int_model(model), g))
+    assert np.array_equal(mlp, mlp_predict(int_model(model), g))
 
 
 # ----------------------------------------------------------------------------- Cortex-M
@@ -148,7 +151,7 @@ def _arm_image(target: str, model, kernels: list[tuple[str, str]], opt: str = "-
             calls.append(f"{name}(0, 0, 0, 0, 0)")
     srcs = [*ours.core_sources(model), build.entry_source(protos, calls)]
     im = build.build_image(build.TARGETS[target], opt, "t-kernels", srcs,
-                           include_dirs=[ours.core_dir()])
+                           include_dirs=[core_src_dir()])
     return ArmImage(im.elf)
 
 
@@ -177,7 +180,7 @@ def _arm_requant(a, name, acc, m, s):
 @pytest.mark.parametrize("opt", ["-O2", "-Os"])
 @pytest.mark.parametrize(("target", "requant"), [("cortex-m4", "sc_requant_umlal")])
 def test_cortex_m_kernels_equal_reference(target: str, requant: str, opt: str) -> None:
-    model = models.random_model(12)
+    model = models.random_bench_model(12)
     a = _arm_image(target, model, [("requant", requant)], opt)
     rng = np.random.default_rng(RNG_SEED + 2)
     for w, b, x in _layer_cases(rng, 20):  # the reference dense kernel of the image
@@ -238,7 +241,7 @@ def test_cortex_m4_layer_equals_reference(opt: str) -> None:
     multiplier, out of format too) and the rows left over; sc_requant_dsp_exact alone.
     Activations interleaved (SC_ACT_POS) except at -Os."""
     il = opt != "-Os"
-    a = _arm_image("cortex-m4", models.random_model(15),
+    a = _arm_image("cortex-m4", models.random_bench_model(15),
                    [("layer", "sc_layer_dsp"), ("requant", "sc_requant_dsp_exact")], opt)
     rng = np.random.default_rng(RNG_SEED + 7)
     for k, (w, b, x) in enumerate(_layer_cases(rng, 90)):
@@ -273,7 +276,7 @@ def test_cortex_m0plus_layer_equals_reference(opt: str) -> None:
     (shifts 16..62, multipliers 0..2^15-1, every shift of that range, sums of either
     sign and around saturation), the exact fallback per block of four (shifts 0..15,
     multipliers out of format, negative too) and the rows left over."""
-    a = _arm_image("cortex-m0plus", models.random_model(16), [("layer", "sc_layer_v6m")], opt)
+    a = _arm_image("cortex-m0plus", models.random_bench_model(16), [("layer", "sc_layer_v6m")], opt)
     rng = np.random.default_rng(RNG_SEED + 8)
     cases = _layer_cases(rng, 120)
     x0 = np.zeros(16, dtype=np.int16)  # every input zero: the empty list
@@ -330,7 +333,7 @@ def test_cortex_m4_trace_equals_python(opt: str) -> None:
         np.rint(models.bench_vectors_pa(model, 40, seed=6) * 100),
         rng.integers(-17236893, 17236894, (10, 4)),
     ]).astype(np.int64)
-    _, want = mlp_forward(ours.int_model(model), g, trace=True)
+    _, want = mlp_forward(int_model(model), g, trace=True)
     n = want.shape[1]
     out = a.scratch + 0x100
     for row, exp in zip(g, want, strict=True):
@@ -351,7 +354,7 @@ def test_cortex_m_mlp_equals_python(target: str) -> None:
         np.rint(models.bench_vectors_pa(model, 300, seed=4) * 100),
         rng.integers(-17236893, 17236894, (100, 4)),
     ]).astype(np.int64)
-    want_eq1, want = ours.reference_outputs(model, g)
+    want_eq1, want = int_reference(model, g)
     for row, exp, exp1 in zip(g, want, want_eq1, strict=True):
         a.write(a.scratch, struct.pack("<4i", *row))
         assert a.call("sc_mlp_predict", [a.scratch], count=False).r0 == int(exp)
@@ -364,7 +367,7 @@ def test_cortex_m_atan2_equals_python(target: str) -> None:
     """sc_atan2_cdeg (UDIV division on the M4, the restoring loop on the M0+)."""
     from smartcup.fixedpoint.atan2 import atan2_cdeg
 
-    a = _arm_image(target, models.random_model(14), [])
+    a = _arm_image(target, models.random_bench_model(14), [])
     rng = np.random.default_rng(RNG_SEED + 6)
     big = rng.integers(-(2**31), 2**31, (1500, 2))
     small = rng.integers(-70000, 70000, (1500, 2))  # den below and around 2^16
@@ -448,12 +451,12 @@ def test_avr_kernels_equal_reference() -> None:
                 "        return bad;\n    }\n"
                 "    for (i = 0; i < n; i++) { bad += o1[i] != o2[i]; }\n"
                 "    return (uint16_t)(bad + (n == 0 ? 1000u : 0u));\n}\n")
-    model = models.random_model(13)
+    model = models.random_bench_model(13)
     srcs = [*ours.core_sources(model), Source("t_kernels.c", "".join(text))]
     spec = avr.AvrCall("uint16_t t_case(const int32_t *g)", "t_case(buf)", "int32_t", "uint16_t")
     vec = np.array([[k, 0, 0, 0] for k in range(len(cases) + 1)])
     res = avr.measure(build.TARGETS["atmega328p"], "-Os", "t-kernels", srcs, spec, vec,
-                      include_dirs=[ours.core_dir()])
+                      include_dirs=[core_src_dir()])
     assert res.results == [0] * (len(cases) + 1)
 
 
@@ -468,11 +471,11 @@ def test_avr_mlp_equals_python() -> None:
         np.rint(models.bench_vectors_pa(model, 150, seed=6) * 100),
         rng.integers(-17236893, 17236894, (50, 4)),
     ]).astype(np.int64)
-    _, want = ours.reference_outputs(model, g)
+    _, want = int_reference(model, g)
     spec = avr.AvrCall("uint16_t sc_mlp_predict(const int32_t *g)", "sc_mlp_predict(buf)",
                        "int32_t", "uint16_t")
     res = avr.measure(build.TARGETS["atmega328p"], "-O2", "t-mlp", ours.core_sources(model),
-                      spec, g, include_dirs=[ours.core_dir()])
+                      spec, g, include_dirs=[core_src_dir()])
     assert [int(v) for v in res.results] == [int(v) for v in want]
 
 
@@ -500,7 +503,7 @@ def test_avr_eq1_deadband_equals_python() -> None:
     vec32 = vec.copy()
     vec32[:, 4] = vec[:, 4].astype(np.uint32).astype(np.int32)  # the bits, as int32
     res = avr.measure(build.TARGETS["atmega328p"], "-Os", "t-eq1", ours.core_sources(
-        models.random_model(15)), spec, vec32, include_dirs=[ours.core_dir()])
+        models.random_bench_model(15)), spec, vec32, include_dirs=[core_src_dir()])
     assert [int(v) for v in res.results] == [int(v) for v in want]
     assert 0xFFFF in want.tolist() and (want != 0xFFFF).any()
 
@@ -532,5 +535,5 @@ def test_avr_atan2_equals_python() -> None:
                        "sc_atan2_cdeg(buf[0], buf[1])", "int32_t", "uint16_t")
     for opt in ("-Os", "-O2"):
         res = avr.measure(build.TARGETS["atmega328p"], opt, "t-atan2", ours.core_sources(
-            models.random_model(16)), spec, vec, include_dirs=[ours.core_dir()])
+            models.random_bench_model(16)), spec, vec, include_dirs=[core_src_dir()])
         assert [int(v) for v in res.results] == want

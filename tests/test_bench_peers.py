@@ -65,7 +65,7 @@ def error_bound(model, g: np.ndarray, weight_step: float = 0.0) -> np.ndarray:
 def peers_dll():
     if shutil.which("cc") is None and shutil.which("gcc") is None:
         pytest.skip("no host C compiler")
-    model = models.random_model(3)
+    model = models.random_bench_model(3)
     return model, host.build_host_peers(model)
 
 

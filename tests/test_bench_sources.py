@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from smartcup.bench.models import SOURCES, random_model, source_vectors_pa
+from smartcup.bench.models import SOURCES, random_bench_model, source_vectors_pa
 from smartcup.errors import SmartcupError
 from smartcup.simulator import simulate
 
@@ -16,7 +16,7 @@ def _sweep(seed: int) -> np.ndarray:
 
 
 def test_train_and_sim_are_rows_of_their_sweeps() -> None:
-    model = random_model(1)
+    model = random_bench_model(1)
     for src, seed in (("train", 0), ("sim", 1)):
         g = source_vectors_pa(model, src, 2000)
         assert g.shape == (2000, 4)
@@ -29,7 +29,7 @@ def test_train_and_sim_are_rows_of_their_sweeps() -> None:
 
 
 def test_uniform_covers_the_calibrated_range() -> None:
-    model = random_model(1)
+    model = random_bench_model(1)
     g = source_vectors_pa(model, "uniform", 20_000)
     lim = model.abs_max_pa.astype(np.float64)
     assert np.all(np.abs(g) <= lim + 0.005)
@@ -42,7 +42,7 @@ def test_uniform_covers_the_calibrated_range() -> None:
 
 @pytest.mark.parametrize("src", SOURCES)
 def test_sources_are_seeded(src: str) -> None:
-    model = random_model(2)
+    model = random_bench_model(2)
     assert np.array_equal(source_vectors_pa(model, src, 100, seed=5),
                           source_vectors_pa(model, src, 100, seed=5))
     assert not np.array_equal(source_vectors_pa(model, src, 100, seed=5),
@@ -50,7 +50,7 @@ def test_sources_are_seeded(src: str) -> None:
 
 
 def test_unknown_source_and_too_many_vectors_are_errors() -> None:
-    model = random_model(1)
+    model = random_bench_model(1)
     with pytest.raises(SmartcupError, match="unknown vector source"):
         source_vectors_pa(model, "gpu", 10)
     with pytest.raises(SmartcupError, match="the sweep has 25273"):

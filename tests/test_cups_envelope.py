@@ -8,7 +8,7 @@ import pytest
 
 from smartcup.fixedpoint import reference as ref
 from smartcup.fixedpoint.constants import ACT_MAX, INT16_MAX
-from smartcup.fixedpoint.plugin import int_model
+from smartcup.fixedpoint.quantize import int_model
 from smartcup.modelfile import load_model
 from smartcup.paths import default_model_path
 

@@ -141,7 +141,7 @@ def test_split_cup_without_cup_column(small_sweep_csv, run_cli, tmp_path):
 
 
 def test_snapped_training_gives_weights_on_the_int8_grid(small_sweep_csv):
-    from smartcup.fixedpoint.plugin import int_model
+    from smartcup.fixedpoint.quantize import int_model
     from smartcup.training import fit
 
     ds = load_dataset(small_sweep_csv)

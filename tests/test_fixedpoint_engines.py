@@ -66,6 +66,7 @@ def test_integer_mlp_within_0_1_deg_of_float_on_default_model(tmp_path):
     # validation split; otherwise (simulator changed since the model was trained) all rows.
     print("\nevaluated on", "the validation split" if sha == model.data["sha256"] else "all rows")
     import smartcup.fixedpoint.plugin  # noqa: F401  (registers mlp_int, model_based_int)
+
     from smartcup.dataset import load_dataset
 
     rep = evaluate_model(model, load_dataset(path))

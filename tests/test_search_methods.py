@@ -11,7 +11,7 @@ import pytest
 from smartcup.cupstate import CupState
 from smartcup.modelfile import load_model
 from smartcup.paths import search_model_path
-from smartcup.search.methods import make_sources
+from smartcup.search.methods import close_sources, make_sources
 from smartcup.search.physics import CupModel
 from smartcup.search.runner import run_trial, setups
 from smartcup.search.worlds import WorldSource
@@ -102,7 +102,7 @@ def test_device_gives_the_int_methods_trajectories_step_for_step():
                     e = run_trial(st, srcs[3], ctl, {}, 25)
                     assert c.path == e.path
         finally:
-            srcs[1].link.close()
+            close_sources(srcs)
 
 
 def test_device_agreement_counts_identical_trials_only():

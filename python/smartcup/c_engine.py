@@ -31,13 +31,19 @@ SANITIZE_FLAGS = ("-fsanitize=undefined,address", "-fno-sanitize-recover=all", "
 
 
 def core_dir() -> Path:
+    """The C core's library folder (firmware/lib/smartcup: src/, host/, include)."""
     return firmware_dir() / "lib" / "smartcup"
+
+
+def core_src_dir() -> Path:
+    """The portable core's sources and headers (firmware/lib/smartcup/src)."""
+    return core_dir() / "src"
 
 
 def core_sources() -> list[Path]:
     """The portable core's sources (src/*.c and the kernels in assembler, src/*.S; on a
     host these assemble to nothing)."""
-    src = core_dir() / "src"
+    src = core_src_dir()
     return sorted(src.glob("*.c")) + sorted(src.glob("*.S"))
 
 
@@ -87,7 +93,7 @@ def build_library(header_text: str, defines: Sequence[str] = (), extra_sources: 
     h = hashlib.sha256()
     for part in [_compiler_id(cc), *flags, *defines, header_text]:
         h.update(part.encode() + b"\0")
-    for p in srcs + sorted((core_dir() / "src").glob("*.h")):
+    for p in srcs + sorted(core_src_dir().glob("*.h")):
         h.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
     key = h.hexdigest()[:24]
     out_dir = cache_dir() / "c_core" / key
@@ -98,7 +104,7 @@ def build_library(header_text: str, defines: Sequence[str] = (), extra_sources: 
     (out_dir / "smartcup_model.h").write_text(header_text)
     fd, tmp = tempfile.mkstemp(prefix=".lib.", suffix=".so", dir=out_dir)
     os.close(fd)
-    cmd = [cc, *flags, *(f"-D{d}" for d in defines), f"-I{core_dir() / 'src'}", f"-I{out_dir}",
+    cmd = [cc, *flags, *(f"-D{d}" for d in defines), f"-I{core_src_dir()}", f"-I{out_dir}",
            *map(str, srcs), "-o", tmp]
     try:
         res = subprocess.run(cmd, capture_output=True, text=True, timeout=300)

@@ -7,9 +7,10 @@ model's own validation split (recomputed from its stored seed and split settings
 when the dataset's SHA-256 matches the model's; on any other dataset every row is
 evaluated).
 
-Extension point: :func:`register_method` adds a row, ``fn(model, split) -> phi
-degrees (NaN = no direction)``. The integer path registers ``mlp_int`` and
-``model_based_int`` from its plugin module (see :mod:`smartcup.engines`).
+The rows (:data:`METHODS`) are predictors of :mod:`smartcup.predictors` and one of their
+outputs, run ungated with dead-band 0: ``model_based`` and ``mlp`` are the ``float``
+predictor's eq. 1 and MLP, ``model_based_int`` and ``mlp_int`` the ``int`` predictor's (the
+integer path's Python reference). Adding a row is one :class:`Method` line below.
 """
 
 from __future__ import annotations
@@ -23,11 +24,8 @@ import numpy as np
 from smartcup.angles import rmse_deg
 from smartcup.dataset import Dataset
 from smartcup.errors import SmartcupError
-from smartcup.model_based import predict_eq1_deg
-from smartcup.modelfile import MLPModel, predict_deg
+from smartcup.modelfile import MLPModel
 from smartcup.training import TrainConfig, dataset_split, fit, split_indices
-
-MethodFn = Callable[[MLPModel, Dataset], np.ndarray]
 
 PAPER_RMSE_DEG: dict[str, tuple[float, float]] = {
     "mlp": (17.23, 0.61),
@@ -39,8 +37,11 @@ PAPER_SAMPLES = 25273
 
 @dataclass(frozen=True)
 class Method:
+    """A row: ``predictor``'s ``output`` (``eq1`` or ``mlp``, see smartcup.predictors)."""
+
     name: str
-    fn: MethodFn
+    predictor: str
+    output: str
     description: str = ""
     paper: str | None = None  # key into PAPER_RMSE_DEG for the "paper" column
     # Which models the method can run on (None: all). A method that does not apply to
@@ -48,34 +49,34 @@ class Method:
     # default "all methods" set, and an error only when asked for by --methods.
     applies: Callable[[MLPModel], bool] | None = None
 
+    def predict(self, model: MLPModel, ds: Dataset) -> np.ndarray:
+        """phi degrees of every row of ``ds`` (NaN = no direction)."""
+        from smartcup.predictors import get
 
-METHODS: dict[str, Method] = {}
+        with get(self.predictor).open(model) as session:
+            return session.predict(ds.gauge_pa, 0.0, (self.output,)).deg(self.output)
 
 
-def register_method(
-    name: str,
-    fn: MethodFn,
-    description: str = "",
-    paper: str | None = None,
-    applies: Callable[[MLPModel], bool] | None = None,
-) -> None:
-    """Add (or replace) an evaluation method; rows appear in registration order."""
-    METHODS[name] = Method(name, fn, description, paper, applies)
+METHODS: dict[str, Method] = {
+    m.name: m
+    for m in (
+        Method("model_based", "float", "eq1", "paper eq. 1 (float)", "model_based"),
+        Method("mlp", "float", "mlp", "float MLP", "mlp"),
+        Method("model_based_int", "int", "eq1", "eq. 1, integer path (cPa -> cdeg)",
+               "model_based"),
+        # The integer MLP exists for the sincos head only (quantize refuses sigmoid360):
+        # evaluate leaves mlp_int out of its default methods for other heads.
+        Method("mlp_int", "int", "mlp", "MLP, integer path (int8 weights, int16 activations)",
+               "mlp", applies=lambda model: model.head == "sincos"),
+    )
+}
+"""The rows of the table, in order (the default set is all that apply to the model)."""
 
 
 def applicable(names: list[str], model: MLPModel) -> tuple[list[str], list[str]]:
     """(methods that apply to ``model``, methods left out)."""
     keep = [m for m in names if METHODS[m].applies is None or METHODS[m].applies(model)]
     return keep, [m for m in names if m not in keep]
-
-
-register_method(
-    "model_based",
-    lambda model, ds: predict_eq1_deg(ds.gauge_pa),
-    "paper eq. 1 (float)",
-    "model_based",
-)
-register_method("mlp", lambda model, ds: predict_deg(model, ds.gauge_pa), "float MLP", "mlp")
 
 
 @dataclass
@@ -178,7 +179,7 @@ def run_methods(
     preds: dict[str, np.ndarray] = {}
     bins = None if val.delta_mm is None else offset_bins(val.delta_mm, bin_mm)
     for m in methods:
-        pred = np.asarray(METHODS[m].fn(model, val), dtype=np.float64)
+        pred = np.asarray(METHODS[m].predict(model, val), dtype=np.float64)
         if pred.shape != (len(val),):
             raise SmartcupError(f"method {m} returned shape {pred.shape}, expected ({len(val)},)")
         preds[m] = pred

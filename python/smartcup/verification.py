@@ -1,24 +1,26 @@
 """Bit-exactness verification of an engine against the Python integer reference.
 
-Engine-independent parts (the host C engine and, later, device engines share them):
+An engine is a session of an integer predictor of :mod:`smartcup.predictors` (the host C
+core ``c``/``host``, a ``device``, the reference ``int`` itself); one path serves them all:
 
 - :func:`generate_vectors` builds the vector set: boundaries, every dataset sample, random;
-- :class:`Engine` is what an engine provides (model hash, batch predictions, optional trace);
-- :func:`reference_outputs` and :func:`compare_outputs` compare one chunk of engine outputs
-  with the reference; :func:`locate_divergence` names the first differing intermediate
-  (layer and channel) from two traces;
+- :func:`compare_outputs` compares one chunk of engine outputs with the reference (the
+  ``int`` predictor's session); :func:`locate_divergence` names the first differing
+  intermediate (layer and channel) from two traces;
 - :func:`run_verification` streams the vectors in chunks through both and returns a
-  :class:`VerifyResult` (``.to_json()`` for ``--json``).
-
-Engines register in :data:`ENGINES` (name -> factory(int_model, options) -> Engine).
+  :class:`VerifyResult` (``.to_json()`` for ``--json``);
+- :func:`verify` is ``smartcup verify``'s whole run: the engine's own vector preparation
+  (``session.verify_vectors``), :func:`run_verification`, then the engine's report
+  (``session.verify_report`` -> :class:`VerifyReport`: its label and extra lines and JSON
+  fields; a device adds frames, latency, the sensor path).
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
@@ -27,6 +29,7 @@ from smartcup.fixedpoint import reference as ref
 from smartcup.fixedpoint.constants import INT32_MAX, INT32_MIN, NO_ANGLE, P_MAX_CPA
 from smartcup.fixedpoint.intmodel import IntModel
 from smartcup.fixedpoint.modelhash import model_hash
+from smartcup.predictors import IntegerSession, IntSession, Outputs
 
 DEFAULT_VECTORS = 1_000_000
 CHUNK = 16384
@@ -187,68 +190,6 @@ def generate_vectors(n: int = DEFAULT_VECTORS, seed: int = 0, im: IntModel | Non
                      spans)
 
 
-# ------------------------------------------------------------------ engines
-
-
-@dataclass
-class EngineOutputs:
-    eq1: np.ndarray  # (n,) uint16
-    mlp: np.ndarray  # (n,) uint16
-    trace: np.ndarray | None = None  # (n, trace_len) or None
-
-
-class Engine(Protocol):
-    """What verification needs from an engine (host C core, a device over serial, ...)."""
-
-    name: str
-    supports_trace: bool
-
-    def model_hash(self) -> str: ...
-
-    def run(self, g: np.ndarray, deadband: np.ndarray, trace: bool) -> EngineOutputs: ...
-
-    def trace(self, g: np.ndarray) -> np.ndarray: ...
-
-    def close(self) -> None: ...
-
-
-EngineFactory = Callable[[IntModel, dict[str, Any]], Engine]
-ENGINES: dict[str, EngineFactory] = {}
-
-
-def register_engine(name: str, factory: EngineFactory) -> None:
-    ENGINES[name] = factory
-
-
-class HostEngine:
-    """The C core built with the host compiler, through ctypes (smartcup.c_engine)."""
-
-    name = "host"
-    supports_trace = True
-
-    def __init__(self, im: IntModel, options: dict[str, Any] | None = None) -> None:
-        from smartcup.c_engine import load_core
-
-        opts = options or {}
-        self.core = load_core(im, defines=tuple(opts.get("defines", ())))
-
-    def model_hash(self) -> str:
-        return str(self.core.model_info()["hash"])
-
-    def run(self, g: np.ndarray, deadband: np.ndarray, trace: bool) -> EngineOutputs:
-        eq1, mlp = self.core.predict(g, deadband)
-        return EngineOutputs(eq1, mlp, self.core.trace(g) if trace else None)
-
-    def trace(self, g: np.ndarray) -> np.ndarray:
-        return self.core.trace(g)
-
-    def close(self) -> None:
-        pass
-
-
-register_engine("host", HostEngine)
-
-
 # ------------------------------------------------------------------ comparison
 
 
@@ -326,28 +267,21 @@ def locate_divergence(im: IntModel, expected: np.ndarray, got: np.ndarray) -> st
     return f"trace index {k}"
 
 
-def reference_outputs(im: IntModel, g: np.ndarray, db: np.ndarray, want_trace: bool
-                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """The Python integer reference of one chunk: (eq1, mlp, trace or None)."""
-    r_eq1 = ref.eq1_predict(g, db)
-    r_mlp, r_trace = ref.mlp_forward(im, g, trace=want_trace)
-    return r_eq1, r_mlp, r_trace
-
-
-def compare_outputs(r_eq1: np.ndarray, r_mlp: np.ndarray, r_trace: np.ndarray | None,
-                    out: EngineOutputs, want_trace: bool
+def compare_outputs(ref_out: Outputs, out: Outputs, want_trace: bool
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Boolean arrays (eq1_bad, mlp_bad, trace_bad) of one chunk: engine vs reference."""
-    eq1_bad = np.asarray(out.eq1, dtype=np.int64) != r_eq1
-    mlp_bad = np.asarray(out.mlp, dtype=np.int64) != r_mlp
-    if want_trace and out.trace is not None and r_trace is not None:
-        trace_bad = (np.asarray(out.trace, dtype=np.int64) != r_trace).any(axis=1)
+    r_eq1 = np.asarray(ref_out.cdeg("eq1"), dtype=np.int64)
+    eq1_bad = np.asarray(out.cdeg("eq1"), dtype=np.int64) != r_eq1
+    mlp_bad = np.asarray(out.cdeg("mlp"), dtype=np.int64) != np.asarray(ref_out.cdeg("mlp"),
+                                                                       dtype=np.int64)
+    if want_trace and out.trace is not None and ref_out.trace is not None:
+        trace_bad = (np.asarray(out.trace, dtype=np.int64) != ref_out.trace).any(axis=1)
     else:
         trace_bad = np.zeros(len(r_eq1), dtype=bool)
     return eq1_bad, mlp_bad, trace_bad
 
 
-def run_verification(engine: Engine, im: IntModel, vectors: VectorSet, layers: bool = False,
+def run_verification(engine: IntegerSession, im: IntModel, vectors: VectorSet, layers: bool = False,
                      chunk: int = CHUNK, progress: bool = True) -> VerifyResult:
     """Stream ``vectors`` through the engine and the reference; count every mismatch and
     describe the first one (with the layer where the paths diverged when the engine can
@@ -382,12 +316,14 @@ def run_verification(engine: Engine, im: IntModel, vectors: VectorSet, layers: b
     # main thread computes the reference of the same chunk.
     from concurrent.futures import ThreadPoolExecutor
 
+    reference = IntSession.of_int_model(im)
     with limiter, ThreadPoolExecutor(max_workers=1) as pool:
         for off, g, db in vectors.chunks(chunk):
-            fut = pool.submit(engine.run, g, db, layers)
-            r_eq1, r_mlp, r_trace = reference_outputs(im, g, db, layers)
+            fut = pool.submit(engine.predict_cpa, g, db, trace=layers)
+            r = reference.predict_cpa(g, db, trace=layers)
+            r_eq1, r_mlp, r_trace = r.cdeg("eq1"), r.cdeg("mlp"), r.trace
             out = fut.result()
-            eq1_bad, mlp_bad, trace_bad = compare_outputs(r_eq1, r_mlp, r_trace, out, layers)
+            eq1_bad, mlp_bad, trace_bad = compare_outputs(r, out, layers)
             res.eq1_mismatches += int(eq1_bad.sum())
             res.mlp_mismatches += int(mlp_bad.sum())
             any_bad = eq1_bad | mlp_bad | trace_bad
@@ -397,16 +333,16 @@ def run_verification(engine: Engine, im: IntModel, vectors: VectorSet, layers: b
             if res.first is None and any_bad.any():
                 k = int(np.flatnonzero(any_bad)[0])
                 if eq1_bad[k]:
-                    where, exp, got = "eq1", int(r_eq1[k]), int(out.eq1[k])
+                    where, exp, got = "eq1", int(r_eq1[k]), int(out.cdeg("eq1")[k])
                 elif mlp_bad[k]:
-                    where, exp, got = "mlp", int(r_mlp[k]), int(out.mlp[k])
+                    where, exp, got = "mlp", int(r_mlp[k]), int(out.cdeg("mlp")[k])
                 else:
-                    where, exp, got = "trace", int(r_mlp[k]), int(out.mlp[k])
+                    where, exp, got = "trace", int(r_mlp[k]), int(out.cdeg("mlp")[k])
                 res.first = Mismatch(off + k, vectors.group_of(off + k),
                                      [int(v) for v in g[k]], int(db[k]), where, exp, got)
                 if where != "eq1" and engine.supports_trace:
                     e_tr = r_trace[k] if r_trace is not None else \
-                        ref.mlp_forward(im, g[k : k + 1], trace=True)[1][0]
+                        reference.trace(g[k : k + 1])[0]
                     g_tr = out.trace[k] if out.trace is not None else engine.trace(g[k : k + 1])[0]
                     res.first.diverged_at = locate_divergence(im, e_tr, g_tr)
                 elif where == "eq1":
@@ -420,3 +356,59 @@ def run_verification(engine: Engine, im: IntModel, vectors: VectorSet, layers: b
     if bar is not None:
         bar.close()
     return res
+
+
+@dataclass
+class VerifyReport:
+    """What an engine adds to the report of a run: ``label`` (the engine as printed after
+    ``verify --engine``), stdout lines after the mismatch summary, stderr lines after the
+    first mismatch, JSON fields, and whether its own extra checks failed."""
+
+    label: str
+    lines: list[str] = field(default_factory=list)
+    err_lines: list[str] = field(default_factory=list)
+    json: dict[str, Any] = field(default_factory=dict)
+    failed: bool = False
+
+
+def engine_report(res: VerifyResult) -> VerifyReport:
+    """The report of an engine with nothing to add: its name and its speed."""
+    return VerifyReport(res.engine,
+                        [f"  {res.vectors_per_s:,.0f} vectors/s ({res.seconds:.2f} s)"])
+
+
+def verify(engine: IntegerSession, im: IntModel, vectors: VectorSet, layers: bool = False,
+           seed: int = 0) -> tuple[VerifyResult, VerifyReport]:
+    """One verification run of an open engine: the engine's vector preparation
+    (``verify_vectors``, if it has one), :func:`run_verification`, the engine's report
+    (``verify_report``, else :func:`engine_report`)."""
+    prepare = getattr(engine, "verify_vectors", None)
+    if prepare is not None:
+        vectors = prepare(vectors)
+    res = run_verification(engine, im, vectors, layers=layers)
+    report = getattr(engine, "verify_report", None)
+    rep = report(res, im, vectors, seed) if report is not None else engine_report(res)
+    return res, rep
+
+
+def print_report(res: VerifyResult, rep: VerifyReport, layers: bool) -> None:
+    """The lines of ``smartcup verify``: header, mismatch summary, the engine's lines; the
+    first mismatch and the engine's error lines on stderr."""
+    import sys
+
+    print(f"verify --engine {rep.label}: model {res.model_hash}, {res.vectors} vectors "
+          f"({checked_outputs(layers)})")
+    print("  " + res.mismatch_summary())
+    for line in rep.lines:
+        print(line)
+    if res.first is not None:
+        print("  " + res.first.describe(), file=sys.stderr)
+    for line in rep.err_lines:
+        print(line, file=sys.stderr)
+
+
+def report_json(res: VerifyResult, rep: VerifyReport) -> dict[str, Any]:
+    """``--json``: the result's fields and the engine's."""
+    d = res.to_json()
+    d.update(rep.json)
+    return d

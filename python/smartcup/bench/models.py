@@ -1,7 +1,7 @@
 """Which model the benchmark measures, and the input vectors it feeds.
 
 The benchmark measures the committed default model (or ``--model PATH``).
-:func:`random_model` makes a valid, untrained model of the same shape from a
+:func:`random_bench_model` makes a valid, untrained model of the same shape from a
 seed: the tests of the benchmark tooling use it so they do not depend on a
 trained model (it exercises exactly the same code paths).
 """
@@ -28,8 +28,10 @@ def bench_model(path: str | Path | None = None) -> MLPModel:
     return load_model(p)
 
 
-def random_model(seed: int = 0, hidden: tuple[int, ...] = (16, 32, 16)) -> MLPModel:
-    """An untrained model with He-initialised weights and plausible input scaling."""
+def random_bench_model(seed: int = 0, hidden: tuple[int, ...] = (16, 32, 16)) -> MLPModel:
+    """An untrained model with He-initialised weights, input scaling like the bench's
+    vectors and activations calibrated on :func:`bench_vectors_pa` (the integer path's
+    test models are :func:`smartcup.fixedpoint.testing.random_model`)."""
     rng = np.random.default_rng(seed)
     dims = [4, *hidden, 2]
     mean = rng.uniform(-4000.0, -1000.0, 4).astype(np.float32)
@@ -51,7 +53,7 @@ def random_model(seed: int = 0, hidden: tuple[int, ...] = (16, 32, 16)) -> MLPMo
         layers=layers,
         act_max=np.ones(len(hidden), dtype=np.float32),
         seed=seed,
-        data={"name": f"random_model(seed={seed})", "samples": 0, "sha256": "0" * 64},
+        data={"name": f"random_bench_model(seed={seed})", "samples": 0, "sha256": "0" * 64},
     )
     # calibration: the maximum post-ReLU value per hidden layer on inputs like the vectors
     g = bench_vectors_pa(model, 2000, seed=seed + 1)

@@ -13,24 +13,11 @@ Kernel variants: ``opt`` = the firmware's default, the optimised kernels of
 
 from __future__ import annotations
 
-from pathlib import Path
-
-import numpy as np
-
 from smartcup.bench.build import Source
+from smartcup.c_engine import core_src_dir
 from smartcup.errors import SmartcupError
+from smartcup.fixedpoint.quantize import int_model
 from smartcup.modelfile import MLPModel
-from smartcup.paths import firmware_dir
-
-
-def core_dir() -> Path:
-    return firmware_dir() / "lib" / "smartcup" / "src"
-
-
-def int_model(model: MLPModel):
-    from smartcup.fixedpoint.quantize import quantize
-
-    return quantize(model)
 
 
 def model_header(model: MLPModel) -> str:
@@ -40,7 +27,7 @@ def model_header(model: MLPModel) -> str:
 
 
 def core_sources(model: MLPModel) -> list[Source]:
-    d = core_dir()
+    d = core_src_dir()
     files = sorted(d.glob("*.c")) + sorted(d.glob("*.S"))
     if not files:
         raise SmartcupError(f"no C core sources in {d}")
@@ -60,13 +47,5 @@ def kernel_defines(variant: str) -> tuple[str, ...]:
 
 def has_opt_kernels() -> bool:
     """True when the core selects target kernels (sc_mlp.c includes sc_kernels.h)."""
-    mlp = core_dir() / "sc_mlp.c"
-    return (core_dir() / "sc_kernels.h").exists() and "sc_kernels.h" in mlp.read_text()
-
-
-def reference_outputs(model: MLPModel, g_cpa: np.ndarray, deadband: int = 0):
-    """(eq1, mlp) angles of the Python integer reference for int32 cPa vectors."""
-    from smartcup.fixedpoint.reference import eq1_predict, mlp_predict
-
-    g = np.asarray(g_cpa, dtype=np.int64)
-    return eq1_predict(g, deadband), mlp_predict(int_model(model), g)
+    mlp = core_src_dir() / "sc_mlp.c"
+    return (core_src_dir() / "sc_kernels.h").exists() and "sc_kernels.h" in mlp.read_text()

@@ -37,7 +37,9 @@ import numpy as np
 
 from smartcup.bench import avr, build, ours, peers
 from smartcup.bench.models import SOURCES, bench_vectors_pa, source_vectors_pa
+from smartcup.c_engine import core_src_dir
 from smartcup.errors import MismatchError, SmartcupError
+from smartcup.fixedpoint.quantize import int_model
 from smartcup.modelfile import MLPModel, predict_deg
 
 ARM_TARGETS = ("cortex-m4", "cortex-m0plus")
@@ -142,6 +144,16 @@ def _vectors(model: MLPModel, plan: Plan) -> dict[str, np.ndarray]:
     return {src: source_vectors_pa(model, src, plan.n_vec) for src in plan.sources}
 
 
+def int_reference(model: MLPModel, g_cpa: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(eq1, mlp) centidegrees of the ``int`` predictor (the Python integer reference),
+    dead-band 0: what every measured implementation must return."""
+    from smartcup.predictors import get
+
+    with get("int").open(model) as session:
+        out = session.predict_cpa(np.asarray(g_cpa, dtype=np.int64))
+    return out.cdeg("eq1"), out.cdeg("mlp")
+
+
 def _cpa(g_pa: np.ndarray) -> np.ndarray:
     return np.rint(g_pa * 100.0).astype(np.int64)
 
@@ -151,12 +163,12 @@ def _sizes(rows: Rows, target: build.Target, opt: str, impl: str, core: list[bui
     """flash/RAM of the bench subset (eq. 1 + predict) and of the full API."""
     im = build.build_image(target, opt, "ours", [*core, build.entry_source(OURS_PROTOS,
                                                                           OURS_CALLS)],
-                           include_dirs=[ours.core_dir()], defines=defines)
+                           include_dirs=[core_src_dir()], defines=defines)
     flash, ram = im.flash_ram()
     rows.add(target.name, opt, impl, "core+model", "flash_bytes", flash)
     rows.add(target.name, opt, impl, "core+model", "ram_bytes", ram)
     full = build.build_image(target, opt, "ours-api", [*core, FULL_API_ENTRY],
-                             include_dirs=[ours.core_dir()], defines=defines)
+                             include_dirs=[core_src_dir()], defines=defines)
     flash, ram = full.flash_ram()
     rows.add(target.name, opt, impl, "full-api", "flash_bytes", flash)
     rows.add(target.name, opt, impl, "full-api", "ram_bytes", ram)
@@ -180,7 +192,7 @@ def bench_arm(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], None
     from smartcup.bench.armcount import ArmImage
 
     vecs = _vectors(model, plan)
-    ref = {src: ours.reference_outputs(model, _cpa(g)) for src, g in vecs.items()}
+    ref = {src: int_reference(model, _cpa(g)) for src, g in vecs.items()}
     fdeg = {src: predict_deg(model, g.astype(np.float32).astype(np.float64))
             for src, g in vecs.items()}
     core = ours.core_sources(model)
@@ -194,7 +206,7 @@ def bench_arm(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], None
                 _sizes(rows, t, opt, impl, core, defines)
                 im = build.build_image(
                     t, opt, "ours", [*core, build.entry_source(OURS_PROTOS, OURS_CALLS)],
-                    include_dirs=[ours.core_dir()], defines=defines)
+                    include_dirs=[core_src_dir()], defines=defines)
                 a = ArmImage(im.elf, timing=timing)
                 for what, fn, extra in (("eq1", "sc_eq1_predict", [0]),
                                         ("mlp", "sc_mlp_predict", [])):
@@ -264,10 +276,10 @@ def bench_avr(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], None
                                     "uint16_t")),
             ):
                 image = avr.build_run_image(t, opt, f"ours-{what}", core, spec, 4,
-                                            include_dirs=[ours.core_dir()], defines=defines)
+                                            include_dirs=[core_src_dir()], defines=defines)
                 for src, g_pa in vecs.items():
                     g_cpa = _cpa(g_pa)
-                    ref_eq1, ref_mlp = ours.reference_outputs(model, g_cpa)
+                    ref_eq1, ref_mlp = int_reference(model, g_cpa)
                     want = ref_eq1 if what == "eq1" else ref_mlp
                     res = avr.run(image, spec, g_cpa)
                     n = len(g_cpa)
@@ -326,7 +338,7 @@ def bench_host(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], Non
     n = plan.n_host
     g_pa = bench_vectors_pa(model, n, seed=777)
     g_cpa = np.rint(g_pa * 100.0).astype(np.int64)
-    im = ours.int_model(model)
+    im = int_model(model)
     log("host python-int")
     chunk = PY_CHUNK
 

@@ -25,10 +25,8 @@ from smartcup.commands.train import (
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from smartcup.engines import load_plugins
     from smartcup.evaluation import METHODS
 
-    load_plugins()
     p = add_doc_parser(sub, "evaluate", "reproduce the paper's table (eq. 1 vs MLP)", __doc__)
     add_data_option(p)
     p.add_argument("--runs", type=int, default=5, help="number of runs K (default: 5)")

@@ -1,8 +1,7 @@
 """``smartcup export``: write a trained model in other forms (ONNX, ...).
 
-Every output option comes from the exporter registry
-(:func:`smartcup.engines.register_exporter`): ``--onnx PATH`` is built in; the
-integer path's plugin adds ``--header PATH`` (see smartcup.engines).
+Every output option comes from the exporter registry (:mod:`smartcup.exporters`):
+``--onnx PATH`` (the float MLP as ONNX) and ``--header PATH`` (the fixed-point C header).
 """
 
 from __future__ import annotations
@@ -14,19 +13,18 @@ from smartcup.errors import SmartcupError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from smartcup.engines import EXPORTERS, load_plugins
+    from smartcup.exporters import EXPORTERS
 
-    load_plugins()
     p = add_doc_parser(sub, "export", "export a trained model (ONNX, C header, ...)", __doc__)
     add_model_option(p)
-    # Extension point: one option per registered exporter (smartcup.engines.EXPORTERS).
+    # Extension point: one option per registered exporter (smartcup.exporters.EXPORTERS).
     for ex in EXPORTERS.values():
         p.add_argument(ex.option, dest=f"export_{ex.dest}", metavar=ex.metavar, help=ex.help)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from smartcup.engines import EXPORTERS
+    from smartcup.exporters import EXPORTERS
     from smartcup.modelfile import load_model
     from smartcup.paths import default_model_path
 

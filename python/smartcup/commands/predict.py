@@ -3,8 +3,11 @@
 Writes one CSV row per input row with the columns phi_model_based_deg and
 phi_mlp_deg (degrees in [0, 360), empty = no direction); integer engines add
 their raw integer columns (e.g. phi_model_based_cdeg, phi_mlp_cdeg, 65535 = no
-direction); the last column, cup_state, is free, contact, sealed or unknown.
-The input's phi_deg and delta_mm columns are optional.
+direction) and mlp_out_of_envelope (1 where the integer MLP left its calibrated
+ranges; not from --engine device, whose PREDICT replies carry the angles only);
+the last column, cup_state, is free, contact, sealed or unknown. The input's
+phi_deg and delta_mm columns are optional. The engines are the predictors of
+smartcup.predictors; --engine device runs on a board (--port URL or --board NAME).
 
 The defaults are the firmware's: a direction (both methods) only where the cup
 state is contact -- the rule of smartcup.cupstate on the gauge pressures
@@ -18,10 +21,15 @@ from __future__ import annotations
 import argparse
 import io
 import sys
+from dataclasses import replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from smartcup.commands._common import add_doc_parser, add_model_option
+
+if TYPE_CHECKING:
+    from smartcup.predictors import OpenOptions, Outputs, Predictor
 
 DEADBAND_MAX_PA = (2**32 - 1) // 100  # 42,949,672 Pa = uint32 cPa
 #: SET_THRESHOLDS range of the firmware: 1..17236893 cPa
@@ -30,9 +38,8 @@ THRESHOLD_MAX_PA = 172368.93
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from smartcup.engines import ENGINES, load_plugins
+    from smartcup.predictors import PREDICTORS
 
-    load_plugins()
     p = add_doc_parser(sub, "predict", "predict the yaw for every row of a CSV", __doc__)
     p.add_argument("--data", required=True, metavar="CSV", help="input dataset CSV")
     add_model_option(p)
@@ -40,10 +47,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--engine",
         default="float",
-        choices=list(ENGINES),
-        help="; ".join(f"{e.name}: {e.description}" for e in ENGINES.values())
+        choices=list(PREDICTORS),
+        help="; ".join(f"{e.name}: {e.description}" for e in PREDICTORS.values())
         + " (default: float)",
     )
+    from smartcup.hil.device_verify import add_device_options
+
+    add_device_options(p, verify=False)
     from smartcup.cupstate import (
         DEFAULT_CONTACT_CPA,
         DEFAULT_DEADBAND_CPA,
@@ -102,6 +112,35 @@ def gate_columns(cols: dict[str, np.ndarray], gauge_pa: np.ndarray, contact_cpa:
     return out
 
 
+def prediction_columns(out: Outputs) -> dict[str, np.ndarray]:
+    """The CSV columns of a session's outputs, in order: phi_model_based_deg, phi_mlp_deg
+    (degrees, NaN = no direction), then for an integer predictor phi_model_based_cdeg,
+    phi_mlp_cdeg (65535 = no direction) and, where the implementation reports it,
+    mlp_out_of_envelope (1 when the integer MLP left its calibrated ranges, else 0)."""
+    cols: dict[str, np.ndarray] = {"phi_model_based_deg": out.deg("eq1"),
+                                   "phi_mlp_deg": out.deg("mlp")}
+    if out.eq1_cdeg is not None and out.mlp_cdeg is not None:
+        cols["phi_model_based_cdeg"] = np.asarray(out.eq1_cdeg, dtype=np.int64)
+        cols["phi_mlp_cdeg"] = np.asarray(out.mlp_cdeg, dtype=np.int64)
+    if out.out_of_envelope is not None:
+        cols["mlp_out_of_envelope"] = (np.asarray(out.out_of_envelope) != 0).astype(np.int64)
+    return cols
+
+
+def device_options(pred: Predictor, args: argparse.Namespace) -> OpenOptions:
+    """The device options of ``args`` for ``pred``; a one-line error when --port/--board
+    are given to a predictor that is not a device, or missing for one that is."""
+    from smartcup.errors import SmartcupError
+    from smartcup.predictors import OpenOptions
+
+    port, board = getattr(args, "port", None), getattr(args, "board", None)
+    if pred.device and not (port or board):
+        raise SmartcupError(f"engine {args.engine} needs --port URL or --board NAME")
+    if (port or board) and not pred.device:
+        raise SmartcupError(f"--port/--board select a device; engine {args.engine} is not one")
+    return OpenOptions(port=port, board=board, window=getattr(args, "window", None))
+
+
 def format_columns(cols: dict[str, np.ndarray]) -> str:
     names = list(cols)
     str_cols = []
@@ -123,10 +162,10 @@ def format_columns(cols: dict[str, np.ndarray]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from smartcup.dataset import load_data
-    from smartcup.engines import ENGINES
     from smartcup.errors import SmartcupError
     from smartcup.modelfile import atomic_write_bytes, load_model
     from smartcup.paths import default_model_path
+    from smartcup.predictors import get
 
     if not 0 <= args.deadband_pa <= DEADBAND_MAX_PA:
         # the integer engines take it as a uint32 in cPa; any |v| is below this anyway
@@ -140,9 +179,13 @@ def run(args: argparse.Namespace) -> int:
                                 f"{THRESHOLD_MIN_PA}..{THRESHOLD_MAX_PA} Pa (the firmware's "
                                 "range, 1..17236893 cPa)")
         thresholds[opt] = cpa
-    model = load_model(args.model or default_model_path())
+    pred = get(args.engine)
+    options = device_options(pred, args)
+    model_path = args.model or default_model_path()
+    model = load_model(model_path)
     ds = load_data(args.data, require_labels=False)
-    cols = ENGINES[args.engine].fn(model, ds, float(args.deadband_pa))
+    with pred.open(model, replace(options, model_path=args.model), args.engine) as session:
+        cols = prediction_columns(session.predict(ds.gauge_pa, float(args.deadband_pa)))
     for k, v in cols.items():
         if np.shape(v) != (len(ds),):
             raise SmartcupError(f"engine {args.engine}: column {k} has the wrong length")

@@ -150,7 +150,7 @@ def run(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
-    from smartcup.search.methods import make_sources
+    from smartcup.search.methods import close_sources, make_sources
     from smartcup.search.physics import PhysicsParams
     from smartcup.search.runner import device_agreement, format_table, run_benchmark
 
@@ -165,12 +165,7 @@ def run(args: argparse.Namespace) -> int:
                                   physics=PhysicsParams(sealed_vacuum_pa=args.sealed_vacuum_pa,
                                                         cup_seed=cup_seed, ideal_cup=ideal))
     finally:
-        for s in sources:
-            s.close()
-        for s in sources:
-            link = getattr(s, "link", None)
-            if link is not None:
-                link.close()
+        close_sources(sources)
     print(f"world {args.world}, radius {args.radius_mm:g} mm, {args.steps} steps, "
           f"seed {args.seed}, model {model_path}")
     print(format_table(cells))

@@ -135,3 +135,13 @@ def quantize(model: MLPModel) -> IntModel:
     )
     prove(im)
     return im
+
+
+def int_model(model: MLPModel) -> IntModel:
+    """``quantize(model)``, cached on the float model object (quantising is deterministic,
+    so every caller of one model shares one integer model)."""
+    cached = getattr(model, "_smartcup_int_model", None)
+    if cached is None:
+        cached = quantize(model)
+        model._smartcup_int_model = cached  # type: ignore[attr-defined]
+    return cached

@@ -1,0 +1,84 @@
+"""The options of ``smartcup export``: one :class:`Exporter` per output form.
+
+An exporter is an option (``--onnx``), its metavar, a help line and
+``fn(model, model_path, out_path, args) -> str`` that writes ``out_path`` and returns a
+one-line summary (printed). ``smartcup export`` adds one option per entry of
+:data:`EXPORTERS`, in registration order. Adding one: write the function and add a
+:func:`register_exporter` line at the end of this module.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from smartcup.modelfile import MLPModel
+
+ExporterFn = Callable[[MLPModel, str, str, Any], str]
+
+
+@dataclass(frozen=True)
+class Exporter:
+    option: str  # e.g. "--onnx"
+    metavar: str
+    help: str
+    fn: ExporterFn
+
+    @property
+    def dest(self) -> str:
+        return self.option.lstrip("-").replace("-", "_")
+
+
+EXPORTERS: dict[str, Exporter] = {}
+
+
+def register_exporter(option: str, metavar: str, help: str, fn: ExporterFn) -> None:
+    if not option.startswith("--"):
+        raise ValueError("exporter options look like --name")
+    EXPORTERS[option] = Exporter(option, metavar, help, fn)
+
+
+def write_onnx(model: MLPModel, model_path: str, out_path: str, args: Any = None) -> str:
+    """The float MLP as ONNX at ``out_path``; returns a one-line summary."""
+    from smartcup.onnx_export import OPSET
+    from smartcup.onnx_export import write_onnx as write
+
+    write(model, out_path)
+    return (
+        f"wrote {out_path} (ONNX opset {OPSET}, input gauge_pa [N,4], "
+        f"output head [N,{model.outputs}])"
+    )
+
+
+def write_header(model: MLPModel, model_path: str, out_path: str, args: Any = None) -> str:
+    """Render smartcup_model.h for ``model`` to ``out_path``; returns a one-line summary."""
+    from pathlib import Path
+
+    from smartcup.codegen.render import header_meta, render_header
+    from smartcup.fixedpoint.modelhash import model_hash
+    from smartcup.fixedpoint.quantize import int_model
+    from smartcup.modelfile import atomic_write_bytes
+
+    im = int_model(model)
+    raw = Path(model_path).read_bytes() if model_path and Path(model_path).is_file() else None
+    text = render_header(im, header_meta(model, raw))
+    atomic_write_bytes(out_path, text.encode())
+    n_w = sum(lay.w.size for lay in im.layers)
+    return (f"wrote {out_path} (model {model_hash(im)}, format version {im.format_version}, "
+            f"{'-'.join(map(str, im.dims))}, {n_w} int8 weights, input shifts "
+            f"{','.join(str(int(k)) for k in im.in_shift)})")
+
+
+register_exporter(
+    "--onnx",
+    "PATH",
+    "write the float MLP as ONNX (normalisation in the graph; input gauge_pa [N,4] float32, "
+    "output the head; phi = atan2(out1, out0) on the host)",
+    write_onnx,
+)
+register_exporter(
+    "--header", "PATH",
+    "write the fixed-point C header smartcup_model.h (integer model, hash, self-test vectors)",
+    write_header,
+)
