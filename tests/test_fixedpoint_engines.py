@@ -44,14 +44,19 @@ def test_predict_int_and_c_engines_agree_and_write_raw_columns(tmp_path, small_s
 
 
 def test_int_engine_dead_band_in_pa():
-    from smartcup.fixedpoint.plugin import _int_engine
+    from smartcup.commands.predict import prediction_columns
+    from smartcup.predictors import get
 
     p_atm = np.full(3, 100_000.0)
     p = p_atm[:, None] - np.array([[0, 0, 0, 10.0], [0, 0, 0, 20.0], [0, 0, 0, 0]])
-    cols = _int_engine(random_model(1), Dataset(p, p_atm), 20.0)
-    # |v| = 10*sqrt(2) = 14.1 Pa and 28.3 Pa against a 20 Pa dead-band
-    assert cols["phi_model_based_cdeg"].tolist() == [0xFFFF, 4500, 0xFFFF]
-    assert np.isnan(cols["phi_model_based_deg"][0]) and cols["phi_model_based_deg"][1] == 45.0
+    for name in ("int", "c"):
+        with get(name).open(random_model(1)) as session:
+            cols = prediction_columns(session.predict(Dataset(p, p_atm).gauge_pa, 20.0))
+        # |v| = 10*sqrt(2) = 14.1 Pa and 28.3 Pa against a 20 Pa dead-band
+        assert cols["phi_model_based_cdeg"].tolist() == [0xFFFF, 4500, 0xFFFF], name
+        assert np.isnan(cols["phi_model_based_deg"][0]) and cols["phi_model_based_deg"][1] == 45.0
+        assert list(cols) == ["phi_model_based_deg", "phi_mlp_deg", "phi_model_based_cdeg",
+                              "phi_mlp_cdeg", "mlp_out_of_envelope"]
 
 
 def test_integer_mlp_within_0_1_deg_of_float_on_default_model(tmp_path):
@@ -65,8 +70,6 @@ def test_integer_mlp_within_0_1_deg_of_float_on_default_model(tmp_path):
     # When the sweep is the model's training data, evaluate_model uses the model's own
     # validation split; otherwise (simulator changed since the model was trained) all rows.
     print("\nevaluated on", "the validation split" if sha == model.data["sha256"] else "all rows")
-    import smartcup.fixedpoint.plugin  # noqa: F401  (registers mlp_int, model_based_int)
-
     from smartcup.dataset import load_dataset
 
     rep = evaluate_model(model, load_dataset(path))

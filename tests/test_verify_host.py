@@ -14,12 +14,8 @@ from smartcup.fixedpoint.quantize import quantize
 from smartcup.fixedpoint.testing import random_model
 from smartcup.modelfile import save_model
 from smartcup.paths import default_model_path
-from smartcup.verification import (
-    EngineOutputs,
-    HostEngine,
-    generate_vectors,
-    run_verification,
-)
+from smartcup.predictors import CSession, OpenOptions, Outputs
+from smartcup.verification import generate_vectors, run_verification
 
 
 @pytest.fixture(scope="module")
@@ -98,23 +94,24 @@ def test_flipped_rounding_is_caught_with_location(model_file, tmp_path, capsys):
         "q0", "acc1", "a1", "acc2", "a2", "acc3", "a3", "acc_head", "angle"}
 
 
-class _LyingEngine(HostEngine):
+class _LyingEngine(CSession):
     """The host engine with one corrupted layer-2 accumulator in its trace and output."""
 
     calls = 0
+    name = "host"
 
-    def run(self, g, deadband, trace):
-        out = super().run(g, deadband, trace)
+    def predict_cpa(self, g, deadband=0, outputs=("eq1", "mlp"), flags=False, trace=False):
+        out = super().predict_cpa(g, deadband, outputs, flags, trace)
         self.calls += 1
         if self.calls > 1:  # only the first chunk
             return out
-        mlp = out.mlp.copy()
+        mlp = out.mlp_cdeg.copy()
         mlp[7] ^= 1
         tr = None
         if out.trace is not None:
             tr = out.trace.copy()
             tr[7, 4 + 32 + 5] += 1
-        return EngineOutputs(out.eq1, mlp, tr)
+        return Outputs(eq1_cdeg=out.eq1_cdeg, mlp_cdeg=mlp, trace=tr)
 
     def trace(self, g):  # only asked for the one mismatching vector
         t = super().trace(g).copy()
@@ -123,13 +120,16 @@ class _LyingEngine(HostEngine):
 
 
 def test_comparator_names_the_diverging_layer():
-    im = quantize(random_model(31))
+    model = random_model(31)
+    im = quantize(model)
     vs = generate_vectors(40_000, seed=0, im=im)
-    res = run_verification(_LyingEngine(im), im, vs, layers=True, progress=False)
+    res = run_verification(_LyingEngine(model, OpenOptions()), im, vs, layers=True,
+                           progress=False)
     assert res.mismatches == 1 and res.mlp_mismatches == 1 and res.trace_mismatches == 1
     assert res.first is not None and res.first.index == 7
     assert res.first.diverged_at.startswith("acc2[5]")
-    res = run_verification(_LyingEngine(im), im, vs, layers=False, progress=False)
+    res = run_verification(_LyingEngine(model, OpenOptions()), im, vs, layers=False,
+                           progress=False)
     assert res.mismatches == 1
     assert res.first.diverged_at.startswith("acc2[5]")  # located by a single-vector trace
 

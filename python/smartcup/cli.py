@@ -57,13 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for name in COMMANDS:
-        try:
-            mod = importlib.import_module(f"smartcup.commands.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"smartcup.commands.{name}":
-                continue  # command not built yet
-            raise
-        mod.register(sub)
+        importlib.import_module(f"smartcup.commands.{name}").register(sub)
     return parser
 
 
