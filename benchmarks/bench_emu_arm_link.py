@@ -37,12 +37,12 @@ def main() -> int:
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args()
 
-    from smartcup.hil.device_verify import DeviceEngine
+    from smartcup.hil.device_verify import DeviceSession
     from smartcup.hil.launchers import launch
 
     res: dict[str, object] = {}
     with launch("emu-arm") as board:
-        eng = DeviceEngine(board.url)
+        eng = DeviceSession(board.url)
         dev = eng.dev
         ping = {}
         for n in (0, 16, 64, 240):

@@ -124,3 +124,34 @@ def test_verify_passes_on_an_honest_fake_device(run_cli, im):
     dev.srv.close()
     assert code == 0, stdout + stderr
     assert "mismatches: 0" in stdout
+
+
+def test_predict_on_the_device_engine_gives_the_int_engines_angles(run_cli, tmp_path, im,
+                                                                   small_sweep_csv):
+    dev = FakeDevice(im, corrupt_every=10**9)
+    dev.start()
+    out_dev, out_int = tmp_path / "dev.csv", tmp_path / "int.csv"
+    code, stdout, stderr = run_cli("predict", "--engine", "device", "--port", dev.url,
+                                   "--data", small_sweep_csv, "--out", out_dev,
+                                   "--deadband-pa", "12")
+    dev.srv.close()
+    assert code == 0, stdout + stderr
+    assert run_cli("predict", "--engine", "int", "--data", small_sweep_csv, "--out", out_int,
+                   "--deadband-pa", "12")[0] == 0
+    a = out_dev.read_text().splitlines()
+    b = out_int.read_text().splitlines()
+    # the same rows and angles; PREDICT replies carry no out-of-envelope flags, so the
+    # device engine writes no mlp_out_of_envelope column
+    cols_b = b[0].split(",")
+    keep = [k for k, c in enumerate(cols_b) if c != "mlp_out_of_envelope"]
+    assert a[0].split(",") == [cols_b[k] for k in keep]
+    assert len(a) == len(b) > 100
+    for ra, rb in zip(a[1:], b[1:], strict=True):
+        fb = rb.split(",")
+        assert ra.split(",") == [fb[k] for k in keep]
+    assert dev.deadband == 1000  # the device's dead-band restored on close
+
+
+def test_verify_refuses_a_device_option_for_the_host_engine(run_cli):
+    code, _, stderr = run_cli("verify", "--engine", "host", "--port", "socket://127.0.0.1:9")
+    assert code == 2 and "--port/--board select the device engine, not host" in stderr
