@@ -22,7 +22,7 @@ from smartcup.bench import build, ours
 from smartcup.bench.armcount import ArmImage
 from smartcup.bench.models import SOURCES, bench_model, source_vectors_pa
 from smartcup.bench.run import OURS_CALLS, OURS_PROTOS, int_reference
-from smartcup.c_engine import core_src_dir
+from smartcup.ccore.host import core_src_dir
 from smartcup.paths import firmware_dir
 
 

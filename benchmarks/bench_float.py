@@ -29,13 +29,13 @@ def main() -> int:
     import torch
 
     from smartcup.bench.host import best_rate
-    from smartcup.dataset import Dataset
-    from smartcup.mlp import to_torch
-    from smartcup.modelfile import load_model, predict_deg
-    from smartcup.onnx_export import onnx_head, onnx_session, to_onnx_bytes
+    from smartcup.dataset.simulator import simulate
+    from smartcup.dataset.table import Dataset
+    from smartcup.model.mlp import to_torch
+    from smartcup.model.modelfile import load_model, predict_deg
+    from smartcup.model.onnx_export import onnx_head, onnx_session, to_onnx_bytes
+    from smartcup.model.training import TrainConfig, fit
     from smartcup.paths import default_model_path
-    from smartcup.simulator import simulate
-    from smartcup.training import TrainConfig, fit
 
     t = time.perf_counter()
     res = simulate(seed=0)

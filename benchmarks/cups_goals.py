@@ -21,15 +21,15 @@ from dataclasses import replace
 
 import numpy as np
 
-from smartcup.angles import rmse_deg, wrapped_error_deg
-from smartcup.calibration import CalibrationConfig, calibrate
-from smartcup.dataset import Dataset, load_dataset
+from smartcup.dataset.simulator import draw_cup, population_cup, simulate
+from smartcup.dataset.table import Dataset, load_dataset
 from smartcup.fixedpoint import reference as ref
 from smartcup.fixedpoint.quantize import int_model
-from smartcup.model_based import predict_eq1_deg
-from smartcup.modelfile import load_model, predict_deg
-from smartcup.simulator import draw_cup, population_cup, simulate
-from smartcup.training import TrainConfig, fit
+from smartcup.model.angles import rmse_deg, wrapped_error_deg
+from smartcup.model.calibration import CalibrationConfig, calibrate
+from smartcup.model.eq1 import predict_eq1_deg
+from smartcup.model.modelfile import load_model, predict_deg
+from smartcup.model.training import TrainConfig, fit
 
 
 def per_cup(model, ds: Dataset) -> dict:

@@ -114,7 +114,7 @@ def main() -> int:
     from smartcup.fixedpoint import reference as ref
     from smartcup.fixedpoint.modelhash import model_hash
     from smartcup.fixedpoint.quantize import quantize
-    from smartcup.modelfile import load_model
+    from smartcup.model.modelfile import load_model
     from smartcup.paths import default_model_path
 
     rng = random.Random(args.seed)

@@ -43,11 +43,11 @@ def _fmt_rmse(x: Any) -> str:
 
 
 def header_meta(model: Any, model_bytes: bytes | None = None) -> dict[str, Any]:
-    """Header comment metadata from a float :class:`smartcup.modelfile.MLPModel`."""
+    """Header comment metadata from a float :class:`smartcup.model.modelfile.MLPModel`."""
     tr = model.training or {}
     data = model.data or {}
     if model_bytes is None:
-        from smartcup.modelfile import model_to_bytes
+        from smartcup.model.modelfile import model_to_bytes
 
         model_bytes = model_to_bytes(model)
     dims = "-".join(str(d) for d in [model.inputs, *model.hidden, model.outputs])

@@ -19,7 +19,7 @@ import numpy as np
 from jinja2 import Environment, FileSystemLoader, StrictUndefined
 
 from smartcup.errors import SmartcupError
-from smartcup.modelfile import MLPModel
+from smartcup.model.modelfile import MLPModel
 
 TEMPLATE = "float_mlp.h.j2"
 _HEAD_DOC = {

@@ -164,7 +164,7 @@ def model_header_dir(model_path: Path | None) -> Path | None:
     from smartcup.codegen.render import header_meta, render_header
 
     from smartcup.fixedpoint.quantize import quantize
-    from smartcup.modelfile import load_model
+    from smartcup.model.modelfile import load_model
 
     raw = Path(model_path).read_bytes()
     model = load_model(model_path)

@@ -2,8 +2,8 @@
 while any serial tool talks to the firmware (``smartcup emulate --scene``).
 
 :class:`Scene` gives the four absolute chamber pressures (cPa) at time ``t`` since the
-scene started, from the project's simulator physics (:mod:`smartcup.geometry` covered
-fractions, :func:`smartcup.simulator.empirical_vacuum_pa` -- the published law -- and one
+scene started, from the project's simulator physics (:mod:`smartcup.dataset.geometry` covered
+fractions, :func:`smartcup.dataset.simulator.empirical_vacuum_pa` -- the published law -- and one
 drawn cup's chamber gains and wall errors, plus 6 Pa of sensor noise). Every scene starts
 with ``free_s`` seconds in free air at the chips' boot pressure (101325 Pa in every
 chamber), so the firmware's automatic tare sees the atmosphere; then:
@@ -62,7 +62,7 @@ class Scene:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        from smartcup.simulator import SimParams, draw_cup
+        from smartcup.dataset.simulator import SimParams, draw_cup
 
         rng = np.random.default_rng(self.seed)
         self._cup = draw_cup(SimParams(), rng)
@@ -78,8 +78,8 @@ class Scene:
 
     def vacuum_pa(self, t: float) -> np.ndarray:
         """Noise-free chamber vacuum (Pa, 4) at time ``t``."""
-        from smartcup.geometry import covered_fractions
-        from smartcup.simulator import empirical_vacuum_pa
+        from smartcup.dataset.geometry import covered_fractions
+        from smartcup.dataset.simulator import empirical_vacuum_pa
 
         pose = self.pose(t)
         f = (np.zeros(4) if pose is None else

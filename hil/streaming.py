@@ -2,7 +2,7 @@
 
 - :func:`parse_text_line` reads a stream line the way the lab's host code does
   (``split(' ')``, ``float()`` of the fields) and returns a :class:`StreamRow`.
-- :class:`SweepDriver` plays a sweep of :mod:`smartcup.simulator` into an emulated
+- :class:`SweepDriver` plays a sweep of :mod:`smartcup.dataset.simulator` into an emulated
   board's simulated chips through SET_SIM_PRESSURE (tare per pose, as the lab does),
   so the real sensor loop produces the stream; it knows the true yaw of every
   pressure vector it set.
@@ -115,7 +115,7 @@ class SweepDriver:
     def __init__(self, dev: pr.Device, delta_mm: float = 10.0, yaw_step_deg: float = 5.0,
                  samples_per_pose: int = 4, rate_hz: float = 50.0, seed: int = 0,
                  repeat: bool = True) -> None:
-        from smartcup.simulator import SimParams, simulate
+        from smartcup.dataset.simulator import SimParams, simulate
 
         sim = simulate(SimParams(offsets_mm=[delta_mm], yaw_step_deg=yaw_step_deg,
                                  samples_per_pose=samples_per_pose), seed=seed)

@@ -20,8 +20,8 @@ def repo_root() -> Path:
 def small_sweep_csv(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A small simulated sweep (offsets 7, 10.5, 14 mm; yaw every 15 deg; 12 samples
     per pose = 864 rows) in the dataset CSV format, written once per session."""
-    from smartcup.dataset import Dataset, write_dataset
-    from smartcup.simulator import SimParams, simulate
+    from smartcup.dataset.simulator import SimParams, simulate
+    from smartcup.dataset.table import Dataset, write_dataset
 
     res = simulate(
         SimParams(offsets_mm=(7.0, 10.5, 14.0), yaw_step_deg=15.0, samples_per_pose=12), seed=3

@@ -85,7 +85,7 @@ def test_int_session_runs_eq1_for_a_head_without_an_integer_mlp():
 
 
 def test_commands_select_from_the_registry():
-    from smartcup.evaluation import METHODS as EVAL
+    from smartcup.model.evaluation import METHODS as EVAL
     from smartcup.search.methods import METHODS as SEARCH
 
     assert [(m.name, m.predictor, m.output) for m in EVAL.values()] == [

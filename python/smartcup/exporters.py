@@ -13,7 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from smartcup.modelfile import MLPModel
+from smartcup.model.modelfile import MLPModel
 
 ExporterFn = Callable[[MLPModel, str, str, Any], str]
 
@@ -41,8 +41,8 @@ def register_exporter(option: str, metavar: str, help: str, fn: ExporterFn) -> N
 
 def write_onnx(model: MLPModel, model_path: str, out_path: str, args: Any = None) -> str:
     """The float MLP as ONNX at ``out_path``; returns a one-line summary."""
-    from smartcup.onnx_export import OPSET
-    from smartcup.onnx_export import write_onnx as write
+    from smartcup.model.onnx_export import OPSET
+    from smartcup.model.onnx_export import write_onnx as write
 
     write(model, out_path)
     return (
@@ -58,7 +58,7 @@ def write_header(model: MLPModel, model_path: str, out_path: str, args: Any = No
     from smartcup.codegen.render import header_meta, render_header
     from smartcup.fixedpoint.modelhash import model_hash
     from smartcup.fixedpoint.quantize import int_model
-    from smartcup.modelfile import atomic_write_bytes
+    from smartcup.model.modelfile import atomic_write_bytes
 
     im = int_model(model)
     raw = Path(model_path).read_bytes() if model_path and Path(model_path).is_file() else None

@@ -13,7 +13,7 @@ name      kind      what
 float     float     numpy float64: eq. 1 and the float MLP
 onnx      float     eq. 1 in numpy, the float MLP exported to ONNX (onnxruntime)
 int       integer   the integer path's Python reference (smartcup.fixedpoint.reference)
-c         integer   the C core built for the host (smartcup.c_engine); alias ``host``
+c         integer   the C core built for the host (smartcup.ccore.host); alias ``host``
 device    integer   a board over serial (``--port URL``) or a booted emulated board
                     (``--board NAME``): PREDICT frames (smartcup.hil.device_verify)
 ========  ========  ==========================================================
@@ -50,7 +50,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smartcup.errors import SmartcupError
-from smartcup.modelfile import MLPModel
+from smartcup.model.modelfile import MLPModel
 
 Kind = Literal["float", "integer"]
 OUTPUTS: tuple[str, ...] = ("eq1", "mlp")
@@ -174,13 +174,13 @@ class FloatSession(Session):
         self.model = model
 
     def mlp_deg(self, g: NDArray[np.float64]) -> NDArray[np.float64]:
-        from smartcup.modelfile import predict_deg
+        from smartcup.model.modelfile import predict_deg
 
         return predict_deg(self.model, g)
 
     def predict(self, gauge_pa: Any, deadband_pa: float = 0.0,
                 outputs: Sequence[str] = OUTPUTS) -> Outputs:
-        from smartcup.model_based import predict_eq1_deg
+        from smartcup.model.eq1 import predict_eq1_deg
 
         out = Outputs()
         if "eq1" in outputs:
@@ -194,7 +194,7 @@ class OnnxSession(FloatSession):
     """eq. 1 in numpy, the float MLP exported to ONNX and run in onnxruntime."""
 
     def mlp_deg(self, g: NDArray[np.float64]) -> NDArray[np.float64]:
-        from smartcup.onnx_export import onnx_predict_deg
+        from smartcup.model.onnx_export import onnx_predict_deg
 
         return onnx_predict_deg(self.model, g)
 
@@ -257,12 +257,12 @@ class IntSession(IntegerSession):
 
 
 class CSession(IntegerSession):
-    """The C core built with the host compiler, through ctypes (:mod:`smartcup.c_engine`)."""
+    """The C core built with the host compiler, through ctypes (:mod:`smartcup.ccore.host`)."""
 
     supports_trace = True
 
     def __init__(self, model: MLPModel, options: OpenOptions) -> None:
-        from smartcup.c_engine import load_core
+        from smartcup.ccore.host import load_core
         from smartcup.fixedpoint.quantize import int_model
 
         self.core = load_core(int_model(model), defines=tuple(options.defines))

@@ -31,7 +31,7 @@ import numpy as np
 
 from smartcup.bench import build
 from smartcup.errors import SmartcupError
-from smartcup.modelfile import MLPModel, predict_deg
+from smartcup.model.modelfile import MLPModel, predict_deg
 
 SOURCES = (
     "Source/FullyConnectedFunctions/arm_fully_connected_s8.c",

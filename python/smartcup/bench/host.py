@@ -6,7 +6,7 @@ warm-up run):
 
 - ``python-int``: the Python integer reference (numpy, vectorised),
   ``smartcup.fixedpoint.reference`` (MLP and eq. 1);
-- ``smartcup-int``: the C core through the host harness (``smartcup.c_engine``,
+- ``smartcup-int``: the C core through the host harness (``smartcup.ccore.host``,
   ctypes, batch entry point; both methods are computed per call, so the MLP
   figure is a lower bound);
 - ``float-torch``: the float model in torch (CPU, no grad, one batch);
@@ -34,7 +34,7 @@ import numpy as np
 from smartcup.bench import peers
 from smartcup.bench.build import Source
 from smartcup.errors import SmartcupError
-from smartcup.modelfile import MLPModel
+from smartcup.model.modelfile import MLPModel
 from smartcup.paths import cache_dir
 
 
@@ -141,7 +141,7 @@ def onnx_session(model: MLPModel):
     import onnxruntime as ort
     import torch
 
-    from smartcup.mlp import to_torch
+    from smartcup.model.mlp import to_torch
 
     net = to_torch(model)
     path = Path(tempfile.mkdtemp(prefix="smartcup-bench-")) / "model.onnx"

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smartcup.errors import SmartcupError
-from smartcup.modelfile import MLPModel, forward_numpy, load_model
+from smartcup.model.modelfile import MLPModel, forward_numpy, load_model
 from smartcup.paths import default_model_path
 
 P_MAX_PA = 172_368.925
@@ -97,7 +97,7 @@ SIM_SEED = 1
 
 
 def _sweep_gauge_pa(seed: int) -> NDArray[np.float64]:
-    from smartcup.simulator import simulate
+    from smartcup.dataset.simulator import simulate
 
     res = simulate(seed=seed)
     return np.rint((res.p - res.p_atm[:, None]) * 100.0) / 100.0

@@ -14,10 +14,10 @@ Kernel variants: ``opt`` = the firmware's default, the optimised kernels of
 from __future__ import annotations
 
 from smartcup.bench.build import Source
-from smartcup.c_engine import core_src_dir
+from smartcup.ccore.host import core_src_dir
 from smartcup.errors import SmartcupError
 from smartcup.fixedpoint.quantize import int_model
-from smartcup.modelfile import MLPModel
+from smartcup.model.modelfile import MLPModel
 
 
 def model_header(model: MLPModel) -> str:

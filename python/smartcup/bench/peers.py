@@ -31,7 +31,7 @@ import numpy as np
 
 from smartcup.bench.build import Source
 from smartcup.errors import SmartcupError
-from smartcup.modelfile import MLPModel
+from smartcup.model.modelfile import MLPModel
 
 EMLEARN_PREFIX = "scpeer"
 

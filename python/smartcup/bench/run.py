@@ -37,10 +37,10 @@ import numpy as np
 
 from smartcup.bench import avr, build, ours, peers
 from smartcup.bench.models import SOURCES, bench_vectors_pa, source_vectors_pa
-from smartcup.c_engine import core_src_dir
+from smartcup.ccore.host import core_src_dir
 from smartcup.errors import MismatchError, SmartcupError
 from smartcup.fixedpoint.quantize import int_model
-from smartcup.modelfile import MLPModel, predict_deg
+from smartcup.model.modelfile import MLPModel, predict_deg
 
 ARM_TARGETS = ("cortex-m4", "cortex-m0plus")
 PY_CHUNK = 16_384
@@ -356,7 +356,7 @@ def bench_host(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], Non
     rows.add("host", "", "python-int", "eq1", "predictions_per_s", host.best_rate(py_eq1, n),
              n=n, **note)
     log("host smartcup-int (C core, ctypes)")
-    from smartcup.c_engine import load_core
+    from smartcup.ccore.host import load_core
 
     g32 = g_cpa.astype(np.int32)
     for impl, variant in _ours_impls():
@@ -366,7 +366,7 @@ def bench_host(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], Non
     log("host float-torch / float-onnx")
     import torch
 
-    from smartcup.mlp import to_torch
+    from smartcup.model.mlp import to_torch
 
     net = to_torch(model)
     x = torch.from_numpy(g_pa.astype(np.float32))

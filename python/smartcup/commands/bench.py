@@ -91,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
     if goals:
         print("\ngoals:")
         print("\n".join(goals))
-    from smartcup.modelfile import atomic_write_bytes
+    from smartcup.model.modelfile import atomic_write_bytes
 
     # like every output: temp file + rename, missing directories created
     if args.json:

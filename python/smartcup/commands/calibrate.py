@@ -20,8 +20,8 @@ from smartcup.errors import SmartcupError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from smartcup.calibration import CalibrationConfig
     from smartcup.commands.train import seed_type
+    from smartcup.model.calibration import CalibrationConfig
 
     d = CalibrationConfig()
     p = add_doc_parser(sub, "calibrate", "adapt a model to one cup from a short recording",
@@ -41,9 +41,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from smartcup.calibration import CalibrationConfig, calibrate
-    from smartcup.dataset import load_data
-    from smartcup.modelfile import atomic_write_bytes, load_model, save_model
+    from smartcup.dataset.table import load_data
+    from smartcup.model.calibration import CalibrationConfig, calibrate
+    from smartcup.model.modelfile import atomic_write_bytes, load_model, save_model
 
     if args.steps < 0 or args.fine_tune_epochs < 0:
         raise SmartcupError("--steps and --fine-tune-epochs must be >= 0")

@@ -25,7 +25,7 @@ from smartcup.commands.train import (
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from smartcup.evaluation import METHODS
+    from smartcup.model.evaluation import METHODS
 
     p = add_doc_parser(sub, "evaluate", "reproduce the paper's table (eq. 1 vs MLP)", __doc__)
     add_data_option(p)
@@ -61,8 +61,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from smartcup.errors import SmartcupError
-    from smartcup.evaluation import evaluate, evaluate_model, format_table
-    from smartcup.modelfile import atomic_write_bytes, load_model
+    from smartcup.model.evaluation import evaluate, evaluate_model, format_table
+    from smartcup.model.modelfile import atomic_write_bytes, load_model
 
     methods = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None
     if args.runs < 1:
@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
         run0 = rep.runs[0]
         if "mlp" not in run0.predictions or "model_based" not in run0.predictions:
             raise SmartcupError("--plot needs the methods mlp and model_based")
-        from smartcup.plots import fig2_png
+        from smartcup.model.plots import fig2_png
 
         true = ds.phi_deg[run0.val_idx]
         fig2_png(

@@ -25,7 +25,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from smartcup.exporters import EXPORTERS
-    from smartcup.modelfile import load_model
+    from smartcup.model.modelfile import load_model
     from smartcup.paths import default_model_path
 
     chosen = [(ex, getattr(args, f"export_{ex.dest}", None)) for ex in EXPORTERS.values()]

@@ -161,9 +161,9 @@ def format_columns(cols: dict[str, np.ndarray]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from smartcup.dataset import load_data
+    from smartcup.dataset.table import load_data
     from smartcup.errors import SmartcupError
-    from smartcup.modelfile import atomic_write_bytes, load_model
+    from smartcup.model.modelfile import atomic_write_bytes, load_model
     from smartcup.paths import default_model_path
     from smartcup.predictors import get
 

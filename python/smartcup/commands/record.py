@@ -9,7 +9,7 @@ stream's): the four gauge pressures the device computed with the tare in force, 
 with the pose the robot (or the script) says the cup is at. Rows are written and flushed
 as they arrive; a device that vanishes is a one-line error and the rows already written
 stay. Columns: p1_pa..p4_pa, p_atm_pa, phi_deg, delta_mm, pose_id, cup_id (the dataset
-format, docs in smartcup.dataset), then cycle and tare1_pa..tare4_pa. The written
+format, docs in smartcup.dataset.table), then cycle and tare1_pa..tare4_pa. The written
 pressures are ``p_atm + g_i`` with ``p_atm`` the mean of the four tares, so that
 ``p_i - p_atm`` is exactly the device's gauge g_i (cPa / 100) and a model trained or
 calibrated on the file sees what the device's MLP sees.
@@ -162,7 +162,7 @@ class _Sim:
 
         import numpy as np
 
-        from smartcup.simulator import SimParams, draw_cup, population_cup
+        from smartcup.dataset.simulator import SimParams, draw_cup, population_cup
 
         if sim_cup is None:
             params, cup_seed = SimParams(), int(seed)
@@ -181,7 +181,7 @@ class _Sim:
 
         import numpy as np
 
-        from smartcup.simulator import simulate
+        from smartcup.dataset.simulator import simulate
 
         seed = int(np.random.SeedSequence([self.seed, self.k]).generate_state(1)[0])
         res = simulate(replace(self.params, poses=[(offset, yaw)]), seed=seed, cup=self.cup)

@@ -174,7 +174,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"{a['device']} vs {a['reference']} ({a['controller']}): {a['identical']} of "
               f"{a['trials']} trials identical step for step")
     if args.json:
-        from smartcup.modelfile import atomic_write_bytes
+        from smartcup.model.modelfile import atomic_write_bytes
 
         doc = {"world": args.world, "radius_mm": args.radius_mm, "steps_limit": args.steps,
                "seed": args.seed, "cells": [c.summary() for c in cells]}
@@ -194,7 +194,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _load_model(path: str | None) -> tuple[Any, str]:
-    from smartcup.modelfile import load_model
+    from smartcup.model.modelfile import load_model
     from smartcup.paths import search_model_path
 
     p = path or str(search_model_path())

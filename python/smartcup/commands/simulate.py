@@ -4,7 +4,7 @@ Default: the paper's protocol (offsets 7..14 mm, yaw 0..355 deg in 5 deg steps,
 25,273 samples over 576 poses, cup radius 10 mm, seed 0) to ``data/sweep.csv``
 (relative to the current directory), with a ``pose_id`` column.
 
-With ``--cups N``: N cups drawn from documented ranges (``smartcup.simulator.CupRanges``:
+With ``--cups N``: N cups drawn from documented ranges (``smartcup.dataset.simulator.CupRanges``:
 radius, chamber gains, wall angles, leaks, sensor offsets and noise, seal variability),
 each swept over the yaw grid at continuous offsets in 0.7..1.4 times its radius, with a
 ``cup_id`` column (0..N-1); 5 samples per pose unless --samples/--samples-per-pose say
@@ -62,7 +62,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "simulate",
         help="simulate a sweep of the cup at a plate edge (dataset CSV)",
         description=__doc__.split("\n\n")[0].split(": ", 1)[1]
-        + " Defaults reproduce the paper's protocol; see smartcup.simulator for the model.",
+        + " Defaults reproduce the paper's protocol; see smartcup.dataset.simulator for the model.",
     )
     p.add_argument(
         "--out", default=DEFAULT_OUT, metavar="PATH", help=f"output CSV (default: {DEFAULT_OUT})"
@@ -114,9 +114,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from smartcup.dataset import Dataset, write_dataset
-    from smartcup.modelfile import atomic_write_bytes
-    from smartcup.simulator import SimParams, simulate
+    from smartcup.dataset.simulator import SimParams, simulate
+    from smartcup.dataset.table import Dataset, write_dataset
+    from smartcup.model.modelfile import atomic_write_bytes
 
     if not (np.isfinite(args.radius_mm) and args.radius_mm > 0):
         raise SmartcupError("--radius-mm must be a finite number > 0")
@@ -132,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
         args.samples = 25273
     # Refuse sizes that cannot be simulated before anything is allocated (a tiny
     # --yaw-step asked numpy for terabytes: a MemoryError traceback).
-    n_yaw = int(np.floor(360.0 / args.yaw_step + 1e-9))  # as smartcup.simulator counts
+    n_yaw = int(np.floor(360.0 / args.yaw_step + 1e-9))  # as smartcup.dataset.simulator counts
     n_yaw -= int(n_yaw > 0 and (n_yaw - 1) * args.yaw_step >= 360.0)
     n_poses = len(parse_offsets(args.offsets)) * n_yaw
     total = args.samples if args.samples_per_pose is None else n_poses * args.samples_per_pose
@@ -163,8 +163,8 @@ def run(args: argparse.Namespace) -> int:
         f"wrote {args.out}: {len(ds)} samples, {n_poses} poses, seed {args.seed}, sha256 {sha[:16]}"
     )
     if args.json:
-        from smartcup.angles import rmse_deg
-        from smartcup.model_based import predict_eq1_deg
+        from smartcup.model.angles import rmse_deg
+        from smartcup.model.eq1 import predict_eq1_deg
 
         summary = {
             "path": args.out,
@@ -184,9 +184,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run_cups(args: argparse.Namespace, params) -> int:
-    from smartcup.dataset import Dataset, write_dataset
-    from smartcup.modelfile import atomic_write_bytes
-    from smartcup.simulator import CUP_RANGES, simulate_cups
+    from smartcup.dataset.simulator import CUP_RANGES, simulate_cups
+    from smartcup.dataset.table import Dataset, write_dataset
+    from smartcup.model.modelfile import atomic_write_bytes
 
     ranges = CUP_RANGES[args.ranges]
     try:
@@ -201,8 +201,8 @@ def _run_cups(args: argparse.Namespace, params) -> int:
         f"{int(res.pose_id.max()) + 1} poses, seed {args.seed}, sha256 {sha[:16]}"
     )
     if args.json:
-        from smartcup.angles import rmse_deg
-        from smartcup.model_based import predict_eq1_deg
+        from smartcup.model.angles import rmse_deg
+        from smartcup.model.eq1 import predict_eq1_deg
 
         cups = []
         for c, (cup, pc) in enumerate(zip(res.cups, res.cup_params, strict=True)):

@@ -24,7 +24,7 @@ def add_data_option(p: argparse.ArgumentParser) -> None:
 
 def add_train_options(p: argparse.ArgumentParser) -> None:
     """Training hyper-parameters shared by train and evaluate."""
-    from smartcup.training import TrainConfig
+    from smartcup.model.training import TrainConfig
 
     d = TrainConfig()
     p.add_argument(
@@ -109,7 +109,7 @@ def load_training_data(path: str):
     """The dataset; a missing default sweep says how to make it."""
     from pathlib import Path
 
-    from smartcup.dataset import load_data
+    from smartcup.dataset.table import load_data
 
     if path == DEFAULT_DATA and not Path(path).exists():
         raise SmartcupError(
@@ -120,7 +120,7 @@ def load_training_data(path: str):
 
 
 def config_from_args(args: argparse.Namespace, seed: int):
-    from smartcup.training import TrainConfig
+    from smartcup.model.training import TrainConfig
 
     if args.epochs < 1 or args.batch_size < 1:
         raise SmartcupError("--epochs and --batch-size must be >= 1")
@@ -187,8 +187,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from smartcup.modelfile import atomic_write_bytes, save_model
-    from smartcup.training import fit
+    from smartcup.model.modelfile import atomic_write_bytes, save_model
+    from smartcup.model.training import fit
 
     if getattr(args, "task", "sweep") == "search":
         from smartcup.search.labels import search_dataset

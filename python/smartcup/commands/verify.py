@@ -61,7 +61,7 @@ def load_int_model(path: Path | None):
     """Model file (default: the committed default model) -> (float model, int model)."""
     from smartcup.errors import SmartcupError
     from smartcup.fixedpoint.quantize import int_model
-    from smartcup.modelfile import load_model
+    from smartcup.model.modelfile import load_model
     from smartcup.paths import default_model_path
 
     mp = path or default_model_path()
@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     model, im = load_int_model(args.model)
     dataset = None
     if args.data is not None:
-        from smartcup.dataset import load_data
+        from smartcup.dataset.table import load_data
 
         # CSV, or the lab's .mat logs, as everywhere a dataset is read
         dataset = load_data(args.data, require_labels=False)
@@ -101,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
         res, rep = ver.verify(engine, im, vectors, layers=args.layers, seed=args.seed)
     ver.print_report(res, rep, args.layers)
     if args.json is not None:
-        from smartcup.modelfile import atomic_write_bytes
+        from smartcup.model.modelfile import atomic_write_bytes
 
         atomic_write_bytes(args.json,
                            (json.dumps(ver.report_json(res, rep), indent=1) + "\n").encode())

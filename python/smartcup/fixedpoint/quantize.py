@@ -28,7 +28,7 @@ from smartcup.fixedpoint.constants import (
 )
 from smartcup.fixedpoint.intmodel import IntLayer, IntModel
 from smartcup.fixedpoint.overflow import OverflowProofError, prove
-from smartcup.modelfile import MLPModel
+from smartcup.model.modelfile import MLPModel
 
 SIGMOID360_REFUSAL = (
     "head 'sigmoid360' has no integer path (its output needs a sigmoid to 1e-5 to stay "

@@ -1,6 +1,6 @@
 """Small random float models for tests (of this package and of later issues' kernels).
 
-``random_model(seed)`` gives a valid :class:`smartcup.modelfile.MLPModel` whose input
+``random_model(seed)`` gives a valid :class:`smartcup.model.modelfile.MLPModel` whose input
 scaling and activation calibration are computed from random gauge pressures in a
 plausible range, so its integer export exercises every path (non-saturated activations,
 dead channels are possible, both accumulator signs).
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from smartcup.modelfile import MLPModel, forward_numpy
+from smartcup.model.modelfile import MLPModel, forward_numpy
 
 
 def random_gauge_pa(n: int, rng: np.random.Generator, scale_pa: float = 7000.0) -> np.ndarray:

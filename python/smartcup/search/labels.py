@@ -33,7 +33,7 @@ from shapely.geometry.base import BaseGeometry
 from shapely.ops import nearest_points
 
 from smartcup.cupstate import CupState, classify_pa
-from smartcup.dataset import Dataset
+from smartcup.dataset.table import Dataset
 from smartcup.search.physics import CupModel, PhysicsParams
 from smartcup.search.worlds import erode, lab_polygon
 

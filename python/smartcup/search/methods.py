@@ -5,7 +5,7 @@ A method is a predictor of :mod:`smartcup.predictors` and one of its outputs (``
 
 * ``eq1``, ``mlp`` (predictor ``float``): gauge = p - tare in Pa; state by
   :func:`smartcup.cupstate.classify_pa`; in CONTACT eq. 1
-  (:func:`smartcup.model_based.predict_eq1_deg`, dead-band 10 Pa) or the float MLP.
+  (:func:`smartcup.model.eq1.predict_eq1_deg`, dead-band 10 Pa) or the float MLP.
 * ``eq1_int``, ``mlp_int`` (predictor ``int``, the device's integer path in Python):
   absolute pressures -> cPa (``rint``) -> the sensor round trip
   (:func:`smartcup.hil.sensors.sensor_roundtrip_cpa`, what a firmware reads from a

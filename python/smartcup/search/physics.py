@@ -1,14 +1,14 @@
 """Chamber pressures of a cup at a pose over a search world.
 
 * Geometry: chamber k is the sector of the disc of radius R between the walls of
-  :func:`smartcup.geometry.sector_bounds_deg` (chamber 1 centred at -45 deg, 2 at
+  :func:`smartcup.dataset.geometry.sector_bounds_deg` (chamber 1 centred at -45 deg, 2 at
   -135, 3 at +135, 4 at +45 in the tool frame, each wall rotated by the cup's wall
   error), rotated by the cup's yaw; its arc is a polygon of ``ARC_SEGS`` segments per
   90 deg. Covered fraction f_k = area(sector_k & surface) / area(sector_k) (shapely).
 * Sealed: the cup is fully on the surface when the uncovered area (the sectors' area
   minus their covered area) is <= ``SEAL_TOLERANCE_MM2`` (the lab's test, 5e-4 mm^2).
 * Vacuum: leaking, the published law in covered-fraction form
-  (:func:`smartcup.simulator.empirical_vacuum_pa`, 6.86 kPa at full cover); sealed,
+  (:func:`smartcup.dataset.simulator.empirical_vacuum_pa`, 6.86 kPa at full cover); sealed,
   the pump's sealed vacuum (``sealed_vacuum_pa``, default 30 kPa) in every chamber.
   Either is multiplied by the cup's per-chamber gain.
 * Readings: ``p_k = p_atm + offset_k - V_k + N(0, noise_sigma_pa)`` (absolute, Pa,
@@ -16,7 +16,7 @@
   atmosphere the cup started in, per chamber, as a tare with the pump off measures it).
 
 The cup's manufacturing parameters (gains, wall errors, sensor offsets) come from
-:func:`smartcup.simulator.draw_cup`: by default the cup of ``smartcup simulate --seed
+:func:`smartcup.dataset.simulator.draw_cup`: by default the cup of ``smartcup simulate --seed
 0`` (:func:`sweep_cup`), the one the committed models were trained on, as a robot
 uses the model trained on its own cup; or a fresh cup per trial (``cup=None``).
 """
@@ -31,8 +31,8 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
-from smartcup.geometry import sector_bounds_deg
-from smartcup.simulator import (
+from smartcup.dataset.geometry import sector_bounds_deg
+from smartcup.dataset.simulator import (
     P_ATM_NOMINAL_PA,
     SENSOR_MAX_PA,
     CupParams,

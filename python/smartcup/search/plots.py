@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from smartcup.modelfile import atomic_write_bytes
+from smartcup.model.modelfile import atomic_write_bytes
 
 
 def _draw_surface(ax: Any, geom: Any, box: tuple[float, float, float, float]) -> None:

@@ -1,0 +1,1 @@
+"""Data stage: the dataset format, the simulator, cup geometry, MATLAB import."""

@@ -1,0 +1,1 @@
+"""Model stage: eq. 1, the float MLP, training, model files, ONNX, evaluation, calibration."""

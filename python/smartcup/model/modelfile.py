@@ -1,0 +1,405 @@
+"""The trained-model file (``smartcup-mlp``, format 1; see docs/model-file.md).
+
+One JSON file, UTF-8, sorted keys. Every array of the network (weights, biases,
+input mean/std/abs_max_pa, calibration act_max) is float32; it is written as the
+JSON number of the exact float64 value of that float32, so loading gives back the
+same float32 bits (exact round trip) and the same file always gives the same
+integers in the fixed-point export.
+
+API::
+
+    model = load_model(path)          # validates everything, ModelFileError on failure
+    save_model(model, path)           # deterministic bytes, atomic replace
+    out = forward_numpy(model, g)     # head outputs, g = gauge Pa (N, 4)
+    phi = predict_deg(model, g)       # yaw in [0, 360)
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from smartcup import __version__
+from smartcup.errors import ModelFileError, SmartcupError, read_input_file
+from smartcup.model.angles import wrap_deg
+
+FORMAT = "smartcup-mlp"
+FORMAT_VERSION = 1
+HEADS = {"sincos": 2, "sigmoid360": 1}
+"""Supported output heads and their number of outputs."""
+
+
+@dataclass
+class MLPModel:
+    """A trained float MLP as stored in the model file.
+
+    ``layers[l] = (weight, bias)`` with ``weight`` float32 of shape (out, in)
+    (torch ``nn.Linear`` layout) and ``bias`` float32 of shape (out,). The last
+    layer is the head; the others are followed by ReLU.
+    """
+
+    hidden: list[int]
+    head: str
+    mean: NDArray[np.float32]
+    std: NDArray[np.float32]
+    abs_max_pa: NDArray[np.float32]
+    layers: list[tuple[NDArray[np.float32], NDArray[np.float32]]]
+    act_max: NDArray[np.float32]
+    training: dict[str, Any] = field(default_factory=dict)
+    seed: int = 0
+    data: dict[str, Any] = field(default_factory=dict)
+    inputs: int = 4
+    activation: str = "relu"
+    input_kind: str = "gauge_pa"
+    created_by: str = f"smartcup {__version__}"
+
+    @property
+    def outputs(self) -> int:
+        return HEADS[self.head]
+
+    @property
+    def architecture(self) -> dict[str, Any]:
+        return {
+            "inputs": self.inputs,
+            "hidden": list(self.hidden),
+            "activation": self.activation,
+            "head": self.head,
+        }
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON document (validated first)."""
+        _validate_model(self, "<model>")
+        return {
+            "format": FORMAT,
+            "format_version": FORMAT_VERSION,
+            "architecture": self.architecture,
+            "input": {
+                "kind": self.input_kind,
+                "mean": _f32_list(self.mean),
+                "std": _f32_list(self.std),
+                "abs_max_pa": _f32_list(self.abs_max_pa),
+            },
+            "layers": [
+                {"weight": [_f32_list(row) for row in w], "bias": _f32_list(b)}
+                for w, b in self.layers
+            ],
+            "calibration": {"act_max": _f32_list(self.act_max)},
+            "training": _jsonable(self.training),
+            "seed": int(self.seed),
+            "data": _jsonable(self.data),
+            "created_by": self.created_by,
+        }
+
+
+def _f32_list(a: ArrayLike) -> list[float]:
+    # float(np.float32) is exact; json writes the shortest repr of that float64,
+    # which parses back to the same float64 and therefore the same float32.
+    return [float(x) for x in np.asarray(a, dtype=np.float32).ravel()]
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return [_jsonable(v) for v in obj.tolist()]
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (np.floating,)):
+        return float(obj)
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None  # JSON has no NaN/inf
+    return obj
+
+
+# ---------------------------------------------------------------- validation
+
+
+class _BadError(Exception):
+    pass
+
+
+def _req(d: Any, key: str, where: str) -> Any:
+    if not isinstance(d, dict):
+        raise _BadError(f"{where} is not an object")
+    if key not in d:
+        raise _BadError(f"missing field {where}.{key}" if where else f"missing field {key}")
+    return d[key]
+
+
+def _is_int(x: Any) -> bool:
+    return isinstance(x, int) and not isinstance(x, bool)
+
+
+def _vec(x: Any, n: int, name: str, positive: bool = False, nonneg: bool = False) -> NDArray:
+    if not isinstance(x, list) or len(x) != n:
+        raise _BadError(f"{name} must be a list of {n} numbers")
+    for v in x:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise _BadError(f"{name} must contain only numbers")
+    a = np.asarray(x, dtype=np.float64)
+    if not np.all(np.isfinite(a)):
+        raise _BadError(f"{name} contains a non-finite value")
+    if np.any(np.abs(a) > np.finfo(np.float32).max):
+        raise _BadError(f"{name} overflows float32")
+    a32 = a.astype(np.float32)
+    if not np.all(np.isfinite(a32)):
+        raise _BadError(f"{name} overflows float32")
+    if positive and not np.all(a32 > 0):
+        raise _BadError(f"{name} must be > 0")
+    if nonneg and not np.all(a32 >= 0):
+        raise _BadError(f"{name} must be >= 0")
+    return a32
+
+
+def _check_arch(inputs: Any, hidden: Any, activation: Any, head: Any) -> None:
+    if not _is_int(inputs) or inputs < 1:
+        raise _BadError("architecture.inputs must be a positive integer")
+    if not isinstance(hidden, list) or not hidden or not all(_is_int(h) and h > 0 for h in hidden):
+        raise _BadError("architecture.hidden must be a non-empty list of positive integers")
+    if activation != "relu":
+        raise _BadError(f"architecture.activation {activation!r} unsupported (only 'relu')")
+    if head not in HEADS:
+        raise _BadError(f"architecture.head {head!r} unknown (expected one of {sorted(HEADS)})")
+
+
+def _validate_model(m: MLPModel, path: str) -> None:
+    try:
+        _check_arch(m.inputs, list(m.hidden), m.activation, m.head)
+        dims = [m.inputs, *m.hidden, HEADS[m.head]]
+        for name, arr, pos in (
+            ("mean", m.mean, False),
+            ("std", m.std, True),
+            ("abs_max_pa", m.abs_max_pa, False),
+        ):
+            a = np.asarray(arr, dtype=np.float32)
+            _vec(a.tolist(), m.inputs, f"input.{name}", positive=pos, nonneg=name == "abs_max_pa")
+        if len(m.layers) != len(dims) - 1:
+            raise _BadError(f"expected {len(dims) - 1} layers, got {len(m.layers)}")
+        for i, (w, b) in enumerate(m.layers):
+            w = np.asarray(w)
+            b = np.asarray(b)
+            if w.shape != (dims[i + 1], dims[i]) or b.shape != (dims[i + 1],):
+                raise _BadError(
+                    f"layers[{i}] has shape {w.shape}/{b.shape}, expected "
+                    f"({dims[i + 1]}, {dims[i]})/({dims[i + 1]},)"
+                )
+            if not (np.all(np.isfinite(w)) and np.all(np.isfinite(b))):
+                raise _BadError(f"layers[{i}] contains a non-finite value")
+        _vec(
+            np.asarray(m.act_max, dtype=np.float32).tolist(),
+            len(m.hidden),
+            "calibration.act_max",
+            nonneg=True,
+        )
+        if not _is_int(m.seed):
+            raise _BadError("seed must be an integer")
+        if m.input_kind != "gauge_pa":
+            raise _BadError(f"input.kind {m.input_kind!r} unsupported (only 'gauge_pa')")
+    except _BadError as exc:
+        raise ModelFileError(f"{path}: invalid model: {exc}") from None
+
+
+def model_from_dict(doc: Any, path: str = "<model>") -> MLPModel:
+    """Build and validate an :class:`MLPModel` from a parsed JSON document."""
+    try:
+        if not isinstance(doc, dict):
+            raise _BadError("top level is not a JSON object")
+        fmt = doc.get("format")
+        if fmt != FORMAT:
+            raise _BadError(f"unknown format {fmt!r} (expected {FORMAT!r})")
+        ver = doc.get("format_version")
+        if ver != FORMAT_VERSION:
+            raise _BadError(
+                f"unsupported format_version {ver!r} (this smartcup reads {FORMAT_VERSION})"
+            )
+        arch = _req(doc, "architecture", "")
+        inputs = _req(arch, "inputs", "architecture")
+        hidden = _req(arch, "hidden", "architecture")
+        activation = _req(arch, "activation", "architecture")
+        head = _req(arch, "head", "architecture")
+        _check_arch(inputs, hidden, activation, head)
+        dims = [inputs, *hidden, HEADS[head]]
+
+        inp = _req(doc, "input", "")
+        kind = _req(inp, "kind", "input")
+        if kind != "gauge_pa":
+            raise _BadError(f"input.kind {kind!r} unsupported (only 'gauge_pa')")
+        mean = _vec(_req(inp, "mean", "input"), inputs, "input.mean")
+        std = _vec(_req(inp, "std", "input"), inputs, "input.std", positive=True)
+        amax = _vec(_req(inp, "abs_max_pa", "input"), inputs, "input.abs_max_pa", nonneg=True)
+
+        layers_doc = _req(doc, "layers", "")
+        if not isinstance(layers_doc, list) or len(layers_doc) != len(dims) - 1:
+            raise _BadError(f"layers must be a list of {len(dims) - 1} layers")
+        layers = []
+        for i, ld in enumerate(layers_doc):
+            wd = _req(ld, "weight", f"layers[{i}]")
+            bd = _req(ld, "bias", f"layers[{i}]")
+            n_out, n_in = dims[i + 1], dims[i]
+            if not isinstance(wd, list) or len(wd) != n_out:
+                raise _BadError(f"layers[{i}].weight must have {n_out} rows")
+            rows = [_vec(r, n_in, f"layers[{i}].weight[{j}]") for j, r in enumerate(wd)]
+            w = np.stack(rows).astype(np.float32)
+            b = _vec(bd, n_out, f"layers[{i}].bias")
+            layers.append((w, b))
+
+        cal = _req(doc, "calibration", "")
+        act_max = _vec(
+            _req(cal, "act_max", "calibration"), len(hidden), "calibration.act_max", nonneg=True
+        )
+
+        training = _req(doc, "training", "")
+        if not isinstance(training, dict):
+            raise _BadError("training must be an object")
+        seed = _req(doc, "seed", "")
+        if not _is_int(seed):
+            raise _BadError("seed must be an integer")
+        data = _req(doc, "data", "")
+        if not isinstance(data, dict):
+            raise _BadError("data must be an object")
+        sha = _req(data, "sha256", "data")
+        if not (
+            isinstance(sha, str) and len(sha) == 64 and all(c in "0123456789abcdef" for c in sha)
+        ):
+            raise _BadError("data.sha256 must be 64 lower-case hex digits")
+        created_by = doc.get("created_by", "")
+        if not isinstance(created_by, str):
+            raise _BadError("created_by must be a string")
+    except _BadError as exc:
+        raise ModelFileError(f"{path}: invalid model file: {exc}") from None
+    return MLPModel(
+        hidden=list(hidden),
+        head=head,
+        mean=mean,
+        std=std,
+        abs_max_pa=amax,
+        layers=layers,
+        act_max=act_max,
+        training=training,
+        seed=seed,
+        data=data,
+        inputs=inputs,
+        activation=activation,
+        input_kind=kind,
+        created_by=created_by,
+    )
+
+
+def load_model(path: str | os.PathLike[str]) -> MLPModel:
+    """Read and validate a model file; any problem is a one-line ModelFileError."""
+    p = str(path)
+    raw = read_input_file(p, "model file", ModelFileError)
+    if not raw.strip():
+        raise ModelFileError(f"{p}: model file is empty")
+    try:
+        text = raw.decode("utf-8")
+        doc = json.loads(text, parse_constant=_reject_constant)
+    except UnicodeDecodeError:
+        raise ModelFileError(f"{p}: not a smartcup model file (not UTF-8 text)") from None
+    except json.JSONDecodeError as exc:
+        raise ModelFileError(
+            f"{p}: corrupt or truncated model file (JSON error at line {exc.lineno} "
+            f"column {exc.colno}: {exc.msg})"
+        ) from None
+    except ValueError as exc:
+        raise ModelFileError(f"{p}: corrupt model file ({exc})") from None
+    return model_from_dict(doc, p)
+
+
+def _reject_constant(name: str) -> Any:
+    raise ValueError(f"non-finite number {name}")
+
+
+def model_to_bytes(model: MLPModel) -> bytes:
+    """The exact bytes :func:`save_model` writes (deterministic)."""
+    return (json.dumps(model.to_dict(), sort_keys=True, indent=1, allow_nan=False) + "\n").encode()
+
+
+def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
+    """Write via a temp file in the same directory and rename over ``path``.
+
+    Missing parent directories are created. An output path that cannot be written (a
+    directory, a parent that is a file, no permission) is a one-line SmartcupError
+    naming the path, not the temp file's name.
+    """
+    target = Path(path)
+    d = target.parent if str(target.parent) else Path(".")
+    if target.is_dir():
+        raise SmartcupError(f"{path}: is a directory; give a file name to write")
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SmartcupError(
+            f"{path}: cannot create the directory {d}: {exc.strerror or exc}"
+            + (" (a file is in the way)"
+               if isinstance(exc, (FileExistsError, NotADirectoryError)) else "")
+        ) from None
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=d)
+    except OSError as exc:
+        raise SmartcupError(f"{path}: cannot write: {exc.strerror or exc}") from None
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the usual mode
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def save_model(model: MLPModel, path: str | os.PathLike[str]) -> None:
+    atomic_write_bytes(path, model_to_bytes(model))
+
+
+# ---------------------------------------------------------------- inference
+
+
+def forward_numpy(model: MLPModel, gauge_pa: ArrayLike) -> NDArray[np.float64]:
+    """Head outputs (N, outputs) for gauge pressures in Pa (N, inputs).
+
+    Computed in float64 from the float32 parameters (a reference, independent of
+    torch): x = (g - mean) / std, z = W a + b, ReLU on hidden layers.
+    """
+    g = np.asarray(gauge_pa, dtype=np.float64)
+    if g.ndim == 1:
+        g = g[None, :]
+    if g.ndim != 2 or g.shape[1] != model.inputs:
+        raise ValueError(f"gauge_pa must have shape (N, {model.inputs}), got {g.shape}")
+    a = (g - model.mean.astype(np.float64)) / model.std.astype(np.float64)
+    last = len(model.layers) - 1
+    for i, (w, b) in enumerate(model.layers):
+        a = a @ w.astype(np.float64).T + b.astype(np.float64)
+        if i != last:
+            a = np.maximum(a, 0.0)
+    return a
+
+
+def head_to_deg(head: str, out: ArrayLike) -> NDArray[np.float64]:
+    """Turn head outputs (N, 2) or (N, 1) into yaw degrees in [0, 360)."""
+    o = np.asarray(out, dtype=np.float64)
+    if head == "sincos":
+        return wrap_deg(np.degrees(np.arctan2(o[:, 1], o[:, 0])))
+    if head == "sigmoid360":
+        # 0.5 * (1 + tanh(x/2)) is the logistic function without exp overflow
+        return wrap_deg(180.0 * (1.0 + np.tanh(0.5 * o[:, 0])))
+    raise ValueError(f"unknown head {head!r}")
+
+
+def predict_deg(model: MLPModel, gauge_pa: ArrayLike) -> NDArray[np.float64]:
+    """Yaw angle phi in degrees [0, 360) predicted from gauge pressures (N, 4) in Pa."""
+    return head_to_deg(model.head, forward_numpy(model, gauge_pa))

@@ -1,0 +1,137 @@
+"""``smartcup emulate --scene``: the host drives the emulated pressure chips while any
+serial tool reads the firmware. A client written like the lab's host code, connected to
+a freshly started emulate, sees angles right after boot without sending ``t`` (the
+automatic tare); with ``--scene free`` it sees none. Both emulated boards."""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+import serial
+from smartcup.hil import protocol as pr
+from smartcup.hil import sensors as sn
+
+pytestmark = [pytest.mark.emu, pytest.mark.cross]
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _emulate(*args: str) -> Iterator[str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")])
+    p = subprocess.Popen([sys.executable, "-m", "smartcup", "emulate", *args],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        assert p.stdout is not None
+        url = p.stdout.readline().strip()
+        assert url, p.stderr.read() if p.stderr else ""
+        yield url
+    finally:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+            try:
+                assert p.wait(15) == 0
+            finally:
+                if p.poll() is None:
+                    p.kill()
+
+
+def lab_client(url: str, n: int) -> list[tuple[list[float], float, float, list[str]]]:
+    """The lab's way: 'i' then 's', readline, split on spaces, float() of the first four
+    fields (and here of fields 5-6, the angles); lines that do not parse are skipped."""
+    ser = serial.serial_for_url(url, baudrate=115200, timeout=2.0)
+    rows = []
+    try:
+        ser.write(b"i")
+        ser.write(b"s")
+        end = time.monotonic() + 30
+        while len(rows) < n and time.monotonic() < end:
+            line = ser.readline().decode("ascii", "replace")
+            assert line, "stream stalled"
+            f = line.split(" ")
+            try:
+                p = [float(x) for x in f[:4]]
+                eq1, mlp = float(f[4]), float(f[5])
+            except (ValueError, IndexError):
+                continue
+            rows.append((p, eq1, mlp, [x.strip() for x in f[6:]]))
+        ser.write(b"i")
+    finally:
+        ser.close()
+    return rows
+
+
+@pytest.mark.parametrize("board", ["emu-arm", "emu-avr"])
+def test_lab_client_sees_angles_right_after_boot(board: str) -> None:
+    gen = _emulate("--board", board)
+    url = next(gen)
+    try:
+        rows = lab_client(url, 250)
+    finally:
+        gen.close()
+    assert len(rows) == 250
+    finite = [not math.isnan(e) and not math.isnan(m) for _, e, m, _ in rows]
+    assert sum(finite) >= 0.6 * len(rows), sum(finite)  # most rows, from boot on
+    first = finite.index(True)
+    assert all(finite[first:])  # once in contact, every row has both angles
+    for (p, _e, _m, rest), fin in zip(rows, finite, strict=True):
+        status, state = int(rest[0], 16), rest[1]
+        assert status & pr.AUTO_TARE  # nobody sent 't': the automatic tare is in force
+        assert state == ("contact" if fin else "free")
+        assert all(90_000 < x < 102_000 for x in p)
+
+
+def test_free_scene_gives_no_angles() -> None:
+    gen = _emulate("--board", "emu-arm", "--scene", "free")
+    url = next(gen)
+    try:
+        rows = lab_client(url, 150)
+    finally:
+        gen.close()
+    assert len(rows) == 150
+    assert all(math.isnan(e) and math.isnan(m) and rest[1] == "free" for _, e, m, rest in rows)
+
+
+def test_protocol_client_through_the_proxy_and_a_client_that_sets_pressures() -> None:
+    gen = _emulate("--board", "emu-arm", "--scene", "edge:9:30", "--transport", "pty")
+    url = next(gen)
+    try:
+        assert re.fullmatch(r"/dev/pts/\d+", url)
+        with pr.Device(url, timeout=2.0) as d:
+            d.sync()
+            assert d.info().board_name == "emu-arm"
+            time.sleep(0.6)  # past the scene's free air
+            s = d.sample()
+            assert s.state == 2 and s.mlp != pr.NO_ANGLE and s.status & pr.AUTO_TARE
+            # the user sets the chips itself: the scene yields, its own replies stay hidden
+            d.set_sim_pressure([9_000_000] * 4)
+            want = (sn.sensor_roundtrip_cpa(9_000_000),) * 4
+            assert all(d.sample().p_cpa == want for _ in range(10))
+            d.stream_start()
+            recs = [d.read_stream(1.0) for _ in range(30)]
+            d.stream_stop()
+            assert all(r is not None for r in recs)
+            assert d.framing_errors_seen == 0 and not d.framing_errors
+    finally:
+        gen.close()
+
+
+def test_bad_scene_is_one_line_error() -> None:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")])
+    for bad in ("edge:x:3", "edge:25:0", "spin", "edge:5"):
+        r = subprocess.run([sys.executable, "-m", "smartcup", "emulate", "--board", "emu-arm",
+                            "--scene", bad], capture_output=True, text=True, env=env,
+                           timeout=60)
+        assert r.returncode == 2 and r.stdout == ""
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("smartcup: error: --scene "), r.stderr
