@@ -104,6 +104,13 @@ class HostFirmware:
         self._err.seek(0)
         return self._err.read().decode("utf-8", "replace")
 
+    def sanitizer_report(self) -> str:
+        """stderr if it holds an UndefinedBehaviorSanitizer or AddressSanitizer report,
+        else "" (the process is stopped first so that its report is complete)."""
+        self.close()
+        log = self.stderr_text()
+        return log if "runtime error" in log or "AddressSanitizer" in log else ""
+
     def __enter__(self) -> HostFirmware:
         return self
 

@@ -43,9 +43,7 @@ def _host_board() -> Iterator[Board]:
     with HostFirmware("pty", sanitize=True) as fw:
         yield Board("host", fw.url, fw.close)
         assert fw.alive(), fw.stderr_text()
-        fw.close()
-        log = fw.stderr_text()
-        assert "runtime error" not in log and "AddressSanitizer" not in log, log
+        assert not fw.sanitizer_report(), fw.sanitizer_report()
 
 
 def _emu_arm_board() -> Iterator[Board]:

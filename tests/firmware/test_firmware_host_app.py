@@ -29,9 +29,7 @@ ATM = 10132500
 def fw() -> Iterator[HostFirmware]:
     with HostFirmware("pty", sanitize=True) as f:
         yield f
-        f.close()
-        log = f.stderr_text()
-        assert "runtime error" not in log and "AddressSanitizer" not in log, log
+        assert not f.sanitizer_report(), f.sanitizer_report()
 
 
 @pytest.fixture()

@@ -32,9 +32,7 @@ def fresh() -> Iterator[proto.Device]:
         d.sync()
         yield d
         d.close()
-        fw.close()
-        log = fw.stderr_text()
-        assert "runtime error" not in log and "AddressSanitizer" not in log, log
+        assert not fw.sanitizer_report(), fw.sanitizer_report()
 
 
 def _wait_tared(dev: proto.Device, seconds: float = 2.0) -> proto.Info:

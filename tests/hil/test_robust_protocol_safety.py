@@ -78,9 +78,7 @@ def host_dev() -> Iterator[pr.Device]:
         yield d
         d.close()
         assert fw.alive(), fw.stderr_text()
-        fw.close()
-        log = fw.stderr_text()
-        assert "runtime error" not in log and "AddressSanitizer" not in log, log
+        assert not fw.sanitizer_report(), fw.sanitizer_report()
 
 
 def _pipelined(dev: pr.Device, reqs: list[tuple[int, bytes]]) -> list[pr.Frame]:

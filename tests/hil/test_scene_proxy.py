@@ -91,9 +91,7 @@ def proxied() -> tuple[SceneProxy, HostFirmware]:
     stop.set()
     th.join(5)
     proxy.close()
-    fw.close()
-    log = fw.stderr_text()
-    assert "runtime error" not in log and "AddressSanitizer" not in log, log
+    assert not fw.sanitizer_report(), fw.sanitizer_report()
 
 
 def test_proxy_in_front_of_the_host_firmware(proxied) -> None:  # type: ignore[no-untyped-def]
