@@ -64,8 +64,11 @@ def test_no_payload_value_becomes_a_pointer() -> None:
         assert not re.search(r"\(\s*\w+\s*\(\s*\*\s*\)\s*\(", src), name  # fn-pointer casts
     # the only indexed reads from received data go through the length-checked helpers
     dispatch = (APP / "dispatch.c").read_text()
-    assert "memcpy(reply" not in dispatch.replace("memcpy(&reply[4], ci.core_version", "") \
-        .replace("memcpy(&reply[24], ci.hash", "").replace("memcpy(&reply[35], ci.dims", "")
+    copies = re.findall(r"memcpy\(([^;]*)\);", dispatch)
+    assert copies, "the INFO reply copies the core's facts"
+    for c in copies:  # only the core's facts into INFO, never payload bytes
+        assert re.fullmatch(r"&a->tx\[SC_INFO_OFF_(CORE_VERSION|MODEL_HASH|DIMS)\], "
+                            r"ci\.(core_version|hash|dims), \d", c.strip()), c
 
 
 @pytest.fixture(scope="module")

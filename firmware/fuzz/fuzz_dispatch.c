@@ -40,7 +40,9 @@
 #include <string.h>
 
 #include "app.h"
-#include "app_internal.h"
+#include "app.h"
+#include "app_state.h"
+#include "dispatch.h"
 #include "fuzz_common.h"
 #include "mprls.h"
 #include "sensors.h"
@@ -133,7 +135,7 @@ static uint8_t expected_code(uint8_t cmd, const uint8_t *p, size_t len)
         if (len != 0u && len != 1u && len != 16u) {
             return SC_ERR_BAD_LENGTH;
         }
-        if (sc_app.tare_pending) {
+        if (app_state()->tare_pending) {
             return SC_ERR_BUSY;
         }
         if (len == 16u) {
@@ -306,7 +308,7 @@ static void check_record(const fz_record_t *r, const pre_t *pre)
 {
     unsigned i;
     uint16_t clamp = 0;
-    FZ_ASSERT(r->cycle == m.cyc_no && r->cycle == sc_sensors_started(),
+    FZ_ASSERT(r->cycle == m.cyc_no && r->cycle == sc_app_cycles_started(app_state()),
               "record of a cycle other than the one just completed");
     FZ_ASSERT(r->t_ms == fz_now, "record timestamp is not the end of its cycle");
     FZ_ASSERT(((r->status & SC_ST_NOT_TARED) != 0u) == !pre->tared, "NOT_TARED wrong");
@@ -334,10 +336,10 @@ static void check_record(const fz_record_t *r, const pre_t *pre)
         }
         FZ_ASSERT(r->valid == valid, "valid mask differs from the injected faults");
         FZ_ASSERT((r->status & 0x07F0u) == why, "reason bits differ from the injected faults");
-        FZ_ASSERT(sc_counters.i2c_errors - m.cyc_cnt.i2c_errors == i2c, "i2c error counter");
-        FZ_ASSERT(sc_counters.busy_timeouts - m.cyc_cnt.busy_timeouts == busy,
+        FZ_ASSERT(app_state()->counters.i2c_errors - m.cyc_cnt.i2c_errors == i2c, "i2c error counter");
+        FZ_ASSERT(app_state()->counters.busy_timeouts - m.cyc_cnt.busy_timeouts == busy,
                   "busy timeout counter");
-        FZ_ASSERT(sc_counters.status_errors - m.cyc_cnt.status_errors == stat,
+        FZ_ASSERT(app_state()->counters.status_errors - m.cyc_cnt.status_errors == stat,
                   "status error counter");
     }
     for (i = 0; i < 4u; i++) {
@@ -391,9 +393,9 @@ static void handle_async(const fz_frame_t *f, const pre_t *pre)
         if (f->cmd == SC_CMD_ERROR) {
             FZ_ASSERT(f->payload[1] == SC_CMD_TARE, "SENSOR error not naming TARE");
         } else {
-            FZ_ASSERT(sc_app.tared, "TARE reply but not tared");
+            FZ_ASSERT(app_state()->tared, "TARE reply but not tared");
             for (i = 0; i < 4u; i++) {
-                FZ_ASSERT(lei32(f->payload + 4 * i) == sc_app.tare[i], "TARE reply value");
+                FZ_ASSERT(lei32(f->payload + 4 * i) == app_state()->tare[i], "TARE reply value");
             }
         }
     } else {
@@ -420,18 +422,18 @@ static void auto_cycle_done(void)
         }
     }
     if (m.auto_unknown) {
-        FZ_ASSERT(!sc_app.tared || sc_app.auto_tared, "a tare appeared, not flagged AUTO");
+        FZ_ASSERT(!app_state()->tared || app_state()->auto_tared, "a tare appeared, not flagged AUTO");
         return; /* the window's alignment is not known any more */
     }
     if (valid != 0x0Fu) {
-        FZ_ASSERT(!sc_app.tared, "automatic tare taken on a cycle with an invalid chamber");
+        FZ_ASSERT(!app_state()->tared, "automatic tare taken on a cycle with an invalid chamber");
         return;
     }
     for (i = 0; i < 4u; i++) {
         m.auto_sum[i] += p[i];
     }
     if (++m.auto_got < 8u) {
-        FZ_ASSERT(!sc_app.tared, "automatic tare of a short window");
+        FZ_ASSERT(!app_state()->tared, "automatic tare of a short window");
         return;
     }
     ok = 1;
@@ -445,11 +447,11 @@ static void auto_cycle_done(void)
         hi = mean[i] > hi ? mean[i] : hi;
     }
     ok = ok && hi - lo <= 300000;
-    FZ_ASSERT(sc_app.tared == ok, "automatic tare accepted/refused against the rule");
+    FZ_ASSERT(app_state()->tared == ok, "automatic tare accepted/refused against the rule");
     if (ok) {
-        FZ_ASSERT(sc_app.auto_tared, "automatic tare not flagged");
+        FZ_ASSERT(app_state()->auto_tared, "automatic tare not flagged");
         for (i = 0; i < 4u; i++) {
-            FZ_ASSERT(sc_app.tare[i] == mean[i], "automatic tare is not the window's mean");
+            FZ_ASSERT(app_state()->tare[i] == mean[i], "automatic tare is not the window's mean");
         }
     }
     m.auto_got = 0;
@@ -462,34 +464,34 @@ static void poll_ms(unsigned ms)
     for (k = 0; k < ms; k++) {
         pre_t pre;
         size_t nf, j;
-        uint32_t started = sc_sensors_started();
-        sc_counters_t before = sc_counters;
+        uint32_t started = sc_app_cycles_started(app_state());
+        sc_counters_t before = app_state()->counters;
         unsigned i;
-        int was_busy = sc_sensors_busy(), auto_on = !sc_app.tared && !sc_app.tare_pending;
-        pre.tared = sc_app.tared;
-        pre.auto_tared = sc_app.auto_tared;
+        int was_busy = sc_sensors_busy(&app_state()->sensors), auto_on = !app_state()->tared && !app_state()->tare_pending;
+        pre.tared = app_state()->tared;
+        pre.auto_tared = app_state()->auto_tared;
         for (i = 0; i < 4u; i++) {
-            pre.tare[i] = sc_app.tare[i];
+            pre.tare[i] = app_state()->tare[i];
         }
-        pre.deadband = sc_app.deadband_cpa;
-        pre.contact = sc_app.contact_cpa;
-        pre.seal = sc_app.seal_cpa;
+        pre.deadband = app_state()->deadband_cpa;
+        pre.contact = app_state()->contact_cpa;
+        pre.seal = app_state()->seal_cpa;
         fz_now += 1u;
         app_poll();
         if (!auto_on) {
             m.auto_got = 0;
             m.auto_unknown = 0;
             memset(m.auto_sum, 0, sizeof m.auto_sum);
-        } else if (was_busy && !sc_sensors_busy()) {
+        } else if (was_busy && !sc_sensors_busy(&app_state()->sensors)) {
             auto_cycle_done();
         }
         nf = fz_take_output(frames, FZ_MAX_FRAMES);
         for (j = 0; j < nf; j++) {
             handle_async(&frames[j], &pre);
         }
-        if (sc_sensors_started() != started) {
-            FZ_ASSERT(sc_sensors_started() == started + 1u, "cycle counter jumped");
-            m.cyc_no = sc_sensors_started();
+        if (sc_app_cycles_started(app_state()) != started) {
+            FZ_ASSERT(sc_app_cycles_started(app_state()) == started + 1u, "cycle counter jumped");
+            m.cyc_no = sc_app_cycles_started(app_state());
             m.cyc_clean = 1;
             m.cyc_sim = m.sim;
             m.cyc_cnt = before;
@@ -515,10 +517,10 @@ static void check_immediate(uint8_t cmd, uint8_t seq, const uint8_t *p, size_t l
         break;
     case SC_CMD_INFO: {
         sc_counters_t c;
-        FZ_ASSERT(le32(f->payload + 128) == sc_app.contact_cpa &&
-                      le32(f->payload + 132) == sc_app.seal_cpa,
+        FZ_ASSERT(le32(f->payload + 128) == app_state()->contact_cpa &&
+                      le32(f->payload + 132) == app_state()->seal_cpa,
                   "INFO thresholds");
-        FZ_ASSERT(((f->payload[43] >> 5) & 1u) == (unsigned)(sc_app.tared && sc_app.auto_tared),
+        FZ_ASSERT(((f->payload[43] >> 5) & 1u) == (unsigned)(app_state()->tared && app_state()->auto_tared),
                   "INFO auto-tare flag");
         const uint8_t *q = f->payload + 84;
         c.frames_ok = le32(q);
@@ -530,14 +532,14 @@ static void check_immediate(uint8_t cmd, uint8_t seq, const uint8_t *p, size_t l
         c.garbage = le32(q + 24);
         c.rx_timeouts = le32(q + 28);
         check_counters(&c);
-        FZ_ASSERT(le32(q + 32) == sc_counters.i2c_errors &&
-                      le32(q + 36) == sc_counters.busy_timeouts &&
-                      le32(q + 40) == sc_counters.status_errors,
+        FZ_ASSERT(le32(q + 32) == app_state()->counters.i2c_errors &&
+                      le32(q + 36) == app_state()->counters.busy_timeouts &&
+                      le32(q + 40) == app_state()->counters.status_errors,
                   "INFO sensor counters");
-        FZ_ASSERT(le32(f->payload + 80) == sc_sensors_started(), "INFO cycles");
+        FZ_ASSERT(le32(f->payload + 80) == sc_app_cycles_started(app_state()), "INFO cycles");
         FZ_ASSERT(le32(f->payload + 76) == fz_now, "INFO uptime");
         FZ_ASSERT(((f->payload[43] >> 2) & 1u) == (unsigned)m.stream_on, "INFO stream flag");
-        FZ_ASSERT(le32(f->payload + 52) == sc_app.deadband_cpa, "INFO dead-band");
+        FZ_ASSERT(le32(f->payload + 52) == app_state()->deadband_cpa, "INFO dead-band");
         break;
     }
     case SC_CMD_TARE: {
@@ -557,7 +559,7 @@ static void check_immediate(uint8_t cmd, uint8_t seq, const uint8_t *p, size_t l
             for (i = 0; i < 4u; i++) {
                 g[i] = lei32(p + 1 + 16 * k + 4 * i);
             }
-            FZ_ASSERT((uint16_t)(o[0] | (o[1] << 8)) == sc_eq1_predict(g, sc_app.deadband_cpa),
+            FZ_ASSERT((uint16_t)(o[0] | (o[1] << 8)) == sc_eq1_predict(g, app_state()->deadband_cpa),
                       "PREDICT eq1");
             FZ_ASSERT((uint16_t)(o[2] | (o[3] << 8)) == sc_mlp_predict(g), "PREDICT mlp");
         }
@@ -579,7 +581,7 @@ static void check_immediate(uint8_t cmd, uint8_t seq, const uint8_t *p, size_t l
         break;
     }
     case SC_CMD_SET_DEADBAND:
-        FZ_ASSERT(le32(f->payload) == le32(p) && sc_app.deadband_cpa == le32(p), "dead-band");
+        FZ_ASSERT(le32(f->payload) == le32(p) && app_state()->deadband_cpa == le32(p), "dead-band");
         break;
     case SC_CMD_SET_THRESHOLDS:
         FZ_ASSERT(f->len == 8u, "SET_THRESHOLDS reply length");
@@ -587,7 +589,7 @@ static void check_immediate(uint8_t cmd, uint8_t seq, const uint8_t *p, size_t l
             FZ_ASSERT(le32(f->payload) == le32(p) && le32(f->payload + 4) == le32(p + 4),
                       "SET_THRESHOLDS echo");
         }
-        FZ_ASSERT(le32(f->payload) == sc_app.contact_cpa && le32(f->payload + 4) == sc_app.seal_cpa,
+        FZ_ASSERT(le32(f->payload) == app_state()->contact_cpa && le32(f->payload + 4) == app_state()->seal_cpa,
                   "SET_THRESHOLDS reply is not what is in force");
         break;
     case SC_CMD_STREAM_STOP:
@@ -612,7 +614,7 @@ static void apply_success(uint8_t cmd, const uint8_t *p, size_t len)
         } else {
             m.sim.sens[p[0]] = p[1];
         }
-        if (sc_sensors_busy()) {
+        if (sc_sensors_busy(&app_state()->sensors)) {
             m.cyc_clean = 0; /* the faults changed during this cycle */
         }
         break;
@@ -639,7 +641,7 @@ static void request(uint8_t cmd, uint8_t seq, const uint8_t *src, size_t len, un
 {
     uint8_t *p = (uint8_t *)malloc(len ? len : 1u);
     uint8_t code = 0;
-    int was_sample = sc_app.sample_pending, was_tare = sc_app.tare_pending != 0;
+    int was_sample = app_state()->sample_pending, was_tare = app_state()->tare_pending != 0;
     size_t nf;
     if (len) {
         memcpy(p, src, len);
@@ -688,7 +690,7 @@ static void request(uint8_t cmd, uint8_t seq, const uint8_t *src, size_t len, un
         {
             uint8_t *exact = (uint8_t *)malloc(n ? n : 1u);
             memcpy(exact, raw, n);
-            sc_dispatch(exact, n);
+            sc_dispatch(app_state(), exact, n);
             free(exact);
         }
         free(raw);
@@ -696,7 +698,7 @@ static void request(uint8_t cmd, uint8_t seq, const uint8_t *src, size_t len, un
             code = SC_ERR_OVERSIZE;
         }
     } else if (how == 1u) {
-        sc_dispatch_cmd(cmd, seq, p, len);
+        sc_dispatch_cmd(app_state(), cmd, seq, p, len);
     } else {
         static uint8_t wire[600];
         size_t wn = fz_encode_frame(cmd, seq, p, len, 0, wire), i;
@@ -706,7 +708,7 @@ static void request(uint8_t cmd, uint8_t seq, const uint8_t *src, size_t len, un
             m.frames_ok++;
         }
         for (i = 0; i < wn; i++) {
-            sc_rx_byte(wire[i], fz_now);
+            app_rx_byte(wire[i], fz_now);
         }
     }
     nf = fz_take_output(frames, FZ_MAX_FRAMES);
@@ -718,12 +720,12 @@ static void request(uint8_t cmd, uint8_t seq, const uint8_t *src, size_t len, un
         FZ_ASSERT(nf == 1u && frames[0].cmd == SC_CMD_ERROR && frames[0].seq == 0u &&
                       frames[0].payload[0] == code && frames[0].payload[1] == 0u,
                   "corrupted frame: wrong framing error");
-    } else if (!was_sample && sc_app.sample_pending) {
+    } else if (!was_sample && app_state()->sample_pending) {
         FZ_ASSERT(cmd == SC_CMD_SAMPLE && code == 0u && nf == 0u, "SAMPLE deferral");
         m.sample_pending = 1;
         m.sample_seq = seq;
-        m.sample_after = sc_sensors_started();
-    } else if (!was_tare && sc_app.tare_pending) {
+        m.sample_after = sc_app_cycles_started(app_state());
+    } else if (!was_tare && app_state()->tare_pending) {
         FZ_ASSERT(cmd == SC_CMD_TARE && code == 0u && len <= 1u && nf == 0u, "TARE deferral");
         m.tare_pending = 1;
         m.tare_seq = seq;
@@ -733,24 +735,24 @@ static void request(uint8_t cmd, uint8_t seq, const uint8_t *src, size_t len, un
             apply_success(cmd, p, len);
         }
     }
-    check_counters(&sc_counters);
+    check_counters(&app_state()->counters);
     free(p);
 }
 
 static void line_noise(const uint8_t *src, size_t len)
 {
     size_t i;
-    int was_tare = sc_app.tare_pending != 0;
+    int was_tare = app_state()->tare_pending != 0;
     for (i = 0; i < len; i++) {
         uint8_t b = src[i] == 0x01u ? 0x02u : src[i];
         if (b != 0u && b != 's' && b != 'i' && b != 't' && b != '\r' && b != '\n' && b != ' ') {
             m.garbage++;
         }
-        sc_rx_byte(b, fz_now);
+        app_rx_byte(b, fz_now);
     }
     FZ_ASSERT(fz_take_output(frames, FZ_MAX_FRAMES) == 0u, "line noise produced a frame");
     (void)was_tare;
-    check_counters(&sc_counters);
+    check_counters(&app_state()->counters);
 }
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
@@ -816,7 +818,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     }
     wn = fz_encode_frame(SC_CMD_PING, 0xF3u, (const uint8_t *)"ok", 2, 0, wire);
     for (i = 0; i < wn; i++) {
-        sc_rx_byte(wire[i], fz_now);
+        app_rx_byte(wire[i], fz_now);
     }
     nf = fz_take_output(frames, FZ_MAX_FRAMES);
     FZ_ASSERT(nf == 1u && fz_same_frame(&frames[0], SC_CMD_PING | SC_REPLY_FLAG, 0xF3u,

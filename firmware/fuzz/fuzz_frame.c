@@ -1,7 +1,7 @@
 /*
- * libFuzzer target: the frame receiver (src/app/frame.c, included here so
- * that its private state can be checked after every byte) and the decode
- * path into the dispatcher, fed one byte at a time.
+ * libFuzzer target: the frame receiver (src/app/frame.c; its state, the
+ * application's sc_link_t, is checked after every byte) and the decode path
+ * into the dispatcher, fed one byte at a time through app_rx_byte.
  *
  * Input: byte 0 = timing: if bit 7 is set, a pause longer than the 100 ms
  * inter-byte timeout precedes every byte whose index is a multiple of
@@ -18,11 +18,10 @@
  *    PING echoes exactly, unknown commands get UNKNOWN_CMD;
  *  - after any input, a valid PING (after a 0x00) is answered exactly.
  */
-#include "frame.c" /* found through -I$(APP_DIR) */
-
 #include <stdlib.h>
 
 #include "app.h"
+#include "app_state.h"
 #include "fuzz_common.h"
 #include "sim_bus.h"
 
@@ -97,7 +96,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     uint8_t cfg;
     size_t i, mlen = 0, nf;
-    unsigned mstate = RX_TEXT;
+    unsigned mstate = SC_RX_TEXT;
     uint32_t mlast = 0;
     uint8_t ping[24], wire[300];
     size_t plen = 0, wn;
@@ -114,35 +113,35 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         if ((cfg & 0x80u) && ((i - 1u) % ((cfg & 0x3Fu) + 1u)) == 0u) {
             fz_now += SC_RX_TIMEOUT_MS + 1u;
             if (i & 1u) {
-                sc_rx_tick(fz_now); /* the idle poll sees the gap first */
+                sc_rx_tick(&app_state()->link, fz_now); /* the idle poll sees the gap first */
             }
         } else if (cfg & 0x40u) {
             fz_now += 1u;
         }
         /* reference model of the receiver (docs/protocol.md "Receiver") */
-        if (mstate != RX_TEXT && (uint32_t)(fz_now - mlast) > SC_RX_TIMEOUT_MS) {
-            mstate = RX_TEXT;
+        if (mstate != SC_RX_TEXT && (uint32_t)(fz_now - mlast) > SC_RX_TIMEOUT_MS) {
+            mstate = SC_RX_TEXT;
         }
         mlast = fz_now;
-        sc_rx_byte(b, fz_now);
-        FZ_ASSERT(rx_len <= SC_MAX_ENCODED, "receiver length past its buffer");
-        FZ_ASSERT(rx_state <= RX_DISCARD, "receiver state corrupt");
+        app_rx_byte(b, fz_now);
+        FZ_ASSERT(app_state()->link.rx_len <= SC_MAX_ENCODED, "receiver length past its buffer");
+        FZ_ASSERT(app_state()->link.rx_state <= SC_RX_DISCARD, "receiver state corrupt");
         nf = fz_take_output(frames, FZ_MAX_FRAMES);
         switch (mstate) {
-        case RX_TEXT:
+        case SC_RX_TEXT:
             if (b == 0x01u) {
-                mstate = RX_FRAME;
+                mstate = SC_RX_FRAME;
                 model_buf[0] = b;
                 mlen = 1;
             }
             break;
-        case RX_FRAME:
+        case SC_RX_FRAME:
             if (b == 0u) {
                 expect_reply_to(model_buf, mlen, nf);
                 ends = 1;
-                mstate = RX_TEXT;
+                mstate = SC_RX_TEXT;
             } else if (mlen >= SC_MAX_ENCODED) {
-                mstate = RX_DISCARD;
+                mstate = SC_RX_DISCARD;
             } else {
                 model_buf[mlen++] = b;
             }
@@ -153,14 +152,15 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                               frames[0].payload[0] == SC_ERR_OVERSIZE,
                           "oversize frame: no OVERSIZE error");
                 ends = 1;
-                mstate = RX_TEXT;
+                mstate = SC_RX_TEXT;
             }
             break;
         }
         if (!ends) {
             FZ_ASSERT(nf == 0u, "a frame was sent although no request ended");
         }
-        FZ_ASSERT(rx_state == mstate, "receiver state differs from the specification");
+        FZ_ASSERT(app_state()->link.rx_state == mstate,
+                  "receiver state differs from the specification");
     }
     /* After any input: 0x00, then a valid PING is answered exactly. */
     for (i = 0; i < size && plen < sizeof ping; i++) {
@@ -169,7 +169,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     wn = fz_encode_frame(SC_CMD_PING, 0x5Au, ping, plen, 0, wire);
     fz_now += 1u;
     for (i = 0; i < wn; i++) {
-        sc_rx_byte(wire[i], fz_now);
+        app_rx_byte(wire[i], fz_now);
     }
     nf = fz_take_output(frames, FZ_MAX_FRAMES);
     FZ_ASSERT(nf >= 1u && nf <= 2u, "final PING: wrong number of replies");

@@ -26,8 +26,7 @@ FUZZ_CORE_SRCS := $(sort $(wildcard $(CORE_DIR)/*.c))
 FUZZ_CHECK := $(FUZZ_DIR)/fuzz_hal.c $(FUZZ_DIR)/fuzz_common.c
 FUZZ_COMMON := src/ports/host/sim_bus.c
 FUZZ_APP_ALL := $(sort $(wildcard $(APP_DIR)/*.c))
-# fuzz_frame.c includes frame.c itself (to check the receiver's private state)
-FUZZ_APP_fuzz_frame := $(filter-out $(APP_DIR)/frame.c,$(FUZZ_APP_ALL))
+FUZZ_APP_fuzz_frame := $(FUZZ_APP_ALL)
 FUZZ_APP_fuzz_dispatch := $(FUZZ_APP_ALL)
 FUZZ_DEPS := $(wildcard $(FUZZ_DIR)/*.h src/*.h $(APP_DIR)/*.h $(APP_DIR)/*.c src/ports/host/*.h \
 	$(CORE_DIR)/*.h) $(MODEL_HEADER_DIR)/smartcup_model.h $(FUZZ_COMMON) $(FUZZ_CHECK) $(FUZZ_CORE_SRCS) mk/fuzz.mk

@@ -4,7 +4,10 @@
 #include <string.h>
 
 #include "app.h"
-#include "app_internal.h"
+#include "app.h"
+#include "app_state.h"
+#include "dispatch.h"
+#include "sc_bytes.h"
 #include "mprls.h"
 #include "sensors.h"
 #include "sim_bus.h"
@@ -66,9 +69,9 @@ void test_app(void)
      * then no sensor traffic; the LED blinks */
     t_run_ms(1200);
     CHECK_EQ(sim_bus_stats()->conversions, 4u * SC_AUTO_TARE_SAMPLES);
-    CHECK_EQ(sc_app.tared, 1);
-    CHECK_EQ(sc_app.auto_tared, 1);
-    CHECK_EQ(sc_app.tare[0], (int32_t)mprls_counts_to_cpa(sim_counts_from_cpa(10132500u)));
+    CHECK_EQ(app_state()->tared, 1);
+    CHECK_EQ(app_state()->auto_tared, 1);
+    CHECK_EQ(app_state()->tare[0], (int32_t)mprls_counts_to_cpa(sim_counts_from_cpa(10132500u)));
     t_run_ms(1);
     {
         int before = t_led;
@@ -112,7 +115,7 @@ void test_app(void)
         }
         CHECK(lines >= 150u && lines <= 200u);
     }
-    CHECK_EQ(sc_app.tared, 0);
+    CHECK_EQ(app_state()->tared, 0);
     t_feed_str("i");
     t_run_ms(10);
     t_out_clear();
@@ -128,7 +131,7 @@ void test_app(void)
     t_run_ms(80);
     t_parse(NULL, 0, NULL, text, sizeof text);
     CHECK(strstr(text, "# tare 101325.00 101325.00 101325.00 101325.00\r\n") != NULL);
-    CHECK_EQ(sc_app.tared, 1);
+    CHECK_EQ(app_state()->tared, 1);
 
     /* SAMPLE after SET_SIM_PRESSURE sees the new pressures; angles = core */
     sc_put_u32(&p[0], 10132500u - 80000u);
@@ -215,7 +218,7 @@ void test_app(void)
     t_send(SC_CMD_TARE, 52, p, 16);
     t_run_ms(1);
     CHECK(t_last_frame(&f) && f.seq == 52 && f.len == 16 && sc_get_i32(&f.payload[12]) == 10000003);
-    CHECK_EQ(sc_app.tare[3], 10000003);
+    CHECK_EQ(app_state()->tare[3], 10000003);
     /* averaging tare with a dead sensor gives up with SENSOR, old tare kept */
     sim_bus_set_fault(0, SC_FAULT_NACK);
     t_out_clear();
@@ -224,7 +227,7 @@ void test_app(void)
     t_run_ms(200);
     CHECK(t_last_frame(&f) && f.cmd == SC_CMD_ERROR && f.seq == 53 &&
           f.payload[0] == SC_ERR_SENSOR && f.payload[1] == SC_CMD_TARE);
-    CHECK_EQ(sc_app.tare[3], 10000003);
+    CHECK_EQ(app_state()->tare[3], 10000003);
     sim_bus_set_fault(SC_FAULT_TARGET_ALL, SC_FAULT_NONE);
 
     /* binary stream: decimation 2, seq counts up, stop reports the count */

@@ -3,7 +3,10 @@
 #include <string.h>
 
 #include "app.h"
-#include "app_internal.h"
+#include "app.h"
+#include "app_state.h"
+#include "dispatch.h"
+#include "sc_bytes.h"
 #include "mprls.h"
 #include "sensors.h"
 #include "sim_bus.h"
@@ -72,28 +75,28 @@ static void expect_thresholds(uint32_t contact, uint32_t seal)
     CHECK(f.cmd == (SC_CMD_SET_THRESHOLDS | SC_REPLY_FLAG) && f.seq == 92 && f.len == 8);
     CHECK_EQ(sc_get_u32(&f.payload[0]), contact);
     CHECK_EQ(sc_get_u32(&f.payload[4]), seal);
-    CHECK_EQ(sc_app.contact_cpa, contact);
-    CHECK_EQ(sc_app.seal_cpa, seal);
+    CHECK_EQ(app_state()->contact_cpa, contact);
+    CHECK_EQ(app_state()->seal_cpa, seal);
 }
 
 /* Runs 1 ms at a time until the tare is in force (at most limit ms). */
 static int run_until_tared(uint32_t limit)
 {
     uint32_t k;
-    for (k = 0; k < limit && !sc_app.tared; k++) {
+    for (k = 0; k < limit && !app_state()->tared; k++) {
         t_run_ms(1);
     }
-    return sc_app.tared;
+    return app_state()->tared;
 }
 
 /* Runs until cycle n has started (its conversions latched the pressures). */
 static void run_until_started(uint32_t n)
 {
     uint32_t k;
-    for (k = 0; k < 2000u && sc_sensors_started() < n; k++) {
+    for (k = 0; k < 2000u && sc_app_cycles_started(app_state()) < n; k++) {
         t_run_ms(1);
     }
-    CHECK_EQ(sc_sensors_started(), n);
+    CHECK_EQ(sc_app_cycles_started(app_state()), n);
 }
 
 /* The last text data line of the captured output ends with " <name>\r\n". */
@@ -192,10 +195,10 @@ static void test_auto_tare(void)
     t_reset();
     set_all(base[0], base[1], base[2], base[3]);
     CHECK(run_until_tared(1000));
-    CHECK_EQ(sc_sensors_started(), SC_AUTO_TARE_SAMPLES);
-    CHECK_EQ(sc_app.auto_tared, 1);
+    CHECK_EQ(sc_app_cycles_started(app_state()), SC_AUTO_TARE_SAMPLES);
+    CHECK_EQ(app_state()->auto_tared, 1);
     for (i = 0; i < 4; i++) {
-        CHECK_EQ(sc_app.tare[i], (int32_t)rt(base[i]));
+        CHECK_EQ(app_state()->tare[i], (int32_t)rt(base[i]));
     }
     sample(&f, 1);
     CHECK_EQ(sc_get_u16(&f.payload[46]), SC_ST_AUTO_TARE | SC_ST_NO_ANGLE);
@@ -216,8 +219,8 @@ static void test_auto_tare(void)
     set_all(base[0], base[1], base[2], base[3]);
     t_feed_str("t");
     t_run_ms(100);
-    CHECK_EQ(sc_app.tared, 1);
-    CHECK_EQ(sc_app.auto_tared, 0);
+    CHECK_EQ(app_state()->tared, 1);
+    CHECK_EQ(app_state()->auto_tared, 0);
     sample(&f, 3);
     CHECK_EQ(sc_get_u16(&f.payload[46]) & SC_ST_AUTO_TARE, 0);
     info(&f);
@@ -227,8 +230,8 @@ static void test_auto_tare(void)
     t_reset();
     set_all(8000000u, 8000000u, 8000000u, 8000000u);
     t_run_ms(500);
-    CHECK_EQ(sc_app.tared, 0);
-    CHECK(sc_sensors_started() >= 4u * SC_AUTO_TARE_SAMPLES);
+    CHECK_EQ(app_state()->tared, 0);
+    CHECK(sc_app_cycles_started(app_state()) >= 4u * SC_AUTO_TARE_SAMPLES);
     sample(&f, 4);
     CHECK_EQ(sc_get_u16(&f.payload[46]), SC_ST_NOT_TARED | SC_ST_NO_ANGLE);
     CHECK_EQ(f.payload[45], SC_STATE_UNKNOWN);
@@ -238,7 +241,7 @@ static void test_auto_tare(void)
     t_reset();
     set_all(10132500u, 10132500u, 10132500u, 10532500u);
     t_run_ms(500);
-    CHECK_EQ(sc_app.tared, 0);
+    CHECK_EQ(app_state()->tared, 0);
 
     /* retried: the first window is implausible, the second is taken */
     t_reset();
@@ -246,9 +249,9 @@ static void test_auto_tare(void)
     run_until_started(SC_AUTO_TARE_SAMPLES); /* cycle 8 latched 80 kPa */
     set_all(base[0], base[1], base[2], base[3]);
     CHECK(run_until_tared(1000));
-    CHECK_EQ(sc_sensors_started(), 2u * SC_AUTO_TARE_SAMPLES);
+    CHECK_EQ(sc_app_cycles_started(app_state()), 2u * SC_AUTO_TARE_SAMPLES);
     for (i = 0; i < 4; i++) {
-        CHECK_EQ(sc_app.tare[i], (int32_t)rt(base[i]));
+        CHECK_EQ(app_state()->tare[i], (int32_t)rt(base[i]));
     }
     /* a window straddling the change averages both (10132500 x 4 + 10140000 x 4) */
     t_reset();
@@ -256,8 +259,8 @@ static void test_auto_tare(void)
     run_until_started(SC_AUTO_TARE_SAMPLES / 2u);
     set_all(10140000u, 10140000u, 10140000u, 10140000u);
     CHECK(run_until_tared(1000));
-    CHECK_EQ(sc_sensors_started(), SC_AUTO_TARE_SAMPLES);
-    CHECK_EQ(sc_app.tare[0], (int32_t)((4u * rt(10132500u) + 4u * rt(10140000u) + 4u) / 8u));
+    CHECK_EQ(sc_app_cycles_started(app_state()), SC_AUTO_TARE_SAMPLES);
+    CHECK_EQ(app_state()->tare[0], (int32_t)((4u * rt(10132500u) + 4u * rt(10140000u) + 4u) / 8u));
 
     /* cycles with an invalid chamber are not counted */
     t_reset();
@@ -266,8 +269,8 @@ static void test_auto_tare(void)
     sim_bus_set_fault(SC_FAULT_TARGET_ALL, SC_FAULT_NONE);
     CHECK(run_until_tared(1000));
     /* cycles 1..3 invalid (cycle 3 had sent its start command to a NACKing chip) */
-    CHECK_EQ(sc_sensors_started(), SC_AUTO_TARE_SAMPLES + 3u);
-    CHECK_EQ(sc_app.auto_tared, 1);
+    CHECK_EQ(sc_app_cycles_started(app_state()), SC_AUTO_TARE_SAMPLES + 3u);
+    CHECK_EQ(app_state()->auto_tared, 1);
 
     /* an explicit tare wins over a pending automatic one, even implausible */
     t_reset();
@@ -277,8 +280,8 @@ static void test_auto_tare(void)
         int32_t t[4] = {8000000, 8000000, 8000000, 8000000};
         tare_values(t);
     }
-    CHECK_EQ(sc_app.tared, 1);
-    CHECK_EQ(sc_app.auto_tared, 0);
+    CHECK_EQ(app_state()->tared, 1);
+    CHECK_EQ(app_state()->auto_tared, 0);
     /* a failed explicit averaging tare leaves no tare: the automatic one resumes */
     t_reset();
     set_all(8000000u, 8000000u, 8000000u, 8000000u);
@@ -287,18 +290,18 @@ static void test_auto_tare(void)
     t_send(SC_CMD_TARE, 5, NULL, 0);
     t_run_ms(400);
     CHECK(t_last_frame(&f) && f.cmd == SC_CMD_ERROR && f.seq == 5 && f.payload[0] == SC_ERR_SENSOR);
-    CHECK_EQ(sc_app.tared, 0);
+    CHECK_EQ(app_state()->tared, 0);
     sim_bus_set_fault(SC_FAULT_TARGET_ALL, SC_FAULT_NONE);
     set_all(base[0], base[1], base[2], base[3]);
     CHECK(run_until_tared(1000));
-    CHECK_EQ(sc_app.auto_tared, 1);
-    CHECK_EQ(sc_app.tare[3], (int32_t)rt(base[3]));
+    CHECK_EQ(app_state()->auto_tared, 1);
+    CHECK_EQ(app_state()->tare[3], (int32_t)rt(base[3]));
 
     /* explicit tare bounds: the sensor's full scale */
     {
         int32_t t[4] = {0, 17236893, 1, 10132500};
         tare_values(t);
-        CHECK_EQ(sc_app.tare[1], 17236893);
+        CHECK_EQ(app_state()->tare[1], 17236893);
     }
 }
 

@@ -2,7 +2,10 @@
  * reply or is skipped, and the next valid frame is answered. */
 #include <string.h>
 
-#include "app_internal.h"
+#include "app.h"
+#include "app_state.h"
+#include "dispatch.h"
+#include "sc_bytes.h"
 #include "crc16.h"
 #include "smartcup.h"
 #include "test_hal.h"
@@ -70,7 +73,7 @@ void test_protocol(void)
     /* garbage in TEXT state: counted, ignored */
     t_feed_str("hello world\x7f\xfe");
     ping_ok(2);
-    CHECK_EQ(sc_counters.garbage, 12); /* 'h','e','l','l','o','w','o','r','l','d',7f,fe */
+    CHECK_EQ(app_state()->counters.garbage, 12); /* 'h','e','l','l','o','w','o','r','l','d',7f,fe */
 
     /* bad CRC */
     n = t_frame(SC_CMD_PING, 3, NULL, 0, w);
@@ -79,7 +82,7 @@ void test_protocol(void)
     t_feed(w, n);
     t_run_ms(1);
     CHECK(last_error(0, SC_ERR_BAD_CRC, 0));
-    CHECK_EQ(sc_counters.crc_errors, 1);
+    CHECK_EQ(app_state()->counters.crc_errors, 1);
     ping_ok(4);
 
     /* bad COBS: code byte pointing past the end */
@@ -108,7 +111,7 @@ void test_protocol(void)
     t_out_clear();
     t_feed(w, n - 4); /* cut in the middle */
     ping_ok(8);
-    CHECK(sc_counters.crc_errors + sc_counters.framing_errors >= 2);
+    CHECK(app_state()->counters.crc_errors + app_state()->counters.framing_errors >= 2);
 
     /* oversize: 300 non-zero bytes in a frame */
     memset(big, 0x55, sizeof big);
@@ -118,7 +121,7 @@ void test_protocol(void)
     t_feed((const uint8_t *)"\0", 1);
     t_run_ms(5);
     CHECK(last_error(0, SC_ERR_OVERSIZE, 0));
-    CHECK_EQ(sc_counters.oversize, 1);
+    CHECK_EQ(app_state()->counters.oversize, 1);
     ping_ok(9);
 
     /* a frame of exactly the maximum payload is accepted */
@@ -133,13 +136,13 @@ void test_protocol(void)
     t_out_clear();
     t_feed(w, 3);
     t_run_ms(150);
-    CHECK_EQ(sc_counters.rx_timeouts, 1);
+    CHECK_EQ(app_state()->counters.rx_timeouts, 1);
     t_feed_str("s");
     t_run_ms(1);
-    CHECK_EQ(sc_app.text_stream, 1);
+    CHECK_EQ(app_state()->text_stream, 1);
     t_feed_str("i");
     t_run_ms(30);
-    CHECK_EQ(sc_app.text_stream, 0);
+    CHECK_EQ(app_state()->text_stream, 0);
     ping_ok(12);
 
     /* unknown commands (incl. reply codes and 0x20/0x7F/0xA0) */
@@ -212,13 +215,13 @@ void test_protocol(void)
         raw[3] = (uint8_t)c;
         raw[4] = (uint8_t)(c >> 8);
         t_out_clear();
-        sc_dispatch(raw, 5);
+        sc_dispatch(app_state(), raw, 5);
         CHECK(last_error(0, SC_ERR_BAD_SYNC, 0));
         t_out_clear();
-        sc_dispatch(raw, 4);
+        sc_dispatch(app_state(), raw, 4);
         CHECK(last_error(0, SC_ERR_TOO_SHORT, 0));
         t_out_clear();
-        sc_dispatch_cmd(SC_CMD_PING, 3, big, 241);
+        sc_dispatch_cmd(app_state(), SC_CMD_PING, 3, big, 241);
         CHECK(last_error(3, SC_ERR_OVERSIZE, SC_CMD_PING));
     }
 

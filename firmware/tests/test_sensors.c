@@ -2,19 +2,23 @@
  * with every fault kind: flagged, never stale, recovered. */
 #include <string.h>
 
-#include "app_internal.h"
 #include "hal.h"
 #include "mprls.h"
 #include "pca9546a.h"
+#include "sc_status.h"
 #include "sensors.h"
 #include "sim_bus.h"
 #include "test_hal.h"
+
+/* The sensor cycle under test, with its own counters (not the application's). */
+static sc_counters_t counters;
+static sc_sensors_t sens;
 
 /* Runs one complete cycle; returns its duration in ms. */
 static uint32_t cycle(sc_reading_t *r)
 {
     uint32_t t0 = t_now, guard = 0;
-    while (!sc_sensors_poll(t_now, r) && guard++ < 1000u) {
+    while (!sc_sensors_poll(&sens, t_now, r) && guard++ < 1000u) {
         t_now++;
     }
     CHECK(guard < 1000u);
@@ -82,7 +86,7 @@ void test_sensors(void)
 
     /* a healthy cycle: 4 conversions, 5 ms, exact pressures */
     t_reset();
-    sc_sensors_init();
+    sc_sensors_init(&sens, &counters);
     for (i = 0; i < 4; i++) {
         sim_bus_set_pressure(i, 10000000u + 12345u * i);
     }
@@ -95,7 +99,7 @@ void test_sensors(void)
         CHECK_EQ(r.p_cpa[i], mprls_counts_to_cpa(sim_counts_from_cpa(10000000u + 12345u * i)));
         CHECK_EQ(r.raw_status[i], 0x40);
     }
-    CHECK_EQ(sc_sensors_started(), 1);
+    CHECK_EQ(sc_sensors_started(&sens), 1);
 
     /* slow conversion (8 ms): busy re-polled, no timeout */
     sim_bus_set_conv_ms(8);
@@ -139,10 +143,10 @@ void test_sensors(void)
 
     /* a fault that appears mid-cycle (after the start, before the read) */
     t_now += 1;
-    CHECK(!sc_sensors_poll(t_now, &r)); /* starts */
+    CHECK(!sc_sensors_poll(&sens, t_now, &r)); /* starts */
     sim_bus_set_fault(2, SC_FAULT_NACK);
     t_now += 5;
-    CHECK(sc_sensors_poll(t_now, &r));
+    CHECK(sc_sensors_poll(&sens, t_now, &r));
     CHECK_EQ(r.valid, 0x0B);
     CHECK(r.status & SC_ST_SENSOR_NACK);
     sim_bus_set_fault(SC_FAULT_TARGET_ALL, SC_FAULT_NONE);

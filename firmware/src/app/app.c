@@ -1,23 +1,29 @@
 /*
- * Application core: state machine (IDLE / STREAMING), LED, tare (explicit and
- * automatic at boot), cup state and inference on every sensor cycle, text stream and binary stream, deferred replies.
+ * Application layer: the main loop (receiver -> dispatcher, sensor cycle),
+ * state machine (IDLE / STREAMING), LED, tare (explicit and automatic at
+ * boot), cup state and inference on every sensor cycle, text stream and
+ * binary stream, deferred replies. Owns the application's one state struct.
  * docs/protocol.md is the specification.
  */
 #include <string.h>
 
 #include "app.h"
-#include "app_internal.h"
+#include "app_core.h"
+#include "app_state.h"
+#include "dispatch.h"
 #include "hal.h"
-#include "sensors.h"
+#include "sc_bytes.h"
 #include "smartcup.h"
 
 #define LED_BLINK_MS 500u
 #define RX_BURST 64u
 
-sc_app_t sc_app;
+static sc_app_t app;
 
-static uint8_t led_state;
-static uint32_t led_t;
+struct sc_app_state *app_state(void)
+{
+    return &app;
+}
 
 /* ---- text output ---------------------------------------------------------- */
 
@@ -87,15 +93,15 @@ static void put_hex4(uint8_t *buf, uint8_t *pos, uint16_t v)
 static void write_fline(const char *s)
 {
     uint8_t pos = 0;
-    put_fstr(sc_txbuf, &pos, s);
-    hal_uart_write(sc_txbuf, pos);
+    put_fstr(app.tx, &pos, s);
+    hal_uart_write(app.tx, pos);
 }
 
 static void banner(void)
 {
     app_core_info_t ci;
     uint8_t pos = 0, i;
-    uint8_t *b = sc_txbuf;
+    uint8_t *b = app.tx;
     const char *name = hal_board_name();
     app_core_info(&ci);
     put_fstr(b, &pos, s_fw);
@@ -127,7 +133,7 @@ static void banner(void)
 static void text_sample(const sc_sample_t *s)
 {
     uint8_t pos = 0, i;
-    uint8_t *b = sc_txbuf;
+    uint8_t *b = app.tx;
     for (i = 0; i < SC_N_CH; i++) {
         if (s->valid & (1u << i)) {
             put_fixed2(b, &pos, s->p_cpa[i]);
@@ -161,7 +167,7 @@ static void text_sample(const sc_sample_t *s)
 static void text_tare(int ok)
 {
     uint8_t pos = 0, i;
-    uint8_t *b = sc_txbuf;
+    uint8_t *b = app.tx;
     if (!ok) {
         write_fline(s_tare_failed);
         return;
@@ -169,7 +175,7 @@ static void text_tare(int ok)
     put_fstr(b, &pos, s_tare);
     for (i = 0; i < SC_N_CH; i++) {
         b[pos++] = ' ';
-        put_fixed2(b, &pos, (uint32_t)sc_app.tare[i]);
+        put_fixed2(b, &pos, (uint32_t)app.tare[i]);
     }
     put_fstr(b, &pos, s_crlf);
     hal_uart_write(b, pos);
@@ -179,72 +185,47 @@ static void text_tare(int ok)
 
 void app_init(void)
 {
-    memset(&sc_app, 0, sizeof sc_app);
-    memset(&sc_counters, 0, sizeof sc_counters);
-    sc_app.deadband_cpa = SC_DEADBAND_DEFAULT_CPA;
-    sc_app.contact_cpa = SC_DEFAULT_CONTACT_CPA;
-    sc_app.seal_cpa = SC_DEFAULT_SEAL_CPA;
-    sc_app.bin_decim = 1;
-    led_state = 0;
-    led_t = hal_millis();
+    memset(&app, 0, sizeof app);
+    app.deadband_cpa = SC_DEADBAND_DEFAULT_CPA;
+    app.contact_cpa = SC_DEFAULT_CONTACT_CPA;
+    app.seal_cpa = SC_DEFAULT_SEAL_CPA;
+    app.bin_decim = 1;
+    app.led_state = 0;
+    app.led_t = hal_millis();
     hal_led(0);
-    sc_rx_reset();
-    sc_sensors_init();
+    sc_link_init(&app.link, hal_uart_write, &app.counters);
+    sc_sensors_init(&app.sensors, &app.counters);
     banner();
 }
 
 int app_busy(void)
 {
-    return sc_app.sample_pending || sc_app.tare_pending || sc_sensors_busy();
+    return app.sample_pending || app.tare_pending || sc_sensors_busy(&app.sensors);
 }
 
 /* The automatic tare collects cycles while no tare is in force and no
  * explicit one is pending (an explicit TARE or 't' always wins). */
 static int auto_tare_active(void)
 {
-    return !sc_app.tared && !sc_app.tare_pending;
+    return !app.tared && !app.tare_pending;
 }
 
-static void tare_window_clear(void)
-{
-    uint8_t i;
-    sc_app.tare_got = 0;
-    for (i = 0; i < SC_N_CH; i++) {
-        sc_app.tare_sum[i] = 0;
-    }
-}
-
-uint32_t app_cycles_started(void)
-{
-    return sc_sensors_started();
-}
-
-void app_start_tare(uint8_t n, uint8_t how, uint8_t seq)
-{
-    sc_app.tare_pending = how;
-    sc_app.tare_seq = seq;
-    sc_app.tare_n = n;
-    sc_app.tare_tries = 0;
-    sc_app.tare_after = app_cycles_started();
-    tare_window_clear();
-}
-
-void app_text_command(uint8_t b)
+static void text_command(uint8_t b)
 {
     if (b == 's') {
-        sc_app.text_stream = 1;
+        app.text_stream = 1;
     } else if (b == 'i') {
-        sc_app.text_stream = 0;
+        app.text_stream = 0;
     } else if (b == 't') {
-        if (sc_app.tare_pending) {
+        if (app.tare_pending) {
             write_fline(s_tare_busy);
         } else {
-            app_start_tare(SC_TARE_DEFAULT_N, 2, 0);
+            sc_start_tare(&app, SC_TARE_DEFAULT_N, SC_TARE_TEXT, 0);
         }
     }
 }
 
-void app_encode_record(const sc_sample_t *s, uint8_t out[SC_RECORD_LEN])
+static void encode_record(const sc_sample_t *s, uint8_t out[SC_RECORD_LEN])
 {
     uint8_t i;
     sc_put_u32(&out[SC_RECORD_OFF_CYCLE], s->cycle);
@@ -261,7 +242,7 @@ void app_encode_record(const sc_sample_t *s, uint8_t out[SC_RECORD_LEN])
     sc_put_u16(&out[SC_RECORD_OFF_MLP], s->mlp);
 }
 
-uint8_t app_classify(const int32_t g[SC_N_CH], uint32_t contact_cpa, uint32_t seal_cpa)
+uint8_t app_classify(const int32_t g[4], uint32_t contact_cpa, uint32_t seal_cpa)
 {
     /* |g_i| < 2^25, so the sum of the four vacuums fits int32 exactly; the
      * thresholds are <= 17236893 < 2^31. */
@@ -279,7 +260,7 @@ uint8_t app_classify(const int32_t g[SC_N_CH], uint32_t contact_cpa, uint32_t se
     return sum >= (int32_t)contact_cpa ? SC_STATE_CONTACT : SC_STATE_FREE;
 }
 
-int app_auto_tare_plausible(const int32_t mean[SC_N_CH])
+int app_auto_tare_plausible(const int32_t mean[4])
 {
     int32_t lo = mean[0], hi = mean[0];
     uint8_t i;
@@ -303,7 +284,7 @@ int app_auto_tare_plausible(const int32_t mean[SC_N_CH])
 static void compute(const sc_reading_t *r, uint32_t now, sc_sample_t *s)
 {
     uint8_t i, ooe = 0;
-    s->cycle = sc_sensors_started();
+    s->cycle = sc_sensors_started(&app.sensors);
     s->t_ms = now;
     s->valid = r->valid;
     s->status = r->status;
@@ -314,24 +295,24 @@ static void compute(const sc_reading_t *r, uint32_t now, sc_sample_t *s)
         s->p_cpa[i] = (r->valid & (1u << i)) ? r->p_cpa[i] : 0u;
         s->raw_status[i] = r->raw_status[i];
         s->g_cpa[i] = 0;
-        if (sc_app.tared && (r->valid & (1u << i))) {
+        if (app.tared && (r->valid & (1u << i))) {
             /* 0 <= p, tare <= 17236893: no overflow */
-            s->g_cpa[i] = (int32_t)s->p_cpa[i] - sc_app.tare[i];
+            s->g_cpa[i] = (int32_t)s->p_cpa[i] - app.tare[i];
             if (s->g_cpa[i] > SC_P_MAX_CPA || s->g_cpa[i] < -SC_P_MAX_CPA) {
                 s->status |= SC_ST_CLAMPED;
             }
         }
     }
-    if (!sc_app.tared) {
+    if (!app.tared) {
         s->status |= SC_ST_NOT_TARED;
-    } else if (sc_app.auto_tared) {
+    } else if (app.auto_tared) {
         s->status |= SC_ST_AUTO_TARE;
     }
-    if (sc_app.tared && r->valid == 0x0Fu) {
-        s->cup = app_classify(s->g_cpa, sc_app.contact_cpa, sc_app.seal_cpa);
+    if (app.tared && r->valid == 0x0Fu) {
+        s->cup = app_classify(s->g_cpa, app.contact_cpa, app.seal_cpa);
     }
     if (s->cup == SC_STATE_CONTACT) {
-        s->eq1 = sc_eq1_predict(s->g_cpa, sc_app.deadband_cpa);
+        s->eq1 = sc_eq1_predict(s->g_cpa, app.deadband_cpa);
         if (s->eq1 == SC_NO_ANGLE) {
             s->status |= SC_ST_DEADBAND;
         }
@@ -345,7 +326,7 @@ static void compute(const sc_reading_t *r, uint32_t now, sc_sample_t *s)
 }
 
 /* One cycle of the automatic tare window (only while auto_tare_active()).
- * The candidate mean goes straight into sc_app.tare (not in force while
+ * The candidate mean goes straight into app.tare (not in force while
  * tared == 0): no array on the stack of the sensor cycle, which is the
  * deepest path on the Uno. */
 static void auto_tare_step(const sc_sample_t *s)
@@ -355,59 +336,56 @@ static void auto_tare_step(const sc_sample_t *s)
         return;
     }
     for (i = 0; i < SC_N_CH; i++) {
-        sc_app.tare_sum[i] += s->p_cpa[i];
+        app.tare_sum[i] += s->p_cpa[i];
     }
-    if (++sc_app.tare_got < SC_AUTO_TARE_SAMPLES) {
+    if (++app.tare_got < SC_AUTO_TARE_SAMPLES) {
         return;
     }
     for (i = 0; i < SC_N_CH; i++) {
-        sc_app.tare[i] = (int32_t)((sc_app.tare_sum[i] + SC_AUTO_TARE_SAMPLES / 2u) /
+        app.tare[i] = (int32_t)((app.tare_sum[i] + SC_AUTO_TARE_SAMPLES / 2u) /
                                    SC_AUTO_TARE_SAMPLES);
     }
-    tare_window_clear();
-    if (app_auto_tare_plausible(sc_app.tare)) {
-        sc_app.tared = 1;
-        sc_app.auto_tared = 1;
+    sc_app_tare_window_clear(&app);
+    if (app_auto_tare_plausible(app.tare)) {
+        app.tared = 1;
+        app.auto_tared = 1;
     }
 }
 
 static void tare_step(const sc_sample_t *s)
 {
-    uint8_t i, n = sc_app.tare_n, how = sc_app.tare_pending;
+    uint8_t i, n = app.tare_n, how = app.tare_pending;
     if (auto_tare_active()) {
         auto_tare_step(s);
         return;
     }
-    if (!how || s->cycle <= sc_app.tare_after) {
+    if (!how || s->cycle <= app.tare_after) {
         return;
     }
-    sc_app.tare_tries++;
+    app.tare_tries++;
     if (s->valid == 0x0Fu) {
         for (i = 0; i < SC_N_CH; i++) {
-            sc_app.tare_sum[i] += s->p_cpa[i];
+            app.tare_sum[i] += s->p_cpa[i];
         }
-        sc_app.tare_got++;
+        app.tare_got++;
     }
-    if (sc_app.tare_got >= n) {
+    if (app.tare_got >= n) {
         for (i = 0; i < SC_N_CH; i++) {
-            sc_app.tare[i] = (int32_t)((sc_app.tare_sum[i] + n / 2u) / n);
+            app.tare[i] = (int32_t)((app.tare_sum[i] + n / 2u) / n);
         }
-        sc_app.tared = 1;
-        sc_app.auto_tared = 0;
-        sc_app.tare_pending = 0;
-        if (how == 1u) {
-            for (i = 0; i < SC_N_CH; i++) {
-                sc_put_i32(&sc_txbuf[4u * i], sc_app.tare[i]);
-            }
-            sc_send_frame(SC_CMD_TARE | SC_REPLY_FLAG, sc_app.tare_seq, sc_txbuf, 16);
+        app.tared = 1;
+        app.auto_tared = 0;
+        app.tare_pending = 0;
+        if (how == SC_TARE_BINARY) {
+            sc_reply_tare(&app, app.tare_seq);
         } else {
             text_tare(1);
         }
-    } else if (sc_app.tare_tries >= 4u * n + 4u) {
-        sc_app.tare_pending = 0;
-        tare_window_clear(); /* without a tare, the automatic one starts afresh */
-        if (how == 1u) {
-            sc_send_error(sc_app.tare_seq, SC_ERR_SENSOR, SC_CMD_TARE);
+    } else if (app.tare_tries >= 4u * n + 4u) {
+        app.tare_pending = 0;
+        sc_app_tare_window_clear(&app); /* without a tare, the automatic one starts afresh */
+        if (how == SC_TARE_BINARY) {
+            sc_send_error(&app.link, app.tare_seq, SC_ERR_SENSOR, SC_CMD_TARE);
         } else {
             text_tare(0);
         }
@@ -418,25 +396,25 @@ static void cycle_done(const sc_reading_t *r, uint32_t now)
 {
     sc_sample_t s;
     compute(r, now, &s);
-    if (sc_app.text_stream) {
+    if (app.text_stream) {
         text_sample(&s);
     }
-    if (sc_app.bin_stream) {
-        if (sc_app.bin_phase == 0u) {
-            app_encode_record(&s, sc_txbuf);
-            sc_send_frame(SC_CMD_STREAM_DATA, sc_app.bin_seq, sc_txbuf, SC_RECORD_LEN);
-            sc_app.bin_seq++;
-            sc_app.bin_sent++;
+    if (app.bin_stream) {
+        if (app.bin_phase == 0u) {
+            encode_record(&s, app.tx);
+            sc_send_frame(&app.link, SC_CMD_STREAM_DATA, app.bin_seq, app.tx, SC_RECORD_LEN);
+            app.bin_seq++;
+            app.bin_sent++;
         }
-        sc_app.bin_phase++;
-        if (sc_app.bin_phase >= sc_app.bin_decim) {
-            sc_app.bin_phase = 0;
+        app.bin_phase++;
+        if (app.bin_phase >= app.bin_decim) {
+            app.bin_phase = 0;
         }
     }
-    if (sc_app.sample_pending && s.cycle > sc_app.sample_after) {
-        sc_app.sample_pending = 0;
-        app_encode_record(&s, sc_txbuf);
-        sc_send_frame(SC_CMD_SAMPLE | SC_REPLY_FLAG, sc_app.sample_seq, sc_txbuf,
+    if (app.sample_pending && s.cycle > app.sample_after) {
+        app.sample_pending = 0;
+        encode_record(&s, app.tx);
+        sc_send_frame(&app.link, SC_CMD_SAMPLE | SC_REPLY_FLAG, app.sample_seq, app.tx,
                       SC_RECORD_LEN);
     }
     tare_step(&s);
@@ -444,16 +422,27 @@ static void cycle_done(const sc_reading_t *r, uint32_t now)
 
 static void led_step(uint32_t now)
 {
-    if (sc_app.text_stream || sc_app.bin_stream) {
-        if (!led_state) {
-            led_state = 1;
+    if (app.text_stream || app.bin_stream) {
+        if (!app.led_state) {
+            app.led_state = 1;
             hal_led(1);
         }
-        led_t = now;
-    } else if ((uint32_t)(now - led_t) >= LED_BLINK_MS) {
-        led_t = now;
-        led_state = (uint8_t)!led_state;
-        hal_led(led_state);
+        app.led_t = now;
+    } else if ((uint32_t)(now - app.led_t) >= LED_BLINK_MS) {
+        app.led_t = now;
+        app.led_state = (uint8_t)!app.led_state;
+        hal_led(app.led_state);
+    }
+}
+
+void app_rx_byte(uint8_t b, uint32_t now_ms)
+{
+    size_t len = 0;
+    int ev = sc_rx_byte(&app.link, b, now_ms, &len);
+    if (ev == SC_RX_TEXT_CMD) {
+        text_command(b);
+    } else if (ev == SC_RX_RAW_FRAME) {
+        sc_dispatch(&app, app.link.rx_buf, len);
     }
 }
 
@@ -463,15 +452,15 @@ void app_poll(void)
     uint8_t n = 0;
     uint32_t now;
     while (n < RX_BURST && hal_uart_read(&b)) {
-        sc_rx_byte(b, hal_millis());
+        app_rx_byte(b, hal_millis());
         n++;
     }
     now = hal_millis();
-    sc_rx_tick(now);
-    if (sc_app.text_stream || sc_app.bin_stream || sc_app.sample_pending ||
-        sc_app.tare_pending || !sc_app.tared || sc_sensors_busy()) {
+    sc_rx_tick(&app.link, now);
+    if (app.text_stream || app.bin_stream || app.sample_pending ||
+        app.tare_pending || !app.tared || sc_sensors_busy(&app.sensors)) {
         sc_reading_t r;
-        if (sc_sensors_poll(now, &r)) {
+        if (sc_sensors_poll(&app.sensors, now, &r)) {
             cycle_done(&r, now);
         }
     }

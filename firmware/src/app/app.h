@@ -17,14 +17,11 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "sc_version.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
-
-#define SC_FW_VERSION_MAJOR 0
-#define SC_FW_VERSION_MINOR 1
-#define SC_FW_VERSION_PATCH 0
-#define SC_FW_VERSION_STRING "0.1.0"
 
 /* Initialises all application state, prints the start-up banner. */
 void app_init(void);
@@ -34,6 +31,18 @@ void app_poll(void);
 /* 1 while a deferred reply (SAMPLE, averaging TARE) is still to be sent: a port
  * that wants to stop (e.g. the host port at end of input) polls until 0. */
 int app_busy(void);
+
+/* ---- inspection (C unit tests and fuzzers; ports do not need these) ------ */
+struct sc_app_state; /* sc_app_t, app_state.h */
+/* The application's one state struct (owned by app.c). */
+struct sc_app_state *app_state(void);
+/* Feeds one received byte (now_ms = hal_millis()) through the receiver, and a
+ * frame it ends through the dispatcher, as app_poll() does for each byte. */
+void app_rx_byte(uint8_t b, uint32_t now_ms);
+/* Cup state (SC_STATE_*) of gauge pressures g (all four valid, tared). */
+uint8_t app_classify(const int32_t g[4], uint32_t contact_cpa, uint32_t seal_cpa);
+/* 1 if four averaged absolute pressures may be taken as the automatic tare. */
+int app_auto_tare_plausible(const int32_t mean[4]);
 
 #ifdef __cplusplus
 }

@@ -4,7 +4,7 @@
  */
 #include <string.h>
 
-#include "app_internal.h"
+#include "app_core.h"
 #include "smartcup.h"
 
 /* TRACE needs the whole trace vector in RAM (540 B for 4-16-32-16-2): built
@@ -69,7 +69,7 @@ int app_core_trace_supported(void)
 #endif
 }
 
-uint16_t app_core_trace(const int32_t g[SC_N_CH], const int32_t **vals)
+uint16_t app_core_trace(const int32_t g[4], const int32_t **vals)
 {
 #if SC_APP_TRACE_CAP > 0
     size_t total;

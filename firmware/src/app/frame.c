@@ -1,17 +1,13 @@
 /*
- * Binary frame receiver (byte-by-byte state machine, docs/protocol.md
- * "Receiver") and sender (streaming COBS encoder: no second buffer).
+ * Frame layer: the byte-by-byte receiver (docs/protocol.md "Receiver"), the
+ * raw-frame checks, and the sender (streaming COBS encoder: no second buffer).
  */
-#include <string.h>
+#include "frame.h"
 
-#include "app_internal.h"
 #include "cobs.h"
 #include "crc16.h"
-#include "hal.h"
+#include "sc_bytes.h"
 
-#define RX_TEXT 0u
-#define RX_FRAME 1u
-#define RX_DISCARD 2u
 /* Bytes the receive buffer accepts beyond its size: 0, except in the test mutant
  * SC_TEST_RX_OVERRUN (an off-by-one that writes one byte past rx_buf). */
 #ifdef SC_TEST_RX_OVERRUN
@@ -20,80 +16,100 @@
 #define SC_TEST_RX_SLACK 0u
 #endif
 
-sc_counters_t sc_counters;
-
-static uint8_t rx_buf[SC_MAX_ENCODED];
-static uint16_t rx_len;
-static uint8_t rx_state;
-static uint32_t rx_last_ms;
-
-void sc_rx_reset(void)
+void sc_link_init(sc_link_t *l, sc_write_fn write, sc_counters_t *counters)
 {
-    rx_len = 0;
-    rx_state = RX_TEXT;
-    rx_last_ms = 0;
+    l->write = write;
+    l->counters = counters;
+    l->rx_len = 0;
+    l->rx_state = SC_RX_TEXT;
+    l->rx_last_ms = 0;
 }
 
-void sc_rx_tick(uint32_t now_ms)
+void sc_rx_tick(sc_link_t *l, uint32_t now_ms)
 {
-    if (rx_state != RX_TEXT && (uint32_t)(now_ms - rx_last_ms) > SC_RX_TIMEOUT_MS) {
-        sc_counters.rx_timeouts++;
-        rx_state = RX_TEXT;
-        rx_len = 0;
+    if (l->rx_state != SC_RX_TEXT && (uint32_t)(now_ms - l->rx_last_ms) > SC_RX_TIMEOUT_MS) {
+        l->counters->rx_timeouts++;
+        l->rx_state = SC_RX_TEXT;
+        l->rx_len = 0;
     }
 }
 
-static void frame_end(void)
+int sc_rx_byte(sc_link_t *l, uint8_t b, uint32_t now_ms, size_t *raw_len)
 {
-    long n = sc_cobs_decode_inplace(rx_buf, rx_len);
-    if (n < 0) {
-        sc_counters.framing_errors++;
-        sc_send_error(0, SC_ERR_BAD_COBS, 0);
-        return;
-    }
-    sc_dispatch(rx_buf, (size_t)n);
-}
-
-void sc_rx_byte(uint8_t b, uint32_t now_ms)
-{
-    sc_rx_tick(now_ms);
-    rx_last_ms = now_ms;
-    switch (rx_state) {
-    case RX_TEXT:
+    sc_rx_tick(l, now_ms);
+    l->rx_last_ms = now_ms;
+    switch (l->rx_state) {
+    case SC_RX_TEXT:
         if (b == 0x00u) {
             /* delimiter */
         } else if (b == 0x01u) {
-            rx_buf[0] = b;
-            rx_len = 1;
-            rx_state = RX_FRAME;
+            l->rx_buf[0] = b;
+            l->rx_len = 1;
+            l->rx_state = SC_RX_FRAME;
         } else if (b == 's' || b == 'i' || b == 't') {
-            app_text_command(b);
+            return SC_RX_TEXT_CMD;
         } else if (b == '\r' || b == '\n' || b == ' ') {
             /* ignored */
         } else {
-            sc_counters.garbage++;
+            l->counters->garbage++;
         }
         break;
-    case RX_FRAME:
+    case SC_RX_FRAME:
         if (b == 0x00u) {
-            rx_state = RX_TEXT;
-            frame_end();
-            rx_len = 0;
-        } else if (rx_len >= SC_MAX_ENCODED + SC_TEST_RX_SLACK) {
-            sc_counters.oversize++;
-            rx_state = RX_DISCARD;
-            rx_len = 0;
+            long n = sc_cobs_decode_inplace(l->rx_buf, l->rx_len);
+            l->rx_state = SC_RX_TEXT;
+            l->rx_len = 0;
+            if (n < 0) {
+                l->counters->framing_errors++;
+                sc_send_error(l, 0, SC_ERR_BAD_COBS, 0);
+                break;
+            }
+            *raw_len = (size_t)n;
+            return SC_RX_RAW_FRAME;
+        } else if (l->rx_len >= SC_MAX_ENCODED + SC_TEST_RX_SLACK) {
+            l->counters->oversize++;
+            l->rx_state = SC_RX_DISCARD;
+            l->rx_len = 0;
         } else {
-            rx_buf[rx_len++] = b;
+            l->rx_buf[l->rx_len++] = b;
         }
         break;
-    default: /* RX_DISCARD */
+    default: /* SC_RX_DISCARD */
         if (b == 0x00u) {
-            rx_state = RX_TEXT;
-            sc_send_error(0, SC_ERR_OVERSIZE, 0);
+            l->rx_state = SC_RX_TEXT;
+            sc_send_error(l, 0, SC_ERR_OVERSIZE, 0);
         }
         break;
     }
+    return SC_RX_NOTHING;
+}
+
+int sc_frame_check(sc_link_t *l, const uint8_t *raw, size_t len)
+{
+    uint16_t crc;
+    if (len < SC_RAW_OVERHEAD) {
+        l->counters->framing_errors++;
+        sc_send_error(l, 0, SC_ERR_TOO_SHORT, 0);
+        return 0;
+    }
+    if (len > SC_MAX_RAW) {
+        l->counters->oversize++;
+        sc_send_error(l, 0, SC_ERR_OVERSIZE, 0);
+        return 0;
+    }
+    crc = sc_crc16_update(SC_CRC16_INIT, raw, len - 2u);
+    if (crc != sc_get_u16(&raw[len - 2u])) {
+        l->counters->crc_errors++;
+        sc_send_error(l, 0, SC_ERR_BAD_CRC, 0);
+        return 0;
+    }
+    if (raw[0] != 0x00u) {
+        l->counters->framing_errors++;
+        sc_send_error(l, 0, SC_ERR_BAD_SYNC, 0);
+        return 0;
+    }
+    l->counters->frames_ok++;
+    return 1;
 }
 
 /* ---- sender ------------------------------------------------------------- */
@@ -118,29 +134,34 @@ static uint8_t vbyte(const vframe_t *f, size_t k)
     return f->crc[k - f->len];
 }
 
-static uint8_t tx_stage[16];
-static uint8_t tx_n;
+/* Output staged in 16-byte writes. */
+typedef struct {
+    sc_write_fn write;
+    uint8_t n;
+    uint8_t buf[16];
+} tx_stage_t;
 
-static void tx_put(uint8_t b)
+static void tx_put(tx_stage_t *t, uint8_t b)
 {
-    tx_stage[tx_n++] = b;
-    if (tx_n == sizeof tx_stage) {
-        hal_uart_write(tx_stage, tx_n);
-        tx_n = 0;
+    t->buf[t->n++] = b;
+    if (t->n == sizeof t->buf) {
+        t->write(t->buf, t->n);
+        t->n = 0;
     }
 }
 
-static void tx_flush(void)
+static void tx_flush(tx_stage_t *t)
 {
-    if (tx_n) {
-        hal_uart_write(tx_stage, tx_n);
-        tx_n = 0;
+    if (t->n) {
+        t->write(t->buf, t->n);
+        t->n = 0;
     }
 }
 
-void sc_send_frame(uint8_t cmd, uint8_t seq, const uint8_t *payload, size_t len)
+void sc_send_frame(sc_link_t *l, uint8_t cmd, uint8_t seq, const uint8_t *payload, size_t len)
 {
     vframe_t f;
+    tx_stage_t t;
     size_t n, k = 0;
     uint16_t crc;
     if (len > SC_MAX_PAYLOAD) {
@@ -157,8 +178,9 @@ void sc_send_frame(uint8_t cmd, uint8_t seq, const uint8_t *payload, size_t len)
     f.crc[1] = (uint8_t)(crc >> 8);
     n = len + SC_RAW_OVERHEAD;
 
-    tx_n = 0;
-    tx_put(0x00u);
+    t.write = l->write;
+    t.n = 0;
+    tx_put(&t, 0x00u);
     for (;;) {
         size_t j = k, m;
         uint8_t code;
@@ -166,23 +188,23 @@ void sc_send_frame(uint8_t cmd, uint8_t seq, const uint8_t *payload, size_t len)
             j++;
         }
         code = (uint8_t)(j - k + 1u);
-        tx_put(code);
+        tx_put(&t, code);
         for (m = k; m < j; m++) {
-            tx_put(vbyte(&f, m));
+            tx_put(&t, vbyte(&f, m));
         }
         if (j == n && code != 0xFFu) {
             break;
         }
         k = (j < n && vbyte(&f, j) == 0u) ? j + 1u : j;
     }
-    tx_put(0x00u);
-    tx_flush();
+    tx_put(&t, 0x00u);
+    tx_flush(&t);
 }
 
-void sc_send_error(uint8_t seq, uint8_t code, uint8_t bad_cmd)
+void sc_send_error(sc_link_t *l, uint8_t seq, uint8_t code, uint8_t bad_cmd)
 {
     uint8_t p[2];
     p[0] = code;
     p[1] = bad_cmd;
-    sc_send_frame(SC_CMD_ERROR, seq, p, 2);
+    sc_send_frame(l, SC_CMD_ERROR, seq, p, 2);
 }

@@ -6,93 +6,91 @@
  */
 #include "sensors.h"
 
-#include "app_internal.h"
 #include "hal.h"
 #include "mprls.h"
 #include "pca9546a.h"
+#include "sc_status.h"
 
 #define PH_IDLE 0u
 #define PH_WAIT 1u
 #define PH_READ 2u
 
-static uint8_t phase;
-static uint8_t pending; /* bit i: chamber i awaits a non-busy reading */
-static uint32_t t_start, t_next, started;
-static sc_reading_t cur;
+#define N_CH 4u
 
-void sc_sensors_init(void)
+void sc_sensors_init(sc_sensors_t *s, sc_counters_t *counters)
 {
-    phase = PH_IDLE;
-    pending = 0;
-    started = 0;
+    s->counters = counters;
+    s->phase = PH_IDLE;
+    s->pending = 0;
+    s->started = 0;
 }
 
-int sc_sensors_busy(void)
+int sc_sensors_busy(const sc_sensors_t *s)
 {
-    return phase != PH_IDLE;
+    return s->phase != PH_IDLE;
 }
 
-uint32_t sc_sensors_started(void)
+uint32_t sc_sensors_started(const sc_sensors_t *s)
 {
-    return started;
+    return s->started;
 }
 
-static void fail(uint8_t ch, uint16_t why)
+static void fail(sc_sensors_t *s, uint8_t ch, uint16_t why)
 {
-    cur.status |= (uint16_t)(why | (1u << ch));
-    cur.valid &= (uint8_t)~(1u << ch);
-    cur.p_cpa[ch] = 0;
-    pending &= (uint8_t)~(1u << ch);
+    s->cur.status |= (uint16_t)(why | (1u << ch));
+    s->cur.valid &= (uint8_t)~(1u << ch);
+    s->cur.p_cpa[ch] = 0;
+    s->pending &= (uint8_t)~(1u << ch);
 }
 
-static void start_cycle(uint32_t now)
+static void start_cycle(sc_sensors_t *s, uint32_t now)
 {
     uint8_t i;
-    started++;
-    cur.valid = 0x0Fu;
-    cur.status = 0;
-    pending = 0x0Fu;
-    for (i = 0; i < SC_N_CH; i++) {
-        cur.p_cpa[i] = 0;
-        cur.raw_status[i] = 0xFFu;
+    s->started++;
+    s->cur.valid = 0x0Fu;
+    s->cur.status = 0;
+    s->pending = 0x0Fu;
+    for (i = 0; i < N_CH; i++) {
+        s->cur.p_cpa[i] = 0;
+        s->cur.raw_status[i] = 0xFFu;
         if (pca9546a_select(i) != HAL_I2C_OK) {
-            sc_counters.i2c_errors++;
-            fail(i, SC_ST_MUX_NACK);
+            s->counters->i2c_errors++;
+            fail(s, i, SC_ST_MUX_NACK);
         } else if (mprls_start() != HAL_I2C_OK) {
-            sc_counters.i2c_errors++;
-            fail(i, SC_ST_SENSOR_NACK);
+            s->counters->i2c_errors++;
+            fail(s, i, SC_ST_SENSOR_NACK);
         }
     }
-    t_start = now;
-    phase = PH_WAIT;
+    s->t_start = now;
+    s->phase = PH_WAIT;
 }
 
-static void read_pending(uint32_t now)
+static void read_pending(sc_sensors_t *s, uint32_t now)
 {
     uint8_t i;
-    int timed_out = (uint32_t)(now - t_start) >= SC_SENS_TIMEOUT_MS;
-    for (i = 0; i < SC_N_CH; i++) {
+    int timed_out = (uint32_t)(now - s->t_start) >= SC_SENS_TIMEOUT_MS;
+    for (i = 0; i < N_CH; i++) {
         uint8_t st;
         uint32_t counts;
         uint16_t bad;
-        if (!(pending & (1u << i))) {
+        if (!(s->pending & (1u << i))) {
             continue;
         }
         if (pca9546a_select(i) != HAL_I2C_OK) {
-            sc_counters.i2c_errors++;
-            fail(i, SC_ST_MUX_NACK);
+            s->counters->i2c_errors++;
+            fail(s, i, SC_ST_MUX_NACK);
             continue;
         }
         if (mprls_read(&st, &counts) != HAL_I2C_OK) {
-            sc_counters.i2c_errors++;
-            fail(i, SC_ST_SENSOR_NACK);
+            s->counters->i2c_errors++;
+            fail(s, i, SC_ST_SENSOR_NACK);
             continue;
         }
-        cur.raw_status[i] = st;
+        s->cur.raw_status[i] = st;
         if (st & MPRLS_ST_BUSY) {
             if (timed_out) {
-                sc_counters.busy_timeouts++;
-                fail(i, SC_ST_BUSY_TIMEOUT);
+                s->counters->busy_timeouts++;
+                fail(s, i, SC_ST_BUSY_TIMEOUT);
             }
 #ifndef SC_TEST_STALE_BUSY /* mutant: a timed-out chamber's stale counts pass as fresh */
             continue;
@@ -102,43 +100,43 @@ static void read_pending(uint32_t now)
             }
 #endif
         }
-        pending &= (uint8_t)~(1u << i);
+        s->pending &= (uint8_t)~(1u << i);
         bad = mprls_check(st, counts);
         if (bad) {
-            sc_counters.status_errors++;
-            fail(i, bad);
+            s->counters->status_errors++;
+            fail(s, i, bad);
         } else {
-            cur.p_cpa[i] = mprls_counts_to_cpa(counts);
+            s->cur.p_cpa[i] = mprls_counts_to_cpa(counts);
         }
     }
 }
 
-int sc_sensors_poll(uint32_t now, sc_reading_t *out)
+int sc_sensors_poll(sc_sensors_t *s, uint32_t now, sc_reading_t *out)
 {
-    if (phase == PH_IDLE) {
+    if (s->phase == PH_IDLE) {
         /* Even a cycle whose chambers all failed at the start waits: the
          * cycle rate never exceeds 1 / SC_SENS_WAIT_MS. */
-        start_cycle(now);
+        start_cycle(s, now);
         return 0;
     }
-    if (phase == PH_WAIT) {
-        if ((uint32_t)(now - t_start) < SC_SENS_WAIT_MS) {
+    if (s->phase == PH_WAIT) {
+        if ((uint32_t)(now - s->t_start) < SC_SENS_WAIT_MS) {
             return 0;
         }
-        phase = PH_READ;
-        t_next = now;
+        s->phase = PH_READ;
+        s->t_next = now;
     }
-    if (pending != 0u) {
-        if ((uint32_t)(now - t_next) >= 0x80000000u) {
+    if (s->pending != 0u) {
+        if ((uint32_t)(now - s->t_next) >= 0x80000000u) {
             return 0; /* now < t_next: not yet time to re-poll */
         }
-        read_pending(now);
-        t_next = now + SC_SENS_REPOLL_MS;
-        if (pending != 0u) {
+        read_pending(s, now);
+        s->t_next = now + SC_SENS_REPOLL_MS;
+        if (s->pending != 0u) {
             return 0;
         }
     }
-    *out = cur;
-    phase = PH_IDLE;
+    *out = s->cur;
+    s->phase = PH_IDLE;
     return 1;
 }

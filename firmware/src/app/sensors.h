@@ -1,6 +1,8 @@
 #ifndef SMARTCUP_SENSORS_H
 #define SMARTCUP_SENSORS_H
 #include <stdint.h>
+
+#include "sc_proto.h"
 /*
  * Non-blocking sensor cycle over the PCA9546A + 4 MPRLS (docs/protocol.md,
  * "The sensor cycle"). Each call does one step and a bounded number of I2C
@@ -17,12 +19,22 @@ typedef struct {
     uint16_t status;        /* SC_ST_* sensor bits incl. CHi_INVALID */
 } sc_reading_t;
 
-void sc_sensors_init(void);
+/* The cycle's state (owned by the caller; no file-scope state in sensors.c). */
+typedef struct {
+    sc_counters_t *counters; /* I2C, busy-timeout and status errors are counted here */
+    uint32_t t_start, t_next;
+    uint32_t started;        /* cycles started since init */
+    uint8_t phase;
+    uint8_t pending;         /* bit i: chamber i awaits a non-busy reading */
+    sc_reading_t cur;        /* the cycle in progress */
+} sc_sensors_t;
+
+void sc_sensors_init(sc_sensors_t *s, sc_counters_t *counters);
 /* 1 while a cycle is in progress (started, not finished). */
-int sc_sensors_busy(void);
+int sc_sensors_busy(const sc_sensors_t *s);
 /* Cycles started since init (the running one included). */
-uint32_t sc_sensors_started(void);
+uint32_t sc_sensors_started(const sc_sensors_t *s);
 /* Advances the cycle; starts a new one when idle. Returns 1 and fills *out
  * when a cycle just completed. */
-int sc_sensors_poll(uint32_t now_ms, sc_reading_t *out);
+int sc_sensors_poll(sc_sensors_t *s, uint32_t now_ms, sc_reading_t *out);
 #endif
