@@ -11,6 +11,10 @@ BUILD ?= build
 MODEL_HEADER_DIR ?= include
 CORE_DIR := lib/smartcup/src
 APP_DIR := src/app
+# The simulated sensor chips shared by the host port, emu-arm and the simavr runner.
+SIM_DIR := src/sim
+SIM_SRCS := $(SIM_DIR)/sim_chips.c
+SIM_HDRS := $(SIM_DIR)/sim_chips.h
 # TEST_MUTANTS: names of test-only compile switches (e.g. SC_TEST_STALE_BUSY), each a
 # deliberate bug the test suite must catch; empty for every real build.
 TEST_MUTANTS ?=

@@ -5,8 +5,8 @@ compiles the Arduino port exactly as ``[env:feather_esp32s3]`` selects it
 (``-DARDUINO_ARCH_ESP32``, src/ports/arduino + src/app + lib/smartcup) with the
 host compiler against a minimal Arduino API shim written here: ``Serial`` on
 stdin/stdout, ``Wire`` (with arduino-esp32's return codes: endTransmission 0 ok,
-2 address NACK, 3 data NACK; requestFrom 0 on failure) driving the simavr
-runner's chip models (tools/simavr_runner/chips.c: PCA9546A + 4 MPRLS),
+2 address NACK, 3 data NACK; requestFrom 0 on failure) driving the emulated
+boards' shared chip model (src/sim/sim_chips.c: PCA9546A + 4 MPRLS),
 ``millis`` from the monotonic clock and the FreeRTOS stack high-water call.
 Then the real application runs on it and answers the binary protocol: the HAL's
 ESP32 paths (board identity, I2C error mapping, no simulated-sensor commands)
@@ -92,11 +92,11 @@ SHIM_CPP = r"""
 #include <time.h>
 #include <unistd.h>
 extern "C" {
-#include "chips.h"
+#include "sim/sim_chips.h"
 }
 void setup();
 void loop();
-static chips_t g_chips;
+static sim_chips_t g_chips;
 static uint64_t now_us(void) {
     struct timespec t;
     clock_gettime(CLOCK_MONOTONIC, &t);
@@ -150,22 +150,22 @@ size_t TwoWire::write(const uint8_t *d, size_t n) {
 uint8_t TwoWire::endTransmission(bool) {
     size_t i;
     uint64_t t = now_us();
-    if (!chips_start(&g_chips, (uint8_t)(addr_ << 1), t)) { chips_stop(&g_chips, t); return 2; }
+    if (!sim_chips_start(&g_chips, addr_, 0, t)) { sim_chips_stop(&g_chips, t); return 2; }
     for (i = 0; i < ntx_; i++)
-        if (!chips_write(&g_chips, tx_[i], t)) { chips_stop(&g_chips, t); return 3; }
-    chips_stop(&g_chips, t);
+        if (!sim_chips_write_byte(&g_chips, tx_[i], t)) { sim_chips_stop(&g_chips, t); return 3; }
+    sim_chips_stop(&g_chips, t);
     return 0;
 }
 uint8_t TwoWire::requestFrom(uint8_t a, uint8_t n, uint8_t) {
     size_t i;
     uint64_t t = now_us();
     nrx_ = pos_ = 0;
-    if (n > sizeof(rx_) || !chips_start(&g_chips, (uint8_t)(a << 1 | 1), t)) {
-        chips_stop(&g_chips, t);
+    if (n > sizeof(rx_) || !sim_chips_start(&g_chips, a, 1, t)) {
+        sim_chips_stop(&g_chips, t);
         return 0;
     }
-    for (i = 0; i < n; i++) rx_[i] = chips_read(&g_chips, t);
-    chips_stop(&g_chips, t);
+    for (i = 0; i < n; i++) rx_[i] = sim_chips_read_byte(&g_chips, t);
+    sim_chips_stop(&g_chips, t);
     nrx_ = n;
     return n;
 }
@@ -175,12 +175,12 @@ int main(void) {
     const char *p = getenv("SHIM_P_CPA"), *f = getenv("SHIM_FAULT");
     unsigned i;
     t0 = now_us();
-    chips_init(&g_chips, 5000u); /* microsecond clock: 5 ms conversions */
+    sim_chips_init(&g_chips, 5000u); /* microsecond clock: 5 ms conversions */
     for (i = 0; i < 4 && p && *p; i++) {
-        chips_set_pressure(&g_chips, i, (uint32_t)strtoul(p, (char **)&p, 10));
+        sim_chips_set_pressure(&g_chips, (uint8_t)i, (uint32_t)strtoul(p, (char **)&p, 10));
         if (*p == ',') p++;
     }
-    if (f) chips_set_fault(&g_chips, (unsigned)atoi(f), (unsigned)atoi(strchr(f, ':') + 1));
+    if (f) sim_chips_set_fault(&g_chips, (uint8_t)atoi(f), (uint8_t)atoi(strchr(f, ':') + 1));
     setup();
     for (;;) loop();
 }
@@ -226,10 +226,10 @@ def esp32_shim(tmp_path_factory) -> Path:
     (d / "shim.cpp").write_text(SHIM_CPP)
     inc = ["-I", str(d), "-I", str(FW / "src"), "-I", str(FW / "src" / "app"),
            "-I", str(FW / "lib" / "smartcup" / "src"), "-I", str(FW / "include"),
-           "-I", str(FW / "tools" / "simavr_runner")]
+           "-I", str(FW / "src" / "sim")]
     objs = []
     c_srcs = sorted((FW / "src" / "app").glob("*.c")) + sorted(
-        (FW / "lib" / "smartcup" / "src").glob("*.c")) + [FW / "tools/simavr_runner/chips.c"]
+        (FW / "lib" / "smartcup" / "src").glob("*.c")) + [FW / "src/sim/sim_chips.c"]
     for i, src in enumerate(c_srcs):
         o = d / f"c{i}.o"
         subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O1",

@@ -1,5 +1,6 @@
-"""The emu-arm simulated I2C chips (firmware/src/ports/emu_arm/sim_chips.c) on the host:
-the PCA9546A and MPRLS models at the byte level, through ctypes, with a fake clock.
+"""The emu-arm board's I2C bus (firmware/src/ports/emu_arm/sim_i2c.c over the shared chip
+model firmware/src/sim/sim_chips.c) on the host: the PCA9546A and MPRLS models at the byte
+level, through ctypes, with a fake clock.
 
 Built with the host gcc and UBSan (C99, -Werror -pedantic), like the other C units.
 """
@@ -39,7 +40,8 @@ def lib(tmp_path_factory):
         [cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O1", "-g", "-fPIC",
          "-shared", "-fsanitize=undefined", "-fno-sanitize-recover=all",
          f"-I{fw / 'src'}", f"-I{fw / 'src/ports/emu_arm'}",
-         str(fw / "src/ports/emu_arm/sim_chips.c"), str(d / "stub.c"), "-o", str(so)],
+         str(fw / "src/ports/emu_arm/sim_i2c.c"), str(fw / "src/sim/sim_chips.c"),
+         str(d / "stub.c"), "-o", str(so)],
         check=True, capture_output=True, text=True)
     return ctypes.CDLL(str(so))
 
@@ -77,10 +79,10 @@ def counts(b: bytes) -> int:
 
 
 def test_transfer_function_equals_the_python_mirror(lib):
-    lib.sim_mprls_counts.restype = ctypes.c_uint32
+    lib.sim_chips_counts.restype = ctypes.c_uint32
     for p in [0, 1, 2, 10132500, 8618446, 17236892, 17236893, 17236894, 40_000_000,
               0xFFFFFFFF, *range(0, 17_300_000, 99_991)]:
-        assert lib.sim_mprls_counts(ctypes.c_uint32(p)) == sn.cpa_to_counts(p), p
+        assert lib.sim_chips_counts(ctypes.c_uint32(p)) == sn.cpa_to_counts(p), p
 
 
 def test_mux_selects_channels_and_mprls_needs_a_connected_channel(bus):
@@ -161,3 +163,27 @@ def test_absent_devices_and_bus_errors(bus, lib):
     assert lib.hal_sim_set_fault(0, 7) != 0
     assert lib.hal_sim_set_fault(0xFF, pr.FAULT_NACK) != 0
     assert lib.hal_sim_set_pressure(4, 1) != 0
+
+
+def test_the_shared_chip_model_is_part_of_every_image_hash(tmp_path):
+    """Images rebuild when the chip model changes: the emulator images' source hash and the
+    host port's both cover firmware/src/sim, and the package ships it."""
+    from smartcup.hil import hostport
+    from smartcup.hil.launchers import source_hash
+
+    fw = tmp_path / "firmware"
+    shutil.copytree(firmware_dir(), fw, ignore=shutil.ignore_patterns("build", "__pycache__"))
+    model = fw / "src" / "sim" / "sim_chips.c"
+    assert model.is_file() and (fw / "src" / "sim" / "sim_chips.h").is_file()
+    before = (source_hash([fw]), hostport._source_hash(fw, None))
+    model.write_text(model.read_text() + "/* changed */\n")
+    after = (source_hash([fw]), hostport._source_hash(fw, None))
+    assert after[0] != before[0] and after[1] != before[1]
+    from pathlib import Path
+
+    import tomllib
+
+    pyproject = tomllib.loads((Path(__file__).resolve().parent.parent / "pyproject.toml")
+                              .read_text())
+    globs = pyproject["tool"]["setuptools"]["package-data"]["smartcup.firmware"]
+    assert {"**/*.c", "**/*.h"} <= set(globs)

@@ -219,7 +219,8 @@ def clib(tmp_path_factory: pytest.TempPathFactory) -> ctypes.CDLL:
     (d / "stubs.c").write_text(_STUBS)
     so = d / "libproto.so"
     srcs = [APP / "cobs.c", APP / "crc16.c", APP / "mprls.c",
-            FW / "src" / "ports" / "host" / "sim_bus.c", d / "stubs.c"]
+            FW / "src" / "ports" / "host" / "sim_bus.c", FW / "src" / "sim" / "sim_chips.c",
+            d / "stubs.c"]
     subprocess.run([cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic",
                     "-fPIC", "-shared", f"-I{FW / 'src'}", f"-I{APP}",
                     f"-I{FW / 'src' / 'ports' / 'host'}", *map(str, srcs), "-o", str(so)],

@@ -5,8 +5,8 @@ host-port binary and the fuzz targets already have sanitized runs of their own):
 - the ctypes engine (firmware/lib/smartcup/host/sc_host.c + the core) that
   `smartcup verify --engine host` and `predict --engine c` load: built sanitized and
   loaded into a Python subprocess with the ASan runtime preloaded;
-- the Arduino port (src/ports/arduino, C++) with the application and the simavr
-  runner's chip models (tools/simavr_runner/chips.c), as the ESP32 shim test builds it,
+- the Arduino port (src/ports/arduino, C++) with the application and the emulated
+  boards' shared chip model (src/sim/sim_chips.c), as the ESP32 shim test builds it,
   driven through the binary protocol, faults and garbage included.
 """
 
@@ -109,10 +109,10 @@ def sanitized_shim(tmp_path_factory: pytest.TempPathFactory) -> Path:
     (d / "shim.cpp").write_text(shim.SHIM_CPP)
     inc = ["-I", str(d), "-I", str(fw / "src"), "-I", str(fw / "src" / "app"),
            "-I", str(fw / "lib" / "smartcup" / "src"), "-I", str(fw / "include"),
-           "-I", str(fw / "tools" / "simavr_runner")]
+           "-I", str(fw / "src" / "sim")]
     c_srcs = [*sorted((fw / "src" / "app").glob("*.c")),
               *sorted((fw / "lib" / "smartcup" / "src").glob("*.c")),
-              fw / "tools" / "simavr_runner" / "chips.c"]
+              fw / "src" / "sim" / "sim_chips.c"]
     objs = []
     for i, src in enumerate(c_srcs):
         o = d / f"c{i}.o"

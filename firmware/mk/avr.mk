@@ -93,9 +93,9 @@ uno-size: $(UNO_DIR)/smartcup.elf
 RUNNER_DIR := tools/simavr_runner
 RUNNER_BIN := $(BUILD)/tools/simavr_runner
 simavr-runner: $(RUNNER_BIN)
-$(RUNNER_BIN): $(RUNNER_DIR)/runner.c $(RUNNER_DIR)/chips.c $(RUNNER_DIR)/chips.h
+$(RUNNER_BIN): $(RUNNER_DIR)/runner.c $(SIM_SRCS) $(SIM_HDRS) $(APP_DIR)/sc_proto.h
 	@mkdir -p $(dir $@)
-	$(CC) $(WARN) -O2 -o $@ $(RUNNER_DIR)/runner.c $(RUNNER_DIR)/chips.c \
+	$(CC) $(WARN) -O2 -Isrc -o $@ $(RUNNER_DIR)/runner.c $(SIM_SRCS) \
 	  -lsimavrparts -lsimavr -lpthread -lutil
 
 ALL_TARGETS += uno simavr-runner

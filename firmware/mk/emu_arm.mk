@@ -16,7 +16,7 @@ EMU_ARM_SIZE ?= arm-none-eabi-size
 EMU_ARM_APP_SRCS ?= $(wildcard $(APP_DIR)/*.c)
 EMU_ARM_APP_INC ?= $(APP_DIR)
 EMU_ARM_CORE_SRCS ?= $(wildcard $(CORE_DIR)/*.c) $(wildcard $(CORE_DIR)/*.S)
-EMU_ARM_SRCS := $(wildcard $(EMU_ARM_DIR)/*.c) $(EMU_ARM_CORE_SRCS) $(EMU_ARM_APP_SRCS)
+EMU_ARM_SRCS := $(wildcard $(EMU_ARM_DIR)/*.c) $(SIM_SRCS) $(EMU_ARM_CORE_SRCS) $(EMU_ARM_APP_SRCS)
 EMU_ARM_OBJS := $(addprefix $(EMU_ARM_OUT)/obj/,$(patsubst %.S,%.o,$(EMU_ARM_SRCS:.c=.o)))
 EMU_ARM_CFLAGS := $(WARN) -mcpu=cortex-m4 -mthumb -mfloat-abi=soft -O2 -g \
 	-ffunction-sections -fdata-sections -MMD -MP \

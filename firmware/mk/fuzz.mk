@@ -24,11 +24,12 @@ FUZZ_CFLAGS := $(WARN) -g -O1 $(FUZZ_INC)
 # simulated bus carry both.
 FUZZ_CORE_SRCS := $(sort $(wildcard $(CORE_DIR)/*.c))
 FUZZ_CHECK := $(FUZZ_DIR)/fuzz_hal.c $(FUZZ_DIR)/fuzz_common.c
-FUZZ_COMMON := src/ports/host/sim_bus.c
+FUZZ_COMMON := src/ports/host/sim_bus.c $(SIM_SRCS)
 FUZZ_APP_ALL := $(sort $(wildcard $(APP_DIR)/*.c))
 FUZZ_APP_fuzz_frame := $(FUZZ_APP_ALL)
 FUZZ_APP_fuzz_dispatch := $(FUZZ_APP_ALL)
 FUZZ_DEPS := $(wildcard $(FUZZ_DIR)/*.h src/*.h $(APP_DIR)/*.h $(APP_DIR)/*.c src/ports/host/*.h \
+	$(SIM_HDRS) \
 	$(CORE_DIR)/*.h) $(MODEL_HEADER_DIR)/smartcup_model.h $(FUZZ_COMMON) $(FUZZ_CHECK) $(FUZZ_CORE_SRCS) mk/fuzz.mk
 FUZZ_NOCOV := -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
 
@@ -85,7 +86,7 @@ fuzz-cov: $(addprefix $(FUZZ_OUT)/cov/,$(FUZZ_TARGETS))
 	  $(LLVM_PROFDATA) merge -sparse $(FUZZ_OUT)/cov/$$t.profraw -o $(FUZZ_OUT)/cov/$$t.profdata; \
 	  echo "== $$t"; \
 	  $(LLVM_COV) report $(FUZZ_OUT)/cov/$$t -instr-profile=$(FUZZ_OUT)/cov/$$t.profdata \
-	    $(FUZZ_DIR)/$$t.c $(APP_DIR) src/ports/host/sim_bus.c; \
+	    $(FUZZ_DIR)/$$t.c $(APP_DIR) src/ports/host/sim_bus.c $(SIM_SRCS); \
 	done
 
 help::

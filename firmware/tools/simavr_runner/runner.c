@@ -67,7 +67,7 @@
 #include <simavr/sim_elf.h>
 #include <simavr/sim_hex.h>
 
-#include "chips.h"
+#include "sim/sim_chips.h"
 
 #define GPIOR0_ADDR 0x3E
 #define GPIOR1_ADDR 0x4A
@@ -91,7 +91,7 @@ typedef struct {
 } region_t;
 
 static avr_t *avr;
-static chips_t chips;
+static sim_chips_t chips;
 static int fast_mode;
 
 static region_t regions[MAX_REGIONS];
@@ -285,10 +285,11 @@ static void gpior0_write(avr_t *a, avr_io_addr_t addr, uint8_t v, void *p)
     if (v == 0x01) {
         res = 0xA5;
     } else if ((v & 0xF0) == 0x10) {
-        res = chips_set_pressure(&chips, v & 0x0Fu, shift_reg) == 0 ? 0x00 : 0xEE;
+        res = sim_chips_set_pressure(&chips, v & 0x0Fu, shift_reg) == 0 ? 0x00 : 0xEE;
     } else if (v == 0x20) {
-        res = chips_set_fault(&chips, (shift_reg >> 8) & 0xFFu, shift_reg & 0xFFu) == 0 ? 0x00
-                                                                                         : 0xEE;
+        res = sim_chips_set_fault(&chips, (uint8_t)(shift_reg >> 8), (uint8_t)shift_reg) == 0
+                  ? 0x00
+                  : 0xEE;
     }
     a->data[addr] = res;
 }
@@ -339,23 +340,24 @@ static void twi_out(avr_irq_t *irq, uint32_t value, void *param)
     if (m.u.twi.msg & TWI_COND_STOP) {
         /* region "conv_period": from one conversion start of chamber 0 to the
          * next, i.e. one full sensor-read-and-predict loop */
-        if ((chips_stop(&chips, avr->cycle) & 1u) && conv_period) {
+        if ((sim_chips_stop(&chips, (uint32_t)avr->cycle) & 1u) && conv_period) {
             if (conv_period->active)
                 region_end(conv_period);
             region_begin(conv_period);
         }
     }
     if (m.u.twi.msg & TWI_COND_START) {
-        if (chips_start(&chips, m.u.twi.addr, avr->cycle))
+        if (sim_chips_start(&chips, (uint8_t)(m.u.twi.addr >> 1), m.u.twi.addr & 1u,
+                            (uint32_t)avr->cycle))
             avr_raise_irq(twi_in_irq, avr_twi_irq_msg(TWI_COND_ACK, m.u.twi.addr, 1));
     }
     if (m.u.twi.msg & TWI_COND_WRITE) {
-        if (chips_write(&chips, m.u.twi.data, avr->cycle))
+        if (sim_chips_write_byte(&chips, m.u.twi.data, (uint32_t)avr->cycle))
             avr_raise_irq(twi_in_irq, avr_twi_irq_msg(TWI_COND_ACK, m.u.twi.addr, 1));
     }
     if (m.u.twi.msg & TWI_COND_READ) {
         if (chips.active && chips.read) {
-            uint8_t b = chips_read(&chips, avr->cycle);
+            uint8_t b = sim_chips_read_byte(&chips, (uint32_t)avr->cycle);
             avr_raise_irq(twi_in_irq, avr_twi_irq_msg(TWI_COND_READ, m.u.twi.addr, b));
         }
     }
@@ -485,14 +487,15 @@ static void control_command(char *line)
     switch (cmd) {
     case 'p':
         n = sscanf(line + 1, "%u %lu", &a, &b);
-        if (n != 2 || b > 0xFFFFFFFFUL || chips_set_pressure(&chips, a, (uint32_t)b))
+        if (n != 2 || a > 0xFFu || b > 0xFFFFFFFFUL ||
+            sim_chips_set_pressure(&chips, (uint8_t)a, (uint32_t)b))
             say("err usage: p CHAMBER(0..3) CPA");
         else
             say("ok");
         break;
     case 'f':
         n = sscanf(line + 1, "%u %lu", &a, &b);
-        if (n != 2 || chips_set_fault(&chips, a, (unsigned)b))
+        if (n != 2 || a > 0xFFu || b > 0xFFu || sim_chips_set_fault(&chips, (uint8_t)a, (uint8_t)b))
             say("err usage: f TARGET(0..3 sensor, 4 mux) KIND");
         else
             say("ok");
@@ -752,7 +755,7 @@ int main(int argc, char **argv)
     }
     avr->sleep = on_sleep;
     /* MPRLS conversion time: 5 ms (REFERENCE.md) */
-    chips_init(&chips, (uint64_t)freq / 200u);
+    sim_chips_init(&chips, (uint32_t)(freq / 200u));
 
     /* UART0: no console echo to stdout, no simavr sleeping on RX polls */
     avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);

@@ -1,7 +1,7 @@
 /*
  * emu-arm board support: CMSDK UART0 (interrupt-driven RX into a ring buffer,
  * polled TX), the clock, WFI idle, LED, board identity and main(). The
- * simulated sensor chips live apart in sim_chips.c.
+ * simulated sensor chips live apart in sim_i2c.c (over src/sim/sim_chips.c).
  *
  * Time: CMSDK APB timer 0 counts the 25 MHz clock freely (its wrap interrupt,
  * every 171.8 s, extends it to 64 bits); hal_millis() and emu_arm_micros()

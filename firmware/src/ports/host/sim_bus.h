@@ -1,9 +1,9 @@
 /*
- * Simulated I2C bus of the host port: a PCA9546A 1-to-4 switch at 0x70 and
- * one Honeywell MPRLS at 0x18 behind each of its channels, at the byte level,
- * with injectable faults (docs/protocol.md, SET_FAULT). Portable C99 (no
- * POSIX): time comes from hal_millis(). Used by the host port (hal_host.c)
- * and by the C unit tests.
+ * Simulated I2C bus of the host port: the shared chip model (src/sim/sim_chips.h:
+ * PCA9546A at 0x70, one MPRLS at 0x18 behind each channel, SET_FAULT's faults)
+ * on the host port's clock, hal_millis() in ms, with a settable conversion
+ * time. Portable C99 (no POSIX). Used by the host port (hal_host.c), the C
+ * unit tests and the fuzz targets.
  */
 #ifndef SMARTCUP_SIM_BUS_H
 #define SMARTCUP_SIM_BUS_H
@@ -11,7 +11,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#define SIM_DEFAULT_P_CPA 10132500u /* one standard atmosphere */
+#include "sim/sim_chips.h"
+
 #define SIM_DEFAULT_CONV_MS 5u
 
 typedef struct {
