@@ -77,12 +77,14 @@ typedef struct sc_app_state {
     uint8_t tare_tries;
     uint32_t tare_after;
     uint32_t tare_sum[SC_N_CH];
+    /* The one output buffer (dispatch replies, stream records, text lines):
+     * single-threaded, every user builds and sends before returning. Not the
+     * last member, so the bounds sanitizer checks its size (a trailing array
+     * would pass as a flexible one). */
+    uint8_t tx[SC_REPLY_MAX];
     sc_counters_t counters; /* INFO's `counters` field */
     sc_sensors_t sensors;
     sc_link_t link;
-    /* The one output buffer (dispatch replies, stream records, text lines):
-     * single-threaded, every user builds and sends before returning. */
-    uint8_t tx[SC_REPLY_MAX];
 } sc_app_t;
 
 /* Cycle number of the cycle now running or about to start: a request made now
