@@ -2,8 +2,9 @@
 
 - :func:`counts_to_cpa` equals ``mprls_counts_to_cpa`` (firmware/src/app/mprls.c) for
   every 24-bit count; :func:`cpa_to_counts` equals the simulated chips'
-  ``sim_chips_counts`` (firmware/src/sim/sim_chips.c, shared by every emulated board). Both are exact integer
-  arithmetic, round half up (docs/protocol.md, "The sensor cycle").
+  ``sim_chips_counts`` (firmware/src/sim/sim_chips.c, shared by every emulated board).
+  Both are exact integer arithmetic, round half up (docs/protocol.md, "The sensor
+  cycle").
 - The ``ST_*`` constants and ``FULL_SCALE_CPA`` come from the protocol spec
   (codegen/protocol.toml), rendered into smartcup.hil.protocol_spec and sc_status.h.
 """
