@@ -158,7 +158,7 @@ class CCore:
         self.lib.sc_selftest.argtypes = [vp]
         self.lib.sc_selftest.restype = ctypes.c_uint8
         if self.lib.sc_host_model_info_size() != ctypes.sizeof(_Info):
-            raise SmartcupError("C core sc_model_info_t layout does not match smartcup.ccore.host._Info")
+            raise SmartcupError("C core sc_model_info_t layout does not match _Info")
         self.trace_len = int(self.lib.sc_host_trace_len())
 
     @staticmethod
