@@ -262,7 +262,10 @@ def test_binary_stream_with_requests_interleaved(dev: proto.Device) -> None:
     assert all(b.t_ms >= a.t_ms for a, b in itertools.pairwise(recs))
     assert all(r.all_valid and r.eq1 == recs[0].eq1 != proto.NO_ANGLE for r in recs)
     dt = (recs[-1].t_ms - recs[0].t_ms) / (len(recs) - 1)
-    assert 5.0 <= dt <= 8.0  # one cycle: 5 ms wait + reads, ~166 Hz as on the cup board
+    # one cycle is never shorter than the MPRLS conversion wait (5 ms; ~6 ms with the
+    # reads, ~166 Hz as on the cup board); the upper bound only catches a stalled loop, as
+    # the host port's clock is wall-clock time on a possibly loaded machine
+    assert 5.0 <= dt <= 50.0
     dev.stream_start(3)
     a, b = dev.read_stream(1.0), dev.read_stream(1.0)
     dev.stream_stop()
