@@ -63,9 +63,11 @@ def roundtrip_cpa(p_cpa: NDArray[np.int64]) -> NDArray[np.int64]:
 class DirectionSource:
     """A method: ``session`` (an open predictor) and ``angle``, the output it reads."""
 
-    name = ""
-    angle = "eq1"  # which angle of an Observation this source fills
-    session: Any = None
+    def __init__(self, name: str, session: Any, output: str) -> None:
+        self.name = name
+        self.angle = output  # which angle of an Observation this source fills
+        self.session = session
+        self.tare_cpa = np.zeros(4, np.int64)
 
     def begin(self, tare_pa: NDArray[np.float64]) -> None:
         """A new trial with this tare (Pa, per chamber)."""
@@ -89,11 +91,6 @@ class DirectionSource:
 class FloatSource(DirectionSource):
     """A float predictor: gauge Pa, the state by classify_pa, eq. 1 with dead-band 10 Pa."""
 
-    def __init__(self, name: str, session: Any, output: str) -> None:
-        self.name = name
-        self.angle = output
-        self.session = session
-
     def observe(self, r: Reading) -> Observation:
         g = r.gauge_pa[None, :]
         st = int(classify_pa(g)[0])
@@ -108,12 +105,6 @@ class FloatSource(DirectionSource):
 class IntSource(DirectionSource):
     """An integer predictor computed on the host: the sensor round trip of the absolute
     pressures minus that of the tare, the state by classify_cpa, dead-band 1,000 cPa."""
-
-    def __init__(self, name: str, session: Any, output: str) -> None:
-        self.name = name
-        self.angle = output
-        self.session = session
-        self.tare_cpa = np.zeros(4, np.int64)
 
     def begin(self, tare_pa: NDArray[np.float64]) -> None:
         self.tare_cpa = roundtrip_cpa(to_cpa(tare_pa))
@@ -135,12 +126,6 @@ class IntSource(DirectionSource):
 class DeviceSource(DirectionSource):
     """A device's sensor path: the absolute pressures set in its simulated chips, one
     sensor cycle read back; state and angle as the firmware computed them."""
-
-    def __init__(self, name: str, session: Any, output: str) -> None:
-        self.name = name
-        self.angle = output
-        self.session = session
-        self.tare_cpa = np.zeros(4, np.int64)
 
     def begin(self, tare_pa: NDArray[np.float64]) -> None:
         self.tare_cpa = roundtrip_cpa(to_cpa(tare_pa))
