@@ -41,15 +41,6 @@ static const char *first_data_line(char *buf, size_t cap)
     return NULL;
 }
 
-static void sample(t_frame_t *f, uint8_t seq)
-{
-    t_out_clear();
-    t_send(SC_CMD_SAMPLE, seq, NULL, 0);
-    t_run_ms(15);
-    CHECK(t_last_frame(f));
-    CHECK(f->cmd == (SC_CMD_SAMPLE | SC_REPLY_FLAG) && f->seq == seq && f->len == SC_RECORD_LEN);
-}
-
 void test_app(void)
 {
     char line[128];
@@ -139,7 +130,7 @@ void test_app(void)
     sc_put_u32(&p[8], 10132500u - 1000u);
     sc_put_u32(&p[12], 10132500u - 1000u);
     t_send(SC_CMD_SET_SIM_PRESSURE, 40, p, 16);
-    sample(&f, 41);
+    t_sample(&f, 41);
     {
         int32_t g[4];
         for (i = 0; i < 4; i++) {
@@ -166,7 +157,7 @@ void test_app(void)
 
     /* a faulty chamber: nan in the text line, status bits, no angle, no stale value */
     sim_bus_set_fault(2, SC_FAULT_NACK);
-    sample(&f, 44);
+    t_sample(&f, 44);
     CHECK_EQ(f.payload[44], 0x0B);
     CHECK_EQ(sc_get_u32(&f.payload[16]), 0);
     CHECK_EQ(sc_get_u16(&f.payload[46]), 0x0004 | SC_ST_SENSOR_NACK | SC_ST_NO_ANGLE);
@@ -196,7 +187,7 @@ void test_app(void)
     t_feed_str("i");
     sim_bus_set_fault(SC_FAULT_TARGET_ALL, SC_FAULT_NONE);
     t_run_ms(10);
-    sample(&f, 45);
+    t_sample(&f, 45);
     CHECK_EQ(f.payload[44], 0x0F);
     CHECK_EQ(sc_get_u16(&f.payload[46]), 0);
 

@@ -29,15 +29,6 @@ static void set_all(uint32_t p0, uint32_t p1, uint32_t p2, uint32_t p3)
     sim_bus_set_pressure(3, p3);
 }
 
-static void sample(t_frame_t *f, uint8_t seq)
-{
-    t_out_clear();
-    t_send(SC_CMD_SAMPLE, seq, NULL, 0);
-    t_run_ms(15);
-    CHECK(t_last_frame(f));
-    CHECK(f->cmd == (SC_CMD_SAMPLE | SC_REPLY_FLAG) && f->seq == seq && f->len == SC_RECORD_LEN);
-}
-
 static void info(t_frame_t *f)
 {
     t_out_clear();
@@ -200,7 +191,7 @@ static void test_auto_tare(void)
     for (i = 0; i < 4; i++) {
         CHECK_EQ(app_state()->tare[i], (int32_t)rt(base[i]));
     }
-    sample(&f, 1);
+    t_sample(&f, 1);
     CHECK_EQ(sc_get_u16(&f.payload[46]), SC_ST_AUTO_TARE | SC_ST_NO_ANGLE);
     CHECK_EQ(f.payload[45], SC_STATE_FREE);
     CHECK_EQ(sc_get_u16(&f.payload[48]), SC_NO_ANGLE_CDEG);
@@ -210,7 +201,7 @@ static void test_auto_tare(void)
     CHECK_EQ(sc_get_i32(&f.payload[64]), (int32_t)rt(base[2]));
     /* a cup on a surface right after boot: contact and both angles, no 't' */
     set_all(base[0] - 80000u, base[1] - 80000u, base[2] - 1000u, base[3] - 1000u);
-    sample(&f, 2);
+    t_sample(&f, 2);
     CHECK_EQ(f.payload[45], SC_STATE_CONTACT);
     CHECK_EQ(sc_get_u16(&f.payload[46]), SC_ST_AUTO_TARE);
     CHECK(sc_get_u16(&f.payload[48]) != SC_NO_ANGLE_CDEG);
@@ -221,7 +212,7 @@ static void test_auto_tare(void)
     t_run_ms(100);
     CHECK_EQ(app_state()->tared, 1);
     CHECK_EQ(app_state()->auto_tared, 0);
-    sample(&f, 3);
+    t_sample(&f, 3);
     CHECK_EQ(sc_get_u16(&f.payload[46]) & SC_ST_AUTO_TARE, 0);
     info(&f);
     CHECK_EQ(f.payload[43] & 0x21u, 0x01u);
@@ -232,7 +223,7 @@ static void test_auto_tare(void)
     t_run_ms(500);
     CHECK_EQ(app_state()->tared, 0);
     CHECK(sc_app_cycles_started(app_state()) >= 4u * SC_AUTO_TARE_SAMPLES);
-    sample(&f, 4);
+    t_sample(&f, 4);
     CHECK_EQ(sc_get_u16(&f.payload[46]), SC_ST_NOT_TARED | SC_ST_NO_ANGLE);
     CHECK_EQ(f.payload[45], SC_STATE_UNKNOWN);
     info(&f);
@@ -323,7 +314,7 @@ static void test_states_and_thresholds(void)
         int32_t t[4] = {r + C, r, r, r};
         tare_values(t);
     }
-    sample(&f, 10);
+    t_sample(&f, 10);
     for (i = 0; i < 4; i++) {
         g[i] = sc_get_i32(&f.payload[24 + 4 * i]);
     }
@@ -337,7 +328,7 @@ static void test_states_and_thresholds(void)
         int32_t t[4] = {r + C - 1, r, r, r};
         tare_values(t);
     }
-    sample(&f, 11);
+    t_sample(&f, 11);
     CHECK_EQ(f.payload[45], SC_STATE_FREE);
     CHECK_EQ(sc_get_u16(&f.payload[46]), SC_ST_NO_ANGLE);
     CHECK_EQ(sc_get_u16(&f.payload[48]), SC_NO_ANGLE_CDEG);
@@ -347,7 +338,7 @@ static void test_states_and_thresholds(void)
         int32_t t[4] = {r + S, r + S, r + S, r + S};
         tare_values(t);
     }
-    sample(&f, 12);
+    t_sample(&f, 12);
     CHECK_EQ(f.payload[45], SC_STATE_SEALED);
     CHECK_EQ(sc_get_u16(&f.payload[46]), SC_ST_NO_ANGLE);
     CHECK_EQ(sc_get_u16(&f.payload[50]), SC_NO_ANGLE_CDEG);
@@ -355,7 +346,7 @@ static void test_states_and_thresholds(void)
         int32_t t[4] = {r + S, r + S - 1, r + S, r + S};
         tare_values(t);
     }
-    sample(&f, 13);
+    t_sample(&f, 13);
     {
         /* 15 kPa of vacuum is far beyond the calibrated inputs: the MLP still answers,
          * and the cup byte flags it out of its envelope, as the core does */
@@ -370,7 +361,7 @@ static void test_states_and_thresholds(void)
         int32_t t[4] = {r + 2000, r + 2000, r + 2000, r + 2000};
         tare_values(t);
     }
-    sample(&f, 14);
+    t_sample(&f, 14);
     CHECK_EQ(f.payload[45], SC_STATE_CONTACT);
     CHECK_EQ(sc_get_u16(&f.payload[46]), SC_ST_DEADBAND);
     CHECK_EQ(sc_get_u16(&f.payload[48]), SC_NO_ANGLE_CDEG);
@@ -420,18 +411,18 @@ static void test_states_and_thresholds(void)
         tare_values(t); /* a TARE keeps the thresholds */
     }
     expect_thresholds(1u, SC_THRESHOLD_MAX_CPA);
-    sample(&f, 15);
+    t_sample(&f, 15);
     CHECK_EQ(f.payload[45], SC_STATE_CONTACT);
     sc_put_u32(&p[0], 2u);
     sc_put_u32(&p[4], 1u);
     thresholds(p, 8, &f);
-    sample(&f, 16);
+    t_sample(&f, 16);
     CHECK_EQ(f.payload[45], SC_STATE_FREE);
     {
         int32_t t[4] = {r + 1, r + 1, r + 1, r + 1};
         tare_values(t);
     }
-    sample(&f, 17);
+    t_sample(&f, 17);
     CHECK_EQ(f.payload[45], SC_STATE_SEALED);
 
     /* malformed payloads: nothing changes */

@@ -232,3 +232,12 @@ uint32_t hal_stack_unused(void)
 {
     return 1234u;
 }
+
+void t_sample(t_frame_t *f, uint8_t seq)
+{
+    t_out_clear();
+    t_send(SC_CMD_SAMPLE, seq, NULL, 0);
+    t_run_ms(15);
+    CHECK(t_last_frame(f));
+    CHECK(f->cmd == (SC_CMD_SAMPLE | SC_REPLY_FLAG) && f->seq == seq && f->len == SC_RECORD_LEN);
+}

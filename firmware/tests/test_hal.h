@@ -56,6 +56,9 @@ typedef struct {
 size_t t_parse(t_frame_t *frames, size_t max, size_t *bad, char *text, size_t cap);
 /* The last good frame of the output (0 if none). */
 int t_last_frame(t_frame_t *f);
+/* Sends SAMPLE with seq, runs 15 ms and checks that the last frame is its record reply
+ * (copied to f). */
+void t_sample(t_frame_t *f, uint8_t seq);
 
 /* deterministic PRNG */
 uint32_t t_rand(void);
