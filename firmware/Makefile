@@ -15,6 +15,9 @@ APP_DIR := src/app
 SIM_DIR := src/sim
 SIM_SRCS := $(SIM_DIR)/sim_chips.c
 SIM_HDRS := $(SIM_DIR)/sim_chips.h
+# the simulated chips on their bus, and the HAL functions over them, of every host build
+# (the host port, the fuzzers, the C unit tests)
+SIM_BUS_SRCS := src/ports/host/sim_bus.c src/ports/host/hal_sim_bus.c $(SIM_SRCS)
 # TEST_MUTANTS: names of test-only compile switches (e.g. SC_TEST_STALE_BUSY), each a
 # deliberate bug the test suite must catch; empty for every real build.
 TEST_MUTANTS ?=

@@ -34,16 +34,6 @@ void hal_uart_write(const uint8_t *data, size_t len)
     fz_out_len += len;
 }
 
-int hal_i2c_write(uint8_t addr7, const uint8_t *data, size_t len)
-{
-    return sim_bus_write(addr7, data, len);
-}
-
-int hal_i2c_read(uint8_t addr7, uint8_t *data, size_t len)
-{
-    return sim_bus_read(addr7, data, len);
-}
-
 uint32_t hal_millis(void)
 {
     return fz_now;
@@ -58,24 +48,9 @@ void hal_idle(void)
 {
 }
 
-uint8_t hal_board_id(void)
-{
-    return SC_BOARD_HOST;
-}
-
 const char *hal_board_name(void)
 {
     return "host-fuzz";
-}
-
-int hal_sim_set_pressure(uint8_t chamber, uint32_t p_cpa)
-{
-    return sim_bus_set_pressure(chamber, p_cpa);
-}
-
-int hal_sim_set_fault(uint8_t target, uint8_t fault)
-{
-    return sim_bus_set_fault(target, fault);
 }
 
 uint32_t hal_stack_unused(void)

@@ -24,7 +24,7 @@ FUZZ_CFLAGS := $(WARN) -g -O1 $(FUZZ_INC)
 # simulated bus carry both.
 FUZZ_CORE_SRCS := $(sort $(wildcard $(CORE_DIR)/*.c))
 FUZZ_CHECK := $(FUZZ_DIR)/fuzz_hal.c $(FUZZ_DIR)/fuzz_common.c
-FUZZ_COMMON := src/ports/host/sim_bus.c $(SIM_SRCS)
+FUZZ_COMMON := $(SIM_BUS_SRCS)
 FUZZ_APP_ALL := $(sort $(wildcard $(APP_DIR)/*.c))
 FUZZ_APP_fuzz_frame := $(FUZZ_APP_ALL)
 FUZZ_APP_fuzz_dispatch := $(FUZZ_APP_ALL)
@@ -86,7 +86,7 @@ fuzz-cov: $(addprefix $(FUZZ_OUT)/cov/,$(FUZZ_TARGETS))
 	  $(LLVM_PROFDATA) merge -sparse $(FUZZ_OUT)/cov/$$t.profraw -o $(FUZZ_OUT)/cov/$$t.profdata; \
 	  echo "== $$t"; \
 	  $(LLVM_COV) report $(FUZZ_OUT)/cov/$$t -instr-profile=$(FUZZ_OUT)/cov/$$t.profdata \
-	    $(FUZZ_DIR)/$$t.c $(APP_DIR) src/ports/host/sim_bus.c $(SIM_SRCS); \
+	    $(FUZZ_DIR)/$$t.c $(APP_DIR) $(SIM_BUS_SRCS); \
 	done
 
 help::

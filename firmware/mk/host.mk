@@ -10,7 +10,7 @@
 
 HOST_CC ?= cc
 HOST_APP_SRCS = $(sort $(wildcard $(APP_DIR)/*.c))
-HOST_PORT_SRCS = src/ports/host/hal_host.c src/ports/host/sim_bus.c $(SIM_SRCS) src/ports/host/main.c
+HOST_PORT_SRCS = src/ports/host/hal_host.c $(SIM_BUS_SRCS) src/ports/host/main.c
 HOST_CORE_SRCS ?= $(sort $(wildcard $(CORE_DIR)/*.c)) $(sort $(wildcard $(CORE_DIR)/*.S))
 HOST_CORE_INC ?= -I$(CORE_DIR) -I$(MODEL_HEADER_DIR)
 HOST_INC = -Isrc -I$(APP_DIR) -Isrc/ports/host $(HOST_CORE_INC)
@@ -30,11 +30,11 @@ $(BUILD)/host-asan/smartcup_host: $(HOST_APP_SRCS) $(HOST_PORT_SRCS) $(HOST_CORE
 	$(HOST_CC) $(WARN) -O1 -g $(HOST_SAN) $(HOST_INC) $(HOST_APP_SRCS) $(HOST_PORT_SRCS) \
 	  $(HOST_CORE_SRCS) -o $@
 
-$(BUILD)/host-tests/run_tests: $(HOST_APP_SRCS) src/ports/host/sim_bus.c $(SIM_SRCS) $(HOST_CORE_SRCS) \
+$(BUILD)/host-tests/run_tests: $(HOST_APP_SRCS) $(SIM_BUS_SRCS) $(HOST_CORE_SRCS) \
                                $(HOST_TEST_SRCS) $(wildcard tests/*.h) $(HOST_HDRS)
 	@mkdir -p $(@D)
 	$(HOST_CC) $(WARN) -O1 -g $(HOST_SAN) $(HOST_INC) -Itests $(HOST_APP_SRCS) \
-	  src/ports/host/sim_bus.c $(SIM_SRCS) $(HOST_CORE_SRCS) $(HOST_TEST_SRCS) -o $@
+	  $(SIM_BUS_SRCS) $(HOST_CORE_SRCS) $(HOST_TEST_SRCS) -o $@
 
 .PHONY: host host-asan host-tests
 host: $(BUILD)/host/smartcup_host
