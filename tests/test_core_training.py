@@ -66,3 +66,56 @@ def test_training_learns(small_sweep_csv):
     ds = load_dataset(small_sweep_csv)
     m = train(ds, TrainConfig(seed=0, epochs=40, batch_size=32))
     assert m.training["val_rmse_deg"] < 45.0
+
+
+@pytest.mark.parametrize("field, value", [("aug_gain_sigma", 0.2), ("aug_offset_pa", 20.0),
+                                          ("weight_decay", 0.05)])
+def test_augmentation_and_decay_change_the_model_and_are_seeded(small_sweep_csv, field, value):
+    ds = load_dataset(small_sweep_csv)
+    fast = {**FAST, "optimizer": "adam", "loss": "angle"}
+    plain = model_to_bytes(train(ds, TrainConfig(seed=1, **fast)))
+    a = train(ds, TrainConfig(seed=1, **fast, **{field: value}))
+    b = train(ds, TrainConfig(seed=1, **fast, **{field: value}))
+    assert model_to_bytes(a) == model_to_bytes(b)  # seeded: byte-identical
+    assert model_to_bytes(a) != plain  # the option is not ignored
+    assert a.training[field] == value
+    assert field not in train(ds, TrainConfig(seed=1, **fast)).training
+
+
+def test_augmentation_draws_the_documented_distribution():
+    import torch
+
+    from smartcup.training import _Augment
+
+    x = torch.full((20000, 4), -500.0)
+    # gain: log(x' / x) = sigma * N(0, 1); the sample std of 80,000 normals is within
+    # 3 / sqrt(2 * 80000) = 0.0075 of 1 (3 sigma), the mean within 3 / sqrt(80000) = 0.011
+    z = torch.log(_Augment(TrainConfig(seed=4, aug_gain_sigma=0.1))(x) / x).double() / 0.1
+    assert abs(float(z.mean())) < 0.011 and abs(float(z.std()) - 1.0) < 0.0075
+    d = (_Augment(TrainConfig(seed=4, aug_offset_pa=15.0))(x) - x).double() / 15.0
+    assert abs(float(d.mean())) < 0.011 and abs(float(d.std()) - 1.0) < 0.0075
+    # fresh numbers every call, the same sequence for the same seed, another for another
+    aug, again = (_Augment(TrainConfig(seed=4, aug_gain_sigma=0.1)) for _ in range(2))
+    first = aug(x)
+    assert torch.equal(first, again(x)) and not torch.equal(first, aug(x))
+    assert not torch.equal(first, _Augment(TrainConfig(seed=5, aug_gain_sigma=0.1))(x))
+    assert torch.equal(_Augment(TrainConfig(seed=4))(x), x)  # off: the identity
+
+
+def test_train_cli_augmentation_flags(small_sweep_csv, run_cli, tmp_path):
+    import json
+
+    outs = []
+    for k in range(2):
+        out = tmp_path / f"m{k}.json"
+        code, _, _ = run_cli("train", "--data", small_sweep_csv, "--epochs", "2",
+                             "--aug-gain", "0.1", "--aug-offset", "5", "--weight-decay", "0.01",
+                             "--optimizer", "adam", "--seed", "3", "--out", out)
+        assert code == 0
+        outs.append(out.read_bytes())
+    assert outs[0] == outs[1]
+    t = json.loads(outs[0])["training"]
+    assert (t["aug_gain_sigma"], t["aug_offset_pa"], t["weight_decay"]) == (0.1, 5.0, 0.01)
+    code, _, err = run_cli("train", "--data", small_sweep_csv, "--aug-gain", "-0.1",
+                           "--out", tmp_path / "x.json")
+    assert code == 2 and "--aug-gain must be >= 0" in err and err.count("\n") == 1

@@ -61,6 +61,13 @@ class TrainConfig:
     snap_epochs: int = 0
     optimizer: str = "rmsprop"  # or "adam"
     schedule: str = "constant"  # or "cosine" (lr annealed to 0 over the epochs, per epoch)
+    # training-time augmentation of the gauge inputs, drawn afresh for every row of every
+    # mini-batch (main and snap epochs) from a generator seeded by the seed: each chamber's
+    # pressure is multiplied by exp(aug_gain_sigma * N(0, 1)) (a cup's chamber gain) and
+    # aug_offset_pa * N(0, 1) Pa is added to it (a sensor offset); 0 = off
+    aug_gain_sigma: float = 0.0
+    aug_offset_pa: float = 0.0
+    weight_decay: float = 0.0  # decoupled weight decay (AdamW / RMSprop's L2), 0 = off
 
     def loss_name(self) -> str:
         if self.head == "sincos":
@@ -152,6 +159,31 @@ def _loss(head: str, out: torch.Tensor, phi_rad: torch.Tensor, kind: str = "mse"
     return torch.mean(d * d)
 
 
+class _Augment:
+    """The input augmentation of ``cfg`` (identity when off): per row and chamber a gain
+    exp(aug_gain_sigma * N(0, 1)) and an offset aug_offset_pa * N(0, 1) Pa, from its own
+    generator (seeded by ``SeedSequence([seed, 0xA06])``), so the batch order and the
+    initialisation are those of the same run without augmentation."""
+
+    def __init__(self, cfg: TrainConfig) -> None:
+        import torch
+
+        self.gain = float(cfg.aug_gain_sigma)
+        self.offset = float(cfg.aug_offset_pa)
+        s = np.random.SeedSequence([int(cfg.seed), 0xA06]).generate_state(1, np.uint64)[0]
+        self.gen = torch.Generator().manual_seed(int(s >> np.uint64(1)))
+
+    def __call__(self, x: torch.Tensor) -> torch.Tensor:
+        import torch
+
+        if self.gain > 0:
+            z = torch.randn(x.shape, generator=self.gen, dtype=x.dtype)
+            x = x * torch.exp(self.gain * z)
+        if self.offset > 0:
+            x = x + self.offset * torch.randn(x.shape, generator=self.gen, dtype=x.dtype)
+        return x
+
+
 @dataclass
 class TrainResult:
     model: MLPModel
@@ -198,6 +230,10 @@ def fit(
         raise SmartcupError(f"unknown loss {cfg.loss!r} (mse or angle)")
     if cfg.optimizer not in ("rmsprop", "adam") or cfg.schedule not in ("constant", "cosine"):
         raise SmartcupError(f"unknown optimizer/schedule {cfg.optimizer!r}/{cfg.schedule!r}")
+    for name in ("aug_gain_sigma", "aug_offset_pa", "weight_decay"):
+        v = float(getattr(cfg, name))
+        if not (v >= 0 and np.isfinite(v)):
+            raise SmartcupError(f"{name} must be a finite number >= 0, got {v:g}")
     tr, va = split if split is not None else dataset_split(ds, cfg)
     g = ds.gauge_pa.astype(np.float32)
     phi = ds.phi_deg.astype(np.float32)
@@ -222,15 +258,19 @@ def fit(
                 for lin, (w, b) in zip(net.linears, init.layers, strict=True):
                     lin.weight.copy_(torch.from_numpy(np.ascontiguousarray(w)))
                     lin.bias.copy_(torch.from_numpy(np.ascontiguousarray(b)))
-        if cfg.optimizer == "adam":
+        if cfg.optimizer == "adam" and cfg.weight_decay > 0:
+            opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+        elif cfg.optimizer == "adam":
             opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
         else:
-            opt = torch.optim.RMSprop(net.parameters(), lr=cfg.lr, alpha=cfg.rho)
+            opt = torch.optim.RMSprop(net.parameters(), lr=cfg.lr, alpha=cfg.rho,
+                                      weight_decay=cfg.weight_decay)
         sched = (torch.optim.lr_scheduler.CosineAnnealingLR(opt, cfg.epochs)
                  if cfg.schedule == "cosine" else None)
         x_all = torch.from_numpy(g_tr)
         y_all = torch.from_numpy(np.radians(phi_tr.astype(np.float64)).astype(np.float32))
         gen = torch.Generator().manual_seed(int(cfg.seed))
+        aug = _Augment(cfg)
         n = x_all.shape[0]
         epochs = range(cfg.epochs)
         bar = None
@@ -246,7 +286,8 @@ def fit(
             for s in range(0, n, cfg.batch_size):
                 idx = perm[s : s + cfg.batch_size]
                 opt.zero_grad(set_to_none=True)
-                loss = _loss(cfg.head, net(x_all[idx]), y_all[idx], cfg.loss, cfg.norm_weight)
+                out = net(aug(x_all[idx]))
+                loss = _loss(cfg.head, out, y_all[idx], cfg.loss, cfg.norm_weight)
                 loss.backward()
                 opt.step()
                 total += float(loss.detach()) * idx.numel()
@@ -255,7 +296,7 @@ def fit(
             if bar is not None:
                 bar.set_postfix(loss=f"{total / n:.4g}")
         if cfg.snap_epochs > 0:
-            _snap_train(net, cfg, x_all, y_all, gen, abs_max, std)
+            _snap_train(net, cfg, x_all, y_all, gen, abs_max, std, aug)
         net.eval()
         with torch.no_grad():
             acts = net.hidden_activations(x_all)
@@ -308,6 +349,12 @@ def fit(
         model.training["norm_weight"] = cfg.norm_weight
     if cfg.snap_epochs:
         model.training["snap_epochs"] = cfg.snap_epochs
+    if cfg.aug_gain_sigma:
+        model.training["aug_gain_sigma"] = cfg.aug_gain_sigma
+    if cfg.aug_offset_pa:
+        model.training["aug_offset_pa"] = cfg.aug_offset_pa
+    if cfg.weight_decay:
+        model.training["weight_decay"] = cfg.weight_decay
     if cfg.record_seconds:
         model.training["seconds"] = round(seconds, 1)
     return TrainResult(model, seconds, tr, va)
@@ -330,7 +377,8 @@ def snap_to_int8_grid(w: np.ndarray, col_scale: np.ndarray | None, one_scale: bo
 
 
 def _snap_train(net: SmartcupMLP, cfg: TrainConfig, x_all: torch.Tensor, y_all: torch.Tensor,
-                gen: torch.Generator, abs_max: np.ndarray, std: np.ndarray) -> None:
+                gen: torch.Generator, abs_max: np.ndarray, std: np.ndarray,
+                aug: _Augment) -> None:
     """Snap layer 1, train the layers after it ``cfg.snap_epochs`` epochs (Adam, lr / 10),
     then layer 2, ...; the head last. Each snapped layer stays frozen, so the float model's
     weights are exactly the integer model's."""
@@ -357,7 +405,8 @@ def _snap_train(net: SmartcupMLP, cfg: TrainConfig, x_all: torch.Tensor, y_all: 
             for s in range(0, n, cfg.batch_size):
                 idx = perm[s : s + cfg.batch_size]
                 opt.zero_grad(set_to_none=True)
-                loss = _loss(cfg.head, net(x_all[idx]), y_all[idx], cfg.loss, cfg.norm_weight)
+                out = net(aug(x_all[idx]))
+                loss = _loss(cfg.head, out, y_all[idx], cfg.loss, cfg.norm_weight)
                 loss.backward()
                 opt.step()
     for p in net.parameters():

@@ -74,6 +74,31 @@ def add_train_options(p: argparse.ArgumentParser) -> None:
         help=f"learning-rate schedule over the epochs (default: {d.schedule})",
     )
     p.add_argument(
+        "--aug-gain",
+        type=float,
+        default=d.aug_gain_sigma,
+        metavar="SIGMA",
+        help="augmentation: multiply each training row's chamber pressures by "
+        "exp(SIGMA * N(0, 1)) each, drawn afresh every batch from the seed "
+        f"(default: {d.aug_gain_sigma:g} = off)",
+    )
+    p.add_argument(
+        "--aug-offset",
+        type=float,
+        default=d.aug_offset_pa,
+        metavar="PA",
+        help="augmentation: add PA * N(0, 1) Pa to each training row's chamber pressures, "
+        f"drawn afresh every batch from the seed (default: {d.aug_offset_pa:g} = off)",
+    )
+    p.add_argument(
+        "--weight-decay",
+        type=float,
+        default=d.weight_decay,
+        metavar="WD",
+        help="weight decay (AdamW's decoupled decay with --optimizer adam, L2 with rmsprop; "
+        f"default: {d.weight_decay:g} = off)",
+    )
+    p.add_argument(
         "--loss",
         choices=["mse", "angle"],
         default=d.loss,
@@ -130,6 +155,10 @@ def config_from_args(args: argparse.Namespace, seed: int):
         raise SmartcupError("--lr must be > 0")
     if not (args.norm_weight >= 0 and math.isfinite(args.norm_weight)):
         raise SmartcupError("--norm-weight must be >= 0")
+    for flag, v in (("--aug-gain", args.aug_gain), ("--aug-offset", args.aug_offset),
+                    ("--weight-decay", args.weight_decay)):
+        if not (v >= 0 and math.isfinite(v)):
+            raise SmartcupError(f"{flag} must be >= 0")
     if not 0.0 <= args.rho < 1.0:  # RMSprop's smoothing constant of the squared gradients
         raise SmartcupError("--rho must be in [0, 1)")
     return TrainConfig(
@@ -144,6 +173,9 @@ def config_from_args(args: argparse.Namespace, seed: int):
         snap_epochs=args.snap_epochs,
         optimizer=args.optimizer,
         schedule=args.schedule,
+        aug_gain_sigma=args.aug_gain,
+        aug_offset_pa=args.aug_offset,
+        weight_decay=args.weight_decay,
         seed=seed,
         record_seconds=getattr(args, "record_time", False),
     )
