@@ -79,6 +79,7 @@ def test_augmentation_and_decay_change_the_model_and_are_seeded(small_sweep_csv,
     assert model_to_bytes(a) == model_to_bytes(b)  # seeded: byte-identical
     assert model_to_bytes(a) != plain  # the option is not ignored
     assert a.training[field] == value
+    assert a.training["optimizer"] == ("AdamW" if field == "weight_decay" else "Adam")
     assert field not in train(ds, TrainConfig(seed=1, **fast)).training
 
 

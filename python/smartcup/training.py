@@ -330,7 +330,8 @@ def fit(
     val_rmse = rmse_deg(predict_deg(model, g_va), ds.phi_deg[va]) if va.size else float("nan")
     mb_rmse = rmse_deg(predict_eq1_deg(g_va), ds.phi_deg[va]) if va.size else float("nan")
     model.training = {
-        "optimizer": "Adam" if cfg.optimizer == "adam" else "RMSprop",
+        "optimizer": (("AdamW" if cfg.weight_decay > 0 else "Adam") if cfg.optimizer == "adam"
+                      else "RMSprop"),
         "lr": cfg.lr,
         "rho": cfg.rho,
         "epochs": cfg.epochs,
