@@ -86,7 +86,7 @@ def test_augmentation_and_decay_change_the_model_and_are_seeded(small_sweep_csv,
 def test_augmentation_draws_the_documented_distribution():
     import torch
 
-    from smartcup.training import _Augment
+    from smartcup.model.training import _Augment
 
     x = torch.full((20000, 4), -500.0)
     # gain: log(x' / x) = sigma * N(0, 1); the sample std of 80,000 normals is within
