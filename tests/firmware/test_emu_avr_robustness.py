@@ -1,4 +1,4 @@
-"""issue 7's fault-injection suite (tests/firmware/test_faults_boards.py) run unchanged on emu-avr:
+"""The fault-injection suite (tests/firmware/test_faults_boards.py) run unchanged on emu-avr:
 the Arduino firmware on the emulated ATmega328P, its sensor chips emulated by the simavr
 runner. Chip faults (NACK, bus error, busy forever, integrity, saturation, not powered,
 out of range), faults mid-stream, nan in the text stream, tare refusal, UART damage and a

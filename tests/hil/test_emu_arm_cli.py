@@ -82,7 +82,7 @@ def test_emulate_stops_on_sigterm(emulate):
 
 
 def test_verify_board_emu_arm_ci_size(run_cli, tmp_path):
-    """Issue 4: "at least 20,000 frames with 0 mismatches", read both ways: >= 20,000
+    """The promise of "at least 20,000 frames with 0 mismatches", read both ways: >= 20,000
     vectors and >= 20,000 PREDICT frames (random vectors share one dead-band per 14, so
     250,000 vectors make about 20,700 PREDICT frames besides the SET_DEADBAND ones)."""
     out = tmp_path / "v.json"

@@ -23,7 +23,7 @@ def _default_model():
 
 
 def test_cli_verify_both_paths(tmp_path, capsys):
-    """``smartcup verify --board emu-avr``: issue 5's "at least 5,000 frames" read both
+    """``smartcup verify --board emu-avr``: the promise of "at least 5,000 frames" read both
     ways: >= 5,000 PREDICT frames (34,000 injected vectors make about 5,200) and >= 5,000
     vectors, plus 5,000 through the emulated chips (SET_SIM_PRESSURE, I2C, SAMPLE), all with
     0 mismatches."""

@@ -1,4 +1,4 @@
-"""Acceptance audit of the Python core's user-facing promises (README, issue 2/3):
+"""Acceptance audit of the Python core's user-facing promises (README, docs/usage.md):
 spreadsheet-style CSVs load, bad cells are named, outputs go where asked or fail in one
 line, the evaluate table runs for the lab's head, verify does not pass vacuously."""
 
@@ -154,7 +154,7 @@ def test_bench_json_into_a_new_directory(tmp_path, run_cli, monkeypatch):
 
 
 def test_pose_id_labels_any_text(tmp_path):
-    """Issue 2: extra columns allowed, e.g. a pose id. Users' pose ids are often names;
+    """The dataset format: extra columns allowed, e.g. a pose id. Users' pose ids are often names;
     they load (numbered by first appearance) instead of failing as 'not a number'."""
     text = f"{HEADER},pose_id\n{ROW},plate_a\n{ROW},plate_b\n{ROW},plate_a\n{ROW},1.5\n"
     ds = load_dataset(_write(tmp_path, text.encode()))
