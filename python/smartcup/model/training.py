@@ -19,7 +19,7 @@ import time
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -184,6 +184,26 @@ class _Augment:
         return x
 
 
+def _epoch(net: SmartcupMLP, opt: Any, cfg: TrainConfig, x_all: torch.Tensor,
+           y_all: torch.Tensor, gen: torch.Generator, aug: _Augment) -> float:
+    """One pass over the rows in the order of a permutation drawn from ``gen``, in
+    mini-batches of cfg.batch_size (augmented by ``aug``); returns the summed loss."""
+    import torch
+
+    n = x_all.shape[0]
+    perm = torch.randperm(n, generator=gen)
+    total = 0.0
+    for s in range(0, n, cfg.batch_size):
+        idx = perm[s : s + cfg.batch_size]
+        opt.zero_grad(set_to_none=True)
+        out = net(aug(x_all[idx]))
+        loss = _loss(cfg.head, out, y_all[idx], cfg.loss, cfg.norm_weight)
+        loss.backward()
+        opt.step()
+        total += float(loss.detach()) * idx.numel()
+    return total
+
+
 @dataclass
 class TrainResult:
     model: MLPModel
@@ -281,16 +301,7 @@ def fit(
             epochs = bar
         net.train()
         for _ in epochs:
-            perm = torch.randperm(n, generator=gen)
-            total = 0.0
-            for s in range(0, n, cfg.batch_size):
-                idx = perm[s : s + cfg.batch_size]
-                opt.zero_grad(set_to_none=True)
-                out = net(aug(x_all[idx]))
-                loss = _loss(cfg.head, out, y_all[idx], cfg.loss, cfg.norm_weight)
-                loss.backward()
-                opt.step()
-                total += float(loss.detach()) * idx.numel()
+            total = _epoch(net, opt, cfg, x_all, y_all, gen, aug)
             if sched is not None:
                 sched.step()
             if bar is not None:
@@ -390,7 +401,6 @@ def _snap_train(net: SmartcupMLP, cfg: TrainConfig, x_all: torch.Tensor, y_all: 
     k = np.array([input_shift(float(a)) for a in abs_max], dtype=np.float64)
     col1 = np.ldexp(1.0, k.astype(np.int64)) / (100.0 * np.asarray(std, dtype=np.float64))
     lins = list(net.linears)
-    n = x_all.shape[0]
     for li, lin in enumerate(lins):
         w = lin.weight.detach().numpy()
         snapped = snap_to_int8_grid(w, col1 if li == 0 else None, li == len(lins) - 1)
@@ -402,14 +412,7 @@ def _snap_train(net: SmartcupMLP, cfg: TrainConfig, x_all: torch.Tensor, y_all: 
             break
         opt = torch.optim.Adam(rest, lr=cfg.lr / 10.0)
         for _ in range(cfg.snap_epochs):
-            perm = torch.randperm(n, generator=gen)
-            for s in range(0, n, cfg.batch_size):
-                idx = perm[s : s + cfg.batch_size]
-                opt.zero_grad(set_to_none=True)
-                out = net(aug(x_all[idx]))
-                loss = _loss(cfg.head, out, y_all[idx], cfg.loss, cfg.norm_weight)
-                loss.backward()
-                opt.step()
+            _epoch(net, opt, cfg, x_all, y_all, gen, aug)
     for p in net.parameters():
         p.requires_grad_(True)
 
