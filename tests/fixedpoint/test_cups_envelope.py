@@ -113,10 +113,11 @@ def test_cups_model_on_unseen_cups(tmp_path, run_cli):
     path = Path(smartcup.__file__).parent / "data" / "cups_model.json"
     model = load_model(path)
     assert model.training["split"] == "cup" and model.training["snap_epochs"] == 2
-    # the documented recipe (docs/calibration.md): 200 cups x 72 yaws x 8 offsets x 2
-    # samples, 160 cups trained on, training seed 2
+    # the documented recipe (docs/calibration.md): 400 cups x 72 yaws x 8 offsets x 2
+    # samples, 320 cups trained on, chamber-gain augmentation 0.1, training seed 1
     assert (model.data["samples"], model.training["train_samples"], model.seed) == (
-        230400, 184320, 2)
+        460800, 368640, 1)
+    assert model.training["aug_gain_sigma"] == 0.1
     assert (model.training["epochs"], model.training["batch_size"],
             model.training["lr"]) == (30, 256, 3e-3)
     data = tmp_path / "unseen.csv"
