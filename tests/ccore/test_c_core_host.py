@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from smartcup.codegen.render import selftest_vectors
 
-from smartcup.ccore import host as c_engine
+from smartcup.ccore import host
 from smartcup.errors import SmartcupError
 from smartcup.fixedpoint import reference as ref
 from smartcup.fixedpoint.modelhash import model_hash
@@ -24,7 +24,7 @@ def im():
 
 @pytest.fixture(scope="module")
 def core(im):
-    return c_engine.load_core(im)
+    return host.load_core(im)
 
 
 def test_info_and_selftest(im, core):
@@ -73,7 +73,7 @@ def test_header_test_vectors_match_reference(im, core):
 
 
 def test_flipped_rounding_changes_results(im):
-    bad = c_engine.load_core(im, defines=("SC_TEST_FLIP_ROUNDING",))
+    bad = host.load_core(im, defines=("SC_TEST_FLIP_ROUNDING",))
     g = np.array([[(2 * j + 1) << (int(im.in_shift[0]) - 1)] * 4 for j in range(-50, 50)])
     _, tr = ref.mlp_forward(im, g, trace=True)
     assert not np.array_equal(bad.trace(g)[:, :4], tr[:, :4])  # q0 ties round the other way
@@ -83,16 +83,16 @@ def test_missing_compiler_is_a_clear_error(monkeypatch, im):
     monkeypatch.setenv("CC", "no-such-compiler-xyz")
     monkeypatch.setenv("PATH", "/nonexistent")
     with pytest.raises(SmartcupError, match="no C compiler found"):
-        c_engine.build_library("/* x */")
+        host.build_library("/* x */")
 
 
 def test_header_of_another_format_version_does_not_compile(im, tmp_path):
-    text = c_engine.default_header_text(im).replace(
+    text = host.default_header_text(im).replace(
         "#define SC_MODEL_FORMAT_VERSION 1", "#define SC_MODEL_FORMAT_VERSION 2")
     (tmp_path / "smartcup_model.h").write_text(text)
-    src = c_engine.core_dir() / "src" / "sc_mlp.c"
-    inc = c_engine.core_dir() / "src"
-    res = subprocess.run([c_engine.find_compiler(), "-std=c99", "-c", f"-I{inc}", f"-I{tmp_path}",
+    src = host.core_dir() / "src" / "sc_mlp.c"
+    inc = host.core_dir() / "src"
+    res = subprocess.run([host.find_compiler(), "-std=c99", "-c", f"-I{inc}", f"-I{tmp_path}",
                           str(src), "-o", str(tmp_path / "x.o")], capture_output=True, text=True)
     assert res.returncode != 0
     assert "different format version" in res.stderr
@@ -126,7 +126,7 @@ def test_eq1_deadband_byte_arithmetic_bit_exact(im):
     """The dead-band compare without 64-bit arithmetic (the AVR default), forced on the
     host with -DSC_EQ1_DEADBAND_32: random vectors, and dead-bands at, just below and
     just above |v| for vectors whose |v|^2 is or is not a perfect square."""
-    core32 = c_engine.load_core(im, defines=["SC_EQ1_DEADBAND_32"])
+    core32 = host.load_core(im, defines=["SC_EQ1_DEADBAND_32"])
     rng = np.random.default_rng(31)
     gr, dbr = random_vectors(50_000, rng, im)
     g = rng.integers(-(2**25), 2**25, (20_000, 4))  # also beyond the clamp

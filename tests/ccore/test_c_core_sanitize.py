@@ -10,7 +10,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from smartcup.ccore import host as c_engine
+from smartcup.ccore import host
 from smartcup.fixedpoint import reference as ref
 from smartcup.fixedpoint.quantize import quantize
 from smartcup.fixedpoint.testing import random_model
@@ -35,13 +35,13 @@ def test_boundary_vectors_under_sanitizers(tmp_path, cc):
     rows = np.concatenate([g, db[:, None], eq1[:, None], mlp[:, None], tr], axis=1)
     vec = tmp_path / "vectors.txt"
     np.savetxt(vec, rows, fmt="%d")
-    (tmp_path / "smartcup_model.h").write_text(c_engine.default_header_text(im))
+    (tmp_path / "smartcup_model.h").write_text(host.default_header_text(im))
     exe = tmp_path / "sc_vectors"
-    srcs = [*map(str, c_engine.core_sources()),
-            str(c_engine.core_dir() / "host" / "sc_vectors_main.c")]
+    srcs = [*map(str, host.core_sources()),
+            str(host.core_dir() / "host" / "sc_vectors_main.c")]
     build = subprocess.run(
         [cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", *SAN,
-         f"-I{c_engine.core_dir() / 'src'}", f"-I{tmp_path}", *srcs, "-o", str(exe)],
+         f"-I{host.core_dir() / 'src'}", f"-I{tmp_path}", *srcs, "-o", str(exe)],
         capture_output=True, text=True)
     assert build.returncode == 0, build.stderr
     run = subprocess.run([str(exe), str(vec)], capture_output=True, text=True,

@@ -11,7 +11,7 @@ import subprocess
 
 import pytest
 
-from smartcup.ccore import host as c_engine
+from smartcup.ccore import host
 from smartcup.fixedpoint.quantize import quantize
 from smartcup.fixedpoint.testing import random_model
 from smartcup.paths import firmware_dir
@@ -40,7 +40,7 @@ def test_core_builds_for_all_targets_and_fits(tmp_path):
         if shutil.which(tool) is None:
             pytest.skip(f"{tool} not installed")
     im = quantize(random_model(2))
-    (tmp_path / "smartcup_model.h").write_text(c_engine.default_header_text(im))
+    (tmp_path / "smartcup_model.h").write_text(host.default_header_text(im))
     sizes = _sizes(tmp_path / "build", tmp_path)
     print("\ncore + model (4-16-32-16-2), bytes:")
     for t in TARGETS:

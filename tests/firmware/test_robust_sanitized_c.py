@@ -24,7 +24,7 @@ from pathlib import Path
 import pytest
 from smartcup.hil import protocol as pr
 
-from smartcup.ccore import host as c_engine
+from smartcup.ccore import host
 
 ROOT = Path(__file__).resolve().parents[2]
 SAN = ["-fsanitize=undefined,address", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer",
@@ -42,7 +42,7 @@ def _gcc_runtime(name: str) -> str:
 CHECK = textwrap.dedent("""
     import sys
     import numpy as np
-    from smartcup.ccore import host as c_engine
+    from smartcup.ccore import host
     from smartcup.fixedpoint import reference as ref
     from smartcup.fixedpoint.quantize import quantize
     from smartcup.model.modelfile import load_model
@@ -50,7 +50,7 @@ CHECK = textwrap.dedent("""
     from smartcup.verification import boundary_vectors, random_vectors
 
     im = quantize(load_model(default_model_path()))
-    core = c_engine.CCore(c_engine.Path(sys.argv[1]))
+    core = host.CCore(host.Path(sys.argv[1]))
     groups = boundary_vectors(im)
     g = np.concatenate([x[1] for x in groups])
     db = np.concatenate([x[2] for x in groups])
@@ -79,8 +79,8 @@ def test_ctypes_engine_under_sanitizers() -> None:
     from smartcup.paths import default_model_path
 
     im = quantize(load_model(default_model_path()))
-    flags = tuple(f for f in c_engine.BUILD_FLAGS if not f.startswith("-O")) + tuple(SAN)
-    lib = c_engine.build_library(c_engine.default_header_text(im), flags=flags, cc="gcc")
+    flags = tuple(f for f in host.BUILD_FLAGS if not f.startswith("-O")) + tuple(SAN)
+    lib = host.build_library(host.default_header_text(im), flags=flags, cc="gcc")
     env = dict(os.environ, LD_PRELOAD=_gcc_runtime("libasan.so"),
                ASAN_OPTIONS="detect_leaks=0:abort_on_error=1",  # CPython itself leaks
                UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1")

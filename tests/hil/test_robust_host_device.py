@@ -135,7 +135,7 @@ def test_verify_refuses_a_device_with_another_format_version(tmp_path: Path) -> 
 def test_a_header_with_another_format_version_does_not_build(tmp_path: Path) -> None:
     """The C core refuses, at compile time, a header of another format version; the
     builders turn that into one clear line."""
-    from smartcup.ccore import host as c_engine
+    from smartcup.ccore import host
 
     text = (firmware_dir() / "include" / "smartcup_model.h").read_text()
     bad = text.replace("#define SC_MODEL_FORMAT_VERSION 1", "#define SC_MODEL_FORMAT_VERSION 2")
@@ -145,7 +145,7 @@ def test_a_header_with_another_format_version_does_not_build(tmp_path: Path) -> 
         build_host(model_header_dir=tmp_path)
     assert "format version" in str(e.value) and "\n" not in str(e.value)
     with pytest.raises(SmartcupError) as e:
-        c_engine.build_library(bad)
+        host.build_library(bad)
     assert "format version" in str(e.value) and "\n" not in str(e.value)
 
 
