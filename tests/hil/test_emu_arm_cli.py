@@ -154,7 +154,7 @@ def test_stream_ctrl_c_stops_cleanly_and_device_stays_usable(emulate, tmp_path):
     st = cli("stream", "--port", url, "--csv", str(csv), "--duration", "60", "--binary")
     deadline = time.monotonic() + 30
     while time.monotonic() < deadline:
-        if csv.exists() and len(csv.read_text().splitlines()) > 20:
+        if csv.exists() and len(csv.read_text().splitlines()) - 1 > 20:  # header + rows
             break
         time.sleep(0.1)
     st.send_signal(signal.SIGINT)
