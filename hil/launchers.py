@@ -208,16 +208,37 @@ def spawn(argv: list[str], *, stdout: int | IO[bytes] | None = subprocess.DEVNUL
     )
 
 
+def _reap(proc: subprocess.Popen[bytes], timeout: float) -> bool:
+    """Wait up to ``timeout`` s for ``proc`` to end; True once it is reaped.
+
+    ``Popen.wait`` can block for ever, or never see the exit, when a signal handler raised
+    while ``Popen.poll`` held the Popen's internal lock (the lock is then never released).
+    So wait with a timeout only, and after it ask the kernel directly, recording the exit
+    status where ``Popen`` keeps it.
+    """
+    with contextlib.suppress(subprocess.TimeoutExpired):
+        proc.wait(timeout)
+        return True
+    try:
+        pid, status = os.waitpid(proc.pid, os.WNOHANG)
+    except ChildProcessError:  # already reaped
+        return True
+    if pid == 0:
+        return False
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    return True
+
+
 def stop_process(proc: subprocess.Popen[bytes], grace: float = 2.0) -> None:
+    """Stop ``proc``: SIGTERM, then SIGKILL after ``grace`` s; returns within about
+    2 * ``grace`` s whatever state the Popen is in."""
     if proc.poll() is None:
         with contextlib.suppress(ProcessLookupError):
             proc.terminate()
-        try:
-            proc.wait(grace)
-        except subprocess.TimeoutExpired:
+        if not _reap(proc, grace):
             with contextlib.suppress(ProcessLookupError):
                 proc.kill()
-            proc.wait()
+            _reap(proc, grace)
     for stream in (proc.stdout, proc.stderr):
         if stream is not None:
             with contextlib.suppress(OSError):
@@ -257,6 +278,41 @@ def _install_signal_handlers() -> None:
     for sig in (signal.SIGTERM, signal.SIGHUP):
         if signal.getsignal(sig) in (signal.SIG_DFL, None):
             signal.signal(sig, handler)
+
+
+class StopSignals:
+    """SIGINT, SIGTERM and SIGHUP as a request to stop, for a loop that runs until one.
+
+    The handler only records the signal; the loop reads :attr:`requested` where it can
+    stop cleanly. (A handler that raises lands between any two bytecodes, for instance
+    inside ``Popen.poll`` while it holds the Popen's lock, and the clean-up that follows
+    can then not wait for the emulator.) Use as a context manager from the main thread;
+    the previous handlers come back on exit.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self._saved: dict[int, object] = {}
+
+    @property
+    def requested(self) -> bool:
+        return self.signum is not None
+
+    def _record(self, signum: int, _frame: object) -> None:
+        self.signum = signum
+
+    def __enter__(self) -> StopSignals:
+        if threading.current_thread() is threading.main_thread():
+            for sig in self.SIGNALS:
+                self._saved[sig] = signal.signal(sig, self._record)
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        for sig, old in self._saved.items():
+            signal.signal(sig, old)  # type: ignore[arg-type]
+        self._saved.clear()
 
 
 def _stderr_tail(proc: subprocess.Popen[bytes]) -> str:
@@ -504,6 +560,7 @@ register_board(EmuArmLauncher())
 __all__ = [
     "BoardLauncher",
     "EmulatedBoard",
+    "StopSignals",
     "boards",
     "get_launcher",
     "launch",

@@ -48,10 +48,17 @@ def emulate():
         return p, url, int(m.group(1))
 
     yield start
+    hung = []
     for p in procs:
         if p.poll() is None:
             p.send_signal(signal.SIGINT)
-            p.wait(10)
+            try:
+                p.wait(10)
+            except subprocess.TimeoutExpired:
+                p.kill()  # leave no stray emulator behind for the tests that follow
+                p.wait()
+                hung.append(p.pid)
+    assert not hung, f"emulate did not stop on SIGINT: pids {hung}"
 
 
 def test_emulate_prints_url_first_and_stops_on_sigint(emulate):
@@ -79,6 +86,22 @@ def test_emulate_stops_on_sigterm(emulate):
     while pid_alive(qemu_pid) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not pid_alive(qemu_pid)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP])
+def test_emulate_stops_on_a_signal_at_any_moment(emulate, signum):
+    """The signal lands wherever the proxy loop is (polling the emulator, forwarding,
+    injecting pressures); emulate still exits 0 within a bound and stops QEMU."""
+    for delay in (0.0, 0.031, 0.35):
+        p, _url, qemu_pid = emulate()
+        time.sleep(delay)
+        p.send_signal(signum)
+        assert p.wait(10) == 0
+        assert p.stderr is not None and "emu-arm stopped" in p.stderr.read()
+        deadline = time.monotonic() + 5
+        while pid_alive(qemu_pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not pid_alive(qemu_pid)
 
 
 def test_verify_board_emu_arm_ci_size(run_cli, tmp_path):

@@ -57,7 +57,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from smartcup.errors import SmartcupError
-    from smartcup.hil.launchers import launch, model_header_dir
+    from smartcup.hil.launchers import StopSignals, launch, model_header_dir
 
     scene = None
     if args.scene != "none":
@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
                    model_header_dir=model_header_dir(args.model))
     proxy = None
     try:
-        with board:
+        with board, StopSignals() as stop:
             url = board.url
             if scene is not None:
                 from smartcup.hil.scene import SceneProxy
@@ -83,15 +83,24 @@ def run(args: argparse.Namespace) -> int:
                   + (f"scene {args.scene} through a proxy of {board.url}; "
                      if proxy is not None else "") + "Ctrl-C to stop",
                   file=sys.stderr, flush=True)
+
+            def running() -> bool:
+                return not stop.requested and board.alive()
+
             if proxy is not None:
-                proxy.serve(alive=board.alive)
-                time.sleep(0.2)  # the link closes just before the emulator exits
-                status = board.process.poll()
-                if status is None:
-                    raise SmartcupError(f"{board.board}: its serial link closed")
+                proxy.serve(alive=running)
+                if not stop.requested:
+                    time.sleep(0.2)  # the link closes just before the emulator exits
             else:
-                status = board.process.wait()
-    except (KeyboardInterrupt, SystemExit):  # SIGINT, or SIGTERM/SIGHUP via the launcher
+                while running():
+                    time.sleep(0.05)
+            if stop.requested:
+                print(f"{board.board} stopped", file=sys.stderr, flush=True)
+                return 0
+            status = board.process.poll()
+            if status is None:
+                raise SmartcupError(f"{board.board}: its serial link closed")
+    except (KeyboardInterrupt, SystemExit):  # a signal before StopSignals took over
         print(f"{board.board} stopped", file=sys.stderr, flush=True)
         return 0
     finally:
