@@ -20,7 +20,7 @@ import math
 import sys
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
@@ -229,9 +229,13 @@ class StreamSession:
             else:
                 self.dev.write_raw(b"i")
 
-    def rows(self, duration: float | None = None) -> Iterator[StreamRow]:
+    def rows(self, duration: float | None = None,
+             stop: Callable[[], bool] | None = None) -> Iterator[StreamRow]:
+        """Rows as they arrive, for ``duration`` s (None: for ever) or until ``stop()``."""
         t0 = time.monotonic()
         while duration is None or time.monotonic() - t0 < duration:
+            if stop is not None and stop():
+                return
             if self.sweep is not None:
                 if self.sweep.done:
                     return

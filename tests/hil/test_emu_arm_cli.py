@@ -22,8 +22,20 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def cli(*args: str, env: dict[str, str] | None = None, **kw) -> subprocess.Popen[str]:
     env = dict(env if env is not None else os.environ)
+    env["PYTHONFAULTHANDLER"] = "1"  # SIGABRT prints every thread's stack (see finish())
     return subprocess.Popen([sys.executable, "-m", "smartcup", *args], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=env, **kw)
+
+
+def finish(p: subprocess.Popen[str], timeout: float) -> tuple[str, str]:
+    """communicate(), and if ``p`` does not exit in time, fail with its Python stacks."""
+    try:
+        return p.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        p.send_signal(signal.SIGABRT)
+        _out, err = p.communicate(timeout=10)
+        pytest.fail(f"{' '.join(map(str, p.args[2:]))} did not exit within {timeout:g} s; "
+                    f"its stacks:\n{err[-4000:]}")
 
 
 def pid_alive(pid: int) -> bool:
@@ -71,7 +83,8 @@ def test_emulate_prints_url_first_and_stops_on_sigint(emulate):
     with pr.Device(url, timeout=2.0) as d:
         assert d.ping(b"again") == b"again"
     p.send_signal(signal.SIGINT)
-    assert p.wait(10) == 0
+    finish(p, 10)
+    assert p.returncode == 0
     deadline = time.monotonic() + 5
     while pid_alive(qemu_pid) and time.monotonic() < deadline:
         time.sleep(0.05)
@@ -81,7 +94,8 @@ def test_emulate_prints_url_first_and_stops_on_sigint(emulate):
 def test_emulate_stops_on_sigterm(emulate):
     p, _url, qemu_pid = emulate()
     p.send_signal(signal.SIGTERM)
-    assert p.wait(10) == 0
+    finish(p, 10)
+    assert p.returncode == 0
     deadline = time.monotonic() + 5
     while pid_alive(qemu_pid) and time.monotonic() < deadline:
         time.sleep(0.05)
@@ -96,8 +110,8 @@ def test_emulate_stops_on_a_signal_at_any_moment(emulate, signum):
         p, _url, qemu_pid = emulate()
         time.sleep(delay)
         p.send_signal(signum)
-        assert p.wait(10) == 0
-        assert p.stderr is not None and "emu-arm stopped" in p.stderr.read()
+        _out, err = finish(p, 10)
+        assert p.returncode == 0 and "emu-arm stopped" in err
         deadline = time.monotonic() + 5
         while pid_alive(qemu_pid) and time.monotonic() < deadline:
             time.sleep(0.05)
@@ -157,7 +171,7 @@ def test_stream_csv_keeps_rows_when_the_device_vanishes(emulate, tmp_path):
     before = read_rows(csv)
     assert len(before) >= 50
     os.kill(qemu_pid, signal.SIGKILL)  # the device disappears mid-stream
-    _, err = st.communicate(timeout=20)
+    _, err = finish(st, 20)
     assert st.returncode == 2
     assert "disconnected" in err and "rows kept in" in err and "Traceback" not in err
     after = read_rows(csv)
@@ -172,24 +186,27 @@ def test_stream_csv_keeps_rows_when_the_device_vanishes(emulate, tmp_path):
 
 
 def test_stream_ctrl_c_stops_cleanly_and_device_stays_usable(emulate, tmp_path):
+    """Ctrl-C wherever the stream loop is (reading, driving the sweep, writing rows)."""
     _p, url, _ = emulate()
-    csv = tmp_path / "c.csv"
-    st = cli("stream", "--port", url, "--csv", str(csv), "--duration", "60", "--binary")
-    deadline = time.monotonic() + 30
-    while time.monotonic() < deadline:
-        if csv.exists() and len(csv.read_text().splitlines()) - 1 > 20:  # header + rows
-            break
-        time.sleep(0.1)
-    st.send_signal(signal.SIGINT)
-    _out, err = st.communicate(timeout=20)
-    assert st.returncode == 0, err
-    assert "stopped after" in err
-    rows = read_rows(csv)
-    assert len(rows) > 20 and all(r[8] for r in rows)  # binary rows carry the cycle number
-    with pr.Device(url, timeout=2.0) as d:
-        d.sync()
-        info = d.info()
-        assert not info.binary_stream and not info.text_stream  # STREAM_STOP was sent
+    for k, delay in enumerate((0.0, 0.017, 0.23)):
+        csv = tmp_path / f"c{k}.csv"
+        st = cli("stream", "--port", url, "--csv", str(csv), "--duration", "60", "--binary")
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            if csv.exists() and len(csv.read_text().splitlines()) - 1 > 20:  # header + rows
+                break
+            time.sleep(0.1)
+        time.sleep(delay)
+        st.send_signal(signal.SIGINT)
+        _out, err = finish(st, 20)
+        assert st.returncode == 0, err
+        assert "stopped after" in err
+        rows = read_rows(csv)
+        assert len(rows) > 20 and all(r[8] for r in rows)  # binary rows carry the cycle
+        with pr.Device(url, timeout=2.0) as d:
+            d.sync()
+            info = d.info()
+            assert not info.binary_stream and not info.text_stream  # STREAM_STOP was sent
 
 
 def test_missing_emulator_or_compiler_names_the_debian_package(tmp_path):

@@ -60,6 +60,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from smartcup.errors import SmartcupError
     from smartcup.hil import protocol as pr
+    from smartcup.hil.launchers import StopSignals
     from smartcup.hil.streaming import (
         CsvSink,
         PlotSink,
@@ -99,12 +100,15 @@ def run(args: argparse.Namespace) -> int:
         session = StreamSession(dev, binary=args.binary, sweep=sweep)
         n = 0
         try:
-            with session:
-                for row in session.rows(args.duration):
+            with session, StopSignals() as stop:
+                for row in session.rows(args.duration, stop=lambda: stop.requested):
                     for s in sinks:
                         s.add(row)
                     n += 1
-        except KeyboardInterrupt:
+            if stop.requested:
+                print(f"# stopped after {n} rows", file=sys.stderr)
+                return 0
+        except KeyboardInterrupt:  # before StopSignals took over
             print(f"# stopped after {n} rows", file=sys.stderr)
             return 0
         except pr.DeviceDisconnectedError as exc:
