@@ -91,9 +91,14 @@ def calibration_goal(model, n: int) -> dict:
         print(rows[-1], flush=True)
     own = np.array([x["own"] for x in rows])
     cal = np.array([x["calibrated"] for x in rows])
+    base = np.array([x["base"] for x in rows])
     return {"cups": rows, "own_mean": float(own.mean()), "calibrated_mean": float(cal.mean()),
+            "base_mean": float(base.mean()),
+            "eq1_mean": float(np.mean([x["eq1"] for x in rows])),
             "ratio_of_means": float(cal.mean() / own.mean()),
-            "cups_within_10pct": int((cal <= 1.1 * own).sum()), "n": n}
+            "median_ratio": float(np.median(cal / own)),
+            "cups_within_10pct": int((cal <= 1.1 * own).sum()),
+            "cups_better_than_base": int((cal < base).sum()), "n": n}
 
 
 def main() -> None:
