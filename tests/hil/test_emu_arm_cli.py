@@ -186,9 +186,11 @@ def test_stream_csv_keeps_rows_when_the_device_vanishes(emulate, tmp_path):
 
 
 def test_stream_ctrl_c_stops_cleanly_and_device_stays_usable(emulate, tmp_path):
-    """Ctrl-C wherever the stream loop is (reading, driving the sweep, writing rows)."""
+    """Ctrl-C (or SIGTERM, SIGHUP) wherever the stream loop is (reading, driving the sweep,
+    writing rows)."""
     _p, url, _ = emulate()
-    for k, delay in enumerate((0.0, 0.017, 0.23)):
+    for k, (signum, delay) in enumerate(((signal.SIGINT, 0.0), (signal.SIGTERM, 0.017),
+                                         (signal.SIGINT, 0.23), (signal.SIGHUP, 0.05))):
         csv = tmp_path / f"c{k}.csv"
         st = cli("stream", "--port", url, "--csv", str(csv), "--duration", "60", "--binary")
         deadline = time.monotonic() + 30
@@ -197,7 +199,7 @@ def test_stream_ctrl_c_stops_cleanly_and_device_stays_usable(emulate, tmp_path):
                 break
             time.sleep(0.1)
         time.sleep(delay)
-        st.send_signal(signal.SIGINT)
+        st.send_signal(signum)
         _out, err = finish(st, 20)
         assert st.returncode == 0, err
         assert "stopped after" in err
