@@ -50,6 +50,7 @@ def test_stop_signals_record_the_signal_and_restore_the_handlers():
         time.sleep(0.01)  # the handler runs in this thread at the next bytecode
         assert stop.requested and stop.signum == signal.SIGTERM
         os.kill(os.getpid(), signal.SIGINT)  # no KeyboardInterrupt inside
+        time.sleep(0.01)
         assert stop.signum == signal.SIGINT
     assert {s: signal.getsignal(s) for s in StopSignals.SIGNALS} == before
 

@@ -69,6 +69,8 @@ def run(args: argparse.Namespace) -> int:
     board = launch(args.board, transport=args.transport,
                    model_header_dir=model_header_dir(args.model))
     proxy = None
+    stopped = False
+    status: int | None = None
     try:
         with board, StopSignals() as stop:
             url = board.url
@@ -94,16 +96,17 @@ def run(args: argparse.Namespace) -> int:
             else:
                 while running():
                     time.sleep(0.05)
-            if stop.requested:
-                print(f"{board.board} stopped", file=sys.stderr, flush=True)
-                return 0
-            status = board.process.poll()
-            if status is None:
-                raise SmartcupError(f"{board.board}: its serial link closed")
+            stopped = stop.requested
+            if not stopped:
+                status = board.process.poll()
+                if status is None:
+                    raise SmartcupError(f"{board.board}: its serial link closed")
     except (KeyboardInterrupt, SystemExit):  # a signal before StopSignals took over
-        print(f"{board.board} stopped", file=sys.stderr, flush=True)
-        return 0
+        stopped = True
     finally:
         if proxy is not None:
             proxy.close()
+    if stopped:  # the emulator is stopped by now (the board's context has closed)
+        print(f"{board.board} stopped", file=sys.stderr, flush=True)
+        return 0
     raise SmartcupError(f"{board.board} emulator exited unexpectedly (status {status})")

@@ -99,22 +99,20 @@ def run(args: argparse.Namespace) -> int:
             stack.callback(s.close)
         session = StreamSession(dev, binary=args.binary, sweep=sweep)
         n = 0
+        stopped = False
         try:
             with session, StopSignals() as stop:
                 for row in session.rows(args.duration, stop=lambda: stop.requested):
                     for s in sinks:
                         s.add(row)
                     n += 1
-            if stop.requested:
-                print(f"# stopped after {n} rows", file=sys.stderr)
-                return 0
-        except KeyboardInterrupt:  # before StopSignals took over
-            print(f"# stopped after {n} rows", file=sys.stderr)
-            return 0
+            stopped = stop.requested
+        except (KeyboardInterrupt, SystemExit):  # a signal before StopSignals took over
+            stopped = True
         except pr.DeviceDisconnectedError as exc:
             kept = f"; {csv.rows} rows kept in {csv.path}" if csv is not None else ""
             raise SmartcupError(f"device disconnected after {n} rows ({exc}){kept}") from None
-        except SystemExit:  # SIGTERM via the launcher's handler
+        if stopped:
             print(f"# stopped after {n} rows", file=sys.stderr)
             return 0
         dropped = (f" ({session.dropped} rows of sensor cycles that straddled a pose change "
