@@ -4,7 +4,7 @@
 
 Builds ``firmware/lib/smartcup/src`` (``*.c``, ``*.S`` and its headers) as of REV
 and as in the working tree with the committed model's header, counts eq. 1 and
-sc_mlp_predict on the same vectors (smartcup.bench.models.source_vectors_pa) with
+sc_mlp_predict on the same vectors (smartcup.hil.bench.models.source_vectors_pa) with
 the issued-instruction counter, checks every result against the Python integer
 reference, and prints one line per (target, opt, revision): mean and max
 instructions, and the bench-subset flash.
@@ -17,12 +17,12 @@ import struct
 import subprocess
 
 import numpy as np
+from smartcup.hil.bench import build, ours
+from smartcup.hil.bench.armcount import ArmImage
+from smartcup.hil.bench.models import SOURCES, bench_model, source_vectors_pa
+from smartcup.hil.bench.run import OURS_CALLS, OURS_PROTOS, int_reference
+from smartcup.hil.ccore import core_src_dir
 
-from smartcup.bench import build, ours
-from smartcup.bench.armcount import ArmImage
-from smartcup.bench.models import SOURCES, bench_model, source_vectors_pa
-from smartcup.bench.run import OURS_CALLS, OURS_PROTOS, int_reference
-from smartcup.ccore.host import core_src_dir
 from smartcup.paths import firmware_dir
 
 

@@ -27,8 +27,8 @@ def main() -> int:
     args = ap.parse_args()
 
     import torch
+    from smartcup.hil.bench.host import best_rate
 
-    from smartcup.bench.host import best_rate
     from smartcup.dataset.simulator import simulate
     from smartcup.dataset.table import Dataset
     from smartcup.model.mlp import to_torch

@@ -9,7 +9,7 @@ writes, under the repository root ``DIR`` (default: the checkout this module liv
 * ``firmware/src/app/sc_status.h`` -- the status word's bits;
 * ``firmware/src/app/sc_cupstate.h`` -- the cup states, the cup byte's flags, the
   thresholds and the automatic tare's bounds;
-* ``hil/protocol_spec.py``         -- the same numbers and layouts for the host.
+* ``python/smartcup/protocol_spec.py``         -- the same numbers and layouts for the host.
 
 ``--check`` writes nothing and exits 1 if a file differs from its rendering. The output
 is deterministic (no dates, no paths): the same spec gives byte-identical files.
@@ -47,7 +47,7 @@ OUTPUTS: dict[str, str] = {
     "firmware/src/app/sc_proto.h": "sc_proto.h.j2",
     "firmware/src/app/sc_status.h": "sc_status.h.j2",
     "firmware/src/app/sc_cupstate.h": "sc_cupstate.h.j2",
-    "hil/protocol_spec.py": "protocol_spec.py.j2",
+    "python/smartcup/protocol_spec.py": "protocol_spec.py.j2",
 }
 
 

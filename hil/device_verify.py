@@ -378,7 +378,7 @@ class DeviceSession(IntegerSession):
     def sensor_cycle(self, p_cpa: Sequence[int]) -> Any:
         """Set the chips to ``p_cpa`` (absolute cPa), run one sensor cycle (SAMPLE); error
         unless every chamber read back the sensor round trip of what was set."""
-        from smartcup.hil.sensors import sensor_roundtrip_cpa
+        from smartcup.sensors import sensor_roundtrip_cpa
 
         p = [int(v) for v in p_cpa]
         self.dev.set_sim_pressure(p)

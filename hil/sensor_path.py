@@ -6,7 +6,7 @@ and checks, for every vector:
 
 - every chamber is valid and its pressure *as the firmware read it* over I2C
   equals what the chips were set to after the datasheet transfer function
-  (:func:`smartcup.hil.sensors.sensor_roundtrip_cpa`): no stale or corrupted
+  (:func:`smartcup.sensors.sensor_roundtrip_cpa`): no stale or corrupted
   reading;
 - the gauge pressures are those pressures minus the tare;
 - the cup state equals :func:`smartcup.cupstate.classify_cpa` of those gauge
@@ -26,8 +26,8 @@ from typing import Any
 
 import numpy as np
 from smartcup.hil import protocol as pr
-from smartcup.hil import sensors as sn
 
+from smartcup import sensors as sn
 from smartcup.cupstate import CupState, classify_cpa
 from smartcup.errors import SmartcupError
 

@@ -26,10 +26,10 @@ from pathlib import Path
 from typing import IO
 
 from smartcup.hil import protocol as pr
-from smartcup.hil.sensors import sensor_roundtrip_cpa, status_names
 
 from smartcup.cupstate import CupState
 from smartcup.errors import SmartcupError
+from smartcup.sensors import sensor_roundtrip_cpa, status_names
 
 NAN = float("nan")
 

@@ -38,7 +38,7 @@ from enum import IntEnum
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from smartcup.hil import protocol_spec as _spec
+from smartcup import protocol_spec as _spec
 
 
 class CupState(IntEnum):

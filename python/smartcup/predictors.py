@@ -13,7 +13,7 @@ name      kind      what
 float     float     numpy float64: eq. 1 and the float MLP
 onnx      float     eq. 1 in numpy, the float MLP exported to ONNX (onnxruntime)
 int       integer   the integer path's Python reference (smartcup.fixedpoint.reference)
-c         integer   the C core built for the host (smartcup.ccore.host); alias ``host``
+c         integer   the C core built for the host (smartcup.hil.ccore); alias ``host``
 device    integer   a board over serial (``--port URL``) or a booted emulated board
                     (``--board NAME``): PREDICT frames (smartcup.hil.device_verify)
 ========  ========  ==========================================================
@@ -256,38 +256,6 @@ class IntSession(IntegerSession):
         return t
 
 
-class CSession(IntegerSession):
-    """The C core built with the host compiler, through ctypes (:mod:`smartcup.ccore.host`)."""
-
-    supports_trace = True
-
-    def __init__(self, model: MLPModel, options: OpenOptions) -> None:
-        from smartcup.ccore.host import load_core
-        from smartcup.fixedpoint.quantize import int_model
-
-        self.core = load_core(int_model(model), defines=tuple(options.defines))
-
-    def model_hash(self) -> str:
-        return str(self.core.model_info()["hash"])
-
-    def predict_cpa(self, g: Any, deadband: Any = 0, outputs: Sequence[str] = OUTPUTS,
-                    flags: bool = False, trace: bool = False) -> Outputs:
-        out = Outputs()
-        out.eq1_cdeg, out.mlp_cdeg = self.core.predict(g, deadband)
-        if flags and "mlp" in outputs:
-            out.mlp_cdeg, out.out_of_envelope = self.core.predict_flags(g)
-        if trace and "mlp" in outputs:
-            out.trace = self.core.trace(g)
-        if "eq1" not in outputs:
-            out.eq1_cdeg = None
-        if "mlp" not in outputs:
-            out.mlp_cdeg = None
-        return out
-
-    def trace(self, g: Any) -> NDArray[np.int64]:
-        return self.core.trace(g)
-
-
 # ------------------------------------------------------------------ the registry
 
 
@@ -357,12 +325,6 @@ def open_predictor(name: str, model: MLPModel, options: OpenOptions | None = Non
     return get(name).open(model, options, as_name=name)
 
 
-def _open_device(model: MLPModel, options: OpenOptions) -> Session:
-    from smartcup.hil.device_verify import DeviceSession
-
-    return DeviceSession.open(model, options)
-
-
 register(Predictor("float", "numpy float64 reference of the float model and eq. 1", "float",
                    lambda model, options: FloatSession(model)))
 register(Predictor("onnx", "the float MLP exported to ONNX, run in onnxruntime", "float",
@@ -370,8 +332,27 @@ register(Predictor("onnx", "the float MLP exported to ONNX, run in onnxruntime",
 register(Predictor("int",
                    "integer path, Python reference (adds phi_*_cdeg; 65535 = no direction)",
                    "integer", lambda model, options: IntSession(model)))
-register(Predictor("c", "integer path, the C core built for the host (adds phi_*_cdeg)",
-                   "integer", CSession, aliases=("host",)))
-register(Predictor("device", "integer path on a board over serial (--port URL or --board NAME; "
-                   "adds phi_*_cdeg)", "integer", _open_device, device=True,
-                   verify_vectors=20_000))
+
+
+PLUGIN_GROUP = "smartcup.predictors"
+"""Entry-point group of the modules that add predictors to this registry: a function
+``register_predictors()`` that calls :func:`register`. The harness (``smartcup.hil``,
+above this library) adds ``c`` and ``device`` this way, so the library never imports it."""
+
+
+def _load_plugins() -> None:
+    from importlib.metadata import entry_points
+
+    for ep in entry_points(group=PLUGIN_GROUP):
+        try:
+            fn = ep.load()
+        except ModuleNotFoundError as exc:
+            # A checkout with only python/ on the path has the library without the
+            # harness: its predictors are simply not there.
+            if exc.name and ep.module.startswith(exc.name):
+                continue
+            raise
+        fn()
+
+
+_load_plugins()

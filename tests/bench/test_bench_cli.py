@@ -7,9 +7,9 @@ import shutil
 from pathlib import Path
 
 import pytest
+from smartcup.hil.bench.models import SOURCES, random_bench_model
+from smartcup.hil.bench.run import QUICK
 
-from smartcup.bench.models import SOURCES, random_bench_model
-from smartcup.bench.run import QUICK
 from smartcup.cli import main
 from smartcup.model.modelfile import save_model
 

@@ -11,9 +11,8 @@ import subprocess
 from pathlib import Path
 
 import pytest
-
-from smartcup.bench import build
-from smartcup.bench.build import Source
+from smartcup.hil.bench import build
+from smartcup.hil.bench.build import Source
 
 pytestmark = pytest.mark.cross
 
@@ -50,7 +49,7 @@ def _need(tool: str) -> None:
 @pytest.mark.parametrize("target", ["cortex-m4", "cortex-m0plus"])
 def test_unicorn_counts_exactly(target: str) -> None:
     _need("arm-none-eabi-gcc")
-    from smartcup.bench.armcount import ArmImage
+    from smartcup.hil.bench.armcount import ArmImage
 
     t = build.TARGETS[target]
     im = build.build_image(t, "-O2", "t-count", [Source("t.c", ARM_SRC), ENTRY])
@@ -71,7 +70,7 @@ def test_unicorn_counts_exactly(target: str) -> None:
 
 def test_unicorn_hard_float_result() -> None:
     _need("arm-none-eabi-gcc")
-    from smartcup.bench.armcount import ArmImage
+    from smartcup.hil.bench.armcount import ArmImage
 
     src = "float t_fma(float a, float b) { return a * b + 1.0f; }\n"
     entry = build.entry_source(["float t_fma(float, float)"], ["(void)t_fma(1.0f, 2.0f)"])
@@ -103,7 +102,7 @@ int main(void)
 
 def test_simavr_counts_cycles_exactly(tmp_path: Path) -> None:
     _need("avr-gcc")
-    from smartcup.bench.avrcount import run_records
+    from smartcup.hil.bench.avrcount import run_records
 
     elf = tmp_path / "t.elf"
     src = tmp_path / "t.c"
@@ -156,7 +155,7 @@ def _hook_per_instruction(a, name: str, args: list[int]) -> int:
 @pytest.mark.parametrize("mode", ["block", "python-block", "trace"])
 def test_it_blocks_are_counted_as_issued(mode: str) -> None:
     _need("arm-none-eabi-gcc")
-    from smartcup.bench.armcount import ArmImage
+    from smartcup.hil.bench.armcount import ArmImage
 
     im = build.build_image(build.TARGETS["cortex-m4"], "-O2", "t-it",
                            [_asm("count_it.S"), IT_ENTRY])
@@ -180,7 +179,7 @@ def test_plain_code_hook_misses_failed_it_slots() -> None:
     """The blind spot the counter corrects: unicorn fires no code hook for an IT slot
     whose condition fails (t_itte(0) fails one slot, t_itttt(0) all four)."""
     _need("arm-none-eabi-gcc")
-    from smartcup.bench.armcount import ArmImage
+    from smartcup.hil.bench.armcount import ArmImage
 
     im = build.build_image(build.TARGETS["cortex-m4"], "-O2", "t-it",
                            [_asm("count_it.S"), IT_ENTRY])
@@ -194,7 +193,7 @@ def test_plain_code_hook_misses_failed_it_slots() -> None:
 @pytest.mark.parametrize("mode", ["block", "trace"])
 def test_branches_ldm_pc_and_libgcc_are_counted(target: str, mode: str) -> None:
     _need("arm-none-eabi-gcc")
-    from smartcup.bench.armcount import ArmImage
+    from smartcup.hil.bench.armcount import ArmImage
 
     im = build.build_image(build.TARGETS[target], "-O2", "t-thumb",
                            [_asm("count_thumb.S"), ASM_ENTRY])
@@ -225,12 +224,11 @@ def test_both_modes_agree_on_the_core(target: str) -> None:
     import struct
 
     import numpy as np
-
-    from smartcup.bench import ours
-    from smartcup.bench.armcount import ArmImage
-    from smartcup.bench.models import bench_vectors_pa, random_bench_model
-    from smartcup.bench.run import OURS_CALLS, OURS_PROTOS
-    from smartcup.ccore.host import core_src_dir
+    from smartcup.hil.bench import ours
+    from smartcup.hil.bench.armcount import ArmImage
+    from smartcup.hil.bench.models import bench_vectors_pa, random_bench_model
+    from smartcup.hil.bench.run import OURS_CALLS, OURS_PROTOS
+    from smartcup.hil.ccore import core_src_dir
 
     model = random_bench_model(1)
     im = build.build_image(build.TARGETS[target], "-O2", "ours",
@@ -253,8 +251,8 @@ def test_m4_cycle_estimate_follows_the_timing_model() -> None:
     1 per ALU op/branch, 2 for a literal load, 1 + N for push/pop of N registers,
     + 2 (refill) for every taken branch, the final return included."""
     _need("arm-none-eabi-gcc")
-    from smartcup.bench import m4timing
-    from smartcup.bench.armcount import ArmImage
+    from smartcup.hil.bench import m4timing
+    from smartcup.hil.bench.armcount import ArmImage
 
     if not m4timing.available():
         pytest.skip("capstone not installed")

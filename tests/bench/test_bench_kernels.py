@@ -20,11 +20,11 @@ import struct
 
 import numpy as np
 import pytest
+from smartcup.hil.bench import build, models, ours
+from smartcup.hil.bench.build import Source
+from smartcup.hil.bench.run import int_reference
+from smartcup.hil.ccore import core_src_dir
 
-from smartcup.bench import build, models, ours
-from smartcup.bench.build import Source
-from smartcup.bench.run import int_reference
-from smartcup.ccore.host import core_src_dir
 from smartcup.fixedpoint.quantize import int_model
 
 RNG_SEED = 2024
@@ -74,7 +74,7 @@ def _ref_requant(acc, m, s):
 def host_core():
     if shutil.which("cc") is None and shutil.which("gcc") is None:
         pytest.skip("no host C compiler")
-    from smartcup.ccore.host import load_core
+    from smartcup.hil.ccore import load_core
 
     model = models.random_bench_model(11)
     return model, load_core(int_model(model))
@@ -129,7 +129,7 @@ ARM_ENTRY_PROTOS = [
 def _arm_image(target: str, model, kernels: list[tuple[str, str]], opt: str = "-Os"):
     if shutil.which("arm-none-eabi-gcc") is None:
         pytest.skip("arm-none-eabi-gcc not installed")
-    from smartcup.bench.armcount import ArmImage
+    from smartcup.hil.bench.armcount import ArmImage
 
     protos = list(ARM_ENTRY_PROTOS)
     calls = ["sc_dense_ref(0, 0, 0, 0, 0, 0)", "sc_requant_ref(0, 0, 0, 0, 0)",
@@ -389,10 +389,10 @@ def _c_array(ctype: str, name: str, values, progmem: bool) -> str:
 
 
 def _avr_bench():
-    """smartcup.bench.avr (simavr runs), or a skip where avr-gcc is missing."""
+    """smartcup.hil.bench.avr (simavr runs), or a skip where avr-gcc is missing."""
     if shutil.which("avr-gcc") is None:
         pytest.skip("avr-gcc not installed")
-    from smartcup.bench import avr
+    from smartcup.hil.bench import avr
 
     return avr
 

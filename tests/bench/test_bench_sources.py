@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from smartcup.hil.bench.models import SOURCES, random_bench_model, source_vectors_pa
 
-from smartcup.bench.models import SOURCES, random_bench_model, source_vectors_pa
 from smartcup.dataset.simulator import simulate
 from smartcup.errors import SmartcupError
 

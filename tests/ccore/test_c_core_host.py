@@ -7,8 +7,8 @@ import subprocess
 import numpy as np
 import pytest
 from smartcup.codegen.render import selftest_vectors
+from smartcup.hil import ccore as host
 
-from smartcup.ccore import host
 from smartcup.errors import SmartcupError
 from smartcup.fixedpoint import reference as ref
 from smartcup.fixedpoint.modelhash import model_hash

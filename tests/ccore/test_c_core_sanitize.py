@@ -9,8 +9,8 @@ import subprocess
 
 import numpy as np
 import pytest
+from smartcup.hil import ccore as host
 
-from smartcup.ccore import host
 from smartcup.fixedpoint import reference as ref
 from smartcup.fixedpoint.quantize import quantize
 from smartcup.fixedpoint.testing import random_model

@@ -10,8 +10,8 @@ import shutil
 import subprocess
 
 import pytest
+from smartcup.hil import ccore as host
 
-from smartcup.ccore import host
 from smartcup.fixedpoint.quantize import quantize
 from smartcup.fixedpoint.testing import random_model
 from smartcup.paths import firmware_dir

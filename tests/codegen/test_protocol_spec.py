@@ -7,7 +7,8 @@ import struct
 from pathlib import Path
 
 from smartcup.codegen import render_protocol as rp
-from smartcup.hil import protocol_spec as ps
+
+from smartcup import protocol_spec as ps
 
 ROOT = Path(__file__).resolve().parents[2]
 APP = ROOT / "firmware" / "src" / "app"

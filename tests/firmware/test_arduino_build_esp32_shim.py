@@ -25,7 +25,8 @@ from pathlib import Path
 
 import pytest
 from smartcup.hil import protocol as pr
-from smartcup.hil import sensors as sn
+
+from smartcup import sensors as sn
 
 FW = Path(__file__).resolve().parents[2] / "firmware"
 

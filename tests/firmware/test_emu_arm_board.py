@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 import serial
 from smartcup.hil import protocol as pr
-from smartcup.hil import sensors as sn
 
+from smartcup import sensors as sn
 from smartcup.cupstate import CupState, classify_cpa
 
 pytestmark = [pytest.mark.emu, pytest.mark.cross]

@@ -13,8 +13,8 @@ import subprocess
 
 import pytest
 from smartcup.hil import protocol as pr
-from smartcup.hil import sensors as sn
 
+from smartcup import sensors as sn
 from smartcup.paths import firmware_dir
 
 STUB = r"""

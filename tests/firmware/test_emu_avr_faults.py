@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import pytest
 from smartcup.hil import protocol as pr
-from smartcup.hil import sensors as sn
 
+from smartcup import sensors as sn
 from smartcup.cupstate import CupState
 
 pytestmark = [pytest.mark.emu, pytest.mark.cross]

@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import pytest
 from smartcup.hil import protocol as pr
-from smartcup.hil import sensors as sn
 
+from smartcup import sensors as sn
 from smartcup.cupstate import CupState
 
 A = (10132500, 10020000, 9950000, 10100000)  # before the fault

@@ -10,9 +10,9 @@ from collections.abc import Iterator
 
 import pytest
 from smartcup.hil import protocol as proto
-from smartcup.hil import sensors as sens
 from smartcup.hil.hostport import HostFirmware
 
+from smartcup import sensors as sens
 from smartcup.cupstate import (
     DEFAULT_CONTACT_CPA,
     DEFAULT_SEAL_CPA,

@@ -22,9 +22,8 @@ import textwrap
 from pathlib import Path
 
 import pytest
+from smartcup.hil import ccore as host
 from smartcup.hil import protocol as pr
-
-from smartcup.ccore import host
 
 ROOT = Path(__file__).resolve().parents[2]
 SAN = ["-fsanitize=undefined,address", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer",
@@ -42,7 +41,7 @@ def _gcc_runtime(name: str) -> str:
 CHECK = textwrap.dedent("""
     import sys
     import numpy as np
-    from smartcup.ccore import host
+    from smartcup.hil import ccore as host
     from smartcup.fixedpoint import reference as ref
     from smartcup.fixedpoint.quantize import quantize
     from smartcup.model.modelfile import load_model

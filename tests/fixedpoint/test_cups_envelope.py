@@ -47,7 +47,7 @@ def test_flags_follow_their_definition(im):
 
 
 def test_c_core_flags_are_bit_exact(im):
-    from smartcup.ccore.host import load_core
+    from smartcup.hil.ccore import load_core
 
     core = load_core(im)
     g = _vectors(im, seed=1)
@@ -107,8 +107,9 @@ def test_cups_model_on_unseen_cups(tmp_path, run_cli):
     import json
     from pathlib import Path
 
+    from smartcup.hil.ccore import load_core
+
     import smartcup
-    from smartcup.ccore.host import load_core
 
     path = Path(smartcup.__file__).parent / "data" / "cups_model.json"
     model = load_model(path)

@@ -17,9 +17,8 @@ pytestmark = [pytest.mark.emu, pytest.mark.cross]
 def sweep_tares() -> dict[tuple[int, ...], int]:
     """Reported pressure vector (cPa, after the chips' counts round trip) -> the tare of
     its pose, from the simulator with the parameters ``stream`` uses by default."""
-    from smartcup.hil.sensors import sensor_roundtrip_cpa
-
     from smartcup.dataset.simulator import SimParams, simulate
+    from smartcup.sensors import sensor_roundtrip_cpa
 
     sim = simulate(SimParams(offsets_mm=[10.0], yaw_step_deg=5.0, samples_per_pose=4), seed=0)
     out: dict[tuple[int, ...], int] = {}

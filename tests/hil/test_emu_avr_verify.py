@@ -11,7 +11,8 @@ import time
 import numpy as np
 import pytest
 from smartcup.hil import protocol as pr
-from smartcup.hil import sensors as sn
+
+from smartcup import sensors as sn
 
 pytestmark = [pytest.mark.emu, pytest.mark.cross]
 

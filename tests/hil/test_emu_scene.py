@@ -18,7 +18,8 @@ from pathlib import Path
 import pytest
 import serial
 from smartcup.hil import protocol as pr
-from smartcup.hil import sensors as sn
+
+from smartcup import sensors as sn
 
 pytestmark = [pytest.mark.emu, pytest.mark.cross]
 

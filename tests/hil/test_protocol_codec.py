@@ -15,9 +15,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from smartcup.hil import protocol as proto
-from smartcup.hil import sensors as sens
 
 from smartcup import cupstate
+from smartcup import sensors as sens
 from smartcup.paths import firmware_dir
 
 FW = firmware_dir()

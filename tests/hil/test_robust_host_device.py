@@ -135,7 +135,7 @@ def test_verify_refuses_a_device_with_another_format_version(tmp_path: Path) -> 
 def test_a_header_with_another_format_version_does_not_build(tmp_path: Path) -> None:
     """The C core refuses, at compile time, a header of another format version; the
     builders turn that into one clear line."""
-    from smartcup.ccore import host
+    from smartcup.hil import ccore as host
 
     text = (firmware_dir() / "include" / "smartcup_model.h").read_text()
     bad = text.replace("#define SC_MODEL_FORMAT_VERSION 1", "#define SC_MODEL_FORMAT_VERSION 2")

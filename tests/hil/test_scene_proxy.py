@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 import serial
 from smartcup.hil import protocol as pr
-from smartcup.hil import sensors as sn
 from smartcup.hil.hostport import HostFirmware
 from smartcup.hil.scene import BOOT_P_CPA, Scene, SceneProxy, _ReplyFilter, parse_scene
 
+from smartcup import sensors as sn
 from smartcup.cupstate import CupState, classify_cpa
 from smartcup.errors import SmartcupError
 

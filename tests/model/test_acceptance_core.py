@@ -141,7 +141,7 @@ def test_bench_json_into_a_new_directory(tmp_path, run_cli, monkeypatch):
     (minutes long) run, and a failure could leave a half-written file."""
     import json
 
-    import smartcup.bench.run as bench_run
+    import smartcup.hil.bench.run as bench_run
 
     row = {"target": "host", "opt": "", "impl": "smartcup-int", "what": "mlp",
            "metric": "predictions_per_s", "value": 1.0, "n": 1, "note": ""}

@@ -109,9 +109,8 @@ def test_record_then_train_calibrate_evaluate_export_verify(board, run_cli, tmp_
     assert ds.phi_deg.tolist() == [float(40 * (k // 2)) for k in range(18)]
     # the rows are the simulated cup's samples as the chips report them: the gauge is
     # exactly the device's (cPa), compare with the simulator played the same way
-    from smartcup.hil.sensors import sensor_roundtrip_cpa
-
     from smartcup.commands.record import _Sim
+    from smartcup.sensors import sensor_roundtrip_cpa
 
     sim = _Sim(0, 7, 2)
     want = []

@@ -1,7 +1,7 @@
 /*
  * Binary protocol constants (protocol version 2). GENERATED from
  * codegen/protocol.toml by `python -m smartcup.codegen.render_protocol`: edit the
- * spec, not this file. The same numbers reach Python as smartcup.hil.protocol_spec;
+ * spec, not this file. The same numbers reach Python as smartcup.protocol_spec;
  * docs/protocol.md describes what they mean.
  */
 #ifndef SMARTCUP_SC_PROTO_H

@@ -2,7 +2,7 @@
 
 Prints one table; ``--json PATH`` writes the same figures as a list of rows
 ``{"target", "opt", "impl", "what", "metric", "value"}`` plus ``"n"`` and
-``"source"`` on measured rows (see smartcup.bench.run for every key and
+``"source"`` on measured rows (see smartcup.hil.bench.run for every key and
 metric); ``--markdown PATH`` writes them as the figures document
 (docs/bench.md). ``--quick`` measures 8 vectors per source instead of 2,000,
 only -Os and a 100,000-vector verify (for tests and a first look).
@@ -58,9 +58,9 @@ def _git_commit() -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from smartcup.bench.models import bench_model
-    from smartcup.bench.run import run_bench
-    from smartcup.bench.table import format_table, goal_lines
+    from smartcup.hil.bench.models import bench_model
+    from smartcup.hil.bench.run import run_bench
+    from smartcup.hil.bench.table import format_table, goal_lines
 
     sections = tuple(s.strip() for s in args.only.split(",") if s.strip())
     bad = [s for s in sections if s not in ("arm", "avr", "host")]
@@ -69,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
                             "use arm, avr, host")
     cmsis = None
     if args.cmsis_nn is not None:
-        from smartcup.bench.cmsisnn import check_dir
+        from smartcup.hil.bench.cmsisnn import check_dir
 
         cmsis = check_dir(Path(args.cmsis_nn))
     model_path = Path(args.model) if args.model else None
@@ -97,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         atomic_write_bytes(args.json, (json.dumps(rows, indent=1) + "\n").encode())
     if args.markdown:
-        from smartcup.bench.table import figures_doc
+        from smartcup.hil.bench.table import figures_doc
 
         atomic_write_bytes(args.markdown, figures_doc(rows, title, goals).encode())
     return 0

@@ -1,6 +1,6 @@
 """``smartcup export``: write a trained model in other forms (ONNX, ...).
 
-Every output option comes from the exporter registry (:mod:`smartcup.exporters`):
+Every output option comes from the exporter registry (:mod:`smartcup.codegen.exporters`):
 ``--onnx PATH`` (the float MLP as ONNX) and ``--header PATH`` (the fixed-point C header).
 """
 
@@ -13,18 +13,18 @@ from smartcup.errors import SmartcupError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from smartcup.exporters import EXPORTERS
+    from smartcup.codegen.exporters import EXPORTERS
 
     p = add_doc_parser(sub, "export", "export a trained model (ONNX, C header, ...)", __doc__)
     add_model_option(p)
-    # Extension point: one option per registered exporter (smartcup.exporters.EXPORTERS).
+    # Extension point: one option per registered exporter (smartcup.codegen.exporters.EXPORTERS).
     for ex in EXPORTERS.values():
         p.add_argument(ex.option, dest=f"export_{ex.dest}", metavar=ex.metavar, help=ex.help)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from smartcup.exporters import EXPORTERS
+    from smartcup.codegen.exporters import EXPORTERS
     from smartcup.model.modelfile import load_model
     from smartcup.paths import default_model_path
 

@@ -203,8 +203,8 @@ def _row(s, yaw: float, offset: float, pose: int, cup: int) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from smartcup.hil import protocol as pr
-    from smartcup.hil.sensors import sensor_roundtrip_cpa
     from smartcup.hil.streaming import connect
+    from smartcup.sensors import sensor_roundtrip_cpa
 
     if args.samples_per_pose < 1:
         raise SmartcupError("--samples-per-pose must be >= 1")

@@ -8,7 +8,7 @@ A method is a predictor of :mod:`smartcup.predictors` and one of its outputs (``
   (:func:`smartcup.model.eq1.predict_eq1_deg`, dead-band 10 Pa) or the float MLP.
 * ``eq1_int``, ``mlp_int`` (predictor ``int``, the device's integer path in Python):
   absolute pressures -> cPa (``rint``) -> the sensor round trip
-  (:func:`smartcup.hil.sensors.sensor_roundtrip_cpa`, what a firmware reads from a
+  (:func:`smartcup.sensors.sensor_roundtrip_cpa`, what a firmware reads from a
   chip set to that pressure) -> gauge = reading - tare (the round trip of the
   tare) -> :func:`smartcup.cupstate.classify_cpa` -> in CONTACT the integer eq. 1
   (dead-band 1,000 cPa) or the integer MLP of :mod:`smartcup.fixedpoint.reference`.
@@ -49,13 +49,13 @@ METHOD_NAMES = tuple(METHODS)
 
 def to_cpa(p_pa: NDArray[np.float64]) -> NDArray[np.int64]:
     """Absolute pressures (Pa) -> int64 cPa as set in a simulated chip (rint, >= 0)."""
-    from smartcup.hil.sensors import FULL_SCALE_CPA
+    from smartcup.sensors import FULL_SCALE_CPA
 
     return np.clip(np.rint(np.asarray(p_pa, float) * 100.0), 0, FULL_SCALE_CPA).astype(np.int64)
 
 
 def roundtrip_cpa(p_cpa: NDArray[np.int64]) -> NDArray[np.int64]:
-    from smartcup.hil.sensors import sensor_roundtrip_cpa
+    from smartcup.sensors import sensor_roundtrip_cpa
 
     return np.array([sensor_roundtrip_cpa(int(v)) for v in p_cpa], dtype=np.int64)
 

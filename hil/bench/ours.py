@@ -13,8 +13,9 @@ Kernel variants: ``opt`` = the firmware's default, the optimised kernels of
 
 from __future__ import annotations
 
-from smartcup.bench.build import Source
-from smartcup.ccore.host import core_src_dir
+from smartcup.hil.bench.build import Source
+from smartcup.hil.ccore import core_src_dir
+
 from smartcup.errors import SmartcupError
 from smartcup.fixedpoint.quantize import int_model
 from smartcup.model.modelfile import MLPModel

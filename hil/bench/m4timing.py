@@ -1,6 +1,6 @@
 """A Cortex-M4 cycle estimate from executed code (a static timing model, not a measurement).
 
-The counter (:mod:`smartcup.bench.armcount`) records how often each translation
+The counter (:mod:`smartcup.hil.bench.armcount`) records how often each translation
 block ran and which block followed which. This module costs every instruction
 of a block with the Cortex-M4 Technical Reference Manual's cycle counts
 (instruction timing table, zero flash/RAM wait states) and adds the pipeline

@@ -56,6 +56,7 @@ def write_header(model: MLPModel, model_path: str, out_path: str, args: Any = No
     from pathlib import Path
 
     from smartcup.codegen.render import header_meta, render_header
+
     from smartcup.fixedpoint.modelhash import model_hash
     from smartcup.fixedpoint.quantize import int_model
     from smartcup.model.modelfile import atomic_write_bytes

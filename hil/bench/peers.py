@@ -28,8 +28,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from smartcup.hil.bench.build import Source
 
-from smartcup.bench.build import Source
 from smartcup.errors import SmartcupError
 from smartcup.model.modelfile import MLPModel
 

@@ -28,8 +28,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from smartcup.hil.bench import build
 
-from smartcup.bench import build
 from smartcup.errors import SmartcupError
 from smartcup.model.modelfile import MLPModel, predict_deg
 
@@ -132,7 +132,7 @@ def harness(qm: dict[str, Any], bits: int) -> build.Source:
 def bench(model: MLPModel, d: Path, target: build.Target, opt: str,
           vecs: dict[str, np.ndarray], rows, log: Callable[[str], None],
           timing: str | None) -> None:
-    from smartcup.bench.armcount import ArmImage
+    from smartcup.hil.bench.armcount import ArmImage
 
     srcs = [build.Source(Path(p).name, (d / p).read_text(), strict=False) for p in SOURCES]
     all_g = np.concatenate(list(vecs.values()))
@@ -167,7 +167,7 @@ def bench(model: MLPModel, d: Path, target: build.Target, opt: str,
                 outs.append(math.degrees(math.atan2(z[1], z[0])) % 360.0)
                 counts.append(r.instructions)
                 cycles.append(r.cycles_est)
-            from smartcup.bench.run import _angle_err, _arm_rows
+            from smartcup.hil.bench.run import _angle_err, _arm_rows
 
             _arm_rows(rows, target.name, opt, impl, "mlp", src, counts, cycles, stack)
             fdeg = predict_deg(model, g_pa.astype(np.float32).astype(np.float64))

@@ -167,7 +167,7 @@ class ArmImage:
     def __init__(self, elf_path: str | Path, stack_top: int | None = None,
                  timing: str | None = None, native: bool = True) -> None:
         """``timing="cortex-m4"`` adds a cycle estimate to each counted call
-        (:mod:`smartcup.bench.m4timing`); ``native=False`` keeps the block hook in
+        (:mod:`smartcup.hil.bench.m4timing`); ``native=False`` keeps the block hook in
         Python (the same counts, slower)."""
         unicorn, arm, elf_file_cls = _imports()
         self._uc_mod = unicorn
@@ -319,7 +319,7 @@ class ArmImage:
             count += n * self._n_thumb(a, z)
         if self.timing != "cortex-m4":
             return count, None
-        from smartcup.bench import m4timing
+        from smartcup.hil.bench import m4timing
 
         size_of = {a: z for (_, a, z) in edges}
         cycles = 0

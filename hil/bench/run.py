@@ -9,12 +9,12 @@ reference kernels; emlearn; float-c; cmsis-nn-s8 / cmsis-nn-s16 with
 core+model = the eq. 1 + predict image, full-api = an image calling every
 function of smartcup.h, verify), ``metric`` and ``value``. Every row measured
 on vectors adds ``n`` (vectors) and ``source`` (train, sim, uniform: see
-``smartcup.bench.models.source_vectors_pa``); some rows add ``note``.
+``smartcup.hil.bench.models.source_vectors_pa``); some rows add ``note``.
 
 Metrics: ``instructions`` (mean instructions the core issues per call, exact
-per call, unicorn; see ``smartcup.bench.armcount``), ``instructions_max``;
+per call, unicorn; see ``smartcup.hil.bench.armcount``), ``instructions_max``;
 ``cycles_est`` / ``cycles_est_max`` (Cortex-M4 only: the timing model of
-``smartcup.bench.m4timing``, an estimate); ``cycles`` / ``cycles_max``
+``smartcup.hil.bench.m4timing``, an estimate); ``cycles`` / ``cycles_max``
 (simavr, exact); ``flash_bytes`` (code + read-only + initialised data of
 everything linked in, libgcc/libm helpers included), ``ram_bytes`` (static
 data + bss), ``stack_bytes`` (deepest stack use of a call, measured by
@@ -34,10 +34,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from smartcup.hil.bench import avr, build, ours, peers
+from smartcup.hil.bench.models import SOURCES, bench_vectors_pa, source_vectors_pa
+from smartcup.hil.ccore import core_src_dir
 
-from smartcup.bench import avr, build, ours, peers
-from smartcup.bench.models import SOURCES, bench_vectors_pa, source_vectors_pa
-from smartcup.ccore.host import core_src_dir
 from smartcup.errors import MismatchError, SmartcupError
 from smartcup.fixedpoint.quantize import int_model
 from smartcup.model.modelfile import MLPModel, predict_deg
@@ -189,7 +189,7 @@ def _arm_rows(rows: Rows, tname: str, opt: str, impl: str, what: str, src: str,
 
 def bench_arm(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], None],
               cmsis_nn: Path | None = None) -> None:
-    from smartcup.bench.armcount import ArmImage
+    from smartcup.hil.bench.armcount import ArmImage
 
     vecs = _vectors(model, plan)
     ref = {src: int_reference(model, _cpa(g)) for src, g in vecs.items()}
@@ -252,7 +252,7 @@ def bench_arm(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], None
                     rows.add(tname, opt, impl, "mlp", "max_err_deg",
                              _angle_err(outs, fdeg[src]), n=len(outs), source=src)
             if cmsis_nn is not None:
-                from smartcup.bench import cmsisnn
+                from smartcup.hil.bench import cmsisnn
 
                 cmsisnn.bench(model, cmsis_nn, t, opt, vecs, rows, log, timing)
 
@@ -332,7 +332,8 @@ def bench_avr(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], None
 
 def bench_host(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], None],
                model_path: Path | None, verify: bool = True) -> None:
-    from smartcup.bench import host
+    from smartcup.hil.bench import host
+
     from smartcup.fixedpoint.reference import eq1_predict, mlp_predict
 
     n = plan.n_host
@@ -356,7 +357,7 @@ def bench_host(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], Non
     rows.add("host", "", "python-int", "eq1", "predictions_per_s", host.best_rate(py_eq1, n),
              n=n, **note)
     log("host smartcup-int (C core, ctypes)")
-    from smartcup.ccore.host import load_core
+    from smartcup.hil.ccore import load_core
 
     g32 = g_cpa.astype(np.int32)
     for impl, variant in _ours_impls():

@@ -6,7 +6,7 @@ warm-up run):
 
 - ``python-int``: the Python integer reference (numpy, vectorised),
   ``smartcup.fixedpoint.reference`` (MLP and eq. 1);
-- ``smartcup-int``: the C core through the host harness (``smartcup.ccore.host``,
+- ``smartcup-int``: the C core through the host harness (``smartcup.hil.ccore``,
   ctypes, batch entry point; both methods are computed per call, so the MLP
   figure is a lower bound);
 - ``float-torch``: the float model in torch (CPU, no grad, one batch);
@@ -30,9 +30,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from smartcup.hil.bench import peers
+from smartcup.hil.bench.build import Source
 
-from smartcup.bench import peers
-from smartcup.bench.build import Source
 from smartcup.errors import SmartcupError
 from smartcup.model.modelfile import MLPModel
 from smartcup.paths import cache_dir

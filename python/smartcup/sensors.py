@@ -6,33 +6,33 @@
   Both are exact integer arithmetic, round half up (docs/protocol.md, "The sensor
   cycle").
 - The ``ST_*`` constants and ``FULL_SCALE_CPA`` come from the protocol spec
-  (codegen/protocol.toml), rendered into smartcup.hil.protocol_spec and sc_status.h.
+  (codegen/protocol.toml), rendered into smartcup.protocol_spec and sc_status.h.
 """
 
 from __future__ import annotations
 
-from smartcup.hil import protocol_spec as _spec
-from smartcup.hil.protocol_spec import FULL_SCALE_CPA as FULL_SCALE_CPA
-from smartcup.hil.protocol_spec import NO_ANGLE as NO_ANGLE
-from smartcup.hil.protocol_spec import ST_AUTO_TARE as ST_AUTO_TARE
-from smartcup.hil.protocol_spec import ST_BUSY_TIMEOUT as ST_BUSY_TIMEOUT
+from smartcup import protocol_spec as _spec
+from smartcup.protocol_spec import FULL_SCALE_CPA as FULL_SCALE_CPA
+from smartcup.protocol_spec import NO_ANGLE as NO_ANGLE
+from smartcup.protocol_spec import ST_AUTO_TARE as ST_AUTO_TARE
+from smartcup.protocol_spec import ST_BUSY_TIMEOUT as ST_BUSY_TIMEOUT
 
 # Status word bits: the protocol spec's (codegen/protocol.toml -> sc_status.h).
-from smartcup.hil.protocol_spec import ST_CH0_INVALID as ST_CH0_INVALID
-from smartcup.hil.protocol_spec import ST_CH1_INVALID as ST_CH1_INVALID
-from smartcup.hil.protocol_spec import ST_CH2_INVALID as ST_CH2_INVALID
-from smartcup.hil.protocol_spec import ST_CH3_INVALID as ST_CH3_INVALID
-from smartcup.hil.protocol_spec import ST_CH_INVALID_MASK as ST_CH_INVALID_MASK
-from smartcup.hil.protocol_spec import ST_CLAMPED as ST_CLAMPED
-from smartcup.hil.protocol_spec import ST_DEADBAND as ST_DEADBAND
-from smartcup.hil.protocol_spec import ST_INTEGRITY as ST_INTEGRITY
-from smartcup.hil.protocol_spec import ST_MUX_NACK as ST_MUX_NACK
-from smartcup.hil.protocol_spec import ST_NO_ANGLE as ST_NO_ANGLE
-from smartcup.hil.protocol_spec import ST_NOT_POWERED as ST_NOT_POWERED
-from smartcup.hil.protocol_spec import ST_NOT_TARED as ST_NOT_TARED
-from smartcup.hil.protocol_spec import ST_OUT_OF_RANGE as ST_OUT_OF_RANGE
-from smartcup.hil.protocol_spec import ST_SATURATION as ST_SATURATION
-from smartcup.hil.protocol_spec import ST_SENSOR_NACK as ST_SENSOR_NACK
+from smartcup.protocol_spec import ST_CH0_INVALID as ST_CH0_INVALID
+from smartcup.protocol_spec import ST_CH1_INVALID as ST_CH1_INVALID
+from smartcup.protocol_spec import ST_CH2_INVALID as ST_CH2_INVALID
+from smartcup.protocol_spec import ST_CH3_INVALID as ST_CH3_INVALID
+from smartcup.protocol_spec import ST_CH_INVALID_MASK as ST_CH_INVALID_MASK
+from smartcup.protocol_spec import ST_CLAMPED as ST_CLAMPED
+from smartcup.protocol_spec import ST_DEADBAND as ST_DEADBAND
+from smartcup.protocol_spec import ST_INTEGRITY as ST_INTEGRITY
+from smartcup.protocol_spec import ST_MUX_NACK as ST_MUX_NACK
+from smartcup.protocol_spec import ST_NO_ANGLE as ST_NO_ANGLE
+from smartcup.protocol_spec import ST_NOT_POWERED as ST_NOT_POWERED
+from smartcup.protocol_spec import ST_NOT_TARED as ST_NOT_TARED
+from smartcup.protocol_spec import ST_OUT_OF_RANGE as ST_OUT_OF_RANGE
+from smartcup.protocol_spec import ST_SATURATION as ST_SATURATION
+from smartcup.protocol_spec import ST_SENSOR_NACK as ST_SENSOR_NACK
 
 #: MPRLS transfer function B: 10 % .. 90 % of 2**24 counts over 0 .. 25 psi.
 COUNTS_MIN = 0x19999A

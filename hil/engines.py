@@ -1,0 +1,74 @@
+"""The harness's predictors, added to the registry of :mod:`smartcup.predictors` through
+its entry point (pyproject.toml, group ``smartcup.predictors``):
+
+- ``c`` (alias ``host``): the C core built with the host compiler (:mod:`smartcup.hil.ccore`);
+- ``device``: a board over serial (``--port URL``) or a booted emulated board
+  (``--board NAME``), PREDICT frames (:mod:`smartcup.hil.device_verify`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smartcup.model.modelfile import MLPModel
+from smartcup.predictors import (
+    OUTPUTS,
+    IntegerSession,
+    OpenOptions,
+    Outputs,
+    Predictor,
+    Session,
+    register,
+)
+
+
+class CSession(IntegerSession):
+    """The C core built with the host compiler, through ctypes (:mod:`smartcup.hil.ccore`)."""
+
+    supports_trace = True
+
+    def __init__(self, model: MLPModel, options: OpenOptions) -> None:
+        from smartcup.hil.ccore import load_core
+
+        from smartcup.fixedpoint.quantize import int_model
+
+        self.core = load_core(int_model(model), defines=tuple(options.defines))
+
+    def model_hash(self) -> str:
+        return str(self.core.model_info()["hash"])
+
+    def predict_cpa(self, g: Any, deadband: Any = 0, outputs: Sequence[str] = OUTPUTS,
+                    flags: bool = False, trace: bool = False) -> Outputs:
+        out = Outputs()
+        out.eq1_cdeg, out.mlp_cdeg = self.core.predict(g, deadband)
+        if flags and "mlp" in outputs:
+            out.mlp_cdeg, out.out_of_envelope = self.core.predict_flags(g)
+        if trace and "mlp" in outputs:
+            out.trace = self.core.trace(g)
+        if "eq1" not in outputs:
+            out.eq1_cdeg = None
+        if "mlp" not in outputs:
+            out.mlp_cdeg = None
+        return out
+
+    def trace(self, g: Any) -> NDArray[np.int64]:
+        return self.core.trace(g)
+
+
+def _open_device(model: MLPModel, options: OpenOptions) -> Session:
+    from smartcup.hil.device_verify import DeviceSession
+
+    return DeviceSession.open(model, options)
+
+
+def register_predictors() -> None:
+    """Add ``c`` and ``device`` to the registry (the entry point's function)."""
+    register(Predictor("c", "integer path, the C core built for the host (adds phi_*_cdeg)",
+                       "integer", CSession, aliases=("host",)))
+    register(Predictor("device", "integer path on a board over serial (--port URL or --board "
+                       "NAME; adds phi_*_cdeg)", "integer", _open_device, device=True,
+                       verify_vectors=20_000))
