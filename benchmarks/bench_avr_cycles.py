@@ -49,7 +49,6 @@ def main(argv: list[str] | None = None) -> int:
     from smartcup.hil import protocol as pr
     from smartcup.hil.launch_avr import launch_profiled
     from smartcup.hil.launchers import model_header_dir
-
     from smartcup.paths import default_model_path
 
     model = args.model or default_model_path()

@@ -17,12 +17,12 @@ import struct
 import subprocess
 
 import numpy as np
+
 from smartcup.hil.bench import build, ours
 from smartcup.hil.bench.armcount import ArmImage
 from smartcup.hil.bench.models import SOURCES, bench_model, source_vectors_pa
 from smartcup.hil.bench.run import OURS_CALLS, OURS_PROTOS, int_reference
 from smartcup.hil.ccore import core_src_dir
-
 from smartcup.paths import firmware_dir
 
 

@@ -27,10 +27,10 @@ def main() -> int:
     args = ap.parse_args()
 
     import torch
-    from smartcup.hil.bench.host import best_rate
 
     from smartcup.dataset.simulator import simulate
     from smartcup.dataset.table import Dataset
+    from smartcup.hil.bench.host import best_rate
     from smartcup.model.mlp import to_torch
     from smartcup.model.modelfile import load_model, predict_deg
     from smartcup.model.onnx_export import onnx_head, onnx_session, to_onnx_bytes

@@ -108,12 +108,11 @@ def main() -> int:
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args()
 
-    from smartcup.hil import protocol as pr
-    from smartcup.hil.launchers import launch
-
     from smartcup.fixedpoint import reference as ref
     from smartcup.fixedpoint.modelhash import model_hash
     from smartcup.fixedpoint.quantize import quantize
+    from smartcup.hil import protocol as pr
+    from smartcup.hil.launchers import launch
     from smartcup.model.modelfile import load_model
     from smartcup.paths import default_model_path
 

@@ -55,15 +55,14 @@ def write_header(model: MLPModel, model_path: str, out_path: str, args: Any = No
     """Render smartcup_model.h for ``model`` to ``out_path``; returns a one-line summary."""
     from pathlib import Path
 
-    from smartcup.codegen.render import header_meta, render_header
-
+    from smartcup.codegen.render import model_header
     from smartcup.fixedpoint.modelhash import model_hash
     from smartcup.fixedpoint.quantize import int_model
     from smartcup.model.modelfile import atomic_write_bytes
 
     im = int_model(model)
     raw = Path(model_path).read_bytes() if model_path and Path(model_path).is_file() else None
-    text = render_header(im, header_meta(model, raw))
+    text = model_header(model, raw)
     atomic_write_bytes(out_path, text.encode())
     n_w = sum(lay.w.size for lay in im.layers)
     return (f"wrote {out_path} (model {model_hash(im)}, format version {im.format_version}, "

@@ -99,6 +99,15 @@ def selftest_vectors(im: IntModel) -> list[dict[str, Any]]:
     ]
 
 
+def model_header(model: Any, model_bytes: bytes | None = None) -> str:
+    """The header of a float model: the one function from a model to its smartcup_model.h
+    (``export --header``, the firmware builds, the bench); ``model_bytes`` is the model
+    file's content when there is one (its sha256 goes into the comment)."""
+    from smartcup.fixedpoint.quantize import int_model
+
+    return render_header(int_model(model), header_meta(model, model_bytes))
+
+
 def render_header(im: IntModel, meta: dict[str, Any]) -> str:
     """The complete smartcup_model.h text for ``im``."""
     bounds = prove(im)

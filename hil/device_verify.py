@@ -30,9 +30,9 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from smartcup.hil import protocol as pr
 
 from smartcup.errors import MismatchError, SmartcupError
+from smartcup.hil import protocol as pr
 from smartcup.predictors import OUTPUTS, IntegerSession, IntSession, OpenOptions, Outputs
 
 #: PREDICT frames in flight (each 14 vectors, 232 bytes on the wire).
@@ -208,10 +208,9 @@ class DeviceSession(IntegerSession):
         import contextlib
         from pathlib import Path
 
-        from smartcup.hil.launchers import get_launcher, launch, model_header_dir
-
         from smartcup.fixedpoint.modelhash import model_hash
         from smartcup.fixedpoint.quantize import int_model
+        from smartcup.hil.launchers import get_launcher, launch, model_header_dir
 
         if options.port and options.board:
             raise SmartcupError("give --port URL or --board NAME, not both")
@@ -433,18 +432,16 @@ def list_mismatches(vectors: Any, outputs: list[tuple[np.ndarray, np.ndarray]], 
 def add_device_options(p: Any, verify: bool = True) -> None:
     """--port / --board (either selects the device engine) and --window; with ``verify``
     also --sensor-vectors and the device's --vectors default."""
-    from smartcup.hil.launchers import boards
+    from smartcup.hil.launchers import add_device_arguments
 
     g = p.add_argument_group("device engine (on-device bit-exactness)" if verify
                              else "device engine (--engine device)")
-    x = g.add_mutually_exclusive_group()
-    x.add_argument("--port", metavar="URL", default=None,
-                   help=("verify the device on this serial port / pyserial URL "
-                         if verify else "the device's serial port / pyserial URL ")
-                   + "(e.g. /dev/ttyACM0, socket://127.0.0.1:PORT)")
-    x.add_argument("--board", choices=boards(), default=None,
-                   help="boot this emulated board (built with --model's header)"
-                   + (" and verify it" if verify else ""))
+    add_device_arguments(
+        g, "verify", port_help=("verify the device on this serial port / pyserial URL "
+                                if verify else "the device's serial port / pyserial URL ")
+        + "(e.g. /dev/ttyACM0, socket://127.0.0.1:PORT)",
+        board_help="boot this emulated board (built with --model's header)"
+        + (" and verify it" if verify else ""))
     g.add_argument("--window", type=int, default=None, metavar="N",
                    help=f"PREDICT frames in flight (default {WINDOW}, or the board's own, e.g. 1 "
                    "for emu-avr; 1 for small UART buffers)")

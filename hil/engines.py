@@ -32,9 +32,8 @@ class CSession(IntegerSession):
     supports_trace = True
 
     def __init__(self, model: MLPModel, options: OpenOptions) -> None:
-        from smartcup.hil.ccore import load_core
-
         from smartcup.fixedpoint.quantize import int_model
+        from smartcup.hil.ccore import load_core
 
         self.core = load_core(int_model(model), defines=tuple(options.defines))
 

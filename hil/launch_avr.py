@@ -31,9 +31,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from smartcup.hil import launchers as lch
-
 from smartcup.errors import SmartcupError
+from smartcup.hil import launchers as lch
 
 #: Arduino AVR core of Debian's arduino-core-avr (what mk/avr.mk compiles).
 ARDUINO_AVR = Path("/usr/share/arduino/hardware/arduino/avr")

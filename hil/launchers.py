@@ -33,7 +33,7 @@ import time
 from abc import ABC, abstractmethod
 from collections.abc import Iterable
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
 from smartcup import paths
 from smartcup.errors import SmartcupError
@@ -161,14 +161,11 @@ def model_header_dir(model_path: Path | None) -> Path | None:
     """
     if model_path is None:
         return None
-    from smartcup.codegen.render import header_meta, render_header
-
-    from smartcup.fixedpoint.quantize import quantize
+    from smartcup.codegen.render import model_header
     from smartcup.model.modelfile import load_model
 
     raw = Path(model_path).read_bytes()
-    model = load_model(model_path)
-    text = render_header(quantize(model), header_meta(model, raw))
+    text = model_header(load_model(model_path), raw)
     key = hashlib.sha256(text.encode()).hexdigest()[:16]
     d = paths.cache_dir() / "headers" / key
     h = d / "smartcup_model.h"
@@ -401,6 +398,19 @@ def boards() -> list[str]:
     """Names of the registered emulated boards."""
     _register_boards()
     return sorted(_REGISTRY)
+
+
+def add_device_arguments(p: Any, verb: str, required: bool = False,
+                         port_help: str | None = None, board_help: str | None = None) -> Any:
+    """The commands' one way to name a device: ``--port URL`` (a serial port or pyserial URL)
+    or ``--board NAME`` (boot this emulated board), mutually exclusive; ``verb`` completes
+    the default help texts ("record", "stream", ...). Returns the group."""
+    x = p.add_mutually_exclusive_group(required=required)
+    x.add_argument("--port", metavar="URL", default=None,
+                   help=port_help or f"serial port or pyserial URL of the device to {verb}")
+    x.add_argument("--board", choices=boards(), default=None,
+                   help=board_help or f"boot this emulated board and {verb} it")
+    return x
 
 
 def get_launcher(board: str) -> BoardLauncher:

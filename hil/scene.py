@@ -39,9 +39,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from smartcup.hil import protocol as pr
 
 from smartcup.errors import SmartcupError
+from smartcup.hil import protocol as pr
+from smartcup.sensors import FULL_SCALE_CPA
 
 #: The emulated chips' pressure at boot (every port), cPa.
 BOOT_P_CPA = 10132500
@@ -90,7 +91,7 @@ class Scene:
         """Absolute pressures (cPa, 4) the chips are set to at time ``t``."""
         v = self.vacuum_pa(t) + self.noise_pa * self._rng.standard_normal(4)
         p = BOOT_P_CPA / 100.0 - v
-        return [int(x) for x in np.clip(np.rint(p * 100.0), 0, 17236893)]
+        return [int(x) for x in np.clip(np.rint(p * 100.0), 0, FULL_SCALE_CPA)]
 
 
 def parse_scene(text: str, seed: int = 0) -> Scene:

@@ -25,11 +25,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from smartcup.hil import protocol as pr
 
 from smartcup import sensors as sn
 from smartcup.cupstate import CupState, classify_cpa
 from smartcup.errors import SmartcupError
+from smartcup.hil import protocol as pr
 
 #: Tare baseline: standard atmosphere plus small per-chamber sensor offsets, cPa.
 TARE_BASE_CPA = (10132500, 10131000, 10134025, 10129977)

@@ -25,10 +25,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
 
-from smartcup.hil import protocol as pr
-
 from smartcup.cupstate import CupState
 from smartcup.errors import SmartcupError
+from smartcup.hil import protocol as pr
 from smartcup.sensors import sensor_roundtrip_cpa, status_names
 
 NAN = float("nan")

@@ -19,10 +19,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from smartcup.hil.bench import avrcount
-from smartcup.hil.bench.build import Image, Source, Target, build_image
 
 from smartcup.errors import SmartcupError
+from smartcup.hil.bench import avrcount
+from smartcup.hil.bench.build import Image, Source, Target, build_image
 
 
 @dataclass

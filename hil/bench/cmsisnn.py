@@ -28,9 +28,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from smartcup.hil.bench import build
 
 from smartcup.errors import SmartcupError
+from smartcup.hil.bench import build
 from smartcup.model.modelfile import MLPModel, predict_deg
 
 SOURCES = (

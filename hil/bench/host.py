@@ -30,10 +30,10 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from smartcup.hil.bench import peers
-from smartcup.hil.bench.build import Source
 
 from smartcup.errors import SmartcupError
+from smartcup.hil.bench import peers
+from smartcup.hil.bench.build import Source
 from smartcup.model.modelfile import MLPModel
 from smartcup.paths import cache_dir
 

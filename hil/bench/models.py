@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smartcup.errors import SmartcupError
-from smartcup.model.modelfile import MLPModel, forward_numpy, load_model
+from smartcup.model.modelfile import DEFAULT_HIDDEN, MLPModel, forward_numpy, load_model
 from smartcup.paths import default_model_path
 
 P_MAX_PA = 172_368.925
@@ -28,7 +28,7 @@ def bench_model(path: str | Path | None = None) -> MLPModel:
     return load_model(p)
 
 
-def random_bench_model(seed: int = 0, hidden: tuple[int, ...] = (16, 32, 16)) -> MLPModel:
+def random_bench_model(seed: int = 0, hidden: tuple[int, ...] = DEFAULT_HIDDEN) -> MLPModel:
     """An untrained model with He-initialised weights, input scaling like the bench's
     vectors and activations calibrated on :func:`bench_vectors_pa` (the integer path's
     test models are :func:`smartcup.fixedpoint.testing.random_model`)."""

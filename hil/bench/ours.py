@@ -13,18 +13,11 @@ Kernel variants: ``opt`` = the firmware's default, the optimised kernels of
 
 from __future__ import annotations
 
+from smartcup.codegen.render import model_header
+from smartcup.errors import SmartcupError
 from smartcup.hil.bench.build import Source
 from smartcup.hil.ccore import core_src_dir
-
-from smartcup.errors import SmartcupError
-from smartcup.fixedpoint.quantize import int_model
 from smartcup.model.modelfile import MLPModel
-
-
-def model_header(model: MLPModel) -> str:
-    from smartcup.codegen.render import header_meta, render_header
-
-    return render_header(int_model(model), header_meta(model))
 
 
 def core_sources(model: MLPModel) -> list[Source]:

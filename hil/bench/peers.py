@@ -28,9 +28,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from smartcup.hil.bench.build import Source
 
 from smartcup.errors import SmartcupError
+from smartcup.hil.bench.build import Source
 from smartcup.model.modelfile import MLPModel
 
 EMLEARN_PREFIX = "scpeer"

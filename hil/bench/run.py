@@ -34,12 +34,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from smartcup.hil.bench import avr, build, ours, peers
-from smartcup.hil.bench.models import SOURCES, bench_vectors_pa, source_vectors_pa
-from smartcup.hil.ccore import core_src_dir
 
 from smartcup.errors import MismatchError, SmartcupError
 from smartcup.fixedpoint.quantize import int_model
+from smartcup.hil.bench import avr, build, ours, peers
+from smartcup.hil.bench.models import SOURCES, bench_vectors_pa, source_vectors_pa
+from smartcup.hil.ccore import core_src_dir
+from smartcup.model.angles import wrapped_error_deg
 from smartcup.model.modelfile import MLPModel, predict_deg
 
 ARM_TARGETS = ("cortex-m4", "cortex-m0plus")
@@ -132,8 +133,7 @@ def _peer_entry(fn: str) -> build.Source:
 
 
 def _angle_err(a: np.ndarray, b: np.ndarray) -> float:
-    d = np.abs(np.asarray(a, dtype=np.float64) - np.asarray(b, dtype=np.float64)) % 360.0
-    return float(np.max(np.minimum(d, 360.0 - d))) if len(d) else 0.0
+    return float(np.max(wrapped_error_deg(a, b))) if len(a) else 0.0
 
 
 # ----------------------------------------------------------------------------- ARM
@@ -332,9 +332,8 @@ def bench_avr(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], None
 
 def bench_host(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], None],
                model_path: Path | None, verify: bool = True) -> None:
-    from smartcup.hil.bench import host
-
     from smartcup.fixedpoint.reference import eq1_predict, mlp_predict
+    from smartcup.hil.bench import host
 
     n = plan.n_host
     g_pa = bench_vectors_pa(model, n, seed=777)

@@ -34,6 +34,9 @@ from smartcup.protocol_spec import ST_OUT_OF_RANGE as ST_OUT_OF_RANGE
 from smartcup.protocol_spec import ST_SATURATION as ST_SATURATION
 from smartcup.protocol_spec import ST_SENSOR_NACK as ST_SENSOR_NACK
 
+#: The full scale in Pa (172,368.93 Pa): every range check of a pressure in Pa uses it.
+FULL_SCALE_PA = FULL_SCALE_CPA / 100
+
 #: MPRLS transfer function B: 10 % .. 90 % of 2**24 counts over 0 .. 25 psi.
 COUNTS_MIN = 0x19999A
 COUNTS_MAX = 0xE66666

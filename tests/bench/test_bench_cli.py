@@ -7,10 +7,10 @@ import shutil
 from pathlib import Path
 
 import pytest
-from smartcup.hil.bench.models import SOURCES, random_bench_model
-from smartcup.hil.bench.run import QUICK
 
 from smartcup.cli import main
+from smartcup.hil.bench.models import SOURCES, random_bench_model
+from smartcup.hil.bench.run import QUICK
 from smartcup.model.modelfile import save_model
 
 pytestmark = [pytest.mark.cross, pytest.mark.emu]

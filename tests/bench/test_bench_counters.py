@@ -11,6 +11,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
+
 from smartcup.hil.bench import build
 from smartcup.hil.bench.build import Source
 
@@ -224,6 +225,7 @@ def test_both_modes_agree_on_the_core(target: str) -> None:
     import struct
 
     import numpy as np
+
     from smartcup.hil.bench import ours
     from smartcup.hil.bench.armcount import ArmImage
     from smartcup.hil.bench.models import bench_vectors_pa, random_bench_model

@@ -20,12 +20,12 @@ import struct
 
 import numpy as np
 import pytest
+
+from smartcup.fixedpoint.quantize import int_model
 from smartcup.hil.bench import build, models, ours
 from smartcup.hil.bench.build import Source
 from smartcup.hil.bench.run import int_reference
 from smartcup.hil.ccore import core_src_dir
-
-from smartcup.fixedpoint.quantize import int_model
 
 RNG_SEED = 2024
 

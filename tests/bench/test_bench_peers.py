@@ -25,8 +25,8 @@ import shutil
 
 import numpy as np
 import pytest
-from smartcup.hil.bench import host, models
 
+from smartcup.hil.bench import host, models
 from smartcup.model.modelfile import forward_numpy, predict_deg
 
 U = 2.0**-24

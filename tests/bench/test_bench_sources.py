@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from smartcup.hil.bench.models import SOURCES, random_bench_model, source_vectors_pa
 
 from smartcup.dataset.simulator import simulate
 from smartcup.errors import SmartcupError
+from smartcup.hil.bench.models import SOURCES, random_bench_model, source_vectors_pa
 
 
 def _sweep(seed: int) -> np.ndarray:

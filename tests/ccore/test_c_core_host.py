@@ -6,14 +6,14 @@ import subprocess
 
 import numpy as np
 import pytest
-from smartcup.codegen.render import selftest_vectors
-from smartcup.hil import ccore as host
 
+from smartcup.codegen.render import selftest_vectors
 from smartcup.errors import SmartcupError
 from smartcup.fixedpoint import reference as ref
 from smartcup.fixedpoint.modelhash import model_hash
 from smartcup.fixedpoint.quantize import quantize
 from smartcup.fixedpoint.testing import random_model
+from smartcup.hil import ccore as host
 from smartcup.verification import boundary_vectors, random_vectors
 
 

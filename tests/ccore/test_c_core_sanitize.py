@@ -9,11 +9,11 @@ import subprocess
 
 import numpy as np
 import pytest
-from smartcup.hil import ccore as host
 
 from smartcup.fixedpoint import reference as ref
 from smartcup.fixedpoint.quantize import quantize
 from smartcup.fixedpoint.testing import random_model
+from smartcup.hil import ccore as host
 from smartcup.verification import boundary_vectors, random_vectors
 
 SAN = ["-fsanitize=undefined,address", "-fno-sanitize-recover=all", "-g", "-O1"]

@@ -10,10 +10,10 @@ import shutil
 import subprocess
 
 import pytest
-from smartcup.hil import ccore as host
 
 from smartcup.fixedpoint.quantize import quantize
 from smartcup.fixedpoint.testing import random_model
+from smartcup.hil import ccore as host
 from smartcup.paths import firmware_dir
 
 TARGETS = ["host-gcc", "host-clang", "m0plus-Os", "m0plus-O2", "m4-Os", "m4-O2", "avr-Os"]

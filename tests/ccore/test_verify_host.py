@@ -12,9 +12,10 @@ from smartcup.cli import main
 from smartcup.fixedpoint.constants import INT32_MAX, INT32_MIN, P_MAX_CPA
 from smartcup.fixedpoint.quantize import quantize
 from smartcup.fixedpoint.testing import random_model
+from smartcup.hil.engines import CSession
 from smartcup.model.modelfile import save_model
 from smartcup.paths import default_model_path
-from smartcup.predictors import CSession, OpenOptions, Outputs
+from smartcup.predictors import OpenOptions, Outputs
 from smartcup.verification import generate_vectors, run_verification
 
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import re
 
 import pytest
-from smartcup.codegen.render import header_meta, render_header
 
 from smartcup.cli import main
+from smartcup.codegen.render import header_meta, render_header
 from smartcup.fixedpoint.modelhash import model_hash
 from smartcup.fixedpoint.quantize import quantize
 from smartcup.fixedpoint.testing import random_model

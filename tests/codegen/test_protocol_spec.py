@@ -6,9 +6,8 @@ import re
 import struct
 from pathlib import Path
 
-from smartcup.codegen import render_protocol as rp
-
 from smartcup import protocol_spec as ps
+from smartcup.codegen import render_protocol as rp
 
 ROOT = Path(__file__).resolve().parents[2]
 APP = ROOT / "firmware" / "src" / "app"

@@ -24,9 +24,9 @@ import time
 from pathlib import Path
 
 import pytest
-from smartcup.hil import protocol as pr
 
 from smartcup import sensors as sn
+from smartcup.hil import protocol as pr
 
 FW = Path(__file__).resolve().parents[2] / "firmware"
 

@@ -14,10 +14,10 @@ import time
 import numpy as np
 import pytest
 import serial
-from smartcup.hil import protocol as pr
 
 from smartcup import sensors as sn
 from smartcup.cupstate import CupState, classify_cpa
+from smartcup.hil import protocol as pr
 
 pytestmark = [pytest.mark.emu, pytest.mark.cross]
 

@@ -12,9 +12,9 @@ import shutil
 import subprocess
 
 import pytest
-from smartcup.hil import protocol as pr
 
 from smartcup import sensors as sn
+from smartcup.hil import protocol as pr
 from smartcup.paths import firmware_dir
 
 STUB = r"""

@@ -10,10 +10,10 @@ through the runner's own control channel.
 from __future__ import annotations
 
 import pytest
-from smartcup.hil import protocol as pr
 
 from smartcup import sensors as sn
 from smartcup.cupstate import CupState
+from smartcup.hil import protocol as pr
 
 pytestmark = [pytest.mark.emu, pytest.mark.cross]
 
@@ -30,7 +30,6 @@ def read(p: list[int]) -> tuple[int, ...]:
 @pytest.fixture(scope="module")
 def board():
     from smartcup.hil.launchers import launch, model_header_dir
-
     from smartcup.paths import default_model_path
 
     with launch("emu-avr", model_header_dir=model_header_dir(default_model_path())) as eb:

@@ -14,7 +14,6 @@ import time
 from collections.abc import Iterator
 
 import pytest
-from smartcup.hil import protocol as pr
 from test_faults_boards import (  # noqa: F401  (fixtures and tests reused as they are)
     Board,
     dev,
@@ -26,6 +25,8 @@ from test_faults_boards import (  # noqa: F401  (fixtures and tests reused as th
     test_transient_faults_during_a_stream,
     test_uart_errors_are_answered_and_counted,
 )
+
+from smartcup.hil import protocol as pr
 
 pytestmark = [pytest.mark.emu, pytest.mark.cross]
 

@@ -18,10 +18,10 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 import pytest
-from smartcup.hil import protocol as pr
 
 from smartcup import sensors as sn
 from smartcup.cupstate import CupState
+from smartcup.hil import protocol as pr
 
 A = (10132500, 10020000, 9950000, 10100000)  # before the fault
 B = (9000000, 9100000, 9200000, 9300000)     # set while the fault is active

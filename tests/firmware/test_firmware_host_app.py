@@ -14,13 +14,13 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 import serial
-from smartcup.hil import protocol as proto
-from smartcup.hil.hostport import HostFirmware
 
 from smartcup import sensors as sens
 from smartcup.cupstate import CupState, classify_cpa
 from smartcup.fixedpoint import reference as ref
 from smartcup.fixedpoint.modelhash import model_hash
+from smartcup.hil import protocol as proto
+from smartcup.hil.hostport import HostFirmware
 
 ATM = 10132500
 

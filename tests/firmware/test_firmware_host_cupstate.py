@@ -9,8 +9,6 @@ import time
 from collections.abc import Iterator
 
 import pytest
-from smartcup.hil import protocol as proto
-from smartcup.hil.hostport import HostFirmware
 
 from smartcup import sensors as sens
 from smartcup.cupstate import (
@@ -19,6 +17,8 @@ from smartcup.cupstate import (
     CupState,
     classify_cpa,
 )
+from smartcup.hil import protocol as proto
+from smartcup.hil.hostport import HostFirmware
 
 ATM = 10132500
 R = sens.sensor_roundtrip_cpa(ATM)  # what the firmware reads at ATM

@@ -12,6 +12,7 @@ from collections.abc import Iterator
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+
 from smartcup.hil import protocol as proto
 from smartcup.hil.hostport import HostFirmware
 

@@ -22,6 +22,7 @@ import textwrap
 from pathlib import Path
 
 import pytest
+
 from smartcup.hil import ccore as host
 from smartcup.hil import protocol as pr
 

@@ -107,9 +107,8 @@ def test_cups_model_on_unseen_cups(tmp_path, run_cli):
     import json
     from pathlib import Path
 
-    from smartcup.hil.ccore import load_core
-
     import smartcup
+    from smartcup.hil.ccore import load_core
 
     path = Path(smartcup.__file__).parent / "data" / "cups_model.json"
     model = load_model(path)

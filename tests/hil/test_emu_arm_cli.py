@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
+
 from smartcup.hil import protocol as pr
 
 pytestmark = [pytest.mark.emu, pytest.mark.cross]

@@ -14,6 +14,7 @@ import threading
 
 import numpy as np
 import pytest
+
 from smartcup.hil import protocol as pr
 
 

@@ -10,9 +10,9 @@ import time
 
 import numpy as np
 import pytest
-from smartcup.hil import protocol as pr
 
 from smartcup import sensors as sn
+from smartcup.hil import protocol as pr
 
 pytestmark = [pytest.mark.emu, pytest.mark.cross]
 
@@ -130,6 +130,7 @@ def test_pty_transport_with_plain_pyserial():
     """``--transport pty``: a /dev/pts path that serial.Serial() opens like a real port
     (the lab's host code passes a port name, not a URL)."""
     import serial
+
     from smartcup.hil.launchers import launch
 
     with launch("emu-avr", transport="pty") as eb:

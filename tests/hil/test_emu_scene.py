@@ -17,9 +17,9 @@ from pathlib import Path
 
 import pytest
 import serial
-from smartcup.hil import protocol as pr
 
 from smartcup import sensors as sn
+from smartcup.hil import protocol as pr
 
 pytestmark = [pytest.mark.emu, pytest.mark.cross]
 

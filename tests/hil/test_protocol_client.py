@@ -8,10 +8,10 @@ from typing import Any
 
 import pytest
 import serial
-from smartcup.hil import protocol as proto
-from smartcup.hil.hostport import HostFirmware
 
 from smartcup.errors import SmartcupError
+from smartcup.hil import protocol as proto
+from smartcup.hil.hostport import HostFirmware
 
 
 def test_loop_url_times_out_cleanly() -> None:

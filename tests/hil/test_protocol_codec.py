@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from smartcup.hil import protocol as proto
 
 from smartcup import cupstate
 from smartcup import sensors as sens
+from smartcup.hil import protocol as proto
 from smartcup.paths import firmware_dir
 
 FW = firmware_dir()

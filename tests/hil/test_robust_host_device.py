@@ -15,9 +15,9 @@ import time
 from pathlib import Path
 
 import pytest
-from smartcup.hil.hostport import HostFirmware, build_host
 
 from smartcup.errors import SmartcupError
+from smartcup.hil.hostport import HostFirmware, build_host
 from smartcup.paths import default_model_path, firmware_dir
 
 ENV = dict(os.environ)

@@ -18,6 +18,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+
 from smartcup.hil import protocol as pr
 from smartcup.hil.hostport import HostFirmware
 

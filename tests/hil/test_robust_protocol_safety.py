@@ -17,8 +17,8 @@ import time
 from collections.abc import Iterator
 
 import pytest
-from smartcup.hil import protocol as pr
 
+from smartcup.hil import protocol as pr
 from smartcup.paths import firmware_dir
 
 APP = firmware_dir() / "src" / "app"

@@ -12,13 +12,13 @@ import time
 import numpy as np
 import pytest
 import serial
-from smartcup.hil import protocol as pr
-from smartcup.hil.hostport import HostFirmware
-from smartcup.hil.scene import BOOT_P_CPA, Scene, SceneProxy, _ReplyFilter, parse_scene
 
 from smartcup import sensors as sn
 from smartcup.cupstate import CupState, classify_cpa
 from smartcup.errors import SmartcupError
+from smartcup.hil import protocol as pr
+from smartcup.hil.hostport import HostFirmware
+from smartcup.hil.scene import BOOT_P_CPA, Scene, SceneProxy, _ReplyFilter, parse_scene
 
 OURS = pr.encode_frame(pr.CMD_SET_SIM_PRESSURE | pr.REPLY_FLAG, 0)
 OURS_ERR = pr.encode_frame(pr.CMD_ERROR, 0, bytes([pr.ERR_UNSUPPORTED, pr.CMD_SET_SIM_PRESSURE]))

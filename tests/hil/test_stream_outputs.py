@@ -5,9 +5,9 @@ range-checked like every other --seed."""
 from __future__ import annotations
 
 import pytest
-from smartcup.hil.streaming import NAN, CsvSink, PlotSink, StreamRow
 
 from smartcup.errors import SmartcupError
+from smartcup.hil.streaming import NAN, CsvSink, PlotSink, StreamRow
 
 
 def row(t: float) -> StreamRow:

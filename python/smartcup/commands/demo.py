@@ -68,6 +68,8 @@ def _cli(*args: object) -> None:
 
 def stream_rmse(path: Path) -> tuple[int, dict[str, float]]:
     """RMSE (deg, wrapped) of the streamed angles against the sweep's true yaw."""
+    from smartcup.model.angles import wrapped_error_deg
+
     err: dict[str, list[float]] = {"eq1_deg": [], "mlp_deg": []}
     n = 0
     with open(path, newline="") as f:
@@ -78,8 +80,7 @@ def stream_rmse(path: Path) -> tuple[int, dict[str, float]]:
             for k in err:
                 v = float(row[k])
                 if not math.isnan(v):
-                    d = abs(v - float(row["sim_phi_deg"])) % 360.0
-                    err[k].append(min(d, 360.0 - d))
+                    err[k].append(float(wrapped_error_deg(v, float(row["sim_phi_deg"]))))
     return n, {k: math.sqrt(sum(e * e for e in v) / len(v)) if v else float("nan")
                for k, v in err.items()}
 

@@ -31,10 +31,13 @@ from smartcup.commands._common import add_doc_parser, add_model_option
 if TYPE_CHECKING:
     from smartcup.predictors import OpenOptions, Outputs, Predictor
 
-DEADBAND_MAX_PA = (2**32 - 1) // 100  # 42,949,672 Pa = uint32 cPa
-#: SET_THRESHOLDS range of the firmware: 1..17236893 cPa
-THRESHOLD_MIN_PA = 0.01
-THRESHOLD_MAX_PA = 172368.93
+from smartcup.protocol_spec import DEADBAND_MAX_CPA, THRESHOLD_MAX_CPA, THRESHOLD_MIN_CPA
+
+#: The firmware's SET_DEADBAND and SET_THRESHOLDS ranges (the protocol spec's), checked
+#: for every engine so that host and device accept the same inputs.
+DEADBAND_MAX_PA = DEADBAND_MAX_CPA / 100
+THRESHOLD_MIN_PA = THRESHOLD_MIN_CPA / 100
+THRESHOLD_MAX_PA = THRESHOLD_MAX_CPA / 100
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -167,17 +170,18 @@ def run(args: argparse.Namespace) -> int:
     from smartcup.paths import default_model_path
     from smartcup.predictors import get
 
-    if not 0 <= args.deadband_pa <= DEADBAND_MAX_PA:
-        # the integer engines take it as a uint32 in cPa; any |v| is below this anyway
-        raise SmartcupError(f"--deadband-pa must be in 0..{DEADBAND_MAX_PA:,} Pa")
+    db = float(args.deadband_pa)
+    if not (np.isfinite(db) and db >= 0 and int(np.rint(db * 100.0)) <= DEADBAND_MAX_CPA):
+        raise SmartcupError(f"--deadband-pa must be in 0..{DEADBAND_MAX_PA} Pa (the firmware's "
+                            f"range, 0..{DEADBAND_MAX_CPA} cPa)")
     thresholds = {}
     for opt in ("contact_pa", "seal_pa"):
         v = float(getattr(args, opt))
         cpa = int(np.rint(v * 100.0)) if np.isfinite(v) else 0
-        if not 1 <= cpa <= 17236893:
+        if not THRESHOLD_MIN_CPA <= cpa <= THRESHOLD_MAX_CPA:
             raise SmartcupError(f"--{opt.replace('_', '-')} must be in "
                                 f"{THRESHOLD_MIN_PA}..{THRESHOLD_MAX_PA} Pa (the firmware's "
-                                "range, 1..17236893 cPa)")
+                                f"range, {THRESHOLD_MIN_CPA}..{THRESHOLD_MAX_CPA} cPa)")
         thresholds[opt] = cpa
     pred = get(args.engine)
     options = device_options(pred, args)

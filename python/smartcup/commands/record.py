@@ -50,13 +50,11 @@ _SPLIT = re.compile(r"[,\s]+")
 
 def register(sub: argparse._SubParsersAction) -> None:
     from smartcup.commands.train import seed_type
-    from smartcup.hil.launchers import boards
+    from smartcup.hil.launchers import add_device_arguments
 
     p = add_doc_parser(sub, "record", "record labelled rows (dataset CSV) from a board",
                        __doc__)
-    x = p.add_mutually_exclusive_group(required=True)
-    x.add_argument("--port", metavar="URL", help="serial port or pyserial URL of the device")
-    x.add_argument("--board", choices=boards(), help="boot this emulated board and record it")
+    add_device_arguments(p, "record", required=True)
     p.add_argument("--out", required=True, metavar="CSV", help="dataset CSV to write")
     p.add_argument("--yaw", type=float, default=None, metavar="DEG", help="yaw label, degrees")
     p.add_argument("--offset", type=float, default=None, metavar="MM",

@@ -30,6 +30,7 @@ def _dest(ctl: str, param: str) -> str:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    from smartcup.hil.launchers import add_device_arguments
     from smartcup.search.controllers import CONTROLLERS
     from smartcup.search.methods import METHOD_NAMES
 
@@ -50,11 +51,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=seed_type, default=0, help="seed (default: 0)")
     p.add_argument("--model", default=None, metavar="PATH",
                    help="MLP model file (default: the committed search model)")
-    x = p.add_mutually_exclusive_group()
-    x.add_argument("--board", default=None, metavar="B",
-                   help="device methods: boot this emulated board (emu-arm, emu-avr)")
-    x.add_argument("--port", default=None, metavar="URL",
-                   help="device methods: an emulated board already running at URL")
+    add_device_arguments(p, "search with", board_help="device methods: boot this emulated "
+                         "board", port_help="device methods: an emulated board already "
+                         "running at URL")
     p.add_argument("--sealed-vacuum-pa", type=float, default=30000.0,
                    help="vacuum of a sealed cup (default: 30000 Pa)")
     p.add_argument("--cup", default="0", metavar="SEED|random|ideal",

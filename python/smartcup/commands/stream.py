@@ -22,7 +22,7 @@ from pathlib import Path
 
 def register(sub: argparse._SubParsersAction) -> None:
     from smartcup.commands.train import seed_type
-    from smartcup.hil.launchers import boards
+    from smartcup.hil.launchers import add_device_arguments
 
     p = sub.add_parser(
         "stream",
@@ -30,9 +30,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Stream the device's predictions. On an emulated board a simulated yaw "
         "sweep drives the emulated pressure sensors.",
     )
-    x = p.add_mutually_exclusive_group(required=True)
-    x.add_argument("--port", metavar="URL", help="serial port or pyserial URL of the device")
-    x.add_argument("--board", choices=boards(), help="boot this emulated board and stream it")
+    add_device_arguments(p, "stream", required=True)
     p.add_argument("--model", type=Path, default=None,
                    help="with --board: build the firmware with this model file "
                    "(default: the committed model)")

@@ -222,7 +222,8 @@ def load_mat_pose(
         if out.any():
             r = int(np.argwhere(out)[0][0])
             raise DatasetError(
-                f"{p}: sample {r + 1}: {what} outside the sensor range 0..172369 Pa (check units)"
+                f"{p}: sample {r + 1}: {what} outside the sensor range 0..{P_MAX_PA:.2f} Pa "
+                "(check units)"
             )
     n = p_abs.shape[0]
     return Dataset(

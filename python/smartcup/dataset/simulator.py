@@ -70,9 +70,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smartcup.dataset.geometry import covered_fractions
+from smartcup.sensors import FULL_SCALE_PA
 
 P_ATM_NOMINAL_PA = 101325.0
-SENSOR_MAX_PA = 172368.925  # 25 psi, MPRLS full scale
+SENSOR_MAX_PA = FULL_SCALE_PA  # 25 psi, MPRLS full scale
 
 # Published empirical model (REFERENCE), a = 4.007e4 m^-2 fitted for R = 5 mm.
 MODEL_A_PER_M2 = 4.007e4

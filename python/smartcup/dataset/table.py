@@ -47,6 +47,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from smartcup.errors import DatasetError, read_input_file
 from smartcup.model.modelfile import atomic_write_bytes
+from smartcup.sensors import FULL_SCALE_PA
 
 PRESSURE_COLUMNS = ("p1_pa", "p2_pa", "p3_pa", "p4_pa")
 ATM_COLUMN = "p_atm_pa"
@@ -56,7 +57,7 @@ POSE_COLUMN = "pose_id"
 CUP_COLUMN = "cup_id"
 COLUMNS = (*PRESSURE_COLUMNS, ATM_COLUMN, PHI_COLUMN, DELTA_COLUMN)
 P_MIN_PA = 0.0
-P_MAX_PA = 172369.0  # 25 psi = 172,368.925 Pa (MPRLS full scale), rounded up
+P_MAX_PA = FULL_SCALE_PA  # the MPRLS full scale, 25 psi
 # A plain decimal number (what spreadsheets and loggers write). Python's float() also
 # takes '1_0' (= 10) and non-ASCII digits; those are rejected as non-numeric.
 _NUMBER_RE = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?", re.ASCII)
@@ -239,7 +240,8 @@ def _check_range(name: str, row: int, line: int, col: str, v: float) -> None:
     if col in PRESSURE_COLUMNS or col == ATM_COLUMN:
         if not P_MIN_PA <= v <= P_MAX_PA:
             where = _where(name, row, col, line)
-            raise DatasetError(f"{where}: pressure {v:g} Pa outside the sensor range 0..172369 Pa")
+            raise DatasetError(f"{where}: pressure {v:g} Pa outside the sensor range "
+                               f"0..{P_MAX_PA:.2f} Pa")
     elif col == PHI_COLUMN:
         if not 0.0 <= v < 360.0:
             where = _where(name, row, col, line)

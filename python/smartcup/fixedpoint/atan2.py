@@ -88,9 +88,10 @@ def atan2_cdeg_np(y: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 def wrapped_error_deg(cdeg: np.ndarray, y: np.ndarray, x: np.ndarray) -> np.ndarray:
     """|wrapped difference| in degrees between integer results and math.atan2 of (y, x)."""
+    from smartcup.model.angles import wrapped_error_deg as wrapped
+
     true = np.degrees(np.arctan2(np.asarray(y, dtype=np.float64), np.asarray(x, dtype=np.float64)))
-    d = np.abs(np.asarray(cdeg, dtype=np.float64) / 100.0 - true) % 360.0
-    return np.minimum(d, 360.0 - d)
+    return wrapped(np.asarray(cdeg, dtype=np.float64) / 100.0, true)
 
 
 def sweep_inputs(n_angles: int = 1_000_000, n_random: int = 1_000_000, seed: int = 0

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+from smartcup.protocol_spec import NO_ANGLE as _NO_ANGLE
+from smartcup.sensors import FULL_SCALE_CPA
+
 FORMAT_VERSION = 1
 
-#: Sensor full scale, 25 psi in centipascal (172,368.925 Pa, rounded).
-P_MAX_CPA = 17_236_893
+#: Sensor full scale, 25 psi in centipascal: the input clamp (the protocol spec's).
+P_MAX_CPA = FULL_SCALE_CPA
 
-#: "No direction" (eq. 1 dead-band).
-NO_ANGLE = 0xFFFF
+#: "No direction" (eq. 1 dead-band): the angle value of the protocol spec.
+NO_ANGLE = _NO_ANGLE
 
 #: Head kinds with an integer path, and their codes in the model hash / header.
 HEAD_CODES = {"sincos": 1}

@@ -138,10 +138,8 @@ def quantize(model: MLPModel) -> IntModel:
 
 
 def int_model(model: MLPModel) -> IntModel:
-    """``quantize(model)``, cached on the float model object (quantising is deterministic,
+    """``quantize(model)``, cached in the float model's ``int_cache`` (quantising is deterministic,
     so every caller of one model shares one integer model)."""
-    cached = getattr(model, "_smartcup_int_model", None)
-    if cached is None:
-        cached = quantize(model)
-        model._smartcup_int_model = cached  # type: ignore[attr-defined]
-    return cached
+    if model.int_cache is None:
+        model.int_cache = quantize(model)
+    return model.int_cache

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from smartcup.model.modelfile import MLPModel, forward_numpy
+from smartcup.model.modelfile import DEFAULT_HIDDEN, MLPModel, forward_numpy
 
 
 def random_gauge_pa(n: int, rng: np.random.Generator, scale_pa: float = 7000.0) -> np.ndarray:
@@ -19,7 +19,7 @@ def random_gauge_pa(n: int, rng: np.random.Generator, scale_pa: float = 7000.0) 
     return -(base * rng.uniform(0.05, 1.0, size=(n, 4)))
 
 
-def random_model(seed: int = 0, hidden: tuple[int, ...] = (16, 32, 16), head: str = "sincos",
+def random_model(seed: int = 0, hidden: tuple[int, ...] = DEFAULT_HIDDEN, head: str = "sincos",
                  scale_pa: float = 7000.0, n_calib: int = 4000) -> MLPModel:
     rng = np.random.default_rng(seed)
     g = random_gauge_pa(n_calib, rng, scale_pa)

@@ -18,9 +18,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from smartcup.model.modelfile import HEADS, MLPModel
-
-DEFAULT_HIDDEN = (16, 32, 16)
+from smartcup.model.modelfile import DEFAULT_HIDDEN, HEADS, MLPModel
 
 
 class SmartcupMLP(nn.Module):

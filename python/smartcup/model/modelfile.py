@@ -23,7 +23,7 @@ import os
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -32,11 +32,17 @@ from smartcup import __version__
 from smartcup.errors import ModelFileError, SmartcupError, read_input_file
 from smartcup.model.angles import wrap_deg
 
+if TYPE_CHECKING:
+    from smartcup.fixedpoint.intmodel import IntModel
+
 FORMAT = "smartcup-mlp"
 FORMAT_VERSION = 1
 HEADS = {"sincos": 2, "sigmoid360": 1}
 """Supported output heads and their number of outputs."""
 
+
+#: The paper's hidden layers (16-32-16 ReLU): the default of training and of test models.
+DEFAULT_HIDDEN: tuple[int, ...] = (16, 32, 16)
 
 @dataclass
 class MLPModel:
@@ -61,6 +67,9 @@ class MLPModel:
     activation: str = "relu"
     input_kind: str = "gauge_pa"
     created_by: str = f"smartcup {__version__}"
+    #: The integer model quantised from this one (:func:`smartcup.fixedpoint.quantize.int_model`
+    #: fills it on first use); not part of the file, of equality or of ``replace()``.
+    int_cache: IntModel | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def outputs(self) -> int:

@@ -28,14 +28,13 @@ from smartcup.dataset.table import Dataset
 from smartcup.errors import SmartcupError
 from smartcup.model.angles import rmse_deg
 from smartcup.model.eq1 import predict_eq1_deg
-from smartcup.model.modelfile import MLPModel, predict_deg
+from smartcup.model.modelfile import DEFAULT_HIDDEN, MLPModel, predict_deg
 
 if TYPE_CHECKING:  # torch is imported lazily: it costs seconds at start-up
     import torch
 
     from smartcup.model.mlp import SmartcupMLP
 
-DEFAULT_HIDDEN = (16, 32, 16)  # the paper's hidden layers (as smartcup.model.mlp.DEFAULT_HIDDEN)
 
 
 @dataclass

@@ -47,8 +47,7 @@ from numpy.typing import NDArray
 
 from smartcup.cupstate import CupState
 from smartcup.errors import SmartcupError
-
-NO_ANGLE = 0xFFFF
+from smartcup.fixedpoint.constants import NO_ANGLE
 
 
 @dataclass(frozen=True)
