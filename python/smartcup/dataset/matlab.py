@@ -222,7 +222,7 @@ def load_mat_pose(
         if out.any():
             r = int(np.argwhere(out)[0][0])
             raise DatasetError(
-                f"{p}: sample {r + 1}: {what} outside the sensor range 0..{P_MAX_PA:.2f} Pa "
+                f"{p}: sample {r + 1}: {what} outside the sensor range 0..{P_MAX_PA:g} Pa "
                 "(check units)"
             )
     n = p_abs.shape[0]

@@ -57,7 +57,9 @@ POSE_COLUMN = "pose_id"
 CUP_COLUMN = "cup_id"
 COLUMNS = (*PRESSURE_COLUMNS, ATM_COLUMN, PHI_COLUMN, DELTA_COLUMN)
 P_MIN_PA = 0.0
-P_MAX_PA = FULL_SCALE_PA  # the MPRLS full scale, 25 psi
+#: The MPRLS full scale (25 psi = 172,368.93 Pa) rounded up to the whole pascal, so a log
+#: that writes whole pascals still holds a full-scale reading.
+P_MAX_PA = float(math.ceil(FULL_SCALE_PA))
 # A plain decimal number (what spreadsheets and loggers write). Python's float() also
 # takes '1_0' (= 10) and non-ASCII digits; those are rejected as non-numeric.
 _NUMBER_RE = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?", re.ASCII)
@@ -241,7 +243,7 @@ def _check_range(name: str, row: int, line: int, col: str, v: float) -> None:
         if not P_MIN_PA <= v <= P_MAX_PA:
             where = _where(name, row, col, line)
             raise DatasetError(f"{where}: pressure {v:g} Pa outside the sensor range "
-                               f"0..{P_MAX_PA:.2f} Pa")
+                               f"0..{P_MAX_PA:g} Pa")
     elif col == PHI_COLUMN:
         if not 0.0 <= v < 360.0:
             where = _where(name, row, col, line)
