@@ -17,7 +17,7 @@ import contextlib
 import struct
 import time
 from collections import deque
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -736,14 +736,6 @@ class Device:
             self.pump(deadline - now)
         return self.stream_frames.popleft()
 
-    def iter_stream(self, timeout: float = 1.0) -> Iterator[Sample]:
-        """Stream records until one does not arrive within ``timeout`` (DeviceTimeoutError)."""
-        while True:
-            s = self.read_stream(timeout)
-            if s is None:
-                raise DeviceTimeoutError(f"{self.url}: stream stalled for {timeout:g} s")
-            yield s
-
     def trace(self, gauge: Sequence[int]) -> list[int]:
         """The MLP's full int32 trace vector for one gauge vector (paged, 28 per frame)."""
         vals: list[int] = []
@@ -761,7 +753,8 @@ class Device:
         return struct.unpack("<I", self.request(CMD_SET_DEADBAND, struct.pack("<I", cpa)))[0]
 
     def set_thresholds(self, contact_cpa: int, seal_cpa: int) -> tuple[int, int]:
-        """Sets the cup-state thresholds (each 1..17236893 cPa); returns those in force."""
+        """Sets the cup-state thresholds (each THRESHOLD_MIN_CPA..THRESHOLD_MAX_CPA); returns
+        those in force."""
         for name, v in (("contact_cpa", contact_cpa), ("seal_cpa", seal_cpa)):
             if not THRESHOLD_MIN_CPA <= int(v) <= THRESHOLD_MAX_CPA:
                 raise ValueError(f"{name} must be {THRESHOLD_MIN_CPA}..{THRESHOLD_MAX_CPA} cPa")

@@ -361,11 +361,6 @@ class ArmImage:
             raise SmartcupError(f"{self.path.name}: no symbol {name!r}")
         return self.symbols[name][0] & ~1
 
-    def reset_data(self) -> None:
-        """Restore every loaded segment (static data) to its initial contents."""
-        for vaddr, data in self._snapshot:
-            self.uc.mem_write(vaddr, data)
-
     def write(self, addr: int, data: bytes) -> None:
         self.uc.mem_write(addr, data)
 

@@ -139,19 +139,6 @@ class Image:
                 return int(parts[1], 16)
         return 0
 
-    def stack_usage(self) -> dict[str, int]:
-        """-fstack-usage: static frame bytes per function of our objects."""
-        out: dict[str, int] = {}
-        for o in self.objects:
-            su = o.with_suffix(".su")
-            if su.exists():
-                for line in su.read_text().splitlines():
-                    parts = line.split("\t")
-                    if len(parts) >= 2:
-                        fn = parts[0].rsplit(":", 1)[-1]
-                        out[fn] = int(parts[1])
-        return out
-
 
 def _run(cmd: list[str], cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
     try:

@@ -14,10 +14,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smartcup.errors import SmartcupError
-from smartcup.model.modelfile import DEFAULT_HIDDEN, MLPModel, forward_numpy, load_model
+from smartcup.model.modelfile import DEFAULT_HIDDEN, MLPModel, load_model
 from smartcup.paths import default_model_path
 
-P_MAX_PA = 172_368.925
 """Sensor full scale (25 psi) in Pa."""
 
 
@@ -81,10 +80,6 @@ def bench_vectors_pa(model: MLPModel, n: int, seed: int = 12345) -> NDArray[np.f
     g = mean + std * rng.standard_normal((n, model.inputs))
     g = np.clip(g, -lim, lim)
     return np.rint(g * 100.0) / 100.0
-
-
-def float_outputs(model: MLPModel, g_pa: NDArray[np.float64]) -> NDArray[np.float64]:
-    return forward_numpy(model, g_pa)
 
 
 SOURCES = ("train", "sim", "uniform")

@@ -320,11 +320,6 @@ def get(name: str, what: str = "engine", kind: Kind | None = None) -> Predictor:
                         f"{', '.join(names(kind, aliases=True))})")
 
 
-def open_predictor(name: str, model: MLPModel, options: OpenOptions | None = None) -> Session:
-    """``get(name).open(model, options, as_name=name)``."""
-    return get(name).open(model, options, as_name=name)
-
-
 register(Predictor("float", "numpy float64 reference of the float model and eq. 1", "float",
                    lambda model, options: FloatSession(model)))
 register(Predictor("onnx", "the float MLP exported to ONNX, run in onnxruntime", "float",

@@ -11,6 +11,8 @@
 
 from __future__ import annotations
 
+import math
+
 from smartcup import protocol_spec as _spec
 from smartcup.protocol_spec import FULL_SCALE_CPA as FULL_SCALE_CPA
 from smartcup.protocol_spec import NO_ANGLE as NO_ANGLE
@@ -41,10 +43,14 @@ FULL_SCALE_PA = FULL_SCALE_CPA / 100
 COUNTS_MIN = 0x19999A
 COUNTS_MAX = 0xE66666
 COUNTS_SPAN = COUNTS_MAX - COUNTS_MIN  # 0xCCCCCC = 13421772
-#: 25 psi in cPa, rounded half up (25 * 6894.757 Pa = 17236892.5 cPa): FULL_SCALE_CPA.
-#: 25 psi = 172368925 / 10 cPa over COUNTS_SPAN counts, reduced by gcd 5.
-_NUM = 34473785
-_DEN = 26843544
+#: 25 psi exactly, in tenths of a cPa (25 * 6894.757 Pa = 17236892.5 cPa); the spec's
+#: FULL_SCALE_CPA is it rounded half up.
+FULL_SCALE_DCPA = 172_368_925
+assert (FULL_SCALE_DCPA + 5) // 10 == FULL_SCALE_CPA
+#: Counts -> cPa: FULL_SCALE_DCPA / 10 cPa over COUNTS_SPAN counts, as a reduced fraction.
+_G = math.gcd(FULL_SCALE_DCPA, 10 * COUNTS_SPAN)
+_NUM = FULL_SCALE_DCPA // _G  # 34473785
+_DEN = 10 * COUNTS_SPAN // _G  # 26843544
 
 #: MPRLS status byte bits (datasheet).
 MPRLS_POWERED = 0x40

@@ -134,15 +134,3 @@ def covered_fractions(
     return out
 
 
-def covered_fractions_grid(
-    delta_mm: ArrayLike,
-    phi_deg: ArrayLike,
-    radius_mm: float,
-    wall_offsets_deg: ArrayLike | None = None,
-) -> NDArray[np.float64]:
-    """:func:`covered_fractions` for arrays of poses (broadcast), shape (..., 4)."""
-    d, p = np.broadcast_arrays(np.asarray(delta_mm, float), np.asarray(phi_deg, float))
-    out = np.empty((*d.shape, 4))
-    for idx in np.ndindex(d.shape):
-        out[idx] = covered_fractions(d[idx], p[idx], radius_mm, wall_offsets_deg)
-    return out

@@ -101,14 +101,6 @@ class Dataset:
         )
 
 
-def sha256_file(path: str | os.PathLike[str]) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 def _where(path: str, row: int, col: str, line: int | None = None) -> str:
     ln = row + 1 if line is None else line
     return f"{path}: row {row} (data row, 1-based; line {ln}), column {col}"

@@ -17,7 +17,7 @@ from __future__ import annotations
 import contextlib
 import time
 from collections.abc import Iterator
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -34,7 +34,6 @@ if TYPE_CHECKING:  # torch is imported lazily: it costs seconds at start-up
     import torch
 
     from smartcup.model.mlp import SmartcupMLP
-
 
 
 @dataclass
@@ -426,7 +425,3 @@ def predict_torch_deg(net: SmartcupMLP, gauge_pa: np.ndarray) -> np.ndarray:
         return head_to_deg_torch(net.head, out).double().numpy()
 
 
-def config_dict(cfg: TrainConfig) -> dict:
-    d = asdict(cfg)
-    d["hidden"] = list(cfg.hidden)
-    return d
