@@ -43,7 +43,7 @@ FULL_SCALE_PA = FULL_SCALE_CPA / 100
 COUNTS_MIN = 0x19999A
 COUNTS_MAX = 0xE66666
 COUNTS_SPAN = COUNTS_MAX - COUNTS_MIN  # 0xCCCCCC = 13421772
-#: 25 psi exactly, in tenths of a cPa (25 * 6894.757 Pa = 17236892.5 cPa); the spec's
+#: 25 psi exactly (25 * 6894.757 Pa), in tenths of a cPa; the spec's
 #: FULL_SCALE_CPA is it rounded half up.
 FULL_SCALE_DCPA = 172_368_925
 assert (FULL_SCALE_DCPA + 5) // 10 == FULL_SCALE_CPA
