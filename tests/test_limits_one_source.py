@@ -27,11 +27,11 @@ def test_derived_limits_equal_the_spec() -> None:
 
     fs = spec.FULL_SCALE_CPA
     assert fs == 17_236_893  # 25 psi = 17,236,892.5 cPa, rounded half up
-    assert constants.P_MAX_CPA == fs
-    assert sensors.FULL_SCALE_CPA == fs and sensors.FULL_SCALE_PA * 100 == fs
+    assert fs == constants.P_MAX_CPA
+    assert fs == sensors.FULL_SCALE_CPA and fs == sensors.FULL_SCALE_PA * 100
     assert sensors.counts_to_cpa(sensors.COUNTS_MAX) == fs  # the transfer function's top
-    assert simulator.SENSOR_MAX_PA == fs / 100
-    assert table.P_MAX_PA == math.ceil(fs / 100)
+    assert fs / 100 == simulator.SENSOR_MAX_PA
+    assert math.ceil(fs / 100) == table.P_MAX_PA
     assert spec.TARE_MAX_CPA == spec.DEADBAND_MAX_CPA == spec.THRESHOLD_MAX_CPA == fs
     assert round(predict.DEADBAND_MAX_PA * 100) == spec.DEADBAND_MAX_CPA
     assert round(predict.THRESHOLD_MAX_PA * 100) == spec.THRESHOLD_MAX_CPA

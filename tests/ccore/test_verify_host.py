@@ -14,7 +14,6 @@ from smartcup.fixedpoint.quantize import quantize
 from smartcup.fixedpoint.testing import random_model
 from smartcup.hil.engines import CSession
 from smartcup.model.modelfile import save_model
-from smartcup.paths import default_model_path
 from smartcup.predictors import OpenOptions, Outputs
 from smartcup.verification import generate_vectors, run_verification
 
@@ -143,8 +142,6 @@ def test_sigmoid_model_is_refused(tmp_path, capsys):
 
 
 def test_one_million_vectors_default_model(capsys):
-    if not default_model_path().exists():
-        pytest.skip("the default model is not committed yet")
     t0 = time.perf_counter()
     assert main(["verify", "--engine", "host"]) == 0
     text = capsys.readouterr().out

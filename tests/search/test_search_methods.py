@@ -75,19 +75,11 @@ def test_int_path_agrees_with_the_float_path():
 @pytest.mark.emu
 @pytest.mark.cross
 def test_device_gives_the_int_methods_trajectories_step_for_step():
-    from smartcup.hil import protocol as pr
     from smartcup.hil.launchers import launch, model_header_dir
 
     path = search_model_path()
     model = load_model(path)
     with launch("emu-arm", model_header_dir=model_header_dir(path)) as eb:
-        d = pr.Device(eb.url, timeout=2.0)
-        d.sync()
-        version = d.info().protocol_version
-        d.close()
-        if version < 2:
-            pytest.skip(f"emu-arm firmware speaks protocol version {version}: the device "
-                        "method needs the cup-state byte of protocol version 2")
         srcs = make_sources(["mlp_int", "device", "eq1_int", "device_eq1"], model,
                             url=eb.url)
         try:
