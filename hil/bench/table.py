@@ -9,6 +9,7 @@ except predictions/s).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 IMPL_ORDER = ("smartcup-int", "smartcup-int-ref", "python-int", "emlearn", "float-c",
@@ -109,58 +110,74 @@ def format_table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(out)
 
 
-# (label, target, opt, impl, what, metric, op, limit); opt None = every opt measured
+@dataclass(frozen=True)
+class Goal:
+    """A bench goal: the rows of ``target``/``impl``/``what``/``metric`` (at ``opt``; None =
+    every opt measured) judged against ``limit``. Figures over data are judged on the
+    vectors of ``source`` only (rows without a source pass unless ``source_required``)."""
+
+    label: str
+    target: str
+    opt: str | None
+    impl: str
+    what: str
+    metric: str
+    op: str
+    limit: float
+    source: str = "sim"
+    source_required: bool = False
+
+
 GOALS = (
-    ("Cortex-M4 MLP <= 2,000 instructions", "cortex-m4", None, "smartcup-int", "mlp",
-     "instructions", "<=", 2000),
-    ("Cortex-M4 eq. 1 <= 150 instructions", "cortex-m4", None, "smartcup-int", "eq1",
-     "instructions", "<=", 150),
-    ("Cortex-M0+ MLP <= 5,000 instructions (simulated sweep)", "cortex-m0plus", None,
-     "smartcup-int", "mlp", "instructions", "<=", 5000),
-    ("ATmega328P MLP <= 20,000 cycles", "atmega328p", None, "smartcup-int", "mlp", "cycles",
-     "<=", 20000),
-    ("Cortex-M4 -Os core+model <= 3 KB flash", "cortex-m4", "-Os", "smartcup-int",
-     "core+model", "flash_bytes", "<=", 3072),
-    ("Cortex-M4 -Os core+model <= 256 B static RAM", "cortex-m4", "-Os", "smartcup-int",
-     "core+model", "ram_bytes", "<=", 256),
-    ("ATmega328P core+model <= 4 KB flash", "atmega328p", None, "smartcup-int", "core+model",
-     "flash_bytes", "<=", 4096),
-    ("Cortex-M0+ >= 5x fewer instructions than emlearn", "cortex-m0plus", None, "smartcup-int",
-     "mlp", "ratio_vs_emlearn", "<=", 0.2),
-    ("ATmega328P >= 5x fewer cycles than emlearn", "atmega328p", None, "smartcup-int", "mlp",
-     "ratio_vs_emlearn", "<=", 0.2),
-    ("Cortex-M4F no slower than emlearn", "cortex-m4", None, "smartcup-int", "mlp",
-     "ratio_vs_emlearn", "<=", 1.0),
-    ("host >= 1,000,000 integer-reference predictions/s", "host", None, "python-int", "mlp",
-     "predictions_per_s", ">=", 1_000_000),
-    ("host verify of 1,000,000 vectors <= 5 s", "host", None, "smartcup-int", "verify",
-     "verify_seconds", "<=", 5.0),
+    Goal("Cortex-M4 MLP <= 2,000 instructions", "cortex-m4", None, "smartcup-int", "mlp",
+         "instructions", "<=", 2000),
+    Goal("Cortex-M4 eq. 1 <= 150 instructions", "cortex-m4", None, "smartcup-int", "eq1",
+         "instructions", "<=", 150),
+    Goal("Cortex-M0+ MLP <= 5,000 instructions (simulated sweep)", "cortex-m0plus", None,
+         "smartcup-int", "mlp", "instructions", "<=", 5000, source_required=True),
+    Goal("ATmega328P MLP <= 20,000 cycles", "atmega328p", None, "smartcup-int", "mlp",
+         "cycles", "<=", 20000),
+    Goal("Cortex-M4 -Os core+model <= 3 KB flash", "cortex-m4", "-Os", "smartcup-int",
+         "core+model", "flash_bytes", "<=", 3072),
+    Goal("Cortex-M4 -Os core+model <= 256 B static RAM", "cortex-m4", "-Os", "smartcup-int",
+         "core+model", "ram_bytes", "<=", 256),
+    Goal("ATmega328P core+model <= 4 KB flash", "atmega328p", None, "smartcup-int",
+         "core+model", "flash_bytes", "<=", 4096),
+    Goal("Cortex-M0+ >= 5x fewer instructions than emlearn", "cortex-m0plus", None,
+         "smartcup-int", "mlp", "ratio_vs_emlearn", "<=", 0.2),
+    Goal("ATmega328P >= 5x fewer cycles than emlearn", "atmega328p", None, "smartcup-int",
+         "mlp", "ratio_vs_emlearn", "<=", 0.2),
+    Goal("Cortex-M4F no slower than emlearn", "cortex-m4", None, "smartcup-int", "mlp",
+         "ratio_vs_emlearn", "<=", 1.0),
+    Goal("host >= 1,000,000 integer-reference predictions/s", "host", None, "python-int",
+         "mlp", "predictions_per_s", ">=", 1_000_000),
+    Goal("host verify of 1,000,000 vectors <= 5 s", "host", None, "smartcup-int", "verify",
+         "verify_seconds", "<=", 5.0),
 )
 
 
 def goal_lines(rows: list[dict[str, Any]]) -> list[str]:
     """One line per goal and opt level: the figure and whether it is met."""
     out = []
-    for label, target, opt, impl, what, metric, op, limit in GOALS:
+    for g in GOALS:
         for r in rows:
-            if (r["target"], r["impl"], r["what"], r["metric"]) != (target, impl, what, metric):
+            if (r["target"], r["impl"], r["what"], r["metric"]) != (g.target, g.impl, g.what,
+                                                                      g.metric):
                 continue
-            if opt is not None and r["opt"] != opt:
+            if g.opt is not None and r["opt"] != g.opt:
                 continue
-            if metric.startswith("ratio_vs_") and r.get("of") not in ("instructions", "cycles"):
+            if g.metric.startswith("ratio_vs_") and r.get("of") not in ("instructions", "cycles"):
                 continue
-            if "simulated sweep" in label and r.get("source") != "sim":
+            if r.get("source", g.source if not g.source_required else None) != g.source:
                 continue
-            if "source" in r and "simulated sweep" not in label and r["source"] != "sim":
-                continue  # speed goals are judged on the simulated sweep
-            if metric == "verify_seconds" and r.get("n", 0) < 1_000_000:
-                label_n = f"{label} (measured on {r.get('n')} vectors)"
+            if g.metric == "verify_seconds" and r.get("n", 0) < 1_000_000:
+                label_n = f"{g.label} (measured on {r.get('n')} vectors)"
             else:
-                label_n = label
+                label_n = g.label
             if "source" in r:
                 label_n += f" [source {r['source']}, n {r.get('n')}]"
             v = r["value"]
-            ok = v <= limit if op == "<=" else v >= limit
+            ok = v <= g.limit if g.op == "<=" else v >= g.limit
             out.append(f"{'met   ' if ok else 'MISSED'}  {label_n} [{r['opt'] or '-'}]: {_fmt(v)}")
     return out
 
