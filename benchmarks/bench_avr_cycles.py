@@ -7,7 +7,8 @@ runner, which times every call of the named functions exactly (simavr is cycle
 accurate): from the function's first instruction to the instruction after its RET,
 with and without the interrupt handlers that ran meanwhile (timer 0, UART, TWI).
 
-- eq. 1 and MLP: ``sc_eq1_predict`` / ``sc_mlp_predict`` on injected PREDICT frames.
+- eq. 1 and MLP: ``sc_eq1_predict`` / ``sc_mlp_predict_flags`` (the MLP entry of PREDICT
+  and of the stream) on injected PREDICT frames.
 - full loop: the binary stream running, all four chambers valid: from one conversion
   start of chamber 0 to the next (start 4 conversions, wait for them, read the 4
   sensors over I2C at 400 kHz, tare, eq. 1, MLP, send the record). Reported as the
@@ -53,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
     from smartcup.paths import default_model_path
 
     model = args.model or default_model_path()
-    funcs = ["sc_eq1_predict", "sc_mlp_predict", "sc_sensors_poll"]
+    funcs = ["sc_eq1_predict", "sc_mlp_predict_flags", "sc_sensors_poll"]
     board, ctl = launch_profiled(funcs, model_header_dir=model_header_dir(model))
     rows: list[dict[str, object]] = []
     with board:
@@ -65,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
         ctl.reset_cycles()
         dev.predict(g.tolist())
         st = ctl.cycles()["regions"]
-        for name, what in (("sc_eq1_predict", "eq1"), ("sc_mlp_predict", "mlp")):
+        for name, what in (("sc_eq1_predict", "eq1"), ("sc_mlp_predict_flags", "mlp")):
             r = st[name]
             n = r["count"]
             rows.append({"what": what, "calls": n, "cycles_min": r["pure_min"],
