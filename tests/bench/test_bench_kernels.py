@@ -3,9 +3,11 @@
 - host: sc_dense_ref / sc_requant_ref against the Python formulas on random layers
   (negative inputs, odd sizes, every shift 1..62), and the MLP against the Python
   integer reference;
-- Cortex-M4 (unicorn): sc_layer_dsp (its activations interleaved, SC_ACT_POS) and
-  sc_requant_umlal against the reference kernels in the same image, and sc_mlp_predict
-  and sc_mlp_trace against the Python reference;
+- Cortex-M4 and M0+ (unicorn): the reference kernels (the optimised kernels' fallbacks)
+  against the Python formulas;
+- Cortex-M4 (unicorn): sc_layer_dsp (its activations in the target's layout, SC_ACT_POS)
+  against the Python formulas, and sc_mlp_predict and sc_mlp_trace against the Python
+  reference;
 - Cortex-M0+ (unicorn): sc_layer_v6m likewise;
 - ATmega328P (simavr): sc_dense_avr / sc_requant_avr against the reference kernels
   on tables in flash, and sc_mlp_predict against the Python reference.
@@ -178,18 +180,18 @@ def _arm_requant(a, name, acc, m, s):
 
 @pytest.mark.cross
 @pytest.mark.parametrize("opt", ["-O2", "-Os"])
-@pytest.mark.parametrize(("target", "requant"), [("cortex-m4", "sc_requant_umlal")])
-def test_cortex_m_kernels_equal_reference(target: str, requant: str, opt: str) -> None:
-    model = models.random_bench_model(12)
-    a = _arm_image(target, model, [("requant", requant)], opt)
+@pytest.mark.parametrize("target", ["cortex-m4", "cortex-m0plus"])
+def test_cortex_m_reference_kernels_equal_python(target: str, opt: str) -> None:
+    """sc_dense_ref and sc_requant_ref as built for the target (the fallbacks of its
+    layer kernel, and the kernels of -DSC_USE_REF_KERNELS) against the Python formulas."""
+    a = _arm_image(target, models.random_bench_model(12), [], opt)
     rng = np.random.default_rng(RNG_SEED + 2)
-    for w, b, x in _layer_cases(rng, 20):  # the reference dense kernel of the image
+    for w, b, x in _layer_cases(rng, 20):
         assert np.array_equal(_arm_dense(a, "sc_dense_ref", w, b, x), _ref_dense(w, b, x))
     for _ in range(3):
         acc, m, s = _requant_cases(rng, 2000)
-        got = _arm_requant(a, requant, acc, m, s)
-        assert np.array_equal(got, _arm_requant(a, "sc_requant_ref", acc, m, s))
-        assert np.array_equal(got, _ref_requant(acc, m, s))
+        assert np.array_equal(_arm_requant(a, "sc_requant_ref", acc, m, s),
+                              _ref_requant(acc, m, s))
 
 
 def _interleave(v: np.ndarray) -> np.ndarray:

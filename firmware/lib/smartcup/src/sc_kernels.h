@@ -1,36 +1,105 @@
 /*
- * Kernel selection of the smartcup core (included by sc_mlp.c before it picks
- * SC_DENSE_KERNEL / SC_REQUANT_KERNEL).
+ * Kernel selection and activation layout of the smartcup core: the one table of
+ * what each target runs by default. The switches that override it are listed in
+ * smartcup.h ("compile switches"). Included by the core's C files and by
+ * sc_layer_dsp.S: everything outside the __ASSEMBLER__ guard is preprocessor only.
  *
- * By default the optimised kernels of the target are used:
- *   Cortex-M4/M7 (ARMv7E-M, DSP)  sc_layer_dsp (dense and requantisation fused,
- *                                 sc_layer_dsp.S; activations interleaved, below)
- *   Cortex-M3 (ARMv7-M)           sc_dense_ref   + sc_requant_umlal
- *   Cortex-M0/M0+ (ARMv6-M)       sc_layer_v6m (dense with zero inputs skipped and requantisation
- *                                 fused) (sc_kernels_arm.c over sc_layer4_v6m.S and
- *                                 sc_dense2_v6m.S)
- *   AVR                           sc_dense_avr   + sc_requant_avr    (sc_kernels_avr.c;
- *                                 sc_dense_avr_small when the model's dims allow, below)
- *   anything else (64-bit hosts)  sc_dense_ref   + sc_requant_ref    (the fastest there)
- * On ARMv7-M the atan2 division uses UDIV (SC_DIV_Q16 below).
- * Every one equals the plain reference kernels bit for bit (tests/test_bench_kernels.py).
- * -DSC_USE_REF_KERNELS selects the reference kernels; -DSC_DENSE_KERNEL=name /
- * -DSC_REQUANT_KERNEL=name select any kernel explicitly.
+ *   target                          layer loop kernels (sc_mlp.c)         atan2 division
+ *   Cortex-M4/M7 (ARMv7E-M, DSP)    sc_layer_dsp: dense and requantisation SC_DIV_Q16 =
+ *                                   fused (sc_layer_dsp.S, its leftover    sc_div_q16_udiv
+ *                                   rows in sc_kernels_arm.c)              (UDIV, below)
+ *   Cortex-M0/M0+ (ARMv6-M)         sc_layer_v6m: zero inputs skipped,     restoring loop
+ *                                   requantisation fused (sc_kernels_arm.c
+ *                                   over sc_layer4_v6m.S, sc_dense2_v6m.S)
+ *   AVR                             sc_dense_avr_small when every layer    restoring loop
+ *                                   has at most 32 inputs, else
+ *                                   sc_dense_avr; sc_requant_avr
+ *                                   (sc_kernels_avr.c over sc_dense_avr.S,
+ *                                   sc_requant_avr.S)
+ *   anything else (hosts, ARM       sc_dense_ref + sc_requant_ref          restoring loop
+ *   without DSP or ARMv6-M, ...)    (sc_dense_ref.c; the fastest on hosts)
  *
- * Interleaved activations (SC_ACT_INTERLEAVED = 1: the default kernel of DSP targets
- * except at -Os, where the kernel repacks pairs with PKH instead, the smaller code; an
- * explicit -DSC_LAYER_KERNEL=sc_layer_dsp needs SC_ACT_INTERLEAVED to match): the
- * layer kernel reads its n inputs and writes its n outputs (int16) with the values of
- * each full group of four, a[4g..4g+3], stored in the order a[4g], a[4g+2], a[4g+1],
- * a[4g+3] (the elements past the last full group in order): SC_ACT_POS(i, n) is where
- * a[i] is stored. The 32-bit words of a group are then the pairs (a0, a2) and (a1, a3)
- * that SMLAD takes against the halfword pairs SXTB16 makes of four int8 weights. The
- * permutation swaps two positions, so it is its own inverse. Only the activation
- * buffers of sc_mlp.c see it; the model tables and every result are unchanged.
+ * Every kernel equals the plain reference kernels bit for bit
+ * (tests/bench/test_bench_kernels.py).
+ *
+ * Activation layout (one per target, SC_ACT_INTERLEAVED): where sc_mlp.c's activation
+ * buffers keep a[i] for the fused layer kernel of the target. 1 on ARMv7E-M with DSP
+ * except at -Os (there sc_layer_dsp repacks pairs with PKH instead, the smaller code),
+ * 0 everywhere else. Interleaved, each full group of four, a[4g..4g+3], is stored in
+ * the order a[4g], a[4g+2], a[4g+1], a[4g+3] (the elements past the last full group in
+ * order): SC_ACT_POS(i, n) is where a[i] of n is stored. The 32-bit words of a group
+ * are then the pairs (a0, a2) and (a1, a3) that SMLAD takes against the halfword pairs
+ * SXTB16 makes of four int8 weights. The permutation swaps two positions, so it is its
+ * own inverse. Only the activation buffers of sc_mlp.c and the fused kernel see it
+ * (the separate dense and requantisation kernels always see the plain order); the
+ * model tables and every result are unchanged.
  */
 #ifndef SC_KERNELS_H
 #define SC_KERNELS_H
 
+/* ---- activation layout ------------------------------------------------------ */
+#if defined(__arm__) && defined(__ARM_FEATURE_DSP) && !defined(__OPTIMIZE_SIZE__)
+#define SC_ACT_INTERLEAVED 1
+#else
+#define SC_ACT_INTERLEAVED 0
+#endif
+#if SC_ACT_INTERLEAVED
+/* positions 1 and 2 of each full group of four swapped */
+#define SC_ACT_POS(i, n)                                                                   \
+    ((uint32_t)(i) < ((uint32_t)(n) & ~3u)                                                 \
+         ? (((uint32_t)(i) & ~3u) | (((uint32_t)(i) & 1u) << 1) | (((uint32_t)(i) >> 1) & 1u)) \
+         : (uint32_t)(i))
+#else
+#define SC_ACT_POS(i, n) ((uint32_t)(i))
+#endif
+
+/* ---- default kernels ---------------------------------------------------------- */
+/* AVR: when smartcup_model.h is included (sc_mlp.c) and every layer suits
+ * sc_dense_avr_small (at most 32 inputs), sc_mlp uses it and sc_dense_ref is not
+ * linked. */
+#if defined(__AVR__) && defined(SC_MODEL_N_IN) && SC_MODEL_N_IN <= 32 && \
+    SC_MODEL_MAX_WIDTH <= 32
+#define SC_AVR_MODEL_DIMS_SMALL 1
+#else
+#define SC_AVR_MODEL_DIMS_SMALL 0
+#endif
+
+#if !defined(SC_USE_REF_KERNELS)
+/* Cortex-M4/M7 and M0/M0+: one fused layer kernel unless kernels are chosen
+ * explicitly. */
+#if !defined(SC_LAYER_KERNEL) && !defined(SC_DENSE_KERNEL) && !defined(SC_REQUANT_KERNEL)
+#if defined(__arm__) && defined(__ARM_FEATURE_DSP)
+#define SC_LAYER_KERNEL sc_layer_dsp
+#elif defined(__arm__) && defined(__ARM_ARCH_6M__)
+#define SC_LAYER_KERNEL sc_layer_v6m
+#endif
+#endif /* SC_LAYER_KERNEL */
+#if defined(__AVR__) && !defined(SC_DENSE_KERNEL)
+#if SC_AVR_MODEL_DIMS_SMALL
+#define SC_DENSE_KERNEL sc_dense_avr_small
+#else
+#define SC_DENSE_KERNEL sc_dense_avr
+#endif
+#endif
+#if defined(__AVR__) && !defined(SC_REQUANT_KERNEL)
+#define SC_REQUANT_KERNEL sc_requant_avr
+#endif
+#endif /* SC_USE_REF_KERNELS */
+
+/* everywhere else, and for what is not chosen above */
+#if !defined(SC_DENSE_KERNEL)
+#define SC_DENSE_KERNEL sc_dense_ref
+#endif
+#if !defined(SC_REQUANT_KERNEL)
+#define SC_REQUANT_KERNEL sc_requant_ref
+#endif
+#if !defined(SC_LAYER_KERNEL)
+#define SC_LAYER_KERNEL NULL /* separate dense and requantisation kernels */
+#endif
+
+#ifndef __ASSEMBLER__
+
+#include <stddef.h>
 #include <stdint.h>
 
 #include "smartcup.h"
@@ -42,14 +111,10 @@ typedef void (*sc_layer_fn)(const int8_t *w, const int32_t *b, const int16_t *in
                             uint16_t n_in, uint16_t n_out, int32_t *acc, const int32_t *m,
                             const uint8_t *s, int16_t *out);
 #if defined(__arm__) && defined(__ARM_FEATURE_DSP)
-/* in and out interleaved (SC_ACT_POS) unless built with -Os */
+/* in and out in the target's activation layout (SC_ACT_POS) */
 void sc_layer_dsp(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
                   uint16_t n_out, int32_t *acc, const int32_t *m, const uint8_t *s,
                   int16_t *out);
-#endif
-#if defined(__arm__) && (defined(__ARM_ARCH_7EM__) || defined(__ARM_ARCH_7M__))
-void sc_requant_umlal(const int32_t *acc, const int32_t *m, const uint8_t *s, uint16_t n,
-                      int16_t *out);
 #endif
 #if defined(__arm__) && defined(__ARM_ARCH_6M__)
 /* Arguments of sc_layer4_v6m (word offsets fixed in sc_layer4_v6m.S); the asm copies
@@ -83,70 +148,15 @@ void sc_requant_avr(const int32_t *acc, const int32_t *m, const uint8_t *s, uint
                     int16_t *out);
 #endif
 
-/* AVR: when smartcup_model.h is included (sc_mlp.c) and every layer suits
- * sc_dense_avr_small (at most 32 inputs), sc_mlp uses it and sc_dense_ref is not
- * linked. */
-#if defined(__AVR__) && defined(SC_MODEL_N_IN) && SC_MODEL_N_IN <= 32 && \
-    SC_MODEL_MAX_WIDTH <= 32
-#define SC_AVR_MODEL_DIMS_SMALL 1
-#else
-#define SC_AVR_MODEL_DIMS_SMALL 0
-#endif
-
-#if !defined(SC_USE_REF_KERNELS)
-/* Cortex-M4/M7 and M0/M0+: one fused layer kernel unless kernels are chosen
- * explicitly. */
-#if !defined(SC_LAYER_KERNEL) && !defined(SC_DENSE_KERNEL) && !defined(SC_REQUANT_KERNEL)
-#if defined(__arm__) && defined(__ARM_FEATURE_DSP)
-#define SC_LAYER_KERNEL sc_layer_dsp
-#if !defined(__OPTIMIZE_SIZE__)
-#define SC_ACT_INTERLEAVED 1 /* sc_layer_dsp.S likewise: in order at -Os */
-#endif
-#elif defined(__arm__) && defined(__ARM_ARCH_6M__)
-#define SC_LAYER_KERNEL sc_layer_v6m
-#endif
-#endif /* SC_LAYER_KERNEL */
-#if !defined(SC_DENSE_KERNEL)
-#if defined(__arm__) && (defined(__ARM_ARCH_7EM__) || defined(__ARM_ARCH_7M__))
-#define SC_DENSE_KERNEL sc_dense_ref
-#elif defined(__AVR__) && SC_AVR_MODEL_DIMS_SMALL
-#define SC_DENSE_KERNEL sc_dense_avr_small
-#elif defined(__AVR__)
-#define SC_DENSE_KERNEL sc_dense_avr
-#else
-#define SC_DENSE_KERNEL sc_dense_ref
-#endif
-#endif /* SC_DENSE_KERNEL */
-#if !defined(SC_REQUANT_KERNEL)
-#if defined(__arm__) && (defined(__ARM_ARCH_7EM__) || defined(__ARM_ARCH_7M__))
-#define SC_REQUANT_KERNEL sc_requant_umlal
-#elif defined(__AVR__)
-#define SC_REQUANT_KERNEL sc_requant_avr
-#else
-#define SC_REQUANT_KERNEL sc_requant_ref
-#endif
-#endif /* SC_REQUANT_KERNEL */
-#endif /* SC_USE_REF_KERNELS */
-
-#if !defined(SC_ACT_INTERLEAVED)
-#define SC_ACT_INTERLEAVED 0
-#endif
-/* Where activation i of n is stored when interleaved (positions 1 and 2 of each full
- * group of four swapped). */
-#define SC_ACT_POS(i, n)                                                                   \
-    ((uint32_t)(i) < ((uint32_t)(n) & ~3u)                                                 \
-         ? (((uint32_t)(i) & ~3u) | (((uint32_t)(i) & 1u) << 1) | (((uint32_t)(i) >> 1) & 1u)) \
-         : (uint32_t)(i))
-
 /* Exact r = floor(num * 2^16 / den) for 0 <= num < den (the atan2 ratio), used by
  * sc_atan2.c instead of its 16-step restoring division where a divider exists.
- * ARMv7-M (UDIV): for den >= 2^16 with k = clz(den), D = den >> (16 - k) is in
+ * ARMv7E-M (UDIV): for den >= 2^16 with k = clz(den), D = den >> (16 - k) is in
  * [2^15, 2^16) and q = (num << k) / D satisfies q* <= q <= q* + 2 for the true
  * q* (D * 2^(16-k) <= den < (D + 1) * 2^(16-k) and num << k < (D + 1) * 2^16, so
  * q - q* < (num << k) / (D (D + 1)) + 1 < 2^16 / D + 1 <= 3); at most two steps
  * down while q * den > num * 2^16 (a 64-bit UMULL compare) give q*. */
 #if !defined(SC_USE_REF_KERNELS) && !defined(SC_DIV_Q16)
-#if defined(__arm__) && (defined(__ARM_ARCH_7EM__) || defined(__ARM_ARCH_7M__))
+#if defined(__arm__) && defined(__ARM_ARCH_7EM__)
 static inline uint32_t sc_div_q16_udiv(uint32_t num, uint32_t den)
 {
     uint32_t k, q;
@@ -165,5 +175,7 @@ static inline uint32_t sc_div_q16_udiv(uint32_t num, uint32_t den)
 #define SC_DIV_Q16(num, den) sc_div_q16_udiv((num), (den))
 #endif
 #endif /* SC_DIV_Q16 */
+
+#endif /* __ASSEMBLER__ */
 
 #endif /* SC_KERNELS_H */

@@ -7,14 +7,7 @@
  * each block's four sums while they are in registers (SMMULR + USAT), in
  * sc_layer_dsp.S with its proofs; here the rows it leaves (sc_layer_dsp_rest) and
  * its exact fallback (sc_requant_dsp_exact). Their activations (in, out) are
- * interleaved (SC_ACT_POS, sc_kernels.h) except at -Os.
- *
- * sc_requant_umlal (ARMv7-M): for 16 <= s <= 32 and 0 <= m < 2^15,
- * floor((acc * m + 2^(s-1)) / 2^s) == floor((acc * (m << (32 - s)) + 2^31) / 2^32)
- * (numerator and denominator multiplied by 2^(32-s)); m << (32-s) < 2^31, so the
- * signed 64-bit product is exact for either sign of acc, and the result is the high
- * word of one SMLAL (then ReLU and the clamp to 32767). Other shifts or
- * multipliers take the reference formula.
+ * in the activation layout of the target (SC_ACT_POS, sc_kernels.h).
  *
  * sc_layer_v6m (ARMv6-M, Cortex-M0/M0+): a whole layer over the list of its
  * nonzero inputs, four rows per pass, with the requantisation in registers (the
@@ -27,13 +20,6 @@
 
 #if defined(__arm__) && defined(__ARM_FEATURE_DSP)
 
-/* Where sc_layer_dsp's activation i of n is stored (interleaved unless -Os). */
-#if SC_ACT_INTERLEAVED
-#define SC_DSP_POS(i, n) SC_ACT_POS(i, n)
-#else
-#define SC_DSP_POS(i, n) (i)
-#endif
-
 void sc_requant_dsp_exact(const int32_t *acc, const int32_t *m, const uint8_t *s,
                           uint16_t n, int16_t *out);
 
@@ -42,7 +28,7 @@ void sc_requant_dsp_exact(const int32_t *acc, const int32_t *m, const uint8_t *s
  * v + 2^(s-1) < 2^s, so the result is <= 0 and ReLU gives 0. v >= 0, s >= 1:
  * floor((v + 2^(s-1)) / 2^s) = floor((floor(v / 2^(s-1)) + 1) / 2) (nested floors
  * with integer divisors compose), i.e. s - 1 single-bit shifts, + 1, one more
- * shift; s == 0: v. out is interleaved over its n values (SC_DSP_POS). */
+ * shift; s == 0: v. out is in the activation layout over its n values (SC_ACT_POS). */
 void sc_requant_dsp_exact(const int32_t *acc, const int32_t *m, const uint8_t *s,
                           uint16_t n, int16_t *out)
 {
@@ -57,7 +43,7 @@ void sc_requant_dsp_exact(const int32_t *acc, const int32_t *m, const uint8_t *s
             }
             r = (r + 1u) >> 1;
         }
-        out[SC_DSP_POS(j, n)] = (int16_t)(r > (uint64_t)SC_ACT_MAX ? (uint64_t)SC_ACT_MAX : r);
+        out[SC_ACT_POS(j, n)] = (int16_t)(r > (uint64_t)SC_ACT_MAX ? (uint64_t)SC_ACT_MAX : r);
     }
 }
 
@@ -67,7 +53,8 @@ void sc_layer_dsp_rest(const int8_t *w, const int32_t *b, const int16_t *in, uin
 
 /* Rows sc_layer_dsp leaves (n_out % 4 rows other than the two of a head, or every
  * row when n_in % 4 != 0 or n_out < 2 (< 4 at -Os)); m == NULL: no requantisation.
- * in and out are interleaved over their n_in and n_out values (SC_DSP_POS). */
+ * in and out are in the activation layout over their n_in and n_out values
+ * (SC_ACT_POS). */
 void sc_layer_dsp_rest(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
                        uint16_t n_out, int32_t *acc, const int32_t *m, const uint8_t *s,
                        int16_t *out)
@@ -78,7 +65,7 @@ void sc_layer_dsp_rest(const int8_t *w, const int32_t *b, const int16_t *in, uin
         const int8_t *w0 = w + j * n;
         int32_t s0 = b[j];
         for (i = 0; i < n; i++) {
-            s0 += (int32_t)w0[i] * (int32_t)in[SC_DSP_POS(i, n)];
+            s0 += (int32_t)w0[i] * (int32_t)in[SC_ACT_POS(i, n)];
         }
         acc[j] = s0;
     }
@@ -89,41 +76,7 @@ void sc_layer_dsp_rest(const int8_t *w, const int32_t *b, const int16_t *in, uin
 
 #endif /* __ARM_FEATURE_DSP */
 
-#if defined(__arm__) && (defined(__ARM_ARCH_7EM__) || defined(__ARM_ARCH_7M__))
-
-#include <arm_acle.h>
-
-void sc_requant_umlal(const int32_t *acc, const int32_t *m, const uint8_t *s, uint16_t n,
-                      int16_t *out)
-{
-    const int32_t *end = acc + n;
-    while (acc != end) {
-        int32_t t = *acc++;
-        int32_t mj = *m++;
-        uint32_t k = 32u - (uint32_t)*s++; /* 0..16 for 16 <= s <= 32 */
-        int32_t hi;
-        if (k <= 16u && (uint32_t)mj < 32768u) {
-            /* m << k < 2^31: one SMLAL, exact for any sign of acc */
-            uint32_t lo = 0x80000000u;
-            hi = 0;
-            __asm__("smlal %0, %1, %2, %3"
-                    : "+r"(lo), "+r"(hi)
-                    : "r"(t), "r"((int32_t)((uint32_t)mj << k)));
-        } else {
-            int64_t v = sc_rshift_round64((int64_t)t * mj, (uint8_t)(32u - k));
-            hi = v > SC_ACT_MAX ? SC_ACT_MAX : (v < 0 ? 0 : (int32_t)v);
-        }
-        *out++ = (int16_t)__usat(hi, 15); /* ReLU and the clamp to 32767 */
-    }
-}
-
-#endif /* ARMv7-M */
-
-
 #if defined(__arm__) && defined(__ARM_ARCH_6M__)
-
-
-
 
 /* A whole layer (sc_layer_fn) on ARMv6-M.
  *

@@ -43,13 +43,9 @@
  * block is requantised by sc_requant_dsp_exact (its sums are stored; it writes the
  * four outputs interleaved too). */
 
+#include "sc_kernels.h" /* SC_ACT_INTERLEAVED: the activation layout */
+
 #if defined(__arm__) && defined(__ARM_FEATURE_DSP)
-/* SC_ACT_INTERLEAVED of sc_kernels.h: interleaved activations except at -Os */
-#if defined(__OPTIMIZE_SIZE__)
-#define SC_DSP_IL 0
-#else
-#define SC_DSP_IL 1
-#endif
 	.syntax unified
 	.thumb
 #if defined(__ARM_PCS_VFP)
@@ -70,7 +66,7 @@ sc_layer_dsp:
 	cmp r3, #0
 	beq 6f
 	ldrh r12, [sp]	/* n_out */
-#if SC_DSP_IL
+#if SC_ACT_INTERLEAVED
 	cmp r12, #2
 #else
 	cmp r12, #4
@@ -87,7 +83,7 @@ sc_layer_dsp:
 	mov r5, r0
 	mov r12, r3
 	add r7, r2, r3, lsl #1	/* end of the activations */
-#if SC_DSP_IL
+#if SC_ACT_INTERLEAVED
 	cmp lr, r4
 	beq 4f	/* no block of four rows (n_out 2 or 3) */
 #endif
@@ -95,7 +91,7 @@ sc_layer_dsp:
 	ldm lr!, {r0, r1, r2, r3}	/* the biases of the block */
 	ldr r4, [sp, #48]	/* in */
 	add r6, r5, r12, lsl #1	/* row 2 */
-#if SC_DSP_IL /* two groups per pass; -Os: one */
+#if SC_ACT_INTERLEAVED /* two groups per pass; -Os: one */
 	tst r12, #4
 	bne 3f	/* an odd number of groups: the first one is the second half of a pass */
 2:
@@ -123,7 +119,7 @@ sc_layer_dsp:
 	smlad r2, r9, r11, r2
 #endif
 3:
-#if SC_DSP_IL
+#if SC_ACT_INTERLEAVED
 	ldr r10, [r4], #4	/* (a0, a2): the activations are interleaved */
 	ldr r11, [r4], #4	/* (a1, a3) */
 #else /* in order: (a0, a1), (a2, a3) repacked */
@@ -153,7 +149,7 @@ sc_layer_dsp:
 	sxtb16 r9, r8, ror #8
 	smlad r2, r9, r11, r2
 	cmp r4, r7
-#if SC_DSP_IL
+#if SC_ACT_INTERLEAVED
 	bne 2b
 #else
 	bne 3b
@@ -191,7 +187,7 @@ sc_layer_dsp:
 	lsl r11, r11, r6
 	smmulr r3, r3, r11
 	usat r3, #15, r3
-#if SC_DSP_IL
+#if SC_ACT_INTERLEAVED
 	pkhbt r0, r0, r2, lsl #16	/* (q0, q2), (q1, q3): out interleaved */
 	pkhbt r1, r1, r3, lsl #16
 	ldr r4, [sp, #72]
@@ -212,7 +208,7 @@ sc_layer_dsp:
 4:	/* the rows after the blocks: w = r5, b = lr */
 	ldr r4, [sp, #56]
 	cbz r4, 9f
-#if SC_DSP_IL
+#if SC_ACT_INTERLEAVED
 	ldr r6, [sp, #64]	/* m */
 	cmp r4, #2
 	it eq

@@ -5,7 +5,7 @@
 
 #include "sc_internal.h"
 #include "smartcup.h"
-#include "sc_kernels.h" /* kernel selection (SC_DENSE_KERNEL, SC_REQUANT_KERNEL) */
+#include "sc_kernels.h" /* the kernels and the activation layout of the target */
 
 #if !defined(SC_MODEL_FORMAT_VERSION) || SC_MODEL_FORMAT_VERSION != SC_FORMAT_VERSION
 #error "smartcup_model.h has a different format version than this core: re-export it"
@@ -15,16 +15,6 @@
 #endif
 #if SC_MODEL_N_LAYERS + 1 > SC_INFO_MAX_DIMS
 #error "smartcup_model.h: too many layers"
-#endif
-
-#ifndef SC_DENSE_KERNEL
-#define SC_DENSE_KERNEL sc_dense_ref
-#endif
-#ifndef SC_REQUANT_KERNEL
-#define SC_REQUANT_KERNEL sc_requant_ref
-#endif
-#ifndef SC_LAYER_KERNEL
-#define SC_LAYER_KERNEL NULL /* separate dense and requantisation kernels */
 #endif
 
 typedef struct {
@@ -164,30 +154,9 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
 
     /* 2./3. dense layers; hidden ones requantised to int16 0..SC_ACT_MAX */
 #if SC_MLP_UNROLL
-    if (layer != NULL && trace == NULL && flags == NULL) { /* as the loop below */
-        _Pragma("GCC unroll 16")
-        for (l = 0; l < SC_MODEL_N_LAYERS; l++) {
-            uint16_t n_in = SC_READ_U8(&sc_model_dims[l]);
-            uint16_t n_out = SC_READ_U8(&sc_model_dims[l + 1u]);
-            uint8_t hidden = l + 1u < SC_MODEL_N_LAYERS;
-            layer(&sc_model_w[woff], &sc_model_b[boff], act[cur], n_in, n_out, acc,
-                  hidden ? &sc_model_m[qoff] : NULL, hidden ? &sc_model_s[qoff] : NULL,
-                  act[cur ^ 1u]);
-            if (hidden) {
-                cur ^= 1u;
-                qoff += n_out;
-            }
-            woff += (size_t)n_in * n_out;
-            boff += n_out;
-        }
-        l = SC_MODEL_N_LAYERS; /* the loop below is skipped */
-    } else {
-        l = 0;
-    }
-#else
-    l = 0;
+    _Pragma("GCC unroll 16")
 #endif
-    for (; l < SC_MODEL_N_LAYERS; l++) {
+    for (l = 0; l < SC_MODEL_N_LAYERS; l++) {
         uint16_t n_in = SC_READ_U8(&sc_model_dims[l]);
         uint16_t n_out = SC_READ_U8(&sc_model_dims[l + 1u]);
         uint8_t hidden = l + 1u < SC_MODEL_N_LAYERS;
