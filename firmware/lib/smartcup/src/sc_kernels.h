@@ -142,6 +142,9 @@ void sc_layer_v6m(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t
 #if defined(__AVR__)
 void sc_dense_avr(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
                   uint16_t n_out, int32_t *acc);
+/* sc_dense_avr_small (sc_dense_avr.S): 1 <= n_in <= 32, n_out <= 255, no fallback, so an
+ * image whose layers all qualify does not link sc_dense_ref; sc_dense_avr: any dims;
+ * sc_requant_avr (sc_requant_avr.S). */
 void sc_dense_avr_small(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
                         uint16_t n_out, int32_t *acc);
 void sc_requant_avr(const int32_t *acc, const int32_t *m, const uint8_t *s, uint16_t n,

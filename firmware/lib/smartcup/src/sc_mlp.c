@@ -93,11 +93,11 @@ SC_MLP_INLINE uint8_t envelope_bits(const int16_t *v, uint16_t n, int16_t lo, ui
     return 0u;
 }
 
-/* sc_mlp_predict with a fused layer kernel on ARM unrolls its layer loop at compile
- * time (the dims and table offsets become constants, the loop bookkeeping goes): about
- * 70-100 fewer instructions per call. Done where speed is asked for (-O2), and on
- * ARMv6-M also at -Os (+15 B); AVR and Cortex-M4 at -Os keep the loop (flash first;
- * AVR's tables are PROGMEM reads that do not fold). */
+/* On ARM the layer loop is unrolled at compile time (the dims and table offsets become
+ * constants, the loop bookkeeping goes): about 70-100 fewer instructions per
+ * sc_mlp_predict with a fused layer kernel. Done where speed is asked for (-O2), and on
+ * ARMv6-M also at -Os; AVR and Cortex-M4 at -Os keep the loop (flash first; AVR's
+ * tables are PROGMEM reads that do not fold). */
 #if defined(__arm__) && defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 8 && \
     (!defined(__OPTIMIZE_SIZE__) || defined(__ARM_ARCH_6M__))
 #define SC_MLP_UNROLL 1
