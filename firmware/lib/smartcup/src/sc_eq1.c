@@ -5,7 +5,7 @@
 /* The dead-band compare vx^2 + vy^2 < db^2 without 64-bit arithmetic: on AVR the
  * uint64 products and compare link __muldi3/__umulsidi3/__adddi3/__cmpdi2 (~600 B
  * with the inline code) and avr-gcc's 32-bit code for it is no smaller; byte loops
- * are. Default there; -DSC_EQ1_DEADBAND_32 selects it anywhere (a host test does). */
+ * are. The switch SC_EQ1_DEADBAND_32 (smartcup.h), defined there by default. */
 #if defined(__AVR__) && !defined(SC_EQ1_DEADBAND_32)
 #define SC_EQ1_DEADBAND_32
 #endif

@@ -9,8 +9,7 @@
 /* The one rounding rule: floor((v + 2^(s-1)) / 2^s) for s >= 1, v for s == 0.
  * Negative values use ~((~t) >> s), which is floor(t / 2^s) without relying on the
  * implementation-defined >> of negative numbers. Callers guarantee no overflow
- * (the export proves it). SC_TEST_FLIP_ROUNDING makes it round half down: a
- * deliberately wrong build that verification must catch. */
+ * (the export proves it). SC_TEST_FLIP_ROUNDING: see smartcup.h. */
 #ifdef SC_TEST_FLIP_ROUNDING
 #define SC_HALF64(s) ((((int64_t)1) << ((s) - 1)) - 1)
 #define SC_HALF32(s) ((((int32_t)1) << ((s) - 1)) - 1)

@@ -21,6 +21,43 @@
 #ifndef SMARTCUP_H
 #define SMARTCUP_H
 
+/* ---- compile switches ---------------------------------------------------------
+ * The one list of the core's build options (-D on the compiler's command line; the
+ * other files refer here). With none of them the core runs the target's default
+ * kernels, the table in sc_kernels.h. Explicit kernel names win over the defaults.
+ *
+ *   SC_USE_REF_KERNELS       the plain reference kernels (sc_dense_ref + sc_requant_ref)
+ *                            and atan2's restoring division on every target.
+ *                            Default: undefined (the target's optimised kernels).
+ *   SC_LAYER_KERNEL=name     the fused layer kernel (sc_layer_fn, sc_kernels.h) of
+ *                            sc_mlp_predict, sc_mlp_predict_flags and sc_mlp_trace.
+ *                            Default: sc_layer_dsp on ARMv7E-M with DSP (Cortex-M4/M7),
+ *                            sc_layer_v6m on ARMv6-M (Cortex-M0/M0+), none elsewhere
+ *                            and whenever SC_DENSE_KERNEL or SC_REQUANT_KERNEL is given.
+ *   SC_DENSE_KERNEL=name     the dense kernel (sc_dense_fn, below) where no layer
+ *                            kernel is used. Default: sc_dense_avr_small on AVR when
+ *                            every layer has at most 32 inputs, else sc_dense_avr on
+ *                            AVR; sc_dense_ref elsewhere.
+ *   SC_REQUANT_KERNEL=name   the requantisation kernel (sc_requant_fn, below) where no
+ *                            layer kernel is used. Default: sc_requant_avr on AVR,
+ *                            sc_requant_ref elsewhere.
+ *   SC_DIV_Q16(num, den)     a function-like macro giving exactly
+ *                            floor(num * 2^16 / den) for 0 <= num < den, used by
+ *                            sc_atan2_cdeg. Default: sc_div_q16_udiv (UDIV, sc_kernels.h)
+ *                            on ARMv7E-M, else undefined (a 16-step restoring division).
+ *   SC_EQ1_DEADBAND_32       eq. 1's dead-band compare vx^2 + vy^2 < db^2 in byte loops
+ *                            (sc_eq1.c) instead of uint64 products; same results.
+ *                            Default: defined on AVR (smaller there), undefined elsewhere.
+ *   SC_TEST_FLIP_ROUNDING    test only: the one rounding rule (sc_internal.h) rounds
+ *                            half down, a deliberately wrong core that verification
+ *                            must catch. Default: undefined.
+ *
+ * Not switches (derived from the target, defined once each): SC_ACT_INTERLEAVED and
+ * SC_ACT_POS, the activation layout (sc_kernels.h); SC_AVR_MODEL_DIMS_SMALL
+ * (sc_kernels.h); SC_MLP_UNROLL (sc_mlp.c); SC_MODEL_DEFINE_TABLES, defined by sc_mlp.c
+ * alone before it includes smartcup_model.h.
+ */
+
 #include <stddef.h>
 #include <stdint.h>
 
@@ -76,8 +113,8 @@ uint16_t sc_atan2_cdeg(int32_t y, int32_t x);
  * vx^2 + vy^2 < deadband_cpa^2, else sc_atan2_cdeg(vy, vx). */
 uint16_t sc_eq1_predict(const int32_t gauge_cpa[4], uint32_t deadband_cpa);
 
-/* The integer MLP of smartcup_model.h (kernel SC_DENSE_KERNEL / SC_REQUANT_KERNEL,
- * by default the plain reference kernels below). */
+/* The integer MLP of smartcup_model.h through the target's kernels (sc_kernels.h;
+ * the switches above). */
 uint16_t sc_mlp_predict(const int32_t gauge_cpa[4]);
 
 /* The same MLP (same kernels, same angle) and its out-of-envelope flags: *flags (if not
@@ -103,9 +140,9 @@ size_t sc_mlp_trace(const int32_t gauge_cpa[4], int32_t *out, size_t cap);
 /* ---- kernels ------------------------------------------------------------------
  * Dense layer: acc[j] = b[j] + sum_i w[j * n_in + i] * in[i] for j < n_out;
  * w and b point into SC_PROGMEM tables. Requantisation:
- * out[j] = clamp(rshift_round((int64)acc[j] * m[j], s[j]), 0, SC_ACT_MAX).
- * Optimised kernels (same signatures) must equal these bit for bit; select one
- * at build time with -DSC_DENSE_KERNEL=name / -DSC_REQUANT_KERNEL=name. */
+ * out[j] = clamp(rshift_round((int64)acc[j] * m[j], s[j]), 0, SC_ACT_MAX), m and s
+ * in SC_PROGMEM tables too. Optimised kernels (same signatures) must equal these bit
+ * for bit (chosen by the switches above). */
 typedef void (*sc_dense_fn)(const int8_t *w, const int32_t *b, const int16_t *in,
                             uint16_t n_in, uint16_t n_out, int32_t *acc);
 typedef void (*sc_requant_fn)(const int32_t *acc, const int32_t *m, const uint8_t *s,
