@@ -1,7 +1,7 @@
 /*
  * CRC-16/CCITT-FALSE, written by hand, bitwise (no 512-byte table: the AVR
  * build keeps flash and RAM small). It must stay bit-exact with Python's
- * binascii.crc_hqx(data, 0xFFFF): tests/test_protocol_c_units.py and the
+ * binascii.crc_hqx(data, 0xFFFF): tests/hil/test_protocol_codec.py and the
  * C unit tests compare both on random data.
  */
 #include "crc16.h"

@@ -3,7 +3,7 @@
  * switch at 0x70 and one Honeywell MPRLS at 0x18 behind each of its four
  * channels, at the byte level, with the faults of SET_FAULT (docs/protocol.md).
  * One implementation for the host port (ports/host/sim_bus.c), the emu-arm
- * port (ports/emu_arm/sim_chips.c) and the simavr runner (tools/simavr_runner):
+ * port (ports/emu_arm/sim_i2c.c) and the simavr runner (tools/simavr_runner):
  * each owns a sim_chips_t and feeds it its own clock. C99, no allocation, no
  * platform headers.
  *

@@ -754,7 +754,7 @@ int main(int argc, char **argv)
         return 1;
     }
     avr->sleep = on_sleep;
-    /* MPRLS conversion time: 5 ms (REFERENCE.md) */
+    /* MPRLS conversion time: about 5 ms (Honeywell MPRLS datasheet) */
     sim_chips_init(&chips, (uint32_t)(freq / 200u));
 
     /* UART0: no console echo to stdout, no simavr sleeping on RX polls */

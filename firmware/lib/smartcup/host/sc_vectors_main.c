@@ -1,4 +1,4 @@
-/* Standalone host test of the C core (built by tests/test_c_core_sanitize.py with
+/* Standalone host test of the C core (built by tests/ccore/test_c_core_sanitize.py with
  * -fsanitize=undefined,address). Reads vectors with their expected outputs, one per
  * line, written by the Python reference:
  *     g0 g1 g2 g3 deadband eq1 mlp t0 t1 ... t(SC_MODEL_TRACE_LEN-1)

@@ -1,6 +1,6 @@
 /*
  * Optimised Cortex-M kernels of the smartcup core (same results as sc_dense_ref /
- * sc_requant_ref bit for bit; tests: tests/test_bench_kernels.py).
+ * sc_requant_ref bit for bit; tests: tests/bench/test_bench_kernels.py).
  *
  * sc_layer_dsp (ARMv7E-M, __ARM_FEATURE_DSP): a whole layer, the dense sums with
  * SMLAD/SXTB16 four rows at a time and, for hidden layers, the requantisation of
