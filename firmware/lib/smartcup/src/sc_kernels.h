@@ -4,20 +4,19 @@
  * smartcup.h ("compile switches"). Included by the core's C files and by
  * sc_layer_dsp.S: everything outside the __ASSEMBLER__ guard is preprocessor only.
  *
- *   target                          layer loop kernels (sc_mlp.c)         atan2 division
- *   Cortex-M4/M7 (ARMv7E-M, DSP)    sc_layer_dsp: dense and requantisation SC_DIV_Q16 =
- *                                   fused (sc_layer_dsp.S, its leftover    sc_div_q16_udiv
- *                                   rows in sc_kernels_arm.c)              (UDIV, below)
- *   Cortex-M0/M0+ (ARMv6-M)         sc_layer_v6m: zero inputs skipped,     restoring loop
- *                                   requantisation fused (sc_kernels_arm.c
- *                                   over sc_layer4_v6m.S, sc_dense2_v6m.S)
- *   AVR                             sc_dense_avr_small when every layer    restoring loop
- *                                   has at most 32 inputs, else
- *                                   sc_dense_avr; sc_requant_avr
- *                                   (sc_kernels_avr.c over sc_dense_avr.S,
- *                                   sc_requant_avr.S)
- *   anything else (hosts, ARM       sc_dense_ref + sc_requant_ref          restoring loop
- *   without DSP or ARMv6-M, ...)    (sc_dense_ref.c; the fastest on hosts)
+ *   target                          kernels of sc_mlp.c
+ *   Cortex-M4/M7 (ARMv7E-M, DSP)    sc_layer_dsp: dense and requantisation fused
+ *                                   (sc_layer_dsp.S; its leftover rows in sc_kernels_arm.c)
+ *   Cortex-M0/M0+ (ARMv6-M)         sc_layer_v6m: zero inputs skipped, requantisation
+ *                                   fused (sc_kernels_arm.c over sc_layer4_v6m.S and
+ *                                   sc_dense2_v6m.S)
+ *   AVR                             sc_dense_avr_small (sc_dense_avr.S) when every layer
+ *                                   has at most 32 inputs, else sc_dense_avr
+ *                                   (sc_kernels_avr.c); sc_requant_avr (sc_requant_avr.S)
+ *   anything else (hosts, ARM       sc_dense_ref + sc_requant_ref (sc_dense_ref.c; the
+ *   without DSP or ARMv6-M, ...)    fastest on hosts)
+ * atan2's division: UDIV on ARMv7E-M (SC_DIV_Q16 = sc_div_q16_udiv, below), the 16-step
+ * restoring loop elsewhere.
  *
  * Every kernel equals the plain reference kernels bit for bit
  * (tests/bench/test_bench_kernels.py).
