@@ -24,6 +24,6 @@ int mprls_read(uint8_t *status, uint32_t *counts);
 uint16_t mprls_check(uint8_t status, uint32_t counts);
 /* counts (0x19999A..0xE66666) -> cPa, exact, round half up:
  * (x * 34473785 + 13421772) / 26843544 with x = counts - 0x19999A.
- * Python mirror: smartcup.hil.sensors.counts_to_cpa. */
+ * Python mirror: smartcup.sensors.counts_to_cpa. */
 uint32_t mprls_counts_to_cpa(uint32_t counts);
 #endif

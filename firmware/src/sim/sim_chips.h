@@ -89,7 +89,7 @@ typedef struct {
 /* Power-on state, every chamber at SIM_DEFAULT_P_CPA, no faults. */
 void sim_chips_init(sim_chips_t *c, uint32_t conv_ticks);
 /* Datasheet transfer function: 0x19999A + p * 0xCCCCCC / 25 psi, rounded half
- * up, clamped to 0xFFFFFF. Python: smartcup.hil.sensors.cpa_to_counts. */
+ * up, clamped to 0xFFFFFF. Python: smartcup.sensors.cpa_to_counts. */
 uint32_t sim_chips_counts(uint32_t p_cpa);
 /* 0, or -2 for a chamber >= 4. */
 int sim_chips_set_pressure(sim_chips_t *c, uint8_t chamber, uint32_t p_cpa);

@@ -29,7 +29,7 @@ int sim_bus_set_pressure(uint8_t chamber, uint32_t p_cpa);
 /* 0 ok, -2 bad target/fault (SC_FAULT_* of sc_proto.h). */
 int sim_bus_set_fault(uint8_t target, uint8_t fault);
 /* Datasheet transfer function: 0x19999A + p * 0xCCCCCC / 25 psi, rounded
- * half up, clamped to 0xFFFFFF. Python: smartcup.hil.sensors.cpa_to_counts. */
+ * half up, clamped to 0xFFFFFF. Python: smartcup.sensors.cpa_to_counts. */
 uint32_t sim_counts_from_cpa(uint32_t p_cpa);
 const sim_bus_stats_t *sim_bus_stats(void);
 
