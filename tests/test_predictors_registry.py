@@ -19,14 +19,17 @@ from smartcup.predictors import (
 
 
 def test_registry_lists_the_predictors():
-    assert names() == ["float", "onnx", "int", "c", "device"]
+    assert names() == ["float", "onnx", "int", "c", "device", "xtensa-gcc", "xtensa-llvm"]
     assert names("float") == ["float", "onnx"]
-    assert names("integer") == ["int", "c", "device"]
-    assert names("integer", aliases=True) == ["int", "c", "host", "device"]
+    assert names("integer") == ["int", "c", "device", "xtensa-gcc", "xtensa-llvm"]
+    assert names("integer", aliases=True) == ["int", "c", "host", "device", "xtensa-gcc",
+                                              "xtensa-llvm"]
     assert get("host") is PREDICTORS["c"]  # one engine, two names
     assert [p.name for p in PREDICTORS.values() if p.device] == ["device"]
     assert PREDICTORS["device"].verify_vectors == 20_000
     assert PREDICTORS["c"].verify_vectors == 1_000_000
+    assert PREDICTORS["xtensa-gcc"].verify_vectors == PREDICTORS["xtensa-llvm"].verify_vectors \
+        == 100_000
     assert all(p.description for p in PREDICTORS.values())
 
 
@@ -34,7 +37,7 @@ def test_registry_refuses_duplicate_and_unknown_names():
     with pytest.raises(ValueError, match="already registered"):
         register(Predictor("host", "x", "integer", lambda m, o: None))  # type: ignore
     with pytest.raises(SmartcupError, match=r"unknown engine 'nope' \(known: float, onnx, "
-                                            r"int, c, host, device\)"):
+                                            r"int, c, host, device, xtensa-gcc, xtensa-llvm\)"):
         get("nope")
     with pytest.raises(SmartcupError, match="'onnx' is a float predictor"):
         get("onnx", kind="integer")

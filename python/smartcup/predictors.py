@@ -363,6 +363,15 @@ def _open_device(model: MLPModel, options: OpenOptions) -> Session:
     return DeviceSession.open(model, options)
 
 
+def _open_xtensa(compiler: str) -> Opener:
+    def opener(model: MLPModel, options: OpenOptions) -> Session:
+        from smartcup.hil.xtensa import XtensaSession
+
+        return XtensaSession(model, options, compiler)
+
+    return opener
+
+
 register(Predictor("float", "numpy float64 reference of the float model and eq. 1", "float",
                    lambda model, options: FloatSession(model)))
 register(Predictor("onnx", "the float MLP exported to ONNX, run in onnxruntime", "float",
@@ -375,3 +384,9 @@ register(Predictor("c", "integer path, the C core built for the host (adds phi_*
 register(Predictor("device", "integer path on a board over serial (--port URL or --board NAME; "
                    "adds phi_*_cdeg)", "integer", _open_device, device=True,
                    verify_vectors=20_000))
+register(Predictor("xtensa-gcc", "integer path, the C core for Xtensa built by GCC (LX106, call0) "
+                   "under qemu-system-xtensa", "integer", _open_xtensa("gcc"),
+                   verify_vectors=100_000))
+register(Predictor("xtensa-llvm", "integer path, the C core for Xtensa built by LLVM (esp32 "
+                   "windowed ABI) under qemu-system-xtensa", "integer", _open_xtensa("llvm"),
+                   verify_vectors=100_000))
