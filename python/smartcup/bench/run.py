@@ -1,6 +1,7 @@
 """The benchmark: every figure of every implementation, as a list of rows.
 
-Row keys (JSON): ``target`` (cortex-m4, cortex-m0plus, atmega328p, host),
+Row keys (JSON): ``target`` (cortex-m4, cortex-m0plus, atmega328p, host, xtensa-lx106,
+xtensa-lx7-sample: see ``smartcup.bench.xtensa``),
 ``opt`` (the compiler's optimisation flag, "-O2"/"-Os"; "" on host rows that
 are not compiled by us), ``impl`` (smartcup-int = our integer core with the
 kernels the firmware uses; smartcup-int-ref = the same core with the plain
@@ -13,6 +14,7 @@ on vectors adds ``n`` (vectors) and ``source`` (train, sim, uniform: see
 
 Metrics: ``instructions`` (mean instructions the core issues per call, exact
 per call, unicorn; see ``smartcup.bench.armcount``), ``instructions_max``;
+``code_bytes`` / ``table_bytes`` (Xtensa: .text + .literal / .rodata);
 ``cycles_est`` / ``cycles_est_max`` (Cortex-M4 only: the timing model of
 ``smartcup.bench.m4timing``, an estimate); ``cycles`` / ``cycles_max``
 (simavr, exact); ``flash_bytes`` (code + read-only + initialised data of
@@ -429,8 +431,9 @@ def add_ratios(rows: Rows) -> None:
 
 def run_bench(model: MLPModel, quick: bool = False, model_path: Path | None = None,
               log: Callable[[str], None] = lambda s: None, sections: tuple[str, ...] = (
-                  "arm", "avr", "host"), verify: bool = True,
-              cmsis_nn: Path | None = None) -> list[dict[str, Any]]:
+                  "arm", "avr", "host", "xtensa"), verify: bool = True,
+              cmsis_nn: Path | None = None, xtensa_required: bool = False
+              ) -> list[dict[str, Any]]:
     plan = QUICK if quick else FULL
     rows = Rows()
     if "arm" in sections:
@@ -439,6 +442,10 @@ def run_bench(model: MLPModel, quick: bool = False, model_path: Path | None = No
         bench_avr(model, plan, rows, log)
     if "host" in sections:
         bench_host(model, plan, rows, log, model_path, verify=verify)
+    if "xtensa" in sections:
+        from smartcup.bench.xtensa import bench_xtensa
+
+        bench_xtensa(model, plan, rows, log, required=xtensa_required)
     add_ratios(rows)
     if not rows.rows:
         raise SmartcupError("nothing measured")

@@ -14,11 +14,12 @@ from typing import Any
 IMPL_ORDER = ("smartcup-int", "smartcup-int-ref", "python-int", "emlearn", "float-c",
               "cmsis-nn-s8", "cmsis-nn-s16", "float-torch", "float-onnx")
 SOURCE_ORDER = ("", "train", "sim", "uniform")
-TARGET_ORDER = ("cortex-m4", "cortex-m0plus", "atmega328p", "host")
+TARGET_ORDER = ("cortex-m4", "cortex-m0plus", "atmega328p", "xtensa-lx106", "xtensa-lx7-sample",
+                "host")
 WHAT_ORDER = ("eq1", "mlp", "core+model", "full-api", "eq1+mlp", "verify")
 METRIC_ORDER = ("instructions", "instructions_max", "cycles_est", "cycles_est_max", "cycles",
-                "cycles_max", "flash_bytes", "ram_bytes", "stack_bytes", "predictions_per_s",
-                "verify_seconds", "max_err_deg")
+                "cycles_max", "code_bytes", "table_bytes", "flash_bytes", "ram_bytes",
+                "stack_bytes", "predictions_per_s", "verify_seconds", "max_err_deg")
 
 
 def _fmt(v: Any) -> str:

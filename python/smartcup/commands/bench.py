@@ -22,6 +22,10 @@ from pathlib import Path
 
 from smartcup.errors import SmartcupError
 
+DEFAULT_ONLY = "arm,avr,host,xtensa"
+"""Every section; the xtensa rows are skipped (logged) where its tools are missing, unless
+--only names it."""
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -30,8 +34,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         description=(
             "Measure the integer core (eq. 1 and the MLP) and its peers (emlearn, plain float "
             "C) on the same trained network: executed instructions on Cortex-M4/M0+ "
-            "(unicorn), cycles on the ATmega328P (simavr), flash/RAM/stack bytes, and host "
-            "predictions/s; prints one table."
+            "(unicorn), cycles on the ATmega328P (simavr), Xtensa instructions (QEMU ICOUNT), "
+            "flash/RAM/stack bytes, and host predictions/s; prints one table."
         ),
     )
     p.add_argument("--json", metavar="PATH", help="also write the rows as JSON to PATH")
@@ -42,8 +46,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--cmsis-nn", metavar="DIR", dest="cmsis_nn",
                    help="a CMSIS-NN checkout: add its s8/s16 fully-connected kernels as peers")
     p.add_argument("--model", metavar="PATH", help="model file (default: the committed model)")
-    p.add_argument("--only", metavar="SECTIONS", default="arm,avr,host",
-                   help="comma-separated subset of arm,avr,host (default: all)")
+    p.add_argument("--only", metavar="SECTIONS", default=DEFAULT_ONLY,
+                   help="comma-separated subset of arm,avr,host,xtensa (default: all)")
     p.add_argument("--no-verify", action="store_true", help="skip timing `smartcup verify`")
     p.set_defaults(func=run)
 
@@ -63,10 +67,10 @@ def run(args: argparse.Namespace) -> int:
     from smartcup.bench.table import format_table, goal_lines
 
     sections = tuple(s.strip() for s in args.only.split(",") if s.strip())
-    bad = [s for s in sections if s not in ("arm", "avr", "host")]
+    bad = [s for s in sections if s not in ("arm", "avr", "host", "xtensa")]
     if bad or not sections:
         raise SmartcupError(f"--only: unknown section(s) {', '.join(bad) or '(none)'}; "
-                            "use arm, avr, host")
+                            "use arm, avr, host, xtensa")
     cmsis = None
     if args.cmsis_nn is not None:
         from smartcup.bench.cmsisnn import check_dir
@@ -80,7 +84,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"[{time.time() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)
 
     rows = run_bench(model, quick=args.quick, model_path=model_path, log=log,
-                     sections=sections, verify=not args.no_verify, cmsis_nn=cmsis)
+                     sections=sections, verify=not args.no_verify, cmsis_nn=cmsis,
+                     xtensa_required=args.only != DEFAULT_ONLY)
     stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     title = (f"smartcup bench, {stamp}, commit {_git_commit()}, {platform.machine()} "
              f"{platform.processor() or platform.system()}, {'quick' if args.quick else 'full'}"
