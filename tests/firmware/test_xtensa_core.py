@@ -5,6 +5,9 @@ integer helpers of the bare-metal port, and a compile-switch mutant that must be
 
 from __future__ import annotations
 
+import itertools
+import re
+import struct
 import subprocess
 
 import numpy as np
@@ -163,3 +166,40 @@ def test_malformed_requests_end_the_run_with_status_2_or_0(request_bytes):
     # unknown op, truncated records: bad input (2); a truncated header is the end of input
     assert p.returncode == (0 if len(request_bytes) < 8 else 2)
     assert p.stdout.startswith(b"smartcup-xtensa abi=call0 selftest=0 ")
+
+
+@pytest.mark.parametrize("compiler", COMPILERS)
+def test_icount_equals_the_instructions_qemu_executes_one_by_one(compiler, model, tmp_path):
+    """ICOUNT against an independent count: QEMU run one instruction per block with its
+    execution log; the log lines between the calls of sc_xt_icount are the instructions
+    issued, and the empty statement's are subtracted as in the image. An instruction that
+    raises a window overflow/underflow is logged twice (before the exception and when it is
+    re-executed) but completes once: one line less per window exception."""
+    _need(compiler)
+    img = xt.build_image(compiler)
+    nm = subprocess.run(["xtensa-lx106-elf-nm", str(img.elf)], capture_output=True, text=True,
+                        check=True).stdout
+    sym = {ln.split()[-1]: int(ln.split()[0], 16) for ln in nm.splitlines()}
+    entry = sym["sc_xt_icount"]
+    window_vectors = {sym["_sc_xt_vecbase"] + off for off in range(0, 0x180, 0x40)}
+    g = generate_vectors(400, seed=18, im=int_model(model)).g[-2:]
+    log = tmp_path / "exec.log"
+    req = struct.pack("<II", xt.OP_COUNT, len(g)) + g.astype("<i4").tobytes()
+    p = subprocess.run([*img.command(), "-singlestep", "-d", "exec,nochain", "-D", str(log)],
+                       input=req, capture_output=True, timeout=60, check=False)
+    assert p.returncode == 0, p.stderr[-500:]
+    recs = p.stdout.split(b"\n", 1)[1]
+    counts = [struct.unpack_from("<HHII", recs, 12 * k)[2:] for k in range(len(g))]
+    pcs = [int(m.group(1), 16) for m in re.finditer(r"Trace [^\[]*\[[0-9a-f]+/([0-9a-f]+)/",
+                                                     log.read_text())]
+    calls = [i for i, pc in enumerate(pcs) if pc == entry]
+    assert len(calls) == 2 + 4 * len(g)
+    gaps = [b - a - sum(pc in window_vectors for pc in pcs[a:b])
+            for a, b in itertools.pairwise(calls)]
+    base = gaps[0]
+    for k, (n_eq1, n_mlp) in enumerate(counts):
+        assert n_eq1 == gaps[2 + 4 * k] - base
+        assert n_mlp == gaps[4 + 4 * k] - base
+    if compiler == "llvm":  # the MLP's calls spill and fill register windows
+        spills = sum(pc in window_vectors for pc in pcs[calls[4]:calls[5]])
+        assert spills > 0

@@ -22,10 +22,12 @@
  * Exit status (sc_xt_abi.h): 0 when the self-test passed and every request was served,
  * 1 self-test failed, 2 unknown op or truncated input, 3 trap, 4 write failed.
  *
- * Instruction counts: the ICOUNT debug register counts the instructions issued at
- * interrupt level 0. A count is ICOUNT after the call statement minus ICOUNT before it,
- * minus the same difference over an empty statement (measured at the start of each COUNT
- * request): the argument set-up, the call, the function with every callee and the return.
+ * Instruction counts: the ICOUNT debug register counts the instructions issued at every
+ * level (exception handlers included). A count is ICOUNT after the call statement minus
+ * ICOUNT before it, minus the same difference over an empty statement (measured at the
+ * start of each COUNT request): the argument set-up, the call, the function with every
+ * callee, the window overflow/underflow handlers the call triggers (windowed ABI; how many
+ * depends on the caller's call depth, here sc_xt_main -> serve_count) and the return.
  */
 #include <stddef.h>
 #include <stdint.h>

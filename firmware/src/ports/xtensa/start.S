@@ -214,7 +214,9 @@ sc_xt_simcall:
     .size sc_xt_simcall, . - sc_xt_simcall
 
 /* ---- instruction counter (the ICOUNT debug register) ---------------------------------
- * void sc_xt_icount_on(void): ICOUNT = 0, count instructions issued below level 1;
+ * void sc_xt_icount_on(void): ICOUNT = 0, count the instructions issued at every level
+ * (ICOUNTLEVEL 15: exception handlers included, so the window overflow/underflow handlers
+ * a call triggers are counted with it);
  * uint32_t sc_xt_icount(void): the instructions counted since; void sc_xt_icount_off(void). */
     .section .text.sc_xt_icount, "ax"
     .balign 4
@@ -224,7 +226,7 @@ sc_xt_icount_on:
     FN_ENTRY
     movi a2, 0
     wsr a2, SR_ICOUNT
-    movi a2, 1
+    movi a2, 15
     wsr a2, SR_ICOUNTLEVEL
     isync
     FN_RET
