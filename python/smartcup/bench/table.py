@@ -170,7 +170,7 @@ METHOD = """\
 ## How the figures are made
 
 Command: `smartcup bench [--json PATH] [--markdown PATH] [--quick] [--model PATH]
-[--only arm,avr,host] [--no-verify] [--cmsis-nn DIR]`. This document is written by
+[--only arm,avr,host,xtensa] [--no-verify] [--cmsis-nn DIR]`. This document is written by
 `smartcup bench --markdown docs/bench.md` (the full run); `--json` writes the same rows.
 
 **Implementations.** `smartcup-int`: the C core of `firmware/lib/smartcup/src` with the
@@ -220,6 +220,22 @@ register (served by the runner from a file), marks the call with two `out` instr
 (their own cost, measured on an empty region, subtracted) and reports the result and the
 stack use. emlearn needs more RAM than the ATmega328P has; its cycles are counted on an
 ATmega1284P (same AVR core and timings).
+
+**Xtensa instructions** (qemu-system-xtensa `-M sim`; a proxy of the cup board's ESP32-S3,
+an Xtensa LX7, never its cycles): `xtensa-lx106` = our core built by GCC 12 for the LX106
+(call0 ABI) and run on `-cpu lx106`; `xtensa-lx7-sample` = built by LLVM 22 (clang to IR,
+`llc -mcpu=esp32 -mattr=-mul32high`: the ESP32 family's windowed ABI) and run on QEMU's
+generic LX7 `-cpu sample_controller`. The LX106 lacks the S3's 32 x 32 high multiply,
+divide, sign-extend and zero-overhead loops (the 64-bit multiply and the divide are the
+port's helpers); the sample core has the divide, not the high multiply nor the loops. The
+image (firmware/src/ports/xtensa) reads each vector over semihosting and the ICOUNT debug
+register (counting at every level) before and after the call statement, minus the same
+over an empty statement: argument set-up, call, the function with every callee, the
+register-window spills and fills it triggers, return. ICOUNT equals QEMU's
+one-instruction-per-block execution log (tests/firmware/test_xtensa_core.py). Sizes from a
+core-only link (`make -C firmware xtensa-core-gcc|llvm`): `code_bytes` = .text + .literal
+(the L32R literal pools), `table_bytes` = .rodata (model tables, self-test vectors,
+constants), `flash_bytes` = their sum + .data, `ram_bytes` = .data + .bss.
 
 **Sizes.** `flash_bytes` = code + read-only data + initialised data of everything linked
 for the entry (libgcc/libm helpers included, the bench entry itself excluded);
