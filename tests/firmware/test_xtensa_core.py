@@ -203,3 +203,17 @@ def test_icount_equals_the_instructions_qemu_executes_one_by_one(compiler, model
     if compiler == "llvm":  # the MLP's calls spill and fill register windows
         spills = sum(pc in window_vectors for pc in pcs[calls[4]:calls[5]])
         assert spills > 0
+
+
+@pytest.mark.parametrize("compiler", COMPILERS)
+def test_predict_engine_writes_what_the_host_core_writes(compiler, small_sweep_csv, tmp_path):
+    _need(compiler)
+    from smartcup.cli import main
+
+    outs = {}
+    for engine in (f"xtensa-{compiler}", "c"):
+        outs[engine] = tmp_path / f"{engine}.csv"
+        assert main(["predict", "--data", str(small_sweep_csv), "--engine", engine,
+                     "--out", str(outs[engine])]) == 0
+    text = outs[f"xtensa-{compiler}"].read_bytes()
+    assert text == outs["c"].read_bytes() and text.count(b"\n") == 865
