@@ -19,7 +19,10 @@ import hashlib
 import shutil
 import struct
 import subprocess
-from collections.abc import Sequence
+import tempfile
+import threading
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -142,24 +145,29 @@ def _make(args: list[str], what: str) -> None:
         raise SmartcupError(f"{what} failed:\n" + "\n".join(tail))
 
 
-def build_dir(model: MLPModel | None, compiler: str, opt: str, mutants: Sequence[str],
-              roots: Sequence[str] = ()) -> tuple[Path, Path]:
-    """(build dir, header dir) in the cache for one configuration; the header dir holds the
-    model's rendered header (rewritten only when it changes, so make rebuilds only then)."""
+@contextmanager
+def _build_dir(model: MLPModel | None, compiler: str, opt: str, mutants: Sequence[str],
+               roots: Sequence[str] = ()) -> Iterator[tuple[Path, Path]]:
+    """(build dir, header dir) in the cache for one configuration, held under a file lock
+    (concurrent runs share the cache); the header dir holds the model's rendered header,
+    rewritten only when it changes (so make rebuilds only then)."""
     header = header_text(model) if model is not None else None
     key = hashlib.sha256("\0".join([header or "default", compiler, opt, *mutants, "|",
                                     *roots]).encode()).hexdigest()[:16]
     base = cache_dir() / "xtensa" / key
     inc = base / "include"
     inc.mkdir(parents=True, exist_ok=True)
-    if header is None:
-        return base, firmware_dir() / "include"
-    h = inc / "smartcup_model.h"
-    if not h.exists() or h.read_text() != header:
-        tmp = h.with_suffix(".tmp")
-        tmp.write_text(header)
-        tmp.replace(h)
-    return base, inc
+    with open(base / ".lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if header is None:
+            yield base, firmware_dir() / "include"
+            return
+        h = inc / "smartcup_model.h"
+        if not h.exists() or h.read_text() != header:
+            tmp = h.with_suffix(".tmp")
+            tmp.write_text(header)
+            tmp.replace(h)
+        yield base, inc
 
 
 def build_image(compiler: str, model: MLPModel | None = None, opt: str = "-O2",
@@ -167,9 +175,7 @@ def build_image(compiler: str, model: MLPModel | None = None, opt: str = "-O2",
     """The test image (``make xtensa-<compiler>``) for ``model`` (None: the committed header
     of the default model), cached; ``mutants`` are test-only compile switches."""
     toolchain(compiler)
-    base, inc = build_dir(model, compiler, opt, mutants)
-    with open(base / ".lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
+    with _build_dir(model, compiler, opt, mutants) as (base, inc):
         _make([f"xtensa-{compiler}", f"BUILD={base / 'build'}", f"MODEL_HEADER_DIR={inc}",
                f"XT_OPT={opt}", f"TEST_MUTANTS={' '.join(mutants)}"],
               f"make xtensa-{compiler}")
@@ -193,13 +199,11 @@ def core_sizes(compiler: str, model: MLPModel | None = None, opt: str = "-O2",
     """Sizes of the core + model linked alone (``make xtensa-core-<compiler>``) with the
     given API functions as roots (default: every one)."""
     toolchain(compiler)
-    base, inc = build_dir(model, compiler, opt, (), roots)
-    args = [f"xtensa-core-{compiler}", f"BUILD={base / 'build'}", f"MODEL_HEADER_DIR={inc}",
-            f"XT_OPT={opt}"]
-    if roots:
-        args.append(f"XT_CORE_ROOTS={' '.join(roots)}")
-    with open(base / ".lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
+    with _build_dir(model, compiler, opt, (), roots) as (base, inc):
+        args = [f"xtensa-core-{compiler}", f"BUILD={base / 'build'}",
+                f"MODEL_HEADER_DIR={inc}", f"XT_OPT={opt}"]
+        if roots:
+            args.append(f"XT_CORE_ROOTS={' '.join(roots)}")
         _make(args, f"make xtensa-core-{compiler}")
     elf = base / "build" / "xtensa" / compiler / "core.elf"
     p = subprocess.run(["xtensa-lx106-elf-size", "-A", str(elf)], capture_output=True,
@@ -265,31 +269,48 @@ class Run:
     def __init__(self, image: Image, timeout: float = 120.0) -> None:
         self.image = image
         self.timeout = timeout
+        self.stderr = tempfile.TemporaryFile()  # noqa: SIM115 - closed by close()
+        self.stderr_tail = ""  # QEMU's last stderr line, once closed
         self.proc = subprocess.Popen(image.command(), stdin=subprocess.PIPE,
-                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                                     stdout=subprocess.PIPE, stderr=self.stderr)
         self.banner = Banner.parse(self._readline(), image.elf)
+
+    @contextmanager
+    def _deadline(self) -> Iterator[None]:
+        """Kills QEMU when a read or write waits longer than ``timeout`` (a hung image)."""
+        timer = threading.Timer(self.timeout, self.proc.kill)
+        timer.start()
+        try:
+            yield
+        finally:
+            timer.cancel()
 
     def _readline(self) -> bytes:
         assert self.proc.stdout is not None
-        line = self.proc.stdout.readline(256)
+        with self._deadline():
+            line = self.proc.stdout.readline(256)
         if not line.endswith(b"\n"):
             self._fail("no first line")
         return line.rstrip(b"\n")
 
     def _fail(self, what: str) -> None:
         status = self.close()
+        err = self.stderr_tail
         raise SmartcupError(f"{self.image.elf}: {what} (QEMU exit status {status}: "
-                            f"{EXIT_STATUS.get(status if status is not None else -1, '?')})")
+                            f"{EXIT_STATUS.get(status if status is not None else -1, '?')})"
+                            + (f": {err}" if err else ""))
 
     def _request(self, op: int, records: bytes, n: int, out_size: int) -> bytes:
         assert self.proc.stdin is not None and self.proc.stdout is not None
         try:
-            self.proc.stdin.write(struct.pack("<II", op, n) + records)
-            self.proc.stdin.flush()
+            with self._deadline():
+                self.proc.stdin.write(struct.pack("<II", op, n) + records)
+                self.proc.stdin.flush()
         except BrokenPipeError:
             self._fail("the image stopped reading")
         want = n * out_size
-        data = self.proc.stdout.read(want)
+        with self._deadline():
+            data = self.proc.stdout.read(want)
         if len(data) != want:
             self._fail(f"short reply ({len(data)} of {want} bytes)")
         return data
@@ -354,10 +375,16 @@ class Run:
                 self.proc.kill()
                 self.proc.wait()
                 return None
-        for f in (self.proc.stdout, self.proc.stderr):
-            if f is not None:
-                f.close()
+        if self.proc.stdout is not None:
+            self.proc.stdout.close()
+        if not self.stderr.closed:
+            self.stderr.seek(0)
+            lines = self.stderr.read().decode("utf-8", "replace").strip().splitlines()
+            self.stderr_tail = lines[-1] if lines else ""
+            self.stderr.close()
         return self.proc.returncode
+
+
 
     def __enter__(self) -> Run:
         return self
