@@ -267,6 +267,9 @@ class Run:
     """One QEMU process running an image; requests go in batches of :data:`BATCH`."""
 
     def __init__(self, image: Image, timeout: float = 120.0) -> None:
+        if not image.elf.is_file():
+            raise SmartcupError(f"{image.elf}: no such image (make -C firmware "
+                                f"xtensa-{image.compiler})")
         self.image = image
         self.timeout = timeout
         self.stderr = tempfile.TemporaryFile()  # noqa: SIM115 - closed by close()

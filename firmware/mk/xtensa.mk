@@ -13,7 +13,9 @@
 #                                      XT_CORE_ROOTS, default every API function) for sizes
 #   make -C firmware xtensa-sizes      code (.text + .literal), tables (.rodata), RAM
 #
-# XT_OPT: the optimisation flag (default -O2; the bench also builds -Os).
+# XT_OPT: the optimisation flag (default -O2; the bench also builds -Os). A build with
+# another XT_OPT, TEST_MUTANTS or XT_CORE_ROOTS needs its own BUILD directory (make tracks
+# files, not flags); smartcup.hil.xtensa keeps one per configuration in its cache.
 
 XT_GCC ?= xtensa-lx106-elf-gcc
 XT_LD ?= xtensa-lx106-elf-ld
