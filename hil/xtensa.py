@@ -438,8 +438,8 @@ class XtensaSession(IntegerSession):
         b = self.banner
         selftest = ("passed" if b.selftest_failures == 0 else
                     f"FAILED on {b.selftest_failures} vectors (first {b.first_failure})")
-        lines = [f"  {res.vectors_per_s:,.0f} vectors/s ({res.seconds:.2f} s) under "
-                 f"{QEMU} -cpu {TOOLCHAINS[self.image.compiler].cpu}",
+        lines = [f"  {res.vectors_per_s:,.0f} vectors/s ({res.seconds:.2f} s); "
+                 f"{TOOLCHAINS[self.image.compiler].label}",
                  f"  self-test of the header: {selftest}; predict_ref / predict_flags "
                  f"angles differing from predict: {self.api_mismatches}"]
         return VerifyReport(self.name, lines,
