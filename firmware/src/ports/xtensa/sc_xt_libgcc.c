@@ -1,7 +1,8 @@
 /*
- * The integer helpers of libgcc that the Xtensa images need and Debian's LX106 libgcc.a
- * lacks (on the ESP8266 they live in ROM): 64-bit multiply and 32-bit divide/modulo.
- * The windowed (LLVM) image links no libgcc at all and takes them from here too.
+ * The integer helpers of libgcc that the Xtensa images need: 64-bit multiply and 32-bit
+ * divide/modulo. Debian's LX106 libgcc.a lacks __muldi3, __udivsi3, __umodsi3 and __divsi3
+ * (on the ESP8266 they live in ROM); the windowed (LLVM) image links no libgcc at all and
+ * takes every one, __modsi3 included, from here.
  *
  * Written with 32-bit operations only (MUL16/MULL, shifts, adds, compares), so no
  * compiler turns them back into calls of themselves. Semantics are C's: quotients
