@@ -3,12 +3,14 @@ its entry point (pyproject.toml, group ``smartcup.predictors``):
 
 - ``c`` (alias ``host``): the C core built with the host compiler (:mod:`smartcup.hil.ccore`);
 - ``device``: a board over serial (``--port URL``) or a booted emulated board
-  (``--board NAME``), PREDICT frames (:mod:`smartcup.hil.device_verify`).
+  (``--board NAME``), PREDICT frames (:mod:`smartcup.hil.device_verify`);
+- ``xtensa-gcc``, ``xtensa-llvm``: the C core built for Xtensa (GCC LX106 call0, LLVM esp32
+  windowed) under qemu-system-xtensa (:mod:`smartcup.hil.xtensa`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -64,6 +66,15 @@ def _open_device(model: MLPModel, options: OpenOptions) -> Session:
     return DeviceSession.open(model, options)
 
 
+def _open_xtensa(compiler: str) -> Callable[[MLPModel, OpenOptions], Session]:
+    def opener(model: MLPModel, options: OpenOptions) -> Session:
+        from smartcup.hil.xtensa import XtensaSession
+
+        return XtensaSession(model, options, compiler)
+
+    return opener
+
+
 def register_predictors() -> None:
     """Add ``c`` and ``device`` to the registry (the entry point's function)."""
     register(Predictor("c", "integer path, the C core built for the host (adds phi_*_cdeg)",
@@ -71,3 +82,9 @@ def register_predictors() -> None:
     register(Predictor("device", "integer path on a board over serial (--port URL or --board "
                        "NAME; adds phi_*_cdeg)", "integer", _open_device, device=True,
                        verify_vectors=20_000))
+    register(Predictor("xtensa-gcc", "integer path, the C core for Xtensa built by GCC (LX106, "
+                       "call0) under qemu-system-xtensa", "integer", _open_xtensa("gcc"),
+                       verify_vectors=100_000))
+    register(Predictor("xtensa-llvm", "integer path, the C core for Xtensa built by LLVM (esp32 "
+                       "windowed ABI) under qemu-system-xtensa", "integer", _open_xtensa("llvm"),
+                       verify_vectors=100_000))
