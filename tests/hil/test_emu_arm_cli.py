@@ -119,18 +119,21 @@ def test_emulate_stops_on_a_signal_at_any_moment(emulate, signum):
 
 
 def test_verify_board_emu_arm_ci_size(run_cli, tmp_path):
-    """The promise of "at least 20,000 frames with 0 mismatches", read both ways: >= 20,000
-    vectors and >= 20,000 PREDICT frames (random vectors share one dead-band per 14, so
-    250,000 vectors make about 20,700 PREDICT frames besides the SET_DEADBAND ones)."""
+    """On-device bit-exactness at CI size: 40,000 vectors hold every boundary group whole
+    (35,001 vectors) plus random ones, both methods and the sensor path with 0 mismatches.
+    The 250,000-vector run is benchmarks/bench_verify_device.py."""
     out = tmp_path / "v.json"
-    code, stdout, stderr = run_cli("verify", "--board", "emu-arm", "--vectors", "250000",
+    code, stdout, stderr = run_cli("verify", "--board", "emu-arm", "--vectors", "40000",
                                    "--json", out)
     assert code == 0, stdout + stderr
     d = json.loads(out.read_text())
     assert d["engine"] == "device" and d["board"] == "emu-arm"
-    assert d["vectors"] >= 20000 and d["mismatches"] == 0
+    assert d["vectors"] == 40000 and d["mismatches"] == 0
+    assert d["methods"]["model_based_int"]["mismatches"] == 0
     assert d["methods"]["mlp_int"]["mismatches"] == 0
-    assert d["predict_frames"] >= 20000 and d["frames"] > d["predict_frames"]
+    # 40,000 vectors at 14 per frame need at least 2,858 PREDICT frames; the boundary
+    # groups' many dead-bands add SET_DEADBAND frames
+    assert d["predict_frames"] >= 40000 // 14 and d["frames"] > d["predict_frames"]
     assert d["latency_ms"]["median_ms"] > 0
     assert f"{d['predict_frames']} PREDICT frames" in stdout
     assert "mismatches: 0" in stdout and "frames/s" in stdout
