@@ -9,7 +9,9 @@ writes, under the repository root ``DIR`` (default: the checkout this module liv
 * ``firmware/src/app/sc_status.h`` -- the status word's bits;
 * ``firmware/src/app/sc_cupstate.h`` -- the cup states, the cup byte's flags, the
   thresholds and the automatic tare's bounds;
-* ``hil/protocol_spec.py``         -- the same numbers and layouts for the host.
+* ``hil/protocol_spec.py``         -- the same numbers and layouts for the host
+  (:data:`PYTHON_SPEC`), with every command's request and reply forms (``PAYLOADS``);
+* the payload tables of ``docs/protocol.md``, between its ``payloads`` markers.
 
 ``--check`` writes nothing and exits 1 if a file differs from its rendering. The output
 is deterministic (no dates, no paths): the same spec gives byte-identical files.
@@ -42,13 +44,21 @@ TYPES: dict[str, tuple[int, str, str]] = {
     "char": (1, "s", "char"),
 }
 
+#: The rendered Python module (relative to the repository root).
+PYTHON_SPEC = "hil/protocol_spec.py"
+
 #: Output file (relative to the repository root) -> template.
 OUTPUTS: dict[str, str] = {
     "firmware/src/app/sc_proto.h": "sc_proto.h.j2",
     "firmware/src/app/sc_status.h": "sc_status.h.j2",
     "firmware/src/app/sc_cupstate.h": "sc_cupstate.h.j2",
-    "hil/protocol_spec.py": "protocol_spec.py.j2",
+    PYTHON_SPEC: "protocol_spec.py.j2",
 }
+
+#: The document whose payload tables are rendered (between the two marker lines).
+DOC = "docs/protocol.md"
+DOC_BEGIN = "<!-- payload tables: rendered from codegen/protocol.toml, do not edit -->"
+DOC_END = "<!-- end of the rendered payload tables -->"
 
 
 @dataclass(frozen=True)
@@ -87,19 +97,68 @@ def layout(fields: list[list[Any]]) -> list[Field]:
     return out
 
 
+@dataclass(frozen=True)
+class Form:
+    """One allowed form of a payload: no bytes (``layout`` None, ``any_bytes`` False), any
+    bytes, a layout, or a layout followed by ``item`` layouts counted by ``count_field``."""
+
+    text: str
+    layout: str | None = None
+    item: str | None = None
+    count_field: str | None = None
+    any_bytes: bool = False
+
+
+def parse_form(text: str, layouts: dict[str, list[Field]]) -> Form:
+    t = text.strip()
+    if t == "":
+        return Form(t)
+    if t == "bytes":
+        return Form(t, any_bytes=True)
+    head, plus, rest = t.partition("+")
+    head = head.strip()
+    if head not in layouts:
+        raise ValueError(f"payload form {text!r}: unknown layout {head!r}")
+    if not plus:
+        return Form(t, layout=head)
+    item, star, field = (x.strip() for x in rest.partition("*"))
+    if item not in layouts or not star or field not in {f.name for f in layouts[head]}:
+        raise ValueError(f"payload form {text!r}: expected 'LAYOUT + ITEM * FIELD'")
+    return Form(t, layout=head, item=item, count_field=field)
+
+
+def resolve_constants(spec: dict[str, Any]) -> dict[str, int]:
+    """Every constant of [constants] and [cup_constants] as a number: a value naming
+    another constant takes that constant's number (one level)."""
+    raw = {k: v[0] for sec in ("constants", "cup_constants") for k, v in spec[sec].items()}
+    out: dict[str, int] = {}
+    for k, v in raw.items():
+        if isinstance(v, str):
+            ref = raw.get(v)
+            if not isinstance(ref, int):
+                raise ValueError(f"constant {k}: {v!r} is not a constant with a number")
+            out[k] = ref
+        else:
+            out[k] = int(v)
+    return out
+
+
 def c_literal(v: int, signed: bool = False) -> str:
     """A C99 literal, unsigned unless ``signed``; L where int may be 16 bits (AVR)."""
     suffix = ("" if signed else "u") + ("L" if v > 0x7FFF else "")
     return f"{v}{suffix}"
 
 
-def _constants(section: dict[str, list[Any]]) -> list[tuple[str, int, str, bool]]:
-    """Constants: [value, comment] or [value, comment, "signed"] (compared with int32)."""
+def _constants(section: dict[str, list[Any]], values: dict[str, int]
+               ) -> list[tuple[str, int, str, bool]]:
+    """Constants: [value, comment] or [value, comment, "signed"] (compared with int32);
+    a value naming another constant is that constant's number, said in the comment."""
     out = []
     for k, v in section.items():
         if len(v) == 3 and v[2] != "signed":
             raise ValueError(f"constant {k}: the third element may only be \"signed\"")
-        out.append((k, int(v[0]), str(v[1]), len(v) == 3))
+        comment = str(v[1]) if not isinstance(v[0], str) else f"= {v[0]}: {v[1]}"
+        out.append((k, values[k], comment, len(v) == 3))
     return out
 
 
@@ -107,19 +166,53 @@ def _entries(section: dict[str, list[Any]]) -> list[tuple[str, int, str]]:
     return [(k, int(v[0]), str(v[1])) for k, v in section.items()]
 
 
+def payloads(spec: dict[str, Any], layouts: dict[str, list[Field]]
+             ) -> dict[str, dict[str, list[Form]]]:
+    """{command: {"request": forms, "reply": forms}} for every command, checked: each
+    form parses, the forms of one direction differ in length (fixed-length forms), a
+    counted item's largest count fits MAX_PAYLOAD."""
+    table = spec.get("payloads", {})
+    if set(table) != set(spec["commands"]):
+        missing = sorted(set(spec["commands"]) ^ set(table))
+        raise ValueError(f"[payloads] and [commands] differ: {', '.join(missing)}")
+    values = resolve_constants(spec)
+    size = {n: sum(f.size for f in fs) for n, fs in layouts.items()}
+    out: dict[str, dict[str, list[Form]]] = {}
+    for cmd, entry in table.items():
+        out[cmd] = {}
+        for direction in ("request", "reply"):
+            forms = [parse_form(str(t), layouts) for t in entry.get(direction, [])]
+            lengths = [size[f.layout] if f.layout else 0 for f in forms
+                       if not f.any_bytes and f.item is None]
+            if len(set(lengths)) != len(lengths):
+                raise ValueError(f"{cmd} {direction}: two forms of the same length")
+            out[cmd][direction] = forms
+    n = values["PREDICT_MAX"]
+    for f in out["PREDICT"]["request"] + out["PREDICT"]["reply"]:
+        assert f.layout is not None and f.item is not None
+        if size[f.layout] + n * size[f.item] > values["MAX_PAYLOAD"]:
+            raise ValueError(f"PREDICT_MAX {n}: {f.text} exceeds MAX_PAYLOAD")
+    for f in out["TRACE"]["reply"]:
+        assert f.layout is not None and f.item is not None
+        if size[f.layout] + values["TRACE_WINDOW"] * size[f.item] > values["MAX_PAYLOAD"]:
+            raise ValueError(f"TRACE_WINDOW: {f.text} exceeds MAX_PAYLOAD")
+    return out
+
+
 def context(spec: dict[str, Any]) -> dict[str, Any]:
     layouts = {name: layout(fields) for name, fields in spec["layouts"].items()}
     faults = _entries(spec["faults"])
+    values = resolve_constants(spec)
     return {
         "version": int(spec["version"]),
-        "constants": _constants(spec["constants"]),
+        "constants": _constants(spec["constants"], values),
         "commands": _entries(spec["commands"]),
         "errors": _entries(spec["errors"]),
         "fault_targets": _entries(spec["fault_targets"]),
         "faults": faults,
         "fault_max": max(v for _, v, _ in faults),
         "status": _entries(spec["status"]),
-        "cup_constants": _constants(spec["cup_constants"]),
+        "cup_constants": _constants(spec["cup_constants"], values),
         "cup_states": _entries(spec["cup_states"]),
         "cup_flags": _entries(spec["cup_flags"]),
         "info_flags": _entries(spec["info_flags"]),
@@ -127,6 +220,8 @@ def context(spec: dict[str, Any]) -> dict[str, Any]:
         "counters": [(str(n), str(c)) for n, c in spec["counters"]["order"]],
         "layouts": layouts,
         "layout_len": {n: sum(f.size for f in fs) for n, fs in layouts.items()},
+        "payloads": payloads(spec, layouts),
+        "reply_flag": values["REPLY_FLAG"],
     }
 
 
@@ -136,14 +231,53 @@ def _env() -> jinja2.Environment:
                              trim_blocks=True, lstrip_blocks=True)
     env.filters["c"] = c_literal
     env.filters["hex"] = lambda v, w=2: f"0x{int(v):0{w}X}"
+    env.filters["form"] = _form_md
+    env.filters["pyform"] = _form_py
     return env
 
 
+def _form_py(f: Form) -> str:
+    """A payload form as a protocol_spec.Form expression."""
+    if f.any_bytes:
+        return "Form(None, any_bytes=True)"
+    if f.item is None:
+        return f"Form({f.layout!r})".replace("'", '"')
+    return f'Form("{f.layout}", "{f.item}", "{f.count_field}")'
+
+
+def _form_md(f: Form, sizes: dict[str, int]) -> str:
+    """A payload form in the document's words."""
+    if f.any_bytes:
+        return "0..MAX_PAYLOAD bytes, any"
+    if f.layout is None:
+        return "0 bytes"
+    if f.item is None:
+        n = sizes[f.layout]
+        return f"`{f.layout}` ({n} byte{'' if n == 1 else 's'})"
+    return (f"`{f.layout}` then {f.count_field} x `{f.item}` "
+            f"({sizes[f.layout]} + {sizes[f.item]} {f.count_field} bytes)")
+
+
 def render_all(spec: dict[str, Any] | None = None) -> dict[str, str]:
-    """{relative output path: text} for every output."""
+    """{relative output path: text} for every output file."""
     ctx = context(spec if spec is not None else load_spec())
     env = _env()
     return {rel: env.get_template(tpl).render(**ctx) for rel, tpl in OUTPUTS.items()}
+
+
+def render_doc_tables(spec: dict[str, Any] | None = None) -> str:
+    """The payload tables of docs/protocol.md (the text between the marker lines)."""
+    ctx = context(spec if spec is not None else load_spec())
+    return _env().get_template("payload_tables.md.j2").render(**ctx)
+
+
+def splice_doc(doc: str, tables: str) -> str:
+    """``doc`` with the text between its marker lines replaced by ``tables``."""
+    if doc.count(DOC_BEGIN) != 1 or doc.count(DOC_END) != 1:
+        raise ValueError(f"{DOC} needs one line {DOC_BEGIN!r} and one {DOC_END!r}")
+    head, rest = doc.split(DOC_BEGIN + "\n", 1)
+    _old, tail = rest.split(DOC_END, 1)
+    return head + DOC_BEGIN + "\n" + tables + DOC_END + tail
 
 
 def default_root() -> Path:
@@ -164,7 +298,15 @@ def main(argv: list[str] | None = None) -> int:
               "or firmware/); run it from an editable install or pass --root", file=sys.stderr)
         return 2
     stale = []
-    for rel, text in render_all().items():
+    outputs = render_all()
+    doc_path = root / DOC
+    if doc_path.exists():
+        try:
+            outputs[DOC] = splice_doc(doc_path.read_text(), render_doc_tables())
+        except ValueError as exc:
+            print(f"render_protocol: error: {exc}", file=sys.stderr)
+            return 2
+    for rel, text in outputs.items():
         path = root / rel
         old = path.read_text() if path.exists() else None
         if old == text:

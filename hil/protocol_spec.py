@@ -12,17 +12,18 @@ from typing import NamedTuple
 
 PROTO_VERSION = 2
 
+FULL_SCALE_CPA = 17236893  # 25 psi in cPa, rounded half up: the MPRLS full scale (= SC_P_MAX_CPA)
 MAX_PAYLOAD = 240  # largest payload of a frame, bytes
 RAW_OVERHEAD = 5  # sync + cmd + seq + 2 CRC bytes
 RX_TIMEOUT_MS = 100  # a frame's bytes must arrive within this many ms of each other
 REPLY_FLAG = 128  # a reply's command byte is the request's | REPLY_FLAG
-PREDICT_MAX = 14  # PREDICT batch bound: 1 + 16 * n <= MAX_PAYLOAD
+PREDICT_MAX = 14  # PREDICT batch bound: the request and the reply of n vectors fit MAX_PAYLOAD
+TRACE_WINDOW = 28  # TRACE: most trace values per reply
 TARE_DEFAULT_N = 8  # TARE averaging: cycles averaged by default
 TARE_MAX_N = 32  # TARE averaging: most cycles averaged
-TARE_MAX_CPA = 17236893  # explicit tare range 0..TARE_MAX_CPA (the sensor's full scale)
-FULL_SCALE_CPA = 17236893  # 25 psi in cPa, the MPRLS full scale
+TARE_MAX_CPA = 17236893  # = FULL_SCALE_CPA: explicit tare range 0..TARE_MAX_CPA
 DEADBAND_DEFAULT_CPA = 1000  # eq. 1 dead-band after reset, 10 Pa
-DEADBAND_MAX_CPA = 17236893  # largest eq. 1 dead-band
+DEADBAND_MAX_CPA = 17236893  # = FULL_SCALE_CPA: largest eq. 1 dead-band
 MAX_RAW = MAX_PAYLOAD + RAW_OVERHEAD
 MAX_ENCODED = MAX_RAW + (MAX_RAW + 253) // 254
 
@@ -90,7 +91,7 @@ ST_SATURATION = 0x0100  # MPRLS status 0x01 (math saturation)
 ST_NOT_POWERED = 0x0200  # MPRLS status 0x40 clear
 ST_OUT_OF_RANGE = 0x0400  # counts outside 0x19999A..0xE66666
 ST_NOT_TARED = 0x0800  # no tare yet: angles not computed
-ST_CLAMPED = 0x1000  # some |gauge| > 17236893 cPa, clamped
+ST_CLAMPED = 0x1000  # some |gauge| > FULL_SCALE_CPA, clamped
 ST_DEADBAND = 0x2000  # eq. 1 inside the dead-band: no angle
 ST_NO_ANGLE = 0x4000  # no angles this cycle
 ST_AUTO_TARE = 0x8000  # the tare in force was taken automatically at boot
@@ -106,7 +107,7 @@ CUP_MLP_OUT_OF_ENVELOPE = 0x04  # the integer MLP left its calibrated ranges
 DEFAULT_CONTACT_CPA = 8000  # contact threshold after reset: summed vacuum, 80 Pa
 DEFAULT_SEAL_CPA = 1500000  # seal threshold after reset: every chamber's vacuum, 15 kPa
 THRESHOLD_MIN_CPA = 1  # smallest contact or seal threshold
-THRESHOLD_MAX_CPA = 17236893  # largest contact or seal threshold (the sensor's full scale)
+THRESHOLD_MAX_CPA = 17236893  # = FULL_SCALE_CPA: largest contact or seal threshold
 AUTO_TARE_SAMPLES = 8  # valid cycles averaged for the automatic tare at boot
 AUTO_TARE_MIN_CPA = 9000000  # automatic tare: each chamber at least 90 kPa absolute
 AUTO_TARE_MAX_CPA = 10600000  # automatic tare: each chamber at most 106 kPa absolute
@@ -201,6 +202,197 @@ INFO_FIELDS: tuple[Field, ...] = (
 )
 INFO_LEN = 136
 INFO_STRUCT = struct.Struct("<B3B3BB16s8BBBB8BBHHB3BI4iIII11III")
+
+ERROR_FIELDS: tuple[Field, ...] = (
+    Field("code", 0, "u8", 1),
+    Field("cmd", 1, "u8", 1),
+)
+ERROR_LEN = 2
+ERROR_STRUCT = struct.Struct("<BB")
+
+TARE_AVERAGE_FIELDS: tuple[Field, ...] = (
+    Field("n", 0, "u8", 1),
+)
+TARE_AVERAGE_LEN = 1
+TARE_AVERAGE_STRUCT = struct.Struct("<B")
+
+TARE_VALUES_FIELDS: tuple[Field, ...] = (
+    Field("tare_cpa", 0, "i32", 4),
+)
+TARE_VALUES_LEN = 16
+TARE_VALUES_STRUCT = struct.Struct("<4i")
+
+PREDICT_REQUEST_FIELDS: tuple[Field, ...] = (
+    Field("n", 0, "u8", 1),
+)
+PREDICT_REQUEST_LEN = 1
+PREDICT_REQUEST_STRUCT = struct.Struct("<B")
+
+PREDICT_VECTOR_FIELDS: tuple[Field, ...] = (
+    Field("g_cpa", 0, "i32", 4),
+)
+PREDICT_VECTOR_LEN = 16
+PREDICT_VECTOR_STRUCT = struct.Struct("<4i")
+
+PREDICT_REPLY_FIELDS: tuple[Field, ...] = (
+    Field("n", 0, "u8", 1),
+)
+PREDICT_REPLY_LEN = 1
+PREDICT_REPLY_STRUCT = struct.Struct("<B")
+
+PREDICT_RESULT_FIELDS: tuple[Field, ...] = (
+    Field("eq1", 0, "u16", 1),
+    Field("mlp", 2, "u16", 1),
+)
+PREDICT_RESULT_LEN = 4
+PREDICT_RESULT_STRUCT = struct.Struct("<HH")
+
+SET_SIM_PRESSURE_FIELDS: tuple[Field, ...] = (
+    Field("p_cpa", 0, "u32", 4),
+)
+SET_SIM_PRESSURE_LEN = 16
+SET_SIM_PRESSURE_STRUCT = struct.Struct("<4I")
+
+SET_FAULT_FIELDS: tuple[Field, ...] = (
+    Field("target", 0, "u8", 1),
+    Field("fault", 1, "u8", 1),
+)
+SET_FAULT_LEN = 2
+SET_FAULT_STRUCT = struct.Struct("<BB")
+
+SELFTEST_FIELDS: tuple[Field, ...] = (
+    Field("n_vectors", 0, "u16", 1),
+    Field("n_passed", 2, "u16", 1),
+    Field("first_failed", 4, "u8", 1),
+)
+SELFTEST_LEN = 5
+SELFTEST_STRUCT = struct.Struct("<HHB")
+
+STREAM_START_FIELDS: tuple[Field, ...] = (
+    Field("decimation", 0, "u8", 1),
+)
+STREAM_START_LEN = 1
+STREAM_START_STRUCT = struct.Struct("<B")
+
+STREAM_STOP_FIELDS: tuple[Field, ...] = (
+    Field("sent", 0, "u32", 1),
+)
+STREAM_STOP_LEN = 4
+STREAM_STOP_STRUCT = struct.Struct("<I")
+
+TRACE_REQUEST_FIELDS: tuple[Field, ...] = (
+    Field("offset", 0, "u16", 1),
+    Field("g_cpa", 2, "i32", 4),
+)
+TRACE_REQUEST_LEN = 18
+TRACE_REQUEST_STRUCT = struct.Struct("<H4i")
+
+TRACE_REPLY_FIELDS: tuple[Field, ...] = (
+    Field("total", 0, "u16", 1),
+    Field("offset", 2, "u16", 1),
+    Field("count", 4, "u8", 1),
+)
+TRACE_REPLY_LEN = 5
+TRACE_REPLY_STRUCT = struct.Struct("<HHB")
+
+TRACE_VALUE_FIELDS: tuple[Field, ...] = (
+    Field("value", 0, "i32", 1),
+)
+TRACE_VALUE_LEN = 4
+TRACE_VALUE_STRUCT = struct.Struct("<i")
+
+SET_DEADBAND_FIELDS: tuple[Field, ...] = (
+    Field("deadband_cpa", 0, "u32", 1),
+)
+SET_DEADBAND_LEN = 4
+SET_DEADBAND_STRUCT = struct.Struct("<I")
+
+SET_THRESHOLDS_FIELDS: tuple[Field, ...] = (
+    Field("contact_cpa", 0, "u32", 1),
+    Field("seal_cpa", 4, "u32", 1),
+)
+SET_THRESHOLDS_LEN = 8
+SET_THRESHOLDS_STRUCT = struct.Struct("<II")
+
+
+class Form(NamedTuple):
+    """One allowed form of a payload: no bytes (``layout`` None), ``any_bytes``, a layout,
+    or a layout followed by ``item`` layouts, as many as its field ``count_field`` says."""
+
+    layout: str | None
+    item: str | None = None
+    count_field: str | None = None
+    any_bytes: bool = False
+
+
+#: Every command's payloads: command code -> (request forms, reply forms).
+PAYLOADS: dict[int, tuple[tuple[Form, ...], tuple[Form, ...]]] = {
+    CMD_PING: (
+        (Form(None, any_bytes=True),),
+        (Form(None, any_bytes=True),),
+    ),
+    CMD_INFO: (
+        (Form(None),),
+        (Form("info"),),
+    ),
+    CMD_TARE: (
+        (Form(None), Form("tare_average"), Form("tare_values")),
+        (Form("tare_values"),),
+    ),
+    CMD_PREDICT: (
+        (Form("predict_request", "predict_vector", "n"),),
+        (Form("predict_reply", "predict_result", "n"),),
+    ),
+    CMD_SAMPLE: (
+        (Form(None),),
+        (Form("record"),),
+    ),
+    CMD_SET_SIM_PRESSURE: (
+        (Form("set_sim_pressure"),),
+        (Form(None),),
+    ),
+    CMD_SET_FAULT: (
+        (Form("set_fault"),),
+        (Form(None),),
+    ),
+    CMD_SELFTEST: (
+        (Form(None),),
+        (Form("selftest"),),
+    ),
+    CMD_STREAM_START: (
+        (Form(None), Form("stream_start")),
+        (Form(None),),
+    ),
+    CMD_STREAM_STOP: (
+        (Form(None),),
+        (Form("stream_stop"),),
+    ),
+    CMD_TRACE: (
+        (Form("trace_request"),),
+        (Form("trace_reply", "trace_value", "count"),),
+    ),
+    CMD_SET_DEADBAND: (
+        (Form("set_deadband"),),
+        (Form("set_deadband"),),
+    ),
+    CMD_SET_THRESHOLDS: (
+        (Form(None), Form("set_thresholds")),
+        (Form("set_thresholds"),),
+    ),
+    CMD_STREAM_DATA: (
+        (),
+        (Form("record"),),
+    ),
+    CMD_ERROR: (
+        (),
+        (Form("error"),),
+    ),
+}
+
+
+def items_struct(item: struct.Struct, n: int) -> struct.Struct:
+    """The struct of ``n`` consecutive ``item`` layouts."""
+    return struct.Struct("<" + item.format.lstrip("<") * n)
 
 
 def unpack(fields: tuple[Field, ...], st: struct.Struct, payload: bytes) -> dict[str, object]:

@@ -8,8 +8,6 @@
 #include "sc_proto.h"
 #include "sc_status.h"
 
-#define P_MAX_CPA 17236893u
-#define TRACE_WINDOW 28u
 
 void fz_fail(const char *msg)
 {
@@ -113,18 +111,18 @@ static void check_angle(uint16_t a)
 void fz_record(const uint8_t *p, fz_record_t *r)
 {
     unsigned i;
-    r->cycle = le32(p);
-    r->t_ms = le32(p + 4);
+    r->cycle = le32(p + SC_RECORD_OFF_CYCLE);
+    r->t_ms = le32(p + SC_RECORD_OFF_T_MS);
     for (i = 0; i < 4u; i++) {
-        r->p[i] = le32(p + 8 + 4 * i);
-        r->g[i] = (int32_t)le32(p + 24 + 4 * i);
-        r->raw_status[i] = p[40 + i];
+        r->p[i] = le32(p + SC_RECORD_OFF_P_CPA + 4 * i);
+        r->g[i] = (int32_t)le32(p + SC_RECORD_OFF_GAUGE_CPA + 4 * i);
+        r->raw_status[i] = p[SC_RECORD_OFF_RAW_STATUS + i];
     }
-    r->valid = p[44];
-    r->cup = p[45];
-    r->status = le16(p + 46);
-    r->eq1 = le16(p + 48);
-    r->mlp = le16(p + 50);
+    r->valid = p[SC_RECORD_OFF_VALID];
+    r->cup = p[SC_RECORD_OFF_CUP];
+    r->status = le16(p + SC_RECORD_OFF_STATUS);
+    r->eq1 = le16(p + SC_RECORD_OFF_EQ1);
+    r->mlp = le16(p + SC_RECORD_OFF_MLP);
     FZ_ASSERT((r->valid & 0xF0u) == 0u, "record: valid mask has bits above 3");
     FZ_ASSERT((r->cup & ~(SC_STATE_MASK | SC_CUP_MLP_OUT_OF_ENVELOPE)) == 0u,
               "record: cup-state byte has reserved bits set");
@@ -141,7 +139,7 @@ void fz_record(const uint8_t *p, fz_record_t *r)
         if (!(r->valid & (1u << i))) {
             FZ_ASSERT(r->p[i] == 0u && r->g[i] == 0, "record: invalid chamber reports a value");
         } else {
-            FZ_ASSERT(r->p[i] <= P_MAX_CPA, "record: pressure above full scale");
+            FZ_ASSERT(r->p[i] <= SC_FULL_SCALE_CPA, "record: pressure above full scale");
             FZ_ASSERT(r->raw_status[i] == 0x40u, "record: valid chamber with a bad status byte");
         }
     }
@@ -179,35 +177,44 @@ static void check_frame(const fz_frame_t *f)
     case SC_CMD_PING | SC_REPLY_FLAG:
         break;
     case SC_CMD_INFO | SC_REPLY_FLAG:
-        FZ_ASSERT(n == 136u, "INFO length");
-        FZ_ASSERT(le32(p + 128) >= SC_THRESHOLD_MIN_CPA && le32(p + 128) <= SC_THRESHOLD_MAX_CPA &&
-                      le32(p + 132) >= SC_THRESHOLD_MIN_CPA &&
-                      le32(p + 132) <= SC_THRESHOLD_MAX_CPA,
+        FZ_ASSERT(n == SC_INFO_LEN, "INFO length");
+        FZ_ASSERT(le32(p + SC_INFO_OFF_CONTACT_CPA) >= SC_THRESHOLD_MIN_CPA &&
+                      le32(p + SC_INFO_OFF_CONTACT_CPA) <= SC_THRESHOLD_MAX_CPA &&
+                      le32(p + SC_INFO_OFF_SEAL_CPA) >= SC_THRESHOLD_MIN_CPA &&
+                      le32(p + SC_INFO_OFF_SEAL_CPA) <= SC_THRESHOLD_MAX_CPA,
                   "INFO thresholds out of range");
-        FZ_ASSERT(!(p[43] & 0x20u) || (p[43] & 0x01u), "INFO auto-tare flag without a tare");
-        FZ_ASSERT(p[0] == SC_PROTO_VERSION, "INFO protocol version");
-        FZ_ASSERT(le16(p + 44) == SC_MAX_PAYLOAD, "INFO max payload");
-        FZ_ASSERT(p[49] == 0 && p[50] == 0 && p[51] == 0, "INFO reserved bytes");
-        FZ_ASSERT(le32(p + 52) <= SC_DEADBAND_MAX_CPA, "INFO dead-band");
-        FZ_ASSERT(p[23] == 0, "INFO board name not NUL-terminated");
+        FZ_ASSERT(!(p[SC_INFO_OFF_FLAGS] & SC_INFO_FLAG_AUTO_TARED) ||
+                      (p[SC_INFO_OFF_FLAGS] & SC_INFO_FLAG_TARED),
+                  "INFO auto-tare flag without a tare");
+        FZ_ASSERT(p[SC_INFO_OFF_PROTOCOL_VERSION] == SC_PROTO_VERSION, "INFO protocol version");
+        FZ_ASSERT(le16(p + SC_INFO_OFF_MAX_PAYLOAD) == SC_MAX_PAYLOAD, "INFO max payload");
+        FZ_ASSERT(p[SC_INFO_OFF_RESERVED] == 0 && p[SC_INFO_OFF_RESERVED + 1] == 0 &&
+                      p[SC_INFO_OFF_RESERVED + 2] == 0,
+                  "INFO reserved bytes");
+        FZ_ASSERT(le32(p + SC_INFO_OFF_DEADBAND_CPA) <= SC_DEADBAND_MAX_CPA, "INFO dead-band");
+        FZ_ASSERT(p[SC_INFO_OFF_MODEL_HASH - 1u] == 0, "INFO board name not NUL-terminated");
         break;
     case SC_CMD_TARE | SC_REPLY_FLAG:
-        FZ_ASSERT(n == 16u, "TARE length");
+        FZ_ASSERT(n == SC_TARE_VALUES_LEN, "TARE length");
         for (k = 0; k < 4u; k++) {
-            FZ_ASSERT(le32(p + 4 * k) <= (uint32_t)SC_TARE_MAX_CPA, "TARE value range");
+            FZ_ASSERT(le32(p + SC_TARE_VALUES_OFF_TARE_CPA + 4 * k) <= (uint32_t)SC_TARE_MAX_CPA,
+                      "TARE value range");
         }
         break;
     case SC_CMD_PREDICT | SC_REPLY_FLAG:
-        FZ_ASSERT(n >= 5u && p[0] >= 1u && p[0] <= SC_PREDICT_MAX && n == 1u + 4u * p[0],
+        FZ_ASSERT(n >= SC_PREDICT_REPLY_LEN + SC_PREDICT_RESULT_LEN && p[SC_PREDICT_REPLY_OFF_N] >= 1u &&
+                      p[SC_PREDICT_REPLY_OFF_N] <= SC_PREDICT_MAX &&
+                      n == SC_PREDICT_REPLY_LEN + SC_PREDICT_RESULT_LEN * p[SC_PREDICT_REPLY_OFF_N],
                   "PREDICT reply length");
-        for (k = 0; k < p[0]; k++) {
-            check_angle(le16(p + 1 + 4 * k));
-            FZ_ASSERT(le16(p + 3 + 4 * k) < 36000u, "PREDICT: MLP gave no angle");
+        for (k = 0; k < p[SC_PREDICT_REPLY_OFF_N]; k++) {
+            const uint8_t *o = p + SC_PREDICT_REPLY_LEN + SC_PREDICT_RESULT_LEN * k;
+            check_angle(le16(o + SC_PREDICT_RESULT_OFF_EQ1));
+            FZ_ASSERT(le16(o + SC_PREDICT_RESULT_OFF_MLP) < 36000u, "PREDICT: MLP gave no angle");
         }
         break;
     case SC_CMD_SAMPLE | SC_REPLY_FLAG:
     case SC_CMD_STREAM_DATA:
-        FZ_ASSERT(n == 52u, "sample record length");
+        FZ_ASSERT(n == SC_RECORD_LEN, "sample record length");
         fz_record(p, &r);
         break;
     case SC_CMD_SET_SIM_PRESSURE | SC_REPLY_FLAG:
@@ -216,38 +223,46 @@ static void check_frame(const fz_frame_t *f)
         FZ_ASSERT(n == 0u, "empty reply has a payload");
         break;
     case SC_CMD_SELFTEST | SC_REPLY_FLAG:
-        FZ_ASSERT(n == 5u, "SELFTEST length");
-        FZ_ASSERT(le16(p) == le16(p + 2) && p[4] == 0xFFu, "SELFTEST failed");
+        FZ_ASSERT(n == SC_SELFTEST_LEN, "SELFTEST length");
+        FZ_ASSERT(le16(p + SC_SELFTEST_OFF_N_VECTORS) == le16(p + SC_SELFTEST_OFF_N_PASSED) &&
+                      p[SC_SELFTEST_OFF_FIRST_FAILED] == 0xFFu,
+                  "SELFTEST failed");
         break;
     case SC_CMD_STREAM_STOP | SC_REPLY_FLAG:
-        FZ_ASSERT(n == 4u, "STREAM_STOP length");
+        FZ_ASSERT(n == SC_STREAM_STOP_LEN, "STREAM_STOP length");
         break;
     case SC_CMD_TRACE | SC_REPLY_FLAG: {
         unsigned total, off, count;
-        FZ_ASSERT(n >= 5u, "TRACE length");
-        total = le16(p);
-        off = le16(p + 2);
-        count = p[4];
+        FZ_ASSERT(n >= SC_TRACE_REPLY_LEN, "TRACE length");
+        total = le16(p + SC_TRACE_REPLY_OFF_TOTAL);
+        off = le16(p + SC_TRACE_REPLY_OFF_OFFSET);
+        count = p[SC_TRACE_REPLY_OFF_COUNT];
         FZ_ASSERT(off < total, "TRACE offset");
-        FZ_ASSERT(count == (total - off < TRACE_WINDOW ? total - off : TRACE_WINDOW),
+        FZ_ASSERT(count == (total - off < SC_TRACE_WINDOW ? total - off : SC_TRACE_WINDOW),
                   "TRACE count");
-        FZ_ASSERT(n == 5u + 4u * count, "TRACE length/count");
+        FZ_ASSERT(n == SC_TRACE_REPLY_LEN + SC_TRACE_VALUE_LEN * count, "TRACE length/count");
         break;
     }
     case SC_CMD_SET_DEADBAND | SC_REPLY_FLAG:
-        FZ_ASSERT(n == 4u && le32(p) <= SC_DEADBAND_MAX_CPA, "SET_DEADBAND reply");
+        FZ_ASSERT(n == SC_SET_DEADBAND_LEN &&
+                      le32(p + SC_SET_DEADBAND_OFF_DEADBAND_CPA) <= SC_DEADBAND_MAX_CPA,
+                  "SET_DEADBAND reply");
         break;
     case SC_CMD_SET_THRESHOLDS | SC_REPLY_FLAG:
-        FZ_ASSERT(n == 8u && le32(p) >= SC_THRESHOLD_MIN_CPA && le32(p) <= SC_THRESHOLD_MAX_CPA &&
-                      le32(p + 4) >= SC_THRESHOLD_MIN_CPA && le32(p + 4) <= SC_THRESHOLD_MAX_CPA,
+        FZ_ASSERT(n == SC_SET_THRESHOLDS_LEN &&
+                      le32(p + SC_SET_THRESHOLDS_OFF_CONTACT_CPA) >= SC_THRESHOLD_MIN_CPA &&
+                      le32(p + SC_SET_THRESHOLDS_OFF_CONTACT_CPA) <= SC_THRESHOLD_MAX_CPA &&
+                      le32(p + SC_SET_THRESHOLDS_OFF_SEAL_CPA) >= SC_THRESHOLD_MIN_CPA &&
+                      le32(p + SC_SET_THRESHOLDS_OFF_SEAL_CPA) <= SC_THRESHOLD_MAX_CPA,
                   "SET_THRESHOLDS reply");
         break;
     case SC_CMD_ERROR:
-        FZ_ASSERT(n == 2u, "error reply length");
-        FZ_ASSERT(p[0] >= SC_ERR_BAD_CRC && p[0] <= SC_ERR_BAD_SYNC, "unknown error code");
-        if (p[0] == SC_ERR_BAD_CRC || p[0] == SC_ERR_BAD_COBS || p[0] == SC_ERR_TOO_SHORT ||
-            p[0] == SC_ERR_BAD_SYNC) {
-            FZ_ASSERT(f->seq == 0u && p[1] == 0u, "framing error with a seq or cmd");
+        FZ_ASSERT(n == SC_ERROR_LEN, "error reply length");
+        FZ_ASSERT(p[SC_ERROR_OFF_CODE] >= SC_ERR_BAD_CRC && p[SC_ERROR_OFF_CODE] <= SC_ERR_BAD_SYNC,
+                  "unknown error code");
+        if (p[SC_ERROR_OFF_CODE] == SC_ERR_BAD_CRC || p[SC_ERROR_OFF_CODE] == SC_ERR_BAD_COBS ||
+            p[SC_ERROR_OFF_CODE] == SC_ERR_TOO_SHORT || p[SC_ERROR_OFF_CODE] == SC_ERR_BAD_SYNC) {
+            FZ_ASSERT(f->seq == 0u && p[SC_ERROR_OFF_CMD] == 0u, "framing error with a seq or cmd");
         }
         break;
     default:
@@ -329,7 +344,7 @@ static void check_text_line(const uint8_t *s, size_t n)
               "text: out-of-envelope flag without an MLP angle");
     for (i = 0; i < 4u; i++) {
         FZ_ASSERT((v[i] < 0) == ((status & (1u << i)) != 0u), "text: nan disagrees with status");
-        FZ_ASSERT(v[i] <= (long)P_MAX_CPA, "text: pressure above full scale");
+        FZ_ASSERT(v[i] <= (long)SC_FULL_SCALE_CPA, "text: pressure above full scale");
     }
     FZ_ASSERT(v[4] < 36000 && v[5] < 36000, "text: angle out of range");
     if (status & 0x000Fu) {

@@ -132,65 +132,77 @@ static uint8_t expected_code(uint8_t cmd, const uint8_t *p, size_t len)
     case SC_CMD_STREAM_STOP:
         return len == 0u ? 0 : SC_ERR_BAD_LENGTH;
     case SC_CMD_TARE:
-        if (len != 0u && len != 1u && len != 16u) {
+        if (len != 0u && len != SC_TARE_AVERAGE_LEN && len != SC_TARE_VALUES_LEN) {
             return SC_ERR_BAD_LENGTH;
         }
         if (app_state()->tare_pending) {
             return SC_ERR_BUSY;
         }
-        if (len == 16u) {
+        if (len == SC_TARE_VALUES_LEN) {
             for (i = 0; i < 4u; i++) {
-                int32_t t = lei32(p + 4 * i);
+                int32_t t = lei32(p + SC_TARE_VALUES_OFF_TARE_CPA + 4 * i);
                 if (t < 0 || t > SC_TARE_MAX_CPA) {
                     return SC_ERR_BAD_VALUE;
                 }
             }
         }
-        if (len == 1u && (p[0] == 0u || p[0] > SC_TARE_MAX_N)) {
+        if (len == SC_TARE_AVERAGE_LEN &&
+            (p[SC_TARE_AVERAGE_OFF_N] == 0u || p[SC_TARE_AVERAGE_OFF_N] > SC_TARE_MAX_N)) {
             return SC_ERR_BAD_VALUE;
         }
         return 0;
     case SC_CMD_PREDICT:
-        if (len < 1u) {
+        if (len < SC_PREDICT_REQUEST_LEN) {
             return SC_ERR_BAD_LENGTH;
         }
-        if (p[0] == 0u || p[0] > SC_PREDICT_MAX) {
+        if (p[SC_PREDICT_REQUEST_OFF_N] == 0u || p[SC_PREDICT_REQUEST_OFF_N] > SC_PREDICT_MAX) {
             return SC_ERR_BAD_VALUE;
         }
-        return len == 1u + 16u * p[0] ? 0 : SC_ERR_BAD_LENGTH;
+        return len == SC_PREDICT_REQUEST_LEN + SC_PREDICT_VECTOR_LEN * p[SC_PREDICT_REQUEST_OFF_N]
+                   ? 0
+                   : SC_ERR_BAD_LENGTH;
     case SC_CMD_SAMPLE:
         if (len != 0u) {
             return SC_ERR_BAD_LENGTH;
         }
         return m.sample_pending ? SC_ERR_BUSY : 0;
     case SC_CMD_SET_SIM_PRESSURE:
-        return len == 16u ? 0 : SC_ERR_BAD_LENGTH;
+        return len == SC_SET_SIM_PRESSURE_LEN ? 0 : SC_ERR_BAD_LENGTH;
     case SC_CMD_SET_FAULT:
-        if (len != 2u) {
+        if (len != SC_SET_FAULT_LEN) {
             return SC_ERR_BAD_LENGTH;
         }
-        return fault_valid(p[0], p[1]) ? 0 : SC_ERR_BAD_VALUE;
+        return fault_valid(p[SC_SET_FAULT_OFF_TARGET], p[SC_SET_FAULT_OFF_FAULT]) ? 0
+                                                                              : SC_ERR_BAD_VALUE;
     case SC_CMD_STREAM_START:
-        if (len > 1u) {
+        if (len != 0u && len != SC_STREAM_START_LEN) {
             return SC_ERR_BAD_LENGTH;
         }
-        return (len == 1u && p[0] == 0u) ? SC_ERR_BAD_VALUE : 0;
+        return (len == SC_STREAM_START_LEN && p[SC_STREAM_START_OFF_DECIMATION] == 0u)
+                   ? SC_ERR_BAD_VALUE
+                   : 0;
     case SC_CMD_TRACE:
-        if (len != 18u) {
+        if (len != SC_TRACE_REQUEST_LEN) {
             return SC_ERR_BAD_LENGTH;
         }
-        return (uint16_t)(p[0] | (p[1] << 8)) >= trace_total() ? SC_ERR_BAD_VALUE : 0;
+        return (uint16_t)(p[SC_TRACE_REQUEST_OFF_OFFSET] | (p[SC_TRACE_REQUEST_OFF_OFFSET + 1] << 8)) >=
+                       trace_total()
+                   ? SC_ERR_BAD_VALUE
+                   : 0;
     case SC_CMD_SET_DEADBAND:
-        if (len != 4u) {
+        if (len != SC_SET_DEADBAND_LEN) {
             return SC_ERR_BAD_LENGTH;
         }
-        return le32(p) > SC_DEADBAND_MAX_CPA ? SC_ERR_BAD_VALUE : 0;
+        return le32(p + SC_SET_DEADBAND_OFF_DEADBAND_CPA) > SC_DEADBAND_MAX_CPA ? SC_ERR_BAD_VALUE : 0;
     case SC_CMD_SET_THRESHOLDS:
-        if (len != 0u && len != 8u) {
+        if (len != 0u && len != SC_SET_THRESHOLDS_LEN) {
             return SC_ERR_BAD_LENGTH;
         }
-        if (len == 8u && (le32(p) < 1u || le32(p) > 17236893u || le32(p + 4) < 1u ||
-                          le32(p + 4) > 17236893u)) {
+        if (len == SC_SET_THRESHOLDS_LEN &&
+            (le32(p + SC_SET_THRESHOLDS_OFF_CONTACT_CPA) < SC_THRESHOLD_MIN_CPA ||
+             le32(p + SC_SET_THRESHOLDS_OFF_CONTACT_CPA) > SC_THRESHOLD_MAX_CPA ||
+             le32(p + SC_SET_THRESHOLDS_OFF_SEAL_CPA) < SC_THRESHOLD_MIN_CPA ||
+             le32(p + SC_SET_THRESHOLDS_OFF_SEAL_CPA) > SC_THRESHOLD_MAX_CPA)) {
             return SC_ERR_BAD_VALUE;
         }
         return 0;
@@ -506,7 +518,8 @@ static void check_immediate(uint8_t cmd, uint8_t seq, const uint8_t *p, size_t l
     FZ_ASSERT(nf == 1u, "request did not get exactly one immediate reply");
     FZ_ASSERT(f->seq == seq, "reply seq");
     if (code) {
-        FZ_ASSERT(f->cmd == SC_CMD_ERROR && f->payload[0] == code && f->payload[1] == cmd,
+        FZ_ASSERT(f->cmd == SC_CMD_ERROR && f->len == SC_ERROR_LEN &&
+                      f->payload[SC_ERROR_OFF_CODE] == code && f->payload[SC_ERROR_OFF_CMD] == cmd,
                   "error reply differs from the specification");
         return;
     }
@@ -517,12 +530,14 @@ static void check_immediate(uint8_t cmd, uint8_t seq, const uint8_t *p, size_t l
         break;
     case SC_CMD_INFO: {
         sc_counters_t c;
-        FZ_ASSERT(le32(f->payload + 128) == app_state()->contact_cpa &&
-                      le32(f->payload + 132) == app_state()->seal_cpa,
+        FZ_ASSERT(f->len == SC_INFO_LEN, "INFO reply length");
+        FZ_ASSERT(le32(f->payload + SC_INFO_OFF_CONTACT_CPA) == app_state()->contact_cpa &&
+                      le32(f->payload + SC_INFO_OFF_SEAL_CPA) == app_state()->seal_cpa,
                   "INFO thresholds");
-        FZ_ASSERT(((f->payload[43] >> 5) & 1u) == (unsigned)(app_state()->tared && app_state()->auto_tared),
+        FZ_ASSERT(((f->payload[SC_INFO_OFF_FLAGS] & SC_INFO_FLAG_AUTO_TARED) != 0u) ==
+                      (app_state()->tared && app_state()->auto_tared),
                   "INFO auto-tare flag");
-        const uint8_t *q = f->payload + 84;
+        const uint8_t *q = f->payload + SC_INFO_OFF_COUNTERS;
         c.frames_ok = le32(q);
         c.crc_errors = le32(q + 4);
         c.framing_errors = le32(q + 8);
@@ -536,64 +551,95 @@ static void check_immediate(uint8_t cmd, uint8_t seq, const uint8_t *p, size_t l
                       le32(q + 36) == app_state()->counters.busy_timeouts &&
                       le32(q + 40) == app_state()->counters.status_errors,
                   "INFO sensor counters");
-        FZ_ASSERT(le32(f->payload + 80) == sc_app_cycles_started(app_state()), "INFO cycles");
-        FZ_ASSERT(le32(f->payload + 76) == fz_now, "INFO uptime");
-        FZ_ASSERT(((f->payload[43] >> 2) & 1u) == (unsigned)m.stream_on, "INFO stream flag");
-        FZ_ASSERT(le32(f->payload + 52) == app_state()->deadband_cpa, "INFO dead-band");
+        FZ_ASSERT(le32(f->payload + SC_INFO_OFF_CYCLES) == sc_app_cycles_started(app_state()),
+                  "INFO cycles");
+        FZ_ASSERT(le32(f->payload + SC_INFO_OFF_UPTIME_MS) == fz_now, "INFO uptime");
+        FZ_ASSERT(((f->payload[SC_INFO_OFF_FLAGS] & SC_INFO_FLAG_BINARY_STREAM) != 0u) ==
+                      (m.stream_on != 0),
+                  "INFO stream flag");
+        FZ_ASSERT(le32(f->payload + SC_INFO_OFF_DEADBAND_CPA) == app_state()->deadband_cpa,
+                  "INFO dead-band");
         break;
     }
     case SC_CMD_TARE: {
         unsigned i;
-        FZ_ASSERT(len == 16u, "immediate TARE reply to an averaging request");
+        FZ_ASSERT(len == SC_TARE_VALUES_LEN, "immediate TARE reply to an averaging request");
+        FZ_ASSERT(f->len == SC_TARE_VALUES_LEN, "TARE reply length");
         for (i = 0; i < 4u; i++) {
-            FZ_ASSERT(le32(f->payload + 4 * i) == le32(p + 4 * i), "explicit TARE echo");
+            FZ_ASSERT(le32(f->payload + SC_TARE_VALUES_OFF_TARE_CPA + 4 * i) ==
+                          le32(p + SC_TARE_VALUES_OFF_TARE_CPA + 4 * i),
+                      "explicit TARE echo");
         }
         break;
     }
     case SC_CMD_PREDICT: {
         unsigned k, i;
-        FZ_ASSERT(f->payload[0] == p[0], "PREDICT count");
-        for (k = 0; k < p[0]; k++) {
+        unsigned n = p[SC_PREDICT_REQUEST_OFF_N];
+        FZ_ASSERT(f->payload[SC_PREDICT_REPLY_OFF_N] == n, "PREDICT count");
+        FZ_ASSERT(f->len == SC_PREDICT_REPLY_LEN + SC_PREDICT_RESULT_LEN * n, "PREDICT reply length");
+        for (k = 0; k < n; k++) {
             int32_t g[4];
-            const uint8_t *o = f->payload + 1 + 4 * k;
+            const uint8_t *o = f->payload + SC_PREDICT_REPLY_LEN + SC_PREDICT_RESULT_LEN * k;
+            const uint8_t *v = p + SC_PREDICT_REQUEST_LEN + SC_PREDICT_VECTOR_LEN * k;
             for (i = 0; i < 4u; i++) {
-                g[i] = lei32(p + 1 + 16 * k + 4 * i);
+                g[i] = lei32(v + SC_PREDICT_VECTOR_OFF_G_CPA + 4 * i);
             }
-            FZ_ASSERT((uint16_t)(o[0] | (o[1] << 8)) == sc_eq1_predict(g, app_state()->deadband_cpa),
+            FZ_ASSERT((uint16_t)(o[SC_PREDICT_RESULT_OFF_EQ1] | (o[SC_PREDICT_RESULT_OFF_EQ1 + 1] << 8)) ==
+                          sc_eq1_predict(g, app_state()->deadband_cpa),
                       "PREDICT eq1");
-            FZ_ASSERT((uint16_t)(o[2] | (o[3] << 8)) == sc_mlp_predict(g), "PREDICT mlp");
+            FZ_ASSERT((uint16_t)(o[SC_PREDICT_RESULT_OFF_MLP] | (o[SC_PREDICT_RESULT_OFF_MLP + 1] << 8)) ==
+                          sc_mlp_predict(g),
+                      "PREDICT mlp");
         }
         break;
     }
     case SC_CMD_TRACE: {
-        unsigned total = (unsigned)(f->payload[0] | (f->payload[1] << 8)), i;
-        unsigned off = (unsigned)(f->payload[2] | (f->payload[3] << 8)), count = f->payload[4];
+        const uint8_t *h = f->payload;
+        unsigned total = (unsigned)(h[SC_TRACE_REPLY_OFF_TOTAL] | (h[SC_TRACE_REPLY_OFF_TOTAL + 1] << 8)), i;
+        unsigned off = (unsigned)(h[SC_TRACE_REPLY_OFF_OFFSET] | (h[SC_TRACE_REPLY_OFF_OFFSET + 1] << 8));
+        unsigned count = h[SC_TRACE_REPLY_OFF_COUNT];
         int32_t g[4];
-        FZ_ASSERT(total == trace_total() && off == (unsigned)(p[0] | (p[1] << 8)),
+        FZ_ASSERT(total == trace_total() &&
+                      off == (unsigned)(p[SC_TRACE_REQUEST_OFF_OFFSET] |
+                                        (p[SC_TRACE_REQUEST_OFF_OFFSET + 1] << 8)),
                   "TRACE header");
+        FZ_ASSERT(count >= 1u && count <= SC_TRACE_WINDOW &&
+                      f->len == SC_TRACE_REPLY_LEN + SC_TRACE_VALUE_LEN * count,
+                  "TRACE reply length");
         for (i = 0; i < 4u; i++) {
-            g[i] = lei32(p + 2 + 4 * i);
+            g[i] = lei32(p + SC_TRACE_REQUEST_OFF_G_CPA + 4 * i);
         }
         if (off + count == total) {
-            FZ_ASSERT(lei32(f->payload + 5 + 4 * (count - 1u)) == (int32_t)sc_mlp_predict(g),
+            FZ_ASSERT(lei32(h + SC_TRACE_REPLY_LEN + SC_TRACE_VALUE_LEN * (count - 1u) +
+                            SC_TRACE_VALUE_OFF_VALUE) == (int32_t)sc_mlp_predict(g),
                       "TRACE angle differs from PREDICT");
         }
         break;
     }
     case SC_CMD_SET_DEADBAND:
-        FZ_ASSERT(le32(f->payload) == le32(p) && app_state()->deadband_cpa == le32(p), "dead-band");
+        FZ_ASSERT(f->len == SC_SET_DEADBAND_LEN &&
+                      le32(f->payload + SC_SET_DEADBAND_OFF_DEADBAND_CPA) ==
+                          le32(p + SC_SET_DEADBAND_OFF_DEADBAND_CPA) &&
+                      app_state()->deadband_cpa == le32(p + SC_SET_DEADBAND_OFF_DEADBAND_CPA),
+                  "dead-band");
         break;
     case SC_CMD_SET_THRESHOLDS:
-        FZ_ASSERT(f->len == 8u, "SET_THRESHOLDS reply length");
-        if (len == 8u) {
-            FZ_ASSERT(le32(f->payload) == le32(p) && le32(f->payload + 4) == le32(p + 4),
+        FZ_ASSERT(f->len == SC_SET_THRESHOLDS_LEN, "SET_THRESHOLDS reply length");
+        if (len == SC_SET_THRESHOLDS_LEN) {
+            FZ_ASSERT(le32(f->payload + SC_SET_THRESHOLDS_OFF_CONTACT_CPA) ==
+                              le32(p + SC_SET_THRESHOLDS_OFF_CONTACT_CPA) &&
+                          le32(f->payload + SC_SET_THRESHOLDS_OFF_SEAL_CPA) ==
+                              le32(p + SC_SET_THRESHOLDS_OFF_SEAL_CPA),
                       "SET_THRESHOLDS echo");
         }
-        FZ_ASSERT(le32(f->payload) == app_state()->contact_cpa && le32(f->payload + 4) == app_state()->seal_cpa,
+        FZ_ASSERT(le32(f->payload + SC_SET_THRESHOLDS_OFF_CONTACT_CPA) == app_state()->contact_cpa &&
+                      le32(f->payload + SC_SET_THRESHOLDS_OFF_SEAL_CPA) == app_state()->seal_cpa,
                   "SET_THRESHOLDS reply is not what is in force");
         break;
     case SC_CMD_STREAM_STOP:
-        FZ_ASSERT(le32(f->payload) == m.stream_sent, "STREAM_STOP count");
+        FZ_ASSERT(f->len == SC_STREAM_STOP_LEN &&
+                      le32(f->payload + SC_STREAM_STOP_OFF_SENT) == m.stream_sent,
+                  "STREAM_STOP count");
         break;
     default:
         break;
@@ -606,13 +652,13 @@ static void apply_success(uint8_t cmd, const uint8_t *p, size_t len)
     unsigned i;
     switch (cmd) {
     case SC_CMD_SET_FAULT:
-        if (p[0] == SC_FAULT_TARGET_ALL) {
+        if (p[SC_SET_FAULT_OFF_TARGET] == SC_FAULT_TARGET_ALL) {
             m.sim.mux = 0;
             memset(m.sim.sens, 0, sizeof m.sim.sens);
-        } else if (p[0] == SC_FAULT_TARGET_MUX) {
-            m.sim.mux = p[1];
+        } else if (p[SC_SET_FAULT_OFF_TARGET] == SC_FAULT_TARGET_MUX) {
+            m.sim.mux = p[SC_SET_FAULT_OFF_FAULT];
         } else {
-            m.sim.sens[p[0]] = p[1];
+            m.sim.sens[p[SC_SET_FAULT_OFF_TARGET]] = p[SC_SET_FAULT_OFF_FAULT];
         }
         if (sc_sensors_busy(&app_state()->sensors)) {
             m.cyc_clean = 0; /* the faults changed during this cycle */
@@ -620,14 +666,14 @@ static void apply_success(uint8_t cmd, const uint8_t *p, size_t len)
         break;
     case SC_CMD_SET_SIM_PRESSURE:
         for (i = 0; i < 4u; i++) {
-            m.sim.p[i] = le32(p + 4 * i);
+            m.sim.p[i] = le32(p + SC_SET_SIM_PRESSURE_OFF_P_CPA + 4 * i);
         }
         break;
     case SC_CMD_STREAM_START:
         m.stream_on = 1;
         m.stream_seq = 0;
         m.stream_sent = 0;
-        m.stream_decim = len == 1u ? p[0] : 1u;
+        m.stream_decim = len == SC_STREAM_START_LEN ? p[SC_STREAM_START_OFF_DECIMATION] : 1u;
         break;
     case SC_CMD_STREAM_STOP:
         m.stream_on = 0;

@@ -3,8 +3,9 @@
     python3 firmware/fuzz/make_corpus.py     -> firmware/fuzz/corpus/<target>/<name>
 
 Every request of docs/protocol.md appears as a valid frame, plus framing
-errors, garbage, pauses and fault scenarios. Self-contained (own COBS and
-CRC), so it does not depend on smartcup.hil.
+errors, garbage, pauses and fault scenarios. The command codes, the full scale
+and the payload layouts come from the protocol spec (codegen/protocol.toml, read
+with tomllib); COBS and CRC are its own, so it does not depend on smartcup.hil.
 """
 
 from __future__ import annotations
@@ -12,13 +13,29 @@ from __future__ import annotations
 import binascii
 import shutil
 import struct
+import tomllib
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+SPEC = tomllib.loads((HERE.parents[1] / "codegen" / "protocol.toml").read_text())
 
-PING, INFO, TARE, PREDICT, SAMPLE, SET_SIM, SET_FAULT, SELFTEST = range(1, 9)
-STREAM_START, STREAM_STOP, TRACE, SET_DEADBAND, SET_THRESHOLDS = range(9, 14)
+_CMD = {name: int(v[0]) for name, v in SPEC["commands"].items()}
+PING, INFO, TARE, PREDICT, SAMPLE = (_CMD[n] for n in ("PING", "INFO", "TARE", "PREDICT",
+                                                       "SAMPLE"))
+SET_SIM, SET_FAULT, SELFTEST = _CMD["SET_SIM_PRESSURE"], _CMD["SET_FAULT"], _CMD["SELFTEST"]
+STREAM_START, STREAM_STOP, TRACE = _CMD["STREAM_START"], _CMD["STREAM_STOP"], _CMD["TRACE"]
+SET_DEADBAND, SET_THRESHOLDS = _CMD["SET_DEADBAND"], _CMD["SET_THRESHOLDS"]
+FULL_SCALE = int(SPEC["constants"]["FULL_SCALE_CPA"][0])  # cPa
 ATM = 10132500  # cPa
+
+#: struct codes of the spec's field types
+_CODES = {"u8": "B", "i8": "b", "u16": "H", "i16": "h", "u32": "I", "i32": "i"}
+
+
+def pack(layout: str, *values: int) -> bytes:
+    """``values`` (arrays flattened) in the spec's layout ``layout``."""
+    fmt = "".join(f"{count}{_CODES[typ]}" for _name, typ, count in SPEC["layouts"][layout])
+    return struct.pack("<" + fmt, *values)
 
 
 def cobs(data: bytes) -> bytes:
@@ -54,6 +71,11 @@ def u32s(*v: int) -> bytes:
     return struct.pack(f"<{len(v)}I", *v)
 
 
+def predict(*vectors: tuple[int, int, int, int]) -> bytes:
+    return pack("predict_request", len(vectors)) + b"".join(
+        pack("predict_vector", *g) for g in vectors)
+
+
 # One valid request of every command (payload variants included).
 REQUESTS: list[tuple[str, int, bytes]] = [
     ("ping_empty", PING, b""),
@@ -62,29 +84,28 @@ REQUESTS: list[tuple[str, int, bytes]] = [
     ("ping_zeros", PING, bytes(240)),
     ("info", INFO, b""),
     ("tare_avg", TARE, b""),
-    ("tare_n4", TARE, b"\x04"),
-    ("tare_explicit", TARE, i32s(ATM, ATM - 500, ATM + 700, 0)),
-    ("predict_1", PREDICT, b"\x01" + i32s(-1000, -2000, -500, 0)),
-    ("predict_14", PREDICT, b"\x0e" + b"".join(i32s(-100 * k, 50 * k, -7 * k, 3 * k)
-                                                 for k in range(14))),
-    ("predict_extremes", PREDICT, b"\x02" + i32s(2**31 - 1, -(2**31), 0, 17236893)
-     + i32s(-17236893, -17236894, 17236894, 1)),
+    ("tare_n4", TARE, pack("tare_average", 4)),
+    ("tare_explicit", TARE, pack("tare_values", ATM, ATM - 500, ATM + 700, 0)),
+    ("predict_1", PREDICT, predict((-1000, -2000, -500, 0))),
+    ("predict_14", PREDICT, predict(*((-100 * k, 50 * k, -7 * k, 3 * k) for k in range(14)))),
+    ("predict_extremes", PREDICT, predict((2**31 - 1, -(2**31), 0, FULL_SCALE),
+                                          (-FULL_SCALE, -FULL_SCALE - 1, FULL_SCALE + 1, 1))),
     ("sample", SAMPLE, b""),
-    ("set_sim_pressure", SET_SIM, u32s(ATM, ATM - 68000, ATM - 20000, ATM)),
-    ("set_fault_nack", SET_FAULT, b"\x00\x01"),
-    ("set_fault_mux_nack", SET_FAULT, b"\x04\x01"),
-    ("set_fault_clear_all", SET_FAULT, b"\xff\x00"),
+    ("set_sim_pressure", SET_SIM, pack("set_sim_pressure", ATM, ATM - 68000, ATM - 20000, ATM)),
+    ("set_fault_nack", SET_FAULT, pack("set_fault", 0, 1)),
+    ("set_fault_mux_nack", SET_FAULT, pack("set_fault", 4, 1)),
+    ("set_fault_clear_all", SET_FAULT, pack("set_fault", 0xFF, 0)),
     ("selftest", SELFTEST, b""),
     ("stream_start", STREAM_START, b""),
-    ("stream_start_decim3", STREAM_START, b"\x03"),
+    ("stream_start_decim3", STREAM_START, pack("stream_start", 3)),
     ("stream_stop", STREAM_STOP, b""),
-    ("trace_0", TRACE, struct.pack("<H", 0) + i32s(-1000, -2000, -500, 0)),
-    ("trace_last", TRACE, struct.pack("<H", 134) + i32s(300, -20, 0, -90000)),
-    ("set_deadband", SET_DEADBAND, u32s(2500)),
-    ("set_deadband_off", SET_DEADBAND, u32s(0)),
+    ("trace_0", TRACE, pack("trace_request", 0, -1000, -2000, -500, 0)),
+    ("trace_last", TRACE, pack("trace_request", 134, 300, -20, 0, -90000)),
+    ("set_deadband", SET_DEADBAND, pack("set_deadband", 2500)),
+    ("set_deadband_off", SET_DEADBAND, pack("set_deadband", 0)),
     ("thresholds_read", SET_THRESHOLDS, b""),
-    ("thresholds_set", SET_THRESHOLDS, u32s(2000, 600000)),
-    ("thresholds_extremes", SET_THRESHOLDS, u32s(1, 17236893)),
+    ("thresholds_set", SET_THRESHOLDS, pack("set_thresholds", 2000, 600000)),
+    ("thresholds_extremes", SET_THRESHOLDS, pack("set_thresholds", 1, FULL_SCALE)),
 ]
 
 
@@ -146,19 +167,20 @@ def dispatch_corpus() -> dict[str, bytes]:
                                     0, 20) + rec(STREAM_STOP, 10))
     c["fault_tare_fails"] = (rec(SET_FAULT, 1, b"\x02\x01") + rec(TARE, 2, b"\x01", 0, 63)
                              + rec(INFO, 3, b"", 0, 63))
-    c["out_of_range"] = rec(SET_SIM, 1, u32s(0, 17236893, 17300000, 2**32 - 1), 0, 12) + rec(
+    c["out_of_range"] = rec(SET_SIM, 1, u32s(0, FULL_SCALE, 17300000, 2**32 - 1), 0, 12) + rec(
         SAMPLE, 2, b"", 0, 12)
     c["bad_values"] = (rec(TARE, 1, b"\x00") + rec(TARE, 2, b"\x21") + rec(PREDICT, 3, b"\x00")
                        + rec(PREDICT, 4, b"\x0f") + rec(SET_FAULT, 5, b"\x05\x01")
                        + rec(SET_FAULT, 6, b"\x04\x02") + rec(SET_FAULT, 7, b"\x00\x07")
                        + rec(STREAM_START, 8, b"\x00") + rec(TRACE, 9, b"\x87\x00" + bytes(16))
-                       + rec(SET_DEADBAND, 10, u32s(17236894)) + rec(TARE, 11, i32s(-1, 0, 0, 0))
-                       + rec(TARE, 12, i32s(0, 0, 0, 17236894)))
+                       + rec(SET_DEADBAND, 10, u32s(FULL_SCALE + 1))
+                       + rec(TARE, 11, i32s(-1, 0, 0, 0))
+                       + rec(TARE, 12, i32s(0, 0, 0, FULL_SCALE + 1)))
     c["thresholds_bad"] = (rec(SET_THRESHOLDS, 1, b"\x01") + rec(SET_THRESHOLDS, 2, u32s(1))
                            + rec(SET_THRESHOLDS, 3, bytes(7)) + rec(SET_THRESHOLDS, 4, bytes(9))
                            + rec(SET_THRESHOLDS, 5, u32s(0, 1500000))
                            + rec(SET_THRESHOLDS, 6, u32s(8000, 0))
-                           + rec(SET_THRESHOLDS, 7, u32s(17236894, 1))
+                           + rec(SET_THRESHOLDS, 7, u32s(FULL_SCALE + 1, 1))
                            + rec(SET_THRESHOLDS, 8, u32s(1, 2**32 - 1))
                            + rec(SET_THRESHOLDS, 9, b"", 0, 2))
     # the automatic tare at boot: accepted, refused, retried after a refused window

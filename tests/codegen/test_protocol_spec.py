@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import re
+import shutil
 import struct
+import subprocess
 from pathlib import Path
 
+import pytest
 from smartcup.codegen import render_protocol as rp
 from smartcup.hil import protocol_spec as ps
 
@@ -24,7 +27,19 @@ def test_committed_files_are_the_rendering_of_the_spec() -> None:
     for rel, text in rp.render_all().items():
         assert (ROOT / rel).read_text() == text, f"{rel} is stale: python -m " \
             "smartcup.codegen.render_protocol"
+    doc = (ROOT / rp.DOC).read_text()
+    assert rp.splice_doc(doc, rp.render_doc_tables()) == doc, "docs/protocol.md tables stale"
     assert rp.main(["--check", "--root", str(ROOT)]) == 0
+
+
+def test_doc_tables_name_every_command_and_layout() -> None:
+    tables = rp.render_doc_tables()
+    spec = rp.load_spec()
+    for name, (code, *_c) in spec["commands"].items():
+        assert f"| 0x{code:02X} | {name} |" in tables
+    for lname in spec["layouts"]:
+        assert f"| `{lname}` |" in tables
+    assert "`predict_request` then n x `predict_vector` (1 + 16 n bytes)" in tables
 
 
 def test_rendering_is_deterministic() -> None:
@@ -43,17 +58,117 @@ def test_c_and_python_carry_the_same_numbers() -> None:
         ("cup_constants", "SC_", ""),
         ("cup_flags", "SC_CUP_", "CUP_"), ("info_flags", "SC_INFO_FLAG_", "INFO_FLAG_"),
     ]:
-        for name, (value, *_rest) in spec[section].items():
+        for name in spec[section]:
+            value = rp.resolve_constants(spec)[name] if "constants" in section else \
+                spec[section][name][0]
             assert d[c_prefix + name] == value, (section, name)
             assert getattr(ps, py_prefix + name) == value, (section, name)
     assert d["SC_MAX_PAYLOAD"] + d["SC_RAW_OVERHEAD"] == ps.MAX_RAW == 245
 
 
+def test_the_full_scale_is_one_key_and_every_limit_derives_from_it() -> None:
+    spec = rp.load_spec()
+    text = rp.SPEC_PATH.read_text()
+    assert text.count("17236893") == 1
+    values = rp.resolve_constants(spec)
+    for name in ("TARE_MAX_CPA", "DEADBAND_MAX_CPA", "THRESHOLD_MAX_CPA"):
+        section = "cup_constants" if name.startswith("THRESHOLD") else "constants"
+        assert spec[section][name][0] == "FULL_SCALE_CPA"
+        assert values[name] == ps.FULL_SCALE_CPA == 17236893 == getattr(ps, name)
+
+
+def test_a_reference_to_no_constant_is_refused() -> None:
+    spec = rp.load_spec()
+    spec["constants"]["DEADBAND_MAX_CPA"][0] = "NO_SUCH_CONSTANT"
+    with pytest.raises(ValueError, match="DEADBAND_MAX_CPA"):
+        rp.render_all(spec)
+
+
+#: Every limit the firmware checks, by the name C and Python give it.
+LIMITS = ["FULL_SCALE_CPA", "TARE_MAX_CPA", "DEADBAND_MAX_CPA", "DEADBAND_DEFAULT_CPA",
+          "THRESHOLD_MIN_CPA", "THRESHOLD_MAX_CPA", "DEFAULT_CONTACT_CPA", "DEFAULT_SEAL_CPA",
+          "AUTO_TARE_MIN_CPA", "AUTO_TARE_MAX_CPA", "AUTO_TARE_SPREAD_CPA", "TARE_MAX_N",
+          "TARE_DEFAULT_N", "PREDICT_MAX", "TRACE_WINDOW", "MAX_PAYLOAD"]
+
+
+def test_compiled_c_limits_equal_the_python_spec(tmp_path: Path) -> None:
+    """The rendered headers compiled with the C core's smartcup.h: every limit as C sees
+    it (after integer promotion) equals the Python spec, and the core's input clamp
+    SC_P_MAX_CPA is the spec's full scale. The payload lengths and offsets as well."""
+    cc = shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        pytest.fail("a C compiler is needed")
+    layouts = [(n.upper(), f) for n, fs in rp.context(rp.load_spec())["layouts"].items()
+               for f in fs]
+    lines = ['#include <stdio.h>', '#include "sc_proto.h"', '#include "sc_cupstate.h"',
+             '#include "smartcup.h"', "int main(void) {"]
+    lines += [f'    printf("{n} %lld\\n", (long long)SC_{n});' for n in LIMITS]
+    lines.append('    printf("P_MAX_CPA %lld\\n", (long long)SC_P_MAX_CPA);')
+    for lname, f in layouts:
+        key = f"{lname}_OFF_{f.name.upper()}"
+        lines.append(f'    printf("{key} %lld\\n", (long long)SC_{key});')
+    for lname in {n for n, _ in layouts}:
+        lines.append(f'    printf("{lname}_LEN %lld\\n", (long long)SC_{lname}_LEN);')
+    lines += ["    return 0;", "}"]
+    src = tmp_path / "limits.c"
+    src.write_text("\n".join(lines) + "\n")
+    exe = tmp_path / "limits"
+    subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", f"-I{APP}",
+                    f"-I{ROOT / 'firmware' / 'lib' / 'smartcup' / 'src'}", str(src), "-o",
+                    str(exe)], check=True, capture_output=True)
+    out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
+    got = {k: int(v) for k, v in (ln.split() for ln in out.splitlines())}
+    for n in LIMITS:
+        assert got[n] == getattr(ps, n), n
+    assert got["P_MAX_CPA"] == ps.FULL_SCALE_CPA
+    for lname, f in layouts:
+        fields = getattr(ps, f"{lname}_FIELDS")
+        assert got[f"{lname}_OFF_{f.name.upper()}"] == next(
+            x.offset for x in fields if x.name == f.name)
+        assert got[f"{lname}_LEN"] == getattr(ps, f"{lname}_LEN") == \
+            getattr(ps, f"{lname}_STRUCT").size
+
+
+def test_every_command_has_its_payloads() -> None:
+    spec = rp.load_spec()
+    assert {getattr(ps, f"CMD_{n}") for n in spec["commands"]} == set(ps.PAYLOADS)
+    for cmd, (request, reply) in ps.PAYLOADS.items():
+        assert reply, f"command 0x{cmd:02x} has no reply form"
+        for form in request + reply:
+            for name in (form.layout, form.item):
+                assert name is None or hasattr(ps, f"{name.upper()}_STRUCT")
+    predict_req, predict_reply = ps.PAYLOADS[ps.CMD_PREDICT]
+    assert predict_req == (ps.Form("predict_request", "predict_vector", "n"),)
+    assert predict_reply == (ps.Form("predict_reply", "predict_result", "n"),)
+    n = ps.PREDICT_MAX  # the largest batch fits both ways, one more does not
+    assert ps.PREDICT_REQUEST_LEN + n * ps.PREDICT_VECTOR_LEN <= ps.MAX_PAYLOAD
+    assert ps.PREDICT_REQUEST_LEN + (n + 1) * ps.PREDICT_VECTOR_LEN > ps.MAX_PAYLOAD
+    assert ps.TRACE_REPLY_LEN + ps.TRACE_WINDOW * ps.TRACE_VALUE_LEN <= ps.MAX_PAYLOAD
+
+
+def test_a_payload_table_that_misses_a_command_is_refused() -> None:
+    spec = rp.load_spec()
+    del spec["payloads"]["TRACE"]
+    with pytest.raises(ValueError, match="TRACE"):
+        rp.render_all(spec)
+    spec = rp.load_spec()
+    spec["payloads"]["TARE"]["request"] = ["tare_values", "predict_vector"]  # both 16 bytes
+    with pytest.raises(ValueError, match="same length"):
+        rp.render_all(spec)
+    spec = rp.load_spec()
+    spec["constants"]["PREDICT_MAX"][0] = 15
+    with pytest.raises(ValueError, match="PREDICT_MAX"):
+        rp.render_all(spec)
+
+
 def test_layout_offsets_agree_and_pack_without_gaps() -> None:
     d = _defines(APP / "sc_proto.h")
-    for lname, fields, st, length in [("RECORD", ps.RECORD_FIELDS, ps.RECORD_STRUCT,
-                                       ps.RECORD_LEN),
-                                      ("INFO", ps.INFO_FIELDS, ps.INFO_STRUCT, ps.INFO_LEN)]:
+    spec = rp.load_spec()
+    for lname in spec["layouts"]:
+        u = lname.upper()
+        fields, st, length = (getattr(ps, f"{u}_FIELDS"), getattr(ps, f"{u}_STRUCT"),
+                              getattr(ps, f"{u}_LEN"))
+        lname = u
         assert st.size == length == d[f"SC_{lname}_LEN"]
         end = 0
         for f in fields:

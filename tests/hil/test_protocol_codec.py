@@ -223,7 +223,8 @@ def clib(tmp_path_factory: pytest.TempPathFactory) -> ctypes.CDLL:
             d / "stubs.c"]
     subprocess.run([cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic",
                     "-fPIC", "-shared", f"-I{FW / 'src'}", f"-I{APP}",
-                    f"-I{FW / 'src' / 'ports' / 'host'}", *map(str, srcs), "-o", str(so)],
+                    f"-I{FW / 'src' / 'ports' / 'host'}", f"-I{FW / 'lib' / 'smartcup' / 'src'}",
+                    *map(str, srcs), "-o", str(so)],
                    check=True)
     lib = ctypes.CDLL(str(so))
     lib.sc_crc16_update.restype = ctypes.c_uint16

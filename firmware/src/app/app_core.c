@@ -5,7 +5,14 @@
 #include <string.h>
 
 #include "app_core.h"
+#include "sc_proto.h"
 #include "smartcup.h"
+
+/* The protocol's full scale (rendered from codegen/protocol.toml, used by the simulated
+ * chips and the fuzz oracle) is the core's input clamp. */
+#if SC_FULL_SCALE_CPA != SC_P_MAX_CPA
+#error "codegen/protocol.toml FULL_SCALE_CPA differs from SC_P_MAX_CPA (smartcup.h)"
+#endif
 
 /* TRACE needs the whole trace vector in RAM (540 B for 4-16-32-16-2): built
  * in everywhere except on AVR unless the port asks for it. */

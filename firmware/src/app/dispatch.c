@@ -3,6 +3,9 @@
  * one reply or registers a deferred one (SAMPLE, averaging TARE). No command
  * touches memory outside the state's fixed buffers: every length is checked
  * before any payload byte is read. Replies are built in the state's tx buffer.
+ * Payloads are read and written by the spec's layouts (sc_proto.h:
+ * SC_<LAYOUT>_LEN, SC_<LAYOUT>_OFF_<FIELD>); an i32/u32 array's element i sits
+ * 4 * i bytes after its field's offset.
  */
 #include <string.h>
 
@@ -84,15 +87,15 @@ void sc_reply_tare(sc_app_t *a, uint8_t seq)
 {
     uint8_t i;
     for (i = 0; i < SC_N_CH; i++) {
-        sc_put_i32(&a->tx[4u * i], a->tare[i]);
+        sc_put_i32(&a->tx[SC_TARE_VALUES_OFF_TARE_CPA + 4u * i], a->tare[i]);
     }
-    sc_send_frame(&a->link, SC_CMD_TARE | SC_REPLY_FLAG, seq, a->tx, 16);
+    sc_send_frame(&a->link, SC_CMD_TARE | SC_REPLY_FLAG, seq, a->tx, SC_TARE_VALUES_LEN);
 }
 
 static void do_tare(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t len)
 {
     uint8_t i;
-    if (len != 0u && len != 1u && len != 16u) {
+    if (len != 0u && len != SC_TARE_AVERAGE_LEN && len != SC_TARE_VALUES_LEN) {
         bad_length(a, seq, SC_CMD_TARE);
         return;
     }
@@ -100,10 +103,10 @@ static void do_tare(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t len)
         sc_send_error(&a->link, seq, SC_ERR_BUSY, SC_CMD_TARE);
         return;
     }
-    if (len == 16u) {
+    if (len == SC_TARE_VALUES_LEN) {
         int32_t t[SC_N_CH];
         for (i = 0; i < SC_N_CH; i++) {
-            t[i] = sc_get_i32(&p[4u * i]);
+            t[i] = sc_get_i32(&p[SC_TARE_VALUES_OFF_TARE_CPA + 4u * i]);
             if (t[i] < 0 || t[i] > SC_TARE_MAX_CPA) {
                 sc_send_error(&a->link, seq, SC_ERR_BAD_VALUE, SC_CMD_TARE);
                 return;
@@ -117,11 +120,14 @@ static void do_tare(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t len)
         sc_reply_tare(a, seq);
         return;
     }
-    if (len == 1u && (p[0] == 0u || p[0] > SC_TARE_MAX_N)) {
+    if (len == SC_TARE_AVERAGE_LEN &&
+        (p[SC_TARE_AVERAGE_OFF_N] == 0u || p[SC_TARE_AVERAGE_OFF_N] > SC_TARE_MAX_N)) {
         sc_send_error(&a->link, seq, SC_ERR_BAD_VALUE, SC_CMD_TARE);
         return;
     }
-    sc_start_tare(a, len == 1u ? p[0] : (uint8_t)SC_TARE_DEFAULT_N, SC_TARE_BINARY, seq);
+    sc_start_tare(a, len == SC_TARE_AVERAGE_LEN ? p[SC_TARE_AVERAGE_OFF_N]
+                                                : (uint8_t)SC_TARE_DEFAULT_N,
+                  SC_TARE_BINARY, seq);
 }
 
 void sc_start_tare(sc_app_t *a, uint8_t n, uint8_t how, uint8_t seq)
@@ -137,42 +143,45 @@ void sc_start_tare(sc_app_t *a, uint8_t n, uint8_t how, uint8_t seq)
 static void do_predict(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t len)
 {
     uint8_t n, k, i;
-    if (len < 1u) {
+    if (len < SC_PREDICT_REQUEST_LEN) {
         bad_length(a, seq, SC_CMD_PREDICT);
         return;
     }
-    n = p[0];
+    n = p[SC_PREDICT_REQUEST_OFF_N];
     if (n == 0u || n > SC_PREDICT_MAX) {
         sc_send_error(&a->link, seq, SC_ERR_BAD_VALUE, SC_CMD_PREDICT);
         return;
     }
 #ifndef SC_TEST_PREDICT_NO_LENGTH_CHECK /* mutant: PREDICT reads past its payload */
-    if (len != 1u + 16u * (size_t)n) {
+    if (len != SC_PREDICT_REQUEST_LEN + SC_PREDICT_VECTOR_LEN * (size_t)n) {
         bad_length(a, seq, SC_CMD_PREDICT);
         return;
     }
 #endif
-    a->tx[0] = n;
+    a->tx[SC_PREDICT_REPLY_OFF_N] = n;
     for (k = 0; k < n; k++) {
+        const uint8_t *v = &p[SC_PREDICT_REQUEST_LEN + SC_PREDICT_VECTOR_LEN * (size_t)k];
+        uint8_t *r = &a->tx[SC_PREDICT_REPLY_LEN + SC_PREDICT_RESULT_LEN * (size_t)k];
         int32_t g[SC_N_CH];
         for (i = 0; i < SC_N_CH; i++) {
-            g[i] = sc_get_i32(&p[1u + 16u * k + 4u * i]);
+            g[i] = sc_get_i32(&v[SC_PREDICT_VECTOR_OFF_G_CPA + 4u * i]);
         }
-        sc_put_u16(&a->tx[1u + 4u * k], sc_eq1_predict(g, a->deadband_cpa));
-        sc_put_u16(&a->tx[3u + 4u * k], sc_mlp_predict_flags(g, NULL));
+        sc_put_u16(&r[SC_PREDICT_RESULT_OFF_EQ1], sc_eq1_predict(g, a->deadband_cpa));
+        sc_put_u16(&r[SC_PREDICT_RESULT_OFF_MLP], sc_mlp_predict_flags(g, NULL));
     }
-    sc_send_frame(&a->link, SC_CMD_PREDICT | SC_REPLY_FLAG, seq, a->tx, 1u + 4u * (size_t)n);
+    sc_send_frame(&a->link, SC_CMD_PREDICT | SC_REPLY_FLAG, seq, a->tx,
+                  SC_PREDICT_REPLY_LEN + SC_PREDICT_RESULT_LEN * (size_t)n);
 }
 
 static void do_sim_pressure(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t len)
 {
     uint8_t i;
-    if (len != 16u) {
+    if (len != SC_SET_SIM_PRESSURE_LEN) {
         bad_length(a, seq, SC_CMD_SET_SIM_PRESSURE);
         return;
     }
     for (i = 0; i < SC_N_CH; i++) {
-        if (hal_sim_set_pressure(i, sc_get_u32(&p[4u * i])) != 0) {
+        if (hal_sim_set_pressure(i, sc_get_u32(&p[SC_SET_SIM_PRESSURE_OFF_P_CPA + 4u * i])) != 0) {
             sc_send_error(&a->link, seq, SC_ERR_UNSUPPORTED, SC_CMD_SET_SIM_PRESSURE);
             return;
         }
@@ -184,12 +193,12 @@ static void do_fault(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t len)
 {
     uint8_t target, fault;
     int r;
-    if (len != 2u) {
+    if (len != SC_SET_FAULT_LEN) {
         bad_length(a, seq, SC_CMD_SET_FAULT);
         return;
     }
-    target = p[0];
-    fault = p[1];
+    target = p[SC_SET_FAULT_OFF_TARGET];
+    fault = p[SC_SET_FAULT_OFF_FAULT];
     if (fault > SC_FAULT_MAX ||
         (target == SC_FAULT_TARGET_ALL && fault != SC_FAULT_NONE) ||
         (target == SC_FAULT_TARGET_MUX && fault != SC_FAULT_NONE && fault != SC_FAULT_NACK &&
@@ -212,21 +221,21 @@ static void do_selftest(sc_app_t *a, uint8_t seq)
 {
     uint16_t n = 0, passed = 0;
     uint8_t first = app_core_selftest(&n, &passed);
-    sc_put_u16(&a->tx[0], n);
-    sc_put_u16(&a->tx[2], passed);
-    a->tx[4] = first;
-    sc_send_frame(&a->link, SC_CMD_SELFTEST | SC_REPLY_FLAG, seq, a->tx, 5);
+    sc_put_u16(&a->tx[SC_SELFTEST_OFF_N_VECTORS], n);
+    sc_put_u16(&a->tx[SC_SELFTEST_OFF_N_PASSED], passed);
+    a->tx[SC_SELFTEST_OFF_FIRST_FAILED] = first;
+    sc_send_frame(&a->link, SC_CMD_SELFTEST | SC_REPLY_FLAG, seq, a->tx, SC_SELFTEST_LEN);
 }
 
 static void do_stream_start(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t len)
 {
     uint8_t decim = 1;
-    if (len > 1u) {
+    if (len != 0u && len != SC_STREAM_START_LEN) {
         bad_length(a, seq, SC_CMD_STREAM_START);
         return;
     }
-    if (len == 1u) {
-        decim = p[0];
+    if (len == SC_STREAM_START_LEN) {
+        decim = p[SC_STREAM_START_OFF_DECIMATION];
         if (decim == 0u) {
             sc_send_error(&a->link, seq, SC_ERR_BAD_VALUE, SC_CMD_STREAM_START);
             return;
@@ -243,18 +252,16 @@ static void do_stream_start(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t l
 static void do_stream_stop(sc_app_t *a, uint8_t seq)
 {
     a->bin_stream = 0;
-    sc_put_u32(a->tx, a->bin_sent);
-    sc_send_frame(&a->link, SC_CMD_STREAM_STOP | SC_REPLY_FLAG, seq, a->tx, 4);
+    sc_put_u32(&a->tx[SC_STREAM_STOP_OFF_SENT], a->bin_sent);
+    sc_send_frame(&a->link, SC_CMD_STREAM_STOP | SC_REPLY_FLAG, seq, a->tx, SC_STREAM_STOP_LEN);
 }
-
-#define TRACE_WINDOW 28u
 
 static void do_trace(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t len)
 {
     int32_t g[SC_N_CH];
     const int32_t *vals = NULL;
     uint16_t total, offset, count, i;
-    if (len != 18u) {
+    if (len != SC_TRACE_REQUEST_LEN) {
         bad_length(a, seq, SC_CMD_TRACE);
         return;
     }
@@ -262,9 +269,9 @@ static void do_trace(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t len)
         sc_send_error(&a->link, seq, SC_ERR_UNSUPPORTED, SC_CMD_TRACE);
         return;
     }
-    offset = sc_get_u16(p);
+    offset = sc_get_u16(&p[SC_TRACE_REQUEST_OFF_OFFSET]);
     for (i = 0; i < SC_N_CH; i++) {
-        g[i] = sc_get_i32(&p[2u + 4u * i]);
+        g[i] = sc_get_i32(&p[SC_TRACE_REQUEST_OFF_G_CPA + 4u * i]);
     }
     total = app_core_trace(g, &vals);
     if (total == 0u || vals == NULL) {
@@ -276,54 +283,58 @@ static void do_trace(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t len)
         return;
     }
     count = (uint16_t)(total - offset);
-    if (count > TRACE_WINDOW) {
-        count = TRACE_WINDOW;
+    if (count > SC_TRACE_WINDOW) {
+        count = SC_TRACE_WINDOW;
     }
-    sc_put_u16(&a->tx[0], total);
-    sc_put_u16(&a->tx[2], offset);
-    a->tx[4] = (uint8_t)count;
+    sc_put_u16(&a->tx[SC_TRACE_REPLY_OFF_TOTAL], total);
+    sc_put_u16(&a->tx[SC_TRACE_REPLY_OFF_OFFSET], offset);
+    a->tx[SC_TRACE_REPLY_OFF_COUNT] = (uint8_t)count;
     for (i = 0; i < count; i++) {
-        sc_put_i32(&a->tx[5u + 4u * i], vals[offset + i]);
+        sc_put_i32(&a->tx[SC_TRACE_REPLY_LEN + SC_TRACE_VALUE_LEN * (size_t)i +
+                          SC_TRACE_VALUE_OFF_VALUE],
+                   vals[offset + i]);
     }
-    sc_send_frame(&a->link, SC_CMD_TRACE | SC_REPLY_FLAG, seq, a->tx, 5u + 4u * (size_t)count);
+    sc_send_frame(&a->link, SC_CMD_TRACE | SC_REPLY_FLAG, seq, a->tx,
+                  SC_TRACE_REPLY_LEN + SC_TRACE_VALUE_LEN * (size_t)count);
 }
 
 static void do_deadband(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t len)
 {
     uint32_t d;
-    if (len != 4u) {
+    if (len != SC_SET_DEADBAND_LEN) {
         bad_length(a, seq, SC_CMD_SET_DEADBAND);
         return;
     }
-    d = sc_get_u32(p);
+    d = sc_get_u32(&p[SC_SET_DEADBAND_OFF_DEADBAND_CPA]);
     if (d > SC_DEADBAND_MAX_CPA) {
         sc_send_error(&a->link, seq, SC_ERR_BAD_VALUE, SC_CMD_SET_DEADBAND);
         return;
     }
     a->deadband_cpa = d;
-    sc_put_u32(a->tx, d);
-    sc_send_frame(&a->link, SC_CMD_SET_DEADBAND | SC_REPLY_FLAG, seq, a->tx, 4);
+    sc_put_u32(&a->tx[SC_SET_DEADBAND_OFF_DEADBAND_CPA], d);
+    sc_send_frame(&a->link, SC_CMD_SET_DEADBAND | SC_REPLY_FLAG, seq, a->tx, SC_SET_DEADBAND_LEN);
 }
 
 static void send_thresholds(sc_app_t *a, uint8_t seq)
 {
-    sc_put_u32(&a->tx[0], a->contact_cpa);
-    sc_put_u32(&a->tx[4], a->seal_cpa);
-    sc_send_frame(&a->link, SC_CMD_SET_THRESHOLDS | SC_REPLY_FLAG, seq, a->tx, 8);
+    sc_put_u32(&a->tx[SC_SET_THRESHOLDS_OFF_CONTACT_CPA], a->contact_cpa);
+    sc_put_u32(&a->tx[SC_SET_THRESHOLDS_OFF_SEAL_CPA], a->seal_cpa);
+    sc_send_frame(&a->link, SC_CMD_SET_THRESHOLDS | SC_REPLY_FLAG, seq, a->tx,
+                  SC_SET_THRESHOLDS_LEN);
 }
 
-/* 0 bytes: read; 8 bytes: u32 contact_cpa, u32 seal_cpa, each checked before
- * either is changed. */
+/* 0 bytes: read; SC_SET_THRESHOLDS_LEN bytes: contact_cpa, seal_cpa, each checked
+ * before either is changed. */
 static void do_thresholds(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t len)
 {
     uint32_t contact, seal;
-    if (len != 0u && len != 8u) {
+    if (len != 0u && len != SC_SET_THRESHOLDS_LEN) {
         bad_length(a, seq, SC_CMD_SET_THRESHOLDS);
         return;
     }
-    if (len == 8u) {
-        contact = sc_get_u32(&p[0]);
-        seal = sc_get_u32(&p[4]);
+    if (len == SC_SET_THRESHOLDS_LEN) {
+        contact = sc_get_u32(&p[SC_SET_THRESHOLDS_OFF_CONTACT_CPA]);
+        seal = sc_get_u32(&p[SC_SET_THRESHOLDS_OFF_SEAL_CPA]);
         if (contact < SC_THRESHOLD_MIN_CPA || contact > SC_THRESHOLD_MAX_CPA ||
             seal < SC_THRESHOLD_MIN_CPA || seal > SC_THRESHOLD_MAX_CPA) {
             sc_send_error(&a->link, seq, SC_ERR_BAD_VALUE, SC_CMD_SET_THRESHOLDS);

@@ -203,8 +203,8 @@ void sc_send_frame(sc_link_t *l, uint8_t cmd, uint8_t seq, const uint8_t *payloa
 
 void sc_send_error(sc_link_t *l, uint8_t seq, uint8_t code, uint8_t bad_cmd)
 {
-    uint8_t p[2];
-    p[0] = code;
-    p[1] = bad_cmd;
-    sc_send_frame(l, SC_CMD_ERROR, seq, p, 2);
+    uint8_t p[SC_ERROR_LEN];
+    p[SC_ERROR_OFF_CODE] = code;
+    p[SC_ERROR_OFF_CMD] = bad_cmd;
+    sc_send_frame(l, SC_CMD_ERROR, seq, p, SC_ERROR_LEN);
 }

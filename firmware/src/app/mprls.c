@@ -41,8 +41,8 @@ uint16_t mprls_check(uint8_t status, uint32_t counts)
 
 uint32_t mprls_counts_to_cpa(uint32_t counts)
 {
-    /* 25 psi = 172368925/10 cPa over 0xCCCCCC counts; reduced by gcd 5:
-     * 34473785 / 26843544. 64-bit: x * 34473785 < 2^49. */
+    /* 25 psi over MPRLS_COUNTS_SPAN counts, both doubled to stay integral;
+     * 64-bit: x * MPRLS_FULL_SCALE_2X_CPA < 2^24 * 2^26 = 2^50. */
     uint64_t x;
     if (counts <= MPRLS_COUNTS_MIN) {
         return 0;
@@ -51,5 +51,6 @@ uint32_t mprls_counts_to_cpa(uint32_t counts)
         counts = MPRLS_COUNTS_MAX;
     }
     x = (uint64_t)(counts - MPRLS_COUNTS_MIN);
-    return (uint32_t)((x * 34473785ull + 13421772ull) / 26843544ull);
+    return (uint32_t)((x * MPRLS_FULL_SCALE_2X_CPA + MPRLS_COUNTS_SPAN) /
+                      (2ull * MPRLS_COUNTS_SPAN));
 }

@@ -28,7 +28,7 @@
 #define SC_DEFAULT_CONTACT_CPA 8000u /* contact threshold after reset: summed vacuum, 80 Pa */
 #define SC_DEFAULT_SEAL_CPA 1500000uL /* seal threshold after reset: every chamber's vacuum, 15 kPa */
 #define SC_THRESHOLD_MIN_CPA 1u /* smallest contact or seal threshold */
-#define SC_THRESHOLD_MAX_CPA 17236893uL /* largest contact or seal threshold (the sensor's full scale) */
+#define SC_THRESHOLD_MAX_CPA 17236893uL /* = FULL_SCALE_CPA: largest contact or seal threshold */
 #define SC_AUTO_TARE_SAMPLES 8u /* valid cycles averaged for the automatic tare at boot */
 #define SC_AUTO_TARE_MIN_CPA 9000000uL /* automatic tare: each chamber at least 90 kPa absolute */
 #define SC_AUTO_TARE_MAX_CPA 10600000uL /* automatic tare: each chamber at most 106 kPa absolute */

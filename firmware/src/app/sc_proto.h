@@ -14,17 +14,18 @@
 #define SC_PROTO_VERSION 2u
 
 /* Limits and defaults. */
+#define SC_FULL_SCALE_CPA 17236893uL /* 25 psi in cPa, rounded half up: the MPRLS full scale (= SC_P_MAX_CPA) */
 #define SC_MAX_PAYLOAD 240u /* largest payload of a frame, bytes */
 #define SC_RAW_OVERHEAD 5u /* sync + cmd + seq + 2 CRC bytes */
 #define SC_RX_TIMEOUT_MS 100u /* a frame's bytes must arrive within this many ms of each other */
 #define SC_REPLY_FLAG 128u /* a reply's command byte is the request's | REPLY_FLAG */
-#define SC_PREDICT_MAX 14u /* PREDICT batch bound: 1 + 16 * n <= MAX_PAYLOAD */
+#define SC_PREDICT_MAX 14u /* PREDICT batch bound: the request and the reply of n vectors fit MAX_PAYLOAD */
+#define SC_TRACE_WINDOW 28u /* TRACE: most trace values per reply */
 #define SC_TARE_DEFAULT_N 8u /* TARE averaging: cycles averaged by default */
 #define SC_TARE_MAX_N 32u /* TARE averaging: most cycles averaged */
-#define SC_TARE_MAX_CPA 17236893L /* explicit tare range 0..TARE_MAX_CPA (the sensor's full scale) */
-#define SC_FULL_SCALE_CPA 17236893uL /* 25 psi in cPa, the MPRLS full scale */
+#define SC_TARE_MAX_CPA 17236893L /* = FULL_SCALE_CPA: explicit tare range 0..TARE_MAX_CPA */
 #define SC_DEADBAND_DEFAULT_CPA 1000u /* eq. 1 dead-band after reset, 10 Pa */
-#define SC_DEADBAND_MAX_CPA 17236893uL /* largest eq. 1 dead-band */
+#define SC_DEADBAND_MAX_CPA 17236893uL /* = FULL_SCALE_CPA: largest eq. 1 dead-band */
 /* Raw frame: [0x00 sync][cmd][seq][payload 0..SC_MAX_PAYLOAD][crc16 LE] */
 #define SC_MAX_RAW (SC_MAX_PAYLOAD + SC_RAW_OVERHEAD)
 #define SC_MAX_ENCODED (SC_MAX_RAW + (SC_MAX_RAW + 253u) / 254u) /* COBS adds 1 per 254 */
@@ -122,6 +123,49 @@
 #define SC_INFO_OFF_COUNTERS 84u /* u32[11] */
 #define SC_INFO_OFF_CONTACT_CPA 128u /* u32 */
 #define SC_INFO_OFF_SEAL_CPA 132u /* u32 */
+#define SC_ERROR_LEN 2u
+#define SC_ERROR_OFF_CODE 0u /* u8 */
+#define SC_ERROR_OFF_CMD 1u /* u8 */
+#define SC_TARE_AVERAGE_LEN 1u
+#define SC_TARE_AVERAGE_OFF_N 0u /* u8 */
+#define SC_TARE_VALUES_LEN 16u
+#define SC_TARE_VALUES_OFF_TARE_CPA 0u /* i32[4] */
+#define SC_PREDICT_REQUEST_LEN 1u
+#define SC_PREDICT_REQUEST_OFF_N 0u /* u8 */
+#define SC_PREDICT_VECTOR_LEN 16u
+#define SC_PREDICT_VECTOR_OFF_G_CPA 0u /* i32[4] */
+#define SC_PREDICT_REPLY_LEN 1u
+#define SC_PREDICT_REPLY_OFF_N 0u /* u8 */
+#define SC_PREDICT_RESULT_LEN 4u
+#define SC_PREDICT_RESULT_OFF_EQ1 0u /* u16 */
+#define SC_PREDICT_RESULT_OFF_MLP 2u /* u16 */
+#define SC_SET_SIM_PRESSURE_LEN 16u
+#define SC_SET_SIM_PRESSURE_OFF_P_CPA 0u /* u32[4] */
+#define SC_SET_FAULT_LEN 2u
+#define SC_SET_FAULT_OFF_TARGET 0u /* u8 */
+#define SC_SET_FAULT_OFF_FAULT 1u /* u8 */
+#define SC_SELFTEST_LEN 5u
+#define SC_SELFTEST_OFF_N_VECTORS 0u /* u16 */
+#define SC_SELFTEST_OFF_N_PASSED 2u /* u16 */
+#define SC_SELFTEST_OFF_FIRST_FAILED 4u /* u8 */
+#define SC_STREAM_START_LEN 1u
+#define SC_STREAM_START_OFF_DECIMATION 0u /* u8 */
+#define SC_STREAM_STOP_LEN 4u
+#define SC_STREAM_STOP_OFF_SENT 0u /* u32 */
+#define SC_TRACE_REQUEST_LEN 18u
+#define SC_TRACE_REQUEST_OFF_OFFSET 0u /* u16 */
+#define SC_TRACE_REQUEST_OFF_G_CPA 2u /* i32[4] */
+#define SC_TRACE_REPLY_LEN 5u
+#define SC_TRACE_REPLY_OFF_TOTAL 0u /* u16 */
+#define SC_TRACE_REPLY_OFF_OFFSET 2u /* u16 */
+#define SC_TRACE_REPLY_OFF_COUNT 4u /* u8 */
+#define SC_TRACE_VALUE_LEN 4u
+#define SC_TRACE_VALUE_OFF_VALUE 0u /* i32 */
+#define SC_SET_DEADBAND_LEN 4u
+#define SC_SET_DEADBAND_OFF_DEADBAND_CPA 0u /* u32 */
+#define SC_SET_THRESHOLDS_LEN 8u
+#define SC_SET_THRESHOLDS_OFF_CONTACT_CPA 0u /* u32 */
+#define SC_SET_THRESHOLDS_OFF_SEAL_CPA 4u /* u32 */
 
 /* Error counters, in INFO's order. */
 typedef struct {

@@ -23,7 +23,7 @@
 #define SC_ST_NOT_POWERED 0x0200u /* MPRLS status 0x40 clear */
 #define SC_ST_OUT_OF_RANGE 0x0400u /* counts outside 0x19999A..0xE66666 */
 #define SC_ST_NOT_TARED 0x0800u /* no tare yet: angles not computed */
-#define SC_ST_CLAMPED 0x1000u /* some |gauge| > 17236893 cPa, clamped */
+#define SC_ST_CLAMPED 0x1000u /* some |gauge| > FULL_SCALE_CPA, clamped */
 #define SC_ST_DEADBAND 0x2000u /* eq. 1 inside the dead-band: no angle */
 #define SC_ST_NO_ANGLE 0x4000u /* no angles this cycle */
 #define SC_ST_AUTO_TARE 0x8000u /* the tare in force was taken automatically at boot */

@@ -4,8 +4,9 @@
 #define MUX_TARGET (1u << SIM_N_SENSORS)
 #define COUNTS_MIN 0x19999Aul  /* 10 % of 2^24: 0 psi */
 #define COUNTS_SPAN 0xCCCCCCul /* 80 % of 2^24: 0..25 psi */
-/* 25 psi = 17236892.5 cPa, kept exact as 2x. */
-#define FULL_SCALE_2X_CPA 34473785ull
+/* 25 psi = 17236892.5 cPa, kept exact as 2x: the spec's full scale (SC_FULL_SCALE_CPA,
+ * 25 psi rounded half up) doubled, minus 1. */
+#define FULL_SCALE_2X_CPA (2ull * (uint64_t)SC_FULL_SCALE_CPA - 1ull)
 
 static void sensor_power_on(sim_mprls_t *s)
 {
