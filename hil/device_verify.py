@@ -2,7 +2,8 @@
 
 The device (a real board on a serial port, or an emulated board booted by
 :mod:`smartcup.hil.launchers`) runs both predictors on injected gauge vectors
-(PREDICT frames, 14 vectors each, many frames in flight). :class:`DeviceSession` is
+(PREDICT frames, 14 vectors each, many frames in flight, through the one PREDICT path
+:class:`smartcup.hil.protocol.PredictPipe`). :class:`DeviceSession` is
 the predictor's session: ``smartcup predict --engine device`` reads its angles,
 ``smartcup verify --port/--board`` compares them with the Python integer reference
 through :func:`smartcup.verification.run_verification` (the same path as the host C
@@ -17,14 +18,14 @@ those of the model on the host (else a one-line :class:`MismatchError`).
 PREDICT uses the device's current eq. 1 dead-band, so the engine sorts each chunk
 by dead-band and sends SET_DEADBAND between frames whenever it changes. Because a
 SET_DEADBAND costs a frame, :func:`prepare_vectors` gives the random vectors one
-dead-band per batch of 14 and clips dead-bands to the device's maximum
-(17,236,893 cPa); the reference is computed with exactly these dead-bands.
+dead-band per batch of PREDICT_MAX and clips dead-bands to the device's maximum
+(DEADBAND_MAX_CPA, the sensor's full scale); the reference is computed with exactly
+these dead-bands.
 """
 
 from __future__ import annotations
 
 import statistics
-import struct
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -37,10 +38,8 @@ from smartcup.predictors import OUTPUTS, IntegerSession, IntSession, OpenOptions
 
 #: PREDICT frames in flight (each 14 vectors, 232 bytes on the wire).
 WINDOW = 48
-
-
-class DeviceProtocolError(SmartcupError):
-    """The device answered a verification frame wrongly or not at all."""
+#: Seconds without the oldest reply before the pipe counts that frame as lost.
+PIPE_TIMEOUT_S = 5.0
 
 
 def prepare_vectors(vectors: Any) -> Any:
@@ -54,119 +53,6 @@ def prepare_vectors(vectors: Any) -> Any:
             idx = np.arange(a, b)
             db[a:b] = db[a + ((idx - a) // pr.PREDICT_MAX) * pr.PREDICT_MAX]
     return VectorSet(vectors.g.copy(), db.astype(np.uint32), list(vectors.groups))
-
-
-class PredictPipe:
-    """Pipelined PREDICT / SET_DEADBAND frames over an open serial object.
-
-    Replies come back in request order; every request must be answered with its
-    own seq, else :class:`DeviceProtocolError`.
-    """
-
-    def __init__(self, ser: Any, url: str, window: int = WINDOW, timeout: float = 5.0) -> None:
-        self.ser = ser
-        self.url = url
-        self.window = window
-        self.timeout = timeout
-        self.split = pr.StreamSplitter()
-        self.seq = 0
-        self.frames = 0  # every request frame sent (PREDICT and SET_DEADBAND)
-        self.predict_frames = 0  # PREDICT frames alone
-        self.bytes_out = 0
-
-    def _send(self, cmd: int, payload: bytes) -> int:
-        self.seq = self.seq % 255 + 1
-        data = pr.encode_frame(cmd, self.seq, payload)
-        try:
-            self.ser.write(data)
-        except Exception as exc:
-            raise pr.DeviceDisconnectedError(f"{self.url}: write failed ({exc})") from None
-        self.frames += 1
-        self.predict_frames += cmd == pr.CMD_PREDICT
-        self.bytes_out += len(data)
-        return self.seq
-
-    def _frames(self, deadline: float) -> list[pr.Frame]:
-        while True:
-            try:
-                self.ser.timeout = 0.05
-                waiting = getattr(self.ser, "in_waiting", 0) or 0
-                data = self.ser.read(max(1, min(int(waiting), 65536)))
-            except Exception as exc:
-                raise pr.DeviceDisconnectedError(f"{self.url}: read failed ({exc})") from None
-            if data:
-                items = self.split.feed(bytes(data))
-                frames = [it for it in items if isinstance(it, pr.Frame)]
-                bad = [it for it in items if isinstance(it, pr.BadChunk)]
-                if bad:
-                    raise DeviceProtocolError(f"{self.url}: corrupted reply ({bad[0].reason})")
-                if frames:
-                    return frames
-            elif time.monotonic() > deadline:
-                raise DeviceProtocolError(f"{self.url}: no reply within {self.timeout:g} s")
-
-    def run(self, g: np.ndarray, deadband: np.ndarray, current_db: int) -> tuple[
-            np.ndarray, np.ndarray, int]:
-        """Predictions for ``g`` (n, 4) with per-vector ``deadband``; returns eq1, mlp and
-        the dead-band left in force on the device."""
-        n = len(g)
-        order = np.argsort(deadband, kind="stable")
-        gs = np.ascontiguousarray(g[order], dtype="<i4")
-        dbs = deadband[order].astype(np.int64)
-        # requests: ("db", value) or ("p", start, stop)
-        reqs: list[tuple[int, int, int]] = []
-        k = 0
-        while k < n:
-            if int(dbs[k]) != current_db:
-                current_db = int(dbs[k])
-                reqs.append((pr.CMD_SET_DEADBAND, current_db, 0))
-            end = k + 1
-            while end < n and end - k < pr.PREDICT_MAX and int(dbs[end]) == current_db:
-                end += 1
-            reqs.append((pr.CMD_PREDICT, k, end))
-            k = end
-        eq1 = np.empty(n, dtype=np.uint16)
-        mlp = np.empty(n, dtype=np.uint16)
-        pending: list[tuple[int, tuple[int, int, int]]] = []
-        nxt = 0
-        while nxt < len(reqs) or pending:
-            while nxt < len(reqs) and len(pending) < self.window:
-                r = reqs[nxt]
-                if r[0] == pr.CMD_SET_DEADBAND:
-                    payload = struct.pack("<I", r[1])
-                else:
-                    blk = gs[r[1]:r[2]]
-                    payload = bytes([len(blk)]) + blk.tobytes()
-                pending.append((self._send(r[0], payload), r))
-                nxt += 1
-            for fr in self._frames(time.monotonic() + self.timeout):
-                if fr.cmd == pr.CMD_STREAM_DATA:
-                    continue
-                if not pending:
-                    raise DeviceProtocolError(f"{self.url}: unexpected frame 0x{fr.cmd:02x}")
-                seq, r = pending.pop(0)
-                if fr.cmd == pr.CMD_ERROR:
-                    code = fr.payload[0] if fr.payload else 0
-                    raise DeviceProtocolError(
-                        f"{self.url}: device answered {pr.ERROR_NAMES.get(code, code)} to "
-                        f"{'SET_DEADBAND' if r[0] == pr.CMD_SET_DEADBAND else 'PREDICT'} "
-                        f"(seq {fr.seq}, expected seq {seq})")
-                if fr.seq != seq or fr.cmd != (r[0] | pr.REPLY_FLAG):
-                    raise DeviceProtocolError(
-                        f"{self.url}: reply 0x{fr.cmd:02x} seq {fr.seq}, expected "
-                        f"0x{r[0] | pr.REPLY_FLAG:02x} seq {seq} (a frame was lost)")
-                if r[0] == pr.CMD_SET_DEADBAND:
-                    if struct.unpack("<I", fr.payload)[0] != r[1]:
-                        raise DeviceProtocolError(f"{self.url}: SET_DEADBAND not applied")
-                    continue
-                cnt = r[2] - r[1]
-                if len(fr.payload) != 1 + 4 * cnt or fr.payload[0] != cnt:
-                    raise DeviceProtocolError(
-                        f"{self.url}: PREDICT reply of {len(fr.payload)} bytes for {cnt} vectors")
-                vals = np.frombuffer(fr.payload, dtype="<u2", offset=1).reshape(cnt, 2)
-                eq1[order[r[1]:r[2]]] = vals[:, 0]
-                mlp[order[r[1]:r[2]]] = vals[:, 1]
-        return eq1, mlp, current_db
 
 
 class DeviceSession(IntegerSession):
@@ -197,7 +83,7 @@ class DeviceSession(IntegerSession):
         self.supports_trace = bool(self.info.trace_supported)
         self._orig_db = self.info.deadband_cpa
         self._db = self._orig_db
-        self.pipe = PredictPipe(self.ser, url, window)
+        self.pipe = pr.PredictPipe(self.dev, window, timeout=PIPE_TIMEOUT_S)
         self.latency_s: list[float] = []
         self.outputs: list[tuple[np.ndarray, np.ndarray]] = []
 

@@ -8,6 +8,11 @@
 - :class:`Device`: a client over any pyserial URL (``/dev/pts/N``, ``socket://host:port``,
   ``loop://``) or an already open serial-like object; retries, timeouts, resync by PING.
   Every failure is a :class:`SmartcupError` subclass with a one-line message.
+- :class:`PredictPipe`: the one PREDICT path (windowing, dead-band grouping, lost-frame
+  recovery) behind :meth:`Device.predict` and the device predictor's sessions.
+
+Every payload is packed and parsed by the spec's layouts (``<LAYOUT>_STRUCT`` and
+``<LAYOUT>_FIELDS`` of the rendered protocol spec).
 """
 
 from __future__ import annotations
@@ -20,6 +25,9 @@ from collections import deque
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
+
+import numpy as np
+from smartcup.hil import protocol_spec as spec
 
 # Every number of the protocol comes from the one spec (codegen/protocol.toml), rendered
 # into smartcup.hil.protocol_spec and the firmware's C headers.
@@ -508,15 +516,16 @@ class Device:
         self._seq = self._seq % 255 + 1  # 1..255: seq 0 is reserved for framing errors
         return self._seq
 
-    def write_raw(self, data: bytes) -> None:
-        """Writes bytes unchanged (garbage, text commands, hand-made frames)."""
+    def write_raw(self, data: bytes, flush: bool = True) -> None:
+        """Writes bytes unchanged (garbage, text commands, hand-made frames); ``flush``
+        waits until they are out (a pipeline of frames does not)."""
         if self.closed:
             raise DeviceDisconnectedError(f"{self.url}: device closed")
         try:
             self._ser.write(data)
-            flush = getattr(self._ser, "flush", None)
-            if flush is not None:
-                flush()
+            flush_fn = getattr(self._ser, "flush", None) if flush else None
+            if flush_fn is not None:
+                flush_fn()
         except Exception as exc:
             raise DeviceDisconnectedError(f"{self.url}: write failed ({exc})") from None
 
@@ -579,11 +588,10 @@ class Device:
                 if fr is None:
                     continue
                 if fr.cmd == CMD_ERROR:
-                    code = fr.payload[0] if fr.payload else 0
+                    code, bad_cmd = error_fields(fr.payload)
                     if code == ERR_BUSY and len(seqs) > 1:
                         continue  # a retry hit our own pending request: keep waiting
-                    raise DeviceError(code, fr.payload[1] if len(fr.payload) > 1 else 0,
-                                      request)
+                    raise DeviceError(code, bad_cmd, request)
                 if fr.cmd != (request | REPLY_FLAG):
                     raise ProtocolError(
                         f"reply 0x{fr.cmd:02x} to request 0x{request:02x} (seq {s})")
@@ -643,58 +651,25 @@ class Device:
         if values is not None:
             if len(values) != 4:
                 raise ValueError("tare needs 4 values")
-            payload = struct.pack("<4i", *values)
+            payload = spec.TARE_VALUES_STRUCT.pack(*values)
             wait = self.timeout
         elif n is not None:
-            payload = bytes([n])
+            payload = spec.TARE_AVERAGE_STRUCT.pack(n)
             wait = self.timeout + 0.1 * n
         else:
             payload = b""
             wait = self.timeout + 0.1 * TARE_DEFAULT_N
-        return struct.unpack("<4i", self.request(CMD_TARE, payload, timeout=wait))
+        p = self.request(CMD_TARE, payload, timeout=wait)
+        _check_len("TARE", p, spec.TARE_VALUES_LEN)
+        return spec.TARE_VALUES_STRUCT.unpack(p)  # type: ignore[return-value]
 
     def predict(self, gauges: Iterable[Sequence[int]]) -> list[tuple[int, int]]:
-        """Both predictions for each gauge vector (4 x int32 cPa), batched 14 per frame,
-        ``window`` frames in flight."""
-        vecs = [tuple(int(x) for x in g) for g in gauges]
-        batches = [vecs[i:i + PREDICT_MAX] for i in range(0, len(vecs), PREDICT_MAX)]
-        out: list[tuple[int, int]] = []
-        if self.window == 1:
-            for b in batches:
-                out.extend(self._predict_reply(b, self.request(CMD_PREDICT, _predict_payload(b))))
-            return out
-        pending: deque[tuple[int, list[tuple[int, ...]]]] = deque()
-        it = iter(batches)
-        done = False
-        while pending or not done:
-            while not done and len(pending) < self.window:
-                b = next(it, None)
-                if b is None:
-                    done = True
-                    break
-                pending.append((self.send(CMD_PREDICT, _predict_payload(b)), b))
-            if not pending:
-                break
-            s, b = pending[0]
-            fr = self._wait_reply({s}, time.monotonic() + self.timeout, CMD_PREDICT)
-            if fr is None:
-                # a frame was lost: finish every batch in flight and the rest one by one
-                rest = [pb for _s, pb in pending] + list(it)
-                for pb in rest:
-                    out.extend(self._predict_reply(
-                        pb, self.request(CMD_PREDICT, _predict_payload(pb))))
-                return out
-            pending.popleft()
-            out.extend(self._predict_reply(b, fr.payload))
-        return out
-
-    @staticmethod
-    def _predict_reply(batch: Sequence[Sequence[int]], p: bytes) -> list[tuple[int, int]]:
-        n = len(batch)
-        if len(p) != 1 + 4 * n or p[0] != n:
-            raise ProtocolError(f"PREDICT reply of {len(p)} bytes for {n} vectors")
-        vals = struct.unpack_from(f"<{2 * n}H", p, 1)
-        return [(vals[2 * k], vals[2 * k + 1]) for k in range(n)]
+        """Both predictions (eq1, mlp) for each gauge vector (4 x int32 cPa) under the
+        device's current dead-band, through :class:`PredictPipe` (``window`` frames in
+        flight, lost frames sent again)."""
+        g = np.array([tuple(int(x) for x in v) for v in gauges], dtype=np.int64).reshape(-1, 4)
+        eq1, mlp, _db = PredictPipe(self, self.window, self.timeout).run(g)
+        return [(int(a), int(b)) for a, b in zip(eq1, mlp, strict=True)]
 
     def sample(self) -> Sample:
         return Sample.parse(self.request(CMD_SAMPLE, timeout=self.timeout + 0.1))
@@ -702,29 +677,33 @@ class Device:
     def set_sim_pressure(self, p_cpa: Sequence[int]) -> None:
         if len(p_cpa) != 4:
             raise ValueError("set_sim_pressure needs 4 pressures")
-        self.request(CMD_SET_SIM_PRESSURE, struct.pack("<4I", *(int(p) for p in p_cpa)))
+        self.request(CMD_SET_SIM_PRESSURE,
+                     spec.SET_SIM_PRESSURE_STRUCT.pack(*(int(p) for p in p_cpa)))
 
     def set_fault(self, target: int, fault: int | str) -> None:
         f = FAULT_NAMES[fault] if isinstance(fault, str) else int(fault)
-        self.request(CMD_SET_FAULT, bytes([target, f]))
+        self.request(CMD_SET_FAULT, spec.SET_FAULT_STRUCT.pack(target, f))
 
     def clear_faults(self) -> None:
-        self.request(CMD_SET_FAULT, bytes([FAULT_TARGET_ALL, FAULT_NONE]))
+        self.request(CMD_SET_FAULT, spec.SET_FAULT_STRUCT.pack(FAULT_TARGET_ALL, FAULT_NONE))
 
     def selftest(self) -> SelftestResult:
         p = self.request(CMD_SELFTEST)
-        if len(p) != 5:
-            raise ProtocolError(f"SELFTEST reply of {len(p)} bytes")
-        n, ok = struct.unpack_from("<HH", p)
-        return SelftestResult(n, ok, None if p[4] == 0xFF else p[4])
+        _check_len("SELFTEST", p, spec.SELFTEST_LEN)
+        f = spec.unpack(spec.SELFTEST_FIELDS, spec.SELFTEST_STRUCT, p)
+        first = int(f["first_failed"])  # type: ignore[call-overload]
+        return SelftestResult(int(f["n_vectors"]), int(f["n_passed"]),  # type: ignore[call-overload]
+                              None if first == 0xFF else first)
 
     def stream_start(self, decimation: int = 1) -> None:
         self.stream_frames.clear()
-        self.request(CMD_STREAM_START, b"" if decimation == 1 else bytes([decimation]))
+        self.request(CMD_STREAM_START,
+                     b"" if decimation == 1 else spec.STREAM_START_STRUCT.pack(decimation))
 
     def stream_stop(self) -> int:
         p = self.request(CMD_STREAM_STOP)
-        return struct.unpack("<I", p)[0]
+        _check_len("STREAM_STOP", p, spec.STREAM_STOP_LEN)
+        return int(spec.STREAM_STOP_STRUCT.unpack(p)[0])
 
     def read_stream(self, timeout: float = 1.0) -> Sample | None:
         """The next STREAM_DATA record, or None after ``timeout`` seconds."""
@@ -745,28 +724,36 @@ class Device:
             yield s
 
     def trace(self, gauge: Sequence[int]) -> list[int]:
-        """The MLP's full int32 trace vector for one gauge vector (paged, 28 per frame)."""
+        """The MLP's full int32 trace vector for one gauge vector (paged, TRACE_WINDOW
+        values per frame)."""
         vals: list[int] = []
         total = None
+        head = spec.TRACE_REPLY_STRUCT
         while total is None or len(vals) < total:
-            p = self.request(CMD_TRACE, struct.pack("<H4i", len(vals), *gauge))
-            t, off, cnt = struct.unpack_from("<HHB", p)
-            if off != len(vals) or len(p) != 5 + 4 * cnt or cnt == 0:
+            p = self.request(CMD_TRACE, spec.TRACE_REQUEST_STRUCT.pack(len(vals), *gauge))
+            if len(p) < head.size:
+                raise ProtocolError(f"TRACE reply of {len(p)} bytes")
+            f = spec.unpack(spec.TRACE_REPLY_FIELDS, head, p[:head.size])
+            t, off, cnt = (int(f[k]) for k in ("total", "offset", "count"))  # type: ignore[call-overload]
+            if off != len(vals) or len(p) != head.size + spec.TRACE_VALUE_LEN * cnt or cnt == 0:
                 raise ProtocolError("TRACE reply out of order")
             total = t
-            vals.extend(struct.unpack_from(f"<{cnt}i", p, 5))
+            vals.extend(spec.items_struct(spec.TRACE_VALUE_STRUCT, cnt).unpack_from(p, head.size))
         return vals
 
     def set_deadband(self, cpa: int) -> int:
-        return struct.unpack("<I", self.request(CMD_SET_DEADBAND, struct.pack("<I", cpa)))[0]
+        p = self.request(CMD_SET_DEADBAND, spec.SET_DEADBAND_STRUCT.pack(cpa))
+        _check_len("SET_DEADBAND", p, spec.SET_DEADBAND_LEN)
+        return int(spec.SET_DEADBAND_STRUCT.unpack(p)[0])
 
     def set_thresholds(self, contact_cpa: int, seal_cpa: int) -> tuple[int, int]:
-        """Sets the cup-state thresholds (each 1..17236893 cPa); returns those in force."""
+        """Sets the cup-state thresholds (each THRESHOLD_MIN_CPA..THRESHOLD_MAX_CPA);
+        returns those in force."""
         for name, v in (("contact_cpa", contact_cpa), ("seal_cpa", seal_cpa)):
             if not THRESHOLD_MIN_CPA <= int(v) <= THRESHOLD_MAX_CPA:
                 raise ValueError(f"{name} must be {THRESHOLD_MIN_CPA}..{THRESHOLD_MAX_CPA} cPa")
         return _thresholds_reply(self.request(
-            CMD_SET_THRESHOLDS, struct.pack("<2I", int(contact_cpa), int(seal_cpa))))
+            CMD_SET_THRESHOLDS, spec.SET_THRESHOLDS_STRUCT.pack(int(contact_cpa), int(seal_cpa))))
 
     def thresholds(self) -> tuple[int, int]:
         """The cup-state thresholds in force: (contact_cpa, seal_cpa)."""
@@ -782,20 +769,219 @@ class Device:
         return self.text_lines.popleft()
 
 
+def _check_len(what: str, p: bytes, n: int) -> None:
+    if len(p) != n:
+        raise ProtocolError(f"{what} reply of {len(p)} bytes, expected {n}")
+
+
 def _thresholds_reply(p: bytes) -> tuple[int, int]:
-    if len(p) != 8:
-        raise ProtocolError(f"SET_THRESHOLDS reply of {len(p)} bytes, expected 8")
-    contact, seal = struct.unpack("<2I", p)
+    _check_len("SET_THRESHOLDS", p, spec.SET_THRESHOLDS_LEN)
+    contact, seal = spec.SET_THRESHOLDS_STRUCT.unpack(p)
     return int(contact), int(seal)
 
 
-def _predict_payload(batch: Sequence[Sequence[int]]) -> bytes:
-    if not 1 <= len(batch) <= PREDICT_MAX:
-        raise ValueError(f"PREDICT batches hold 1..{PREDICT_MAX} vectors")
-    flat = [v for g in batch for v in g]
-    if len(flat) != 4 * len(batch):
-        raise ValueError("every gauge vector needs 4 values")
-    return bytes([len(batch)]) + struct.pack(f"<{len(flat)}i", *flat)
+def error_fields(payload: bytes) -> tuple[int, int]:
+    """(code, offending cmd) of an ERROR frame's payload; 0 for a missing byte."""
+    f = spec.ERROR_FIELDS
+    code = payload[f[0].offset] if len(payload) > f[0].offset else 0
+    cmd = payload[f[1].offset] if len(payload) > f[1].offset else 0
+    return code, cmd
+
+
+_NUMPY_TYPES = {"u8": "u1", "i8": "i1", "u16": "<u2", "i16": "<i2", "u32": "<u4", "i32": "<i4"}
+
+
+def layout_dtype(fields: tuple[spec.Field, ...], st: struct.Struct) -> np.dtype:
+    """A numpy structured dtype of one payload layout (the spec's offsets and size)."""
+    return np.dtype({
+        "names": [f.name for f in fields],
+        "formats": [_NUMPY_TYPES[f.type] if f.count == 1 else (_NUMPY_TYPES[f.type], (f.count,))
+                    for f in fields],
+        "offsets": [f.offset for f in fields],
+        "itemsize": st.size,
+    })
+
+
+PREDICT_VECTOR_DTYPE = layout_dtype(spec.PREDICT_VECTOR_FIELDS, spec.PREDICT_VECTOR_STRUCT)
+PREDICT_RESULT_DTYPE = layout_dtype(spec.PREDICT_RESULT_FIELDS, spec.PREDICT_RESULT_STRUCT)
+
+
+@dataclass(frozen=True)
+class _Request:
+    """One request of a PREDICT run: SET_DEADBAND(``deadband``), or PREDICT of the
+    vectors ``start:stop`` (of the run's sorted order), which need ``deadband`` in force
+    (None: whatever the device has)."""
+
+    cmd: int
+    deadband: int | None
+    start: int = 0
+    stop: int = 0
+
+    def payload(self, gs: np.ndarray) -> bytes:
+        if self.cmd == CMD_SET_DEADBAND:
+            return spec.SET_DEADBAND_STRUCT.pack(self.deadband)
+        vec = np.zeros(self.stop - self.start, dtype=PREDICT_VECTOR_DTYPE)
+        vec["g_cpa"] = gs[self.start:self.stop]
+        return spec.PREDICT_REQUEST_STRUCT.pack(len(vec)) + vec.tobytes()
+
+
+class PredictPipe:
+    """The one PREDICT path over a :class:`Device`: vectors grouped by dead-band
+    (SET_DEADBAND between groups), PREDICT_MAX per frame, ``window`` frames in flight,
+    and lost-frame recovery.
+
+    A device answers in request order, so a reply to a later request, a framing error
+    report (then after a grace of 0.1 s), or ``timeout`` seconds without the oldest
+    reply mean the oldest request or its reply was lost. Then every unanswered request
+    is sent again one at a time through :meth:`Device.request` (its retries), each
+    PREDICT preceded by the SET_DEADBAND it needs, since the device may have applied a
+    later one of the lost window; late replies to the abandoned frames are dropped.
+    An ERROR reply raises :class:`DeviceError`; a malformed reply
+    :class:`ProtocolError`.
+    """
+
+    def __init__(self, dev: Device, window: int = 1, timeout: float = 5.0) -> None:
+        self.dev = dev
+        self.window = max(1, int(window))
+        self.timeout = timeout
+        self.frames = 0  # request frames sent (PREDICT and SET_DEADBAND, resent ones too)
+        self.predict_frames = 0  # PREDICT frames alone
+        self.bytes_out = 0
+        self.recoveries = 0  # times a lost frame was detected and the window sent again
+
+    def _send(self, r: _Request, gs: np.ndarray) -> int:
+        seq = self.dev._next_seq()
+        data = encode_frame(r.cmd, seq, r.payload(gs))
+        self.dev.write_raw(data, flush=False)
+        self._count(r, len(data))
+        return seq
+
+    def _count(self, r: _Request, wire_bytes: int) -> None:
+        self.frames += 1
+        self.predict_frames += r.cmd == CMD_PREDICT
+        self.bytes_out += wire_bytes
+
+    def _request(self, r: _Request, gs: np.ndarray) -> bytes:
+        """``r`` through :meth:`Device.request` (retries); its reply payload."""
+        payload = r.payload(gs)
+        self._count(r, len(encode_frame(r.cmd, 1, payload)))
+        return self.dev.request(r.cmd, payload)
+
+    @staticmethod
+    def _plan(dbs: np.ndarray | None, n: int, current_db: int | None) -> tuple[
+            list[_Request], int | None]:
+        reqs: list[_Request] = []
+        k = 0
+        while k < n:
+            if dbs is not None and int(dbs[k]) != current_db:
+                current_db = int(dbs[k])
+                reqs.append(_Request(CMD_SET_DEADBAND, current_db))
+            end = k + 1
+            while end < n and end - k < PREDICT_MAX and (
+                    dbs is None or int(dbs[end]) == current_db):
+                end += 1
+            reqs.append(_Request(CMD_PREDICT, current_db if dbs is not None else None, k, end))
+            k = end
+        return reqs, current_db
+
+    def run(self, g: np.ndarray, deadband: np.ndarray | None = None,
+            current_db: int | None = None) -> tuple[np.ndarray, np.ndarray, int | None]:
+        """Predictions for ``g`` (n, 4) int cPa: (eq1, mlp) uint16 arrays and the dead-band
+        left in force. ``deadband`` (n,) per vector, or None for the device's current
+        one; ``current_db`` the one the device has now (None: unknown)."""
+        n = len(g)
+        if deadband is None:
+            order = np.arange(n)
+            dbs = None
+        else:
+            order = np.argsort(deadband, kind="stable")
+            dbs = np.asarray(deadband)[order].astype(np.int64)
+        gs = np.asarray(g, dtype=np.int64)[order]
+        reqs, last_db = self._plan(dbs, n, current_db)
+        eq1 = np.empty(n, dtype=np.uint16)
+        mlp = np.empty(n, dtype=np.uint16)
+        dev = self.dev
+        dev._replies.clear()
+        pending: deque[tuple[int, _Request]] = deque()
+        nxt = 0
+        while nxt < len(reqs) or pending:
+            while nxt < len(reqs) and len(pending) < self.window:
+                pending.append((self._send(reqs[nxt], gs), reqs[nxt]))
+                nxt += 1
+            seq, r = pending[0]
+            fr = self._await(seq, {s for s, _ in pending})
+            if fr is None:
+                self.recoveries += 1
+                self._recover([r for _s, r in pending], gs, order, eq1, mlp)
+                pending.clear()
+                continue
+            pending.popleft()
+            self._accept(r, fr.cmd, fr.payload, order, eq1, mlp)
+        return eq1, mlp, last_db
+
+    def _await(self, seq: int, in_flight: set[int]) -> Frame | None:
+        """The reply to ``seq``, or None when it is lost (see the class)."""
+        dev = self.dev
+        deadline = time.monotonic() + self.timeout
+        grace: float | None = None
+        seen = dev.framing_errors_seen
+        while True:
+            for s in [s for s in dev._replies if s not in in_flight]:
+                del dev._replies[s]  # a late reply to a frame abandoned by a recovery
+            fr = dev._replies.pop(seq, None)
+            if fr is not None:
+                return fr
+            if dev._replies:
+                return None  # a later request was answered: ours is lost
+            if dev.framing_errors_seen != seen and grace is None:
+                grace = time.monotonic() + 0.1
+            now = time.monotonic()
+            end = min(deadline, grace) if grace is not None else deadline
+            if now >= end:
+                return None
+            dev.pump(end - now)
+
+    def _recover(self, todo: list[_Request], gs: np.ndarray, order: np.ndarray,
+                 eq1: np.ndarray, mlp: np.ndarray) -> None:
+        in_force: int | None = None
+
+        def ensure(db: int | None) -> int | None:
+            if db is None or db == in_force:
+                return in_force
+            r = _Request(CMD_SET_DEADBAND, db)
+            self._accept(r, CMD_SET_DEADBAND | REPLY_FLAG, self._request(r, gs), order, eq1, mlp)
+            return db
+
+        for r in todo:
+            if r.cmd == CMD_PREDICT:  # a SET_DEADBAND of the window is sent when needed
+                in_force = ensure(r.deadband)
+                self._accept(r, CMD_PREDICT | REPLY_FLAG, self._request(r, gs), order, eq1,
+                             mlp)
+        # the requests after the window expect the dead-band its last request left
+        ensure(todo[-1].deadband)
+        self.dev._replies.clear()
+
+    def _accept(self, r: _Request, cmd: int, p: bytes, order: np.ndarray, eq1: np.ndarray,
+                mlp: np.ndarray) -> None:
+        url = self.dev.url
+        if cmd == CMD_ERROR:
+            code, bad_cmd = error_fields(p)
+            raise DeviceError(code, bad_cmd, r.cmd)
+        if cmd != (r.cmd | REPLY_FLAG):
+            raise ProtocolError(f"{url}: reply 0x{cmd:02x} to request 0x{r.cmd:02x}")
+        if r.cmd == CMD_SET_DEADBAND:
+            if (len(p) != spec.SET_DEADBAND_LEN
+                    or spec.SET_DEADBAND_STRUCT.unpack(p)[0] != r.deadband):
+                raise ProtocolError(f"{url}: SET_DEADBAND {r.deadband} not applied")
+            return
+        cnt = r.stop - r.start
+        head = spec.PREDICT_REPLY_LEN
+        n_off = spec.PREDICT_REPLY_FIELDS[0].offset
+        if len(p) != head + spec.PREDICT_RESULT_LEN * cnt or p[n_off] != cnt:
+            raise ProtocolError(f"{url}: PREDICT reply of {len(p)} bytes for {cnt} vectors")
+        res = np.frombuffer(p, dtype=PREDICT_RESULT_DTYPE, offset=head)
+        eq1[order[r.start:r.stop]] = res["eq1"]
+        mlp[order[r.start:r.stop]] = res["mlp"]
 
 
 def angle_deg(cdeg: int) -> float:
