@@ -24,7 +24,6 @@ import ctypes
 import os
 import subprocess
 import sys
-import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -137,23 +136,12 @@ def peer_rate(dll: ctypes.CDLL, impl: str, g_pa: np.ndarray, repeats: int | None
 
 
 def onnx_session(model: MLPModel):
-    """An onnxruntime session of the float model (exported with torch.onnx)."""
-    import onnxruntime as ort
-    import torch
+    """An onnxruntime session of the float model: the graph that ``smartcup export --onnx``
+    writes and ``predict --engine onnx`` runs (:mod:`smartcup.model.onnx_export`)."""
+    from smartcup.model.onnx_export import onnx_session as session
+    from smartcup.model.onnx_export import to_onnx_bytes
 
-    from smartcup.model.mlp import to_torch
-
-    net = to_torch(model)
-    path = Path(tempfile.mkdtemp(prefix="smartcup-bench-")) / "model.onnx"
-    with torch.no_grad():
-        torch.onnx.export(
-            net, (torch.zeros(1, model.inputs),), str(path), input_names=["gauge_pa"],
-            output_names=["out"], dynamic_axes={"gauge_pa": {0: "n"}, "out": {0: "n"}},
-            opset_version=17, dynamo=False,
-        )
-    opts = ort.SessionOptions()
-    opts.intra_op_num_threads = 1
-    return ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+    return session(to_onnx_bytes(model))
 
 
 def verify_seconds(n: int, model_path: Path | None) -> float:
