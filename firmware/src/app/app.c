@@ -245,7 +245,7 @@ static void encode_record(const sc_sample_t *s, uint8_t out[SC_RECORD_LEN])
 uint8_t app_classify(const int32_t g[4], uint32_t contact_cpa, uint32_t seal_cpa)
 {
     /* |g_i| < 2^25, so the sum of the four vacuums fits int32 exactly; the
-     * thresholds are <= 17236893 < 2^31. */
+     * thresholds are <= SC_THRESHOLD_MAX_CPA < 2^31. */
     int32_t sum = 0;
     uint8_t i, sealed = 1;
     for (i = 0; i < SC_N_CH; i++) {
@@ -296,7 +296,7 @@ static void compute(const sc_reading_t *r, uint32_t now, sc_sample_t *s)
         s->raw_status[i] = r->raw_status[i];
         s->g_cpa[i] = 0;
         if (app.tared && (r->valid & (1u << i))) {
-            /* 0 <= p, tare <= 17236893: no overflow */
+            /* 0 <= p, tare <= SC_P_MAX_CPA: no overflow */
             s->g_cpa[i] = (int32_t)s->p_cpa[i] - app.tare[i];
             if (s->g_cpa[i] > SC_P_MAX_CPA || s->g_cpa[i] < -SC_P_MAX_CPA) {
                 s->status |= SC_ST_CLAMPED;
