@@ -667,7 +667,10 @@ class Device:
         """Both predictions (eq1, mlp) for each gauge vector (4 x int32 cPa) under the
         device's current dead-band, through :class:`PredictPipe` (``window`` frames in
         flight, lost frames sent again)."""
-        g = np.array([tuple(int(x) for x in v) for v in gauges], dtype=np.int64).reshape(-1, 4)
+        rows = [tuple(int(x) for x in v) for v in gauges]
+        if any(len(r) != 4 for r in rows):
+            raise ValueError("every gauge vector needs 4 values")
+        g = np.array(rows, dtype=np.int64).reshape(-1, 4)
         eq1, mlp, _db = PredictPipe(self, self.window, self.timeout).run(g)
         return [(int(a), int(b)) for a, b in zip(eq1, mlp, strict=True)]
 
@@ -890,6 +893,11 @@ class PredictPipe:
         left in force. ``deadband`` (n,) per vector, or None for the device's current
         one; ``current_db`` the one the device has now (None: unknown)."""
         n = len(g)
+        g = np.asarray(g)
+        if g.shape != (n, 4):
+            raise ValueError(f"PREDICT needs gauge vectors of shape (n, 4), not {g.shape}")
+        if n and (g.min() < -(2**31) or g.max() > 2**31 - 1):
+            raise ValueError("PREDICT gauge values must fit int32")
         if deadband is None:
             order = np.arange(n)
             dbs = None

@@ -174,3 +174,12 @@ def test_a_device_that_never_answers_is_a_timeout_error(im) -> None:
     g, db = vectors(30)
     with pytest.raises(pr.DeviceTimeoutError, match="no reply"):
         pipe.run(g, db, ps.DEADBAND_DEFAULT_CPA)
+
+
+def test_vectors_the_frame_cannot_carry_are_refused(im) -> None:
+    dev = pr.Device(LossyDevice(im), timeout=0.3)
+    with pytest.raises(ValueError, match="int32"):
+        dev.predict([(2**31, 0, 0, 0)])
+    with pytest.raises(ValueError, match="4 values"):
+        dev.predict([(1, 2, 3), (4, 5, 6), (7, 8, 9), (1, 2, 3)])
+    assert dev.predict([]) == []
