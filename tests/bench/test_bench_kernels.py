@@ -211,10 +211,11 @@ def test_interleave_is_sc_act_pos() -> None:
     assert np.array_equal(_interleave(got), np.arange(9))
 
 
-def _arm_layer(a, name, w, b, x, m, s, interleaved: bool = False):
+def _arm_layer(a, name, w, b, x, m, s, interleaved: bool = False, x_off: int = 2):
     """sc_layer_fn: acc and (m is not None) the requantised outputs. interleaved: the
     kernel reads x and writes the outputs in SC_ACT_POS order (both returned and
-    passed in order here)."""
+    passed in order here). x_off: x's offset from a word boundary (2: unaligned
+    activation loads; 0 for a kernel that requires word-aligned inputs)."""
     if interleaved:
         x = _interleave(x)
     base = a.scratch
@@ -222,13 +223,13 @@ def _arm_layer(a, name, w, b, x, m, s, interleaved: bool = False):
                                   base + 0x8000, base + 0x9000, base + 0xA000)
     a.write(wa, w.tobytes())
     a.write(ba, b.tobytes())
-    a.write(xa + 2, x.tobytes())
+    a.write(xa + x_off, x.tobytes())
     a.write(oa, bytes(4 * len(b)))
     a.write(qa, bytes(2 * len(b) + 4))
     if m is not None:
         a.write(ma, m.tobytes())
         a.write(sa, s.tobytes())
-    a.call(name, [wa, ba, xa + 2, w.shape[1], w.shape[0], oa, 0 if m is None else ma, sa,
+    a.call(name, [wa, ba, xa + x_off, w.shape[1], w.shape[0], oa, 0 if m is None else ma, sa,
                   qa + 2], count=False)  # odd halfword address: unaligned output stores
     q = np.frombuffer(a.read(qa + 2, 2 * len(b)), dtype=np.int16)
     return (np.frombuffer(a.read(oa, 4 * len(b)), dtype=np.int32),
@@ -255,11 +256,12 @@ def test_cortex_m4_layer_equals_reference(opt: str) -> None:
         if k % 3 == 2:
             m = np.where(rng.random(n) < 0.3, rng.integers(-(2**31), 2**31, n), m)
             m = m.astype(np.int32)
-        acc, q = _arm_layer(a, "sc_layer_dsp", w, b, x, m, s, interleaved=il)
+        acc, q = _arm_layer(a, "sc_layer_dsp", w, b, x, m, s, interleaved=il, x_off=0)
         want = _ref_dense(w, b, x)
         assert np.array_equal(acc, want)
         assert np.array_equal(q, _ref_requant(want, m, s))
-        acc, q = _arm_layer(a, "sc_layer_dsp", w, b, x, None, None, interleaved=il)
+        acc, q = _arm_layer(a, "sc_layer_dsp", w, b, x, None, None, interleaved=il,
+                            x_off=0)
         assert np.array_equal(acc, want)
         assert not q.any()  # m == NULL: out untouched
     for _ in range(3):

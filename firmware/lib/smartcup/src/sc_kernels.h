@@ -110,7 +110,8 @@ typedef void (*sc_layer_fn)(const int8_t *w, const int32_t *b, const int16_t *in
                             uint16_t n_in, uint16_t n_out, int32_t *acc, const int32_t *m,
                             const uint8_t *s, int16_t *out);
 #if defined(__arm__) && defined(__ARM_FEATURE_DSP)
-/* in and out in the target's activation layout (SC_ACT_POS) */
+/* in and out in the target's activation layout (SC_ACT_POS); in word-aligned (read by
+ * LDM), out any halfword address */
 void sc_layer_dsp(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
                   uint16_t n_out, int32_t *acc, const int32_t *m, const uint8_t *s,
                   int16_t *out);

@@ -19,7 +19,8 @@
  * the activations = r7, u = r8, v = r9, x02 = r10, x13 = r11, n = r12, b = lr.
  *
  * Dense: per group of four inputs 22 instructions for 16 MACs, two groups per pass
- * (one at -Os; an odd count enters the pass at its second group). Four int8 weights
+ * (one at -Os; an odd count enters the pass at its second group). The activations of
+ * a group are one LDM (in must be word-aligned: sc_mlp.c's buffers are). Four int8 weights
  * w0..w3 of a row are one 32-bit load; SXTB16 gives the halfword pairs (w0, w2) and,
  * rotated by 8, (w1, w3); the interleaved activations of the group are the words
  * (a0, a2) and (a1, a3), shared by the four rows; SMLAD adds both products of a
@@ -95,8 +96,7 @@ sc_layer_dsp:
 	tst r12, #4
 	bne 3f	/* an odd number of groups: the first one is the second half of a pass */
 2:
-	ldr r10, [r4], #4	/* (a0, a2): the activations are interleaved */
-	ldr r11, [r4], #4	/* (a1, a3) */
+	ldm r4!, {r10, r11}	/* (a0, a2), (a1, a3): the activations are interleaved */
 	ldr r8, [r5, r12]	/* row 1: w0..w3 */
 	sxtb16 r9, r8	/* (w0, w2) */
 	smlad r1, r9, r10, r1
@@ -120,11 +120,9 @@ sc_layer_dsp:
 #endif
 3:
 #if SC_ACT_INTERLEAVED
-	ldr r10, [r4], #4	/* (a0, a2): the activations are interleaved */
-	ldr r11, [r4], #4	/* (a1, a3) */
+	ldm r4!, {r10, r11}	/* (a0, a2), (a1, a3): the activations are interleaved */
 #else /* in order: (a0, a1), (a2, a3) repacked */
-	ldr r8, [r4], #4
-	ldr r11, [r4], #4
+	ldm r4!, {r8, r11}
 	pkhbt r10, r8, r11, lsl #16
 	pkhtb r11, r11, r8, asr #16
 #endif
@@ -218,8 +216,7 @@ sc_layer_dsp:
 	ldr r4, [sp, #48]
 	add r6, r5, r12	/* row 1 */
 11:
-	ldr r10, [r4], #4
-	ldr r11, [r4], #4
+	ldm r4!, {r10, r11}
 	ldr r8, [r5], #4
 	sxtb16 r9, r8
 	smlad r0, r9, r10, r0

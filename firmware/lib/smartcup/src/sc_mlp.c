@@ -122,7 +122,13 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
                                sc_requant_fn requant, sc_layer_fn layer, sc_trace_t *trace,
                                uint8_t *flags)
 {
-    int16_t act[2][SC_MODEL_MAX_WIDTH];
+    /* each activation buffer word-aligned (an even row length in a union with a word):
+     * the fused DSP kernel reads its inputs by LDM */
+    union {
+        int16_t v[2][(SC_MODEL_MAX_WIDTH + 1) & ~1];
+        uint32_t align;
+    } buf;
+    int16_t(*act)[(SC_MODEL_MAX_WIDTH + 1) & ~1] = buf.v;
     int32_t acc[SC_MODEL_MAX_WIDTH];
     uint8_t cur = 0;
     uint8_t l;
