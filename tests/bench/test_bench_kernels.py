@@ -128,7 +128,10 @@ ARM_ENTRY_PROTOS = [
 ]
 
 
-def _arm_image(target: str, model, kernels: list[tuple[str, str]], opt: str = "-Os"):
+def _arm_image(target: str, model, kernels: list[tuple[str, str]], opt: str = "-Os",
+               header: str | None = None):
+    """The core for ``target`` with entry calls keeping ``kernels``; ``header``: a
+    smartcup_model.h text instead of the model's own."""
     if shutil.which("arm-none-eabi-gcc") is None:
         pytest.skip("arm-none-eabi-gcc not installed")
     from smartcup.hil.bench.armcount import ArmImage
@@ -152,6 +155,8 @@ def _arm_image(target: str, model, kernels: list[tuple[str, str]], opt: str = "-
             protos.append(ARM_ENTRY_PROTOS[1].replace("sc_requant_ref", name))
             calls.append(f"{name}(0, 0, 0, 0, 0)")
     srcs = [*ours.core_sources(model), build.entry_source(protos, calls)]
+    if header is not None:
+        srcs = [Source(s.name, header) if s.name == "smartcup_model.h" else s for s in srcs]
     im = build.build_image(build.TARGETS[target], opt, "t-kernels", srcs,
                            include_dirs=[core_src_dir()])
     return ArmImage(im.elf)
@@ -346,6 +351,56 @@ def test_cortex_m4_trace_equals_python(opt: str) -> None:
         assert a.call("sc_mlp_trace", [a.scratch, out, n], count=False).r0 == n
         got = np.frombuffer(a.read(out, 4 * n), dtype=np.int32)
         assert np.array_equal(got, exp)
+
+
+def _input_edges(shifts: list[int]) -> np.ndarray:
+    """Gauge vectors at every edge of the input stage for these shifts: the int32
+    extremes, the clamp to +-FULL_SCALE_CPA, SSAT #25's bounds and, per shift k, the
+    inputs on both sides of the int16 saturation (rshift_round reaching 32767 / -32768)."""
+    from smartcup.protocol_spec import FULL_SCALE_CPA
+
+    v = [-(2**31), 2**31 - 1, 0, 1, -1]
+    for c in (FULL_SCALE_CPA, 2**24, 2**24 - 1):
+        v += [c - 1, c, c + 1, -c - 1, -c, -c + 1]
+    for k in shifts:
+        half = (1 << (k - 1)) if k else 0
+        for e in (32767 * 2**k - half, -32768 * 2**k - half):
+            v += [e - 1, e, e + 1]
+    v = np.array(sorted(set(v)), dtype=np.int64)
+    rows = [np.roll(v, j)[: len(v)] for j in range(4)]
+    return np.stack(rows, axis=1)
+
+
+@pytest.mark.cross
+@pytest.mark.parametrize("opt", ["-O2", "-Os"])
+def test_cortex_m4_input_stage_equals_python(opt: str) -> None:
+    """The input stage as built for the M4 (at -O2 two SSATs for shifts <= 9, the
+    clamp otherwise: sc_mlp.c's input_q) on every edge of its saturations and of the
+    gauge clamp, for shifts on both sides of 9 in every input: the trace (input stage
+    first) equals the Python reference's."""
+    import dataclasses
+
+    from smartcup.codegen.render import header_meta, render_header
+    from smartcup.fixedpoint.reference import mlp_forward
+
+    model = models.bench_model()
+    base = int_model(model)
+    for shifts in ([0, 4, 9, 10], [10, 9, 1, 15]):
+        im = dataclasses.replace(base, in_shift=np.array(shifts, dtype=np.uint8))
+        a = _arm_image("cortex-m4", model, [("trace", "sc_mlp_trace")], opt,
+                       header=render_header(im, header_meta(model)))
+        g = _input_edges(shifts)
+        angle, want = mlp_forward(im, g, trace=True)
+        n = want.shape[1]
+        out = a.scratch + 0x100
+        for row, exp, exp_angle in zip(g, want, angle, strict=True):
+            a.write(a.scratch, struct.pack("<4i", *row))
+            a.write(out, bytes(4 * n))
+            assert a.call("sc_mlp_trace", [a.scratch, out, n], count=False).r0 == n
+            assert np.array_equal(np.frombuffer(a.read(out, 4 * n), dtype=np.int32), exp)
+            # sc_mlp_predict: its own input stage (the shifts folded at -O2)
+            assert a.call("sc_mlp_predict", [a.scratch], count=False).r0 == int(exp_angle)
+        assert {int(x) for x in want[:, :4].ravel()} >= {-32768, 32767}  # both saturate
 
 
 @pytest.mark.cross

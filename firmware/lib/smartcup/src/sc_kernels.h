@@ -52,6 +52,18 @@
 #define SC_ACT_POS(i, n) ((uint32_t)(i))
 #endif
 
+/* ---- input stage -------------------------------------------------------------- */
+/* SC_INPUT_SSAT: sc_mlp.c's input stage by two SSATs where the shift allows it (the
+ * proof at input_q), on ARM cores with SSAT (ARMv6, ARMv7-M; not ARMv6-M) where speed
+ * is asked for (at -Os the M4's loop with its run-time shift test is 28 bytes larger
+ * for 17 instructions less: not taken) */
+#if defined(__arm__) && defined(__ARM_FEATURE_SAT) && !defined(__OPTIMIZE_SIZE__) && \
+    !defined(SC_USE_REF_KERNELS)
+#define SC_INPUT_SSAT 1
+#else
+#define SC_INPUT_SSAT 0
+#endif
+
 /* ---- default kernels ---------------------------------------------------------- */
 /* AVR: when smartcup_model.h is included (sc_mlp.c) and every layer suits
  * sc_dense_avr_small (at most 32 inputs), sc_mlp uses it and sc_dense_ref is not

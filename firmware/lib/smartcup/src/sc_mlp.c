@@ -105,11 +105,35 @@ SC_MLP_INLINE uint8_t envelope_bits(const int16_t *v, uint16_t n, int16_t lo, ui
 #define SC_MLP_UNROLL 0
 #endif
 
-/* Input i of the input stage: sat_int16(rshift_round(clamp(g_i), k_i)). */
+/* Input i of the input stage: sat_int16(rshift_round(clamp(g_i), k_i)).
+ *
+ * SC_INPUT_SSAT (sc_kernels.h: ARM with SSAT), for k_i <= 9: the same value as
+ * sat_int16(rshift_round(sat25(g_i), k_i)), sat25 = the clamp to [-2^24, 2^24 - 1]
+ * (SSAT #25), the outer clamp SSAT #16: two saturations and the rounding add.
+ * Proof: f(x) = sat_int16(rshift_round(x, k)) is non-decreasing in x. sat25 and the
+ * clamp to +-SC_P_MAX_CPA agree on [-2^24, 2^24 - 1] (2^24 <= SC_P_MAX_CPA, checked
+ * below). Above it both give at least 2^24 - 1, where f is already 32767: for k >= 1
+ * rshift_round(2^24 - 1, k) = floor((2^24 - 1 + 2^(k-1)) / 2^k) = 2^(24-k) >= 2^15
+ * for k <= 9, and 2^24 - 1 >= 2^15 for k = 0. Below it both give at most -2^24,
+ * where f is -32768: rshift_round(-2^24, k) = -2^(24-k) + floor(2^(k-1) / 2^k) =
+ * -2^(24-k) <= -2^15. So f(sat25(g)) = f(clamp(g)) for every int32 g; the rounding
+ * add cannot overflow (|sat25(g)| <= 2^24, 2^(k-1) <= 2^8). */
+#if SC_INPUT_SSAT
+#if SC_P_MAX_CPA < 16777216L
+#error "SC_INPUT_SSAT needs SC_P_MAX_CPA >= 2^24"
+#endif
+#include <arm_acle.h>
+#endif
 SC_MLP_INLINE int16_t input_q(const int32_t gauge_cpa[4], uint16_t i)
 {
-    int32_t q = sc_rshift_round32(sc_clamp_gauge(gauge_cpa[i]),
-                                  SC_READ_U8(&sc_model_in_shift[i]));
+    const uint8_t k = SC_READ_U8(&sc_model_in_shift[i]);
+    int32_t q;
+#if SC_INPUT_SSAT
+    if (k <= 9u) {
+        return (int16_t)__ssat(sc_rshift_round32(__ssat(gauge_cpa[i], 25), k), 16);
+    }
+#endif
+    q = sc_rshift_round32(sc_clamp_gauge(gauge_cpa[i]), k);
     if (q > 32767) {
         q = 32767;
     } else if (q < -32768) {

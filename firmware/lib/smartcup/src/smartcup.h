@@ -26,8 +26,9 @@
  * other files refer here). With none of them the core runs the target's default
  * kernels, the table in sc_kernels.h. Explicit kernel names win over the defaults.
  *
- *   SC_USE_REF_KERNELS       the plain reference kernels (sc_dense_ref + sc_requant_ref)
- *                            and atan2's restoring division on every target.
+ *   SC_USE_REF_KERNELS       the plain reference kernels (sc_dense_ref + sc_requant_ref),
+ *                            the plain input stage (no SSAT) and atan2's restoring
+ *                            division on every target.
  *                            Default: undefined (the target's optimised kernels).
  *   SC_LAYER_KERNEL=name     the fused layer kernel (sc_layer_fn, sc_kernels.h) of
  *                            sc_mlp_predict, sc_mlp_predict_flags and sc_mlp_trace.
