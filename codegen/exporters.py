@@ -70,6 +70,21 @@ def write_header(model: MLPModel, model_path: str, out_path: str, args: Any = No
             f"{','.join(str(int(k)) for k in im.in_shift)})")
 
 
+def write_dsp_header(model: MLPModel, model_path: str, out_path: str, args: Any = None) -> str:
+    """Render smartcup_model_dsp.h (the Cortex-M4/M7 block stream) for ``model`` to
+    ``out_path``; returns a one-line summary."""
+    from smartcup.codegen.render import dsp_blocks, render_dsp_header
+    from smartcup.fixedpoint.modelhash import model_hash
+    from smartcup.fixedpoint.quantize import int_model
+    from smartcup.model.modelfile import atomic_write_bytes
+
+    im = int_model(model)
+    atomic_write_bytes(out_path, render_dsp_header(im).encode())
+    blocks, reason = dsp_blocks(im)
+    what = "the DSP block stream" if blocks else f"no DSP block stream ({reason})"
+    return f"wrote {out_path} (model {model_hash(im)}, {what})"
+
+
 register_exporter(
     "--onnx",
     "PATH",
@@ -81,4 +96,10 @@ register_exporter(
     "--header", "PATH",
     "write the fixed-point C header smartcup_model.h (integer model, hash, self-test vectors)",
     write_header,
+)
+register_exporter(
+    "--dsp-header", "PATH",
+    "write smartcup_model_dsp.h, the Cortex-M4/M7 kernels' block stream of the model "
+    "(beside smartcup_model.h of the same model)",
+    write_dsp_header,
 )

@@ -154,3 +154,81 @@ def render_header(im: IntModel, meta: dict[str, Any]) -> str:
         tests=selftest_vectors(im),
     )
     return text
+
+
+DSP_HEADER_TEMPLATE = "smartcup_model_dsp.h.j2"
+
+
+def _u32(v: int) -> str:
+    return f"0x{int(v) & 0xFFFFFFFF:08x}u"
+
+
+def _weight_word(row: np.ndarray) -> int:
+    """Four int8 weights as one little-endian word (byte k = row[k])."""
+    return sum((int(v) & 0xFF) << (8 * k) for k, v in enumerate(row.tolist()))
+
+
+def dsp_blocks(im: IntModel) -> tuple[list[dict[str, Any]], str]:
+    """The DSP block stream of ``im`` per layer (docs/fixed-point.md, "The DSP block
+    stream") and ``""``, or ``[]`` and why the model has none."""
+    hidden = [lay for lay in im.layers if lay.hidden]
+    head = im.layers[-1]
+    if any(lay.n_in % 4 or lay.n_out % 4 for lay in hidden) or head.n_in % 4 or head.n_out != 2:
+        return [], "a layer's inputs, or a hidden layer's outputs, not a multiple of 4"
+    for lay in hidden:
+        m, s = np.asarray(lay.m, np.int64), np.asarray(lay.s, np.int64)
+        if (m < 0).any() or (m >= 2**15).any() or (s < 16).any() or (s > 31).any():
+            return [], "a requantisation multiplier or shift outside 0..2^15-1, 16..31"
+    out: list[dict[str, Any]] = []
+    start = 0
+    for i, lay in enumerate(im.layers, 1):
+        w = np.asarray(lay.w, np.int64)
+        b = np.asarray(lay.b, np.int64)
+        rows = 4 if lay.hidden else 2
+        blocks = []
+        for j in range(0, lay.n_out, rows):
+            lines = [", ".join(_u32(v) for v in b[j:j + rows])]
+            for g in range(0, lay.n_in, 4):
+                lines.append(", ".join(_u32(_weight_word(w[j + r, g:g + 4]))
+                                       for r in range(rows)))
+            if lay.hidden:
+                big = [int(m) << (32 - int(s)) for m, s in zip(lay.m[j:j + 4], lay.s[j:j + 4],
+                                                               strict=True)]
+                lines.append(", ".join(_u32(v) for v in big))
+            blocks.append({"rows": f"{j}..{j + rows - 1}", "lines": lines})
+        words = (lay.n_out // rows) * (rows * (2 if lay.hidden else 1) + rows * lay.n_in // 4)
+        out.append({"index": i, "n_in": lay.n_in, "n_out": lay.n_out, "hidden": lay.hidden,
+                    "start": start, "blocks": blocks})
+        start += words
+    return out, ""
+
+
+def render_dsp_header(im: IntModel) -> str:
+    """The complete smartcup_model_dsp.h text for ``im`` (deterministic)."""
+    env = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
+        undefined=jinja2.StrictUndefined,
+        keep_trailing_newline=True,
+        autoescape=False,
+    )
+    blocks, reason = dsp_blocks(im)
+    n_words = sum(len(line.split(", ")) for lay in blocks for blk in lay["blocks"]
+                  for line in blk["lines"])
+    return env.get_template(DSP_HEADER_TEMPLATE).render(
+        hash_hex=model_hash(im),
+        dims=list(im.dims),
+        n_layers=len(im.layers),
+        n_weights=sum(lay.n_in * lay.n_out for lay in im.layers),
+        n_biases=sum(lay.n_out for lay in im.layers),
+        max_width=max(im.dims),
+        blocks=blocks,
+        reason=reason,
+        n_words=n_words,
+    )
+
+
+def model_dsp_header(model: Any) -> str:
+    """smartcup_model_dsp.h of a float model (the companion of :func:`model_header`)."""
+    from smartcup.fixedpoint.quantize import int_model
+
+    return render_dsp_header(int_model(model))

@@ -103,6 +103,9 @@ def make_image(
     if not header.is_file():
         raise SmartcupError(f"model header not found: {header}")
     extra = [target.encode(), header.read_bytes()]
+    dsp = header_dir / "smartcup_model_dsp.h"  # optional: the Cortex-M4/M7 block stream
+    if dsp.is_file():
+        extra.append(dsp.read_bytes())
     extra += [f"{k}={v}".encode() for k, v in sorted((make_vars or {}).items())]
     key = source_hash([fw], extra)
     out = paths.cache_dir() / "firmware" / f"{target}-{key}"
@@ -155,25 +158,29 @@ def _prune(root: Path, target: str, keep: int) -> None:
 
 
 def model_header_dir(model_path: Path | None) -> Path | None:
-    """A directory holding ``smartcup_model.h`` rendered from a model file (cached).
+    """A directory holding ``smartcup_model.h`` and ``smartcup_model_dsp.h`` rendered
+    from a model file (cached).
 
-    ``None`` (no model given) stays ``None``: builds use the committed header.
+    ``None`` (no model given) stays ``None``: builds use the committed headers.
     """
     if model_path is None:
         return None
-    from smartcup.codegen.render import model_header
+    from smartcup.codegen.render import model_dsp_header, model_header
     from smartcup.model.modelfile import load_model
 
     raw = Path(model_path).read_bytes()
-    text = model_header(load_model(model_path), raw)
+    model = load_model(model_path)
+    text = model_header(model, raw)
     key = hashlib.sha256(text.encode()).hexdigest()[:16]
     d = paths.cache_dir() / "headers" / key
-    h = d / "smartcup_model.h"
-    if not h.is_file() or h.read_text() != text:
-        d.mkdir(parents=True, exist_ok=True)
-        tmp = d / f".smartcup_model.h.{os.getpid()}"
-        tmp.write_text(text)
-        os.replace(tmp, h)
+    for name, body in (("smartcup_model_dsp.h", model_dsp_header(model)),
+                       ("smartcup_model.h", text)):
+        h = d / name
+        if not h.is_file() or h.read_text() != body:
+            d.mkdir(parents=True, exist_ok=True)
+            tmp = d / f".{name}.{os.getpid()}"
+            tmp.write_text(body)
+            os.replace(tmp, h)
     return d
 
 

@@ -10,7 +10,8 @@
 # included: the MLP keeps its buffers on the stack).
 
 CORE_SRCS := $(sort $(wildcard $(CORE_DIR)/*.c)) $(sort $(wildcard $(CORE_DIR)/*.S))
-CORE_HDRS := $(wildcard $(CORE_DIR)/*.h) $(MODEL_HEADER_DIR)/smartcup_model.h
+CORE_HDRS := $(wildcard $(CORE_DIR)/*.h) $(MODEL_HEADER_DIR)/smartcup_model.h \
+             $(wildcard $(MODEL_HEADER_DIR)/smartcup_model_dsp.h)
 CORE_OUT := $(BUILD)/core
 CORE_CFLAGS := $(WARN) -ffunction-sections -fdata-sections -I$(CORE_DIR) -I$(MODEL_HEADER_DIR)
 CORE_ROOTS := sc_atan2_cdeg sc_eq1_predict sc_mlp_predict sc_mlp_predict_ref sc_mlp_trace \

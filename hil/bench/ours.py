@@ -1,7 +1,7 @@
 """Our integer core as a bench implementation: the C core + the model's header.
 
 The sources are exactly the firmware's (``firmware/lib/smartcup/src/*.c`` and ``*.S``) with
-the header that ``smartcup export --header`` writes for the model
+the headers that ``smartcup export --header`` and ``--dsp-header`` write for the model
 (``smartcup.codegen.render``), so the figures are those of the firmware build.
 Measured functions: ``uint16_t sc_eq1_predict(const int32_t g[4], uint32_t
 deadband)`` and ``uint16_t sc_mlp_predict(const int32_t g[4])``.
@@ -13,7 +13,7 @@ Kernel variants: ``opt`` = the firmware's default, the optimised kernels of
 
 from __future__ import annotations
 
-from smartcup.codegen.render import model_header
+from smartcup.codegen.render import model_dsp_header, model_header
 from smartcup.errors import SmartcupError
 from smartcup.hil.bench.build import Source
 from smartcup.hil.ccore import core_src_dir
@@ -27,6 +27,7 @@ def core_sources(model: MLPModel) -> list[Source]:
         raise SmartcupError(f"no C core sources in {d}")
     srcs = [Source(f.name, f.read_text()) for f in files]
     srcs.append(Source("smartcup_model.h", model_header(model)))
+    srcs.append(Source("smartcup_model_dsp.h", model_dsp_header(model)))
     return srcs
 
 

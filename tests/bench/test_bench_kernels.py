@@ -404,6 +404,38 @@ def test_cortex_m4_input_stage_equals_python(opt: str) -> None:
 
 
 @pytest.mark.cross
+def test_cortex_m4_dsp_blocks_equal_python() -> None:
+    """sc_layer_dsp_blk and sc_head2_dsp_blk over the block stream of
+    smartcup_model_dsp.h (Cortex-M4 -O2): models with one, two, three, four and eight
+    groups of inputs per layer (odd counts enter the two-group pass at its second
+    half), every intermediate of sc_mlp_trace and sc_mlp_predict's angle equal to the
+    Python reference; a model without a stream runs sc_layer_dsp instead, also exact."""
+    from smartcup.codegen.render import model_dsp_header
+    from smartcup.fixedpoint.reference import mlp_forward
+
+    rng = np.random.default_rng(RNG_SEED + 13)
+    for seed, hidden, blocks in ((21, (16, 32, 16), True), (22, (12, 8, 4), True),
+                                 (23, (4, 16), True), (24, (6, 8), False)):
+        model = models.random_bench_model(seed, hidden=hidden)
+        assert ("#define SC_MODEL_DSP_BLOCKS 1" in model_dsp_header(model)) == blocks
+        a = _arm_image("cortex-m4", model, [("trace", "sc_mlp_trace")], "-O2")
+        assert ("sc_layer_dsp_blk" in a.symbols) == blocks
+        g = np.concatenate([
+            np.rint(models.bench_vectors_pa(model, 30, seed=seed) * 100),
+            rng.integers(-17236893, 17236894, (10, 4)),
+        ]).astype(np.int64)
+        angle, want = mlp_forward(int_model(model), g, trace=True)
+        n = want.shape[1]
+        out = a.scratch + 0x100
+        for row, exp, exp_angle in zip(g, want, angle, strict=True):
+            a.write(a.scratch, struct.pack("<4i", *row))
+            a.write(out, bytes(4 * n))
+            assert a.call("sc_mlp_trace", [a.scratch, out, n], count=False).r0 == n
+            assert np.array_equal(np.frombuffer(a.read(out, 4 * n), dtype=np.int32), exp)
+            assert a.call("sc_mlp_predict", [a.scratch], count=False).r0 == int(exp_angle)
+
+
+@pytest.mark.cross
 @pytest.mark.parametrize("target", ["cortex-m4", "cortex-m0plus"])
 def test_cortex_m_mlp_equals_python(target: str) -> None:
     model = models.bench_model()

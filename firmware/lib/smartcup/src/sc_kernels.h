@@ -5,8 +5,11 @@
  * sc_layer_dsp.S: everything outside the __ASSEMBLER__ guard is preprocessor only.
  *
  *   target                          kernels of sc_mlp.c
- *   Cortex-M4/M7 (ARMv7E-M, DSP)    sc_layer_dsp: dense and requantisation fused
- *                                   (sc_layer_dsp.S; its leftover rows in sc_kernels_arm.c)
+ *   Cortex-M4/M7 (ARMv7E-M, DSP)    sc_layer_dsp_blk + sc_head2_dsp_blk over the model's
+ *                                   block stream (sc_dsp_blocks.S, smartcup_model_dsp.h;
+ *                                   SC_DSP_BLOCKS below), else sc_layer_dsp: dense and
+ *                                   requantisation fused (sc_layer_dsp.S; its leftover
+ *                                   rows in sc_kernels_arm.c)
  *   Cortex-M0/M0+ (ARMv6-M)         sc_layer_v6m: zero inputs skipped, requantisation
  *                                   fused (sc_kernels_arm.c over sc_layer4_v6m.S and
  *                                   sc_dense2_v6m.S)
@@ -62,6 +65,20 @@
 #define SC_INPUT_SSAT 1
 #else
 #define SC_INPUT_SSAT 0
+#endif
+
+/* ---- the DSP block stream ------------------------------------------------------ */
+/* SC_DSP_BLOCKS: where the target runs sc_layer_dsp by default with interleaved
+ * activations (Cortex-M4/M7 except at -Os) and the model's smartcup_model_dsp.h is
+ * found with its block stream, the layers of sc_mlp_predict, sc_mlp_predict_flags
+ * and sc_mlp_trace run sc_layer_dsp_blk / sc_head2_dsp_blk (sc_dsp_blocks.S) over
+ * it instead of sc_layer_dsp over the tables of smartcup_model.h */
+#if defined(__arm__) && defined(__ARM_FEATURE_DSP) && SC_ACT_INTERLEAVED && \
+    !defined(SC_USE_REF_KERNELS) && !defined(SC_LAYER_KERNEL) && !defined(SC_DENSE_KERNEL) && \
+    !defined(SC_REQUANT_KERNEL)
+#define SC_DSP_BLOCKS 1
+#else
+#define SC_DSP_BLOCKS 0
 #endif
 
 /* ---- default kernels ---------------------------------------------------------- */
@@ -127,6 +144,14 @@ typedef void (*sc_layer_fn)(const int8_t *w, const int32_t *b, const int16_t *in
 void sc_layer_dsp(const int8_t *w, const int32_t *b, const int16_t *in, uint16_t n_in,
                   uint16_t n_out, int32_t *acc, const int32_t *m, const uint8_t *s,
                   int16_t *out);
+#endif
+#if SC_DSP_BLOCKS
+/* over the block stream of smartcup_model_dsp.h (sc_dsp_blocks.S): a hidden layer
+ * whose blocks are p .. p_end, and the two rows of the sincos head; in and out
+ * interleaved (SC_ACT_POS) and word-aligned; n_in a nonzero multiple of 4 */
+void sc_layer_dsp_blk(const uint32_t *p, const int16_t *in, uint32_t n_in,
+                      const uint32_t *p_end, int32_t *acc, int16_t *out);
+void sc_head2_dsp_blk(const uint32_t *p, const int16_t *in, uint32_t n_in, int32_t *acc);
 #endif
 #if defined(__arm__) && defined(__ARM_ARCH_6M__)
 /* Arguments of sc_layer4_v6m (word offsets fixed in sc_layer4_v6m.S); the asm copies

@@ -7,6 +7,19 @@
 #include "smartcup.h"
 #include "sc_kernels.h" /* the kernels and the activation layout of the target */
 
+/* The DSP block stream of the model (smartcup_model_dsp.h, rendered by the exporter
+ * beside smartcup_model.h) where the target runs it and the header is found. */
+#if SC_DSP_BLOCKS && defined(__has_include)
+#if __has_include("smartcup_model_dsp.h")
+#include "smartcup_model_dsp.h"
+#endif
+#endif
+#if SC_DSP_BLOCKS && defined(SC_MODEL_DSP_BLOCKS)
+#define SC_MLP_DSP_BLOCKS SC_MODEL_DSP_BLOCKS
+#else
+#define SC_MLP_DSP_BLOCKS 0
+#endif
+
 #if !defined(SC_MODEL_FORMAT_VERSION) || SC_MODEL_FORMAT_VERSION != SC_FORMAT_VERSION
 #error "smartcup_model.h has a different format version than this core: re-export it"
 #endif
@@ -158,6 +171,9 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
     uint8_t l;
     uint16_t i;
     size_t woff = 0, boff = 0, qoff = 0;
+#if SC_MLP_DSP_BLOCKS
+    size_t doff = 0; /* the layer's first word in sc_model_dsp_blocks */
+#endif
     uint16_t angle;
     /* the fused kernel of DSP targets keeps the activations interleaved */
     const uint8_t il = layer != NULL && SC_ACT_INTERLEAVED;
@@ -190,6 +206,19 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
         uint16_t n_in = SC_READ_U8(&sc_model_dims[l]);
         uint16_t n_out = SC_READ_U8(&sc_model_dims[l + 1u]);
         uint8_t hidden = l + 1u < SC_MODEL_N_LAYERS;
+#if SC_MLP_DSP_BLOCKS
+        if (layer == sc_layer_dsp) { /* over the block stream */
+            if (hidden) {
+                const size_t words = (size_t)(n_out / 4u) * (8u + n_in);
+                sc_layer_dsp_blk(&sc_model_dsp_blocks[doff], act[cur], n_in,
+                                 &sc_model_dsp_blocks[doff + words], acc, act[cur ^ 1u]);
+                doff += words;
+            } else {
+                sc_head2_dsp_blk(&sc_model_dsp_blocks[doff], act[cur], n_in, acc);
+                doff += 2u + n_in / 2u;
+            }
+        } else
+#endif
         if (layer != NULL) { /* dense and requantisation in one kernel */
             layer(&sc_model_w[woff], &sc_model_b[boff], act[cur], n_in, n_out, acc,
                   hidden ? &sc_model_m[qoff] : NULL, hidden ? &sc_model_s[qoff] : NULL,
