@@ -121,3 +121,27 @@ def source_vectors_pa(model: MLPModel, source: str, n: int,
         lim = np.maximum(model.abs_max_pa.astype(np.float64), 1.0)
         return np.rint(rng.uniform(-lim, lim, (n, model.inputs)) * 100.0) / 100.0
     raise SmartcupError(f"unknown vector source {source!r}; use {', '.join(SOURCES)}")
+
+
+POOL_SEED = 54321
+"""Seed of a pool that is not a whole sweep (uniform, or a sized pool)."""
+
+
+def source_pool_pa(model: MLPModel, source: str, n_pool: int | None = None
+                   ) -> NDArray[np.float64]:
+    """The pool the bench's random draws come from (``smartcup.hil.bench.draws``).
+
+    ``n_pool`` None: ``train`` and ``sim`` are their whole sweep (25,273 vectors, in sweep
+    order), ``uniform`` is as many uniform vectors (seed :data:`POOL_SEED`); a number: a
+    seeded draw of that many from the source (:func:`source_vectors_pa`, seed
+    :data:`POOL_SEED`).
+    """
+    if n_pool is not None:
+        return source_vectors_pa(model, source, n_pool, seed=POOL_SEED)
+    if source in ("train", "sim"):
+        return _sweep_gauge_pa(TRAIN_SEED if source == "train" else SIM_SEED)
+    if source == "uniform":
+        return source_vectors_pa(model, source, len(_sweep_gauge_pa(TRAIN_SEED)),
+                                 seed=POOL_SEED)
+    raise SmartcupError(f"unknown vector source {source!r}; use {', '.join(SOURCES)}")
+

@@ -20,9 +20,13 @@ everything linked in, libgcc/libm helpers included), ``ram_bytes`` (static
 data + bss), ``stack_bytes`` (deepest stack use of a call, measured by
 painting, return address included); ``predictions_per_s``;
 ``verify_seconds``; ``max_err_deg`` (worst angle difference to the float
-model on the measured vectors). Ratio rows: ``metric = "ratio_vs_<peer>"``,
-``of = <metric>``, ``value = ours / peer`` on the same source (below 1: ours
-is smaller/fewer; for predictions_per_s above 1: ours is faster).
+model on the measured vectors). Over random draws (our core, ARM and AVR;
+``smartcup.hil.bench.draws``): ``<m>_draw_mean``, ``<m>_draw_p95`` and
+``<m>_vec_max`` for m = instructions, cycles_est, cycles: the pool mean, the 95th
+percentile of the means of ``draws`` random draws of ``n`` vectors from the source's
+pool of ``pool`` vectors, and the largest per-vector value in the pool. Ratio rows:
+``metric = "ratio_vs_<peer>"``, ``of = <metric>``, ``value = ours / peer`` on the same
+source (below 1: ours is smaller/fewer; for predictions_per_s above 1: ours is faster).
 """
 
 from __future__ import annotations
@@ -38,7 +42,13 @@ import numpy as np
 from smartcup.errors import MismatchError, SmartcupError
 from smartcup.fixedpoint.quantize import int_model
 from smartcup.hil.bench import avr, build, ours, peers
-from smartcup.hil.bench.models import SOURCES, bench_vectors_pa, source_vectors_pa
+from smartcup.hil.bench.draws import DRAWS, draw_stats
+from smartcup.hil.bench.models import (
+    SOURCES,
+    bench_vectors_pa,
+    source_pool_pa,
+    source_vectors_pa,
+)
 from smartcup.hil.ccore import core_src_dir
 from smartcup.model.angles import wrapped_error_deg
 from smartcup.model.modelfile import MLPModel, predict_deg
@@ -65,9 +75,13 @@ class Plan:
     n_verify: int
     opts: tuple[str, ...] = build.OPTS
     sources: tuple[str, ...] = SOURCES
+    n_pool: int | None = None
+    """Vectors of each source's pool for the draw figures (None: the whole source,
+    ``smartcup.hil.bench.models.source_pool_pa``)."""
+    draws: int = DRAWS
 
 
-QUICK = Plan(n_vec=8, n_host=20_000, n_verify=100_000, opts=("-Os",))
+QUICK = Plan(n_vec=8, n_host=20_000, n_verify=100_000, opts=("-Os",), n_pool=64, draws=200)
 FULL = Plan(n_vec=2000, n_host=1_000_000, n_verify=1_000_000)
 
 
@@ -187,12 +201,32 @@ def _arm_rows(rows: Rows, tname: str, opt: str, impl: str, what: str, src: str,
     rows.add(tname, opt, impl, what, "stack_bytes", stack, **extra)
 
 
+def _draw_rows(rows: Rows, tname: str, opt: str, impl: str, what: str, src: str,
+               plan: Plan, figures: dict[str, list[int]]) -> None:
+    """The draw figures (``smartcup.hil.bench.draws``) of per-vector pool values."""
+    for metric, values in figures.items():
+        if not values or values[0] is None:
+            continue
+        mean, p95, vmax = draw_stats(values, plan.n_vec, plan.draws)
+        extra = {"n": plan.n_vec, "source": src, "pool": len(values), "draws": plan.draws}
+        rows.add(tname, opt, impl, what, f"{metric}_draw_mean", mean, **extra)
+        rows.add(tname, opt, impl, what, f"{metric}_draw_p95", p95, **extra)
+        rows.add(tname, opt, impl, what, f"{metric}_vec_max", vmax, **extra)
+
+
+def _pools(model: MLPModel, plan: Plan) -> dict[str, np.ndarray]:
+    """Per source: the pool of the draw figures, gauge cPa."""
+    return {src: _cpa(source_pool_pa(model, src, plan.n_pool)) for src in plan.sources}
+
+
 def bench_arm(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], None],
               cmsis_nn: Path | None = None) -> None:
     from smartcup.hil.bench.armcount import ArmImage
 
     vecs = _vectors(model, plan)
     ref = {src: int_reference(model, _cpa(g)) for src, g in vecs.items()}
+    pools = _pools(model, plan)
+    pool_ref = {src: int_reference(model, g) for src, g in pools.items()}
     fdeg = {src: predict_deg(model, g.astype(np.float32).astype(np.float64))
             for src, g in vecs.items()}
     core = ours.core_sources(model)
@@ -225,6 +259,20 @@ def bench_arm(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], None
                             counts.append(r.instructions)
                             cycles.append(r.cycles_est)
                         _arm_rows(rows, tname, opt, impl, what, src, counts, cycles, stack)
+                    for src, g_cpa in pools.items():
+                        want = pool_ref[src][0] if what == "eq1" else pool_ref[src][1]
+                        counts, cycles = [], []
+                        for k in range(len(g_cpa)):
+                            a.write(a.scratch, struct.pack("<4i", *g_cpa[k]))
+                            r = a.call(fn, [a.scratch, *extra])
+                            if r.r0 != int(want[k]):
+                                raise MismatchError(
+                                    f"{tname} {opt} {impl} {fn}: {src} pool vector {k} gave "
+                                    f"{r.r0}, the Python reference {int(want[k])}")
+                            counts.append(r.instructions)
+                            cycles.append(r.cycles_est)
+                        _draw_rows(rows, tname, opt, impl, what, src, plan,
+                                   {"instructions": counts, "cycles_est": cycles})
             peer_list: list[tuple[str, list[build.Source], str, list[Path]]] = []
             for impl in PEERS:
                 srcs, fn = _peer_sources(model, impl)
@@ -263,6 +311,7 @@ def bench_arm(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], None
 def bench_avr(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], None]) -> None:
     t = build.TARGETS[AVR_TARGET]
     vecs = _vectors(model, plan)
+    pools = _pools(model, plan)
     core = ours.core_sources(model)
     for opt in plan.opts:
         for impl, variant in _ours_impls():
@@ -293,6 +342,18 @@ def bench_avr(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], None
                     rows.add(AVR_TARGET, opt, impl, what, "cycles", np.mean(res.cycles), **ex)
                     rows.add(AVR_TARGET, opt, impl, what, "cycles_max", max(res.cycles), **ex)
                     rows.add(AVR_TARGET, opt, impl, what, "stack_bytes", max(res.stack), **ex)
+                for src, g_cpa in pools.items():
+                    ref_eq1, ref_mlp = int_reference(model, g_cpa)
+                    want = ref_eq1 if what == "eq1" else ref_mlp
+                    res = avr.run(image, spec, g_cpa)
+                    bad = [k for k in range(len(g_cpa)) if int(res.results[k]) != int(want[k])]
+                    if bad:
+                        k = bad[0]
+                        raise MismatchError(
+                            f"{AVR_TARGET} {opt} {impl} {what}: {src} pool vector {k} gave "
+                            f"{res.results[k]}, the Python reference {int(want[k])}")
+                    _draw_rows(rows, AVR_TARGET, opt, impl, what, src, plan,
+                               {"cycles": res.cycles})
         for impl in PEERS:
             log(f"{AVR_TARGET} {opt} {impl}")
             srcs, fn = _peer_sources(model, impl)

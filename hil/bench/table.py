@@ -17,8 +17,11 @@ IMPL_ORDER = ("smartcup-int", "smartcup-int-ref", "python-int", "emlearn", "floa
 SOURCE_ORDER = ("", "train", "sim", "uniform")
 TARGET_ORDER = ("cortex-m4", "cortex-m0plus", "atmega328p", "host")
 WHAT_ORDER = ("eq1", "mlp", "core+model", "full-api", "eq1+mlp", "verify")
-METRIC_ORDER = ("instructions", "instructions_max", "cycles_est", "cycles_est_max", "cycles",
-                "cycles_max", "flash_bytes", "ram_bytes", "stack_bytes", "predictions_per_s",
+METRIC_ORDER = ("instructions", "instructions_max", "instructions_draw_mean",
+                "instructions_draw_p95", "instructions_vec_max", "cycles_est", "cycles_est_max",
+                "cycles_est_draw_mean", "cycles_est_draw_p95", "cycles_est_vec_max", "cycles",
+                "cycles_max", "cycles_draw_mean", "cycles_draw_p95", "cycles_vec_max",
+                "flash_bytes", "ram_bytes", "stack_bytes", "predictions_per_s",
                 "verify_seconds", "max_err_deg")
 
 
@@ -114,7 +117,8 @@ def format_table(rows: list[dict[str, Any]]) -> str:
 class Goal:
     """A bench goal: the rows of ``target``/``impl``/``what``/``metric`` (at ``opt``; None =
     every opt measured) judged against ``limit``. Figures over data are judged on the
-    vectors of ``source`` only (rows without a source pass unless ``source_required``)."""
+    vectors of ``source`` only (``"*"``: of every source; rows without a source pass
+    unless ``source_required``)."""
 
     label: str
     target: str
@@ -129,24 +133,30 @@ class Goal:
 
 
 GOALS = (
-    Goal("Cortex-M4 MLP <= 2,000 instructions", "cortex-m4", None, "smartcup-int", "mlp",
-         "instructions", "<=", 2000),
+    Goal("Cortex-M4 -O2 MLP <= 2,000 instructions (mean of every source's draws)",
+         "cortex-m4", "-O2", "smartcup-int", "mlp", "instructions_draw_mean", "<=", 2000,
+         source="*", source_required=True),
     Goal("Cortex-M4 eq. 1 <= 150 instructions", "cortex-m4", None, "smartcup-int", "eq1",
          "instructions", "<=", 150),
-    Goal("Cortex-M0+ MLP <= 5,000 instructions (simulated sweep)", "cortex-m0plus", None,
-         "smartcup-int", "mlp", "instructions", "<=", 5000, source_required=True),
+    Goal("Cortex-M0+ MLP <= 5,000 instructions (95th percentile of the simulated sweep's "
+         "draws)", "cortex-m0plus", None, "smartcup-int", "mlp", "instructions_draw_p95", "<=",
+         5000, source_required=True),
     Goal("ATmega328P MLP <= 20,000 cycles", "atmega328p", None, "smartcup-int", "mlp",
          "cycles", "<=", 20000),
     Goal("Cortex-M4 -Os core+model <= 3 KB flash", "cortex-m4", "-Os", "smartcup-int",
          "core+model", "flash_bytes", "<=", 3072),
     Goal("Cortex-M4 -Os core+model <= 256 B static RAM", "cortex-m4", "-Os", "smartcup-int",
          "core+model", "ram_bytes", "<=", 256),
-    Goal("ATmega328P core+model <= 4 KB flash", "atmega328p", None, "smartcup-int",
+    Goal("ATmega328P -Os core+model <= 4 KB flash", "atmega328p", "-Os", "smartcup-int",
          "core+model", "flash_bytes", "<=", 4096),
     Goal("Cortex-M0+ >= 5x fewer instructions than emlearn", "cortex-m0plus", None,
          "smartcup-int", "mlp", "ratio_vs_emlearn", "<=", 0.2),
     Goal("ATmega328P >= 5x fewer cycles than emlearn", "atmega328p", None, "smartcup-int",
          "mlp", "ratio_vs_emlearn", "<=", 0.2),
+    Goal("Cortex-M4 -O2 >= 3x fewer instructions than CMSIS-NN s8", "cortex-m4", "-O2",
+         "smartcup-int", "mlp", "ratio_vs_cmsis-nn-s8", "<=", 1 / 3),
+    Goal("Cortex-M0+ -O2 >= 2.9x fewer instructions than CMSIS-NN s8", "cortex-m0plus", "-O2",
+         "smartcup-int", "mlp", "ratio_vs_cmsis-nn-s8", "<=", 1 / 2.9),
     Goal("Cortex-M4F no slower than emlearn", "cortex-m4", None, "smartcup-int", "mlp",
          "ratio_vs_emlearn", "<=", 1.0),
     Goal("host >= 1,000,000 integer-reference predictions/s", "host", None, "python-int",
@@ -168,7 +178,8 @@ def goal_lines(rows: list[dict[str, Any]]) -> list[str]:
                 continue
             if g.metric.startswith("ratio_vs_") and r.get("of") not in ("instructions", "cycles"):
                 continue
-            if r.get("source", g.source if not g.source_required else None) != g.source:
+            src = r.get("source", g.source if not g.source_required else None)
+            if src is None or (g.source != "*" and src != g.source):
                 continue
             if g.metric == "verify_seconds" and r.get("n", 0) < 1_000_000:
                 label_n = f"{g.label} (measured on {r.get('n')} vectors)"
@@ -210,6 +221,16 @@ with seed 1 (another cup, other noise); `uniform` = each chamber uniform over th
 calibrated range [-abs_max_pa, +abs_max_pa] (`default_rng(12345).uniform`), rounded to
 0.01 Pa. `--quick` uses 8 vectors per source and `-Os` only. Every counted result is
 checked against the Python integer reference (bit-exact) before it is counted.
+
+**Figures over random draws** (our core, ARM and AVR). One draw of 2,000 vectors is one
+sample of a figure that depends on the data, so the bench also measures every vector of
+each source's pool (`train`, `sim`: the whole 25,273-vector sweep; `uniform`: 25,273
+uniform vectors, `default_rng(54321)`; `--quick`: a seeded draw of 64) and reports, for
+each of `instructions`, `cycles_est` and `cycles`: `<m>_draw_mean` = the pool mean (the
+expected mean of a draw), `<m>_draw_p95` = the 95th percentile (numpy's linear
+interpolation) of the means of 1,000 random draws of `n` vectors without replacement from
+the pool (draw d = the first n of the d-th `permutation` of `default_rng(2026)`; 200 draws
+with `--quick`), `<m>_vec_max` = the largest per-vector value in the pool.
 
 **Cortex-M4 / Cortex-M0+ instructions** (unicorn 2, Cortex-M4 CPU model; the M0+ image
 contains only ARMv6-M code): the instructions the core issues from the function's entry

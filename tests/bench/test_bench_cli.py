@@ -137,6 +137,28 @@ def test_measured_rows_keep_n_and_source(quick_rows) -> None:
                    for line in text.splitlines()[3:] if len(line.split()) > 6), src
 
 
+def test_draw_figures_of_our_core(quick_rows) -> None:
+    """Per source, figure over data and target of our core: the pool mean, the 95th
+    percentile of the draws' means and the per-vector max, each with its pool and
+    draws; the max bounds the others, and the bench's own draw's max is in the pool's
+    range of values."""
+    rows, text = quick_rows
+    for target, metric in (("cortex-m4", "instructions"), ("cortex-m4", "cycles_est"),
+                           ("cortex-m0plus", "instructions"), ("atmega328p", "cycles")):
+        for what in ("eq1", "mlp"):
+            for src in SOURCES:
+                got = {}
+                for kind in ("draw_mean", "draw_p95", "vec_max"):
+                    (r,) = _find(rows, target=target, impl="smartcup-int", what=what,
+                                 metric=f"{metric}_{kind}", source=src)
+                    assert (r["n"], r["pool"], r["draws"]) == (QUICK.n_vec, QUICK.n_pool,
+                                                               QUICK.draws), r
+                    got[kind] = r["value"]
+                assert 0 < got["draw_mean"] <= got["vec_max"]
+                assert got["draw_p95"] <= got["vec_max"]
+    assert "instructions_draw_p95" in text
+
+
 def test_sizes_of_the_subset_and_the_full_api(quick_rows) -> None:
     rows, _ = quick_rows
     for target in ("cortex-m4", "cortex-m0plus", "atmega328p"):
