@@ -373,11 +373,13 @@ def _input_edges(shifts: list[int]) -> np.ndarray:
 
 @pytest.mark.cross
 @pytest.mark.parametrize("opt", ["-O2", "-Os"])
-def test_cortex_m4_input_stage_equals_python(opt: str) -> None:
-    """The input stage as built for the M4 (at -O2 two SSATs for shifts <= 9, the
-    clamp otherwise: sc_mlp.c's input_q) on every edge of its saturations and of the
-    gauge clamp, for shifts on both sides of 9 in every input: the trace (input stage
-    first) equals the Python reference's."""
+@pytest.mark.parametrize("target", ["cortex-m4", "cortex-m0plus"])
+def test_cortex_m_input_stage_equals_python(target: str, opt: str) -> None:
+    """The input stage as built for the target (at -O2: on the M4 two SSATs for shifts
+    <= 9, on the M0+ no clamp for shifts 2..9; the clamp otherwise: sc_mlp.c's input_q)
+    on every edge of its saturations and of the gauge clamp, for shifts on both sides
+    of 2 and 9 in every input: the trace (input stage first) equals the Python
+    reference's."""
     import dataclasses
 
     from smartcup.codegen.render import header_meta, render_header
@@ -385,9 +387,9 @@ def test_cortex_m4_input_stage_equals_python(opt: str) -> None:
 
     model = models.bench_model()
     base = int_model(model)
-    for shifts in ([0, 4, 9, 10], [10, 9, 1, 15]):
+    for shifts in ([0, 4, 9, 10], [10, 9, 1, 15], [2, 3, 1, 0]):
         im = dataclasses.replace(base, in_shift=np.array(shifts, dtype=np.uint8))
-        a = _arm_image("cortex-m4", model, [("trace", "sc_mlp_trace")], opt,
+        a = _arm_image(target, model, [("trace", "sc_mlp_trace")], opt,
                        header=render_header(im, header_meta(model)))
         g = _input_edges(shifts)
         angle, want = mlp_forward(im, g, trace=True)

@@ -66,6 +66,15 @@
 #else
 #define SC_INPUT_SSAT 0
 #endif
+/* SC_INPUT_NOCLAMP: sc_mlp.c's input stage without the gauge clamp where the shift
+ * allows it (the proof at input_q), on ARMv6-M (Cortex-M0/M0+; no SSAT there) where
+ * speed is asked for (at -Os 24 bytes larger for 11 instructions less: not taken) */
+#if defined(__arm__) && defined(__ARM_ARCH_6M__) && !defined(__OPTIMIZE_SIZE__) && \
+    !defined(SC_USE_REF_KERNELS)
+#define SC_INPUT_NOCLAMP 1
+#else
+#define SC_INPUT_NOCLAMP 0
+#endif
 
 /* ---- the DSP block stream ------------------------------------------------------ */
 /* SC_DSP_BLOCKS: where the target runs sc_layer_dsp by default with interleaved

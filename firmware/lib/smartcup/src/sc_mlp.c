@@ -130,12 +130,31 @@ SC_MLP_INLINE uint8_t envelope_bits(const int16_t *v, uint16_t n, int16_t lo, ui
  * for k <= 9, and 2^24 - 1 >= 2^15 for k = 0. Below it both give at most -2^24,
  * where f is -32768: rshift_round(-2^24, k) = -2^(24-k) + floor(2^(k-1) / 2^k) =
  * -2^(24-k) <= -2^15. So f(sat25(g)) = f(clamp(g)) for every int32 g; the rounding
- * add cannot overflow (|sat25(g)| <= 2^24, 2^(k-1) <= 2^8). */
-#if SC_INPUT_SSAT
+ * add cannot overflow (|sat25(g)| <= 2^24, 2^(k-1) <= 2^8).
+ *
+ * SC_INPUT_NOCLAMP (sc_kernels.h: ARMv6-M), for 2 <= k_i <= 9: the same value as
+ * sat_int16(floor((floor(g_i / 2^(k-1)) + 1) / 2)), no clamp. The nested floors
+ * (integer divisors compose) are rshift_round(g, k) = floor((g + 2^(k-1)) / 2^k),
+ * and floor(g / 2^(k-1)) is in [-2^30, 2^30 - 1] for k >= 2, so the + 1 cannot
+ * overflow for any int32 g. The clamp does not change the result: f is
+ * non-decreasing, f(SC_P_MAX_CPA) = 32767 (rshift_round(x, k) >= 32767 for
+ * x >= 32767 * 2^k - 2^(k-1), at most 16,776,448 for k <= 9) and f(-SC_P_MAX_CPA) =
+ * -32768 (for x <= -32767 * 2^k - 2^(k-1) - 1, at least -16,776,961), both because
+ * SC_P_MAX_CPA >= 2^24; beyond +-SC_P_MAX_CPA f stays at those values. */
+#if SC_INPUT_SSAT || SC_INPUT_NOCLAMP
 #if SC_P_MAX_CPA < 16777216L
-#error "SC_INPUT_SSAT needs SC_P_MAX_CPA >= 2^24"
+#error "the input stage's fast path needs SC_P_MAX_CPA >= 2^24"
 #endif
+#endif
+#if SC_INPUT_SSAT
 #include <arm_acle.h>
+#endif
+#if SC_INPUT_NOCLAMP
+/* floor(v / 2^s) without the implementation-defined >> of negative numbers */
+SC_MLP_INLINE int32_t floor_shift32(int32_t v, uint8_t s)
+{
+    return v >= 0 ? (v >> s) : ~((~v) >> s);
+}
 #endif
 SC_MLP_INLINE int16_t input_q(const int32_t gauge_cpa[4], uint16_t i)
 {
@@ -146,7 +165,14 @@ SC_MLP_INLINE int16_t input_q(const int32_t gauge_cpa[4], uint16_t i)
         return (int16_t)__ssat(sc_rshift_round32(__ssat(gauge_cpa[i], 25), k), 16);
     }
 #endif
-    q = sc_rshift_round32(sc_clamp_gauge(gauge_cpa[i]), k);
+#if SC_INPUT_NOCLAMP
+    if (k >= 2u && k <= 9u) {
+        q = floor_shift32(floor_shift32(gauge_cpa[i], (uint8_t)(k - 1u)) + 1, 1u);
+    } else
+#endif
+    {
+        q = sc_rshift_round32(sc_clamp_gauge(gauge_cpa[i]), k);
+    }
     if (q > 32767) {
         q = 32767;
     } else if (q < -32768) {
