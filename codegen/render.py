@@ -216,6 +216,7 @@ def render_dsp_header(im: IntModel) -> str:
                   for line in blk["lines"])
     return env.get_template(DSP_HEADER_TEMPLATE).render(
         hash_hex=model_hash(im),
+        hash_bytes=[f"0x{b:02x}" for b in model_hash_bytes(im)],
         dims=list(im.dims),
         n_layers=len(im.layers),
         n_weights=sum(lay.n_in * lay.n_out for lay in im.layers),

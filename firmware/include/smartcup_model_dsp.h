@@ -15,16 +15,27 @@
 
 #include <stdint.h>
 
-#if !defined(SC_MODEL_N_LAYERS) || SC_MODEL_N_LAYERS != 4 || SC_MODEL_N_WEIGHTS != 1120 || \
-    SC_MODEL_N_BIASES != 66 || SC_MODEL_MAX_WIDTH != 32
-#error "smartcup_model_dsp.h is not of the model of smartcup_model.h: re-export both"
-#endif
-
-#define SC_MODEL_DSP_BLOCKS 1
 #define SC_MODEL_DSP_HASH_HEX "34a614dd3c126bdc"
+
+/* The stream is used only after smartcup_model.h of the same model: the same
+ * dimensions and hash bytes 1..6 (the middle of SC_MODEL_HASH_INIT; the list's
+ * elements become macro arguments). With another model's smartcup_model.h,
+ * SC_MODEL_DSP_BLOCKS is 0 and the core runs sc_layer_dsp over that header's tables. */
+#define SC_MODEL_DSP_HASH_MID_(b0, b1, b2, b3, b4, b5, b6, b7) \
+    ((b1) == 0xa6 && (b2) == 0x14 && (b3) == 0xdd && (b4) == 0x3c && (b5) == 0x12 && (b6) == 0x6b)
+#define SC_MODEL_DSP_APPLY_(m, ...) m(__VA_ARGS__)
+#define SC_MODEL_DSP_HASH_OK_(init) SC_MODEL_DSP_APPLY_(SC_MODEL_DSP_HASH_MID_, init)
+#define SC_MODEL_DSP_BLOCKS 0
+#if defined(SC_MODEL_HASH_INIT) && defined(SC_MODEL_N_LAYERS)
+#if SC_MODEL_N_LAYERS == 4 && SC_MODEL_N_WEIGHTS == 1120 && SC_MODEL_N_BIASES == 66 && \
+    SC_MODEL_MAX_WIDTH == 32 && SC_MODEL_DSP_HASH_OK_(SC_MODEL_HASH_INIT)
+#undef SC_MODEL_DSP_BLOCKS
+#define SC_MODEL_DSP_BLOCKS 1
+#endif
+#endif
 #define SC_MODEL_DSP_N_WORDS 410
 
-#ifdef SC_MODEL_DEFINE_TABLES
+#if SC_MODEL_DSP_BLOCKS && defined(SC_MODEL_DEFINE_TABLES)
 
 /* per hidden layer and block of four rows: the four biases; per group of four inputs
  * the four rows' weight words (byte k = the int8 weight of input 4g + k); the four
@@ -159,6 +170,6 @@ static const uint32_t sc_model_dsp_blocks[SC_MODEL_DSP_N_WORDS] = {
     0xff2acc13u, 0xca6f7508u,
 };
 
-#endif /* SC_MODEL_DEFINE_TABLES */
+#endif /* SC_MODEL_DSP_BLOCKS && SC_MODEL_DEFINE_TABLES */
 
 #endif /* SMARTCUP_MODEL_DSP_H */

@@ -419,7 +419,7 @@ def test_cortex_m4_dsp_blocks_equal_python() -> None:
     for seed, hidden, blocks in ((21, (16, 32, 16), True), (22, (12, 8, 4), True),
                                  (23, (4, 16), True), (24, (6, 8), False)):
         model = models.random_bench_model(seed, hidden=hidden)
-        assert ("#define SC_MODEL_DSP_BLOCKS 1" in model_dsp_header(model)) == blocks
+        assert ("sc_model_dsp_blocks[" in model_dsp_header(model)) == blocks
         a = _arm_image("cortex-m4", model, [("trace", "sc_mlp_trace")], "-O2")
         assert ("sc_layer_dsp_blk" in a.symbols) == blocks
         g = np.concatenate([
@@ -435,6 +435,30 @@ def test_cortex_m4_dsp_blocks_equal_python() -> None:
             assert a.call("sc_mlp_trace", [a.scratch, out, n], count=False).r0 == n
             assert np.array_equal(np.frombuffer(a.read(out, 4 * n), dtype=np.int32), exp)
             assert a.call("sc_mlp_predict", [a.scratch], count=False).r0 == int(exp_angle)
+
+
+@pytest.mark.cross
+def test_cortex_m4_ignores_the_stream_of_another_model() -> None:
+    """smartcup_model_dsp.h of another model of the same dimensions beside
+    smartcup_model.h (a header re-exported without its stream): the core does not use
+    it (the hash check) and runs sc_layer_dsp over smartcup_model.h, exact."""
+    from smartcup.codegen.render import model_dsp_header
+
+    model, other = models.random_bench_model(31), models.random_bench_model(32)
+    srcs = [Source(s.name, model_dsp_header(other)) if s.name == "smartcup_model_dsp.h" else s
+            for s in ours.core_sources(model)]
+    srcs.append(build.entry_source(["uint16_t sc_mlp_predict(const int32_t *)"],
+                                   ["(void)sc_mlp_predict(0)"]))
+    from smartcup.hil.bench.armcount import ArmImage
+
+    a = ArmImage(build.build_image(build.TARGETS["cortex-m4"], "-O2", "t-stale", srcs,
+                                   include_dirs=[core_src_dir()]).elf)
+    assert "sc_layer_dsp_blk" not in a.symbols and "sc_layer_dsp" in a.symbols
+    g = np.rint(models.bench_vectors_pa(model, 50, seed=9) * 100).astype(np.int64)
+    _, want = int_reference(model, g)
+    for row, exp in zip(g, want, strict=True):
+        a.write(a.scratch, struct.pack("<4i", *row))
+        assert a.call("sc_mlp_predict", [a.scratch], count=False).r0 == int(exp)
 
 
 @pytest.mark.cross

@@ -68,7 +68,7 @@ def test_stream_decodes_to_the_integer_model():
         im = quantize(random_model(seed, hidden=hidden))
         text = render_dsp_header(im)
         assert text == render_dsp_header(quantize(random_model(seed, hidden=hidden)))
-        assert "#define SC_MODEL_DSP_BLOCKS 1" in text
+        assert "#define SC_MODEL_DSP_BLOCKS 1" in text and "sc_model_dsp_blocks[" in text
         words = _stream(text)
         n = int(re.search(r"#define SC_MODEL_DSP_N_WORDS (\d+)", text).group(1))
         assert len(words) == n
