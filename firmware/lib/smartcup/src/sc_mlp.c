@@ -205,14 +205,15 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
     const uint8_t il = layer != NULL && SC_ACT_INTERLEAVED;
 
     /* 1. input stage: q0 = sat_int16(rshift_round(clamp(g), k)) */
-    if (il && trace == NULL) { /* sc_mlp_predict of the interleaving kernel */
-#if SC_MLP_UNROLL
-        _Pragma("GCC unroll 4") /* the positions fold */
-#endif
+#if SC_MLP_UNROLL && !defined(__OPTIMIZE_SIZE__) /* not at -Os: ARMv6-M +72 B for -53 */
+    if (trace == NULL) { /* sc_mlp_predict and _flags: the positions and shifts fold */
+        _Pragma("GCC unroll 4")
         for (i = 0; i < SC_MODEL_N_IN; i++) {
-            act[0][SC_ACT_POS(i, SC_MODEL_N_IN)] = input_q(gauge_cpa, i);
+            act[0][il ? SC_ACT_POS(i, SC_MODEL_N_IN) : i] = input_q(gauge_cpa, i);
         }
-    } else {
+    } else
+#endif
+    {
         for (i = 0; i < SC_MODEL_N_IN; i++) {
             act[0][il ? SC_ACT_POS(i, SC_MODEL_N_IN) : i] = input_q(gauge_cpa, i);
         }
