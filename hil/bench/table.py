@@ -201,13 +201,13 @@ Command: `smartcup bench [--json PATH] [--markdown PATH] [--quick] [--model PATH
 `smartcup bench --markdown docs/bench.md` (the full run); `--json` writes the same rows.
 
 **Implementations.** `smartcup-int`: the C core of `firmware/lib/smartcup/src` with the
-kernels the firmware uses by default and the model's header (`smartcup export --header`);
-`smartcup-int-ref`: the same core built with `-DSC_USE_REF_KERNELS` (plain C kernels);
-`emlearn`: emlearn's generated C for the same float network plus standardisation and
-`atan2f`; `float-c`: a plain float C rendering of the network; with `--cmsis-nn DIR`,
-`cmsis-nn-s8` / `cmsis-nn-s16`: CMSIS-NN's `arm_fully_connected_s8` / `_s16` built from
-the checkout DIR on the same network quantised per tensor (int8 weights; int8 or int16
-activations; the count covers the four fully-connected calls only, not the input
+kernels the firmware uses by default and the model's headers (`smartcup export --header`
+and `--dsp-header`); `smartcup-int-ref`: the same core built with `-DSC_USE_REF_KERNELS`
+(plain C kernels); `emlearn`: emlearn's generated C for the same float network plus
+standardisation and `atan2f`; `float-c`: a plain float C rendering of the network; with
+`--cmsis-nn DIR`, `cmsis-nn-s8` / `cmsis-nn-s16`: CMSIS-NN's `arm_fully_connected_s8` /
+`_s16` built from the checkout DIR on the same network quantised per tensor (int8 weights;
+int8 or int16 activations; the count covers the four fully-connected calls only, not the input
 standardisation nor the atan2). Every implementation is built by the same compiler
 (arm-none-eabi-gcc, avr-gcc) with the same flags (`-O2` and `-Os`,
 `-ffunction-sections -fdata-sections`, `--gc-sections`).
