@@ -4,8 +4,11 @@ Prints one table; ``--json PATH`` writes the same figures as a list of rows
 ``{"target", "opt", "impl", "what", "metric", "value"}`` plus ``"n"`` and
 ``"source"`` on measured rows (see smartcup.hil.bench.run for every key and
 metric); ``--markdown PATH`` writes them as the figures document
-(docs/bench.md). ``--quick`` measures 8 vectors per source instead of 2,000,
-only -Os and a 100,000-vector verify (for tests and a first look).
+(docs/bench.md). Our core's figures over data also come as the mean, the 95th
+percentile of 1,000 random 2,000-vector draws and the per-vector max over each source's
+whole pool (smartcup.hil.bench.draws). ``--quick`` measures 8 vectors per source instead
+of 2,000 (pools of 64, 200 draws), only -Os and a 100,000-vector verify (for tests and a
+first look).
 ``--cmsis-nn DIR`` adds CMSIS-NN's s8 and s16 fully-connected kernels, built
 from the checkout DIR, on the same network.
 """
