@@ -128,7 +128,10 @@ ARM_ENTRY_PROTOS = [
 ]
 
 
-def _arm_image(target: str, model, kernels: list[tuple[str, str]], opt: str = "-Os"):
+def _arm_image(target: str, model, kernels: list[tuple[str, str]], opt: str = "-Os",
+               header: str | None = None):
+    """The core for ``target`` with entry calls keeping ``kernels``; ``header``: a
+    smartcup_model.h text instead of the model's own."""
     if shutil.which("arm-none-eabi-gcc") is None:
         pytest.skip("arm-none-eabi-gcc not installed")
     from smartcup.hil.bench.armcount import ArmImage
@@ -152,6 +155,8 @@ def _arm_image(target: str, model, kernels: list[tuple[str, str]], opt: str = "-
             protos.append(ARM_ENTRY_PROTOS[1].replace("sc_requant_ref", name))
             calls.append(f"{name}(0, 0, 0, 0, 0)")
     srcs = [*ours.core_sources(model), build.entry_source(protos, calls)]
+    if header is not None:
+        srcs = [Source(s.name, header) if s.name == "smartcup_model.h" else s for s in srcs]
     im = build.build_image(build.TARGETS[target], opt, "t-kernels", srcs,
                            include_dirs=[core_src_dir()])
     return ArmImage(im.elf)
@@ -211,10 +216,11 @@ def test_interleave_is_sc_act_pos() -> None:
     assert np.array_equal(_interleave(got), np.arange(9))
 
 
-def _arm_layer(a, name, w, b, x, m, s, interleaved: bool = False):
+def _arm_layer(a, name, w, b, x, m, s, interleaved: bool = False, x_off: int = 2):
     """sc_layer_fn: acc and (m is not None) the requantised outputs. interleaved: the
     kernel reads x and writes the outputs in SC_ACT_POS order (both returned and
-    passed in order here)."""
+    passed in order here). x_off: x's offset from a word boundary (2: unaligned
+    activation loads; 0 for a kernel that requires word-aligned inputs)."""
     if interleaved:
         x = _interleave(x)
     base = a.scratch
@@ -222,13 +228,13 @@ def _arm_layer(a, name, w, b, x, m, s, interleaved: bool = False):
                                   base + 0x8000, base + 0x9000, base + 0xA000)
     a.write(wa, w.tobytes())
     a.write(ba, b.tobytes())
-    a.write(xa + 2, x.tobytes())
+    a.write(xa + x_off, x.tobytes())
     a.write(oa, bytes(4 * len(b)))
     a.write(qa, bytes(2 * len(b) + 4))
     if m is not None:
         a.write(ma, m.tobytes())
         a.write(sa, s.tobytes())
-    a.call(name, [wa, ba, xa + 2, w.shape[1], w.shape[0], oa, 0 if m is None else ma, sa,
+    a.call(name, [wa, ba, xa + x_off, w.shape[1], w.shape[0], oa, 0 if m is None else ma, sa,
                   qa + 2], count=False)  # odd halfword address: unaligned output stores
     q = np.frombuffer(a.read(qa + 2, 2 * len(b)), dtype=np.int16)
     return (np.frombuffer(a.read(oa, 4 * len(b)), dtype=np.int32),
@@ -255,11 +261,12 @@ def test_cortex_m4_layer_equals_reference(opt: str) -> None:
         if k % 3 == 2:
             m = np.where(rng.random(n) < 0.3, rng.integers(-(2**31), 2**31, n), m)
             m = m.astype(np.int32)
-        acc, q = _arm_layer(a, "sc_layer_dsp", w, b, x, m, s, interleaved=il)
+        acc, q = _arm_layer(a, "sc_layer_dsp", w, b, x, m, s, interleaved=il, x_off=0)
         want = _ref_dense(w, b, x)
         assert np.array_equal(acc, want)
         assert np.array_equal(q, _ref_requant(want, m, s))
-        acc, q = _arm_layer(a, "sc_layer_dsp", w, b, x, None, None, interleaved=il)
+        acc, q = _arm_layer(a, "sc_layer_dsp", w, b, x, None, None, interleaved=il,
+                            x_off=0)
         assert np.array_equal(acc, want)
         assert not q.any()  # m == NULL: out untouched
     for _ in range(3):
@@ -344,6 +351,114 @@ def test_cortex_m4_trace_equals_python(opt: str) -> None:
         assert a.call("sc_mlp_trace", [a.scratch, out, n], count=False).r0 == n
         got = np.frombuffer(a.read(out, 4 * n), dtype=np.int32)
         assert np.array_equal(got, exp)
+
+
+def _input_edges(shifts: list[int]) -> np.ndarray:
+    """Gauge vectors at every edge of the input stage for these shifts: the int32
+    extremes, the clamp to +-FULL_SCALE_CPA, SSAT #25's bounds and, per shift k, the
+    inputs on both sides of the int16 saturation (rshift_round reaching 32767 / -32768)."""
+    from smartcup.protocol_spec import FULL_SCALE_CPA
+
+    v = [-(2**31), 2**31 - 1, 0, 1, -1]
+    for c in (FULL_SCALE_CPA, 2**24, 2**24 - 1):
+        v += [c - 1, c, c + 1, -c - 1, -c, -c + 1]
+    for k in shifts:
+        half = (1 << (k - 1)) if k else 0
+        for e in (32767 * 2**k - half, -32768 * 2**k - half):
+            v += [e - 1, e, e + 1]
+    v = np.array(sorted(set(v)), dtype=np.int64)
+    rows = [np.roll(v, j)[: len(v)] for j in range(4)]
+    return np.stack(rows, axis=1)
+
+
+@pytest.mark.cross
+@pytest.mark.parametrize("opt", ["-O2", "-Os"])
+@pytest.mark.parametrize("target", ["cortex-m4", "cortex-m0plus"])
+def test_cortex_m_input_stage_equals_python(target: str, opt: str) -> None:
+    """The input stage as built for the target (at -O2: on the M4 two SSATs for shifts
+    <= 9, on the M0+ no clamp for shifts 2..9; the clamp otherwise: sc_mlp.c's input_q)
+    on every edge of its saturations and of the gauge clamp, for shifts on both sides
+    of 2 and 9 in every input: the trace (input stage first) equals the Python
+    reference's."""
+    import dataclasses
+
+    from smartcup.codegen.render import header_meta, render_header
+    from smartcup.fixedpoint.reference import mlp_forward
+
+    model = models.bench_model()
+    base = int_model(model)
+    for shifts in ([0, 4, 9, 10], [10, 9, 1, 15], [2, 3, 1, 0]):
+        im = dataclasses.replace(base, in_shift=np.array(shifts, dtype=np.uint8))
+        a = _arm_image(target, model, [("trace", "sc_mlp_trace")], opt,
+                       header=render_header(im, header_meta(model)))
+        g = _input_edges(shifts)
+        angle, want = mlp_forward(im, g, trace=True)
+        n = want.shape[1]
+        out = a.scratch + 0x100
+        for row, exp, exp_angle in zip(g, want, angle, strict=True):
+            a.write(a.scratch, struct.pack("<4i", *row))
+            a.write(out, bytes(4 * n))
+            assert a.call("sc_mlp_trace", [a.scratch, out, n], count=False).r0 == n
+            assert np.array_equal(np.frombuffer(a.read(out, 4 * n), dtype=np.int32), exp)
+            # sc_mlp_predict: its own input stage (the shifts folded at -O2)
+            assert a.call("sc_mlp_predict", [a.scratch], count=False).r0 == int(exp_angle)
+        assert {int(x) for x in want[:, :4].ravel()} >= {-32768, 32767}  # both saturate
+
+
+@pytest.mark.cross
+def test_cortex_m4_dsp_blocks_equal_python() -> None:
+    """sc_layer_dsp_blk and sc_head2_dsp_blk over the block stream of
+    smartcup_model_dsp.h (Cortex-M4 -O2): models with one, two, three, four and eight
+    groups of inputs per layer (odd counts enter the two-group pass at its second
+    half), every intermediate of sc_mlp_trace and sc_mlp_predict's angle equal to the
+    Python reference; a model without a stream runs sc_layer_dsp instead, also exact."""
+    from smartcup.codegen.render import model_dsp_header
+    from smartcup.fixedpoint.reference import mlp_forward
+
+    rng = np.random.default_rng(RNG_SEED + 13)
+    for seed, hidden, blocks in ((21, (16, 32, 16), True), (22, (12, 8, 4), True),
+                                 (23, (4, 16), True), (24, (6, 8), False)):
+        model = models.random_bench_model(seed, hidden=hidden)
+        assert ("sc_model_dsp_blocks[" in model_dsp_header(model)) == blocks
+        a = _arm_image("cortex-m4", model, [("trace", "sc_mlp_trace")], "-O2")
+        assert ("sc_layer_dsp_blk" in a.symbols) == blocks
+        g = np.concatenate([
+            np.rint(models.bench_vectors_pa(model, 30, seed=seed) * 100),
+            rng.integers(-17236893, 17236894, (10, 4)),
+        ]).astype(np.int64)
+        angle, want = mlp_forward(int_model(model), g, trace=True)
+        n = want.shape[1]
+        out = a.scratch + 0x100
+        for row, exp, exp_angle in zip(g, want, angle, strict=True):
+            a.write(a.scratch, struct.pack("<4i", *row))
+            a.write(out, bytes(4 * n))
+            assert a.call("sc_mlp_trace", [a.scratch, out, n], count=False).r0 == n
+            assert np.array_equal(np.frombuffer(a.read(out, 4 * n), dtype=np.int32), exp)
+            assert a.call("sc_mlp_predict", [a.scratch], count=False).r0 == int(exp_angle)
+
+
+@pytest.mark.cross
+def test_cortex_m4_ignores_the_stream_of_another_model() -> None:
+    """smartcup_model_dsp.h of another model of the same dimensions beside
+    smartcup_model.h (a header re-exported without its stream): the core does not use
+    it (the hash check) and runs sc_layer_dsp over smartcup_model.h, exact."""
+    from smartcup.codegen.render import model_dsp_header
+
+    model, other = models.random_bench_model(31), models.random_bench_model(32)
+    srcs = [Source(s.name, model_dsp_header(other)) if s.name == "smartcup_model_dsp.h" else s
+            for s in ours.core_sources(model)]
+    srcs.append(build.entry_source(["uint16_t sc_mlp_predict(const int32_t *)"],
+                                   ["(void)sc_mlp_predict(0)"]))
+    from smartcup.hil.bench.armcount import ArmImage
+
+    a = ArmImage(build.build_image(build.TARGETS["cortex-m4"], "-O2", "t-stale", srcs,
+                                   include_dirs=[core_src_dir()]).elf)
+    assert "sc_layer_dsp_blk" not in a.symbols and "sc_layer_dsp" in a.symbols
+    g = np.rint(models.bench_vectors_pa(model, 50, seed=9) * 100).astype(np.int64)
+    _, want = int_reference(model, g)
+    for row, exp in zip(g, want, strict=True):
+        a.write(a.scratch, struct.pack("<4i", *row))
+        assert a.call("sc_mlp_predict", [a.scratch], count=False).r0 == int(exp)
 
 
 @pytest.mark.cross

@@ -7,6 +7,19 @@
 #include "smartcup.h"
 #include "sc_kernels.h" /* the kernels and the activation layout of the target */
 
+/* The DSP block stream of the model (smartcup_model_dsp.h, rendered by the exporter
+ * beside smartcup_model.h) where the target runs it and the header is found. */
+#if SC_DSP_BLOCKS && defined(__has_include)
+#if __has_include("smartcup_model_dsp.h")
+#include "smartcup_model_dsp.h"
+#endif
+#endif
+#if SC_DSP_BLOCKS && defined(SC_MODEL_DSP_BLOCKS)
+#define SC_MLP_DSP_BLOCKS SC_MODEL_DSP_BLOCKS
+#else
+#define SC_MLP_DSP_BLOCKS 0
+#endif
+
 #if !defined(SC_MODEL_FORMAT_VERSION) || SC_MODEL_FORMAT_VERSION != SC_FORMAT_VERSION
 #error "smartcup_model.h has a different format version than this core: re-export it"
 #endif
@@ -105,11 +118,61 @@ SC_MLP_INLINE uint8_t envelope_bits(const int16_t *v, uint16_t n, int16_t lo, ui
 #define SC_MLP_UNROLL 0
 #endif
 
-/* Input i of the input stage: sat_int16(rshift_round(clamp(g_i), k_i)). */
+/* Input i of the input stage: sat_int16(rshift_round(clamp(g_i), k_i)).
+ *
+ * SC_INPUT_SSAT (sc_kernels.h: ARM with SSAT), for k_i <= 9: the same value as
+ * sat_int16(rshift_round(sat25(g_i), k_i)), sat25 = the clamp to [-2^24, 2^24 - 1]
+ * (SSAT #25), the outer clamp SSAT #16: two saturations and the rounding add.
+ * Proof: f(x) = sat_int16(rshift_round(x, k)) is non-decreasing in x. sat25 and the
+ * clamp to +-SC_P_MAX_CPA agree on [-2^24, 2^24 - 1] (2^24 <= SC_P_MAX_CPA, checked
+ * below). Above it both give at least 2^24 - 1, where f is already 32767: for k >= 1
+ * rshift_round(2^24 - 1, k) = floor((2^24 - 1 + 2^(k-1)) / 2^k) = 2^(24-k) >= 2^15
+ * for k <= 9, and 2^24 - 1 >= 2^15 for k = 0. Below it both give at most -2^24,
+ * where f is -32768: rshift_round(-2^24, k) = -2^(24-k) + floor(2^(k-1) / 2^k) =
+ * -2^(24-k) <= -2^15. So f(sat25(g)) = f(clamp(g)) for every int32 g; the rounding
+ * add cannot overflow (|sat25(g)| <= 2^24, 2^(k-1) <= 2^8).
+ *
+ * SC_INPUT_NOCLAMP (sc_kernels.h: ARMv6-M), for 2 <= k_i <= 9: the same value as
+ * sat_int16(floor((floor(g_i / 2^(k-1)) + 1) / 2)), no clamp. The nested floors
+ * (integer divisors compose) are rshift_round(g, k) = floor((g + 2^(k-1)) / 2^k),
+ * and floor(g / 2^(k-1)) is in [-2^30, 2^30 - 1] for k >= 2, so the + 1 cannot
+ * overflow for any int32 g. The clamp does not change the result: f is
+ * non-decreasing, f(SC_P_MAX_CPA) = 32767 (rshift_round(x, k) >= 32767 for
+ * x >= 32767 * 2^k - 2^(k-1), at most 16,776,448 for k <= 9) and f(-SC_P_MAX_CPA) =
+ * -32768 (for x <= -32767 * 2^k - 2^(k-1) - 1, at least -16,776,961), both because
+ * SC_P_MAX_CPA >= 2^24; beyond +-SC_P_MAX_CPA f stays at those values. */
+#if SC_INPUT_SSAT || SC_INPUT_NOCLAMP
+#if SC_P_MAX_CPA < 16777216L
+#error "the input stage's fast path needs SC_P_MAX_CPA >= 2^24"
+#endif
+#endif
+#if SC_INPUT_SSAT
+#include <arm_acle.h>
+#endif
+#if SC_INPUT_NOCLAMP
+/* floor(v / 2^s) without the implementation-defined >> of negative numbers */
+SC_MLP_INLINE int32_t floor_shift32(int32_t v, uint8_t s)
+{
+    return v >= 0 ? (v >> s) : ~((~v) >> s);
+}
+#endif
 SC_MLP_INLINE int16_t input_q(const int32_t gauge_cpa[4], uint16_t i)
 {
-    int32_t q = sc_rshift_round32(sc_clamp_gauge(gauge_cpa[i]),
-                                  SC_READ_U8(&sc_model_in_shift[i]));
+    const uint8_t k = SC_READ_U8(&sc_model_in_shift[i]);
+    int32_t q;
+#if SC_INPUT_SSAT
+    if (k <= 9u) {
+        return (int16_t)__ssat(sc_rshift_round32(__ssat(gauge_cpa[i], 25), k), 16);
+    }
+#endif
+#if SC_INPUT_NOCLAMP
+    if (k >= 2u && k <= 9u) {
+        q = floor_shift32(floor_shift32(gauge_cpa[i], (uint8_t)(k - 1u)) + 1, 1u);
+    } else
+#endif
+    {
+        q = sc_rshift_round32(sc_clamp_gauge(gauge_cpa[i]), k);
+    }
     if (q > 32767) {
         q = 32767;
     } else if (q < -32768) {
@@ -122,25 +185,35 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
                                sc_requant_fn requant, sc_layer_fn layer, sc_trace_t *trace,
                                uint8_t *flags)
 {
-    int16_t act[2][SC_MODEL_MAX_WIDTH];
+    /* each activation buffer word-aligned (an even row length in a union with a word):
+     * the fused DSP kernel reads its inputs by LDM */
+    union {
+        int16_t v[2][(SC_MODEL_MAX_WIDTH + 1) & ~1];
+        uint32_t align;
+    } buf;
+    int16_t(*act)[(SC_MODEL_MAX_WIDTH + 1) & ~1] = buf.v;
     int32_t acc[SC_MODEL_MAX_WIDTH];
     uint8_t cur = 0;
     uint8_t l;
     uint16_t i;
     size_t woff = 0, boff = 0, qoff = 0;
+#if SC_MLP_DSP_BLOCKS
+    size_t doff = 0; /* the layer's first word in sc_model_dsp_blocks */
+#endif
     uint16_t angle;
     /* the fused kernel of DSP targets keeps the activations interleaved */
     const uint8_t il = layer != NULL && SC_ACT_INTERLEAVED;
 
     /* 1. input stage: q0 = sat_int16(rshift_round(clamp(g), k)) */
-    if (il && trace == NULL) { /* sc_mlp_predict of the interleaving kernel */
-#if SC_MLP_UNROLL
-        _Pragma("GCC unroll 4") /* the positions fold */
-#endif
+#if SC_MLP_UNROLL && !defined(__OPTIMIZE_SIZE__) /* not at -Os: ARMv6-M +72 B for -53 */
+    if (trace == NULL) { /* sc_mlp_predict and _flags: the positions and shifts fold */
+        _Pragma("GCC unroll 4")
         for (i = 0; i < SC_MODEL_N_IN; i++) {
-            act[0][SC_ACT_POS(i, SC_MODEL_N_IN)] = input_q(gauge_cpa, i);
+            act[0][il ? SC_ACT_POS(i, SC_MODEL_N_IN) : i] = input_q(gauge_cpa, i);
         }
-    } else {
+    } else
+#endif
+    {
         for (i = 0; i < SC_MODEL_N_IN; i++) {
             act[0][il ? SC_ACT_POS(i, SC_MODEL_N_IN) : i] = input_q(gauge_cpa, i);
         }
@@ -160,6 +233,19 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
         uint16_t n_in = SC_READ_U8(&sc_model_dims[l]);
         uint16_t n_out = SC_READ_U8(&sc_model_dims[l + 1u]);
         uint8_t hidden = l + 1u < SC_MODEL_N_LAYERS;
+#if SC_MLP_DSP_BLOCKS
+        if (layer == sc_layer_dsp) { /* over the block stream */
+            if (hidden) {
+                const size_t words = (size_t)(n_out / 4u) * (8u + n_in);
+                sc_layer_dsp_blk(&sc_model_dsp_blocks[doff], act[cur], n_in,
+                                 &sc_model_dsp_blocks[doff + words], acc, act[cur ^ 1u]);
+                doff += words;
+            } else {
+                sc_head2_dsp_blk(&sc_model_dsp_blocks[doff], act[cur], n_in, acc);
+                doff += 2u + n_in / 2u;
+            }
+        } else
+#endif
         if (layer != NULL) { /* dense and requantisation in one kernel */
             layer(&sc_model_w[woff], &sc_model_b[boff], act[cur], n_in, n_out, acc,
                   hidden ? &sc_model_m[qoff] : NULL, hidden ? &sc_model_s[qoff] : NULL,
