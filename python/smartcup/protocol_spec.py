@@ -160,159 +160,46 @@ class Field(NamedTuple):
     count: int
 
 
-RECORD_FIELDS: tuple[Field, ...] = (
-    Field("cycle", 0, "u32", 1),
-    Field("t_ms", 4, "u32", 1),
-    Field("p_cpa", 8, "u32", 4),
-    Field("gauge_cpa", 24, "i32", 4),
-    Field("raw_status", 40, "u8", 4),
-    Field("valid", 44, "u8", 1),
-    Field("cup", 45, "u8", 1),
-    Field("status", 46, "u16", 1),
-    Field("eq1", 48, "u16", 1),
-    Field("mlp", 50, "u16", 1),
-)
-RECORD_LEN = 52
-RECORD_STRUCT = struct.Struct("<II4I4i4BBBHHH")
-
-INFO_FIELDS: tuple[Field, ...] = (
-    Field("protocol_version", 0, "u8", 1),
-    Field("firmware_version", 1, "u8", 3),
-    Field("core_version", 4, "u8", 3),
-    Field("board_id", 7, "u8", 1),
-    Field("board_name", 8, "char", 16),
-    Field("model_hash", 24, "u8", 8),
-    Field("format_version", 32, "u8", 1),
-    Field("head", 33, "u8", 1),
-    Field("n_layers", 34, "u8", 1),
-    Field("dims", 35, "u8", 8),
-    Field("flags", 43, "u8", 1),
-    Field("max_payload", 44, "u16", 1),
-    Field("trace_len", 46, "u16", 1),
-    Field("n_tests", 48, "u8", 1),
-    Field("reserved", 49, "u8", 3),
-    Field("deadband_cpa", 52, "u32", 1),
-    Field("tare_cpa", 56, "i32", 4),
-    Field("stack_unused", 72, "u32", 1),
-    Field("uptime_ms", 76, "u32", 1),
-    Field("cycles", 80, "u32", 1),
-    Field("counters", 84, "u32", 11),
-    Field("contact_cpa", 128, "u32", 1),
-    Field("seal_cpa", 132, "u32", 1),
-)
-INFO_LEN = 136
-INFO_STRUCT = struct.Struct("<B3B3BB16s8BBBB8BBHHB3BI4iIII11III")
-
-ERROR_FIELDS: tuple[Field, ...] = (
-    Field("code", 0, "u8", 1),
-    Field("cmd", 1, "u8", 1),
-)
-ERROR_LEN = 2
-ERROR_STRUCT = struct.Struct("<BB")
-
-TARE_AVERAGE_FIELDS: tuple[Field, ...] = (
-    Field("n", 0, "u8", 1),
-)
-TARE_AVERAGE_LEN = 1
-TARE_AVERAGE_STRUCT = struct.Struct("<B")
-
-TARE_VALUES_FIELDS: tuple[Field, ...] = (
-    Field("tare_cpa", 0, "i32", 4),
-)
-TARE_VALUES_LEN = 16
-TARE_VALUES_STRUCT = struct.Struct("<4i")
-
-PREDICT_REQUEST_FIELDS: tuple[Field, ...] = (
-    Field("n", 0, "u8", 1),
-)
-PREDICT_REQUEST_LEN = 1
-PREDICT_REQUEST_STRUCT = struct.Struct("<B")
-
-PREDICT_VECTOR_FIELDS: tuple[Field, ...] = (
-    Field("g_cpa", 0, "i32", 4),
-)
-PREDICT_VECTOR_LEN = 16
-PREDICT_VECTOR_STRUCT = struct.Struct("<4i")
-
-PREDICT_REPLY_FIELDS: tuple[Field, ...] = (
-    Field("n", 0, "u8", 1),
-)
-PREDICT_REPLY_LEN = 1
-PREDICT_REPLY_STRUCT = struct.Struct("<B")
-
-PREDICT_RESULT_FIELDS: tuple[Field, ...] = (
-    Field("eq1", 0, "u16", 1),
-    Field("mlp", 2, "u16", 1),
-)
-PREDICT_RESULT_LEN = 4
-PREDICT_RESULT_STRUCT = struct.Struct("<HH")
-
-SET_SIM_PRESSURE_FIELDS: tuple[Field, ...] = (
-    Field("p_cpa", 0, "u32", 4),
-)
-SET_SIM_PRESSURE_LEN = 16
-SET_SIM_PRESSURE_STRUCT = struct.Struct("<4I")
-
-SET_FAULT_FIELDS: tuple[Field, ...] = (
-    Field("target", 0, "u8", 1),
-    Field("fault", 1, "u8", 1),
-)
-SET_FAULT_LEN = 2
-SET_FAULT_STRUCT = struct.Struct("<BB")
-
-SELFTEST_FIELDS: tuple[Field, ...] = (
-    Field("n_vectors", 0, "u16", 1),
-    Field("n_passed", 2, "u16", 1),
-    Field("first_failed", 4, "u8", 1),
-)
-SELFTEST_LEN = 5
-SELFTEST_STRUCT = struct.Struct("<HHB")
-
-STREAM_START_FIELDS: tuple[Field, ...] = (
-    Field("decimation", 0, "u8", 1),
-)
-STREAM_START_LEN = 1
-STREAM_START_STRUCT = struct.Struct("<B")
-
-STREAM_STOP_FIELDS: tuple[Field, ...] = (
-    Field("sent", 0, "u32", 1),
-)
-STREAM_STOP_LEN = 4
-STREAM_STOP_STRUCT = struct.Struct("<I")
-
-TRACE_REQUEST_FIELDS: tuple[Field, ...] = (
-    Field("offset", 0, "u16", 1),
-    Field("g_cpa", 2, "i32", 4),
-)
-TRACE_REQUEST_LEN = 18
-TRACE_REQUEST_STRUCT = struct.Struct("<H4i")
-
-TRACE_REPLY_FIELDS: tuple[Field, ...] = (
-    Field("total", 0, "u16", 1),
-    Field("offset", 2, "u16", 1),
-    Field("count", 4, "u8", 1),
-)
-TRACE_REPLY_LEN = 5
-TRACE_REPLY_STRUCT = struct.Struct("<HHB")
-
-TRACE_VALUE_FIELDS: tuple[Field, ...] = (
-    Field("value", 0, "i32", 1),
-)
-TRACE_VALUE_LEN = 4
-TRACE_VALUE_STRUCT = struct.Struct("<i")
-
-SET_DEADBAND_FIELDS: tuple[Field, ...] = (
-    Field("deadband_cpa", 0, "u32", 1),
-)
-SET_DEADBAND_LEN = 4
-SET_DEADBAND_STRUCT = struct.Struct("<I")
-
-SET_THRESHOLDS_FIELDS: tuple[Field, ...] = (
-    Field("contact_cpa", 0, "u32", 1),
-    Field("seal_cpa", 4, "u32", 1),
-)
-SET_THRESHOLDS_LEN = 8
-SET_THRESHOLDS_STRUCT = struct.Struct("<II")
+# One layout per two lines: its fields (name, offset, type, count), then its length and
+# its struct.
+RECORD_FIELDS: tuple[Field, ...] = (Field("cycle", 0, "u32", 1), Field("t_ms", 4, "u32", 1), Field("p_cpa", 8, "u32", 4), Field("gauge_cpa", 24, "i32", 4), Field("raw_status", 40, "u8", 4), Field("valid", 44, "u8", 1), Field("cup", 45, "u8", 1), Field("status", 46, "u16", 1), Field("eq1", 48, "u16", 1), Field("mlp", 50, "u16", 1),)
+RECORD_LEN, RECORD_STRUCT = 52, struct.Struct("<II4I4i4BBBHHH")
+INFO_FIELDS: tuple[Field, ...] = (Field("protocol_version", 0, "u8", 1), Field("firmware_version", 1, "u8", 3), Field("core_version", 4, "u8", 3), Field("board_id", 7, "u8", 1), Field("board_name", 8, "char", 16), Field("model_hash", 24, "u8", 8), Field("format_version", 32, "u8", 1), Field("head", 33, "u8", 1), Field("n_layers", 34, "u8", 1), Field("dims", 35, "u8", 8), Field("flags", 43, "u8", 1), Field("max_payload", 44, "u16", 1), Field("trace_len", 46, "u16", 1), Field("n_tests", 48, "u8", 1), Field("reserved", 49, "u8", 3), Field("deadband_cpa", 52, "u32", 1), Field("tare_cpa", 56, "i32", 4), Field("stack_unused", 72, "u32", 1), Field("uptime_ms", 76, "u32", 1), Field("cycles", 80, "u32", 1), Field("counters", 84, "u32", 11), Field("contact_cpa", 128, "u32", 1), Field("seal_cpa", 132, "u32", 1),)
+INFO_LEN, INFO_STRUCT = 136, struct.Struct("<B3B3BB16s8BBBB8BBHHB3BI4iIII11III")
+ERROR_FIELDS: tuple[Field, ...] = (Field("code", 0, "u8", 1), Field("cmd", 1, "u8", 1),)
+ERROR_LEN, ERROR_STRUCT = 2, struct.Struct("<BB")
+TARE_AVERAGE_FIELDS: tuple[Field, ...] = (Field("n", 0, "u8", 1),)
+TARE_AVERAGE_LEN, TARE_AVERAGE_STRUCT = 1, struct.Struct("<B")
+TARE_VALUES_FIELDS: tuple[Field, ...] = (Field("tare_cpa", 0, "i32", 4),)
+TARE_VALUES_LEN, TARE_VALUES_STRUCT = 16, struct.Struct("<4i")
+PREDICT_REQUEST_FIELDS: tuple[Field, ...] = (Field("n", 0, "u8", 1),)
+PREDICT_REQUEST_LEN, PREDICT_REQUEST_STRUCT = 1, struct.Struct("<B")
+PREDICT_VECTOR_FIELDS: tuple[Field, ...] = (Field("g_cpa", 0, "i32", 4),)
+PREDICT_VECTOR_LEN, PREDICT_VECTOR_STRUCT = 16, struct.Struct("<4i")
+PREDICT_REPLY_FIELDS: tuple[Field, ...] = (Field("n", 0, "u8", 1),)
+PREDICT_REPLY_LEN, PREDICT_REPLY_STRUCT = 1, struct.Struct("<B")
+PREDICT_RESULT_FIELDS: tuple[Field, ...] = (Field("eq1", 0, "u16", 1), Field("mlp", 2, "u16", 1),)
+PREDICT_RESULT_LEN, PREDICT_RESULT_STRUCT = 4, struct.Struct("<HH")
+SET_SIM_PRESSURE_FIELDS: tuple[Field, ...] = (Field("p_cpa", 0, "u32", 4),)
+SET_SIM_PRESSURE_LEN, SET_SIM_PRESSURE_STRUCT = 16, struct.Struct("<4I")
+SET_FAULT_FIELDS: tuple[Field, ...] = (Field("target", 0, "u8", 1), Field("fault", 1, "u8", 1),)
+SET_FAULT_LEN, SET_FAULT_STRUCT = 2, struct.Struct("<BB")
+SELFTEST_FIELDS: tuple[Field, ...] = (Field("n_vectors", 0, "u16", 1), Field("n_passed", 2, "u16", 1), Field("first_failed", 4, "u8", 1),)
+SELFTEST_LEN, SELFTEST_STRUCT = 5, struct.Struct("<HHB")
+STREAM_START_FIELDS: tuple[Field, ...] = (Field("decimation", 0, "u8", 1),)
+STREAM_START_LEN, STREAM_START_STRUCT = 1, struct.Struct("<B")
+STREAM_STOP_FIELDS: tuple[Field, ...] = (Field("sent", 0, "u32", 1),)
+STREAM_STOP_LEN, STREAM_STOP_STRUCT = 4, struct.Struct("<I")
+TRACE_REQUEST_FIELDS: tuple[Field, ...] = (Field("offset", 0, "u16", 1), Field("g_cpa", 2, "i32", 4),)
+TRACE_REQUEST_LEN, TRACE_REQUEST_STRUCT = 18, struct.Struct("<H4i")
+TRACE_REPLY_FIELDS: tuple[Field, ...] = (Field("total", 0, "u16", 1), Field("offset", 2, "u16", 1), Field("count", 4, "u8", 1),)
+TRACE_REPLY_LEN, TRACE_REPLY_STRUCT = 5, struct.Struct("<HHB")
+TRACE_VALUE_FIELDS: tuple[Field, ...] = (Field("value", 0, "i32", 1),)
+TRACE_VALUE_LEN, TRACE_VALUE_STRUCT = 4, struct.Struct("<i")
+SET_DEADBAND_FIELDS: tuple[Field, ...] = (Field("deadband_cpa", 0, "u32", 1),)
+SET_DEADBAND_LEN, SET_DEADBAND_STRUCT = 4, struct.Struct("<I")
+SET_THRESHOLDS_FIELDS: tuple[Field, ...] = (Field("contact_cpa", 0, "u32", 1), Field("seal_cpa", 4, "u32", 1),)
+SET_THRESHOLDS_LEN, SET_THRESHOLDS_STRUCT = 8, struct.Struct("<II")
 
 
 class Form(NamedTuple):
