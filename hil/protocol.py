@@ -32,6 +32,8 @@ from smartcup.hil.protocol_spec import CMD_SAMPLE as CMD_SAMPLE
 from smartcup.hil.protocol_spec import CMD_SELFTEST as CMD_SELFTEST
 from smartcup.hil.protocol_spec import CMD_SET_DEADBAND as CMD_SET_DEADBAND
 from smartcup.hil.protocol_spec import CMD_SET_FAULT as CMD_SET_FAULT
+from smartcup.hil.protocol_spec import CMD_SET_MUX as CMD_SET_MUX
+from smartcup.hil.protocol_spec import CMD_SET_RATE as CMD_SET_RATE
 from smartcup.hil.protocol_spec import CMD_SET_SIM_PRESSURE as CMD_SET_SIM_PRESSURE
 from smartcup.hil.protocol_spec import CMD_SET_THRESHOLDS as CMD_SET_THRESHOLDS
 from smartcup.hil.protocol_spec import CMD_STREAM_DATA as CMD_STREAM_DATA
@@ -68,6 +70,7 @@ from smartcup.hil.protocol_spec import FAULT_TARGET_MUX as FAULT_TARGET_MUX
 from smartcup.hil.protocol_spec import INFO_FIELDS as INFO_FIELDS
 from smartcup.hil.protocol_spec import INFO_FLAG_AUTO_TARED as INFO_FLAG_AUTO_TARED
 from smartcup.hil.protocol_spec import INFO_FLAG_BINARY_STREAM as INFO_FLAG_BINARY_STREAM
+from smartcup.hil.protocol_spec import INFO_FLAG_EXTENDED_TEXT as INFO_FLAG_EXTENDED_TEXT
 from smartcup.hil.protocol_spec import INFO_FLAG_SIMULATED as INFO_FLAG_SIMULATED
 from smartcup.hil.protocol_spec import INFO_FLAG_TARED as INFO_FLAG_TARED
 from smartcup.hil.protocol_spec import INFO_FLAG_TEXT_STREAM as INFO_FLAG_TEXT_STREAM
@@ -77,6 +80,8 @@ from smartcup.hil.protocol_spec import INFO_STRUCT as INFO_STRUCT
 from smartcup.hil.protocol_spec import MAX_ENCODED as MAX_ENCODED
 from smartcup.hil.protocol_spec import MAX_PAYLOAD as MAX_PAYLOAD
 from smartcup.hil.protocol_spec import MAX_RAW as MAX_RAW
+from smartcup.hil.protocol_spec import MUX_PORTS_PCA9546A as MUX_PORTS_PCA9546A
+from smartcup.hil.protocol_spec import MUX_PORTS_PCA9548A as MUX_PORTS_PCA9548A
 from smartcup.hil.protocol_spec import NO_ANGLE as NO_ANGLE
 from smartcup.hil.protocol_spec import PREDICT_MAX as PREDICT_MAX
 from smartcup.hil.protocol_spec import PROTO_VERSION as PROTO_VERSION
@@ -86,11 +91,17 @@ from smartcup.hil.protocol_spec import RECORD_LEN as RECORD_LEN
 from smartcup.hil.protocol_spec import RECORD_STRUCT as RECORD_STRUCT
 from smartcup.hil.protocol_spec import REPLY_FLAG as REPLY_FLAG
 from smartcup.hil.protocol_spec import RX_TIMEOUT_MS as RX_TIMEOUT_MS
+from smartcup.hil.protocol_spec import SAMPLE_HZ_DEFAULT as SAMPLE_HZ_DEFAULT
+from smartcup.hil.protocol_spec import SAMPLE_HZ_MAX as SAMPLE_HZ_MAX
 from smartcup.hil.protocol_spec import ST_AUTO_TARE as ST_AUTO_TARE
 from smartcup.hil.protocol_spec import STATE_MASK as STATE_MASK
 from smartcup.hil.protocol_spec import TARE_DEFAULT_N as TARE_DEFAULT_N
 from smartcup.hil.protocol_spec import TARE_MAX_CPA as TARE_MAX_CPA
 from smartcup.hil.protocol_spec import TARE_MAX_N as TARE_MAX_N
+from smartcup.hil.protocol_spec import TEXT_EXTENDED as TEXT_EXTENDED
+from smartcup.hil.protocol_spec import TEXT_IDLE as TEXT_IDLE
+from smartcup.hil.protocol_spec import TEXT_START as TEXT_START
+from smartcup.hil.protocol_spec import TEXT_STATUS as TEXT_STATUS
 from smartcup.hil.protocol_spec import THRESHOLD_MAX_CPA as THRESHOLD_MAX_CPA
 from smartcup.hil.protocol_spec import THRESHOLD_MIN_CPA as THRESHOLD_MIN_CPA
 from smartcup.hil.protocol_spec import unpack as unpack
@@ -336,6 +347,12 @@ class Info:
     contact_cpa: int
     seal_cpa: int
     auto_tared: bool
+    extended_text: bool  # the text stream prints the extended line
+    sample_hz: int  # 0: cycles back to back
+    mux_ports: int  # 4: PCA9546A, 8: PCA9548A
+    mux_port: tuple[int, int, int, int]  # mux port of chamber 1..4
+    missed_deadlines: int
+    read_errors: tuple[int, int, int, int]  # cycles in which chamber i was invalid
 
     @classmethod
     def parse(cls, p: bytes) -> Info:
@@ -375,6 +392,12 @@ class Info:
             contact_cpa=f["contact_cpa"],  # type: ignore[arg-type]
             seal_cpa=f["seal_cpa"],  # type: ignore[arg-type]
             auto_tared=bool(flags & INFO_FLAG_AUTO_TARED),
+            extended_text=bool(flags & INFO_FLAG_EXTENDED_TEXT),
+            sample_hz=f["sample_hz"],  # type: ignore[arg-type]
+            mux_ports=f["mux_ports"],  # type: ignore[arg-type]
+            mux_port=f["mux_port"],  # type: ignore[arg-type]
+            missed_deadlines=f["missed_deadlines"],  # type: ignore[arg-type]
+            read_errors=f["read_errors"],  # type: ignore[arg-type]
         )
 
 
@@ -771,6 +794,37 @@ class Device:
     def thresholds(self) -> tuple[int, int]:
         """The cup-state thresholds in force: (contact_cpa, seal_cpa)."""
         return _thresholds_reply(self.request(CMD_SET_THRESHOLDS))
+
+    def set_rate(self, hz: int | None = None) -> int:
+        """Sets the sample rate (0: cycles back to back, or 1..SAMPLE_HZ_MAX Hz; None:
+        read only); returns the rate in force."""
+        if hz is None:
+            payload = b""
+        else:
+            if not 0 <= int(hz) <= SAMPLE_HZ_MAX:
+                raise ValueError(f"the sample rate must be 0..{SAMPLE_HZ_MAX} Hz")
+            payload = struct.pack("<H", int(hz))
+        reply = self.request(CMD_SET_RATE, payload)
+        if len(reply) != 2:
+            raise ProtocolError(f"SET_RATE reply of {len(reply)} bytes, expected 2")
+        return int(struct.unpack("<H", reply)[0])
+
+    def set_mux(self, ports: int | None = None, port_map: Sequence[int] = (0, 1, 2, 3)
+                ) -> tuple[int, tuple[int, ...]]:
+        """Sets the mux (ports 4: PCA9546A, 8: PCA9548A) and the port of each chamber
+        (None: read only); returns (ports, port of chamber 1..4) in force."""
+        payload = b"" if ports is None else bytes([int(ports), *(int(p) for p in port_map)])
+        reply = self.request(CMD_SET_MUX, payload)
+        if len(reply) != 5:
+            raise ProtocolError(f"SET_MUX reply of {len(reply)} bytes, expected 5")
+        return reply[0], tuple(reply[1:])
+
+    def start_text_stream(self, extended: bool = False) -> None:
+        """Selects the text line (the lab line, or the extended one) and starts the
+        text stream."""
+        if self.info().extended_text != extended:
+            self.write_raw(bytes([TEXT_EXTENDED]))
+        self.write_raw(bytes([TEXT_START]))
 
     def read_text_line(self, timeout: float = 1.0) -> str | None:
         deadline = time.monotonic() + timeout

@@ -1,4 +1,4 @@
-"""The serial protocol's numbers and payload layouts (protocol version 2).
+"""The serial protocol's numbers and payload layouts (protocol version 3).
 
 GENERATED from codegen/protocol.toml by ``python -m smartcup.codegen.render_protocol``:
 edit the spec, not this file. The firmware gets the same numbers as
@@ -10,7 +10,7 @@ from __future__ import annotations
 import struct
 from typing import NamedTuple
 
-PROTO_VERSION = 2
+PROTO_VERSION = 3
 
 MAX_PAYLOAD = 240  # largest payload of a frame, bytes
 RAW_OVERHEAD = 5  # sync + cmd + seq + 2 CRC bytes
@@ -39,6 +39,8 @@ CMD_STREAM_STOP = 0x0A  # stop the binary stream
 CMD_TRACE = 0x0B  # a window of the MLP's intermediate values
 CMD_SET_DEADBAND = 0x0C  # set the eq. 1 dead-band
 CMD_SET_THRESHOLDS = 0x0D  # read or set the contact and seal thresholds
+CMD_SET_RATE = 0x0E  # read or set the sample rate
+CMD_SET_MUX = 0x0F  # read or set the mux type and the mux port of each chamber
 CMD_STREAM_DATA = 0xA0  # unsolicited stream record, device -> host
 CMD_ERROR = 0xFF  # error reply
 
@@ -125,6 +127,21 @@ INFO_FLAG_BINARY_STREAM = 0x04  # the binary stream is on
 INFO_FLAG_SIMULATED = 0x08  # simulated sensors: SET_SIM_PRESSURE and SET_FAULT work
 INFO_FLAG_TRACE = 0x10  # TRACE is supported
 INFO_FLAG_AUTO_TARED = 0x20  # the tare in force is the automatic one
+INFO_FLAG_EXTENDED_TEXT = 0x40  # the text stream prints the extended line
+
+TEXT_START = 0x73  # 's': start the text stream
+TEXT_IDLE = 0x69  # 'i': stop the text stream
+TEXT_TARE = 0x74  # 't': tare by averaging, answered by a # line
+TEXT_STATUS = 0x3F  # '?': print the status lines (each starts with #)
+TEXT_EXTENDED = 0x65  # 'e': toggle between the lab line and the extended line
+
+SAMPLE_HZ_DEFAULT = 144  # sample rate after reset, Hz
+SAMPLE_HZ_MAX = 200  # highest settable sample rate, Hz (0: cycles back to back)
+
+MUX_ADDR = 0x70  # 7-bit address of the switch
+MUX_PORTS_PCA9546A = 0x04  # ports of a PCA9546A
+MUX_PORTS_PCA9548A = 0x08  # ports of a PCA9548A
+MUX_PORTS_DEFAULT = 0x04  # mux ports after reset (a PCA9546A); chamber i on port i
 
 BOARD_NAMES: dict[int, str] = {
     0: "host",
@@ -198,9 +215,15 @@ INFO_FIELDS: tuple[Field, ...] = (
     Field("counters", 84, "u32", 11),
     Field("contact_cpa", 128, "u32", 1),
     Field("seal_cpa", 132, "u32", 1),
+    Field("sample_hz", 136, "u16", 1),
+    Field("mux_ports", 138, "u8", 1),
+    Field("mux_port", 139, "u8", 4),
+    Field("reserved2", 143, "u8", 1),
+    Field("missed_deadlines", 144, "u32", 1),
+    Field("read_errors", 148, "u32", 4),
 )
-INFO_LEN = 136
-INFO_STRUCT = struct.Struct("<B3B3BB16s8BBBB8BBHHB3BI4iIII11III")
+INFO_LEN = 164
+INFO_STRUCT = struct.Struct("<B3B3BB16s8BBBB8BBHHB3BI4iIII11IIIHB4BBI4I")
 
 
 def unpack(fields: tuple[Field, ...], st: struct.Struct, payload: bytes) -> dict[str, object]:

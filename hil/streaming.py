@@ -1,4 +1,4 @@
-"""Live angle predictions from a device: text (lab format) or binary stream.
+"""Live angle predictions from a device: the extended text line or the binary stream.
 
 - :func:`parse_text_line` reads a stream line the way the lab's host code does
   (``split(' ')``, ``float()`` of the fields) and returns a :class:`StreamRow`.
@@ -77,8 +77,8 @@ _STATE_NAMES = frozenset(c.label for c in CupState)
 
 
 def parse_text_line(line: str, t_s: float = 0.0) -> StreamRow | None:
-    """``p0 p1 p2 p3 eq1 mlp status state ooe`` -> row; None for lines that do not parse (the
-    start-up banner, ``# ...`` lines), exactly like the lab's client skips them."""
+    """``p0 p1 p2 p3 eq1 mlp status state ooe`` (the extended line) or ``p0 p1 p2 p3`` (the
+    lab line) -> row; None for lines that do not parse (``# ...`` lines)."""
     parts = line.strip().split(" ")
     if len(parts) < 4 or parts[0].startswith("#"):
         return None
@@ -195,7 +195,8 @@ class SweepDriver:
 
 
 class StreamSession:
-    """Runs the device's stream (text by default, like the lab; or binary) and yields rows."""
+    """Runs the device's stream (the extended text line by default, or binary) and yields
+    rows."""
 
     def __init__(self, dev: pr.Device, binary: bool = False, sweep: SweepDriver | None = None
                  ) -> None:
@@ -203,6 +204,7 @@ class StreamSession:
         self.binary = binary
         self.sweep = sweep
         self.running = False
+        self.toggled = False  # the session switched the device to the extended line
         self.rows_out = 0
         self.dropped = 0  # rows of cycles that straddled a pose change (sweep only)
 
@@ -214,7 +216,8 @@ class StreamSession:
             self.dev.stream_start()
         else:
             self.dev.text_lines.clear()
-            self.dev.write_raw(b"s")
+            self.toggled = not self.dev.info().extended_text
+            self.dev.start_text_stream(extended=True)
         self.running = True
 
     def stop(self) -> None:
@@ -227,7 +230,9 @@ class StreamSession:
             if self.binary:
                 self.dev.stream_stop()
             else:
-                self.dev.write_raw(b"i")
+                # back to the line the device printed before (the lab line by default)
+                self.dev.write_raw(bytes([pr.TEXT_IDLE, pr.TEXT_EXTENDED])
+                                   if self.toggled else bytes([pr.TEXT_IDLE]))
 
     def rows(self, duration: float | None = None,
              stop: Callable[[], bool] | None = None) -> Iterator[StreamRow]:

@@ -52,8 +52,8 @@ void test_app(void)
     /* banner: human-readable lines starting with '#' */
     t_reset();
     t_parse(NULL, 0, NULL, text, sizeof text);
-    CHECK(strncmp(text, "# smartcup firmware " SC_FW_VERSION_STRING " board test protocol 2\r\n",
-                  strlen("# smartcup firmware " SC_FW_VERSION_STRING " board test protocol 2\r\n")) == 0);
+    CHECK(strncmp(text, "# smartcup firmware " SC_FW_VERSION_STRING " board test protocol 3\r\n",
+                  strlen("# smartcup firmware " SC_FW_VERSION_STRING " board test protocol 3\r\n")) == 0);
     CHECK(strstr(text, "\r\n# model ") != NULL);
 
     /* IDLE: the automatic tare's window of 8 cycles at the chips' atmosphere,
@@ -70,30 +70,51 @@ void test_app(void)
         CHECK(t_led != before);
     }
 
-    /* text stream: exact line, untared (chambers 23 kPa apart: the automatic
-     * tare refuses every window) */
+    /* text stream: exact lines, untared (chambers 23 kPa apart: the automatic
+     * tare refuses every window). Chamber 2 reads q2 cPa with q2 % 10 == 5: its
+     * tenth of a Pa rounds half up. */
     t_reset();
-    sim_bus_set_pressure(0, 10132500u);
-    sim_bus_set_pressure(1, 10032500u);
-    sim_bus_set_pressure(2, 9000001u);
-    sim_bus_set_pressure(3, 17236893u);
-    t_out_clear();
-    t_feed_str("s");
-    t_run_ms(7);
-    CHECK_EQ(t_led, 1);
-    l = first_data_line(line, sizeof line);
-    CHECK(l != NULL);
     {
+        uint32_t x = 9000001u, q2;
         char exp[128];
-        uint32_t q2 = mprls_counts_to_cpa(sim_counts_from_cpa(9000001u));
+        for (;; x++) {
+            q2 = mprls_counts_to_cpa(sim_counts_from_cpa(x));
+            if (q2 % 10u == 5u && q2 % 100u != 95u) {
+                break;
+            }
+        }
+        sim_bus_set_pressure(0, 10132500u);
+        sim_bus_set_pressure(1, 10032500u);
+        sim_bus_set_pressure(2, x);
+        sim_bus_set_pressure(3, 17236893u);
+        t_out_clear();
+        t_feed_str("s");
+        t_run_ms(7);
+        CHECK_EQ(t_led, 1);
+        l = first_data_line(line, sizeof line);
+        CHECK(l != NULL);
+        sprintf(exp, "101325.0 100325.0 %lu.%lu 172368.9\r\n", (unsigned long)(q2 / 100u),
+                (unsigned long)(q2 % 100u / 10u + 1u));
+        CHECK(l && strcmp(l, exp) == 0);
+        if (l && strcmp(l, exp) != 0) {
+            fprintf(stderr, "got %s want %s", l, exp);
+        }
+        /* 'e': the extended line, two decimals (no rounding), angles, status, state */
+        t_feed_str("e");
+        t_run_ms(8);
+        t_out_clear();
+        t_run_ms(8);
+        l = first_data_line(line, sizeof line);
         sprintf(exp, "101325.00 100325.00 %lu.%02lu 172368.93 nan nan 4800 unknown 0\r\n",
                 (unsigned long)(q2 / 100u), (unsigned long)(q2 % 100u));
         CHECK(l && strcmp(l, exp) == 0);
         if (l && strcmp(l, exp) != 0) {
             fprintf(stderr, "got %s want %s", l, exp);
         }
+        t_feed_str("e");
+        t_run_ms(8);
     }
-    /* 166 Hz or so: 1 s of streaming gives 150..200 lines */
+    /* 144 Hz on the sample grid: 1 s of streaming gives 144 lines (one may straddle) */
     t_out_clear();
     t_run_ms(1000);
     t_parse(NULL, 0, NULL, text, sizeof text);
@@ -104,8 +125,30 @@ void test_app(void)
             lines++;
             s += 2;
         }
-        CHECK(lines >= 150u && lines <= 200u);
+        CHECK(lines >= 143u && lines <= 145u);
     }
+    CHECK_EQ(app_state()->missed, 0);
+    /* a broken frame while the text stream is on: counted, not answered */
+    {
+        static const uint8_t b[] = {0x00, 0x01, 0x09, 0x02, 0x00};
+        uint32_t before = app_state()->counters.framing_errors;
+        t_out_clear();
+        t_feed(b, sizeof b);
+        t_run_ms(20);
+        CHECK_EQ(app_state()->counters.framing_errors, before + 1u);
+        CHECK_EQ(t_parse(fr, 64, NULL, NULL, 0), 0);
+    }
+    /* '?': '#' lines only, the measured rate among them */
+    t_out_clear();
+    t_feed_str("?");
+    t_run_ms(1);
+    t_parse(NULL, 0, NULL, text, sizeof text);
+    CHECK(strncmp(text, "# smartcup firmware ", 20) == 0);
+    CHECK(strstr(text, "\r\n# sensors 4, target 144 Hz, missed deadlines 0, mux PCA9546A\r\n") != NULL);
+    CHECK(strstr(text, "\r\n# chamber 3 (mux port 2): ok, read errors 0\r\n") != NULL);
+    CHECK(strstr(text, "\r\n# mux ports with an MPRLS (0x18): 0 1 2 3\r\n") != NULL);
+    CHECK(strstr(text, "\r\n# streamed ") != NULL && strstr(text, " Hz\r\n# thresholds") != NULL);
+    CHECK(strstr(text, "\r\n# tare none\r\n# line lab\r\n") != NULL);
     CHECK_EQ(app_state()->tared, 0);
     t_feed_str("i");
     t_run_ms(10);
@@ -164,7 +207,7 @@ void test_app(void)
     CHECK_EQ(sc_get_u16(&f.payload[48]), SC_NO_ANGLE);
     CHECK_EQ(f.payload[42], 0xFF);
     t_out_clear();
-    t_feed_str("s");
+    t_feed_str("es");
     t_run_ms(7);
     l = first_data_line(line, sizeof line);
     CHECK(l != NULL && strstr(l, " nan nan 4024 unknown 0\r\n") != NULL);
@@ -184,7 +227,7 @@ void test_app(void)
         }
         CHECK_EQ(k, 4);
     }
-    t_feed_str("i");
+    t_feed_str("ie");
     sim_bus_set_fault(SC_FAULT_TARGET_ALL, SC_FAULT_NONE);
     t_run_ms(10);
     t_sample(&f, 45);

@@ -369,9 +369,9 @@ static void test_states_and_thresholds(void)
     CHECK_EQ(sc_get_u16(&f.payload[50]), sc_mlp_predict(g));
     CHECK(sc_get_u16(&f.payload[50]) != SC_NO_ANGLE_CDEG);
 
-    /* the text stream names the state in field 8, the envelope flag in field 9 */
+    /* the extended text line names the state in field 8, the envelope flag in field 9 */
     t_out_clear();
-    t_feed_str("s");
+    t_feed_str("es");
     t_run_ms(30);
     CHECK(last_line_state("contact 0\r\n"));
     {
@@ -393,7 +393,7 @@ static void test_states_and_thresholds(void)
     t_run_ms(30);
     CHECK(last_line_state("unknown 0\r\n"));
     sim_bus_set_fault(SC_FAULT_TARGET_ALL, SC_FAULT_NONE);
-    t_feed_str("i");
+    t_feed_str("ie");
     t_run_ms(20);
 
     /* SET_THRESHOLDS: set, read back, INFO, used by the classification */

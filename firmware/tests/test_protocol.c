@@ -71,9 +71,9 @@ void test_protocol(void)
     CHECK_EQ(sc_get_u32(&f.payload[84]), 2); /* frames ok: ping + info */
 
     /* garbage in TEXT state: counted, ignored */
-    t_feed_str("hello world\x7f\xfe");
+    t_feed_str("hallo world\x7f\xfe");
     ping_ok(2);
-    CHECK_EQ(app_state()->counters.garbage, 12); /* 'h','e','l','l','o','w','o','r','l','d',7f,fe */
+    CHECK_EQ(app_state()->counters.garbage, 12); /* 'h','a','l','l','o','w','o','r','l','d',7f,fe */
 
     /* bad CRC */
     n = t_frame(SC_CMD_PING, 3, NULL, 0, w);
@@ -147,7 +147,7 @@ void test_protocol(void)
 
     /* unknown commands (incl. reply codes and 0x20/0x7F/0xA0) */
     {
-        static const uint8_t cmds[] = {0x00, 0x0E, 0x20, 0x7F, 0x81, 0xA0, 0xFF};
+        static const uint8_t cmds[] = {0x00, 0x10, 0x20, 0x7F, 0x81, 0xA0, 0xFF};
         for (i = 0; i < sizeof cmds; i++) {
             expect_err(cmds[i], NULL, 0, SC_ERR_UNKNOWN_CMD);
         }
@@ -177,6 +177,10 @@ void test_protocol(void)
         expect_err(SC_CMD_STREAM_STOP, p, 1, SC_ERR_BAD_LENGTH);
         expect_err(SC_CMD_TRACE, p, 16, SC_ERR_BAD_LENGTH);
         expect_err(SC_CMD_SET_DEADBAND, p, 3, SC_ERR_BAD_LENGTH);
+        expect_err(SC_CMD_SET_RATE, p, 1, SC_ERR_BAD_LENGTH);
+        expect_err(SC_CMD_SET_RATE, p, 3, SC_ERR_BAD_LENGTH);
+        expect_err(SC_CMD_SET_MUX, p, 4, SC_ERR_BAD_LENGTH);
+        expect_err(SC_CMD_SET_MUX, p, 6, SC_ERR_BAD_LENGTH);
         /* bad values */
         p[0] = 33;
         expect_err(SC_CMD_TARE, p, 1, SC_ERR_BAD_VALUE);
@@ -202,6 +206,19 @@ void test_protocol(void)
         expect_err(SC_CMD_SET_FAULT, p, 2, SC_ERR_BAD_VALUE);
         sc_put_u32(p, SC_DEADBAND_MAX_CPA + 1u);
         expect_err(SC_CMD_SET_DEADBAND, p, 4, SC_ERR_BAD_VALUE);
+        sc_put_u16(p, SC_SAMPLE_HZ_MAX + 1u);
+        expect_err(SC_CMD_SET_RATE, p, 2, SC_ERR_BAD_VALUE);
+        {
+            /* mux: 4 or 8 ports; each chamber's port distinct and < ports */
+            static const uint8_t bad_mux[][5] = {
+                {5, 0, 1, 2, 3}, {0, 0, 1, 2, 3}, {4, 0, 1, 2, 4}, {8, 0, 1, 2, 8},
+                {8, 0, 1, 1, 3}, {4, 3, 2, 1, 3},
+            };
+            size_t k;
+            for (k = 0; k < sizeof bad_mux / sizeof bad_mux[0]; k++) {
+                expect_err(SC_CMD_SET_MUX, bad_mux[k], 5, SC_ERR_BAD_VALUE);
+            }
+        }
         memset(p, 0, sizeof p);
         sc_put_u16(p, 135);
         expect_err(SC_CMD_TRACE, p, 18, SC_ERR_BAD_VALUE);

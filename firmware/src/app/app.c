@@ -1,8 +1,9 @@
 /*
  * Application layer: the main loop (receiver -> dispatcher, sensor cycle),
  * state machine (IDLE / STREAMING), LED, tare (explicit and automatic at
- * boot), cup state and inference on every sensor cycle, text stream and
- * binary stream, deferred replies. Owns the application's one state struct.
+ * boot), cup state and inference on every sensor cycle on a fixed sample
+ * grid, text stream (lab line or extended line, '?' status lines) and binary
+ * stream, deferred replies. Owns the application's one state struct.
  * docs/protocol.md is the specification.
  */
 #include <string.h>
@@ -12,6 +13,8 @@
 #include "app_state.h"
 #include "dispatch.h"
 #include "hal.h"
+#include "mprls.h"
+#include "pca9546a.h"
 #include "sc_bytes.h"
 #include "smartcup.h"
 
@@ -32,17 +35,39 @@ struct sc_app_state *app_state(void)
 #define FSTR(name, text) static const char name[] SC_PROGMEM = text
 
 FSTR(s_fw, "# smartcup firmware " SC_FW_VERSION_STRING " board ");
-FSTR(s_proto, " protocol 2\r\n");
+FSTR(s_proto, " protocol 3\r\n");
 FSTR(s_model, "# model ");
 FSTR(s_format, " format ");
 FSTR(s_core, " core ");
-FSTR(s_help, "# text: s=stream i=idle t=tare; fields: p0 p1 p2 p3 [Pa] eq1 mlp [deg] "
+FSTR(s_help, "# text: s=stream i=idle t=tare ?=status e=extended line; "
+             "line: p1 p2 p3 p4 [Pa]; extended: p1 p2 p3 p4 [Pa] eq1 mlp [deg] "
              "status [hex] state ooe\r\n");
 FSTR(s_nan, "nan");
 FSTR(s_crlf, "\r\n");
 FSTR(s_tare, "# tare");
 FSTR(s_tare_failed, "# tare failed\r\n");
 FSTR(s_tare_busy, "# tare busy\r\n");
+FSTR(s_tare_none, "# tare none\r\n");
+FSTR(s_tare_auto, " automatic");
+FSTR(s_sensors, "# sensors 4, target ");
+FSTR(s_hz, " Hz");
+FSTR(s_missed, ", missed deadlines ");
+FSTR(s_mux, ", mux PCA954");
+FSTR(s_chamber, "# chamber ");
+FSTR(s_port, " (mux port ");
+FSTR(s_ok, "): ok");
+FSTR(s_absent, "): NOT RESPONDING");
+FSTR(s_errors, ", read errors ");
+FSTR(s_scan, "# mux ports with an MPRLS (0x18):");
+FSTR(s_scan_fail, " mux?");
+FSTR(s_streamed, "# streamed ");
+FSTR(s_at, " samples at ");
+FSTR(s_thr, "# thresholds contact ");
+FSTR(s_seal, " Pa, seal ");
+FSTR(s_db, " Pa, dead-band ");
+FSTR(s_pa, " Pa\r\n");
+FSTR(s_line_lab, "# line lab\r\n");
+FSTR(s_line_ext, "# line extended\r\n");
 /* State names, 8 bytes apart, indexed by SC_STATE_*. */
 FSTR(s_states, "unknown\0free\0\0\0\0contact\0sealed\0");
 
@@ -80,6 +105,16 @@ static void put_fixed2(uint8_t *buf, uint8_t *pos, uint32_t v)
     buf[(*pos)++] = '.';
     buf[(*pos)++] = (uint8_t)('0' + (v / 10u) % 10u);
     buf[(*pos)++] = (uint8_t)('0' + v % 10u);
+}
+
+/* Absolute pressure v cPa as Pa with one decimal: v / 10 rounded half up, then
+ * that many tenths of a Pa (v >= 0, so halves go away from zero). */
+static void put_fixed1(uint8_t *buf, uint8_t *pos, uint32_t v)
+{
+    uint32_t d = (v + 5u) / 10u;
+    put_dec(buf, pos, d / 10u);
+    buf[(*pos)++] = '.';
+    buf[(*pos)++] = (uint8_t)('0' + d % 10u);
 }
 
 static void put_hex4(uint8_t *buf, uint8_t *pos, uint16_t v)
@@ -130,7 +165,28 @@ static void banner(void)
     write_fline(s_help);
 }
 
-static void text_sample(const sc_sample_t *s)
+/* The lab line: the four absolute pressures, one decimal, nothing else. */
+static void lab_sample(const sc_sample_t *s)
+{
+    uint8_t pos = 0, i;
+    uint8_t *b = app.tx;
+    for (i = 0; i < SC_N_CH; i++) {
+        if (i) {
+            b[pos++] = ' ';
+        }
+        if (s->valid & (1u << i)) {
+            put_fixed1(b, &pos, s->p_cpa[i]);
+        } else {
+            put_fstr(b, &pos, s_nan);
+        }
+    }
+    b[pos++] = '\r';
+    b[pos++] = '\n';
+    hal_uart_write(b, pos);
+}
+
+/* The extended line: pressures (two decimals), angles, status, cup state, flag. */
+static void ext_sample(const sc_sample_t *s)
 {
     uint8_t pos = 0, i;
     uint8_t *b = app.tx;
@@ -181,6 +237,118 @@ static void text_tare(int ok)
     hal_uart_write(b, pos);
 }
 
+static void put_threshold_line(void)
+{
+    uint8_t pos = 0;
+    uint8_t *b = app.tx;
+    put_fstr(b, &pos, s_thr);
+    put_fixed2(b, &pos, app.contact_cpa);
+    put_fstr(b, &pos, s_seal);
+    put_fixed2(b, &pos, app.seal_cpa);
+    put_fstr(b, &pos, s_db);
+    put_fixed2(b, &pos, app.deadband_cpa);
+    put_fstr(b, &pos, s_pa);
+    hal_uart_write(b, pos);
+}
+
+/* Text lines since the stream started per second, in tenths of a Hz, rounded
+ * down (elapsed >= 1 ms; exact while samples * 10000 fits 32 bits). */
+static uint32_t rate_tenths(uint32_t samples, uint32_t elapsed_ms)
+{
+    if (samples <= 429496u) {
+        return samples * 10000u / elapsed_ms;
+    }
+    return elapsed_ms >= 100u ? samples * 100u / (elapsed_ms / 100u) : 0u;
+}
+
+/* The answer to '?': the banner again, then the sampling, each chamber, the
+ * mux scan, the stream's measured rate (while streaming), thresholds, tare and
+ * the line format. Every line starts with '#'. */
+static void report(void)
+{
+    uint8_t pos = 0, i, found = 0, scan_ok = 1;
+    uint8_t *b = app.tx;
+    banner();
+    put_fstr(b, &pos, s_sensors);
+    put_dec(b, &pos, app.rate_hz);
+    put_fstr(b, &pos, s_hz);
+    put_fstr(b, &pos, s_missed);
+    put_dec(b, &pos, app.missed);
+    put_fstr(b, &pos, s_mux);
+    b[pos++] = app.sensors.mux_ports == SC_MUX_PORTS_PCA9548A ? '8' : '6';
+    b[pos++] = 'A';
+    put_fstr(b, &pos, s_crlf);
+    hal_uart_write(b, pos);
+    /* the scan first: its answers tell which chambers respond */
+    for (i = 0; i < app.sensors.mux_ports; i++) {
+        uint8_t st;
+        if (pca9546a_select(i) != HAL_I2C_OK) {
+            scan_ok = 0;
+            break;
+        }
+        if (hal_i2c_read(MPRLS_ADDR, &st, 1) == HAL_I2C_OK) {
+            found = (uint8_t)(found | (1u << i));
+        }
+    }
+    for (i = 0; i < SC_N_CH; i++) {
+        uint8_t port = app.sensors.port_next[i];
+        pos = 0;
+        put_fstr(b, &pos, s_chamber);
+        put_dec(b, &pos, (uint32_t)i + 1u);
+        put_fstr(b, &pos, s_port);
+        put_dec(b, &pos, port);
+        put_fstr(b, &pos, (found & (1u << port)) ? s_ok : s_absent);
+        put_fstr(b, &pos, s_errors);
+        put_dec(b, &pos, app.read_errors[i]);
+        put_fstr(b, &pos, s_crlf);
+        hal_uart_write(b, pos);
+    }
+    pos = 0;
+    put_fstr(b, &pos, s_scan);
+    for (i = 0; i < app.sensors.mux_ports; i++) {
+        if (found & (1u << i)) {
+            b[pos++] = ' ';
+            put_dec(b, &pos, i);
+        }
+    }
+    if (!scan_ok) {
+        put_fstr(b, &pos, s_scan_fail);
+    }
+    put_fstr(b, &pos, s_crlf);
+    hal_uart_write(b, pos);
+    if (app.text_stream && app.text_samples > 1u) {
+        uint32_t el = hal_millis() - app.text_t0, r;
+        r = rate_tenths(app.text_samples, el ? el : 1u);
+        pos = 0;
+        put_fstr(b, &pos, s_streamed);
+        put_dec(b, &pos, app.text_samples);
+        put_fstr(b, &pos, s_at);
+        put_dec(b, &pos, r / 10u);
+        b[pos++] = '.';
+        b[pos++] = (uint8_t)('0' + r % 10u);
+        put_fstr(b, &pos, s_hz);
+        put_fstr(b, &pos, s_crlf);
+        hal_uart_write(b, pos);
+    }
+    put_threshold_line();
+    if (app.tared) {
+        pos = 0;
+        put_fstr(b, &pos, s_tare);
+        for (i = 0; i < SC_N_CH; i++) {
+            b[pos++] = ' ';
+            put_fixed2(b, &pos, (uint32_t)app.tare[i]);
+        }
+        if (app.auto_tared) {
+            put_fstr(b, &pos, s_tare_auto);
+        }
+        put_fstr(b, &pos, s_crlf);
+        hal_uart_write(b, pos);
+    } else {
+        write_fline(s_tare_none);
+    }
+    write_fline(app.text_ext ? s_line_ext : s_line_lab);
+}
+
 /* ---- state ------------------------------------------------------------------- */
 
 void app_init(void)
@@ -190,6 +358,7 @@ void app_init(void)
     app.contact_cpa = SC_DEFAULT_CONTACT_CPA;
     app.seal_cpa = SC_DEFAULT_SEAL_CPA;
     app.bin_decim = 1;
+    app.rate_hz = SC_SAMPLE_HZ_DEFAULT;
     app.led_state = 0;
     app.led_t = hal_millis();
     hal_led(0);
@@ -212,11 +381,19 @@ static int auto_tare_active(void)
 
 static void text_command(uint8_t b)
 {
-    if (b == 's') {
-        app.text_stream = 1;
-    } else if (b == 'i') {
+    if (b == SC_TEXT_START) {
+        if (!app.text_stream) {
+            app.text_stream = 1;
+            app.text_samples = 0;
+            app.text_t0 = hal_millis();
+        }
+    } else if (b == SC_TEXT_IDLE) {
         app.text_stream = 0;
-    } else if (b == 't') {
+    } else if (b == SC_TEXT_STATUS) {
+        report();
+    } else if (b == SC_TEXT_EXTENDED) {
+        app.text_ext = (uint8_t)!app.text_ext;
+    } else if (b == SC_TEXT_TARE) {
         if (app.tare_pending) {
             write_fline(s_tare_busy);
         } else {
@@ -395,9 +572,20 @@ static void tare_step(const sc_sample_t *s)
 static void cycle_done(const sc_reading_t *r, uint32_t now)
 {
     sc_sample_t s;
+    uint8_t i;
     compute(r, now, &s);
+    for (i = 0; i < SC_N_CH; i++) {
+        if (!(s.valid & (1u << i))) {
+            app.read_errors[i]++;
+        }
+    }
     if (app.text_stream) {
-        text_sample(&s);
+        if (app.text_ext) {
+            ext_sample(&s);
+        } else {
+            lab_sample(&s);
+        }
+        app.text_samples++;
     }
     if (app.bin_stream) {
         if (app.bin_phase == 0u) {
@@ -446,6 +634,43 @@ void app_rx_byte(uint8_t b, uint32_t now_ms)
     }
 }
 
+/* 1 when a sensor cycle may start at `now`: the grid's next slot has begun (or
+ * rate_hz is 0). Slot k starts at grid_t0 + floor(k * 1000 / rate_hz) ms; a
+ * cycle starting after later slots have begun skips them, counted in `missed`. */
+static int slot_due(uint32_t now)
+{
+    uint32_t el, m, hz = app.rate_hz;
+    if (hz == 0u) {
+        return 1;
+    }
+    if (!app.grid_on) {
+        app.grid_on = 1;
+        app.grid_t0 = now;
+        app.grid_n = 0;
+    }
+    el = now - app.grid_t0;
+    /* grid_t0 may lie ahead of now (slot 0 of the next second) */
+    if (el >= 0x80000000u || el < (uint32_t)app.grid_n * 1000u / hz) {
+        return 0;
+    }
+    if (el >= 2000u) { /* whole seconds late: skip them at once */
+        uint32_t k = el / 1000u - 1u;
+        app.grid_t0 += k * 1000u;
+        app.missed += k * hz;
+        el -= k * 1000u;
+    }
+    /* the last slot begun by el: m = ceil((el + 1) * hz / 1000) - 1 (< 2000 * 200) */
+    m = ((el + 1u) * hz + 999u) / 1000u - 1u;
+    app.missed += m - app.grid_n;
+    m++;
+    while (m >= hz) {
+        m -= hz;
+        app.grid_t0 += 1000u;
+    }
+    app.grid_n = (uint16_t)m;
+    return 1;
+}
+
 void app_poll(void)
 {
     uint8_t b;
@@ -457,12 +682,16 @@ void app_poll(void)
     }
     now = hal_millis();
     sc_rx_tick(&app.link, now);
+    app.link.quiet = app.text_stream;
     if (app.text_stream || app.bin_stream || app.sample_pending ||
         app.tare_pending || !app.tared || sc_sensors_busy(&app.sensors)) {
         sc_reading_t r;
-        if (sc_sensors_poll(&app.sensors, now, &r)) {
+        if ((sc_sensors_busy(&app.sensors) || slot_due(now)) &&
+            sc_sensors_poll(&app.sensors, now, &r)) {
             cycle_done(&r, now);
         }
+    } else {
+        app.grid_on = 0;
     }
     led_step(now);
     if (n == 0u) {

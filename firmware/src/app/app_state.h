@@ -51,6 +51,7 @@ typedef struct {
 
 typedef struct sc_app_state {
     uint8_t text_stream;
+    uint8_t text_ext;      /* the text stream prints the extended line */
     uint8_t bin_stream;
     uint8_t bin_decim;
     uint8_t bin_phase;
@@ -77,6 +78,15 @@ typedef struct sc_app_state {
     uint8_t tare_tries;
     uint32_t tare_after;
     uint32_t tare_sum[SC_N_CH];
+    /* sampling grid: cycle k of the grid starts at grid_t0 + k * 1000 / rate_hz ms */
+    uint16_t rate_hz;      /* 0: cycles back to back */
+    uint16_t grid_n;       /* next slot, < rate_hz (grid_t0 moves 1000 ms per rate_hz slots) */
+    uint8_t grid_on;       /* the grid is running (cycles wanted since grid_t0) */
+    uint32_t grid_t0;
+    uint32_t missed;       /* slots skipped because a cycle started too late */
+    uint32_t text_samples; /* text lines since the stream started */
+    uint32_t text_t0;      /* hal_millis() when the text stream started */
+    uint32_t read_errors[SC_N_CH]; /* cycles in which chamber i was invalid */
     /* The one output buffer (dispatch replies, stream records, text lines):
      * single-threaded, every user builds and sends before returning. Not the
      * last member, so the bounds sanitizer checks its size (a trailing array

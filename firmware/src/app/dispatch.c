@@ -63,6 +63,9 @@ static void do_info(sc_app_t *a, uint8_t seq)
     if (a->tared && a->auto_tared) {
         flags |= SC_INFO_FLAG_AUTO_TARED;
     }
+    if (a->text_ext) {
+        flags |= SC_INFO_FLAG_EXTENDED_TEXT;
+    }
     a->tx[SC_INFO_OFF_FLAGS] = flags;
     sc_put_u16(&a->tx[SC_INFO_OFF_MAX_PAYLOAD], SC_MAX_PAYLOAD);
     sc_put_u16(&a->tx[SC_INFO_OFF_TRACE_LEN], ci.trace_len);
@@ -77,6 +80,13 @@ static void do_info(sc_app_t *a, uint8_t seq)
     sc_put_counters(&a->tx[SC_INFO_OFF_COUNTERS], &a->counters);
     sc_put_u32(&a->tx[SC_INFO_OFF_CONTACT_CPA], a->contact_cpa);
     sc_put_u32(&a->tx[SC_INFO_OFF_SEAL_CPA], a->seal_cpa);
+    sc_put_u16(&a->tx[SC_INFO_OFF_SAMPLE_HZ], a->rate_hz);
+    a->tx[SC_INFO_OFF_MUX_PORTS] = a->sensors.mux_ports;
+    memcpy(&a->tx[SC_INFO_OFF_MUX_PORT], a->sensors.port_next, 4);
+    sc_put_u32(&a->tx[SC_INFO_OFF_MISSED_DEADLINES], a->missed);
+    for (i = 0; i < SC_N_CH; i++) {
+        sc_put_u32(&a->tx[SC_INFO_OFF_READ_ERRORS + 4u * i], a->read_errors[i]);
+    }
     sc_send_frame(&a->link, SC_CMD_INFO | SC_REPLY_FLAG, seq, a->tx, SC_INFO_LEN);
 }
 
@@ -335,6 +345,45 @@ static void do_thresholds(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t len
     send_thresholds(a, seq);
 }
 
+/* 0 bytes: read; 2 bytes: u16 rate in Hz, 0 (cycles back to back) or
+ * 1..SC_SAMPLE_HZ_MAX. A new rate restarts the grid. Reply: the rate in force. */
+static void do_rate(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t len)
+{
+    if (len != 0u && len != 2u) {
+        bad_length(a, seq, SC_CMD_SET_RATE);
+        return;
+    }
+    if (len == 2u) {
+        uint16_t hz = sc_get_u16(p);
+        if (hz > SC_SAMPLE_HZ_MAX) {
+            sc_send_error(&a->link, seq, SC_ERR_BAD_VALUE, SC_CMD_SET_RATE);
+            return;
+        }
+        a->rate_hz = hz;
+        a->grid_on = 0;
+    }
+    sc_put_u16(a->tx, a->rate_hz);
+    sc_send_frame(&a->link, SC_CMD_SET_RATE | SC_REPLY_FLAG, seq, a->tx, 2);
+}
+
+/* 0 bytes: read; 5 bytes: u8 mux ports (4: PCA9546A, 8: PCA9548A), u8 port of
+ * chambers 1..4 (distinct, each < ports). In force from the next cycle. Reply:
+ * the 5 bytes in force. */
+static void do_mux(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t len)
+{
+    if (len != 0u && len != 5u) {
+        bad_length(a, seq, SC_CMD_SET_MUX);
+        return;
+    }
+    if (len == 5u && sc_sensors_set_mux(&a->sensors, p[0], &p[1]) != 0) {
+        sc_send_error(&a->link, seq, SC_ERR_BAD_VALUE, SC_CMD_SET_MUX);
+        return;
+    }
+    a->tx[0] = a->sensors.mux_ports;
+    memcpy(&a->tx[1], a->sensors.port_next, 4);
+    sc_send_frame(&a->link, SC_CMD_SET_MUX | SC_REPLY_FLAG, seq, a->tx, 5);
+}
+
 void sc_dispatch_cmd(sc_app_t *a, uint8_t cmd, uint8_t seq, const uint8_t *payload,
                      size_t len)
 {
@@ -402,6 +451,12 @@ void sc_dispatch_cmd(sc_app_t *a, uint8_t cmd, uint8_t seq, const uint8_t *paylo
         break;
     case SC_CMD_SET_THRESHOLDS:
         do_thresholds(a, seq, payload, len);
+        break;
+    case SC_CMD_SET_RATE:
+        do_rate(a, seq, payload, len);
+        break;
+    case SC_CMD_SET_MUX:
+        do_mux(a, seq, payload, len);
         break;
     default:
         a->counters.unknown_cmd++;

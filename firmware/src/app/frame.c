@@ -23,6 +23,16 @@ void sc_link_init(sc_link_t *l, sc_write_fn write, sc_counters_t *counters)
     l->rx_len = 0;
     l->rx_state = SC_RX_TEXT;
     l->rx_last_ms = 0;
+    l->quiet = 0;
+}
+
+/* The reply to a frame that failed the framing checks (seq 0): not sent while
+ * quiet (the text stream is on: its lines must stay whole). */
+static void framing_error(sc_link_t *l, uint8_t code)
+{
+    if (!l->quiet) {
+        sc_send_error(l, 0, code, 0);
+    }
 }
 
 void sc_rx_tick(sc_link_t *l, uint32_t now_ms)
@@ -46,7 +56,8 @@ int sc_rx_byte(sc_link_t *l, uint8_t b, uint32_t now_ms, size_t *raw_len)
             l->rx_buf[0] = b;
             l->rx_len = 1;
             l->rx_state = SC_RX_FRAME;
-        } else if (b == 's' || b == 'i' || b == 't') {
+        } else if (b == SC_TEXT_START || b == SC_TEXT_IDLE || b == SC_TEXT_TARE ||
+                   b == SC_TEXT_STATUS || b == SC_TEXT_EXTENDED) {
             return SC_RX_TEXT_CMD;
         } else if (b == '\r' || b == '\n' || b == ' ') {
             /* ignored */
@@ -61,7 +72,7 @@ int sc_rx_byte(sc_link_t *l, uint8_t b, uint32_t now_ms, size_t *raw_len)
             l->rx_len = 0;
             if (n < 0) {
                 l->counters->framing_errors++;
-                sc_send_error(l, 0, SC_ERR_BAD_COBS, 0);
+                framing_error(l, SC_ERR_BAD_COBS);
                 break;
             }
             *raw_len = (size_t)n;
@@ -77,7 +88,7 @@ int sc_rx_byte(sc_link_t *l, uint8_t b, uint32_t now_ms, size_t *raw_len)
     default: /* SC_RX_DISCARD */
         if (b == 0x00u) {
             l->rx_state = SC_RX_TEXT;
-            sc_send_error(l, 0, SC_ERR_OVERSIZE, 0);
+            framing_error(l, SC_ERR_OVERSIZE);
         }
         break;
     }
@@ -89,23 +100,23 @@ int sc_frame_check(sc_link_t *l, const uint8_t *raw, size_t len)
     uint16_t crc;
     if (len < SC_RAW_OVERHEAD) {
         l->counters->framing_errors++;
-        sc_send_error(l, 0, SC_ERR_TOO_SHORT, 0);
+        framing_error(l, SC_ERR_TOO_SHORT);
         return 0;
     }
     if (len > SC_MAX_RAW) {
         l->counters->oversize++;
-        sc_send_error(l, 0, SC_ERR_OVERSIZE, 0);
+        framing_error(l, SC_ERR_OVERSIZE);
         return 0;
     }
     crc = sc_crc16_update(SC_CRC16_INIT, raw, len - 2u);
     if (crc != sc_get_u16(&raw[len - 2u])) {
         l->counters->crc_errors++;
-        sc_send_error(l, 0, SC_ERR_BAD_CRC, 0);
+        framing_error(l, SC_ERR_BAD_CRC);
         return 0;
     }
     if (raw[0] != 0x00u) {
         l->counters->framing_errors++;
-        sc_send_error(l, 0, SC_ERR_BAD_SYNC, 0);
+        framing_error(l, SC_ERR_BAD_SYNC);
         return 0;
     }
     l->counters->frames_ok++;

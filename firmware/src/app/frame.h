@@ -30,6 +30,7 @@ typedef void (*sc_write_fn)(const uint8_t *data, size_t len);
 typedef struct {
     uint8_t rx_buf[SC_MAX_ENCODED];
     uint8_t rx_state;        /* SC_RX_* */
+    uint8_t quiet;           /* 1: framing errors are counted, not answered */
     uint16_t rx_len;         /* bytes in rx_buf (encoded, or decoded after a frame) */
     uint32_t rx_last_ms;     /* time of the last byte received */
     sc_write_fn write;
@@ -38,7 +39,7 @@ typedef struct {
 
 /* What one received byte produced (sc_rx_byte's return value). */
 #define SC_RX_NOTHING 0   /* consumed (or a framing error already answered) */
-#define SC_RX_TEXT_CMD 1  /* a text command byte ('s', 'i', 't'): the caller acts */
+#define SC_RX_TEXT_CMD 1  /* a text command byte (SC_TEXT_*): the caller acts */
 #define SC_RX_RAW_FRAME 2 /* a frame ended: *raw_len decoded bytes at rx_buf */
 
 void sc_link_init(sc_link_t *l, sc_write_fn write, sc_counters_t *counters);
@@ -49,7 +50,8 @@ int sc_rx_byte(sc_link_t *l, uint8_t b, uint32_t now_ms, size_t *raw_len);
 /* Applies the inter-byte timeout without a byte (called from app_poll). */
 void sc_rx_tick(sc_link_t *l, uint32_t now_ms);
 /* Checks a raw frame's length, CRC and sync byte: 1 if good (counted in
- * frames_ok), else counts the error, sends its error reply and returns 0. */
+ * frames_ok), else counts the error, sends its error reply (unless quiet) and
+ * returns 0. */
 int sc_frame_check(sc_link_t *l, const uint8_t *raw, size_t len);
 /* Sends 0x00 | COBS(0x00 cmd seq payload crc) | 0x00 through l->write. */
 void sc_send_frame(sc_link_t *l, uint8_t cmd, uint8_t seq, const uint8_t *payload, size_t len);

@@ -2,9 +2,9 @@
 
 #include "hal.h"
 
-int pca9546a_select(uint8_t ch)
+int pca9546a_select(uint8_t port)
 {
-    uint8_t b = (uint8_t)(1u << (ch & 3u));
+    uint8_t b = (uint8_t)(1u << (port & 7u));
     return hal_i2c_write(PCA9546A_ADDR, &b, 1);
 }
 

@@ -1,5 +1,5 @@
 /*
- * Binary protocol constants (protocol version 2). GENERATED from
+ * Binary protocol constants (protocol version 3). GENERATED from
  * codegen/protocol.toml by `python -m smartcup.codegen.render_protocol`: edit the
  * spec, not this file. The same numbers reach Python as smartcup.hil.protocol_spec;
  * docs/protocol.md describes what they mean.
@@ -11,7 +11,7 @@
 #include <stdint.h>
 #include <string.h>
 
-#define SC_PROTO_VERSION 2u
+#define SC_PROTO_VERSION 3u
 
 /* Limits and defaults. */
 #define SC_MAX_PAYLOAD 240u /* largest payload of a frame, bytes */
@@ -43,6 +43,8 @@
 #define SC_CMD_TRACE 0x0Bu /* a window of the MLP's intermediate values */
 #define SC_CMD_SET_DEADBAND 0x0Cu /* set the eq. 1 dead-band */
 #define SC_CMD_SET_THRESHOLDS 0x0Du /* read or set the contact and seal thresholds */
+#define SC_CMD_SET_RATE 0x0Eu /* read or set the sample rate */
+#define SC_CMD_SET_MUX 0x0Fu /* read or set the mux type and the mux port of each chamber */
 #define SC_CMD_STREAM_DATA 0xA0u /* unsolicited stream record, device -> host */
 #define SC_CMD_ERROR 0xFFu /* error reply */
 
@@ -78,6 +80,24 @@
 #define SC_INFO_FLAG_SIMULATED 0x08u /* simulated sensors: SET_SIM_PRESSURE and SET_FAULT work */
 #define SC_INFO_FLAG_TRACE 0x10u /* TRACE is supported */
 #define SC_INFO_FLAG_AUTO_TARED 0x20u /* the tare in force is the automatic one */
+#define SC_INFO_FLAG_EXTENDED_TEXT 0x40u /* the text stream prints the extended line */
+
+/* Text protocol: command bytes. */
+#define SC_TEXT_START 0x73u /* 's': start the text stream */
+#define SC_TEXT_IDLE 0x69u /* 'i': stop the text stream */
+#define SC_TEXT_TARE 0x74u /* 't': tare by averaging, answered by a # line */
+#define SC_TEXT_STATUS 0x3Fu /* '?': print the status lines (each starts with #) */
+#define SC_TEXT_EXTENDED 0x65u /* 'e': toggle between the lab line and the extended line */
+
+/* Sampling (SET_RATE). */
+#define SC_SAMPLE_HZ_DEFAULT 144u /* sample rate after reset, Hz */
+#define SC_SAMPLE_HZ_MAX 200u /* highest settable sample rate, Hz (0: cycles back to back) */
+
+/* The I2C switch (SET_MUX). */
+#define SC_MUX_ADDR 112u /* 7-bit address of the switch */
+#define SC_MUX_PORTS_PCA9546A 4u /* ports of a PCA9546A */
+#define SC_MUX_PORTS_PCA9548A 8u /* ports of a PCA9548A */
+#define SC_MUX_PORTS_DEFAULT 4u /* mux ports after reset (a PCA9546A); chamber i on port i */
 
 /* Board ids (INFO byte 7). */
 #define SC_BOARD_HOST 0u /* host */
@@ -98,7 +118,7 @@
 #define SC_RECORD_OFF_STATUS 46u /* u16 */
 #define SC_RECORD_OFF_EQ1 48u /* u16 */
 #define SC_RECORD_OFF_MLP 50u /* u16 */
-#define SC_INFO_LEN 136u
+#define SC_INFO_LEN 164u
 #define SC_INFO_OFF_PROTOCOL_VERSION 0u /* u8 */
 #define SC_INFO_OFF_FIRMWARE_VERSION 1u /* u8[3] */
 #define SC_INFO_OFF_CORE_VERSION 4u /* u8[3] */
@@ -122,6 +142,12 @@
 #define SC_INFO_OFF_COUNTERS 84u /* u32[11] */
 #define SC_INFO_OFF_CONTACT_CPA 128u /* u32 */
 #define SC_INFO_OFF_SEAL_CPA 132u /* u32 */
+#define SC_INFO_OFF_SAMPLE_HZ 136u /* u16 */
+#define SC_INFO_OFF_MUX_PORTS 138u /* u8 */
+#define SC_INFO_OFF_MUX_PORT 139u /* u8[4] */
+#define SC_INFO_OFF_RESERVED2 143u /* u8 */
+#define SC_INFO_OFF_MISSED_DEADLINES 144u /* u32 */
+#define SC_INFO_OFF_READ_ERRORS 148u /* u32[4] */
 
 /* Error counters, in INFO's order. */
 typedef struct {

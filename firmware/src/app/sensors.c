@@ -1,5 +1,6 @@
 /*
- * The sensor cycle: start all four conversions, wait, read each chamber,
+ * The sensor cycle: start all four conversions together (each chamber's mux
+ * port, then its MPRLS), wait, read each chamber,
  * re-poll busy ones until the timeout. A chamber is valid only when every
  * transaction of this cycle succeeded and its final status and counts pass
  * mprls_check(); nothing carries over from a previous cycle.
@@ -19,10 +20,35 @@
 
 void sc_sensors_init(sc_sensors_t *s, sc_counters_t *counters)
 {
+    uint8_t i;
     s->counters = counters;
     s->phase = PH_IDLE;
     s->pending = 0;
     s->started = 0;
+    s->mux_ports = SC_MUX_PORTS_DEFAULT;
+    for (i = 0; i < N_CH; i++) {
+        s->port[i] = i;
+        s->port_next[i] = i;
+    }
+}
+
+int sc_sensors_set_mux(sc_sensors_t *s, uint8_t ports, const uint8_t port[4])
+{
+    uint8_t i, seen = 0;
+    if (ports != SC_MUX_PORTS_PCA9546A && ports != SC_MUX_PORTS_PCA9548A) {
+        return -1;
+    }
+    for (i = 0; i < N_CH; i++) {
+        if (port[i] >= ports || (seen & (1u << port[i]))) {
+            return -1;
+        }
+        seen = (uint8_t)(seen | (1u << port[i]));
+    }
+    s->mux_ports = ports;
+    for (i = 0; i < N_CH; i++) {
+        s->port_next[i] = port[i];
+    }
+    return 0;
 }
 
 int sc_sensors_busy(const sc_sensors_t *s)
@@ -51,9 +77,12 @@ static void start_cycle(sc_sensors_t *s, uint32_t now)
     s->cur.status = 0;
     s->pending = 0x0Fu;
     for (i = 0; i < N_CH; i++) {
+        s->port[i] = s->port_next[i];
+    }
+    for (i = 0; i < N_CH; i++) {
         s->cur.p_cpa[i] = 0;
         s->cur.raw_status[i] = 0xFFu;
-        if (pca9546a_select(i) != HAL_I2C_OK) {
+        if (pca9546a_select(s->port[i]) != HAL_I2C_OK) {
             s->counters->i2c_errors++;
             fail(s, i, SC_ST_MUX_NACK);
         } else if (mprls_start() != HAL_I2C_OK) {
@@ -76,7 +105,7 @@ static void read_pending(sc_sensors_t *s, uint32_t now)
         if (!(s->pending & (1u << i))) {
             continue;
         }
-        if (pca9546a_select(i) != HAL_I2C_OK) {
+        if (pca9546a_select(s->port[i]) != HAL_I2C_OK) {
             s->counters->i2c_errors++;
             fail(s, i, SC_ST_MUX_NACK);
             continue;

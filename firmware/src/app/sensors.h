@@ -26,6 +26,9 @@ typedef struct {
     uint32_t started;        /* cycles started since init */
     uint8_t phase;
     uint8_t pending;         /* bit i: chamber i awaits a non-busy reading */
+    uint8_t mux_ports;       /* SC_MUX_PORTS_PCA9546A or _PCA9548A */
+    uint8_t port[4];         /* mux port of chamber i in the running cycle */
+    uint8_t port_next[4];    /* ... from the next cycle on (sc_sensors_set_mux) */
     sc_reading_t cur;        /* the cycle in progress */
 } sc_sensors_t;
 
@@ -37,4 +40,8 @@ uint32_t sc_sensors_started(const sc_sensors_t *s);
 /* Advances the cycle; starts a new one when idle. Returns 1 and fills *out
  * when a cycle just completed. */
 int sc_sensors_poll(sc_sensors_t *s, uint32_t now_ms, sc_reading_t *out);
+/* Sets the mux type (ports: 4 or 8) and the port of each chamber (distinct, each
+ * < ports), in force from the next cycle that starts. 0, or -1 (nothing changed)
+ * for a value out of range. */
+int sc_sensors_set_mux(sc_sensors_t *s, uint8_t ports, const uint8_t port[4]);
 #endif
