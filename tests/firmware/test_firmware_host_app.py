@@ -53,8 +53,9 @@ def int_model():  # type: ignore[no-untyped-def]
 
 
 def test_lab_text_client_unchanged(fw: HostFirmware, dev: proto.Device) -> None:
-    """Written the way the lab's host code reads the stream: send 'i' then 's', readline,
-    split on spaces, float() of the first four fields, skip lines that do not parse."""
+    """Written the way the lab's older host code reads the stream: send 'i' then 's',
+    readline, split on spaces, float() of the first four fields, skip lines that do not
+    parse; in the default mode (the lab line) and after 'e' (the extended line)."""
     end = time.monotonic() + 2.0
     while not dev.info().tared and time.monotonic() < end:
         time.sleep(0.01)
@@ -67,6 +68,17 @@ def test_lab_text_client_unchanged(fw: HostFirmware, dev: proto.Device) -> None:
     try:
         ser.write(b"i")
         ser.write(b"s")
+        lab = []
+        while len(lab) < 20:
+            line = ser.readline().decode("ascii")
+            assert line, "stream stalled"
+            if line.startswith("#"):
+                continue  # banner lines
+            assert line.endswith("\r\n")
+            lab.append(line.rstrip("\r\n").split(" "))
+        ser.write(b"e")
+        while ser.readline().count(b" ") != 8:  # lab lines still on the way
+            pass
         rows = []
         while len(rows) < 20:
             line = ser.readline().decode("ascii")
@@ -84,26 +96,31 @@ def test_lab_text_client_unchanged(fw: HostFirmware, dev: proto.Device) -> None:
             assert fields[7] == "contact"
             assert int(fields[6], 16) & sens.ST_AUTO_TARE
             assert not math.isnan(float(fields[4])) and not math.isnan(float(fields[5]))
-        ser.write(b"i")
+        ser.write(b"ie")
     finally:
         ser.close()
-    want = [sens.sensor_roundtrip_cpa(v) / 100 for v in p]
+    cpa = [sens.sensor_roundtrip_cpa(v) for v in p]
+    want = [c / 100 for c in cpa]
     for r in rows:
         assert r == want  # exact: the firmware prints the cPa integer with 2 decimals
+    # the lab line: Pa with one decimal, the cPa integer rounded half up to 10 cPa
+    want_lab = [f"{(c + 5) // 10 // 10}.{(c + 5) // 10 % 10}" for c in cpa]
+    for r in lab:
+        assert r == want_lab
 
 
 def test_text_stream_faults_print_nan(dev: proto.Device) -> None:
     dev.tare(values=[ATM] * 4)
     dev.set_sim_pressure([ATM - 90000, ATM - 90000, ATM - 1000, ATM - 1000])
     dev.set_fault(1, "busy")
-    dev.write_raw(b"s")
+    dev.start_text_stream(extended=True)
     lines: list[list[str]] = []
     end = time.monotonic() + 3
     while len(lines) < 5 and time.monotonic() < end:
         t = dev.read_text_line(0.5)
         if t and not t.startswith("#"):
             lines.append(t.split(" "))
-    dev.write_raw(b"i")
+    dev.write_raw(b"ie")
     assert len(lines) == 5
     for f in lines:
         assert f[1] == "nan" and f[4] == "nan" and f[5] == "nan" and f[7] == "unknown"

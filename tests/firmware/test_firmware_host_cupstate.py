@@ -137,14 +137,14 @@ def test_text_stream_state_field(fresh: proto.Device) -> None:
             "sealed": [R + 2_000_000] * 4}
     for name, tare in want.items():
         dev.tare(values=tare)
-        dev.write_raw(b"s")
+        dev.start_text_stream(extended=True)
         lines = []
         end = time.monotonic() + 2
         while len(lines) < 5 and time.monotonic() < end:
             t = dev.read_text_line(0.5)
             if t and not t.startswith("#"):
                 lines.append(t.split(" "))
-        dev.write_raw(b"i")
+        dev.write_raw(b"ie")
         time.sleep(0.05)
         dev.pump(0.05)
         dev.text_lines.clear()

@@ -54,7 +54,7 @@ def test_ping_info(dev: proto.Device) -> None:
     assert dev.ping(b"abc\x00\x01def") == b"abc\x00\x01def"
     assert dev.ping(bytes(range(240))) == bytes(range(240))
     info = dev.info()
-    assert info.protocol_version == 2 and info.board_name == "host" and info.board_id == 0
+    assert info.protocol_version == 3 and info.board_name == "host" and info.board_id == 0
     assert info.firmware_version == (0, 1, 0)
     assert info.max_payload == 240 and info.simulated and info.trace_supported
     assert info.dims[0] == 4 and info.n_layers == len(info.dims) - 1
@@ -63,7 +63,7 @@ def test_ping_info(dev: proto.Device) -> None:
 
 def test_garbage_then_valid(dev: proto.Device) -> None:
     before = dev.info().counters
-    text = b"hello, no frame here\r\n\xff\xfe\x7f\x02"  # no 's', 't', 'i' (text commands)
+    text = b"hallo world, no frxmx hxrx\r\n\xff\xfe\x7f\x02"  # no text command (s t i e ?)
     dev.write_raw(text * 10)
     assert dev.ping(b"after garbage") == b"after garbage"
     after = dev.info().counters
@@ -112,7 +112,7 @@ def test_truncated_then_silence_times_out(dev: proto.Device) -> None:
 
 
 def test_unknown_and_bad_length(dev: proto.Device) -> None:
-    for cmd in (0x00, 0x0E, 0x20, 0x7E, 0x7F, 0x80, 0x81, 0xA0, 0xFE, 0xFF):
+    for cmd in (0x00, 0x10, 0x20, 0x7E, 0x7F, 0x80, 0x81, 0xA0, 0xFE, 0xFF):
         with pytest.raises(proto.DeviceError) as ei:
             dev.request(cmd, b"\x01\x02")
         assert ei.value.code == proto.ERR_UNKNOWN_CMD and ei.value.cmd == cmd
@@ -224,14 +224,14 @@ def test_stdio_mode_pipes_and_eof() -> None:
     from smartcup.hil.hostport import build_host
 
     exe = build_host(sanitize=True)
-    req = (b"garbage\xff" + proto.encode_frame(proto.CMD_PING, 5, b"pipe")
+    req = (b"garbagx\xff" + proto.encode_frame(proto.CMD_PING, 5, b"pipe")
            + proto.encode_frame(proto.CMD_INFO, 6) + proto.encode_frame(proto.CMD_SAMPLE, 7))
     res = subprocess.run([str(exe)], input=req, capture_output=True, timeout=20)
     assert res.returncode == 0, res.stderr.decode(errors="replace")
     items = proto.StreamSplitter().feed(res.stdout)
     texts = [it.text for it in items if isinstance(it, proto.TextLine)]
     frames = [it for it in items if isinstance(it, proto.Frame)]
-    assert texts[0].startswith("# smartcup firmware 0.1.0 board host protocol 2")
+    assert texts[0].startswith("# smartcup firmware 0.1.0 board host protocol 3")
     assert frames[0] == proto.Frame(proto.CMD_PING | proto.REPLY_FLAG, 5, b"pipe")
     info = proto.Info.parse(frames[1].payload)
     assert info.counters.garbage == 8 and info.counters.frames_ok == 2

@@ -174,10 +174,10 @@ def test_cupstate_constants_match_header() -> None:
             == proto.DEADBAND_DEFAULT_CPA)
     assert p["SC_CMD_SET_THRESHOLDS"] == proto.CMD_SET_THRESHOLDS == 0x0D
     assert p["SC_TARE_MAX_CPA"] == proto.TARE_MAX_CPA == sens.FULL_SCALE_CPA
-    assert p["SC_PROTO_VERSION"] == proto.PROTO_VERSION == 2
+    assert p["SC_PROTO_VERSION"] == proto.PROTO_VERSION == 3
     st = _defines(APP / "sc_status.h")
     assert st["SC_ST_AUTO_TARE"] == sens.ST_AUTO_TARE == proto.AUTO_TARE == 0x8000
-    assert _defines(APP / "sc_proto.h")["SC_INFO_LEN"] == proto.INFO_LEN == 136
+    assert _defines(APP / "sc_proto.h")["SC_INFO_LEN"] == proto.INFO_LEN == 164
 
 
 def test_cupstate_header_has_no_unchecked_define() -> None:

@@ -28,7 +28,8 @@ REQUESTS = {
     pr.CMD_SET_FAULT: "SET_FAULT", pr.CMD_SELFTEST: "SELFTEST",
     pr.CMD_STREAM_START: "STREAM_START", pr.CMD_STREAM_STOP: "STREAM_STOP",
     pr.CMD_TRACE: "TRACE", pr.CMD_SET_DEADBAND: "SET_DEADBAND",
-    pr.CMD_SET_THRESHOLDS: "SET_THRESHOLDS",
+    pr.CMD_SET_THRESHOLDS: "SET_THRESHOLDS", pr.CMD_SET_RATE: "SET_RATE",
+    pr.CMD_SET_MUX: "SET_MUX",
 }
 #: payload lengths each request accepts (docs/protocol.md); anything else: BAD_LENGTH
 LENGTHS = {
@@ -36,7 +37,8 @@ LENGTHS = {
     pr.CMD_PREDICT: {1 + 16 * n for n in range(1, 15)}, pr.CMD_SAMPLE: {0},
     pr.CMD_SET_SIM_PRESSURE: {16}, pr.CMD_SET_FAULT: {2}, pr.CMD_SELFTEST: {0},
     pr.CMD_STREAM_START: {0, 1}, pr.CMD_STREAM_STOP: {0}, pr.CMD_TRACE: {18},
-    pr.CMD_SET_DEADBAND: {4}, pr.CMD_SET_THRESHOLDS: {0, 8},
+    pr.CMD_SET_DEADBAND: {4}, pr.CMD_SET_THRESHOLDS: {0, 8}, pr.CMD_SET_RATE: {0, 2},
+    pr.CMD_SET_MUX: {0, 5},
 }
 
 
@@ -157,6 +159,10 @@ def test_every_payload_length_of_every_request(host_dev: pr.Device) -> None:
                 payload = struct.pack("<I", 1000)
             if cmd == pr.CMD_SET_THRESHOLDS and n == 8:
                 payload = struct.pack("<2I", 8000, 1500000)
+            if cmd == pr.CMD_SET_RATE and n == 2:
+                payload = struct.pack("<H", pr.SAMPLE_HZ_DEFAULT)
+            if cmd == pr.CMD_SET_MUX and n == 5:
+                payload = bytes([pr.MUX_PORTS_PCA9546A, 0, 1, 2, 3])
             reqs.append((cmd, payload))
     replies = _pipelined(dev, reqs)
     bad_length = 0

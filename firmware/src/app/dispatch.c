@@ -82,10 +82,10 @@ static void do_info(sc_app_t *a, uint8_t seq)
     sc_put_u32(&a->tx[SC_INFO_OFF_SEAL_CPA], a->seal_cpa);
     sc_put_u16(&a->tx[SC_INFO_OFF_SAMPLE_HZ], a->rate_hz);
     a->tx[SC_INFO_OFF_MUX_PORTS] = a->sensors.mux_ports;
-    memcpy(&a->tx[SC_INFO_OFF_MUX_PORT], a->sensors.port_next, 4);
     sc_put_u32(&a->tx[SC_INFO_OFF_MISSED_DEADLINES], a->missed);
     for (i = 0; i < SC_N_CH; i++) {
         sc_put_u32(&a->tx[SC_INFO_OFF_READ_ERRORS + 4u * i], a->read_errors[i]);
+        a->tx[SC_INFO_OFF_MUX_PORT + i] = a->sensors.port_next[i];
     }
     sc_send_frame(&a->link, SC_CMD_INFO | SC_REPLY_FLAG, seq, a->tx, SC_INFO_LEN);
 }
@@ -371,6 +371,7 @@ static void do_rate(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t len)
  * the 5 bytes in force. */
 static void do_mux(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t len)
 {
+    uint8_t i;
     if (len != 0u && len != 5u) {
         bad_length(a, seq, SC_CMD_SET_MUX);
         return;
@@ -380,7 +381,9 @@ static void do_mux(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t len)
         return;
     }
     a->tx[0] = a->sensors.mux_ports;
-    memcpy(&a->tx[1], a->sensors.port_next, 4);
+    for (i = 0; i < SC_N_CH; i++) {
+        a->tx[1u + i] = a->sensors.port_next[i];
+    }
     sc_send_frame(&a->link, SC_CMD_SET_MUX | SC_REPLY_FLAG, seq, a->tx, 5);
 }
 
