@@ -102,6 +102,7 @@ from smartcup.hil.protocol_spec import TEXT_EXTENDED as TEXT_EXTENDED
 from smartcup.hil.protocol_spec import TEXT_IDLE as TEXT_IDLE
 from smartcup.hil.protocol_spec import TEXT_START as TEXT_START
 from smartcup.hil.protocol_spec import TEXT_STATUS as TEXT_STATUS
+from smartcup.hil.protocol_spec import TEXT_TARE as TEXT_TARE
 from smartcup.hil.protocol_spec import THRESHOLD_MAX_CPA as THRESHOLD_MAX_CPA
 from smartcup.hil.protocol_spec import THRESHOLD_MIN_CPA as THRESHOLD_MIN_CPA
 from smartcup.hil.protocol_spec import unpack as unpack

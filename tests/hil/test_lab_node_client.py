@@ -1,0 +1,168 @@
+"""A client that reads the serial port exactly as the lab's ROS 2 node does
+(edg_suction_cup_ros2, src/ESP32_Pressure.py: send 'i' then 's'; every 10 ms drain up to
+50 lines; split on spaces, float() of EVERY field, a line that does not convert is
+skipped with a warning; the field count of the first good line is the chamber count,
+later lines with another count are dropped) gets every data line of the default stream,
+with 4 chambers and the exact pressures, on every board: after boot, after 'i' / 's',
+and through garbage on the line."""
+
+from __future__ import annotations
+
+import random
+import struct
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+import pytest
+import serial
+from smartcup.hil import protocol as pr
+from smartcup.hil import sensors as sn
+
+P = (10132500, 10020000, 9950000, 10100000)
+#: what the lab line prints for P: Pa with one decimal, cPa rounded half up to 10 cPa
+WANT = [float(f"{(c + 5) // 10 // 10}.{(c + 5) // 10 % 10}")
+        for c in (sn.sensor_roundtrip_cpa(v) for v in P)]
+TEXT_COMMANDS = bytes([pr.TEXT_START, pr.TEXT_IDLE, pr.TEXT_TARE, pr.TEXT_STATUS,
+                       pr.TEXT_EXTENDED])
+
+
+@dataclass
+class LabNode:
+    """The serial side of the lab's node, without ROS."""
+
+    ser: serial.SerialBase
+    num_channels: int | None = None
+    published: list[list[float]] = field(default_factory=list)
+    warnings: int = 0
+    lines: list[str] = field(default_factory=list)  # every non-blank line read
+    restarts: list[int] = field(default_factory=list)  # len(lines) at each restart
+
+    MAX_LINES_PER_TICK = 50
+
+    def start(self) -> None:
+        self.restarts.append(len(self.lines))
+        self.ser.write(struct.pack("<B", ord("i")))
+        self.ser.write(struct.pack("<B", ord("s")))
+
+    def stop(self) -> None:
+        self.ser.write(struct.pack("<B", ord("i")))
+        self.ser.reset_input_buffer()
+
+    def parse(self, text: str) -> list[float] | None:
+        split = [v for v in text.split(" ") if v.strip()]
+        if not split:
+            return None
+        try:
+            values = [float(v) for v in split]
+        except ValueError:
+            self.warnings += 1
+            return None
+        if self.num_channels is None:
+            self.num_channels = len(values)
+        elif len(values) != self.num_channels:
+            self.warnings += 1
+            return None
+        return values
+
+    def tick(self) -> None:
+        for _ in range(self.MAX_LINES_PER_TICK):
+            text = self.ser.readline().decode("utf-8", errors="ignore")
+            if text.strip():
+                self.lines.append(text)
+                values = self.parse(text)
+                if values is not None:
+                    self.published.append(values)
+            if self.ser.in_waiting == 0:
+                break
+
+    def run(self, n: int, timeout: float = 20.0) -> None:
+        """Ticks every 10 ms until n more samples are published."""
+        goal = len(self.published) + n
+        end = time.monotonic() + timeout
+        while len(self.published) < goal and time.monotonic() < end:
+            self.tick()
+            time.sleep(0.01)
+        assert len(self.published) >= goal, f"{len(self.published)} of {goal} published"
+
+
+def _garbage(rng: random.Random, n: int, exclude: bytes) -> bytes:
+    return bytes(b for b in (rng.randrange(256) for _ in range(n)) if b not in exclude)
+
+
+def _check(node: LabNode, want: list[float], want_text: str) -> None:
+    """Every data line the device sent is published. The one line that may not be: the
+    first read after a restart, when the node's flush at 'i' cut the line then on the
+    wire (its tail is then left in the input buffer; the node drops it, as it would with
+    any firmware)."""
+    data = [ln for k, ln in enumerate(node.lines) if not ln.startswith("#") and not (
+        k in node.restarts and ln != want_text and want_text.endswith(ln))]
+    assert node.num_channels == 4
+    assert len(node.published) == len(data), [ln for ln in data if ln.count(" ") != 3][:3]
+    # the '#' lines and the cut lines, nothing else
+    assert node.warnings == len(node.lines) - len(data)
+    for ln in data:
+        assert ln.endswith("\r\n") and ln.count(" ") == 3
+    for v in node.published:
+        assert v == want
+
+
+@pytest.fixture(params=[
+    pytest.param("host", id="host"),
+    pytest.param("emu-arm", id="emu-arm", marks=[pytest.mark.emu, pytest.mark.cross]),
+    pytest.param("emu-avr", id="emu-avr", marks=[pytest.mark.emu, pytest.mark.cross]),
+])
+def url(request: pytest.FixtureRequest) -> Iterator[str]:
+    if request.param == "host":
+        from smartcup.hil.hostport import HostFirmware
+
+        with HostFirmware("pty", sanitize=True) as fw:
+            yield fw.url
+            assert fw.alive(), fw.stderr_text()
+            assert not fw.sanitizer_report(), fw.sanitizer_report()
+    else:
+        from smartcup.hil.launchers import launch
+
+        with launch(request.param) as eb:
+            yield eb.url
+            assert eb.alive()
+
+
+def test_the_lab_node_reads_every_data_line(url: str) -> None:
+    # the lab's node connects to a board that has just booted (no command yet)
+    ser = serial.serial_for_url(url, baudrate=115200, timeout=1, write_timeout=1)
+    try:
+        ser.reset_input_buffer()
+        node = LabNode(ser)
+        node.start()
+        node.run(40)
+        _check(node, [101325.0] * 4, "101325.0 101325.0 101325.0 101325.0\r\n")  # after boot
+        node.stop()
+    finally:
+        ser.close()
+    with pr.Device(url, timeout=2.0) as dev:
+        dev.sync()
+        dev.set_sim_pressure(P)
+        assert not dev.info().extended_text
+    ser = serial.serial_for_url(url, baudrate=115200, timeout=1, write_timeout=1)
+    try:
+        ser.reset_input_buffer()
+        node = LabNode(ser)
+        node.start()
+        node.run(40)
+        rng = random.Random(18)
+        # garbage while streaming: any byte but a text command (0x00 and frame starts
+        # included), closed by a frame delimiter; the device answers nothing
+        ser.write(_garbage(rng, 3000, TEXT_COMMANDS) + b"\x00")
+        node.run(60)
+        # 'i' / 's' again, with garbage (no text command, no frame start) while idle
+        node.stop()
+        ser.write(_garbage(rng, 500, TEXT_COMMANDS + b"\x00\x01"))
+        time.sleep(0.2)
+        node.start()
+        node.run(40)
+        node.stop()
+        _check(node, WANT, " ".join(f"{v:.1f}" for v in WANT) + "\r\n")
+        assert len(node.published) >= 140
+    finally:
+        ser.close()
