@@ -13,7 +13,9 @@ With the vacuum of chamber i, ``v_i = -g_i`` (g = gauge pressure, p_i - tare_i):
 * ``FREE``    -- otherwise (free air: the pump alone gives about 5 Pa per chamber).
 
 A direction (eq. 1 or MLP) exists only in ``CONTACT``: in free air there is nothing to
-steer by, and a sealed cup has arrived.
+steer by, and a sealed cup has arrived. The MLP's out-of-envelope flag goes with its
+angle (:func:`gate_envelope_flag`): 1 only in ``CONTACT`` rows where the integer MLP
+left its calibrated ranges, 0 in every other state (no MLP angle is given there).
 
 The integer form (:func:`classify_cpa`, centipascal, int64) is exact and is the one the
 firmware implements; :func:`classify_pa` applies the same comparisons to float Pa.
@@ -96,6 +98,13 @@ def classify_pa(gauge_pa: ArrayLike, contact_cpa: int = DEFAULT_CONTACT_CPA,
     return out.astype(np.int64)
 
 
+def gate_envelope_flag(flags: ArrayLike, state: ArrayLike) -> np.ndarray:
+    """The out-of-envelope flag (0/1) as the device reports it: 1 where the MLP's flags
+    are non-zero and the state is ``CONTACT``, else 0."""
+    f = np.asarray(flags) != 0
+    return (f & (np.asarray(state) == CupState.CONTACT)).astype(np.int64)
+
+
 def auto_tare_plausible(mean_cpa: ArrayLike) -> bool:
     """True when four averaged absolute pressures (cPa) may be taken as the tare."""
     m = [int(v) for v in np.asarray(mean_cpa, dtype=np.int64).ravel()]
@@ -108,5 +117,5 @@ def auto_tare_plausible(mean_cpa: ArrayLike) -> bool:
 __all__ = [
     "AUTO_TARE_MAX_CPA", "AUTO_TARE_MIN_CPA", "AUTO_TARE_SAMPLES", "AUTO_TARE_SPREAD_CPA",
     "DEFAULT_CONTACT_CPA", "DEFAULT_DEADBAND_CPA", "DEFAULT_SEAL_CPA", "CupState",
-    "auto_tare_plausible", "classify_cpa", "classify_pa",
+    "auto_tare_plausible", "classify_cpa", "classify_pa", "gate_envelope_flag",
 ]

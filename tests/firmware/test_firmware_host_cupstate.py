@@ -152,3 +152,60 @@ def test_text_stream_state_field(fresh: proto.Device) -> None:
         for f in lines[1:]:  # the first may predate the tare
             assert len(f) == 9 and f[7] == name and f[8] == "0"
             assert (f[5] != "nan") == (name == "contact")
+
+
+def test_envelope_flag_of_predict_is_the_device_stream_s(fresh: proto.Device,
+                                                          tmp_path, run_cli) -> None:  # type: ignore[no-untyped-def]
+    """One rule on both sides: ``predict --engine int|c`` writes mlp_out_of_envelope as
+    the device's stream records carry it, row for row: 1 only in contact rows where the
+    integer MLP left its envelope, 0 in sealed and free rows (whose vectors would raise
+    the MLP's flags, e.g. every chamber at 20 kPa of vacuum)."""
+    import numpy as np
+
+    from smartcup.dataset.table import Dataset, load_data, write_dataset
+
+    dev = fresh
+    dev.tare(values=[ATM] * 4)
+    gauges = [[-2_000_000] * 4,  # sealed: the MLP's flags are set, the record's bit is not
+              [-3_000_000, -3_000_000, -3_000_000, -1_400_000],  # contact, out of envelope
+              [-600_000, 0, 0, 0],  # contact, out of envelope
+              [-80_000, -80_000, -1_000, -1_000],  # contact, inside
+              [0, 0, 0, 0]]  # free
+    dev.stream_start()
+    records = []
+    for g in gauges:
+        p = [ATM + v for v in g]
+        want = tuple(sens.sensor_roundtrip_cpa(v) for v in p)
+        dev.set_sim_pressure(p)
+        end = time.monotonic() + 2
+        rec = None
+        while rec is None and time.monotonic() < end:
+            dev.pump(0.02)
+            while dev.stream_frames:
+                s = dev.stream_frames.popleft()
+                if tuple(s.p_cpa) == want:
+                    rec = s
+        assert rec is not None
+        records.append(rec)
+    dev.stream_stop()
+    states = [r.state_name for r in records]
+    assert states == ["sealed", "contact", "contact", "contact", "free"]
+    flags = [int(bool(r.cup_flags & proto.CUP_MLP_OUT_OF_ENVELOPE)) for r in records]
+    assert flags == [0, 1, 1, 0, 0]
+    # the same rows through predict: absolute = tare + the device's gauge pressures
+    g = np.array([r.gauge_cpa for r in records], dtype=np.float64) / 100
+    csv = tmp_path / "rows.csv"
+    write_dataset(csv, Dataset(ATM / 100 + g, np.full(len(g), ATM / 100)))
+    # predict reads rint(100 * Pa): the device's gauge cPa exactly
+    assert np.array_equal(np.rint(load_data(csv, require_labels=False).gauge_pa * 100),
+                          [r.gauge_cpa for r in records])
+    for engine in ("int", "c"):
+        out = tmp_path / f"pred_{engine}.csv"
+        code, _, err = run_cli("predict", "--data", csv, "--engine", engine, "--out", out)
+        assert code == 0, err
+        lines = out.read_text().splitlines()
+        head = lines[0].split(",")
+        rows = [dict(zip(head, ln.split(","), strict=True)) for ln in lines[1:]]
+        assert [r["cup_state"] for r in rows] == states
+        assert [int(r["mlp_out_of_envelope"]) for r in rows] == flags, engine
+        assert [int(r["phi_mlp_cdeg"]) for r in rows] == [r.mlp for r in records]

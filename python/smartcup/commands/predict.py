@@ -3,8 +3,9 @@
 Writes one CSV row per input row with the columns phi_model_based_deg and
 phi_mlp_deg (degrees in [0, 360), empty = no direction); integer engines add
 their raw integer columns (e.g. phi_model_based_cdeg, phi_mlp_cdeg, 65535 = no
-direction) and mlp_out_of_envelope (1 where the integer MLP left its calibrated
-ranges; not from --engine device, whose PREDICT replies carry the angles only);
+direction) and mlp_out_of_envelope (1 in contact rows where the integer MLP left its
+calibrated ranges, 0 in every other row, as the device's records; not from --engine
+device, whose PREDICT replies carry the angles only);
 the last column, cup_state, is free, contact, sealed or unknown. The input's
 phi_deg and delta_mm columns are optional. The engines are the predictors of
 smartcup.predictors; --engine device runs on a board (--port URL or --board NAME).
@@ -90,8 +91,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 def gate_columns(cols: dict[str, np.ndarray], gauge_pa: np.ndarray, contact_cpa: int,
                  seal_cpa: int) -> dict[str, np.ndarray]:
     """Adds ``cup_state`` and gates every angle column outside contact: degrees to NaN,
-    centidegrees to 65535 (the device's "no direction")."""
-    from smartcup.cupstate import CupState, classify_cpa
+    centidegrees to 65535 (the device's "no direction"), the out-of-envelope flag to 0
+    (as the device: the flag goes with the MLP's angle)."""
+    from smartcup.cupstate import CupState, classify_cpa, gate_envelope_flag
     from smartcup.fixedpoint.reference import NO_ANGLE, pa_to_cpa
 
     g = np.asarray(gauge_pa, dtype=np.float64)
@@ -105,6 +107,8 @@ def gate_columns(cols: dict[str, np.ndarray], gauge_pa: np.ndarray, contact_cpa:
             out[name] = np.where(off, NO_ANGLE, a).astype(np.int64)
         elif name.endswith("_deg"):
             out[name] = np.where(off, np.nan, a.astype(np.float64))
+        elif name == "mlp_out_of_envelope":
+            out[name] = gate_envelope_flag(a, state)
         else:
             out[name] = a
     labels = np.array([c.label for c in CupState], dtype=object)
