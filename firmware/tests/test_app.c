@@ -296,4 +296,56 @@ void test_app(void)
     CHECK(sc_get_u32(&f.payload[116]) > 0); /* i2c errors */
     CHECK_EQ(f.payload[43] & 0x01, 0x01);   /* tared */
     CHECK_EQ(sc_get_i32(&f.payload[68]), 10000003);
+    CHECK_EQ(sc_get_u16(&f.payload[SC_INFO_OFF_SAMPLE_HZ]), SC_SAMPLE_HZ_DEFAULT);
+    CHECK_EQ(f.payload[SC_INFO_OFF_MUX_PORTS], SC_MUX_PORTS_PCA9546A);
+    CHECK(sc_get_u32(&f.payload[SC_INFO_OFF_READ_ERRORS]) > 0); /* chamber 1's faults */
+
+    /* a PCA9548A with the sensors on ports 1, 3, 5, 7 */
+    t_reset();
+    {
+        static const uint8_t ports[4] = {1, 3, 5, 7};
+        static const uint8_t set[5] = {8, 1, 3, 5, 7};
+        CHECK_EQ(sim_bus_set_mux(8, ports), 0);
+        for (i = 0; i < 4; i++) {
+            sim_bus_set_pressure((uint8_t)i, 9000000u + 100000u * (uint32_t)i);
+        }
+        /* the firmware still selects ports 0..3: chambers on 0 and 2 find nothing */
+        t_sample(&f, 80);
+        CHECK_EQ(f.payload[44], 0x0A);
+        t_out_clear();
+        t_send(SC_CMD_SET_MUX, 81, set, 5);
+        t_run_ms(1);
+        CHECK(t_last_frame(&f) && f.cmd == (SC_CMD_SET_MUX | SC_REPLY_FLAG) && f.len == 5 &&
+              memcmp(f.payload, set, 5) == 0);
+        t_sample(&f, 82);
+        CHECK_EQ(f.payload[44], 0x0F);
+        for (i = 0; i < 4; i++) {
+            CHECK_EQ(sc_get_u32(&f.payload[8 + 4 * i]),
+                     mprls_counts_to_cpa(sim_counts_from_cpa(9000000u + 100000u * (uint32_t)i)));
+        }
+        CHECK_EQ(sim_bus_stats()->mux_ctrl, 0x80);
+        t_out_clear();
+        t_feed_str("?");
+        t_run_ms(1);
+        t_parse(NULL, 0, NULL, text, sizeof text);
+        CHECK(strstr(text, ", mux PCA9548A\r\n") != NULL);
+        CHECK(strstr(text, "\r\n# chamber 4 (mux port 7): ok, read errors 0\r\n") != NULL);
+        CHECK(strstr(text, "\r\n# mux ports with an MPRLS (0x18): 1 3 5 7\r\n") != NULL);
+        /* a PCA9546A does not implement bits 4..7: ports 5 and 7 cannot be reached */
+        t_reset();
+        {
+            static const uint8_t p4[4] = {0, 1, 2, 3};
+            CHECK_EQ(sim_bus_set_mux(4, p4), 0);
+            CHECK_EQ(sim_bus_set_mux(4, ports), -2);
+            CHECK_EQ(sim_bus_set_mux(8, p4), 0);
+        }
+        t_send(SC_CMD_SET_MUX, 83, set, 5);
+        t_sample(&f, 84);
+        /* chips on ports 0..3, the firmware's chambers on 1, 3, 5, 7: chambers 1 and 2
+         * read the MPRLS on ports 1 and 3, chambers 3 and 4 nothing */
+        CHECK_EQ(f.payload[44], 0x03);
+        CHECK_EQ(sc_get_u32(&f.payload[8]), mprls_counts_to_cpa(sim_counts_from_cpa(10132500u)));
+        CHECK_EQ(app_state()->read_errors[0], 0);
+        CHECK(app_state()->read_errors[2] > 0 && app_state()->read_errors[3] > 0);
+    }
 }

@@ -166,3 +166,43 @@ def test_the_lab_node_reads_every_data_line(url: str) -> None:
         assert len(node.published) >= 140
     finally:
         ser.close()
+
+
+def test_pca9548a_ports_set_by_set_mux_and_shown_by_status() -> None:
+    """The lab's board: a PCA9548A with the MPRLS on ports 4..7 (the host port's chips
+    by --sim-mux). After reset the firmware looks on ports 0..3 and finds no chamber;
+    SET_MUX 8 ports, 4 5 6 7 makes every chamber valid; INFO and '?' say so."""
+    from smartcup.hil.hostport import HostFirmware
+
+    with HostFirmware("pty", sanitize=True, extra_args=("--sim-mux", "8,4,5,6,7")) as fw, \
+            pr.Device(fw.url, timeout=2.0) as dev:
+        dev.sync()
+        info = dev.info()
+        assert (info.mux_ports, info.mux_port) == (pr.MUX_PORTS_PCA9546A, (0, 1, 2, 3))
+        assert dev.sample().valid == 0
+        assert dev.set_mux(pr.MUX_PORTS_PCA9548A, (4, 5, 6, 7)) == (8, (4, 5, 6, 7))
+        dev.set_sim_pressure(P)
+        s = dev.sample()
+        assert s.all_valid and tuple(s.p_cpa) == tuple(sn.sensor_roundtrip_cpa(v) for v in P)
+        info = dev.info()
+        assert (info.mux_ports, info.mux_port) == (8, (4, 5, 6, 7))
+        assert all(n > 0 for n in info.read_errors)  # the cycles before SET_MUX
+        for bad in ((4, (4, 5, 6, 7)), (8, (0, 1, 2, 8)), (8, (1, 1, 2, 3)), (6, (0, 1, 2, 3))):
+            with pytest.raises(pr.DeviceError) as e:
+                dev.set_mux(*bad)
+            assert e.value.code == pr.ERR_BAD_VALUE
+        assert dev.set_mux() == (8, (4, 5, 6, 7))
+        dev.text_lines.clear()
+        dev.write_raw(bytes([pr.TEXT_STATUS]))
+        lines: list[str] = []
+        end = time.monotonic() + 2
+        while not any(ln.startswith("# line ") for ln in lines) and time.monotonic() < end:
+            ln = dev.read_text_line(0.2)
+            if ln is not None:
+                lines.append(ln)
+        assert all(ln.startswith("#") for ln in lines)
+        assert any(ln.startswith("# sensors 4, target 144 Hz, missed deadlines ")
+                   and ln.endswith(", mux PCA9548A") for ln in lines)
+        assert "# mux ports with an MPRLS (0x18): 4 5 6 7" in lines
+        assert "# chamber 2 (mux port 5): ok, read errors " + str(info.read_errors[1]) in lines
+        assert lines[-1] == "# line lab"

@@ -1,4 +1,4 @@
-/* The simulated PCA9546A + 4 MPRLS of every emulated board (see sim_chips.h). */
+/* The simulated I2C switch + 4 MPRLS of every emulated board (see sim_chips.h). */
 #include "sim_chips.h"
 
 #define MUX_TARGET (1u << SIM_N_SENSORS)
@@ -26,7 +26,9 @@ void sim_chips_init(sim_chips_t *c, uint32_t conv_ticks)
         c->s[i].conversions = 0;
         c->s[i].fault = SC_FAULT_NONE;
         c->s[i].cmd[0] = c->s[i].cmd[1] = c->s[i].cmd[2] = 0;
+        c->port[i] = i;
     }
+    c->mux_ports = SC_MUX_PORTS_PCA9546A;
     c->conv_ticks = conv_ticks;
     c->mux_ctrl = 0;
     c->mux_fault = SC_FAULT_NONE;
@@ -86,6 +88,25 @@ int sim_chips_set_fault(sim_chips_t *c, uint8_t target, uint8_t fault)
     return 0;
 }
 
+int sim_chips_set_mux(sim_chips_t *c, uint8_t ports, const uint8_t port[SIM_N_SENSORS])
+{
+    uint8_t i, seen = 0;
+    if (ports != SC_MUX_PORTS_PCA9546A && ports != SC_MUX_PORTS_PCA9548A) {
+        return -2;
+    }
+    for (i = 0; i < SIM_N_SENSORS; i++) {
+        if (port[i] >= ports || (seen & (1u << port[i]))) {
+            return -2;
+        }
+        seen = (uint8_t)(seen | (1u << port[i]));
+    }
+    c->mux_ports = ports;
+    for (i = 0; i < SIM_N_SENSORS; i++) {
+        c->port[i] = port[i];
+    }
+    return 0;
+}
+
 /* Latches a conversion whose time is up (never with BUSY_FOREVER). */
 static void settle(const sim_chips_t *c, sim_mprls_t *s, uint32_t now)
 {
@@ -136,7 +157,7 @@ int sim_chips_start(sim_chips_t *c, uint8_t addr7, uint8_t is_read, uint32_t now
     } else if (addr7 == SIM_MPRLS_ADDR && c->mux_fault == SC_FAULT_NONE) {
         for (i = 0; i < SIM_N_SENSORS; i++) {
             sim_mprls_t *s = &c->s[i];
-            if (!(c->mux_ctrl & (1u << i)) || s->fault == SC_FAULT_NACK) {
+            if (!(c->mux_ctrl & (1u << c->port[i])) || s->fault == SC_FAULT_NACK) {
                 continue;
             }
             if (s->fault == SC_FAULT_BUS_ERROR) {
@@ -160,7 +181,8 @@ int sim_chips_write_byte(sim_chips_t *c, uint8_t byte, uint32_t now)
     }
     c->n_bytes++;
     if (c->targets & MUX_TARGET) {
-        c->mux_ctrl = (uint8_t)(byte & 0x0Fu); /* bits 4..7 are not implemented */
+        /* a PCA9546A does not implement bits 4..7 */
+        c->mux_ctrl = (uint8_t)(c->mux_ports == SC_MUX_PORTS_PCA9548A ? byte : byte & 0x0Fu);
         return 1;
     }
     for (i = 0; i < SIM_N_SENSORS; i++) {

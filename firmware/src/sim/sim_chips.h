@@ -1,7 +1,8 @@
 /*
- * The simulated sensor chips of every emulated board: a PCA9546A 1-to-4 I2C
- * switch at 0x70 and one Honeywell MPRLS at 0x18 behind each of its four
- * channels, at the byte level, with the faults of SET_FAULT (docs/protocol.md).
+ * The simulated sensor chips of every emulated board: an I2C switch at 0x70
+ * (a PCA9546A, 4 ports, after init; or a PCA9548A, 8 ports) and one Honeywell
+ * MPRLS at 0x18 per chamber, chamber i's on port i after init (any distinct
+ * ports, sim_chips_set_mux), at the byte level, with the faults of SET_FAULT (docs/protocol.md).
  * One implementation for the host port (ports/host/sim_bus.c), the emu-arm
  * port (ports/emu_arm/sim_chips.c) and the simavr runner (tools/simavr_runner):
  * each owns a sim_chips_t and feeds it its own clock. C99, no allocation, no
@@ -11,9 +12,10 @@
  * emu-arm, CPU cycles in the simavr runner), uint32 and wrapping; only
  * differences are used, so a conversion may span the wrap.
  *
- * PCA9546A: writing a byte sets the control register to its low nibble (bit i
- *   connects channel i; several at once allowed; the last byte of a write
- *   wins); a read returns the register; power-on value 0. With the NACK fault
+ * PCA9546A / PCA9548A: writing a byte sets the control register to its low
+ *   nibble (PCA9546A: bits 4..7 are not implemented) or to the whole byte
+ *   (PCA9548A); bit p connects port p, several at once allowed; the last byte
+ *   of a write wins; a read returns the register; power-on value 0. With the NACK fault
  *   it does not ACK its address; with BUS_ERROR every transaction with it is a
  *   bus error. A faulted mux connects nothing.
  * MPRLS (on every connected channel): a write of exactly AA 00 00 starts a
@@ -73,6 +75,8 @@ typedef struct {
     uint32_t conv_ticks;  /* conversion time */
     uint8_t mux_ctrl;
     uint8_t mux_fault;    /* SC_FAULT_NONE, _NACK or _BUS_ERROR */
+    uint8_t mux_ports;    /* 4: PCA9546A, 8: PCA9548A */
+    uint8_t port[SIM_N_SENSORS]; /* mux port of chamber i's MPRLS */
     /* the transaction in progress */
     uint8_t active;       /* a device ACKed the address */
     uint8_t read;         /* 1: a read transaction */
@@ -95,6 +99,9 @@ uint32_t sim_chips_counts(uint32_t p_cpa);
 int sim_chips_set_pressure(sim_chips_t *c, uint8_t chamber, uint32_t p_cpa);
 /* 0, or -2 for a pair SET_FAULT refuses (docs/protocol.md). */
 int sim_chips_set_fault(sim_chips_t *c, uint8_t target, uint8_t fault);
+/* The switch (ports 4: PCA9546A, 8: PCA9548A) and the port of each chamber's MPRLS
+ * (distinct, each < ports): 0, or -2 (nothing changed). */
+int sim_chips_set_mux(sim_chips_t *c, uint8_t ports, const uint8_t port[SIM_N_SENSORS]);
 
 /* ---- byte level: the bus events of one transaction -------------------------
  * START with a 7-bit address: 1 if a device ACKs (then c->bus_error says

@@ -9,6 +9,8 @@
  *                                 (0: any free port); prints
  *                                 "socket://127.0.0.1:<port>" on stdout's first line
  *   --conv-ms N                   MPRLS conversion time of the simulated chips
+ *   --sim-mux N,P1,P2,P3,P4       the simulated switch: N ports (4 a PCA9546A,
+ *                                 8 a PCA9548A), chamber i's MPRLS on port Pi
  */
 #define _DEFAULT_SOURCE
 #define _XOPEN_SOURCE 600
@@ -90,8 +92,23 @@ int main(int argc, char **argv)
             fd = listen_tcp(atoi(argv[++i]));
         } else if (strcmp(argv[i], "--conv-ms") == 0 && i + 1 < argc) {
             sim_bus_set_conv_ms((uint32_t)atoi(argv[++i]));
+        } else if (strcmp(argv[i], "--sim-mux") == 0 && i + 1 < argc) {
+            unsigned v[5];
+            uint8_t port[4];
+            int k;
+            if (sscanf(argv[++i], "%u,%u,%u,%u,%u", &v[0], &v[1], &v[2], &v[3], &v[4]) != 5) {
+                fprintf(stderr, "smartcup_host: --sim-mux N,P1,P2,P3,P4\n");
+                return 2;
+            }
+            for (k = 0; k < 4; k++) {
+                port[k] = (uint8_t)(v[k + 1] > 255u ? 255u : v[k + 1]);
+            }
+            if (sim_bus_set_mux((uint8_t)(v[0] > 255u ? 255u : v[0]), port) != 0) {
+                fprintf(stderr, "smartcup_host: --sim-mux: 4 or 8 ports, distinct ports below\n");
+                return 2;
+            }
         } else {
-            fprintf(stderr, "usage: %s [--pty | --tcp PORT] [--conv-ms N]\n", argv[0]);
+            fprintf(stderr, "usage: %s [--pty | --tcp PORT] [--conv-ms N] [--sim-mux N,P1,P2,P3,P4]\n", argv[0]);
             return 2;
         }
     }

@@ -40,6 +40,11 @@ int sim_bus_set_fault(uint8_t target, uint8_t fault)
     return sim_chips_set_fault(&chips, target, fault);
 }
 
+int sim_bus_set_mux(uint8_t ports, const uint8_t port[4])
+{
+    return sim_chips_set_mux(&chips, ports, port);
+}
+
 const sim_bus_stats_t *sim_bus_stats(void)
 {
     stats.mux_ctrl = chips.mux_ctrl;
