@@ -24,10 +24,15 @@ def test_hex_examples_table_is_generated() -> None:
         assert pr.decode_frame(wire[1:-1]).cmd >= 0
 
 
-def test_text_line_and_banner_are_what_the_firmware_prints() -> None:
+def _doc_line(text: str, header: str) -> str:
+    block = text[text.index(header + "\\r\\n"):]
+    return block.splitlines()[1].removesuffix("\\r\\n")
+
+
+def test_text_lines_and_banner_are_what_the_firmware_prints() -> None:
     text = DOC.read_text()
-    block = text[text.index("p0 p1 p2 p3 eq1 mlp status state ooe\\r\\n"):]
-    want_line = block.splitlines()[1].removesuffix("\\r\\n")
+    want = {False: _doc_line(text, "p1 p2 p3 p4"),
+            True: _doc_line(text, "p0 p1 p2 p3 eq1 mlp status state ooe")}
     banner = re.findall(r"^# smartcup firmware .*$|^# model .*$|^# text: .*$", text, re.M)
     assert len(banner) == 3
     res = subprocess.run([str(build_host())], input=b"", capture_output=True, timeout=20)
@@ -39,13 +44,24 @@ def test_text_line_and_banner_are_what_the_firmware_prints() -> None:
             time.sleep(0.01)
         d.set_sim_pressure([10132500 - 150000, 10132500 - 2000, 10132500 - 100, 10132500])
         d.sample()
-        d.write_raw(b"s")
-        lines: list[str] = []
-        end = time.monotonic() + 3
-        while len(lines) < 3 and time.monotonic() < end:
-            line = d.read_text_line(0.5)
-            if line is not None and not line.startswith("#"):  # the banner may come late
-                lines.append(line)
-        d.write_raw(b"i")
+        got = {}
+        for extended in (False, True):
+            d.text_lines.clear()
+            d.start_text_stream(extended=extended)
+            lines: list[str] = []
+            end = time.monotonic() + 3
+            while len(lines) < 3 and time.monotonic() < end:
+                line = d.read_text_line(0.5)
+                if line is not None and not line.startswith("#"):  # the banner may come late
+                    lines.append(line)
+            d.write_raw(b"i")
+            time.sleep(0.05)
+            got[extended] = lines[-1]
+        # '?' repeats the banner first
+        d.pump(0.05)
+        d.text_lines.clear()
+        d.write_raw(b"?")
+        status = [d.read_text_line(0.5) for _ in range(3)]
         d.close()
-    assert lines[-1] == want_line
+    assert got == want
+    assert status == banner
