@@ -179,7 +179,11 @@ static void check_frame(const fz_frame_t *f)
     case SC_CMD_PING | SC_REPLY_FLAG:
         break;
     case SC_CMD_INFO | SC_REPLY_FLAG:
-        FZ_ASSERT(n == 136u, "INFO length");
+        FZ_ASSERT(n == SC_INFO_LEN, "INFO length");
+        FZ_ASSERT(le16(p + SC_INFO_OFF_SAMPLE_HZ) <= SC_SAMPLE_HZ_MAX, "INFO sample rate");
+        FZ_ASSERT(p[SC_INFO_OFF_MUX_PORTS] == SC_MUX_PORTS_PCA9546A ||
+                      p[SC_INFO_OFF_MUX_PORTS] == SC_MUX_PORTS_PCA9548A,
+                  "INFO mux ports");
         FZ_ASSERT(le32(p + 128) >= SC_THRESHOLD_MIN_CPA && le32(p + 128) <= SC_THRESHOLD_MAX_CPA &&
                       le32(p + 132) >= SC_THRESHOLD_MIN_CPA &&
                       le32(p + 132) <= SC_THRESHOLD_MAX_CPA,
@@ -242,6 +246,16 @@ static void check_frame(const fz_frame_t *f)
                       le32(p + 4) >= SC_THRESHOLD_MIN_CPA && le32(p + 4) <= SC_THRESHOLD_MAX_CPA,
                   "SET_THRESHOLDS reply");
         break;
+    case SC_CMD_SET_RATE | SC_REPLY_FLAG:
+        FZ_ASSERT(n == 2u && le16(p) <= SC_SAMPLE_HZ_MAX, "SET_RATE reply");
+        break;
+    case SC_CMD_SET_MUX | SC_REPLY_FLAG:
+        FZ_ASSERT(n == 5u && (p[0] == SC_MUX_PORTS_PCA9546A || p[0] == SC_MUX_PORTS_PCA9548A),
+                  "SET_MUX reply");
+        for (k = 0; k < 4u; k++) {
+            FZ_ASSERT(p[1 + k] < p[0], "SET_MUX port out of range");
+        }
+        break;
     case SC_CMD_ERROR:
         FZ_ASSERT(n == 2u, "error reply length");
         FZ_ASSERT(p[0] >= SC_ERR_BAD_CRC && p[0] <= SC_ERR_BAD_SYNC, "unknown error code");
@@ -276,9 +290,39 @@ static long parse_fixed2(const uint8_t *s, size_t n)
     return v;
 }
 
-static void check_text_line(const uint8_t *s, size_t n)
+/* The lab line: exactly four fields, each "nan" or a pressure in Pa with one
+ * decimal (no sign, no leading zero), at most the full scale rounded to 0.1 Pa. */
+static void check_lab_line(const uint8_t *s, size_t n)
 {
     size_t i, f = 0, start = 0;
+    for (i = 0; i <= n; i++) {
+        if (i == n || s[i] == ' ') {
+            size_t k, m = i - start;
+            long v = 0;
+            FZ_ASSERT(m > 0u, "text: empty field");
+            if (!(m == 3u && memcmp(s + start, "nan", 3) == 0)) {
+                FZ_ASSERT(m >= 3u && s[i - 2] == '.', "text: pressure without 1 decimal");
+                FZ_ASSERT(m == 3u || s[start] != '0', "text: leading zero");
+                for (k = start; k < i; k++) {
+                    if (k == i - 2) {
+                        continue;
+                    }
+                    FZ_ASSERT(s[k] >= '0' && s[k] <= '9', "text: bad digit");
+                    FZ_ASSERT(v < 100000000L, "text: number too long");
+                    v = v * 10 + (s[k] - '0');
+                }
+                FZ_ASSERT(v <= ((long)P_MAX_CPA + 5L) / 10L, "text: pressure above full scale");
+            }
+            f++;
+            start = i + 1;
+        }
+    }
+    FZ_ASSERT(f == 4u, "text: lab line without 4 fields");
+}
+
+static void check_text_line(const uint8_t *s, size_t n)
+{
+    size_t i, f = 0, start = 0, spaces = 0;
     long v[6];
     unsigned status = 0, state = 4, ooe = 0;
     static const char *const names[4] = {"unknown", "free", "contact", "sealed"};
@@ -286,6 +330,13 @@ static void check_text_line(const uint8_t *s, size_t n)
         for (i = 0; i < n; i++) {
             FZ_ASSERT(s[i] >= 0x20u && s[i] < 0x7Fu, "text: comment not printable");
         }
+        return;
+    }
+    for (i = 0; i < n; i++) {
+        spaces += s[i] == ' ';
+    }
+    if (spaces == 3u) {
+        check_lab_line(s, n);
         return;
     }
     for (i = 0; i <= n; i++) {

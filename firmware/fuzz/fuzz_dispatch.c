@@ -55,6 +55,7 @@ typedef struct {
     uint8_t mux;
     uint8_t sens[4];
     uint32_t p[4];
+    uint8_t port[4]; /* the firmware's mux port of chamber i (SET_MUX) */
 } simstate_t;
 
 static struct {
@@ -185,6 +186,28 @@ static uint8_t expected_code(uint8_t cmd, const uint8_t *p, size_t len)
             return SC_ERR_BAD_LENGTH;
         }
         return le32(p) > SC_DEADBAND_MAX_CPA ? SC_ERR_BAD_VALUE : 0;
+    case SC_CMD_SET_RATE:
+        if (len != 0u && len != 2u) {
+            return SC_ERR_BAD_LENGTH;
+        }
+        return (len == 2u && (unsigned)(p[0] | (p[1] << 8)) > SC_SAMPLE_HZ_MAX) ? SC_ERR_BAD_VALUE : 0;
+    case SC_CMD_SET_MUX:
+        if (len != 0u && len != 5u) {
+            return SC_ERR_BAD_LENGTH;
+        }
+        if (len == 5u) {
+            unsigned k, seen = 0;
+            if (p[0] != SC_MUX_PORTS_PCA9546A && p[0] != SC_MUX_PORTS_PCA9548A) {
+                return SC_ERR_BAD_VALUE;
+            }
+            for (k = 0; k < 4u; k++) {
+                if (p[1 + k] >= p[0] || (seen & (1u << p[1 + k]))) {
+                    return SC_ERR_BAD_VALUE;
+                }
+                seen |= 1u << p[1 + k];
+            }
+        }
+        return 0;
     case SC_CMD_SET_THRESHOLDS:
         if (len != 0u && len != 8u) {
             return SC_ERR_BAD_LENGTH;
@@ -199,12 +222,9 @@ static uint8_t expected_code(uint8_t cmd, const uint8_t *p, size_t len)
     }
 }
 
-static void count_error(const fz_frame_t *f)
+static void count_code(uint8_t code)
 {
-    if (f->cmd != SC_CMD_ERROR) {
-        return;
-    }
-    switch (f->payload[0]) {
+    switch (code) {
     case SC_ERR_BAD_LENGTH:
         m.bad_length++;
         break;
@@ -227,6 +247,13 @@ static void count_error(const fz_frame_t *f)
     }
 }
 
+static void count_error(const fz_frame_t *f)
+{
+    if (f->cmd == SC_CMD_ERROR) {
+        count_code(f->payload[0]);
+    }
+}
+
 static void check_counters(const sc_counters_t *c)
 {
     FZ_ASSERT(c->frames_ok == m.frames_ok, "counter frames_ok");
@@ -241,13 +268,19 @@ static void check_counters(const sc_counters_t *c)
 
 /* What the cycle's start state implies for chamber i: SC_ST_* reason bits
  * (0: valid) and the pressure. */
-static uint16_t expect_chamber(const simstate_t *s, unsigned i, uint32_t *p)
+static uint16_t expect_chamber(const simstate_t *s, unsigned c, uint32_t *p)
 {
-    uint32_t counts = sim_counts_from_cpa(s->p[i]);
+    /* the chips: a PCA9546A with chamber j's MPRLS on port j; the firmware reads
+     * chamber c on port[c], where a port above 3 connects nothing */
+    unsigned i = s->port[c];
+    uint32_t counts = sim_counts_from_cpa(i < 4u ? s->p[i] : 0u);
     uint16_t bits = 0;
     *p = 0;
     if (s->mux != SC_FAULT_NONE) {
         return SC_ST_MUX_NACK;
+    }
+    if (i >= 4u) {
+        return SC_ST_SENSOR_NACK;
     }
     switch (s->sens[i]) {
     case SC_FAULT_NACK:
@@ -595,6 +628,15 @@ static void check_immediate(uint8_t cmd, uint8_t seq, const uint8_t *p, size_t l
     case SC_CMD_STREAM_STOP:
         FZ_ASSERT(le32(f->payload) == m.stream_sent, "STREAM_STOP count");
         break;
+    case SC_CMD_SET_RATE:
+        FZ_ASSERT(f->len == 2u && (unsigned)(f->payload[0] | (f->payload[1] << 8)) == app_state()->rate_hz &&
+                      (len == 0u || memcmp(f->payload, p, 2) == 0),
+                  "SET_RATE reply is not what was set");
+        break;
+    case SC_CMD_SET_MUX:
+        FZ_ASSERT(f->len == 5u && (len == 0u || memcmp(f->payload, p, 5) == 0),
+                  "SET_MUX reply is not what was set");
+        break;
     default:
         break;
     }
@@ -605,6 +647,11 @@ static void apply_success(uint8_t cmd, const uint8_t *p, size_t len)
 {
     unsigned i;
     switch (cmd) {
+    case SC_CMD_SET_MUX:
+        if (len == 5u) {
+            memcpy(m.sim.port, &p[1], 4); /* in force from the next cycle (cyc_sim) */
+        }
+        break;
     case SC_CMD_SET_FAULT:
         if (p[0] == SC_FAULT_TARGET_ALL) {
             m.sim.mux = 0;
@@ -715,7 +762,11 @@ static void request(uint8_t cmd, uint8_t seq, const uint8_t *src, size_t len, un
     if (nf > 0u) {
         count_error(&frames[0]);
     }
-    if (how == 3u || (how != 1u && code == SC_ERR_OVERSIZE)) {
+    if ((how == 3u || (how != 1u && code == SC_ERR_OVERSIZE)) && app_state()->text_stream) {
+        /* framing error while the text stream is on: counted, not answered */
+        FZ_ASSERT(nf == 0u, "framing error answered while the text stream is on");
+        count_code(code);
+    } else if (how == 3u || (how != 1u && code == SC_ERR_OVERSIZE)) {
         /* framing error: seq 0, cmd 0 */
         FZ_ASSERT(nf == 1u && frames[0].cmd == SC_CMD_ERROR && frames[0].seq == 0u &&
                       frames[0].payload[0] == code && frames[0].payload[1] == 0u,
@@ -745,7 +796,8 @@ static void line_noise(const uint8_t *src, size_t len)
     int was_tare = app_state()->tare_pending != 0;
     for (i = 0; i < len; i++) {
         uint8_t b = src[i] == 0x01u ? 0x02u : src[i];
-        if (b != 0u && b != 's' && b != 'i' && b != 't' && b != '\r' && b != '\n' && b != ' ') {
+        if (b != 0u && b != SC_TEXT_START && b != SC_TEXT_IDLE && b != SC_TEXT_TARE &&
+            b != SC_TEXT_STATUS && b != SC_TEXT_EXTENDED && b != '\r' && b != '\n' && b != ' ') {
             m.garbage++;
         }
         app_rx_byte(b, fz_now);
@@ -766,6 +818,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     memset(&m, 0, sizeof m);
     for (i = 0; i < 4u; i++) {
         m.sim.p[i] = SIM_DEFAULT_P_CPA;
+        m.sim.port[i] = (uint8_t)i;
     }
     fz_now = 0xFFFFFF00u;
     fz_out_len = 0;
@@ -794,7 +847,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     /* Recovery and liveness: clear every fault, let pending replies arrive. */
     {
         static const uint8_t clear[2] = {SC_FAULT_TARGET_ALL, SC_FAULT_NONE};
+        /* the default rate: at 1 Hz a TARE of 32 cycles would outlast the bound below */
+        static const uint8_t rate[2] = {(uint8_t)SC_SAMPLE_HZ_DEFAULT, 0};
         request(SC_CMD_SET_FAULT, 0xF1u, clear, 2, 1);
+        request(SC_CMD_SET_RATE, 0xF0u, rate, 2, 1);
     }
     for (k = 0; k < 3500u && (m.sample_pending || m.tare_pending); k++) {
         poll_ms(1);

@@ -13,7 +13,7 @@
  *  - everything sent is a well-formed reply frame or text (fz_take_output);
  *  - a byte that does not end a frame produces no frame; a 0x00 that ends one
  *    produces exactly one reply: the framing error an independent decoder
- *    predicts, or for a good frame a reply with its seq and cmd | 0x80 (or an
+ *    predicts (none while the text stream is on), or for a good frame a reply with its seq and cmd | 0x80 (or an
  *    error naming its cmd); only a SAMPLE / averaging TARE may defer it;
  *    PING echoes exactly, unknown commands get UNKNOWN_CMD;
  *  - after any input, a valid PING (after a 0x00) is answered exactly.
@@ -48,6 +48,10 @@ static void expect_reply_to(const uint8_t *enc, size_t n, size_t nf)
     } else if (raw[0] != 0u) {
         err = SC_ERR_BAD_SYNC;
     }
+    if (err && app_state()->text_stream) {
+        FZ_ASSERT(nf == 0u, "framing error answered while the text stream is on");
+        return;
+    }
     if (err) {
         FZ_ASSERT(nf == 1u, "framing error: not exactly one reply");
         FZ_ASSERT(frames[0].cmd == SC_CMD_ERROR && frames[0].seq == 0 &&
@@ -70,7 +74,7 @@ static void expect_reply_to(const uint8_t *enc, size_t n, size_t nf)
             FZ_ASSERT(frames[0].cmd == (cmd | SC_REPLY_FLAG) && cmd < 0x80u,
                       "reply cmd is not request | 0x80");
         }
-        if (cmd == 0u || cmd > SC_CMD_SET_THRESHOLDS) {
+        if (cmd == 0u || cmd > SC_CMD_SET_MUX) {
             FZ_ASSERT(frames[0].cmd == SC_CMD_ERROR && frames[0].payload[0] == SC_ERR_UNKNOWN_CMD,
                       "unknown cmd not refused");
         }
@@ -148,9 +152,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             break;
         default:
             if (b == 0u) {
-                FZ_ASSERT(nf == 1u && frames[0].cmd == SC_CMD_ERROR && frames[0].seq == 0u &&
-                              frames[0].payload[0] == SC_ERR_OVERSIZE,
-                          "oversize frame: no OVERSIZE error");
+                FZ_ASSERT(app_state()->text_stream ? nf == 0u
+                                                   : (nf == 1u && frames[0].cmd == SC_CMD_ERROR &&
+                                                      frames[0].seq == 0u &&
+                                                      frames[0].payload[0] == SC_ERR_OVERSIZE),
+                          "oversize frame: no OVERSIZE error (or one while the text stream is on)");
                 ends = 1;
                 mstate = SC_RX_TEXT;
             }

@@ -17,7 +17,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 
 PING, INFO, TARE, PREDICT, SAMPLE, SET_SIM, SET_FAULT, SELFTEST = range(1, 9)
-STREAM_START, STREAM_STOP, TRACE, SET_DEADBAND, SET_THRESHOLDS = range(9, 14)
+STREAM_START, STREAM_STOP, TRACE, SET_DEADBAND, SET_THRESHOLDS, SET_RATE, SET_MUX = range(9, 16)
 ATM = 10132500  # cPa
 
 
@@ -85,6 +85,11 @@ REQUESTS: list[tuple[str, int, bytes]] = [
     ("thresholds_read", SET_THRESHOLDS, b""),
     ("thresholds_set", SET_THRESHOLDS, u32s(2000, 600000)),
     ("thresholds_extremes", SET_THRESHOLDS, u32s(1, 17236893)),
+    ("rate_read", SET_RATE, b""),
+    ("rate_set", SET_RATE, struct.pack("<H", 100)),
+    ("rate_off", SET_RATE, struct.pack("<H", 0)),
+    ("mux_read", SET_MUX, b""),
+    ("mux_pca9548a", SET_MUX, bytes([8, 4, 5, 6, 7])),
 ]
 
 
@@ -96,12 +101,13 @@ def frame_corpus() -> dict[str, bytes]:
         "00 01 05 01 01 8c ef 00 00 01 07 01 02 68 69 d4 76 00 00 01 05 02 03 9d 9a 00"
         " 00 01 10 04 04 01 18 fc ff ff 30 f8 ff ff 0c fe ff ff 01 01 01 03 bd fe 00")
     c["text_cmds"] = b"\x00" + b"s\r\ni t x\x7f\xfe" + wire(PING, 9)
+    c["text_status_extended"] = b"\x00" + b"s?e" + wire(PING, 9) + b"\x01\x02\x00e?i"
     c["garbage_then_ping"] = b"\x00" + bytes(range(2, 200)) + wire(PING, 7, b"x")
     c["bad_crc"] = b"\x00" + b"\x00\x01\x05\x01\x01\x8c\xee\x00" + wire(INFO, 4)
     c["bad_cobs"] = b"\x00" + b"\x00\x01\x09\x01\x01\x00" + wire(INFO, 5)
     c["too_short"] = b"\x00" + b"\x00\x01\x03\x01\x00" + wire(PING, 6)
     c["oversize"] = b"\x00" + b"\x00\x01" + b"\x7a" * 300 + b"\x00" + wire(PING, 8)
-    c["unknown_cmds"] = b"\x00" + wire(0x00, 1) + wire(0x0E, 2) + wire(0x81, 3) + wire(0xA0, 4)
+    c["unknown_cmds"] = b"\x00" + wire(0x00, 1) + wire(0x10, 2) + wire(0x81, 3) + wire(0xA0, 4)
     c["bad_lengths"] = b"\x00" + wire(INFO, 1, b"\x00") + wire(SAMPLE, 2, b"\x01") + wire(
         SET_DEADBAND, 3, b"\x01\x02") + wire(PREDICT, 4, b"\x01\x00")
     c["truncated_then_pause"] = bytes([0x80 | 7]) + wire(PING, 1, b"abcdef")[:6] + wire(PING, 2)
@@ -181,6 +187,14 @@ def dispatch_corpus() -> dict[str, bytes]:
                        + rec(SET_THRESHOLDS, 6, u32s(100, 2000000), 0, 20)
                        + rec(SET_SIM, 7, u32s(ATM - 3000, ATM - 3000, ATM - 3000, ATM - 3000), 0, 20)
                        + rec(STREAM_STOP, 8))
+    c["text_status_stream"] = (tared + noise(b"s", 20) + noise(b"?e", 20)
+                               + rec(SET_MUX, 3, bytes([8, 3, 2, 1, 0]), 0, 20)
+                               + noise(b"?\x01\x05\x00e", 20) + noise(b"i"))
+    c["rate_mux_bad"] = (rec(SET_RATE, 1, b"\x01") + rec(SET_RATE, 2, struct.pack("<H", 201))
+                         + rec(SET_RATE, 3, bytes(3)) + rec(SET_MUX, 4, bytes([5, 0, 1, 2, 3]))
+                         + rec(SET_MUX, 5, bytes([4, 0, 1, 2, 4]))
+                         + rec(SET_MUX, 6, bytes([8, 0, 1, 1, 3])) + rec(SET_MUX, 7, bytes(4))
+                         + rec(SET_RATE, 8, struct.pack("<H", 200), 0, 40) + rec(INFO, 9))
     c["predict_short"] = rec(PREDICT, 1, b"\x02" + bytes(17)) + rec(PREDICT, 2, b"\x01" + bytes(15))
     c["oversize_cmd"] = bytes([PING, 1, 250, 1]) + bytes(250) + bytes([PING, 2, 245, 0]) + bytes(
         245) + bytes([PING, 3, 241, 2]) + bytes(241)

@@ -400,6 +400,8 @@ static void text_command(uint8_t b)
             sc_start_tare(&app, SC_TARE_DEFAULT_N, SC_TARE_TEXT, 0);
         }
     }
+    /* framing errors are not answered while text lines go out */
+    app.link.quiet = app.text_stream;
 }
 
 static void encode_record(const sc_sample_t *s, uint8_t out[SC_RECORD_LEN])
@@ -682,7 +684,6 @@ void app_poll(void)
     }
     now = hal_millis();
     sc_rx_tick(&app.link, now);
-    app.link.quiet = app.text_stream;
     if (app.text_stream || app.bin_stream || app.sample_pending ||
         app.tare_pending || !app.tared || sc_sensors_busy(&app.sensors)) {
         sc_reading_t r;

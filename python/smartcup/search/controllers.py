@@ -83,8 +83,8 @@ class Observation:
 
     @classmethod
     def from_text_line(cls, line: str) -> Observation | None:
-        """From a text stream line ``p0 p1 p2 p3 eq1 mlp status [state]``; None if it
-        does not parse (start-up lines, noise)."""
+        """From an extended text stream line ``p0 p1 p2 p3 eq1 mlp status [state]``; None
+        if it does not parse (``#`` lines, the lab line, noise)."""
         parts = line.strip().split(" ")
         if len(parts) < 6:
             return None
