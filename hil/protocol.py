@@ -353,7 +353,6 @@ class Info:
     mux_ports: int  # 4: PCA9546A, 8: PCA9548A
     mux_port: tuple[int, int, int, int]  # mux port of chamber 1..4
     missed_deadlines: int
-    read_errors: tuple[int, int, int, int]  # cycles in which chamber i was invalid
 
     @classmethod
     def parse(cls, p: bytes) -> Info:
@@ -398,7 +397,6 @@ class Info:
             mux_ports=f["mux_ports"],  # type: ignore[arg-type]
             mux_port=f["mux_port"],  # type: ignore[arg-type]
             missed_deadlines=f["missed_deadlines"],  # type: ignore[arg-type]
-            read_errors=f["read_errors"],  # type: ignore[arg-type]
         )
 
 

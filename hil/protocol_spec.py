@@ -220,10 +220,9 @@ INFO_FIELDS: tuple[Field, ...] = (
     Field("mux_port", 139, "u8", 4),
     Field("reserved2", 143, "u8", 1),
     Field("missed_deadlines", 144, "u32", 1),
-    Field("read_errors", 148, "u32", 4),
 )
-INFO_LEN = 164
-INFO_STRUCT = struct.Struct("<B3B3BB16s8BBBB8BBHHB3BI4iIII11IIIHB4BBI4I")
+INFO_LEN = 148
+INFO_STRUCT = struct.Struct("<B3B3BB16s8BBBB8BBHHB3BI4iIII11IIIHB4BBI")
 
 
 def unpack(fields: tuple[Field, ...], st: struct.Struct, payload: bytes) -> dict[str, object]:

@@ -22,6 +22,10 @@ UNO_RAM_MAX := 2048
 # HardwareSerial RX ring (the core's default is 64 bytes): requests arriving while a
 # sensor cycle or a PREDICT batch keeps the loop busy must not overflow it.
 UNO_SERIAL_RX ?= 128
+# The TWI driver's three buffers (the core's default is 32 bytes each): the largest
+# transaction of the sensor cycle is 4 bytes (an MPRLS read), so 8 leave 72 bytes of
+# RAM to the stack.
+UNO_TWI_BUFFER ?= 8
 
 UNO_DIR := $(BUILD)/uno
 ARD_CORE := $(ARDUINO_AVR)/cores/arduino
@@ -30,7 +34,7 @@ ARD_WIRE := $(ARDUINO_AVR)/libraries/Wire/src
 PORT_DIR := src/ports/arduino
 
 AVR_TARGET := -mmcu=atmega328p -DF_CPU=16000000L -DARDUINO=10807 -DARDUINO_AVR_UNO \
-	-DSERIAL_RX_BUFFER_SIZE=$(UNO_SERIAL_RX) \
+	-DSERIAL_RX_BUFFER_SIZE=$(UNO_SERIAL_RX) -DTWI_BUFFER_LENGTH=$(UNO_TWI_BUFFER) \
 	-DARDUINO_ARCH_AVR
 AVR_OPT := -Os -g -ffunction-sections -fdata-sections
 AVR_ARD_INC := -I $(ARD_CORE) -I $(ARD_VARIANT) -I $(ARD_WIRE) \

@@ -133,8 +133,8 @@ def test_lab_style_text_client_reads_the_simulated_pressures(board):
         d.sample()  # one full cycle with the new pressures
     rows = lab_client_lines(board.url, 30)
     assert len(rows) == 30
-    want = [sn.sensor_roundtrip_cpa(v) / 100 for v in p]
-    # the lab parses 2-decimal text: equal to the cPa integer / 100 as floats
+    # the lab line: Pa with one decimal, the cPa integer rounded half up to 10 cPa
+    want = [(sn.sensor_roundtrip_cpa(v) + 5) // 10 / 10 for v in p]
     assert all(r == want for r in rows), rows[:3]
 
 

@@ -228,10 +228,11 @@ def test_transient_faults_during_a_stream(dev: pr.Device) -> None:
 
 
 def test_text_stream_prints_nan_for_a_failed_chamber(dev: pr.Device) -> None:
-    """The lab's text stream: a NACKed chamber prints nan (never a stale number), so do
-    both angles; the status field says why; numbers come back by themselves."""
+    """The extended text line: a NACKed chamber prints nan (never a stale number), so do
+    both angles; the status field says why; numbers come back by themselves. The lab
+    line prints nan for it too."""
     dev.set_fault(2, pr.FAULT_NACK)
-    dev.write_raw(b"s")
+    dev.start_text_stream()
 
     def data_lines(n: int) -> list[list[str]]:
         out = []
@@ -243,6 +244,13 @@ def test_text_stream_prints_nan_for_a_failed_chamber(dev: pr.Device) -> None:
         return out
 
     for f in data_lines(3)[1:]:
+        assert len(f) == 4 and f[2] == "nan"
+        assert [float(x) for x in (f[0], f[1], f[3])] == [
+            (rt(A[i]) + 5) // 10 / 10 for i in (0, 1, 3)]
+    dev.write_raw(b"e")
+    dev.pump(0.05)
+    dev.text_lines.clear()
+    for f in data_lines(3)[1:]:
         assert len(f) == 9 and f[2] == "nan" and f[4] == f[5] == "nan" and f[7] == "unknown"
         st = int(f[6], 16)
         assert st & REASONS == sn.ST_SENSOR_NACK and st & sn.ST_CH_INVALID_MASK == 0b0100
@@ -253,7 +261,7 @@ def test_text_stream_prints_nan_for_a_failed_chamber(dev: pr.Device) -> None:
     last = data_lines(3)[-1]  # (the first may come from a cycle started before it)
     assert float(last[2]) == rt(B[2]) / 100 and last[5] != "nan" and last[7] == "contact"
     assert int(last[6], 16) & (REASONS | sn.ST_CH_INVALID_MASK | sn.ST_NO_ANGLE) == 0
-    dev.write_raw(b"i")
+    dev.write_raw(b"ie")
 
 
 def test_tare_with_a_failed_chamber_is_refused_and_keeps_the_old_tare(dev: pr.Device) -> None:
@@ -278,7 +286,7 @@ def test_uart_errors_are_answered_and_counted(dev: pr.Device) -> None:
     dev.write_raw(b"\x00\x01" + b"\x55" * 300 + b"\x00")               # oversize
     dev.write_raw(pr.encode_frame(0x42, 7))                            # unknown_cmd
     dev.write_raw(pr.encode_frame(pr.CMD_INFO, 8, b"\x00"))            # bad_length
-    junk = b"\x00garbage\xfe\xff\r\n \x00"                                # garbage: 9 bytes
+    junk = b"\x00garbagx\xfe\xff\r\n \x00"                                # garbage: 9 bytes
     dev.write_raw(junk)
     end = time.monotonic() + 5
     while time.monotonic() < end and not ({7, 8} <= set(dev._replies)
@@ -297,7 +305,7 @@ def test_uart_errors_are_answered_and_counted(dev: pr.Device) -> None:
     assert c1.oversize - c0.oversize == 1
     assert c1.unknown_cmd - c0.unknown_cmd == 1
     assert c1.bad_length - c0.bad_length == 1
-    assert c1.garbage - c0.garbage == sum(b not in b"\x00sit\r\n " for b in junk) == 9
+    assert c1.garbage - c0.garbage == sum(b not in b"\x00site?\r\n " for b in junk) == 9
     assert c1.rx_timeouts - c0.rx_timeouts == 1
     # frames_ok (CRC good, dispatched): the unknown cmd, the bad-length INFO, the PING and
     # the second INFO itself
@@ -323,7 +331,7 @@ def test_noisy_line_while_streaming(dev: pr.Device) -> None:
         else:
             intact.add(tok)
         junk = bytes(rng.randrange(256) for _ in range(rng.randrange(0, 12)))
-        dev.write_raw(junk.replace(b"s", b"").replace(b"t", b"").replace(b"i", b"")
+        dev.write_raw(bytes(b for b in junk if b not in b"stie?")  # no text command
                       + bytes(wire))
         dev.pump(0.002)
         for seq in list(dev._replies):

@@ -101,7 +101,9 @@ def test_lab_host_code_reads_the_text_stream(board):
         f.flush()
     assert len(rows) == 5
     cpa = [sn.sensor_roundtrip_cpa(v) for v in p]
-    want = [f"{c // 100}.{c % 100:02d}" for c in cpa]  # integer cPa printed exactly
+    # the lab line: integer cPa rounded half up to 0.1 Pa, the last field ends the line
+    want = [f"{(c + 5) // 10 // 10}.{(c + 5) // 10 % 10}" for c in cpa]
+    want[3] += "\r\n"
     for r in rows:
         assert r == want
 

@@ -1,7 +1,8 @@
 """``smartcup emulate --scene``: the host drives the emulated pressure chips while any
 serial tool reads the firmware. A client written like the lab's host code, connected to
-a freshly started emulate, sees angles right after boot without sending ``t`` (the
-automatic tare); with ``--scene free`` it sees none. Both emulated boards."""
+a freshly started emulate and switched to the extended line (``e``), sees angles right
+after boot without sending ``t`` (the automatic tare); with ``--scene free`` it sees
+none. Both emulated boards."""
 
 from __future__ import annotations
 
@@ -46,12 +47,14 @@ def _emulate(*args: str) -> Iterator[str]:
 
 
 def lab_client(url: str, n: int) -> list[tuple[list[float], float, float, list[str]]]:
-    """The lab's way: 'i' then 's', readline, split on spaces, float() of the first four
-    fields (and here of fields 5-6, the angles); lines that do not parse are skipped."""
+    """The lab's way on the extended line: 'i', 'e' (the extended line), then 's',
+    readline, split on spaces, float() of the first four fields (and here of fields 5-6,
+    the angles); lines that do not parse are skipped."""
     ser = serial.serial_for_url(url, baudrate=115200, timeout=2.0)
     rows = []
     try:
         ser.write(b"i")
+        ser.write(b"e")
         ser.write(b"s")
         end = time.monotonic() + 30
         while len(rows) < n and time.monotonic() < end:
@@ -64,7 +67,7 @@ def lab_client(url: str, n: int) -> list[tuple[list[float], float, float, list[s
             except (ValueError, IndexError):
                 continue
             rows.append((p, eq1, mlp, [x.strip() for x in f[6:]]))
-        ser.write(b"i")
+        ser.write(b"ie")
     finally:
         ser.close()
     return rows

@@ -186,7 +186,6 @@ def test_pca9548a_ports_set_by_set_mux_and_shown_by_status() -> None:
         assert s.all_valid and tuple(s.p_cpa) == tuple(sn.sensor_roundtrip_cpa(v) for v in P)
         info = dev.info()
         assert (info.mux_ports, info.mux_port) == (8, (4, 5, 6, 7))
-        assert all(n > 0 for n in info.read_errors)  # the cycles before SET_MUX
         for bad in ((4, (4, 5, 6, 7)), (8, (0, 1, 2, 8)), (8, (1, 1, 2, 3)), (6, (0, 1, 2, 3))):
             with pytest.raises(pr.DeviceError) as e:
                 dev.set_mux(*bad)
@@ -204,5 +203,7 @@ def test_pca9548a_ports_set_by_set_mux_and_shown_by_status() -> None:
         assert any(ln.startswith("# sensors 4, target 144 Hz, missed deadlines ")
                    and ln.endswith(", mux PCA9548A") for ln in lines)
         assert "# mux ports with an MPRLS (0x18): 4 5 6 7" in lines
-        assert "# chamber 2 (mux port 5): ok, read errors " + str(info.read_errors[1]) in lines
+        # the cycles before SET_MUX found no chamber
+        assert any(ln.startswith("# chamber 2 (mux port 5): ok, read errors ")
+                   and int(ln.rsplit(" ", 1)[1]) > 0 for ln in lines)
         assert lines[-1] == "# line lab"

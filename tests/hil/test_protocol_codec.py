@@ -177,7 +177,7 @@ def test_cupstate_constants_match_header() -> None:
     assert p["SC_PROTO_VERSION"] == proto.PROTO_VERSION == 3
     st = _defines(APP / "sc_status.h")
     assert st["SC_ST_AUTO_TARE"] == sens.ST_AUTO_TARE == proto.AUTO_TARE == 0x8000
-    assert _defines(APP / "sc_proto.h")["SC_INFO_LEN"] == proto.INFO_LEN == 164
+    assert _defines(APP / "sc_proto.h")["SC_INFO_LEN"] == proto.INFO_LEN == 148
 
 
 def test_cupstate_header_has_no_unchecked_define() -> None:

@@ -98,7 +98,7 @@ def test_proxy_in_front_of_the_host_firmware(proxied) -> None:  # type: ignore[n
     proxy, _fw = proxied
     ser = serial.serial_for_url(proxy.url, baudrate=115200, timeout=2.0)
     try:
-        ser.write(b"is")
+        ser.write(b"ies")  # the extended line: angles and state
         rows = []
         while len(rows) < 200:
             f = ser.readline().decode("ascii").split(" ")
@@ -106,7 +106,7 @@ def test_proxy_in_front_of_the_host_firmware(proxied) -> None:  # type: ignore[n
                 rows.append((float(f[4]), float(f[5]), f[7].strip()))
             except (ValueError, IndexError):
                 continue
-        ser.write(b"i")
+        ser.write(b"ie")
     finally:
         ser.close()
     assert proxy.injected > 20 and proxy.filter.dropped > 20

@@ -84,7 +84,6 @@ static void do_info(sc_app_t *a, uint8_t seq)
     a->tx[SC_INFO_OFF_MUX_PORTS] = a->sensors.mux_ports;
     sc_put_u32(&a->tx[SC_INFO_OFF_MISSED_DEADLINES], a->missed);
     for (i = 0; i < SC_N_CH; i++) {
-        sc_put_u32(&a->tx[SC_INFO_OFF_READ_ERRORS + 4u * i], a->read_errors[i]);
         a->tx[SC_INFO_OFF_MUX_PORT + i] = a->sensors.port_next[i];
     }
     sc_send_frame(&a->link, SC_CMD_INFO | SC_REPLY_FLAG, seq, a->tx, SC_INFO_LEN);

@@ -118,7 +118,7 @@
 #define SC_RECORD_OFF_STATUS 46u /* u16 */
 #define SC_RECORD_OFF_EQ1 48u /* u16 */
 #define SC_RECORD_OFF_MLP 50u /* u16 */
-#define SC_INFO_LEN 164u
+#define SC_INFO_LEN 148u
 #define SC_INFO_OFF_PROTOCOL_VERSION 0u /* u8 */
 #define SC_INFO_OFF_FIRMWARE_VERSION 1u /* u8[3] */
 #define SC_INFO_OFF_CORE_VERSION 4u /* u8[3] */
@@ -147,7 +147,6 @@
 #define SC_INFO_OFF_MUX_PORT 139u /* u8[4] */
 #define SC_INFO_OFF_RESERVED2 143u /* u8 */
 #define SC_INFO_OFF_MISSED_DEADLINES 144u /* u32 */
-#define SC_INFO_OFF_READ_ERRORS 148u /* u32[4] */
 
 /* Error counters, in INFO's order. */
 typedef struct {
