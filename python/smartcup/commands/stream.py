@@ -4,7 +4,9 @@
                     [--duration S] [--binary] [--every N] [--no-sweep]
 
 Both methods (eq. 1 and the MLP, computed on the device) and the status word, as a
-readable table on stdout and/or CSV (``--csv``, flushed after every row). On an
+readable table on stdout and/or CSV (``--csv``, flushed after every row), read from the
+device's extended text line (switched on with 'e' and back off at the end; the default
+line carries the pressures only) or with ``--binary`` from STREAM_DATA frames. On an
 emulated board (INFO says its sensors are simulated) a simulated yaw sweep is
 driven through SET_SIM_PRESSURE, so the real sensor loop produces the stream; it
 runs one sweep unless ``--duration`` is given. Ctrl-C stops the stream ('i' or
@@ -44,7 +46,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="stop after S seconds (default: one sweep on an emulated board, "
                    "else until Ctrl-C)")
     p.add_argument("--binary", action="store_true",
-                   help="use the binary stream (STREAM_DATA frames) instead of the text stream")
+                   help="use the binary stream (STREAM_DATA frames) instead of the extended text "
+                   "line")
     p.add_argument("--every", type=int, default=1, metavar="N",
                    help="print every N-th row in the table (CSV gets all rows)")
     p.add_argument("--quiet", action="store_true", help="no table on stdout")
