@@ -195,7 +195,7 @@ def test_transient_faults_during_a_stream(dev: pr.Device) -> None:
     c_pre3 = dev.info().cycles
     dev.set_fault(3, pr.FAULT_NONE)
     c_clear = dev.info().cycles
-    take(8)
+    take(16)  # some may be of cycles before the clear, still on their way
     sent = dev.stream_stop()
     while (s := dev.read_stream(0.1)) is not None:  # frames sent before the STOP reply
         recs.append(s)

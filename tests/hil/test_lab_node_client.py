@@ -90,11 +90,13 @@ def _garbage(rng: random.Random, n: int, exclude: bytes) -> bytes:
     return bytes(b for b in (rng.randrange(256) for _ in range(n)) if b not in exclude)
 
 
-def _check(node: LabNode, want: list[float], want_text: str) -> None:
+def _check(node: LabNode, want: list[float], want_text: str,
+           before: list[float] | None = None) -> None:
     """Every data line the device sent is published. The one line that may not be: the
     first read after a restart, when the node's flush at 'i' cut the line then on the
     wire (its tail is then left in the input buffer; the node drops it, as it would with
-    any firmware)."""
+    any firmware). With ``before``, the first samples may still be of cycles that ran
+    before the pressures were set; every sample from the first ``want`` on is ``want``."""
     data = [ln for k, ln in enumerate(node.lines) if not ln.startswith("#") and not (
         k in node.restarts and ln != want_text and want_text.endswith(ln))]
     assert node.num_channels == 4
@@ -103,7 +105,9 @@ def _check(node: LabNode, want: list[float], want_text: str) -> None:
     assert node.warnings == len(node.lines) - len(data)
     for ln in data:
         assert ln.endswith("\r\n") and ln.count(" ") == 3
-    for v in node.published:
+    first = node.published.index(want) if before is not None else 0
+    assert all(v == before for v in node.published[:first])
+    for v in node.published[first:]:
         assert v == want
 
 
@@ -162,7 +166,7 @@ def test_the_lab_node_reads_every_data_line(url: str) -> None:
         node.start()
         node.run(40)
         node.stop()
-        _check(node, WANT, " ".join(f"{v:.1f}" for v in WANT) + "\r\n")
+        _check(node, WANT, " ".join(f"{v:.1f}" for v in WANT) + "\r\n", [101325.0] * 4)
         assert len(node.published) >= 140
     finally:
         ser.close()
