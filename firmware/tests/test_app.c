@@ -298,7 +298,7 @@ void test_app(void)
     CHECK_EQ(sc_get_i32(&f.payload[68]), 10000003);
     CHECK_EQ(sc_get_u16(&f.payload[SC_INFO_OFF_SAMPLE_HZ]), SC_SAMPLE_HZ_DEFAULT);
     CHECK_EQ(f.payload[SC_INFO_OFF_MUX_PORTS], SC_MUX_PORTS_PCA9546A);
-    CHECK(sc_get_u32(&f.payload[SC_INFO_OFF_READ_ERRORS]) > 0); /* chamber 1's faults */
+    CHECK(app_state()->read_errors[0] > 0); /* chamber 1's faults */
 
     /* a PCA9548A with the sensors on ports 1, 3, 5, 7 */
     t_reset();
