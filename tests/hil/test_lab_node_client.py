@@ -211,3 +211,38 @@ def test_pca9548a_ports_set_by_set_mux_and_shown_by_status() -> None:
         assert any(ln.startswith("# chamber 2 (mux port 5): ok, read errors ")
                    and int(ln.rsplit(" ", 1)[1]) > 0 for ln in lines)
         assert lines[-1] == "# line lab"
+
+
+@pytest.mark.emu
+@pytest.mark.cross
+def test_the_lab_node_through_emulate_with_its_scene() -> None:
+    """The lab's node on ``smartcup emulate --board emu-arm --transport pty`` (the scene
+    proxy in front of the board, as a user runs it): every data line is a sample of 4
+    chambers, none is dropped, none is a number the scene could not have set."""
+    import signal
+    import subprocess
+    import sys
+
+    p = subprocess.Popen([sys.executable, "-m", "smartcup", "emulate", "--board", "emu-arm",
+                          "--transport", "pty"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+    try:
+        assert p.stdout is not None
+        url = p.stdout.readline().strip()
+        assert url.startswith("/dev/"), p.stderr.read() if p.stderr else ""
+        ser = serial.Serial(url, 115200, timeout=1, write_timeout=1)
+        try:
+            ser.reset_input_buffer()
+            node = LabNode(ser)
+            node.start()
+            node.run(300)
+            node.stop()
+        finally:
+            ser.close()
+    finally:
+        p.send_signal(signal.SIGINT)
+        assert p.wait(15) == 0
+    data = [ln for ln in node.lines if not ln.startswith("#")]
+    assert node.num_channels == 4 and len(node.published) == len(data) >= 300
+    assert node.warnings == len(node.lines) - len(data)
+    assert all(90_000 < v < 102_000 for row in node.published for v in row)
