@@ -6,7 +6,8 @@ For each board (the host port, emu-arm on QEMU, emu-avr on simavr) and each outp
 lab text line, the extended text line, the binary stream) prints the sensor cycles per
 second measured on the board's own clock (INFO's cycle count and uptime: host time on
 the host port, QEMU's virtual clock on emu-arm, simulated AVR time on emu-avr) and the
-grid slots missed per second, at the sample rate set (default 144 Hz, the firmware's).
+grid slots missed per second, at each board's default rate (144 Hz, 100 Hz on the
+ATmega328P) or at ``--rate``.
 
 Then the link bound of a real Uno at 115200 baud, 8N1 (10 bits a byte: 11,520 bytes/s):
 the longest line or frame of each format and the highest rate the link can carry it at.
@@ -67,16 +68,17 @@ def measure(dev: pr.Device, seconds: float) -> tuple[float, float]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=3.0)
-    ap.add_argument("--rate", type=int, default=pr.SAMPLE_HZ_DEFAULT)
+    ap.add_argument("--rate", type=int, default=None,
+                    help="sample rate to set (default: each board's own)")
     ap.add_argument("--boards", default="host,emu-arm,emu-avr")
     args = ap.parse_args()
 
-    print(f"sample rate set: {args.rate} Hz; {args.seconds:g} s per row, on the board's clock")
-    print(f"{'board':8} {'output':14} {'cycles/s':>9} {'missed/s':>9}")
+    print(f"{args.seconds:g} s per row, on the board's clock")
+    print(f"{'board':8} {'output':14} {'set Hz':>6} {'cycles/s':>9} {'missed/s':>9}")
     for name in args.boards.split(","):
         with board(name) as url, pr.Device(url, timeout=3.0) as dev:
             dev.sync()
-            dev.set_rate(args.rate)
+            hz = dev.set_rate(args.rate)
             for output in ("lab line", "extended line", "binary stream"):
                 if output == "binary stream":
                     dev.stream_start()
@@ -89,14 +91,16 @@ def main() -> int:
                 else:
                     dev.write_raw(b"i")
                     time.sleep(0.05)
-                print(f"{name:8} {output:14} {rate:9.1f} {missed:9.1f}")
+                print(f"{name:8} {output:14} {hz:6d} {rate:9.1f} {missed:9.1f}")
             if dev.info().extended_text:
                 dev.write_raw(bytes([pr.TEXT_EXTENDED]))
     print(f"\nUno link, 115200 baud 8N1 = {UNO_BYTES_PER_S} bytes/s:")
     for what, n in (("lab line", len(LAB_LINE_MAX)), ("extended line", len(EXT_LINE_MAX)),
                     ("binary stream", stream_frame_max())):
+        use = ", ".join(f"{hz} Hz uses {100 * n * hz / UNO_BYTES_PER_S:5.1f} %"
+                        for hz in (pr.SAMPLE_HZ_DEFAULT_AVR, pr.SAMPLE_HZ_DEFAULT))
         print(f"  {what:14} longest {n:3d} bytes: at most {UNO_BYTES_PER_S / n:6.1f} Hz; "
-              f"{args.rate} Hz uses {100 * n * args.rate / UNO_BYTES_PER_S:5.1f} % of the link")
+              f"{use} of the link")
     return 0
 
 

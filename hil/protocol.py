@@ -92,6 +92,7 @@ from smartcup.hil.protocol_spec import RECORD_STRUCT as RECORD_STRUCT
 from smartcup.hil.protocol_spec import REPLY_FLAG as REPLY_FLAG
 from smartcup.hil.protocol_spec import RX_TIMEOUT_MS as RX_TIMEOUT_MS
 from smartcup.hil.protocol_spec import SAMPLE_HZ_DEFAULT as SAMPLE_HZ_DEFAULT
+from smartcup.hil.protocol_spec import SAMPLE_HZ_DEFAULT_AVR as SAMPLE_HZ_DEFAULT_AVR
 from smartcup.hil.protocol_spec import SAMPLE_HZ_MAX as SAMPLE_HZ_MAX
 from smartcup.hil.protocol_spec import ST_AUTO_TARE as ST_AUTO_TARE
 from smartcup.hil.protocol_spec import STATE_MASK as STATE_MASK

@@ -135,7 +135,8 @@ TEXT_TARE = 0x74  # 't': tare by averaging, answered by a # line
 TEXT_STATUS = 0x3F  # '?': print the status lines (each starts with #)
 TEXT_EXTENDED = 0x65  # 'e': toggle between the lab line and the extended line
 
-SAMPLE_HZ_DEFAULT = 144  # sample rate after reset, Hz
+SAMPLE_HZ_DEFAULT = 144  # sample rate after reset, Hz (the cup board's)
+SAMPLE_HZ_DEFAULT_AVR = 100  # sample rate after reset on the ATmega328P boards (uno, emu-avr), Hz
 SAMPLE_HZ_MAX = 200  # highest settable sample rate, Hz (0: cycles back to back)
 
 MUX_ADDR = 0x70  # 7-bit address of the switch

@@ -67,3 +67,18 @@ def test_set_rate_limits(dev: pr.Device) -> None:
     # 147 Hz here, docs/firmware.md), more than SET_RATE 100 gave above
     assert missed == 0 and rate > 110, rate
     assert dev.set_rate(pr.SAMPLE_HZ_DEFAULT) == 144
+
+
+def test_emu_avr_holds_its_default_rate() -> None:
+    """The ATmega328P boards start at SAMPLE_HZ_DEFAULT_AVR (100 Hz: a cycle there takes
+    about 8 ms); emu-avr holds it within 2 % on its simulated clock."""
+    from smartcup.hil.launchers import launch
+
+    with launch("emu-avr") as eb, pr.Device(eb.url, timeout=3.0) as d:
+        d.sync()
+        assert d.info().sample_hz == pr.SAMPLE_HZ_DEFAULT_AVR == 100
+        d.start_text_stream()
+        time.sleep(0.2)
+        rate, missed = _rate(d, 2.0)
+        d.write_raw(b"i")
+    assert abs(rate - 100) <= 0.02 * 100 and missed < 2, (rate, missed)

@@ -358,7 +358,10 @@ void app_init(void)
     app.contact_cpa = SC_DEFAULT_CONTACT_CPA;
     app.seal_cpa = SC_DEFAULT_SEAL_CPA;
     app.bin_decim = 1;
-    app.rate_hz = SC_SAMPLE_HZ_DEFAULT;
+    /* an ATmega328P cycle takes about 8 ms: 144 Hz would miss slots */
+    app.rate_hz = (hal_board_id() == SC_BOARD_UNO || hal_board_id() == SC_BOARD_EMU_AVR)
+                      ? SC_SAMPLE_HZ_DEFAULT_AVR
+                      : SC_SAMPLE_HZ_DEFAULT;
     app.led_state = 0;
     app.led_t = hal_millis();
     hal_led(0);

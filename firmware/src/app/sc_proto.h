@@ -90,7 +90,8 @@
 #define SC_TEXT_EXTENDED 0x65u /* 'e': toggle between the lab line and the extended line */
 
 /* Sampling (SET_RATE). */
-#define SC_SAMPLE_HZ_DEFAULT 144u /* sample rate after reset, Hz */
+#define SC_SAMPLE_HZ_DEFAULT 144u /* sample rate after reset, Hz (the cup board's) */
+#define SC_SAMPLE_HZ_DEFAULT_AVR 100u /* sample rate after reset on the ATmega328P boards (uno, emu-avr), Hz */
 #define SC_SAMPLE_HZ_MAX 200u /* highest settable sample rate, Hz (0: cycles back to back) */
 
 /* The I2C switch (SET_MUX). */
