@@ -127,10 +127,14 @@ def parse_form(text: str, layouts: dict[str, list[Field]]) -> Form:
     return Form(t, layout=head, item=item, count_field=field)
 
 
+#: The spec's sections of named numbers.
+CONSTANT_SECTIONS = ("constants", "cup_constants", "sampling", "mux")
+
+
 def resolve_constants(spec: dict[str, Any]) -> dict[str, int]:
-    """Every constant of [constants] and [cup_constants] as a number: a value naming
-    another constant takes that constant's number (one level)."""
-    raw = {k: v[0] for sec in ("constants", "cup_constants") for k, v in spec[sec].items()}
+    """Every constant of [constants], [cup_constants], [sampling] and [mux] as a number: a
+    value naming another constant takes that constant's number (one level)."""
+    raw = {k: v[0] for sec in CONSTANT_SECTIONS for k, v in spec.get(sec, {}).items()}
     out: dict[str, int] = {}
     for k, v in raw.items():
         if isinstance(v, str):
@@ -216,6 +220,9 @@ def context(spec: dict[str, Any]) -> dict[str, Any]:
         "cup_states": _entries(spec["cup_states"]),
         "cup_flags": _entries(spec["cup_flags"]),
         "info_flags": _entries(spec["info_flags"]),
+        "text_commands": _entries(spec["text_commands"]),
+        "sampling": _constants(spec["sampling"], values),
+        "mux": _constants(spec["mux"], values),
         "boards": [(k, int(v[0]), str(v[1])) for k, v in spec["boards"].items()],
         "counters": [(str(n), str(c)) for n, c in spec["counters"]["order"]],
         "layouts": layouts,

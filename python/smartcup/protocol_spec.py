@@ -1,4 +1,4 @@
-"""The serial protocol's numbers and payload layouts (protocol version 2).
+"""The serial protocol's numbers and payload layouts (protocol version 3).
 
 GENERATED from codegen/protocol.toml by ``python -m smartcup.codegen.render_protocol``:
 edit the spec, not this file. The firmware gets the same numbers as
@@ -10,7 +10,7 @@ from __future__ import annotations
 import struct
 from typing import NamedTuple
 
-PROTO_VERSION = 2
+PROTO_VERSION = 3
 
 FULL_SCALE_CPA = 17236893  # 25 psi in cPa, rounded half up: the MPRLS full scale (= SC_P_MAX_CPA)
 MAX_PAYLOAD = 240  # largest payload of a frame, bytes
@@ -40,6 +40,8 @@ CMD_STREAM_STOP = 0x0A  # stop the binary stream
 CMD_TRACE = 0x0B  # a window of the MLP's intermediate values
 CMD_SET_DEADBAND = 0x0C  # set the eq. 1 dead-band
 CMD_SET_THRESHOLDS = 0x0D  # read or set the contact and seal thresholds
+CMD_SET_RATE = 0x0E  # read or set the sample rate
+CMD_SET_MUX = 0x0F  # read or set the mux type and the mux port of each chamber
 CMD_STREAM_DATA = 0xA0  # unsolicited stream record, device -> host
 CMD_ERROR = 0xFF  # error reply
 
@@ -126,6 +128,22 @@ INFO_FLAG_BINARY_STREAM = 0x04  # the binary stream is on
 INFO_FLAG_SIMULATED = 0x08  # simulated sensors: SET_SIM_PRESSURE and SET_FAULT work
 INFO_FLAG_TRACE = 0x10  # TRACE is supported
 INFO_FLAG_AUTO_TARED = 0x20  # the tare in force is the automatic one
+INFO_FLAG_EXTENDED_TEXT = 0x40  # the text stream prints the extended line
+
+TEXT_START = 0x73  # 's': start the text stream
+TEXT_IDLE = 0x69  # 'i': stop the text stream
+TEXT_TARE = 0x74  # 't': tare by averaging, answered by a # line
+TEXT_STATUS = 0x3F  # '?': print the status lines (each starts with #)
+TEXT_EXTENDED = 0x65  # 'e': toggle between the lab line and the extended line
+
+SAMPLE_HZ_DEFAULT = 144  # sample rate after reset, Hz (the cup board's)
+SAMPLE_HZ_DEFAULT_AVR = 100  # sample rate after reset on the ATmega328P boards (uno, emu-avr), Hz
+SAMPLE_HZ_MAX = 200  # highest settable sample rate, Hz (0: cycles back to back)
+
+MUX_ADDR = 0x70  # 7-bit address of the switch
+MUX_PORTS_PCA9546A = 0x04  # ports of a PCA9546A
+MUX_PORTS_PCA9548A = 0x08  # ports of a PCA9548A
+MUX_PORTS_DEFAULT = 0x04  # mux ports after reset (a PCA9546A); chamber i on port i
 
 BOARD_NAMES: dict[int, str] = {
     0: "host",
@@ -164,8 +182,8 @@ class Field(NamedTuple):
 # its struct.
 RECORD_FIELDS: tuple[Field, ...] = (Field("cycle", 0, "u32", 1), Field("t_ms", 4, "u32", 1), Field("p_cpa", 8, "u32", 4), Field("gauge_cpa", 24, "i32", 4), Field("raw_status", 40, "u8", 4), Field("valid", 44, "u8", 1), Field("cup", 45, "u8", 1), Field("status", 46, "u16", 1), Field("eq1", 48, "u16", 1), Field("mlp", 50, "u16", 1),)
 RECORD_LEN, RECORD_STRUCT = 52, struct.Struct("<II4I4i4BBBHHH")
-INFO_FIELDS: tuple[Field, ...] = (Field("protocol_version", 0, "u8", 1), Field("firmware_version", 1, "u8", 3), Field("core_version", 4, "u8", 3), Field("board_id", 7, "u8", 1), Field("board_name", 8, "char", 16), Field("model_hash", 24, "u8", 8), Field("format_version", 32, "u8", 1), Field("head", 33, "u8", 1), Field("n_layers", 34, "u8", 1), Field("dims", 35, "u8", 8), Field("flags", 43, "u8", 1), Field("max_payload", 44, "u16", 1), Field("trace_len", 46, "u16", 1), Field("n_tests", 48, "u8", 1), Field("reserved", 49, "u8", 3), Field("deadband_cpa", 52, "u32", 1), Field("tare_cpa", 56, "i32", 4), Field("stack_unused", 72, "u32", 1), Field("uptime_ms", 76, "u32", 1), Field("cycles", 80, "u32", 1), Field("counters", 84, "u32", 11), Field("contact_cpa", 128, "u32", 1), Field("seal_cpa", 132, "u32", 1),)
-INFO_LEN, INFO_STRUCT = 136, struct.Struct("<B3B3BB16s8BBBB8BBHHB3BI4iIII11III")
+INFO_FIELDS: tuple[Field, ...] = (Field("protocol_version", 0, "u8", 1), Field("firmware_version", 1, "u8", 3), Field("core_version", 4, "u8", 3), Field("board_id", 7, "u8", 1), Field("board_name", 8, "char", 16), Field("model_hash", 24, "u8", 8), Field("format_version", 32, "u8", 1), Field("head", 33, "u8", 1), Field("n_layers", 34, "u8", 1), Field("dims", 35, "u8", 8), Field("flags", 43, "u8", 1), Field("max_payload", 44, "u16", 1), Field("trace_len", 46, "u16", 1), Field("n_tests", 48, "u8", 1), Field("reserved", 49, "u8", 3), Field("deadband_cpa", 52, "u32", 1), Field("tare_cpa", 56, "i32", 4), Field("stack_unused", 72, "u32", 1), Field("uptime_ms", 76, "u32", 1), Field("cycles", 80, "u32", 1), Field("counters", 84, "u32", 11), Field("contact_cpa", 128, "u32", 1), Field("seal_cpa", 132, "u32", 1), Field("sample_hz", 136, "u16", 1), Field("mux_ports", 138, "u8", 1), Field("mux_port", 139, "u8", 4), Field("reserved2", 143, "u8", 1), Field("missed_deadlines", 144, "u32", 1),)
+INFO_LEN, INFO_STRUCT = 148, struct.Struct("<B3B3BB16s8BBBB8BBHHB3BI4iIII11IIIHB4BBI")
 ERROR_FIELDS: tuple[Field, ...] = (Field("code", 0, "u8", 1), Field("cmd", 1, "u8", 1),)
 ERROR_LEN, ERROR_STRUCT = 2, struct.Struct("<BB")
 TARE_AVERAGE_FIELDS: tuple[Field, ...] = (Field("n", 0, "u8", 1),)
@@ -200,6 +218,10 @@ SET_DEADBAND_FIELDS: tuple[Field, ...] = (Field("deadband_cpa", 0, "u32", 1),)
 SET_DEADBAND_LEN, SET_DEADBAND_STRUCT = 4, struct.Struct("<I")
 SET_THRESHOLDS_FIELDS: tuple[Field, ...] = (Field("contact_cpa", 0, "u32", 1), Field("seal_cpa", 4, "u32", 1),)
 SET_THRESHOLDS_LEN, SET_THRESHOLDS_STRUCT = 8, struct.Struct("<II")
+SET_RATE_FIELDS: tuple[Field, ...] = (Field("hz", 0, "u16", 1),)
+SET_RATE_LEN, SET_RATE_STRUCT = 2, struct.Struct("<H")
+SET_MUX_FIELDS: tuple[Field, ...] = (Field("ports", 0, "u8", 1), Field("port", 1, "u8", 4),)
+SET_MUX_LEN, SET_MUX_STRUCT = 5, struct.Struct("<B4B")
 
 
 class Form(NamedTuple):
@@ -265,6 +287,14 @@ PAYLOADS: dict[int, tuple[tuple[Form, ...], tuple[Form, ...]]] = {
     CMD_SET_THRESHOLDS: (
         (Form(None), Form("set_thresholds")),
         (Form("set_thresholds"),),
+    ),
+    CMD_SET_RATE: (
+        (Form(None), Form("set_rate")),
+        (Form("set_rate"),),
+    ),
+    CMD_SET_MUX: (
+        (Form(None), Form("set_mux")),
+        (Form("set_mux"),),
     ),
     CMD_STREAM_DATA: (
         (),
