@@ -326,7 +326,7 @@ static void check_lab_line(const uint8_t *s, size_t n)
                     FZ_ASSERT(v < 100000000L, "text: number too long");
                     v = v * 10 + (s[k] - '0');
                 }
-                FZ_ASSERT(v <= ((long)P_MAX_CPA + 5L) / 10L, "text: pressure above full scale");
+                FZ_ASSERT(v <= ((long)SC_FULL_SCALE_CPA + 5L) / 10L, "text: pressure above full scale");
             }
             f++;
             start = i + 1;

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import pytest
 import serial
+
 from smartcup.hil import protocol as pr
 from smartcup.hil import sensors as sn
 

@@ -9,6 +9,7 @@ import time
 from collections.abc import Iterator
 
 import pytest
+
 from smartcup.hil import protocol as pr
 
 pytestmark = [pytest.mark.emu, pytest.mark.cross]
