@@ -17,8 +17,8 @@ from dataclasses import dataclass, field
 import pytest
 import serial
 
+from smartcup import sensors as sn
 from smartcup.hil import protocol as pr
-from smartcup.hil import sensors as sn
 
 P = (10132500, 10020000, 9950000, 10100000)
 #: what the lab line prints for P: Pa with one decimal, cPa rounded half up to 10 cPa
