@@ -24,11 +24,15 @@ import time
 from collections.abc import Iterator
 
 from smartcup.hil import protocol as pr
+from smartcup.sensors import FULL_SCALE_CPA
 
 UNO_BYTES_PER_S = 115200 // 10
-#: the longest field of each kind
-LAB_LINE_MAX = " ".join(["172368.9"] * 4) + "\r\n"
-EXT_LINE_MAX = " ".join(["172368.93"] * 4 + ["359.99", "359.99", "ffff", "unknown", "1"]) + "\r\n"
+#: the longest field of each kind: the full scale in Pa with one decimal (halves up), or
+#: with two (the extended line)
+_FS_DPA = (FULL_SCALE_CPA + 5) // 10
+LAB_LINE_MAX = " ".join([f"{_FS_DPA // 10}.{_FS_DPA % 10}"] * 4) + "\r\n"
+EXT_LINE_MAX = " ".join([f"{FULL_SCALE_CPA // 100}.{FULL_SCALE_CPA % 100:02d}"] * 4
+                        + ["359.99", "359.99", "ffff", "unknown", "1"]) + "\r\n"
 
 
 def stream_frame_max() -> int:
