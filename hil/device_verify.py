@@ -237,7 +237,7 @@ class DeviceSession(IntegerSession):
 
     def use_sensor_path(self) -> None:
         """Prepare the board for sensor cycles at the firmware defaults: it needs
-        simulated chips and protocol version 2 (the cup state); clears the faults, sets
+        simulated chips and protocol version 2 or later (the cup state); clears the faults, sets
         the dead-band and the contact/seal thresholds to the defaults."""
         from smartcup.cupstate import DEFAULT_CONTACT_CPA, DEFAULT_DEADBAND_CPA, DEFAULT_SEAL_CPA
 
@@ -335,7 +335,7 @@ def add_device_options(p: Any, verify: bool = True) -> None:
         return
     g.add_argument("--sensor-vectors", type=int, default=None, metavar="N",
                    help="also verify N vectors through the simulated sensor chips "
-                   "(SET_SIM_PRESSURE + SAMPLE; default: the board's own, 5,000 for emu-avr, "
-                   "else 0)")
+                   "(SET_SIM_PRESSURE + SAMPLE; default: the board's own, 500 on emu-arm, "
+                   "5,000 on emu-avr; 0 with --port)")
     # The host default (1,000,000) would take minutes over a UART.
     p.set_defaults(vectors=None)

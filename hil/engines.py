@@ -76,7 +76,8 @@ def _open_xtensa(compiler: str) -> Callable[[MLPModel, OpenOptions], Session]:
 
 
 def register_predictors() -> None:
-    """Add ``c`` and ``device`` to the registry (the entry point's function)."""
+    """Add ``c``, ``device``, ``xtensa-gcc`` and ``xtensa-llvm`` to the registry (the entry
+    point's function)."""
     register(Predictor("c", "integer path, the C core built for the host (adds phi_*_cdeg)",
                        "integer", CSession, aliases=("host",)))
     register(Predictor("device", "integer path on a board over serial (--port URL or --board "

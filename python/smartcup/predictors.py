@@ -332,7 +332,8 @@ register(Predictor("int",
 PLUGIN_GROUP = "smartcup.predictors"
 """Entry-point group of the modules that add predictors to this registry: a function
 ``register_predictors()`` that calls :func:`register`. The harness (``smartcup.hil``,
-above this library) adds ``c`` and ``device`` this way, so the library never imports it."""
+above this library) adds ``c``, ``device`` and ``xtensa-*`` this way, so the library never
+imports it."""
 
 
 def _load_plugins() -> None:
