@@ -247,7 +247,7 @@ class DeviceSession(IntegerSession):
         if self.info.protocol_version < 2:
             raise SmartcupError(
                 f"{self.info.board_name} speaks protocol version {self.info.protocol_version}, "
-                "which reports no cup state: the device method needs protocol version 2")
+                "which reports no cup state: the device method needs protocol version 2 or later")
         self.dev.clear_faults()
         self.dev.set_deadband(DEFAULT_DEADBAND_CPA)
         self._db = DEFAULT_DEADBAND_CPA

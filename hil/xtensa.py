@@ -85,10 +85,9 @@ def toolchain(compiler: str) -> Toolchain:
 
 def header_text(model: MLPModel) -> str:
     """The model header ``smartcup export --header`` writes for ``model``."""
-    from smartcup.codegen.render import header_meta, render_header
-    from smartcup.fixedpoint.quantize import int_model
+    from smartcup.codegen.render import model_header
 
-    return render_header(int_model(model), header_meta(model))
+    return model_header(model)
 
 
 @dataclass(frozen=True)
