@@ -120,3 +120,51 @@ def test_train_cli_augmentation_flags(small_sweep_csv, run_cli, tmp_path):
     code, _, err = run_cli("train", "--data", small_sweep_csv, "--aug-gain", "-0.1",
                            "--out", tmp_path / "x.json")
     assert code == 2 and "--aug-gain must be >= 0" in err and err.count("\n") == 1
+
+
+def test_mix_datasets_splits_each_part_and_keeps_rows(small_sweep_csv):
+    from smartcup.dataset.table import Dataset
+    from smartcup.model.training import dataset_split, mix_datasets
+
+    base = load_dataset(small_sweep_csv)
+    rng = np.random.default_rng(0)
+    extra = Dataset(p=100_000.0 - rng.uniform(0, 500, (50, 4)), p_atm=np.full(50, 100_000.0),
+                    phi_deg=rng.uniform(0, 360, 50), delta_mm=np.zeros(50), name="x",
+                    sha256="ab" * 32)
+    cfg = TrainConfig(seed=2, split="pose")
+    ds, (tr, va) = mix_datasets(base, extra, cfg)
+    n = len(base)
+    tr_b, va_b = dataset_split(base, cfg)
+    tr_e, va_e = split_indices(50, 2)
+    np.testing.assert_array_equal(tr, np.concatenate([tr_b, n + tr_e]))
+    np.testing.assert_array_equal(va, np.concatenate([va_b, n + va_e]))
+    assert (tr_e.size, va_e.size) == (40, 10)
+    np.testing.assert_array_equal(ds.p, np.concatenate([base.p, extra.p]))
+    np.testing.assert_array_equal(ds.phi_deg[n:], extra.phi_deg)
+    assert ds.pose_id is not None and list(ds.pose_id[n:]) == [-1] * 50
+    np.testing.assert_array_equal(ds.pose_id[:n], base.pose_id)
+    assert ds.cup_id is None and ds.name == "small_sweep.csv+x"
+    import hashlib
+
+    assert ds.sha256 == hashlib.sha256((base.sha256 + "ab" * 32).encode()).hexdigest()
+
+
+def test_train_cli_sweep_plus_search(small_sweep_csv, run_cli, tmp_path):
+    import json
+
+    outs = []
+    for k in range(2):
+        out = tmp_path / f"m{k}.json"
+        code, _, _ = run_cli("train", "--task", "sweep+search", "--data", small_sweep_csv,
+                             "--samples", "200", "--epochs", "1", "--seed", "3", "--out", out)
+        assert code == 0
+        outs.append(out.read_bytes())
+    assert outs[0] == outs[1]
+    doc = json.loads(outs[0])
+    base = load_dataset(small_sweep_csv)
+    assert doc["data"]["samples"] == len(base) + 200
+    assert doc["data"]["name"] == "small_sweep.csv+search-task-r5-seed3-cup0"
+    assert doc["training"]["train_samples"] == round(0.8 * len(base)) + 160
+    code, _, err = run_cli("train", "--task", "sweep+search", "--data",
+                           tmp_path / "missing.csv", "--out", tmp_path / "y.json")
+    assert code == 2 and err.startswith("smartcup: error: ") and err.count("\n") == 1

@@ -130,6 +130,11 @@ def seed_type(text: str) -> int:
     return v
 
 
+def cup_seed_type(text: str) -> int | None:
+    """argparse type of --cup-seed: a seed, or 'random' (None: a fresh cup per reading)."""
+    return None if text == "random" else seed_type(text)
+
+
 def load_training_data(path: str):
     """The dataset; a missing default sweep says how to make it."""
     from pathlib import Path
@@ -204,17 +209,20 @@ def register(sub: argparse._SubParsersAction) -> None:
         "differs between identical runs)",
     )
     p.add_argument("--json", metavar="PATH", help="write the training summary as JSON")
-    p.add_argument("--task", choices=["sweep", "search"], default="sweep",
+    p.add_argument("--task", choices=["sweep", "search", "sweep+search"], default="sweep",
                    help="sweep: train on --data (default); search: on readings drawn from "
                    "haptic-search worlds, labelled toward the nearest centre where the cup "
-                   "fits (ignores --data; see docs/search.md)")
+                   "fits (ignores --data; see docs/search.md); sweep+search: on --data (split "
+                   "by --split) plus --samples such readings (split 80/20 by rows)")
     p.add_argument("--samples", type=int, default=50000,
-                   help="--task search: number of samples (default: 50000)")
+                   help="--task search, sweep+search: number of search readings "
+                   "(default: 50000)")
     p.add_argument("--radius-mm", type=float, default=5.0,
-                   help="--task search: cup radius (default: 5 mm)")
-    p.add_argument("--cup-seed", type=seed_type, default=0,
-                   help="--task search: simulate the cup of 'smartcup simulate --seed S' "
-                   "(default: 0, the default sweep's cup)")
+                   help="--task search, sweep+search: cup radius (default: 5 mm)")
+    p.add_argument("--cup-seed", type=cup_seed_type, default=0, metavar="S|random",
+                   help="--task search, sweep+search: simulate the cup of 'smartcup simulate "
+                   "--seed S', or 'random': a fresh cup per reading (default: 0, the default "
+                   "sweep's cup)")
     p.set_defaults(func=run)
 
 
@@ -222,19 +230,27 @@ def run(args: argparse.Namespace) -> int:
     from smartcup.model.modelfile import atomic_write_bytes, save_model
     from smartcup.model.training import fit
 
-    if getattr(args, "task", "sweep") == "search":
+    task = getattr(args, "task", "sweep")
+    split = None
+    if task in ("search", "sweep+search"):
         from smartcup.search.labels import search_dataset
 
         if args.samples < 100:
             raise SmartcupError("--samples must be >= 100")
         if not 0 < args.radius_mm < 1000:
             raise SmartcupError("--radius-mm must be in (0, 1000)")
+        base = load_training_data(args.data) if task == "sweep+search" else None
+        cfg = config_from_args(args, args.seed)
         ds = search_dataset(args.samples, args.radius_mm, args.seed, cup_seed=args.cup_seed)
+        if base is not None:
+            from smartcup.model.training import mix_datasets
+
+            ds, split = mix_datasets(base, ds, cfg)
         args.data = ds.name
     else:
         ds = load_training_data(args.data)
-    cfg = config_from_args(args, args.seed)
-    res = fit(ds, cfg, progress=True)
+        cfg = config_from_args(args, args.seed)
+    res = fit(ds, cfg, progress=True, split=split)
     save_model(res.model, args.out)
     t = res.model.training
     print(

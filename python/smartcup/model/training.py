@@ -119,6 +119,43 @@ def dataset_split(ds: Dataset, cfg: TrainConfig) -> tuple[np.ndarray, np.ndarray
     return split_indices(len(ds), cfg.seed, cfg.train_fraction, groups)
 
 
+def mix_datasets(base: Dataset, extra: Dataset, cfg: TrainConfig
+                 ) -> tuple[Dataset, tuple[np.ndarray, np.ndarray]]:
+    """``base`` followed by ``extra`` as one training set, and its split: ``base``'s rows
+    split as ``cfg.split`` says (:func:`dataset_split`), ``extra``'s by rows (80/20,
+    :func:`split_indices` with ``cfg.seed``), the two train and the two validation parts
+    joined. ``extra``'s rows get pose and cup id -1 where ``base`` has those columns. The
+    name is ``base+extra`` and the SHA-256 that of the two digests, in that order."""
+    import hashlib
+
+    if base.phi_deg is None or extra.phi_deg is None:
+        raise SmartcupError("mixing datasets needs phi_deg in both")
+    tr_b, va_b = dataset_split(base, cfg)
+    tr_e, va_e = split_indices(len(extra), cfg.seed, cfg.train_fraction)
+    n = len(base)
+    m = len(extra)
+
+    def ids(a: np.ndarray | None) -> np.ndarray | None:
+        return None if a is None else np.concatenate([a, np.full(m, -1, dtype=a.dtype)])
+
+    def cat(a: np.ndarray | None, b: np.ndarray | None) -> np.ndarray | None:
+        if a is None or b is None:
+            return None
+        return np.concatenate([a, b])
+
+    ds = Dataset(
+        p=np.concatenate([base.p, extra.p]),
+        p_atm=np.concatenate([base.p_atm, extra.p_atm]),
+        phi_deg=cat(base.phi_deg, extra.phi_deg),
+        delta_mm=cat(base.delta_mm, extra.delta_mm),
+        pose_id=ids(base.pose_id),
+        name=f"{Path(base.name).name}+{Path(extra.name).name}",
+        sha256=hashlib.sha256((base.sha256 + extra.sha256).encode()).hexdigest(),
+        cup_id=ids(base.cup_id),
+    )
+    return ds, (np.concatenate([tr_b, n + tr_e]), np.concatenate([va_b, n + va_e]))
+
+
 @contextlib.contextmanager
 def deterministic_torch(seed: int) -> Iterator[None]:
     """Single thread + deterministic algorithms + seeded RNG, restored afterwards."""

@@ -112,9 +112,10 @@ def search_dataset(n: int, radius_mm: float = 5.0, seed: int = 0,
     p = np.round(np.array(p_rows), 2)
     p_atm = np.round(np.array(atm), 2)
     phi_a = np.array(phi) % 360.0
+    cup_label = "random" if cup_seed is None else cup_seed
     h = hashlib.sha256()
     for a in (p, p_atm, phi_a):
         h.update(np.ascontiguousarray(a).tobytes())
     return Dataset(p=p, p_atm=p_atm, phi_deg=phi_a, delta_mm=np.array(delta),
-                   name=f"search-task-r{radius_mm:g}-seed{seed}-cup{cup_seed}",
+                   name=f"search-task-r{radius_mm:g}-seed{seed}-cup{cup_label}",
                    sha256=h.hexdigest())
