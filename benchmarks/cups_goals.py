@@ -3,7 +3,8 @@ integer against float per cup, the out-of-envelope flag, and calibration from a 
 recording against a model trained on the cup's full sweep.
 
     python benchmarks/cups_goals.py --model python/smartcup/data/cups_model.json \
-        --test unseen.csv [--outside outside.csv] [--calib-cups 20] [--json out.json]
+        --test unseen.csv [more.csv ...] [--outside outside.csv] [--calib-cups 20] \
+        [--json out.json]
 
 ``--test`` / ``--outside``: ``smartcup simulate --cups N`` files (cups not used in training,
 and cups beyond the training ranges with ``--ranges outside``). ``--calib-cups K``: for the
@@ -66,6 +67,28 @@ def per_cup(model, ds: Dataset) -> dict:
     return out
 
 
+def summary(r: dict) -> dict:
+    return {k: v for k, v in r.items() if k not in ("cups", "sets")}
+
+
+def pooled(sets: dict, n_rows: dict) -> dict:
+    """The figures of per_cup over the cups of several sets (each cup once); ``n_rows``:
+    each set's row count (for the pooled flag rate)."""
+    cups = [v for r in sets.values() for v in r["cups"].values()]
+    m = np.array([v["mlp"] for v in cups])
+    e = np.array([v["eq1"] for v in cups])
+    i = np.array([v["mlp_int"] for v in cups])
+    rows = sum(n_rows.values())
+    ooe = sum(round(r["ooe_rate"] * n_rows[k]) for k, r in sets.items())
+    return {"sets": {k: summary(r) for k, r in sets.items()}, "n_cups": int(m.size),
+            "mlp_mean": float(m.mean()), "eq1_mean": float(e.mean()),
+            "lower_pct": float(100 * (1 - m.mean() / e.mean())),
+            "cups_below_eq1": int((m < e).sum()),
+            "cups_below_eq1_pct": float(100 * (m < e).mean()),
+            "max_int_float_rmse_diff": float(np.max(np.abs(i - m))),
+            "ooe_rate": ooe / rows, "n_rows": rows, "ooe_rows": ooe}
+
+
 def calibration_goal(model, n: int) -> dict:
     rows = []
     for c in range(1000, 1000 + n):
@@ -104,18 +127,32 @@ def calibration_goal(model, n: int) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--model", required=True)
-    ap.add_argument("--test")
+    ap.add_argument("--test", nargs="+", metavar="CSV",
+                    help="one or more test sets; with several, each is printed and then "
+                    "all their cups pooled")
     ap.add_argument("--outside")
     ap.add_argument("--calib-cups", type=int, default=0)
     ap.add_argument("--json")
     a = ap.parse_args()
     model = load_model(a.model)
     res: dict = {}
-    for key, path in (("test", a.test), ("outside", a.outside)):
+    tests = a.test or []
+    if len(tests) > 1:
+        sets: dict = {}
+        rows: dict = {}
+        for path in tests:
+            ds = load_dataset(path)
+            sets[path] = per_cup(model, ds)
+            rows[path] = len(ds)
+            print("test", path, summary(sets[path]), flush=True)
+        res["test"] = pooled(sets, rows)
+        print("test pooled", summary(res["test"]), flush=True)
+    for key, path in (("test", tests[0] if len(tests) == 1 else None),
+                      ("outside", a.outside)):
         if path:
             r = per_cup(model, load_dataset(path))
             res[key] = r
-            print(key, {k: v for k, v in r.items() if k != "cups"}, flush=True)
+            print(key, summary(r), flush=True)
     if a.calib_cups:
         res["calibration"] = calibration_goal(model, a.calib_cups)
         print("calibration", {k: v for k, v in res["calibration"].items() if k != "cups"})
