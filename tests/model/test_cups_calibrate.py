@@ -146,3 +146,34 @@ def test_calibrated_model_loads_like_any(tmp_path):
     m = load_model(p)
     assert np.array_equal(m.mean, res.model.mean) and m.training["calibration"]["steps"] == 5
     assert replace(m, training={}).hidden == base.hidden
+
+
+def test_direction_gap():
+    from smartcup.model.calibration import direction_gap_deg
+
+    assert direction_gap_deg(np.array([0.0, 90.0, 180.0, 270.0])) == 90.0
+    assert direction_gap_deg(np.array([350.0, 10.0, 100.0])) == 250.0
+    assert direction_gap_deg(np.array([5.0, 5.0])) == 360.0
+    assert direction_gap_deg(np.array([-90.0, 0.0, 90.0, 180.0])) == 90.0
+
+
+def test_a_recording_with_a_direction_gap_is_refused():
+    base = load_model(default_model_path())
+    ds = _sweep(yaw_step=10.0)
+    keep = np.flatnonzero(ds.phi_deg <= 260.0)  # directions 0..260: a 100 deg gap
+    with pytest.raises(SmartcupError, match=r"gap of 100\.0 deg.*no gap over 90 deg"):
+        calibrate(base, ds.subset(keep), CalibrationConfig(steps=5))
+    keep = np.flatnonzero(ds.phi_deg <= 270.0)  # a 90 deg gap: accepted
+    assert calibrate(base, ds.subset(keep), CalibrationConfig(steps=5)).model is not None
+
+
+def test_calibrate_cli_reports_a_poor_recording_in_one_line(run_cli, tmp_path):
+    from smartcup.dataset.table import write_dataset
+
+    ds = _sweep(yaw_step=10.0)
+    rec = tmp_path / "half.csv"
+    write_dataset(rec, ds.subset(np.flatnonzero(ds.phi_deg < 180.0)))
+    code, _, err = run_cli("calibrate", "--model", default_model_path(), "--data", rec,
+                           "--out", tmp_path / "c.json")
+    assert code == 2 and err.startswith("smartcup: error: ") and err.count("\n") == 1
+    assert "gap of 190.0 deg" in err and not (tmp_path / "c.json").exists()

@@ -37,6 +37,19 @@ from smartcup.model.eq1 import predict_eq1_deg
 from smartcup.model.modelfile import MLPModel, forward_numpy, predict_deg
 
 MIN_ROWS = 8
+# the largest gap between the recording's directions that calibration accepts: each
+# chamber's gain and the rotation are fitted from the yaws that put that chamber toward
+# the edge, so every 90 deg quadrant of directions must be in the recording
+MAX_DIRECTION_GAP_DEG = 90.0
+
+
+def direction_gap_deg(phi_deg: np.ndarray) -> float:
+    """The largest gap, in degrees, between the directions of ``phi_deg`` around the
+    circle (360 for one direction, 0 for none)."""
+    u = np.unique(np.mod(np.asarray(phi_deg, dtype=np.float64), 360.0))
+    if u.size == 0:
+        return 0.0
+    return float(np.max(np.diff(np.concatenate([u, [u[0] + 360.0]]))))
 
 
 @dataclass
@@ -87,6 +100,12 @@ def calibrate(base: MLPModel, ds: Dataset, cfg: CalibrationConfig | None = None
         raise SmartcupError(f"{ds.name}: {len(ds)} rows; calibration needs at least {MIN_ROWS}")
     if cfg.steps < 0 or cfg.fine_tune_epochs < 0:
         raise SmartcupError("calibration steps and epochs must be >= 0")
+    gap = direction_gap_deg(ds.phi_deg)
+    if gap > MAX_DIRECTION_GAP_DEG:
+        raise SmartcupError(
+            f"{ds.name}: the recording's directions leave a gap of {gap:.1f} deg; "
+            f"calibration needs directions all round, no gap over "
+            f"{MAX_DIRECTION_GAP_DEG:g} deg (e.g. record --yaw-step 5 at one offset)")
     g = ds.gauge_pa
     phi = ds.phi_deg
     before = rmse_deg(predict_deg(base, g), phi)
