@@ -89,7 +89,15 @@ def pooled(sets: dict, n_rows: dict) -> dict:
             "ooe_rate": ooe / rows, "n_rows": rows, "ooe_rows": ooe}
 
 
-def calibration_goal(model, n: int) -> dict:
+def calibration_goal(model, n: int, own_cache: str | None = None) -> dict:
+    """``own_cache``: a JSON file of the own models' RMSE per cup (they do not depend on
+    ``model``), read when it exists and written with the cups it lacked."""
+    import os
+
+    cache: dict = {}
+    if own_cache and os.path.exists(own_cache):
+        with open(own_cache) as f:
+            cache = json.load(f)
     rows = []
     for c in range(1000, 1000 + n):
         pc, seed = population_cup(c)
@@ -104,14 +112,19 @@ def calibration_goal(model, n: int) -> dict:
         def ds(x):
             return Dataset(x.p, x.p_atm, x.phi_deg, x.delta_mm, x.pose_id, sha256="0" * 64)
 
-        own = fit(ds(full), TrainConfig(seed=0)).model
-        cal = calibrate(model, ds(rec), CalibrationConfig()).model
         g, phi = ds(ev).gauge_pa, ev.phi_deg
-        rows.append({"cup": c, "own": rmse_deg(predict_deg(own, g), phi),
+        if str(c) not in cache:
+            own = fit(ds(full), TrainConfig(seed=0)).model
+            cache[str(c)] = rmse_deg(predict_deg(own, g), phi)
+        cal = calibrate(model, ds(rec), CalibrationConfig()).model
+        rows.append({"cup": c, "own": cache[str(c)],
                      "base": rmse_deg(predict_deg(model, g), phi),
                      "calibrated": rmse_deg(predict_deg(cal, g), phi),
                      "eq1": rmse_deg(predict_eq1_deg(g), phi)})
         print(rows[-1], flush=True)
+    if own_cache:
+        with open(own_cache, "w") as f:
+            json.dump(cache, f, indent=1, sort_keys=True)
     own = np.array([x["own"] for x in rows])
     cal = np.array([x["calibrated"] for x in rows])
     base = np.array([x["base"] for x in rows])
@@ -132,6 +145,9 @@ def main() -> None:
                     "all their cups pooled")
     ap.add_argument("--outside")
     ap.add_argument("--calib-cups", type=int, default=0)
+    ap.add_argument("--own-cache", metavar="JSON",
+                    help="--calib-cups: keep the own models' RMSE per cup in this file "
+                    "(they are the same for every --model)")
     ap.add_argument("--json")
     a = ap.parse_args()
     model = load_model(a.model)
@@ -154,7 +170,7 @@ def main() -> None:
             res[key] = r
             print(key, summary(r), flush=True)
     if a.calib_cups:
-        res["calibration"] = calibration_goal(model, a.calib_cups)
+        res["calibration"] = calibration_goal(model, a.calib_cups, a.own_cache)
         print("calibration", {k: v for k, v in res["calibration"].items() if k != "cups"})
     if a.json:
         with open(a.json, "w") as f:
