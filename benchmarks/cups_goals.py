@@ -89,8 +89,10 @@ def pooled(sets: dict, n_rows: dict) -> dict:
             "ooe_rate": ooe / rows, "n_rows": rows, "ooe_rows": ooe}
 
 
-def calibration_goal(model, n: int, own_cache: str | None = None) -> dict:
-    """``own_cache``: a JSON file of the own models' RMSE per cup (they do not depend on
+def calibration_goal(model, n: int, own_cache: str | None = None, first: int = 1000,
+                     offset_radii: float = 1.0) -> dict:
+    """Cups ``first``..``first+n-1``, each recorded at ``offset_radii`` times its radius.
+    ``own_cache``: a JSON file of the own models' RMSE per cup (they do not depend on
     ``model``), read when it exists and written with the cups it lacked."""
     import os
 
@@ -99,12 +101,12 @@ def calibration_goal(model, n: int, own_cache: str | None = None) -> dict:
         with open(own_cache) as f:
             cache = json.load(f)
     rows = []
-    for c in range(1000, 1000 + n):
+    for c in range(first, first + n):
         pc, seed = population_cup(c)
         cup = draw_cup(pc, np.random.default_rng(np.random.SeedSequence(seed).spawn(3)[0]))
         full = simulate(replace(pc, samples_per_pose=20), seed=seed)
         ev = simulate(replace(pc, samples_per_pose=5), seed=seed + 1, cup=cup)
-        r = round(pc.radius_mm, 1)
+        r = round(offset_radii * pc.radius_mm, 1)
         poses = [(r, 5.0 * k) for k in range(72)]
         rec = simulate(replace(pc, offset_range_mm=None, poses=poses, samples_per_pose=4),
                        seed=seed + 2, cup=cup)
@@ -145,6 +147,10 @@ def main() -> None:
                     "all their cups pooled")
     ap.add_argument("--outside")
     ap.add_argument("--calib-cups", type=int, default=0)
+    ap.add_argument("--calib-first", type=int, default=1000,
+                    help="--calib-cups: the first cup (default: 1000)")
+    ap.add_argument("--calib-offset", type=float, default=1.0, metavar="RADII",
+                    help="--calib-cups: the recording's offset in cup radii (default: 1)")
     ap.add_argument("--own-cache", metavar="JSON",
                     help="--calib-cups: keep the own models' RMSE per cup in this file "
                     "(they are the same for every --model)")
@@ -170,7 +176,8 @@ def main() -> None:
             res[key] = r
             print(key, summary(r), flush=True)
     if a.calib_cups:
-        res["calibration"] = calibration_goal(model, a.calib_cups, a.own_cache)
+        res["calibration"] = calibration_goal(model, a.calib_cups, a.own_cache,
+                                              a.calib_first, a.calib_offset)
         print("calibration", {k: v for k, v in res["calibration"].items() if k != "cups"})
     if a.json:
         with open(a.json, "w") as f:
