@@ -168,3 +168,25 @@ def test_train_cli_sweep_plus_search(small_sweep_csv, run_cli, tmp_path):
     code, _, err = run_cli("train", "--task", "sweep+search", "--data",
                            tmp_path / "missing.csv", "--out", tmp_path / "y.json")
     assert code == 2 and err.startswith("smartcup: error: ") and err.count("\n") == 1
+
+
+def test_train_cli_search_with_a_fresh_cup_per_reading(run_cli, tmp_path):
+    import json
+
+    from smartcup.search.labels import search_dataset
+
+    out = tmp_path / "r.json"
+    code, _, _ = run_cli("train", "--task", "search", "--samples", "200", "--cup-seed",
+                         "random", "--epochs", "1", "--seed", "4", "--out", out)
+    assert code == 0
+    ds = search_dataset(200, 5.0, seed=4, cup_seed=None)
+    assert json.loads(out.read_text())["data"] == {
+        "sha256": ds.sha256, "name": "search-task-r5-seed4-cuprandom", "samples": 200}
+    assert ds.sha256 != search_dataset(200, 5.0, seed=4, cup_seed=0).sha256
+    import argparse
+
+    from smartcup.commands.train import cup_seed_type
+
+    assert (cup_seed_type("random"), cup_seed_type("7")) == (None, 7)
+    with pytest.raises(argparse.ArgumentTypeError, match="invalid seed 'some'"):
+        cup_seed_type("some")
