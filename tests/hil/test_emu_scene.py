@@ -47,10 +47,12 @@ def _emulate(*args: str) -> Iterator[str]:
                     p.kill()
 
 
-def lab_client(url: str, n: int) -> list[tuple[list[float], float, float, list[str]]]:
+def lab_client(url: str, n: int, until_angles: int = 0
+               ) -> list[tuple[list[float], float, float, list[str]]]:
     """The lab's way on the extended line: 'i', 'e' (the extended line), then 's',
     readline, split on spaces, float() of the first four fields (and here of fields 5-6,
-    the angles); lines that do not parse are skipped."""
+    the angles); lines that do not parse are skipped. Reads ``n`` rows, or with
+    ``until_angles`` until that many rows have both angles (at most ``n`` rows)."""
     ser = serial.serial_for_url(url, baudrate=115200, timeout=2.0)
     rows = []
     try:
@@ -68,6 +70,9 @@ def lab_client(url: str, n: int) -> list[tuple[list[float], float, float, list[s
             except (ValueError, IndexError):
                 continue
             rows.append((p, eq1, mlp, [x.strip() for x in f[6:]]))
+            if until_angles and sum(not (math.isnan(r[1]) or math.isnan(r[2]))
+                                    for r in rows[-until_angles:]) >= until_angles:
+                break
         ser.write(b"ie")
     finally:
         ser.close()
@@ -79,15 +84,14 @@ def test_lab_client_sees_angles_right_after_boot(board: str) -> None:
     gen = _emulate("--board", board)
     url = next(gen)
     try:
-        rows = lab_client(url, 250)
+        rows = lab_client(url, 2000, until_angles=50)
     finally:
         gen.close()
-    assert len(rows) == 250
     finite = [not math.isnan(e) and not math.isnan(m) for _, e, m, _ in rows]
     # the free rows before the scene's first injection depend on the emulator's pace
-    # against the proxy's wall clock (emu-avr's time is simulated): on a loaded machine
-    # about 100 of 250; from contact on, every row has both angles
-    assert sum(finite) >= 50, sum(finite)
+    # against the proxy's wall clock (emu-avr's time is simulated), so read until 50 rows
+    # in contact; from contact on, every row has both angles
+    assert sum(finite) >= 50, (sum(finite), len(rows))
     first = finite.index(True)
     assert all(finite[first:])  # once in contact, every row has both angles
     for (p, _e, _m, rest), fin in zip(rows, finite, strict=True):
