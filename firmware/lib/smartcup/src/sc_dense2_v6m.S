@@ -8,20 +8,8 @@
  * Plain AAPCS, r4-r11 saved. */
 
 #if defined(__arm__) && defined(__ARM_ARCH_6M__)
-	.syntax unified
-	.thumb
-#if defined(__ARM_PCS_VFP)
-	.eabi_attribute 28, 1 /* Tag_ABI_VFP_args: links with hard-float objects */
-#endif
-	.section .text.sc_dense2_v6m, "ax", %progbits
-	.align 1
-#if !defined(__OPTIMIZE_SIZE__)
-	.p2align 2,,3 /* as GCC aligns functions at -O2 */
-#endif
-	.global sc_dense2_v6m
-	.thumb_func
-	.type sc_dense2_v6m, %function
-sc_dense2_v6m:
+#include "sc_asm_thumb.h" /* .syntax, .thumb, sc_thumb_func */
+	sc_thumb_func sc_dense2_v6m
 	push {r4, r5, r6, r7, lr}
 	mov r4, r8
 	mov r5, r9

@@ -32,11 +32,7 @@
 #include "sc_kernels.h" /* SC_DSP_BLOCKS */
 
 #if defined(__arm__) && defined(__ARM_FEATURE_DSP) && SC_DSP_BLOCKS
-	.syntax unified
-	.thumb
-#if defined(__ARM_PCS_VFP)
-	.eabi_attribute 28, 1 /* Tag_ABI_VFP_args: links with hard-float objects */
-#endif
+#include "sc_asm_thumb.h" /* .syntax, .thumb, sc_thumb_func */
 
 /* one group of four inputs for the four rows: weights of rows 0..3 in r6-r9 */
 .macro SC_GROUP4
@@ -60,12 +56,7 @@
 	smlad r3, r9, r11, r3
 .endm
 
-	.section .text.sc_layer_dsp_blk, "ax", %progbits
-	.p2align 2
-	.global sc_layer_dsp_blk
-	.thumb_func
-	.type sc_layer_dsp_blk, %function
-sc_layer_dsp_blk:
+	sc_thumb_func sc_layer_dsp_blk, 2
 	push {r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}	/* 48 bytes: 8-aligned */
 	mov r5, r0
 	add lr, r1, r2, lsl #1	/* end of the activations */
@@ -101,14 +92,9 @@ sc_layer_dsp_blk:
 	pop {r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, pc}
 	.size sc_layer_dsp_blk, .-sc_layer_dsp_blk
 
-	.section .text.sc_head2_dsp_blk, "ax", %progbits
-	.p2align 2
-	.global sc_head2_dsp_blk
-	.thumb_func
-	.type sc_head2_dsp_blk, %function
 /* registers: p = r0, a = r1, scratch r2, acc = r3, sums r4, r5, weight words r6, r7,
  * (a0, a2) = r8, (a1, a3) = r9, end of the activations = lr */
-sc_head2_dsp_blk:
+	sc_thumb_func sc_head2_dsp_blk, 2
 	push {r4, r5, r6, r7, r8, r9, r10, lr}	/* 32 bytes: 8-aligned */
 	add lr, r1, r2, lsl #1
 	ldm r0!, {r4, r5}	/* the two biases */

@@ -13,11 +13,7 @@
  * list end r12, sums r8-r11, lr = s of the next block. */
 
 #if defined(__arm__) && defined(__ARM_ARCH_6M__)
-	.syntax unified
-	.thumb
-#if defined(__ARM_PCS_VFP)
-	.eabi_attribute 28, 1 /* Tag_ABI_VFP_args: links with hard-float objects */
-#endif
+#include "sc_asm_thumb.h" /* .syntax, .thumb, sc_thumb_func */
 /* One neuron of a block's requantisation: t (r1..r4) = sum, M = r5, S = r6 (the s
  * pointer is in lr, the m pointer in r0), r7 scratch; k = the neuron (0..3), mo = the
  * byte offset of its multiplier, slow = the label of the reference fallback. */
@@ -58,15 +54,7 @@
 	b .Lv6m_b\k
 	.endm
 
-	.section .text.sc_layer4_v6m, "ax", %progbits
-	.align 1
-#if !defined(__OPTIMIZE_SIZE__)
-	.p2align 2,,3 /* as GCC aligns functions at -O2 */
-#endif
-	.global sc_layer4_v6m
-	.thumb_func
-	.type sc_layer4_v6m, %function
-sc_layer4_v6m:
+	sc_thumb_func sc_layer4_v6m
 	push {r3, r4, r5, r6, r7, lr}
 	mov r4, r8
 	mov r5, r9

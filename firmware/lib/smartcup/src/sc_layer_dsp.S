@@ -47,20 +47,8 @@
 #include "sc_kernels.h" /* SC_ACT_INTERLEAVED: the activation layout */
 
 #if defined(__arm__) && defined(__ARM_FEATURE_DSP)
-	.syntax unified
-	.thumb
-#if defined(__ARM_PCS_VFP)
-	.eabi_attribute 28, 1 /* Tag_ABI_VFP_args: links with hard-float objects */
-#endif
-	.section .text.sc_layer_dsp, "ax", %progbits
-	.align 1
-#if !defined(__OPTIMIZE_SIZE__)
-	.p2align 2,,3 /* as GCC aligns functions at -O2 */
-#endif
-	.global sc_layer_dsp
-	.thumb_func
-	.type sc_layer_dsp, %function
-sc_layer_dsp:
+#include "sc_asm_thumb.h" /* .syntax, .thumb, sc_thumb_func */
+	sc_thumb_func sc_layer_dsp
 	uxth r3, r3
 	tst r3, #3
 	bne 6f	/* n_in % 4 != 0: every row by sc_layer_dsp_rest */
