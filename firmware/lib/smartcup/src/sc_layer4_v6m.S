@@ -42,6 +42,21 @@
 .Lv6m_b\k:
 	.endm
 
+/* One list entry (q, off) at r7 (advanced) for the block's four rows, row pointers
+ * r0-r3, sums r8-r11: sum_i += w_i[off] * q; r4-r6 scratch. */
+	.macro sc_v6m_mac1 row, sum
+	ldrsb r6, [\row, r5]
+	muls r6, r4, r6
+	add \sum, r6
+	.endm
+	.macro sc_v6m_mac4
+	ldm r7!, {r4, r5}
+	sc_v6m_mac1 r0, r8
+	sc_v6m_mac1 r1, r9
+	sc_v6m_mac1 r2, r10
+	sc_v6m_mac1 r3, r11
+	.endm
+
 /* The out-of-line ends of neuron k: 0 (ReLU) or 32767 (the clamp). */
 	.macro sc_v6m_stubs t, k
 .Lv6m_z\k:
@@ -157,32 +172,8 @@
 	adds r3, r2, r4
 	add r7, sp, #32
 .Lv6m_mac:
-	ldm r7!, {r4, r5}
-	ldrsb r6, [r0, r5]
-	muls r6, r4, r6
-	add r8, r6
-	ldrsb r6, [r1, r5]
-	muls r6, r4, r6
-	add r9, r6
-	ldrsb r6, [r2, r5]
-	muls r6, r4, r6
-	add r10, r6
-	ldrsb r6, [r3, r5]
-	muls r6, r4, r6
-	add r11, r6
-	ldm r7!, {r4, r5}
-	ldrsb r6, [r0, r5]
-	muls r6, r4, r6
-	add r8, r6
-	ldrsb r6, [r1, r5]
-	muls r6, r4, r6
-	add r9, r6
-	ldrsb r6, [r2, r5]
-	muls r6, r4, r6
-	add r10, r6
-	ldrsb r6, [r3, r5]
-	muls r6, r4, r6
-	add r11, r6
+	sc_v6m_mac4
+	sc_v6m_mac4
 	cmp r7, r12
 	bne .Lv6m_mac
 	str r3, [sp, #0]	/* row 3 of this block */
