@@ -44,14 +44,12 @@
  */
 
 #if defined(__AVR__)
+#include "sc_asm_avr.h" /* sc_avr_func, sc_avr_push, sc_avr_pop */
 #include <avr/io.h>
 
 #define SC_AVR_LIST_BYTES 97 /* 3 * 32 + 1 */
 
-	.section .text.sc_dense_avr_small, "ax", @progbits
-	.global sc_dense_avr_small
-	.type sc_dense_avr_small, @function
-sc_dense_avr_small:
+	sc_avr_func sc_dense_avr_small
 	tst r16
 	breq 50f
 	tst r18
@@ -59,24 +57,7 @@ sc_dense_avr_small:
 50:
 	ret
 51:
-	push r2
-	push r3
-	push r4
-	push r5
-	push r6
-	push r7
-	push r8
-	push r9
-	push r10
-	push r11
-	push r12
-	push r13
-	push r14
-	push r15
-	push r16
-	push r17
-	push r28
-	push r29
+	sc_avr_push r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, r14, r15, r16, r17, r28, r29
 	movw r2, r24
 	mov r28, r18
 	mov r29, r16
@@ -282,24 +263,7 @@ sc_dense_avr_small:
 	dec r29
 	brne 41b
 40:
-	pop r29
-	pop r28
-	pop r17
-	pop r16
-	pop r15
-	pop r14
-	pop r13
-	pop r12
-	pop r11
-	pop r10
-	pop r9
-	pop r8
-	pop r7
-	pop r6
-	pop r5
-	pop r4
-	pop r3
-	pop r2
+	sc_avr_pop r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, r14, r15, r16, r17, r28, r29
 	ret
 	.size sc_dense_avr_small, . - sc_dense_avr_small
 #endif /* __AVR__ */

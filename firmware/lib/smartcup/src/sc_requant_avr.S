@@ -30,25 +30,10 @@
  */
 
 #if defined(__AVR__)
+#include "sc_asm_avr.h" /* sc_avr_func, sc_avr_push, sc_avr_pop */
 
-	.section .text.sc_requant_avr, "ax", @progbits
-	.global sc_requant_avr
-	.type sc_requant_avr, @function
-sc_requant_avr:
-	push r4
-	push r5
-	push r6
-	push r7
-	push r8
-	push r9
-	push r10
-	push r11
-	push r12
-	push r13
-	push r14
-	push r16
-	push r28
-	push r29
+	sc_avr_func sc_requant_avr
+	sc_avr_push r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, r14, r16, r28, r29
 	movw r26, r24	/* X = acc */
 	movw r28, r16	/* Y = out */
 	clr r14	/* zero (r1 is MUL's) */
@@ -187,20 +172,7 @@ sc_requant_avr:
 	rjmp 20b	/* beyond BRNE's reach */
 29:
 	clr r1
-	pop r29
-	pop r28
-	pop r16
-	pop r14
-	pop r13
-	pop r12
-	pop r11
-	pop r10
-	pop r9
-	pop r8
-	pop r7
-	pop r6
-	pop r5
-	pop r4
+	sc_avr_pop r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, r14, r16, r28, r29
 	ret
 	.size sc_requant_avr, . - sc_requant_avr
 #endif /* __AVR__ */
