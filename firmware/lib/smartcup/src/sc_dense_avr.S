@@ -49,6 +49,31 @@
 
 #define SC_AVR_LIST_BYTES 97 /* 3 * 32 + 1 */
 
+/* Z (r30, r31) += the next list byte, a gap (r7 = 0); r12 scratch. */
+	.macro sc_dense_avr_gap
+	ld r12, X+
+	add r30, r12
+	adc r31, r7
+	.endm
+
+/* One list entry (gap, lo(a_i), hi(a_i)) of pass (3): Z skips the gap, w' = the
+ * weight at Z (Z advanced), L += w' lo(a_i), H += w' hi(a_i). */
+	.macro sc_dense_avr_entry
+	sc_dense_avr_gap
+	lpm r24, Z+
+	subi r24, 0x80
+	ld r13, X+
+	ld r12, X+
+	mul r24, r13
+	add r4, r0
+	adc r25, r1
+	adc r18, r7
+	mul r24, r12
+	add r19, r0
+	adc r20, r1
+	adc r21, r7
+	.endm
+
 	sc_avr_func sc_dense_avr_small
 	tst r16
 	breq 50f
@@ -141,43 +166,13 @@
 	rjmp 25f
 	rjmp 24f
 21:
-	ld r12, X+	/* gap */
-	add r30, r12
-	adc r31, r7
-	lpm r24, Z+
-	subi r24, 0x80
-	ld r13, X+
-	ld r12, X+
-	mul r24, r13
-	add r4, r0
-	adc r25, r1
-	adc r18, r7
-	mul r24, r12
-	add r19, r0
-	adc r20, r1
-	adc r21, r7
+	sc_dense_avr_entry
 25:
-	ld r12, X+	/* gap */
-	add r30, r12
-	adc r31, r7
-	lpm r24, Z+
-	subi r24, 0x80
-	ld r13, X+
-	ld r12, X+
-	mul r24, r13
-	add r4, r0
-	adc r25, r1
-	adc r18, r7
-	mul r24, r12
-	add r19, r0
-	adc r20, r1
-	adc r21, r7
+	sc_dense_avr_entry
 24:
 	dec r17	/* pairs <= 16: negative after the last */
 	brpl 21b
-	ld r12, X+	/* the gap to the row's end */
-	add r30, r12
-	adc r31, r7
+	sc_dense_avr_gap	/* the gap to the row's end */
 	/* v = b + L + (H << 8) - corr modulo 2^32 (L, H < 2^24) in r4, r25, r18, r17;
 	 * LPM leaves the flags alone, so the carry chain runs through the loads */
 	movw r12, r30
