@@ -31,3 +31,18 @@
 	.type \name, %function
 \name:
 	.endm
+
+/*
+ * sc_dsp_mac4 SUM, W, T0, T1, A02, A13 (ARMv7E-M DSP): SUM += w0 a0 + w1 a1 + w2 a2
+ * + w3 a3 for one row's four int8 weights packed in W (w0 in the low byte) and four
+ * activations as halfword pairs A02 = (a0, a2), A13 = (a1, a3): SXTB16 of W gives
+ * (w0, w2), of W rotated by 8 (w1, w3), and SMLAD adds both products of a pair. T0 and
+ * T1 take the unpacked weights (either may be W itself, which is then overwritten;
+ * T0 may not be W).
+ */
+	.macro sc_dsp_mac4 sum, w, t0, t1, a02, a13
+	sxtb16 \t0, \w
+	smlad \sum, \t0, \a02, \sum
+	sxtb16 \t1, \w, ror #8
+	smlad \sum, \t1, \a13, \sum
+	.endm

@@ -38,22 +38,18 @@
 .macro SC_GROUP4
 	ldm r5!, {r6, r7, r8, r9}
 	ldm r4!, {r10, r11}
-	sxtb16 r12, r6
-	smlad r0, r12, r10, r0
-	sxtb16 r6, r6, ror #8
-	smlad r0, r6, r11, r0
-	sxtb16 r12, r7
-	smlad r1, r12, r10, r1
-	sxtb16 r7, r7, ror #8
-	smlad r1, r7, r11, r1
-	sxtb16 r12, r8
-	smlad r2, r12, r10, r2
-	sxtb16 r8, r8, ror #8
-	smlad r2, r8, r11, r2
-	sxtb16 r12, r9
-	smlad r3, r12, r10, r3
-	sxtb16 r9, r9, ror #8
-	smlad r3, r9, r11, r3
+	sc_dsp_mac4 r0, r6, r12, r6, r10, r11
+	sc_dsp_mac4 r1, r7, r12, r7, r10, r11
+	sc_dsp_mac4 r2, r8, r12, r8, r10, r11
+	sc_dsp_mac4 r3, r9, r12, r9, r10, r11
+.endm
+
+/* one group of four inputs for the two head rows: weights of rows 0, 1 in r6, r7 */
+.macro SC_GROUP2
+	ldm r0!, {r6, r7}
+	ldm r1!, {r8, r9}
+	sc_dsp_mac4 r4, r6, r2, r6, r8, r9
+	sc_dsp_mac4 r5, r7, r2, r7, r8, r9
 .endm
 
 	sc_thumb_func sc_layer_dsp_blk, 2
@@ -101,27 +97,9 @@
 	tst r2, #4
 	bne 3f
 2:
-	ldm r0!, {r6, r7}
-	ldm r1!, {r8, r9}
-	sxtb16 r2, r6
-	smlad r4, r2, r8, r4
-	sxtb16 r6, r6, ror #8
-	smlad r4, r6, r9, r4
-	sxtb16 r2, r7
-	smlad r5, r2, r8, r5
-	sxtb16 r7, r7, ror #8
-	smlad r5, r7, r9, r5
+	SC_GROUP2
 3:
-	ldm r0!, {r6, r7}
-	ldm r1!, {r8, r9}
-	sxtb16 r2, r6
-	smlad r4, r2, r8, r4
-	sxtb16 r6, r6, ror #8
-	smlad r4, r6, r9, r4
-	sxtb16 r2, r7
-	smlad r5, r2, r8, r5
-	sxtb16 r7, r7, ror #8
-	smlad r5, r7, r9, r5
+	SC_GROUP2
 	cmp r1, lr
 	bne 2b
 	stm r3, {r4, r5}

@@ -48,6 +48,21 @@
 
 #if defined(__arm__) && defined(__ARM_FEATURE_DSP)
 #include "sc_asm_thumb.h" /* .syntax, .thumb, sc_thumb_func */
+
+/* one group of four inputs for the block's four rows: rows 0 and 1 at r5 and r5 + r12,
+ * rows 2 and 3 at r6 and r6 + r12 (r12 = n_in, the row stride; r5 and r6 advance by the
+ * group's 4 bytes), activations (a0, a2) = r10, (a1, a3) = r11, scratch r8, r9 */
+.macro SC_ROWS4
+	ldr r8, [r5, r12]	/* row 1: w0..w3 */
+	sc_dsp_mac4 r1, r8, r9, r9, r10, r11
+	ldr r8, [r5], #4	/* row 0 */
+	sc_dsp_mac4 r0, r8, r9, r9, r10, r11
+	ldr r8, [r6, r12]	/* row 3 */
+	sc_dsp_mac4 r3, r8, r9, r9, r10, r11
+	ldr r8, [r6], #4	/* row 2 */
+	sc_dsp_mac4 r2, r8, r9, r9, r10, r11
+.endm
+
 	sc_thumb_func sc_layer_dsp
 	uxth r3, r3
 	tst r3, #3
@@ -85,26 +100,7 @@
 	bne 3f	/* an odd number of groups: the first one is the second half of a pass */
 2:
 	ldm r4!, {r10, r11}	/* (a0, a2), (a1, a3): the activations are interleaved */
-	ldr r8, [r5, r12]	/* row 1: w0..w3 */
-	sxtb16 r9, r8	/* (w0, w2) */
-	smlad r1, r9, r10, r1
-	sxtb16 r9, r8, ror #8	/* (w1, w3) */
-	smlad r1, r9, r11, r1
-	ldr r8, [r5], #4	/* row 0 */
-	sxtb16 r9, r8
-	smlad r0, r9, r10, r0
-	sxtb16 r9, r8, ror #8
-	smlad r0, r9, r11, r0
-	ldr r8, [r6, r12]	/* row 3 */
-	sxtb16 r9, r8
-	smlad r3, r9, r10, r3
-	sxtb16 r9, r8, ror #8
-	smlad r3, r9, r11, r3
-	ldr r8, [r6], #4	/* row 2 */
-	sxtb16 r9, r8
-	smlad r2, r9, r10, r2
-	sxtb16 r9, r8, ror #8
-	smlad r2, r9, r11, r2
+	SC_ROWS4
 #endif
 3:
 #if SC_ACT_INTERLEAVED
@@ -114,26 +110,7 @@
 	pkhbt r10, r8, r11, lsl #16
 	pkhtb r11, r11, r8, asr #16
 #endif
-	ldr r8, [r5, r12]	/* row 1: w0..w3 */
-	sxtb16 r9, r8	/* (w0, w2) */
-	smlad r1, r9, r10, r1
-	sxtb16 r9, r8, ror #8	/* (w1, w3) */
-	smlad r1, r9, r11, r1
-	ldr r8, [r5], #4	/* row 0 */
-	sxtb16 r9, r8
-	smlad r0, r9, r10, r0
-	sxtb16 r9, r8, ror #8
-	smlad r0, r9, r11, r0
-	ldr r8, [r6, r12]	/* row 3 */
-	sxtb16 r9, r8
-	smlad r3, r9, r10, r3
-	sxtb16 r9, r8, ror #8
-	smlad r3, r9, r11, r3
-	ldr r8, [r6], #4	/* row 2 */
-	sxtb16 r9, r8
-	smlad r2, r9, r10, r2
-	sxtb16 r9, r8, ror #8
-	smlad r2, r9, r11, r2
+	SC_ROWS4
 	cmp r4, r7
 #if SC_ACT_INTERLEAVED
 	bne 2b
