@@ -63,6 +63,25 @@
 	sc_dsp_mac4 r2, r8, r9, r9, r10, r11
 .endm
 
+/* The exits (their order differs by layout): SC_EXIT_RET, label 9, restores the
+ * registers, drops the pushed r0-r3 and returns; SC_EXIT_REST, label 10, hands the
+ * rows left (w, b) to sc_layer_dsp_rest as a tail call, label 6 before any push. */
+.macro SC_EXIT_RET
+9:
+	pop {r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}
+	add sp, sp, #16
+	bx lr
+.endm
+.macro SC_EXIT_REST
+10:
+	str r5, [sp, #40]	/* w and b of the rows left: the tail call's arguments */
+	str lr, [sp, #44]
+	pop {r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}
+	pop {r0, r1, r2, r3}
+6:
+	b sc_layer_dsp_rest
+.endm
+
 	sc_thumb_func sc_layer_dsp
 	uxth r3, r3
 	tst r3, #3
@@ -196,29 +215,11 @@
 	bne 11b
 	ldr r4, [sp, #60]
 	stm r4, {r0, r1}
-9:
-	pop {r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}
-	add sp, sp, #16
-	bx lr
-10:
-	str r5, [sp, #40]	/* w and b of the rows left: the tail call's arguments */
-	str lr, [sp, #44]
-	pop {r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}
-	pop {r0, r1, r2, r3}
-6:
-	b sc_layer_dsp_rest
+	SC_EXIT_RET
+	SC_EXIT_REST
 #else
-10:
-	str r5, [sp, #40]	/* w and b of the rows left: the tail call's arguments */
-	str lr, [sp, #44]
-	pop {r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}
-	pop {r0, r1, r2, r3}
-6:
-	b sc_layer_dsp_rest
-9:
-	pop {r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}
-	add sp, sp, #16
-	bx lr
+	SC_EXIT_REST
+	SC_EXIT_RET
 #endif
 7:	/* m == NULL: only acc advances */
 	str r4, [sp, #60]
