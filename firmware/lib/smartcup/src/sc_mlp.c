@@ -36,51 +36,32 @@ typedef struct {
     size_t pos;
 } sc_trace_t;
 
+/* One value into the trace: every value advances pos (so the caller learns the length
+ * the whole trace needs); only those below cap are stored. */
+static void trace_put(sc_trace_t *t, int32_t x)
+{
+    if (t->pos < t->cap) {
+        t->out[t->pos] = x;
+    }
+    t->pos++;
+}
+
 static void trace_put32(sc_trace_t *t, const int32_t *v, uint16_t n)
 {
     uint16_t i;
-    if (t == NULL) {
-        return;
-    }
-    for (i = 0; i < n; i++, t->pos++) {
-        if (t->pos < t->cap) {
-            t->out[t->pos] = v[i];
-        }
+    for (i = 0; t != NULL && i < n; i++) {
+        trace_put(t, v[i]);
     }
 }
 
-static void trace_put16(sc_trace_t *t, const int16_t *v, uint16_t n)
+/* n activations, traced in order; il: they are stored interleaved (SC_ACT_POS). */
+static void trace_put16(sc_trace_t *t, const int16_t *v, uint16_t n, uint8_t il)
 {
     uint16_t i;
-    if (t == NULL) {
-        return;
-    }
-    for (i = 0; i < n; i++, t->pos++) {
-        if (t->pos < t->cap) {
-            t->out[t->pos] = v[i];
-        }
+    for (i = 0; t != NULL && i < n; i++) {
+        trace_put(t, v[il ? SC_ACT_POS(i, n) : i]);
     }
 }
-
-#if SC_ACT_INTERLEAVED
-/* trace_put16 of interleaved activations (SC_ACT_POS): the trace is in order. */
-static void trace_put16_il(sc_trace_t *t, const int16_t *v, uint16_t n)
-{
-    uint16_t i;
-    if (t == NULL) {
-        return;
-    }
-    for (i = 0; i < n; i++, t->pos++) {
-        if (t->pos < t->cap) {
-            t->out[t->pos] = v[SC_ACT_POS(i, n)];
-        }
-    }
-}
-#define SC_TRACE_ACT(il, t, v, n)                                                          \
-    ((il) ? trace_put16_il((t), (v), (n)) : trace_put16((t), (v), (n)))
-#else
-#define SC_TRACE_ACT(il, t, v, n) trace_put16((t), (v), (n))
-#endif
 
 /* Inlined into each caller, so sc_mlp_predict (trace == NULL, fixed kernels) carries
  * neither the trace code nor indirect calls; an image that never calls sc_mlp_trace or
@@ -219,7 +200,7 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
         }
     }
     if (trace != NULL) {
-        SC_TRACE_ACT(il, trace, act[0], SC_MODEL_N_IN);
+        trace_put16(trace, act[0], SC_MODEL_N_IN, il);
     }
     if (flags != NULL) {
         *flags = envelope_bits(act[0], SC_MODEL_N_IN, -32768, 1u, 32767, SC_MLP_OOE_INPUT);
@@ -262,7 +243,7 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
             }
             cur ^= 1u;
             if (trace != NULL) {
-                SC_TRACE_ACT(il, trace, act[cur], n_out);
+                trace_put16(trace, act[cur], n_out, il);
             }
             if (flags != NULL) {
                 *flags |= envelope_bits(act[cur], n_out, 0, 0u, SC_ACT_MAX, SC_MLP_OOE_ACT);
