@@ -155,37 +155,42 @@ void test_protocol(void)
     /* bad lengths */
     {
         uint8_t p[256];
+        /* one frame each: the command, p[0] (the rest of p zero), the length, the error */
+        static const struct {
+            uint8_t cmd, p0;
+            uint16_t len;
+            uint8_t code;
+        } cases[] = {
+            {SC_CMD_INFO, 0, 1, SC_ERR_BAD_LENGTH},
+            {SC_CMD_TARE, 0, 2, SC_ERR_BAD_LENGTH},
+            {SC_CMD_TARE, 0, 15, SC_ERR_BAD_LENGTH},
+            {SC_CMD_PREDICT, 0, 0, SC_ERR_BAD_LENGTH},
+            {SC_CMD_PREDICT, 1, 16, SC_ERR_BAD_LENGTH},
+            {SC_CMD_PREDICT, 1, 18, SC_ERR_BAD_LENGTH},
+            {SC_CMD_PREDICT, 0, 1, SC_ERR_BAD_VALUE},
+            {SC_CMD_PREDICT, 15, 1 + 16 * 14, SC_ERR_BAD_VALUE},
+            {SC_CMD_SAMPLE, 0, 1, SC_ERR_BAD_LENGTH},
+            {SC_CMD_SET_SIM_PRESSURE, 0, 12, SC_ERR_BAD_LENGTH},
+            {SC_CMD_SET_FAULT, 0, 1, SC_ERR_BAD_LENGTH},
+            {SC_CMD_SELFTEST, 0, 1, SC_ERR_BAD_LENGTH},
+            {SC_CMD_STREAM_START, 0, 2, SC_ERR_BAD_LENGTH},
+            {SC_CMD_STREAM_START, 0, 1, SC_ERR_BAD_VALUE},
+            {SC_CMD_STREAM_STOP, 0, 1, SC_ERR_BAD_LENGTH},
+            {SC_CMD_TRACE, 0, 16, SC_ERR_BAD_LENGTH},
+            {SC_CMD_SET_DEADBAND, 0, 3, SC_ERR_BAD_LENGTH},
+            {SC_CMD_SET_RATE, 0, 1, SC_ERR_BAD_LENGTH},
+            {SC_CMD_SET_RATE, 0, 3, SC_ERR_BAD_LENGTH},
+            {SC_CMD_SET_MUX, 0, 4, SC_ERR_BAD_LENGTH},
+            {SC_CMD_SET_MUX, 0, 6, SC_ERR_BAD_LENGTH},
+            /* bad values */
+            {SC_CMD_TARE, 33, 1, SC_ERR_BAD_VALUE},
+            {SC_CMD_TARE, 0, 1, SC_ERR_BAD_VALUE},
+        };
         memset(p, 0, sizeof p);
-        expect_err(SC_CMD_INFO, p, 1, SC_ERR_BAD_LENGTH);
-        expect_err(SC_CMD_TARE, p, 2, SC_ERR_BAD_LENGTH);
-        expect_err(SC_CMD_TARE, p, 15, SC_ERR_BAD_LENGTH);
-        expect_err(SC_CMD_PREDICT, p, 0, SC_ERR_BAD_LENGTH);
-        p[0] = 1;
-        expect_err(SC_CMD_PREDICT, p, 16, SC_ERR_BAD_LENGTH);
-        expect_err(SC_CMD_PREDICT, p, 18, SC_ERR_BAD_LENGTH);
-        p[0] = 0;
-        expect_err(SC_CMD_PREDICT, p, 1, SC_ERR_BAD_VALUE);
-        p[0] = 15;
-        expect_err(SC_CMD_PREDICT, p, 1 + 16 * 14, SC_ERR_BAD_VALUE);
-        p[0] = 0;
-        expect_err(SC_CMD_SAMPLE, p, 1, SC_ERR_BAD_LENGTH);
-        expect_err(SC_CMD_SET_SIM_PRESSURE, p, 12, SC_ERR_BAD_LENGTH);
-        expect_err(SC_CMD_SET_FAULT, p, 1, SC_ERR_BAD_LENGTH);
-        expect_err(SC_CMD_SELFTEST, p, 1, SC_ERR_BAD_LENGTH);
-        expect_err(SC_CMD_STREAM_START, p, 2, SC_ERR_BAD_LENGTH);
-        expect_err(SC_CMD_STREAM_START, p, 1, SC_ERR_BAD_VALUE);
-        expect_err(SC_CMD_STREAM_STOP, p, 1, SC_ERR_BAD_LENGTH);
-        expect_err(SC_CMD_TRACE, p, 16, SC_ERR_BAD_LENGTH);
-        expect_err(SC_CMD_SET_DEADBAND, p, 3, SC_ERR_BAD_LENGTH);
-        expect_err(SC_CMD_SET_RATE, p, 1, SC_ERR_BAD_LENGTH);
-        expect_err(SC_CMD_SET_RATE, p, 3, SC_ERR_BAD_LENGTH);
-        expect_err(SC_CMD_SET_MUX, p, 4, SC_ERR_BAD_LENGTH);
-        expect_err(SC_CMD_SET_MUX, p, 6, SC_ERR_BAD_LENGTH);
-        /* bad values */
-        p[0] = 33;
-        expect_err(SC_CMD_TARE, p, 1, SC_ERR_BAD_VALUE);
-        p[0] = 0;
-        expect_err(SC_CMD_TARE, p, 1, SC_ERR_BAD_VALUE);
+        for (i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+            p[0] = cases[i].p0;
+            expect_err(cases[i].cmd, p, cases[i].len, cases[i].code);
+        }
         sc_put_i32(p, -1);
         expect_err(SC_CMD_TARE, p, 16, SC_ERR_BAD_VALUE);
         sc_put_i32(p, 0);
