@@ -41,6 +41,15 @@ static const char *first_data_line(char *buf, size_t cap)
     return NULL;
 }
 
+/* The line l (NULL: none found) is exactly want; on a difference both are printed. */
+static void check_line(const char *l, const char *want)
+{
+    CHECK(l && strcmp(l, want) == 0);
+    if (l && strcmp(l, want) != 0) {
+        fprintf(stderr, "got %s want %s", l, want);
+    }
+}
+
 void test_app(void)
 {
     char line[128];
@@ -95,10 +104,7 @@ void test_app(void)
         CHECK(l != NULL);
         sprintf(exp, "101325.0 100325.0 %lu.%lu 172368.9\r\n", (unsigned long)(q2 / 100u),
                 (unsigned long)(q2 % 100u / 10u + 1u));
-        CHECK(l && strcmp(l, exp) == 0);
-        if (l && strcmp(l, exp) != 0) {
-            fprintf(stderr, "got %s want %s", l, exp);
-        }
+        check_line(l, exp);
         /* 'e': the extended line, two decimals (no rounding), angles, status, state */
         t_feed_str("e");
         t_run_ms(8);
@@ -107,10 +113,7 @@ void test_app(void)
         l = first_data_line(line, sizeof line);
         sprintf(exp, "101325.00 100325.00 %lu.%02lu 172368.93 nan nan 4800 unknown 0\r\n",
                 (unsigned long)(q2 / 100u), (unsigned long)(q2 % 100u));
-        CHECK(l && strcmp(l, exp) == 0);
-        if (l && strcmp(l, exp) != 0) {
-            fprintf(stderr, "got %s want %s", l, exp);
-        }
+        check_line(l, exp);
         t_feed_str("e");
         t_run_ms(8);
     }
