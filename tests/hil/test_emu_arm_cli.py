@@ -47,6 +47,19 @@ def pid_alive(pid: int) -> bool:
         return False
 
 
+def stop_emulate(p: subprocess.Popen[str], qemu_pid: int, signum: int) -> str:
+    """Send ``signum`` to emulate: it exits 0 within 10 s and its QEMU within 5 s more.
+    Returns emulate's stderr."""
+    p.send_signal(signum)
+    _out, err = finish(p, 10)
+    assert p.returncode == 0, err
+    deadline = time.monotonic() + 5
+    while pid_alive(qemu_pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not pid_alive(qemu_pid), "QEMU is stopped with emulate"
+    return err
+
+
 @pytest.fixture()
 def emulate():
     procs: list[subprocess.Popen[str]] = []
@@ -83,24 +96,12 @@ def test_emulate_prints_url_first_and_stops_on_sigint(emulate):
     # a second client (the lab's code after ours) connects to the same URL
     with pr.Device(url, timeout=2.0) as d:
         assert d.ping(b"again") == b"again"
-    p.send_signal(signal.SIGINT)
-    finish(p, 10)
-    assert p.returncode == 0
-    deadline = time.monotonic() + 5
-    while pid_alive(qemu_pid) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert not pid_alive(qemu_pid), "QEMU is stopped with emulate"
+    stop_emulate(p, qemu_pid, signal.SIGINT)
 
 
 def test_emulate_stops_on_sigterm(emulate):
     p, _url, qemu_pid = emulate()
-    p.send_signal(signal.SIGTERM)
-    finish(p, 10)
-    assert p.returncode == 0
-    deadline = time.monotonic() + 5
-    while pid_alive(qemu_pid) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert not pid_alive(qemu_pid)
+    stop_emulate(p, qemu_pid, signal.SIGTERM)
 
 
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP])
@@ -110,13 +111,7 @@ def test_emulate_stops_on_a_signal_at_any_moment(emulate, signum):
     for delay in (0.0, 0.031, 0.35):
         p, _url, qemu_pid = emulate()
         time.sleep(delay)
-        p.send_signal(signum)
-        _out, err = finish(p, 10)
-        assert p.returncode == 0 and "emu-arm stopped" in err
-        deadline = time.monotonic() + 5
-        while pid_alive(qemu_pid) and time.monotonic() < deadline:
-            time.sleep(0.05)
-        assert not pid_alive(qemu_pid)
+        assert "emu-arm stopped" in stop_emulate(p, qemu_pid, signum)
 
 
 def test_verify_board_emu_arm_ci_size(run_cli, tmp_path):
