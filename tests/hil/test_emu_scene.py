@@ -74,15 +74,22 @@ def lab_client(url: str, n: int) -> list[tuple[list[float], float, float, list[s
     return rows
 
 
-@pytest.mark.parametrize("board", ["emu-arm", "emu-avr"])
-def test_lab_client_sees_angles_right_after_boot(board: str) -> None:
-    gen = _emulate("--board", board)
+
+def lab_rows(n: int, *args: str) -> list[tuple[list[float], float, float, list[str]]]:
+    """n rows of lab_client from a freshly started ``emulate *args``, stopped after."""
+    gen = _emulate(*args)
     url = next(gen)
     try:
-        rows = lab_client(url, 250)
+        rows = lab_client(url, n)
     finally:
         gen.close()
-    assert len(rows) == 250
+    assert len(rows) == n
+    return rows
+
+
+@pytest.mark.parametrize("board", ["emu-arm", "emu-avr"])
+def test_lab_client_sees_angles_right_after_boot(board: str) -> None:
+    rows = lab_rows(250, "--board", board)
     finite = [not math.isnan(e) and not math.isnan(m) for _, e, m, _ in rows]
     # the free rows before the scene's first injection depend on the emulator's pace
     # against the proxy's wall clock (emu-avr's time is simulated): on a loaded machine
@@ -98,13 +105,7 @@ def test_lab_client_sees_angles_right_after_boot(board: str) -> None:
 
 
 def test_free_scene_gives_no_angles() -> None:
-    gen = _emulate("--board", "emu-arm", "--scene", "free")
-    url = next(gen)
-    try:
-        rows = lab_client(url, 150)
-    finally:
-        gen.close()
-    assert len(rows) == 150
+    rows = lab_rows(150, "--board", "emu-arm", "--scene", "free")
     assert all(math.isnan(e) and math.isnan(m) and rest[1] == "free" for _, e, m, rest in rows)
 
 
