@@ -328,13 +328,29 @@ def test_cortex_m0plus_layer_equals_reference(opt: str) -> None:
         assert np.array_equal(q, _ref_requant(b, m, s))
 
 
+def _check_trace(a, im, g: np.ndarray) -> np.ndarray:
+    """On image ``a``, for every gauge vector of ``g``: sc_mlp_trace gives the Python
+    reference's trace of the integer model ``im`` (every intermediate, in order) and
+    sc_mlp_predict its angle. Returns the reference trace, one row per vector."""
+    from smartcup.fixedpoint.reference import mlp_forward
+
+    angle, want = mlp_forward(im, g, trace=True)
+    n = want.shape[1]
+    out = a.scratch + 0x100
+    for row, exp, exp_angle in zip(g, want, angle, strict=True):
+        a.write(a.scratch, struct.pack("<4i", *row))
+        a.write(out, bytes(4 * n))
+        assert a.call("sc_mlp_trace", [a.scratch, out, n], count=False).r0 == n
+        assert np.array_equal(np.frombuffer(a.read(out, 4 * n), dtype=np.int32), exp)
+        assert a.call("sc_mlp_predict", [a.scratch], count=False).r0 == int(exp_angle)
+    return want
+
+
 @pytest.mark.cross
 @pytest.mark.parametrize("opt", ["-O2", "-Os"])
 def test_cortex_m4_trace_equals_python(opt: str) -> None:
     """sc_mlp_trace on the M4 (whose layer kernel keeps the activations interleaved)
     gives every intermediate in order, equal to the Python reference's trace."""
-    from smartcup.fixedpoint.reference import mlp_forward
-
     model = models.bench_model()
     a = _arm_image("cortex-m4", model, [("trace", "sc_mlp_trace")], opt)
     rng = np.random.default_rng(RNG_SEED + 11)
@@ -342,15 +358,7 @@ def test_cortex_m4_trace_equals_python(opt: str) -> None:
         np.rint(models.bench_vectors_pa(model, 40, seed=6) * 100),
         rng.integers(-17236893, 17236894, (10, 4)),
     ]).astype(np.int64)
-    _, want = mlp_forward(int_model(model), g, trace=True)
-    n = want.shape[1]
-    out = a.scratch + 0x100
-    for row, exp in zip(g, want, strict=True):
-        a.write(a.scratch, struct.pack("<4i", *row))
-        a.write(out, bytes(4 * n))
-        assert a.call("sc_mlp_trace", [a.scratch, out, n], count=False).r0 == n
-        got = np.frombuffer(a.read(out, 4 * n), dtype=np.int32)
-        assert np.array_equal(got, exp)
+    _check_trace(a, int_model(model), g)
 
 
 def _input_edges(shifts: list[int]) -> np.ndarray:
@@ -383,7 +391,6 @@ def test_cortex_m_input_stage_equals_python(target: str, opt: str) -> None:
     import dataclasses
 
     from smartcup.codegen.render import header_meta, render_header
-    from smartcup.fixedpoint.reference import mlp_forward
 
     model = models.bench_model()
     base = int_model(model)
@@ -392,16 +399,8 @@ def test_cortex_m_input_stage_equals_python(target: str, opt: str) -> None:
         a = _arm_image(target, model, [("trace", "sc_mlp_trace")], opt,
                        header=render_header(im, header_meta(model)))
         g = _input_edges(shifts)
-        angle, want = mlp_forward(im, g, trace=True)
-        n = want.shape[1]
-        out = a.scratch + 0x100
-        for row, exp, exp_angle in zip(g, want, angle, strict=True):
-            a.write(a.scratch, struct.pack("<4i", *row))
-            a.write(out, bytes(4 * n))
-            assert a.call("sc_mlp_trace", [a.scratch, out, n], count=False).r0 == n
-            assert np.array_equal(np.frombuffer(a.read(out, 4 * n), dtype=np.int32), exp)
-            # sc_mlp_predict: its own input stage (the shifts folded at -O2)
-            assert a.call("sc_mlp_predict", [a.scratch], count=False).r0 == int(exp_angle)
+        # sc_mlp_predict runs its own input stage (the shifts folded at -O2)
+        want = _check_trace(a, im, g)
         assert {int(x) for x in want[:, :4].ravel()} >= {-32768, 32767}  # both saturate
 
 
@@ -413,7 +412,6 @@ def test_cortex_m4_dsp_blocks_equal_python() -> None:
     half), every intermediate of sc_mlp_trace and sc_mlp_predict's angle equal to the
     Python reference; a model without a stream runs sc_layer_dsp instead, also exact."""
     from smartcup.codegen.render import model_dsp_header
-    from smartcup.fixedpoint.reference import mlp_forward
 
     rng = np.random.default_rng(RNG_SEED + 13)
     for seed, hidden, blocks in ((21, (16, 32, 16), True), (22, (12, 8, 4), True),
@@ -426,15 +424,7 @@ def test_cortex_m4_dsp_blocks_equal_python() -> None:
             np.rint(models.bench_vectors_pa(model, 30, seed=seed) * 100),
             rng.integers(-17236893, 17236894, (10, 4)),
         ]).astype(np.int64)
-        angle, want = mlp_forward(int_model(model), g, trace=True)
-        n = want.shape[1]
-        out = a.scratch + 0x100
-        for row, exp, exp_angle in zip(g, want, angle, strict=True):
-            a.write(a.scratch, struct.pack("<4i", *row))
-            a.write(out, bytes(4 * n))
-            assert a.call("sc_mlp_trace", [a.scratch, out, n], count=False).r0 == n
-            assert np.array_equal(np.frombuffer(a.read(out, 4 * n), dtype=np.int32), exp)
-            assert a.call("sc_mlp_predict", [a.scratch], count=False).r0 == int(exp_angle)
+        _check_trace(a, int_model(model), g)
 
 
 @pytest.mark.cross
