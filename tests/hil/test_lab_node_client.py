@@ -12,6 +12,7 @@ import random
 import struct
 import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import pytest
@@ -112,6 +113,21 @@ def _check(node: LabNode, want: list[float], want_text: str,
         assert v == want
 
 
+@contextmanager
+def _lab_node(url: str) -> Iterator[tuple[serial.SerialBase, LabNode]]:
+    """The lab's node on a new connection to ``url``: input drained, streaming started
+    ('i', 's'), 40 ticks run; the port is closed after."""
+    ser = serial.serial_for_url(url, baudrate=115200, timeout=1, write_timeout=1)
+    try:
+        ser.reset_input_buffer()
+        node = LabNode(ser)
+        node.start()
+        node.run(40)
+        yield ser, node
+    finally:
+        ser.close()
+
+
 @pytest.fixture(params=[
     pytest.param("host", id="host"),
     pytest.param("emu-arm", id="emu-arm", marks=[pytest.mark.emu, pytest.mark.cross]),
@@ -135,26 +151,14 @@ def url(request: pytest.FixtureRequest) -> Iterator[str]:
 
 def test_the_lab_node_reads_every_data_line(url: str) -> None:
     # the lab's node connects to a board that has just booted (no command yet)
-    ser = serial.serial_for_url(url, baudrate=115200, timeout=1, write_timeout=1)
-    try:
-        ser.reset_input_buffer()
-        node = LabNode(ser)
-        node.start()
-        node.run(40)
+    with _lab_node(url) as (_ser, node):
         _check(node, [101325.0] * 4, "101325.0 101325.0 101325.0 101325.0\r\n")  # after boot
         node.stop()
-    finally:
-        ser.close()
     with pr.Device(url, timeout=2.0) as dev:
         dev.sync()
         dev.set_sim_pressure(P)
         assert not dev.info().extended_text
-    ser = serial.serial_for_url(url, baudrate=115200, timeout=1, write_timeout=1)
-    try:
-        ser.reset_input_buffer()
-        node = LabNode(ser)
-        node.start()
-        node.run(40)
+    with _lab_node(url) as (ser, node):
         rng = random.Random(18)
         # garbage while streaming: any byte but a text command (0x00 and frame starts
         # included), closed by a frame delimiter; the device answers nothing
@@ -169,8 +173,6 @@ def test_the_lab_node_reads_every_data_line(url: str) -> None:
         node.stop()
         _check(node, WANT, " ".join(f"{v:.1f}" for v in WANT) + "\r\n", [101325.0] * 4)
         assert len(node.published) >= 140
-    finally:
-        ser.close()
 
 
 def test_pca9548a_ports_set_by_set_mux_and_shown_by_status() -> None:
