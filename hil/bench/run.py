@@ -37,7 +37,7 @@ import struct
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -54,6 +54,9 @@ from smartcup.hil.bench.models import (
 from smartcup.hil.ccore import core_src_dir
 from smartcup.model.angles import wrapped_error_deg
 from smartcup.model.modelfile import MLPModel, predict_deg
+
+if TYPE_CHECKING:
+    from smartcup.hil.bench.armcount import ArmImage
 
 ARM_TARGETS = ("cortex-m4", "cortex-m0plus")
 PY_CHUNK = 16_384
@@ -221,6 +224,27 @@ def _pools(model: MLPModel, plan: Plan) -> dict[str, np.ndarray]:
     return {src: _cpa(source_pool_pa(model, src, plan.n_pool)) for src in plan.sources}
 
 
+def _arm_calls(a: ArmImage, fn: str, extra: list[int], g_cpa: np.ndarray, want: np.ndarray,
+               where: str, stack: bool) -> tuple[list[int], list[int | None], int]:
+    """``fn(vector, *extra)`` on image ``a`` for every gauge vector (cPa) of ``g_cpa``:
+    the per-call instruction counts and cycle estimates and, with ``stack``, the deepest
+    stack use (else 0). A result unlike the Python reference's ``want`` raises
+    MismatchError naming ``where`` and the vector's index."""
+    counts: list[int] = []
+    cycles: list[int | None] = []
+    used = 0
+    for k in range(len(g_cpa)):
+        a.write(a.scratch, struct.pack("<4i", *g_cpa[k]))
+        r = a.call(fn, [a.scratch, *extra], paint_stack=stack)
+        if stack:
+            used = max(used, a.stack_used())
+        if r.r0 != int(want[k]):
+            raise MismatchError(f"{where} {k} gave {r.r0}, the Python reference {int(want[k])}")
+        counts.append(r.instructions)
+        cycles.append(r.cycles_est)
+    return counts, cycles, used
+
+
 def bench_arm(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], None],
               cmsis_nn: Path | None = None) -> None:
     from smartcup.hil.bench.armcount import ArmImage
@@ -246,33 +270,16 @@ def bench_arm(model: MLPModel, plan: Plan, rows: Rows, log: Callable[[str], None
                 a = ArmImage(im.elf, timing=timing)
                 for what, fn, extra in (("eq1", "sc_eq1_predict", [0]),
                                         ("mlp", "sc_mlp_predict", [])):
+                    where = f"{tname} {opt} {impl} {fn}"
                     for src, g_pa in vecs.items():
-                        g_cpa = _cpa(g_pa)
                         want = ref[src][0] if what == "eq1" else ref[src][1]
-                        counts, cycles, stack = [], [], 0
-                        for k in range(len(g_cpa)):
-                            a.write(a.scratch, struct.pack("<4i", *g_cpa[k]))
-                            r = a.call(fn, [a.scratch, *extra], paint_stack=True)
-                            stack = max(stack, a.stack_used())
-                            if r.r0 != int(want[k]):
-                                raise MismatchError(
-                                    f"{tname} {opt} {impl} {fn}: {src} vector {k} gave {r.r0}, "
-                                    f"the Python reference {int(want[k])}")
-                            counts.append(r.instructions)
-                            cycles.append(r.cycles_est)
+                        counts, cycles, stack = _arm_calls(a, fn, extra, _cpa(g_pa), want,
+                                                           f"{where}: {src} vector", stack=True)
                         _arm_rows(rows, tname, opt, impl, what, src, counts, cycles, stack)
                     for src, g_cpa in pools.items():
                         want = pool_ref[src][0] if what == "eq1" else pool_ref[src][1]
-                        counts, cycles = [], []
-                        for k in range(len(g_cpa)):
-                            a.write(a.scratch, struct.pack("<4i", *g_cpa[k]))
-                            r = a.call(fn, [a.scratch, *extra])
-                            if r.r0 != int(want[k]):
-                                raise MismatchError(
-                                    f"{tname} {opt} {impl} {fn}: {src} pool vector {k} gave "
-                                    f"{r.r0}, the Python reference {int(want[k])}")
-                            counts.append(r.instructions)
-                            cycles.append(r.cycles_est)
+                        counts, cycles, _ = _arm_calls(a, fn, extra, g_cpa, want,
+                                                       f"{where}: {src} pool vector", stack=False)
                         _draw_rows(rows, tname, opt, impl, what, src, plan,
                                    {"instructions": counts, "cycles_est": cycles})
             peer_list: list[tuple[str, list[build.Source], str, list[Path]]] = []
