@@ -227,6 +227,18 @@ def _open_board(url: str) -> tuple[int, socket.socket | None]:
     return fd, None
 
 
+def _read_ready(read: Callable[..., bytes], *args: int) -> bytes | None:
+    """One non-blocking ``read(*args)`` of a link the selector reported: its bytes,
+    ``b""`` where the link closed or failed (EOF or OSError), None where nothing was
+    ready."""
+    try:
+        return read(*args)
+    except BlockingIOError:
+        return None
+    except OSError:
+        return b""
+
+
 class SceneProxy:
     """See the module docstring. ``transport``: ``tcp`` (serves socket://127.0.0.1:PORT)
     or ``pty`` (serves /dev/pts/N)."""
@@ -335,12 +347,9 @@ class SceneProxy:
             for key, _ev in sel.select(max(0.0, min(next_inject - time.monotonic(), 0.05))):
                 now = time.monotonic()
                 if key.data == "board":
-                    try:
-                        data = os.read(self.board_fd, 65536)
-                    except BlockingIOError:
+                    data = _read_ready(os.read, self.board_fd, 65536)
+                    if data is None:
                         continue
-                    except OSError:
-                        data = b""
                     if not data:
                         return  # the board's link closed: the emulator stopped
                     self._user_write(self.filter.feed(data, now))
@@ -358,16 +367,13 @@ class SceneProxy:
                     self._user_sock = conn
                     sel.register(conn, selectors.EVENT_READ, "user")
                 else:
-                    try:
-                        if key.data == "user":
-                            assert self._user_sock is not None
-                            data = self._user_sock.recv(65536)
-                        else:
-                            data = os.read(key.fd, 65536)
-                    except BlockingIOError:
+                    if key.data == "user":
+                        assert self._user_sock is not None
+                        data = _read_ready(self._user_sock.recv, 65536)
+                    else:
+                        data = _read_ready(os.read, key.fd, 65536)
+                    if data is None:
                         continue
-                    except OSError:
-                        data = b""
                     if not data:
                         if key.data == "user":
                             sel.unregister(key.fileobj)
