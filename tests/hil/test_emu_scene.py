@@ -52,7 +52,7 @@ def lab_client(url: str, n: int, until_angles: int = 0
     """The lab's way on the extended line: 'i', 'e' (the extended line), then 's',
     readline, split on spaces, float() of the first four fields (and here of fields 5-6,
     the angles); lines that do not parse are skipped. Reads ``n`` rows, or with
-    ``until_angles`` until that many rows have both angles (at most ``n`` rows)."""
+    ``until_angles`` until that many rows in a row have both angles (at most ``n``)."""
     ser = serial.serial_for_url(url, baudrate=115200, timeout=2.0)
     rows = []
     try:
@@ -79,14 +79,24 @@ def lab_client(url: str, n: int, until_angles: int = 0
     return rows
 
 
-@pytest.mark.parametrize("board", ["emu-arm", "emu-avr"])
-def test_lab_client_sees_angles_right_after_boot(board: str) -> None:
-    gen = _emulate("--board", board)
+def lab_rows(n: int, *args: str, until_angles: int = 0
+             ) -> list[tuple[list[float], float, float, list[str]]]:
+    """n rows of lab_client from a freshly started ``emulate *args``, stopped after (with
+    ``until_angles``: until that many rows with both angles)."""
+    gen = _emulate(*args)
     url = next(gen)
     try:
-        rows = lab_client(url, 2000, until_angles=50)
+        rows = lab_client(url, n, until_angles)
     finally:
         gen.close()
+    if not until_angles:
+        assert len(rows) == n
+    return rows
+
+
+@pytest.mark.parametrize("board", ["emu-arm", "emu-avr"])
+def test_lab_client_sees_angles_right_after_boot(board: str) -> None:
+    rows = lab_rows(2000, "--board", board, until_angles=50)
     finite = [not math.isnan(e) and not math.isnan(m) for _, e, m, _ in rows]
     # the free rows before the scene's first injection depend on the emulator's pace
     # against the proxy's wall clock (emu-avr's time is simulated), so read until 50 rows
@@ -102,13 +112,7 @@ def test_lab_client_sees_angles_right_after_boot(board: str) -> None:
 
 
 def test_free_scene_gives_no_angles() -> None:
-    gen = _emulate("--board", "emu-arm", "--scene", "free")
-    url = next(gen)
-    try:
-        rows = lab_client(url, 150)
-    finally:
-        gen.close()
-    assert len(rows) == 150
+    rows = lab_rows(150, "--board", "emu-arm", "--scene", "free")
     assert all(math.isnan(e) and math.isnan(m) and rest[1] == "free" for _, e, m, rest in rows)
 
 

@@ -44,14 +44,37 @@
  */
 
 #if defined(__AVR__)
+#include "sc_asm_avr.h" /* sc_avr_func, sc_avr_push, sc_avr_pop */
 #include <avr/io.h>
 
 #define SC_AVR_LIST_BYTES 97 /* 3 * 32 + 1 */
 
-	.section .text.sc_dense_avr_small, "ax", @progbits
-	.global sc_dense_avr_small
-	.type sc_dense_avr_small, @function
-sc_dense_avr_small:
+/* Z (r30, r31) += the next list byte, a gap (r7 = 0); r12 scratch. */
+	.macro sc_dense_avr_gap
+	ld r12, X+
+	add r30, r12
+	adc r31, r7
+	.endm
+
+/* One list entry (gap, lo(a_i), hi(a_i)) of pass (3): Z skips the gap, w' = the
+ * weight at Z (Z advanced), L += w' lo(a_i), H += w' hi(a_i). */
+	.macro sc_dense_avr_entry
+	sc_dense_avr_gap
+	lpm r24, Z+
+	subi r24, 0x80
+	ld r13, X+
+	ld r12, X+
+	mul r24, r13
+	add r4, r0
+	adc r25, r1
+	adc r18, r7
+	mul r24, r12
+	add r19, r0
+	adc r20, r1
+	adc r21, r7
+	.endm
+
+	sc_avr_func sc_dense_avr_small
 	tst r16
 	breq 50f
 	tst r18
@@ -59,24 +82,7 @@ sc_dense_avr_small:
 50:
 	ret
 51:
-	push r2
-	push r3
-	push r4
-	push r5
-	push r6
-	push r7
-	push r8
-	push r9
-	push r10
-	push r11
-	push r12
-	push r13
-	push r14
-	push r15
-	push r16
-	push r17
-	push r28
-	push r29
+	sc_avr_push r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, r14, r15, r16, r17, r28, r29
 	movw r2, r24
 	mov r28, r18
 	mov r29, r16
@@ -160,43 +166,13 @@ sc_dense_avr_small:
 	rjmp 25f
 	rjmp 24f
 21:
-	ld r12, X+	/* gap */
-	add r30, r12
-	adc r31, r7
-	lpm r24, Z+
-	subi r24, 0x80
-	ld r13, X+
-	ld r12, X+
-	mul r24, r13
-	add r4, r0
-	adc r25, r1
-	adc r18, r7
-	mul r24, r12
-	add r19, r0
-	adc r20, r1
-	adc r21, r7
+	sc_dense_avr_entry
 25:
-	ld r12, X+	/* gap */
-	add r30, r12
-	adc r31, r7
-	lpm r24, Z+
-	subi r24, 0x80
-	ld r13, X+
-	ld r12, X+
-	mul r24, r13
-	add r4, r0
-	adc r25, r1
-	adc r18, r7
-	mul r24, r12
-	add r19, r0
-	adc r20, r1
-	adc r21, r7
+	sc_dense_avr_entry
 24:
 	dec r17	/* pairs <= 16: negative after the last */
 	brpl 21b
-	ld r12, X+	/* the gap to the row's end */
-	add r30, r12
-	adc r31, r7
+	sc_dense_avr_gap	/* the gap to the row's end */
 	/* v = b + L + (H << 8) - corr modulo 2^32 (L, H < 2^24) in r4, r25, r18, r17;
 	 * LPM leaves the flags alone, so the carry chain runs through the loads */
 	movw r12, r30
@@ -282,24 +258,7 @@ sc_dense_avr_small:
 	dec r29
 	brne 41b
 40:
-	pop r29
-	pop r28
-	pop r17
-	pop r16
-	pop r15
-	pop r14
-	pop r13
-	pop r12
-	pop r11
-	pop r10
-	pop r9
-	pop r8
-	pop r7
-	pop r6
-	pop r5
-	pop r4
-	pop r3
-	pop r2
+	sc_avr_pop r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, r14, r15, r16, r17, r28, r29
 	ret
 	.size sc_dense_avr_small, . - sc_dense_avr_small
 #endif /* __AVR__ */

@@ -32,40 +32,27 @@
 #include "sc_kernels.h" /* SC_DSP_BLOCKS */
 
 #if defined(__arm__) && defined(__ARM_FEATURE_DSP) && SC_DSP_BLOCKS
-	.syntax unified
-	.thumb
-#if defined(__ARM_PCS_VFP)
-	.eabi_attribute 28, 1 /* Tag_ABI_VFP_args: links with hard-float objects */
-#endif
+#include "sc_asm_thumb.h" /* .syntax, .thumb, sc_thumb_func */
 
 /* one group of four inputs for the four rows: weights of rows 0..3 in r6-r9 */
 .macro SC_GROUP4
 	ldm r5!, {r6, r7, r8, r9}
 	ldm r4!, {r10, r11}
-	sxtb16 r12, r6
-	smlad r0, r12, r10, r0
-	sxtb16 r6, r6, ror #8
-	smlad r0, r6, r11, r0
-	sxtb16 r12, r7
-	smlad r1, r12, r10, r1
-	sxtb16 r7, r7, ror #8
-	smlad r1, r7, r11, r1
-	sxtb16 r12, r8
-	smlad r2, r12, r10, r2
-	sxtb16 r8, r8, ror #8
-	smlad r2, r8, r11, r2
-	sxtb16 r12, r9
-	smlad r3, r12, r10, r3
-	sxtb16 r9, r9, ror #8
-	smlad r3, r9, r11, r3
+	sc_dsp_mac4 r0, r6, r12, r6, r10, r11
+	sc_dsp_mac4 r1, r7, r12, r7, r10, r11
+	sc_dsp_mac4 r2, r8, r12, r8, r10, r11
+	sc_dsp_mac4 r3, r9, r12, r9, r10, r11
 .endm
 
-	.section .text.sc_layer_dsp_blk, "ax", %progbits
-	.p2align 2
-	.global sc_layer_dsp_blk
-	.thumb_func
-	.type sc_layer_dsp_blk, %function
-sc_layer_dsp_blk:
+/* one group of four inputs for the two head rows: weights of rows 0, 1 in r6, r7 */
+.macro SC_GROUP2
+	ldm r0!, {r6, r7}
+	ldm r1!, {r8, r9}
+	sc_dsp_mac4 r4, r6, r2, r6, r8, r9
+	sc_dsp_mac4 r5, r7, r2, r7, r8, r9
+.endm
+
+	sc_thumb_func sc_layer_dsp_blk, 2
 	push {r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}	/* 48 bytes: 8-aligned */
 	mov r5, r0
 	add lr, r1, r2, lsl #1	/* end of the activations */
@@ -101,41 +88,18 @@ sc_layer_dsp_blk:
 	pop {r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, pc}
 	.size sc_layer_dsp_blk, .-sc_layer_dsp_blk
 
-	.section .text.sc_head2_dsp_blk, "ax", %progbits
-	.p2align 2
-	.global sc_head2_dsp_blk
-	.thumb_func
-	.type sc_head2_dsp_blk, %function
 /* registers: p = r0, a = r1, scratch r2, acc = r3, sums r4, r5, weight words r6, r7,
  * (a0, a2) = r8, (a1, a3) = r9, end of the activations = lr */
-sc_head2_dsp_blk:
+	sc_thumb_func sc_head2_dsp_blk, 2
 	push {r4, r5, r6, r7, r8, r9, r10, lr}	/* 32 bytes: 8-aligned */
 	add lr, r1, r2, lsl #1
 	ldm r0!, {r4, r5}	/* the two biases */
 	tst r2, #4
 	bne 3f
 2:
-	ldm r0!, {r6, r7}
-	ldm r1!, {r8, r9}
-	sxtb16 r2, r6
-	smlad r4, r2, r8, r4
-	sxtb16 r6, r6, ror #8
-	smlad r4, r6, r9, r4
-	sxtb16 r2, r7
-	smlad r5, r2, r8, r5
-	sxtb16 r7, r7, ror #8
-	smlad r5, r7, r9, r5
+	SC_GROUP2
 3:
-	ldm r0!, {r6, r7}
-	ldm r1!, {r8, r9}
-	sxtb16 r2, r6
-	smlad r4, r2, r8, r4
-	sxtb16 r6, r6, ror #8
-	smlad r4, r6, r9, r4
-	sxtb16 r2, r7
-	smlad r5, r2, r8, r5
-	sxtb16 r7, r7, ror #8
-	smlad r5, r7, r9, r5
+	SC_GROUP2
 	cmp r1, lr
 	bne 2b
 	stm r3, {r4, r5}

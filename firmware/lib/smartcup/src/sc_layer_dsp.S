@@ -47,20 +47,42 @@
 #include "sc_kernels.h" /* SC_ACT_INTERLEAVED: the activation layout */
 
 #if defined(__arm__) && defined(__ARM_FEATURE_DSP)
-	.syntax unified
-	.thumb
-#if defined(__ARM_PCS_VFP)
-	.eabi_attribute 28, 1 /* Tag_ABI_VFP_args: links with hard-float objects */
-#endif
-	.section .text.sc_layer_dsp, "ax", %progbits
-	.align 1
-#if !defined(__OPTIMIZE_SIZE__)
-	.p2align 2,,3 /* as GCC aligns functions at -O2 */
-#endif
-	.global sc_layer_dsp
-	.thumb_func
-	.type sc_layer_dsp, %function
-sc_layer_dsp:
+#include "sc_asm_thumb.h" /* .syntax, .thumb, sc_thumb_func */
+
+/* one group of four inputs for the block's four rows: rows 0 and 1 at r5 and r5 + r12,
+ * rows 2 and 3 at r6 and r6 + r12 (r12 = n_in, the row stride; r5 and r6 advance by the
+ * group's 4 bytes), activations (a0, a2) = r10, (a1, a3) = r11, scratch r8, r9 */
+.macro SC_ROWS4
+	ldr r8, [r5, r12]	/* row 1: w0..w3 */
+	sc_dsp_mac4 r1, r8, r9, r9, r10, r11
+	ldr r8, [r5], #4	/* row 0 */
+	sc_dsp_mac4 r0, r8, r9, r9, r10, r11
+	ldr r8, [r6, r12]	/* row 3 */
+	sc_dsp_mac4 r3, r8, r9, r9, r10, r11
+	ldr r8, [r6], #4	/* row 2 */
+	sc_dsp_mac4 r2, r8, r9, r9, r10, r11
+.endm
+
+/* The exits (their order differs by layout): SC_EXIT_RET, label 9, restores the
+ * registers, drops the pushed r0-r3 and returns; SC_EXIT_REST, label 10, hands the
+ * rows left (w, b) to sc_layer_dsp_rest as a tail call, label 6 before any push. */
+.macro SC_EXIT_RET
+9:
+	pop {r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}
+	add sp, sp, #16
+	bx lr
+.endm
+.macro SC_EXIT_REST
+10:
+	str r5, [sp, #40]	/* w and b of the rows left: the tail call's arguments */
+	str lr, [sp, #44]
+	pop {r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}
+	pop {r0, r1, r2, r3}
+6:
+	b sc_layer_dsp_rest
+.endm
+
+	sc_thumb_func sc_layer_dsp
 	uxth r3, r3
 	tst r3, #3
 	bne 6f	/* n_in % 4 != 0: every row by sc_layer_dsp_rest */
@@ -97,26 +119,7 @@ sc_layer_dsp:
 	bne 3f	/* an odd number of groups: the first one is the second half of a pass */
 2:
 	ldm r4!, {r10, r11}	/* (a0, a2), (a1, a3): the activations are interleaved */
-	ldr r8, [r5, r12]	/* row 1: w0..w3 */
-	sxtb16 r9, r8	/* (w0, w2) */
-	smlad r1, r9, r10, r1
-	sxtb16 r9, r8, ror #8	/* (w1, w3) */
-	smlad r1, r9, r11, r1
-	ldr r8, [r5], #4	/* row 0 */
-	sxtb16 r9, r8
-	smlad r0, r9, r10, r0
-	sxtb16 r9, r8, ror #8
-	smlad r0, r9, r11, r0
-	ldr r8, [r6, r12]	/* row 3 */
-	sxtb16 r9, r8
-	smlad r3, r9, r10, r3
-	sxtb16 r9, r8, ror #8
-	smlad r3, r9, r11, r3
-	ldr r8, [r6], #4	/* row 2 */
-	sxtb16 r9, r8
-	smlad r2, r9, r10, r2
-	sxtb16 r9, r8, ror #8
-	smlad r2, r9, r11, r2
+	SC_ROWS4
 #endif
 3:
 #if SC_ACT_INTERLEAVED
@@ -126,26 +129,7 @@ sc_layer_dsp:
 	pkhbt r10, r8, r11, lsl #16
 	pkhtb r11, r11, r8, asr #16
 #endif
-	ldr r8, [r5, r12]	/* row 1: w0..w3 */
-	sxtb16 r9, r8	/* (w0, w2) */
-	smlad r1, r9, r10, r1
-	sxtb16 r9, r8, ror #8	/* (w1, w3) */
-	smlad r1, r9, r11, r1
-	ldr r8, [r5], #4	/* row 0 */
-	sxtb16 r9, r8
-	smlad r0, r9, r10, r0
-	sxtb16 r9, r8, ror #8
-	smlad r0, r9, r11, r0
-	ldr r8, [r6, r12]	/* row 3 */
-	sxtb16 r9, r8
-	smlad r3, r9, r10, r3
-	sxtb16 r9, r8, ror #8
-	smlad r3, r9, r11, r3
-	ldr r8, [r6], #4	/* row 2 */
-	sxtb16 r9, r8
-	smlad r2, r9, r10, r2
-	sxtb16 r9, r8, ror #8
-	smlad r2, r9, r11, r2
+	SC_ROWS4
 	cmp r4, r7
 #if SC_ACT_INTERLEAVED
 	bne 2b
@@ -231,29 +215,11 @@ sc_layer_dsp:
 	bne 11b
 	ldr r4, [sp, #60]
 	stm r4, {r0, r1}
-9:
-	pop {r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}
-	add sp, sp, #16
-	bx lr
-10:
-	str r5, [sp, #40]	/* w and b of the rows left: the tail call's arguments */
-	str lr, [sp, #44]
-	pop {r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}
-	pop {r0, r1, r2, r3}
-6:
-	b sc_layer_dsp_rest
+	SC_EXIT_RET
+	SC_EXIT_REST
 #else
-10:
-	str r5, [sp, #40]	/* w and b of the rows left: the tail call's arguments */
-	str lr, [sp, #44]
-	pop {r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}
-	pop {r0, r1, r2, r3}
-6:
-	b sc_layer_dsp_rest
-9:
-	pop {r3, r4, r5, r6, r7, r8, r9, r10, r11, lr}
-	add sp, sp, #16
-	bx lr
+	SC_EXIT_REST
+	SC_EXIT_RET
 #endif
 7:	/* m == NULL: only acc advances */
 	str r4, [sp, #60]
