@@ -24,8 +24,11 @@
  *           shift (X >= 2^24 >> 7), byte 2 after it, or X + 1 == 2^16 (bit 15 of
  *           (X + 1) >> 1, the carry rotated in): then 32767.
  *
+ * The sign byte of t is read first (LDD): for t < 0 the other bytes, m[j] and s[j]
+ * are not read, their pointers only advanced.
+ *
  * Registers: t = r8..r11, m = r12:r13, P = r4..r7 (bytes 0..3) and r24:r25 (bytes
- * 4..5), e = r16, zero = r14, count = r18:r19; X walks acc, Y walks out, Z reads m
+ * 4..5), e = r16, zero = r14, count = r18:r19; Y walks acc, X walks out, Z reads m
  * (pointer kept in r22:r23) and s (kept in r20:r21).
  */
 
@@ -34,18 +37,30 @@
 
 	sc_avr_func sc_requant_avr
 	sc_avr_push r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, r14, r16, r28, r29
-	movw r26, r24	/* X = acc */
-	movw r28, r16	/* Y = out */
+	movw r28, r24	/* Y = acc */
+	movw r26, r16	/* X = out */
 	clr r14	/* zero (r1 is MUL's) */
 	cp r18, r1
 	cpc r19, r1
 	brne 20f
 	rjmp 29f
 20:
-	ld r8, X+	/* t */
-	ld r9, X+
-	ld r10, X+
-	ld r11, X+
+	ldd r11, Y+3	/* the sign byte of t */
+	sbrs r11, 7
+	rjmp 21f
+	adiw r28, 4	/* t < 0: 0; acc, s and m past entry j */
+	subi r20, lo8(-1)
+	sbci r21, hi8(-1)
+	subi r22, lo8(-4)
+	sbci r23, hi8(-4)
+	clr r4
+	clr r5
+	rjmp 9f
+21:
+	ld r8, Y+	/* t >= 0 */
+	ld r9, Y+
+	ld r10, Y+
+	adiw r28, 1
 	movw r30, r20
 	lpm r16, Z+	/* e = s[j] */
 	movw r20, r30
@@ -54,10 +69,6 @@
 	lpm r13, Z+
 	adiw r30, 2
 	movw r22, r30
-	clr r4
-	clr r5
-	sbrc r11, 7
-	rjmp 9f	/* t < 0: 0 */
 	mul r8, r12
 	movw r4, r0
 	mul r10, r12
@@ -164,8 +175,8 @@
 7:
 	ror r4
 9:
-	st Y+, r4
-	st Y+, r5
+	st X+, r4
+	st X+, r5
 	subi r18, 1
 	sbci r19, 0
 	breq 29f
