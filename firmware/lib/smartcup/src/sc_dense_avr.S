@@ -20,7 +20,12 @@
  * ADD/ADC, LPM, SUBI, 2 x (MUL + ADD/ADC/ADC), two per loop pass: 23.5 cycles, against
  * 19.5 per MAC for every input; the break-even is 83 % nonzero).
  * Each row's sum b - corr + L + 256 H modulo 2^32 is the reference's int32 sum exactly
- * (the export proves it below 2^31 in magnitude), stored as its bits.
+ * (the export proves it below 2^31 in magnitude), stored as its bits. corr is folded
+ * into the accumulators' start: with cl = 128 (sum a & 1) and c = ceil(sum a / 2),
+ * -corr = cl - 256 c (sum a even: cl = 0 and 256 c = corr; odd: cl = 128 and
+ * 256 c = corr + 128), so L starts at cl (L stays below 128 + 32 * 255 * 255 < 2^24) and H at -c
+ * modulo 2^24 (H sits in bytes 1..3 of the 32-bit sum, so H is needed modulo 2^24
+ * only).
  *
  * A layer with a negative activation (the input layer) runs on the unsigned inputs
  * a_i = in_i + 32768 modulo 2^16 (the high byte XOR 0x80) and then subtracts
@@ -39,8 +44,8 @@
  *
  * Registers in (3): L = r4, r25, r18; H = r19, r20, r21; count = r17, w' = r24,
  * lo/hi = r13/r12, zero = r7, rows = r16, b = r22:r23, acc = r14:r15, pairs of list
- * entries = r5, list length 3 nnz + 1 = r6, corr = r8..r11; w = r2:r3, n_in = r28 and
- * n_out = r29 kept for (4).
+ * entries = r5, list length 3 nnz + 1 = r6, the start of L = r8 (cl) and of H =
+ * r9..r11 (-c); w = r2:r3, n_in = r28 and n_out = r29 kept for (4).
  */
 
 #if defined(__AVR__)
@@ -142,7 +147,16 @@
 	lsr r11
 	ror r10
 	ror r9
-	ror r8
+	ror r8	/* corr = 128 sum a: cl = r8, floor(sum a / 2) = r9..r11 */
+	clr r12	/* r9..r11 = -c = -floor(sum a / 2) - (sum a & 1) modulo 2^24 */
+	clr r13
+	mov r0, r8
+	lsl r0	/* C = sum a & 1, r0 = 0 */
+	sbc r0, r9
+	sbc r12, r10
+	sbc r13, r11
+	mov r9, r0
+	movw r10, r12
 	mov r5, r6
 	lsr r5	/* pairs of entries; an odd one first */
 	mov r18, r6
@@ -155,12 +169,11 @@
 	movw r30, r24
 	clr r7
 22:
-	clr r4
+	mov r4, r8	/* L = cl, H = -c */
 	clr r25
 	clr r18
-	clr r19
-	clr r20
-	clr r21
+	mov r19, r9
+	movw r20, r10
 	mov r17, r5
 	sbrs r6, 0	/* 3 nnz + 1 is odd iff nnz is even */
 	rjmp 25f
@@ -173,7 +186,7 @@
 	dec r17	/* pairs <= 16: negative after the last */
 	brpl 21b
 	sc_dense_avr_gap	/* the gap to the row's end */
-	/* v = b + L + (H << 8) - corr modulo 2^32 (L, H < 2^24) in r4, r25, r18, r17;
+	/* v = b + L + (H << 8) modulo 2^32 (L < 2^24) in r4, r25, r18, r17;
 	 * LPM leaves the flags alone, so the carry chain runs through the loads */
 	movw r12, r30
 	movw r30, r22
@@ -189,10 +202,6 @@
 	add r25, r19
 	adc r18, r20
 	adc r17, r21
-	sub r4, r8
-	sbc r25, r9
-	sbc r18, r10
-	sbc r17, r11
 	movw r30, r14
 	st Z+, r4
 	st Z+, r25
