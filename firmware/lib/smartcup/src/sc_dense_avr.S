@@ -43,9 +43,9 @@
  * sum stored with Z swapped out for a moment; (4) the flip correction.
  *
  * Registers in (3): L = r4, r25, r18; H = r19, r20, r21; count = r17, w' = r24,
- * lo/hi = r13/r12, zero = r7, rows = r16, b = r22:r23, acc = r14:r15, pairs of list
+ * lo/hi = r13/r12, zero = r7, rows = r16, b = r22:r23, acc = Y (r28:r29), pairs of list
  * entries = r5, list length 3 nnz + 1 = r6, the start of L = r8 (cl) and of H =
- * r9..r11 (-c); w = r2:r3, n_in = r28 and n_out = r29 kept for (4).
+ * r9..r11 (-c); w = r2:r3, n_in = r14 and n_out = r15 kept for (4).
  */
 
 #if defined(__AVR__)
@@ -89,8 +89,9 @@
 51:
 	sc_avr_push r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, r14, r15, r16, r17, r28, r29
 	movw r2, r24
-	mov r28, r18
-	mov r29, r16
+	movw r28, r14	/* Y = acc */
+	mov r14, r18
+	mov r15, r16
 	/* (1) flip */
 	clr r13
 	ldi r17, 0x80
@@ -202,12 +203,10 @@
 	add r25, r19
 	adc r18, r20
 	adc r17, r21
-	movw r30, r14
-	st Z+, r4
-	st Z+, r25
-	st Z+, r18
-	st Z+, r17
-	movw r14, r30
+	st Y+, r4
+	st Y+, r25
+	st Y+, r18
+	st Y+, r17
 	movw r30, r12
 	sub r26, r6	/* X back to the list */
 	sbc r27, r7
@@ -226,22 +225,22 @@
 	out _SFR_IO_ADDR(SPH), r27
 	out _SFR_IO_ADDR(SREG), r0
 	out _SFR_IO_ADDR(SPL), r26
-	/* (4) the flip correction: Z = w, X = acc (r14:r15 - 4 n_out), rows = r29 */
+	/* (4) the flip correction: Z = w, X = acc (Y - 4 n_out), rows = r15 */
 	brtc 40f
 	movw r30, r2
-	mov r24, r29
+	mov r24, r15
 	clr r25
 	lsl r24
 	rol r25
 	lsl r24
 	rol r25
-	movw r26, r14
+	movw r26, r28
 	sub r26, r24
 	sbc r27, r25
 41:
 	clr r18	/* sw = r18:r19 */
 	clr r19
-	mov r17, r28
+	mov r17, r14
 42:
 	lpm r24, Z+
 	add r18, r24
@@ -264,7 +263,7 @@
 	ld r17, X
 	sbc r17, r19
 	st X+, r17
-	dec r29
+	dec r15
 	brne 41b
 40:
 	sc_avr_pop r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, r14, r15, r16, r17, r28, r29
