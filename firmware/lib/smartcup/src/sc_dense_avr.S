@@ -34,7 +34,8 @@
  * (sw & 1) << 7 and bytes 2..3 floor(sw / 2) (ASR/ROR), with the borrow carried up
  * (LD/ST keep the flags).
  *
- * Passes: (1) flip = 0x80 if any input is negative (kept in T for (4)); (2) the list,
+ * Passes: (1) = (2) with flip = 0, the high bytes ORed meanwhile: if any input is
+ * negative, (2) again with flip = 0x80 (T set for (4)); (2) the list,
  * for each nonzero a_i in order (gap, lo(a_i), hi(a_i)) with gap the zero inputs since
  * the previous one, then the gap to the row's end, and corr (sum a <= 32 * 65535 <
  * 2^21, summed into bytes 1..3, i.e. 256 * sum a, then halved: no bit is lost, byte 0
@@ -92,19 +93,9 @@
 	movw r28, r14	/* Y = acc */
 	mov r14, r18
 	mov r15, r16
-	/* (1) flip */
-	clr r13
-	ldi r17, 0x80
-	movw r30, r20
-	mov r19, r18
-30:
-	ldd r0, Z+1
-	adiw r30, 2
-	sbrc r0, 7
-	mov r13, r17
-	dec r19
-	brne 30b
-	bst r13, 7
+	clr r13	/* (1): flip = 0, T clear */
+	clt
+	movw r4, r20	/* in, for a second (2) */
 	/* the list below the stack pointer */
 	in r26, _SFR_IO_ADDR(SPL)
 	in r27, _SFR_IO_ADDR(SPH)
@@ -116,16 +107,20 @@
 	out _SFR_IO_ADDR(SREG), r0
 	out _SFR_IO_ADDR(SPL), r26
 	adiw r26, 1
-	/* (2) the list and corr; nnz = r6, gap = r19 */
-	movw r30, r20
+	/* (2) the list and corr; nnz = r6, gap = r19, the high bytes ORed = r12 */
+38:
+	movw r30, r4
 	clr r8
 	clr r9
 	movw r10, r8
 	clr r6
 	clr r19
+	clr r12
+	mov r18, r14
 1:
 	ld r20, Z+
 	ld r21, Z+
+	or r12, r21
 	eor r21, r13
 	cp r20, r1
 	cpc r21, r1
@@ -145,6 +140,16 @@
 	dec r18
 	brne 1b
 	st X, r19
+	brts 39f	/* (2) done with flip = 0x80 */
+	sbrs r12, 7
+	rjmp 39f	/* no input negative: flip = 0 */
+	set	/* (2) again with flip = 0x80 */
+	bld r13, 7
+	in r26, _SFR_IO_ADDR(SPL)
+	in r27, _SFR_IO_ADDR(SPH)
+	adiw r26, 1
+	rjmp 38b
+39:
 	lsr r11
 	ror r10
 	ror r9
