@@ -17,8 +17,8 @@
  * About half the hidden activations are 0 (ReLU), and a zero input adds nothing to L,
  * H or sum a: the nonzero inputs are listed once per layer, each with the number of
  * weights to skip before it, and every row runs over the list only (per MAC: 3 x LD,
- * ADD/ADC, LPM, SUBI, 2 x (MUL + ADD/ADC/ADC), two per loop pass: 23.5 cycles, against
- * 19.5 per MAC for every input; the break-even is 83 % nonzero).
+ * ADD/ADC, LPM, SUBI, 2 x (MUL + ADD/ADC/ADC), four per loop pass: 22.75 cycles, against
+ * 19.5 per MAC for every input; the break-even is 86 % nonzero).
  * Each row's sum b - corr + L + 256 H modulo 2^32 is the reference's int32 sum exactly
  * (the export proves it below 2^31 in magnitude), stored as its bits. corr is folded
  * into the accumulators' start: with cl = 128 (sum a & 1) and c = ceil(sum a / 2),
@@ -44,7 +44,7 @@
  * sum stored with Z swapped out for a moment; (4) the flip correction.
  *
  * Registers in (3): L = r4, r25, r18; H = r19, r20, r21; count = r17, w' = r24,
- * lo/hi = r13/r12, zero = r7, rows = r16, b = r22:r23, acc = Y (r28:r29), pairs of list
+ * lo/hi = r13/r12, zero = r7, rows = r16, b = r22:r23, acc = Y (r28:r29), groups of four list
  * entries = r5, list length 3 nnz + 1 = r6, the start of L = r8 (cl) and of H =
  * r9..r11 (-c); w = r2:r3, n_in = r14 and n_out = r15 kept for (4).
  */
@@ -164,7 +164,8 @@
 	mov r9, r0
 	movw r10, r12
 	mov r5, r6
-	lsr r5	/* pairs of entries; an odd one first */
+	lsr r5
+	lsr r5	/* groups of four entries; the nnz mod 4 others first */
 	mov r18, r6
 	add r18, r18
 	add r6, r18	/* 3 nnz */
@@ -181,15 +182,27 @@
 	mov r19, r9
 	movw r20, r10
 	mov r17, r5
-	sbrs r6, 0	/* 3 nnz + 1 is odd iff nnz is even */
-	rjmp 25f
+	/* enter after 4 - (nnz mod 4) entries: 3 nnz + 1 modulo 4 is 1, 0, 3, 2 for nnz
+	 * modulo 4 = 0, 1, 2, 3 */
+	sbrc r6, 1
+	rjmp 28f
+	sbrc r6, 0
 	rjmp 24f
+	rjmp 27f
+28:
+	sbrc r6, 0
+	rjmp 25f
+	rjmp 26f
 21:
+	sc_dense_avr_entry
+26:
 	sc_dense_avr_entry
 25:
 	sc_dense_avr_entry
+27:
+	sc_dense_avr_entry
 24:
-	dec r17	/* pairs <= 16: negative after the last */
+	dec r17	/* groups <= 8: negative after the last */
 	brpl 21b
 	sc_dense_avr_gap	/* the gap to the row's end */
 	/* v = b + L + (H << 8) modulo 2^32 (L < 2^24) in r4, r25, r18, r17;
