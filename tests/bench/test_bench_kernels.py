@@ -512,11 +512,15 @@ def test_avr_kernels_equal_reference() -> None:
     rng = np.random.default_rng(RNG_SEED + 4)
     cases = _layer_cases(rng, 9)  # RAM: the inputs and results live in .data/.bss
     # sc_dense_avr_small's list of nonzero inputs: empty, full (32, the capacity), zeros
-    # at both ends, -32768 (0 after the flip), one input; 33 inputs go to sc_dense_ref
+    # at both ends, -32768 (0 after the flip), one input, 3, 5 and 6 nonzero inputs (each
+    # entry point of the four-entry loop), the only negative input last (the list built
+    # again with the flip); 33 inputs go to sc_dense_ref
     for n_in, n_out, a in [
         (16, 5, np.zeros(16)), (32, 3, rng.integers(1, 32768, 32)),
         (7, 4, [0, 0, 5, 0, 32767, 0, 0]), (6, 3, [-32768, 0, 9, -32768, -1, 0]),
-        (1, 2, [-3]), (1, 1, [0]), (33, 2, rng.integers(0, 32768, 33)),
+        (1, 2, [-3]), (1, 1, [0]), (5, 2, [7, 8, 9, 0, 0]),
+        (8, 3, [1, 2, 3, 4, 5, 0, 0, 0]), (9, 3, [1, 0, 2, 3, 0, 0, 4, 5, 6]),
+        (5, 2, [100, 200, 0, 300, -5]), (33, 2, rng.integers(0, 32768, 33)),
     ]:
         cases.append((rng.integers(-128, 128, (n_out, n_in)).astype(np.int8),
                       rng.integers(-(2**28), 2**28, n_out).astype(np.int32),
