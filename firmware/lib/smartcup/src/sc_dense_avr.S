@@ -23,9 +23,9 @@
  * (the export proves it below 2^31 in magnitude), stored as its bits. corr is folded
  * into the accumulators' start: with cl = 128 (sum a & 1) and c = ceil(sum a / 2),
  * -corr = cl - 256 c (sum a even: cl = 0 and 256 c = corr; odd: cl = 128 and
- * 256 c = corr + 128), so L starts at cl (L stays below 128 + 32 * 255 * 255 < 2^24) and H at -c
- * modulo 2^24 (H sits in bytes 1..3 of the 32-bit sum, so H is needed modulo 2^24
- * only).
+ * 256 c = corr + 128), so L starts at cl (L stays below 128 + 32 * 255 * 255 < 2^24)
+ * and H at -c modulo 2^24 (H sits in bytes 1..3 of the 32-bit sum, so H is needed
+ * modulo 2^24 only).
  *
  * A layer with a negative activation (the input layer) runs on the unsigned inputs
  * a_i = in_i + 32768 modulo 2^16 (the high byte XOR 0x80) and then subtracts
@@ -40,12 +40,12 @@
  * the previous one, then the gap to the row's end, and corr (sum a <= 32 * 65535 <
  * 2^21, summed into bytes 1..3, i.e. 256 * sum a, then halved: no bit is lost, byte 0
  * gets bit 0); (3) the rows: Z walks the weights of all rows in order (contiguous,
- * row-major), skipping the gaps; X the list (reset per row); the bias is read and the
- * sum stored with Z swapped out for a moment; (4) the flip correction.
+ * row-major), skipping the gaps; X the list (reset per row); the bias is read with Z
+ * swapped out for a moment, the sum stored through Y; (4) the flip correction.
  *
  * Registers in (3): L = r4, r25, r18; H = r19, r20, r21; count = r17, w' = r24,
- * lo/hi = r13/r12, zero = r7, rows = r16, b = r22:r23, acc = Y (r28:r29), groups of four list
- * entries = r5, list length 3 nnz + 1 = r6, the start of L = r8 (cl) and of H =
+ * lo/hi = r13/r12, zero = r7, rows = r16, b = r22:r23, acc = Y (r28:r29), groups of
+ * four list entries = r5, list length 3 nnz + 1 = r6, the start of L = r8 (cl) and of H =
  * r9..r11 (-c); w = r2:r3, n_in = r14 and n_out = r15 kept for (4).
  */
 
