@@ -57,3 +57,40 @@ def lab_mat_log(tmp_path: Path) -> Path:
     mat = tmp_path / "log_xoffset_8_theta_45.mat"
     sio.savemat(mat, {"pressure": {"data": data, "columns": cols}})
     return mat
+
+
+@pytest.fixture()
+def unseen_cups_check(tmp_path, run_cli):
+    """``check(model_path)``: on 4 simulated cups of the training ranges (seed 2), the MLP
+    is below eq. 1 on average, the integer MLP within 0.1 deg RMSE of the float one on every
+    cup, the out-of-envelope flag on at most 2 % of rows, and the host C core gives the
+    integer reference's angles and flags."""
+    import json
+
+    import numpy as np
+
+    from smartcup.dataset.table import load_dataset
+    from smartcup.fixedpoint import reference as ref
+    from smartcup.fixedpoint.quantize import int_model
+    from smartcup.hil.ccore import load_core
+    from smartcup.model.modelfile import load_model
+
+    def check(path) -> None:
+        data = tmp_path / "unseen.csv"
+        assert run_cli("simulate", "--cups", "4", "--seed", "2", "--yaw-step", "10",
+                       "--samples-per-pose", "2", "--out", data)[0] == 0
+        out = tmp_path / "e.json"
+        assert run_cli("evaluate", "--model", path, "--data", data, "--split", "cup",
+                       "--methods", "model_based,mlp,mlp_int", "--json", out)[0] == 0
+        j = json.loads(out.read_text())["methods"]
+        mlp, eq1, it = (j[m]["rmse_deg_by_cup"] for m in ("mlp", "model_based", "mlp_int"))
+        assert sum(mlp.values()) < sum(eq1.values())
+        assert all(abs(it[c] - mlp[c]) < 0.1 for c in mlp)
+        g = ref.pa_to_cpa(load_dataset(data).gauge_pa)
+        im = int_model(load_model(path))
+        angle, flags = ref.mlp_predict_flags(im, g)
+        assert np.count_nonzero(flags) <= 0.02 * len(g)
+        c_angle, c_flags = load_core(im).predict_flags(g)
+        assert np.array_equal(c_angle, angle) and np.array_equal(c_flags, flags)
+
+    return check

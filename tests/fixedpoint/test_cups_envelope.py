@@ -100,15 +100,13 @@ def test_default_header_bytes_unchanged(repo_root, im):
     assert text == (repo_root / "firmware" / "include" / "smartcup_model.h").read_text()
 
 
-def test_cups_model_on_unseen_cups(tmp_path, run_cli):
+def test_cups_model_on_unseen_cups(unseen_cups_check):
     """The committed cups model: bit-exact on the host C core, inside its envelope on unseen
     cups of the training ranges, within 0.1 deg of its float RMSE, and below eq. 1 on
     average over them (a small deterministic sample of the documented measurement)."""
-    import json
     from pathlib import Path
 
     import smartcup
-    from smartcup.hil.ccore import load_core
 
     path = Path(smartcup.__file__).parent / "data" / "cups_model.json"
     model = load_model(path)
@@ -120,21 +118,4 @@ def test_cups_model_on_unseen_cups(tmp_path, run_cli):
     assert model.training["aug_gain_sigma"] == 0.1
     assert (model.training["epochs"], model.training["batch_size"],
             model.training["lr"]) == (30, 256, 3e-3)
-    data = tmp_path / "unseen.csv"
-    assert run_cli("simulate", "--cups", "4", "--seed", "2", "--yaw-step", "10",
-                   "--samples-per-pose", "2", "--out", data)[0] == 0
-    out = tmp_path / "e.json"
-    assert run_cli("evaluate", "--model", path, "--data", data, "--split", "cup",
-                   "--methods", "model_based,mlp,mlp_int", "--json", out)[0] == 0
-    j = json.loads(out.read_text())["methods"]
-    mlp, eq1, it = (j[m]["rmse_deg_by_cup"] for m in ("mlp", "model_based", "mlp_int"))
-    assert sum(mlp.values()) < sum(eq1.values())
-    assert all(abs(it[c] - mlp[c]) < 0.1 for c in mlp)
-    from smartcup.dataset.table import load_dataset
-
-    g = ref.pa_to_cpa(load_dataset(data).gauge_pa)
-    im = int_model(model)
-    angle, flags = ref.mlp_predict_flags(im, g)
-    assert np.count_nonzero(flags) <= 0.02 * len(g)
-    c_angle, c_flags = load_core(im).predict_flags(g)
-    assert np.array_equal(c_angle, angle) and np.array_equal(c_flags, flags)
+    unseen_cups_check(path)

@@ -6,19 +6,12 @@ documented measurement)."""
 
 from __future__ import annotations
 
-import json
-
-import numpy as np
-
-from smartcup.fixedpoint import reference as ref
-from smartcup.fixedpoint.quantize import int_model, quantize
+from smartcup.fixedpoint.quantize import quantize
 from smartcup.model.modelfile import load_model
 from smartcup.paths import data_dir
 
 
-def test_candidate_model_recipe_and_integer_path(tmp_path, run_cli):
-    from smartcup.dataset.table import load_dataset
-    from smartcup.hil.ccore import load_core
+def test_candidate_model_recipe_and_integer_path(unseen_cups_check):
 
     path = data_dir() / "candidate_model.json"
     model = load_model(path)
@@ -33,19 +26,4 @@ def test_candidate_model_recipe_and_integer_path(tmp_path, run_cli):
     assert (t["split"], t["epochs"], t["batch_size"], t["lr"], t["snap_epochs"]) == (
         "cup", 60, 256, 3e-3, 2)
     assert "aug_gain_sigma" not in t
-    data = tmp_path / "unseen.csv"
-    assert run_cli("simulate", "--cups", "4", "--seed", "2", "--yaw-step", "10",
-                   "--samples-per-pose", "2", "--out", data)[0] == 0
-    out = tmp_path / "e.json"
-    assert run_cli("evaluate", "--model", path, "--data", data, "--split", "cup",
-                   "--methods", "model_based,mlp,mlp_int", "--json", out)[0] == 0
-    j = json.loads(out.read_text())["methods"]
-    mlp, eq1, it = (j[m]["rmse_deg_by_cup"] for m in ("mlp", "model_based", "mlp_int"))
-    assert sum(mlp.values()) < sum(eq1.values())
-    assert all(abs(it[c] - mlp[c]) < 0.1 for c in mlp)
-    g = ref.pa_to_cpa(load_dataset(data).gauge_pa)
-    im = int_model(model)
-    angle, flags = ref.mlp_predict_flags(im, g)
-    assert np.count_nonzero(flags) <= 0.02 * len(g)
-    c_angle, c_flags = load_core(im).predict_flags(g)
-    assert np.array_equal(c_angle, angle) and np.array_equal(c_flags, flags)
+    unseen_cups_check(path)
