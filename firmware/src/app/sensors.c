@@ -34,15 +34,9 @@ void sc_sensors_init(sc_sensors_t *s, sc_counters_t *counters)
 
 int sc_sensors_set_mux(sc_sensors_t *s, uint8_t ports, const uint8_t port[4])
 {
-    uint8_t i, seen = 0;
-    if (ports != SC_MUX_PORTS_PCA9546A && ports != SC_MUX_PORTS_PCA9548A) {
+    uint8_t i;
+    if (!pca9546a_map_valid(ports, port, N_CH)) {
         return -1;
-    }
-    for (i = 0; i < N_CH; i++) {
-        if (port[i] >= ports || (seen & (1u << port[i]))) {
-            return -1;
-        }
-        seen = (uint8_t)(seen | (1u << port[i]));
     }
     s->mux_ports = ports;
     for (i = 0; i < N_CH; i++) {

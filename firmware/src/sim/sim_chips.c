@@ -1,6 +1,8 @@
 /* The simulated I2C switch + 4 MPRLS of every emulated board (see sim_chips.h). */
 #include "sim_chips.h"
 
+#include "app/pca9546a.h"
+
 #define MUX_TARGET (1u << SIM_N_SENSORS)
 #define COUNTS_MIN 0x19999Aul  /* 10 % of 2^24: 0 psi */
 #define COUNTS_SPAN 0xCCCCCCul /* 80 % of 2^24: 0..25 psi */
@@ -91,15 +93,9 @@ int sim_chips_set_fault(sim_chips_t *c, uint8_t target, uint8_t fault)
 
 int sim_chips_set_mux(sim_chips_t *c, uint8_t ports, const uint8_t port[SIM_N_SENSORS])
 {
-    uint8_t i, seen = 0;
-    if (ports != SC_MUX_PORTS_PCA9546A && ports != SC_MUX_PORTS_PCA9548A) {
+    uint8_t i;
+    if (!pca9546a_map_valid(ports, port, SIM_N_SENSORS)) {
         return -2;
-    }
-    for (i = 0; i < SIM_N_SENSORS; i++) {
-        if (port[i] >= ports || (seen & (1u << port[i]))) {
-            return -2;
-        }
-        seen = (uint8_t)(seen | (1u << port[i]));
     }
     c->mux_ports = ports;
     for (i = 0; i < SIM_N_SENSORS; i++) {
