@@ -42,7 +42,8 @@ def test_instruction_rows_are_the_mean_and_max_of_the_counts(bench):
                 c = run.count(_cpa(vecs[src]))
                 for what, counts in (("eq1", c.eq1_instructions), ("mlp", c.mlp_instructions)):
                     r = _one(rows, target=target, what=what, metric="instructions", source=src)
-                    assert r["value"] == pytest.approx(float(np.mean(counts)), abs=5e-4)
+                    # exact: the bench keeps the mean to 3 decimals
+                    assert r["value"] == round(float(np.mean(counts)), 3)
                     assert (r["n"], r["opt"], r["impl"]) == (8, "-Os", "smartcup-int")
                     assert "not S3 cycles" in r["note"]
                     m = _one(rows, target=target, what=what, metric="instructions_max",
