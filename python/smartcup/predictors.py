@@ -27,7 +27,7 @@ Sessions:
   centidegrees, 65535 = no direction) and, where the implementation reports it,
   ``out_of_envelope`` (uint8 flags per vector, non-zero when the integer MLP left its
   calibrated ranges); their ``predict_cpa(g, deadband, outputs, flags, trace)`` takes the
-  integer inputs directly (gauge int cPa (n, 4), dead-band uint32 cPa, scalar or (n,)),
+  integer inputs directly (gauge int cPa (n, chambers), dead-band uint32 cPa, scalar or (n,)),
   ``model_hash()`` names the integer model the implementation runs and, when
   ``supports_trace``, ``trace(g)`` returns every MLP intermediate ((n, trace_len) int64,
   the layout of :meth:`smartcup.fixedpoint.intmodel.IntModel.trace_layout`);
@@ -180,11 +180,13 @@ class FloatSession(Session):
 
     def predict(self, gauge_pa: Any, deadband_pa: float = 0.0,
                 outputs: Sequence[str] = OUTPUTS) -> Outputs:
+        """Both outputs in the tool frame (the model's body offset added)."""
         from smartcup.model.eq1 import predict_eq1_deg
+        from smartcup.model.modelfile import add_body_offset
 
         out = Outputs()
         if "eq1" in outputs:
-            out.eq1_deg = predict_eq1_deg(gauge_pa, deadband_pa)
+            out.eq1_deg = add_body_offset(self.model, predict_eq1_deg(gauge_pa, deadband_pa))
         if "mlp" in outputs:
             out.mlp_deg = self.mlp_deg(gauge_pa)
         return out
@@ -194,9 +196,10 @@ class OnnxSession(FloatSession):
     """eq. 1 in numpy, the float MLP exported to ONNX and run in onnxruntime."""
 
     def mlp_deg(self, g: NDArray[np.float64]) -> NDArray[np.float64]:
+        from smartcup.model.modelfile import add_body_offset
         from smartcup.model.onnx_export import onnx_predict_deg
 
-        return onnx_predict_deg(self.model, g)
+        return add_body_offset(self.model, onnx_predict_deg(self.model, g))
 
 
 # ------------------------------------------------------------------ integer sessions
@@ -240,7 +243,14 @@ class IntSession(IntegerSession):
 
         out = Outputs()
         if "eq1" in outputs:
-            out.eq1_cdeg = ref.eq1_predict(g, deadband)
+            if self._im is not None:
+                eq1, offset = self._im.eq1, self._im.body_offset_cdeg
+            else:
+                from smartcup.fixedpoint.quantize import eq1_of_model
+
+                assert self.model is not None
+                eq1, offset = eq1_of_model(self.model)
+            out.eq1_cdeg = ref.eq1_predict(g, deadband, eq1, offset)
         if "mlp" in outputs:
             if flags:
                 out.mlp_cdeg, out.out_of_envelope = ref.mlp_predict_flags(self.im, g)

@@ -102,7 +102,8 @@ def _mutate(doc, path, value):
     ("path", "value", "pattern"),
     [
         (("format",), "other", r"unknown format 'other'"),
-        (("format_version",), 2, r"unsupported format_version 2"),
+        (("format_version",), 3, r"unsupported format_version 3"),
+        (("format_version",), 2, r"missing field chambers"),
         (("architecture", "head"), "tanh", r"architecture.head 'tanh' unknown"),
         (("architecture", "hidden"), [16, 0], r"architecture.hidden"),
         (("input", "std"), [1, 1, 0, 1], r"input.std must be > 0"),

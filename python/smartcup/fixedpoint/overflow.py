@@ -10,19 +10,23 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from smartcup.chambers import N_CHAMBERS_MAX, N_CHAMBERS_MIN
 from smartcup.errors import SmartcupError
 from smartcup.fixedpoint.constants import (
     ACT_MAX,
     ATAN2_MAX_ABS,
+    FORMAT_VERSION,
+    FORMAT_VERSION_CHAMBERS,
     IN_SHIFT_MAX,
     INT16_MAX,
+    INT16_MIN,
     M_LIMIT,
     M_MIN,
     P_MAX_CPA,
     S_MAX,
     S_MIN,
 )
-from smartcup.fixedpoint.intmodel import IntModel
+from smartcup.fixedpoint.intmodel import IntEq1, IntModel
 
 
 class OverflowProofError(SmartcupError):
@@ -43,10 +47,60 @@ def _fail(what: str, layer: int | str, channel: int | None, bound: int, limit: s
     )
 
 
+def eq1_t_max(eq1: IntEq1) -> int:
+    """The largest |t_i| of eq. 1: ceil(SC_P_MAX_CPA / 2**shift) (rshift_round of the clamp)."""
+    return -((-P_MAX_CPA) >> eq1.shift)
+
+
+def eq1_bound(eq1: IntEq1) -> int:
+    """The eq. 1 bound: max(sum|cx_i|, sum|cy_i|) * max|t_i|, which bounds |vx|, |vy| and
+    every partial sum of them; refused unless below 2**31 (int32 sums, atan2's int32
+    inputs, the dead-band compare's |vx|, |vy| < 2**31)."""
+    if not N_CHAMBERS_MIN <= eq1.n <= N_CHAMBERS_MAX or len(eq1.cy) != eq1.n:
+        raise OverflowProofError(
+            f"export refused: eq. 1 has {eq1.n} chamber vectors, "
+            f"{N_CHAMBERS_MIN}..{N_CHAMBERS_MAX} allowed")
+    for c in (*eq1.cx, *eq1.cy):
+        if not INT16_MIN <= int(c) <= INT16_MAX:
+            raise OverflowProofError(f"export refused: eq. 1 vector component {c} not int16")
+    if not 0 <= eq1.shift <= IN_SHIFT_MAX or not 0 <= eq1.db_shift <= 8:
+        raise OverflowProofError(
+            f"export refused: eq. 1 shifts {eq1.shift}, {eq1.db_shift} outside "
+            f"0..{IN_SHIFT_MAX}, 0..8")
+    bound = max(sum(abs(int(c)) for c in eq1.cx), sum(abs(int(c)) for c in eq1.cy)) * eq1_t_max(eq1)
+    if bound >= 2**31:
+        _fail("sum|c| * max|t|", "eq. 1", None, bound, "2**31")
+    return bound
+
+
+def _check_cup(model: IntModel) -> None:
+    if model.format_version not in (FORMAT_VERSION, FORMAT_VERSION_CHAMBERS):
+        raise OverflowProofError(f"export refused: format version {model.format_version}")
+    n = model.n_chambers
+    if model.n_in != n:
+        raise OverflowProofError(
+            f"export refused: the MLP has {model.n_in} inputs for {n} chambers")
+    if model.format_version == FORMAT_VERSION and (
+            n != 4 or tuple(model.channel_map) != (0, 1, 2, 3) or model.body_offset_cdeg != 0
+            or model.eq1 != IntEq1()):
+        raise OverflowProofError("export refused: format version 1 is the paper's plain cup")
+    cm = [int(c) for c in model.channel_map]
+    if len(cm) != n or len(set(cm)) != n or not all(0 <= c <= 7 for c in cm):
+        raise OverflowProofError(
+            f"export refused: channel map {cm} is not {n} distinct ports 0..7")
+    if not 0 <= model.body_offset_cdeg < 36000:
+        raise OverflowProofError(
+            f"export refused: body offset {model.body_offset_cdeg} cdeg outside 0..35999")
+
+
 def prove(model: IntModel) -> list[LayerBound]:
     """Check every bound; return the per-layer worst cases (for the header comment).
 
-    Layer 1 uses amax = 32768 (the int16 input stage reaches -32768), later layers 32767."""
+    Layer 1 uses amax = 32768 (the int16 input stage reaches -32768), later layers 32767.
+    The cup's eq. 1 (:func:`eq1_bound`), chamber count, channel map and offset are checked
+    first."""
+    _check_cup(model)
+    eq1_bound(model.eq1)
     if P_MAX_CPA + 2 ** (IN_SHIFT_MAX - 1) >= 2**31:
         _fail("input stage |g| + 2**23", "input", None, P_MAX_CPA + 2**23, "2**31")
     for i, k in enumerate(model.in_shift.tolist()):

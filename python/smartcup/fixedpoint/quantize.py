@@ -11,11 +11,13 @@ import math
 
 import numpy as np
 
+from smartcup.chambers import check_n_chambers
 from smartcup.errors import SmartcupError
 from smartcup.fixedpoint.constants import (
     ACT_HEADROOM,
     ACT_MAX,
     FORMAT_VERSION,
+    FORMAT_VERSION_CHAMBERS,
     HEAD_CODES,
     IN_SHIFT_MAX,
     INT8_MAX,
@@ -26,7 +28,7 @@ from smartcup.fixedpoint.constants import (
     S_MAX,
     S_MIN,
 )
-from smartcup.fixedpoint.intmodel import IntLayer, IntModel
+from smartcup.fixedpoint.intmodel import IntEq1, IntLayer, IntModel, body_offset_cdeg, eq1_params
 from smartcup.fixedpoint.overflow import OverflowProofError, prove
 from smartcup.model.modelfile import MLPModel
 
@@ -73,14 +75,25 @@ def _round_int(x: np.ndarray, lo: int, hi: int, what: str) -> np.ndarray:
     return r.astype(np.int64)
 
 
+def eq1_of_model(model: MLPModel) -> tuple[IntEq1, int]:
+    """Eq. 1's integers and the body offset (cdeg) of a float model's cup (any head: eq. 1
+    needs no quantised network)."""
+    try:
+        n = check_n_chambers(model.n_chambers)
+    except ValueError as exc:
+        raise SmartcupError(f"the integer path: {exc}") from None
+    return eq1_params(n), body_offset_cdeg(model.body_offset_deg)
+
+
 def quantize(model: MLPModel) -> IntModel:
-    """Quantise a float model (head 'sincos', 4 gauge inputs) and prove it cannot overflow."""
+    """Quantise a float model (head 'sincos', n = 3..8 gauge inputs) and prove it cannot
+    overflow."""
     if model.head not in HEAD_CODES:
         if model.head == "sigmoid360":
             raise SmartcupError(SIGMOID360_REFUSAL)
         raise SmartcupError(f"head {model.head!r} has no integer path")
-    if model.inputs != 4:
-        raise SmartcupError(f"the integer path needs 4 chamber inputs, model has {model.inputs}")
+    eq1, offset_cdeg = eq1_of_model(model)
+    fv = FORMAT_VERSION if model.format_version == 1 else FORMAT_VERSION_CHAMBERS
     if max(model.hidden) > 255 or len(model.hidden) > 6:
         raise SmartcupError("the integer path supports at most 6 hidden layers of <= 255 units")
     mean = np.asarray(model.mean, dtype=np.float64)
@@ -127,11 +140,14 @@ def quantize(model: MLPModel) -> IntModel:
             layers.append(IntLayer(wq.astype(np.int8), bq.astype(np.int32)))
             head_scale = sa[idx] * float(sw[0])
     im = IntModel(
-        format_version=FORMAT_VERSION,
+        format_version=fv,
         head=model.head,
         in_shift=shifts.astype(np.uint8),
         layers=tuple(layers),
         scales={"act_scale": sa, "act_max": act_max, "head_scale": head_scale},
+        eq1=eq1,
+        channel_map=tuple(int(c) for c in model.channel_map),
+        body_offset_cdeg=offset_cdeg,
     )
     prove(im)
     return im

@@ -1,7 +1,8 @@
 """Vectorised numpy int64 reference of the integer path (docs/fixed-point.md).
 
 This module *is* the specification of every operation; the C core must equal it bit for
-bit. Every function takes gauge pressures ``g`` as an (N, 4) integer array in cPa.
+bit. Every function takes gauge pressures ``g`` as an (N, n) integer array in cPa, n the
+cup's chamber count (3..8; the model's inputs), chambers in order 1..n.
 
 Dense layers use float64 matrix products for speed. That is exact: every product
 ``W * a`` is an integer of magnitude <= 127 * 32768 < 2**22 and the overflow proof bounds
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from smartcup.chambers import N_CHAMBERS_MAX, N_CHAMBERS_MIN
 from smartcup.fixedpoint.atan2 import atan2_cdeg_np
 from smartcup.fixedpoint.constants import (
     ACT_MAX,
@@ -30,7 +32,7 @@ from smartcup.fixedpoint.constants import (
     NO_ANGLE,
     P_MAX_CPA,
 )
-from smartcup.fixedpoint.intmodel import IntModel
+from smartcup.fixedpoint.intmodel import IntEq1, IntModel, eq1_params
 
 
 def rshift_round(v: np.ndarray, s: np.ndarray | int) -> np.ndarray:
@@ -43,39 +45,76 @@ def rshift_round(v: np.ndarray, s: np.ndarray | int) -> np.ndarray:
     return np.right_shift(v + half, s)
 
 
-def clamp_gauge(g: np.ndarray) -> np.ndarray:
-    """Step 0: clamp every gauge pressure to +-SC_P_MAX_CPA (int64 result)."""
+def clamp_gauge(g: np.ndarray, n: int | None = None) -> np.ndarray:
+    """Step 0: clamp every gauge pressure to +-SC_P_MAX_CPA (int64 result); ``g`` is
+    (N, n) with n = 3..8 chambers (exactly ``n`` when given)."""
     g = np.asarray(g, dtype=np.int64)
-    if g.ndim != 2 or g.shape[1] != 4:
-        raise ValueError(f"gauge pressures must have shape (N, 4), got {g.shape}")
+    if n is not None and (g.ndim != 2 or g.shape[1] != n):
+        raise ValueError(f"gauge pressures must have shape (N, {n}), got {g.shape}")
+    if g.ndim != 2 or not N_CHAMBERS_MIN <= g.shape[1] <= N_CHAMBERS_MAX:
+        raise ValueError("gauge pressures must have shape "
+                         f"(N, {N_CHAMBERS_MIN}..{N_CHAMBERS_MAX}), got {g.shape}")
     return np.clip(g, -P_MAX_CPA, P_MAX_CPA)
 
 
-def eq1_vector(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(vx, vy) of eq. 1 on clamped gauge pressures (vacuum negative, so P_i = -g_i)."""
-    g = clamp_gauge(g)
-    g1, g2, g3, g4 = g[:, 0], g[:, 1], g[:, 2], g[:, 3]
-    return (g2 + g3) - (g1 + g4), (g1 + g2) - (g3 + g4)
+def eq1_vector(g: np.ndarray, eq1: IntEq1 | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(vx, vy) of eq. 1 on clamped gauge pressures (vacuum negative, so P_i = -g_i):
+    t_i = rshift_round(clamp(g_i), shift), vx = -sum cx_i t_i, vy = -sum cy_i t_i; ``eq1``
+    defaults to :func:`eq1_params` of g's chamber count (n = 4: (g2+g3)-(g1+g4),
+    (g1+g2)-(g3+g4))."""
+    g = np.asarray(g, dtype=np.int64)
+    if eq1 is None:
+        eq1 = eq1_params(clamp_gauge(g).shape[1])
+    t = rshift_round(clamp_gauge(g, eq1.n), eq1.shift)
+    cx = np.asarray(eq1.cx, dtype=np.int64)
+    cy = np.asarray(eq1.cy, dtype=np.int64)
+    return -(t @ cx), -(t @ cy)
 
 
-def eq1_predict(g: np.ndarray, deadband_cpa: np.ndarray | int = 0) -> np.ndarray:
-    """Integer eq. 1: uint16 centidegrees, NO_ANGLE (0xFFFF) inside the dead-band."""
-    vx, vy = eq1_vector(g)
+def add_offset(angle: np.ndarray, offset_cdeg: int) -> np.ndarray:
+    """The body offset: (a + offset_cdeg) mod 36000 for every a but NO_ANGLE (uint16)."""
+    a = np.asarray(angle, dtype=np.int64)
+    if offset_cdeg == 0:
+        return a.astype(np.uint16)
+    r = np.where(a == NO_ANGLE, NO_ANGLE, (a + int(offset_cdeg)) % 36000)
+    return r.astype(np.uint16)
+
+
+def eq1_predict(g: np.ndarray, deadband_cpa: np.ndarray | int = 0, eq1: IntEq1 | None = None,
+                offset_cdeg: int = 0) -> np.ndarray:
+    """Integer eq. 1: uint16 centidegrees, NO_ANGLE (0xFFFF) inside the dead-band:
+    deadband > 0 and vx^2 + vy^2 < (deadband << db_shift)^2; else atan2 plus the body
+    offset. ``eq1`` defaults to :func:`eq1_params` of g's chamber count."""
+    g = np.asarray(g, dtype=np.int64)
+    if eq1 is None:
+        eq1 = eq1_params(clamp_gauge(g).shape[1])
+    vx, vy = eq1_vector(g, eq1)
     db = np.broadcast_to(np.asarray(deadband_cpa, dtype=np.int64), vx.shape)
     if db.size and (int(db.min()) < 0 or int(db.max()) > 0xFFFFFFFF):
         raise ValueError("deadband_cpa must be a uint32")
-    # vx**2 + vy**2 < 2**54 and deadband**2 < 2**64: compare in Python-exact terms via
-    # uint64 (both sides are non-negative and fit).
-    mag2 = (vx * vx + vy * vy).astype(np.uint64)
-    dbu = db.astype(np.uint64)
-    inside = (dbu > 0) & (mag2 < dbu * dbu)
-    ang = atan2_cdeg_np(vy, vx)
+    # |vx|, |vy| <= 2**31 (int32, the overflow proof): vx^2 + vy^2 <= 2**63 fits uint64.
+    # lim = deadband << db_shift < 2**36; lim >= 2**32 gives lim^2 >= 2**64 > vx^2 + vy^2
+    # (inside, exactly); below, lim^2 < 2**64 fits uint64.
+    ax = np.abs(vx).astype(np.uint64)
+    ay = np.abs(vy).astype(np.uint64)
+    mag2 = ax * ax + ay * ay
+    lim = db << int(eq1.db_shift)
+    big = lim >= 2**32
+    limu = np.where(big, 0, lim).astype(np.uint64)
+    inside = (db > 0) & (big | (mag2 < limu * limu))
+    ang = add_offset(atan2_cdeg_np(vy, vx), offset_cdeg)
     return np.where(inside, np.uint16(NO_ANGLE), ang).astype(np.uint16)
+
+
+def model_eq1_predict(model: IntModel, g: np.ndarray, deadband_cpa: np.ndarray | int = 0
+                      ) -> np.ndarray:
+    """Integer eq. 1 of an integer model's cup (its vectors and body offset)."""
+    return eq1_predict(g, deadband_cpa, model.eq1, model.body_offset_cdeg)
 
 
 def input_stage(model: IntModel, g: np.ndarray) -> np.ndarray:
     """q0 = sat_int16(rshift_round(clamp(g), SC_IN_SHIFT)) as int64 (N, n_in)."""
-    g = clamp_gauge(g)
+    g = clamp_gauge(g, model.n_in)
     return np.clip(rshift_round(g, model.in_shift.astype(np.int64)), INT16_MIN, INT16_MAX)
 
 
@@ -114,7 +153,8 @@ def mlp_forward(model: IntModel, g: np.ndarray, trace: bool = False
     """Integer MLP. Returns (angle uint16 (N,), trace int64 (N, trace_len) or None).
 
     The trace is q0, then per hidden layer acc and a, then the head accumulators, then the
-    angle (docs/fixed-point.md, "Trace order")."""
+    angle (docs/fixed-point.md, "Trace order"). The angle is the output, the body offset
+    added."""
     angle, tr, _ = _forward(model, g, trace, False)
     return angle, tr
 
@@ -160,7 +200,7 @@ def _forward(model: IntModel, g: np.ndarray, trace: bool, want_flags: bool
             if trace:
                 parts.append(v.astype(np.int64))
     head = acc.astype(np.int64)
-    angle = atan2_cdeg_np(head[:, 1], head[:, 0])
+    angle = add_offset(atan2_cdeg_np(head[:, 1], head[:, 0]), model.body_offset_cdeg)
     if not trace:
         return angle, None, flags
     parts.append(angle.astype(np.int64)[:, None])

@@ -1,4 +1,4 @@
-"""The float MLP in torch: 4 gauge pressures -> 16 -> 32 -> 16 (ReLU) -> head.
+"""The float MLP in torch: n gauge pressures (n = 4 in the paper) -> 16 -> 32 -> 16 (ReLU) -> head.
 
 The input standardisation ((g - mean) / std, from the training split) is part of
 the module as buffers, so the torch module, the model file, the ONNX graph and the
@@ -44,7 +44,7 @@ class SmartcupMLP(nn.Module):
         self.register_buffer("std", s.clone())
 
     def forward(self, gauge_pa: torch.Tensor) -> torch.Tensor:
-        """Head outputs (N, 2) or (N, 1) from gauge pressures in Pa (N, 4)."""
+        """Head outputs (N, 2) or (N, 1) from gauge pressures in Pa (N, n chambers)."""
         a = (gauge_pa - self.mean) / self.std
         last = len(self.linears) - 1
         for i, lin in enumerate(self.linears):

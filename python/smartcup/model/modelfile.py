@@ -1,4 +1,4 @@
-"""The trained-model file (``smartcup-mlp``, format 1; see docs/model-file.md).
+"""The trained-model file (``smartcup-mlp``, formats 1 and 2; see docs/model-file.md).
 
 One JSON file, UTF-8, sorted keys. Every array of the network (weights, biases,
 input mean/std/abs_max_pa, calibration act_max) is float32; it is written as the
@@ -6,12 +6,16 @@ JSON number of the exact float64 value of that float32, so loading gives back th
 same float32 bits (exact round trip) and the same file always gives the same
 integers in the fixed-point export.
 
+Format 1 is the paper's 4-chamber cup (identity channel map, no body offset); format 2
+is written only when the model has another chamber count (3..8), a channel map other
+than the identity or a non-zero body offset, and adds the top-level ``chambers`` block.
+
 API::
 
     model = load_model(path)          # validates everything, ModelFileError on failure
     save_model(model, path)           # deterministic bytes, atomic replace
     out = forward_numpy(model, g)     # head outputs, g = gauge Pa (N, 4)
-    phi = predict_deg(model, g)       # yaw in [0, 360)
+    phi = predict_deg(model, g)       # yaw in [0, 360), tool frame (body offset added)
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from smartcup import __version__
+from smartcup.chambers import N_CHAMBERS_MAX, N_CHAMBERS_MIN, N_CHAMBERS_PAPER
 from smartcup.errors import ModelFileError, SmartcupError, read_input_file
 from smartcup.model.angles import wrap_deg
 
@@ -37,6 +42,10 @@ if TYPE_CHECKING:
 
 FORMAT = "smartcup-mlp"
 FORMAT_VERSION = 1
+FORMAT_VERSION_CHAMBERS = 2
+FORMAT_VERSIONS = (FORMAT_VERSION, FORMAT_VERSION_CHAMBERS)
+#: Sensor channels (I2C-mux ports) a chamber can be read on: the 8 ports of a PCA9548A.
+N_CHANNELS = 8
 HEADS = {"sincos": 2, "sigmoid360": 1}
 """Supported output heads and their number of outputs."""
 
@@ -51,6 +60,11 @@ class MLPModel:
     ``layers[l] = (weight, bias)`` with ``weight`` float32 of shape (out, in)
     (torch ``nn.Linear`` layout) and ``bias`` float32 of shape (out,). The last
     layer is the head; the others are followed by ReLU.
+
+    The cup: ``inputs`` = ``n_chambers`` gauge pressures in chamber order 1..n;
+    ``channel_map[i - 1]`` is the sensor channel (mux port 0..7) reading chamber i (empty
+    means the identity ``0..n-1``); ``body_offset_deg`` in [0, 360) is the cup body's yaw
+    minus the tool's: every prediction is ``(phi_body + body_offset_deg) mod 360``.
     """
 
     hidden: list[int]
@@ -67,13 +81,43 @@ class MLPModel:
     activation: str = "relu"
     input_kind: str = "gauge_pa"
     created_by: str = f"smartcup {__version__}"
+    channel_map: tuple[int, ...] = ()
+    body_offset_deg: float = 0.0
     #: The integer model quantised from this one (:func:`smartcup.fixedpoint.quantize.int_model`
     #: fills it on first use); not part of the file, of equality or of ``replace()``.
     int_cache: IntModel | None = field(default=None, init=False, repr=False, compare=False)
 
+    def __post_init__(self) -> None:
+        if not self.channel_map:
+            self.channel_map = tuple(range(int(self.inputs))) if _is_int(self.inputs) else ()
+        else:
+            self.channel_map = tuple(
+                int(c) if isinstance(c, (int, np.integer)) and not isinstance(c, bool) else c
+                for c in self.channel_map)
+
     @property
     def outputs(self) -> int:
         return HEADS[self.head]
+
+    @property
+    def n_chambers(self) -> int:
+        """The cup's chamber count (= the network's inputs)."""
+        return int(self.inputs)
+
+    @property
+    def format_version(self) -> int:
+        """2 when the cup is not the paper's plain 4-chamber one (chamber count, channel
+        map or body offset), else 1."""
+        plain = (self.inputs == N_CHAMBERS_PAPER
+                 and tuple(self.channel_map) == tuple(range(N_CHAMBERS_PAPER))
+                 and float(self.body_offset_deg) == 0.0)
+        return FORMAT_VERSION if plain else FORMAT_VERSION_CHAMBERS
+
+    @property
+    def chambers(self) -> dict[str, Any]:
+        """The ``chambers`` block of a format-2 file."""
+        return {"n": self.n_chambers, "channel_map": [int(c) for c in self.channel_map],
+                "body_offset_deg": float(self.body_offset_deg)}
 
     @property
     def architecture(self) -> dict[str, Any]:
@@ -87,9 +131,9 @@ class MLPModel:
     def to_dict(self) -> dict[str, Any]:
         """The JSON document (validated first)."""
         _validate_model(self, "<model>")
-        return {
+        doc: dict[str, Any] = {
             "format": FORMAT,
-            "format_version": FORMAT_VERSION,
+            "format_version": self.format_version,
             "architecture": self.architecture,
             "input": {
                 "kind": self.input_kind,
@@ -107,6 +151,9 @@ class MLPModel:
             "data": _jsonable(self.data),
             "created_by": self.created_by,
         }
+        if self.format_version == FORMAT_VERSION_CHAMBERS:
+            doc["chambers"] = self.chambers
+        return doc
 
 
 def _f32_list(a: ArrayLike) -> list[float]:
@@ -182,9 +229,33 @@ def _check_arch(inputs: Any, hidden: Any, activation: Any, head: Any) -> None:
         raise _BadError(f"architecture.head {head!r} unknown (expected one of {sorted(HEADS)})")
 
 
+def _check_chambers(inputs: int, channel_map: Any, offset: Any, where: str) -> None:
+    """The cup: chamber count, channel map (a permutation of distinct ports 0..7), body
+    offset (finite, in [0, 360))."""
+    if not N_CHAMBERS_MIN <= inputs <= N_CHAMBERS_MAX:
+        raise _BadError(f"{where}n must be {N_CHAMBERS_MIN}..{N_CHAMBERS_MAX} chambers, "
+                        f"got {inputs}")
+    if not isinstance(channel_map, (list, tuple)) or len(channel_map) != inputs:
+        raise _BadError(f"{where}channel_map must be a list of {inputs} sensor channels")
+    for c in channel_map:
+        if not _is_int(c) or not 0 <= c < N_CHANNELS:
+            raise _BadError(f"{where}channel_map entry {c!r} is not a sensor channel "
+                            f"0..{N_CHANNELS - 1}")
+    if len(set(channel_map)) != len(channel_map):
+        raise _BadError(f"{where}channel_map {list(channel_map)} is not a permutation "
+                        "(a channel is used twice)")
+    if isinstance(offset, bool) or not isinstance(offset, (int, float)):
+        raise _BadError(f"{where}body_offset_deg must be a number")
+    if not math.isfinite(float(offset)):
+        raise _BadError(f"{where}body_offset_deg is not finite")
+    if not 0.0 <= float(offset) < 360.0:
+        raise _BadError(f"{where}body_offset_deg must be in [0, 360), got {offset}")
+
+
 def _validate_model(m: MLPModel, path: str) -> None:
     try:
         _check_arch(m.inputs, list(m.hidden), m.activation, m.head)
+        _check_chambers(m.inputs, list(m.channel_map), m.body_offset_deg, "chambers.")
         dims = [m.inputs, *m.hidden, HEADS[m.head]]
         for name, arr, pos in (
             ("mean", m.mean, False),
@@ -228,9 +299,10 @@ def model_from_dict(doc: Any, path: str = "<model>") -> MLPModel:
         if fmt != FORMAT:
             raise _BadError(f"unknown format {fmt!r} (expected {FORMAT!r})")
         ver = doc.get("format_version")
-        if ver != FORMAT_VERSION:
+        if isinstance(ver, bool) or ver not in FORMAT_VERSIONS:
             raise _BadError(
-                f"unsupported format_version {ver!r} (this smartcup reads {FORMAT_VERSION})"
+                f"unsupported format_version {ver!r} (this smartcup reads "
+                f"{', '.join(map(str, FORMAT_VERSIONS))})"
             )
         arch = _req(doc, "architecture", "")
         inputs = _req(arch, "inputs", "architecture")
@@ -238,6 +310,28 @@ def model_from_dict(doc: Any, path: str = "<model>") -> MLPModel:
         activation = _req(arch, "activation", "architecture")
         head = _req(arch, "head", "architecture")
         _check_arch(inputs, hidden, activation, head)
+        if ver == FORMAT_VERSION:
+            if "chambers" in doc:
+                raise _BadError("format_version 1 has no chambers block (that is format 2)")
+            if inputs != N_CHAMBERS_PAPER:
+                raise _BadError(f"format_version 1 has {N_CHAMBERS_PAPER} inputs, got {inputs} "
+                                "(other chamber counts are format 2)")
+            channel_map: list[int] = list(range(N_CHAMBERS_PAPER))
+            offset = 0.0
+        else:
+            ch = _req(doc, "chambers", "")
+            n = _req(ch, "n", "chambers")
+            if not _is_int(n):
+                raise _BadError("chambers.n must be an integer")
+            if n != inputs:
+                raise _BadError(f"chambers.n = {n} but architecture.inputs = {inputs}")
+            channel_map = _req(ch, "channel_map", "chambers")
+            offset = _req(ch, "body_offset_deg", "chambers")
+            _check_chambers(inputs, channel_map, offset, "chambers.")
+            extra = sorted(set(ch) - {"n", "channel_map", "body_offset_deg"})
+            if extra:
+                raise _BadError(f"chambers has unknown field {extra[0]!r}")
+            offset = float(offset)
         dims = [inputs, *hidden, HEADS[head]]
 
         inp = _req(doc, "input", "")
@@ -302,6 +396,8 @@ def model_from_dict(doc: Any, path: str = "<model>") -> MLPModel:
         activation=activation,
         input_kind=kind,
         created_by=created_by,
+        channel_map=tuple(channel_map),
+        body_offset_deg=offset,
     )
 
 
@@ -409,6 +505,16 @@ def head_to_deg(head: str, out: ArrayLike) -> NDArray[np.float64]:
     raise ValueError(f"unknown head {head!r}")
 
 
+def add_body_offset(model: MLPModel, phi_deg: ArrayLike) -> NDArray[np.float64]:
+    """Body-frame angles (degrees, NaN = none) -> tool frame: ``(phi + body_offset_deg) mod
+    360``; unchanged (the same array values) when the offset is 0."""
+    phi = np.asarray(phi_deg, dtype=np.float64)
+    if float(model.body_offset_deg) == 0.0:
+        return phi
+    return wrap_deg(phi + float(model.body_offset_deg))
+
+
 def predict_deg(model: MLPModel, gauge_pa: ArrayLike) -> NDArray[np.float64]:
-    """Yaw angle phi in degrees [0, 360) predicted from gauge pressures (N, 4) in Pa."""
-    return head_to_deg(model.head, forward_numpy(model, gauge_pa))
+    """Yaw angle phi in degrees [0, 360), tool frame, predicted from gauge pressures
+    (N, n chambers) in Pa."""
+    return add_body_offset(model, head_to_deg(model.head, forward_numpy(model, gauge_pa)))

@@ -1,6 +1,6 @@
 """The float MLP as ONNX (opset 17), normalisation inside the graph.
 
-Graph: input ``gauge_pa`` float32 [N, 4] (p_i - p_atm in Pa, chambers 1..4) ->
+Graph: input ``gauge_pa`` float32 [N, n] (p_i - p_atm in Pa, chambers 1..n) ->
 Sub(mean) -> Div(std) -> (Gemm -> Relu) x hidden -> Gemm -> output ``head``
 float32 [N, 2] for the sincos head (phi = atan2(head[:, 1], head[:, 0]) on the
 host) or [N, 1] for sigmoid360 (phi = 360 * sigmoid(head[:, 0])). The weights are
