@@ -17,7 +17,7 @@ import numpy as np
 from smartcup.fixedpoint.constants import HEAD_CODES, NO_ANGLE, P_MAX_CPA
 from smartcup.fixedpoint.intmodel import IntModel
 from smartcup.fixedpoint.modelhash import model_hash, model_hash_bytes
-from smartcup.fixedpoint.overflow import prove
+from smartcup.fixedpoint.overflow import eq1_bound, prove
 
 TEMPLATE_DIR = Path(__file__).resolve().parent / "templates"
 HEADER_TEMPLATE = "smartcup_model.h.j2"
@@ -67,28 +67,46 @@ def header_meta(model: Any, model_bytes: bytes | None = None) -> dict[str, Any]:
     }
 
 
-def selftest_vectors(im: IntModel) -> list[dict[str, Any]]:
-    """The header's self-test vectors (deterministic) with expected outputs of both methods."""
-    from smartcup.fixedpoint import reference as ref
-
+def _selftest_rows(im: IntModel) -> list[tuple[str, list[int], int]]:
+    """(name, gauge cPa per chamber, dead-band) of the header's self-test vectors."""
     # typical magnitude: the input stage's range (1.25 x calibrated max), in cPa
     span = [int(32767 << int(k)) for k in im.in_shift]
     s0 = min(span)
-    rows: list[tuple[str, list[int], int]] = [
-        ("all zero", [0, 0, 0, 0], 0),
-        ("inside the dead-band", [-900, -1100, -1000, -1000], 2000),
-        ("sealed on 1+4, open on 2+3", [-s0 // 2, -s0 // 40, -s0 // 30, -s0 // 3], 1500),
-        ("one chamber open (3)", [-s0 // 2, -s0 // 2, 0, -s0 // 2], 0),
-        ("all chambers equal", [-s0 // 3] * 4, 0),
-        ("saturating inputs", [-(2**31), 2**31 - 1, -P_MAX_CPA - 1, P_MAX_CPA + 1], 0),
-    ]
+    n = im.n_chambers
+    sat = [-(2**31), 2**31 - 1, -P_MAX_CPA - 1, P_MAX_CPA + 1]
+    if n == 4:
+        rows: list[tuple[str, list[int], int]] = [
+            ("all zero", [0, 0, 0, 0], 0),
+            ("inside the dead-band", [-900, -1100, -1000, -1000], 2000),
+            ("sealed on 1+4, open on 2+3", [-s0 // 2, -s0 // 40, -s0 // 30, -s0 // 3], 1500),
+            ("one chamber open (3)", [-s0 // 2, -s0 // 2, 0, -s0 // 2], 0),
+            ("all chambers equal", [-s0 // 3] * 4, 0),
+            ("saturating inputs", sat, 0),
+        ]
+    else:
+        rows = [
+            ("all zero", [0] * n, 0),
+            ("inside the dead-band", [-1000 + 100 * (i % 3 - 1) for i in range(n)], 2000),
+            ("sealed on 1, open elsewhere", [-s0 // 2] + [-s0 // 40] * (n - 1), 1500),
+            (f"one chamber open ({n})", [-s0 // 2] * (n - 1) + [0], 0),
+            ("all chambers equal", [-s0 // 3] * n, 0),
+            ("saturating inputs", [sat[i % 4] for i in range(n)], 0),
+        ]
     rng = np.random.default_rng(20240113)
     while len(rows) < N_TESTS:
         g = [int(-rng.integers(0, s)) for s in span]
         rows.append((f"pseudo-random {len(rows) - 5}", g, 1000 * (len(rows) % 2)))
+    return rows
+
+
+def selftest_vectors(im: IntModel) -> list[dict[str, Any]]:
+    """The header's self-test vectors (deterministic) with expected outputs of both methods."""
+    from smartcup.fixedpoint import reference as ref
+
+    rows = _selftest_rows(im)
     g = np.array([r[1] for r in rows], dtype=np.int64)
     db = np.array([r[2] for r in rows], dtype=np.int64)
-    eq1 = ref.eq1_predict(g, db)
+    eq1 = ref.model_eq1_predict(im, g, db)
     mlp = ref.mlp_predict(im, g)
     assert int(eq1[1]) == NO_ANGLE
     return [
@@ -152,8 +170,20 @@ def render_header(im: IntModel, meta: dict[str, Any]) -> str:
         acc_bounds=", ".join(str(b.acc_max) for b in bounds),
         layers=layers,
         tests=selftest_vectors(im),
+        cup=_cup(im),
     )
     return text
+
+
+def _cup(im: IntModel) -> dict[str, Any]:
+    """The format-2 header's cup macros (chambers, eq. 1, channel map, body offset)."""
+    e = im.eq1
+    return {
+        "n": e.n, "shift": e.shift, "db_shift": e.db_shift,
+        "cx": ", ".join(str(int(c)) for c in e.cx), "cy": ", ".join(str(int(c)) for c in e.cy),
+        "channel_map": ", ".join(str(int(c)) for c in im.channel_map),
+        "offset_cdeg": int(im.body_offset_cdeg), "eq1_bound": eq1_bound(e),
+    }
 
 
 DSP_HEADER_TEMPLATE = "smartcup_model_dsp.h.j2"

@@ -3,7 +3,7 @@ library in ``smartcup.paths.cache_dir()``, loaded with ctypes, with batch entry 
 (firmware/lib/smartcup/host/sc_host.c) so a million vectors take about a second.
 
     core = load_core(int_model)                  # renders the header, builds or reuses
-    eq1, mlp = core.predict(g, deadband)          # g (N, 4) int32 cPa
+    eq1, mlp = core.predict(g, deadband)          # g (N, n chambers) int32 cPa
     trace = core.trace(g)                         # (N, trace_len) int32
 """
 
@@ -153,6 +153,7 @@ class CCore:
         self.lib.sc_host_trace_batch.restype = sz
         self.lib.sc_host_atan2_batch.argtypes = [vp, vp, sz, vp]
         self.lib.sc_host_trace_len.restype = sz
+        self.lib.sc_host_n_chambers.restype = sz
         self.lib.sc_host_model_info_size.restype = sz
         self.lib.sc_host_model_info.argtypes = [vp]
         self.lib.sc_selftest.argtypes = [vp]
@@ -160,12 +161,13 @@ class CCore:
         if self.lib.sc_host_model_info_size() != ctypes.sizeof(_Info):
             raise SmartcupError("C core sc_model_info_t layout does not match _Info")
         self.trace_len = int(self.lib.sc_host_trace_len())
+        self.n_chambers = int(self.lib.sc_host_n_chambers())
 
-    @staticmethod
-    def _g(g: Any) -> np.ndarray:
+    def _g(self, g: Any) -> np.ndarray:
         g = np.ascontiguousarray(g, dtype=np.int64)
-        if g.ndim != 2 or g.shape[1] != 4:
-            raise ValueError(f"gauge vectors must have shape (N, 4), got {g.shape}")
+        if g.ndim != 2 or g.shape[1] != self.n_chambers:
+            raise ValueError(f"gauge vectors must have shape (N, {self.n_chambers}), "
+                             f"got {g.shape}")
         if g.size and (g.min() < -(2**31) or g.max() > 2**31 - 1):
             raise ValueError("gauge vectors must be int32")
         return np.ascontiguousarray(g, dtype=np.int32)

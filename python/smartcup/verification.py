@@ -40,7 +40,7 @@ CHUNK = 16384
 
 @dataclass
 class VectorSet:
-    """Gauge vectors (N, 4) int32 cPa with a per-vector eq. 1 dead-band (N,) uint32, and
+    """Gauge vectors (N, n chambers) int32 cPa with a per-vector eq. 1 dead-band (N,) uint32, and
     the name of the group each vector came from (``groups[k] = (name, start, stop)``)."""
 
     g: np.ndarray
@@ -61,34 +61,57 @@ class VectorSet:
             yield a, self.g[a : a + size], self.deadband[a : a + size]
 
 
-def _product(values: list[int]) -> np.ndarray:
+def _product(values: list[int], n: int = 4) -> np.ndarray:
+    """Every combination of ``values`` over min(n, 4) chambers; for n > 4 the chambers
+    past the fourth repeat the first ones' columns in reverse row order."""
     v = np.asarray(values, dtype=np.int64)
-    grid = np.stack(np.meshgrid(v, v, v, v, indexing="ij"), axis=-1)
-    return grid.reshape(-1, 4)
+    k = min(n, 4)
+    grid = np.stack(np.meshgrid(*([v] * k), indexing="ij"), axis=-1).reshape(-1, k)
+    if n <= 4:
+        return grid
+    return np.concatenate([grid, grid[::-1, : n - 4]], axis=1)
+
+
+def _n_chambers(im: IntModel | None) -> int:
+    return 4 if im is None else im.n_chambers
+
+
+def _eq1_mag(g: np.ndarray, im: IntModel | None) -> np.ndarray:
+    """|v| of eq. 1 in dead-band units (|v| / 2**db_shift), float, g unclamped in range."""
+    gf = np.asarray(g, dtype=np.float64)
+    if im is None or (im.eq1.n == 4 and im.eq1.shift == 0):
+        vx = (gf[:, 1] + gf[:, 2]) - (gf[:, 0] + gf[:, 3])  # eq. 1 (unclamped: g is in range)
+        vy = (gf[:, 0] + gf[:, 1]) - (gf[:, 2] + gf[:, 3])
+        return np.hypot(vx, vy)
+    e = im.eq1
+    t = gf / 2.0**e.shift
+    return np.hypot(t @ np.asarray(e.cx, np.float64), t @ np.asarray(e.cy, np.float64)) \
+        / 2.0**e.db_shift
 
 
 def boundary_vectors(im: IntModel | None = None) -> list[tuple[str, np.ndarray, np.ndarray]]:
-    """Deterministic boundary groups: (name, g (n, 4), deadband (n,))."""
+    """Deterministic boundary groups: (name, g (n, chambers), deadband (n,))."""
     pmax = P_MAX_CPA
+    nc = _n_chambers(im)
     out: list[tuple[str, np.ndarray, np.ndarray]] = []
     # every combination of special values per chamber: zero, +-1, full scale, one past it
     # (saturating), int32 extremes; p and tare at 0 / full scale give 0 and +-full scale.
     special = [INT32_MIN, INT32_MIN + 1, -pmax - 1, -pmax, -1, 0, 1, pmax, pmax + 1, INT32_MAX]
-    g = _product(special)
+    g = _product(special, nc)
     dbs = np.array([0, 1, 2000, 0xFFFFFFFF], dtype=np.int64)
     out.append(("special values (zero, full scale, tare extremes, saturating)", g,
                 dbs[np.arange(len(g)) % len(dbs)]))
     lin = np.unique(np.concatenate([np.linspace(-pmax, pmax, 2001).round().astype(np.int64),
                                     np.arange(-2048, 2049)]))
-    out.append(("all chambers equal", np.repeat(lin[:, None], 4, axis=1), np.zeros(len(lin))))
-    # one chamber open (0), the other three sealed at -x; also one at full vacuum
+    out.append(("all chambers equal", np.repeat(lin[:, None], nc, axis=1), np.zeros(len(lin))))
+    # one chamber open (0), the others sealed at -x; also one at full vacuum
     xs = np.unique(np.geomspace(1, pmax, 400).round().astype(np.int64))
     rows = []
-    for c in range(4):
-        blk = -np.repeat(xs[:, None], 4, axis=1)
+    for c in range(nc):
+        blk = -np.repeat(xs[:, None], nc, axis=1)
         blk[:, c] = 0
         rows.append(blk)
-        blk2 = np.zeros((len(xs), 4), dtype=np.int64)
+        blk2 = np.zeros((len(xs), nc), dtype=np.int64)
         blk2[:, c] = -xs
         rows.append(blk2)
     g = np.concatenate(rows)
@@ -99,10 +122,36 @@ def boundary_vectors(im: IntModel | None = None) -> list[tuple[str, np.ndarray, 
     oct_rows = [np.stack([s, 0 * s, s, 0 * s], 1), np.stack([s, 0 * s, 0 * s, 0 * s], 1),
                 np.stack([0 * s, s, 0 * s, 0 * s], 1), np.stack([s, s, 0 * s, 0 * s], 1)]
     g = np.concatenate(oct_rows)
-    vx, vy = ref.eq1_vector(g)
-    r = np.floor(np.sqrt((vx * vx + vy * vy).astype(np.float64))).astype(np.int64)
+    if nc == 4:
+        vx, vy = ref.eq1_vector(g)
+        r = np.floor(np.sqrt((vx * vx + vy * vy).astype(np.float64))).astype(np.int64)
+    else:
+        assert im is not None
+        # the same patterns over the first chambers (zeros beyond), and each chamber alone
+        g = np.concatenate([g, np.zeros((len(g), 4), dtype=np.int64)], axis=1)[:, :nc]
+        alone = [np.zeros((len(s), nc), dtype=np.int64) for _ in range(nc)]
+        for c, blk in enumerate(alone):
+            blk[:, c] = s
+        g = np.concatenate([g, *alone])
+        vx, vy = ref.eq1_vector(g, im.eq1)
+        mag = np.sqrt((vx * vx + vy * vy).astype(np.float64))
+        r = np.floor(mag / 2.0**im.eq1.db_shift).astype(np.int64)  # (r << e) <= |v|
     db = np.concatenate([r, r + 1, np.maximum(r - 1, 0), np.zeros_like(r)])
     out.append(("eq. 1 octant boundaries and dead-band ties", np.tile(g, (4, 1)), db))
+    if nc != 4:
+        assert im is not None
+        # eq. 1's largest |v|: every sign pattern of full-scale (and beyond) pressures
+        signs = ((np.arange(2**nc)[:, None] >> np.arange(nc)[None, :]) & 1) * 2 - 1
+        g = np.concatenate([signs * pmax, signs * (pmax + 1), np.where(signs > 0, INT32_MAX,
+                                                                        INT32_MIN)])
+        vx, vy = ref.eq1_vector(g, im.eq1)
+        mag = np.sqrt((vx * vx + vy * vy).astype(np.float64))
+        r = np.floor(mag / 2.0**im.eq1.db_shift).astype(np.int64)
+        big = np.full(len(g), 0xFFFFFFFF, dtype=np.int64)
+        edge = np.full(len(g), 1 << (32 - im.eq1.db_shift), dtype=np.int64)
+        g = np.tile(g, (6, 1))
+        db = np.concatenate([np.zeros(len(r), dtype=np.int64), r, r + 1, big, edge, edge - 1])
+        out.append(("eq. 1 largest |v| and dead-band limits", g, np.clip(db, 0, 0xFFFFFFFF)))
     if im is not None:
         # input-stage rounding ties: g = (2j + 1) * 2**(k-1) exactly, both signs
         ks = [int(k) for k in im.in_shift]
@@ -131,17 +180,15 @@ def random_vectors(n: int, rng: np.random.Generator, im: IntModel | None = None
     half (with a model): g uniform over the model's int16 input range, where the network
     is not saturated. Dead-band 0 for half the vectors, else uniform up to 1.5 |v|."""
     n_in = n // 2 if im is not None else n
-    p = rng.integers(0, P_MAX_CPA + 1, size=(n_in, 4), dtype=np.int32)
-    t = rng.integers(0, P_MAX_CPA + 1, size=(n_in, 4), dtype=np.int32)
+    nc = _n_chambers(im)
+    p = rng.integers(0, P_MAX_CPA + 1, size=(n_in, nc), dtype=np.int32)
+    t = rng.integers(0, P_MAX_CPA + 1, size=(n_in, nc), dtype=np.int32)
     parts = [p - t]
     if im is not None:
         span = np.array([min(32767 << int(k), P_MAX_CPA) for k in im.in_shift], dtype=np.int64)
-        parts.append(rng.integers(-span, span + 1, size=(n - n_in, 4)).astype(np.int32))
+        parts.append(rng.integers(-span, span + 1, size=(n - n_in, nc)).astype(np.int32))
     g = np.concatenate(parts)
-    gf = g.astype(np.float64)
-    vx = (gf[:, 1] + gf[:, 2]) - (gf[:, 0] + gf[:, 3])  # eq. 1 (unclamped: g is in range)
-    vy = (gf[:, 0] + gf[:, 1]) - (gf[:, 2] + gf[:, 3])
-    mag = np.hypot(vx, vy)
+    mag = _eq1_mag(g, im)
     db = np.where(rng.random(n) < 0.5, 0.0, np.floor(rng.random(n) * 1.5 * mag))
     return g, db.astype(np.uint32)
 
@@ -184,7 +231,7 @@ def generate_vectors(n: int = DEFAULT_VECTORS, seed: int = 0, im: IntModel | Non
         spans.append((name, pos, pos + len(g)))
         pos += len(g)
     if not gs:
-        z = np.zeros((0, 4), dtype=np.int32)
+        z = np.zeros((0, _n_chambers(im)), dtype=np.int32)
         return VectorSet(z, np.zeros(0, dtype=np.uint32), [])
     return VectorSet(np.concatenate(gs).astype(np.int32), np.concatenate(dbs).astype(np.uint32),
                      spans)
@@ -346,7 +393,7 @@ def run_verification(engine: IntegerSession, im: IntModel, vectors: VectorSet, l
                     g_tr = out.trace[k] if out.trace is not None else engine.trace(g[k : k + 1])[0]
                     res.first.diverged_at = locate_divergence(im, e_tr, g_tr)
                 elif where == "eq1":
-                    vx, vy = ref.eq1_vector(g[k : k + 1])
+                    vx, vy = ref.eq1_vector(g[k : k + 1], im.eq1)
                     res.first.diverged_at = (
                         f"eq. 1 (vx={int(vx[0])}, vy={int(vy[0])}"
                         + (", dead-band)" if exp == NO_ANGLE or got == NO_ANGLE else ", atan2)"))

@@ -3,17 +3,19 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "sc_model.h"
 #include "smartcup.h"
-#include "smartcup_model.h"
 
-/* eq1[k], mlp[k] for the k-th vector g[4k..4k+3] with dead-band deadband[k]. */
+#define N SC_MODEL_N_CHAMBERS /* values per vector */
+
+/* eq1[k], mlp[k] for the k-th vector g[N k .. N k + N - 1] with dead-band deadband[k]. */
 void sc_host_predict_batch(const int32_t *g, const uint32_t *deadband, size_t n, uint16_t *eq1,
                            uint16_t *mlp)
 {
     size_t k;
     for (k = 0; k < n; k++) {
-        eq1[k] = sc_eq1_predict(&g[4 * k], deadband[k]);
-        mlp[k] = sc_mlp_predict(&g[4 * k]);
+        eq1[k] = sc_eq1_predict(&g[N * k], deadband[k]);
+        mlp[k] = sc_mlp_predict(&g[N * k]);
     }
 }
 
@@ -22,7 +24,7 @@ void sc_host_predict_flags_batch(const int32_t *g, size_t n, uint16_t *mlp, uint
 {
     size_t k;
     for (k = 0; k < n; k++) {
-        mlp[k] = sc_mlp_predict_flags(&g[4 * k], &flags[k]);
+        mlp[k] = sc_mlp_predict_flags(&g[N * k], &flags[k]);
     }
 }
 
@@ -31,7 +33,7 @@ void sc_host_mlp_ref_batch(const int32_t *g, size_t n, uint16_t *mlp)
 {
     size_t k;
     for (k = 0; k < n; k++) {
-        mlp[k] = sc_mlp_predict_ref(&g[4 * k]);
+        mlp[k] = sc_mlp_predict_ref(&g[N * k]);
     }
 }
 
@@ -40,7 +42,7 @@ size_t sc_host_trace_batch(const int32_t *g, size_t n, int32_t *trace, size_t st
 {
     size_t k, len = 0;
     for (k = 0; k < n; k++) {
-        len = sc_mlp_trace(&g[4 * k], &trace[k * stride], stride);
+        len = sc_mlp_trace(&g[N * k], &trace[k * stride], stride);
     }
     return len;
 }
@@ -51,6 +53,11 @@ void sc_host_atan2_batch(const int32_t *y, const int32_t *x, size_t n, uint16_t 
     for (k = 0; k < n; k++) {
         out[k] = sc_atan2_cdeg(y[k], x[k]);
     }
+}
+
+size_t sc_host_n_chambers(void)
+{
+    return SC_MODEL_N_CHAMBERS;
 }
 
 size_t sc_host_trace_len(void)

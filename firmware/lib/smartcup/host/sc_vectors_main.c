@@ -1,16 +1,19 @@
 /* Standalone host test of the C core (built by tests/ccore/test_c_core_sanitize.py with
  * -fsanitize=undefined,address). Reads vectors with their expected outputs, one per
  * line, written by the Python reference:
- *     g0 g1 g2 g3 deadband eq1 mlp t0 t1 ... t(SC_MODEL_TRACE_LEN-1)
+ *     g0 ... g(n-1) deadband eq1 mlp t0 t1 ... t(SC_MODEL_TRACE_LEN-1)
+ * with n = SC_MODEL_N_CHAMBERS
  * and checks sc_eq1_predict, sc_mlp_predict, sc_mlp_predict_ref, sc_mlp_trace (full,
  * short buffer, NULL buffer), sc_selftest and sc_model_info. Prints a summary; exit 0
  * when everything matched, 1 on a mismatch, 2 on bad input. */
 #include <stdio.h>
 
+#include "sc_model.h"
 #include "smartcup.h"
-#include "smartcup_model.h"
 
-static int check_vector(const int32_t g[4], uint32_t deadband, uint16_t eq1, uint16_t mlp,
+#define N SC_MODEL_N_CHAMBERS
+
+static int check_vector(const int32_t *g, uint32_t deadband, uint16_t eq1, uint16_t mlp,
                         const int32_t *expect)
 {
     int32_t trace[SC_MODEL_TRACE_LEN];
@@ -54,15 +57,17 @@ int main(int argc, char **argv)
         return 2;
     }
     for (;;) {
-        long long v[7];
-        int32_t g[4];
+        long long v[N + 3];
+        int32_t g[N];
         int k;
-        int got = fscanf(f, "%lld %lld %lld %lld %lld %lld %lld", &v[0], &v[1], &v[2], &v[3],
-                         &v[4], &v[5], &v[6]);
+        int got = fscanf(f, "%lld", &v[0]);
         if (got == EOF) {
             break;
         }
-        if (got != 7) {
+        for (k = 1; got == 1 && k < N + 3; k++) {
+            got = fscanf(f, "%lld", &v[k]);
+        }
+        if (got != 1) {
             fprintf(stderr, "line %ld: bad vector\n", n + 1);
             fclose(f);
             return 2;
@@ -76,13 +81,16 @@ int main(int argc, char **argv)
             }
             expect[k] = (int32_t)t;
         }
-        for (k = 0; k < 4; k++) {
+        for (k = 0; k < N; k++) {
             g[k] = (int32_t)v[k];
         }
-        if (!check_vector(g, (uint32_t)v[4], (uint16_t)v[5], (uint16_t)v[6], expect)) {
+        if (!check_vector(g, (uint32_t)v[N], (uint16_t)v[N + 1], (uint16_t)v[N + 2], expect)) {
             if (bad == 0) {
-                fprintf(stderr, "first mismatch: vector %ld g=%ld %ld %ld %ld\n", n, (long)g[0],
-                        (long)g[1], (long)g[2], (long)g[3]);
+                fprintf(stderr, "first mismatch: vector %ld g=", n);
+                for (k = 0; k < N; k++) {
+                    fprintf(stderr, " %ld", (long)g[k]);
+                }
+                fprintf(stderr, "\n");
             }
             bad++;
         }
@@ -94,7 +102,7 @@ int main(int argc, char **argv)
         bad++;
     }
     sc_model_info(&info);
-    if (info.format_version != SC_FORMAT_VERSION || info.trace_len != SC_MODEL_TRACE_LEN ||
+    if (info.format_version != SC_MODEL_FORMAT_VERSION || info.dims[0] != N || info.trace_len != SC_MODEL_TRACE_LEN ||
         info.core_version != SC_CORE_VERSION || info.n_tests != SC_MODEL_N_TESTS) {
         fprintf(stderr, "model info wrong\n");
         bad++;

@@ -1,5 +1,6 @@
-/* Paper eq. 1 (model-based), integer (docs/fixed-point.md, "Eq. 1"). */
+/* Eq. 1 (model-based) for the cup's n chambers, integer (docs/fixed-point.md, "Eq. 1"). */
 #include "sc_internal.h"
+#include "sc_model.h" /* the chamber count, eq. 1's vectors and shifts, the body offset */
 #include "smartcup.h"
 
 /* The dead-band compare vx^2 + vy^2 < db^2 without 64-bit arithmetic: on AVR the
@@ -14,8 +15,8 @@
 /* acc += x^2, acc a little-endian base-256 number of 8 digits: the 16 byte products
  * x_i x_j (each <= 255^2 < 2^16) are added at digit i + j with the carry propagated
  * until nothing is left to add: exact schoolbook multiplication. The callers' sums
- * stay below 2^64 (vx^2 + vy^2 < 2^55; db^2 < 2^64 alone), so no carry leaves
- * digit 7 and k never passes 7. */
+ * stay below 2^64 (vx^2 + vy^2 < 2^63 for |vx|, |vy| < 2^31; db^2 < 2^64 alone), so
+ * no carry leaves digit 7 and k never passes 7. */
 static void add_square(uint8_t acc[8], uint32_t x)
 {
     uint8_t d[4];
@@ -36,8 +37,8 @@ static void add_square(uint8_t acc[8], uint32_t x)
     }
 }
 
-/* vx^2 + vy^2 < db^2 exactly, for |vx|, |vy| < 2^27. Two exact 32-bit pre-checks
- * decide most cases (ax = |vx|, ay = |vy|; ax + ay < 2^28 fits):
+/* vx^2 + vy^2 < db^2 exactly, for |vx|, |vy| < 2^31 (the export's eq. 1 bound). Two
+ * exact 32-bit pre-checks decide most cases (ax = |vx|, ay = |vy|; ax + ay < 2^32 fits):
  *   max(ax, ay) >= db  ->  vx^2 + vy^2 >= max^2 >= db^2: not inside;
  *   ax + ay < db       ->  vx^2 + vy^2 <= (ax + ay)^2 < db^2: inside;
  * the rest in byte arithmetic: both sides as 8-digit numbers, compared from the most
@@ -77,7 +78,8 @@ static uint8_t inside_deadband(int32_t vx, int32_t vy, uint32_t db)
 }
 #endif
 
-uint16_t sc_eq1_predict(const int32_t gauge_cpa[4], uint32_t deadband_cpa)
+#if SC_MODEL_EQ1_PAPER
+uint16_t sc_eq1_predict(const int32_t *gauge_cpa, uint32_t deadband_cpa)
 {
     int32_t vx, vy;
 #if defined(__AVR__)
@@ -108,3 +110,35 @@ uint16_t sc_eq1_predict(const int32_t gauge_cpa[4], uint32_t deadband_cpa)
     }
     return sc_atan2_cdeg(vy, vx);
 }
+#else
+/* The header's chamber vectors (int16 per chamber) */
+static const int16_t sc_eq1_cx[SC_MODEL_N_CHAMBERS] SC_PROGMEM = SC_MODEL_EQ1_CX_INIT;
+static const int16_t sc_eq1_cy[SC_MODEL_N_CHAMBERS] SC_PROGMEM = SC_MODEL_EQ1_CY_INIT;
+
+/* t_i = rshift_round(clamp(g_i), SC_MODEL_EQ1_SHIFT), vx = -sum cx_i t_i,
+ * vy = -sum cy_i t_i: the export proves max(sum|cx|, sum|cy|) * max|t| < 2^31, so
+ * every product and partial sum fits int32. Dead-band: lim = deadband << e; lim >= 2^32
+ * (deadband >> (32 - e) != 0) is inside (lim^2 >= 2^64 > vx^2 + vy^2, as |vx|, |vy| <
+ * 2^31), else the exact compare of vx^2 + vy^2 < lim^2. */
+uint16_t sc_eq1_predict(const int32_t *gauge_cpa, uint32_t deadband_cpa)
+{
+    int32_t sx = 0, sy = 0;
+    uint8_t i;
+    for (i = 0; i < (uint8_t)SC_MODEL_N_CHAMBERS; i++) {
+        int32_t t = sc_rshift_round32(sc_clamp_gauge(gauge_cpa[i]), SC_MODEL_EQ1_SHIFT);
+        sx += (int32_t)SC_READ_I16(&sc_eq1_cx[i]) * t;
+        sy += (int32_t)SC_READ_I16(&sc_eq1_cy[i]) * t;
+    }
+    if (deadband_cpa > 0u) {
+#if SC_MODEL_EQ1_DB_SHIFT > 0
+        if ((deadband_cpa >> (32 - SC_MODEL_EQ1_DB_SHIFT)) != 0u) {
+            return (uint16_t)SC_NO_ANGLE;
+        }
+#endif
+        if (inside_deadband(-sx, -sy, deadband_cpa << SC_MODEL_EQ1_DB_SHIFT)) {
+            return (uint16_t)SC_NO_ANGLE;
+        }
+    }
+    return SC_BODY_OFFSET(sc_atan2_cdeg(-sy, -sx));
+}
+#endif /* SC_MODEL_EQ1_PAPER */

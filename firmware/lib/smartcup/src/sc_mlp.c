@@ -1,7 +1,7 @@
 /* The integer MLP, model info and self-test. The only translation unit that
  * includes the model tables of smartcup_model.h. */
 #define SC_MODEL_DEFINE_TABLES
-#include "smartcup_model.h"
+#include "sc_model.h" /* smartcup_model.h with its tables, the cup macros */
 
 #include "sc_internal.h"
 #include "smartcup.h"
@@ -20,11 +20,12 @@
 #define SC_MLP_DSP_BLOCKS 0
 #endif
 
-#if !defined(SC_MODEL_FORMAT_VERSION) || SC_MODEL_FORMAT_VERSION != SC_FORMAT_VERSION
+#if !defined(SC_MODEL_FORMAT_VERSION) || (SC_MODEL_FORMAT_VERSION != SC_FORMAT_VERSION && \
+                                           SC_MODEL_FORMAT_VERSION != SC_FORMAT_VERSION_CHAMBERS)
 #error "smartcup_model.h has a different format version than this core: re-export it"
 #endif
-#if SC_MODEL_HEAD != SC_HEAD_SINCOS || SC_MODEL_N_OUT != 2 || SC_MODEL_N_IN != 4
-#error "smartcup_model.h: this core needs 4 inputs and the sincos head"
+#if SC_MODEL_HEAD != SC_HEAD_SINCOS || SC_MODEL_N_OUT != 2
+#error "smartcup_model.h: this core needs the sincos head"
 #endif
 #if SC_MODEL_N_LAYERS + 1 > SC_INFO_MAX_DIMS
 #error "smartcup_model.h: too many layers"
@@ -137,7 +138,7 @@ SC_MLP_INLINE int32_t floor_shift32(int32_t v, uint8_t s)
     return v >= 0 ? (v >> s) : ~((~v) >> s);
 }
 #endif
-SC_MLP_INLINE int16_t input_q(const int32_t gauge_cpa[4], uint16_t i)
+SC_MLP_INLINE int16_t input_q(const int32_t *gauge_cpa, uint16_t i)
 {
     const uint8_t k = SC_READ_U8(&sc_model_in_shift[i]);
     int32_t q;
@@ -162,7 +163,7 @@ SC_MLP_INLINE int16_t input_q(const int32_t gauge_cpa[4], uint16_t i)
     return (int16_t)q;
 }
 
-SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
+SC_MLP_INLINE uint16_t mlp_run(const int32_t *gauge_cpa, sc_dense_fn dense,
                                sc_requant_fn requant, sc_layer_fn layer, sc_trace_t *trace,
                                uint8_t *flags)
 {
@@ -254,8 +255,8 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
         boff += n_out;
     }
 
-    /* 4. head sincos: the angle of (acc[0], acc[1]) */
-    angle = sc_atan2_cdeg(acc[1], acc[0]);
+    /* 4. head sincos: the angle of (acc[0], acc[1]), the body offset added */
+    angle = SC_BODY_OFFSET(sc_atan2_cdeg(acc[1], acc[0]));
     if (trace != NULL) {
         int32_t a32 = angle;
         trace_put32(trace, &a32, 1);
@@ -263,7 +264,7 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t gauge_cpa[4], sc_dense_fn dense,
     return angle;
 }
 
-uint16_t sc_mlp_predict(const int32_t gauge_cpa[4])
+uint16_t sc_mlp_predict(const int32_t *gauge_cpa)
 {
 #if defined(__AVR__) && defined(__OPTIMIZE_SIZE__)
     /* AVR -Os: flash first, one MLP body (the flags entry's) serves both entries */
@@ -273,7 +274,7 @@ uint16_t sc_mlp_predict(const int32_t gauge_cpa[4])
 #endif
 }
 
-uint16_t sc_mlp_predict_flags(const int32_t gauge_cpa[4], uint8_t *flags)
+uint16_t sc_mlp_predict_flags(const int32_t *gauge_cpa, uint8_t *flags)
 {
     uint8_t f = 0u;
     uint16_t angle =
@@ -284,12 +285,12 @@ uint16_t sc_mlp_predict_flags(const int32_t gauge_cpa[4], uint8_t *flags)
     return angle;
 }
 
-uint16_t sc_mlp_predict_ref(const int32_t gauge_cpa[4])
+uint16_t sc_mlp_predict_ref(const int32_t *gauge_cpa)
 {
     return mlp_run(gauge_cpa, sc_dense_ref, sc_requant_ref, NULL, NULL, NULL);
 }
 
-size_t sc_mlp_trace(const int32_t gauge_cpa[4], int32_t *out, size_t cap)
+size_t sc_mlp_trace(const int32_t *gauge_cpa, int32_t *out, size_t cap)
 {
     sc_trace_t t;
     t.out = out;
@@ -323,9 +324,9 @@ uint8_t sc_selftest(uint8_t *first_fail)
         *first_fail = 0xFFu;
     }
     for (t = 0; t < SC_MODEL_N_TESTS; t++) {
-        int32_t g[4];
-        for (k = 0; k < 4u; k++) {
-            g[k] = SC_READ_I32(&sc_model_test_g[t * 4u + k]);
+        int32_t g[SC_MODEL_N_CHAMBERS];
+        for (k = 0; k < (unsigned)SC_MODEL_N_CHAMBERS; k++) {
+            g[k] = SC_READ_I32(&sc_model_test_g[t * (unsigned)SC_MODEL_N_CHAMBERS + k]);
         }
         if (sc_eq1_predict(g, SC_READ_U32(&sc_model_test_deadband[t])) !=
                 SC_READ_U16(&sc_model_test_eq1[t]) ||
