@@ -46,7 +46,7 @@ def write_onnx(model: MLPModel, model_path: str, out_path: str, args: Any = None
 
     write(model, out_path)
     return (
-        f"wrote {out_path} (ONNX opset {OPSET}, input gauge_pa [N,4], "
+        f"wrote {out_path} (ONNX opset {OPSET}, input gauge_pa [N,{model.inputs}], "
         f"output head [N,{model.outputs}])"
     )
 
@@ -65,7 +65,9 @@ def write_header(model: MLPModel, model_path: str, out_path: str, args: Any = No
     text = model_header(model, raw)
     atomic_write_bytes(out_path, text.encode())
     n_w = sum(lay.w.size for lay in im.layers)
-    return (f"wrote {out_path} (model {model_hash(im)}, format version {im.format_version}, "
+    cup = (f"{im.n_chambers} chambers, channels {','.join(map(str, im.channel_map))}, body "
+           f"offset {im.body_offset_cdeg} cdeg, " if im.format_version >= 2 else "")
+    return (f"wrote {out_path} (model {model_hash(im)}, format version {im.format_version}, {cup}"
             f"{'-'.join(map(str, im.dims))}, {n_w} int8 weights, input shifts "
             f"{','.join(str(int(k)) for k in im.in_shift)})")
 
@@ -88,7 +90,8 @@ def write_dsp_header(model: MLPModel, model_path: str, out_path: str, args: Any 
 register_exporter(
     "--onnx",
     "PATH",
-    "write the float MLP as ONNX (normalisation in the graph; input gauge_pa [N,4] float32, "
+    "write the float MLP as ONNX (normalisation in the graph; input gauge_pa [N,chambers] "
+    "float32, "
     "output the head; phi = atan2(out1, out0) on the host)",
     write_onnx,
 )

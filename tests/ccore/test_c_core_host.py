@@ -86,16 +86,20 @@ def test_missing_compiler_is_a_clear_error(monkeypatch, im):
         host.build_library("/* x */")
 
 
-def test_header_of_another_format_version_does_not_compile(im, tmp_path):
+@pytest.mark.parametrize(("version", "message"), [
+    (3, "different format version"),
+    (2, "a format-2 header without its cup macros"),
+])
+def test_header_of_another_format_version_does_not_compile(im, tmp_path, version, message):
     text = host.default_header_text(im).replace(
-        "#define SC_MODEL_FORMAT_VERSION 1", "#define SC_MODEL_FORMAT_VERSION 2")
+        "#define SC_MODEL_FORMAT_VERSION 1", f"#define SC_MODEL_FORMAT_VERSION {version}")
     (tmp_path / "smartcup_model.h").write_text(text)
     src = host.core_dir() / "src" / "sc_mlp.c"
     inc = host.core_dir() / "src"
     res = subprocess.run([host.find_compiler(), "-std=c99", "-c", f"-I{inc}", f"-I{tmp_path}",
                           str(src), "-o", str(tmp_path / "x.o")], capture_output=True, text=True)
     assert res.returncode != 0
-    assert "different format version" in res.stderr
+    assert message in res.stderr
 
 
 def test_property_any_int32_inputs(im, core):

@@ -23,6 +23,9 @@
 
 #include "smartcup_model.h"
 
+#if !defined(SC_MODEL_N_CHAMBERS) && defined(SC_MODEL_FORMAT_VERSION) && SC_MODEL_FORMAT_VERSION >= 2
+#error "smartcup_model.h: a format-2 header without its cup macros (SC_MODEL_N_CHAMBERS ...)"
+#endif
 #ifndef SC_MODEL_N_CHAMBERS
 #define SC_MODEL_N_CHAMBERS 4
 #define SC_MODEL_EQ1_SHIFT 0
