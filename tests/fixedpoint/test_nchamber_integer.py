@@ -166,7 +166,7 @@ def test_overflow_proof_of_eq1():
 
     with pytest.raises(OverflowProofError, match="channel map"):
         prove(replace(im, channel_map=(0, 1, 2, 3, 4, 4)))
-    with pytest.raises(OverflowProofError, match="5 chambers|MLP has 6 inputs"):
+    with pytest.raises(OverflowProofError, match="the MLP has 6 inputs for 5 chambers"):
         prove(replace(im, eq1=eq1_params(5)))
 
 
