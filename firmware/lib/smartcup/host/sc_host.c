@@ -3,8 +3,9 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "sc_model.h"
 #include "smartcup.h"
+#include "smartcup_model.h"
+#include "sc_cup.h"
 
 #define N SC_MODEL_N_CHAMBERS /* values per vector */
 

@@ -8,8 +8,9 @@
  * when everything matched, 1 on a mismatch, 2 on bad input. */
 #include <stdio.h>
 
-#include "sc_model.h"
 #include "smartcup.h"
+#include "smartcup_model.h"
+#include "sc_cup.h"
 
 #define N SC_MODEL_N_CHAMBERS
 

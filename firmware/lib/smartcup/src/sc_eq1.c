@@ -1,6 +1,7 @@
 /* Eq. 1 (model-based) for the cup's n chambers, integer (docs/fixed-point.md, "Eq. 1"). */
 #include "sc_internal.h"
-#include "sc_model.h" /* the chamber count, eq. 1's vectors and shifts, the body offset */
+#include "smartcup_model.h"
+#include "sc_cup.h" /* the chamber count, eq. 1's vectors and shifts, the body offset */
 #include "smartcup.h"
 
 /* The dead-band compare vx^2 + vy^2 < db^2 without 64-bit arithmetic: on AVR the

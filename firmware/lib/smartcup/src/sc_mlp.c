@@ -1,7 +1,8 @@
 /* The integer MLP, model info and self-test. The only translation unit that
  * includes the model tables of smartcup_model.h. */
 #define SC_MODEL_DEFINE_TABLES
-#include "sc_model.h" /* smartcup_model.h with its tables, the cup macros */
+#include "smartcup_model.h"
+#include "sc_cup.h" /* the chamber count, the body offset */
 
 #include "sc_internal.h"
 #include "smartcup.h"
@@ -163,6 +164,14 @@ SC_MLP_INLINE int16_t input_q(const int32_t *gauge_cpa, uint16_t i)
     return (int16_t)q;
 }
 
+/* Where input i sits in the activation layout (SC_ACT_POS over the SC_MODEL_N_IN inputs;
+ * fewer than four inputs form no full group and keep the plain order). */
+#if SC_MODEL_N_IN >= 4
+#define SC_IN_POS(i) SC_ACT_POS(i, SC_MODEL_N_IN)
+#else
+#define SC_IN_POS(i) (i)
+#endif
+
 SC_MLP_INLINE uint16_t mlp_run(const int32_t *gauge_cpa, sc_dense_fn dense,
                                sc_requant_fn requant, sc_layer_fn layer, sc_trace_t *trace,
                                uint8_t *flags)
@@ -191,13 +200,13 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t *gauge_cpa, sc_dense_fn dense,
     if (trace == NULL) { /* sc_mlp_predict and _flags: the positions and shifts fold */
         _Pragma("GCC unroll 4")
         for (i = 0; i < SC_MODEL_N_IN; i++) {
-            act[0][il ? SC_ACT_POS(i, SC_MODEL_N_IN) : i] = input_q(gauge_cpa, i);
+            act[0][il ? SC_IN_POS(i) : i] = input_q(gauge_cpa, i);
         }
     } else
 #endif
     {
         for (i = 0; i < SC_MODEL_N_IN; i++) {
-            act[0][il ? SC_ACT_POS(i, SC_MODEL_N_IN) : i] = input_q(gauge_cpa, i);
+            act[0][il ? SC_IN_POS(i) : i] = input_q(gauge_cpa, i);
         }
     }
     if (trace != NULL) {

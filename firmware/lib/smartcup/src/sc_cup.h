@@ -1,8 +1,8 @@
 /*
- * The model header of the image, smartcup_model.h, with the cup macros of header format 2
- * defaulted for a format-1 header (the paper's 4-chamber cup): include this file, not
- * smartcup_model.h, wherever the chamber count, eq. 1's vectors, the channel map or the
- * body offset are read (docs/fixed-point.md, "Header format 2").
+ * The cup macros of the model header (header format 2), defaulted for a format-1 header
+ * (the paper's 4-chamber cup): include this file right after smartcup_model.h wherever
+ * the chamber count, eq. 1's vectors, the channel map or the body offset are read
+ * (docs/fixed-point.md, "Header format 2").
  *
  *   SC_MODEL_N_CHAMBERS        chambers n (3..8), == SC_MODEL_N_IN; the serial fields,
  *                              eq. 1's and the MLP's inputs are chambers 1..n in order
@@ -16,12 +16,14 @@
  * Format 1 gives n = 4, (cx, cy) = (1, -1), (-1, -1), (-1, 1), (1, 1), shifts 0, the
  * identity map and offset 0: the same eq. 1 and outputs as the paper's formula.
  */
-#ifndef SC_MODEL_H
-#define SC_MODEL_H
+#ifndef SC_CUP_H
+#define SC_CUP_H
 
 #include <stdint.h>
 
-#include "smartcup_model.h"
+#ifndef SMARTCUP_MODEL_H
+#error "include smartcup_model.h before sc_cup.h"
+#endif
 
 #if !defined(SC_MODEL_N_CHAMBERS) && defined(SC_MODEL_FORMAT_VERSION) && SC_MODEL_FORMAT_VERSION >= 2
 #error "smartcup_model.h: a format-2 header without its cup macros (SC_MODEL_N_CHAMBERS ...)"
@@ -62,4 +64,4 @@ static inline uint16_t sc_body_offset(uint16_t a)
 #define SC_BODY_OFFSET(a) (a)
 #endif
 
-#endif /* SC_MODEL_H */
+#endif /* SC_CUP_H */
