@@ -81,7 +81,7 @@ def test_mutant_rounding_is_caught_by_eq1_of_n_chambers():
 SAN = ["-fsanitize=undefined,address", "-fno-sanitize-recover=all", "-g", "-O1"]
 
 
-@pytest.mark.parametrize(("n", "cc"), [(3, "gcc"), (6, "gcc"), (8, "gcc"), (6, "clang")])
+@pytest.mark.parametrize(("n", "cc"), [(3, "gcc"), (4, "gcc"), (6, "gcc"), (8, "gcc")])
 def test_n_chambers_under_sanitizers(tmp_path, n, cc):
     if shutil.which(cc) is None:
         pytest.skip(f"{cc} not installed")
@@ -135,14 +135,14 @@ def _cross_vectors(im, n_random: int, seed: int) -> tuple[np.ndarray, np.ndarray
                                              ("cortex-m0plus", "-O2"), ("cortex-m0plus", "-Os")])
 def test_cortex_m_n_chambers_equal_reference(target, opt):
     """Cortex-M4 (sc_layer_dsp: its first layer of 6 or 3 inputs, not a multiple of 4, by
-    sc_layer_dsp_rest; no DSP block stream for such a model) and M0+ (sc_layer_v6m takes
-    any input count) under unicorn."""
+    sc_layer_dsp_rest; no DSP block stream for such a model; 8 inputs at -O2 run the
+    block stream) and M0+ (sc_layer_v6m takes any input count) under unicorn."""
     if shutil.which("arm-none-eabi-gcc") is None:
         pytest.skip("arm-none-eabi-gcc not installed")
     from smartcup.hil.bench import build, ours
     from smartcup.hil.bench.armcount import ArmImage
 
-    for n in (3, 6):
+    for n in (3, 6, 8) if (target, opt) == ("cortex-m4", "-O2") else (3, 6):
         model = _model(n)
         im = quantize(model)
         protos = ["uint16_t sc_mlp_predict(const int32_t *)",
@@ -152,6 +152,8 @@ def test_cortex_m_n_chambers_equal_reference(target, opt):
                                             "(void)sc_eq1_predict(0, 0)"])]
         a = ArmImage(build.build_image(build.TARGETS[target], opt, f"t-n{n}", srcs,
                                        include_dirs=[host.core_src_dir()]).elf)
+        if target == "cortex-m4" and opt == "-O2":
+            assert ("sc_layer_dsp_blk" in a.symbols) == (n == 8)
         g, db = _cross_vectors(im, 60, n)
         want_eq1 = ref.model_eq1_predict(im, g, db)
         want = ref.mlp_predict(im, g)
