@@ -86,7 +86,9 @@ def test_n_chambers_under_sanitizers(tmp_path, n, cc):
     if shutil.which(cc) is None:
         pytest.skip(f"{cc} not installed")
     im = quantize(_model(n))
-    g, db = _vectors(im, 2000, 40 + n)
+    g, db = _vectors(im, 0, 40 + n)
+    gc, dbc = _cross_vectors(im, 600, 40 + n)  # eq. 1's largest |v|, dead-band limits
+    g, db = np.concatenate([g[::3], gc]), np.concatenate([db[::3], dbc])  # every 3rd boundary
     eq1 = ref.model_eq1_predict(im, g, db)
     mlp, tr = ref.mlp_forward(im, g, trace=True)
     rows = np.concatenate([g, db[:, None], eq1[:, None], mlp[:, None], tr], axis=1)
