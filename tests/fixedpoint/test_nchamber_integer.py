@@ -42,7 +42,7 @@ def test_eq1_constants():
 
 
 def _old_eq1(g: np.ndarray, db: np.ndarray) -> np.ndarray:
-    """The paper's integer eq. 1 as written before n chambers (the format-1 definition)."""
+    """The paper's integer eq. 1 written out (the format-1 definition)."""
     g = np.clip(g.astype(np.int64), -P_MAX_CPA, P_MAX_CPA)
     vx = (g[:, 1] + g[:, 2]) - (g[:, 0] + g[:, 3])
     vy = (g[:, 0] + g[:, 1]) - (g[:, 2] + g[:, 3])

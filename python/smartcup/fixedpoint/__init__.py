@@ -7,7 +7,13 @@
 - :mod:`.modelhash`  the model hash
 """
 
-from smartcup.fixedpoint.constants import FORMAT_VERSION, NO_ANGLE, P_MAX_CPA
-from smartcup.fixedpoint.intmodel import IntLayer, IntModel
+from smartcup.fixedpoint.constants import (
+    FORMAT_VERSION,
+    FORMAT_VERSION_CHAMBERS,
+    NO_ANGLE,
+    P_MAX_CPA,
+)
+from smartcup.fixedpoint.intmodel import IntEq1, IntLayer, IntModel
 
-__all__ = ["FORMAT_VERSION", "NO_ANGLE", "P_MAX_CPA", "IntLayer", "IntModel"]
+__all__ = ["FORMAT_VERSION", "FORMAT_VERSION_CHAMBERS", "NO_ANGLE", "P_MAX_CPA", "IntEq1",
+           "IntLayer", "IntModel"]

@@ -10,7 +10,7 @@ FORMAT_VERSION = 1
 FORMAT_VERSION_CHAMBERS = 2
 
 #: Eq. 1's integer chamber vectors of the paper's 4-chamber cup (chambers 1..4): with
-#: shift 0 and dead-band shift 0 they are today's eq. 1 exactly.
+#: shift 0 and dead-band shift 0 they are the paper's eq. 1 exactly.
 EQ1_PAPER_CX: tuple[int, ...] = (1, -1, -1, 1)
 EQ1_PAPER_CY: tuple[int, ...] = (-1, -1, 1, 1)
 #: Other chamber counts: c_i = round_half_away(EQ1_SCALE * sqrt(2) * u_i), t_i = g_i >> 6

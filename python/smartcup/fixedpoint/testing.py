@@ -24,7 +24,7 @@ def random_model(seed: int = 0, hidden: tuple[int, ...] = DEFAULT_HIDDEN, head: 
                  scale_pa: float = 7000.0, n_calib: int = 4000, chambers: int = 4,
                  channel_map: tuple[int, ...] = (), body_offset_deg: float = 0.0) -> MLPModel:
     """A random model of a ``chambers``-chamber cup (format 2 unless it is the paper's plain
-    4-chamber cup); with the defaults exactly the random 4-chamber models of before."""
+    4-chamber cup); the defaults give the format-1 4-chamber random model of ``seed``."""
     rng = np.random.default_rng(seed)
     g = random_gauge_pa(n_calib, rng, scale_pa, chambers)
     dims = [chambers, *hidden, 2 if head == "sincos" else 1]
