@@ -127,3 +127,25 @@ def test_float_predictors_add_the_body_offset():
         assert np.array_equal(np.isnan(out.eq1_deg), np.isnan(e0))
         ok = ~np.isnan(e0)
         assert wrapped_error_deg(out.eq1_deg[ok], e0[ok] + 123.25).max() < 1e-9
+
+
+def test_torch_and_onnx_take_n_inputs(tmp_path, run_cli):
+    """The torch module and the ONNX graph of a 6-chamber model take 6 gauge pressures and
+    give the numpy reference's head outputs (float32 arithmetic: within 1e-4 relative)."""
+    torch = pytest.importorskip("torch")
+    from smartcup.model.mlp import to_torch
+    from smartcup.model.onnx_export import onnx_head
+
+    m = random_model(12, chambers=6, body_offset_deg=5.0)
+    g = random_gauge_pa(300, np.random.default_rng(5), chambers=6)
+    want = forward_numpy(m, g)
+    tol = 1e-4 * np.abs(want).max()
+    with torch.no_grad():
+        got = to_torch(m)(torch.from_numpy(g.astype(np.float32))).numpy()
+    assert got.shape == (300, 2) and np.abs(got - want).max() < tol
+    assert np.abs(onnx_head(m, g) - want).max() < tol
+    f = tmp_path / "m6.json"
+    save_model(m, f)
+    code, out, err = run_cli("export", "--model", f, "--onnx", tmp_path / "m6.onnx")
+    assert code == 0, err
+    assert "input gauge_pa [N,6]" in out
