@@ -122,6 +122,15 @@ class Session:
         self.close()
 
 
+def check_chambers(g: Any, n: int) -> None:
+    """A one-line SmartcupError unless ``g`` is (N, n) or (n,): n gauge pressures per row,
+    the model's chamber count."""
+    shape = np.shape(g)
+    if len(shape) not in (1, 2) or shape[-1] != n:
+        got = shape[-1] if len(shape) in (1, 2) else f"shape {shape}"
+        raise SmartcupError(f"the model has {n} chambers, the gauge pressures {got} per row")
+
+
 def deadband_cpa(deadband_pa: float) -> int:
     """Dead-band in Pa -> integer cPa (``rint``, as for pressures)."""
     return int(np.rint(float(deadband_pa) * 100.0))
@@ -184,6 +193,7 @@ class FloatSession(Session):
         from smartcup.model.eq1 import predict_eq1_deg
         from smartcup.model.modelfile import add_body_offset
 
+        check_chambers(gauge_pa, self.model.n_chambers)
         out = Outputs()
         if "eq1" in outputs:
             out.eq1_deg = add_body_offset(self.model, predict_eq1_deg(gauge_pa, deadband_pa))
@@ -241,6 +251,8 @@ class IntSession(IntegerSession):
                     flags: bool = False, trace: bool = False) -> Outputs:
         from smartcup.fixedpoint import reference as ref
 
+        check_chambers(g, self._im.n_chambers if self._im is not None
+                       else self.model.n_chambers if self.model is not None else 4)
         out = Outputs()
         if "eq1" in outputs:
             if self._im is not None:

@@ -149,3 +149,13 @@ def test_torch_and_onnx_take_n_inputs(tmp_path, run_cli):
     code, out, err = run_cli("export", "--model", f, "--onnx", tmp_path / "m6.onnx")
     assert code == 0, err
     assert "input gauge_pa [N,6]" in out
+
+
+def test_gauge_rows_of_another_chamber_count_are_a_one_line_error():
+    from smartcup.errors import SmartcupError
+
+    m = random_model(13, chambers=6)
+    for name in ("float", "int"):
+        with pytest.raises(SmartcupError, match="the model has 6 chambers, the gauge pressures "
+                                                "4 per row"):
+            get(name).open(m, OpenOptions()).predict(np.zeros((3, 4)))
