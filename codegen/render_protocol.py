@@ -27,6 +27,8 @@ from typing import Any
 
 import jinja2
 
+from smartcup.chambers import N_CHAMBERS_MAX, N_CHAMBERS_MIN, N_CHAMBERS_PAPER
+
 try:
     import tomllib
 except ModuleNotFoundError:  # Python 3.10
@@ -43,6 +45,11 @@ TYPES: dict[str, tuple[int, str, str]] = {
     "u32": (4, "I", "uint32_t"), "i32": (4, "i", "int32_t"),
     "char": (1, "s", "char"),
 }
+
+#: The chamber count of a 4-chamber image: the Python module's plain layout constants
+#: (``RECORD_LEN``, ...) are its numbers; every chamber count is checked.
+N_DEFAULT = N_CHAMBERS_PAPER
+N_RANGE = range(N_CHAMBERS_MIN, N_CHAMBERS_MAX + 1)
 
 #: The rendered Python module (relative to the repository root).
 PYTHON_SPEC = "python/smartcup/protocol_spec.py"
@@ -61,22 +68,57 @@ DOC_BEGIN = "<!-- payload tables: rendered from codegen/protocol.toml, do not ed
 DOC_END = "<!-- end of the rendered payload tables -->"
 
 
+#: The symbolic count of a per-chamber array in a layout: the image's chamber count N
+#: (INFO ``dims[0]``). C gets it as the macro ``SC_N_CH``, Python as the argument ``n``.
+PER_CHAMBER = "N"
+
+
 @dataclass(frozen=True)
 class Field:
+    """One field: ``count`` elements, or ``per_chamber`` (count N); its offset is
+    ``offset + offset_n * N`` bytes."""
+
     name: str
     type: str
     count: int
     offset: int
+    per_chamber: bool = False
+    offset_n: int = 0
+
+    @property
+    def elem(self) -> int:
+        return TYPES[self.type][0]
 
     @property
     def size(self) -> int:
-        return TYPES[self.type][0] * self.count
+        """Bytes for N = 4 (``size_at`` for any N)."""
+        return self.size_at(N_DEFAULT)
+
+    def size_at(self, n: int) -> int:
+        return self.elem * (n if self.per_chamber else self.count)
+
+    def count_at(self, n: int) -> int:
+        return n if self.per_chamber else self.count
+
+    def offset_at(self, n: int) -> int:
+        return self.offset + self.offset_n * n
 
     @property
     def struct_code(self) -> str:
-        code = TYPES[self.type][1]
-        return f"{self.count}s" if code == "s" else (code if self.count == 1
-                                                      else f"{self.count}{code}")
+        return self.struct_code_at(N_DEFAULT)
+
+    def struct_code_at(self, n: int) -> str:
+        code, count = TYPES[self.type][1], self.count_at(n)
+        return f"{count}s" if code == "s" else (code if count == 1 else f"{count}{code}")
+
+    @property
+    def c_offset(self) -> str:
+        """The offset as a C expression of SC_N_CH."""
+        return c_linear(self.offset, self.offset_n)
+
+    @property
+    def count_text(self) -> str:
+        return PER_CHAMBER if self.per_chamber else str(self.count)
 
 
 def load_spec(path: Path = SPEC_PATH) -> dict[str, Any]:
@@ -86,15 +128,36 @@ def load_spec(path: Path = SPEC_PATH) -> dict[str, Any]:
 
 
 def layout(fields: list[list[Any]]) -> list[Field]:
+    """A layout's fields with their offsets; a count ``"N"`` is per chamber."""
     out: list[Field] = []
-    off = 0
+    off = off_n = 0
     for name, typ, count in fields:
         if typ not in TYPES:
             raise ValueError(f"layout field {name}: unknown type {typ!r}")
-        f = Field(str(name), str(typ), int(count), off)
+        per = count == PER_CHAMBER
+        if not per and isinstance(count, (str, bool)):
+            raise ValueError(f"layout field {name}: count {count!r} is neither a number "
+                             f"nor {PER_CHAMBER!r}")
+        f = Field(str(name), str(typ), 1 if per else int(count), off, per, off_n)
         out.append(f)
-        off += f.size
+        if per:
+            off_n += f.elem
+        else:
+            off += f.size
     return out
+
+
+def layout_len(fields: list[Field]) -> tuple[int, int]:
+    """A layout's length as (a, b): a + b * N bytes."""
+    return (sum(f.elem * f.count for f in fields if not f.per_chamber),
+            sum(f.elem for f in fields if f.per_chamber))
+
+
+def c_linear(a: int, b: int) -> str:
+    """a + b * SC_N_CH as a C expression (a plain literal when b is 0)."""
+    if b == 0:
+        return f"{a}u"
+    return f"({a}u + {b}u * SC_N_CH)" if a else f"({b}u * SC_N_CH)"
 
 
 @dataclass(frozen=True)
@@ -166,40 +229,61 @@ def _constants(section: dict[str, list[Any]], values: dict[str, int]
     return out
 
 
-def _entries(section: dict[str, list[Any]]) -> list[tuple[str, int, str]]:
-    return [(k, int(v[0]), str(v[1])) for k, v in section.items()]
+def _entries(section: dict[str, list[Any]]) -> list[tuple[str, Any, str]]:
+    """[value, comment] entries; a value may be "N", the chamber count (fault targets)."""
+    return [(k, v[0] if v[0] == PER_CHAMBER else int(v[0]), str(v[1]))
+            for k, v in section.items()]
+
+
+def sizes_at(layouts: dict[str, list[Field]], n: int) -> dict[str, int]:
+    """Every layout's length in bytes for an image of ``n`` chambers."""
+    return {name: sum(f.size_at(n) for f in fs) for name, fs in layouts.items()}
+
+
+def predict_max_at(values: dict[str, int], sizes: dict[str, int]) -> int:
+    """PREDICT's batch bound: the most vectors whose request fits MAX_PAYLOAD."""
+    return (values["MAX_PAYLOAD"] - sizes["predict_request"]) // sizes["predict_vector"]
 
 
 def payloads(spec: dict[str, Any], layouts: dict[str, list[Field]]
              ) -> dict[str, dict[str, list[Form]]]:
-    """{command: {"request": forms, "reply": forms}} for every command, checked: each
-    form parses, the forms of one direction differ in length (fixed-length forms), a
-    counted item's largest count fits MAX_PAYLOAD."""
+    """{command: {"request": forms, "reply": forms}} for every command, checked for every
+    chamber count N: each form parses, the forms of one direction differ in length
+    (fixed-length forms), the largest PREDICT batch (at least one vector) fits both ways,
+    the TRACE window fits."""
     table = spec.get("payloads", {})
     if set(table) != set(spec["commands"]):
         missing = sorted(set(spec["commands"]) ^ set(table))
         raise ValueError(f"[payloads] and [commands] differ: {', '.join(missing)}")
     values = resolve_constants(spec)
-    size = {n: sum(f.size for f in fs) for n, fs in layouts.items()}
     out: dict[str, dict[str, list[Form]]] = {}
     for cmd, entry in table.items():
         out[cmd] = {}
         for direction in ("request", "reply"):
-            forms = [parse_form(str(t), layouts) for t in entry.get(direction, [])]
-            lengths = [size[f.layout] if f.layout else 0 for f in forms
-                       if not f.any_bytes and f.item is None]
-            if len(set(lengths)) != len(lengths):
-                raise ValueError(f"{cmd} {direction}: two forms of the same length")
-            out[cmd][direction] = forms
-    n = values["PREDICT_MAX"]
-    for f in out["PREDICT"]["request"] + out["PREDICT"]["reply"]:
-        assert f.layout is not None and f.item is not None
-        if size[f.layout] + n * size[f.item] > values["MAX_PAYLOAD"]:
-            raise ValueError(f"PREDICT_MAX {n}: {f.text} exceeds MAX_PAYLOAD")
-    for f in out["TRACE"]["reply"]:
-        assert f.layout is not None and f.item is not None
-        if size[f.layout] + values["TRACE_WINDOW"] * size[f.item] > values["MAX_PAYLOAD"]:
-            raise ValueError(f"TRACE_WINDOW: {f.text} exceeds MAX_PAYLOAD")
+            out[cmd][direction] = [parse_form(str(t), layouts) for t in entry.get(direction, [])]
+    for n_ch in N_RANGE:
+        size = sizes_at(layouts, n_ch)
+        for cmd, dirs in out.items():
+            for direction, forms in dirs.items():
+                lengths = [size[f.layout] if f.layout else 0 for f in forms
+                           if not f.any_bytes and f.item is None]
+                if len(set(lengths)) != len(lengths):
+                    raise ValueError(f"{cmd} {direction}: two forms of the same length "
+                                     f"(N = {n_ch})")
+        n = predict_max_at(values, size)
+        if n < 1:
+            raise ValueError(f"PREDICT: no vector fits MAX_PAYLOAD (N = {n_ch})")
+        for f in out["PREDICT"]["request"] + out["PREDICT"]["reply"]:
+            assert f.layout is not None and f.item is not None
+            if size[f.layout] + n * size[f.item] > values["MAX_PAYLOAD"]:
+                raise ValueError(f"PREDICT batch {n}: {f.text} exceeds MAX_PAYLOAD "
+                                 f"(N = {n_ch})")
+        for f in out["TRACE"]["reply"]:
+            assert f.layout is not None and f.item is not None
+            if size[f.layout] + values["TRACE_WINDOW"] * size[f.item] > values["MAX_PAYLOAD"]:
+                raise ValueError(f"TRACE_WINDOW: {f.text} exceeds MAX_PAYLOAD")
+        if size["info"] > values["MAX_PAYLOAD"]:
+            raise ValueError(f"info exceeds MAX_PAYLOAD (N = {n_ch})")
     return out
 
 
@@ -207,6 +291,7 @@ def context(spec: dict[str, Any]) -> dict[str, Any]:
     layouts = {name: layout(fields) for name, fields in spec["layouts"].items()}
     faults = _entries(spec["faults"])
     values = resolve_constants(spec)
+    lens = {n: layout_len(fs) for n, fs in layouts.items()}
     return {
         "version": int(spec["version"]),
         "constants": _constants(spec["constants"], values),
@@ -226,7 +311,14 @@ def context(spec: dict[str, Any]) -> dict[str, Any]:
         "boards": [(k, int(v[0]), str(v[1])) for k, v in spec["boards"].items()],
         "counters": [(str(n), str(c)) for n, c in spec["counters"]["order"]],
         "layouts": layouts,
-        "layout_len": {n: sum(f.size for f in fs) for n, fs in layouts.items()},
+        "layout_len": sizes_at(layouts, N_DEFAULT),
+        "layout_lin": lens,
+        "layout_c_len": {n: c_linear(*ab) for n, ab in lens.items()},
+        "per_chamber": {n for n, (_a, b) in lens.items() if b},
+        "n_default": N_DEFAULT,
+        "n_min": N_CHAMBERS_MIN,
+        "n_max": N_CHAMBERS_MAX,
+        "predict_max_default": predict_max_at(values, sizes_at(layouts, N_DEFAULT)),
         "payloads": payloads(spec, layouts),
         "reply_flag": values["REPLY_FLAG"],
     }
@@ -240,6 +332,8 @@ def _env() -> jinja2.Environment:
     env.filters["hex"] = lambda v, w=2: f"0x{int(v):0{w}X}"
     env.filters["form"] = _form_md
     env.filters["pyform"] = _form_py
+    env.filters["lenmd"] = _len_md
+    env.filters["lenpy"] = _len_py
     return env
 
 
@@ -252,17 +346,36 @@ def _form_py(f: Form) -> str:
     return f'Form("{f.layout}", "{f.item}", "{f.count_field}")'
 
 
-def _form_md(f: Form, sizes: dict[str, int]) -> str:
-    """A payload form in the document's words."""
+def _form_md(f: Form, lens: dict[str, tuple[int, int]]) -> str:
+    """A payload form in the document's words (lengths a + b N for N chambers)."""
     if f.any_bytes:
         return "0..MAX_PAYLOAD bytes, any"
     if f.layout is None:
         return "0 bytes"
     if f.item is None:
-        n = sizes[f.layout]
-        return f"`{f.layout}` ({n} byte{'' if n == 1 else 's'})"
+        a, b = lens[f.layout]
+        return f"`{f.layout}` ({_len_md((a, b))} byte{'' if (a, b) == (1, 0) else 's'})"
+    a, b = lens[f.item]
+    item = str(a) if not b else (f"{b}N" if not a else f"({_len_md((a, b))})")
     return (f"`{f.layout}` then {f.count_field} x `{f.item}` "
-            f"({sizes[f.layout]} + {sizes[f.item]} {f.count_field} bytes)")
+            f"({_len_md(lens[f.layout])} + {item} {f.count_field} bytes)")
+
+
+def _len_md(ab: tuple[int, int]) -> str:
+    """A layout's length in the document's words: a, or a + b N."""
+    a, b = ab
+    if not b:
+        return str(a)
+    bn = "N" if b == 1 else f"{b} N"
+    return f"{a} + {bn}" if a else bn
+
+
+def _len_py(ab: tuple[int, int]) -> str:
+    """A layout's length as a Python expression of n."""
+    a, b = ab
+    if not b:
+        return str(a)
+    return f"{a} + {b} * n" if a else f"{b} * n"
 
 
 def render_all(spec: dict[str, Any] | None = None) -> dict[str, str]:

@@ -349,7 +349,7 @@ class Info:
     trace_len: int
     n_tests: int
     deadband_cpa: int
-    tare_cpa: tuple[int, int, int, int]
+    tare_cpa: tuple[int, ...]  # one per chamber
     stack_unused: int | None
     uptime_ms: int
     cycles: int
@@ -360,14 +360,20 @@ class Info:
     extended_text: bool  # the text stream prints the extended line
     sample_hz: int  # 0: cycles back to back
     mux_ports: int  # 4: PCA9546A, 8: PCA9548A
-    mux_port: tuple[int, int, int, int]  # mux port of chamber 1..4
+    mux_port: tuple[int, ...]  # mux port of chamber 1..N
     missed_deadlines: int
+
+    @property
+    def n_chambers(self) -> int:
+        """The image's chamber count N (INFO dims[0]): every per-chamber field has N."""
+        return len(self.tare_cpa)
 
     @classmethod
     def parse(cls, p: bytes) -> Info:
-        if len(p) != INFO_LEN:
-            raise ProtocolError(f"INFO reply of {len(p)} bytes, expected {INFO_LEN}")
-        f = unpack(INFO_FIELDS, INFO_STRUCT, p)
+        """An INFO reply: the fixed-offset prefix (up to ``dims``) gives the chamber
+        count N = dims[0], which sizes the rest."""
+        n = info_chambers(p)
+        f = unpack(spec.info_fields(n), spec.info_struct(n), p)
         flags = int(f["flags"])  # type: ignore[call-overload]
         n_layers = int(f["n_layers"])  # type: ignore[call-overload]
         dims: tuple[int, ...] = f["dims"][:min(n_layers + 1, 8)]  # type: ignore[index]
@@ -415,9 +421,9 @@ class Sample:
 
     cycle: int
     t_ms: int
-    p_cpa: tuple[int, int, int, int]
-    gauge_cpa: tuple[int, int, int, int]
-    raw_status: tuple[int, int, int, int]
+    p_cpa: tuple[int, ...]  # one per chamber
+    gauge_cpa: tuple[int, ...]
+    raw_status: tuple[int, ...]
     valid: int
     status: int
     eq1: int
@@ -428,9 +434,9 @@ class Sample:
 
     @classmethod
     def parse(cls, p: bytes, seq: int = 0) -> Sample:
-        if len(p) != RECORD_LEN:
-            raise ProtocolError(f"sample record of {len(p)} bytes, expected {RECORD_LEN}")
-        f = unpack(RECORD_FIELDS, RECORD_STRUCT, p)
+        """A record of N chambers (its length 16 + 9 N tells N)."""
+        n = record_chambers(p)
+        f = unpack(spec.record_fields(n), spec.record_struct(n), p)
         return cls(
             cycle=f["cycle"], t_ms=f["t_ms"],  # type: ignore[arg-type]
             p_cpa=f["p_cpa"],  # type: ignore[arg-type]
@@ -461,8 +467,40 @@ class Sample:
         return bool(self.valid & (1 << i))
 
     @property
+    def n_chambers(self) -> int:
+        return len(self.p_cpa)
+
+    @property
     def all_valid(self) -> bool:
-        return self.valid == 0x0F
+        return self.valid == (1 << len(self.p_cpa)) - 1
+
+
+def _chambers_of_len(what: str, length: int, a: int, b: int) -> int:
+    """N with ``a + b N == length``, N a chamber count, else ProtocolError."""
+    n, rest = divmod(length - a, b)
+    if rest or not spec.N_CHAMBERS_MIN <= n <= spec.N_CHAMBERS_MAX:
+        raise ProtocolError(f"{what} of {length} bytes: no chamber count gives that length "
+                            f"({a} + {b} N, N = {spec.N_CHAMBERS_MIN}..{spec.N_CHAMBERS_MAX})")
+    return n
+
+
+def record_chambers(p: bytes) -> int:
+    """The chamber count of a record payload, from its length."""
+    a = spec.record_len(spec.N_CHAMBERS_MIN)
+    b = spec.record_len(spec.N_CHAMBERS_MIN + 1) - a
+    return _chambers_of_len("sample record", len(p), a - b * spec.N_CHAMBERS_MIN, b)
+
+
+def info_chambers(p: bytes) -> int:
+    """The chamber count of an INFO reply: dims[0] of its fixed-offset prefix, checked
+    against the reply's length."""
+    dims = next(f for f in INFO_FIELDS if f.name == "dims")
+    if len(p) <= dims.offset:
+        raise ProtocolError(f"INFO reply of {len(p)} bytes")
+    n = p[dims.offset]
+    if not spec.N_CHAMBERS_MIN <= n <= spec.N_CHAMBERS_MAX or len(p) != spec.info_len(n):
+        raise ProtocolError(f"INFO reply of {len(p)} bytes for {n} chambers (dims[0])")
+    return n
 
 
 @dataclass(frozen=True)
@@ -669,12 +707,11 @@ class Device:
         return Info.parse(self.request(CMD_INFO))
 
     def tare(self, n: int | None = None, values: Sequence[int] | None = None
-             ) -> tuple[int, int, int, int]:
-        """Averages ``n`` sensor cycles (default 8) or sets ``values`` (4 x cPa)."""
+             ) -> tuple[int, ...]:
+        """Averages ``n`` sensor cycles (default 8) or sets ``values`` (N x cPa, one per
+        chamber); returns the N tare values in force."""
         if values is not None:
-            if len(values) != 4:
-                raise ValueError("tare needs 4 values")
-            payload = spec.TARE_VALUES_STRUCT.pack(*values)
+            payload = spec.tare_values_struct(_n_values("tare", values)).pack(*values)
             wait = self.timeout
         elif n is not None:
             payload = spec.TARE_AVERAGE_STRUCT.pack(n)
@@ -683,17 +720,18 @@ class Device:
             payload = b""
             wait = self.timeout + 0.1 * TARE_DEFAULT_N
         p = self.request(CMD_TARE, payload, timeout=wait)
-        _check_len("TARE", p, spec.TARE_VALUES_LEN)
-        return spec.TARE_VALUES_STRUCT.unpack(p)  # type: ignore[return-value]
+        n_ch = _chambers_of_len("TARE reply", len(p), 0, spec.tare_values_len(3) // 3)
+        return spec.tare_values_struct(n_ch).unpack(p)  # type: ignore[return-value]
 
     def predict(self, gauges: Iterable[Sequence[int]]) -> list[tuple[int, int]]:
-        """Both predictions (eq1, mlp) for each gauge vector (4 x int32 cPa) under the
-        device's current dead-band, through :class:`PredictPipe` (``window`` frames in
-        flight, lost frames sent again)."""
+        """Both predictions (eq1, mlp) for each gauge vector (N x int32 cPa, N the
+        image's chamber count) under the device's current dead-band, through
+        :class:`PredictPipe` (``window`` frames in flight, lost frames sent again)."""
         rows = [tuple(int(x) for x in v) for v in gauges]
-        if any(len(r) != 4 for r in rows):
-            raise ValueError("every gauge vector needs 4 values")
-        g = np.array(rows, dtype=np.int64).reshape(-1, 4)
+        n = len(rows[0]) if rows else spec.N_CHAMBERS_DEFAULT
+        if any(len(r) != n for r in rows):
+            raise ValueError("every gauge vector needs the same number of values")
+        g = np.array(rows, dtype=np.int64).reshape(-1, n)
         eq1, mlp, _db = PredictPipe(self, self.window, self.timeout).run(g)
         return [(int(a), int(b)) for a, b in zip(eq1, mlp, strict=True)]
 
@@ -701,10 +739,10 @@ class Device:
         return Sample.parse(self.request(CMD_SAMPLE, timeout=self.timeout + 0.1))
 
     def set_sim_pressure(self, p_cpa: Sequence[int]) -> None:
-        if len(p_cpa) != 4:
-            raise ValueError("set_sim_pressure needs 4 pressures")
+        """The emulated chips' N absolute pressures (cPa, one per chamber)."""
+        n = _n_values("set_sim_pressure", p_cpa)
         self.request(CMD_SET_SIM_PRESSURE,
-                     spec.SET_SIM_PRESSURE_STRUCT.pack(*(int(p) for p in p_cpa)))
+                     spec.set_sim_pressure_struct(n).pack(*(int(p) for p in p_cpa)))
 
     def set_fault(self, target: int, fault: int | str) -> None:
         f = FAULT_NAMES[fault] if isinstance(fault, str) else int(fault)
@@ -748,7 +786,8 @@ class Device:
         total = None
         head = spec.TRACE_REPLY_STRUCT
         while total is None or len(vals) < total:
-            p = self.request(CMD_TRACE, spec.TRACE_REQUEST_STRUCT.pack(len(vals), *gauge))
+            p = self.request(CMD_TRACE, spec.trace_request_struct(
+                _n_values("trace", gauge)).pack(len(vals), *gauge))
             if len(p) < head.size:
                 raise ProtocolError(f"TRACE reply of {len(p)} bytes")
             f = spec.unpack(spec.TRACE_REPLY_FIELDS, head, p[:head.size])
@@ -792,13 +831,14 @@ class Device:
 
     def set_mux(self, ports: int | None = None, port_map: Sequence[int] = (0, 1, 2, 3)
                 ) -> tuple[int, tuple[int, ...]]:
-        """Sets the mux (ports 4: PCA9546A, 8: PCA9548A) and the port of each chamber
-        (None: read only); returns (ports, port of chamber 1..4) in force."""
+        """Sets the mux (ports 4: PCA9546A, 8: PCA9548A) and the port of each of the N
+        chambers (None: read only); returns (ports, port of chamber 1..N) in force."""
         payload = (b"" if ports is None
-                   else spec.SET_MUX_STRUCT.pack(int(ports), *(int(p) for p in port_map)))
+                   else spec.set_mux_struct(_n_values("set_mux", port_map)).pack(
+                       int(ports), *(int(p) for p in port_map)))
         reply = self.request(CMD_SET_MUX, payload)
-        _check_len("SET_MUX", reply, spec.SET_MUX_LEN)
-        got = spec.SET_MUX_STRUCT.unpack(reply)
+        n = _chambers_of_len("SET_MUX reply", len(reply), 1, 1)
+        got = spec.set_mux_struct(n).unpack(reply)
         return int(got[0]), tuple(int(v) for v in got[1:])
 
     def start_text_stream(self, extended: bool = False) -> None:
@@ -816,6 +856,15 @@ class Device:
                 return None
             self.pump(deadline - now)
         return self.text_lines.popleft()
+
+
+def _n_values(what: str, values: Sequence[int]) -> int:
+    """The chamber count of a per-chamber argument: its length, 3..8."""
+    n = len(values)
+    if not spec.N_CHAMBERS_MIN <= n <= spec.N_CHAMBERS_MAX:
+        raise ValueError(f"{what} needs one value per chamber "
+                         f"({spec.N_CHAMBERS_MIN}..{spec.N_CHAMBERS_MAX}), got {n}")
+    return n
 
 
 def _check_len(what: str, p: bytes, n: int) -> None:
@@ -852,6 +901,13 @@ def layout_dtype(fields: tuple[spec.Field, ...], st: struct.Struct) -> np.dtype:
 
 
 PREDICT_VECTOR_DTYPE = layout_dtype(spec.PREDICT_VECTOR_FIELDS, spec.PREDICT_VECTOR_STRUCT)
+
+
+def predict_vector_dtype(n: int) -> np.dtype:
+    """The PREDICT vector of an image of ``n`` chambers."""
+    return layout_dtype(spec.predict_vector_fields(n), spec.predict_vector_struct(n))
+
+
 PREDICT_RESULT_DTYPE = layout_dtype(spec.PREDICT_RESULT_FIELDS, spec.PREDICT_RESULT_STRUCT)
 
 
@@ -869,7 +925,7 @@ class _Request:
     def payload(self, gs: np.ndarray) -> bytes:
         if self.cmd == CMD_SET_DEADBAND:
             return spec.SET_DEADBAND_STRUCT.pack(self.deadband)
-        vec = np.zeros(self.stop - self.start, dtype=PREDICT_VECTOR_DTYPE)
+        vec = np.zeros(self.stop - self.start, dtype=predict_vector_dtype(gs.shape[1]))
         vec["g_cpa"] = gs[self.start:self.stop]
         return spec.PREDICT_REQUEST_STRUCT.pack(len(vec)) + vec.tobytes()
 
@@ -917,8 +973,8 @@ class PredictPipe:
         return self.dev.request(r.cmd, payload)
 
     @staticmethod
-    def _plan(dbs: np.ndarray | None, n: int, current_db: int | None) -> tuple[
-            list[_Request], int | None]:
+    def _plan(dbs: np.ndarray | None, n: int, current_db: int | None,
+              batch: int = PREDICT_MAX) -> tuple[list[_Request], int | None]:
         reqs: list[_Request] = []
         k = 0
         while k < n:
@@ -926,7 +982,7 @@ class PredictPipe:
                 current_db = int(dbs[k])
                 reqs.append(_Request(CMD_SET_DEADBAND, current_db))
             end = k + 1
-            while end < n and end - k < PREDICT_MAX and (
+            while end < n and end - k < batch and (
                     dbs is None or int(dbs[end]) == current_db):
                 end += 1
             reqs.append(_Request(CMD_PREDICT, current_db if dbs is not None else None, k, end))
@@ -935,13 +991,16 @@ class PredictPipe:
 
     def run(self, g: np.ndarray, deadband: np.ndarray | None = None,
             current_db: int | None = None) -> tuple[np.ndarray, np.ndarray, int | None]:
-        """Predictions for ``g`` (n, 4) int cPa: (eq1, mlp) uint16 arrays and the dead-band
-        left in force. ``deadband`` (n,) per vector, or None for the device's current
-        one; ``current_db`` the one the device has now (None: unknown)."""
+        """Predictions for ``g`` (n, N) int cPa, N the image's chamber count: (eq1, mlp)
+        uint16 arrays and the dead-band left in force. ``deadband`` (n,) per vector, or
+        None for the device's current one; ``current_db`` the one the device has now
+        (None: unknown). At most ``predict_max(N)`` vectors per frame."""
         n = len(g)
         g = np.asarray(g)
-        if g.shape != (n, 4):
-            raise ValueError(f"PREDICT needs gauge vectors of shape (n, 4), not {g.shape}")
+        if g.ndim != 2 or g.shape[0] != n or not \
+                spec.N_CHAMBERS_MIN <= g.shape[1] <= spec.N_CHAMBERS_MAX:
+            raise ValueError(f"PREDICT needs gauge vectors of shape (n, N), N = "
+                             f"{spec.N_CHAMBERS_MIN}..{spec.N_CHAMBERS_MAX}, not {g.shape}")
         if n and (g.min() < -(2**31) or g.max() > 2**31 - 1):
             raise ValueError("PREDICT gauge values must fit int32")
         if deadband is None:
@@ -951,7 +1010,7 @@ class PredictPipe:
             order = np.argsort(deadband, kind="stable")
             dbs = np.asarray(deadband)[order].astype(np.int64)
         gs = np.asarray(g, dtype=np.int64)[order]
-        reqs, last_db = self._plan(dbs, n, current_db)
+        reqs, last_db = self._plan(dbs, n, current_db, spec.predict_max(g.shape[1]))
         eq1 = np.empty(n, dtype=np.uint16)
         mlp = np.empty(n, dtype=np.uint16)
         dev = self.dev

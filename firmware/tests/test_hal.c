@@ -7,6 +7,7 @@
 #include "cobs.h"
 #include "crc16.h"
 #include "hal.h"
+#include "sc_chambers.h"
 #include "sim_bus.h"
 
 int t_failures, t_checks, t_led;

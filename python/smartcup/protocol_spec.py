@@ -7,6 +7,7 @@ firmware/src/app/sc_proto.h and sc_status.h; docs/protocol.md describes them.
 
 from __future__ import annotations
 
+import functools
 import struct
 from typing import NamedTuple
 
@@ -17,7 +18,6 @@ MAX_PAYLOAD = 240  # largest payload of a frame, bytes
 RAW_OVERHEAD = 5  # sync + cmd + seq + 2 CRC bytes
 RX_TIMEOUT_MS = 100  # a frame's bytes must arrive within this many ms of each other
 REPLY_FLAG = 128  # a reply's command byte is the request's | REPLY_FLAG
-PREDICT_MAX = 14  # PREDICT batch bound: the request and the reply of n vectors fit MAX_PAYLOAD
 TRACE_WINDOW = 28  # TRACE: most trace values per reply
 TARE_DEFAULT_N = 8  # TARE averaging: cycles averaged by default
 TARE_MAX_N = 32  # TARE averaging: most cycles averaged
@@ -32,7 +32,7 @@ CMD_INFO = 0x02  # versions, board, model, settings, counters
 CMD_TARE = 0x03  # tare by averaging, or set explicitly
 CMD_PREDICT = 0x04  # both predictors on injected gauge vectors
 CMD_SAMPLE = 0x05  # one sensor cycle's record
-CMD_SET_SIM_PRESSURE = 0x06  # emulated chips: set the four pressures
+CMD_SET_SIM_PRESSURE = 0x06  # emulated chips: set the N pressures
 CMD_SET_FAULT = 0x07  # emulated chips: inject a fault
 CMD_SELFTEST = 0x08  # the model header's test vectors
 CMD_STREAM_START = 0x09  # start the binary stream
@@ -70,7 +70,7 @@ ERROR_NAMES: dict[int, str] = {
     0x0B: "BAD_SYNC",
 }
 
-FAULT_TARGET_MUX = 0x04  # targets 0..3 are the MPRLS of chamber i
+FAULT_TARGET_MUX = 0x04  # the mux: target N, the chamber count; targets 0..N-1 are the MPRLS of chamber i (a 4-chamber image)
 FAULT_TARGET_ALL = 0xFF  # with fault NONE: clear every fault
 FAULT_NONE = 0  # clear this target's fault
 FAULT_NACK = 1  # device absent: its address is NACKed
@@ -143,7 +143,7 @@ SAMPLE_HZ_MAX = 200  # highest settable sample rate, Hz (0: cycles back to back)
 MUX_ADDR = 0x70  # 7-bit address of the switch
 MUX_PORTS_PCA9546A = 0x04  # ports of a PCA9546A
 MUX_PORTS_PCA9548A = 0x08  # ports of a PCA9548A
-MUX_PORTS_DEFAULT = 0x04  # mux ports after reset (a PCA9546A); chamber i on port i
+MUX_PORTS_DEFAULT = 0x04  # mux ports after reset (a PCA9546A) when N <= 4 and every port of the channel map is below 4, else MUX_PORTS_PCA9548A
 
 BOARD_NAMES: dict[int, str] = {
     0: "host",
@@ -178,8 +178,12 @@ class Field(NamedTuple):
     count: int
 
 
-# One layout per two lines: its fields (name, offset, type, count), then its length and
-# its struct.
+#: Chamber counts of an image (3..8, INFO dims[0]); the layout constants below are
+#: those of a 4-chamber image, the functions of n give any count's.
+N_CHAMBERS_MIN, N_CHAMBERS_MAX, N_CHAMBERS_DEFAULT = 3, 8, 4
+
+# One layout per two lines (4 chambers): its fields (name, offset, type, count), then its
+# length and its struct.
 RECORD_FIELDS: tuple[Field, ...] = (Field("cycle", 0, "u32", 1), Field("t_ms", 4, "u32", 1), Field("p_cpa", 8, "u32", 4), Field("gauge_cpa", 24, "i32", 4), Field("raw_status", 40, "u8", 4), Field("valid", 44, "u8", 1), Field("cup", 45, "u8", 1), Field("status", 46, "u16", 1), Field("eq1", 48, "u16", 1), Field("mlp", 50, "u16", 1),)
 RECORD_LEN, RECORD_STRUCT = 52, struct.Struct("<II4I4i4BBBHHH")
 INFO_FIELDS: tuple[Field, ...] = (Field("protocol_version", 0, "u8", 1), Field("firmware_version", 1, "u8", 3), Field("core_version", 4, "u8", 3), Field("board_id", 7, "u8", 1), Field("board_name", 8, "char", 16), Field("model_hash", 24, "u8", 8), Field("format_version", 32, "u8", 1), Field("head", 33, "u8", 1), Field("n_layers", 34, "u8", 1), Field("dims", 35, "u8", 8), Field("flags", 43, "u8", 1), Field("max_payload", 44, "u16", 1), Field("trace_len", 46, "u16", 1), Field("n_tests", 48, "u8", 1), Field("reserved", 49, "u8", 3), Field("deadband_cpa", 52, "u32", 1), Field("tare_cpa", 56, "i32", 4), Field("stack_unused", 72, "u32", 1), Field("uptime_ms", 76, "u32", 1), Field("cycles", 80, "u32", 1), Field("counters", 84, "u32", 11), Field("contact_cpa", 128, "u32", 1), Field("seal_cpa", 132, "u32", 1), Field("sample_hz", 136, "u16", 1), Field("mux_ports", 138, "u8", 1), Field("mux_port", 139, "u8", 4), Field("reserved2", 143, "u8", 1), Field("missed_deadlines", 144, "u32", 1),)
@@ -222,6 +226,177 @@ SET_RATE_FIELDS: tuple[Field, ...] = (Field("hz", 0, "u16", 1),)
 SET_RATE_LEN, SET_RATE_STRUCT = 2, struct.Struct("<H")
 SET_MUX_FIELDS: tuple[Field, ...] = (Field("ports", 0, "u8", 1), Field("port", 1, "u8", 4),)
 SET_MUX_LEN, SET_MUX_STRUCT = 5, struct.Struct("<B4B")
+
+#: Every layout's fields: (name, type, count), count None = one per chamber (N).
+LAYOUT_SPECS: dict[str, tuple[tuple[str, str, int | None], ...]] = {
+    "record": (("cycle", "u32", 1), ("t_ms", "u32", 1), ("p_cpa", "u32", None), ("gauge_cpa", "i32", None), ("raw_status", "u8", None), ("valid", "u8", 1), ("cup", "u8", 1), ("status", "u16", 1), ("eq1", "u16", 1), ("mlp", "u16", 1),),
+    "info": (("protocol_version", "u8", 1), ("firmware_version", "u8", 3), ("core_version", "u8", 3), ("board_id", "u8", 1), ("board_name", "char", 16), ("model_hash", "u8", 8), ("format_version", "u8", 1), ("head", "u8", 1), ("n_layers", "u8", 1), ("dims", "u8", 8), ("flags", "u8", 1), ("max_payload", "u16", 1), ("trace_len", "u16", 1), ("n_tests", "u8", 1), ("reserved", "u8", 3), ("deadband_cpa", "u32", 1), ("tare_cpa", "i32", None), ("stack_unused", "u32", 1), ("uptime_ms", "u32", 1), ("cycles", "u32", 1), ("counters", "u32", 11), ("contact_cpa", "u32", 1), ("seal_cpa", "u32", 1), ("sample_hz", "u16", 1), ("mux_ports", "u8", 1), ("mux_port", "u8", None), ("reserved2", "u8", 1), ("missed_deadlines", "u32", 1),),
+    "error": (("code", "u8", 1), ("cmd", "u8", 1),),
+    "tare_average": (("n", "u8", 1),),
+    "tare_values": (("tare_cpa", "i32", None),),
+    "predict_request": (("n", "u8", 1),),
+    "predict_vector": (("g_cpa", "i32", None),),
+    "predict_reply": (("n", "u8", 1),),
+    "predict_result": (("eq1", "u16", 1), ("mlp", "u16", 1),),
+    "set_sim_pressure": (("p_cpa", "u32", None),),
+    "set_fault": (("target", "u8", 1), ("fault", "u8", 1),),
+    "selftest": (("n_vectors", "u16", 1), ("n_passed", "u16", 1), ("first_failed", "u8", 1),),
+    "stream_start": (("decimation", "u8", 1),),
+    "stream_stop": (("sent", "u32", 1),),
+    "trace_request": (("offset", "u16", 1), ("g_cpa", "i32", None),),
+    "trace_reply": (("total", "u16", 1), ("offset", "u16", 1), ("count", "u8", 1),),
+    "trace_value": (("value", "i32", 1),),
+    "set_deadband": (("deadband_cpa", "u32", 1),),
+    "set_thresholds": (("contact_cpa", "u32", 1), ("seal_cpa", "u32", 1),),
+    "set_rate": (("hz", "u16", 1),),
+    "set_mux": (("ports", "u8", 1), ("port", "u8", None),),
+}
+#: The layouts with per-chamber fields (their lengths depend on the chamber count).
+PER_CHAMBER_LAYOUTS: frozenset[str] = frozenset({"record", "info", "tare_values", "predict_vector", "set_sim_pressure", "trace_request", "set_mux"})
+
+_TYPES: dict[str, tuple[int, str]] = {"u8": (1, "B"), "i8": (1, "b"), "u16": (2, "H"),
+                                      "i16": (2, "h"), "u32": (4, "I"), "i32": (4, "i"),
+                                      "char": (1, "s")}
+
+
+def check_chambers(n: int) -> int:
+    """``n`` if it is a chamber count an image can have, else ValueError."""
+    if isinstance(n, bool) or not isinstance(n, int) or not \
+            N_CHAMBERS_MIN <= n <= N_CHAMBERS_MAX:
+        raise ValueError(f"chamber count must be {N_CHAMBERS_MIN}..{N_CHAMBERS_MAX}, got {n!r}")
+    return n
+
+
+@functools.cache
+def layout_fields(name: str, n: int) -> tuple[Field, ...]:
+    """The fields of layout ``name`` for an image of ``n`` chambers."""
+    check_chambers(n)
+    out, off = [], 0
+    for fname, typ, count in LAYOUT_SPECS[name]:
+        c = n if count is None else count
+        out.append(Field(fname, off, typ, c))
+        off += _TYPES[typ][0] * c
+    return tuple(out)
+
+
+@functools.cache
+def layout_struct(name: str, n: int) -> struct.Struct:
+    """The struct of layout ``name`` for ``n`` chambers."""
+    code = ""
+    for f in layout_fields(name, n):
+        c = _TYPES[f.type][1]
+        code += f"{f.count}s" if c == "s" else (c if f.count == 1 else f"{f.count}{c}")
+    return struct.Struct("<" + code)
+
+
+def layout_len(name: str, n: int) -> int:
+    """The length in bytes of layout ``name`` for ``n`` chambers."""
+    return layout_struct(name, n).size
+
+
+def record_fields(n: int) -> tuple[Field, ...]:
+    """``record`` for n chambers: 16 + 9 * n bytes."""
+    return layout_fields("record", n)
+
+
+def record_struct(n: int) -> struct.Struct:
+    return layout_struct("record", n)
+
+
+def record_len(n: int) -> int:
+    return layout_len("record", n)
+
+
+def info_fields(n: int) -> tuple[Field, ...]:
+    """``info`` for n chambers: 128 + 5 * n bytes."""
+    return layout_fields("info", n)
+
+
+def info_struct(n: int) -> struct.Struct:
+    return layout_struct("info", n)
+
+
+def info_len(n: int) -> int:
+    return layout_len("info", n)
+
+
+def tare_values_fields(n: int) -> tuple[Field, ...]:
+    """``tare_values`` for n chambers: 4 * n bytes."""
+    return layout_fields("tare_values", n)
+
+
+def tare_values_struct(n: int) -> struct.Struct:
+    return layout_struct("tare_values", n)
+
+
+def tare_values_len(n: int) -> int:
+    return layout_len("tare_values", n)
+
+
+def predict_vector_fields(n: int) -> tuple[Field, ...]:
+    """``predict_vector`` for n chambers: 4 * n bytes."""
+    return layout_fields("predict_vector", n)
+
+
+def predict_vector_struct(n: int) -> struct.Struct:
+    return layout_struct("predict_vector", n)
+
+
+def predict_vector_len(n: int) -> int:
+    return layout_len("predict_vector", n)
+
+
+def set_sim_pressure_fields(n: int) -> tuple[Field, ...]:
+    """``set_sim_pressure`` for n chambers: 4 * n bytes."""
+    return layout_fields("set_sim_pressure", n)
+
+
+def set_sim_pressure_struct(n: int) -> struct.Struct:
+    return layout_struct("set_sim_pressure", n)
+
+
+def set_sim_pressure_len(n: int) -> int:
+    return layout_len("set_sim_pressure", n)
+
+
+def trace_request_fields(n: int) -> tuple[Field, ...]:
+    """``trace_request`` for n chambers: 2 + 4 * n bytes."""
+    return layout_fields("trace_request", n)
+
+
+def trace_request_struct(n: int) -> struct.Struct:
+    return layout_struct("trace_request", n)
+
+
+def trace_request_len(n: int) -> int:
+    return layout_len("trace_request", n)
+
+
+def set_mux_fields(n: int) -> tuple[Field, ...]:
+    """``set_mux`` for n chambers: 1 + 1 * n bytes."""
+    return layout_fields("set_mux", n)
+
+
+def set_mux_struct(n: int) -> struct.Struct:
+    return layout_struct("set_mux", n)
+
+
+def set_mux_len(n: int) -> int:
+    return layout_len("set_mux", n)
+
+
+def predict_max(n: int) -> int:
+    """PREDICT's batch bound for n chambers: the most vectors whose request fits
+    MAX_PAYLOAD (the reply of as many results fits as well)."""
+    return (MAX_PAYLOAD - PREDICT_REQUEST_LEN) // predict_vector_len(n)
+
+
+def fault_target_mux(n: int) -> int:
+    """SET_FAULT's target for the mux on an image of n chambers (0..n-1: the MPRLS)."""
+    return check_chambers(n)
+
+
+PREDICT_MAX = predict_max(N_CHAMBERS_DEFAULT)
 
 
 class Form(NamedTuple):

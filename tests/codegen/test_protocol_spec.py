@@ -40,7 +40,8 @@ def test_doc_tables_name_every_command_and_layout() -> None:
         assert f"| 0x{code:02X} | {name} |" in tables
     for lname in spec["layouts"]:
         assert f"| `{lname}` |" in tables
-    assert "`predict_request` then n x `predict_vector` (1 + 16 n bytes)" in tables
+    assert "`predict_request` then n x `predict_vector` (1 + 4N n bytes)" in tables
+    assert "| `record` | 16 + 9 N |" in tables and "| `set_mux` | 1 + N |" in tables
 
 
 def test_rendering_is_deterministic() -> None:
@@ -62,6 +63,11 @@ def test_c_and_python_carry_the_same_numbers() -> None:
         for name in spec[section]:
             value = rp.resolve_constants(spec)[name] if "constants" in section else \
                 spec[section][name][0]
+            if value == "N":  # the chamber count: C's SC_N_CH, Python's 4-chamber value
+                assert f"#define {c_prefix}{name} SC_N_CH " in (APP / "sc_proto.h").read_text()
+                assert getattr(ps, py_prefix + name) == 4 == ps.fault_target_mux(4)
+                assert ps.fault_target_mux(6) == 6
+                continue
             assert d[c_prefix + name] == value, (section, name)
             assert getattr(ps, py_prefix + name) == value, (section, name)
     assert d["SC_MAX_PAYLOAD"] + d["SC_RAW_OVERHEAD"] == ps.MAX_RAW == 245
@@ -92,17 +98,22 @@ LIMITS = ["FULL_SCALE_CPA", "TARE_MAX_CPA", "DEADBAND_MAX_CPA", "DEADBAND_DEFAUL
           "TARE_DEFAULT_N", "PREDICT_MAX", "TRACE_WINDOW", "MAX_PAYLOAD"]
 
 
-def test_compiled_c_limits_equal_the_python_spec(tmp_path: Path) -> None:
-    """The rendered headers compiled with the C core's smartcup.h: every limit as C sees
-    it (after integer promotion) equals the Python spec, and the core's input clamp
-    SC_P_MAX_CPA is the spec's full scale. The payload lengths and offsets as well."""
+@pytest.mark.parametrize("n_ch", [3, 4, 6, 8])
+def test_compiled_c_limits_equal_the_python_spec(tmp_path: Path, n_ch: int) -> None:
+    """The rendered headers compiled with the C core's smartcup.h for an image of n_ch
+    chambers (SC_N_CH): every limit as C sees it (after integer promotion) equals the
+    Python spec, and the core's input clamp SC_P_MAX_CPA is the spec's full scale. The
+    payload lengths and offsets as well: C's expressions of SC_N_CH equal Python's
+    functions of n."""
     cc = shutil.which("gcc") or shutil.which("cc")
     if cc is None:
         pytest.fail("a C compiler is needed")
     layouts = [(n.upper(), f) for n, fs in rp.context(rp.load_spec())["layouts"].items()
                for f in fs]
-    lines = ['#include <stdio.h>', '#include "sc_proto.h"', '#include "sc_cupstate.h"',
+    lines = ['#include <stdio.h>', f"#define SC_N_CH ((uint8_t){n_ch})",
+             '#include "sc_proto.h"', '#include "sc_cupstate.h"',
              '#include "smartcup.h"', "int main(void) {"]
+    lines.append('    printf("FAULT_TARGET_MUX %lld\\n", (long long)SC_FAULT_TARGET_MUX);')
     lines += [f'    printf("{n} %lld\\n", (long long)SC_{n});' for n in LIMITS]
     lines.append('    printf("P_MAX_CPA %lld\\n", (long long)SC_P_MAX_CPA);')
     for lname, f in layouts:
@@ -120,14 +131,21 @@ def test_compiled_c_limits_equal_the_python_spec(tmp_path: Path) -> None:
     out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
     got = {k: int(v) for k, v in (ln.split() for ln in out.splitlines())}
     for n in LIMITS:
-        assert got[n] == getattr(ps, n), n
+        assert got[n] == (ps.predict_max(n_ch) if n == "PREDICT_MAX" else getattr(ps, n)), n
     assert got["P_MAX_CPA"] == ps.FULL_SCALE_CPA
+    assert got["FAULT_TARGET_MUX"] == ps.fault_target_mux(n_ch) == n_ch
     for lname, f in layouts:
-        fields = getattr(ps, f"{lname}_FIELDS")
+        fields = ps.layout_fields(lname.lower(), n_ch)
         assert got[f"{lname}_OFF_{f.name.upper()}"] == next(
             x.offset for x in fields if x.name == f.name)
-        assert got[f"{lname}_LEN"] == getattr(ps, f"{lname}_LEN") == \
-            getattr(ps, f"{lname}_STRUCT").size
+        assert got[f"{lname}_LEN"] == ps.layout_len(lname.lower(), n_ch) == \
+            ps.layout_struct(lname.lower(), n_ch).size
+        if n_ch == 4:  # the plain constants are the 4-chamber image's
+            assert ps.layout_fields(lname.lower(), 4) == getattr(ps, f"{lname}_FIELDS")
+            assert got[f"{lname}_LEN"] == getattr(ps, f"{lname}_LEN")
+    # the per-chamber arrays have n_ch elements, the rest do not depend on it
+    assert ps.record_len(n_ch) == 16 + 9 * n_ch and ps.info_len(n_ch) == 128 + 5 * n_ch
+    assert ps.predict_max(n_ch) == (ps.MAX_PAYLOAD - 1) // (4 * n_ch)
 
 
 def test_every_command_has_its_payloads() -> None:
@@ -157,25 +175,33 @@ def test_a_payload_table_that_misses_a_command_is_refused() -> None:
     with pytest.raises(ValueError, match="same length"):
         rp.render_all(spec)
     spec = rp.load_spec()
-    spec["constants"]["PREDICT_MAX"][0] = 15
-    with pytest.raises(ValueError, match="PREDICT_MAX"):
+    spec["constants"]["MAX_PAYLOAD"][0] = 12  # no 4-chamber PREDICT vector fits
+    with pytest.raises(ValueError, match="PREDICT"):
+        rp.render_all(spec)
+    spec = rp.load_spec()
+    spec["layouts"]["set_mux"][1][2] = "M"  # a count neither a number nor N
+    with pytest.raises(ValueError, match="neither a number"):
         rp.render_all(spec)
 
 
-def test_layout_offsets_agree_and_pack_without_gaps() -> None:
+@pytest.mark.parametrize("n_ch", [3, 4, 6])
+def test_layout_offsets_agree_and_pack_without_gaps(n_ch: int) -> None:
     d = _defines(APP / "sc_proto.h")
     spec = rp.load_spec()
     for lname in spec["layouts"]:
         u = lname.upper()
-        fields, st, length = (getattr(ps, f"{u}_FIELDS"), getattr(ps, f"{u}_STRUCT"),
-                              getattr(ps, f"{u}_LEN"))
-        lname = u
-        assert st.size == length == d[f"SC_{lname}_LEN"]
+        fields, st = ps.layout_fields(lname, n_ch), ps.layout_struct(lname, n_ch)
+        per = lname in ps.PER_CHAMBER_LAYOUTS
+        assert st.size == ps.layout_len(lname, n_ch)
+        assert per or st.size == d[f"SC_{u}_LEN"]
         end = 0
-        for f in fields:
-            assert f.offset == end == d[f"SC_{lname}_OFF_{f.name.upper()}"]
+        for f, raw in zip(fields, spec["layouts"][lname], strict=True):
+            assert f.count == (n_ch if raw[2] == "N" else raw[2])
+            assert f.offset == end
+            if f"SC_{u}_OFF_{f.name.upper()}" in d:  # offsets before any per-chamber array
+                assert f.offset == d[f"SC_{u}_OFF_{f.name.upper()}"]
             end += rp.TYPES[f.type][0] * f.count
-        assert end == length
+        assert end == st.size
     # the documented positions of the fields every client relies on
     off = {f.name: f.offset for f in ps.RECORD_FIELDS}
     assert (off["status"], off["eq1"], off["mlp"], off["cup"]) == (46, 48, 50, 45)

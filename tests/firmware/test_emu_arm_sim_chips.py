@@ -39,7 +39,8 @@ def lib(tmp_path_factory):
     subprocess.run(
         [cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O1", "-g", "-fPIC",
          "-shared", "-fsanitize=undefined", "-fno-sanitize-recover=all",
-         f"-I{fw / 'src'}", f"-I{fw / 'src/ports/emu_arm'}",
+         f"-I{fw / 'src'}", f"-I{fw / 'src/ports/emu_arm'}", f"-I{fw / 'src/app'}",
+         f"-I{fw / 'lib/smartcup/src'}", f"-I{fw / 'include'}",
          str(fw / "src/ports/emu_arm/sim_i2c.c"), str(fw / "src/sim/sim_chips.c"),
          str(d / "stub.c"), "-o", str(so)],
         check=True, capture_output=True, text=True)

@@ -16,6 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from smartcup import cupstate
+from smartcup import protocol_spec as spec
 from smartcup import sensors as sens
 from smartcup.hil import protocol as proto
 from smartcup.paths import firmware_dir
@@ -177,7 +178,10 @@ def test_cupstate_constants_match_header() -> None:
     assert p["SC_PROTO_VERSION"] == proto.PROTO_VERSION == 3
     st = _defines(APP / "sc_status.h")
     assert st["SC_ST_AUTO_TARE"] == sens.ST_AUTO_TARE == proto.AUTO_TARE == 0x8000
-    assert _defines(APP / "sc_proto.h")["SC_INFO_LEN"] == proto.INFO_LEN == 148
+    # INFO's length is 128 + 5 N bytes: 148 for the paper's 4 chambers
+    assert "#define SC_INFO_LEN (128u + 5u * SC_N_CH)" in (APP / "sc_proto.h").read_text()
+    assert proto.INFO_LEN == 148 == spec.info_len(4)
+    assert [spec.info_len(n) for n in (3, 6, 8)] == [143, 158, 168]
 
 
 def test_cupstate_header_has_no_unchecked_define() -> None:
@@ -224,6 +228,7 @@ def clib(tmp_path_factory: pytest.TempPathFactory) -> ctypes.CDLL:
     subprocess.run([cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic",
                     "-fPIC", "-shared", f"-I{FW / 'src'}", f"-I{APP}",
                     f"-I{FW / 'src' / 'ports' / 'host'}", f"-I{FW / 'lib' / 'smartcup' / 'src'}",
+                    f"-I{FW / 'include'}",
                     *map(str, srcs), "-o", str(so)],
                    check=True)
     lib = ctypes.CDLL(str(so))

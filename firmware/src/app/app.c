@@ -39,9 +39,9 @@ FSTR(s_proto, " protocol 3\r\n");
 FSTR(s_model, "# model ");
 FSTR(s_format, " format ");
 FSTR(s_core, " core ");
-FSTR(s_help, "# text: s=stream i=idle t=tare ?=status e=extended line; "
-             "line: p1 p2 p3 p4 [Pa]; extended: p1 p2 p3 p4 [Pa] eq1 mlp [deg] "
-             "status [hex] state ooe\r\n");
+FSTR(s_help, "# text: s=stream i=idle t=tare ?=status e=extended line; line:");
+FSTR(s_help_ext, " [Pa]; extended:");
+FSTR(s_help_end, " [Pa] eq1 mlp [deg] status [hex] state ooe\r\n");
 FSTR(s_nan, "nan");
 FSTR(s_crlf, "\r\n");
 FSTR(s_tare, "# tare");
@@ -49,7 +49,8 @@ FSTR(s_tare_failed, "# tare failed\r\n");
 FSTR(s_tare_busy, "# tare busy\r\n");
 FSTR(s_tare_none, "# tare none\r\n");
 FSTR(s_tare_auto, " automatic");
-FSTR(s_sensors, "# sensors 4, target ");
+FSTR(s_sensors, "# sensors ");
+FSTR(s_target, ", target ");
 FSTR(s_hz, " Hz");
 FSTR(s_missed, ", missed deadlines ");
 FSTR(s_mux, ", mux PCA954");
@@ -125,6 +126,17 @@ static void put_hex4(uint8_t *buf, uint8_t *pos, uint16_t v)
     }
 }
 
+/* " p1 p2 ... pN": the fields of a line, one per chamber. */
+static void put_fields(uint8_t *buf, uint8_t *pos)
+{
+    uint8_t i;
+    for (i = 0; i < SC_N_CH; i++) {
+        buf[(*pos)++] = ' ';
+        buf[(*pos)++] = 'p';
+        put_dec(buf, pos, (uint32_t)i + 1u);
+    }
+}
+
 static void write_fline(const char *s)
 {
     uint8_t pos = 0;
@@ -162,10 +174,16 @@ static void banner(void)
     }
     put_fstr(b, &pos, s_crlf);
     hal_uart_write(b, pos);
-    write_fline(s_help);
+    pos = 0;
+    put_fstr(b, &pos, s_help);
+    put_fields(b, &pos);
+    put_fstr(b, &pos, s_help_ext);
+    put_fields(b, &pos);
+    put_fstr(b, &pos, s_help_end);
+    hal_uart_write(b, pos);
 }
 
-/* The lab line: the four absolute pressures, one decimal, nothing else. */
+/* The lab line: the SC_N_CH absolute pressures, one decimal, nothing else. */
 static void lab_sample(const sc_sample_t *s)
 {
     uint8_t pos = 0, i;
@@ -270,6 +288,8 @@ static void report(void)
     uint8_t *b = app.tx;
     banner();
     put_fstr(b, &pos, s_sensors);
+    put_dec(b, &pos, SC_N_CH);
+    put_fstr(b, &pos, s_target);
     put_dec(b, &pos, app.rate_hz);
     put_fstr(b, &pos, s_hz);
     put_fstr(b, &pos, s_missed);
@@ -424,9 +444,9 @@ static void encode_record(const sc_sample_t *s, uint8_t out[SC_RECORD_LEN])
     sc_put_u16(&out[SC_RECORD_OFF_MLP], s->mlp);
 }
 
-uint8_t app_classify(const int32_t g[4], uint32_t contact_cpa, uint32_t seal_cpa)
+uint8_t app_classify(const int32_t *g, uint32_t contact_cpa, uint32_t seal_cpa)
 {
-    /* |g_i| < 2^25, so the sum of the four vacuums fits int32 exactly; the
+    /* |g_i| < 2^25, so the sum of at most 8 vacuums fits int32 exactly; the
      * thresholds are <= SC_THRESHOLD_MAX_CPA < 2^31. */
     int32_t sum = 0;
     uint8_t i, sealed = 1;
@@ -442,7 +462,7 @@ uint8_t app_classify(const int32_t g[4], uint32_t contact_cpa, uint32_t seal_cpa
     return sum >= (int32_t)contact_cpa ? SC_STATE_CONTACT : SC_STATE_FREE;
 }
 
-int app_auto_tare_plausible(const int32_t mean[4])
+int app_auto_tare_plausible(const int32_t *mean)
 {
     int32_t lo = mean[0], hi = mean[0];
     uint8_t i;
@@ -490,15 +510,15 @@ static void compute(const sc_reading_t *r, uint32_t now, sc_sample_t *s)
     } else if (app.auto_tared) {
         s->status |= SC_ST_AUTO_TARE;
     }
-    if (app.tared && r->valid == 0x0Fu) {
+    if (app.tared && r->valid == SC_ALL_VALID) {
         s->cup = app_classify(s->g_cpa, app.contact_cpa, app.seal_cpa);
     }
     if (s->cup == SC_STATE_CONTACT) {
-        s->eq1 = sc_eq1_predict(s->g_cpa, app.deadband_cpa);
+        s->eq1 = app_core_eq1(s->g_cpa, app.deadband_cpa);
         if (s->eq1 == SC_NO_ANGLE) {
             s->status |= SC_ST_DEADBAND;
         }
-        s->mlp = sc_mlp_predict_flags(s->g_cpa, &ooe);
+        s->mlp = app_core_mlp(s->g_cpa, &ooe);
         if (ooe != 0u) {
             s->cup |= SC_CUP_MLP_OUT_OF_ENVELOPE;
         }
@@ -514,7 +534,7 @@ static void compute(const sc_reading_t *r, uint32_t now, sc_sample_t *s)
 static void auto_tare_step(const sc_sample_t *s)
 {
     uint8_t i;
-    if (s->valid != 0x0Fu) {
+    if (s->valid != SC_ALL_VALID) {
         return;
     }
     for (i = 0; i < SC_N_CH; i++) {
@@ -545,7 +565,7 @@ static void tare_step(const sc_sample_t *s)
         return;
     }
     app.tare_tries++;
-    if (s->valid == 0x0Fu) {
+    if (s->valid == SC_ALL_VALID) {
         for (i = 0; i < SC_N_CH; i++) {
             app.tare_sum[i] += s->p_cpa[i];
         }

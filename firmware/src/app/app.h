@@ -39,10 +39,10 @@ struct sc_app_state *app_state(void);
 /* Feeds one received byte (now_ms = hal_millis()) through the receiver, and a
  * frame it ends through the dispatcher, as app_poll() does for each byte. */
 void app_rx_byte(uint8_t b, uint32_t now_ms);
-/* Cup state (SC_STATE_*) of gauge pressures g (all four valid, tared). */
-uint8_t app_classify(const int32_t g[4], uint32_t contact_cpa, uint32_t seal_cpa);
-/* 1 if four averaged absolute pressures may be taken as the automatic tare. */
-int app_auto_tare_plausible(const int32_t mean[4]);
+/* Cup state (SC_STATE_*) of the SC_N_CH gauge pressures g (all valid, tared). */
+uint8_t app_classify(const int32_t *g, uint32_t contact_cpa, uint32_t seal_cpa);
+/* 1 if the SC_N_CH averaged absolute pressures may be taken as the automatic tare. */
+int app_auto_tare_plausible(const int32_t *mean);
 
 #ifdef __cplusplus
 }

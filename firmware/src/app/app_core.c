@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "app_core.h"
+#include "sc_chambers.h"
 #include "sc_proto.h"
 #include "smartcup.h"
 
@@ -23,6 +24,37 @@
 #define SC_APP_TRACE_CAP 160
 #endif
 #endif
+
+/* The core's inputs per vector: eq. 1 reads APP_CORE_EQ1_N gauge pressures, the MLP
+ * SC_MODEL_N_IN. The application's SC_N_CH chambers reach it through core_in(): the
+ * first min(SC_N_CH, n) values, zeros after them. */
+#define APP_CORE_EQ1_N 4u
+#define APP_CORE_MLP_N ((uint8_t)SC_MODEL_N_IN)
+#define APP_CORE_IN_MAX (APP_CORE_EQ1_N > APP_CORE_MLP_N ? APP_CORE_EQ1_N : APP_CORE_MLP_N)
+
+static const int32_t *core_in(const int32_t *g, uint8_t n, int32_t *buf)
+{
+    uint8_t i;
+    if (n == SC_N_CH) {
+        return g;
+    }
+    for (i = 0; i < n; i++) {
+        buf[i] = i < SC_N_CH ? g[i] : 0;
+    }
+    return buf;
+}
+
+uint16_t app_core_eq1(const int32_t *g, uint32_t deadband_cpa)
+{
+    int32_t buf[APP_CORE_IN_MAX];
+    return sc_eq1_predict(core_in(g, APP_CORE_EQ1_N, buf), deadband_cpa);
+}
+
+uint16_t app_core_mlp(const int32_t *g, uint8_t *ooe)
+{
+    int32_t buf[APP_CORE_IN_MAX];
+    return sc_mlp_predict_flags(core_in(g, APP_CORE_MLP_N, buf), ooe);
+}
 
 void app_core_info(app_core_info_t *out)
 {
@@ -76,14 +108,15 @@ int app_core_trace_supported(void)
 #endif
 }
 
-uint16_t app_core_trace(const int32_t g[4], const int32_t **vals)
+uint16_t app_core_trace(const int32_t *g, const int32_t **vals)
 {
 #if SC_APP_TRACE_CAP > 0
+    int32_t buf[APP_CORE_IN_MAX];
     size_t total;
     if (!app_core_trace_supported()) {
         return 0;
     }
-    total = sc_mlp_trace(g, trace_buf, SC_APP_TRACE_CAP);
+    total = sc_mlp_trace(core_in(g, APP_CORE_MLP_N, buf), trace_buf, SC_APP_TRACE_CAP);
     if (total == 0u || total > SC_APP_TRACE_CAP) {
         return 0;
     }

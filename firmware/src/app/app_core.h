@@ -29,10 +29,16 @@ void app_core_info(app_core_info_t *info);
 uint8_t app_core_selftest(uint16_t *n, uint16_t *passed);
 /* 1 if TRACE is built in (enough RAM for the whole trace vector). */
 int app_core_trace_supported(void);
-/* Runs the MLP trace of the four gauge pressures g; returns the trace length and
+/* Eq. 1 of the SC_N_CH gauge pressures g (cPa) with the dead-band: centidegrees or
+ * SC_NO_ANGLE, through the C core. */
+uint16_t app_core_eq1(const int32_t *g, uint32_t deadband_cpa);
+/* The integer MLP of the SC_N_CH gauge pressures g; *ooe (if not NULL) gets the
+ * core's out-of-envelope flags. */
+uint16_t app_core_mlp(const int32_t *g, uint8_t *ooe);
+/* Runs the MLP trace of the SC_N_CH gauge pressures g; returns the trace length and
  * points *vals at app_core.c's trace buffer holding it (valid until the next
  * call), or 0 if unsupported. */
-uint16_t app_core_trace(const int32_t g[4], const int32_t **vals);
+uint16_t app_core_trace(const int32_t *g, const int32_t **vals);
 
 #ifdef __cplusplus
 }

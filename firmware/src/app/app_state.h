@@ -18,6 +18,7 @@
 #include <stdint.h>
 
 #include "frame.h"
+#include "sc_chambers.h"
 #include "sc_cupstate.h"
 #include "sc_proto.h"
 #include "sc_status.h"
@@ -27,7 +28,6 @@
 extern "C" {
 #endif
 
-#define SC_N_CH 4u
 #define SC_REPLY_MAX SC_INFO_LEN /* largest reply built in the reply buffer (INFO) */
 
 /* How a pending averaging TARE was asked for (sc_app_t.tare_pending). */

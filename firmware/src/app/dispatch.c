@@ -44,6 +44,7 @@ static void do_info(sc_app_t *a, uint8_t seq)
     a->tx[SC_INFO_OFF_HEAD] = ci.head;
     a->tx[SC_INFO_OFF_N_LAYERS] = ci.n_layers;
     memcpy(&a->tx[SC_INFO_OFF_DIMS], ci.dims, 8);
+    a->tx[SC_INFO_OFF_DIMS] = SC_N_CH; /* the chamber count: the MLP's inputs */
     if (a->tared) {
         flags |= SC_INFO_FLAG_TARED;
     }
@@ -175,8 +176,8 @@ static void do_predict(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t len)
         for (i = 0; i < SC_N_CH; i++) {
             g[i] = sc_get_i32(&v[SC_PREDICT_VECTOR_OFF_G_CPA + 4u * i]);
         }
-        sc_put_u16(&r[SC_PREDICT_RESULT_OFF_EQ1], sc_eq1_predict(g, a->deadband_cpa));
-        sc_put_u16(&r[SC_PREDICT_RESULT_OFF_MLP], sc_mlp_predict_flags(g, NULL));
+        sc_put_u16(&r[SC_PREDICT_RESULT_OFF_EQ1], app_core_eq1(g, a->deadband_cpa));
+        sc_put_u16(&r[SC_PREDICT_RESULT_OFF_MLP], app_core_mlp(g, NULL));
     }
     sc_send_frame(&a->link, SC_CMD_PREDICT | SC_REPLY_FLAG, seq, a->tx,
                   SC_PREDICT_REPLY_LEN + SC_PREDICT_RESULT_LEN * (size_t)n);
@@ -376,9 +377,9 @@ static void do_rate(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t len)
     sc_send_frame(&a->link, SC_CMD_SET_RATE | SC_REPLY_FLAG, seq, a->tx, SC_SET_RATE_LEN);
 }
 
-/* 0 bytes: read; 5 bytes: u8 mux ports (4: PCA9546A, 8: PCA9548A), u8 port of
- * chambers 1..4 (distinct, each < ports). In force from the next cycle. Reply:
- * the 5 bytes in force. */
+/* 0 bytes: read; 1 + SC_N_CH bytes: u8 mux ports (4: PCA9546A, 8: PCA9548A), u8
+ * port of chambers 1..N (distinct, each < ports). In force from the next cycle.
+ * Reply: the 1 + SC_N_CH bytes in force. */
 static void do_mux(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t len)
 {
     uint8_t i;

@@ -13,13 +13,17 @@
 
 #define SC_PROTO_VERSION 3u
 
+/* Per-chamber arrays: every payload array of count N (the image's chamber count,
+ * 3..8, INFO dims[0]) has SC_N_CH elements, so the lengths and offsets after one
+ * are expressions of SC_N_CH. SC_N_CH is the firmware's (sc_chambers.h): include that
+ * header before using them. */
+
 /* Limits and defaults. */
 #define SC_FULL_SCALE_CPA 17236893uL /* 25 psi in cPa, rounded half up: the MPRLS full scale (= SC_P_MAX_CPA) */
 #define SC_MAX_PAYLOAD 240u /* largest payload of a frame, bytes */
 #define SC_RAW_OVERHEAD 5u /* sync + cmd + seq + 2 CRC bytes */
 #define SC_RX_TIMEOUT_MS 100u /* a frame's bytes must arrive within this many ms of each other */
 #define SC_REPLY_FLAG 128u /* a reply's command byte is the request's | REPLY_FLAG */
-#define SC_PREDICT_MAX 14u /* PREDICT batch bound: the request and the reply of n vectors fit MAX_PAYLOAD */
 #define SC_TRACE_WINDOW 28u /* TRACE: most trace values per reply */
 #define SC_TARE_DEFAULT_N 8u /* TARE averaging: cycles averaged by default */
 #define SC_TARE_MAX_N 32u /* TARE averaging: most cycles averaged */
@@ -36,7 +40,7 @@
 #define SC_CMD_TARE 0x03u /* tare by averaging, or set explicitly */
 #define SC_CMD_PREDICT 0x04u /* both predictors on injected gauge vectors */
 #define SC_CMD_SAMPLE 0x05u /* one sensor cycle's record */
-#define SC_CMD_SET_SIM_PRESSURE 0x06u /* emulated chips: set the four pressures */
+#define SC_CMD_SET_SIM_PRESSURE 0x06u /* emulated chips: set the N pressures */
 #define SC_CMD_SET_FAULT 0x07u /* emulated chips: inject a fault */
 #define SC_CMD_SELFTEST 0x08u /* the model header's test vectors */
 #define SC_CMD_STREAM_START 0x09u /* start the binary stream */
@@ -63,7 +67,7 @@
 #define SC_ERR_BAD_SYNC 0x0Bu /* the frame does not start with the sync byte */
 
 /* SET_FAULT / hal_sim_set_fault(target, fault). */
-#define SC_FAULT_TARGET_MUX 0x04u /* targets 0..3 are the MPRLS of chamber i */
+#define SC_FAULT_TARGET_MUX SC_N_CH /* the mux: target N, the chamber count; targets 0..N-1 are the MPRLS of chamber i */
 #define SC_FAULT_TARGET_ALL 0xFFu /* with fault NONE: clear every fault */
 #define SC_FAULT_NONE 0u /* clear this target's fault */
 #define SC_FAULT_NACK 1u /* device absent: its address is NACKed */
@@ -99,7 +103,7 @@
 #define SC_MUX_ADDR 112u /* 7-bit address of the switch */
 #define SC_MUX_PORTS_PCA9546A 4u /* ports of a PCA9546A */
 #define SC_MUX_PORTS_PCA9548A 8u /* ports of a PCA9548A */
-#define SC_MUX_PORTS_DEFAULT 4u /* mux ports after reset (a PCA9546A); chamber i on port i */
+#define SC_MUX_PORTS_DEFAULT 4u /* mux ports after reset (a PCA9546A) when N <= 4 and every port of the channel map is below 4, else MUX_PORTS_PCA9548A */
 
 /* Board ids (INFO byte 7). */
 #define SC_BOARD_HOST 0u /* host */
@@ -109,18 +113,18 @@
 #define SC_BOARD_UNO 4u /* uno */
 
 /* Payload layouts: byte offsets (little-endian fields, no padding). */
-#define SC_RECORD_LEN 52u
+#define SC_RECORD_LEN (16u + 9u * SC_N_CH)
 #define SC_RECORD_OFF_CYCLE 0u /* u32 */
 #define SC_RECORD_OFF_T_MS 4u /* u32 */
-#define SC_RECORD_OFF_P_CPA 8u /* u32[4] */
-#define SC_RECORD_OFF_GAUGE_CPA 24u /* i32[4] */
-#define SC_RECORD_OFF_RAW_STATUS 40u /* u8[4] */
-#define SC_RECORD_OFF_VALID 44u /* u8 */
-#define SC_RECORD_OFF_CUP 45u /* u8 */
-#define SC_RECORD_OFF_STATUS 46u /* u16 */
-#define SC_RECORD_OFF_EQ1 48u /* u16 */
-#define SC_RECORD_OFF_MLP 50u /* u16 */
-#define SC_INFO_LEN 148u
+#define SC_RECORD_OFF_P_CPA 8u /* u32[N] */
+#define SC_RECORD_OFF_GAUGE_CPA (8u + 4u * SC_N_CH) /* i32[N] */
+#define SC_RECORD_OFF_RAW_STATUS (8u + 8u * SC_N_CH) /* u8[N] */
+#define SC_RECORD_OFF_VALID (8u + 9u * SC_N_CH) /* u8 */
+#define SC_RECORD_OFF_CUP (9u + 9u * SC_N_CH) /* u8 */
+#define SC_RECORD_OFF_STATUS (10u + 9u * SC_N_CH) /* u16 */
+#define SC_RECORD_OFF_EQ1 (12u + 9u * SC_N_CH) /* u16 */
+#define SC_RECORD_OFF_MLP (14u + 9u * SC_N_CH) /* u16 */
+#define SC_INFO_LEN (128u + 5u * SC_N_CH)
 #define SC_INFO_OFF_PROTOCOL_VERSION 0u /* u8 */
 #define SC_INFO_OFF_FIRMWARE_VERSION 1u /* u8[3] */
 #define SC_INFO_OFF_CORE_VERSION 4u /* u8[3] */
@@ -137,36 +141,36 @@
 #define SC_INFO_OFF_N_TESTS 48u /* u8 */
 #define SC_INFO_OFF_RESERVED 49u /* u8[3] */
 #define SC_INFO_OFF_DEADBAND_CPA 52u /* u32 */
-#define SC_INFO_OFF_TARE_CPA 56u /* i32[4] */
-#define SC_INFO_OFF_STACK_UNUSED 72u /* u32 */
-#define SC_INFO_OFF_UPTIME_MS 76u /* u32 */
-#define SC_INFO_OFF_CYCLES 80u /* u32 */
-#define SC_INFO_OFF_COUNTERS 84u /* u32[11] */
-#define SC_INFO_OFF_CONTACT_CPA 128u /* u32 */
-#define SC_INFO_OFF_SEAL_CPA 132u /* u32 */
-#define SC_INFO_OFF_SAMPLE_HZ 136u /* u16 */
-#define SC_INFO_OFF_MUX_PORTS 138u /* u8 */
-#define SC_INFO_OFF_MUX_PORT 139u /* u8[4] */
-#define SC_INFO_OFF_RESERVED2 143u /* u8 */
-#define SC_INFO_OFF_MISSED_DEADLINES 144u /* u32 */
+#define SC_INFO_OFF_TARE_CPA 56u /* i32[N] */
+#define SC_INFO_OFF_STACK_UNUSED (56u + 4u * SC_N_CH) /* u32 */
+#define SC_INFO_OFF_UPTIME_MS (60u + 4u * SC_N_CH) /* u32 */
+#define SC_INFO_OFF_CYCLES (64u + 4u * SC_N_CH) /* u32 */
+#define SC_INFO_OFF_COUNTERS (68u + 4u * SC_N_CH) /* u32[11] */
+#define SC_INFO_OFF_CONTACT_CPA (112u + 4u * SC_N_CH) /* u32 */
+#define SC_INFO_OFF_SEAL_CPA (116u + 4u * SC_N_CH) /* u32 */
+#define SC_INFO_OFF_SAMPLE_HZ (120u + 4u * SC_N_CH) /* u16 */
+#define SC_INFO_OFF_MUX_PORTS (122u + 4u * SC_N_CH) /* u8 */
+#define SC_INFO_OFF_MUX_PORT (123u + 4u * SC_N_CH) /* u8[N] */
+#define SC_INFO_OFF_RESERVED2 (123u + 5u * SC_N_CH) /* u8 */
+#define SC_INFO_OFF_MISSED_DEADLINES (124u + 5u * SC_N_CH) /* u32 */
 #define SC_ERROR_LEN 2u
 #define SC_ERROR_OFF_CODE 0u /* u8 */
 #define SC_ERROR_OFF_CMD 1u /* u8 */
 #define SC_TARE_AVERAGE_LEN 1u
 #define SC_TARE_AVERAGE_OFF_N 0u /* u8 */
-#define SC_TARE_VALUES_LEN 16u
-#define SC_TARE_VALUES_OFF_TARE_CPA 0u /* i32[4] */
+#define SC_TARE_VALUES_LEN (4u * SC_N_CH)
+#define SC_TARE_VALUES_OFF_TARE_CPA 0u /* i32[N] */
 #define SC_PREDICT_REQUEST_LEN 1u
 #define SC_PREDICT_REQUEST_OFF_N 0u /* u8 */
-#define SC_PREDICT_VECTOR_LEN 16u
-#define SC_PREDICT_VECTOR_OFF_G_CPA 0u /* i32[4] */
+#define SC_PREDICT_VECTOR_LEN (4u * SC_N_CH)
+#define SC_PREDICT_VECTOR_OFF_G_CPA 0u /* i32[N] */
 #define SC_PREDICT_REPLY_LEN 1u
 #define SC_PREDICT_REPLY_OFF_N 0u /* u8 */
 #define SC_PREDICT_RESULT_LEN 4u
 #define SC_PREDICT_RESULT_OFF_EQ1 0u /* u16 */
 #define SC_PREDICT_RESULT_OFF_MLP 2u /* u16 */
-#define SC_SET_SIM_PRESSURE_LEN 16u
-#define SC_SET_SIM_PRESSURE_OFF_P_CPA 0u /* u32[4] */
+#define SC_SET_SIM_PRESSURE_LEN (4u * SC_N_CH)
+#define SC_SET_SIM_PRESSURE_OFF_P_CPA 0u /* u32[N] */
 #define SC_SET_FAULT_LEN 2u
 #define SC_SET_FAULT_OFF_TARGET 0u /* u8 */
 #define SC_SET_FAULT_OFF_FAULT 1u /* u8 */
@@ -178,9 +182,9 @@
 #define SC_STREAM_START_OFF_DECIMATION 0u /* u8 */
 #define SC_STREAM_STOP_LEN 4u
 #define SC_STREAM_STOP_OFF_SENT 0u /* u32 */
-#define SC_TRACE_REQUEST_LEN 18u
+#define SC_TRACE_REQUEST_LEN (2u + 4u * SC_N_CH)
 #define SC_TRACE_REQUEST_OFF_OFFSET 0u /* u16 */
-#define SC_TRACE_REQUEST_OFF_G_CPA 2u /* i32[4] */
+#define SC_TRACE_REQUEST_OFF_G_CPA 2u /* i32[N] */
 #define SC_TRACE_REPLY_LEN 5u
 #define SC_TRACE_REPLY_OFF_TOTAL 0u /* u16 */
 #define SC_TRACE_REPLY_OFF_OFFSET 2u /* u16 */
@@ -194,9 +198,13 @@
 #define SC_SET_THRESHOLDS_OFF_SEAL_CPA 4u /* u32 */
 #define SC_SET_RATE_LEN 2u
 #define SC_SET_RATE_OFF_HZ 0u /* u16 */
-#define SC_SET_MUX_LEN 5u
+#define SC_SET_MUX_LEN (1u + 1u * SC_N_CH)
 #define SC_SET_MUX_OFF_PORTS 0u /* u8 */
-#define SC_SET_MUX_OFF_PORT 1u /* u8[4] */
+#define SC_SET_MUX_OFF_PORT 1u /* u8[N] */
+
+/* PREDICT batch bound: the most vectors whose request fits SC_MAX_PAYLOAD (14 for 4
+ * chambers); the reply of as many results fits as well. */
+#define SC_PREDICT_MAX ((SC_MAX_PAYLOAD - SC_PREDICT_REQUEST_LEN) / SC_PREDICT_VECTOR_LEN)
 
 /* Error counters, in INFO's order. */
 typedef struct {

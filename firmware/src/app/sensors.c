@@ -1,5 +1,5 @@
 /*
- * The sensor cycle: start all four conversions together (each chamber's mux
+ * The sensor cycle: start all SC_N_CH conversions together (each chamber's mux
  * port, then its MPRLS), wait, read each chamber,
  * re-poll busy ones until the timeout. A chamber is valid only when every
  * transaction of this cycle succeeded and its final status and counts pass
@@ -16,23 +16,29 @@
 #define PH_WAIT 1u
 #define PH_READ 2u
 
-#define N_CH 4u
+#define N_CH SC_N_CH
+
+const uint8_t sc_channel_map[SC_N_CH] = SC_MODEL_CHANNEL_MAP_INIT;
 
 void sc_sensors_init(sc_sensors_t *s, sc_counters_t *counters)
 {
+    const uint8_t *map = sc_channel_map;
     uint8_t i;
     s->counters = counters;
     s->phase = PH_IDLE;
     s->pending = 0;
     s->started = 0;
-    s->mux_ports = SC_MUX_PORTS_DEFAULT;
+    s->mux_ports = N_CH > SC_MUX_PORTS_PCA9546A ? SC_MUX_PORTS_PCA9548A : SC_MUX_PORTS_DEFAULT;
     for (i = 0; i < N_CH; i++) {
-        s->port[i] = i;
-        s->port_next[i] = i;
+        s->port[i] = map[i];
+        s->port_next[i] = map[i];
+        if (map[i] >= SC_MUX_PORTS_PCA9546A) {
+            s->mux_ports = SC_MUX_PORTS_PCA9548A;
+        }
     }
 }
 
-int sc_sensors_set_mux(sc_sensors_t *s, uint8_t ports, const uint8_t port[4])
+int sc_sensors_set_mux(sc_sensors_t *s, uint8_t ports, const uint8_t *port)
 {
     uint8_t i;
     if (!pca9546a_map_valid(ports, port, N_CH)) {
@@ -55,9 +61,10 @@ uint32_t sc_sensors_started(const sc_sensors_t *s)
     return s->started;
 }
 
+/* Chambers 1..4 have their own CHi_INVALID bit; the others only their valid bit. */
 static void fail(sc_sensors_t *s, uint8_t ch, uint16_t why)
 {
-    s->cur.status |= (uint16_t)(why | (1u << ch));
+    s->cur.status |= (uint16_t)(why | (ch < 4u ? (1u << ch) : 0u));
     s->cur.valid &= (uint8_t)~(1u << ch);
     s->cur.p_cpa[ch] = 0;
     s->pending &= (uint8_t)~(1u << ch);
@@ -67,9 +74,9 @@ static void start_cycle(sc_sensors_t *s, uint32_t now)
 {
     uint8_t i;
     s->started++;
-    s->cur.valid = 0x0Fu;
+    s->cur.valid = SC_ALL_VALID;
     s->cur.status = 0;
-    s->pending = 0x0Fu;
+    s->pending = SC_ALL_VALID;
     for (i = 0; i < N_CH; i++) {
         s->port[i] = s->port_next[i];
     }

@@ -1,9 +1,9 @@
-/* The simulated I2C switch + 4 MPRLS of every emulated board (see sim_chips.h). */
+/* The simulated I2C switch + n MPRLS of every emulated board (see sim_chips.h). */
 #include "sim_chips.h"
 
 #include "app/pca9546a.h"
 
-#define MUX_TARGET (1u << SIM_N_SENSORS)
+#define MUX_TARGET (1u << SIM_MAX_SENSORS)
 #define COUNTS_MIN 0x19999Aul  /* 10 % of 2^24: 0 psi */
 #define COUNTS_SPAN 0xCCCCCCul /* 80 % of 2^24: 0..25 psi */
 /* 25 psi = 17236892.5 cPa, kept exact as 2x: the spec's full scale (SC_FULL_SCALE_CPA,
@@ -22,21 +22,43 @@ static void sensor_power_on(sim_mprls_t *s)
 
 void sim_chips_init(sim_chips_t *c, uint32_t conv_ticks)
 {
-    uint8_t i;
-    for (i = 0; i < SIM_N_SENSORS; i++) {
+    static const uint8_t ports4[4] = { 0, 1, 2, 3 };
+    (void)sim_chips_init_n(c, conv_ticks, 4, ports4);
+}
+
+int sim_chips_init_n(sim_chips_t *c, uint32_t conv_ticks, uint8_t n, const uint8_t *port)
+{
+    uint8_t i, ports = SC_MUX_PORTS_PCA9546A;
+    if (n < 3u || n > SIM_MAX_SENSORS) {
+        return -2;
+    }
+    for (i = 0; i < n; i++) {
+        if (port[i] >= SC_MUX_PORTS_PCA9546A) {
+            ports = SC_MUX_PORTS_PCA9548A;
+        }
+    }
+    if (n > SC_MUX_PORTS_PCA9546A) {
+        ports = SC_MUX_PORTS_PCA9548A;
+    }
+    if (!pca9546a_map_valid(ports, port, n)) {
+        return -2;
+    }
+    c->n_sensors = n;
+    for (i = 0; i < SIM_MAX_SENSORS; i++) {
         sensor_power_on(&c->s[i]);
         c->s[i].p_cpa = SIM_DEFAULT_P_CPA;
         c->s[i].conversions = 0;
         c->s[i].fault = SC_FAULT_NONE;
         c->s[i].cmd[0] = c->s[i].cmd[1] = c->s[i].cmd[2] = 0;
-        c->port[i] = i;
+        c->port[i] = i < n ? port[i] : 0u;
     }
-    c->mux_ports = SC_MUX_PORTS_PCA9546A;
+    c->mux_ports = ports;
     c->conv_ticks = conv_ticks;
     c->mux_ctrl = 0;
     c->mux_fault = SC_FAULT_NONE;
     c->active = c->read = c->addr7 = c->targets = c->bus_error = 0;
     c->n_start = c->n_start_write = c->n_bytes = c->n_conv_started = 0;
+    return 0;
 }
 
 uint32_t sim_chips_counts(uint32_t p_cpa)
@@ -51,7 +73,7 @@ uint32_t sim_chips_counts(uint32_t p_cpa)
 
 int sim_chips_set_pressure(sim_chips_t *c, uint8_t chamber, uint32_t p_cpa)
 {
-    if (chamber >= SIM_N_SENSORS) {
+    if (chamber >= c->n_sensors) {
         return -2;
     }
     c->s[chamber].p_cpa = p_cpa;
@@ -68,20 +90,20 @@ int sim_chips_set_fault(sim_chips_t *c, uint8_t target, uint8_t fault)
         if (fault != SC_FAULT_NONE) {
             return -2;
         }
-        for (i = 0; i < SIM_N_SENSORS; i++) {
+        for (i = 0; i < c->n_sensors; i++) {
             (void)sim_chips_set_fault(c, i, SC_FAULT_NONE);
         }
         c->mux_fault = SC_FAULT_NONE;
         return 0;
     }
-    if (target == SC_FAULT_TARGET_MUX) {
+    if (target == c->n_sensors) { /* the mux */
         if (fault != SC_FAULT_NONE && fault != SC_FAULT_NACK && fault != SC_FAULT_BUS_ERROR) {
             return -2; /* the mux has no status byte */
         }
         c->mux_fault = fault;
         return 0;
     }
-    if (target >= SIM_N_SENSORS) {
+    if (target >= c->n_sensors) {
         return -2;
     }
     if (c->s[target].fault == SC_FAULT_NACK && fault != SC_FAULT_NACK) {
@@ -91,14 +113,14 @@ int sim_chips_set_fault(sim_chips_t *c, uint8_t target, uint8_t fault)
     return 0;
 }
 
-int sim_chips_set_mux(sim_chips_t *c, uint8_t ports, const uint8_t port[SIM_N_SENSORS])
+int sim_chips_set_mux(sim_chips_t *c, uint8_t ports, const uint8_t *port)
 {
     uint8_t i;
-    if (!pca9546a_map_valid(ports, port, SIM_N_SENSORS)) {
+    if (!pca9546a_map_valid(ports, port, c->n_sensors)) {
         return -2;
     }
     c->mux_ports = ports;
-    for (i = 0; i < SIM_N_SENSORS; i++) {
+    for (i = 0; i < c->n_sensors; i++) {
         c->port[i] = port[i];
     }
     return 0;
@@ -152,7 +174,7 @@ int sim_chips_start(sim_chips_t *c, uint8_t addr7, uint8_t is_read, uint32_t now
         c->bus_error = c->mux_fault == SC_FAULT_BUS_ERROR;
         c->targets = MUX_TARGET;
     } else if (addr7 == SIM_MPRLS_ADDR && c->mux_fault == SC_FAULT_NONE) {
-        for (i = 0; i < SIM_N_SENSORS; i++) {
+        for (i = 0; i < c->n_sensors; i++) {
             sim_mprls_t *s = &c->s[i];
             if (!(c->mux_ctrl & (1u << c->port[i])) || s->fault == SC_FAULT_NACK) {
                 continue;
@@ -163,7 +185,7 @@ int sim_chips_start(sim_chips_t *c, uint8_t addr7, uint8_t is_read, uint32_t now
             settle(c, s, now);
             s->cmd_len = 0;
             s->read_idx = 0;
-            c->targets = (uint8_t)(c->targets | (1u << i));
+            c->targets = (uint16_t)(c->targets | (1u << i));
         }
     }
     c->active = c->targets != 0u;
@@ -182,7 +204,7 @@ int sim_chips_write_byte(sim_chips_t *c, uint8_t byte, uint32_t now)
         c->mux_ctrl = (uint8_t)(c->mux_ports == SC_MUX_PORTS_PCA9548A ? byte : byte & 0x0Fu);
         return 1;
     }
-    for (i = 0; i < SIM_N_SENSORS; i++) {
+    for (i = 0; i < c->n_sensors; i++) {
         sim_mprls_t *s = &c->s[i];
         if (!(c->targets & (1u << i))) {
             continue;
@@ -208,7 +230,7 @@ uint8_t sim_chips_read_byte(sim_chips_t *c, uint32_t now)
     if (c->targets & MUX_TARGET) {
         return c->mux_ctrl;
     }
-    for (i = 0; i < SIM_N_SENSORS; i++) {
+    for (i = 0; i < c->n_sensors; i++) {
         sim_mprls_t *s = &c->s[i];
         uint8_t b;
         if (!(c->targets & (1u << i))) {
@@ -244,7 +266,7 @@ uint8_t sim_chips_stop(sim_chips_t *c, uint32_t now)
 {
     uint8_t i, started = 0;
     if (c->active && !c->read && c->addr7 == SIM_MPRLS_ADDR) {
-        for (i = 0; i < SIM_N_SENSORS; i++) {
+        for (i = 0; i < c->n_sensors; i++) {
             sim_mprls_t *s = &c->s[i];
             if (!(c->targets & (1u << i))) {
                 continue;

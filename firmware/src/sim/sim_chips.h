@@ -1,8 +1,10 @@
 /*
  * The simulated sensor chips of every emulated board: an I2C switch at 0x70
- * (a PCA9546A, 4 ports, after init; or a PCA9548A, 8 ports) and one Honeywell
- * MPRLS at 0x18 per chamber, chamber i's on port i after init (any distinct
- * ports, sim_chips_set_mux), at the byte level, with the faults of SET_FAULT (docs/protocol.md).
+ * (a PCA9546A, 4 ports, or a PCA9548A, 8 ports) and one Honeywell MPRLS at 0x18
+ * per chamber, n chambers (3..8; 4 after sim_chips_init), chamber i's on the port
+ * given at init (any distinct ports, sim_chips_set_mux), at the byte level, with the
+ * faults of SET_FAULT (docs/protocol.md): targets 0..n-1 the MPRLS of chamber i,
+ * target n the switch.
  * One implementation for the host port (ports/host/sim_bus.c), the emu-arm
  * port (ports/emu_arm/sim_i2c.c) and the simavr runner (tools/simavr_runner):
  * each owns a sim_chips_t and feeds it its own clock. C99, no allocation, no
@@ -43,7 +45,7 @@ extern "C" {
 
 #define SIM_MUX_ADDR 0x70u
 #define SIM_MPRLS_ADDR 0x18u
-#define SIM_N_SENSORS 4u
+#define SIM_MAX_SENSORS 8u /* the ports of a PCA9548A */
 #define SIM_DEFAULT_P_CPA 10132500u /* every chamber after init: one standard atmosphere */
 
 /* MPRLS status bits (datasheet). */
@@ -71,17 +73,18 @@ typedef struct {
 } sim_mprls_t;
 
 typedef struct {
-    sim_mprls_t s[SIM_N_SENSORS];
+    sim_mprls_t s[SIM_MAX_SENSORS];
+    uint8_t n_sensors;    /* chambers: sensors s[0..n_sensors-1] */
     uint32_t conv_ticks;  /* conversion time */
     uint8_t mux_ctrl;
     uint8_t mux_fault;    /* SC_FAULT_NONE, _NACK or _BUS_ERROR */
     uint8_t mux_ports;    /* 4: PCA9546A, 8: PCA9548A */
-    uint8_t port[SIM_N_SENSORS]; /* mux port of chamber i's MPRLS */
+    uint8_t port[SIM_MAX_SENSORS]; /* mux port of chamber i's MPRLS */
     /* the transaction in progress */
     uint8_t active;       /* a device ACKed the address */
     uint8_t read;         /* 1: a read transaction */
     uint8_t addr7;
-    uint8_t targets;      /* bit i: sensor i addressed; bit SIM_N_SENSORS: the mux */
+    uint16_t targets;     /* bit i: sensor i addressed; bit SIM_MAX_SENSORS: the mux */
     uint8_t bus_error;    /* the addressed device has the BUS_ERROR fault */
     /* statistics */
     uint32_t n_start;       /* START conditions (any address) */
@@ -90,18 +93,23 @@ typedef struct {
     uint32_t n_conv_started;
 } sim_chips_t;
 
-/* Power-on state, every chamber at SIM_DEFAULT_P_CPA, no faults. */
+/* Power-on state of the paper's cup: 4 chambers on ports 0..3 of a PCA9546A, every
+ * chamber at SIM_DEFAULT_P_CPA, no faults. */
 void sim_chips_init(sim_chips_t *c, uint32_t conv_ticks);
+/* Power-on state of an n-chamber cup (3..SIM_MAX_SENSORS), chamber i's MPRLS on port
+ * port[i] (distinct, each < 8) of a PCA9546A if n <= 4 and every port is below 4,
+ * else of a PCA9548A. 0, or -2 (c unchanged) for n or ports out of range. */
+int sim_chips_init_n(sim_chips_t *c, uint32_t conv_ticks, uint8_t n, const uint8_t *port);
 /* Datasheet transfer function: 0x19999A + p * 0xCCCCCC / 25 psi, rounded half
  * up, clamped to 0xFFFFFF. Python: smartcup.sensors.cpa_to_counts. */
 uint32_t sim_chips_counts(uint32_t p_cpa);
-/* 0, or -2 for a chamber >= 4. */
+/* 0, or -2 for a chamber >= n_sensors. */
 int sim_chips_set_pressure(sim_chips_t *c, uint8_t chamber, uint32_t p_cpa);
 /* 0, or -2 for a pair SET_FAULT refuses (docs/protocol.md). */
 int sim_chips_set_fault(sim_chips_t *c, uint8_t target, uint8_t fault);
-/* The switch (ports 4: PCA9546A, 8: PCA9548A) and the port of each chamber's MPRLS
- * (distinct, each < ports): 0, or -2 (nothing changed). */
-int sim_chips_set_mux(sim_chips_t *c, uint8_t ports, const uint8_t port[SIM_N_SENSORS]);
+/* The switch (ports 4: PCA9546A, 8: PCA9548A) and the port of each of the n_sensors
+ * chambers' MPRLS (distinct, each < ports): 0, or -2 (nothing changed). */
+int sim_chips_set_mux(sim_chips_t *c, uint8_t ports, const uint8_t *port);
 
 /* ---- byte level: the bus events of one transaction -------------------------
  * START with a 7-bit address: 1 if a device ACKs (then c->bus_error says

@@ -464,17 +464,33 @@ static void flush_tx(void)
 }
 
 /* ---- control channel --------------------------------------------------------- */
+/* "[a, b, ...]" of one field of each chamber's sensor into buf. */
+static void state_list(char *buf, size_t cap, int what)
+{
+    size_t pos = 0;
+    uint8_t i;
+    buf[pos++] = '[';
+    for (i = 0; i < chips.n_sensors && pos + 16u < cap; i++) {
+        unsigned v = what == 0 ? (unsigned)chips.s[i].p_cpa
+                   : what == 1 ? (unsigned)chips.s[i].fault : (unsigned)chips.s[i].conversions;
+        pos += (size_t)snprintf(buf + pos, cap - pos, i ? ", %u" : "%u", v);
+    }
+    buf[pos++] = ']';
+    buf[pos] = '\0';
+}
+
 static void print_state(void)
 {
+    char p[160], f[160], c[160];
+    state_list(p, sizeof p, 0);
+    state_list(f, sizeof f, 1);
+    state_list(c, sizeof c, 2);
     say("{\"cycle\": %llu, \"mux_ctrl\": %u, \"mux_fault\": %u, "
-        "\"p_cpa\": [%u, %u, %u, %u], \"fault\": [%u, %u, %u, %u], "
-        "\"conversions\": [%u, %u, %u, %u], \"i2c_starts\": %u, \"i2c_write_starts\": %u, "
+        "\"p_cpa\": %s, \"fault\": %s, "
+        "\"conversions\": %s, \"i2c_starts\": %u, \"i2c_write_starts\": %u, "
         "\"i2c_bytes\": %u, "
         "\"tx_dropped\": %llu}",
-        (unsigned long long)avr->cycle, chips.mux_ctrl, chips.mux_fault, chips.s[0].p_cpa,
-        chips.s[1].p_cpa, chips.s[2].p_cpa, chips.s[3].p_cpa, chips.s[0].fault,
-        chips.s[1].fault, chips.s[2].fault, chips.s[3].fault, chips.s[0].conversions,
-        chips.s[1].conversions, chips.s[2].conversions, chips.s[3].conversions,
+        (unsigned long long)avr->cycle, chips.mux_ctrl, chips.mux_fault, p, f, c,
         chips.n_start, chips.n_start_write, chips.n_bytes, (unsigned long long)tx_dropped);
 }
 
@@ -489,14 +505,14 @@ static void control_command(char *line)
         n = sscanf(line + 1, "%u %lu", &a, &b);
         if (n != 2 || a > 0xFFu || b > 0xFFFFFFFFUL ||
             sim_chips_set_pressure(&chips, (uint8_t)a, (uint32_t)b))
-            say("err usage: p CHAMBER(0..3) CPA");
+            say("err usage: p CHAMBER(0..n-1) CPA");
         else
             say("ok");
         break;
     case 'f':
         n = sscanf(line + 1, "%u %lu", &a, &b);
         if (n != 2 || a > 0xFFu || b > 0xFFu || sim_chips_set_fault(&chips, (uint8_t)a, (uint8_t)b))
-            say("err usage: f TARGET(0..3 sensor, 4 mux) KIND");
+            say("err usage: f TARGET(0..n-1 sensor, n mux) KIND");
         else
             say("ok");
         break;
@@ -696,7 +712,7 @@ static int load_firmware(const char *path, uint32_t freq)
 static void usage(void)
 {
     fprintf(stderr, "usage: simavr_runner [--port N | --pty] [--freq HZ] [--fast] "
-                    "[--func NAME=ADDR]... FIRMWARE.elf|FIRMWARE.hex\n");
+                    "[--chambers P1,...,PN] [--func NAME=ADDR]... FIRMWARE.elf|FIRMWARE.hex\n");
     exit(2);
 }
 
@@ -706,6 +722,7 @@ int main(int argc, char **argv)
     int port = 0, i, use_pty = 0;
     uint32_t freq = 16000000;
     uint32_t flags = 0;
+    uint8_t cup_ports[SIM_MAX_SENSORS] = { 0, 1, 2, 3 }, n_cup = 4;
     struct sockaddr_in sa;
     socklen_t sl = sizeof(sa);
     int one = 1;
@@ -717,6 +734,19 @@ int main(int argc, char **argv)
             freq = (uint32_t)strtoul(argv[++i], NULL, 0);
         } else if (!strcmp(argv[i], "--pty")) {
             use_pty = 1;
+        } else if (!strcmp(argv[i], "--chambers") && i + 1 < argc) {
+            /* the cup: one mux port per chamber, chamber 1 first */
+            const char *t = argv[++i];
+            unsigned v;
+            int used = 0;
+            n_cup = 0;
+            while (n_cup < SIM_MAX_SENSORS &&
+                   sscanf(t, n_cup ? ",%u%n" : "%u%n", &v, &used) == 1 && v < 256u) {
+                cup_ports[n_cup++] = (uint8_t)v;
+                t += used;
+            }
+            if (*t != '\0')
+                usage();
         } else if (!strcmp(argv[i], "--fast")) {
             fast_mode = 1;
         } else if (!strcmp(argv[i], "--func") && i + 1 < argc) {
@@ -755,7 +785,10 @@ int main(int argc, char **argv)
     }
     avr->sleep = on_sleep;
     /* MPRLS conversion time: about 5 ms (Honeywell MPRLS datasheet) */
-    sim_chips_init(&chips, (uint32_t)(freq / 200u));
+    if (sim_chips_init_n(&chips, (uint32_t)(freq / 200u), n_cup, cup_ports) != 0) {
+        fprintf(stderr, "simavr_runner: --chambers: 3..8 distinct ports 0..7\n");
+        return 2;
+    }
 
     /* UART0: no console echo to stdout, no simavr sleeping on RX polls */
     avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);

@@ -1,6 +1,7 @@
 /*
  * The emu-arm board's I2C bus: hal_i2c_write()/hal_i2c_read() answered by the
- * shared model of the PCA9546A and four MPRLS (src/sim/sim_chips.h) on the
+ * shared model of the I2C switch and one MPRLS per chamber (src/sim/sim_chips.h:
+ * the image's SC_N_CH chambers on the ports of its channel map) on the
  * board's microsecond clock (5 ms conversions), so the real drivers in
  * src/app/ run unchanged. Host control: hal_sim_set_pressure(),
  * hal_sim_set_fault() (the protocol's SET_SIM_PRESSURE and SET_FAULT).
@@ -10,6 +11,7 @@
 
 #include "emu_arm.h"
 #include "hal.h"
+#include "sc_chambers.h"
 #include "sim/sim_chips.h"
 
 /* Conversion time modelled after the datasheet's 5 ms maximum. */
@@ -26,7 +28,8 @@ static uint8_t chips_up;
 static sim_chips_t *bus(void)
 {
     if (!chips_up) {
-        sim_chips_init(&chips, SIM_MPRLS_CONVERSION_US);
+        static const uint8_t map[SC_N_CH] = SC_MODEL_CHANNEL_MAP_INIT;
+        (void)sim_chips_init_n(&chips, SIM_MPRLS_CONVERSION_US, SC_N_CH, map);
         chips_up = 1u;
     }
     return &chips;

@@ -28,6 +28,7 @@
 
 #include "app.h"
 #include "hal.h"
+#include "sc_chambers.h"
 #include "hal_host.h"
 #include "sim_bus.h"
 
@@ -93,14 +94,22 @@ int main(int argc, char **argv)
         } else if (strcmp(argv[i], "--conv-ms") == 0 && i + 1 < argc) {
             sim_bus_set_conv_ms((uint32_t)atoi(argv[++i]));
         } else if (strcmp(argv[i], "--sim-mux") == 0 && i + 1 < argc) {
-            unsigned v[5];
-            uint8_t port[4];
-            int k;
-            if (sscanf(argv[++i], "%u,%u,%u,%u,%u", &v[0], &v[1], &v[2], &v[3], &v[4]) != 5) {
-                fprintf(stderr, "smartcup_host: --sim-mux N,P1,P2,P3,P4\n");
+            /* M,P1,...,PN: the switch's ports and the port of each of the N chambers */
+            unsigned v[1 + SC_N_CH + 1u];
+            uint8_t port[SC_N_CH];
+            int k, got = 0, used = 0;
+            const char *t = argv[++i];
+            while (got < (int)(sizeof v / sizeof v[0]) &&
+                   sscanf(t, got ? ",%u%n" : "%u%n", &v[got], &used) == 1) {
+                got++;
+                t += used;
+            }
+            if (got != 1 + (int)SC_N_CH || *t != '\0') {
+                fprintf(stderr, "smartcup_host: --sim-mux M,P1..P%u (M ports, one port per "
+                                "chamber)\n", (unsigned)SC_N_CH);
                 return 2;
             }
-            for (k = 0; k < 4; k++) {
+            for (k = 0; k < (int)SC_N_CH; k++) {
                 port[k] = (uint8_t)(v[k + 1] > 255u ? 255u : v[k + 1]);
             }
             if (sim_bus_set_mux((uint8_t)(v[0] > 255u ? 255u : v[0]), port) != 0) {
@@ -108,7 +117,7 @@ int main(int argc, char **argv)
                 return 2;
             }
         } else {
-            fprintf(stderr, "usage: %s [--pty | --tcp PORT] [--conv-ms N] [--sim-mux N,P1,P2,P3,P4]\n", argv[0]);
+            fprintf(stderr, "usage: %s [--pty | --tcp PORT] [--conv-ms N] [--sim-mux M,P1,..,PN]\n", argv[0]);
             return 2;
         }
     }

@@ -5,6 +5,7 @@
 #include "sim_bus.h"
 
 #include "hal.h"
+#include "sc_chambers.h"
 
 typedef char sim_i2c_codes_match_hal[(SIM_I2C_OK == HAL_I2C_OK &&
                                       SIM_I2C_NACK_ADDR == HAL_I2C_NACK_ADDR &&
@@ -15,7 +16,9 @@ static sim_bus_stats_t stats;
 
 void sim_bus_reset(void)
 {
-    sim_chips_init(&chips, SIM_DEFAULT_CONV_MS);
+    static const uint8_t map[SC_N_CH] = SC_MODEL_CHANNEL_MAP_INIT;
+    /* the image's cup: its chambers on the ports the firmware selects after reset */
+    (void)sim_chips_init_n(&chips, SIM_DEFAULT_CONV_MS, SC_N_CH, map);
     stats.writes = stats.reads = stats.conversions = 0;
     stats.mux_ctrl = 0;
 }
@@ -40,7 +43,7 @@ int sim_bus_set_fault(uint8_t target, uint8_t fault)
     return sim_chips_set_fault(&chips, target, fault);
 }
 
-int sim_bus_set_mux(uint8_t ports, const uint8_t port[4])
+int sim_bus_set_mux(uint8_t ports, const uint8_t *port)
 {
     return sim_chips_set_mux(&chips, ports, port);
 }

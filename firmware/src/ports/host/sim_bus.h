@@ -32,7 +32,7 @@ int sim_bus_set_fault(uint8_t target, uint8_t fault);
  * half up, clamped to 0xFFFFFF. Python: smartcup.sensors.cpa_to_counts. */
 uint32_t sim_counts_from_cpa(uint32_t p_cpa);
 /* The switch (4: PCA9546A, 8: PCA9548A) and each chamber's port: 0, or -2. */
-int sim_bus_set_mux(uint8_t ports, const uint8_t port[4]);
+int sim_bus_set_mux(uint8_t ports, const uint8_t *port); /* one port per chamber */
 const sim_bus_stats_t *sim_bus_stats(void);
 
 int sim_bus_write(uint8_t addr7, const uint8_t *data, size_t len);
