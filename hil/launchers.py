@@ -501,7 +501,7 @@ class EmuArmLauncher(BoardLauncher):
     """QEMU ``-M mps2-an386`` (Cortex-M4) running firmware/src/ports/emu_arm."""
 
     name = "emu-arm"
-    description = "Cortex-M4 on QEMU mps2-an386, simulated PCA9546A + 4 MPRLS"
+    description = "Cortex-M4 on QEMU mps2-an386, simulated mux + N MPRLS"
     transports = ("tcp", "pty")
     qemu = "qemu-system-arm"
     # smartcup verify --board emu-arm: PREDICT frames in flight (the port throttles QEMU's

@@ -180,6 +180,8 @@ def test_vectors_the_frame_cannot_carry_are_refused(im) -> None:
     dev = pr.Device(LossyDevice(im), timeout=0.3)
     with pytest.raises(ValueError, match="int32"):
         dev.predict([(2**31, 0, 0, 0)])
-    with pytest.raises(ValueError, match="4 values"):
-        dev.predict([(1, 2, 3), (4, 5, 6), (7, 8, 9), (1, 2, 3)])
+    with pytest.raises(ValueError, match="same number of values"):
+        dev.predict([(1, 2, 3, 4), (4, 5, 6), (7, 8, 9, 1)])
+    with pytest.raises(ValueError, match="shape"):  # fewer values than any cup's chambers
+        dev.predict([(1, 2), (3, 4)])
     assert dev.predict([]) == []

@@ -228,7 +228,9 @@ extern "C" const char *hal_board_name(void)
 extern "C" int hal_sim_set_pressure(uint8_t chamber, uint32_t p_cpa)
 {
 #if defined(ARDUINO_ARCH_AVR)
-    if (!g_emulated || chamber >= 4)
+    /* the side channel carries the chamber in 4 bits; the runner's chips refuse
+     * chambers beyond the image's cup */
+    if (!g_emulated || chamber > 0x0Fu)
         return -1;
     return sim_command((uint8_t)(SIM_CMD_PRESSURE | chamber), p_cpa) == SIM_OK ? 0 : -1;
 #else

@@ -1,0 +1,246 @@
+"""Firmware images of 3 and 6 chambers (the host port under ASan + UBSan): INFO sized by
+its dims[0], records, TARE, SET_MUX, SET_SIM_PRESSURE and SET_FAULT of N chambers on the
+channel map's mux ports, text lines of N fields, PREDICT's batch bound for N, and
+malformed input (4-chamber payloads among it) answered without a hang."""
+
+from __future__ import annotations
+
+import os
+import re
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from smartcup import protocol_spec as spec
+from smartcup import sensors as sens
+from smartcup.hil import protocol as proto
+from smartcup.hil.hostport import HostFirmware, build_host
+from smartcup.paths import firmware_dir
+
+ATM = 10132500
+
+#: chamber count -> the channel map of the test image (mux port of chamber 1..N): 3
+#: chambers on a PCA9546A out of order, 6 on a PCA9548A with chamber 1 on port 7
+CUPS = {3: (2, 0, 1), 6: (7, 0, 1, 2, 3, 4)}
+
+
+def n_chamber_header(d: Path, n: int, channel_map: tuple[int, ...]) -> Path:
+    """A model header directory for an n-chamber image: the committed header with the
+    chamber count and channel map macros a format-2 header carries."""
+    text = (firmware_dir() / "include" / "smartcup_model.h").read_text()
+    at = text.rindex("#endif")
+    ports = ", ".join(str(p) for p in channel_map)
+    d.mkdir(parents=True, exist_ok=True)
+    (d / "smartcup_model.h").write_text(
+        text[:at] + f"#define SC_MODEL_N_CHAMBERS {n}\n"
+        f"#define SC_MODEL_CHANNEL_MAP_INIT {{ {ports} }}\n" + text[at:])
+    return d
+
+
+@pytest.fixture(scope="module", params=sorted(CUPS))
+def fw(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+       ) -> Iterator[tuple[int, HostFirmware]]:
+    n = int(request.param)
+    hdr = n_chamber_header(tmp_path_factory.mktemp(f"hdr{n}"), n, CUPS[n])
+    exe = build_host(sanitize=True, model_header_dir=hdr)
+    with HostFirmware("pty", exe=exe) as f:
+        yield n, f
+        assert not f.sanitizer_report(), f.sanitizer_report()
+
+
+@pytest.fixture()
+def dev(fw: tuple[int, HostFirmware]) -> Iterator[tuple[int, proto.Device]]:
+    n, f = fw
+    d = proto.Device(f.url, timeout=1.0)
+    d.sync()
+    d.clear_faults()
+    d.set_sim_pressure([ATM] * n)
+    yield n, d
+    if not d.closed:
+        d.write_raw(b"i")
+        d.close()
+
+
+def _wait_tared(d: proto.Device) -> proto.Info:
+    end = time.monotonic() + 3.0
+    while not (info := d.info()).tared and time.monotonic() < end:
+        time.sleep(0.01)
+    return info
+
+
+def test_info_is_sized_by_its_chamber_count(dev: tuple[int, proto.Device]) -> None:
+    n, d = dev
+    raw = d.request(proto.CMD_INFO)
+    assert len(raw) == spec.info_len(n) == 128 + 5 * n
+    assert raw[35] == n  # dims[0] at its fixed offset
+    info = _wait_tared(d)
+    assert info.n_chambers == n and info.dims[0] == n
+    assert info.mux_port == CUPS[n]
+    assert info.mux_ports == (8 if n > 4 or max(CUPS[n]) > 3 else 4)
+    # the automatic tare of n chambers at one atmosphere
+    assert info.tare_cpa == (sens.sensor_roundtrip_cpa(ATM),) * n and info.auto_tared
+
+
+def test_records_carry_each_chamber_on_its_mux_port(dev: tuple[int, proto.Device]) -> None:
+    n, d = dev
+    p = [ATM - 1000 * (i + 1) for i in range(n)]
+    d.set_sim_pressure(p)
+    d.sample()  # a cycle may have started before the new pressures
+    raw = d.request(proto.CMD_SAMPLE, timeout=2.0)
+    assert len(raw) == spec.record_len(n) == 16 + 9 * n
+    s = proto.Sample.parse(raw)
+    assert s.n_chambers == n and s.all_valid and s.valid == (1 << n) - 1
+    assert s.p_cpa == tuple(sens.sensor_roundtrip_cpa(v) for v in p)
+    assert s.raw_status == (0x40,) * n
+    tare = d.tare(values=[ATM] * n)
+    assert tare == (ATM,) * n
+    d.sample()
+    s = d.sample()
+    assert s.gauge_cpa == tuple(sens.sensor_roundtrip_cpa(v) - ATM for v in p)
+    # the stream's records are the same layout
+    d.stream_start()
+    rec = d.read_stream(timeout=2.0)
+    assert d.stream_stop() >= 1
+    assert rec is not None and rec.n_chambers == n and rec.all_valid
+
+
+def test_set_mux_moves_the_chambers(dev: tuple[int, proto.Device]) -> None:
+    n, d = dev
+    assert d.set_mux() == (d.info().mux_ports, CUPS[n])
+    p = [ATM - 1000 * (i + 1) for i in range(n)]
+    d.set_sim_pressure(p)
+    new = tuple(reversed(range(n)))
+    # the firmware reads the new ports; the chips stay where the cup put them: chamber
+    # i now reads the chip on port new[i], if there is one
+    assert d.set_mux(8, new) == (8, new)
+    d.sample()
+    s = d.sample()
+    for i, port in enumerate(new):
+        if port in CUPS[n]:
+            assert s.chamber_valid(i)
+            assert s.p_cpa[i] == sens.sensor_roundtrip_cpa(p[CUPS[n].index(port)])
+        else:
+            assert not s.chamber_valid(i) and s.p_cpa[i] == 0
+    for bad in ([4] + [0] * n, [8, *new[:-1]], [8] * (n + 1)):  # port out of range, N - 1, dup
+        with pytest.raises(proto.DeviceError):
+            d.request(proto.CMD_SET_MUX, bytes(bad))
+    assert d.set_mux(8 if n > 4 or max(CUPS[n]) > 3 else 4, CUPS[n])[1] == CUPS[n]
+
+
+def test_faults_of_n_chambers_and_the_mux(dev: tuple[int, proto.Device]) -> None:
+    n, d = dev
+    last = n - 1
+    d.set_fault(last, "nack")
+    d.sample()
+    s = d.sample()
+    assert s.valid == (1 << n) - 1 - (1 << last) and s.status & sens.ST_SENSOR_NACK
+    # chambers 1..4 have their own status bit, the others only their valid bit
+    assert s.status & sens.ST_CH_INVALID_MASK == ((1 << last) if last < 4 else 0)
+    d.clear_faults()
+    d.set_fault(spec.fault_target_mux(n), "nack")
+    d.sample()
+    s = d.sample()
+    assert s.valid == 0 and s.status & sens.ST_MUX_NACK
+    d.clear_faults()
+    with pytest.raises(proto.DeviceError) as e:
+        d.set_fault(n + 1, "nack")
+    assert e.value.code == proto.ERR_BAD_VALUE
+    d.sample()
+    assert d.sample().all_valid
+
+
+def test_text_lines_have_n_fields(fw: tuple[int, HostFirmware],
+                                  dev: tuple[int, proto.Device]) -> None:
+    n, d = dev
+    d.write_raw(bytes([proto.TEXT_STATUS]))
+    end = time.monotonic() + 2.0
+    status: list[str] = []
+    while time.monotonic() < end and not any(ln.startswith("# line") for ln in status):
+        if (ln := d.read_text_line(timeout=0.2)) is not None:
+            status.append(ln)
+    assert any(ln.startswith(f"# sensors {n}, target ") for ln in status)
+    chambers = [ln for ln in status if ln.startswith("# chamber ")]
+    assert [int(ln.split()[2]) for ln in chambers] == list(range(1, n + 1))
+    assert [int(re.search(r"mux port (\d+)", ln).group(1)) for ln in chambers] == list(CUPS[n])
+    assert all(ln.endswith("): ok, read errors 0") or "read errors" in ln for ln in chambers)
+    fields = " ".join(f"p{i}" for i in range(1, n + 1))
+    assert any(f"line: {fields} [Pa]; extended: {fields} [Pa] eq1" in ln for ln in status)
+    for extended, count in ((False, n), (True, n + 5)):
+        d.start_text_stream(extended=extended)
+        got = []
+        while len(got) < 5:
+            ln = d.read_text_line(timeout=2.0)
+            assert ln is not None, "text stream stalled"
+            if not ln.startswith("#"):
+                got.append(ln.split(" "))
+        d.write_raw(bytes([proto.TEXT_IDLE]))
+        assert all(len(f) == count for f in got[1:])
+        assert all(float(v) > 0 for f in got[1:] for v in f[:n])
+        time.sleep(0.05)
+        d.pump(0.05)
+        d.text_lines.clear()
+
+
+def test_predict_batch_bound_is_that_of_n(dev: tuple[int, proto.Device]) -> None:
+    n, d = dev
+    k = spec.predict_max(n)
+    assert k == (spec.MAX_PAYLOAD - 1) // (4 * n)
+    vec = spec.predict_vector_struct(n)
+    g = [[-1000 * (i + 1) - j for i in range(n)] for j in range(k)]
+    p = d.request(proto.CMD_PREDICT, bytes([k]) + b"".join(vec.pack(*r) for r in g))
+    assert len(p) == 1 + 4 * k and p[0] == k
+    with pytest.raises(proto.DeviceError) as e:  # a count above the bound is refused
+        d.request(proto.CMD_PREDICT, bytes([k + 1]) + vec.pack(*g[0]) * k)
+    assert e.value.code == proto.ERR_BAD_VALUE
+    assert d.predict(g[:3]) == [spec.PREDICT_RESULT_STRUCT.unpack_from(p, 1 + 4 * j)
+                                for j in range(3)]
+
+
+def test_malformed_input_never_hangs(dev: tuple[int, proto.Device]) -> None:
+    """4-chamber payloads on an n-chamber image, short and long ones, and random bytes:
+    every frame is answered (BAD_LENGTH where the length is wrong), and the device still
+    answers PING and SAMPLE afterwards."""
+    n, d = dev
+    four = spec.TARE_VALUES_STRUCT.pack(*([ATM] * 4))
+    for cmd, payload in [(proto.CMD_TARE, four),
+                         (proto.CMD_SET_SIM_PRESSURE, spec.SET_SIM_PRESSURE_STRUCT.pack(
+                             *([ATM] * 4))),
+                         (proto.CMD_SET_MUX, bytes([4, 0, 1, 2, 3])),
+                         (proto.CMD_TRACE, spec.TRACE_REQUEST_STRUCT.pack(0, 0, 0, 0, 0)),
+                         (proto.CMD_PREDICT, bytes([1]) + four),
+                         (proto.CMD_TARE, b"\x00" * (4 * n + 1)),
+                         (proto.CMD_SET_SIM_PRESSURE, b"\x00" * (4 * n - 1))]:
+        with pytest.raises(proto.DeviceError) as e:
+            d.request(cmd, payload)
+        assert e.value.code == proto.ERR_BAD_LENGTH, (cmd, len(payload))
+    rng = __import__("random").Random(n)
+    d.write_raw(bytes(rng.randrange(256) for _ in range(4000)) + b"\x00" * 8)
+    d.sync()
+    assert d.ping(b"n-chamber") == b"n-chamber"
+    assert d.sample().n_chambers == n
+
+
+@pytest.mark.skipif(os.environ.get("SMARTCUP_SKIP_EMULATORS") == "1",
+                    reason="emulators disabled")
+@pytest.mark.parametrize("board", ["emu-arm", "emu-avr"])
+def test_emulated_boards_boot_a_6_chamber_image(board: str, tmp_path: Path) -> None:
+    """One 6-chamber image per emulated board: INFO of 6 chambers on the map's ports,
+    and a SAMPLE of 6 pressures from the chips sized to the image."""
+    from smartcup.hil import launchers
+
+    hdr = n_chamber_header(tmp_path / "hdr", 6, CUPS[6])
+    with launchers.launch(board, model_header_dir=hdr) as eb:
+        d = proto.Device(eb.url, timeout=2.0, retries=3)
+        try:
+            d.sync()
+            info = d.info()
+            assert info.n_chambers == 6 and info.mux_port == CUPS[6] and info.mux_ports == 8
+            p = [ATM - 2000 * i for i in range(6)]
+            d.set_sim_pressure(p)
+            d.sample()
+            s = d.sample()
+            assert s.all_valid and s.p_cpa == tuple(sens.sensor_roundtrip_cpa(v) for v in p)
+        finally:
+            d.close()
