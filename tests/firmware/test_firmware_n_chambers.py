@@ -242,5 +242,32 @@ def test_emulated_boards_boot_a_6_chamber_image(board: str, tmp_path: Path) -> N
             d.sample()
             s = d.sample()
             assert s.all_valid and s.p_cpa == tuple(sens.sensor_roundtrip_cpa(v) for v in p)
+            if board == "emu-avr":
+                _uno_battery(d)
         finally:
             d.close()
+
+
+def _uno_battery(d: proto.Device) -> None:
+    """The 6-chamber Uno through its deepest paths (a full PREDICT batch, the self-test,
+    the '?' report, the extended text line, an averaging TARE, SET_MUX): at least 256 B
+    of its stack never used afterwards (stack painting, INFO stack_unused)."""
+    k = spec.predict_max(6)
+    assert len(d.predict([[-1000 * i - j for i in range(6)] for j in range(k)])) == k
+    assert d.selftest().ok
+    assert len(d.tare(n=4)) == 6
+    assert d.set_mux()[1] == CUPS[6]
+    d.write_raw(bytes([proto.TEXT_STATUS]))
+    d.start_text_stream(extended=True)
+    lines: list[str] = []
+    end = time.monotonic() + 10.0
+    while time.monotonic() < end and len([ln for ln in lines if not ln.startswith("#")]) < 3:
+        if (ln := d.read_text_line(timeout=1.0)) is not None:
+            lines.append(ln)
+    d.write_raw(bytes([proto.TEXT_IDLE]))
+    assert any(ln.startswith("# sensors 6, target ") for ln in lines)
+    assert [len(ln.split(" ")) for ln in lines if not ln.startswith("#")][-1] == 6 + 5
+    time.sleep(0.2)
+    d.pump(0.2)
+    unused = d.info().stack_unused
+    assert unused is not None and unused >= 256, f"{unused} B of the Uno's stack never used"

@@ -709,10 +709,9 @@ void app_poll(void)
     sc_rx_tick(&app.link, now);
     if (app.text_stream || app.bin_stream || app.sample_pending ||
         app.tare_pending || !app.tared || sc_sensors_busy(&app.sensors)) {
-        sc_reading_t r;
         if ((sc_sensors_busy(&app.sensors) || slot_due(now)) &&
-            sc_sensors_poll(&app.sensors, now, &r)) {
-            cycle_done(&r, now);
+            sc_sensors_poll(&app.sensors, now, NULL)) {
+            cycle_done(&app.sensors.cur, now); /* read in place: no copy on the stack */
         }
     } else {
         app.grid_on = 0;

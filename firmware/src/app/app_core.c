@@ -27,7 +27,8 @@
 
 /* The core's inputs per vector: eq. 1 reads APP_CORE_EQ1_N gauge pressures, the MLP
  * SC_MODEL_N_IN. The application's SC_N_CH chambers reach it through core_in(): the
- * first min(SC_N_CH, n) values, zeros after them. */
+ * first n of them, or all of them followed by zeros where the core reads more (no copy,
+ * no stack, when it reads at most SC_N_CH). */
 #define APP_CORE_EQ1_N 4u
 #define APP_CORE_MLP_N ((uint8_t)SC_MODEL_N_IN)
 #define APP_CORE_IN_MAX (APP_CORE_EQ1_N > APP_CORE_MLP_N ? APP_CORE_EQ1_N : APP_CORE_MLP_N)
@@ -35,7 +36,7 @@
 static const int32_t *core_in(const int32_t *g, uint8_t n, int32_t *buf)
 {
     uint8_t i;
-    if (n == SC_N_CH) {
+    if (n <= SC_N_CH) {
         return g;
     }
     for (i = 0; i < n; i++) {

@@ -5,6 +5,8 @@
  * transaction of this cycle succeeded and its final status and counts pass
  * mprls_check(); nothing carries over from a previous cycle.
  */
+#include <stddef.h>
+
 #include "sensors.h"
 
 #include "hal.h"
@@ -166,7 +168,9 @@ int sc_sensors_poll(sc_sensors_t *s, uint32_t now, sc_reading_t *out)
             return 0;
         }
     }
-    *out = s->cur;
+    if (out != NULL) {
+        *out = s->cur;
+    }
     s->phase = PH_IDLE;
     return 1;
 }

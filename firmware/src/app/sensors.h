@@ -45,7 +45,8 @@ int sc_sensors_busy(const sc_sensors_t *s);
 /* Cycles started since init (the running one included). */
 uint32_t sc_sensors_started(const sc_sensors_t *s);
 /* Advances the cycle; starts a new one when idle. Returns 1 and fills *out
- * when a cycle just completed. */
+ * when a cycle just completed; with out NULL the reading stays in s->cur (no copy
+ * on the caller's stack) until the next call. */
 int sc_sensors_poll(sc_sensors_t *s, uint32_t now_ms, sc_reading_t *out);
 /* Sets the mux type (ports: 4 or 8) and the port of each of the SC_N_CH chambers
  * (distinct, each < ports), in force from the next cycle that starts. 0, or -1
