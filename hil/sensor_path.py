@@ -1,6 +1,6 @@
 """Bit-exactness through the sensor path of a board with simulated sensor chips.
 
-The host sets the four chamber pressures in the emulated chips (SET_SIM_PRESSURE,
+The host sets the N chamber pressures (N from INFO) in the emulated chips (SET_SIM_PRESSURE,
 so the same code serves emu-arm and emu-avr), asks for one sensor cycle (SAMPLE)
 and checks, for every vector:
 
@@ -33,6 +33,11 @@ from smartcup.hil import protocol as pr
 
 #: Tare baseline: standard atmosphere plus small per-chamber sensor offsets, cPa.
 TARE_BASE_CPA = (10132500, 10131000, 10134025, 10129977)
+
+
+def tare_base(chambers: int = 4) -> tuple[int, ...]:
+    """The tare baseline of an N-chamber cup: TARE_BASE_CPA repeated over the chambers."""
+    return tuple(TARE_BASE_CPA[i % len(TARE_BASE_CPA)] for i in range(chambers))
 
 
 @dataclass
@@ -75,18 +80,24 @@ class SensorPathResult:
                 "tare_cpa": list(self.tare), "first_mismatch": self.first}
 
 
-def sensor_vectors(n: int, seed: int = 0) -> np.ndarray:
-    """``n`` absolute pressure vectors (n, 4) in cPa within the sensor's range."""
+def sensor_vectors(n: int, seed: int = 0, chambers: int = 4) -> np.ndarray:
+    """``n`` absolute pressure vectors (n, chambers) in cPa within the sensor's range."""
     fs = sn.FULL_SCALE_CPA
-    base = np.array(TARE_BASE_CPA, dtype=np.int64)
+    c = chambers
+    base = np.array(tare_base(c), dtype=np.int64)
+    one = np.zeros(c, np.int64)
+    one[0] = 2000000
+    two = np.zeros(c, np.int64)
+    two[-2:] = 600000
+    alt = np.array([0, fs] * c, np.int64)
     fixed = [
         base,                                   # at the tare: gauge ~0 (dead-band)
-        np.zeros(4, np.int64),                  # 0 psi on every chamber
-        np.full(4, fs, np.int64),               # full scale
-        np.array([0, fs, 0, fs], np.int64),
-        np.array([fs, 0, fs, 0], np.int64),
-        base - np.array([2000000, 0, 0, 0]),    # one chamber sealed
-        base - np.array([0, 0, 600000, 600000]),
+        np.zeros(c, np.int64),                  # 0 psi on every chamber
+        np.full(c, fs, np.int64),               # full scale
+        alt[:c],                                # 0, fs, 0, fs, ...
+        alt[1:c + 1],                           # fs, 0, fs, 0, ...
+        base - one,                             # one chamber sealed
+        base - two,                             # the last two half sealed
         base - 1500000,                         # fully sealed
     ]
     fixed = fixed[:n]
@@ -94,9 +105,9 @@ def sensor_vectors(n: int, seed: int = 0) -> np.ndarray:
     m = n - len(fixed)
     half = m // 2
     # plausible cup readings: 0..60 kPa of vacuum below the tare, per chamber
-    cup = base - rng.integers(0, 6_000_000, size=(half, 4), endpoint=True)
-    anyp = rng.integers(0, fs, size=(m - half, 4), endpoint=True)
-    out = np.concatenate([np.array(fixed, dtype=np.int64).reshape(-1, 4), cup, anyp])
+    cup = base - rng.integers(0, 6_000_000, size=(half, c), endpoint=True)
+    anyp = rng.integers(0, fs, size=(m - half, c), endpoint=True)
+    out = np.concatenate([np.array(fixed, dtype=np.int64).reshape(-1, c), cup, anyp])
     return np.clip(out, 0, fs).astype(np.int64)
 
 
@@ -117,17 +128,18 @@ def verify_sensor_path(dev: pr.Device, im: Any, n: int, seed: int = 0,
                             f"is model {model_hash(im)}: build the board with the same model")
     deadband = int(info.deadband_cpa)
     contact, seal = int(info.contact_cpa), int(info.seal_cpa)
+    chambers = info.n_chambers
     dev.clear_faults()
-    dev.set_sim_pressure(list(TARE_BASE_CPA))
+    dev.set_sim_pressure(list(tare_base(chambers)))
     tare = dev.tare(n=tare_samples)
-    want_tare = tuple(sn.sensor_roundtrip_cpa(p) for p in TARE_BASE_CPA)
+    want_tare = tuple(sn.sensor_roundtrip_cpa(p) for p in tare_base(chambers))
     if tuple(tare) != want_tare:
         raise SmartcupError(f"tare {tare} differs from the pressures set {want_tare}")
     res.tare = tuple(tare)
-    vecs = sensor_vectors(n, seed)
+    vecs = sensor_vectors(n, seed, chambers)
     t0 = time.perf_counter()
-    read = np.zeros((len(vecs), 4), dtype=np.int64)
-    gauge = np.zeros((len(vecs), 4), dtype=np.int64)
+    read = np.zeros((len(vecs), chambers), dtype=np.int64)
+    gauge = np.zeros((len(vecs), chambers), dtype=np.int64)
     eq1 = np.zeros(len(vecs), dtype=np.int64)
     mlp = np.zeros(len(vecs), dtype=np.int64)
     state = np.zeros(len(vecs), dtype=np.int64)
@@ -184,4 +196,4 @@ def verify_sensor_path(dev: pr.Device, im: Any, n: int, seed: int = 0,
     return res
 
 
-__all__ = ["SensorPathResult", "sensor_vectors", "verify_sensor_path"]
+__all__ = ["SensorPathResult", "sensor_vectors", "tare_base", "verify_sensor_path"]

@@ -45,7 +45,7 @@ def _make_parent(path: Path, what: str) -> None:
 @dataclass(frozen=True)
 class StreamRow:
     t_s: float  # host time since the stream started
-    p_pa: tuple[float, float, float, float]  # absolute, NaN if invalid
+    p_pa: tuple[float, ...]  # absolute, one per chamber, NaN if invalid
     eq1_deg: float  # NaN: no angle
     mlp_deg: float
     status: int
@@ -57,6 +57,13 @@ class StreamRow:
 
     CSV_HEADER = ("t_s,p0_pa,p1_pa,p2_pa,p3_pa,eq1_deg,mlp_deg,status,cycle,device_ms,"
                   "sim_phi_deg,state,mlp_out_of_envelope")
+
+    @staticmethod
+    def csv_header(n_chambers: int = 4) -> str:
+        """The CSV header of an n-chamber stream: p0_pa..p{n-1}_pa (CSV_HEADER for 4)."""
+        ps = ",".join(f"p{i}_pa" for i in range(n_chambers))
+        return (f"t_s,{ps},eq1_deg,mlp_deg,status,cycle,device_ms,sim_phi_deg,state,"
+                "mlp_out_of_envelope")
 
     def csv(self) -> str:
         def f(x: float | None, nd: int = 2) -> str:
@@ -75,27 +82,29 @@ class StreamRow:
 _STATE_NAMES = frozenset(c.label for c in CupState)
 
 
-def parse_text_line(line: str, t_s: float = 0.0) -> StreamRow | None:
-    """``p0 p1 p2 p3 eq1 mlp status state ooe`` (the extended line) or ``p0 p1 p2 p3`` (the
-    lab line) -> row; None for lines that do not parse (``# ...`` lines)."""
+def parse_text_line(line: str, t_s: float = 0.0, n_chambers: int = 4) -> StreamRow | None:
+    """``p0 .. p{N-1} eq1 mlp status state ooe`` (the extended line) or ``p0 .. p{N-1}``
+    (the lab line) of an N-chamber device -> row; None for lines that do not parse
+    (``# ...`` lines)."""
+    n = n_chambers
     parts = line.strip().split(" ")
-    if len(parts) < 4 or parts[0].startswith("#"):
+    if len(parts) < n or parts[0].startswith("#"):
         return None
     try:
-        p = tuple(float(x) for x in parts[:4])
-        eq1 = float(parts[4]) if len(parts) > 4 else NAN
-        mlp = float(parts[5]) if len(parts) > 5 else NAN
-        status = int(parts[6], 16) if len(parts) > 6 else 0
+        p = tuple(float(x) for x in parts[:n])
+        eq1 = float(parts[n]) if len(parts) > n else NAN
+        mlp = float(parts[n + 1]) if len(parts) > n + 1 else NAN
+        status = int(parts[n + 2], 16) if len(parts) > n + 2 else 0
     except ValueError:
         return None
-    state = parts[7] if len(parts) > 7 and parts[7] in _STATE_NAMES else ""
-    ooe = int(parts[8]) if len(parts) > 8 and parts[8] in ("0", "1") else None
+    state = parts[n + 3] if len(parts) > n + 3 and parts[n + 3] in _STATE_NAMES else ""
+    ooe = int(parts[n + 4]) if len(parts) > n + 4 and parts[n + 4] in ("0", "1") else None
     return StreamRow(t_s, p, eq1, mlp, status, state=state,  # type: ignore[arg-type]
                      mlp_ooe=ooe)
 
 
 def row_from_sample(s: pr.Sample, t_s: float) -> StreamRow:
-    p = tuple(s.p_cpa[i] / 100.0 if s.chamber_valid(i) else NAN for i in range(4))
+    p = tuple(s.p_cpa[i] / 100.0 if s.chamber_valid(i) else NAN for i in range(len(s.p_cpa)))
     return StreamRow(t_s, p, pr.angle_deg(s.eq1), pr.angle_deg(s.mlp), s.status,  # type: ignore[arg-type]
                      s.cycle, s.t_ms, state=s.state_name,
                      mlp_ooe=int(bool(s.cup_flags & pr.CUP_MLP_OUT_OF_ENVELOPE)))
@@ -168,7 +177,7 @@ class SweepDriver:
         if self.pose[k] == self._pose:
             return None  # same pose, same tare: every cycle is consistent
         self._pose = self.pose[k]
-        self.dev.tare(values=[self.tare_cpa[k]] * 4)
+        self.dev.tare(values=[self.tare_cpa[k]] * len(p))
         return self.dev.sample().cycle
 
     def step(self) -> int | None:
@@ -206,6 +215,7 @@ class StreamSession:
         self.toggled = False  # the session switched the device to the extended line
         self.rows_out = 0
         self.dropped = 0  # rows of cycles that straddled a pose change (sweep only)
+        self.n_chambers = 4  # the device's (INFO), for the text lines' fields
 
     def start(self) -> None:
         self.dev.sync()
@@ -215,7 +225,9 @@ class StreamSession:
             self.dev.stream_start()
         else:
             self.dev.text_lines.clear()
-            self.toggled = not self.dev.info().extended_text
+            info = self.dev.info()
+            self.n_chambers = info.n_chambers
+            self.toggled = not info.extended_text
             self.dev.start_text_stream(extended=True)
         self.running = True
 
@@ -258,7 +270,7 @@ class StreamSession:
                 yield self._truth(row_from_sample(self.dev.stream_frames.popleft(), now))
         else:
             while self.dev.text_lines:
-                row = parse_text_line(self.dev.text_lines.popleft(), now)
+                row = parse_text_line(self.dev.text_lines.popleft(), now, self.n_chambers)
                 if row is not None:
                     yield self._truth(row)
 
@@ -275,7 +287,7 @@ class StreamSession:
             frames.extend(keep)
         else:
             self.dropped += sum(1 for ln in self.dev.text_lines
-                                if parse_text_line(ln) is not None)
+                                if parse_text_line(ln, 0.0, self.n_chambers) is not None)
             self.dev.text_lines.clear()
 
     def _truth(self, row: StreamRow) -> StreamRow:
@@ -301,7 +313,7 @@ class StreamSession:
 class CsvSink:
     """Writes every row and flushes at once (rows survive a vanished device or a crash)."""
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, n_chambers: int = 4) -> None:
         self.path = Path(path)
         _make_parent(self.path, "CSV")
         try:
@@ -309,7 +321,7 @@ class CsvSink:
         except OSError as exc:
             raise SmartcupError(f"{self.path}: cannot write the CSV ({exc.strerror or exc})"
                                 ) from None
-        self.f.write(StreamRow.CSV_HEADER + "\n")
+        self.f.write(StreamRow.csv_header(n_chambers) + "\n")
         self.f.flush()
         self.rows = 0
 

@@ -243,9 +243,23 @@ def test_emulated_boards_boot_a_6_chamber_image(board: str, tmp_path: Path) -> N
             s = d.sample()
             assert s.all_valid and s.p_cpa == tuple(sens.sensor_roundtrip_cpa(v) for v in p)
             if board == "emu-avr":
+                _uno_fits(eb.image)
                 _uno_battery(d)
         finally:
             d.close()
+
+
+def _uno_fits(elf: Path) -> None:
+    """The 6-chamber Uno image fits: flash below the 32 KiB minus the boot loader's
+    0.5 KiB, static RAM leaving at least 512 B of the 2 KiB for the stack (avr-size)."""
+    import subprocess
+
+    out = subprocess.run(["avr-size", "-A", str(elf)], capture_output=True, text=True,
+                         check=True).stdout
+    sec = {p[0]: int(p[1]) for p in (ln.split() for ln in out.splitlines())
+           if len(p) >= 2 and p[1].isdigit()}
+    assert sec[".text"] + sec[".data"] <= 32 * 1024 - 512
+    assert sec[".data"] + sec[".bss"] + sec.get(".noinit", 0) <= 2048 - 512
 
 
 def _uno_battery(d: proto.Device) -> None:
@@ -271,3 +285,39 @@ def _uno_battery(d: proto.Device) -> None:
     d.pump(0.2)
     unused = d.info().stack_unused
     assert unused is not None and unused >= 256, f"{unused} B of the Uno's stack never used"
+
+
+@pytest.mark.parametrize("n", [3, 6])
+def test_record_rows_and_stream_lines_of_n_chambers(n: int) -> None:
+    """`record`'s columns p1_pa..pN_pa / tare1_pa..tareN_pa, with p_i - p_atm exactly the
+    device's gauge; the stream's line parser and CSV header for N fields."""
+    from types import SimpleNamespace
+
+    from smartcup.commands.record import _row, header
+    from smartcup.hil.streaming import StreamRow, parse_text_line
+
+    cols = header(n).split(",")
+    assert cols[:n] == [f"p{i}_pa" for i in range(1, n + 1)]
+    assert cols[n:n + 6] == ["p_atm_pa", "phi_deg", "delta_mm", "pose_id", "cup_id", "cycle"]
+    assert cols[n + 6:] == [f"tare{i}_pa" for i in range(1, n + 1)]
+    tare = [10132500 + 7 * i for i in range(n)]
+    g = [-150001 * (i + 1) + 3 * i for i in range(n)]
+    s = SimpleNamespace(p_cpa=[t + x for t, x in zip(tare, g, strict=True)], gauge_cpa=g,
+                        cycle=9)
+    cells = _row(s, 30.0, 10.5, 2, 1).split(",")
+    assert len(cells) == len(cols)
+    p_atm = (200 * sum(tare) + n) // (2 * n)  # 0.0001 Pa, the mean rounded half up
+    assert round(float(cells[n]) * 10000) == p_atm
+    for i in range(n):  # exact: every value is an integer number of 0.0001 Pa
+        assert round(float(cells[i]) * 10000) - p_atm == 100 * g[i]
+        assert cells[n + 6 + i] == f"{tare[i] / 100:.2f}"
+    assert cells[n + 1:n + 6] == ["30", "10.5", "2", "1", "9"]
+    # the stream: the lab line has N fields, the extended line N + 5
+    lab = " ".join(f"{101325 - i}.5" for i in range(n))
+    row = parse_text_line(lab, 0.0, n)
+    assert row is not None and row.p_pa == tuple(101325 - i + 0.5 for i in range(n))
+    ext = parse_text_line(lab + " 12.34 nan 0800 contact 1", 0.0, n)
+    assert ext is not None and (ext.eq1_deg, ext.status, ext.state, ext.mlp_ooe) == (
+        12.34, 0x0800, "contact", 1)
+    assert StreamRow.csv_header(n).split(",")[1:n + 1] == [f"p{i}_pa" for i in range(n)]
+    assert StreamRow.csv_header(4) == StreamRow.CSV_HEADER

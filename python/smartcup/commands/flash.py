@@ -112,7 +112,8 @@ def flash_emulated(board: str, model: Path | None) -> int:
     print(f"{board}: image {eb.image}")
     fw = ".".join(map(str, info.firmware_version))
     print(f"{board}: boots and answers: board {info.board_name}, firmware {fw}, "
-          f"model {info.model_hash}, self-test {st.n_passed}/{st.n_vectors} passed")
+          f"model {info.model_hash}, {info.n_chambers} chambers on mux ports "
+          f"{','.join(map(str, info.mux_port))}, self-test {st.n_passed}/{st.n_vectors} passed")
     if not st.ok:
         raise SmartcupError(f"{board}: the model header's self-test failed "
                             f"({st.n_passed}/{st.n_vectors})")

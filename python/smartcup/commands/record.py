@@ -5,14 +5,15 @@
                     [--samples-per-pose N] [--cup-id N] [--seed S] [--sim-cup C]
 
 Every row is one sensor cycle (the device's SAMPLE record, the same record as the binary
-stream's): the four gauge pressures the device computed with the tare in force, labelled
+stream's): the N gauge pressures the device computed with the tare in force, labelled
 with the pose the robot (or the script) says the cup is at. Rows are written and flushed
 as they arrive; a device that vanishes is a one-line error and the rows already written
-stay. Columns: p1_pa..p4_pa, p_atm_pa, phi_deg, delta_mm, pose_id, cup_id (the dataset
-format, docs in smartcup.dataset.table), then cycle and tare1_pa..tare4_pa. The written
-pressures are ``p_atm + g_i`` with ``p_atm`` the mean of the four tares, so that
-``p_i - p_atm`` is exactly the device's gauge g_i (cPa / 100) and a model trained or
-calibrated on the file sees what the device's MLP sees.
+stay. Columns, for a device of N chambers (INFO): p1_pa..pN_pa, p_atm_pa, phi_deg,
+delta_mm, pose_id, cup_id (the dataset format, docs in smartcup.dataset.table), then cycle
+and tare1_pa..tareN_pa. The written pressures are ``p_atm + g_i`` with ``p_atm`` the mean
+of the N tares rounded half up to 0.0001 Pa (exact for N = 4), so that ``p_i - p_atm`` is
+exactly the device's gauge g_i (cPa / 100) and a model trained or calibrated on the file
+sees what the device's MLP sees.
 
 Poses: ``--yaw DEG --offset MM`` (one pose), ``--offset MM --yaw-step DEG`` (a yaw sweep
 0..360 at one offset, e.g. 72 poses at 5 deg), or ``--poses FILE`` / ``--poses -``
@@ -43,8 +44,15 @@ from typing import IO
 from smartcup.commands._common import add_doc_parser
 from smartcup.errors import SmartcupError
 
-HEADER = ("p1_pa,p2_pa,p3_pa,p4_pa,p_atm_pa,phi_deg,delta_mm,pose_id,cup_id,cycle,"
-          "tare1_pa,tare2_pa,tare3_pa,tare4_pa")
+
+def header(n_chambers: int) -> str:
+    """The CSV header of an N-chamber recording."""
+    ps = ",".join(f"p{i}_pa" for i in range(1, n_chambers + 1))
+    ts = ",".join(f"tare{i}_pa" for i in range(1, n_chambers + 1))
+    return f"{ps},p_atm_pa,phi_deg,delta_mm,pose_id,cup_id,cycle,{ts}"
+
+
+HEADER = header(4)
 _SPLIT = re.compile(r"[,\s]+")
 
 
@@ -187,12 +195,19 @@ class _Sim:
         return [[round(v * 100) for v in row] for row in res.p], round(float(res.p_atm[0]) * 100)
 
 
+def _pa4(v: int) -> str:
+    """``v`` units of 0.0001 Pa (0.01 cPa) as Pa, at most 4 decimals, no trailing zeros."""
+    a = abs(v)
+    text = f"{'-' if v < 0 else ''}{a // 10000}.{a % 10000:04d}"
+    return text.rstrip("0").rstrip(".")
+
+
 def _row(s, yaw: float, offset: float, pose: int, cup: int) -> str:
-    tare = [s.p_cpa[i] - s.gauge_cpa[i] for i in range(4)]
-    p_atm = sum(tare) / 4.0  # cPa, a multiple of 0.25
-    p = [(p_atm + s.gauge_cpa[i]) / 100.0 for i in range(4)]
-    cells = [*(f"{v:.4f}".rstrip("0").rstrip(".") for v in p),
-             f"{p_atm / 100.0:.4f}".rstrip("0").rstrip("."),
+    n = len(s.p_cpa)
+    tare = [s.p_cpa[i] - s.gauge_cpa[i] for i in range(n)]
+    # p_atm in 0.0001 Pa: the mean tare rounded half up (exact for 4 chambers)
+    p_atm = (200 * sum(tare) + n) // (2 * n)
+    cells = [*(_pa4(p_atm + 100 * g) for g in s.gauge_cpa), _pa4(p_atm),
              repr(float(yaw)) if yaw != int(yaw) else str(int(yaw)),
              repr(float(offset)) if offset != int(offset) else str(int(offset)),
              str(pose), str(cup), str(s.cycle), *(f"{t / 100.0:.2f}" for t in tare)]
@@ -234,12 +249,16 @@ def run(args: argparse.Namespace) -> int:
             except OSError as exc:
                 raise SmartcupError(f"{out}: cannot write ({exc.strerror or exc})") from None
             stack.callback(f.close)
-            f.write(HEADER + "\n")
+            f.write(header(info.n_chambers) + "\n")
             f.flush()
             for pose_id, (yaw, offset) in enumerate(poses):
                 if sim is not None:
                     p_cpa, tare = sim.pose(yaw, offset)
-                    dev.tare(values=[tare] * 4)
+                    if len(p_cpa[0]) != info.n_chambers:
+                        raise SmartcupError(
+                            f"the simulated cup has {len(p_cpa[0])} chambers, the board "
+                            f"{info.n_chambers}: record this board on --port")
+                    dev.tare(values=[tare] * info.n_chambers)
                 for k in range(args.samples_per_pose):
                     if sim is not None:
                         dev.set_sim_pressure(p_cpa[k])

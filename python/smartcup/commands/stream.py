@@ -90,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
         sinks: list = []
         csv = None
         if args.csv is not None:
-            csv = CsvSink(args.csv)
+            csv = CsvSink(args.csv, info.n_chambers)
             sinks.append(csv)
         if args.plot is not None:
             sinks.append(PlotSink(args.plot))
