@@ -4,9 +4,15 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "sc_chambers.h"
 #include "sc_cupstate.h"
 #include "sc_proto.h"
 #include "sc_status.h"
+
+/* The oracle models the image of the paper's cup (its records, text lines and tares). */
+#if SC_MODEL_N_CHAMBERS != 4
+#error "the fuzz oracle is written for a 4-chamber image"
+#endif
 
 
 void fz_fail(const char *msg)
