@@ -1,0 +1,92 @@
+"""The Uno image per chamber count: flash, static RAM and the stack never used.
+
+    python benchmarks/bench_uno_chambers.py [--chambers 3,4,6,8]
+
+For each chamber count N, builds the Uno image (``make -C firmware uno``) of the committed
+model's header with N chambers on ports 0..N-1 (the chamber count and channel map macros
+a format-2 header carries; N = 4 is the committed header itself), prints its flash and
+static RAM (``avr-size``), boots it on emu-avr and drives its deepest paths (a full
+PREDICT batch of ``predict_max(N)`` vectors, SELFTEST, an averaging TARE, SET_MUX, the
+``?`` status lines, the extended text line), then prints the stack bytes never used
+(stack painting: INFO ``stack_unused``). The Uno has 2,048 bytes of RAM.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from smartcup import protocol_spec as spec
+from smartcup.hil import launchers
+from smartcup.hil import protocol as pr
+from smartcup.paths import firmware_dir
+
+
+def chamber_header(d: Path, n: int) -> Path | None:
+    """A header directory for an n-chamber image (None for 4: the committed header)."""
+    if n == 4:
+        return None
+    text = (firmware_dir() / "include" / "smartcup_model.h").read_text()
+    at = text.rindex("#endif")
+    ports = ", ".join(str(p) for p in range(n))
+    d.mkdir(parents=True, exist_ok=True)
+    (d / "smartcup_model.h").write_text(
+        text[:at] + f"#define SC_MODEL_N_CHAMBERS {n}\n"
+        f"#define SC_MODEL_CHANNEL_MAP_INIT {{ {ports} }}\n" + text[at:])
+    return d
+
+
+def sizes(elf: Path) -> tuple[int, int]:
+    out = subprocess.run(["avr-size", "-A", str(elf)], capture_output=True, text=True,
+                         check=True).stdout
+    sec = {p[0]: int(p[1]) for p in (ln.split() for ln in out.splitlines())
+           if len(p) >= 2 and p[1].isdigit()}
+    return sec[".text"] + sec[".data"], sec[".data"] + sec[".bss"] + sec.get(".noinit", 0)
+
+
+def battery(d: pr.Device, n: int) -> int:
+    """The deepest paths; returns INFO's stack_unused afterwards."""
+    k = spec.predict_max(n)
+    d.predict([[-1000 * i - j for i in range(n)] for j in range(k)])
+    d.selftest()
+    d.tare(n=4)
+    d.set_mux()
+    d.write_raw(bytes([pr.TEXT_STATUS]))
+    d.start_text_stream(extended=True)
+    end = time.monotonic() + 5.0
+    data = 0
+    while time.monotonic() < end and data < 3:
+        ln = d.read_text_line(timeout=1.0)
+        data += ln is not None and not ln.startswith("#")
+    d.write_raw(bytes([pr.TEXT_IDLE]))
+    time.sleep(0.2)
+    d.pump(0.2)
+    unused = d.info().stack_unused
+    return -1 if unused is None else unused
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--chambers", default="3,4,6,8", help="chamber counts (default 3,4,6,8)")
+    args = ap.parse_args(argv)
+    counts = [spec.check_chambers(int(v)) for v in args.chambers.split(",")]
+    print("| chambers | flash (of 32,256) | static RAM (of 2,048) | stack never used |")
+    print("|---|---|---|---|")
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in counts:
+            hdr = chamber_header(Path(tmp) / f"h{n}", n)
+            with launchers.launch("emu-avr", model_header_dir=hdr) as eb:
+                flash, ram = sizes(eb.image)
+                with pr.Device(eb.url, timeout=2.0, retries=3) as d:
+                    d.sync()
+                    unused = battery(d, n)
+            print(f"| {n} | {flash:,} B | {ram:,} B | {unused:,} B |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
