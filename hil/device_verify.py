@@ -44,14 +44,17 @@ PIPE_TIMEOUT_S = 5.0
 
 def prepare_vectors(vectors: Any) -> Any:
     """A copy of a :class:`smartcup.verification.VectorSet` a device can run exactly:
-    dead-bands clipped to the device maximum, one dead-band per 14 random vectors."""
+    dead-bands clipped to the device maximum, one dead-band per PREDICT frame of random
+    vectors (``predict_max(N)`` of N chambers: 14 for 4)."""
+    from smartcup import protocol_spec as spec
     from smartcup.verification import VectorSet
 
+    per = spec.predict_max(int(vectors.g.shape[1]))
     db = np.minimum(vectors.deadband.astype(np.int64), pr.DEADBAND_MAX_CPA)
     for name, a, b in vectors.groups:
         if name == "random":
             idx = np.arange(a, b)
-            db[a:b] = db[a + ((idx - a) // pr.PREDICT_MAX) * pr.PREDICT_MAX]
+            db[a:b] = db[a + ((idx - a) // per) * per]
     return VectorSet(vectors.g.copy(), db.astype(np.uint32), list(vectors.groups))
 
 
