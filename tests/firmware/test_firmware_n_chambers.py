@@ -321,3 +321,23 @@ def test_record_rows_and_stream_lines_of_n_chambers(n: int) -> None:
         12.34, 0x0800, "contact", 1)
     assert StreamRow.csv_header(n).split(",")[1:n + 1] == [f"p{i}_pa" for i in range(n)]
     assert StreamRow.csv_header(4) == StreamRow.CSV_HEADER
+
+
+def test_stream_and_record_commands_on_an_n_chamber_board(
+        fw: tuple[int, HostFirmware], run_cli, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    """`smartcup stream` writes N pressures per row; a simulated sweep or recording of a
+    cup with another chamber count is a one-line error, not a traceback."""
+    n, f = fw
+    out = tmp_path / "s.csv"
+    code, _, err = run_cli("stream", "--port", f.url, "--duration", "0.5", "--no-sweep",
+                           "--quiet", "--csv", out)
+    assert code == 0, err
+    lines = out.read_text().splitlines()
+    assert lines[0].split(",")[1:n + 2] == [f"p{i}_pa" for i in range(n)] + ["eq1_deg"]
+    assert len(lines) > 2 and all(len(ln.split(",")) == n + 9 for ln in lines[1:])
+    for cmd in (["stream", "--port", f.url, "--duration", "0.5", "--quiet"],
+                ["record", "--port", f.url, "--out", tmp_path / "r.csv", "--yaw", "0",
+                 "--offset", "10"]):
+        code, _, err = run_cli(*cmd)
+        assert code == 2 and err.startswith("smartcup: error: ") and err.count("\n") == 1
+        assert "4 chambers" in err and f" {n}" in err
