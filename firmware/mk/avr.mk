@@ -105,4 +105,4 @@ $(RUNNER_BIN): $(RUNNER_DIR)/runner.c $(SIM_SRCS) $(SIM_HDRS) $(APP_DIR)/sc_prot
 ALL_TARGETS += uno simavr-runner
 help::
 	@echo "  uno            Arduino port for the ATmega328P (Uno / emu-avr): $(UNO_DIR)/smartcup.hex"
-	@echo "  simavr-runner  simavr runner with emulated PCA9546A + 4 MPRLS: $(RUNNER_BIN)"
+	@echo "  simavr-runner  simavr runner with the emulated mux + one MPRLS per chamber (--chambers): $(RUNNER_BIN)"

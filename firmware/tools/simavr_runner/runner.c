@@ -2,7 +2,12 @@
  * smartcup simavr runner: runs the Arduino firmware (ATmega328P, 16 MHz) in
  * simavr with the cup board's I2C chips emulated on the TWI bus.
  *
- *   simavr_runner [--port N | --pty] [--freq HZ] [--fast] [--func NAME=ADDR]... FIRMWARE.elf|.hex
+ *   simavr_runner [--port N | --pty] [--freq HZ] [--fast] [--chambers P1,...,PN]
+ *                 [--func NAME=ADDR]... FIRMWARE.elf|.hex
+ *
+ * --chambers: the cup, the mux port of chamber 1..N (3..8 distinct ports 0..7; the image's
+ * channel map): one emulated MPRLS per chamber, behind a PCA9546A when N <= 4 and every
+ * port is below 4, else a PCA9548A. Default: 4 chambers on ports 0..3.
  *
  * UART0 <-> one TCP client on 127.0.0.1:PORT (TCP_NODELAY; pyserial URL
  * socket://127.0.0.1:PORT). The CPU starts when the first client connects; later
