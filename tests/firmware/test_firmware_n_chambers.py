@@ -196,6 +196,11 @@ def test_predict_batch_bound_is_that_of_n(dev: tuple[int, proto.Device]) -> None
     assert e.value.code == proto.ERR_BAD_VALUE
     assert d.predict(g[:3]) == [spec.PREDICT_RESULT_STRUCT.unpack_from(p, 1 + 4 * j)
                                 for j in range(3)]
+    # TRACE takes one gauge vector of N values; its last value is the MLP's angle
+    info = d.info()
+    tr = d.trace(g[0])
+    assert info.trace_supported and len(tr) == info.trace_len
+    assert tr[-1] == d.predict([g[0]])[0][1]
 
 
 def test_malformed_input_never_hangs(dev: tuple[int, proto.Device]) -> None:
