@@ -12,7 +12,11 @@
   recovery) behind :meth:`Device.predict` and the device predictor's sessions.
 
 Every payload is packed and parsed by the spec's layouts (``<LAYOUT>_STRUCT`` and
-``<LAYOUT>_FIELDS`` of the rendered protocol spec).
+``<LAYOUT>_FIELDS`` of the rendered protocol spec; the per-chamber ones through its
+functions of the chamber count N, ``record_struct(n)`` and the like). N is the image's:
+:class:`Info` takes it from INFO's ``dims[0]`` (checked against the reply's length), a
+record's length tells it (16 + 9 N bytes), and a request's per-chamber values are as
+many as the caller gives (the device refuses another count with BAD_LENGTH).
 """
 
 from __future__ import annotations
