@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import os
 import re
+import struct
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -346,3 +347,33 @@ def test_stream_and_record_commands_on_an_n_chamber_board(
         code, _, err = run_cli(*cmd)
         assert code == 2 and err.startswith("smartcup: error: ") and err.count("\n") == 1
         assert "4 chambers" in err and f" {n}" in err
+
+
+@pytest.mark.parametrize("n", [3, 4, 6, 8])
+def test_host_parses_info_and_records_of_any_count(n: int) -> None:
+    """INFO is sized by dims[0] at its fixed offset, a record by its length; a reply whose
+    length fits no chamber count (or not its dims[0]) is a ProtocolError, one line."""
+    f = {x.name: x for x in spec.info_fields(n)}
+    raw = bytearray(spec.info_len(n))
+    raw[f["dims"].offset] = n
+    for i in range(n):
+        raw[f["mux_port"].offset + i] = n - 1 - i
+        struct.pack_into("<i", raw, f["tare_cpa"].offset + 4 * i, 1000 + i)
+    struct.pack_into("<I", raw, f["missed_deadlines"].offset, 77)
+    info = proto.Info.parse(bytes(raw))
+    assert info.n_chambers == n and info.mux_port == tuple(range(n - 1, -1, -1))
+    assert info.tare_cpa == tuple(1000 + i for i in range(n)) and info.missed_deadlines == 77
+    for bad in (bytes(raw[:-1]), bytes(raw) + b"\0"):
+        with pytest.raises(proto.ProtocolError, match="INFO reply"):
+            proto.Info.parse(bad)
+    raw[f["dims"].offset] = 2
+    with pytest.raises(proto.ProtocolError, match="INFO reply"):
+        proto.Info.parse(bytes(raw))
+    vals = [7, 9, *range(1, n + 1), *range(-1, -n - 1, -1), *([0x40] * n), (1 << n) - 1, 2,
+            0x8000, 100, 35999]
+    rec = proto.Sample.parse(spec.record_struct(n).pack(*vals))
+    assert rec.n_chambers == n and rec.all_valid and rec.gauge_cpa[-1] == -n
+    assert (rec.status, rec.mlp, rec.state) == (0x8000, 35999, 2)
+    for length in (spec.record_len(n) - 1, spec.record_len(n) + 1, spec.record_len(8) + 9):
+        with pytest.raises(proto.ProtocolError, match="sample record"):
+            proto.Sample.parse(bytes(length))
