@@ -144,27 +144,6 @@ def elf_symbols(elf: Path, names: list[str]) -> dict[str, int]:
     return found
 
 
-def image_channel_map(elf: Path) -> tuple[int, ...] | None:
-    """The cup of a firmware image: its table ``sc_channel_map`` (the mux port of
-    chamber 1..N after reset; its size is the chamber count), or None for an image
-    without symbols (a .hex)."""
-    from elftools.elf.elffile import ELFFile
-
-    if elf.suffix != ".elf":
-        return None
-    with open(elf, "rb") as f:
-        ef = ELFFile(f)
-        symtab = ef.get_section_by_name(".symtab")
-        syms = symtab.get_symbol_by_name("sc_channel_map") if symtab is not None else None
-        if not syms:
-            return None
-        sym = syms[0]
-        sec = ef.get_section(int(sym["st_shndx"]))
-        start = int(sym["st_value"]) - int(sec["sh_addr"])
-        data = sec.data()[start:start + int(sym["st_size"])]
-    return tuple(data)
-
-
 class EmuAvrLauncher(lch.BoardLauncher):
     """Arduino Uno firmware on simavr with the emulated I2C switch and one MPRLS per
     chamber of the image (its ``sc_channel_map``)."""
@@ -206,7 +185,7 @@ class EmuAvrLauncher(lch.BoardLauncher):
             argv.append("--fast")
         for name, addr in sorted(self.profile.items()):
             argv += ["--func", f"{name}={addr:#x}"]
-        cup = image_channel_map(Path(image))
+        cup = lch.image_channel_map(Path(image))
         if cup is not None and cup != (0, 1, 2, 3):  # the chips sized to the image's cup
             argv += ["--chambers", ",".join(str(p) for p in cup)]
         argv.append(str(image))

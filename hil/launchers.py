@@ -184,6 +184,27 @@ def model_header_dir(model_path: Path | None) -> Path | None:
     return d
 
 
+def image_channel_map(elf: Path) -> tuple[int, ...] | None:
+    """The cup of a firmware image: its table ``sc_channel_map`` (the mux port of
+    chamber 1..N after reset; its size is the chamber count), or None for an image
+    without symbols (a .hex)."""
+    from elftools.elf.elffile import ELFFile
+
+    if elf.suffix != ".elf":
+        return None
+    with open(elf, "rb") as f:
+        ef = ELFFile(f)
+        symtab = ef.get_section_by_name(".symtab")
+        syms = symtab.get_symbol_by_name("sc_channel_map") if symtab is not None else None
+        if not syms:
+            return None
+        sym = syms[0]
+        sec = ef.get_section(int(sym["st_shndx"]))
+        start = int(sym["st_value"]) - int(sec["sh_addr"])
+        data = sec.data()[start:start + int(sym["st_size"])]
+    return tuple(data)
+
+
 # --------------------------------------------------------------------------- processes
 
 _LIVE: set[EmulatedBoard] = set()
@@ -580,6 +601,7 @@ __all__ = [
     "StopSignals",
     "boards",
     "get_launcher",
+    "image_channel_map",
     "launch",
     "make_image",
     "register_board",

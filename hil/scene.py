@@ -1,7 +1,7 @@
 """A simulated scene for an emulated board: the host drives the emulated pressure chips
 while any serial tool talks to the firmware (``smartcup emulate --scene``).
 
-:class:`Scene` gives the four absolute chamber pressures (cPa) at time ``t`` since the
+:class:`Scene` gives the cup's absolute chamber pressures (cPa) at time ``t`` since the
 scene started, from the project's simulator physics (:mod:`smartcup.dataset.geometry` covered
 fractions, :func:`smartcup.dataset.simulator.empirical_vacuum_pa` -- the published law -- and one
 drawn cup's chamber gains and wall errors, plus 6 Pa of sensor noise). Every scene starts
@@ -69,6 +69,11 @@ class Scene:
         self._cup = draw_cup(SimParams(), rng)
         self._rng = np.random.default_rng(self.seed + 1)
 
+    @property
+    def n_chambers(self) -> int:
+        """The chambers of the scene's cup (its pressure vectors' length)."""
+        return len(self._cup.gains)
+
     def pose(self, t: float) -> tuple[float, float] | None:
         """(offset mm, yaw deg) at time ``t``, or None in free air."""
         if self.kind == "free" or t < self.free_s:
@@ -78,18 +83,18 @@ class Scene:
         return self.offset_mm, (self.yaw_deg + self.yaw_rate_deg_s * (t - self.free_s)) % 360.0
 
     def vacuum_pa(self, t: float) -> np.ndarray:
-        """Noise-free chamber vacuum (Pa, 4) at time ``t``."""
+        """Noise-free chamber vacuum (Pa, one per chamber) at time ``t``."""
         from smartcup.dataset.geometry import covered_fractions
         from smartcup.dataset.simulator import empirical_vacuum_pa
 
         pose = self.pose(t)
-        f = (np.zeros(4) if pose is None else
+        f = (np.zeros(self.n_chambers) if pose is None else
              covered_fractions(pose[0], pose[1], self.radius_mm, self._cup.wall_offsets_deg))
         return empirical_vacuum_pa(f) * self._cup.gains
 
     def pressures_cpa(self, t: float) -> list[int]:
-        """Absolute pressures (cPa, 4) the chips are set to at time ``t``."""
-        v = self.vacuum_pa(t) + self.noise_pa * self._rng.standard_normal(4)
+        """Absolute pressures (cPa, one per chamber) the chips are set to at time ``t``."""
+        v = self.vacuum_pa(t) + self.noise_pa * self._rng.standard_normal(self.n_chambers)
         p = BOOT_P_CPA / 100.0 - v
         return [int(x) for x in np.clip(np.rint(p * 100.0), 0, FULL_SCALE_CPA)]
 

@@ -68,6 +68,14 @@ def run(args: argparse.Namespace) -> int:
         raise SmartcupError("--rate-hz must be in 1..500")
     board = launch(args.board, transport=args.transport,
                    model_header_dir=model_header_dir(args.model))
+    if scene is not None:
+        from smartcup.hil.launchers import image_channel_map
+
+        cup = image_channel_map(board.image)
+        if cup is not None and len(cup) != scene.n_chambers:
+            board.close()
+            raise SmartcupError(f"--scene simulates a cup of {scene.n_chambers} chambers, the "
+                                f"{args.board} image has {len(cup)}: use --scene none")
     proxy = None
     stopped = False
     status: int | None = None
