@@ -2,9 +2,9 @@
 
     python benchmarks/bench_uno_chambers.py [--chambers 3,4,6,8]
 
-For each chamber count N, builds the Uno image (``make -C firmware uno``) of the committed
-model's header with N chambers on ports 0..N-1 (the chamber count and channel map macros
-a format-2 header carries; N = 4 is the committed header itself), prints its flash and
+For each chamber count N, builds the Uno image (``make -C firmware uno``) of a
+format-2 header of a random N-chamber model (seeded) on ports 0..N-1 (N = 4 is the
+committed header itself), prints its flash and
 static RAM (``avr-size``), boots it on emu-avr and drives its deepest paths (a full
 PREDICT batch of ``predict_max(N)`` vectors, SELFTEST, an averaging TARE, SET_MUX, the
 ``?`` status lines, the extended text line), then prints the stack bytes never used
@@ -21,23 +21,21 @@ import time
 from pathlib import Path
 
 from smartcup import protocol_spec as spec
+from smartcup.fixedpoint.testing import random_model
 from smartcup.hil import launchers
 from smartcup.hil import protocol as pr
-from smartcup.paths import firmware_dir
+from smartcup.model.modelfile import save_model
 
 
 def chamber_header(d: Path, n: int) -> Path | None:
-    """A header directory for an n-chamber image (None for 4: the committed header)."""
+    """A header directory for an n-chamber image (None for 4: the committed header): the
+    format-2 header of a random n-chamber model (seeded) on ports 0..N-1."""
     if n == 4:
         return None
-    text = (firmware_dir() / "include" / "smartcup_model.h").read_text()
-    at = text.rindex("#endif")
-    ports = ", ".join(str(p) for p in range(n))
     d.mkdir(parents=True, exist_ok=True)
-    (d / "smartcup_model.h").write_text(
-        text[:at] + f"#define SC_MODEL_N_CHAMBERS {n}\n"
-        f"#define SC_MODEL_CHANNEL_MAP_INIT {{ {ports} }}\n" + text[at:])
-    return d
+    path = d / f"random{n}.json"
+    save_model(random_model(40 + n, chambers=n), path)
+    return launchers.model_header_dir(path)
 
 
 def sizes(elf: Path) -> tuple[int, int]:

@@ -16,9 +16,11 @@ import pytest
 
 from smartcup import protocol_spec as spec
 from smartcup import sensors as sens
+from smartcup.fixedpoint.testing import random_model
 from smartcup.hil import protocol as proto
 from smartcup.hil.hostport import HostFirmware, build_host
-from smartcup.paths import firmware_dir
+from smartcup.hil.launchers import model_header_dir
+from smartcup.model.modelfile import save_model
 
 ATM = 10132500
 
@@ -28,16 +30,15 @@ CUPS = {3: (2, 0, 1), 6: (7, 0, 1, 2, 3, 4)}
 
 
 def n_chamber_header(d: Path, n: int, channel_map: tuple[int, ...]) -> Path:
-    """A model header directory for an n-chamber image: the committed header with the
-    chamber count and channel map macros a format-2 header carries."""
-    text = (firmware_dir() / "include" / "smartcup_model.h").read_text()
-    at = text.rindex("#endif")
-    ports = ", ".join(str(p) for p in channel_map)
+    """A model header directory for an n-chamber image: the format-2 header of a random
+    n-chamber model whose channel map is ``channel_map``."""
+    model = random_model(40 + n, chambers=n, channel_map=channel_map)
     d.mkdir(parents=True, exist_ok=True)
-    (d / "smartcup_model.h").write_text(
-        text[:at] + f"#define SC_MODEL_N_CHAMBERS {n}\n"
-        f"#define SC_MODEL_CHANNEL_MAP_INIT {{ {ports} }}\n" + text[at:])
-    return d
+    path = d / "model.json"
+    save_model(model, path)
+    hdr = model_header_dir(path)
+    assert hdr is not None
+    return hdr
 
 
 @pytest.fixture(scope="module", params=sorted(CUPS))

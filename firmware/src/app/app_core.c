@@ -25,36 +25,14 @@
 #endif
 #endif
 
-/* The core's inputs per vector: eq. 1 reads APP_CORE_EQ1_N gauge pressures, the MLP
- * SC_MODEL_N_IN. The application's SC_N_CH chambers reach it through core_in(): the
- * first n of them, or all of them followed by zeros where the core reads more (no copy,
- * no stack, when it reads at most SC_N_CH). */
-#define APP_CORE_EQ1_N 4u
-#define APP_CORE_MLP_N ((uint8_t)SC_MODEL_N_IN)
-#define APP_CORE_IN_MAX (APP_CORE_EQ1_N > APP_CORE_MLP_N ? APP_CORE_EQ1_N : APP_CORE_MLP_N)
-
-static const int32_t *core_in(const int32_t *g, uint8_t n, int32_t *buf)
-{
-    uint8_t i;
-    if (n <= SC_N_CH) {
-        return g;
-    }
-    for (i = 0; i < n; i++) {
-        buf[i] = i < SC_N_CH ? g[i] : 0;
-    }
-    return buf;
-}
-
 uint16_t app_core_eq1(const int32_t *g, uint32_t deadband_cpa)
 {
-    int32_t buf[APP_CORE_IN_MAX];
-    return sc_eq1_predict(core_in(g, APP_CORE_EQ1_N, buf), deadband_cpa);
+    return sc_eq1_predict(g, deadband_cpa);
 }
 
 uint16_t app_core_mlp(const int32_t *g, uint8_t *ooe)
 {
-    int32_t buf[APP_CORE_IN_MAX];
-    return sc_mlp_predict_flags(core_in(g, APP_CORE_MLP_N, buf), ooe);
+    return sc_mlp_predict_flags(g, ooe);
 }
 
 void app_core_info(app_core_info_t *out)
@@ -112,12 +90,11 @@ int app_core_trace_supported(void)
 uint16_t app_core_trace(const int32_t *g, const int32_t **vals)
 {
 #if SC_APP_TRACE_CAP > 0
-    int32_t buf[APP_CORE_IN_MAX];
     size_t total;
     if (!app_core_trace_supported()) {
         return 0;
     }
-    total = sc_mlp_trace(core_in(g, APP_CORE_MLP_N, buf), trace_buf, SC_APP_TRACE_CAP);
+    total = sc_mlp_trace(g, trace_buf, SC_APP_TRACE_CAP);
     if (total == 0u || total > SC_APP_TRACE_CAP) {
         return 0;
     }

@@ -1,26 +1,17 @@
 /*
  * The image's chamber count and the mux port of each chamber after reset, from the
- * model header (smartcup_model.h, on the include path): SC_MODEL_N_CHAMBERS and
- * SC_MODEL_CHANNEL_MAP_INIT (the sensor channel, a mux port 0..7, of chamber 1..N) in
- * a format-2 header; a header without them is the paper's cup, 4 chambers on ports
- * 0..3. SC_N_CH is the firmware's chamber count: every per-chamber array of the
- * protocol (sc_proto.h) and of the application has SC_N_CH elements.
+ * model header (smartcup_model.h, on the include path) through the core's sc_cup.h:
+ * SC_MODEL_N_CHAMBERS and SC_MODEL_CHANNEL_MAP_INIT (the sensor channel, a mux port
+ * 0..7, of chamber 1..N) of a format-2 header; a format-1 header is the paper's cup,
+ * 4 chambers on ports 0..3. SC_N_CH is the firmware's chamber count: every per-chamber
+ * array of the protocol (sc_proto.h) and of the application has SC_N_CH elements, and
+ * the core reads SC_N_CH gauge pressures per vector (sc_cup.h: SC_MODEL_N_IN is the same).
  */
 #ifndef SMARTCUP_SC_CHAMBERS_H
 #define SMARTCUP_SC_CHAMBERS_H
 
 #include "smartcup_model.h"
-
-#ifndef SC_MODEL_N_CHAMBERS
-#define SC_MODEL_N_CHAMBERS 4
-#endif
-#ifndef SC_MODEL_CHANNEL_MAP_INIT
-#define SC_MODEL_CHANNEL_MAP_INIT { 0, 1, 2, 3 }
-#endif
-
-#if SC_MODEL_N_CHAMBERS < 3 || SC_MODEL_N_CHAMBERS > 8
-#error "SC_MODEL_N_CHAMBERS must be 3..8 (the ports of a PCA9548A)"
-#endif
+#include "sc_cup.h"
 
 #define SC_N_CH ((uint8_t)SC_MODEL_N_CHAMBERS)
 /* bit i set for each chamber i: every chamber valid */
