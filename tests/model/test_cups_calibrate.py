@@ -18,6 +18,10 @@ from smartcup.model.calibration import CalibrationConfig, calibrate
 from smartcup.model.modelfile import forward_numpy, load_model
 from smartcup.paths import default_model_path
 
+# the sweeps of the transform tests are 36 yaws of the paper's noisy cup: short of what
+# decides a map alone (test_cups_calibrate_map.py), so they give the map
+IDENTITY = (0, 1, 2, 3)
+
 
 def _sweep(gains=(1.0, 1.0, 1.0, 1.0), seed=5, yaw_step=10.0) -> Dataset:
     res = simulate(SimParams(offsets_mm=(10.0,), yaw_step_deg=yaw_step, samples_per_pose=3),
@@ -29,7 +33,8 @@ def _sweep(gains=(1.0, 1.0, 1.0, 1.0), seed=5, yaw_step=10.0) -> Dataset:
 
 def test_transform_folds_exactly_into_the_input_scaling():
     base = load_model(default_model_path())
-    res = calibrate(base, _sweep(gains=(1.3, 0.8, 1.0, 1.1)), CalibrationConfig(steps=60))
+    res = calibrate(base, _sweep(gains=(1.3, 0.8, 1.0, 1.1)), CalibrationConfig(steps=60),
+                    channel_map=IDENTITY)
     g = _sweep(seed=6).gauge_pa
     # the calibrated file on g equals the base network on a * g + c (then rotated)
     out = forward_numpy(res.model, g)
@@ -44,7 +49,7 @@ def test_transform_folds_exactly_into_the_input_scaling():
 def test_calibration_undoes_a_chamber_gain_error():
     base = load_model(default_model_path())
     bad = _sweep(gains=(1.6, 0.6, 1.0, 1.0))
-    res = calibrate(base, bad, CalibrationConfig(steps=300))
+    res = calibrate(base, bad, CalibrationConfig(steps=300), channel_map=IDENTITY)
     assert res.rmse_after < 0.8 * res.rmse_before
     # relative gains: the fitted ones undo the distortion's direction (1 up, 2 down)
     assert res.gain[0] < res.gain[2] < res.gain[1]
@@ -56,14 +61,17 @@ def test_calibration_is_deterministic():
     base = load_model(default_model_path())
     from smartcup.model.modelfile import model_to_bytes
 
-    a = calibrate(base, _sweep(gains=(1.2, 1, 1, 1)), CalibrationConfig(steps=40, seed=3))
-    b = calibrate(base, _sweep(gains=(1.2, 1, 1, 1)), CalibrationConfig(steps=40, seed=3))
+    a = calibrate(base, _sweep(gains=(1.2, 1, 1, 1)), CalibrationConfig(steps=40, seed=3),
+                  channel_map=IDENTITY)
+    b = calibrate(base, _sweep(gains=(1.2, 1, 1, 1)), CalibrationConfig(steps=40, seed=3),
+                  channel_map=IDENTITY)
     assert model_to_bytes(a.model) == model_to_bytes(b.model)
 
 
 def test_fine_tune_keeps_the_envelope_from_shrinking():
     base = load_model(default_model_path())
-    res = calibrate(base, _sweep(), CalibrationConfig(steps=10, fine_tune_epochs=1))
+    res = calibrate(base, _sweep(), CalibrationConfig(steps=10, fine_tune_epochs=1),
+                    channel_map=IDENTITY)
     assert np.all(res.model.act_max >= base.act_max)
     assert res.model.training["calibration"]["method"] == "input_transform+fine_tune"
 
@@ -71,7 +79,7 @@ def test_fine_tune_keeps_the_envelope_from_shrinking():
 def test_too_few_rows():
     base = load_model(default_model_path())
     with pytest.raises(SmartcupError, match="at least 8"):
-        calibrate(base, _sweep().subset(np.arange(3)))
+        calibrate(base, _sweep().subset(np.arange(3)), channel_map=IDENTITY)
 
 
 @pytest.mark.parametrize("line, want", [
@@ -123,7 +131,8 @@ def test_record_then_train_calibrate_evaluate_export_verify(board, run_cli, tmp_
     assert run_cli("train", "--data", rec, "--out", m, "--epochs", "1")[0] == 0
     cal = tmp_path / "cal.json"
     code, out, _ = run_cli("calibrate", "--model", default_model_path(), "--data", rec,
-                           "--out", cal, "--steps", "30", "--json", tmp_path / "c.json")
+                           "--out", cal, "--steps", "30", "--json", tmp_path / "c.json",
+                           "--channel-map", "0,1,2,3")
     assert code == 0 and "RMSE on the recording" in out
     assert json.loads((tmp_path / "c.json").read_text())["rows"] == 18
     ev = tmp_path / "e.json"
@@ -140,7 +149,7 @@ def test_calibrated_model_loads_like_any(tmp_path):
     from smartcup.model.modelfile import save_model
 
     base = load_model(default_model_path())
-    res = calibrate(base, _sweep(), CalibrationConfig(steps=5))
+    res = calibrate(base, _sweep(), CalibrationConfig(steps=5), channel_map=IDENTITY)
     p = tmp_path / "c.json"
     save_model(res.model, p)
     m = load_model(p)
@@ -162,9 +171,10 @@ def test_a_recording_with_a_direction_gap_is_refused():
     ds = _sweep(yaw_step=10.0)
     keep = np.flatnonzero(ds.phi_deg <= 260.0)  # directions 0..260: a 100 deg gap
     with pytest.raises(SmartcupError, match=r"gap of 100\.0 deg.*no gap over 90 deg"):
-        calibrate(base, ds.subset(keep), CalibrationConfig(steps=5))
+        calibrate(base, ds.subset(keep), CalibrationConfig(steps=5), channel_map=IDENTITY)
     keep = np.flatnonzero(ds.phi_deg <= 270.0)  # a 90 deg gap: accepted
-    assert calibrate(base, ds.subset(keep), CalibrationConfig(steps=5)).model is not None
+    assert calibrate(base, ds.subset(keep), CalibrationConfig(steps=5),
+                     channel_map=IDENTITY).model is not None
 
 
 def test_calibrate_cli_reports_a_poor_recording_in_one_line(run_cli, tmp_path):

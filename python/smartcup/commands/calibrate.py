@@ -1,8 +1,13 @@
 """``smartcup calibrate``: adapt a base model to one cup from a short labelled recording.
 
     smartcup calibrate --model base.json --data my_cup.csv --out my_cup.json [--seed S]
+                       [--channel-map 0,1,3,2] [--body-offset-near DEG]
 
-Fits a per-chamber input transform (gain and offset of each chamber relative to the
+First finds which sensor channel reads which chamber and how far the cup body is turned
+on the tool (eq. 1 over every channel map, each with its best body offset), says how sure
+that is, and refuses a recording that cannot decide; --channel-map gives the map instead
+(checked: a map the recording contradicts is an error). Then fits a per-chamber input
+transform (gain and offset of each chamber relative to the
 cups the base model knows) through the frozen base network, folds it into the model
 file's input scaling, and optionally fine-tunes the whole network (--fine-tune-epochs).
 The output is an ordinary model file: export it (--header), verify it, predict with it.
@@ -36,8 +41,27 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--fine-tune-epochs", type=int, default=d.fine_tune_epochs, metavar="E",
                    help="then fine-tune the whole network for E epochs "
                    f"(default: {d.fine_tune_epochs} = input transform only)")
+    p.add_argument("--channel-map", type=channel_map_type, default=None, metavar="C1,..,CN",
+                   help="the sensor channel of chamber 1..n (the recording's columns are the "
+                   "channels 0..n-1), instead of finding it; checked against the recording")
+    p.add_argument("--body-offset-near", type=float, default=0.0, metavar="DEG",
+                   help="of the n maps that describe the same cup (turned by whole chambers), "
+                   "report the one whose body offset is nearest DEG (default: 0)")
     p.add_argument("--json", metavar="PATH", help="write a JSON summary here")
     p.set_defaults(func=run)
+
+
+def channel_map_type(text: str) -> tuple[int, ...]:
+    """``--channel-map``: comma-separated channel numbers (a permutation, checked later)."""
+    parts = [t.strip() for t in text.split(",")]
+    if not parts or not all(t.isascii() and t.isdigit() for t in parts):
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected comma-separated channel numbers, e.g. 0,1,3,2")
+    return tuple(int(t) for t in parts)
+
+
+def _map(m: tuple[int, ...]) -> str:
+    return ",".join(str(v) for v in m)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -47,13 +71,26 @@ def run(args: argparse.Namespace) -> int:
 
     if args.steps < 0 or args.fine_tune_epochs < 0:
         raise SmartcupError("--steps and --fine-tune-epochs must be >= 0")
+    if not math.isfinite(args.body_offset_near):
+        raise SmartcupError("--body-offset-near must be a finite angle in degrees")
     base = load_model(args.model)
     ds = load_data(args.data)
     res = calibrate(base, ds, CalibrationConfig(steps=args.steps, seed=args.seed,
-                                                fine_tune_epochs=args.fine_tune_epochs))
+                                                fine_tune_epochs=args.fine_tune_epochs),
+                    channel_map=args.channel_map, offset_near_deg=args.body_offset_near)
     if not all(math.isfinite(v) for v in (*res.gain, *res.offset_pa)):
         raise SmartcupError("calibration diverged (non-finite transform); try fewer --steps")
     save_model(res.model, args.out)
+    ms = res.map_search
+    if ms is None:
+        raise SmartcupError("calibration returned no channel map")
+    how = "given, consistent with the recording" if ms.given is not None else "found"
+    print(f"channel map {_map(res.channel_map)} (channel of chamber 1..{ms.n}, {how}); "
+          f"body offset {res.body_offset_deg:.2f} deg; eq. 1 RMSE {ms.chosen.rmse_deg:.2f} deg "
+          f"over {ms.poses} poses")
+    if ms.second is not None:
+        print(f"next best map {_map(ms.second.channel_map)}: eq. 1 RMSE "
+              f"{ms.second.rmse_deg:.2f} deg (margin {ms.margin_deg:.2f} deg, z = {ms.z:.1f})")
     gains = ", ".join(f"{v:.3f}" for v in res.gain)
     offs = ", ".join(f"{v:+.1f}" for v in res.offset_pa)
     print(f"wrote {args.out}: {len(ds)} rows; chamber gains {gains}; offsets {offs} Pa")
