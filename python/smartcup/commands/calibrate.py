@@ -88,9 +88,10 @@ def run(args: argparse.Namespace) -> int:
     print(f"channel map {_map(res.channel_map)} (channel of chamber 1..{ms.n}, {how}); "
           f"body offset {res.body_offset_deg:.2f} deg; eq. 1 RMSE {ms.chosen.rmse_deg:.2f} deg "
           f"over {ms.poses} poses")
-    if ms.second is not None:
-        print(f"next best map {_map(ms.second.channel_map)}: eq. 1 RMSE "
-              f"{ms.second.rmse_deg:.2f} deg (margin {ms.margin_deg:.2f} deg, z = {ms.z:.1f})")
+    print(f"map confidence: every channel at least {ms.z:.1f} standard errors inside its "
+          f"chamber's sector; channels {ms.chosen.residual_deg:.2f} deg (RMS) from the "
+          f"chambers' directions, next best map {_map(ms.second.channel_map)} "
+          f"{ms.second.residual_deg:.2f} deg (margin {ms.margin_deg:.2f} deg)")
     gains = ", ".join(f"{v:.3f}" for v in res.gain)
     offs = ", ".join(f"{v:+.1f}" for v in res.offset_pa)
     print(f"wrote {args.out}: {len(ds)} rows; chamber gains {gains}; offsets {offs} Pa")

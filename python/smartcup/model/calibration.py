@@ -53,7 +53,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from smartcup import __version__
-from smartcup.chambers import N_CHAMBERS_MAX, N_CHAMBERS_MIN, chamber_unit_vectors
+from smartcup.chambers import N_CHAMBERS_MAX, N_CHAMBERS_MIN, chamber_centres_deg
 from smartcup.dataset.table import Dataset
 from smartcup.errors import SmartcupError
 from smartcup.model.angles import rmse_deg, wrap_deg
@@ -66,16 +66,17 @@ MIN_ROWS = 8
 # the edge, so no chamber's sector (360/n deg) and no 90 deg quadrant of directions may
 # be missing from the recording
 MAX_DIRECTION_GAP_DEG = 90.0
-# a map is decided when the next-best class of maps is worse by this many standard errors
-# of the per-pose difference in squared eq. 1 error (a given map is wrong when the best
-# class beats it by as many): at 5 the chance that noise alone orders two maps wrongly is
-# below 3e-7 per pair, under 2e-3 over the 5,039 rivals of n = 8
+# a map is decided when every channel's direction lies this many standard errors inside
+# its chamber's sector (away from both neighbours' sectors): at 5 the chance that noise
+# alone moved a channel across a sector boundary is below 3e-7 per channel
 MAP_Z_MIN = 5.0
-# no map explains a recording whose best eq. 1 RMSE is above this (a uniformly random
-# direction has an RMSE of 104 deg; a cup at the plate edge 8 to 35 deg)
-MAP_RMSE_MAX_DEG = 45.0
-# Z matrix entries per chunk of the map search (rows x classes), bounding its memory
-_SEARCH_CHUNK = 1 << 21
+# the channels' directions must sit at the chambers' directions: the weighted RMS
+# residual of the best map at most this fraction of a sector (360/n deg); a cup at the
+# plate edge measures under a tenth, a wrong labelling or a cup off the edge about half
+MAP_RESIDUAL_MAX_SECTORS = 0.25
+# harmonics of the smooth per-channel vacuum profile over the yaw (the fit that gives
+# each channel's direction and, from its residuals, that direction's standard error)
+PROFILE_HARMONICS = 3
 
 
 def direction_gap_deg(phi_deg: np.ndarray) -> float:
@@ -137,35 +138,41 @@ def remap_columns(gauge_pa: NDArray[np.float64], channel_map: tuple[int, ...]
 
 @dataclass(frozen=True)
 class MapCandidate:
-    """One channel map, its best body offset (deg, [0, 360)) and eq. 1's RMSE with both."""
+    """One channel map, its body offset (deg, [0, 360): eq. 1's circular-mean offset with
+    that map) and eq. 1's RMSE (deg) on the recording with both; ``residual_deg``: the
+    amplitude-weighted RMS distance of the channels' directions from their chambers'."""
 
     channel_map: tuple[int, ...]
     body_offset_deg: float
     rmse_deg: float
+    residual_deg: float
 
 
 @dataclass(frozen=True)
 class MapSearch:
     """What the recording says about the channel map (:func:`search_channel_map`).
 
-    ``best``: the class of maps eq. 1 fits best, reported as the member whose offset is
+    ``best``: the class of maps that fits best, reported as the member whose offset is
     nearest the search's ``offset_near_deg``; ``second``: the best map of any other class
-    (None for a search that has only one class); ``margin_deg`` = second minus best RMSE;
-    ``z``: the per-pose paired statistic of the two (mean over poses of the difference in
-    squared error over its standard error); ``given``: the map the user gave, with its
-    own best offset and ``given_z`` (how far the best class beats it; 0 when it is in
-    the best class). ``chosen``: the map calibration uses (the given one, else best).
+    (n = 3 has two classes, so there is always one); ``margin_deg`` = second minus best
+    residual; ``z``: the smallest distance, in standard errors, of a channel's direction
+    from the edge of its chamber's sector (``channel_z``: every channel's, in chamber
+    order of ``best``); ``channel_dir_deg`` / ``channel_se_deg``: each channel's direction
+    in the tool frame and its standard error (channel order); ``given``: the map the user
+    gave, with its own offset, residual and RMSE. ``chosen``: the given map, else best.
     """
 
     n: int
     best: MapCandidate
-    second: MapCandidate | None
+    second: MapCandidate
     margin_deg: float
     z: float
+    channel_z: tuple[float, ...]
+    channel_dir_deg: tuple[float, ...]
+    channel_se_deg: tuple[float, ...]
     poses: int
     classes: int
     given: MapCandidate | None = None
-    given_z: float = 0.0
 
     @property
     def chosen(self) -> MapCandidate:
@@ -175,7 +182,7 @@ class MapSearch:
 def _pose_groups(ds: Dataset) -> NDArray[np.int64]:
     """Pose index of every row (pose_id, else the distinct (phi, delta) pairs)."""
     if ds.pose_id is not None:
-        return np.unique(ds.pose_id, return_inverse=True)[1].astype(np.int64)
+        return np.unique(ds.pose_id, return_inverse=True)[1].ravel().astype(np.int64)
     delta = ds.delta_mm if ds.delta_mm is not None else np.zeros(len(ds))
     key = np.stack([np.asarray(ds.phi_deg, dtype=np.float64), delta], axis=1)
     return np.unique(key, axis=0, return_inverse=True)[1].ravel().astype(np.int64)
@@ -186,51 +193,42 @@ def _class_maps(n: int) -> NDArray[np.int64]:
     return np.array([(0, *p) for p in itertools.permutations(range(1, n))], dtype=np.int64)
 
 
-def _fit_maps(vac: NDArray[np.float64], w: NDArray[np.complex128], maps: NDArray[np.int64]
-              ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """For each map (rows of ``maps``): its best offset (rad) and the RMSE (rad) of eq. 1
-    with it."""
-    n = maps.shape[1]
-    u = chamber_unit_vectors(n)
-    zeta = u[:, 0] + 1j * u[:, 1]
-    rows = vac.shape[0]
-    step = max(1, _SEARCH_CHUNK // max(rows, 1))
-    off = np.empty(len(maps))
-    rmse = np.empty(len(maps))
-    for a in range(0, len(maps), step):
-        m = maps[a:a + step]
-        mix = np.zeros((len(m), n), dtype=np.complex128)
-        mix[np.arange(len(m))[:, None], m] = zeta[None, :]  # channel m[i] carries u_i
-        # eq. 1's direction in the body frame, as a unit vector (angle(0) = 0, as atan2)
-        d = w[:, None] * np.exp(-1j * np.angle(vac @ mix.T))  # e^{i (phi - eq. 1)}
-        o = np.angle(d.sum(axis=0))
-        e = np.angle(d * np.exp(-1j * o)[None, :])
-        off[a:a + step] = o
-        rmse[a:a + step] = np.sqrt(np.mean(e * e, axis=0))
-    return off, rmse
+def channel_directions(vac: NDArray[np.float64], phi_deg: NDArray[np.float64]
+                       ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Per channel, from pose-mean vacuum (poses, n) at tool-frame yaws (poses,): the
+    direction (rad) of its vacuum profile's first harmonic (where the channel's chamber
+    faces the plate), the harmonic's amplitude (Pa) and the direction's standard error
+    (rad). The profile is fitted by least squares with ``PROFILE_HARMONICS`` harmonics (a
+    recording with fewer poses: as many as it allows), so uneven yaws do not bias it; the
+    standard error is the fit's, from its residuals."""
+    poses = vac.shape[0]
+    k_max = max(1, min(max(PROFILE_HARMONICS, vac.shape[1]), (poses - 2) // 4))
+    t = np.radians(phi_deg)
+    cols = [np.ones(poses)]
+    for k in range(1, k_max + 1):
+        cols += [np.cos(k * t), np.sin(k * t)]
+    x = np.stack(cols, axis=1)
+    coef, *_ = np.linalg.lstsq(x, vac, rcond=None)
+    resid = vac - x @ coef
+    dof = max(poses - x.shape[1], 1)
+    s2 = np.sum(resid * resid, axis=0) / dof
+    cov = np.linalg.pinv(x.T @ x)[1:3, 1:3]
+    b, c = coef[1], coef[2]
+    amp2 = b * b + c * c
+    var = s2 * (c * c * cov[0, 0] + b * b * cov[1, 1] - 2 * b * c * cov[0, 1])
+    se = np.sqrt(np.maximum(var, 0.0) / np.where(amp2 > 0, amp2 * amp2, 1.0))
+    se = np.where(amp2 > 0, se, np.inf)
+    return np.arctan2(c, b), np.sqrt(amp2), se
 
 
-def _sq_err(vac: NDArray[np.float64], phi: NDArray[np.float64], cand: MapCandidate
-            ) -> NDArray[np.float64]:
-    """Squared wrapped eq. 1 error (deg^2) of every row with a candidate's map and offset."""
-    pred = wrap_deg(predict_eq1_deg(-remap_columns(vac, cand.channel_map))
-                    + cand.body_offset_deg)
-    d = np.abs(wrap_deg(pred - phi))
-    d = np.minimum(d, 360.0 - d)
-    return d * d
-
-
-def _paired_z(a: NDArray[np.float64], b: NDArray[np.float64], pose: NDArray[np.int64]) -> float:
-    """Mean over poses of (b - a) over its standard error: how surely a beats b."""
-    k = int(pose.max()) + 1 if pose.size else 0
-    cnt = np.bincount(pose, minlength=k).astype(np.float64)
-    d = np.bincount(pose, weights=b - a, minlength=k) / np.maximum(cnt, 1.0)
-    d = d[cnt > 0]
-    mean = float(d.mean()) if d.size else 0.0
-    sd = float(d.std(ddof=1)) if d.size > 1 else 0.0
-    if sd == 0.0:
-        return math.inf if mean > 0 else (-math.inf if mean < 0 else 0.0)
-    return mean / (sd / math.sqrt(d.size))
+def _eq1_offset(g: NDArray[np.float64], phi: NDArray[np.float64], channel_map: tuple[int, ...]
+                ) -> tuple[float, float]:
+    """Eq. 1's best body offset with ``channel_map`` (the circular mean of phi minus eq. 1's
+    body-frame direction) and its RMSE with it, degrees."""
+    body = predict_eq1_deg(remap_columns(g, channel_map))
+    off = math.degrees(float(np.angle(np.sum(np.exp(1j * np.radians(phi - body))))))
+    off = body_offset_value(off)
+    return off, rmse_deg(wrap_deg(body + off), phi)
 
 
 def _fmt_map(m: tuple[int, ...]) -> str:
@@ -239,11 +237,17 @@ def _fmt_map(m: tuple[int, ...]) -> str:
 
 def search_channel_map(ds: Dataset, channel_map: ArrayLike | None = None,
                        offset_near_deg: float = 0.0) -> MapSearch:
-    """The channel map and body offset that explain the labelled recording ``ds`` best with
-    eq. 1 (module docstring), how sure that is, and the given ``channel_map`` checked
-    against it. Raises a one-line SmartcupError when the recording cannot decide the map
-    (no map fits, or two classes fit about equally and no map is given) or when the data
-    contradict the given map."""
+    """The channel map and body offset of the labelled recording ``ds``, how sure that is,
+    and the given ``channel_map`` checked against it (docs/calibration.md).
+
+    Each channel's direction is where its vacuum peaks over the yaw
+    (:func:`channel_directions`); a map puts chamber i's channel at chamber i's direction
+    theta_i plus one common offset, and the map whose channels sit closest (amplitude-
+    weighted RMS, each class of maps with its own circular-mean offset) wins, over all
+    (n-1)! classes. The body offset is then eq. 1's with that map. Raises a one-line
+    SmartcupError when the recording cannot decide the map (a channel within
+    ``MAP_Z_MIN`` standard errors of a sector edge, or channels not at the chambers'
+    directions) and no map is given, or when the recording contradicts the given map."""
     if ds.phi_deg is None:
         raise SmartcupError(f"{ds.name}: calibration needs labelled rows (a phi_deg column)")
     g = np.asarray(ds.gauge_pa, dtype=np.float64)
@@ -261,62 +265,80 @@ def search_channel_map(ds: Dataset, channel_map: ArrayLike | None = None,
             f"calibration needs directions all round, no gap over "
             f"{limit:g} deg (e.g. record --yaw-step 5 at one offset)")
     given = None if channel_map is None else check_channel_map(channel_map, n)
-    vac = -g
     phi = np.asarray(ds.phi_deg, dtype=np.float64)
-    w = np.exp(1j * np.radians(phi))
     pose = _pose_groups(ds)
+    poses = int(pose.max()) + 1
+    cnt = np.bincount(pose, minlength=poses).astype(np.float64)
+    vac = np.stack([np.bincount(pose, weights=-g[:, c], minlength=poses) for c in range(n)],
+                   axis=1) / cnt[:, None]
+    unit = np.bincount(pose, weights=np.cos(np.radians(phi)), minlength=poses) + 1j * \
+        np.bincount(pose, weights=np.sin(np.radians(phi)), minlength=poses)
+    phi_pose = np.degrees(np.angle(unit))
+    psi, amp, se = channel_directions(vac, phi_pose)
+    theta = np.radians(np.array(chamber_centres_deg(n)))
     maps = _class_maps(n)
-    off, rmse = _fit_maps(vac, w, maps)
-    order = np.argsort(rmse, kind="stable")
+    wgt = amp / amp.sum() if amp.sum() > 0 else np.full(n, 1.0 / n)
+    r = psi[maps] - theta[None, :]  # (classes, n): chamber i's channel minus theta_i
+    w = wgt[maps]
+    off = np.angle(np.sum(w * np.exp(1j * r), axis=1))
+    e = np.angle(np.exp(1j * (r - off[:, None])))
+    cost = np.degrees(np.sqrt(np.sum(w * e * e, axis=1)))
+    order = np.argsort(cost, kind="stable")
+    sector = 360.0 / n
 
-    def cand(k: int) -> MapCandidate:
-        m = tuple(int(v) for v in maps[k])
-        return MapCandidate(m, body_offset_value(math.degrees(off[k])), 0.0)
+    def cand(m: tuple[int, ...], residual: float) -> MapCandidate:
+        o, rm = _eq1_offset(g, phi, m)
+        return MapCandidate(m, o, rm, residual)
 
-    def scored(c: MapCandidate) -> MapCandidate:
-        return replace(c, rmse_deg=rmse_deg(wrap_deg(predict_eq1_deg(
-            remap_columns(g, c.channel_map)) + c.body_offset_deg), phi))
-
-    best = scored(cand(int(order[0])))
-    # the member of the best class nearest the offset asked for (the same eq. 1 directions)
+    kb, k2 = int(order[0]), int(order[1])
+    best = cand(tuple(int(v) for v in maps[kb]), float(cost[kb]))
     near = min(equivalent_maps(best.channel_map, best.body_offset_deg),
                key=lambda p: abs(_wrap180(p[1] - offset_near_deg)))
     best = replace(best, channel_map=near[0], body_offset_deg=near[1])
-    second = scored(cand(int(order[1]))) if len(order) > 1 else None
-    e_best = _sq_err(vac, phi, best)
-    if second is not None:
-        margin = second.rmse_deg - best.rmse_deg
-        z = _paired_z(e_best, _sq_err(vac, phi, second), pose)
-    else:
-        margin, z = math.inf, math.inf
-    res = MapSearch(n, best, second, margin, z, int(pose.max()) + 1, len(maps))
-    if best.rmse_deg > MAP_RMSE_MAX_DEG:
-        raise SmartcupError(
-            f"{ds.name}: no channel map explains the recording (eq. 1 RMSE {best.rmse_deg:.1f} "
-            f"deg at best, over {MAP_RMSE_MAX_DEG:g}); record at the plate edge, "
-            f"offset about one cup radius")
+    second = cand(tuple(int(v) for v in maps[k2]), float(cost[k2]))
+    # every channel's distance from the edges of its sector, in its standard errors
+    e_best = np.degrees(np.abs(e[kb]))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cz = np.nan_to_num((sector / 2.0 - e_best) / np.degrees(se[maps[kb]]), nan=0.0,
+                           posinf=np.inf, neginf=-np.inf)
+    # in the chamber order of the reported member (the class's map turned by k chambers)
+    k = (-best.channel_map.index(int(maps[kb][0]))) % n
+    cz_best = tuple(float(cz[(i + k) % n]) for i in range(n))
+    res = MapSearch(n, best, second, float(second.residual_deg - best.residual_deg),
+                    float(min(cz_best)), cz_best,
+                    tuple(float(v) for v in np.degrees(psi) % 360.0),
+                    tuple(float(v) for v in np.degrees(se)), poses, len(maps))
+    decided = (best.residual_deg <= MAP_RESIDUAL_MAX_SECTORS * sector
+               and res.z >= MAP_Z_MIN)
     if given is None:
-        if second is not None and not z >= MAP_Z_MIN:
+        if best.residual_deg > MAP_RESIDUAL_MAX_SECTORS * sector:
             raise SmartcupError(
-                f"{ds.name}: the recording cannot decide the channel map: "
-                f"{_fmt_map(best.channel_map)} (eq. 1 RMSE {best.rmse_deg:.2f} deg) and "
-                f"{_fmt_map(second.channel_map)} ({second.rmse_deg:.2f} deg) fit about "
-                f"equally (z = {z:.1f}, need {MAP_Z_MIN:g}); record more poses or give "
-                f"--channel-map")
+                f"{ds.name}: no channel map explains the recording: the channels' directions "
+                f"lie {best.residual_deg:.1f} deg (RMS) from the chambers' at best, over "
+                f"{MAP_RESIDUAL_MAX_SECTORS * sector:g}; record at the plate edge, offset "
+                f"about one cup radius")
+        if not decided:
+            worst = int(np.argmin(cz_best))
+            raise SmartcupError(
+                f"{ds.name}: the recording cannot decide the channel map: chamber "
+                f"{worst + 1}'s channel {best.channel_map[worst]} lies {cz_best[worst]:.1f} "
+                f"standard errors inside its sector (need {MAP_Z_MIN:g}); best "
+                f"{_fmt_map(best.channel_map)}, next {_fmt_map(second.channel_map)} "
+                f"(residual {best.residual_deg:.1f} vs {second.residual_deg:.1f} deg); "
+                f"record more poses or give --channel-map")
         return res
-    k = int(np.flatnonzero((maps == np.array(_canonical(given))).all(axis=1))[0])
-    # the given map's own offset: its class's, turned by the chambers it is turned by
-    shift = given.index(0)
-    g_off = body_offset_value(math.degrees(off[k]) + 360.0 * shift / n)
-    mine = scored(MapCandidate(given, g_off, 0.0))
+    kg = int(np.flatnonzero((maps == np.array(_canonical(given))).all(axis=1))[0])
+    mine = cand(given, float(cost[kg]))
     same = _canonical(given) == _canonical(best.channel_map)
-    gz = 0.0 if same else _paired_z(e_best, _sq_err(vac, phi, mine), pose)
-    if gz >= MAP_Z_MIN:
+    if not same and (decided or mine.residual_deg > MAP_RESIDUAL_MAX_SECTORS * sector):
+        wrong = [str(i + 1) for i in range(n) if given[i] != best.channel_map[i]]
         raise SmartcupError(
-            f"{ds.name}: the recording contradicts channel map {_fmt_map(given)}: eq. 1 RMSE "
-            f"{mine.rmse_deg:.2f} deg with it against {best.rmse_deg:.2f} deg with "
-            f"{_fmt_map(best.channel_map)} (z = {gz:.1f})")
-    return replace(res, given=mine, given_z=gz)
+            f"{ds.name}: the recording contradicts channel map {_fmt_map(given)}: its channels "
+            f"lie {mine.residual_deg:.1f} deg (RMS) from the chambers' directions against "
+            f"{best.residual_deg:.1f} deg with {_fmt_map(best.channel_map)} (eq. 1 RMSE "
+            f"{mine.rmse_deg:.1f} vs {best.rmse_deg:.1f} deg; chambers {','.join(wrong)} "
+            f"differ)")
+    return replace(res, given=mine)
 
 
 @dataclass
@@ -478,13 +500,12 @@ def calibrate(base: MLPModel, ds: Dataset, cfg: CalibrationConfig | None = None,
             "channel_map": list(chosen.channel_map),
             "body_offset_deg": chosen.body_offset_deg,
             "channel_map_given": found.given is not None,
-            "map_rmse_deg": round(float(found.best.rmse_deg), 6),
-            "map_second": None if found.second is None else list(found.second.channel_map),
-            "map_second_rmse_deg": (None if found.second is None
-                                    else round(float(found.second.rmse_deg), 6)),
-            "map_margin_deg": (None if found.second is None
-                               else round(float(found.margin_deg), 6)),
-            "map_z": None if found.second is None else round(float(found.z), 3),
+            "map_best": list(found.best.channel_map),
+            "map_residual_deg": round(float(found.best.residual_deg), 6),
+            "map_second": list(found.second.channel_map),
+            "map_second_residual_deg": round(float(found.second.residual_deg), 6),
+            "map_margin_deg": round(float(found.margin_deg), 6),
+            "map_z": round(float(found.z), 3) if math.isfinite(found.z) else None,
             "map_poses": found.poses,
         },
     }

@@ -1,0 +1,256 @@
+"""How often calibration recovers a cup's channel map and body offset (docs/calibration.md,
+"Channel map and body offset").
+
+    python benchmarks/calibrate_map.py [--cups 100] [--chambers 4 3 6] [--seed 0]
+                                       [--yaw-step 5] [--samples-per-pose 4] [--json out.json]
+
+Per cup: a one-offset yaw recording (``--yaw-step`` yaws at one cup radius,
+``--samples-per-pose`` rows each) whose sensor channels are permuted by a random
+permutation and whose cup body is turned by a random angle in [0, 360) on the tool (the
+labels are the tool-frame yaw: the body-frame yaw plus that angle), then
+:func:`smartcup.model.calibration.search_channel_map`.
+
+- n = 4: cup ``--first-cup + k`` of the cup population (``smartcup record --sim-cup C``,
+  the simulator's many-cup ranges), C = 2000..2099 by default (never used elsewhere);
+- other n: :func:`synthetic_recording`, the published pressure law over n equal sectors
+  with the simulator's non-idealities (gains, wall errors, leaks, sensor offsets, seal,
+  pump, flow fluctuation, noise, robot jitter, 7-sample moving average) drawn from the
+  same ranges, seeded by ``SeedSequence([seed, n, k])``.
+
+The permutation and the body angle of cup k come from ``SeedSequence([seed, n, k, 1])``.
+
+What is counted (every figure over the cups of one n):
+
+- ``class``: the map found is the true one up to a turn of the cup by whole chambers (the
+  n maps no recording can tell apart; the search's default report, offset nearest 0);
+- ``exact``: the map equals the true one when ``offset_near_deg`` is the true offset plus a
+  uniform error of up to a quarter sector (a mounting angle known roughly);
+- ``offset``: the offset is within 2 deg of the chambers' true rotation on the tool, the
+  body angle plus the cup's mean wall error (a cup whose walls are turned by 2 deg on
+  average has its chambers there; no recording separates the two); ``offset_body``: the
+  same against the body angle alone;
+- ``goal``: exact map and offset within 2 deg; ``refused``: the search raised (the
+  recording could not decide).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from dataclasses import replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smartcup.chambers import chamber_centres_deg
+from smartcup.dataset.geometry import sector_covered_area
+from smartcup.dataset.simulator import (
+    P_ATM_NOMINAL_PA,
+    CupRanges,
+    empirical_vacuum_pa,
+    population_cup,
+    simulate,
+)
+from smartcup.dataset.table import Dataset
+from smartcup.errors import SmartcupError
+from smartcup.model.calibration import search_channel_map
+
+OFFSET_TOL_DEG = 2.0
+
+
+def _wrap180(a: float) -> float:
+    return float((a + 180.0) % 360.0 - 180.0)
+
+
+def synthetic_recording(n: int, seed: int, yaw_step: float = 5.0, samples_per_pose: int = 4,
+                        over_radius: float = 1.0
+                        ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64],
+                                   float]:
+    """A one-offset yaw recording of a simulated n-chamber cup, in the body frame, chambers
+    in order: (gauge Pa (rows, n), phi_deg (rows,), pose (rows,), the chambers' mean wall
+    rotation in deg). Chamber i spans theta_i +- 180/n deg (smartcup.chambers), each wall
+    turned by its own error; the vacuum follows the published law in covered fractions."""
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(n), 0x5EC7]))
+    rr = CupRanges()
+
+    def u(r: tuple[float, float]) -> float:
+        return float(rng.uniform(r[0], r[1]))
+
+    radius = u(rr.radius_mm)
+    gain_mean = 10.0 ** u(rr.gain_mean_log10)
+    gains = np.clip(gain_mean * (1.0 + u(rr.gain_sigma) * rng.standard_normal(n)),
+                    0.3 * gain_mean, 3.0 * gain_mean)
+    walls = np.clip(u(rr.wall_sigma_deg) * rng.standard_normal(n), -20.0, 20.0)
+    leak_p = u(rr.leak_prob)
+    leaks = np.where(rng.uniform(0, 1, n) < leak_p, rng.uniform(0, rr.leak_max, n), 0.0)
+    sensor_off = u(rr.sensor_offset_sigma_pa) * rng.standard_normal(n)
+    noise = u(rr.noise_sigma_pa)
+    seal_sigma = u(rr.seal_sigma)
+    flow_sigma = 10.0 ** u(rr.flow_sigma_log10)
+    half = 180.0 / n
+    centres = np.array(chamber_centres_deg(n))
+    # chamber i starts (clockwise edge) at its own wall, ends at chamber i - 1's wall
+    start = centres - half + walls
+    end = centres + half + np.roll(walls, 1)
+
+    yaws = np.arange(0.0, 360.0, yaw_step)
+    poses = yaws.size
+    d_act = over_radius * radius + 0.4 * rng.standard_normal(poses)
+    phi_act = yaws + 1.0 * rng.standard_normal(poses)
+    frac = np.empty((poses, n))
+    for p in range(poses):
+        s = float(d_act[p]) - radius
+        for k in range(n):
+            t0 = math.radians(start[k] - phi_act[p])
+            t1 = math.radians(end[k] - phi_act[p])
+            frac[p, k] = sector_covered_area(radius, s, t0, t1) / (0.5 * radius**2 * (t1 - t0))
+    frac *= 1.0 - leaks
+    seal = np.exp(seal_sigma * rng.standard_normal((poses, n)))
+    pump = np.exp(0.05 * rng.standard_normal(poses))
+    vac = empirical_vacuum_pa(frac) * gains * seal * pump[:, None]
+    w = 7
+    m = samples_per_pose + w - 1
+    rho = math.exp(-1.0 / (0.03 * 125.0))
+    x = np.empty((m, poses, n))
+    x[0] = rng.standard_normal((poses, n))
+    for j in range(1, m):
+        x[j] = rho * x[j - 1] + math.sqrt(1 - rho * rho) * rng.standard_normal((poses, n))
+    flow = flow_sigma * vac.mean(axis=1)[None, :, None] * x
+    raw = sensor_off - np.maximum(vac[None] + flow, 0.0) + noise * rng.standard_normal(x.shape)
+    c = np.cumsum(np.concatenate([np.zeros((1, poses, n)), raw]), axis=0)
+    avg = (c[w:] - c[:-w]) / w  # (samples_per_pose, poses, n)
+    tare_err = noise * rng.standard_normal(poses) / math.sqrt(10.0) + sensor_off.mean()
+    g = np.round(avg - tare_err[None, :, None], 2)
+    g = g.transpose(1, 0, 2).reshape(-1, n)
+    phi = np.repeat(yaws, samples_per_pose)
+    pose = np.repeat(np.arange(poses, dtype=np.int64), samples_per_pose)
+    return g, phi, pose, float(walls.mean())
+
+
+def simulated_recording(cup: int, yaw_step: float = 5.0, samples_per_pose: int = 4,
+                        over_radius: float = 1.0
+                        ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64],
+                                   float]:
+    """The same from the 4-chamber simulator: population cup ``cup`` (record --sim-cup)."""
+    pc, cup_seed = population_cup(cup)
+    yaws = np.arange(0.0, 360.0, yaw_step)
+    pc = replace(pc, offset_range_mm=None, samples_per_pose=samples_per_pose,
+                 poses=[(over_radius * pc.radius_mm, float(y)) for y in yaws])
+    res = simulate(pc, seed=cup_seed)
+    return (res.p - res.p_atm[:, None], res.phi_deg, res.pose_id,
+            float(np.mean(res.cup.wall_offsets_deg)))
+
+
+def turned_recording(g_body: NDArray[np.float64], phi_body: NDArray[np.float64],
+                     pose: NDArray[np.int64], perm: NDArray[np.int64], body_deg: float
+                     ) -> Dataset:
+    """The recording the calibration sees: chamber i's column on channel perm[i-1], labels
+    in the tool frame (body-frame yaw plus the body angle)."""
+    rec = np.empty_like(g_body)
+    rec[:, perm] = g_body
+    p_atm = np.full(len(rec), P_ATM_NOMINAL_PA)
+    phi = np.mod(phi_body + body_deg, 360.0)
+    return Dataset(p_atm[:, None] + rec, p_atm, phi, None, pose)
+
+
+def run_cup(n: int, k: int, args: argparse.Namespace) -> dict:
+    if n == 4:
+        g, phi, pose, wall = simulated_recording(args.first_cup + k, args.yaw_step,
+                                                 args.samples_per_pose, args.over_radius)
+    else:
+        g, phi, pose, wall = synthetic_recording(n, args.seed * 100_003 + k, args.yaw_step,
+                                                 args.samples_per_pose, args.over_radius)
+    rng = np.random.default_rng(np.random.SeedSequence([args.seed, n, k, 1]))
+    perm = rng.permutation(n)
+    body = float(rng.uniform(0.0, 360.0))
+    hint = body + wall + float(rng.uniform(-45.0 / n, 45.0 / n))
+    ds = turned_recording(g, phi, pose, perm, body)
+    true_off = body + wall
+    try:
+        t0 = time.perf_counter()
+        found = search_channel_map(ds)
+        dt = time.perf_counter() - t0
+        near = search_channel_map(ds, offset_near_deg=hint)
+    except SmartcupError as e:
+        return {"refused": True, "error": str(e)}
+    n_ = len(perm)
+    truth = tuple(int(v) for v in perm)
+    classes = {tuple(truth[(i + s) % n_] for i in range(n_)) for s in range(n_)}
+    err = _wrap180(near.best.body_offset_deg - true_off)
+    err_body = _wrap180(near.best.body_offset_deg - body)
+    return {
+        "refused": False,
+        "class": found.best.channel_map in classes,
+        "exact": near.best.channel_map == truth,
+        "offset_err_deg": err,
+        "offset_body_err_deg": err_body,
+        "rmse_deg": found.best.rmse_deg,
+        "second_rmse_deg": None if found.second is None else found.second.rmse_deg,
+        "z": found.z,
+        "search_s": dt,
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--cups", type=int, default=100)
+    ap.add_argument("--chambers", type=int, nargs="+", default=[4, 3, 6])
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--first-cup", type=int, default=2000, help="n = 4: first --sim-cup")
+    ap.add_argument("--yaw-step", type=float, default=5.0)
+    ap.add_argument("--samples-per-pose", type=int, default=12)
+    ap.add_argument("--over-radius", type=float, default=1.0,
+                    help="the recording's offset in cup radii (default 1.0)")
+    ap.add_argument("--json", metavar="PATH")
+    args = ap.parse_args()
+    out: dict = {"args": vars(args), "chambers": {}}
+    for n in args.chambers:
+        rows = [run_cup(n, k, args) for k in range(args.cups)]
+        ok = [r for r in rows if not r["refused"]]
+        cnt = len(rows)
+
+        def rate(key: str, rs: list[dict] = ok, cnt: int = cnt) -> float:
+            return sum(1 for r in rs if r[key]) / cnt
+
+        off_ok = [abs(r["offset_err_deg"]) <= OFFSET_TOL_DEG for r in ok]
+        body_ok = [abs(r["offset_body_err_deg"]) <= OFFSET_TOL_DEG for r in ok]
+        goal = sum(1 for r, o in zip(ok, off_ok, strict=True) if r["exact"] and o)
+        errs = np.abs([r["offset_err_deg"] for r in ok]) if ok else np.zeros(1)
+        z = np.array([r["z"] for r in ok]) if ok else np.zeros(1)
+        summary = {
+            "cups": cnt, "refused": cnt - len(ok), "class": rate("class"), "exact": rate("exact"),
+            "wrong": sum(1 for r in ok if not r["class"]),
+            "offset": sum(off_ok) / cnt, "offset_body": sum(body_ok) / cnt, "goal": goal / cnt,
+            "offset_err_median_deg": float(np.median(errs)),
+            "offset_err_p95_deg": float(np.percentile(errs, 95)),
+            "rmse_median_deg": float(np.median([r["rmse_deg"] for r in ok])) if ok else None,
+            "z_min": float(z.min()), "z_median": float(np.median(z)),
+            "search_ms_mean": 1000 * float(np.mean([r["search_s"] for r in ok])) if ok else None,
+        }
+        out["chambers"][str(n)] = {"summary": summary, "cups": rows}
+        src = (f"sim cups {args.first_cup}..{args.first_cup + cnt - 1}" if n == 4
+               else f"synthetic law, seed {args.seed}")
+        print(f"n = {n} ({src}; {cnt} cups, {360 / args.yaw_step:.0f} yaws x "
+              f"{args.samples_per_pose} rows at {args.over_radius:g} R): "
+              f"goal (exact map, offset within {OFFSET_TOL_DEG:g} deg) "
+              f"{100 * summary['goal']:.0f} %"
+              f"; map exact {100 * summary['exact']:.0f} %, up to the cup's turn "
+              f"{100 * summary['class']:.0f} %; offset within {OFFSET_TOL_DEG:g} deg of the "
+              f"chambers' rotation {100 * summary['offset']:.0f} % (of the body angle alone "
+              f"{100 * summary['offset_body']:.0f} %), median error "
+              f"{summary['offset_err_median_deg']:.2f} deg, 95th percentile "
+              f"{summary['offset_err_p95_deg']:.2f}; refused {summary['refused']}, "
+              f"wrong map accepted {summary['wrong']}; "
+              f"z min {summary['z_min']:.1f}, median {summary['z_median']:.1f}; "
+              f"search {summary['search_ms_mean']:.1f} ms per cup")
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as f:
+            json.dump(out, f, indent=2, sort_keys=True)
+            f.write("\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
