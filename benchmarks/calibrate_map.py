@@ -31,6 +31,10 @@ What is counted (every figure over the cups of one n):
   same against the body angle alone;
 - ``goal``: exact map and offset within 2 deg; ``refused``: the search raised (the
   recording could not decide).
+
+``--eq1-ranking`` also prints how often ranking the classes of maps by eq. 1's RMSE (each
+with its circular-mean offset) instead puts the true class first: the alternative the
+search does not use.
 """
 
 from __future__ import annotations
@@ -44,7 +48,7 @@ from dataclasses import replace
 import numpy as np
 from numpy.typing import NDArray
 
-from smartcup.chambers import chamber_centres_deg
+from smartcup.chambers import chamber_centres_deg, chamber_unit_vectors
 from smartcup.dataset.geometry import sector_covered_area
 from smartcup.dataset.simulator import (
     P_ATM_NOMINAL_PA,
@@ -55,7 +59,7 @@ from smartcup.dataset.simulator import (
 )
 from smartcup.dataset.table import Dataset
 from smartcup.errors import SmartcupError
-from smartcup.model.calibration import search_channel_map
+from smartcup.model.calibration import class_maps, pose_groups, search_channel_map
 
 OFFSET_TOL_DEG = 2.0
 
@@ -155,6 +159,25 @@ def turned_recording(g_body: NDArray[np.float64], phi_body: NDArray[np.float64],
     return Dataset(p_atm[:, None] + rec, p_atm, phi, None, pose)
 
 
+def eq1_ranking_first(ds: Dataset) -> tuple[int, ...]:
+    """The class of maps (chamber 1 on channel 0) whose eq. 1 directions, each with its
+    circular-mean offset, have the smallest RMSE on the pose means of ``ds``."""
+    g = ds.gauge_pa
+    n = g.shape[1]
+    pose = pose_groups(ds)
+    cnt = np.bincount(pose).astype(np.float64)
+    vac = np.stack([np.bincount(pose, -g[:, c]) for c in range(n)], axis=1) / cnt[:, None]
+    phi = np.angle(np.bincount(pose, np.cos(np.radians(ds.phi_deg)))
+                   + 1j * np.bincount(pose, np.sin(np.radians(ds.phi_deg))))
+    maps = class_maps(n)
+    u = chamber_unit_vectors(n)
+    mix = np.zeros((len(maps), n), dtype=np.complex128)
+    mix[np.arange(len(maps))[:, None], maps] = (u[:, 0] + 1j * u[:, 1])[None, :]
+    d = np.exp(1j * phi)[:, None] * np.exp(-1j * np.angle(vac @ mix.T))
+    e = np.angle(d * np.exp(-1j * np.angle(d.sum(axis=0)))[None, :])
+    return tuple(int(v) for v in maps[int(np.argmin(np.mean(e * e, axis=0)))])
+
+
 def run_cup(n: int, k: int, args: argparse.Namespace) -> dict:
     if n == 4:
         g, phi, pose, wall = simulated_recording(args.first_cup + k, args.yaw_step,
@@ -168,15 +191,18 @@ def run_cup(n: int, k: int, args: argparse.Namespace) -> dict:
     hint = body + wall + float(rng.uniform(-45.0 / n, 45.0 / n))
     ds = turned_recording(g, phi, pose, perm, body)
     true_off = body + wall
+    truth = tuple(int(v) for v in perm)
+    j = truth.index(0)
+    eq1_first = (eq1_ranking_first(ds) == tuple(truth[(i + j) % n] for i in range(n))
+                 if args.eq1_ranking else None)
     try:
         t0 = time.perf_counter()
         found = search_channel_map(ds)
         dt = time.perf_counter() - t0
         near = search_channel_map(ds, offset_near_deg=hint)
     except SmartcupError as e:
-        return {"refused": True, "error": str(e)}
+        return {"refused": True, "error": str(e), "eq1_first": eq1_first}
     n_ = len(perm)
-    truth = tuple(int(v) for v in perm)
     classes = {tuple(truth[(i + s) % n_] for i in range(n_)) for s in range(n_)}
     err = _wrap180(near.best.body_offset_deg - true_off)
     err_body = _wrap180(near.best.body_offset_deg - body)
@@ -190,6 +216,7 @@ def run_cup(n: int, k: int, args: argparse.Namespace) -> dict:
         "second_rmse_deg": None if found.second is None else found.second.rmse_deg,
         "z": found.z,
         "search_s": dt,
+        "eq1_first": eq1_first,
     }
 
 
@@ -203,6 +230,8 @@ def main() -> int:
     ap.add_argument("--samples-per-pose", type=int, default=12)
     ap.add_argument("--over-radius", type=float, default=1.0,
                     help="the recording's offset in cup radii (default 1.0)")
+    ap.add_argument("--eq1-ranking", action="store_true",
+                    help="also rank the maps by eq. 1's RMSE and count the true class first")
     ap.add_argument("--json", metavar="PATH")
     args = ap.parse_args()
     out: dict = {"args": vars(args), "chambers": {}}
@@ -245,6 +274,11 @@ def main() -> int:
               f"wrong map accepted {summary['wrong']}; "
               f"z min {summary['z_min']:.1f}, median {summary['z_median']:.1f}; "
               f"search {summary['search_ms_mean']:.1f} ms per cup")
+        if args.eq1_ranking:
+            first = sum(1 for r in rows if r["eq1_first"])
+            summary["eq1_ranking_first"] = first / cnt
+            print(f"   ranked by eq. 1's RMSE instead: the true class first on "
+                  f"{100 * first / cnt:.0f} % of the cups")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
             json.dump(out, f, indent=2, sort_keys=True)

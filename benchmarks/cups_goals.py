@@ -118,7 +118,8 @@ def calibration_goal(model, n: int, own_cache: str | None = None, first: int = 1
         if str(c) not in cache:
             own = fit(ds(full), TrainConfig(seed=0)).model
             cache[str(c)] = rmse_deg(predict_deg(own, g), phi)
-        cal = calibrate(model, ds(rec), CalibrationConfig()).model
+        # the simulator writes the chambers in order: the channel map is the identity
+        cal = calibrate(model, ds(rec), CalibrationConfig(), channel_map=(0, 1, 2, 3)).model
         rows.append({"cup": c, "own": cache[str(c)],
                      "base": rmse_deg(predict_deg(model, g), phi),
                      "calibrated": rmse_deg(predict_deg(cal, g), phi),

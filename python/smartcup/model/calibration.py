@@ -1,22 +1,33 @@
 """Adapting a base model to one cup from a short labelled recording (docs/calibration.md).
 
-Stage 0, the channel map and the body offset. The recording's columns are the sensor
-channels in channel order (``p1_pa..pn_pa`` = channels 0..n-1) and its ``phi_deg`` is the
-tool-frame yaw. The cup's chamber i (1..n, ``smartcup.chambers``) is read by channel
-``channel_map[i-1]`` and the cup body is turned by ``body_offset_deg`` on the tool (body
+Stage 0, the channel map and the body offset (:func:`search_channel_map`). The
+recording's columns are the sensor channels in channel order (``p1_pa..pn_pa`` = channels
+0..n-1) and its ``phi_deg`` is the tool-frame yaw. The cup's chamber i (1..n,
+``smartcup.chambers``, centred at theta_i in the body frame) is read by channel
+``channel_map[i-1]``, and the cup body is turned by ``body_offset_deg`` on the tool (body
 yaw minus tool yaw): a direction computed in the body's chamber frame plus the offset is
-the tool-frame direction. :func:`search_channel_map` scores every map with eq. 1 in the
-body frame, each with its own best offset (the circular mean of phi minus eq. 1's
-direction), and ranks them by the eq. 1 RMSE that remains. Eq. 1 rather than the MLP:
-it is exactly equivariant under the cup's rotations (turning the map by one chamber and
-the offset by 360/n gives the same directions bit for bit, so the n equivalent maps form
-one class and the search runs over the (n-1)! classes, chamber 1 read by channel 0), it is
-linear in the map (every class is one complex matrix product), its best offset is closed
-form, and it needs no base model of the cup's chamber count. The n maps of a class cannot
-be told apart by any recording (they are the same cup turned by a whole chamber); the one
-reported is the one whose offset is nearest ``offset_near_deg`` (default 0).
-Stage 1 then runs on the recording read through the map (columns in chamber order) with
-the labels in the body frame (phi minus the offset).
+the tool-frame direction.
+
+- Each channel's direction psi_c: the first harmonic of its pose-mean vacuum over the
+  tool-frame yaw (least squares with a few harmonics, so uneven yaws do not bias it),
+  with the standard error of that fit. A chamber's vacuum peaks when it faces the plate,
+  so psi_c = theta_i + offset for the chamber i the channel reads, plus the cup's errors.
+- Every class of maps (a map and the n maps turned from it by whole chambers, which
+  describe the same cup; (n-1)! classes, chamber 1 on channel 0) gets its circular-mean
+  offset and the amplitude-weighted RMS distance of its channels from theta_i + offset;
+  the smallest wins. Eq. 1's direction alone was measured to rank a wrong map first for
+  n >= 6 (two adjacent chambers swapped change eq. 1 only while the edge lies between
+  them), the channels' directions never did (benchmarks/calibrate_map.py).
+- How sure: every channel's distance from the edges of its chamber's sector (half a
+  sector minus its residual) in its standard errors; the smallest, ``z``, must reach
+  ``MAP_Z_MIN``. Also reported: the margin to the best map of another class.
+- The body offset is then eq. 1's with that map (the circular mean of phi minus eq. 1's
+  body-frame direction): on one-offset recordings it is as precise as the base MLP's and
+  needs no model of the cup's chamber count. Of the n equivalent maps the one whose
+  offset is nearest ``offset_near_deg`` (default 0) is reported.
+
+Stage 1 runs on the recording read through the map (columns in chamber order) with the
+labels in the body frame (phi minus the offset).
 
 Stage 1, a per-chamber input transform: the base network is frozen and the n gauge
 pressures it sees become ``g'_i = a_i * g_i + c_i`` (a_i = exp(l_i) > 0: the chamber's
@@ -179,7 +190,7 @@ class MapSearch:
         return self.given if self.given is not None else self.best
 
 
-def _pose_groups(ds: Dataset) -> NDArray[np.int64]:
+def pose_groups(ds: Dataset) -> NDArray[np.int64]:
     """Pose index of every row (pose_id, else the distinct (phi, delta) pairs)."""
     if ds.pose_id is not None:
         return np.unique(ds.pose_id, return_inverse=True)[1].ravel().astype(np.int64)
@@ -188,7 +199,7 @@ def _pose_groups(ds: Dataset) -> NDArray[np.int64]:
     return np.unique(key, axis=0, return_inverse=True)[1].ravel().astype(np.int64)
 
 
-def _class_maps(n: int) -> NDArray[np.int64]:
+def class_maps(n: int) -> NDArray[np.int64]:
     """(classes, n): every map with chamber 1 on channel 0, in lexicographic order."""
     return np.array([(0, *p) for p in itertools.permutations(range(1, n))], dtype=np.int64)
 
@@ -266,7 +277,7 @@ def search_channel_map(ds: Dataset, channel_map: ArrayLike | None = None,
             f"{limit:g} deg (e.g. record --yaw-step 5 at one offset)")
     given = None if channel_map is None else check_channel_map(channel_map, n)
     phi = np.asarray(ds.phi_deg, dtype=np.float64)
-    pose = _pose_groups(ds)
+    pose = pose_groups(ds)
     poses = int(pose.max()) + 1
     cnt = np.bincount(pose, minlength=poses).astype(np.float64)
     vac = np.stack([np.bincount(pose, weights=-g[:, c], minlength=poses) for c in range(n)],
@@ -276,7 +287,7 @@ def search_channel_map(ds: Dataset, channel_map: ArrayLike | None = None,
     phi_pose = np.degrees(np.angle(unit))
     psi, amp, se = channel_directions(vac, phi_pose)
     theta = np.radians(np.array(chamber_centres_deg(n)))
-    maps = _class_maps(n)
+    maps = class_maps(n)
     wgt = amp / amp.sum() if amp.sum() > 0 else np.full(n, 1.0 / n)
     r = psi[maps] - theta[None, :]  # (classes, n): chamber i's channel minus theta_i
     w = wgt[maps]
