@@ -22,6 +22,7 @@ from smartcup.model.calibration import (
     calibrate,
     channel_directions,
     equivalent_maps,
+    map_offset_deg,
     search_channel_map,
 )
 from smartcup.model.eq1 import predict_eq1_deg
@@ -109,17 +110,28 @@ def test_map_and_offset_recovered(bench, n, cups):
         assert _off_err(plain.best.body_offset_deg, 0.0) <= 180.0 / n
 
 
-def test_the_reported_offset_is_eq1s_with_that_map(bench):
+def test_the_reported_offset_is_the_mean_of_eq1s_and_the_channels(bench):
     ds, _, _ = _turned(bench, 4, 2003)
     found = search_channel_map(ds)
     m, o = found.best.channel_map, found.best.body_offset_deg
     body = predict_eq1_deg(ds.gauge_pa[:, list(m)])
-    want = np.degrees(np.angle(np.sum(np.exp(1j * np.radians(ds.phi_deg - body)))))
-    assert o == body_offset_value(want)
+    eq1 = np.degrees(np.angle(np.sum(np.exp(1j * np.radians(ds.phi_deg - body)))))
+    # the channels' part: each chamber's channel direction minus theta_i, weighted by the
+    # amplitude of the channel's profile (pose means; each pose's rows share one yaw)
+    vac = np.stack([-ds.gauge_pa[ds.pose_id == j].mean(axis=0) for j in range(72)])
+    psi, amp, _ = channel_directions(vac, ds.phi_deg[::12])
+    assert np.allclose(np.degrees(psi) % 360.0, found.channel_dir_deg, atol=1e-9)
+    total, o_eq1, o_ch = map_offset_deg(ds.gauge_pa, ds.phi_deg, m, psi, amp / amp.sum())
+    assert abs(o_eq1 - eq1) < 1e-9
+    want = np.degrees(np.angle(np.exp(1j * np.radians(eq1)) + np.exp(1j * np.radians(o_ch))))
+    assert total == body_offset_value(want) and _off_err(o, total) < 1e-6
     assert 0.0 <= o < 360.0 and found.poses == 72 and found.classes == 6
-    # the centres the channels sit at: chamber i's channel at theta_i + offset
+    # the channels sit at their chambers: chamber i's channel at theta_i + offset
     for i, c in enumerate(m):
         assert _off_err(found.channel_dir_deg[c], chamber_centres_deg(4)[i] + o) < 20.0
+    assert found.best.rmse_deg == pytest.approx(
+        float(np.sqrt(np.mean(np.square(np.abs(wrap_deg(body + o - ds.phi_deg + 180) - 180))))),
+        abs=1e-9)
 
 
 def test_calibrate_on_a_turned_recording_fits_the_straight_one(bench):

@@ -17,14 +17,18 @@ the tool-frame direction.
   offset and the amplitude-weighted RMS distance of its channels from theta_i + offset;
   the smallest wins. Eq. 1's direction alone was measured to rank a wrong map first for
   n >= 6 (two adjacent chambers swapped change eq. 1 only while the edge lies between
-  them), the channels' directions never did (benchmarks/calibrate_map.py).
+  them); the channels' directions did on none of the benchmark's cups
+  (benchmarks/calibrate_map.py).
 - How sure: every channel's distance from the edges of its chamber's sector (half a
   sector minus its residual) in its standard errors; the smallest, ``z``, must reach
   ``MAP_Z_MIN``. Also reported: the margin to the best map of another class.
-- The body offset is then eq. 1's with that map (the circular mean of phi minus eq. 1's
-  body-frame direction): on one-offset recordings it is as precise as the base MLP's and
-  needs no model of the cup's chamber count. Of the n equivalent maps the one whose
-  offset is nearest ``offset_near_deg`` (default 0) is reported.
+- The body offset (:func:`map_offset_deg`) is the circular mean of two estimates with that
+  map: eq. 1's (the circular mean of phi minus eq. 1's body-frame direction) and the
+  channels' (the weighted circular mean of psi minus theta_i). Eq. 1's alone was measured
+  as precise as the base MLP's on one-offset 4-chamber recordings, and needs no model of
+  the cup's chamber count; the mean of the two is within 2 deg more evenly over n and
+  seeds (docs/calibration.md). Of the n equivalent maps the one whose offset is nearest
+  ``offset_near_deg`` (default 0) is reported.
 
 Stage 1 runs on the recording read through the map (columns in chamber order) with the
 labels in the body frame (phi minus the offset).
@@ -78,9 +82,10 @@ MIN_ROWS = 8
 # be missing from the recording
 MAX_DIRECTION_GAP_DEG = 90.0
 # a map is decided when every channel's direction lies this many standard errors inside
-# its chamber's sector (away from both neighbours' sectors): at 5 the chance that noise
-# alone moved a channel across a sector boundary is below 3e-7 per channel
-MAP_Z_MIN = 5.0
+# its chamber's sector (away from both neighbours' sectors): the chance that noise alone
+# moved a channel across a sector edge is 3e-5 per channel at 4 (Gaussian), and the
+# standard errors measured 1.2 to 1.4 times the spread over repeated recordings of a cup
+MAP_Z_MIN = 4.0
 # the channels' directions must sit at the chambers' directions: the weighted RMS
 # residual of the best map at most this fraction of a sector (360/n deg); a cup at the
 # plate edge measures under a tenth, a wrong labelling or a cup off the edge about half
@@ -149,9 +154,10 @@ def remap_columns(gauge_pa: NDArray[np.float64], channel_map: tuple[int, ...]
 
 @dataclass(frozen=True)
 class MapCandidate:
-    """One channel map, its body offset (deg, [0, 360): eq. 1's circular-mean offset with
-    that map) and eq. 1's RMSE (deg) on the recording with both; ``residual_deg``: the
-    amplitude-weighted RMS distance of the channels' directions from their chambers'."""
+    """One channel map, its body offset (deg, [0, 360), :func:`map_offset_deg`) and eq. 1's
+    RMSE (deg) on the recording with both; ``residual_deg``: the amplitude-weighted RMS
+    distance of the channels' directions from their chambers' (each class of maps with
+    its own circular-mean offset)."""
 
     channel_map: tuple[int, ...]
     body_offset_deg: float
@@ -232,14 +238,22 @@ def channel_directions(vac: NDArray[np.float64], phi_deg: NDArray[np.float64]
     return np.arctan2(c, b), np.sqrt(amp2), se
 
 
-def _eq1_offset(g: NDArray[np.float64], phi: NDArray[np.float64], channel_map: tuple[int, ...]
-                ) -> tuple[float, float]:
-    """Eq. 1's best body offset with ``channel_map`` (the circular mean of phi minus eq. 1's
-    body-frame direction) and its RMSE with it, degrees."""
+def map_offset_deg(g: NDArray[np.float64], phi: NDArray[np.float64],
+                   channel_map: tuple[int, ...], psi: NDArray[np.float64],
+                   weight: NDArray[np.float64]) -> tuple[float, float, float]:
+    """The body offset of ``channel_map`` (deg, [0, 360)) with its two parts, degrees:
+    eq. 1's (the circular mean of phi minus eq. 1's body-frame direction over the rows)
+    and the channels' (the ``weight``-weighted circular mean of each chamber's channel
+    direction ``psi`` (rad) minus theta_i); the offset is the circular mean of the two."""
     body = predict_eq1_deg(remap_columns(g, channel_map))
-    off = math.degrees(float(np.angle(np.sum(np.exp(1j * np.radians(phi - body))))))
-    off = body_offset_value(off)
-    return off, rmse_deg(wrap_deg(body + off), phi)
+    o_eq1 = complex(np.sum(np.exp(1j * np.radians(phi - body))))
+    n = len(channel_map)
+    theta = np.radians(np.array(chamber_centres_deg(n)))
+    m = list(channel_map)
+    o_ch = complex(np.sum(weight[m] * np.exp(1j * (psi[m] - theta))))
+    both = o_eq1 / abs(o_eq1) + o_ch / abs(o_ch) if abs(o_eq1) * abs(o_ch) > 0 else o_eq1
+    return (body_offset_value(math.degrees(np.angle(both))),
+            math.degrees(np.angle(o_eq1)), math.degrees(np.angle(o_ch)))
 
 
 def _fmt_map(m: tuple[int, ...]) -> str:
@@ -255,7 +269,7 @@ def search_channel_map(ds: Dataset, channel_map: ArrayLike | None = None,
     (:func:`channel_directions`); a map puts chamber i's channel at chamber i's direction
     theta_i plus one common offset, and the map whose channels sit closest (amplitude-
     weighted RMS, each class of maps with its own circular-mean offset) wins, over all
-    (n-1)! classes. The body offset is then eq. 1's with that map. Raises a one-line
+    (n-1)! classes. The body offset is :func:`map_offset_deg` with that map. Raises a one-line
     SmartcupError when the recording cannot decide the map (a channel within
     ``MAP_Z_MIN`` standard errors of a sector edge, or channels not at the chambers'
     directions) and no map is given, or when the recording contradicts the given map."""
@@ -298,8 +312,9 @@ def search_channel_map(ds: Dataset, channel_map: ArrayLike | None = None,
     sector = 360.0 / n
 
     def cand(m: tuple[int, ...], residual: float) -> MapCandidate:
-        o, rm = _eq1_offset(g, phi, m)
-        return MapCandidate(m, o, rm, residual)
+        o = map_offset_deg(g, phi, m, psi, wgt)[0]
+        body = predict_eq1_deg(remap_columns(g, m))
+        return MapCandidate(m, o, rmse_deg(wrap_deg(body + o), phi), residual)
 
     kb, k2 = int(order[0]), int(order[1])
     best = cand(tuple(int(v) for v in maps[kb]), float(cost[kb]))
