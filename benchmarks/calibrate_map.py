@@ -32,6 +32,10 @@ What is counted (every figure over the cups of one n):
 - ``goal``: exact map and offset within 2 deg; ``refused``: the search raised (the
   recording could not decide).
 
+``--se-repeats R``: instead, for the 4-chamber cups C..C+2, R recordings of each with fresh
+noise (the same cup), the mean standard error the search reports for each channel's
+direction against the spread of that direction over the R recordings.
+
 ``--eq1-ranking`` also prints how often ranking the classes of maps by eq. 1's RMSE (each
 with its circular-mean offset) instead puts the true class first: the alternative the
 search does not use.
@@ -220,6 +224,30 @@ def run_cup(n: int, k: int, args: argparse.Namespace) -> dict:
     }
 
 
+def se_check(args: argparse.Namespace) -> None:
+    from smartcup.model.calibration import channel_directions
+
+    for cup in range(args.first_cup, args.first_cup + 3):
+        pc, cup_seed = population_cup(cup)
+        yaws = np.arange(0.0, 360.0, args.yaw_step)
+        pc = replace(pc, offset_range_mm=None, samples_per_pose=args.samples_per_pose,
+                     poses=[(args.over_radius * pc.radius_mm, float(y)) for y in yaws])
+        the_cup = simulate(pc, seed=cup_seed).cup
+        psi, se = [], []
+        for r in range(args.se_repeats):
+            res = simulate(pc, seed=cup_seed + r, cup=the_cup)
+            g = res.p - res.p_atm[:, None]
+            vac = np.stack([-g[res.pose_id == j].mean(axis=0) for j in range(yaws.size)])
+            p, _, s = channel_directions(vac, yaws)
+            psi.append(np.degrees(p))
+            se.append(np.degrees(s))
+        spread = np.degrees(np.angle(np.exp(1j * np.radians(
+            np.array(psi) - np.array(psi)[0])))).std(axis=0, ddof=1)
+        ratio = np.mean(se, axis=0) / spread
+        print(f"cup {cup}: reported standard error / spread over {args.se_repeats} "
+              f"recordings per channel: {', '.join(f'{v:.2f}' for v in ratio)}")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--cups", type=int, default=100)
@@ -232,8 +260,13 @@ def main() -> int:
                     help="the recording's offset in cup radii (default 1.0)")
     ap.add_argument("--eq1-ranking", action="store_true",
                     help="also rank the maps by eq. 1's RMSE and count the true class first")
+    ap.add_argument("--se-repeats", type=int, default=0, metavar="R",
+                    help="check the directions' standard errors instead (see above)")
     ap.add_argument("--json", metavar="PATH")
     args = ap.parse_args()
+    if args.se_repeats:
+        se_check(args)
+        return 0
     out: dict = {"args": vars(args), "chambers": {}}
     for n in args.chambers:
         rows = [run_cup(n, k, args) for k in range(args.cups)]

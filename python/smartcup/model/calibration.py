@@ -357,11 +357,15 @@ def search_channel_map(ds: Dataset, channel_map: ArrayLike | None = None,
     mine = cand(given, float(cost[kg]))
     same = _canonical(given) == _canonical(best.channel_map)
     if not same and (decided or mine.residual_deg > MAP_RESIDUAL_MAX_SECTORS * sector):
-        wrong = [str(i + 1) for i in range(n) if given[i] != best.channel_map[i]]
+        # name the member of the winning class closest to the given map
+        pairs = equivalent_maps(best.channel_map, best.body_offset_deg)
+        near_given = max(pairs, key=lambda p: sum(a == b for a, b in zip(p[0], given,
+                                                                          strict=True)))[0]
+        wrong = [str(i + 1) for i in range(n) if given[i] != near_given[i]]
         raise SmartcupError(
             f"{ds.name}: the recording contradicts channel map {_fmt_map(given)}: its channels "
             f"lie {mine.residual_deg:.1f} deg (RMS) from the chambers' directions against "
-            f"{best.residual_deg:.1f} deg with {_fmt_map(best.channel_map)} (eq. 1 RMSE "
+            f"{best.residual_deg:.1f} deg with {_fmt_map(near_given)} (eq. 1 RMSE "
             f"{mine.rmse_deg:.1f} vs {best.rmse_deg:.1f} deg; chambers {','.join(wrong)} "
             f"differ)")
     return replace(res, given=mine)
