@@ -6,6 +6,7 @@ in one line. The 100-cup rates are benchmarks/calibrate_map.py."""
 from __future__ import annotations
 
 import importlib.util
+import itertools
 import json
 from dataclasses import replace
 
@@ -26,7 +27,7 @@ from smartcup.model.calibration import (
     search_channel_map,
 )
 from smartcup.model.eq1 import predict_eq1_deg
-from smartcup.model.modelfile import load_model
+from smartcup.model.modelfile import forward_numpy, load_model
 from smartcup.paths import default_model_path
 
 
@@ -228,3 +229,34 @@ def test_a_cup_off_the_edge_is_refused(bench):
     ds = bench.turned_recording(g, phi, pose, np.arange(4), 0.0)
     with pytest.raises(SmartcupError, match="no channel map explains the recording"):
         search_channel_map(ds)
+
+
+@pytest.mark.parametrize("n", [3, 6])
+def test_calibrate_is_generic_in_the_chamber_count(bench, n):
+    """An n-input base (random weights: the fit's mechanics, not its quality) on a turned
+    n-chamber recording: the map is found, n gains and offsets are fitted, and the file
+    on chamber-order pressures is the base on a * g + c, rotated."""
+    from smartcup.model.modelfile import MLPModel
+
+    rng = np.random.default_rng(n)
+    hidden = [8, 8]
+    sizes = [n, *hidden, 2]
+    layers = [((rng.standard_normal((o, i)) / np.sqrt(i)).astype(np.float32),
+               (0.1 * rng.standard_normal(o)).astype(np.float32))
+              for i, o in itertools.pairwise(sizes)]
+    base = MLPModel(hidden=hidden, head="sincos", mean=np.full(n, -300.0, np.float32),
+                    std=np.full(n, 300.0, np.float32), abs_max_pa=np.full(n, 3000.0, np.float32),
+                    layers=layers, act_max=np.full(2, 5.0, np.float32), inputs=n)
+    ds, truth, off = _turned(bench, n, 4)
+    res = calibrate(base, ds, CalibrationConfig(steps=30), offset_near_deg=off)
+    assert res.channel_map == truth and _off_err(res.body_offset_deg, off) <= 2.0
+    assert res.gain.shape == (n,) and res.offset_pa.shape == (n,)
+    g = ds.gauge_pa[:, list(truth)]
+    t = np.radians(res.rotation_deg)
+    rot = np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
+    out = forward_numpy(res.model, g)
+    ref = forward_numpy(base, g * res.gain + res.offset_pa) @ rot.T
+    # float32 rounding of the folded mean/std/head, outputs of order 1
+    assert np.allclose(out, ref, rtol=1e-4, atol=1e-4)
+    with pytest.raises(SmartcupError, match="the model takes 4 chambers"):
+        calibrate(load_model(default_model_path()), ds, CalibrationConfig(steps=1))
