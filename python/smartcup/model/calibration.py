@@ -84,11 +84,12 @@ MAX_DIRECTION_GAP_DEG = 90.0
 # a map is decided when every channel's direction lies this many standard errors inside
 # its chamber's sector (away from both neighbours' sectors): the chance that noise alone
 # moved a channel across a sector edge is 3e-5 per channel at 4 (Gaussian), and the
-# standard errors measured 1.2 to 1.4 times the spread over repeated recordings of a cup
+# standard errors measured 0.8 to 1.45 times (1.14 on average) the spread over repeated
+# recordings of a cup (benchmarks/calibrate_map.py --se-repeats)
 MAP_Z_MIN = 4.0
 # the channels' directions must sit at the chambers' directions: the weighted RMS
-# residual of the best map at most this fraction of a sector (360/n deg); a cup at the
-# plate edge measures under a tenth, a wrong labelling or a cup off the edge about half
+# residual of the best map at most this fraction of a sector (360/n deg); cups at the
+# plate edge measured at most 0.19 (median 0.03 to 0.07, n = 3..8), a cup off it 0.8
 MAP_RESIDUAL_MAX_SECTORS = 0.25
 # harmonics of the smooth per-channel vacuum profile over the yaw (the fit that gives
 # each channel's direction and, from its residuals, that direction's standard error)
