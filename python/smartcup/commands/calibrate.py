@@ -3,13 +3,15 @@
     smartcup calibrate --model base.json --data my_cup.csv --out my_cup.json [--seed S]
                        [--channel-map 0,1,3,2] [--body-offset-near DEG]
 
-First finds which sensor channel reads which chamber and how far the cup body is turned
-on the tool (eq. 1 over every channel map, each with its best body offset), says how sure
-that is, and refuses a recording that cannot decide; --channel-map gives the map instead
-(checked: a map the recording contradicts is an error). Then fits a per-chamber input
-transform (gain and offset of each chamber relative to the
-cups the base model knows) through the frozen base network, folds it into the model
-file's input scaling, and optionally fine-tunes the whole network (--fine-tune-epochs).
+First finds which sensor channel reads which chamber (each channel's direction is where
+its vacuum peaks over the yaw; every channel map is tried) and how far the cup body is
+turned on the tool (the body offset), says how sure that is, and refuses a recording that
+cannot decide; --channel-map gives the map instead (checked: a map the recording
+contradicts is an error). The recording's columns are the sensor channels, its phi_deg
+the tool-frame yaw. Then fits a per-chamber input transform (gain and offset of each
+chamber relative to the cups the base model knows) through the frozen base network on
+the recording in chamber order and in the body frame, folds it into the model file's
+input scaling, and optionally fine-tunes the whole network (--fine-tune-epochs).
 The output is an ordinary model file: export it (--header), verify it, predict with it.
 See docs/calibration.md for the workflow with one cup.
 """
