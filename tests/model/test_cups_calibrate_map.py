@@ -16,7 +16,7 @@ import pytest
 from smartcup.chambers import chamber_centres_deg
 from smartcup.dataset.table import write_dataset
 from smartcup.errors import SmartcupError
-from smartcup.model.angles import wrap_deg
+from smartcup.model.angles import rmse_deg, wrap_deg
 from smartcup.model.calibration import (
     CalibrationConfig,
     body_offset_value,
@@ -27,7 +27,7 @@ from smartcup.model.calibration import (
     search_channel_map,
 )
 from smartcup.model.eq1 import predict_eq1_deg
-from smartcup.model.modelfile import forward_numpy, load_model
+from smartcup.model.modelfile import forward_numpy, load_model, predict_deg, save_model
 from smartcup.paths import default_model_path
 
 
@@ -135,7 +135,7 @@ def test_the_reported_offset_is_the_mean_of_eq1s_and_the_channels(bench):
         abs=1e-9)
 
 
-def test_calibrate_on_a_turned_recording_fits_the_straight_one(bench):
+def test_calibrate_on_a_turned_recording_fits_the_straight_one(bench, tmp_path):
     """The transform is fitted in chamber order and in the body frame: calibrating the
     permuted, turned recording gives the transform of the straight recording."""
     base = load_model(str(default_model_path()).replace("default_model", "cups_model"))
@@ -156,6 +156,18 @@ def test_calibrate_on_a_turned_recording_fits_the_straight_one(bench):
     assert c["channel_map_given"] is False and c["map_poses"] == 72
     assert c["map_margin_deg"] > 20.0 and c["map_z"] >= 5.0
     assert b.rmse_after < b.rmse_eq1
+    # the file carries the map and the offset (format 2); its predictions on chamber-order
+    # pressures are tool-frame directions: the recording's labels
+    assert b.model.channel_map == (2, 0, 3, 1) and b.model.body_offset_deg == b.body_offset_deg
+    path = tmp_path / "turned.json"
+    save_model(b.model, path)
+    m = load_model(path)
+    assert json.loads(path.read_text())["chambers"] == {
+        "n": 4, "channel_map": [2, 0, 3, 1], "body_offset_deg": b.body_offset_deg}
+    g_ch = turned.gauge_pa[:, [2, 0, 3, 1]]
+    assert rmse_deg(predict_deg(m, g_ch), turned.phi_deg) == pytest.approx(b.rmse_after,
+                                                                          abs=1e-9)
+    assert rmse_deg(predict_deg(a.model, g), phi) == pytest.approx(a.rmse_after, abs=1e-9)
 
 
 def test_a_given_map_is_checked(bench):

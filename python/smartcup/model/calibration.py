@@ -62,7 +62,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -73,7 +73,7 @@ from smartcup.dataset.table import Dataset
 from smartcup.errors import SmartcupError
 from smartcup.model.angles import rmse_deg, wrap_deg
 from smartcup.model.eq1 import predict_eq1_deg
-from smartcup.model.modelfile import MLPModel, forward_numpy, predict_deg
+from smartcup.model.modelfile import MLPModel, forward_numpy, head_to_deg
 
 MIN_ROWS = 8
 # the largest gap between the recording's directions that calibration accepts: each
@@ -408,20 +408,9 @@ def _act_max(model: MLPModel, g: np.ndarray) -> np.ndarray:
     return np.asarray(out, dtype=np.float32)
 
 
-def with_chambers(model: MLPModel, channel_map: tuple[int, ...], body_offset_deg: float
-                  ) -> MLPModel:
-    """``model`` carrying the cup's channel map and body offset (the model file's chambers
-    block) where the model has those fields; the model unchanged where it has not."""
-    have = {f.name for f in fields(model)}
-    if not {"channel_map", "body_offset_deg"} <= have:
-        return model
-    return replace(model, channel_map=tuple(channel_map), body_offset_deg=float(body_offset_deg))
-
-
 def _body_deg(model: MLPModel, g: NDArray[np.float64]) -> NDArray[np.float64]:
     """The model's direction in the cup body's chamber frame (no body offset added)."""
-    n = int(g.shape[1])
-    return predict_deg(with_chambers(model, tuple(range(n)), 0.0), g)
+    return head_to_deg(model.head, forward_numpy(model, g))
 
 
 def calibrate(base: MLPModel, ds: Dataset, cfg: CalibrationConfig | None = None,
@@ -544,6 +533,6 @@ def calibrate(base: MLPModel, ds: Dataset, cfg: CalibrationConfig | None = None,
                   "samples": len(ds)}
     model.seed = int(cfg.seed)
     model.created_by = f"smartcup {__version__}"
-    model = with_chambers(model, chosen.channel_map, offset)
+    model = replace(model, channel_map=chosen.channel_map, body_offset_deg=offset)
     return CalibrationResult(model, a, c, float(np.degrees(theta)), float(before), float(after),
                              float(eq1), chosen.channel_map, offset, found)
