@@ -10,12 +10,14 @@ permutation and whose cup body is turned by a random angle in [0, 360) on the to
 labels are the tool-frame yaw: the body-frame yaw plus that angle), then
 :func:`smartcup.model.calibration.search_channel_map`.
 
-- n = 4: cup ``--first-cup + k`` of the cup population (``smartcup record --sim-cup C``,
-  the simulator's many-cup ranges), C = 2000..2099 by default (never used elsewhere);
-- other n: :func:`synthetic_recording`, the published pressure law over n equal sectors
+- n = 4, and any n where the simulator has ``SimParams.n_chambers`` (unless
+  ``--synthetic``): cup ``--first-cup + k`` of the cup population of that n (``smartcup
+  record --sim-cup C``, the simulator's many-cup ranges), C = 2000..2099 by default (never
+  used elsewhere);
+- otherwise: :func:`synthetic_recording`, the published pressure law over n equal sectors
   with the simulator's non-idealities (gains, wall errors, leaks, sensor offsets, seal,
   pump, flow fluctuation, noise, robot jitter, 7-sample moving average) drawn from the
-  same ranges, seeded by ``SeedSequence([seed, n, k])``.
+  same ranges, seeded by ``SeedSequence([seed * 100003 + k, n, 0x5EC7])``.
 
 The permutation and the body angle of cup k come from ``SeedSequence([seed, n, k, 1])``.
 
@@ -47,7 +49,7 @@ import argparse
 import json
 import math
 import time
-from dataclasses import replace
+from dataclasses import fields, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -57,6 +59,7 @@ from smartcup.dataset.geometry import sector_covered_area
 from smartcup.dataset.simulator import (
     P_ATM_NOMINAL_PA,
     CupRanges,
+    SimParams,
     empirical_vacuum_pa,
     population_cup,
     simulate,
@@ -66,6 +69,8 @@ from smartcup.errors import SmartcupError
 from smartcup.model.calibration import class_maps, pose_groups, search_channel_map
 
 OFFSET_TOL_DEG = 2.0
+# the simulator takes a chamber count
+SIM_CHAMBERS = "n_chambers" in {f.name for f in fields(SimParams)}
 
 
 def _wrap180(a: float) -> float:
@@ -138,11 +143,12 @@ def synthetic_recording(n: int, seed: int, yaw_step: float = 5.0, samples_per_po
 
 
 def simulated_recording(cup: int, yaw_step: float = 5.0, samples_per_pose: int = 4,
-                        over_radius: float = 1.0
+                        over_radius: float = 1.0, n: int = 4
                         ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64],
                                    float]:
-    """The same from the 4-chamber simulator: population cup ``cup`` (record --sim-cup)."""
-    pc, cup_seed = population_cup(cup)
+    """The same from the simulator: population cup ``cup`` (record --sim-cup) of n chambers."""
+    base = SimParams(n_chambers=n) if n != 4 else SimParams()  # type: ignore[call-arg]
+    pc, cup_seed = population_cup(cup, base=base)
     yaws = np.arange(0.0, 360.0, yaw_step)
     pc = replace(pc, offset_range_mm=None, samples_per_pose=samples_per_pose,
                  poses=[(over_radius * pc.radius_mm, float(y)) for y in yaws])
@@ -183,9 +189,9 @@ def eq1_ranking_first(ds: Dataset) -> tuple[int, ...]:
 
 
 def run_cup(n: int, k: int, args: argparse.Namespace) -> dict:
-    if n == 4:
+    if n == 4 or (SIM_CHAMBERS and not args.synthetic):
         g, phi, pose, wall = simulated_recording(args.first_cup + k, args.yaw_step,
-                                                 args.samples_per_pose, args.over_radius)
+                                                 args.samples_per_pose, args.over_radius, n)
     else:
         g, phi, pose, wall = synthetic_recording(n, args.seed * 100_003 + k, args.yaw_step,
                                                  args.samples_per_pose, args.over_radius)
@@ -258,6 +264,8 @@ def main() -> int:
     ap.add_argument("--samples-per-pose", type=int, default=12)
     ap.add_argument("--over-radius", type=float, default=1.0,
                     help="the recording's offset in cup radii (default 1.0)")
+    ap.add_argument("--synthetic", action="store_true",
+                    help="n != 4: the synthetic law even where the simulator takes n")
     ap.add_argument("--eq1-ranking", action="store_true",
                     help="also rank the maps by eq. 1's RMSE and count the true class first")
     ap.add_argument("--se-repeats", type=int, default=0, metavar="R",
@@ -292,7 +300,8 @@ def main() -> int:
             "search_ms_mean": 1000 * float(np.mean([r["search_s"] for r in ok])) if ok else None,
         }
         out["chambers"][str(n)] = {"summary": summary, "cups": rows}
-        src = (f"sim cups {args.first_cup}..{args.first_cup + cnt - 1}" if n == 4
+        sim = n == 4 or (SIM_CHAMBERS and not args.synthetic)
+        src = (f"sim cups {args.first_cup}..{args.first_cup + cnt - 1}" if sim
                else f"synthetic law, seed {args.seed}")
         print(f"n = {n} ({src}; {cnt} cups, {360 / args.yaw_step:.0f} yaws x "
               f"{args.samples_per_pose} rows at {args.over_radius:g} R): "
