@@ -272,3 +272,10 @@ def test_calibrate_is_generic_in_the_chamber_count(bench, n):
     assert np.allclose(out, ref, rtol=1e-4, atol=1e-4)
     with pytest.raises(SmartcupError, match="the model takes 4 chambers"):
         calibrate(load_model(default_model_path()), ds, CalibrationConfig(steps=1))
+
+
+def test_a_given_map_does_not_pass_a_recording_no_map_explains(bench):
+    g, phi, pose, _ = bench.simulated_recording(2001, 5.0, 4, over_radius=2.2)
+    ds = bench.turned_recording(g, phi, pose, np.arange(4), 0.0)
+    with pytest.raises(SmartcupError, match="no channel map explains the recording"):
+        search_channel_map(ds, channel_map=(0, 1, 2, 3))

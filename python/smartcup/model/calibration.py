@@ -337,13 +337,13 @@ def search_channel_map(ds: Dataset, channel_map: ArrayLike | None = None,
                     tuple(float(v) for v in np.degrees(se)), poses, len(maps))
     decided = (best.residual_deg <= MAP_RESIDUAL_MAX_SECTORS * sector
                and res.z >= MAP_Z_MIN)
+    if best.residual_deg > MAP_RESIDUAL_MAX_SECTORS * sector:
+        raise SmartcupError(
+            f"{ds.name}: no channel map explains the recording: the channels' directions "
+            f"lie {best.residual_deg:.1f} deg (RMS) from the chambers' at best, over "
+            f"{MAP_RESIDUAL_MAX_SECTORS * sector:g}; record at the plate edge, offset "
+            f"about one cup radius")
     if given is None:
-        if best.residual_deg > MAP_RESIDUAL_MAX_SECTORS * sector:
-            raise SmartcupError(
-                f"{ds.name}: no channel map explains the recording: the channels' directions "
-                f"lie {best.residual_deg:.1f} deg (RMS) from the chambers' at best, over "
-                f"{MAP_RESIDUAL_MAX_SECTORS * sector:g}; record at the plate edge, offset "
-                f"about one cup radius")
         if not decided:
             worst = int(np.argmin(cz_best))
             raise SmartcupError(
