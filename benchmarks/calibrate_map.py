@@ -147,7 +147,7 @@ def simulated_recording(cup: int, yaw_step: float = 5.0, samples_per_pose: int =
                         ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64],
                                    float]:
     """The same from the simulator: population cup ``cup`` (record --sim-cup) of n chambers."""
-    base = SimParams(n_chambers=n) if n != 4 else SimParams()  # type: ignore[call-arg]
+    base = SimParams(n_chambers=n) if n != 4 else SimParams()
     pc, cup_seed = population_cup(cup, base=base)
     yaws = np.arange(0.0, 360.0, yaw_step)
     pc = replace(pc, offset_range_mm=None, samples_per_pose=samples_per_pose,

@@ -271,9 +271,9 @@ def search_channel_map(ds: Dataset, channel_map: ArrayLike | None = None,
     theta_i plus one common offset, and the map whose channels sit closest (amplitude-
     weighted RMS, each class of maps with its own circular-mean offset) wins, over all
     (n-1)! classes. The body offset is :func:`map_offset_deg` with that map. Raises a one-line
-    SmartcupError when the recording cannot decide the map (a channel within
-    ``MAP_Z_MIN`` standard errors of a sector edge, or channels not at the chambers'
-    directions) and no map is given, or when the recording contradicts the given map."""
+    SmartcupError when no map puts the channels near the chambers' directions, when the
+    recording cannot decide the map (a channel within ``MAP_Z_MIN`` standard errors of a
+    sector edge) and no map is given, or when the recording contradicts the given map."""
     if ds.phi_deg is None:
         raise SmartcupError(f"{ds.name}: calibration needs labelled rows (a phi_deg column)")
     g = np.asarray(ds.gauge_pa, dtype=np.float64)
