@@ -82,10 +82,10 @@ def run(args: argparse.Namespace) -> int:
                     channel_map=args.channel_map, offset_near_deg=args.body_offset_near)
     if not all(math.isfinite(v) for v in (*res.gain, *res.offset_pa)):
         raise SmartcupError("calibration diverged (non-finite transform); try fewer --steps")
-    save_model(res.model, args.out)
     ms = res.map_search
     if ms is None:
         raise SmartcupError("calibration returned no channel map")
+    save_model(res.model, args.out)
     how = "given, consistent with the recording" if ms.given is not None else "found"
     print(f"channel map {_map(res.channel_map)} (channel of chamber 1..{ms.n}, {how}); "
           f"body offset {res.body_offset_deg:.2f} deg; eq. 1 RMSE {ms.chosen.rmse_deg:.2f} deg "
