@@ -116,7 +116,8 @@ class DeviceSession(IntegerSession):
             n_sensor = getattr(launcher, "verify_sensor_vectors", 0)
         if n_sensor < 0:
             raise SmartcupError("--sensor-vectors must be >= 0")
-        want = model_hash(int_model(model))
+        im = int_model(model)
+        want = model_hash(im)
         desc = str(options.model_path) if options.model_path else "the default model"
         with contextlib.ExitStack() as stack:
             url = options.port
@@ -129,7 +130,7 @@ class DeviceSession(IntegerSession):
             assert url is not None
             s = cls(url, board=options.board, window=window)
             stack.callback(s.close)
-            s.check_model(want, desc)
+            s.check_model(want, desc, im.format_version)
             s.sensor_vectors = n_sensor
             s.launched = eb
             stack.pop_all()  # the session owns the board now
@@ -138,15 +139,21 @@ class DeviceSession(IntegerSession):
     def model_hash(self) -> str:
         return self.info.model_hash
 
-    def check_model(self, want_hash: str, model_desc: str) -> None:
+    def check_model(self, want_hash: str, model_desc: str, want_format: int) -> None:
         """Refuse a device that runs another model or model format (one-line error)."""
-        from smartcup.fixedpoint.constants import FORMAT_VERSION
+        from smartcup.fixedpoint.constants import FORMAT_VERSION, FORMAT_VERSION_CHAMBERS
 
-        if self.info.format_version != FORMAT_VERSION:
+        if self.info.format_version not in (FORMAT_VERSION, FORMAT_VERSION_CHAMBERS):
             raise MismatchError(
                 f"device {self.board} at {self.url} runs a model of format version "
-                f"{self.info.format_version}, this smartcup speaks format {FORMAT_VERSION}: "
-                f"flash firmware built by this smartcup (smartcup flash --board ...)")
+                f"{self.info.format_version}, this smartcup speaks formats {FORMAT_VERSION} "
+                f"and {FORMAT_VERSION_CHAMBERS}: flash firmware built by this smartcup "
+                f"(smartcup flash --board ...)")
+        if self.info.format_version != want_format:
+            raise MismatchError(
+                f"device {self.board} at {self.url} runs a model of format version "
+                f"{self.info.format_version}, {model_desc} is format {want_format}: flash the "
+                f"same model first (smartcup flash --board ... --model ...)")
         if self.info.model_hash != want_hash:
             raise MismatchError(
                 f"device {self.board} at {self.url} runs model {self.info.model_hash}, "
@@ -175,9 +182,10 @@ class DeviceSession(IntegerSession):
     def measure_latency(self, n: int = 200) -> dict[str, float]:
         """Round trips of single-vector PREDICT frames (ms): median, p99, mean."""
         lat = []
+        vec = tuple((0, -1000, -2000, 0)[i % 4] for i in range(self.info.n_chambers))
         for _ in range(n):
             t0 = time.perf_counter()
-            self.dev.predict([(0, -1000, -2000, 0)])
+            self.dev.predict([vec])
             lat.append(time.perf_counter() - t0)
         lat.sort()
         ms = [x * 1e3 for x in lat]
