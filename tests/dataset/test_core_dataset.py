@@ -62,7 +62,18 @@ def test_predict_mode_labels_optional(tmp_path):
         ("", r"empty file"),
         ("   \n", r"empty file"),
         (HEADER + "\n", r"no data rows"),
-        ("p1_pa,p2_pa,p3_pa,p_atm_pa,phi_deg,delta_mm\n1,2,3,4,5,6\n", r"missing column p4_pa"),
+        ("p1_pa,p2_pa,p4_pa,p_atm_pa,phi_deg,delta_mm\n1,2,3,4,5,6\n",
+         r"header: pressure columns p1_pa, p2_pa, p4_pa are not p1_pa..p4_pa: missing p3_pa$"),
+        ("p1_pa,p2_pa,p_atm_pa,phi_deg,delta_mm\n1,2,4,5,6\n",
+         r"header: 2 pressure columns \(p1_pa, p2_pa\); a cup has 3..8 chambers$"),
+        (",".join(f"p{k}_pa" for k in range(1, 10)) + ",p_atm_pa,phi_deg,delta_mm\n"
+         + ",".join(["1"] * 12) + "\n", r"header: 9 pressure columns .*a cup has 3..8"),
+        ("p0_pa,p1_pa,p2_pa,p3_pa,p_atm_pa,phi_deg,delta_mm\n1,2,3,4,5,6,7\n",
+         r"pressure column 'p0_pa': chambers are numbered p1_pa"),
+        ("p01_pa,p2_pa,p3_pa,p_atm_pa,phi_deg,delta_mm\n1,2,3,4,5,6\n",
+         r"pressure column 'p01_pa'"),
+        ("p_atm_pa,phi_deg,delta_mm\n4,5,6\n",
+         r"missing columns p1_pa, p2_pa, p3_pa, p4_pa \(have"),
         (
             f"{HEADER}\n{GOOD}\n{GOOD}\n1,2,3,x,5,6,7\n",
             r"row 3 .*line 4.*column p4_pa: not a number",
@@ -100,3 +111,42 @@ def test_not_found_and_binary(tmp_path):
     b.write_bytes(b"\xff\xfe\x00garbage")
     with pytest.raises(DatasetError, match="not UTF-8"):
         load_dataset(b)
+
+
+@pytest.mark.parametrize("n", [3, 6, 8])
+def test_round_trip_n_chambers(tmp_path, n):
+    rng = np.random.default_rng(n)
+    p = np.round(rng.uniform(95000, 102000, (15, n)), 2)
+    ds = Dataset(p, np.full(15, 101325.25), rng.integers(0, 72, 15) * 5.0,
+                 rng.integers(7, 15, 15).astype(float), np.arange(15),
+                 cup_id=np.arange(15) % 2)
+    path = tmp_path / f"rt{n}.csv"
+    sha = write_dataset(path, ds)
+    head = path.read_text().splitlines()[0]
+    assert head == ",".join([*(f"p{k}_pa" for k in range(1, n + 1)), "p_atm_pa", "phi_deg",
+                             "delta_mm", "pose_id", "cup_id"])
+    back = load_dataset(path)
+    assert back.n_chambers == n and back.p.shape == (15, n)
+    np.testing.assert_array_equal(back.p, ds.p)
+    np.testing.assert_array_equal(back.gauge_pa, ds.p - 101325.25)
+    np.testing.assert_array_equal(back.cup_id, ds.cup_id)
+    assert back.sha256 == sha
+    assert write_dataset(tmp_path / "again.csv", back) == sha  # written back byte for byte
+
+
+def test_n_chamber_columns_any_order(tmp_path):
+    # columns in any order, the pressures are chambers 1..3 in that order
+    p = write(tmp_path, "phi_deg,p3_pa,p_atm_pa,p1_pa,delta_mm,p2_pa\n5,3,9,1,2,2\n")
+    ds = load_dataset(p)
+    np.testing.assert_array_equal(ds.p, [[1.0, 2.0, 3.0]])
+    assert ds.n_chambers == 3
+
+
+def test_four_chamber_file_written_as_before(tmp_path):
+    # the writer's 4-chamber format, byte for byte (pressures and tare with 2 decimals)
+    ds = Dataset(np.array([[1.0, 2.5, 3.25, 4.125]]), np.array([101325.0]),
+                 np.array([45.0]), np.array([10.5]), np.array([3]))
+    path = tmp_path / "four.csv"
+    write_dataset(path, ds)
+    assert path.read_bytes() == (b"p1_pa,p2_pa,p3_pa,p4_pa,p_atm_pa,phi_deg,delta_mm,pose_id\n"
+                                 b"1.00,2.50,3.25,4.12,101325.00,45,10.5,3\n")

@@ -9,6 +9,10 @@ radius, chamber gains, wall angles, leaks, sensor offsets and noise, seal variab
 each swept over the yaw grid at continuous offsets in 0.7..1.4 times its radius, with a
 ``cup_id`` column (0..N-1); 5 samples per pose unless --samples/--samples-per-pose say
 otherwise (then per cup).
+
+With ``--chambers N`` (3..8, default 4 = the paper's cup) the cups have N chambers
+(``smartcup.chambers``: equal sectors, chamber 1 centred at -180/N deg, the others
+clockwise) and the file has the columns p1_pa..pN_pa.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ import sys
 
 import numpy as np
 
+from smartcup.chambers import N_CHAMBERS_MAX, N_CHAMBERS_MIN, N_CHAMBERS_PAPER, check_n_chambers
 from smartcup.commands.train import seed_type
 from smartcup.errors import SmartcupError
 
@@ -109,8 +114,21 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="N",
         help="exactly N samples per pose (overrides --samples)",
     )
+    p.add_argument("--chambers", type=chambers_type, default=N_CHAMBERS_PAPER, metavar="N",
+                   help=f"chambers of the cup, {N_CHAMBERS_MIN}..{N_CHAMBERS_MAX} "
+                   f"(default: {N_CHAMBERS_PAPER}, the paper's cup)")
     p.add_argument("--json", metavar="PATH", help="also write a JSON summary here")
     p.set_defaults(func=run)
+
+
+def chambers_type(text: str) -> int:
+    """argparse type of --chambers: an integer 3..8 (a usage error otherwise)."""
+    try:
+        return check_n_chambers(int(text))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"invalid chamber count {text!r}: need an integer "
+            f"{N_CHAMBERS_MIN}..{N_CHAMBERS_MAX}") from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -149,6 +167,7 @@ def run(args: argparse.Namespace) -> int:
         yaw_step_deg=args.yaw_step,
         samples=args.samples,
         samples_per_pose=args.samples_per_pose,
+        n_chambers=args.chambers,
     )
     if args.cups is not None:
         return _run_cups(args, params)

@@ -1,14 +1,17 @@
-"""Geometry of the four-chamber cup over the straight edge of a flat plate.
+"""Geometry of an n-chamber cup (n = 3..8) over the straight edge of a flat plate.
 
-Conventions (one convention, see ../shared/REFERENCE.md):
+Conventions (one convention, :mod:`smartcup.chambers`, see ../shared/REFERENCE.md):
 
 * Tool frame: the cup is a disc of radius ``R`` centred at the origin. Chamber k
-  (k = 1..4, serial field k-1) is the 90 degree sector centred on the direction
-  ``CHAMBER_CENTRES_DEG = (-45, -135, +135, +45)``: chamber 1 spans [-90, 0],
-  chamber 2 [-180, -90], chamber 3 [90, 180], chamber 4 [0, 90] degrees
-  (counter-clockwise from +x). A cup may have its internal walls rotated by small
-  per-wall errors (``wall_offsets_deg``, the angle added to each of the four walls
-  at -90, 180, 90 and 0 degrees, i.e. the wall that starts chamber k's sector).
+  (k = 1..n, serial field k-1) is the sector of 360/n degrees centred on
+  ``-(180 + 360 (k - 1)) / n`` degrees (counter-clockwise from +x), the chambers
+  following clockwise: it spans ``[-360 k / n, -360 (k - 1) / n]``. For n = 4
+  (``CHAMBER_CENTRES_DEG = (-45, -135, +135, +45)``) chamber 1 spans [-90, 0],
+  chamber 2 [-180, -90], chamber 3 [90, 180], chamber 4 [0, 90] degrees. A cup may
+  have its internal walls rotated by small per-wall errors (``wall_offsets_deg``, n
+  angles: the one added to the wall at ``-360 k / n`` degrees that starts chamber k's
+  sector counter-clockwise and ends chamber k+1's; for n = 4 the walls at -90, 180, 90
+  and 0 degrees).
 * Yaw ``phi``: the unit vector n = (cos phi, sin phi) in the tool frame,
   perpendicular to the plate edge, pointing from the exposed side onto the plate
   (the direction to translate the cup).
@@ -32,30 +35,43 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-CHAMBER_CENTRES_DEG = (-45.0, -135.0, 135.0, 45.0)
+from smartcup.chambers import N_CHAMBERS_PAPER, chamber_centres_deg, check_n_chambers
+
+CHAMBER_CENTRES_DEG = chamber_centres_deg(N_CHAMBERS_PAPER)
 """Direction of each chamber's sector centre in the tool frame, chambers 1..4."""
 
-# Start angle (counter-clockwise) of the 90 degree sector of chambers 1..4.
-_SECTOR_START_DEG = (-90.0, -180.0, 90.0, 0.0)
-# Chamber k's sector ends at the start of the chamber counter-clockwise from it:
-# chamber 1 [-90, 0] ends where chamber 4 starts, 4 [0, 90] -> 3, 3 [90, 180] -> 2,
-# 2 [-180, -90] -> 1. Index of the chamber whose start wall ends chamber k:
-_NEXT_CCW = (3, 0, 1, 2)
+
+def sector_start_deg(n: int = N_CHAMBERS_PAPER) -> tuple[float, ...]:
+    """Start angle (counter-clockwise, degrees in [-180, 180)) of the sector of chambers
+    1..n: ``-360 k / n`` wrapped; n = 4: -90, -180, 90, 0."""
+    n = check_n_chambers(n)
+    return tuple(float((-360.0 * k / n + 180.0) % 360.0 - 180.0) for k in range(1, n + 1))
 
 
-def sector_bounds_deg(wall_offsets_deg: ArrayLike | None = None) -> list[tuple[float, float]]:
-    """[start, end] angles (degrees, end > start) of chambers 1..4.
+def sector_bounds_deg(wall_offsets_deg: ArrayLike | None = None,
+                      n: int | None = None) -> list[tuple[float, float]]:
+    """[start, end] angles (degrees, end > start) of chambers 1..n.
 
     ``wall_offsets_deg[k]`` rotates the wall at the start of chamber k+1's sector
-    (and so the end of its clockwise neighbour). All zeros: ideal 90 degree sectors.
+    (and so the end of its clockwise neighbour, chamber k+2, chamber 1 after n); its
+    length is the chamber count (``n`` when given must agree; neither: 4). All zeros:
+    ideal sectors of 360/n degrees. Chamber k's sector ends where the chamber
+    counter-clockwise of it, k-1 (chamber n for k = 1), starts.
     """
-    off = np.zeros(4) if wall_offsets_deg is None else np.asarray(wall_offsets_deg, float)
-    if off.shape != (4,):
-        raise ValueError("wall_offsets_deg must have 4 values")
+    if wall_offsets_deg is None:
+        n = N_CHAMBERS_PAPER if n is None else check_n_chambers(n)
+        off = np.zeros(n)
+    else:
+        off = np.asarray(wall_offsets_deg, float)
+        if off.ndim != 1 or (n is not None and off.shape != (n,)):
+            raise ValueError(f"wall_offsets_deg must have {n or 'one per chamber'} values")
+        n = check_n_chambers(off.shape[0])
+    starts = sector_start_deg(n)
     out = []
-    for k in range(4):
-        start = _SECTOR_START_DEG[k] + off[k]
-        end = _SECTOR_START_DEG[_NEXT_CCW[k]] + off[_NEXT_CCW[k]]
+    for k in range(n):
+        start = starts[k] + off[k]
+        j = (k - 1) % n  # the counter-clockwise neighbour, whose start ends chamber k
+        end = starts[j] + off[j]
         while end <= start:
             end += 360.0
         out.append((float(start), float(end)))
@@ -115,18 +131,21 @@ def covered_fractions(
     phi_deg: float,
     radius_mm: float,
     wall_offsets_deg: ArrayLike | None = None,
+    n: int | None = None,
 ) -> NDArray[np.float64]:
-    """Covered fraction (0..1) of each chamber's own area, chambers 1..4.
+    """Covered fraction (0..1) of each chamber's own area, chambers 1..n.
 
     Fraction = covered area of the sector / area of that sector (with wall errors a
-    sector may be slightly larger or smaller than a quarter of the disc).
+    sector may be slightly larger or smaller than 1/n of the disc). The chamber count
+    is ``n``, else the length of ``wall_offsets_deg``, else 4.
     """
     if radius_mm <= 0:
         raise ValueError("radius_mm must be > 0")
     s = float(delta_mm) - float(radius_mm)
     phi = math.radians(float(phi_deg))
-    out = np.empty(4)
-    for k, (a, b) in enumerate(sector_bounds_deg(wall_offsets_deg)):
+    bounds = sector_bounds_deg(wall_offsets_deg, n)
+    out = np.empty(len(bounds))
+    for k, (a, b) in enumerate(bounds):
         t0 = math.radians(a) - phi
         t1 = math.radians(b) - phi
         area = sector_covered_area(radius_mm, s, t0, t1)

@@ -1,5 +1,10 @@
 """A physically grounded simulator of the Smart Suction Cup at a plate edge.
 
+A cup has ``SimParams.n_chambers`` chambers (3..8, default 4: the paper's cup; the
+chamber convention of :mod:`smartcup.chambers`, chambers as equal sectors). Everything
+below holds for any n with "four" read as "n"; a 4-chamber simulation draws exactly the
+numbers it always did.
+
 The paper's data is not public, so this module produces the same kind of sweep:
 lateral offsets 7..14 mm, yaw 0..355 deg in 5 deg steps, ~44 samples per pose,
 25,273 samples in all (the paper's count), written in the dataset CSV format
@@ -16,13 +21,15 @@ Model, per pose (offset delta, yaw phi):
    f = mean_k f_k, P_avg = 10^(c f + b), P_m = c + 2 b,
    alpha_k = (f_k - f) / 2, V_k = 10^(alpha_k P_m) * P_avg^(1 - alpha_k).
    (For R = 5 mm this is the reference's formula exactly: A_k / A_ch = f_k and
-   sum(A) / A_cup = f.) It gives 6.86 kPa fully covered, 674 / 50 Pa for two
-   covered / two open chambers and 4.9 Pa uncovered.
+   sum(A) / A_cup = f, with A_ch = A_cup / n for n equal sectors.) It gives 6.86 kPa
+   fully covered, 674 / 50 Pa for two covered / two open chambers of four and 4.9 Pa
+   uncovered.
 3. Non-idealities a real cup has and eq. 1 ignores (all drawn from one seeded
    ``numpy.random.Generator`` tree, so a seed fixes every number):
    - per-chamber gain spread (fixed per cup): V_k *= g_k;
-   - wall-angle errors (fixed per cup): each of the four internal walls is rotated
-     by a few degrees, so the sectors are not exactly 90 deg nor centred at +-45;
+   - wall-angle errors (fixed per cup): each of the n internal walls is rotated
+     by a few degrees (clipped to +-20 deg, +-80/n for n > 4), so the sectors are not
+     exactly 360/n deg nor centred on the chamber directions;
    - per-sensor offsets (fixed per cup): the dataset carries one tare p_atm per
      row, so the sensors' offsets relative to it stay in the gauge pressures;
    - seal variability (per pose and chamber): the lip's contact with the plate
@@ -37,7 +44,7 @@ Model, per pose (offset delta, yaw phi):
    - sensor noise (Gaussian, 6 Pa as in the reference model) on every raw sample at
      the sample rate (~125 Hz), then the lab's 7-sample moving average.
    The tare written to ``p_atm_pa`` is what the lab measures before every pose: the
-   mean of a few pump-off samples (averaged over the four sensors).
+   mean of a few pump-off samples (averaged over the sensors).
 
 Many cups (:func:`simulate_cups`, ``smartcup simulate --cups N``): each cup's knobs
 (radius, chamber gain level and spread, wall-angle errors, leaks, sensor offsets and
@@ -69,6 +76,7 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from smartcup.chambers import N_CHAMBERS_PAPER, check_n_chambers
 from smartcup.dataset.geometry import covered_fractions
 from smartcup.sensors import FULL_SCALE_PA
 
@@ -86,7 +94,7 @@ PAPER_YAW_STEP_DEG = 5.0
 
 
 def empirical_vacuum_pa(fractions: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Vacuum V_k (Pa, positive when sealed) from covered fractions (..., 4)."""
+    """Vacuum V_k (Pa, positive when sealed) from covered fractions (..., n chambers)."""
     f = np.asarray(fractions, dtype=np.float64)
     fa = f.mean(axis=-1, keepdims=True)
     log_p_avg = MODEL_C * fa + MODEL_B
@@ -136,9 +144,15 @@ class SimParams:
     offset_range_mm: tuple[float, float] | None = None
     # explicit poses: (offset_mm, yaw_deg) pairs, in this order, instead of the grid
     poses: Sequence[tuple[float, float]] | None = None
+    # chambers of the cup (smartcup.chambers: 3..8; 4 = the paper's cup)
+    n_chambers: int = N_CHAMBERS_PAPER
 
     def to_dict(self) -> dict:
+        """The knobs as JSON values; ``n_chambers`` only when it is not 4 (so a 4-chamber
+        summary is what it always was)."""
         d = asdict(self)
+        if self.n_chambers == N_CHAMBERS_PAPER:
+            del d["n_chambers"]
         d["offsets_mm"] = [float(x) for x in self.offsets_mm]
         if self.poses is not None:
             d["poses"] = [[float(a), float(b)] for a, b in self.poses]
@@ -153,14 +167,22 @@ class CupParams:
     wall_offsets_deg: NDArray[np.float64]
     sensor_offsets_pa: NDArray[np.float64]
     ripple_phase_rad: NDArray[np.float64]
-    leaks: NDArray[np.float64] = field(default_factory=lambda: np.zeros(4))
+    leaks: NDArray[np.float64] | None = None  # None: no leaks (zeros, one per chamber)
+
+    def __post_init__(self) -> None:
+        if self.leaks is None:
+            self.leaks = np.zeros(len(self.gains))
+
+    @property
+    def n_chambers(self) -> int:
+        return len(self.gains)
 
 
 @dataclass
 class SimResult:
     """Simulated samples (arrays of length N) and the cup that produced them."""
 
-    p: NDArray[np.float64]  # (N, 4) absolute chamber pressures, Pa
+    p: NDArray[np.float64]  # (N, n) absolute chamber pressures, Pa
     p_atm: NDArray[np.float64]  # (N,) tare, Pa
     phi_deg: NDArray[np.float64]  # (N,) commanded (true) yaw
     delta_mm: NDArray[np.float64]  # (N,) commanded offset
@@ -169,18 +191,28 @@ class SimResult:
     params: SimParams = field(default_factory=SimParams)
 
 
+def wall_clip_deg(n: int) -> float:
+    """Largest wall-angle error of an n-chamber cup: 20 deg, 80/n for n > 4 (a sector
+    keeps at least 5/9 of its 360/n degrees)."""
+    return 20.0 * min(1.0, N_CHAMBERS_PAPER / check_n_chambers(n))
+
+
 def draw_cup(params: SimParams, rng: np.random.Generator) -> CupParams:
+    """One cup's gains, wall errors, sensor offsets, ripple phases and leaks, one value
+    per chamber (``params.n_chambers``), in that order from ``rng``."""
+    n = check_n_chambers(params.n_chambers)
     gm = float(params.gain_mean)
-    gains = gm * (1.0 + params.gain_sigma * rng.standard_normal(4))
+    gains = gm * (1.0 + params.gain_sigma * rng.standard_normal(n))
     gains = np.clip(gains, 0.3 * gm, 3.0 * gm)
-    walls = params.wall_sigma_deg * rng.standard_normal(4)
-    walls = np.clip(walls, -20.0, 20.0)
-    offsets = params.sensor_offset_sigma_pa * rng.standard_normal(4)
-    phases = np.radians(params.ripple_phase_sigma_deg) * rng.standard_normal(4)
-    leaks = np.zeros(4)
+    walls = params.wall_sigma_deg * rng.standard_normal(n)
+    clip = wall_clip_deg(n)
+    walls = np.clip(walls, -clip, clip)
+    offsets = params.sensor_offset_sigma_pa * rng.standard_normal(n)
+    phases = np.radians(params.ripple_phase_sigma_deg) * rng.standard_normal(n)
+    leaks = np.zeros(n)
     if params.leak_prob > 0:  # drawn last: a cup without leaks keeps its other numbers
-        has = rng.uniform(0.0, 1.0, 4) < params.leak_prob
-        leaks = np.where(has, rng.uniform(0.0, params.leak_max, 4), 0.0)
+        has = rng.uniform(0.0, 1.0, n) < params.leak_prob
+        leaks = np.where(has, rng.uniform(0.0, params.leak_max, n), 0.0)
     return CupParams(gains, walls, offsets, phases, leaks)
 
 
@@ -216,14 +248,15 @@ def samples_per_pose(params: SimParams, n_poses: int, rng: np.random.Generator) 
     return counts
 
 
-def _ar1(rng: np.random.Generator, m: int, tau_samples: float) -> NDArray[np.float64]:
-    """(m, 4) unit-variance AR(1) noise with correlation time ``tau_samples``."""
+def _ar1(rng: np.random.Generator, m: int, tau_samples: float, n: int = N_CHAMBERS_PAPER
+         ) -> NDArray[np.float64]:
+    """(m, n) unit-variance AR(1) noise with correlation time ``tau_samples``."""
     if tau_samples <= 0:
-        return rng.standard_normal((m, 4))
+        return rng.standard_normal((m, n))
     rho = math.exp(-1.0 / tau_samples)
-    e = rng.standard_normal((m, 4)) * math.sqrt(1.0 - rho * rho)
-    x = np.empty((m, 4))
-    x[0] = rng.standard_normal(4)
+    e = rng.standard_normal((m, n)) * math.sqrt(1.0 - rho * rho)
+    x = np.empty((m, n))
+    x[0] = rng.standard_normal(n)
     for j in range(1, m):
         x[j] = rho * x[j - 1] + e[j]
     return x
@@ -244,6 +277,9 @@ def simulate(params: SimParams | None = None, seed: int = 0, progress: bool = Fa
     rng_cup, rng_pose, rng_sample = (np.random.default_rng(s) for s in ss.spawn(3))
     if cup is None:
         cup = draw_cup(params, rng_cup)
+    nch = cup.n_chambers
+    if nch != params.n_chambers:
+        raise ValueError(f"the cup has {nch} chambers, the parameters say {params.n_chambers}")
 
     d_cmd, phi_cmd = pose_grid(params)
     n_poses = d_cmd.size
@@ -257,13 +293,13 @@ def simulate(params: SimParams | None = None, seed: int = 0, progress: bool = Fa
     # Per-pose random effects, drawn in one go (order fixed -> deterministic).
     d_act = d_cmd + params.offset_jitter_mm * rng_pose.standard_normal(n_poses)
     phi_act = phi_cmd + params.yaw_jitter_deg * rng_pose.standard_normal(n_poses)
-    seal = np.exp(params.seal_sigma * rng_pose.standard_normal((n_poses, 4)))
+    seal = np.exp(params.seal_sigma * rng_pose.standard_normal((n_poses, nch)))
     pump = np.exp(params.pump_sigma * rng_pose.standard_normal(n_poses))
     p_atm_true = P_ATM_NOMINAL_PA + params.p_atm_sigma_pa * rng_pose.standard_normal(n_poses)
     drift = params.p_atm_drift_sigma_pa * rng_pose.standard_normal(n_poses)
     ripple_t0 = rng_pose.uniform(0.0, 1.0, n_poses)  # start phase, in ripple periods
 
-    fr = np.empty((n_poses, 4))
+    fr = np.empty((n_poses, nch))
     poses = range(n_poses)
     if progress:
         from tqdm import tqdm
@@ -272,10 +308,10 @@ def simulate(params: SimParams | None = None, seed: int = 0, progress: bool = Fa
     for i in poses:
         fr[i] = covered_fractions(d_act[i], phi_act[i], params.radius_mm, cup.wall_offsets_deg)
     fr = fr * (1.0 - cup.leaks)  # a leak: part of the covered area acts as open
-    vac = empirical_vacuum_pa(fr) * cup.gains * seal * pump[:, None]  # (P, 4)
+    vac = empirical_vacuum_pa(fr) * cup.gains * seal * pump[:, None]  # (P, n)
 
     n_total = int(counts.sum())
-    p = np.empty((n_total, 4))
+    p = np.empty((n_total, nch))
     p_atm = np.empty(n_total)
     pose_of = np.repeat(np.arange(n_poses), counts)
     w = int(params.moving_average)
@@ -291,17 +327,18 @@ def simulate(params: SimParams | None = None, seed: int = 0, progress: bool = Fa
         ripple_arg = 2 * math.pi * (params.ripple_hz * t[:, None] + ripple_t0[i])
         ripple = 1.0 + params.ripple_fraction * np.sin(ripple_arg - cup.ripple_phase_rad)
         flow = (params.flow_sigma * float(vac[i].mean())) * _ar1(
-            rng_sample, m, params.flow_tau_s * params.sample_rate_hz
+            rng_sample, m, params.flow_tau_s * params.sample_rate_hz, nch
         )
         raw = (
             p_atm_true[i]
             + drift[i] * (t[:, None] / max(t[-1], 1e-9))
             + cup.sensor_offsets_pa
             - np.maximum(vac[i] + flow, 0.0) * ripple  # a leak cannot push air in
-            + params.noise_sigma_pa * rng_sample.standard_normal((m, 4))
+            + params.noise_sigma_pa * rng_sample.standard_normal((m, nch))
         )
         if w > 1:
-            avg = np.stack([np.convolve(raw[:, k], kernel, mode="valid") for k in range(4)], 1)
+            avg = np.stack([np.convolve(raw[:, k], kernel, mode="valid") for k in range(nch)],
+                           1)
         else:
             avg = raw
         p[start : start + n] = avg

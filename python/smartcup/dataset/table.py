@@ -3,11 +3,18 @@
 One row per sample, a header line naming the columns (any order):
 
 =========== ===============================================================
-p1_pa..p4_pa absolute chamber pressures, Pa, chambers 1..4 (serial fields 0..3)
+p1_pa..pN_pa absolute chamber pressures, Pa, chambers 1..N (serial fields 0..N-1)
 p_atm_pa     atmospheric / tare pressure for that sample, Pa
 phi_deg      true yaw, degrees in [0, 360) (tool frame, toward the plate)
 delta_mm     lateral offset = exposed lip length, mm (>= 0)
 =========== ===============================================================
+
+The chamber count N (3..8, :mod:`smartcup.chambers`) is the number of pressure columns:
+every header cell of the form ``p<k>_pa`` is one, and they must be ``p1_pa`` to ``pN_pa``
+without a gap (a header with ``p1_pa,p2_pa,p4_pa`` is an error naming the missing
+``p3_pa``). A 4-chamber file (the paper's cup) is read and written exactly as before the
+chamber count became a property of the data; the writer writes ``p1_pa..pN_pa`` for the
+N columns of the pressures, then the columns below in the same order.
 
 The file may be UTF-8 with or without a BOM, with LF or CRLF line ends, with
 spaces around cells (a spreadsheet's CSV export loads as is: unnamed padding
@@ -24,7 +31,7 @@ present with empty cells).
 
 Validation (each a one-line :class:`~smartcup.errors.DatasetError` naming the file,
 the row and the column): missing columns, wrong number of cells, non-numeric
-cells, NaN/inf, pressures (p1..p4 and p_atm) outside the sensor's 0..172,369 Pa
+cells, NaN/inf, pressures (p1..pN and p_atm) outside the sensor's 0..172,369 Pa
 range, angles outside [0, 360), negative offsets, an empty file or one with no
 data rows. Rows are counted 1-based over data rows (the header is not a row), so
 "row 7" is line 8 of the file; messages give both.
@@ -45,11 +52,13 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from smartcup.chambers import N_CHAMBERS_MAX, N_CHAMBERS_MIN, check_n_chambers
 from smartcup.errors import DatasetError, read_input_file
 from smartcup.model.modelfile import atomic_write_bytes
 from smartcup.sensors import FULL_SCALE_PA
 
 PRESSURE_COLUMNS = ("p1_pa", "p2_pa", "p3_pa", "p4_pa")
+"""The pressure columns of a 4-chamber file (:func:`pressure_columns` for any n)."""
 ATM_COLUMN = "p_atm_pa"
 PHI_COLUMN = "phi_deg"
 DELTA_COLUMN = "delta_mm"
@@ -63,6 +72,7 @@ P_MAX_PA = float(math.ceil(FULL_SCALE_PA))
 # A plain decimal number (what spreadsheets and loggers write). Python's float() also
 # takes '1_0' (= 10) and non-ASCII digits; those are rejected as non-numeric.
 _NUMBER_RE = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?", re.ASCII)
+_PRESSURE_RE = re.compile(r"p(\d+)_pa", re.ASCII)
 _NONFINITE = {"nan", "+nan", "-nan", "inf", "+inf", "-inf", "infinity", "+infinity", "-infinity"}
 
 
@@ -70,7 +80,7 @@ _NONFINITE = {"nan", "+nan", "-nan", "inf", "+inf", "-inf", "infinity", "+infini
 class Dataset:
     """Samples as numpy arrays; ``phi_deg``/``delta_mm``/``pose_id`` may be None."""
 
-    p: NDArray[np.float64]  # (N, 4) absolute chamber pressures, Pa
+    p: NDArray[np.float64]  # (N, n chambers) absolute chamber pressures, Pa
     p_atm: NDArray[np.float64]  # (N,)
     phi_deg: NDArray[np.float64] | None = None
     delta_mm: NDArray[np.float64] | None = None
@@ -83,8 +93,13 @@ class Dataset:
         return int(self.p.shape[0])
 
     @property
+    def n_chambers(self) -> int:
+        """The number of chambers (pressure columns)."""
+        return int(self.p.shape[1])
+
+    @property
     def gauge_pa(self) -> NDArray[np.float64]:
-        """Gauge pressures p_i - p_atm (N, 4), Pa; negative under vacuum."""
+        """Gauge pressures p_i - p_atm (N, n chambers), Pa; negative under vacuum."""
         return self.p - self.p_atm[:, None]
 
     def subset(self, idx: ArrayLike) -> Dataset:
@@ -99,6 +114,39 @@ class Dataset:
             sha256=self.sha256,
             cup_id=None if self.cup_id is None else self.cup_id[i],
         )
+
+
+def pressure_columns(n: int) -> tuple[str, ...]:
+    """The pressure columns of an n-chamber file: ``p1_pa`` .. ``p<n>_pa``."""
+    return tuple(f"p{k}_pa" for k in range(1, check_n_chambers(n) + 1))
+
+
+def _header_pressure_columns(name: str, header: list[str]) -> tuple[str, ...]:
+    """The file's pressure columns (``p<k>_pa`` cells of the header), checked to be
+    ``p1_pa..pN_pa`` with N in 3..8; none at all: the 4 of the paper's file (the missing-
+    column check then names them)."""
+    found: dict[int, str] = {}
+    for h in header:
+        m = _PRESSURE_RE.fullmatch(h)
+        if m is None:
+            continue
+        k = int(m.group(1))
+        if h != f"p{k}_pa" or k < 1:
+            raise DatasetError(f"{name}: header: pressure column {h!r}: chambers are "
+                               f"numbered p1_pa, p2_pa, ... (no zero, no leading zeros)")
+        found[k] = h
+    if not found:
+        return PRESSURE_COLUMNS
+    n = max(found)
+    gaps = [f"p{k}_pa" for k in range(1, n + 1) if k not in found]
+    have = ", ".join(found[k] for k in sorted(found))
+    if gaps:
+        raise DatasetError(f"{name}: header: pressure columns {have} are not p1_pa..p{n}_pa: "
+                           f"missing {', '.join(gaps)}")
+    if not N_CHAMBERS_MIN <= n <= N_CHAMBERS_MAX:
+        raise DatasetError(f"{name}: header: {n} pressure column{'s' if n > 1 else ''} "
+                           f"({have}); a cup has {N_CHAMBERS_MIN}..{N_CHAMBERS_MAX} chambers")
+    return tuple(found[k] for k in range(1, n + 1))
 
 
 def _where(path: str, row: int, col: str, line: int | None = None) -> str:
@@ -126,7 +174,9 @@ def parse_dataset(raw: bytes, name: str, require_labels: bool = True) -> Dataset
     except csv.Error as exc:
         raise DatasetError(f"{name}: line 1 (header): {exc}") from None
     header = [h.strip() for h in header]
-    known = {*COLUMNS, POSE_COLUMN, CUP_COLUMN}
+    pcols = _header_pressure_columns(name, header)
+    columns = (*pcols, ATM_COLUMN, PHI_COLUMN, DELTA_COLUMN)
+    known = {*columns, POSE_COLUMN, CUP_COLUMN}
     seen: set[str] = set()
     for h in header:
         # Unnamed or repeated extra columns (a spreadsheet's padding ",,") are ignored;
@@ -134,14 +184,14 @@ def parse_dataset(raw: bytes, name: str, require_labels: bool = True) -> Dataset
         if h in seen and h in known:
             raise DatasetError(f"{name}: header: duplicate column {h!r}")
         seen.add(h)
-    required = list(COLUMNS) if require_labels else [*PRESSURE_COLUMNS, ATM_COLUMN]
+    required = list(columns) if require_labels else [*pcols, ATM_COLUMN]
     missing = [c for c in required if c not in seen]
     if missing:
         raise DatasetError(
             f"{name}: header: missing column{'s' if len(missing) > 1 else ''} "
             f"{', '.join(missing)} (have: {', '.join(header)})"
         )
-    wanted = [c for c in COLUMNS if c in seen]
+    wanted = [c for c in columns if c in seen]
     index = {c: header.index(c) for c in wanted}
     pose_index = header.index(POSE_COLUMN) if POSE_COLUMN in seen else None
     cup_index = header.index(CUP_COLUMN) if CUP_COLUMN in seen else None
@@ -190,7 +240,7 @@ def parse_dataset(raw: bytes, name: str, require_labels: bool = True) -> Dataset
                     raise DatasetError(
                         f"{_where(name, row, c, reader.line_num)}: {cell!r} is not finite"
                     )
-                _check_range(name, row, reader.line_num, c, v)
+                _check_range(name, row, reader.line_num, c, v, c in pcols)
                 values[c].append(v)
             if pose_index is not None:
                 pose_cells.append(cells[pose_index].strip())
@@ -200,7 +250,7 @@ def parse_dataset(raw: bytes, name: str, require_labels: bool = True) -> Dataset
         raise DatasetError(f"{name}: line {reader.line_num}: malformed CSV: {exc}") from None
     if row == 0:
         raise DatasetError(f"{name}: no data rows after the header")
-    p = np.column_stack([np.asarray(values[c], dtype=np.float64) for c in PRESSURE_COLUMNS])
+    p = np.column_stack([np.asarray(values[c], dtype=np.float64) for c in pcols])
     pose = None if pose_index is None else _pose_labels(pose_cells)
     cup = None if cup_index is None else _pose_labels(cup_cells)
     for c in unlabelled:
@@ -230,8 +280,9 @@ def _pose_labels(cells: list[str]) -> NDArray[np.int64]:
     return np.array([ids.setdefault(c, len(ids)) for c in cells], dtype=np.int64)
 
 
-def _check_range(name: str, row: int, line: int, col: str, v: float) -> None:
-    if col in PRESSURE_COLUMNS or col == ATM_COLUMN:
+def _check_range(name: str, row: int, line: int, col: str, v: float,
+                 pressure: bool = False) -> None:
+    if pressure or col == ATM_COLUMN:
         if not P_MIN_PA <= v <= P_MAX_PA:
             where = _where(name, row, col, line)
             raise DatasetError(f"{where}: pressure {v:g} Pa outside the sensor range "
@@ -252,9 +303,12 @@ def _fmt(v: float, decimals: int | None) -> str:
 
 
 def dataset_to_csv_bytes(ds: Dataset, extra: Mapping[str, ArrayLike] | None = None) -> bytes:
-    """CSV text of a dataset: pressures with 2 decimals (like the lab firmware)."""
+    """CSV text of a dataset: pressures with 2 decimals (like the lab firmware), one
+    column per chamber (``p1_pa..pN_pa``)."""
+    if ds.p.ndim != 2:
+        raise ValueError(f"pressures must have shape (N, chambers), got {ds.p.shape}")
     cols: list[tuple[str, NDArray, int | None]] = [
-        (c, ds.p[:, k], 2) for k, c in enumerate(PRESSURE_COLUMNS)
+        (c, ds.p[:, k], 2) for k, c in enumerate(pressure_columns(ds.p.shape[1]))
     ]
     cols.append((ATM_COLUMN, ds.p_atm, 2))
     if ds.phi_deg is not None:
