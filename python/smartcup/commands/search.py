@@ -61,6 +61,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "0, the cup the committed models were trained on), 'random' (a fresh "
                    "cup per trial) or 'ideal' (equal gains, no wall errors or offsets: the "
                    "lab's simulated cup)")
+    p.add_argument("--chambers", type=_chambers_type, default=4, metavar="N",
+                   help="chambers of the simulated cup, 3..8 (default: 4); the MLP methods "
+                   "need a model of N inputs (default for 3 and 6: the committed cups model "
+                   "of that count)")
     p.add_argument("--json", default=None, metavar="PATH", help="write the cells as JSON")
     p.add_argument("--plot", default=None, metavar="PNG",
                    help="write a trajectory grid to PNG and box plots beside it "
@@ -72,6 +76,12 @@ def register(sub: argparse._SubParsersAction) -> None:
             g.add_argument(_opt(name, param), dest=_dest(name, param), type=typ, default=None,
                            metavar="V", help=f"{name}: {hlp} (default: {default})")
     p.set_defaults(func=run)
+
+
+def _chambers_type(text: str) -> int:
+    from smartcup.commands.simulate import chambers_type
+
+    return chambers_type(text)
 
 
 def _split(text: str, what: str) -> list[str]:
@@ -145,7 +155,8 @@ def run(args: argparse.Namespace) -> int:
     from smartcup.search.worlds import WorldSource
 
     world = WorldSource(args.world, args.radius_mm)
-    model, model_path = _load_model(args.model)
+    n_ch = getattr(args, "chambers", 4)
+    model, model_path = _load_model(args.model, n_ch, methods)
 
     from tqdm import tqdm
 
@@ -162,11 +173,13 @@ def run(args: argparse.Namespace) -> int:
             cells = run_benchmark(world, sources, controllers, params, args.trials,
                                   args.steps, args.seed, progress=bar.update,
                                   physics=PhysicsParams(sealed_vacuum_pa=args.sealed_vacuum_pa,
-                                                        cup_seed=cup_seed, ideal_cup=ideal))
+                                                        cup_seed=cup_seed, ideal_cup=ideal,
+                                                        n_chambers=n_ch))
     finally:
         close_sources(sources)
     print(f"world {args.world}, radius {args.radius_mm:g} mm, {args.steps} steps, "
-          f"seed {args.seed}, model {model_path}")
+          f"seed {args.seed}, model {model_path}"
+          + ("" if n_ch == 4 else f", {n_ch} chambers"))
     print(format_table(cells))
     agreement = device_agreement(cells)
     for a in agreement:
@@ -177,6 +190,8 @@ def run(args: argparse.Namespace) -> int:
 
         doc = {"world": args.world, "radius_mm": args.radius_mm, "steps_limit": args.steps,
                "seed": args.seed, "cells": [c.summary() for c in cells]}
+        if n_ch != 4:
+            doc["chambers"] = n_ch
         if agreement:
             doc["device_agreement"] = agreement
         atomic_write_bytes(args.json, (json.dumps(doc, indent=2) + "\n").encode())
@@ -192,9 +207,28 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _load_model(path: str | None) -> tuple[Any, str]:
+def _load_model(path: str | None, n_chambers: int = 4,
+                methods: list[str] | None = None) -> tuple[Any, str]:
+    """The model file (default: the committed search model; for 3 or 6 chambers the
+    committed cups model of that count); its inputs must be the chamber count when a
+    method runs the MLP."""
     from smartcup.model.modelfile import load_model
-    from smartcup.paths import search_model_path
+    from smartcup.paths import data_dir, search_model_path
 
+    if path is None and n_chambers != 4:
+        cand = data_dir() / f"cups{n_chambers}_model.json"
+        if not cand.exists():
+            if any("eq1" not in m for m in methods or []):
+                raise SmartcupError(f"--chambers {n_chambers}: no committed model of "
+                                    f"{n_chambers} inputs; pass --model PATH (e.g. from "
+                                    f"'smartcup train --task search --chambers "
+                                    f"{n_chambers}') or run --method eq1")
+            cand = search_model_path()  # eq. 1 only: the model is not run
+        path = str(cand)
     p = path or str(search_model_path())
-    return load_model(p), p
+    model = load_model(p)
+    mlp = [m for m in methods or [] if "eq1" not in m]
+    if mlp and model.inputs != n_chambers:
+        raise SmartcupError(f"{p}: the model has {model.inputs} inputs; method {mlp[0]} "
+                            f"on a {n_chambers}-chamber cup needs {n_chambers}")
+    return model, p

@@ -223,7 +223,17 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="--task search, sweep+search: simulate the cup of 'smartcup simulate "
                    "--seed S', or 'random': a fresh cup per reading (default: 0, the default "
                    "sweep's cup)")
+    p.add_argument("--chambers", type=_chambers_type, default=None, metavar="N",
+                   help="--task search, sweep+search: chambers of the simulated cup, 3..8 "
+                   "(default: 4 for search, the data's chamber count for sweep+search; with "
+                   "--task sweep the count is the data's)")
     p.set_defaults(func=run)
+
+
+def _chambers_type(text: str) -> int:
+    from smartcup.commands.simulate import chambers_type
+
+    return chambers_type(text)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -241,7 +251,12 @@ def run(args: argparse.Namespace) -> int:
             raise SmartcupError("--radius-mm must be in (0, 1000)")
         base = load_training_data(args.data) if task == "sweep+search" else None
         cfg = config_from_args(args, args.seed)
-        ds = search_dataset(args.samples, args.radius_mm, args.seed, cup_seed=args.cup_seed)
+        n_ch = getattr(args, "chambers", None) or (base.n_chambers if base is not None else 4)
+        if base is not None and n_ch != base.n_chambers:
+            raise SmartcupError(f"--chambers {n_ch}: {base.name} has {base.n_chambers} "
+                                "chambers (sweep+search trains on both)")
+        ds = search_dataset(args.samples, args.radius_mm, args.seed, cup_seed=args.cup_seed,
+                            n_chambers=n_ch)
         if base is not None:
             from smartcup.model.training import mix_datasets
 
@@ -249,6 +264,9 @@ def run(args: argparse.Namespace) -> int:
         args.data = ds.name
     else:
         ds = load_training_data(args.data)
+        if getattr(args, "chambers", None) not in (None, ds.n_chambers):
+            raise SmartcupError(f"--chambers {args.chambers}: {ds.name} has {ds.n_chambers} "
+                                "chambers (the model takes the data's)")
         cfg = config_from_args(args, args.seed)
     res = fit(ds, cfg, progress=True, split=split)
     save_model(res.model, args.out)

@@ -130,6 +130,9 @@ def mix_datasets(base: Dataset, extra: Dataset, cfg: TrainConfig
 
     if base.phi_deg is None or extra.phi_deg is None:
         raise SmartcupError("mixing datasets needs phi_deg in both")
+    if base.n_chambers != extra.n_chambers:
+        raise SmartcupError(f"cannot mix {base.name} ({base.n_chambers} chambers) with "
+                            f"{extra.name} ({extra.n_chambers})")
     tr_b, va_b = dataset_split(base, cfg)
     tr_e, va_e = split_indices(len(extra), cfg.seed, cfg.train_fraction)
     n = len(base)
@@ -291,6 +294,7 @@ def fit(
             raise SmartcupError(f"{name} must be a finite number >= 0, got {v:g}")
     tr, va = split if split is not None else dataset_split(ds, cfg)
     g = ds.gauge_pa.astype(np.float32)
+    n_in = int(g.shape[1])  # the data's chamber count: one input per chamber
     phi = ds.phi_deg.astype(np.float32)
     g_tr, phi_tr = g[tr], phi[tr]
     mean = g_tr.astype(np.float64).mean(axis=0).astype(np.float32)
@@ -298,6 +302,9 @@ def fit(
     std = np.where(std > 1e-3, std, np.float32(1.0)).astype(np.float32)
     abs_max = np.abs(g_tr).max(axis=0).astype(np.float32)
     if init is not None:
+        if init.inputs != n_in:
+            raise SmartcupError(f"the base model has {init.inputs} inputs; {ds.name} has "
+                                f"{n_in} chambers")
         if list(init.hidden) != list(cfg.hidden) or init.head != cfg.head:
             raise SmartcupError(
                 f"the base model is {init.head} {init.hidden}; cannot fine-tune it as "
@@ -307,7 +314,7 @@ def fit(
 
     t0 = time.perf_counter()
     with deterministic_torch(cfg.seed):
-        net = SmartcupMLP(cfg.hidden, cfg.head, 4, mean, std)
+        net = SmartcupMLP(cfg.hidden, cfg.head, n_in, mean, std)
         if init is not None:
             with torch.no_grad():
                 for lin, (w, b) in zip(net.linears, init.layers, strict=True):
@@ -371,6 +378,7 @@ def fit(
         seed=int(cfg.seed),
         data={"sha256": ds.sha256, "name": Path(ds.name).name, "samples": len(ds)},
         created_by=f"smartcup {__version__}",
+        inputs=n_in,
     )
     g_va = ds.gauge_pa[va]
     val_rmse = rmse_deg(predict_deg(model, g_va), ds.phi_deg[va]) if va.size else float("nan")

@@ -32,6 +32,7 @@ from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
 from shapely.ops import nearest_points
 
+from smartcup.chambers import N_CHAMBERS_PAPER
 from smartcup.cupstate import CupState, classify_pa
 from smartcup.dataset.table import Dataset
 from smartcup.search.physics import CupModel, PhysicsParams
@@ -72,8 +73,10 @@ def _world(kind: int, rng: np.random.Generator) -> BaseGeometry:
 
 
 def search_dataset(n: int, radius_mm: float = 5.0, seed: int = 0,
-                   samples_per_world: int = 50, cup_seed: int | None = 0) -> Dataset:
-    """``n`` labelled contact readings from search worlds (module docstring)."""
+                   samples_per_world: int = 50, cup_seed: int | None = 0,
+                   n_chambers: int = N_CHAMBERS_PAPER) -> Dataset:
+    """``n`` labelled contact readings from search worlds (module docstring), of a cup of
+    ``n_chambers`` chambers (the name says ``-n<chambers>`` when it is not 4)."""
     rng = np.random.default_rng(np.random.SeedSequence(int(seed)))
     p_rows: list[np.ndarray] = []
     atm: list[float] = []
@@ -98,7 +101,8 @@ def search_dataset(n: int, radius_mm: float = 5.0, seed: int = 0,
             a = float(rng.uniform(0, 2 * math.pi))
             c = (b.x + r * math.cos(a), b.y + r * math.sin(a))
             yaw = float(rng.uniform(0.0, 360.0))
-            cup = CupModel(radius_mm, rng, PhysicsParams(cup_seed=cup_seed))
+            cup = CupModel(radius_mm, rng, PhysicsParams(cup_seed=cup_seed,
+                                                         n_chambers=n_chambers))
             reading = cup.read(surface, c, yaw, rng)
             if reading.sealed or int(classify_pa(reading.gauge_pa)[0]) != CupState.CONTACT:
                 continue
@@ -109,13 +113,14 @@ def search_dataset(n: int, radius_mm: float = 5.0, seed: int = 0,
             atm.append(cup.p_atm_pa)
             phi.append((math.degrees(math.atan2(d[1], d[0])) - yaw) % 360.0)
             delta.append(float(er.distance(Point(c))))
-    p = np.round(np.array(p_rows), 2)
+    p = np.round(np.array(p_rows).reshape(-1, n_chambers), 2)
     p_atm = np.round(np.array(atm), 2)
     phi_a = np.array(phi) % 360.0
     cup_label = "random" if cup_seed is None else cup_seed
+    n_label = "" if n_chambers == N_CHAMBERS_PAPER else f"-n{n_chambers}"
     h = hashlib.sha256()
     for a in (p, p_atm, phi_a):
         h.update(np.ascontiguousarray(a).tobytes())
     return Dataset(p=p, p_atm=p_atm, phi_deg=phi_a, delta_mm=np.array(delta),
-                   name=f"search-task-r{radius_mm:g}-seed{seed}-cup{cup_label}",
+                   name=f"search-task-r{radius_mm:g}-seed{seed}-cup{cup_label}{n_label}",
                    sha256=h.hexdigest())
