@@ -57,17 +57,32 @@ class Method:
             return session.predict(ds.gauge_pa, 0.0, (self.output,)).deg(self.output)
 
 
+def _int_path_takes(model: MLPModel) -> bool:
+    """Whether the integer path takes a model of this chamber count: always for 4 inputs
+    (a model it refuses otherwise is an error when run); for other counts, whether it
+    quantises (the default methods leave the integer rows out when it does not)."""
+    if model.inputs == 4:
+        return True
+    from smartcup.fixedpoint.quantize import int_model
+
+    try:
+        int_model(model)
+    except SmartcupError:
+        return False
+    return True
+
+
 METHODS: dict[str, Method] = {
     m.name: m
     for m in (
         Method("model_based", "float", "eq1", "paper eq. 1 (float)", "model_based"),
         Method("mlp", "float", "mlp", "float MLP", "mlp"),
         Method("model_based_int", "int", "eq1", "eq. 1, integer path (cPa -> cdeg)",
-               "model_based"),
+               "model_based", applies=lambda model: _int_path_takes(model)),
         # The integer MLP exists for the sincos head only (quantize refuses sigmoid360):
         # evaluate leaves mlp_int out of its default methods for other heads.
         Method("mlp_int", "int", "mlp", "MLP, integer path (int8 weights, int16 activations)",
-               "mlp", applies=lambda model: model.head == "sincos"),
+               "mlp", applies=lambda model: model.head == "sincos" and _int_path_takes(model)),
     )
 }
 """The rows of the table, in order (the default set is all that apply to the model)."""
@@ -173,6 +188,10 @@ def run_methods(
 ) -> tuple[dict[str, float], dict[str, dict[str, float]], dict[str, int], dict[str, np.ndarray]]:
     if val.phi_deg is None:
         raise SmartcupError(f"{val.name}: evaluation needs a phi_deg column")
+    mlp = [m for m in methods if METHODS[m].output == "mlp"]
+    if mlp and model.inputs != val.n_chambers:
+        raise SmartcupError(f"{val.name}: {val.n_chambers} chambers, but the model takes "
+                            f"{model.inputs} inputs (method {mlp[0]})")
     rmse: dict[str, float] = {}
     by_off: dict[str, dict[str, float]] = {}
     nodir: dict[str, int] = {}
@@ -270,6 +289,7 @@ def evaluate(
             },
             "offset_bin_mm": bin_mm,
             **({"skipped_methods": skipped} if skipped else {}),
+            **({"chambers": ds.n_chambers} if ds.n_chambers != 4 else {}),
         },
     )
 
@@ -320,7 +340,8 @@ def evaluate_model(model: MLPModel, ds: Dataset, methods: list[str] | None = Non
         names,
         "model",
         {"evaluated_on": what, "head": model.head, "offset_bin_mm": bin_mm,
-         **({"skipped_methods": skipped} if skipped else {})},
+         **({"skipped_methods": skipped} if skipped else {}),
+         **({"chambers": ds.n_chambers} if ds.n_chambers != 4 else {})},
     )
 
 
@@ -347,7 +368,10 @@ def format_table(rep: Report) -> str:
         lines.append(f"{m:<18}{mine:>20}{paper:>20}{nd}")
     if j.get("skipped_methods"):
         head = rep.extra.get("head") or rep.extra.get("train_config", {}).get("head")
-        lines.append(f"(not applicable to head {head}: {', '.join(j['skipped_methods'])})")
+        what = f"head {head}"
+        if rep.extra.get("chambers"):
+            what = f"this model (head {head}, {rep.extra['chambers']} chambers)"
+        lines.append(f"(not applicable to {what}: {', '.join(j['skipped_methods'])})")
     offs = sorted(
         {o for m in rep.methods for o in j["methods"][m]["rmse_deg_by_offset_mm"]}, key=float
     )
