@@ -83,3 +83,12 @@ def test_train_cli_chambers(tmp_path, run_cli):
                             "4", "--samples", "200", "--epochs", "1", "--out", out)
     assert code != 0 and "has 3 chambers" in err
     assert load_dataset(data).n_chambers == 3
+
+
+def test_predict_refuses_a_model_of_another_chamber_count(tmp_path, run_cli):
+    data = tmp_path / "s3.csv"
+    write_dataset(data, sweep(3))
+    code, _o, err = run_cli("predict", "--data", data, "--out", tmp_path / "p.csv")
+    assert code != 0
+    assert err.strip().startswith("smartcup: error:") and "\n" not in err.strip()
+    assert "3 chambers, but the model" in err and "takes 4 inputs" in err

@@ -192,6 +192,9 @@ def run(args: argparse.Namespace) -> int:
     model_path = args.model or default_model_path()
     model = load_model(model_path)
     ds = load_data(args.data, require_labels=False)
+    if ds.n_chambers != model.inputs:
+        raise SmartcupError(f"{args.data}: {ds.n_chambers} chambers, but the model "
+                            f"{model_path} takes {model.inputs} inputs")
     with pred.open(model, replace(options, model_path=args.model), args.engine) as session:
         cols = prediction_columns(session.predict(ds.gauge_pa, float(args.deadband_pa)))
     for k, v in cols.items():
