@@ -20,7 +20,7 @@ APP = FW / "src" / "app"
 #: Layer of every header of src/app/ (and hal.h); a file may include its own layer or lower.
 LAYER = {
     "sc_proto.h": 0, "sc_status.h": 0, "sc_cupstate.h": 0, "sc_bytes.h": 0, "sc_version.h": 0,
-    "cobs.h": 0, "crc16.h": 0, "hal.h": 0, "smartcup.h": 0, "smartcup_model.h": 0,
+    "cobs.h": 0, "crc16.h": 0, "hal.h": 0, "smartcup.h": 0, "smartcup_model.h": 0, "sc_cup.h": 0,
     "sc_chambers.h": 0,
     "mprls.h": 1, "pca9546a.h": 1, "app_core.h": 1,
     "sensors.h": 2, "frame.h": 2,
