@@ -96,7 +96,9 @@ def test_directory_of_logs(tmp_path):
 @pytest.mark.parametrize(
     ("kwargs", "pattern"),
     [
-        ({"columns": ("time", "p1", "p2", "p3", "x")}, r"column for chamber 4"),
+        ({"columns": ("time", "p1", "p2", "x", "p4")}, r"column for chamber 3 \(p3 or"),
+        ({"columns": ("time", "p1", "p2", "x", "y")}, r"column for chamber 3"),
+        ({"extra": {"p_atm": np.array([1.0, 2.0])}}, r"p_atm/tare must be a scalar or 4 values"),
         ({"n": 8}, r"8 samples, need more than the 10 tare samples"),
         ({"extra": {"units": "bar"}}, r"unknown units 'bar'"),
         ({"vac": (100, 200, 300, 2e5)}, r"outside the sensor range"),
@@ -118,3 +120,25 @@ def test_corrupt_and_missing_topic(tmp_path):
     sio.savemat(str(g), {"other": np.zeros(3)})
     with pytest.raises(DatasetError, match="no pressure topic"):
         load_mat_pose(g)
+
+
+@pytest.mark.parametrize("n", [3, 6])
+def test_n_chamber_logs(tmp_path, n):
+    # chambers p1..pN (or serial p0..p<N-1>): an N-chamber dataset, the tare folded in
+    rng = np.random.default_rng(n)
+    tare = 101300.0 + rng.uniform(-20, 20, n)
+    vac = rng.uniform(50, 500, n)
+    data = np.array([[i / 125.0, *(tare - (vac if i >= 10 else 0.0))] for i in range(25)])
+    for serial in (False, True):
+        names = ["time"] + [f"p{k - 1}" if serial else f"p{k}" for k in range(1, n + 1)]
+        f = tmp_path / f"n_xoffset_9_theta_{int(serial)}.mat"
+        sio.savemat(str(f), {"pressure": {"data": data,
+                                          "columns": np.array(names, dtype=object)}})
+        ds = load_mat_pose(f)
+        assert ds.n_chambers == n and len(ds) == 15
+        np.testing.assert_allclose(ds.gauge_pa, np.tile(-vac, (15, 1)), atol=1e-9)
+    with pytest.raises(DatasetError, match=rf"o_xoffset_9_theta_5.mat: 4 chambers, but .*"
+                                           rf"n_xoffset_9_theta_0.mat has {n}$"):
+        other = tmp_path / "o_xoffset_9_theta_5.mat"
+        make_log(other)
+        load_mat_logs([tmp_path / "n_xoffset_9_theta_0.mat", other])

@@ -13,13 +13,15 @@ the first struct with the two fields below) with:
 
 * ``data``: an N x C numeric matrix, one row per sample;
 * ``columns``: C column names (a cell array of strings, or a char matrix). The
-  chamber pressures are found by name, case-insensitively: ``p1``..``p4`` (also
-  ``p1_pa``, ``ch1``, ``chamber1``) are chambers 1..4; if a ``p0`` column exists the
-  names are serial fields instead, ``p0``..``p3`` = chambers 1..4. Other columns
-  (``time`` ...) are ignored.
+  chamber pressures are found by name, case-insensitively: ``p1``..``pN`` (also
+  ``p1_pa``, ``ch1``, ``chamber1``) are chambers 1..N; if a ``p0`` column exists the
+  names are serial fields instead, ``p0``..``p<N-1>`` = chambers 1..N. The chamber
+  count N (3..8) is the number of chambers found from chamber 1 on without a gap (a
+  chamber column after a missing one is an error naming the missing chamber). Other
+  columns (``time`` ...) are ignored.
 * optional ``units``: ``'Pa'`` (default), ``'hPa'``, ``'kPa'`` or ``'psi'``: the unit of
   the pressure columns (absolute pressure).
-* optional tare: a field ``p_atm`` (or ``tare``), scalar or one value per chamber,
+* optional tare: a field ``p_atm`` (or ``tare``), scalar or one value per chamber (N),
   in the same unit; or a per-sample column named ``p_atm`` (also ``p_atm_pa``,
   ``patm``), the dataset CSV's convention (no samples dropped). Without either the
   tare is what the lab's host code does before
@@ -43,6 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
+from smartcup.chambers import N_CHAMBERS_MAX, N_CHAMBERS_MIN
 from smartcup.dataset.table import P_MAX_PA, Dataset
 from smartcup.errors import DatasetError, SmartcupError
 
@@ -120,20 +123,31 @@ def _find_topic(mat: dict, path: str, variable: str):
 
 
 def chamber_columns(names: list[str], path: str) -> list[int]:
-    """Indices of chambers 1..4 among the column names (see the module docstring)."""
+    """Indices of chambers 1..N among the column names (see the module docstring)."""
     low = [n.lower() for n in names]
     serial = "p0" in low
-    out = []
-    for ch in range(1, 5):
-        cands = [f"p{ch - 1}"] if serial else [f"p{ch}", f"p{ch}_pa", f"ch{ch}", f"chamber{ch}"]
-        hit = [i for i, n in enumerate(low) if n in cands]
-        if not hit:
-            raise DatasetError(
-                f"{path}: column for chamber {ch} ({' or '.join(cands)}) not found "
-                f"(columns: {', '.join(names)})"
-            )
-        out.append(hit[0])
-    return out
+
+    def cands(ch: int) -> list[str]:
+        return [f"p{ch - 1}"] if serial else [f"p{ch}", f"p{ch}_pa", f"ch{ch}", f"chamber{ch}"]
+
+    hits = {}
+    for ch in range(1, N_CHAMBERS_MAX + 2):
+        hit = [i for i, n in enumerate(low) if n in cands(ch)]
+        if hit:
+            hits[ch] = hit[0]
+    n = 0
+    while n + 1 in hits:
+        n += 1
+    if n < N_CHAMBERS_MIN or any(ch > n for ch in hits):
+        ch = n + 1
+        raise DatasetError(
+            f"{path}: column for chamber {ch} ({' or '.join(cands(ch))}) not found "
+            f"(columns: {', '.join(names)})"
+        )
+    if n > N_CHAMBERS_MAX:
+        raise DatasetError(f"{path}: {n} chamber columns; a cup has {N_CHAMBERS_MIN}.."
+                           f"{N_CHAMBERS_MAX} chambers")
+    return [hits[ch] for ch in range(1, n + 1)]
 
 
 def load_mat_pose(
@@ -189,9 +203,10 @@ def load_mat_pose(
             raise DatasetError(f"{p}: sample {r + 1}, column {names[atm_col[0]]}: not finite")
         tare = atm[:, None]
     elif tare_field is not None:
-        tare = np.broadcast_to(np.asarray(tare_field, dtype=np.float64).ravel() * scale, (4,))
-        if np.asarray(tare_field).size not in (1, 4):
-            raise DatasetError(f"{p}: p_atm/tare must be a scalar or 4 values")
+        nch = len(idx)
+        if np.asarray(tare_field).size not in (1, nch):
+            raise DatasetError(f"{p}: p_atm/tare must be a scalar or {nch} values")
+        tare = np.broadcast_to(np.asarray(tare_field, dtype=np.float64).ravel() * scale, (nch,))
     else:
         if tare_samples < 1 or pres.shape[0] <= tare_samples:
             raise DatasetError(
@@ -211,7 +226,8 @@ def load_mat_pose(
         if gauge.shape[0] < w:
             raise DatasetError(f"{p}: fewer samples than the {w}-sample moving average")
         k = np.ones(w) / w
-        gauge = np.stack([np.convolve(gauge[:, j], k, mode="valid") for j in range(4)], 1)
+        gauge = np.stack([np.convolve(gauge[:, j], k, mode="valid")
+                          for j in range(gauge.shape[1])], 1)
     if tare.ndim == 2:  # per-sample column: p_atm row by row (trimmed like the average)
         p_atm = tare[w - 1:, 0] if w > 1 else tare[:, 0]
     else:
@@ -257,6 +273,10 @@ def load_mat_logs(
     parts = [load_mat_pose(p, tare_samples, moving_average) for p in paths]
     if not parts:
         raise DatasetError("no MATLAB logs given")
+    for d in parts[1:]:
+        if d.n_chambers != parts[0].n_chambers:
+            raise DatasetError(f"{d.name}: {d.n_chambers} chambers, but {parts[0].name} has "
+                               f"{parts[0].n_chambers}")
     h = hashlib.sha256()
     for d in parts:
         h.update(Path(d.name).name.encode() + b"\0" + bytes.fromhex(d.sha256))
