@@ -11,6 +11,8 @@ import pytest
 
 import smartcup
 from smartcup.dataset.simulator import SimParams, simulate_cups
+from smartcup.fixedpoint import reference as ref
+from smartcup.fixedpoint.quantize import int_model
 from smartcup.model.angles import rmse_deg
 from smartcup.model.eq1 import predict_eq1_deg
 from smartcup.model.modelfile import load_model, predict_deg
@@ -28,6 +30,8 @@ def test_cups_model_recipe_and_unseen_cups(n):
     model = load_model(DATA / f"cups{n}_model.json")
     cups, sha = RECIPES[n]
     assert model.inputs == n
+    assert (model.format_version, model.channel_map, model.body_offset_deg) == (
+        2, tuple(range(n)), 0.0)
     # docs/usage.md, "Cups of 3 to 8 chambers": `simulate --chambers n --cups C --seed 11
     # --samples-per-pose 2` (72 yaws x 8 offsets x 2 samples per cup), 80 % of the cups
     # trained on, the cups model's options, training seed 1
@@ -47,3 +51,9 @@ def test_cups_model_recipe_and_unseen_cups(n):
     e = np.array([rmse_deg(eq1[res.cup_id == c], res.phi_deg[res.cup_id == c]) for c in range(6)])
     assert m.mean() < e.mean()
     assert (m < e).sum() >= 4
+    # the integer MLP within 0.1 deg RMSE of the float one on every cup (the goal; an
+    # RMSE over float angles, so a tolerance)
+    it = ref.cdeg_to_deg(ref.mlp_predict(int_model(model), ref.pa_to_cpa(g)))
+    i = np.array([rmse_deg(it[res.cup_id == c], res.phi_deg[res.cup_id == c])
+                  for c in range(6)])
+    assert np.abs(i - m).max() < 0.1
