@@ -7,7 +7,11 @@ import json
 import pytest
 
 CELL_KEYS = {"method", "controller", "trials", "infeasible", "sealed", "seal_rate",
-             "steps_median", "steps_p90", "path_mm_median", "failures"}
+             "steps_median", "steps_p90", "path_mm_median", "failures", "step_mm",
+             "start_sealed", "sealed_unsealed_start", "seal_rate_unsealed_start"}
+#: The keys a cell had before the step length and the start-sealed count were added.
+OLD_CELL_KEYS = CELL_KEYS - {"step_mm", "start_sealed", "sealed_unsealed_start",
+                             "seal_rate_unsealed_start"}
 
 
 def test_json_schema_and_the_anchor_cell(run_cli, tmp_path):
@@ -17,13 +21,18 @@ def test_json_schema_and_the_anchor_cell(run_cli, tmp_path):
                                  "--seed", "5", "--json", out)
     assert code == 0
     doc = json.loads(out.read_text())
-    assert set(doc) == {"world", "radius_mm", "steps_limit", "seed", "cells"}
-    assert (doc["world"], doc["radius_mm"], doc["steps_limit"], doc["seed"]) == (
-        "edge", 5.0, 40, 5)
+    assert set(doc) == {"world", "radius_mm", "steps_limit", "seed", "cells", "cup",
+                        "step_cap_mm"}
+    assert (doc["world"], doc["radius_mm"], doc["steps_limit"], doc["seed"], doc["cup"],
+            doc["step_cap_mm"]) == ("edge", 5.0, 40, 5, "0", None)
     pairs = [(c["method"], c["controller"]) for c in doc["cells"]]
     assert pairs == [("eq1", "plain"), ("eq1", "probe"), ("mlp", "plain"), ("mlp", "probe")]
+    steps = {"plain": 0.5, "probe": 1.0}
     for c in doc["cells"]:
         assert set(c) == CELL_KEYS
+        assert c["step_mm"] == steps[c["controller"]]
+        assert c["start_sealed"] == 0  # an edge start always leaves a lip exposed
+        assert c["sealed_unsealed_start"] == c["sealed"]
         assert c["trials"] == 6 and c["infeasible"] == 0
         assert c["seal_rate"] == pytest.approx(c["sealed"] / 6)
         fails = sum(c["failures"].values())
@@ -42,6 +51,66 @@ def test_same_seed_same_json_other_seed_differs(run_cli, tmp_path):
     assert run_cli(*args, "--seed", "2", "--json", c)[0] == 0
     assert a.read_bytes() == b.read_bytes()
     assert json.loads(a.read_text())["cells"] != json.loads(c.read_text())["cells"]
+
+
+@pytest.mark.parametrize("golden,args", [
+    ("search_lab_seed3.json", ("--world", "lab", "--controller",
+                               "plain,momentum,yaw,yaw_momentum,adaptive,probe,trek",
+                               "--trials", "8", "--steps", "60", "--seed", "3")),
+    ("search_edge_ideal_seed5.json", ("--world", "edge", "--method", "eq1", "--controller",
+                                      "plain,probe", "--cup", "ideal", "--trials", "6",
+                                      "--steps", "40", "--seed", "5")),
+])
+def test_default_runs_keep_every_number_of_before(run_cli, tmp_path, repo_root, golden, args):
+    """The JSON of runs without --step-mm, written before the step length and the
+    start-sealed count were added: those keys removed, the file is byte-identical."""
+    out = tmp_path / "s.json"
+    assert run_cli("search", *args, "--json", out)[0] == 0
+    doc = json.loads(out.read_text())
+    assert (doc.pop("cup"), doc.pop("step_cap_mm")) == (
+        "ideal" if "ideal" in args else "0", None)
+    doc["cells"] = [{k: v for k, v in c.items() if k in OLD_CELL_KEYS} for c in doc["cells"]]
+    want = (repo_root / "tests" / "search" / "golden" / golden).read_bytes()
+    assert (json.dumps(doc, indent=2) + "\n").encode() == want
+
+
+def test_start_sealed_trials_are_counted_apart():
+    """Three trials on a plate: one starts sealed (the cup inside it), two with a lip
+    exposed; the counts and both rates follow from those trials."""
+    import numpy as np
+    from shapely.geometry import Polygon
+
+    from smartcup.search.methods import make_sources
+    from smartcup.search.runner import Cell, TrialSetup, run_trial
+    from smartcup.search.worlds import World
+
+    plate = Polygon([(0, -100), (100, -100), (100, 100), (0, 100)])
+    starts = [(20.0, 0.0), (2.0, 0.0), (-1.0, 5.0)]
+    seeds = np.random.SeedSequence(7).spawn(3)
+    (src,) = make_sources(["eq1"], None)
+    res = [run_trial(TrialSetup(World(plate, xy, 0.0, 5.0, "file"), *sd.spawn(2), k),
+                     src, "plain", {}, 40)
+           for k, (xy, sd) in enumerate(zip(starts, seeds, strict=True))]
+    assert [r.start_sealed for r in res] == [True, False, False]
+    assert res[0].sealed and res[0].steps == 0
+    s = Cell("eq1", "plain", res, 0.5).summary()
+    moved = [r for r in res[1:] if r.sealed]
+    assert (s["start_sealed"], s["sealed"], s["sealed_unsealed_start"]) == (
+        1, 1 + len(moved), len(moved))
+    assert s["seal_rate_unsealed_start"] == round(len(moved) / 2, 6)
+    assert s["seal_rate"] == round((1 + len(moved)) / 3, 6)
+
+
+def test_step_cap_bounds_every_move_and_is_reported(run_cli, tmp_path):
+    out = tmp_path / "s.json"
+    code, stdout, _ = run_cli("search", "--world", "lab", "--method", "eq1",
+                              "--controller", "momentum,trek", "--trials", "3", "--steps",
+                              "30", "--step-mm", "0.5", "--json", out)
+    assert code == 0
+    doc = json.loads(out.read_text())
+    assert doc["step_cap_mm"] == 0.5
+    assert [c["step_mm"] for c in doc["cells"]] == [0.5, 0.5, 0.5]
+    assert "steps capped at 0.5 mm" in stdout
 
 
 def test_infeasible_trials_are_counted_apart(run_cli, tmp_path):
@@ -91,6 +160,8 @@ def test_plot_writes_the_grid_and_the_box_plots(run_cli, tmp_path):
     (("--trials", "0"), "--trials must be >= 1"),
     (("--steps", "0"), "--steps must be >= 1"),
     (("--radius-mm", "-1"), "--radius-mm"),
+    (("--step-mm", "0"), "--step-mm must be a number > 0"),
+    (("--step-mm", "nan"), "--step-mm must be a number > 0"),
     (("--method", "device"), "needs --board B or --port URL"),
     (("--board", "emu-arm"), "device methods only"),
     (("--momentum-damping", "0.5"), "controller momentum is not run"),

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -46,6 +47,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "(default: plain,probe)")
     p.add_argument("--trials", type=int, default=100, help="trials per cell (default: 100)")
     p.add_argument("--steps", type=int, default=100, help="step limit per trial (default: 100)")
+    p.add_argument("--step-mm", type=float, default=None, metavar="L",
+                   help="cap every controller's move per step at L mm (its move-length "
+                   "parameters lowered to L, every move clipped to L); the lab's script steps "
+                   "0.5 mm (default: each controller's own)")
     p.add_argument("--radius-mm", type=float, default=5.0,
                    help="cup radius in mm (default: 5, the lab's)")
     p.add_argument("--seed", type=seed_type, default=0, help="seed (default: 0)")
@@ -109,6 +114,8 @@ def run(args: argparse.Namespace) -> int:
         raise SmartcupError("--radius-mm must be in (0, 1000)")
     if not args.sealed_vacuum_pa > 0:
         raise SmartcupError("--sealed-vacuum-pa must be > 0")
+    if args.step_mm is not None and not (math.isfinite(args.step_mm) and args.step_mm > 0):
+        raise SmartcupError("--step-mm must be a number > 0")
     ideal = args.cup == "ideal"
     if args.cup in ("random", "ideal"):
         cup_seed = None
@@ -138,8 +145,10 @@ def run(args: argparse.Namespace) -> int:
                 params.setdefault(name, {})[param] = v
     for c in controllers:
         ctl = make_controller(c, **params.get(c, {}))
-        if ctl.max_travel_per_step() > 1.0 + 1e-9:
-            print(f"# note: {c} may travel {ctl.max_travel_per_step():.3g} mm per step "
+        if args.step_mm is not None:
+            ctl.cap_step(args.step_mm)
+        if ctl.step_length() > 1.0 + 1e-9:
+            print(f"# note: {c} may travel {ctl.step_length():.3g} mm per step "
                   "(more than the benchmark's 1 mm)", file=sys.stderr)
 
     from smartcup.search.worlds import WorldSource
@@ -162,11 +171,13 @@ def run(args: argparse.Namespace) -> int:
             cells = run_benchmark(world, sources, controllers, params, args.trials,
                                   args.steps, args.seed, progress=bar.update,
                                   physics=PhysicsParams(sealed_vacuum_pa=args.sealed_vacuum_pa,
-                                                        cup_seed=cup_seed, ideal_cup=ideal))
+                                                        cup_seed=cup_seed, ideal_cup=ideal),
+                                  step_cap_mm=args.step_mm)
     finally:
         close_sources(sources)
     print(f"world {args.world}, radius {args.radius_mm:g} mm, {args.steps} steps, "
-          f"seed {args.seed}, model {model_path}")
+          f"seed {args.seed}, model {model_path}, cup {_cup_label(args.cup)}"
+          + ("" if args.step_mm is None else f", steps capped at {args.step_mm:g} mm"))
     print(format_table(cells))
     agreement = device_agreement(cells)
     for a in agreement:
@@ -176,7 +187,8 @@ def run(args: argparse.Namespace) -> int:
         from smartcup.model.modelfile import atomic_write_bytes
 
         doc = {"world": args.world, "radius_mm": args.radius_mm, "steps_limit": args.steps,
-               "seed": args.seed, "cells": [c.summary() for c in cells]}
+               "seed": args.seed, "cells": [c.summary() for c in cells],
+               "cup": args.cup, "step_cap_mm": args.step_mm}
         if agreement:
             doc["device_agreement"] = agreement
         atomic_write_bytes(args.json, (json.dumps(doc, indent=2) + "\n").encode())
@@ -190,6 +202,14 @@ def run(args: argparse.Namespace) -> int:
         boxplot_png(cells, plot.with_name(plot.stem + "_box.png"),
                     title=f"world {args.world}, {args.trials} trials per cell")
     return 0
+
+
+def _cup_label(cup: str) -> str:
+    if cup == "ideal":
+        return "ideal (the lab's: equal gains, no wall errors or offsets)"
+    if cup == "random":
+        return "random (a fresh simulated cup per trial)"
+    return f"{cup} (the simulated cup of 'smartcup simulate --seed {cup}')"
 
 
 def _load_model(path: str | None) -> tuple[Any, str]:

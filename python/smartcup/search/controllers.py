@@ -133,9 +133,29 @@ class Controller:
     NAME: ClassVar[str] = ""
     HELP: ClassVar[str] = ""
     PARAM_HELP: ClassVar[dict[str, str]] = {}
+    #: The parameters that are lengths of one move (mm): a step cap lowers them to it.
+    STEP_PARAMS: ClassVar[tuple[str, ...]] = ()
+    _cap_mm: float | None = field(default=None, repr=False)
 
     def reset(self) -> None:
         """Forget the search so far (new attempt)."""
+
+    def cap_step(self, cap_mm: float) -> None:
+        """Never move more than ``cap_mm`` per step: every move-length parameter above the
+        cap is lowered to it (the controller plans with the moves it can make), and
+        :meth:`capped` clips what is left (momentum's velocity)."""
+        for n in self.STEP_PARAMS:
+            setattr(self, n, min(float(getattr(self, n)), float(cap_mm)))
+        self._cap_mm = float(cap_mm)
+        self.reset()
+
+    def capped(self, mv: NDArray[np.float64]) -> NDArray[np.float64]:
+        return mv if self._cap_mm is None else _clip_norm(mv, self._cap_mm)
+
+    def step_length(self) -> float:
+        """The longest move of one step (mm): :meth:`max_travel_per_step` under the cap."""
+        m = self.max_travel_per_step()
+        return m if self._cap_mm is None else min(m, self._cap_mm)
 
     def step(self, d: NDArray[np.float64] | None, state: CupState, pos: NDArray[np.float64],
              vac: float | None, rng: np.random.Generator
@@ -168,6 +188,7 @@ class Plain(Controller):
     PARAM_HELP: ClassVar[dict[str, str]] = {
         "step_mm": "step length, mm", "yaw_rate": "turn per step, deg",
         "free_air": "with no direction: random (a random step) or stay"}
+    STEP_PARAMS: ClassVar[tuple[str, ...]] = ("step_mm",)
     step_mm: float = 0.5
     yaw_rate: float = 0.0
     free_air: str = "random"
@@ -212,7 +233,7 @@ class Momentum(Controller):
         if d is None:
             d = _free_dir(self.free_air, rng)
         self._v = self.damping * self._v + (0.0 if d is None else self.step_mm * d)
-        self._v = np.clip(self._v, -self.vmax, self.vmax)
+        self._v = self.capped(np.clip(self._v, -self.vmax, self.vmax))
         return self._v.copy(), self.yaw_rate
 
     def max_travel_per_step(self) -> float:
@@ -237,6 +258,7 @@ class Adaptive(Controller):
         "shrink": "step factor on a reversal or a lost contact",
         "reversal_deg": "a turn of more than this is a reversal, deg",
         "yaw_rate": "turn per step, deg", "spiral_pitch": "free-air spiral pitch, mm"}
+    STEP_PARAMS: ClassVar[tuple[str, ...]] = ("step_mm", "min_step", "max_step")
     step_mm: float = 0.5
     min_step: float = 0.1
     max_step: float = 1.0
@@ -318,6 +340,7 @@ class Probe(Controller):
         "spin": "1: on a plateau, turn 4 x 90 deg in place and escape along the mean "
                 "direction; 0: escape along the last direction",
         "yaw_rate": "turn per step, deg", "spiral_pitch": "free-air spiral pitch, mm"}
+    STEP_PARAMS: ClassVar[tuple[str, ...]] = ("step_mm", "min_step", "max_step")
     step_mm: float = 0.5
     min_step: float = 0.5
     max_step: float = 1.0
@@ -558,17 +581,24 @@ class HapticSearch:
     ``controller``: a name of ``CONTROLLERS`` or a :class:`Controller` instance;
     ``angle``: which direction to follow, ``"mlp"`` or ``"eq1"``; ``max_steps``: moves
     before giving up (None: no limit); ``max_travel_mm``: path length before giving up
-    (None: no limit; the lab's robot uses 30 mm); ``seed``: the controller's random
-    choices; ``params``: the controller's parameters.
+    (None: no limit; the lab's robot uses 30 mm); ``max_step_mm``: the longest move of
+    one step (None: the controller's own; the lab's script steps 0.5 mm), given to the
+    controller (:meth:`Controller.cap_step`) and enforced on every move; ``seed``: the
+    controller's random choices; ``params``: the controller's parameters.
     """
 
     def __init__(self, controller: str | Controller = "adaptive", angle: str = "mlp", *,
                  max_steps: int | None = 100, max_travel_mm: float | None = None,
-                 seed: int = 0, **params: Any) -> None:
+                 max_step_mm: float | None = None, seed: int = 0, **params: Any) -> None:
         if angle not in ("mlp", "eq1"):
             raise SmartcupError(f"angle must be mlp or eq1, not {angle!r}")
+        if max_step_mm is not None and not (math.isfinite(max_step_mm) and max_step_mm > 0):
+            raise SmartcupError("max_step_mm must be a number > 0")
         self.controller = (controller if isinstance(controller, Controller)
                            else make_controller(controller, **params))
+        self.max_step_mm = max_step_mm
+        if max_step_mm is not None:
+            self.controller.cap_step(max_step_mm)
         self.angle = angle
         self.max_steps = max_steps
         self.max_travel_mm = max_travel_mm
@@ -602,6 +632,8 @@ class HapticSearch:
         if ang is not None and obs.state == CupState.CONTACT:
             d = _rot(_unit(ang), self.yaw_deg)  # tool frame -> search frame
         mv, dyaw = self.controller.step(d, obs.state, self.pos, obs.vacuum_pa, self.rng)
+        if self.max_step_mm is not None:
+            mv = _clip_norm(mv, self.max_step_mm)
         self.pos = self.pos + mv
         self.travel_mm += float(np.hypot(mv[0], mv[1]))
         tool = _rot(mv, -self.yaw_deg)

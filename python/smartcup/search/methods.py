@@ -20,6 +20,12 @@ A method is a predictor of :mod:`smartcup.predictors` and one of its outputs (``
   tare is set explicitly (TARE with values) to the round trip of the trial's tare,
   the dead-band to 1,000 cPa and (protocol 2) the contact/seal thresholds to the
   defaults, so the device sees exactly what ``mlp_int``/``eq1_int`` compute.
+* ``lab`` (no predictor): the lab's own direction rule (2D_Haptic_Search and its 2026
+  continuous controllers): the vacuum V_k = tare_k - p_k (Pa, float, noise included)
+  times chamber k's unit vector, summed and normalised, with no dead-band and no free-air
+  state: every reading short of SEALED is reported as CONTACT with that direction (in free
+  air it follows the noise, as the lab's does); none only when the sum is exactly zero.
+  It fills the eq. 1 slot (for four chambers it is eq. 1 without a dead-band).
 """
 
 from __future__ import annotations
@@ -42,6 +48,7 @@ METHODS: dict[str, tuple[str, str]] = {
     "mlp_int": ("int", "mlp"),
     "device": ("device", "mlp"),
     "device_eq1": ("device", "eq1"),
+    "lab": ("lab", "eq1"),
 }
 """Method name -> (predictor name, output)."""
 METHOD_NAMES = tuple(METHODS)
@@ -102,6 +109,22 @@ class FloatSource(DirectionSource):
         return self._obs(st, deg, g[0])
 
 
+class LabSource(DirectionSource):
+    """The lab's rule: the normalised vacuum-weighted sum of the chamber unit vectors;
+    SEALED by :func:`~smartcup.cupstate.classify_pa`, any other reading is CONTACT."""
+
+    def observe(self, r: Reading) -> Observation:
+        from smartcup.chambers import chamber_unit_vectors
+
+        g = r.gauge_pa
+        sealed = int(classify_pa(g[None, :])[0]) == CupState.SEALED
+        v = -g @ chamber_unit_vectors(len(g))
+        deg = None
+        if not sealed and (v[0] != 0.0 or v[1] != 0.0):
+            deg = math.degrees(math.atan2(float(v[1]), float(v[0])))
+        return self._obs(CupState.SEALED if sealed else CupState.CONTACT, deg, g)
+
+
 class IntSource(DirectionSource):
     """An integer predictor computed on the host: the sensor round trip of the absolute
     pressures minus that of the tare, the state by classify_cpa, dead-band 1,000 cPa."""
@@ -147,7 +170,7 @@ def make_sources(names: list[str], model: Any, *, model_path: str | None = None,
     for n in names:
         if n not in METHODS:
             raise SmartcupError(f"unknown method {n!r} (known: {', '.join(METHOD_NAMES)})")
-    if any(METHODS[n][0] != "float" for n in names):
+    if any(METHODS[n][0] not in ("float", "lab") for n in names):
         from smartcup.fixedpoint.quantize import int_model
 
         int_model(model)  # refuses a model that fails the overflow proof
@@ -156,6 +179,9 @@ def make_sources(names: list[str], model: Any, *, model_path: str | None = None,
     try:
         for n in names:
             pname, output = METHODS[n]
+            if pname == "lab":
+                out.append(LabSource(n, None, output))
+                continue
             pred = get(pname)
             if pname not in sessions:
                 if pred.device and not (board or url):

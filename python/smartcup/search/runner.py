@@ -13,6 +13,12 @@ pose advances (translate, then turn). It ends when the search reports done (the 
 said SEALED) or failed (the step limit). Steps = moves made before the seal was seen
 (0 = sealed where it started); path = their total length.
 
+Honest rates: every cell says its step length (``step_mm``, the longest move of one
+step: the controller's bound under ``--step-mm``), and trials that start sealed (the cup
+fully on the surface at the start pose, a property of the world shared by every cell)
+are counted apart: ``seal_rate`` is over the feasible trials, ``seal_rate_unsealed_start``
+over the feasible trials that do not start sealed.
+
 Failure causes: ``steps_contact`` (out of steps, last reading in contact),
 ``steps_free`` (out of steps in free air), ``seal_missed`` (out of steps although the
 cup was fully on the surface at some step: the state rule did not see it), ``false_seal``
@@ -56,6 +62,7 @@ class TrialResult:
     cause: str | None = None
     path: list[tuple[float, float, float]] = field(default_factory=list)
     world: World | None = field(default=None, repr=False)
+    start_sealed: bool = False  # the cup was fully on the surface at the start pose
 
 
 def setups(world_src: WorldSource, trials: int, seed: int) -> list[TrialSetup]:
@@ -69,35 +76,41 @@ def setups(world_src: WorldSource, trials: int, seed: int) -> list[TrialSetup]:
 
 def run_trial(setup: TrialSetup, source: DirectionSource, controller: str,
               params: dict[str, Any], steps_limit: int,
-              physics: PhysicsParams | None = None) -> TrialResult:
+              physics: PhysicsParams | None = None,
+              step_cap_mm: float | None = None) -> TrialResult:
     w = setup.world
     if not w.feasible:
         return TrialResult(False, world=w)
     cup = CupModel(w.radius_mm, np.random.default_rng(setup.cup_seed), physics)
     noise = np.random.default_rng(setup.noise_seed)
     ctl = make_controller(controller, **params)
-    hs = HapticSearch(ctl, source.angle, max_steps=steps_limit, seed=setup.ctrl_seed)
+    hs = HapticSearch(ctl, source.angle, max_steps=steps_limit, max_step_mm=step_cap_mm,
+                      seed=setup.ctrl_seed)
     source.begin(cup.tare_pa)
     x, y = w.start_xy
     yaw = w.start_yaw_deg
     path = [(x, y, yaw)]
     geom_sealed_seen = False
+    start_sealed: bool | None = None
     last_state = CupState.UNKNOWN
     while True:
         r = cup.read(w.surface, (x, y), yaw, noise)
+        if start_sealed is None:
+            start_sealed = bool(r.sealed)
         geom_sealed_seen |= r.sealed
         obs = source.observe(r)
         last_state = obs.state
         mv = hs.step(obs)
         if mv.done:
             return TrialResult(True, r.sealed, hs.steps, hs.travel_mm,
-                               None if r.sealed else "false_seal", path, w)
+                               None if r.sealed else "false_seal", path, w, start_sealed)
         if mv.failed:
             if geom_sealed_seen:
                 cause = "seal_missed"
             else:
                 cause = "steps_free" if last_state == CupState.FREE else "steps_contact"
-            return TrialResult(True, False, hs.steps, hs.travel_mm, cause, path, w)
+            return TrialResult(True, False, hs.steps, hs.travel_mm, cause, path, w,
+                               start_sealed)
         c, s = math.cos(math.radians(yaw)), math.sin(math.radians(yaw))
         x += c * mv.dx_mm - s * mv.dy_mm
         y += s * mv.dx_mm + c * mv.dy_mm
@@ -110,10 +123,12 @@ class Cell:
     method: str
     controller: str
     results: list[TrialResult]
+    step_mm: float | None = None  # the longest move of one step (mm); None: not stepped
 
     def summary(self) -> dict[str, Any]:
         feas = [r for r in self.results if r.feasible]
         sealed = [r for r in feas if r.sealed]
+        moved = [r for r in feas if not r.start_sealed]
         steps = np.array([r.steps for r in sealed], dtype=float)
         paths = np.array([r.path_mm for r in sealed], dtype=float)
         fails = Counter(r.cause for r in feas if not r.sealed and r.cause)
@@ -128,6 +143,11 @@ class Cell:
             "steps_p90": round(float(np.percentile(steps, 90)), 4) if steps.size else None,
             "path_mm_median": round(float(np.median(paths)), 4) if paths.size else None,
             "failures": dict(sorted(fails.items())),
+            "step_mm": None if self.step_mm is None else round(float(self.step_mm), 6),
+            "start_sealed": len(feas) - len(moved),
+            "sealed_unsealed_start": sum(1 for r in moved if r.sealed),
+            "seal_rate_unsealed_start": (round(sum(1 for r in moved if r.sealed) / len(moved), 6)
+                                         if moved else None),
         }
 
 
@@ -135,7 +155,8 @@ def run_benchmark(world_src: WorldSource, sources: list[DirectionSource],
                   controllers: list[str], params: dict[str, dict[str, Any]], trials: int,
                   steps_limit: int, seed: int,
                   progress: Callable[[int], None] | None = None,
-                  physics: PhysicsParams | None = None) -> list[Cell]:
+                  physics: PhysicsParams | None = None,
+                  step_cap_mm: float | None = None) -> list[Cell]:
     """Every (method, controller) cell over the same ``trials`` trial setups."""
     sets = setups(world_src, trials, seed)
     cells = []
@@ -143,10 +164,14 @@ def run_benchmark(world_src: WorldSource, sources: list[DirectionSource],
         for ctl in controllers:
             res = []
             for st in sets:
-                res.append(run_trial(st, src, ctl, params.get(ctl, {}), steps_limit, physics))
+                res.append(run_trial(st, src, ctl, params.get(ctl, {}), steps_limit, physics,
+                                     step_cap_mm))
                 if progress is not None:
                     progress(1)
-            cells.append(Cell(src.name, ctl, res))
+            probe = make_controller(ctl, **params.get(ctl, {}))
+            if step_cap_mm is not None:
+                probe.cap_step(step_cap_mm)
+            cells.append(Cell(src.name, ctl, res, probe.step_length()))
     return cells
 
 
@@ -182,9 +207,12 @@ def plot_trials(cells: list[Cell], per_cell: int = 4) -> list[tuple[World, Trial
     return out
 
 
-def format_table(cells: list[Cell]) -> str:
-    head = ("method", "controller", "trials", "infeasible", "sealed", "seal %", "steps med",
-            "steps p90", "path mm med", "failures")
+def format_table(cells: list[Cell], steps_word: str = "steps") -> str:
+    """One row per cell; ``seal %`` over the feasible trials, ``moved %`` over those that
+    do not start sealed (``start sld`` of them do)."""
+    head = ("method", "controller", "step mm", "trials", "infeasible", "start sld", "sealed",
+            "seal %", "moved %", f"{steps_word} med", f"{steps_word} p90", "path mm med",
+            "failures")
     rows = [head]
     for c in cells:
         s = c.summary()
@@ -192,11 +220,15 @@ def format_table(cells: list[Cell]) -> str:
         def f(v: Any, nd: int = 1) -> str:
             return "-" if v is None else f"{v:.{nd}f}"
 
-        rows.append((s["method"], s["controller"], str(s["trials"]), str(s["infeasible"]),
-                     str(s["sealed"]),
-                     "-" if s["seal_rate"] is None else f"{100 * s['seal_rate']:.1f}",
+        def pct(v: Any) -> str:
+            return "-" if v is None else f"{100 * v:.1f}"
+
+        rows.append((s["method"], s["controller"], f(s["step_mm"], 2), str(s["trials"]),
+                     str(s["infeasible"]), str(s["start_sealed"]), str(s["sealed"]),
+                     pct(s["seal_rate"]), pct(s["seal_rate_unsealed_start"]),
                      f(s["steps_median"]), f(s["steps_p90"]), f(s["path_mm_median"], 2),
                      " ".join(f"{k}={v}" for k, v in s["failures"].items()) or "-"))
     widths = [max(len(r[i]) for r in rows) for i in range(len(head))]
-    return "\n".join("  ".join(v.ljust(widths[i]) if i in (0, 1, 9) else v.rjust(widths[i])
+    left = (0, 1, len(head) - 1)
+    return "\n".join("  ".join(v.ljust(widths[i]) if i in left else v.rjust(widths[i])
                                for i, v in enumerate(r)).rstrip() for r in rows)
