@@ -32,6 +32,7 @@ def _dest(ctl: str, param: str) -> str:
 
 def register(sub: argparse._SubParsersAction) -> None:
     from smartcup.hil.launchers import add_device_arguments
+    from smartcup.search.continuous import CONTROLLERS as CONTINUOUS_CONTROLLERS
     from smartcup.search.controllers import CONTROLLERS
     from smartcup.search.methods import METHOD_NAMES
 
@@ -42,11 +43,18 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "WKT POLYGONs, one per line, mm (default: lab)")
     p.add_argument("--method", default="eq1,mlp", metavar="LIST",
                    help=f"comma list of {','.join(METHOD_NAMES)} (default: eq1,mlp)")
-    p.add_argument("--controller", default="plain,probe", metavar="LIST",
+    p.add_argument("--controller", default=None, metavar="LIST",
                    help=f"comma list of {','.join(CONTROLLERS)}, or 'help' "
-                   "(default: plain,probe)")
+                   "(default: plain,probe); with --timing continuous of "
+                   f"{','.join(CONTINUOUS_CONTROLLERS)} (default: all four)")
+    p.add_argument("--timing", choices=("discrete", "continuous"), default="discrete",
+                   help="discrete: up to --steps moves, one reading each (default); "
+                   "continuous: the lab's continuous protocol (50 Hz ticks, 10 mm/s, "
+                   "10 deg/s, 10 s, sensor 144 Hz averaged over 7 samples, sealed when "
+                   "the open mouth area < 1e-3 mm^2; docs/search.md)")
     p.add_argument("--trials", type=int, default=100, help="trials per cell (default: 100)")
-    p.add_argument("--steps", type=int, default=100, help="step limit per trial (default: 100)")
+    p.add_argument("--steps", type=int, default=None,
+                   help="step limit per trial (default: 100; discrete timing only)")
     p.add_argument("--step-mm", type=float, default=None, metavar="L",
                    help="cap every controller's move per step at L mm (its move-length "
                    "parameters lowered to L, every move clipped to L); the lab's script steps "
@@ -91,23 +99,37 @@ def _split(text: str, what: str) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from smartcup.search.continuous import CONTROLLERS as CONTINUOUS_CONTROLLERS
+    from smartcup.search.continuous import ContinuousParams
     from smartcup.search.controllers import CONTROLLERS, controllers_help, make_controller
     from smartcup.search.methods import METHOD_NAMES
 
-    if args.controller.strip() == "help":
+    if args.controller is not None and args.controller.strip() == "help":
         print(controllers_help())
         return 0
+    continuous = ContinuousParams() if args.timing == "continuous" else None
     methods = _split(args.method, "method")
-    controllers = _split(args.controller, "controller")
+    known = CONTINUOUS_CONTROLLERS if continuous is not None else CONTROLLERS
+    default_ctl = ",".join(CONTINUOUS_CONTROLLERS) if continuous is not None else "plain,probe"
+    controllers = _split(default_ctl if args.controller is None else args.controller,
+                         "controller")
     for m in methods:
         if m not in METHOD_NAMES:
             raise SmartcupError(f"unknown method {m!r} (known: {', '.join(METHOD_NAMES)})")
     for c in controllers:
-        if c not in CONTROLLERS:
+        if c not in known:
+            if continuous is not None:
+                raise SmartcupError(f"unknown continuous controller {c!r} (known: "
+                                    f"{', '.join(known)})")
             raise SmartcupError(f"unknown controller {c!r} (known: {', '.join(CONTROLLERS)}; "
                                 "--controller help lists them)")
     if args.trials < 1:
         raise SmartcupError("--trials must be >= 1")
+    if continuous is not None and (args.steps is not None or args.step_mm is not None):
+        raise SmartcupError("--steps and --step-mm apply to --timing discrete (the continuous "
+                            "protocol lasts 10 s at 10 mm/s)")
+    if args.steps is None:
+        args.steps = 100
     if args.steps < 1:
         raise SmartcupError("--steps must be >= 1")
     if not (args.radius_mm > 0 and args.radius_mm < 1000):
@@ -129,21 +151,25 @@ def run(args: argparse.Namespace) -> int:
         raise SmartcupError(f"method {device[0]} needs --board B or --port URL")
     if (args.board or args.port) and not device:
         raise SmartcupError("--board/--port apply to the device methods only")
-    # the anchor: the lab's plain controller with eq. 1, always measured
+    # the anchor: the lab's plain (continuous: greedy) controller with eq. 1, always measured
     if "eq1" not in methods:
         methods.insert(0, "eq1")
-    if "plain" not in controllers:
-        controllers.insert(0, "plain")
+    anchor_ctl = "greedy" if continuous is not None else "plain"
+    if anchor_ctl not in controllers:
+        controllers.insert(0, anchor_ctl)
     params: dict[str, dict[str, Any]] = {}
     for name, cls in CONTROLLERS.items():
         for param, _d, _h in cls.params():
             v = getattr(args, _dest(name, param))
             if v is not None:
+                if continuous is not None:
+                    raise SmartcupError(f"{_opt(name, param)}: controller parameters apply "
+                                        "to --timing discrete")
                 if name not in controllers:
                     raise SmartcupError(f"{_opt(name, param)} given but controller {name} "
                                         "is not run")
                 params.setdefault(name, {})[param] = v
-    for c in controllers:
+    for c in controllers if continuous is None else ():
         ctl = make_controller(c, **params.get(c, {}))
         if args.step_mm is not None:
             ctl.cap_step(args.step_mm)
@@ -172,13 +198,20 @@ def run(args: argparse.Namespace) -> int:
                                   args.steps, args.seed, progress=bar.update,
                                   physics=PhysicsParams(sealed_vacuum_pa=args.sealed_vacuum_pa,
                                                         cup_seed=cup_seed, ideal_cup=ideal),
-                                  step_cap_mm=args.step_mm)
+                                  step_cap_mm=args.step_mm, continuous=continuous)
     finally:
         close_sources(sources)
-    print(f"world {args.world}, radius {args.radius_mm:g} mm, {args.steps} steps, "
+    if continuous is None:
+        limit = f"{args.steps} steps"
+    else:
+        c = continuous
+        limit = (f"continuous: {c.control_hz:g} Hz ticks, {c.speed_mm_s:g} mm/s, "
+                 f"{c.yaw_rate_deg_s:g} deg/s, {c.duration_s:g} s, sensor {c.sensor_hz:g} Hz "
+                 f"mean of {c.moving_average}, sealed below {c.success_open_mm2:g} mm^2 open")
+    print(f"world {args.world}, radius {args.radius_mm:g} mm, {limit}, "
           f"seed {args.seed}, model {model_path}, cup {_cup_label(args.cup)}"
           + ("" if args.step_mm is None else f", steps capped at {args.step_mm:g} mm"))
-    print(format_table(cells))
+    print(format_table(cells, "steps" if continuous is None else "ticks"))
     agreement = device_agreement(cells)
     for a in agreement:
         print(f"{a['device']} vs {a['reference']} ({a['controller']}): {a['identical']} of "
@@ -189,6 +222,10 @@ def run(args: argparse.Namespace) -> int:
         doc = {"world": args.world, "radius_mm": args.radius_mm, "steps_limit": args.steps,
                "seed": args.seed, "cells": [c.summary() for c in cells],
                "cup": args.cup, "step_cap_mm": args.step_mm}
+        if continuous is not None:
+            doc["steps_limit"] = continuous.ticks
+            doc["timing"] = "continuous"
+            doc["continuous"] = continuous.as_dict()
         if agreement:
             doc["device_agreement"] = agreement
         atomic_write_bytes(args.json, (json.dumps(doc, indent=2) + "\n").encode())

@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from smartcup.cupstate import CupState
+from smartcup.search.continuous import ContinuousParams, run_continuous_trial
 from smartcup.search.controllers import HapticSearch, make_controller
 from smartcup.search.methods import DirectionSource
 from smartcup.search.physics import CupModel, PhysicsParams
@@ -156,18 +157,27 @@ def run_benchmark(world_src: WorldSource, sources: list[DirectionSource],
                   steps_limit: int, seed: int,
                   progress: Callable[[int], None] | None = None,
                   physics: PhysicsParams | None = None,
-                  step_cap_mm: float | None = None) -> list[Cell]:
-    """Every (method, controller) cell over the same ``trials`` trial setups."""
+                  step_cap_mm: float | None = None,
+                  continuous: ContinuousParams | None = None) -> list[Cell]:
+    """Every (method, controller) cell over the same ``trials`` trial setups; with
+    ``continuous`` the lab's continuous protocol (:mod:`smartcup.search.continuous`, its
+    controllers, ``steps_limit`` unused) instead of the discrete steps."""
     sets = setups(world_src, trials, seed)
     cells = []
     for src in sources:
         for ctl in controllers:
             res = []
             for st in sets:
-                res.append(run_trial(st, src, ctl, params.get(ctl, {}), steps_limit, physics,
-                                     step_cap_mm))
+                if continuous is not None:
+                    res.append(run_continuous_trial(st, src, ctl, physics, continuous))
+                else:
+                    res.append(run_trial(st, src, ctl, params.get(ctl, {}), steps_limit,
+                                         physics, step_cap_mm))
                 if progress is not None:
                     progress(1)
+            if continuous is not None:
+                cells.append(Cell(src.name, ctl, res, continuous.step_mm))
+                continue
             probe = make_controller(ctl, **params.get(ctl, {}))
             if step_cap_mm is not None:
                 probe.cap_step(step_cap_mm)
