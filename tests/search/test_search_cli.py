@@ -7,10 +7,10 @@ import json
 import pytest
 
 CELL_KEYS = {"method", "controller", "trials", "infeasible", "sealed", "seal_rate",
-             "steps_median", "steps_p90", "path_mm_median", "failures", "step_mm",
+             "steps_median", "steps_p90", "path_mm_median", "failures", "cup", "step_mm",
              "start_sealed", "sealed_unsealed_start", "seal_rate_unsealed_start"}
 #: The keys a cell had before the step length and the start-sealed count were added.
-OLD_CELL_KEYS = CELL_KEYS - {"step_mm", "start_sealed", "sealed_unsealed_start",
+OLD_CELL_KEYS = CELL_KEYS - {"cup", "step_mm", "start_sealed", "sealed_unsealed_start",
                              "seal_rate_unsealed_start"}
 
 
@@ -30,7 +30,7 @@ def test_json_schema_and_the_anchor_cell(run_cli, tmp_path):
     steps = {"plain": 0.5, "probe": 1.0}
     for c in doc["cells"]:
         assert set(c) == CELL_KEYS
-        assert c["step_mm"] == steps[c["controller"]]
+        assert c["step_mm"] == steps[c["controller"]] and c["cup"] == "0"
         assert c["start_sealed"] == 0  # an edge start always leaves a lip exposed
         assert c["sealed_unsealed_start"] == c["sealed"]
         assert c["trials"] == 6 and c["infeasible"] == 0
@@ -69,6 +69,7 @@ def test_default_runs_keep_every_number_of_before(run_cli, tmp_path, repo_root, 
     doc = json.loads(out.read_text())
     assert (doc.pop("cup"), doc.pop("step_cap_mm")) == (
         "ideal" if "ideal" in args else "0", None)
+    assert {c["cup"] for c in doc["cells"]} == {"ideal" if "ideal" in args else "0"}
     doc["cells"] = [{k: v for k, v in c.items() if k in OLD_CELL_KEYS} for c in doc["cells"]]
     want = (repo_root / "tests" / "search" / "golden" / golden).read_bytes()
     assert (json.dumps(doc, indent=2) + "\n").encode() == want

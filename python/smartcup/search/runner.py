@@ -125,6 +125,7 @@ class Cell:
     controller: str
     results: list[TrialResult]
     step_mm: float | None = None  # the longest move of one step (mm); None: not stepped
+    cup: str | None = None  # the simulated cup: a sweep seed, "random" or "ideal"
 
     def summary(self) -> dict[str, Any]:
         feas = [r for r in self.results if r.feasible]
@@ -144,6 +145,7 @@ class Cell:
             "steps_p90": round(float(np.percentile(steps, 90)), 4) if steps.size else None,
             "path_mm_median": round(float(np.median(paths)), 4) if paths.size else None,
             "failures": dict(sorted(fails.items())),
+            "cup": self.cup,
             "step_mm": None if self.step_mm is None else round(float(self.step_mm), 6),
             "start_sealed": len(feas) - len(moved),
             "sealed_unsealed_start": sum(1 for r in moved if r.sealed),
@@ -163,6 +165,7 @@ def run_benchmark(world_src: WorldSource, sources: list[DirectionSource],
     ``continuous`` the lab's continuous protocol (:mod:`smartcup.search.continuous`, its
     controllers, ``steps_limit`` unused) instead of the discrete steps."""
     sets = setups(world_src, trials, seed)
+    cup = cup_label(physics)
     cells = []
     for src in sources:
         for ctl in controllers:
@@ -176,13 +179,21 @@ def run_benchmark(world_src: WorldSource, sources: list[DirectionSource],
                 if progress is not None:
                     progress(1)
             if continuous is not None:
-                cells.append(Cell(src.name, ctl, res, continuous.step_mm))
+                cells.append(Cell(src.name, ctl, res, continuous.step_mm, cup))
                 continue
             probe = make_controller(ctl, **params.get(ctl, {}))
             if step_cap_mm is not None:
                 probe.cap_step(step_cap_mm)
-            cells.append(Cell(src.name, ctl, res, probe.step_length()))
+            cells.append(Cell(src.name, ctl, res, probe.step_length(), cup))
     return cells
+
+
+def cup_label(physics: PhysicsParams | None) -> str:
+    """The cup of ``physics`` as ``--cup`` names it: ``ideal``, ``random`` or the seed."""
+    p = physics or PhysicsParams()
+    if p.ideal_cup:
+        return "ideal"
+    return "random" if p.cup_seed is None else str(p.cup_seed)
 
 
 #: The integer method each device method must equal step for step.
