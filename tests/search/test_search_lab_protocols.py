@@ -193,6 +193,14 @@ def test_continuous_cli_cells_and_json(run_cli, tmp_path):
     assert "ticks med" in stdout and "continuous: 50 Hz ticks" in stdout
 
 
+def test_continuous_controller_help(run_cli):
+    code, out, _ = run_cli("search", "--timing", "continuous", "--controller", "help")
+    assert code == 0
+    for name in ("greedy", "yaw", "momentum", "yaw_momentum"):
+        assert f"\n{name}: the lab's" in out
+    assert "--plain-step-mm" not in out
+
+
 @pytest.mark.parametrize("args,msg", [
     (("--controller", "plain"), "unknown continuous controller 'plain'"),
     (("--steps", "50"), "apply to --timing discrete"),

@@ -105,7 +105,12 @@ def run(args: argparse.Namespace) -> int:
     from smartcup.search.methods import METHOD_NAMES
 
     if args.controller is not None and args.controller.strip() == "help":
-        print(controllers_help())
+        if args.timing == "continuous":
+            from smartcup.search.continuous import controllers_help as continuous_help
+
+            print(continuous_help())
+        else:
+            print(controllers_help())
         return 0
     continuous = ContinuousParams() if args.timing == "continuous" else None
     methods = _split(args.method, "method")

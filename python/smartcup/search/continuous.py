@@ -97,6 +97,7 @@ class Heuristic:
     """One of the lab's continuous heuristics: :meth:`act` once per control tick."""
 
     NAME: ClassVar[str] = ""
+    HELP: ClassVar[str] = ""
     MOMENTUM: ClassVar[bool] = False
     YAW: ClassVar[bool] = False
 
@@ -123,20 +124,24 @@ class Heuristic:
 
 class Greedy(Heuristic):
     NAME = "greedy"
+    HELP = "the lab's: full speed along the direction"
 
 
 class Yaw(Heuristic):
     NAME = "yaw"
+    HELP = "the lab's: greedy, turning at the full yaw rate"
     YAW = True
 
 
 class Momentum(Heuristic):
     NAME = "momentum"
+    HELP = "the lab's: the greedy velocity through a first-order filter (tau)"
     MOMENTUM = True
 
 
 class YawMomentum(Heuristic):
     NAME = "yaw_momentum"
+    HELP = "the lab's: momentum, turning at the full yaw rate"
     MOMENTUM = True
     YAW = True
 
@@ -144,6 +149,13 @@ class YawMomentum(Heuristic):
 CONTROLLERS: dict[str, type[Heuristic]] = {
     c.NAME: c for c in (Greedy, Yaw, Momentum, YawMomentum)}
 DEFAULT_CONTROLLERS = tuple(CONTROLLERS)
+
+
+def controllers_help(params: ContinuousParams | None = None) -> str:
+    p = params or ContinuousParams()
+    head = (f"continuous controllers ({p.control_hz:g} Hz ticks, {p.speed_mm_s:g} mm/s, "
+            f"{p.yaw_rate_deg_s:g} deg/s, tau {p.tau_s:g} s; no parameters):")
+    return "\n".join([head] + [f"{n}: {c.HELP}" for n, c in CONTROLLERS.items()])
 
 
 def make_heuristic(name: str, params: ContinuousParams | None = None) -> Heuristic:
