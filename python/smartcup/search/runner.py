@@ -181,10 +181,10 @@ def run_benchmark(world_src: WorldSource, sources: list[DirectionSource],
             if continuous is not None:
                 cells.append(Cell(src.name, ctl, res, continuous.step_mm, cup))
                 continue
-            probe = make_controller(ctl, **params.get(ctl, {}))
+            bound = make_controller(ctl, **params.get(ctl, {}))
             if step_cap_mm is not None:
-                probe.cap_step(step_cap_mm)
-            cells.append(Cell(src.name, ctl, res, probe.step_length(), cup))
+                bound.cap_step(step_cap_mm)
+            cells.append(Cell(src.name, ctl, res, bound.step_length(), cup))
     return cells
 
 
