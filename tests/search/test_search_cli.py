@@ -9,8 +9,9 @@ import pytest
 CELL_KEYS = {"method", "controller", "trials", "infeasible", "sealed", "seal_rate",
              "steps_median", "steps_p90", "path_mm_median", "failures", "cup", "step_mm",
              "start_sealed", "sealed_unsealed_start", "seal_rate_unsealed_start"}
-#: The keys a cell had before the step length and the start-sealed count were added.
-OLD_CELL_KEYS = CELL_KEYS - {"cup", "step_mm", "start_sealed", "sealed_unsealed_start",
+#: The keys the golden files hold: a cell's counts and statistics (cup, step length and
+#: the start-sealed counts are checked apart).
+GOLDEN_CELL_KEYS = CELL_KEYS - {"cup", "step_mm", "start_sealed", "sealed_unsealed_start",
                              "seal_rate_unsealed_start"}
 
 
@@ -61,16 +62,16 @@ def test_same_seed_same_json_other_seed_differs(run_cli, tmp_path):
                                       "plain,probe", "--cup", "ideal", "--trials", "6",
                                       "--steps", "40", "--seed", "5")),
 ])
-def test_default_runs_keep_every_number_of_before(run_cli, tmp_path, repo_root, golden, args):
-    """The JSON of runs without --step-mm, written before the step length and the
-    start-sealed count were added: those keys removed, the file is byte-identical."""
+def test_default_runs_equal_their_golden_files(run_cli, tmp_path, repo_root, golden, args):
+    """Runs without --step-mm: with the cup, the step length and the start-sealed counts
+    taken out, the JSON equals the golden file byte for byte."""
     out = tmp_path / "s.json"
     assert run_cli("search", *args, "--json", out)[0] == 0
     doc = json.loads(out.read_text())
     assert (doc.pop("cup"), doc.pop("step_cap_mm")) == (
         "ideal" if "ideal" in args else "0", None)
     assert {c["cup"] for c in doc["cells"]} == {"ideal" if "ideal" in args else "0"}
-    doc["cells"] = [{k: v for k, v in c.items() if k in OLD_CELL_KEYS} for c in doc["cells"]]
+    doc["cells"] = [{k: v for k, v in c.items() if k in GOLDEN_CELL_KEYS} for c in doc["cells"]]
     want = (repo_root / "tests" / "search" / "golden" / golden).read_bytes()
     assert (json.dumps(doc, indent=2) + "\n").encode() == want
 
