@@ -50,7 +50,7 @@ METHODS: dict[str, tuple[str, str]] = {
     "device_eq1": ("device", "eq1"),
     "lab": ("lab", "eq1"),
 }
-"""Method name -> (predictor name, output)."""
+"""Method name -> (predictor name, output); ``lab`` is no predictor but the lab's rule."""
 METHOD_NAMES = tuple(METHODS)
 
 
