@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -31,6 +32,7 @@ def _dest(ctl: str, param: str) -> str:
 
 def register(sub: argparse._SubParsersAction) -> None:
     from smartcup.hil.launchers import add_device_arguments
+    from smartcup.search.continuous import CONTROLLERS as CONTINUOUS_CONTROLLERS
     from smartcup.search.controllers import CONTROLLERS
     from smartcup.search.methods import METHOD_NAMES
 
@@ -41,11 +43,22 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "WKT POLYGONs, one per line, mm (default: lab)")
     p.add_argument("--method", default="eq1,mlp", metavar="LIST",
                    help=f"comma list of {','.join(METHOD_NAMES)} (default: eq1,mlp)")
-    p.add_argument("--controller", default="plain,probe", metavar="LIST",
+    p.add_argument("--controller", default=None, metavar="LIST",
                    help=f"comma list of {','.join(CONTROLLERS)}, or 'help' "
-                   "(default: plain,probe)")
+                   "(default: plain,probe); with --timing continuous of "
+                   f"{','.join(CONTINUOUS_CONTROLLERS)} (default: all four)")
+    p.add_argument("--timing", choices=("discrete", "continuous"), default="discrete",
+                   help="discrete: up to --steps moves, one reading each (default); "
+                   "continuous: the lab's continuous protocol (50 Hz ticks, 10 mm/s, "
+                   "10 deg/s, 10 s, sensor 144 Hz averaged over 7 samples, sealed when "
+                   "the open mouth area < 1e-3 mm^2; docs/search.md)")
     p.add_argument("--trials", type=int, default=100, help="trials per cell (default: 100)")
-    p.add_argument("--steps", type=int, default=100, help="step limit per trial (default: 100)")
+    p.add_argument("--steps", type=int, default=None,
+                   help="step limit per trial (default: 100; discrete timing only)")
+    p.add_argument("--step-mm", type=float, default=None, metavar="L",
+                   help="cap every controller's move per step at L mm (its move-length "
+                   "parameters lowered to L, every move clipped to L); the lab's script steps "
+                   "0.5 mm (default: each controller's own)")
     p.add_argument("--radius-mm", type=float, default=5.0,
                    help="cup radius in mm (default: 5, the lab's)")
     p.add_argument("--seed", type=seed_type, default=0, help="seed (default: 0)")
@@ -96,29 +109,50 @@ def _split(text: str, what: str) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from smartcup.search.continuous import CONTROLLERS as CONTINUOUS_CONTROLLERS
+    from smartcup.search.continuous import ContinuousParams
     from smartcup.search.controllers import CONTROLLERS, controllers_help, make_controller
     from smartcup.search.methods import METHOD_NAMES
 
-    if args.controller.strip() == "help":
-        print(controllers_help())
+    if args.controller is not None and args.controller.strip() == "help":
+        if args.timing == "continuous":
+            from smartcup.search.continuous import controllers_help as continuous_help
+
+            print(continuous_help())
+        else:
+            print(controllers_help())
         return 0
+    continuous = ContinuousParams() if args.timing == "continuous" else None
     methods = _split(args.method, "method")
-    controllers = _split(args.controller, "controller")
+    known = CONTINUOUS_CONTROLLERS if continuous is not None else CONTROLLERS
+    default_ctl = ",".join(CONTINUOUS_CONTROLLERS) if continuous is not None else "plain,probe"
+    controllers = _split(default_ctl if args.controller is None else args.controller,
+                         "controller")
     for m in methods:
         if m not in METHOD_NAMES:
             raise SmartcupError(f"unknown method {m!r} (known: {', '.join(METHOD_NAMES)})")
     for c in controllers:
-        if c not in CONTROLLERS:
+        if c not in known:
+            if continuous is not None:
+                raise SmartcupError(f"unknown continuous controller {c!r} (known: "
+                                    f"{', '.join(known)})")
             raise SmartcupError(f"unknown controller {c!r} (known: {', '.join(CONTROLLERS)}; "
                                 "--controller help lists them)")
     if args.trials < 1:
         raise SmartcupError("--trials must be >= 1")
+    if continuous is not None and (args.steps is not None or args.step_mm is not None):
+        raise SmartcupError("--steps and --step-mm apply to --timing discrete (the continuous "
+                            "protocol lasts 10 s at 10 mm/s)")
+    if args.steps is None:
+        args.steps = 100
     if args.steps < 1:
         raise SmartcupError("--steps must be >= 1")
     if not (args.radius_mm > 0 and args.radius_mm < 1000):
         raise SmartcupError("--radius-mm must be in (0, 1000)")
     if not args.sealed_vacuum_pa > 0:
         raise SmartcupError("--sealed-vacuum-pa must be > 0")
+    if args.step_mm is not None and not (math.isfinite(args.step_mm) and args.step_mm > 0):
+        raise SmartcupError("--step-mm must be a number > 0")
     ideal = args.cup == "ideal"
     if args.cup in ("random", "ideal"):
         cup_seed = None
@@ -132,24 +166,30 @@ def run(args: argparse.Namespace) -> int:
         raise SmartcupError(f"method {device[0]} needs --board B or --port URL")
     if (args.board or args.port) and not device:
         raise SmartcupError("--board/--port apply to the device methods only")
-    # the anchor: the lab's plain controller with eq. 1, always measured
+    # the anchor: the lab's plain (continuous: greedy) controller with eq. 1, always measured
     if "eq1" not in methods:
         methods.insert(0, "eq1")
-    if "plain" not in controllers:
-        controllers.insert(0, "plain")
+    anchor_ctl = "greedy" if continuous is not None else "plain"
+    if anchor_ctl not in controllers:
+        controllers.insert(0, anchor_ctl)
     params: dict[str, dict[str, Any]] = {}
     for name, cls in CONTROLLERS.items():
         for param, _d, _h in cls.params():
             v = getattr(args, _dest(name, param))
             if v is not None:
+                if continuous is not None:
+                    raise SmartcupError(f"{_opt(name, param)}: controller parameters apply "
+                                        "to --timing discrete")
                 if name not in controllers:
                     raise SmartcupError(f"{_opt(name, param)} given but controller {name} "
                                         "is not run")
                 params.setdefault(name, {})[param] = v
-    for c in controllers:
+    for c in controllers if continuous is None else ():
         ctl = make_controller(c, **params.get(c, {}))
-        if ctl.max_travel_per_step() > 1.0 + 1e-9:
-            print(f"# note: {c} may travel {ctl.max_travel_per_step():.3g} mm per step "
+        if args.step_mm is not None:
+            ctl.cap_step(args.step_mm)
+        if ctl.step_length() > 1.0 + 1e-9:
+            print(f"# note: {c} may travel {ctl.step_length():.3g} mm per step "
                   "(more than the benchmark's 1 mm)", file=sys.stderr)
 
     from smartcup.search.worlds import WorldSource
@@ -174,13 +214,22 @@ def run(args: argparse.Namespace) -> int:
                                   args.steps, args.seed, progress=bar.update,
                                   physics=PhysicsParams(sealed_vacuum_pa=args.sealed_vacuum_pa,
                                                         cup_seed=cup_seed, ideal_cup=ideal,
-                                                        n_chambers=n_ch))
+                                                        n_chambers=n_ch),
+                                  step_cap_mm=args.step_mm, continuous=continuous)
     finally:
         close_sources(sources)
-    print(f"world {args.world}, radius {args.radius_mm:g} mm, {args.steps} steps, "
-          f"seed {args.seed}, model {model_path}"
-          + ("" if n_ch == 4 else f", {n_ch} chambers"))
-    print(format_table(cells))
+    if continuous is None:
+        limit = f"{args.steps} steps"
+    else:
+        c = continuous
+        limit = (f"continuous: {c.control_hz:g} Hz ticks, {c.speed_mm_s:g} mm/s, "
+                 f"{c.yaw_rate_deg_s:g} deg/s, {c.duration_s:g} s, sensor {c.sensor_hz:g} Hz "
+                 f"mean of {c.moving_average}, sealed below {c.success_open_mm2:g} mm^2 open")
+    print(f"world {args.world}, radius {args.radius_mm:g} mm, {limit}, "
+          f"seed {args.seed}, model {model_path}, cup {_cup_label(args.cup)}"
+          + ("" if n_ch == 4 else f", {n_ch} chambers")
+          + ("" if args.step_mm is None else f", steps capped at {args.step_mm:g} mm"))
+    print(format_table(cells, "steps" if continuous is None else "ticks"))
     agreement = device_agreement(cells)
     for a in agreement:
         print(f"{a['device']} vs {a['reference']} ({a['controller']}): {a['identical']} of "
@@ -189,9 +238,14 @@ def run(args: argparse.Namespace) -> int:
         from smartcup.model.modelfile import atomic_write_bytes
 
         doc = {"world": args.world, "radius_mm": args.radius_mm, "steps_limit": args.steps,
-               "seed": args.seed, "cells": [c.summary() for c in cells]}
+               "seed": args.seed, "cells": [c.summary() for c in cells],
+               "cup": args.cup, "step_cap_mm": args.step_mm}
         if n_ch != 4:
             doc["chambers"] = n_ch
+        if continuous is not None:
+            doc["steps_limit"] = continuous.ticks
+            doc["timing"] = "continuous"
+            doc["continuous"] = continuous.as_dict()
         if agreement:
             doc["device_agreement"] = agreement
         atomic_write_bytes(args.json, (json.dumps(doc, indent=2) + "\n").encode())
@@ -207,6 +261,14 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cup_label(cup: str) -> str:
+    if cup == "ideal":
+        return "ideal (the lab's: equal gains, no wall errors or offsets)"
+    if cup == "random":
+        return "random (a fresh simulated cup per trial)"
+    return f"{cup} (the simulated cup of 'smartcup simulate --seed {cup}')"
+
+
 def _load_model(path: str | None, n_chambers: int = 4,
                 methods: list[str] | None = None) -> tuple[Any, str]:
     """The model file (default: the committed search model; for 3 or 6 chambers the
@@ -214,11 +276,12 @@ def _load_model(path: str | None, n_chambers: int = 4,
     method runs the MLP."""
     from smartcup.model.modelfile import load_model
     from smartcup.paths import data_dir, search_model_path
+    from smartcup.search.methods import METHODS
 
     if path is None and n_chambers != 4:
         cand = data_dir() / f"cups{n_chambers}_model.json"
         if not cand.exists():
-            if any("eq1" not in m for m in methods or []):
+            if any(METHODS[m][1] == "mlp" for m in methods or []):
                 raise SmartcupError(f"--chambers {n_chambers}: no committed model of "
                                     f"{n_chambers} inputs; pass --model PATH (e.g. from "
                                     f"'smartcup train --task search --chambers "
@@ -227,7 +290,7 @@ def _load_model(path: str | None, n_chambers: int = 4,
         path = str(cand)
     p = path or str(search_model_path())
     model = load_model(p)
-    mlp = [m for m in methods or [] if "eq1" not in m]
+    mlp = [m for m in methods or [] if METHODS[m][1] == "mlp"]
     if mlp and model.inputs != n_chambers:
         raise SmartcupError(f"{p}: the model has {model.inputs} inputs; method {mlp[0]} "
                             f"on a {n_chambers}-chamber cup needs {n_chambers}")
