@@ -193,8 +193,13 @@ class FloatSession(Session):
         from smartcup.model.eq1 import predict_eq1_deg
         from smartcup.model.modelfile import add_body_offset
 
-        check_chambers(gauge_pa, self.model.n_chambers)
         out = Outputs()
+        if self.model is None:  # eq. 1 alone: the cup of the gauge rows, no body offset
+            if "mlp" in outputs:
+                raise SmartcupError("the float MLP needs a model")
+            out.eq1_deg = predict_eq1_deg(gauge_pa, deadband_pa)
+            return out
+        check_chambers(gauge_pa, self.model.n_chambers)
         if "eq1" in outputs:
             out.eq1_deg = add_body_offset(self.model, predict_eq1_deg(gauge_pa, deadband_pa))
         if "mlp" in outputs:
