@@ -150,8 +150,11 @@ def _build_dir(model: MLPModel | None, compiler: str, opt: str, mutants: Sequenc
     (concurrent runs share the cache); the header dir holds the model's rendered header,
     rewritten only when it changes (so make rebuilds only then)."""
     header = header_text(model) if model is not None else None
-    key = hashlib.sha256("\0".join([header or "default", compiler, opt, *mutants, "|",
-                                    *roots]).encode()).hexdigest()[:16]
+    # keyed by the firmware tree too: make tracks time stamps, not which tree's sources
+    # and committed header a shared build directory last saw
+    committed = (firmware_dir() / "include" / "smartcup_model.h").read_text()
+    key = hashlib.sha256("\0".join([header or committed, str(firmware_dir()), compiler, opt,
+                                    *mutants, "|", *roots]).encode()).hexdigest()[:16]
     base = cache_dir() / "xtensa" / key
     inc = base / "include"
     inc.mkdir(parents=True, exist_ok=True)
