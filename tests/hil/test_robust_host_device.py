@@ -138,7 +138,7 @@ def test_a_header_with_another_format_version_does_not_build(tmp_path: Path) -> 
     from smartcup.hil import ccore as host
 
     text = (firmware_dir() / "include" / "smartcup_model.h").read_text()
-    bad = text.replace("#define SC_MODEL_FORMAT_VERSION 1", "#define SC_MODEL_FORMAT_VERSION 2")
+    bad = text.replace("#define SC_MODEL_FORMAT_VERSION 1", "#define SC_MODEL_FORMAT_VERSION 3")
     assert bad != text
     (tmp_path / "smartcup_model.h").write_text(bad)
     with pytest.raises(SmartcupError) as e:

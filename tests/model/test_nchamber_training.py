@@ -51,8 +51,9 @@ def test_chamber_counts_must_agree(tmp_path):
     ds6 = sweep(6)
     with pytest.raises(SmartcupError, match=r"s6.csv: 6 chambers, but the model takes 3 inputs"):
         evaluate_model(m3, ds6, ["model_based", "mlp"])
-    rep = evaluate_model(m3, ds6, ["model_based"])  # eq. 1 runs on any count
-    assert np.isfinite(rep.runs[0].rmse["model_based"])
+    # eq. 1 is the model's too (its body offset): the same one-line refusal
+    with pytest.raises(SmartcupError, match=r"the model has 3 chambers, the gauge pressures 6"):
+        evaluate_model(m3, ds6, ["model_based"])
     with pytest.raises(SmartcupError, match=r"the base model has 3 inputs; s6.csv has 6"):
         fit(ds6, TrainConfig(seed=0, **FAST), init=m3)
     with pytest.raises(SmartcupError, match=r"cannot mix s3.csv \(3 chambers\) with s6.csv"):

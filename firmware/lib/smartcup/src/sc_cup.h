@@ -25,7 +25,8 @@
 #error "include smartcup_model.h before sc_cup.h"
 #endif
 
-#if !defined(SC_MODEL_N_CHAMBERS) && defined(SC_MODEL_FORMAT_VERSION) && SC_MODEL_FORMAT_VERSION >= 2
+#if !defined(SC_MODEL_N_CHAMBERS) && defined(SC_MODEL_FORMAT_VERSION) && \
+    SC_MODEL_FORMAT_VERSION == SC_FORMAT_VERSION_CHAMBERS
 #error "smartcup_model.h: a format-2 header without its cup macros (SC_MODEL_N_CHAMBERS ...)"
 #endif
 #ifndef SC_MODEL_N_CHAMBERS
