@@ -35,17 +35,20 @@ def codegen_dir() -> Path:
 
 
 def data_dir() -> Path:
-    """Data shipped with the package (the committed default model)."""
+    """Data shipped with the package (the committed models)."""
     return PACKAGE_DIR / "data"
 
 
 def default_model_path() -> Path:
+    """The 4-chamber default: trained on many simulated cups and on search readings
+    (docs/calibration.md, "The default model"); the firmware's committed header."""
     return data_dir() / "default_model.json"
 
 
-def search_model_path() -> Path:
-    """The MLP trained for haptic search (``smartcup train --task search``)."""
-    return data_dir() / "search_model.json"
+def paper_model_path() -> Path:
+    """The paper's reproduction: the MLP trained on the default simulated sweep
+    (``smartcup simulate --seed 0``); reproduces the paper's table (docs/usage.md)."""
+    return data_dir() / "paper_model.json"
 
 
 def cache_dir() -> Path:

@@ -10,7 +10,7 @@ import pytest
 
 from smartcup.cupstate import CupState
 from smartcup.model.modelfile import load_model
-from smartcup.paths import search_model_path
+from smartcup.paths import default_model_path
 from smartcup.search.methods import close_sources, make_sources
 from smartcup.search.physics import CupModel
 from smartcup.search.runner import run_trial, setups
@@ -35,7 +35,7 @@ def _sum_vac_pa(r) -> float:
 
 
 def test_int_path_agrees_with_the_float_path():
-    model = load_model(search_model_path())
+    model = load_model(default_model_path())
     fe, fm, ie, im = make_sources(["eq1", "mlp", "eq1_int", "mlp_int"], model)
     n_contact = 0
     mlp_err = []
@@ -63,7 +63,7 @@ def test_int_path_agrees_with_the_float_path():
             assert e <= math.degrees(0.08 / v) + 0.0125
         mlp_err.append(abs((b.mlp_deg - d.mlp_deg + 180.0) % 360.0 - 180.0))
     assert n_contact > 50
-    # Measured with the search model on these readings: median 1.0 deg, RMS 2.7 deg, max
+    # Measured with the default model on these readings: median 1.0 deg, RMS 2.7 deg, max
     # 11 deg (readings where the head's (cos, sin) vector is short, so that a rounding
     # step turns the angle a lot: ambiguous directions, e.g. over a hole). Wider than
     # the 0.1 deg of the default model on its sweep (docs/search.md, "Known limits");
@@ -77,7 +77,7 @@ def test_int_path_agrees_with_the_float_path():
 def test_device_gives_the_int_methods_trajectories_step_for_step():
     from smartcup.hil.launchers import launch, model_header_dir
 
-    path = search_model_path()
+    path = default_model_path()
     model = load_model(path)
     with launch("emu-arm", model_header_dir=model_header_dir(path)) as eb:
         srcs = make_sources(["mlp_int", "device", "eq1_int", "device_eq1"], model,

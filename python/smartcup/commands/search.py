@@ -50,17 +50,18 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="cup radius in mm (default: 5, the lab's)")
     p.add_argument("--seed", type=seed_type, default=0, help="seed (default: 0)")
     p.add_argument("--model", default=None, metavar="PATH",
-                   help="MLP model file (default: the committed search model)")
+                   help="MLP model file (default: the committed default model)")
     add_device_arguments(p, "search with", board_help="device methods: boot this emulated "
                          "board", port_help="device methods: an emulated board already "
                          "running at URL")
     p.add_argument("--sealed-vacuum-pa", type=float, default=30000.0,
                    help="vacuum of a sealed cup (default: 30000 Pa)")
-    p.add_argument("--cup", default="0", metavar="SEED|random|ideal",
+    p.add_argument("--cup", default="0", metavar="SEED|cups:SEED|random|ideal",
                    help="the simulated cup: that of 'smartcup simulate --seed SEED' (default: "
-                   "0, the cup the committed models were trained on), 'random' (a fresh "
-                   "cup per trial) or 'ideal' (equal gains, no wall errors or offsets: the "
-                   "lab's simulated cup)")
+                   "0, the cup the committed models were trained on), 'cups:SEED' that of "
+                   "'smartcup simulate --cups 1 --seed SEED' (record --sim-cup SEED; 4 "
+                   "chambers), 'random' (a fresh cup per trial) or 'ideal' (equal gains, no "
+                   "wall errors or offsets: the lab's simulated cup)")
     p.add_argument("--chambers", type=_chambers_type, default=4, metavar="N",
                    help="chambers of the simulated cup, 3..8 (default: 4); the MLP methods "
                    "need a model of N inputs (default for 3 and 6: the committed cups model "
@@ -120,8 +121,19 @@ def run(args: argparse.Namespace) -> int:
     if not args.sealed_vacuum_pa > 0:
         raise SmartcupError("--sealed-vacuum-pa must be > 0")
     ideal = args.cup == "ideal"
+    pop_cup = None
     if args.cup in ("random", "ideal"):
         cup_seed = None
+    elif args.cup.startswith("cups:"):
+        from smartcup.dataset.simulator import population_cup_drawn
+
+        try:
+            cup_seed = seed_type(args.cup[5:])
+        except argparse.ArgumentTypeError as exc:
+            raise SmartcupError(f"--cup cups:SEED: {exc}") from None
+        if getattr(args, "chambers", 4) != 4:
+            raise SmartcupError("--cup cups:SEED is a 4-chamber cup; drop --chambers")
+        pop_cup = population_cup_drawn(cup_seed)[1]
     else:
         try:
             cup_seed = seed_type(args.cup)
@@ -174,7 +186,7 @@ def run(args: argparse.Namespace) -> int:
                                   args.steps, args.seed, progress=bar.update,
                                   physics=PhysicsParams(sealed_vacuum_pa=args.sealed_vacuum_pa,
                                                         cup_seed=cup_seed, ideal_cup=ideal,
-                                                        n_chambers=n_ch))
+                                                        n_chambers=n_ch, cup=pop_cup))
     finally:
         close_sources(sources)
     print(f"world {args.world}, radius {args.radius_mm:g} mm, {args.steps} steps, "
@@ -209,11 +221,11 @@ def run(args: argparse.Namespace) -> int:
 
 def _load_model(path: str | None, n_chambers: int = 4,
                 methods: list[str] | None = None) -> tuple[Any, str]:
-    """The model file (default: the committed search model; for 3 or 6 chambers the
+    """The model file (default: the committed default model; for 3 or 6 chambers the
     committed cups model of that count); its inputs must be the chamber count when a
     method runs the MLP."""
     from smartcup.model.modelfile import load_model
-    from smartcup.paths import data_dir, search_model_path
+    from smartcup.paths import data_dir, default_model_path
 
     if path is None and n_chambers != 4:
         cand = data_dir() / f"cups{n_chambers}_model.json"
@@ -223,9 +235,9 @@ def _load_model(path: str | None, n_chambers: int = 4,
                                     f"{n_chambers} inputs; pass --model PATH (e.g. from "
                                     f"'smartcup train --task search --chambers "
                                     f"{n_chambers}') or run --method eq1")
-            cand = search_model_path()  # eq. 1 only: the model is not run
+            cand = default_model_path()  # eq. 1 only: the model is not run
         path = str(cand)
-    p = path or str(search_model_path())
+    p = path or str(default_model_path())
     model = load_model(p)
     mlp = [m for m in methods or [] if "eq1" not in m]
     if mlp and model.inputs != n_chambers:

@@ -444,6 +444,14 @@ def population_cup(
     return pc, int(ss_sim.generate_state(1, np.uint64)[0] >> np.uint64(1))
 
 
+def population_cup_drawn(seed: int) -> tuple[SimParams, CupParams]:
+    """Cup 0 of the population ``seed`` (the cup of ``simulate --cups 1 --seed seed``,
+    ``record --sim-cup seed``): its parameters and its drawn gains, walls and offsets."""
+    pc, cup_seed = population_cup(seed)
+    rng = np.random.default_rng(np.random.SeedSequence(cup_seed).spawn(3)[0])
+    return pc, draw_cup(pc, rng)
+
+
 @dataclass
 class MultiCupResult:
     """Samples of N cups, concatenated; ``cup_id`` is 0..N-1, pose ids are unique overall."""

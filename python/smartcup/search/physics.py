@@ -59,6 +59,7 @@ class PhysicsParams:
     ideal_cup: bool = False  # no gains, wall errors or offsets (the lab's cup)
     cup_seed: int | None = 0  # the cup of `smartcup simulate --seed S`; None: one per trial
     n_chambers: int = N_CHAMBERS_PAPER  # the cup's chambers, 3..8
+    cup: CupParams | None = None  # this cup (e.g. population_cup_drawn); before cup_seed
 
 
 def sweep_cup(seed: int, n_chambers: int = N_CHAMBERS_PAPER) -> CupParams:
@@ -119,6 +120,8 @@ class CupModel:
         if self.params.ideal_cup:
             z = np.zeros(n)
             self.cup = CupParams(np.ones(n), z.copy(), z.copy(), z.copy())
+        elif self.params.cup is not None:
+            self.cup = self.params.cup
         elif self.params.cup_seed is not None:
             self.cup = sweep_cup(self.params.cup_seed, n)
         else:

@@ -1,5 +1,6 @@
-"""The candidate 4-chamber default model (docs/calibration.md, "The candidate default
-model"): the documented recipe, an integer path that passes the overflow proof and is
+"""The shipped 4-chamber default model (docs/calibration.md, "The default model"):
+the file every command and the firmware's committed header default to, the paper's
+reproduction beside it; the documented recipe, an integer path that passes the overflow proof and is
 bit-exact on the host C core, within 0.1 deg of the float MLP per cup and inside its
 envelope on unseen cups, and below eq. 1 on them (a small deterministic sample of the
 documented measurement)."""
@@ -8,12 +9,21 @@ from __future__ import annotations
 
 from smartcup.fixedpoint.quantize import quantize
 from smartcup.model.modelfile import load_model
-from smartcup.paths import data_dir
+from smartcup.paths import data_dir, default_model_path, paper_model_path
 
 
-def test_candidate_model_recipe_and_integer_path(unseen_cups_check):
+def test_the_defaults_resolve_to_the_shipped_files():
+    assert default_model_path() == data_dir() / "default_model.json"
+    assert paper_model_path() == data_dir() / "paper_model.json"
+    shipped = sorted(p.name for p in data_dir().glob("*.json"))
+    assert "search_model.json" not in shipped and "candidate_model.json" not in shipped
+    # the paper's reproduction: trained on the default sweep (simulate --seed 0)
+    paper = load_model(paper_model_path())
+    assert paper.data["name"] == "sweep.csv" and paper.data["samples"] == 25273
 
-    path = data_dir() / "candidate_model.json"
+
+def test_default_model_recipe_and_integer_path(unseen_cups_check):
+    path = default_model_path()
     model = load_model(path)
     assert model.head == "sincos" and list(model.hidden) == [16, 32, 16]
     quantize(model)  # raises if the overflow proof fails
