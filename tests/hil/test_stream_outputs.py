@@ -51,13 +51,13 @@ def test_output_under_a_file_is_a_clean_error(tmp_path):
         PlotSink(tmp_path / "f" / "x.png")
 
 
-@pytest.mark.parametrize("cmd", [["stream", "--board", "emu-arm"], ["demo"]])
+@pytest.mark.parametrize("cmd", [["stream", "--board", "emu-arm", "--seed"], ["demo", "--cup"]])
 def test_seed_is_range_checked(capsys, cmd):
-    """stream: was a numpy ValueError traceback; demo: pointed at `simulate --help`."""
+    """stream: was a numpy ValueError traceback; demo: its cup's seed, range-checked too."""
     from smartcup.cli import main
 
     try:
-        code = main([*cmd, "--seed", "-1"])
+        code = main([*cmd, "-1"])
     except SystemExit as exc:  # argparse usage errors exit from parse_args
         code = exc.code
     err = capsys.readouterr().err

@@ -1,25 +1,41 @@
-"""``smartcup demo``: the whole pipeline end to end, in a few minutes, no hardware.
+"""``smartcup demo``: the user's path with one cup, end to end, no hardware.
 
-    smartcup demo [--out DIR] [--board emu-arm] [--vectors N] [--epochs N]
+    smartcup demo [--out DIR] [--board emu-arm|emu-avr] [--cup SEED] [--vectors N]
+                  [--search-trials N] [--samples-per-pose N]
 
-1. simulate a sweep (``smartcup simulate``), 2. train a short MLP (``train``),
-3. evaluate it and plot (``evaluate --plot``), 4. export the C header (``export
---header``), 5. build the firmware with it and boot the emulated board, 6. verify
-on the device bit-exactly (``verify --port``), 7. stream a simulated sweep through
-the emulated sensors (``stream --csv --plot``), 8. run the haptic search in closed loop
-with the firmware in it (``search --method mlp_int,device``: the committed search model
-on the board, driven through its sensor path, step for step equal to the integer
-reference). Everything lands in ``--out``.
+The cup is ``simulate --cups 1 --seed SEED`` (default 2000: the first seed of a range that
+no committed model was trained or chosen on; the default model's training cups are the
+population of seed 11, its choosing cups seeds 5 and 7, its measured cups 8-10, 12, 13,
+1000-1089). With the committed default model (``python/smartcup/data/default_model.json``):
+
+1. ``record`` the cup on the emulated board: 72 yaws (every 5 deg) at one offset, the
+   cup's radius (the measured protocol of docs/calibration.md);
+2. ``calibrate`` the default model to the recording;
+3. ``export`` the calibrated model's header (and block stream);
+4. flash: build the firmware with that header and boot the board;
+5. ``verify`` on the board: bit-exact against the integer reference;
+6. ``stream`` a simulated sweep through the board's emulated sensors;
+7. ``simulate`` a fresh sweep of the same cup (its whole offset band, new noise) and
+   ``evaluate`` eq. 1, the uncalibrated and the calibrated MLP on it (RMSE, plots);
+8. ``search`` on the lab polygons with the same cup (``--cup cups:SEED``: its chamber
+   gains, wall errors and sensor offsets, which is what the search's physics models; the
+   polygons' 5 mm lip radius, as the lab's search): eq. 1, the uncalibrated and the
+   calibrated MLP with the lab's plain controller.
+
+Prints the three side by side (RMSE on the fresh sweep, seal rate); every artefact lands
+in ``--out``.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
-import math
+import json
 import sys
 import time
 from pathlib import Path
+
+DEMO_CUP_SEED = 2000
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -28,23 +44,26 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser(
         "demo",
-        help="simulate, train, export, build, boot the emulated board, verify, stream, plot",
-        description="Run the whole pipeline on an emulated board and write every artefact "
-        "(dataset, model, header, plots, verify JSON, stream CSV) to --out.",
+        help="one unseen cup: record, calibrate, export, flash, verify, stream, evaluate, search",
+        description="Take the user's path with one simulated cup no model has seen, on an "
+        "emulated board, and write every artefact (recording, calibrated model, header, "
+        "verify JSON, stream CSV, evaluations, search, plots) to --out.",
     )
     p.add_argument("--out", type=Path, default=Path("demo"), metavar="DIR",
                    help="output directory (default: ./demo)")
     p.add_argument("--board", choices=boards(), default="emu-arm",
                    help="emulated board (default emu-arm)")
-    p.add_argument("--samples", type=int, default=8000,
-                   help="simulated samples (default 8000; the paper has 25,273)")
-    p.add_argument("--epochs", type=int, default=20, help="training epochs (default 20)")
+    p.add_argument("--cup", type=seed_type, default=DEMO_CUP_SEED, metavar="SEED",
+                   help=f"the cup of 'smartcup simulate --cups 1 --seed SEED' (default "
+                   f"{DEMO_CUP_SEED}, a cup no committed model has seen)")
+    p.add_argument("--samples-per-pose", type=int, default=4, metavar="N",
+                   help="recorded rows per pose (default 4: 288 rows)")
     p.add_argument("--vectors", type=int, default=20000,
                    help="vectors for the on-device verification (default 20,000)")
-    p.add_argument("--search-trials", type=int, default=10, metavar="N",
-                   help="haptic-search trials on the board (default 10; 0 skips the step)")
-    p.add_argument("--seed", type=seed_type, default=0,
-                   help="seed of every step (0..2**63-1, default 0)")
+    p.add_argument("--search-trials", type=int, default=100, metavar="N",
+                   help="haptic-search trials per method (default 100; 0 skips the step)")
+    p.add_argument("--model", type=Path, default=None, metavar="PATH",
+                   help="base model (default: the committed default model)")
     p.set_defaults(func=run)
 
 
@@ -52,84 +71,149 @@ def _step(n: int, total: int, what: str) -> None:
     print(f"[{n}/{total}] {what}", flush=True)
 
 
-def _cli(*args: object) -> None:
+def _cli(*args: object, quiet: bool = False) -> None:
+    import contextlib
+    import io
+
     from smartcup.cli import build_parser
     from smartcup.errors import SmartcupError
 
     argv = [str(a) for a in args]
     ns = build_parser().parse_args(argv)
+    buf = io.StringIO()
     try:  # the step's own error becomes part of the one error line
-        code = int(ns.func(ns) or 0)
+        with contextlib.redirect_stdout(buf) if quiet else contextlib.nullcontext():
+            code = int(ns.func(ns) or 0)
     except SmartcupError as exc:
         raise SmartcupError(f"demo step `smartcup {' '.join(argv)}` failed: {exc}") from None
     if code != 0:
         raise SmartcupError(f"demo step `smartcup {' '.join(argv)}` failed (exit {code})")
 
 
-def stream_rmse(path: Path) -> tuple[int, dict[str, float]]:
-    """RMSE (deg, wrapped) of the streamed angles against the sweep's true yaw."""
-    from smartcup.model.angles import wrapped_error_deg
-
-    err: dict[str, list[float]] = {"eq1_deg": [], "mlp_deg": []}
-    n = 0
+def stream_rows(path: Path) -> int:
+    """Rows of the stream CSV that carry a simulated yaw."""
     with open(path, newline="") as f:
-        for row in csv.DictReader(f):
-            if not row["sim_phi_deg"]:
-                continue
-            n += 1
-            for k in err:
-                v = float(row[k])
-                if not math.isnan(v):
-                    err[k].append(float(wrapped_error_deg(v, float(row["sim_phi_deg"]))))
-    return n, {k: math.sqrt(sum(e * e for e in v) / len(v)) if v else float("nan")
-               for k, v in err.items()}
+        return sum(1 for row in csv.DictReader(f) if row.get("sim_phi_deg"))
+
+
+def _rmse(path: Path, method: str) -> float:
+    v = json.loads(path.read_text())["methods"][method]["rmse_deg_mean"]
+    return float("nan") if v is None else float(v)
+
+
+def _seal(path: Path, method: str) -> tuple[int, int]:
+    for c in json.loads(path.read_text())["cells"]:
+        if c["method"] == method:
+            return int(c["sealed"]), int(c["trials"])
+    raise KeyError(method)
+
+
+def side_by_side(rmse: dict[str, float], seal: dict[str, tuple[int, int]] | None) -> list[str]:
+    """The result lines: eq. 1, the uncalibrated and the calibrated MLP."""
+    names = {"eq1": "eq. 1", "mlp": "MLP, uncalibrated", "cal": "MLP, calibrated"}
+    lines = [f"{'':20s} {'RMSE (deg)':>11s}" + (f" {'sealed (plain)':>15s}" if seal else "")]
+    for k, label in names.items():
+        row = f"{label:20s} {rmse[k]:11.2f}"
+        if seal:
+            s, t = seal[k]
+            row += f" {100.0 * s / t:13.1f} %"
+        lines.append(row)
+    return lines
 
 
 def run(args: argparse.Namespace) -> int:
+    from smartcup.dataset.simulator import population_cup_drawn
+    from smartcup.errors import SmartcupError
     from smartcup.hil.launchers import get_launcher, launch
+    from smartcup.paths import default_model_path
 
+    if args.search_trials < 0:
+        raise SmartcupError("--search-trials must be >= 0")
+    if args.samples_per_pose < 1:
+        raise SmartcupError("--samples-per-pose must be >= 1")
+    if args.vectors < 1:
+        raise SmartcupError("--vectors must be >= 1")
+    base = args.model or default_model_path()
+    if not Path(base).is_file():
+        raise SmartcupError(f"model file {base} not found")
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     hdr_dir = out / "firmware"
     hdr_dir.mkdir(exist_ok=True)
-    data, model = out / "sweep.csv", out / "model.json"
+    rec, cal = out / "recording.csv", out / "calibrated_model.json"
+    fresh = out / "fresh_sweep.csv"
     t0 = time.monotonic()
-    if args.search_trials < 0:
-        from smartcup.errors import SmartcupError
-
-        raise SmartcupError("--search-trials must be >= 0")
+    seed = args.cup
+    pc, _cup = population_cup_drawn(seed)
+    radius = round(pc.radius_mm, 1)
     total = 8 if args.search_trials else 7
-    _step(1, total, f"simulate {args.samples} samples -> {data}")
-    _cli("simulate", "--out", data, "--samples", args.samples, "--seed", args.seed)
-    _step(2, total, f"train the MLP ({args.epochs} epochs) -> {model}")
-    _cli("train", "--data", data, "--out", model, "--epochs", args.epochs, "--seed", args.seed)
-    _step(3, total, f"evaluate -> {out / 'evaluate.png'}")
-    _cli("evaluate", "--data", data, "--model", model, "--json", out / "evaluate.json",
-         "--plot", out / "evaluate.png")
-    _step(4, total, f"export the fixed-point header -> {hdr_dir / 'smartcup_model.h'}")
-    _cli("export", "--model", model, "--header", hdr_dir / "smartcup_model.h")
-    _step(5, total, f"build the firmware and boot {args.board}")
+    _step(1, total, f"record cup {seed} (radius {radius:g} mm) on {args.board}: 72 yaws at "
+          f"{radius:g} mm x {args.samples_per_pose} rows -> {rec}")
+    _cli("record", "--board", args.board, "--model", base, "--offset", radius, "--yaw-step",
+         5, "--samples-per-pose", args.samples_per_pose, "--sim-cup", seed, "--seed", seed,
+         "--out", rec, quiet=True)
+    _step(2, total, f"calibrate {base} to the recording -> {cal}")
+    _cli("calibrate", "--model", base, "--data", rec, "--out", cal, "--json",
+         out / "calibrate.json", "--seed", seed)
+    _step(3, total, f"export the calibrated header -> {hdr_dir / 'smartcup_model.h'}")
+    _cli("export", "--model", cal, "--header", hdr_dir / "smartcup_model.h", "--dsp-header",
+         hdr_dir / "smartcup_model_dsp.h")
+    _step(4, total, f"flash: build the firmware with that header and boot {args.board}")
     with launch(args.board, model_header_dir=hdr_dir) as board:
         print(f"    {args.board} at {board.url} (image {board.image})", flush=True)
-        _step(6, total, f"verify on {args.board}: {args.vectors} vectors -> {out / 'verify.json'}")
+        _step(5, total, f"verify on {args.board}: {args.vectors} vectors -> "
+              f"{out / 'verify.json'}")
         window = getattr(get_launcher(args.board), "verify_window", None)
-        _cli("verify", "--port", board.url, "--model", model, "--vectors", args.vectors,
+        _cli("verify", "--port", board.url, "--model", cal, "--vectors", args.vectors,
              "--json", out / "verify.json", *(("--window", window) if window else ()))
-        _step(7, total, f"stream a simulated sweep -> {out / 'stream.csv'}, {out / 'stream.png'}")
+        _step(6, total, f"stream a simulated sweep -> {out / 'stream.csv'}, "
+              f"{out / 'stream.png'}")
         _cli("stream", "--port", board.url, "--csv", out / "stream.csv", "--plot",
-             out / "stream.png", "--quiet", "--seed", args.seed)
+             out / "stream.png", "--quiet", "--seed", seed)
+    _step(7, total, f"a fresh sweep of cup {seed} -> {fresh}; evaluate eq. 1, the "
+          "uncalibrated and the calibrated MLP on it")
+    _cli("simulate", "--cups", 1, "--seed", seed, "--out", fresh, quiet=True)
+    for name, model in (("uncalibrated", base), ("calibrated", cal)):
+        _cli("evaluate", "--data", fresh, "--model", model, "--methods",
+             "model_based,mlp,mlp_int", "--json", out / f"evaluate_{name}.json", "--plot",
+             out / f"evaluate_{name}.png", quiet=True)
+    ev_u, ev_c = out / "evaluate_uncalibrated.json", out / "evaluate_calibrated.json"
+    rmse = {"eq1": _rmse(ev_u, "model_based"), "mlp": _rmse(ev_u, "mlp"),
+            "cal": _rmse(ev_c, "mlp")}
+    int_gap = max(abs(_rmse(ev_u, "mlp_int") - rmse["mlp"]),
+                  abs(_rmse(ev_c, "mlp_int") - rmse["cal"]))
+    seal = None
     if args.search_trials:
-        _step(8, total, f"haptic search on {args.board}, {args.search_trials} lab polygons -> "
-              f"{out / 'search.json'}, {out / 'search.png'}")
-        _cli("search", "--world", "lab", "--method", "mlp_int,device", "--controller",
-             "probe", "--trials", args.search_trials, "--board", args.board, "--seed",
-             args.seed, "--json", out / "search.json", "--plot", out / "search.png")
-    n, rmse = stream_rmse(out / "stream.csv")
-    print(f"demo done in {time.monotonic() - t0:.0f} s: {n} streamed rows, RMSE vs the simulated "
-          f"yaw: eq. 1 {rmse['eq1_deg']:.2f} deg, MLP {rmse['mlp_deg']:.2f} deg "
-          "(integer, computed on the emulated board)")
-    print(f"outputs in {out}/: sweep.csv model.json evaluate.png evaluate.json "
-          "firmware/smartcup_model.h verify.json stream.csv stream.png"
-          + (" search.json search.png search_box.png" if args.search_trials else ""))
+        _step(8, total, f"haptic search with cup {seed} (5 mm) on {args.search_trials} lab "
+              f"polygons, the plain controller -> {out / 'search_*.json'}, {out / 'search_*.png'}")
+        common = ("--world", "lab", "--controller", "plain", "--trials", args.search_trials,
+                  "--cup", f"cups:{seed}", "--seed", seed)
+        _cli("search", "--method", "eq1,mlp", "--model", base, *common, "--json",
+             out / "search_uncalibrated.json", "--plot", out / "search_uncalibrated.png",
+             quiet=True)
+        _cli("search", "--method", "mlp", "--model", cal, *common, "--json",
+             out / "search_calibrated.json", "--plot", out / "search_calibrated.png",
+             quiet=True)
+        seal = {"eq1": _seal(out / "search_uncalibrated.json", "eq1"),
+                "mlp": _seal(out / "search_uncalibrated.json", "mlp"),
+                "cal": _seal(out / "search_calibrated.json", "mlp")}
+    n = stream_rows(out / "stream.csv")
+    print(f"demo done in {time.monotonic() - t0:.0f} s; cup {seed} (simulate --cups 1 --seed "
+          f"{seed}), {n} rows streamed from {args.board}; RMSE on the fresh sweep "
+          f"({radius:g} mm cup, its whole offset band), seal rate on the lab polygons:")
+    for line in side_by_side(rmse, seal):
+        print("    " + line)
+    print(f"    integer MLP within {int_gap:.3f} deg of the float one; verify: "
+          f"{json.loads((out / 'verify.json').read_text()).get('mismatches', '?')} mismatches")
+    if not (rmse["mlp"] < rmse["eq1"] and rmse["cal"] < rmse["eq1"]):
+        print("    note: on this cup the MLP is not ahead of eq. 1 (see docs/calibration.md)")
+    print(f"outputs in {out}/: recording.csv calibrate.json calibrated_model.json "
+          "firmware/smartcup_model.h firmware/smartcup_model_dsp.h verify.json stream.csv "
+          "stream.png fresh_sweep.csv evaluate_{uncalibrated,calibrated}.{json,png}"
+          + (" search_{uncalibrated,calibrated}{.json,.png,_box.png}"
+             if args.search_trials else ""))
     sys.stdout.flush()
     return 0
+
+
+__all__ = ["DEMO_CUP_SEED", "register", "run", "side_by_side", "stream_rows"]
