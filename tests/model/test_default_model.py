@@ -37,3 +37,38 @@ def test_default_model_recipe_and_integer_path(unseen_cups_check):
         "cup", 60, 256, 3e-3, 2)
     assert "aug_gain_sigma" not in t
     unseen_cups_check(path)
+
+
+def test_evaluate_about_lists_every_committed_model(run_cli):
+    from smartcup.model.shipped import SHIPPED
+
+    files = {p.name for p in data_dir().glob("*.json")}
+    assert files == {m.file for m in SHIPPED}  # every committed model is described
+    code, out, _ = run_cli("evaluate", "--about")
+    assert code == 0
+    for m in SHIPPED:
+        assert f"{m.file}\n  job:        {m.job}\n  trained on: {m.trained_on}\n" in out
+        for f in m.figures:
+            assert f"  measured:   {f.text}\n              ({f.command})\n" in out
+    paper = next(m for m in SHIPPED if m.file == "paper_model.json")
+    assert "evaluate --model python/smartcup/data/paper_model.json" in paper.figures[0].command
+
+
+def test_the_paper_model_renders_the_headers_the_firmware_carried_before():
+    """Golden: paper_model.json is byte for byte the former default; its headers are the
+    ones the firmware committed until the default changed (sha256 of each)."""
+    import hashlib
+
+    from smartcup.codegen.render import model_dsp_header, model_header
+    from smartcup.fixedpoint.modelhash import model_hash
+    from smartcup.fixedpoint.quantize import quantize
+
+    p = paper_model_path()
+    m = load_model(p)
+    assert hashlib.sha256(p.read_bytes()).hexdigest() == (
+        "095acc6db231e0d9a3e6762e27968a356931be4c8defe970f3c8828a7fc409fe")
+    assert model_hash(quantize(m)) == "34a614dd3c126bdc"
+    assert hashlib.sha256(model_header(m, p.read_bytes()).encode()).hexdigest() == (
+        "acbf539aa7ed73d2e8a3c78a40d0d48deed918064cd515c59dc4670f756cee33")
+    assert hashlib.sha256(model_dsp_header(m).encode()).hexdigest() == (
+        "c8eaae829db7a30d80358b205d96da7f5dde29ac92d59404e43f2cab1ab600df")

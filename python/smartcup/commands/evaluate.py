@@ -5,7 +5,8 @@ Without --model: K runs (--runs, default 5), run k re-splits 80/20 with seed
 own validation split (all rows if the dataset is not the one it was trained on).
 With --split cup (needs a cup_id column) whole cups are held out and the RMSE of every
 held-out cup is reported (JSON: rmse_deg_by_cup beside rmse_deg_mean); with --model and
---split cup every cup of the data is reported.
+--split cup every cup of the data is reported. --about lists the committed models: what each was
+trained on, its job, its measured figures and the command that prints each.
 """
 
 from __future__ import annotations
@@ -29,6 +30,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = add_doc_parser(sub, "evaluate", "reproduce the paper's table (eq. 1 vs MLP)", __doc__)
     add_data_option(p)
+    p.add_argument("--about", action="store_true",
+                   help="list the committed models (job, training data, measured figures "
+                   "with the command that prints each) and exit")
     p.add_argument("--runs", type=int, default=5, help="number of runs K (default: 5)")
     p.add_argument("--seed", type=seed_type, default=0, help="seed of run 0 (default: 0)")
     p.add_argument(
@@ -64,6 +68,12 @@ def run(args: argparse.Namespace) -> int:
     from smartcup.model.evaluation import evaluate, evaluate_model, format_table
     from smartcup.model.modelfile import atomic_write_bytes, load_model
 
+    if args.about:
+        from smartcup.model.shipped import about_lines
+        from smartcup.paths import data_dir
+
+        print("\n".join(about_lines({p.name for p in data_dir().glob("*.json")})))
+        return 0
     methods = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None
     if args.runs < 1:
         raise SmartcupError("--runs must be >= 1")
