@@ -130,11 +130,12 @@ def test_record_then_train_calibrate_evaluate_export_verify(board, run_cli, tmp_
     m = tmp_path / "t.json"
     assert run_cli("train", "--data", rec, "--out", m, "--epochs", "1")[0] == 0
     cal = tmp_path / "cal.json"
-    code, out, _ = run_cli("calibrate", "--model", default_model_path(), "--data", rec,
+    code, out, _ = run_cli("calibrate", "--data", rec,  # the base: the default model
                            "--out", cal, "--steps", "30", "--json", tmp_path / "c.json",
                            "--channel-map", "0,1,2,3")
     assert code == 0 and "RMSE on the recording" in out
     assert json.loads((tmp_path / "c.json").read_text())["rows"] == 18
+    assert json.loads((tmp_path / "c.json").read_text())["base"] == str(default_model_path())
     ev = tmp_path / "e.json"
     assert run_cli("evaluate", "--model", cal, "--data", rec, "--split", "cup",
                    "--json", ev)[0] == 0

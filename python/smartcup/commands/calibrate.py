@@ -1,6 +1,6 @@
 """``smartcup calibrate``: adapt a base model to one cup from a short labelled recording.
 
-    smartcup calibrate --model base.json --data my_cup.csv --out my_cup.json [--seed S]
+    smartcup calibrate [--model base.json] --data my_cup.csv --out my_cup.json [--seed S]
                        [--channel-map 0,1,3,2] [--body-offset-near DEG]
 
 First finds which sensor channel reads which chamber (each channel's direction is where
@@ -33,7 +33,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     d = CalibrationConfig()
     p = add_doc_parser(sub, "calibrate", "adapt a model to one cup from a short recording",
                        __doc__)
-    p.add_argument("--model", required=True, metavar="PATH", help="base model file")
+    p.add_argument("--model", default=None, metavar="PATH",
+                   help="base model file (default: the committed default model)")
     p.add_argument("--data", required=True, metavar="CSV",
                    help="labelled recording of the cup (dataset CSV, e.g. from smartcup record)")
     p.add_argument("--out", required=True, metavar="PATH", help="calibrated model file to write")
@@ -75,6 +76,10 @@ def run(args: argparse.Namespace) -> int:
         raise SmartcupError("--steps and --fine-tune-epochs must be >= 0")
     if not math.isfinite(args.body_offset_near):
         raise SmartcupError("--body-offset-near must be a finite angle in degrees")
+    if args.model is None:
+        from smartcup.paths import default_model_path
+
+        args.model = str(default_model_path())
     base = load_model(args.model)
     ds = load_data(args.data)
     res = calibrate(base, ds, CalibrationConfig(steps=args.steps, seed=args.seed,
