@@ -17,7 +17,7 @@ from smartcup.fixedpoint.modelhash import model_hash
 from smartcup.fixedpoint.quantize import int_model
 from smartcup.hil import xtensa as xt
 from smartcup.model.modelfile import load_model
-from smartcup.paths import default_model_path, firmware_dir
+from smartcup.paths import default_model_path, firmware_dir, paper_model_path
 from smartcup.predictors import IntSession, OpenOptions
 from smartcup.verification import generate_vectors, run_verification
 
@@ -85,10 +85,15 @@ def test_verify_100k_vectors_bit_exact(compiler, model):
 
 
 @pytest.mark.parametrize("compiler", COMPILERS)
-def test_rounding_mutant_is_caught(compiler, model):
+def test_rounding_mutant_is_caught(compiler):
+    # The paper model: its header's self-test vectors hit a rounding tie (the default
+    # model's do not, so its image passes its self-test with the mutant; verify's vectors
+    # catch it on any model).
     _need(compiler)
+    model = load_model(paper_model_path())
     im = int_model(model)
-    banner, status = xt.build_image(compiler, mutants=("SC_TEST_FLIP_ROUNDING",)).selftest()
+    banner, status = xt.build_image(compiler, model=model,
+                                    mutants=("SC_TEST_FLIP_ROUNDING",)).selftest()
     assert banner.selftest_failures > 0 and status == 1
     with xt.XtensaSession(model, OpenOptions(defines=("SC_TEST_FLIP_ROUNDING",)),
                           compiler) as s:
