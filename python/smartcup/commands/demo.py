@@ -5,8 +5,8 @@
 
 The cup is ``simulate --cups 1 --seed SEED`` (default 2000: the first seed of a range that
 no committed model was trained or chosen on; the default model's training cups are the
-population of seed 11, its choosing cups seeds 5 and 7, its measured cups 8-10, 12, 13,
-1000-1089). With the committed default model (``python/smartcup/data/default_model.json``):
+population of seed 11, its choosing cups seeds 5 and 7, its measured cups 2, 3, 8-10, 12,
+13, 1000-1089). With the committed default model (``python/smartcup/data/default_model.json``):
 
 1. ``record`` the cup on the emulated board: 72 yaws (every 5 deg) at one offset, the
    cup's radius (the measured protocol of docs/calibration.md);
