@@ -168,7 +168,7 @@ def test_envelope_flag_of_predict_is_the_device_stream_s(fresh: proto.Device,
     dev.tare(values=[ATM] * 4)
     gauges = [[-2_000_000] * 4,  # sealed: the MLP's flags are set, the record's bit is not
               [-3_000_000, -3_000_000, -3_000_000, -1_400_000],  # contact, out of envelope
-              [-600_000, 0, 0, 0],  # contact, out of envelope
+              [-1_000_000, 0, 0, 0],  # contact, out of envelope (the default model)
               [-80_000, -80_000, -1_000, -1_000],  # contact, inside
               [0, 0, 0, 0]]  # free
     dev.stream_start()
