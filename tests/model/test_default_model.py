@@ -72,3 +72,20 @@ def test_the_paper_model_renders_the_headers_the_firmware_carried_before():
         "acbf539aa7ed73d2e8a3c78a40d0d48deed918064cd515c59dc4670f756cee33")
     assert hashlib.sha256(model_dsp_header(m).encode()).hexdigest() == (
         "c8eaae829db7a30d80358b205d96da7f5dde29ac92d59404e43f2cab1ab600df")
+
+
+def test_the_paper_table_from_paper_model(run_cli, tmp_path):
+    """docs/usage.md's one command: simulate, then evaluate paper_model.json on its own
+    validation split (RMSE rounded to the table's 2 decimals)."""
+    import json
+
+    sweep, out = tmp_path / "sweep.csv", tmp_path / "eval.json"
+    assert run_cli("simulate", "--out", sweep)[0] == 0
+    code, stdout, err = run_cli("evaluate", "--data", sweep, "--model", paper_model_path(),
+                                "--json", out)
+    assert code == 0, err
+    assert "runs: 1 (model validation split)" in stdout
+    got = {k: round(v["rmse_deg_mean"], 2) for k, v in
+           json.loads(out.read_text())["methods"].items()}
+    assert got == {"model_based": 20.86, "mlp": 17.11, "model_based_int": 20.86,
+                   "mlp_int": 17.10}
