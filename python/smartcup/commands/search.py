@@ -63,17 +63,18 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="cup radius in mm (default: 5, the lab's)")
     p.add_argument("--seed", type=seed_type, default=0, help="seed (default: 0)")
     p.add_argument("--model", default=None, metavar="PATH",
-                   help="MLP model file (default: the committed search model)")
+                   help="MLP model file (default: the committed default model)")
     add_device_arguments(p, "search with", board_help="device methods: boot this emulated "
                          "board", port_help="device methods: an emulated board already "
                          "running at URL")
     p.add_argument("--sealed-vacuum-pa", type=float, default=30000.0,
                    help="vacuum of a sealed cup (default: 30000 Pa)")
-    p.add_argument("--cup", default="0", metavar="SEED|random|ideal",
+    p.add_argument("--cup", default="0", metavar="SEED|cups:SEED|random|ideal",
                    help="the simulated cup: that of 'smartcup simulate --seed SEED' (default: "
-                   "0, the cup the committed models were trained on), 'random' (a fresh "
-                   "cup per trial) or 'ideal' (equal gains, no wall errors or offsets: the "
-                   "lab's simulated cup)")
+                   "0, the cup the committed models were trained on), 'cups:SEED' that of "
+                   "'smartcup simulate --cups 1 --seed SEED' (record --sim-cup SEED; 4 "
+                   "chambers), 'random' (a fresh cup per trial) or 'ideal' (equal gains, no "
+                   "wall errors or offsets: the lab's simulated cup)")
     p.add_argument("--chambers", type=_chambers_type, default=4, metavar="N",
                    help="chambers of the simulated cup, 3..8 (default: 4); the MLP methods "
                    "need a model of N inputs (default for 3 and 6: the committed cups model "
@@ -154,8 +155,19 @@ def run(args: argparse.Namespace) -> int:
     if args.step_mm is not None and not (math.isfinite(args.step_mm) and args.step_mm > 0):
         raise SmartcupError("--step-mm must be a number > 0")
     ideal = args.cup == "ideal"
+    pop_cup = None
     if args.cup in ("random", "ideal"):
         cup_seed = None
+    elif args.cup.startswith("cups:"):
+        from smartcup.dataset.simulator import population_cup_drawn
+
+        try:
+            cup_seed = seed_type(args.cup[5:])
+        except argparse.ArgumentTypeError as exc:
+            raise SmartcupError(f"--cup cups:SEED: {exc}") from None
+        if getattr(args, "chambers", 4) != 4:
+            raise SmartcupError("--cup cups:SEED is a 4-chamber cup; drop --chambers")
+        pop_cup = population_cup_drawn(cup_seed)[1]
     else:
         try:
             cup_seed = seed_type(args.cup)
@@ -214,7 +226,7 @@ def run(args: argparse.Namespace) -> int:
                                   args.steps, args.seed, progress=bar.update,
                                   physics=PhysicsParams(sealed_vacuum_pa=args.sealed_vacuum_pa,
                                                         cup_seed=cup_seed, ideal_cup=ideal,
-                                                        n_chambers=n_ch),
+                                                        n_chambers=n_ch, cup=pop_cup),
                                   step_cap_mm=args.step_mm, continuous=continuous)
     finally:
         close_sources(sources)
@@ -266,16 +278,19 @@ def _cup_label(cup: str) -> str:
         return "ideal (the lab's: equal gains, no wall errors or offsets)"
     if cup == "random":
         return "random (a fresh simulated cup per trial)"
+    if cup.startswith("cups:"):
+        return (f"{cup} (the simulated cup of 'smartcup simulate --cups 1 --seed "
+                f"{cup[5:]}')")
     return f"{cup} (the simulated cup of 'smartcup simulate --seed {cup}')"
 
 
 def _load_model(path: str | None, n_chambers: int = 4,
                 methods: list[str] | None = None) -> tuple[Any, str]:
-    """The model file (default: the committed search model; for 3 or 6 chambers the
+    """The model file (default: the committed default model; for 3 or 6 chambers the
     committed cups model of that count); its inputs must be the chamber count when a
     method runs the MLP."""
     from smartcup.model.modelfile import load_model
-    from smartcup.paths import data_dir, search_model_path
+    from smartcup.paths import data_dir, default_model_path
     from smartcup.search.methods import METHODS
 
     if path is None and n_chambers != 4:
@@ -286,9 +301,9 @@ def _load_model(path: str | None, n_chambers: int = 4,
                                     f"{n_chambers} inputs; pass --model PATH (e.g. from "
                                     f"'smartcup train --task search --chambers "
                                     f"{n_chambers}') or run --method eq1")
-            cand = search_model_path()  # eq. 1 only: the model is not run
+            cand = default_model_path()  # eq. 1 only: the model is not run
         path = str(cand)
-    p = path or str(search_model_path())
+    p = path or str(default_model_path())
     model = load_model(p)
     mlp = [m for m in methods or [] if METHODS[m][1] == "mlp"]
     if mlp and model.inputs != n_chambers:
