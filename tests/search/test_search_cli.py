@@ -64,9 +64,12 @@ def test_same_seed_same_json_other_seed_differs(run_cli, tmp_path):
 ])
 def test_default_runs_equal_their_golden_files(run_cli, tmp_path, repo_root, golden, args):
     """Runs without --step-mm: with the cup, the step length and the start-sealed counts
-    taken out, the JSON equals the golden file byte for byte."""
+    taken out, the JSON equals the golden file byte for byte. The MLP cells run the model
+    the files were recorded with (golden/search_model.json, a search-task model kept as
+    test data), so they pin the runner, not the shipped default."""
     out = tmp_path / "s.json"
-    assert run_cli("search", *args, "--json", out)[0] == 0
+    model = repo_root / "tests" / "search" / "golden" / "search_model.json"
+    assert run_cli("search", *args, "--model", model, "--json", out)[0] == 0
     doc = json.loads(out.read_text())
     assert (doc.pop("cup"), doc.pop("step_cap_mm")) == (
         "ideal" if "ideal" in args else "0", None)
