@@ -83,6 +83,10 @@ def test_demo_fast_variant_takes_the_users_path(run_cli, tmp_path):
     assert float(rows["MLP, calibrated"][0]) == round(ev_c["mlp"]["rmse_deg_mean"], 2)
     s_u = json.loads((out / "search_uncalibrated.json").read_text())["cells"]
     assert [c["trials"] for c in s_u] == [2, 2]
+    # the board in the loop: its trials are the integer reference's step for step
+    agree = json.loads((out / "search_device.json").read_text())["device_agreement"]
+    assert [(a["device"], a["trials"], a["identical"]) for a in agree] == [("device", 2, 2)]
+    assert "2 of 2 trials identical step for step" in stdout
     for f in ("stream.csv", "stream.png", "evaluate_calibrated.png", "search_calibrated.png",
               "fresh_sweep.csv", "calibrated_model.json", "firmware/smartcup_model_dsp.h"):
         assert (out / f).stat().st_size > 0

@@ -15,9 +15,12 @@ population of seed 11, its choosing cups seeds 5 and 7, its measured cups 2, 3, 
 4. flash: build the firmware with that header and boot the board;
 5. ``verify`` on the board: bit-exact against the integer reference;
 6. ``stream`` a simulated sweep through the board's emulated sensors;
-7. ``simulate`` a fresh sweep of the same cup (its whole offset band, new noise) and
+7. ``search`` with the board in the loop: DEVICE_TRIALS (10) lab polygons with the cup,
+   the calibrated MLP on the board against the integer reference, step for step (with
+   ``--search-trials`` 0 this step and step 9 are skipped);
+8. ``simulate`` a fresh sweep of the same cup (its whole offset band, new noise) and
    ``evaluate`` eq. 1, the uncalibrated and the calibrated MLP on it (RMSE, plots);
-8. ``search`` on the lab polygons with the same cup (``--cup cups:SEED``: its chamber
+9. ``search`` on the lab polygons with the same cup (``--cup cups:SEED``: its chamber
    gains, wall errors and sensor offsets, which is what the search's physics models; the
    polygons' 5 mm lip radius, as the lab's search): eq. 1, the uncalibrated and the
    calibrated MLP with the lab's plain controller.
@@ -36,6 +39,8 @@ import time
 from pathlib import Path
 
 DEMO_CUP_SEED = 2000
+#: trials of the search with the board in the loop (about 1 s each on emu-arm)
+DEVICE_TRIALS = 10
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -146,7 +151,8 @@ def run(args: argparse.Namespace) -> int:
     seed = args.cup
     pc, _cup = population_cup_drawn(seed)
     radius = round(pc.radius_mm, 1)
-    total = 8 if args.search_trials else 7
+    total = 9 if args.search_trials else 7
+    dev_trials = min(DEVICE_TRIALS, args.search_trials)
     _step(1, total, f"record cup {seed} (radius {radius:g} mm) on {args.board}: 72 yaws at "
           f"{radius:g} mm x {args.samples_per_pose} rows -> {rec}")
     _cli("record", "--board", args.board, "--model", base, "--offset", radius, "--yaw-step",
@@ -170,8 +176,16 @@ def run(args: argparse.Namespace) -> int:
               f"{out / 'stream.png'}")
         _cli("stream", "--port", board.url, "--csv", out / "stream.csv", "--plot",
              out / "stream.png", "--quiet", "--seed", seed)
-    _step(7, total, f"a fresh sweep of cup {seed} -> {fresh}; evaluate eq. 1, the "
-          "uncalibrated and the calibrated MLP on it")
+        if dev_trials:
+            _step(7, total, f"haptic search with the firmware in the loop: {dev_trials} lab "
+                  f"polygons, cup {seed}, the calibrated MLP on {args.board} against the "
+                  f"integer reference -> {out / 'search_device.json'}")
+            _cli("search", "--method", "mlp_int,device", "--port", board.url, "--model", cal,
+                 "--world", "lab", "--controller", "plain", "--trials", dev_trials,
+                 "--cup", f"cups:{seed}", "--seed", seed, "--json",
+                 out / "search_device.json", quiet=True)
+    _step(total - 1 if args.search_trials else 7, total, f"a fresh sweep of cup {seed} -> "
+          f"{fresh}; evaluate eq. 1, the uncalibrated and the calibrated MLP on it")
     _cli("simulate", "--cups", 1, "--seed", seed, "--out", fresh, quiet=True)
     for name, model in (("uncalibrated", base), ("calibrated", cal)):
         _cli("evaluate", "--data", fresh, "--model", model, "--methods",
@@ -184,7 +198,7 @@ def run(args: argparse.Namespace) -> int:
                   abs(_rmse(ev_c, "mlp_int") - rmse["cal"]))
     seal = None
     if args.search_trials:
-        _step(8, total, f"haptic search with cup {seed} (5 mm) on {args.search_trials} lab "
+        _step(9, total, f"haptic search with cup {seed} (5 mm) on {args.search_trials} lab "
               f"polygons, the plain controller -> {out / 'search_*.json'}, {out / 'search_*.png'}")
         common = ("--world", "lab", "--controller", "plain", "--trials", args.search_trials,
                   "--cup", f"cups:{seed}", "--seed", seed)
@@ -205,12 +219,16 @@ def run(args: argparse.Namespace) -> int:
         print("    " + line)
     print(f"    integer MLP within {int_gap:.3f} deg of the float one; verify: "
           f"{json.loads((out / 'verify.json').read_text()).get('mismatches', '?')} mismatches")
+    if dev_trials:
+        for a in json.loads((out / "search_device.json").read_text())["device_agreement"]:
+            print(f"    search with {args.board} in the loop: {a['identical']} of "
+                  f"{a['trials']} trials identical step for step to the integer reference")
     if not (rmse["mlp"] < rmse["eq1"] and rmse["cal"] < rmse["eq1"]):
         print("    note: on this cup the MLP is not ahead of eq. 1 (see docs/calibration.md)")
     print(f"outputs in {out}/: recording.csv calibrate.json calibrated_model.json "
           "firmware/smartcup_model.h firmware/smartcup_model_dsp.h verify.json stream.csv "
           "stream.png fresh_sweep.csv evaluate_{uncalibrated,calibrated}.{json,png}"
-          + (" search_{uncalibrated,calibrated}{.json,.png,_box.png}"
+          + (" search_device.json search_{uncalibrated,calibrated}{.json,.png,_box.png}"
              if args.search_trials else ""))
     sys.stdout.flush()
     return 0
