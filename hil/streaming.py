@@ -113,20 +113,21 @@ def row_from_sample(s: pr.Sample, t_s: float) -> StreamRow:
 class SweepDriver:
     """A yaw sweep of the simulator at one lateral offset, played into the chips.
 
-    Every ``1 / rate_hz`` s the next simulated sample's four absolute pressures go to
-    SET_SIM_PRESSURE; at each new pose the tare is set to that pose's ``p_atm`` (the
-    dataset convention g = p - p_atm, docs/fixed-point.md). Eq. 1 does not change when
-    all four tares shift, the MLP does: a row must never pair one pose's tare with
-    another pose's pressures (see :meth:`_apply`).
+    Every ``1 / rate_hz`` s the next simulated sample's absolute pressures (a cup of
+    ``n_chambers``, the board's) go to SET_SIM_PRESSURE; at each new pose the tare is set
+    to that pose's ``p_atm`` (the dataset convention g = p - p_atm, docs/fixed-point.md).
+    Eq. 1 does not change when all tares shift, the MLP does: a row must never pair one
+    pose's tare with another pose's pressures (see :meth:`_apply`).
     """
 
     def __init__(self, dev: pr.Device, delta_mm: float = 10.0, yaw_step_deg: float = 5.0,
                  samples_per_pose: int = 4, rate_hz: float = 50.0, seed: int = 0,
-                 repeat: bool = True) -> None:
+                 repeat: bool = True, n_chambers: int = 4) -> None:
         from smartcup.dataset.simulator import SimParams, simulate
 
         sim = simulate(SimParams(offsets_mm=[delta_mm], yaw_step_deg=yaw_step_deg,
-                                 samples_per_pose=samples_per_pose), seed=seed)
+                                 samples_per_pose=samples_per_pose, n_chambers=n_chambers),
+                       seed=seed)
         self.dev = dev
         self.p_cpa = [[round(v * 100) for v in row] for row in sim.p]
         self.tare_cpa = [round(v * 100) for v in sim.p_atm]

@@ -332,25 +332,28 @@ def test_record_rows_and_stream_lines_of_n_chambers(n: int) -> None:
 
 def test_stream_and_record_commands_on_an_n_chamber_board(
         fw: tuple[int, HostFirmware], run_cli, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
-    """`smartcup stream` writes N pressures per row; a simulated sweep or recording of a
-    cup with another chamber count is a one-line error, not a traceback."""
+    """`smartcup stream` writes N pressures per row, with and without the simulated sweep
+    of an N-chamber cup; `record` writes p1_pa..pN_pa and N tares of such a cup."""
     n, f = fw
-    out = tmp_path / "s.csv"
-    code, _, err = run_cli("stream", "--port", f.url, "--duration", "0.5", "--no-sweep",
-                           "--quiet", "--csv", out)
+    for extra in (["--no-sweep"], []):
+        out = tmp_path / "s.csv"
+        code, _, err = run_cli("stream", "--port", f.url, "--duration", "0.5", *extra,
+                               "--quiet", "--csv", out)
+        assert code == 0, err
+        lines = out.read_text().splitlines()
+        assert lines[0].split(",")[1:n + 2] == [f"p{i}_pa" for i in range(n)] + ["eq1_deg"]
+        assert len(lines) > 2 and all(len(ln.split(",")) == n + 9 for ln in lines[1:])
+    rec = tmp_path / "r.csv"
+    code, _, err = run_cli("record", "--port", f.url, "--out", rec, "--yaw", "0", "--offset",
+                           "10", "--samples-per-pose", "2")
     assert code == 0, err
-    lines = out.read_text().splitlines()
-    assert lines[0].split(",")[1:n + 2] == [f"p{i}_pa" for i in range(n)] + ["eq1_deg"]
-    assert len(lines) > 2 and all(len(ln.split(",")) == n + 9 for ln in lines[1:])
-    for cmd in (["stream", "--port", f.url, "--duration", "0.5", "--quiet"],
-                ["record", "--port", f.url, "--out", tmp_path / "r.csv", "--yaw", "0",
-                 "--offset", "10"]):
-        code, _, err = run_cli(*cmd)
-        assert code == 2 and err.startswith("smartcup: error: ") and err.count("\n") == 1
-        assert "4 chambers" in err and f" {n}" in err
+    head, *rows = rec.read_text().splitlines()
+    cols = head.split(",")
+    assert cols[:n + 1] == [f"p{i}_pa" for i in range(1, n + 1)] + ["p_atm_pa"]
+    assert cols[-n:] == [f"tare{i}_pa" for i in range(1, n + 1)]
+    assert len(rows) == 2 and all(len(r.split(",")) == len(cols) for r in rows)
 
 
-@pytest.mark.parametrize("n", [3, 4, 6, 8])
 def test_host_parses_info_and_records_of_any_count(n: int) -> None:
     """INFO is sized by dims[0] at its fixed offset, a record by its length; a reply whose
     length fits no chamber count (or not its dims[0]) is a ProtocolError, one line."""

@@ -163,17 +163,20 @@ def _read_poses(f: IO[str], name: str) -> Iterator[tuple[float, float]]:
 class _Sim:
     """The simulated cup of an emulated board: per pose, its samples and tare (cPa)."""
 
-    def __init__(self, seed: int, sim_cup: int | None, samples_per_pose: int) -> None:
+    def __init__(self, seed: int, sim_cup: int | None, samples_per_pose: int,
+                 n_chambers: int = 4) -> None:
         from dataclasses import replace
 
         import numpy as np
 
         from smartcup.dataset.simulator import SimParams, draw_cup, population_cup
 
+        # a cup of the board's chamber count (simulate --chambers N [--cups])
+        base = SimParams(n_chambers=n_chambers)
         if sim_cup is None:
-            params, cup_seed = SimParams(), int(seed)
+            params, cup_seed = base, int(seed)
         else:
-            pc, cup_seed = population_cup(sim_cup)
+            pc, cup_seed = population_cup(sim_cup, base=base)
             params = replace(pc, offset_range_mm=None)
         # the cup as simulate(params, cup_seed) draws it: the same cup as in a sweep
         rng_cup = np.random.default_rng(np.random.SeedSequence(cup_seed).spawn(3)[0])
@@ -238,7 +241,8 @@ def run(args: argparse.Namespace) -> int:
             info = dev.info()
             if info.binary_stream:
                 dev.stream_stop()
-            sim = _Sim(args.seed, args.sim_cup, args.samples_per_pose) if info.simulated else None
+            sim = (_Sim(args.seed, args.sim_cup, args.samples_per_pose, info.n_chambers)
+                   if info.simulated else None)
             if sim is None and args.sim_cup is not None:
                 raise SmartcupError("--sim-cup needs an emulated board (simulated sensors)")
             if sim is None and not args.no_tare:

@@ -84,11 +84,7 @@ def run(args: argparse.Namespace) -> int:
         sweep = None
         if info.simulated and not args.no_sweep:
             sweep = SweepDriver(dev, delta_mm=args.offset_mm, seed=args.seed,
-                                repeat=args.duration is not None)
-            if len(sweep.p_cpa[0]) != info.n_chambers:
-                raise SmartcupError(f"the simulated sweep's cup has {len(sweep.p_cpa[0])} "
-                                    f"chambers, {info.board_name} {info.n_chambers}: "
-                                    "stream it with --no-sweep")
+                                repeat=args.duration is not None, n_chambers=info.n_chambers)
             print(f"# {info.board_name}: simulated sweep, offset {args.offset_mm:g} mm, "
                   f"yaw 0..355 deg, {sweep.seconds_per_lap:.1f} s per lap", file=sys.stderr)
         sinks: list = []
