@@ -45,6 +45,16 @@ def default_model_path() -> Path:
     return data_dir() / "default_model.json"
 
 
+def default_model_for(n_chambers: int) -> Path | None:
+    """The shipped default of a cup of ``n_chambers``: :func:`default_model_path` for 4,
+    the committed cups model of that count for 3 and 6 (``cups3_model.json``,
+    ``cups6_model.json``, docs/usage.md), None for a count without one."""
+    if n_chambers == 4:
+        return default_model_path()
+    p = data_dir() / f"cups{int(n_chambers)}_model.json"
+    return p if p.is_file() else None
+
+
 def paper_model_path() -> Path:
     """The paper's reproduction: the MLP trained on the default simulated sweep
     (``smartcup simulate --seed 0``); reproduces the paper's table (docs/usage.md)."""

@@ -22,7 +22,7 @@ import argparse
 import json
 import math
 
-from smartcup.commands._common import add_doc_parser
+from smartcup.commands._common import add_doc_parser, default_model_or_error
 from smartcup.errors import SmartcupError
 
 
@@ -34,7 +34,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = add_doc_parser(sub, "calibrate", "adapt a model to one cup from a short recording",
                        __doc__)
     p.add_argument("--model", default=None, metavar="PATH",
-                   help="base model file (default: the committed default model)")
+                   help="base model file (default: the committed default model of the "
+                   "recording's chamber count: default_model.json for 4, cups3_model.json / "
+                   "cups6_model.json for 3 / 6)")
     p.add_argument("--data", required=True, metavar="CSV",
                    help="labelled recording of the cup (dataset CSV, e.g. from smartcup record)")
     p.add_argument("--out", required=True, metavar="PATH", help="calibrated model file to write")
@@ -76,12 +78,10 @@ def run(args: argparse.Namespace) -> int:
         raise SmartcupError("--steps and --fine-tune-epochs must be >= 0")
     if not math.isfinite(args.body_offset_near):
         raise SmartcupError("--body-offset-near must be a finite angle in degrees")
-    if args.model is None:
-        from smartcup.paths import default_model_path
-
-        args.model = str(default_model_path())
-    base = load_model(args.model)
     ds = load_data(args.data)
+    if args.model is None:  # the shipped default of the recording's chamber count
+        args.model = default_model_or_error(ds.n_chambers)
+    base = load_model(args.model)
     res = calibrate(base, ds, CalibrationConfig(steps=args.steps, seed=args.seed,
                                                 fine_tune_epochs=args.fine_tune_epochs),
                     channel_map=args.channel_map, offset_near_deg=args.body_offset_near)

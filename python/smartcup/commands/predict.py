@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from smartcup.commands._common import add_doc_parser, add_model_option
+from smartcup.commands._common import add_doc_parser, add_model_option, default_model_or_error
 
 if TYPE_CHECKING:
     from smartcup.predictors import OpenOptions, Outputs, Predictor
@@ -171,7 +171,6 @@ def run(args: argparse.Namespace) -> int:
     from smartcup.dataset.table import load_data
     from smartcup.errors import SmartcupError
     from smartcup.model.modelfile import atomic_write_bytes, load_model
-    from smartcup.paths import default_model_path
     from smartcup.predictors import get
 
     db = float(args.deadband_pa)
@@ -189,9 +188,9 @@ def run(args: argparse.Namespace) -> int:
         thresholds[opt] = cpa
     pred = get(args.engine)
     options = device_options(pred, args)
-    model_path = args.model or default_model_path()
-    model = load_model(model_path)
     ds = load_data(args.data, require_labels=False)
+    model_path = args.model or default_model_or_error(ds.n_chambers)
+    model = load_model(model_path)
     if ds.n_chambers != model.inputs:
         raise SmartcupError(f"{args.data}: {ds.n_chambers} chambers, but the model "
                             f"{model_path} takes {model.inputs} inputs")

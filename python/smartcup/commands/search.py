@@ -290,12 +290,12 @@ def _load_model(path: str | None, n_chambers: int = 4,
     committed cups model of that count); its inputs must be the chamber count when a
     method runs the MLP."""
     from smartcup.model.modelfile import load_model
-    from smartcup.paths import data_dir, default_model_path
+    from smartcup.paths import default_model_for, default_model_path
     from smartcup.search.methods import METHODS
 
     if path is None and n_chambers != 4:
-        cand = data_dir() / f"cups{n_chambers}_model.json"
-        if not cand.exists():
+        cand = default_model_for(n_chambers)
+        if cand is None:
             if any(METHODS[m][1] == "mlp" for m in methods or []):
                 raise SmartcupError(f"--chambers {n_chambers}: no committed model of "
                                     f"{n_chambers} inputs; pass --model PATH (e.g. from "
