@@ -354,6 +354,7 @@ def test_stream_and_record_commands_on_an_n_chamber_board(
     assert len(rows) == 2 and all(len(r.split(",")) == len(cols) for r in rows)
 
 
+@pytest.mark.parametrize("n", [3, 4, 6, 8])
 def test_host_parses_info_and_records_of_any_count(n: int) -> None:
     """INFO is sized by dims[0] at its fixed offset, a record by its length; a reply whose
     length fits no chamber count (or not its dims[0]) is a ProtocolError, one line."""

@@ -13,6 +13,7 @@ from smartcup.model.eq1 import predict_eq1_deg
 from smartcup.model.evaluation import evaluate, evaluate_model
 from smartcup.model.modelfile import load_model, predict_deg, save_model
 from smartcup.model.training import TrainConfig, fit, mix_datasets
+from smartcup.paths import default_model_path
 from smartcup.search.labels import search_dataset
 
 FAST = {"epochs": 2, "batch_size": 64}
@@ -89,7 +90,8 @@ def test_train_cli_chambers(tmp_path, run_cli):
 def test_predict_refuses_a_model_of_another_chamber_count(tmp_path, run_cli):
     data = tmp_path / "s3.csv"
     write_dataset(data, sweep(3))
-    code, _o, err = run_cli("predict", "--data", data, "--out", tmp_path / "p.csv")
+    code, _o, err = run_cli("predict", "--data", data, "--model", default_model_path(),
+                            "--out", tmp_path / "p.csv")
     assert code != 0
     assert err.strip().startswith("smartcup: error:") and "\n" not in err.strip()
     assert "3 chambers, but the model" in err and "takes 4 inputs" in err
