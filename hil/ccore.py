@@ -82,6 +82,37 @@ def default_header_text(im: IntModel) -> str:
     return render_header(im, meta)
 
 
+def run_vectors_sanitized(im: IntModel, g: np.ndarray, deadband: np.ndarray, work: Path,
+                          cc: str) -> tuple[subprocess.CompletedProcess[str],
+                                            subprocess.CompletedProcess[str] | None]:
+    """The standalone vector program (host/sc_vectors_main.c) built from the core and
+    ``im``'s header under SANITIZE_FLAGS and run over ``g`` with the Python reference's
+    eq. 1, MLP and trace written beside each vector (a file in ``work``): (the build,
+    the run; None when the build failed)."""
+    from smartcup.fixedpoint import reference as ref
+
+    g = np.asarray(g, dtype=np.int64)
+    db = np.asarray(deadband, dtype=np.int64)
+    eq1 = ref.model_eq1_predict(im, g, db)
+    mlp, tr = ref.mlp_forward(im, g, trace=True)
+    vec = work / "vectors.txt"
+    np.savetxt(vec, np.concatenate([g, db[:, None], eq1[:, None], mlp[:, None], tr], axis=1),
+               fmt="%d")
+    (work / "smartcup_model.h").write_text(default_header_text(im))
+    exe = work / "sc_vectors"
+    srcs = [*map(str, core_sources()), str(core_dir() / "host" / "sc_vectors_main.c")]
+    build = subprocess.run(
+        [cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", *SANITIZE_FLAGS,
+         f"-I{core_src_dir()}", f"-I{work}", *srcs, "-o", str(exe)],
+        capture_output=True, text=True, check=False)
+    if build.returncode != 0:
+        return build, None
+    run = subprocess.run([str(exe), str(vec)], capture_output=True, text=True, check=False,
+                         env={"ASAN_OPTIONS": "detect_leaks=1",
+                              "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1"})
+    return build, run
+
+
 def build_library(header_text: str, defines: Sequence[str] = (), extra_sources: Sequence[Path] = (),
                   flags: Sequence[str] = BUILD_FLAGS, cc: str | None = None) -> Path:
     """Build (or reuse) the shared library of the core + host batch file for this header.

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import shutil
 import struct
-import subprocess
 
 import numpy as np
 import pytest
@@ -78,9 +77,6 @@ def test_mutant_rounding_is_caught_by_eq1_of_n_chambers():
     assert host.load_core(im).predict(g.astype(np.int32), 0)[0][0] == want[0]
 
 
-SAN = ["-fsanitize=undefined,address", "-fno-sanitize-recover=all", "-g", "-O1"]
-
-
 @pytest.mark.parametrize(("n", "cc"), [(3, "gcc"), (4, "gcc"), (6, "gcc"), (8, "gcc")])
 def test_n_chambers_under_sanitizers(tmp_path, n, cc):
     if shutil.which(cc) is None:
@@ -89,23 +85,8 @@ def test_n_chambers_under_sanitizers(tmp_path, n, cc):
     g, db = _vectors(im, 0, 40 + n)
     gc, dbc = _cross_vectors(im, 600, 40 + n)  # eq. 1's largest |v|, dead-band limits
     g, db = np.concatenate([g[::3], gc]), np.concatenate([db[::3], dbc])  # every 3rd boundary
-    eq1 = ref.model_eq1_predict(im, g, db)
-    mlp, tr = ref.mlp_forward(im, g, trace=True)
-    rows = np.concatenate([g, db[:, None], eq1[:, None], mlp[:, None], tr], axis=1)
-    vec = tmp_path / "vectors.txt"
-    np.savetxt(vec, rows, fmt="%d")
-    (tmp_path / "smartcup_model.h").write_text(host.default_header_text(im))
-    exe = tmp_path / "sc_vectors"
-    srcs = [*map(str, host.core_sources()),
-            str(host.core_dir() / "host" / "sc_vectors_main.c")]
-    build = subprocess.run(
-        [cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", *SAN,
-         f"-I{host.core_dir() / 'src'}", f"-I{tmp_path}", *srcs, "-o", str(exe)],
-        capture_output=True, text=True)
-    assert build.returncode == 0, build.stderr
-    run = subprocess.run([str(exe), str(vec)], capture_output=True, text=True,
-                         env={"ASAN_OPTIONS": "detect_leaks=1", "UBSAN_OPTIONS":
-                              "print_stacktrace=1:halt_on_error=1"})
+    build, run = host.run_vectors_sanitized(im, g, db, tmp_path, cc)
+    assert build.returncode == 0 and run is not None, build.stderr
     assert run.returncode == 0, run.stdout + run.stderr
     assert f"vectors={len(g)} mismatches=0" in run.stdout
     assert "runtime error" not in run.stderr
