@@ -26,7 +26,7 @@ import contextlib
 import struct
 import time
 from collections import deque
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -645,9 +645,7 @@ class Device:
         return len(items)
 
     def _wait_reply(self, seqs: set[int], deadline: float, request: int) -> Frame | None:
-        grace: float | None = None
-        seen = self.framing_errors_seen
-        while True:
+        def check() -> tuple[bool, Frame | None]:
             for s in list(seqs):
                 fr = self._replies.pop(s, None)
                 if fr is None:
@@ -660,9 +658,24 @@ class Device:
                 if fr.cmd != (request | REPLY_FLAG):
                     raise ProtocolError(
                         f"reply 0x{fr.cmd:02x} to request 0x{request:02x} (seq {s})")
+                return True, fr
+            return False, None
+
+        return self.pump_until(check, deadline)
+
+    def pump_until(self, check: Callable[[], tuple[bool, Frame | None]],
+                   deadline: float) -> Frame | None:
+        """Reads the link until ``check()`` says it is done (``(True, frame or None)``),
+        or until ``deadline`` (time.monotonic(); then None). Once a framing error is seen meanwhile (some frame
+        was lost or corrupted, maybe ours) it waits at most 0.1 s more, so that the caller
+        can resend."""
+        grace: float | None = None
+        seen = self.framing_errors_seen
+        while True:
+            done, fr = check()
+            if done:
                 return fr
             if self.framing_errors_seen != seen and grace is None:
-                # some frame was lost or corrupted (maybe ours): wait a little, then resend
                 grace = time.monotonic() + 0.1
             now = time.monotonic()
             end = min(deadline, grace) if grace is not None else deadline
@@ -1039,24 +1052,16 @@ class PredictPipe:
     def _await(self, seq: int, in_flight: set[int]) -> Frame | None:
         """The reply to ``seq``, or None when it is lost (see the class)."""
         dev = self.dev
-        deadline = time.monotonic() + self.timeout
-        grace: float | None = None
-        seen = dev.framing_errors_seen
-        while True:
+
+        def check() -> tuple[bool, Frame | None]:
             for s in [s for s in dev._replies if s not in in_flight]:
                 del dev._replies[s]  # a late reply to a frame abandoned by a recovery
             fr = dev._replies.pop(seq, None)
             if fr is not None:
-                return fr
-            if dev._replies:
-                return None  # a later request was answered: ours is lost
-            if dev.framing_errors_seen != seen and grace is None:
-                grace = time.monotonic() + 0.1
-            now = time.monotonic()
-            end = min(deadline, grace) if grace is not None else deadline
-            if now >= end:
-                return None
-            dev.pump(end - now)
+                return True, fr
+            return bool(dev._replies), None  # a later request was answered: ours is lost
+
+        return dev.pump_until(check, time.monotonic() + self.timeout)
 
     def _recover(self, todo: list[_Request], gs: np.ndarray, order: np.ndarray,
                  eq1: np.ndarray, mlp: np.ndarray) -> None:
