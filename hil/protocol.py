@@ -666,9 +666,9 @@ class Device:
     def pump_until(self, check: Callable[[], tuple[bool, Frame | None]],
                    deadline: float) -> Frame | None:
         """Reads the link until ``check()`` says it is done (``(True, frame or None)``),
-        or until ``deadline`` (time.monotonic(); then None). Once a framing error is seen meanwhile (some frame
-        was lost or corrupted, maybe ours) it waits at most 0.1 s more, so that the caller
-        can resend."""
+        or until ``deadline`` (a time.monotonic() value; then None). Once a framing error
+        is seen meanwhile (some frame was lost or corrupted, maybe ours) it waits at most
+        0.1 s more, so that the caller can resend."""
         grace: float | None = None
         seen = self.framing_errors_seen
         while True:
