@@ -24,6 +24,7 @@ from smartcup.model.calibration import (
     channel_directions,
     equivalent_maps,
     map_offset_deg,
+    normal_equivalent_z,
     search_channel_map,
 )
 from smartcup.model.eq1 import predict_eq1_deg
@@ -225,7 +226,7 @@ def test_cli_reports_the_map_and_detects_a_wrong_one(bench, run_cli, tmp_path, c
 
 
 @pytest.mark.parametrize("kw, msg", [
-    ({"yaw_step": 45.0, "spp": 1}, "cannot decide the channel map: chamber"),
+    ({"yaw_step": 45.0, "spp": 1}, "cannot decide the channel map: chambers"),
     ({"yaw_step": 100.0, "spp": 4}, "gap of"),
 ])
 def test_cli_refuses_a_recording_that_cannot_decide(bench, run_cli, tmp_path, kw, msg):
@@ -279,3 +280,44 @@ def test_a_given_map_does_not_pass_a_recording_no_map_explains(bench):
     ds = bench.turned_recording(g, phi, pose, np.arange(4), 0.0)
     with pytest.raises(SmartcupError, match="no channel map explains the recording"):
         search_channel_map(ds, channel_map=(0, 1, 2, 3))
+
+
+@pytest.mark.parametrize("dof", [5, 9, 30, 65, 400])
+def test_normal_equivalent_z_matches_the_t_tail(dof):
+    """Wallace's approximation against scipy's t and normal tails, the bounds its
+    docstring states for |t| <= 10: at most 0.002 above, 0.04 below; odd in t, 0 at 0."""
+    stats = pytest.importorskip("scipy.stats")
+    t = np.linspace(0.25, 10.0, 40)
+    want = stats.norm.isf(stats.t.sf(t, dof))
+    got = normal_equivalent_z(t, dof)
+    assert np.max(got - want) <= 0.002 and np.max(want - got) <= 0.04
+    assert np.array_equal(normal_equivalent_z(-t, dof), -got)
+    assert normal_equivalent_z(0.0, dof) == 0.0
+
+
+def test_the_map_is_decided_by_the_order_of_adjacent_channels(bench):
+    """A 6-chamber cup whose chamber 5 sits far from its sector's centre (1.6 standard
+    errors inside its edge), while no two adjacent chambers' channels are near swapping:
+    the map is found, and pair_z is the separation of adjacent channels (a sector plus the
+    difference of their residuals) over its standard error, on the normal scale."""
+    g, phi, pose, wall = bench.simulated_recording(2585, 5.0, 12, 1.0, 6)
+    perm = np.array([3, 5, 0, 2, 4, 1])
+    ds = bench.turned_recording(g, phi, pose, perm, 200.0)
+    found = search_channel_map(ds, offset_near_deg=200.0 + wall)
+    truth = tuple(int(v) for v in perm)
+    assert found.best.channel_map == truth
+    assert _off_err(found.best.body_offset_deg, 200.0 + wall) <= 2.0
+    assert found.z < 2.0 <= 4.0 <= found.pair_z
+    assert found.dof == 72 - (2 * 6 + 1) and found.poses == 72
+    psi = np.radians(found.channel_dir_deg)[list(truth)]
+    se = np.radians(found.channel_se_deg)[list(truth)]
+    theta = np.radians(chamber_centres_deg(6))
+    # residuals about the class's own circular-mean offset (amplitude weights)
+    vac = np.stack([-ds.gauge_pa[ds.pose_id == j].mean(axis=0) for j in range(72)])
+    _, amp, _ = channel_directions(vac, ds.phi_deg[::12])
+    r = psi - theta
+    off = np.angle(np.sum(amp[list(truth)] * np.exp(1j * r)))
+    e = np.angle(np.exp(1j * (r - off)))
+    t = (np.radians(60.0) + e - np.roll(e, -1)) / np.hypot(se, np.roll(se, -1))
+    assert np.allclose(found.channel_pair_z, normal_equivalent_z(t, found.dof), rtol=1e-9)
+    assert found.pair_z == min(found.channel_pair_z)

@@ -5,7 +5,8 @@
 
 First finds which sensor channel reads which chamber (each channel's direction is where
 its vacuum peaks over the yaw; every channel map is tried) and how far the cup body is
-turned on the tool (the body offset), says how sure that is, and refuses a recording that
+turned on the tool (the body offset), says how sure that is (how many standard errors
+adjacent chambers' channels are from swapping order), and refuses a recording that
 cannot decide; --channel-map gives the map instead (checked: a map the recording
 contradicts is an error). The recording's columns are the sensor channels, its phi_deg
 the tool-frame yaw. Then fits a per-chamber input transform (gain and offset of each
@@ -71,7 +72,7 @@ def _map(m: tuple[int, ...]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from smartcup.dataset.table import load_data
-    from smartcup.model.calibration import CalibrationConfig, calibrate
+    from smartcup.model.calibration import MAP_Z_MIN, CalibrationConfig, calibrate
     from smartcup.model.modelfile import atomic_write_bytes, load_model, save_model
 
     if args.steps < 0 or args.fine_tune_epochs < 0:
@@ -96,7 +97,9 @@ def run(args: argparse.Namespace) -> int:
           f"body offset {res.body_offset_deg:.2f} deg; eq. 1 RMSE {ms.chosen.rmse_deg:.2f} deg "
           f"over {ms.poses} poses")
     print(f"map confidence: every channel at least {ms.z:.1f} standard errors inside its "
-          f"chamber's sector; channels {ms.chosen.residual_deg:.2f} deg (RMS) from the "
+          f"chamber's sector, adjacent chambers' channels at least {ms.pair_z:.1f} from "
+          f"swapping order (need {MAP_Z_MIN:g}); channels {ms.chosen.residual_deg:.2f} deg "
+          f"(RMS) from the "
           f"chambers' directions, next best map {_map(ms.second.channel_map)} "
           f"{ms.second.residual_deg:.2f} deg (margin {ms.margin_deg:.2f} deg)")
     gains = ", ".join(f"{v:.3f}" for v in res.gain)
@@ -105,8 +108,12 @@ def run(args: argparse.Namespace) -> int:
     print(f"RMSE on the recording: base {res.rmse_before:.2f} deg -> calibrated "
           f"{res.rmse_after:.2f} deg (eq. 1 {res.rmse_eq1:.2f} deg)")
     if args.json:
+        # map_pair_z and map_dof: in the summary only (the model file's training.calibration
+        # keys are those docs/calibration.md lists for it)
         summary = {"model": args.out, "base": args.model, "data": args.data,
-                   **res.model.training["calibration"]}
+                   **res.model.training["calibration"],
+                   "map_pair_z": round(ms.pair_z, 3) if math.isfinite(ms.pair_z) else None,
+                   "map_dof": ms.dof}
         atomic_write_bytes(args.json,
                            (json.dumps(summary, indent=2, sort_keys=True) + "\n").encode())
     return 0

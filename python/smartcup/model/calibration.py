@@ -19,9 +19,15 @@ the tool-frame direction.
   n >= 6 (two adjacent chambers swapped change eq. 1 only while the edge lies between
   them); the channels' directions did on none of the benchmark's cups
   (benchmarks/calibrate_map.py).
-- How sure: every channel's distance from the edges of its chamber's sector (half a
-  sector minus its residual) in its standard errors; the smallest, ``z``, must reach
-  ``MAP_Z_MIN``. Also reported: the margin to the best map of another class.
+- How sure: a different class of maps can win only if the channels' directions leave
+  the chambers' cyclic order (an assignment that keeps the order is the cheapest), so
+  every pair of adjacent chambers' channels is tested: their angular separation (a
+  sector plus the difference of their residuals) in the standard error of that
+  difference, as a Student t with the profile fit's degrees of freedom, converted to
+  the normal scale (:func:`normal_equivalent_z`); the smallest, ``pair_z``, must reach
+  ``MAP_Z_MIN``. Also reported: every channel's distance from the edges of its chamber's
+  sector in its standard errors (the smallest, ``z``) and the margin to the best map of
+  another class.
 - The body offset (:func:`map_offset_deg`) is the circular mean of two estimates with that
   map: eq. 1's (the circular mean of phi minus eq. 1's body-frame direction) and the
   channels' (the weighted circular mean of psi minus theta_i). Eq. 1's alone was measured
@@ -81,9 +87,9 @@ MIN_ROWS = 8
 # the edge, so no chamber's sector (360/n deg) and no 90 deg quadrant of directions may
 # be missing from the recording
 MAX_DIRECTION_GAP_DEG = 90.0
-# a map is decided when every channel's direction lies this many standard errors inside
-# its chamber's sector (away from both neighbours' sectors): the chance that noise alone
-# moved a channel across a sector edge is 3e-5 per channel at 4 (Gaussian), and the
+# a map is decided when no two adjacent chambers' channels are within this many standard
+# errors (normal scale, :func:`normal_equivalent_z`) of swapping their order: the chance
+# that noise alone kept a swapped pair in order is 3e-5 per pair at 4 (Gaussian); the
 # standard errors measured 0.8 to 1.45 times (1.14 on average) the spread over repeated
 # recordings of a cup (benchmarks/calibrate_map.py --se-repeats)
 MAP_Z_MIN = 4.0
@@ -175,9 +181,14 @@ class MapSearch:
     (n = 3 has two classes, so there is always one); ``margin_deg`` = second minus best
     residual; ``z``: the smallest distance, in standard errors, of a channel's direction
     from the edge of its chamber's sector (``channel_z``: every channel's, in chamber
-    order of ``best``); ``channel_dir_deg`` / ``channel_se_deg``: each channel's direction
-    in the tool frame and its standard error (channel order); ``given``: the map the user
-    gave, with its own offset, residual and RMSE. ``chosen``: the given map, else best.
+    order of ``best``); ``pair_z``: the smallest, over the pairs of adjacent chambers, of
+    how many standard errors (normal scale) their channels' directions are from swapping
+    order (``channel_pair_z``: pair i = chambers i and i + 1, chamber n and 1 last, in
+    chamber order of ``best``), what decides the map; ``channel_dir_deg`` /
+    ``channel_se_deg``: each channel's direction in the tool frame and its standard error
+    (channel order); ``dof``: the degrees of freedom of the profile fits behind those
+    standard errors; ``given``: the map the user gave, with its own offset, residual and
+    RMSE. ``chosen``: the given map, else best.
     """
 
     n: int
@@ -190,6 +201,9 @@ class MapSearch:
     channel_se_deg: tuple[float, ...]
     poses: int
     classes: int
+    pair_z: float
+    channel_pair_z: tuple[float, ...]
+    dof: int
     given: MapCandidate | None = None
 
     @property
@@ -211,6 +225,30 @@ def class_maps(n: int) -> NDArray[np.int64]:
     return np.array([(0, *p) for p in itertools.permutations(range(1, n))], dtype=np.int64)
 
 
+def profile_harmonics(poses: int, n: int) -> int:
+    """Harmonics of the per-channel profile fit for ``poses`` poses of an n-chamber cup:
+    ``PROFILE_HARMONICS`` (at least n), as many as the poses allow, at least 1."""
+    return max(1, min(max(PROFILE_HARMONICS, n), (poses - 2) // 4))
+
+
+def profile_dof(poses: int, n: int) -> int:
+    """Degrees of freedom of the profile fit's residuals (at least 1)."""
+    return max(poses - (2 * profile_harmonics(poses, n) + 1), 1)
+
+
+def normal_equivalent_z(t: ArrayLike, dof: int) -> NDArray[np.float64]:
+    """A Student t statistic with ``dof`` degrees of freedom as the normal deviate of the
+    same tail probability, by Wallace's approximation (Ann. Math. Statist. 30, 1959):
+    sign(t) (8 dof + 1) / (8 dof + 3) sqrt(dof ln(1 + t^2 / dof)). For dof >= 5 and
+    |t| <= 10 it is at most 0.002 above the exact value (so it errs toward refusing) and
+    at most 0.04 below it (t = 4: 2.55 at 5 dof, 3.77 at 65)."""
+    tt = np.asarray(t, dtype=np.float64)
+    v = float(dof)
+    with np.errstate(over="ignore", invalid="ignore"):
+        z = (8.0 * v + 1.0) / (8.0 * v + 3.0) * np.sqrt(v * np.log1p(tt * tt / v))
+    return np.where(np.isnan(tt), np.nan, np.sign(tt) * z)
+
+
 def channel_directions(vac: NDArray[np.float64], phi_deg: NDArray[np.float64]
                        ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Per channel, from pose-mean vacuum (poses, n) at tool-frame yaws (poses,): the
@@ -220,7 +258,7 @@ def channel_directions(vac: NDArray[np.float64], phi_deg: NDArray[np.float64]
     recording with fewer poses: as many as it allows), so uneven yaws do not bias it; the
     standard error is the fit's, from its residuals."""
     poses = vac.shape[0]
-    k_max = max(1, min(max(PROFILE_HARMONICS, vac.shape[1]), (poses - 2) // 4))
+    k_max = profile_harmonics(poses, vac.shape[1])
     t = np.radians(phi_deg)
     cols = [np.ones(poses)]
     for k in range(1, k_max + 1):
@@ -228,7 +266,7 @@ def channel_directions(vac: NDArray[np.float64], phi_deg: NDArray[np.float64]
     x = np.stack(cols, axis=1)
     coef, *_ = np.linalg.lstsq(x, vac, rcond=None)
     resid = vac - x @ coef
-    dof = max(poses - x.shape[1], 1)
+    dof = profile_dof(poses, vac.shape[1])
     s2 = np.sum(resid * resid, axis=0) / dof
     cov = np.linalg.pinv(x.T @ x)[1:3, 1:3]
     b, c = coef[1], coef[2]
@@ -272,8 +310,9 @@ def search_channel_map(ds: Dataset, channel_map: ArrayLike | None = None,
     weighted RMS, each class of maps with its own circular-mean offset) wins, over all
     (n-1)! classes. The body offset is :func:`map_offset_deg` with that map. Raises a one-line
     SmartcupError when no map puts the channels near the chambers' directions, when the
-    recording cannot decide the map (a channel within ``MAP_Z_MIN`` standard errors of a
-    sector edge) and no map is given, or when the recording contradicts the given map."""
+    recording cannot decide the map (two adjacent chambers' channels within ``MAP_Z_MIN``
+    standard errors of swapping order) and no map is given, or when the recording
+    contradicts the given map."""
     if ds.phi_deg is None:
         raise SmartcupError(f"{ds.name}: calibration needs labelled rows (a phi_deg column)")
     g = np.asarray(ds.gauge_pa, dtype=np.float64)
@@ -331,12 +370,24 @@ def search_channel_map(ds: Dataset, channel_map: ArrayLike | None = None,
     # in the chamber order of the reported member (the class's map turned by k chambers)
     k = (-best.channel_map.index(int(maps[kb][0]))) % n
     cz_best = tuple(float(cz[(i + k) % n]) for i in range(n))
+    # every pair of adjacent chambers (i, i + 1; n and 1): their channels' separation, a
+    # sector (chamber i + 1 lies a sector clockwise of i) plus the difference of their
+    # residuals, in the standard error of that difference, on the normal scale
+    se_m = se[maps[kb]]
+    sep = np.radians(sector) + e[kb] - np.roll(e[kb], -1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        pt = np.nan_to_num(sep / np.hypot(se_m, np.roll(se_m, -1)), nan=0.0,
+                           posinf=np.inf, neginf=-np.inf)
+    dof = profile_dof(poses, n)
+    pz = normal_equivalent_z(pt, dof)
+    pz_best = tuple(float(pz[(i + k) % n]) for i in range(n))
     res = MapSearch(n, best, second, float(second.residual_deg - best.residual_deg),
                     float(min(cz_best)), cz_best,
                     tuple(float(v) for v in np.degrees(psi) % 360.0),
-                    tuple(float(v) for v in np.degrees(se)), poses, len(maps))
+                    tuple(float(v) for v in np.degrees(se)), poses, len(maps),
+                    float(min(pz_best)), pz_best, dof)
     decided = (best.residual_deg <= MAP_RESIDUAL_MAX_SECTORS * sector
-               and res.z >= MAP_Z_MIN)
+               and res.pair_z >= MAP_Z_MIN)
     if best.residual_deg > MAP_RESIDUAL_MAX_SECTORS * sector:
         raise SmartcupError(
             f"{ds.name}: no channel map explains the recording: the channels' directions "
@@ -345,11 +396,13 @@ def search_channel_map(ds: Dataset, channel_map: ArrayLike | None = None,
             f"about one cup radius")
     if given is None:
         if not decided:
-            worst = int(np.argmin(cz_best))
+            i = int(np.argmin(pz_best))
+            j = (i + 1) % n
             raise SmartcupError(
-                f"{ds.name}: the recording cannot decide the channel map: chamber "
-                f"{worst + 1}'s channel {best.channel_map[worst]} lies {cz_best[worst]:.1f} "
-                f"standard errors inside its sector (need {MAP_Z_MIN:g}); best "
+                f"{ds.name}: the recording cannot decide the channel map: chambers "
+                f"{i + 1} and {j + 1} (channels {best.channel_map[i]}, {best.channel_map[j]}) "
+                f"are {pz_best[i]:.1f} standard errors from swapping (need "
+                f"{MAP_Z_MIN:g}); best "
                 f"{_fmt_map(best.channel_map)}, next {_fmt_map(second.channel_map)} "
                 f"(residual {best.residual_deg:.1f} vs {second.residual_deg:.1f} deg); "
                 f"record more poses or give --channel-map")
