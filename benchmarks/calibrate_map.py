@@ -2,7 +2,11 @@
 "Channel map and body offset").
 
     python benchmarks/calibrate_map.py [--cups 100] [--chambers 4 3 6] [--seed 0]
-                                       [--yaw-step 5] [--samples-per-pose 4] [--json out.json]
+                                       [--first-cup 2000] [--yaw-step 5]
+                                       [--samples-per-pose 12] [--over-radius 1]
+                                       [--repeats 1] [--sim-set KNOB=V ...] [--json out.json]
+
+The figures of docs/calibration.md are ``--seed S --first-cup 2000+100*S``, S = 0..4.
 
 Per cup: a one-offset yaw recording (``--yaw-step`` yaws at one cup radius,
 ``--samples-per-pose`` rows each) whose sensor channels are permuted by a random
@@ -32,7 +36,22 @@ What is counted (every figure over the cups of one n):
   average has its chambers there; no recording separates the two); ``offset_body``: the
   same against the body angle alone;
 - ``goal``: exact map and offset within 2 deg; ``refused``: the search raised (the
-  recording could not decide).
+  recording could not decide); ``wrong``: a map of the wrong class accepted (the
+  wrong-accept count, 0 on every run of docs/calibration.md);
+- ``failures``: the cups off the goal split into refused, map not exact (accepted) and
+  offset over 2 deg (exact map); ``offset_eq1`` / ``offset_channels``: how often each part
+  of the offset (:func:`smartcup.model.calibration.map_offset_deg`, with the true map)
+  alone is within 2 deg; ``pair_z_min``: the smallest ``pair_z`` (how many standard
+  errors adjacent chambers' channels are from swapping order, what decides the map).
+
+``--repeats R`` (simulated cups): every cup recorded R times with fresh noise (the
+simulator's seed plus r, the same cup, permutation and body angle); the rates are over
+all recordings, and the offset error is split into the cup's part (RMS over cups of the
+mean over its R recordings) and the recording's part (RMS of the spread about that
+mean), and the offset's rate given for cups with ``flow_sigma`` below and at or above
+0.25. ``--sim-set KNOB=V`` sets a per-pose or per-sample SimParams knob after the cup is
+drawn (the cup's gains, walls, offsets and leaks stay), e.g. ``flow_sigma=0`` to see
+what the flow fluctuation costs.
 
 ``--se-repeats R``: instead, for the 4-chamber cups C..C+2, R recordings of each with fresh
 noise (the same cup), the mean standard error the search reports for each channel's
@@ -66,7 +85,13 @@ from smartcup.dataset.simulator import (
 )
 from smartcup.dataset.table import Dataset
 from smartcup.errors import SmartcupError
-from smartcup.model.calibration import class_maps, pose_groups, search_channel_map
+from smartcup.model.calibration import (
+    channel_directions,
+    class_maps,
+    map_offset_deg,
+    pose_groups,
+    search_channel_map,
+)
 
 OFFSET_TOL_DEG = 2.0
 # the simulator takes a chamber count
@@ -143,16 +168,21 @@ def synthetic_recording(n: int, seed: int, yaw_step: float = 5.0, samples_per_po
 
 
 def simulated_recording(cup: int, yaw_step: float = 5.0, samples_per_pose: int = 4,
-                        over_radius: float = 1.0, n: int = 4
+                        over_radius: float = 1.0, n: int = 4, repeat: int = 0,
+                        sim_set: dict[str, float] | None = None
                         ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64],
                                    float]:
-    """The same from the simulator: population cup ``cup`` (record --sim-cup) of n chambers."""
+    """The same from the simulator: population cup ``cup`` (record --sim-cup) of n chambers.
+    ``repeat`` r > 0: the same cup recorded again with fresh noise (simulator seed + r);
+    ``sim_set``: SimParams knobs set after the cup's draw (e.g. flow_sigma=0)."""
     base = SimParams(n_chambers=n) if n != 4 else SimParams()
     pc, cup_seed = population_cup(cup, base=base)
     yaws = np.arange(0.0, 360.0, yaw_step)
     pc = replace(pc, offset_range_mm=None, samples_per_pose=samples_per_pose,
                  poses=[(over_radius * pc.radius_mm, float(y)) for y in yaws])
-    res = simulate(pc, seed=cup_seed)
+    the_cup = simulate(replace(pc, poses=pc.poses[:1]), seed=cup_seed).cup
+    pc = replace(pc, **(sim_set or {}))
+    res = simulate(pc, seed=cup_seed + repeat, cup=the_cup)
     return (res.p - res.p_atm[:, None], res.phi_deg, res.pose_id,
             float(np.mean(res.cup.wall_offsets_deg)))
 
@@ -188,10 +218,18 @@ def eq1_ranking_first(ds: Dataset) -> tuple[int, ...]:
     return tuple(int(v) for v in maps[int(np.argmin(np.mean(e * e, axis=0)))])
 
 
-def run_cup(n: int, k: int, args: argparse.Namespace) -> dict:
-    if n == 4 or (SIM_CHAMBERS and not args.synthetic):
+def _sim(n: int, args: argparse.Namespace) -> bool:
+    return n == 4 or (SIM_CHAMBERS and not args.synthetic)
+
+
+def run_cup(n: int, k: int, args: argparse.Namespace, repeat: int = 0) -> dict:
+    flow = None
+    if _sim(n, args):
         g, phi, pose, wall = simulated_recording(args.first_cup + k, args.yaw_step,
-                                                 args.samples_per_pose, args.over_radius, n)
+                                                 args.samples_per_pose, args.over_radius, n,
+                                                 repeat, args.sim_set)
+        flow = population_cup(args.first_cup + k,
+                              base=SimParams(n_chambers=n))[0].flow_sigma
     else:
         g, phi, pose, wall = synthetic_recording(n, args.seed * 100_003 + k, args.yaw_step,
                                                  args.samples_per_pose, args.over_radius)
@@ -216,12 +254,25 @@ def run_cup(n: int, k: int, args: argparse.Namespace) -> dict:
     classes = {tuple(truth[(i + s) % n_] for i in range(n_)) for s in range(n_)}
     err = _wrap180(near.best.body_offset_deg - true_off)
     err_body = _wrap180(near.best.body_offset_deg - body)
+    # the offset's two parts (map_offset_deg) with the true map, each against the truth
+    pose_ix = pose_groups(ds)
+    cnt = np.bincount(pose_ix).astype(np.float64)
+    vac = np.stack([np.bincount(pose_ix, -ds.gauge_pa[:, c]) for c in range(n)],
+                   axis=1) / cnt[:, None]
+    psi, amp, _ = channel_directions(vac, np.degrees(np.angle(
+        np.bincount(pose_ix, np.cos(np.radians(ds.phi_deg)))
+        + 1j * np.bincount(pose_ix, np.sin(np.radians(ds.phi_deg))))))
+    _, o_eq1, o_ch = map_offset_deg(ds.gauge_pa, ds.phi_deg, truth, psi, amp / amp.sum())
     return {
         "refused": False,
         "class": found.best.channel_map in classes,
         "exact": near.best.channel_map == truth,
         "offset_err_deg": err,
         "offset_body_err_deg": err_body,
+        "offset_eq1_err_deg": _wrap180(o_eq1 - true_off),
+        "offset_channels_err_deg": _wrap180(o_ch - true_off),
+        "pair_z": found.pair_z,
+        "flow_sigma": flow,
         "rmse_deg": found.best.rmse_deg,
         "second_rmse_deg": None if found.second is None else found.second.rmse_deg,
         "z": found.z,
@@ -231,8 +282,6 @@ def run_cup(n: int, k: int, args: argparse.Namespace) -> dict:
 
 
 def se_check(args: argparse.Namespace) -> None:
-    from smartcup.model.calibration import channel_directions
-
     for cup in range(args.first_cup, args.first_cup + 3):
         pc, cup_seed = population_cup(cup)
         yaws = np.arange(0.0, 360.0, args.yaw_step)
@@ -254,6 +303,37 @@ def se_check(args: argparse.Namespace) -> None:
               f"recordings per channel: {', '.join(f'{v:.2f}' for v in ratio)}")
 
 
+def _knob(text: str) -> tuple[str, float]:
+    name, _, value = text.partition("=")
+    if name not in {f.name for f in fields(SimParams)} or not value:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected KNOB=VALUE, KNOB a SimParams field")
+    return name, float(value)
+
+
+def noise_bias(n: int, ok: list[dict], reps: int, summary: dict) -> None:
+    """Split the offset error of R recordings per cup into the cup's own (the mean over its
+    recordings) and the recording's (the spread about that mean); and the goal by flow."""
+    by_cup: dict[int, list[float]] = {}
+    for r in ok:
+        by_cup.setdefault(r["cup"], []).append(r["offset_err_deg"])
+    full = [v for v in by_cup.values() if len(v) == reps]
+    mean = np.array([np.mean(v) for v in full])
+    sd = np.array([np.std(v, ddof=1) for v in full])
+    summary["offset_cup_rms_deg"] = float(np.sqrt(np.mean(mean**2)))
+    summary["offset_recording_sd_deg"] = float(np.sqrt(np.mean(sd**2)))
+    hi = [r for r in ok if (r["flow_sigma"] or 0.0) >= 0.25]
+    lo = [r for r in ok if (r["flow_sigma"] or 0.0) < 0.25]
+
+    def within(rs: list[dict]) -> float:
+        return 100 * sum(abs(r["offset_err_deg"]) <= OFFSET_TOL_DEG for r in rs) / max(len(rs), 1)
+
+    print(f"   over {reps} recordings of each cup: the offset error's cup part (its mean) "
+          f"{summary['offset_cup_rms_deg']:.2f} deg RMS, its recording part (the spread "
+          f"about it) {summary['offset_recording_sd_deg']:.2f} deg RMS; offset within "
+          f"{OFFSET_TOL_DEG:g} deg on {within(lo):.0f} % of the recordings of cups with "
+          f"flow_sigma < 0.25, {within(hi):.0f} % at >= 0.25 ({len(hi)} of {len(ok)})")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--cups", type=int, default=100)
@@ -270,14 +350,21 @@ def main() -> int:
                     help="also rank the maps by eq. 1's RMSE and count the true class first")
     ap.add_argument("--se-repeats", type=int, default=0, metavar="R",
                     help="check the directions' standard errors instead (see above)")
+    ap.add_argument("--repeats", type=int, default=1, metavar="R",
+                    help="record every simulated cup R times with fresh noise (see above)")
+    ap.add_argument("--sim-set", type=_knob, action="append", default=[], metavar="KNOB=V",
+                    help="set a per-pose or per-sample SimParams knob, e.g. flow_sigma=0")
     ap.add_argument("--json", metavar="PATH")
     args = ap.parse_args()
+    args.sim_set = dict(args.sim_set)
     if args.se_repeats:
         se_check(args)
         return 0
     out: dict = {"args": vars(args), "chambers": {}}
     for n in args.chambers:
-        rows = [run_cup(n, k, args) for k in range(args.cups)]
+        reps = args.repeats if _sim(n, args) else 1
+        rows = [dict(run_cup(n, k, args, r), cup=k, repeat=r)
+                for k in range(args.cups) for r in range(reps)]
         ok = [r for r in rows if not r["refused"]]
         cnt = len(rows)
 
@@ -298,12 +385,20 @@ def main() -> int:
             "rmse_median_deg": float(np.median([r["rmse_deg"] for r in ok])) if ok else None,
             "z_min": float(z.min()), "z_median": float(np.median(z)),
             "search_ms_mean": 1000 * float(np.mean([r["search_s"] for r in ok])) if ok else None,
+            "pair_z_min": float(min(r["pair_z"] for r in ok)) if ok else None,
+            "fail_refused": cnt - len(ok),
+            "fail_map": sum(1 for r in ok if not r["exact"]),
+            "fail_offset": sum(1 for r, o in zip(ok, off_ok, strict=True) if r["exact"] and not o),
+            "offset_eq1": sum(abs(r["offset_eq1_err_deg"]) <= OFFSET_TOL_DEG for r in ok) / cnt,
+            "offset_channels": sum(abs(r["offset_channels_err_deg"]) <= OFFSET_TOL_DEG
+                                   for r in ok) / cnt,
         }
         out["chambers"][str(n)] = {"summary": summary, "cups": rows}
-        sim = n == 4 or (SIM_CHAMBERS and not args.synthetic)
-        src = (f"sim cups {args.first_cup}..{args.first_cup + cnt - 1}" if sim
+        sim = _sim(n, args)
+        src = (f"sim cups {args.first_cup}..{args.first_cup + args.cups - 1}" if sim
                else f"synthetic law, seed {args.seed}")
-        print(f"n = {n} ({src}; {cnt} cups, {360 / args.yaw_step:.0f} yaws x "
+        what = f"{args.cups} cups" + (f" x {reps} recordings" if reps > 1 else "")
+        print(f"n = {n} ({src}; {what}, {360 / args.yaw_step:.0f} yaws x "
               f"{args.samples_per_pose} rows at {args.over_radius:g} R): "
               f"goal (exact map, offset within {OFFSET_TOL_DEG:g} deg) "
               f"{100 * summary['goal']:.0f} %"
@@ -316,6 +411,14 @@ def main() -> int:
               f"wrong map accepted {summary['wrong']}; "
               f"z min {summary['z_min']:.1f}, median {summary['z_median']:.1f}; "
               f"search {summary['search_ms_mean']:.1f} ms per cup")
+        print(f"   failures: refused {summary['fail_refused']}, map not exact "
+              f"{summary['fail_map']}, offset over {OFFSET_TOL_DEG:g} deg "
+              f"{summary['fail_offset']}; offset within {OFFSET_TOL_DEG:g} deg from eq. 1's "
+              f"part alone {100 * summary['offset_eq1']:.0f} %, the channels' alone "
+              f"{100 * summary['offset_channels']:.0f} %; adjacent channels at least "
+              f"{summary['pair_z_min'] or 0:.1f} standard errors from swapping")
+        if reps > 1 and ok:
+            noise_bias(n, ok, reps, summary)
         if args.eq1_ranking:
             first = sum(1 for r in rows if r["eq1_first"])
             summary["eq1_ranking_first"] = first / cnt
