@@ -410,7 +410,7 @@ def main() -> int:
               f"{summary['offset_err_p95_deg']:.2f}; refused {summary['refused']}, "
               f"wrong map accepted {summary['wrong']}; "
               f"z min {summary['z_min']:.1f}, median {summary['z_median']:.1f}; "
-              f"search {summary['search_ms_mean']:.1f} ms per cup")
+              f"search {summary['search_ms_mean'] or 0.0:.1f} ms per cup")
         print(f"   failures: refused {summary['fail_refused']}, map not exact "
               f"{summary['fail_map']}, offset over {OFFSET_TOL_DEG:g} deg "
               f"{summary['fail_offset']}; offset within {OFFSET_TOL_DEG:g} deg from eq. 1's "
