@@ -19,15 +19,15 @@ the tool-frame direction.
   n >= 6 (two adjacent chambers swapped change eq. 1 only while the edge lies between
   them); the channels' directions did on none of the benchmark's cups
   (benchmarks/calibrate_map.py).
-- How sure: a different class of maps can win only if the channels' directions leave
-  the chambers' cyclic order (an assignment that keeps the order is the cheapest), so
-  every pair of adjacent chambers' channels is tested: their angular separation (a
-  sector plus the difference of their residuals) in the standard error of that
-  difference, as a Student t with the profile fit's degrees of freedom, converted to
-  the normal scale (:func:`normal_equivalent_z`); the smallest, ``pair_z``, must reach
-  ``MAP_Z_MIN``. Also reported: every channel's distance from the edges of its chamber's
-  sector in its standard errors (the smallest, ``z``) and the margin to the best map of
-  another class.
+- How sure: the class is fixed by the cyclic order of the channels' directions. Every
+  pair of adjacent chambers' channels is tested: their gap (a sector plus the difference
+  of their residuals; the gaps sum to 360 deg) in the standard error of that difference,
+  as a Student t with the profile fit's degrees of freedom, converted to the normal
+  scale (:func:`normal_equivalent_z`). When every gap is positive the class keeps the
+  channels' observed order, and the true order differs only if noise moved an adjacent
+  pair by more than its gap; the smallest, ``pair_z``, must reach ``MAP_Z_MIN``. Also
+  reported: every channel's distance from the edges of its chamber's sector in its
+  standard errors (the smallest, ``z``) and the margin to the best map of another class.
 - The body offset (:func:`map_offset_deg`) is the circular mean of two estimates with that
   map: eq. 1's (the circular mean of phi minus eq. 1's body-frame direction) and the
   channels' (the weighted circular mean of psi minus theta_i). Eq. 1's alone was measured
