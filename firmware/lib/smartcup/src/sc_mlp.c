@@ -285,6 +285,11 @@ uint16_t sc_mlp_predict(const int32_t *gauge_cpa)
 
 uint16_t sc_mlp_predict_flags(const int32_t *gauge_cpa, uint8_t *flags)
 {
+#if defined(__AVR__) && defined(__OPTIMIZE_SIZE__)
+    /* the flags written in place, their checks skipped for flags == NULL (the
+     * sc_mlp_predict entry above) */
+    return mlp_run(gauge_cpa, SC_DENSE_KERNEL, SC_REQUANT_KERNEL, SC_LAYER_KERNEL, NULL, flags);
+#else
     uint8_t f = 0u;
     uint16_t angle =
         mlp_run(gauge_cpa, SC_DENSE_KERNEL, SC_REQUANT_KERNEL, SC_LAYER_KERNEL, NULL, &f);
@@ -292,6 +297,7 @@ uint16_t sc_mlp_predict_flags(const int32_t *gauge_cpa, uint8_t *flags)
         *flags = f;
     }
     return angle;
+#endif
 }
 
 uint16_t sc_mlp_predict_ref(const int32_t *gauge_cpa)
