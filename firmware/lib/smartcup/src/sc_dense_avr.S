@@ -5,7 +5,7 @@
  * r24:r25, b in r22:r23, in in r20:r21, n_in in r18:r19, n_out in r16:r17, acc in
  * r14:r15 (w and b in flash, in and acc in RAM); r2-r17 and r28-r29 saved, r1 zero on
  * return. Needs 1 <= n_in <= 32 and n_out <= 255 (n_in == 0 or n_out == 0 returns at
- * once); 104 bytes of stack for the frame below.
+ * once); 101 bytes of stack for the frame below.
  *
  * The hidden layers' activations are non-negative (0..32767), the weights int8. With
  * w' = w + 128 (0..255, one SUBI) every product is unsigned, so the 8x8 MUL results
@@ -37,38 +37,42 @@
  * multiply-accumulate. With n_out odd the last pair's second row is not stored (its
  * weights, read past the layer's table, are any flash bytes; nothing uses them).
  *
- * A layer with a negative activation (the input layer) runs on the unsigned inputs
- * a_i = in_i + 32768 modulo 2^16 (the high byte XOR 0x80) and then subtracts
- * 32768 * sw from each row, sw = sum_i w_i (|sw| <= 32 * 128, int16), modulo 2^32:
- * 32768 sw = 65536 floor(sw / 2) + 32768 (sw & 1), so byte 0 stays, byte 1 loses
- * (sw & 1) << 7 and bytes 2..3 floor(sw / 2) (ASR/ROR), with the borrow carried up
- * (LD/ST keep the flags).
+ * A layer with a negative activation (the input layer) takes a plain signed path
+ * instead, every row over every input: with in_i = lo_i + 256 hi_i (lo unsigned, hi
+ * signed), p = w lo (MULSU, -128 * 255 <= p <= 127 * 255) and q = w hi (MULS,
+ * -128 * 127 <= q <= 128 * 128) are int16; p + 32768 and q + 32768 are their bits with
+ * bit 15 flipped (EOR 0x80 of the high byte), unsigned 0..65535, so they add into a
+ * 32-bit accumulator with zero extension (q at byte 1). The n_in offsets,
+ * K = n_in * 32768 * (1 + 256), are subtracted once: the row starts at -K modulo 2^32
+ * (K = 128 n_in * 256 * 257: bytes 0, lo, hi + lo, hi + carry of 128 n_in; n_in <= 32),
+ * the bias added at the end. Per multiply-accumulate: LPM, 2 x LD, MULSU, EOR, 4 x
+ * ADD/ADC, MULS, EOR, 3 x ADD/ADC, the loop: 23 cycles.
  *
- * The frame (104 bytes below the caller's stack, SP + 1 onward): w (2 bytes), n_out,
- * the row start cl, -c (3 bytes, little-endian), the list length nnz, then the list
- * (3 bytes per entry, at most 32 entries).
+ * The frame (101 bytes below the caller's stack, SP + 1 onward): the row start cl, -c
+ * (3 bytes, little-endian), the list length nnz, then the list (3 bytes per entry, at
+ * most 32 entries).
  *
- * Passes: (1) = (2) with flip = 0, the high bytes ORed meanwhile: if any input is
- * negative, (2) again with flip = 0x80 (T set for (4)); (2) the list and sum a (summed
- * into bytes 1..3, i.e. 256 * sum a, then halved: sum a <= 32 * 65535 < 2^21, no bit
- * is lost, byte 0 gets bit 0), then cl, -c and nnz into the frame; (3) the row pairs:
- * the accumulators from the frame, X over the list, Z over the weights from the pair's
- * row r (base, advanced by 2 n_in per pair), the biases read with Z after the list,
- * the sums stored through Y; (4) the flip correction, Z over the weights from w.
+ * Passes: (1) the list and sum a (summed into bytes 1..3, i.e. 256 * sum a, then
+ * halved: sum a <= 32 * 65535 < 2^21, no bit is lost, byte 0 gets bit 0), the high
+ * bytes ORed meanwhile: if any input is negative, (2) the signed path, else cl, -c and
+ * nnz into the frame and (3) the row pairs: the accumulators from the frame, X over the
+ * list, Z over the weights from the pair's row r (base, advanced by 2 n_in per pair),
+ * the biases read with Z after the list, the sums stored through Y.
  *
  * Registers in (3): row r: L = r4..r6, H = r7..r9; row r + 1: L = r10..r12,
  * H = r13..r15; w'_r = r24, w'_r+1 = r25, d and lo = r3, hi = r16, zero = r2,
  * n_in = r17, entry pairs left = r18, rows left = r19, base = r20:r21, b = r22:r23,
- * list = X, acc = Y, weights = Z.
+ * list = X, acc = Y, weights = Z. In (2): sum = r4..r7, -K = r8..r11, in = r12:r13,
+ * 0x80 = r14, count = r15, w = r16, lo = r18, hi = r19, rows left = r3, n_in = r17.
  */
 
 #if defined(__AVR__)
 #include "sc_asm_avr.h" /* sc_avr_func, sc_avr_push, sc_avr_pop */
 #include <avr/io.h>
 
-#define SC_AVR_FRAME_BYTES 104 /* 3 + 5 + 3 * 32 */
-#define SC_AVR_HEAD 4          /* SP + 4: cl, -c, nnz */
-#define SC_AVR_LIST 9          /* SP + 9: the list */
+#define SC_AVR_FRAME_BYTES 101 /* 5 + 3 * 32 */
+#define SC_AVR_HEAD 1          /* SP + 1: cl, -c, nnz */
+#define SC_AVR_LIST 6          /* SP + 6: the list */
 
 /* The four multiply-accumulates of one entry, w'_r in r24, w'_r+1 in r25 (both still
  * w, offset here), lo/hi read from the list. */
@@ -155,8 +159,6 @@
 	mov r19, r16	/* rows */
 	movw r20, r24	/* base = w */
 	clr r2
-	clr r11	/* (1): flip = 0, T clear */
-	clt
 	/* the frame below the stack pointer */
 	in r26, _SFR_IO_ADDR(SPL)
 	in r27, _SFR_IO_ADDR(SPH)
@@ -167,15 +169,8 @@
 	out _SFR_IO_ADDR(SPH), r27
 	out _SFR_IO_ADDR(SREG), r0
 	out _SFR_IO_ADDR(SPL), r26
-	adiw r26, 1
-	st X+, r24	/* w and n_out, for (4) */
-	st X+, r25
-	st X+, r16
-	/* (2) the list and sum a; nnz = r18, d = r16, the high bytes ORed = r3 */
-38:
+	/* (1) the list and sum a; nnz = r18, d = r16, the high bytes ORed = r3 */
 	movw r30, r12
-	in r26, _SFR_IO_ADDR(SPL)
-	in r27, _SFR_IO_ADDR(SPH)
 	adiw r26, SC_AVR_LIST
 	clr r4
 	clr r5
@@ -188,7 +183,6 @@
 	ld r24, Z+
 	ld r25, Z+
 	or r3, r25
-	eor r25, r11
 	cp r24, r2
 	cpc r25, r2
 	brne 2f
@@ -206,12 +200,8 @@
 3:
 	dec r15
 	brne 1b
-	brts 39f	/* (2) done with flip = 0x80 */
-	sbrs r3, 7
-	rjmp 39f	/* no input negative: flip = 0 */
-	set	/* (2) again with flip = 0x80 */
-	bld r11, 7
-	rjmp 38b
+	sbrc r3, 7
+	rjmp 60f	/* an input is negative: (2) */
 39:
 	lsr r7
 	ror r6
@@ -275,12 +265,6 @@
 	rjmp 22b	/* beyond BRNE's reach */
 29:
 	clr r1
-	in r26, _SFR_IO_ADDR(SPL)
-	in r27, _SFR_IO_ADDR(SPH)
-	adiw r26, 1
-	ld r20, X+	/* w and n_out for (4) */
-	ld r21, X+
-	ld r19, X+
 	/* the frame freed */
 	in r26, _SFR_IO_ADDR(SPL)
 	in r27, _SFR_IO_ADDR(SPH)
@@ -291,49 +275,72 @@
 	out _SFR_IO_ADDR(SPH), r27
 	out _SFR_IO_ADDR(SREG), r0
 	out _SFR_IO_ADDR(SPL), r26
-	/* (4) the flip correction: Z = w, X = acc (Y - 4 n_out), rows = r19 */
-	brtc 40f
-	movw r30, r20
-	mov r24, r19
-	clr r25
-	lsl r24
-	rol r25
-	lsl r24
-	rol r25
-	movw r26, r28
-	sub r26, r24
-	sbc r27, r25
-41:
-	clr r4	/* sw = r4:r5 */
-	clr r5
-	mov r16, r17
-42:
-	lpm r24, Z+
-	add r4, r24
-	adc r5, r1
-	sbrc r24, 7
-	dec r5
-	dec r16
-	brne 42b
-	asr r5
-	ror r4
-	clr r24
-	ror r24
-	adiw r26, 1
-	ld r16, X
-	sub r16, r24
-	st X+, r16
-	ld r16, X
-	sbc r16, r4
-	st X+, r16
-	ld r16, X
-	sbc r16, r5
-	st X+, r16
-	dec r19
-	brne 41b
 40:
 	sc_avr_pop r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, r14, r15, r16, r17, r28, r29
 	ret
+	/* (2) the signed path: -K, then each row */
+60:
+	ldi r16, 0x80
+	mov r14, r16
+	mul r17, r14	/* 128 n_in */
+	clr r8
+	mov r9, r0
+	mov r10, r1
+	add r10, r0
+	mov r11, r1
+	adc r11, r2
+	clr r4	/* -K */
+	clr r5
+	movw r6, r4
+	sub r4, r8
+	sbc r5, r9
+	sbc r6, r10
+	sbc r7, r11
+	movw r8, r4
+	movw r10, r6
+	mov r3, r19
+	movw r30, r20
+61:
+	movw r4, r8
+	movw r6, r10
+	movw r26, r12
+	mov r15, r17
+62:
+	lpm r16, Z+
+	ld r18, X+
+	ld r19, X+
+	mulsu r16, r18
+	eor r1, r14
+	add r4, r0
+	adc r5, r1
+	adc r6, r2
+	adc r7, r2
+	muls r16, r19
+	eor r1, r14
+	add r5, r0
+	adc r6, r1
+	adc r7, r2
+	dec r15
+	brne 62b
+	movw r24, r30	/* + b; LPM keeps the carry */
+	movw r30, r22
+	lpm r16, Z+
+	add r4, r16
+	lpm r16, Z+
+	adc r5, r16
+	lpm r16, Z+
+	adc r6, r16
+	lpm r16, Z+
+	adc r7, r16
+	movw r22, r30
+	movw r30, r24
+	st Y+, r4
+	st Y+, r5
+	st Y+, r6
+	st Y+, r7
+	dec r3
+	brne 61b
+	rjmp 29b
 	.size sc_dense_avr_small, . - sc_dense_avr_small
 #endif /* __AVR__ */
 #if defined(__ELF__) && defined(__linux__)
