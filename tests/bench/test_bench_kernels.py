@@ -512,9 +512,19 @@ def test_avr_kernels_equal_reference() -> None:
     rng = np.random.default_rng(RNG_SEED + 4)
     cases = _layer_cases(rng, 9)  # RAM: the inputs and results live in .data/.bss
     # sc_dense_avr_small's list of nonzero inputs: empty, full (32, the capacity), zeros
-    # at both ends, -32768 (0 after the flip), one input, 3, 5 and 6 nonzero inputs (each
-    # entry point of the four-entry loop), the only negative input last (the list built
-    # again with the flip); 33 inputs go to sc_dense_ref
+    # at both ends, one input, odd and even list lengths (the first entry odd or even),
+    # odd n_out (the last row pair's second row not stored), n_out = 1; its signed path
+    # (any input negative): -32768, the only negative input last, all inputs at -32768
+    # or at 32767, mixed, with the weights at -128 and 127; 33 inputs go to sc_dense_ref
+    ext = np.resize(np.array([-32768, 32767, -1, 0], dtype=np.int64), 13)
+    for n_in, n_out, w_fill, a in [
+        (32, 4, -128, np.full(32, 32767)), (32, 5, 127, np.full(32, -32768)),
+        (13, 1, 127, ext),
+    ]:
+        w_ext = np.full((n_out, n_in), w_fill, dtype=np.int8)
+        w_ext[:, 1::3] = -w_fill - 1 if w_fill == 127 else 127
+        cases.append((w_ext, rng.integers(-(2**28), 2**28, n_out).astype(np.int32),
+                      np.asarray(a).astype(np.int16)))
     for n_in, n_out, a in [
         (16, 5, np.zeros(16)), (32, 3, rng.integers(1, 32768, 32)),
         (7, 4, [0, 0, 5, 0, 32767, 0, 0]), (6, 3, [-32768, 0, 9, -32768, -1, 0]),
@@ -525,7 +535,7 @@ def test_avr_kernels_equal_reference() -> None:
         cases.append((rng.integers(-128, 128, (n_out, n_in)).astype(np.int8),
                       rng.integers(-(2**28), 2**28, n_out).astype(np.int32),
                       np.asarray(a).astype(np.int16)))
-    acc, m, s = _requant_cases(rng, 124)
+    acc, m, s = _requant_cases(rng, 84)  # RAM: beside the dense cases above
     # sc_requant_avr's edges: X = floor(t m / 2^(s-1)) at 65534 / 65535 (32767 either
     # way, the second by saturation), only byte 3, 4 or 5 set before the bit shift, s == 0,
     # m's extremes
