@@ -257,7 +257,13 @@ register-dependency stalls, bus contention; failing IT slots are costed as execu
 register (served by the runner from a file), marks the call with two `out` instructions
 (their own cost, measured on an empty region, subtracted) and reports the result and the
 stack use. emlearn needs more RAM than the ATmega328P has; its cycles are counted on an
-ATmega1284P (same AVR core and timings).
+ATmega1284P (same AVR core and timings). Our core runs there (`sc_kernels.h`): the dense
+layers in `sc_dense_avr.S` while every layer has at most 32 inputs, a layer of
+non-negative inputs (the hidden layers) over the list of its nonzero inputs with its rows
+in pairs (19 cycles per multiply-accumulate: MUL of w + 128 by each activation byte), a
+layer with a negative input (the input layer) every row over every input with MULSU/MULS
+(23 cycles per multiply-accumulate); the requantisation in `sc_requant_avr.S`; at `-Os`
+`sc_mlp_predict` skips the out-of-envelope checks (`sc_mlp_predict_flags` without flags).
 
 **Xtensa instructions** (qemu-system-xtensa `-M sim`; a proxy of the cup board's ESP32-S3,
 an Xtensa LX7, never its cycles): `xtensa-lx106` = our core built by GCC 12 for the LX106
