@@ -75,6 +75,13 @@
 #else
 #define SC_INPUT_NOCLAMP 0
 #endif
+/* SC_INPUT_FLOORS: sc_mlp.c's input stage as nested floors (the proof at input_q), on
+ * AVR (-263 cycles of about 700 for four inputs, 4 bytes smaller at -Os) */
+#if defined(__AVR__) && !defined(SC_USE_REF_KERNELS)
+#define SC_INPUT_FLOORS 1
+#else
+#define SC_INPUT_FLOORS 0
+#endif
 
 /* ---- the DSP block stream ------------------------------------------------------ */
 /* SC_DSP_BLOCKS: where the target runs sc_layer_dsp by default with interleaved

@@ -123,7 +123,15 @@ SC_MLP_INLINE uint8_t envelope_bits(const int16_t *v, uint16_t n, int16_t lo, ui
  * non-decreasing, f(SC_P_MAX_CPA) = 32767 (rshift_round(x, k) >= 32767 for
  * x >= 32767 * 2^k - 2^(k-1), at most 16,776,448 for k <= 9) and f(-SC_P_MAX_CPA) =
  * -32768 (for x <= -32767 * 2^k - 2^(k-1) - 1, at least -16,776,961), both because
- * SC_P_MAX_CPA >= 2^24; beyond +-SC_P_MAX_CPA f stays at those values. */
+ * SC_P_MAX_CPA >= 2^24; beyond +-SC_P_MAX_CPA f stays at those values.
+ *
+ * SC_INPUT_FLOORS (sc_kernels.h: AVR), for any k_i: x = clamp(g_i), then for k >= 1
+ * sat_int16(floor((floor(x / 2^(k-1)) + 1) / 2)), the same nested floors as above
+ * (rshift_round(x, k) = floor((x / 2^(k-1) + 1) / 2) = floor((floor(x / 2^(k-1)) + 1) / 2):
+ * floor(y + 1) = floor(y) + 1 and floor(floor(z) / 2) = floor(z / 2)); |x| <=
+ * SC_P_MAX_CPA < 2^31 - 1, so the + 1 cannot overflow. No 2^(k-1) to build: on AVR a
+ * variable shift is a loop per bit, so one shift loop of k - 1 bits and one bit instead
+ * of 2^(k-1) (k - 1 bits) and a shift of k. */
 #if SC_INPUT_SSAT || SC_INPUT_NOCLAMP
 #if SC_P_MAX_CPA < 16777216L
 #error "the input stage's fast path needs SC_P_MAX_CPA >= 2^24"
@@ -132,7 +140,7 @@ SC_MLP_INLINE uint8_t envelope_bits(const int16_t *v, uint16_t n, int16_t lo, ui
 #if SC_INPUT_SSAT
 #include <arm_acle.h>
 #endif
-#if SC_INPUT_NOCLAMP
+#if SC_INPUT_NOCLAMP || SC_INPUT_FLOORS
 /* floor(v / 2^s) without the implementation-defined >> of negative numbers */
 SC_MLP_INLINE int32_t floor_shift32(int32_t v, uint8_t s)
 {
@@ -154,7 +162,14 @@ SC_MLP_INLINE int16_t input_q(const int32_t *gauge_cpa, uint16_t i)
     } else
 #endif
     {
+#if SC_INPUT_FLOORS
+        q = sc_clamp_gauge(gauge_cpa[i]);
+        if (k != 0u) {
+            q = floor_shift32(floor_shift32(q, (uint8_t)(k - 1u)) + 1, 1u);
+        }
+#else
         q = sc_rshift_round32(sc_clamp_gauge(gauge_cpa[i]), k);
+#endif
     }
     if (q > 32767) {
         q = 32767;
