@@ -62,8 +62,9 @@
  * Registers in (3): row r: L = r4..r6, H = r7..r9; row r + 1: L = r10..r12,
  * H = r13..r15; w'_r = r24, w'_r+1 = r25, d and lo = r3, hi = r16, zero = r2,
  * n_in = r17, entry pairs left = r18, rows left = r19, base = r20:r21, b = r22:r23,
- * list = X, acc = Y, weights = Z. In (2): sum = r4..r7, -K = r8..r11, in = r12:r13,
- * 0x80 = r14, count = r15, w = r16, lo = r18, hi = r19, rows left = r3, n_in = r17.
+ * list = X, acc = Y, weights = Z. In (2): the row's sum = r4..r7, -K = r8..r11,
+ * in = r12:r13 (X walks it per row), 0x80 = r14, count = r15, w = r16, lo = r18,
+ * hi = r19, rows left = r3, n_in = r17, b = r22:r23, Z kept in r24:r25 meanwhile.
  */
 
 #if defined(__AVR__)
