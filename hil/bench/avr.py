@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -40,6 +40,8 @@ class AvrResult:
     cycles: list[int]
     results: list[int | float]
     stack: list[int]
+    marks: list[list[tuple[int, int]]] = field(default_factory=list)
+    """Per vector, the (mark, absolute cycle) of the marks the call wrote (avrcount)."""
 
 
 def harness_source(spec: AvrCall, k: int) -> Source:
@@ -126,14 +128,15 @@ def run(image: Image, spec: AvrCall, vectors: np.ndarray) -> AvrResult:
     base = recs[0].cycles
     out_size = 4 if spec.out_type in ("float", "int32_t", "uint32_t") else 2
     fmt = {"float": "<f", "uint16_t": "<H", "int32_t": "<i", "uint32_t": "<I"}[spec.out_type]
-    cycles, results, stack = [], [], []
+    cycles, results, stack, marks = [], [], [], []
     for r in recs[1:]:
         if len(r.result) != out_size + 2:
             raise SmartcupError(f"{image.elf.name}: malformed record {r.result.hex()}")
         cycles.append(r.cycles - base)
         results.append(struct.unpack(fmt, r.result[:out_size])[0])
         stack.append(struct.unpack("<H", r.result[out_size:])[0])
-    return AvrResult(cycles, results, stack)
+        marks.append(r.marks)
+    return AvrResult(cycles, results, stack, marks)
 
 
 def measure(

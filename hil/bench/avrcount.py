@@ -6,6 +6,8 @@ image and watches three general-purpose I/O registers the bench harness writes:
 - ``GPIOR0 = 1``: region start, ``GPIOR0 = 2``: region end (the runner keeps
   ``cycle(end) - cycle(start)``), ``GPIOR0 = 3``: end of one record (the runner
   prints ``R <cycles> <result bytes in hex>``), ``GPIOR0 = 0xFF``: done;
+  ``GPIOR0 = m`` for 0x10 <= m <= 0xFE: a mark (the runner prints ``M <m> <cycle>``;
+  the record that follows keeps its marks in order);
 - ``GPIOR1 = b``: appends the byte b to the current record's result bytes;
 - reading ``GPIOR2``: the next byte of the input file (0 past its end), so a
   harness can take any number of input vectors without holding them in flash.
@@ -20,7 +22,7 @@ from __future__ import annotations
 import hashlib
 import shutil
 import subprocess
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from smartcup.errors import SmartcupError
@@ -63,6 +65,7 @@ static void on_gpior0(avr_t *avr, avr_io_addr_t addr, uint8_t v, void *p) {
         printf("\n");
         nres = 0;
     } else if (v == 0xFF) { done = 1; }
+    else if (v >= 0x10) { printf("M %u %llu\n", v, (unsigned long long)avr->cycle); }
 }
 
 static void on_gpior1(avr_t *avr, avr_io_addr_t addr, uint8_t v, void *p) {
@@ -122,6 +125,8 @@ int main(int argc, char **argv) {
 class Record:
     cycles: int
     result: bytes
+    marks: list[tuple[int, int]] = field(default_factory=list)
+    """(mark, absolute cycle) of the marks written since the previous record."""
 
 
 def runner_path() -> Path:
@@ -173,8 +178,13 @@ def run_records(
         msg = (proc.stderr.strip().splitlines() or ["no message"])[-1]
         raise SmartcupError(f"simavr run of {elf.name} failed: {msg}")
     records = []
+    marks: list[tuple[int, int]] = []
     for line in proc.stdout.splitlines():
         parts = line.split()
-        if len(parts) >= 2 and parts[0] == "R":
-            records.append(Record(int(parts[1]), bytes.fromhex(parts[2] if len(parts) > 2 else "")))
+        if len(parts) == 3 and parts[0] == "M":
+            marks.append((int(parts[1]), int(parts[2])))
+        elif len(parts) >= 2 and parts[0] == "R":
+            records.append(Record(int(parts[1]), bytes.fromhex(parts[2] if len(parts) > 2 else ""),
+                                  marks))
+            marks = []
     return records

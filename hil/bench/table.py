@@ -264,6 +264,7 @@ in pairs (19 cycles per multiply-accumulate: MUL of w + 128 by each activation b
 layer with a negative input (the input layer) every row over every input with MULSU/MULS
 (23 cycles per multiply-accumulate); the requantisation in `sc_requant_avr.S`; at `-Os`
 `sc_mlp_predict` skips the out-of-envelope checks (`sc_mlp_predict_flags` without flags).
+Where the cycles go, per stage and layer: `python benchmarks/bench_avr_profile.py`.
 
 **Xtensa instructions** (qemu-system-xtensa `-M sim`; a proxy of the cup board's ESP32-S3,
 an Xtensa LX7, never its cycles): `xtensa-lx106` = our core built by GCC 12 for the LX106

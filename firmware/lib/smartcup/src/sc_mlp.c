@@ -74,6 +74,15 @@ static void trace_put16(sc_trace_t *t, const int16_t *v, uint16_t n, uint8_t il)
 #define SC_MLP_INLINE static
 #endif
 
+/* SC_BENCH_MARK(id): a hook between the stages of the MLP for
+ * benchmarks/bench_avr_profile.py, which defines it (an I/O register write that the
+ * simavr runner timestamps); by default no code. Marks: 0x10 before the input stage,
+ * 0x11 after it, 0x20 + l after layer l's dense kernel, 0x30 + l after its
+ * requantisation, 0x50 before the atan2, 0x51 after it. */
+#ifndef SC_BENCH_MARK
+#define SC_BENCH_MARK(id) ((void)0)
+#endif
+
 /* Out-of-envelope check of one layer's int16 outputs (docs/fixed-point.md): any value
  * equal to hi, or to lo when check_lo, sets bit. Runs on the layer outputs after the
  * kernels, so every kernel variant gives the same flags. */
@@ -210,6 +219,7 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t *gauge_cpa, sc_dense_fn dense,
     /* the fused kernel of DSP targets keeps the activations interleaved */
     const uint8_t il = layer != NULL && SC_ACT_INTERLEAVED;
 
+    SC_BENCH_MARK(0x10);
     /* 1. input stage: q0 = sat_int16(rshift_round(clamp(g), k)) */
 #if SC_MLP_UNROLL && !defined(__OPTIMIZE_SIZE__) /* not at -Os: ARMv6-M +72 B for -53 */
     if (trace == NULL) { /* sc_mlp_predict and _flags: the positions and shifts fold */
@@ -231,6 +241,7 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t *gauge_cpa, sc_dense_fn dense,
         *flags = envelope_bits(act[0], SC_MODEL_N_IN, -32768, 1u, 32767, SC_MLP_OOE_INPUT);
     }
 
+    SC_BENCH_MARK(0x11);
     /* 2./3. dense layers; hidden ones requantised to int16 0..SC_ACT_MAX */
 #if SC_MLP_UNROLL
     _Pragma("GCC unroll 16")
@@ -259,6 +270,7 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t *gauge_cpa, sc_dense_fn dense,
         } else {
             dense(&sc_model_w[woff], &sc_model_b[boff], act[cur], n_in, n_out, acc);
         }
+        SC_BENCH_MARK(0x20 + l);
         if (trace != NULL) {
             trace_put32(trace, acc, n_out);
         }
@@ -266,6 +278,7 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t *gauge_cpa, sc_dense_fn dense,
             if (layer == NULL) {
                 requant(acc, &sc_model_m[qoff], &sc_model_s[qoff], n_out, act[cur ^ 1u]);
             }
+            SC_BENCH_MARK(0x30 + l);
             cur ^= 1u;
             if (trace != NULL) {
                 trace_put16(trace, act[cur], n_out, il);
@@ -280,7 +293,9 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t *gauge_cpa, sc_dense_fn dense,
     }
 
     /* 4. head sincos: the angle of (acc[0], acc[1]), the body offset added */
+    SC_BENCH_MARK(0x50);
     angle = SC_BODY_OFFSET(sc_atan2_cdeg(acc[1], acc[0]));
+    SC_BENCH_MARK(0x51);
     if (trace != NULL) {
         int32_t a32 = angle;
         trace_put32(trace, &a32, 1);
