@@ -93,6 +93,11 @@ int main(void)
         /* ldi (1) + 10 x dec (1) + 9 taken brne (2) + 1 untaken brne (1) = 30 */
         __asm__ volatile("ldi r24, 10\n1: dec r24\n\tbrne 1b\n" ::: "r24");
         GPIOR0 = 2; GPIOR1 = 0x5a; GPIOR0 = 3;
+        GPIOR0 = 1;
+        /* marks 0x10 and 0x11, 4 cycles apart (out, nop, nop, ldi); 6 cycles in all */
+        __asm__ volatile("ldi r24, 0x10\n\tout 0x1e, r24\n\tnop\n\tnop\n\t"
+                         "ldi r24, 0x11\n\tout 0x1e, r24\n" ::: "r24");
+        GPIOR0 = 2; GPIOR0 = 3;
     }
     GPIOR0 = 0xFF;
     for (;;) {
@@ -110,12 +115,16 @@ def test_simavr_counts_cycles_exactly(tmp_path: Path) -> None:
     src.write_text(AVR_MAIN)
     subprocess.run(["avr-gcc", "-mmcu=atmega328p", "-Os", "-o", str(elf), str(src)], check=True)
     recs = run_records(elf)
-    assert len(recs) == 9
+    assert len(recs) == 12
     for k in range(3):
-        empty, nops, loop = recs[3 * k : 3 * k + 3]
+        empty, nops, loop, marked = recs[4 * k : 4 * k + 4]
         assert nops.cycles - empty.cycles == 3
         assert loop.cycles - empty.cycles == 30
         assert loop.result == b"\x5a"
+        assert marked.cycles - empty.cycles == 6
+        assert [m for m, _ in marked.marks] == [0x10, 0x11]
+        assert marked.marks[1][1] - marked.marks[0][1] == 4
+        assert empty.marks == nops.marks == loop.marks == []
 
 
 ASM_DIR = Path(__file__).resolve().parent.with_name("asm")
