@@ -12,7 +12,8 @@ each layer's dense kernel from the previous mark, so with the C glue of the laye
 its requantisation, the atan2) and of the whole call (the
 bench's ``cycles``, measured in the same run; each mark adds its own few cycles, so the
 stages sum to a little more than a build without marks). Also prints, per layer, the
-mean number of nonzero inputs, from the Python reference's trace.
+mean number of nonzero inputs, from the Python reference's trace. The bench's vectors
+are 4-chamber ones: a model of another chamber count is refused.
 """
 
 from __future__ import annotations
@@ -67,10 +68,10 @@ def main(argv: list[str] | None = None) -> int:
                                     ours.core_sources(model), spec, g.shape[1],
                                     include_dirs=[core_src_dir()], defines=(MARK,))
         res = avr.run(image, spec, g)
+        _, want = int_reference(model, g)
     except SmartcupError as exc:
         print(f"smartcup: error: {exc}", file=sys.stderr)
         return 1
-    _, want = int_reference(model, g)
     bad = [k for k in range(len(g)) if int(res.results[k]) != int(want[k])]
     if bad:
         print(f"smartcup: error: vector {bad[0]} gave {res.results[bad[0]]}, the Python "
