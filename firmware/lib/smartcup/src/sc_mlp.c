@@ -74,6 +74,15 @@ static void trace_put16(sc_trace_t *t, const int16_t *v, uint16_t n, uint8_t il)
 #define SC_MLP_INLINE static
 #endif
 
+/* SC_BENCH_MARK(id): a hook between the stages of the MLP for
+ * benchmarks/bench_avr_profile.py, which defines it (an I/O register write that the
+ * simavr runner timestamps); by default no code. Marks: 0x10 before the input stage,
+ * 0x11 after it, 0x20 + l after layer l's dense kernel, 0x30 + l after its
+ * requantisation, 0x50 before the atan2, 0x51 after it. */
+#ifndef SC_BENCH_MARK
+#define SC_BENCH_MARK(id) ((void)0)
+#endif
+
 /* Out-of-envelope check of one layer's int16 outputs (docs/fixed-point.md): any value
  * equal to hi, or to lo when check_lo, sets bit. Runs on the layer outputs after the
  * kernels, so every kernel variant gives the same flags. */
@@ -123,7 +132,15 @@ SC_MLP_INLINE uint8_t envelope_bits(const int16_t *v, uint16_t n, int16_t lo, ui
  * non-decreasing, f(SC_P_MAX_CPA) = 32767 (rshift_round(x, k) >= 32767 for
  * x >= 32767 * 2^k - 2^(k-1), at most 16,776,448 for k <= 9) and f(-SC_P_MAX_CPA) =
  * -32768 (for x <= -32767 * 2^k - 2^(k-1) - 1, at least -16,776,961), both because
- * SC_P_MAX_CPA >= 2^24; beyond +-SC_P_MAX_CPA f stays at those values. */
+ * SC_P_MAX_CPA >= 2^24; beyond +-SC_P_MAX_CPA f stays at those values.
+ *
+ * SC_INPUT_FLOORS (sc_kernels.h: AVR), for any k_i: x = clamp(g_i), then for k >= 1
+ * sat_int16(floor((floor(x / 2^(k-1)) + 1) / 2)), the same nested floors as above
+ * (rshift_round(x, k) = floor((x / 2^(k-1) + 1) / 2) = floor((floor(x / 2^(k-1)) + 1) / 2):
+ * floor(y + 1) = floor(y) + 1 and floor(floor(z) / 2) = floor(z / 2)); |x| <=
+ * SC_P_MAX_CPA < 2^31 - 1, so the + 1 cannot overflow. No 2^(k-1) to build: on AVR a
+ * variable shift is a loop per bit, so one shift loop of k - 1 bits and one bit instead
+ * of 2^(k-1) (k - 1 bits) and a shift of k. */
 #if SC_INPUT_SSAT || SC_INPUT_NOCLAMP
 #if SC_P_MAX_CPA < 16777216L
 #error "the input stage's fast path needs SC_P_MAX_CPA >= 2^24"
@@ -132,7 +149,7 @@ SC_MLP_INLINE uint8_t envelope_bits(const int16_t *v, uint16_t n, int16_t lo, ui
 #if SC_INPUT_SSAT
 #include <arm_acle.h>
 #endif
-#if SC_INPUT_NOCLAMP
+#if SC_INPUT_NOCLAMP || SC_INPUT_FLOORS
 /* floor(v / 2^s) without the implementation-defined >> of negative numbers */
 SC_MLP_INLINE int32_t floor_shift32(int32_t v, uint8_t s)
 {
@@ -154,7 +171,14 @@ SC_MLP_INLINE int16_t input_q(const int32_t *gauge_cpa, uint16_t i)
     } else
 #endif
     {
+#if SC_INPUT_FLOORS
+        q = sc_clamp_gauge(gauge_cpa[i]);
+        if (k != 0u) {
+            q = floor_shift32(floor_shift32(q, (uint8_t)(k - 1u)) + 1, 1u);
+        }
+#else
         q = sc_rshift_round32(sc_clamp_gauge(gauge_cpa[i]), k);
+#endif
     }
     if (q > 32767) {
         q = 32767;
@@ -195,6 +219,7 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t *gauge_cpa, sc_dense_fn dense,
     /* the fused kernel of DSP targets keeps the activations interleaved */
     const uint8_t il = layer != NULL && SC_ACT_INTERLEAVED;
 
+    SC_BENCH_MARK(0x10);
     /* 1. input stage: q0 = sat_int16(rshift_round(clamp(g), k)) */
 #if SC_MLP_UNROLL && !defined(__OPTIMIZE_SIZE__) /* not at -Os: ARMv6-M +72 B for -53 */
     if (trace == NULL) { /* sc_mlp_predict and _flags: the positions and shifts fold */
@@ -216,6 +241,7 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t *gauge_cpa, sc_dense_fn dense,
         *flags = envelope_bits(act[0], SC_MODEL_N_IN, -32768, 1u, 32767, SC_MLP_OOE_INPUT);
     }
 
+    SC_BENCH_MARK(0x11);
     /* 2./3. dense layers; hidden ones requantised to int16 0..SC_ACT_MAX */
 #if SC_MLP_UNROLL
     _Pragma("GCC unroll 16")
@@ -244,6 +270,7 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t *gauge_cpa, sc_dense_fn dense,
         } else {
             dense(&sc_model_w[woff], &sc_model_b[boff], act[cur], n_in, n_out, acc);
         }
+        SC_BENCH_MARK(0x20 + l);
         if (trace != NULL) {
             trace_put32(trace, acc, n_out);
         }
@@ -251,6 +278,7 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t *gauge_cpa, sc_dense_fn dense,
             if (layer == NULL) {
                 requant(acc, &sc_model_m[qoff], &sc_model_s[qoff], n_out, act[cur ^ 1u]);
             }
+            SC_BENCH_MARK(0x30 + l);
             cur ^= 1u;
             if (trace != NULL) {
                 trace_put16(trace, act[cur], n_out, il);
@@ -265,7 +293,9 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t *gauge_cpa, sc_dense_fn dense,
     }
 
     /* 4. head sincos: the angle of (acc[0], acc[1]), the body offset added */
+    SC_BENCH_MARK(0x50);
     angle = SC_BODY_OFFSET(sc_atan2_cdeg(acc[1], acc[0]));
+    SC_BENCH_MARK(0x51);
     if (trace != NULL) {
         int32_t a32 = angle;
         trace_put32(trace, &a32, 1);
@@ -285,6 +315,11 @@ uint16_t sc_mlp_predict(const int32_t *gauge_cpa)
 
 uint16_t sc_mlp_predict_flags(const int32_t *gauge_cpa, uint8_t *flags)
 {
+#if defined(__AVR__) && defined(__OPTIMIZE_SIZE__)
+    /* the flags written in place, their checks skipped for flags == NULL (the
+     * sc_mlp_predict entry above) */
+    return mlp_run(gauge_cpa, SC_DENSE_KERNEL, SC_REQUANT_KERNEL, SC_LAYER_KERNEL, NULL, flags);
+#else
     uint8_t f = 0u;
     uint16_t angle =
         mlp_run(gauge_cpa, SC_DENSE_KERNEL, SC_REQUANT_KERNEL, SC_LAYER_KERNEL, NULL, &f);
@@ -292,6 +327,7 @@ uint16_t sc_mlp_predict_flags(const int32_t *gauge_cpa, uint8_t *flags)
         *flags = f;
     }
     return angle;
+#endif
 }
 
 uint16_t sc_mlp_predict_ref(const int32_t *gauge_cpa)
