@@ -4,7 +4,9 @@ while any serial tool talks to the firmware (``smartcup emulate --scene``).
 :class:`Scene` gives the cup's absolute chamber pressures (cPa) at time ``t`` since the
 scene started, from the project's simulator physics (:mod:`smartcup.dataset.geometry` covered
 fractions, :func:`smartcup.dataset.simulator.empirical_vacuum_pa` -- the published law -- and one
-drawn cup's chamber gains and wall errors, plus 6 Pa of sensor noise). Every scene starts
+drawn cup's chamber gains and wall errors, plus 6 Pa of sensor noise). The cup has the
+image's chamber count (``chambers``, 3..8: chambers as equal sectors, the n-chamber
+law of :mod:`smartcup.dataset.simulator`). Every scene starts
 with ``free_s`` seconds in free air at the chips' boot pressure (101325 Pa in every
 chamber), so the firmware's automatic tare sees the atmosphere; then:
 
@@ -31,7 +33,6 @@ import math
 import os
 import selectors
 import socket
-import struct
 import termios
 import time
 import tty
@@ -40,6 +41,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from smartcup import protocol_spec as spec
+from smartcup.chambers import N_CHAMBERS_PAPER
 from smartcup.errors import SmartcupError
 from smartcup.hil import protocol as pr
 from smartcup.sensors import FULL_SCALE_CPA
@@ -61,12 +64,13 @@ class Scene:
     radius_mm: float = 10.0
     noise_pa: float = 6.0
     seed: int = 0
+    chambers: int = N_CHAMBERS_PAPER
 
     def __post_init__(self) -> None:
         from smartcup.dataset.simulator import SimParams, draw_cup
 
         rng = np.random.default_rng(self.seed)
-        self._cup = draw_cup(SimParams(), rng)
+        self._cup = draw_cup(SimParams(n_chambers=self.chambers), rng)
         self._rng = np.random.default_rng(self.seed + 1)
 
     @property
@@ -99,13 +103,14 @@ class Scene:
         return [int(x) for x in np.clip(np.rint(p * 100.0), 0, FULL_SCALE_CPA)]
 
 
-def parse_scene(text: str, seed: int = 0) -> Scene:
-    """``free`` | ``sweep`` | ``edge:OFFSET_MM:YAW_DEG`` -> Scene; SmartcupError otherwise."""
+def parse_scene(text: str, seed: int = 0, chambers: int = N_CHAMBERS_PAPER) -> Scene:
+    """``free`` | ``sweep`` | ``edge:OFFSET_MM:YAW_DEG`` -> Scene of a cup of ``chambers``
+    chambers; SmartcupError otherwise."""
     parts = text.strip().split(":")
     if parts == ["free"]:
-        return Scene("free", seed=seed)
+        return Scene("free", seed=seed, chambers=chambers)
     if parts == ["sweep"]:
-        return Scene("sweep", seed=seed)
+        return Scene("sweep", seed=seed, chambers=chambers)
     if parts[0] == "edge" and len(parts) == 3:
         try:
             off, yaw = float(parts[1]), float(parts[2])
@@ -114,7 +119,7 @@ def parse_scene(text: str, seed: int = 0) -> Scene:
         if not (math.isfinite(off) and math.isfinite(yaw)) or not 0.0 <= off <= 20.0:
             raise SmartcupError(f"--scene {text}: edge:OFFSET_MM:YAW_DEG needs numbers, "
                                 "offset 0..20 mm (the cup's diameter)")
-        return Scene("edge", offset_mm=off, yaw_deg=yaw, seed=seed)
+        return Scene("edge", offset_mm=off, yaw_deg=yaw, seed=seed, chambers=chambers)
     raise SmartcupError(f"--scene {text}: expected free, sweep or edge:OFFSET_MM:YAW_DEG")
 
 
@@ -315,7 +320,8 @@ class SceneProxy:
 
     def inject(self, now: float) -> None:
         p = self.scene.pressures_cpa(now - self._t0)
-        self._board_write(pr.encode_frame(pr.CMD_SET_SIM_PRESSURE, 0, struct.pack("<4I", *p)))
+        self._board_write(pr.encode_frame(pr.CMD_SET_SIM_PRESSURE, 0,
+                                          spec.set_sim_pressure_struct(len(p)).pack(*p)))
         self.injected += 1
 
     def close(self) -> None:

@@ -150,3 +150,43 @@ def test_bad_scene_is_one_line_error() -> None:
         assert r.returncode == 2 and r.stdout == ""
         lines = r.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("smartcup: error: --scene "), r.stderr
+
+
+def test_scene_follows_a_three_chamber_image(tmp_path: Path) -> None:
+    """A 3-chamber image: the scene's cup has 3 chambers (INFO dims[0]) and the chips see
+    the n-chamber law's pressures; ``--chambers`` that disagrees is a one-line error."""
+    from smartcup.fixedpoint.testing import random_model
+    from smartcup.hil.scene import BOOT_P_CPA, Scene
+    from smartcup.model.modelfile import save_model
+
+    model = tmp_path / "cup3.json"
+    save_model(random_model(63, chambers=3, channel_map=(2, 0, 1), body_offset_deg=200.0),
+               model)
+    gen = _emulate("--board", "emu-arm", "--model", str(model), "--scene", "edge:9:30",
+                   "--chambers", "3", "--seed", "5")
+    url = next(gen)
+    try:
+        with pr.Device(url, timeout=2.0) as d:
+            d.sync()
+            assert d.info().n_chambers == 3
+            time.sleep(0.6)  # past the scene's free air
+            s = d.sample()
+    finally:
+        gen.close()
+    want = BOOT_P_CPA / 100.0 - Scene("edge", offset_mm=9.0, yaw_deg=30.0, seed=5,
+                                      chambers=3).vacuum_pa(1.0)
+    got = [p / 100.0 for p in s.p_cpa]
+    assert len(got) == 3 and s.state == 2
+    # the scene adds N(0, 6 Pa) per chamber per update; 8 sigma = 48 Pa, while the
+    # chambers' expected pressures differ by hundreds of Pa at this pose
+    assert max(abs(g - w) for g, w in zip(got, want, strict=True)) < 48.0, (got, want)
+    assert max(want) - min(want) > 200.0
+
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")])
+    r = subprocess.run([sys.executable, "-m", "smartcup", "emulate", "--board", "emu-arm",
+                        "--model", str(model), "--chambers", "4"],
+                       capture_output=True, text=True, env=env, timeout=60)
+    assert r.returncode == 2 and r.stdout == ""
+    assert r.stderr.strip() == ("smartcup: error: --chambers 4: the emu-arm image has 3 "
+                                "chambers"), r.stderr

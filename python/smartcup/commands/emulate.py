@@ -2,7 +2,7 @@
 
     smartcup emulate --board emu-arm [--transport tcp|pty] [--model PATH]
                      [--scene free|edge:OFFSET_MM:YAW_DEG|sweep|none] [--rate-hz HZ]
-                     [--seed S]
+                     [--seed S] [--chambers N]
 
 The first line of standard output is the pyserial URL to connect to (e.g.
 ``socket://127.0.0.1:40123``, or ``/dev/pts/N`` with ``--transport pty``), flushed
@@ -14,8 +14,9 @@ With a scene (default ``sweep``: the cup at a plate edge, yaw turning at 10 deg/
 after 0.5 s of free air for the automatic tare) the URL is a proxy
 (:mod:`smartcup.hil.scene`): it forwards bytes both ways and sets the emulated
 chips' pressures from the simulator physics every 1 / --rate-hz s, so a client
-that only reads the text stream sees a cup in contact. ``--scene none`` prints the
-board's own URL and leaves the chips alone.
+that only reads the text stream sees a cup in contact. The scene's cup has the image's
+chamber count (its INFO ``dims[0]``); ``--chambers N`` states it and must agree with the
+image. ``--scene none`` prints the board's own URL and leaves the chips alone.
 """
 
 from __future__ import annotations
@@ -52,30 +53,49 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--rate-hz", type=float, default=50.0, metavar="HZ",
                    help="scene updates of the chips' pressures per second (default: 50)")
     p.add_argument("--seed", type=int, default=0, help="the scene's cup and noise (default 0)")
+    p.add_argument("--chambers", type=int, default=None, metavar="N",
+                   help="the cup's chamber count, 3..8: must be the image's (default: the "
+                   "image's, from its INFO reply)")
     p.set_defaults(func=run)
 
 
+def image_chambers(url: str) -> int:
+    """The chamber count N of the running board at ``url``: its INFO reply's dims[0]."""
+    from smartcup.hil.protocol import Device
+
+    with Device(url, timeout=2.0) as dev:
+        dev.sync()
+        return dev.info().n_chambers
+
+
 def run(args: argparse.Namespace) -> int:
+    from smartcup.chambers import N_CHAMBERS_MAX, N_CHAMBERS_MIN
     from smartcup.errors import SmartcupError
     from smartcup.hil.launchers import StopSignals, launch, model_header_dir
 
-    scene = None
+    if args.chambers is not None and not N_CHAMBERS_MIN <= args.chambers <= N_CHAMBERS_MAX:
+        raise SmartcupError(f"--chambers must be {N_CHAMBERS_MIN}..{N_CHAMBERS_MAX}, "
+                            f"got {args.chambers}")
     if args.scene != "none":
         from smartcup.hil.scene import parse_scene
 
-        scene = parse_scene(args.scene, seed=args.seed)
+        parse_scene(args.scene)  # a bad scene fails before anything is built
     if not 1.0 <= args.rate_hz <= 500.0:
         raise SmartcupError("--rate-hz must be in 1..500")
     board = launch(args.board, transport=args.transport,
                    model_header_dir=model_header_dir(args.model))
-    if scene is not None:
-        from smartcup.hil.launchers import image_channel_map
-
-        cup = image_channel_map(board.image)
-        if cup is not None and len(cup) != scene.n_chambers:
+    scene = None
+    if args.scene != "none" or args.chambers is not None:
+        try:
+            n = image_chambers(board.url)
+            if args.chambers is not None and args.chambers != n:
+                raise SmartcupError(f"--chambers {args.chambers}: the {args.board} image has "
+                                    f"{n} chambers")
+        except BaseException:
             board.close()
-            raise SmartcupError(f"--scene simulates a cup of {scene.n_chambers} chambers, the "
-                                f"{args.board} image has {len(cup)}: use --scene none")
+            raise
+        if args.scene != "none":
+            scene = parse_scene(args.scene, seed=args.seed, chambers=n)
     proxy = None
     stopped = False
     status: int | None = None
