@@ -21,12 +21,34 @@ static uint32_t rt(uint32_t p)
     return mprls_counts_to_cpa(sim_counts_from_cpa(p));
 }
 
+/* The tests' four values a, b, c, d over the N chambers: chambers 0, 1 take a and b,
+ * the last chamber d, every other chamber c (for N = 4 exactly a, b, c, d). */
+static unsigned q4(unsigned i)
+{
+    return i + 1u == SC_N_CH ? 3u : (i < 2u ? i : 2u);
+}
+
+static void fill4(int32_t *g, int32_t a, int32_t b, int32_t c, int32_t d)
+{
+    const int32_t v[4] = {a, b, c, d};
+    unsigned i;
+    for (i = 0; i < SC_N_CH; i++) {
+        g[i] = v[q4(i)];
+    }
+}
+
+static void fill(int32_t *g, int32_t a)
+{
+    fill4(g, a, a, a, a);
+}
+
 static void set_all(uint32_t p0, uint32_t p1, uint32_t p2, uint32_t p3)
 {
-    sim_bus_set_pressure(0, p0);
-    sim_bus_set_pressure(1, p1);
-    sim_bus_set_pressure(2, p2);
-    sim_bus_set_pressure(3, p3);
+    const uint32_t v[4] = {p0, p1, p2, p3};
+    unsigned i;
+    for (i = 0; i < SC_N_CH; i++) {
+        sim_bus_set_pressure((uint8_t)i, v[q4(i)]);
+    }
 }
 
 static void info(t_frame_t *f)
@@ -37,17 +59,26 @@ static void info(t_frame_t *f)
     CHECK(t_last_frame(f) && f->cmd == (SC_CMD_INFO | SC_REPLY_FLAG) && f->len == SC_INFO_LEN);
 }
 
-static void tare_values(const int32_t t[4])
+static void tare_values(const int32_t t[SC_N_CH])
 {
-    uint8_t p[16], i;
+    uint8_t p[SC_TARE_VALUES_LEN], i;
     t_frame_t f;
-    for (i = 0; i < 4; i++) {
+    for (i = 0; i < SC_N_CH; i++) {
         sc_put_i32(&p[4 * i], t[i]);
     }
     t_out_clear();
-    t_send(SC_CMD_TARE, 91, p, 16);
+    t_send(SC_CMD_TARE, 91, p, sizeof p);
     t_run_ms(1);
-    CHECK(t_last_frame(&f) && f.cmd == (SC_CMD_TARE | SC_REPLY_FLAG) && f.len == 16);
+    CHECK(t_last_frame(&f) && f.cmd == (SC_CMD_TARE | SC_REPLY_FLAG) &&
+          f.len == SC_TARE_VALUES_LEN);
+}
+
+/* TARE with the values a, b, c, d over the chambers (fill4) */
+static void tare4(int32_t a, int32_t b, int32_t c, int32_t d)
+{
+    int32_t t[SC_N_CH];
+    fill4(t, a, b, c, d);
+    tare_values(t);
 }
 
 /* SET_THRESHOLDS with len bytes of payload; returns the reply frame. */
@@ -113,41 +144,48 @@ static void test_classify_edges(void)
 {
     const int32_t S = (int32_t)SC_DEFAULT_SEAL_CPA, C = (int32_t)SC_DEFAULT_CONTACT_CPA;
     const uint32_t dc = SC_DEFAULT_CONTACT_CPA, ds = SC_DEFAULT_SEAL_CPA;
+    int32_t g[SC_N_CH];
     {
-        int32_t g[4] = {-S, -S, -S, -S};
+        fill(g, -S);
         CHECK_EQ(app_classify(g, dc, ds), SC_STATE_SEALED);
         g[2] = -S + 1; /* one chamber 0.01 Pa short of the seal: contact */
         CHECK_EQ(app_classify(g, dc, ds), SC_STATE_CONTACT);
     }
     {
-        int32_t g[4] = {-C, 0, 0, 0};
+        fill4(g, -C, 0, 0, 0);
         CHECK_EQ(app_classify(g, dc, ds), SC_STATE_CONTACT);
         g[0] = -C + 1;
         CHECK_EQ(app_classify(g, dc, ds), SC_STATE_FREE);
     }
     {
         /* the sum counts: overpressure in one chamber offsets vacuum in another */
-        int32_t g[4] = {-C - 500, 500, -2, 2};
+        fill(g, 0);
+        g[0] = -C - 500;
+        g[1] = 500;
+        if (SC_N_CH >= 4u) {
+            g[2] = -2;
+            g[3] = 2;
+        }
         CHECK_EQ(app_classify(g, dc, ds), SC_STATE_CONTACT);
         g[1] = 501;
         CHECK_EQ(app_classify(g, dc, ds), SC_STATE_FREE);
     }
     {
-        int32_t g[4] = {0, 0, 0, 0};
+        fill(g, 0);
         CHECK_EQ(app_classify(g, dc, ds), SC_STATE_FREE);
         CHECK_EQ(app_classify(g, 1u, 1u), SC_STATE_FREE);
-        g[3] = -1;
+        g[SC_N_CH - 1u] = -1;
         CHECK_EQ(app_classify(g, 1u, 1u), SC_STATE_CONTACT);
-        g[0] = g[1] = g[2] = -1;
+        fill(g, -1);
         CHECK_EQ(app_classify(g, 1u, 1u), SC_STATE_SEALED);
     }
     {
         /* the extremes of the gauge range, and of the thresholds */
-        int32_t g[4] = {-17236893, -17236893, -17236893, -17236893};
+        fill(g, -17236893);
         CHECK_EQ(app_classify(g, SC_THRESHOLD_MAX_CPA, SC_THRESHOLD_MAX_CPA), SC_STATE_SEALED);
-        g[0] = 17236893;
+        g[0] = 17236893; /* the others' vacuum sums to (N - 2) x full scale >= the threshold */
         CHECK_EQ(app_classify(g, SC_THRESHOLD_MAX_CPA, SC_THRESHOLD_MAX_CPA), SC_STATE_CONTACT);
-        g[1] = g[2] = g[3] = 17236893;
+        fill(g, 17236893);
         CHECK_EQ(app_classify(g, 1u, 1u), SC_STATE_FREE);
     }
 }
@@ -156,23 +194,25 @@ static void test_plausible_edges(void)
 {
     const int32_t lo = (int32_t)SC_AUTO_TARE_MIN_CPA, hi = (int32_t)SC_AUTO_TARE_MAX_CPA;
     const int32_t sp = (int32_t)SC_AUTO_TARE_SPREAD_CPA;
-    int32_t m[4] = {lo, lo, lo, lo};
+    const unsigned L = SC_N_CH - 1u;
+    int32_t m[SC_N_CH];
+    fill(m, lo);
     CHECK(app_auto_tare_plausible(m));
     m[1] = lo - 1;
     CHECK(!app_auto_tare_plausible(m));
-    m[0] = m[1] = m[2] = m[3] = hi;
+    fill(m, hi);
     CHECK(app_auto_tare_plausible(m));
-    m[3] = hi + 1;
+    m[L] = hi + 1;
     CHECK(!app_auto_tare_plausible(m));
-    m[0] = m[1] = m[2] = 10132500;
-    m[3] = 10132500 + sp;
+    fill(m, 10132500);
+    m[L] = 10132500 + sp;
     CHECK(app_auto_tare_plausible(m));
-    m[3] = 10132500 + sp + 1;
+    m[L] = 10132500 + sp + 1;
     CHECK(!app_auto_tare_plausible(m));
-    m[3] = 10132500 - sp - 1;
+    m[L] = 10132500 - sp - 1;
     CHECK(!app_auto_tare_plausible(m));
     m[0] = 0;
-    m[3] = 10132500;
+    m[L] = 10132500;
     CHECK(!app_auto_tare_plausible(m));
 }
 
@@ -188,24 +228,24 @@ static void test_auto_tare(void)
     CHECK(run_until_tared(1000));
     CHECK_EQ(sc_app_cycles_started(app_state()), SC_AUTO_TARE_SAMPLES);
     CHECK_EQ(app_state()->auto_tared, 1);
-    for (i = 0; i < 4; i++) {
-        CHECK_EQ(app_state()->tare[i], (int32_t)rt(base[i]));
+    for (i = 0; i < SC_N_CH; i++) {
+        CHECK_EQ(app_state()->tare[i], (int32_t)rt(base[q4(i)]));
     }
     t_sample(&f, 1);
-    CHECK_EQ(sc_get_u16(&f.payload[46]), SC_ST_AUTO_TARE | SC_ST_NO_ANGLE);
-    CHECK_EQ(f.payload[45], SC_STATE_FREE);
-    CHECK_EQ(sc_get_u16(&f.payload[48]), SC_NO_ANGLE_CDEG);
-    CHECK_EQ(sc_get_u16(&f.payload[50]), SC_NO_ANGLE_CDEG);
+    CHECK_EQ(sc_get_u16(&f.payload[SC_RECORD_OFF_STATUS]), SC_ST_AUTO_TARE | SC_ST_NO_ANGLE);
+    CHECK_EQ(f.payload[SC_RECORD_OFF_CUP], SC_STATE_FREE);
+    CHECK_EQ(sc_get_u16(&f.payload[SC_RECORD_OFF_EQ1]), SC_NO_ANGLE_CDEG);
+    CHECK_EQ(sc_get_u16(&f.payload[SC_RECORD_OFF_MLP]), SC_NO_ANGLE_CDEG);
     info(&f);
-    CHECK_EQ(f.payload[43] & 0x21u, 0x21u);
-    CHECK_EQ(sc_get_i32(&f.payload[64]), (int32_t)rt(base[2]));
+    CHECK_EQ(f.payload[SC_INFO_OFF_FLAGS] & 0x21u, 0x21u);
+    CHECK_EQ(sc_get_i32(&f.payload[SC_INFO_OFF_TARE_CPA + 8u]), (int32_t)rt(base[q4(2)]));
     /* a cup on a surface right after boot: contact and both angles, no 't' */
     set_all(base[0] - 80000u, base[1] - 80000u, base[2] - 1000u, base[3] - 1000u);
     t_sample(&f, 2);
-    CHECK_EQ(f.payload[45], SC_STATE_CONTACT);
-    CHECK_EQ(sc_get_u16(&f.payload[46]), SC_ST_AUTO_TARE);
-    CHECK(sc_get_u16(&f.payload[48]) != SC_NO_ANGLE_CDEG);
-    CHECK(sc_get_u16(&f.payload[50]) != SC_NO_ANGLE_CDEG);
+    CHECK_EQ(f.payload[SC_RECORD_OFF_CUP], SC_STATE_CONTACT);
+    CHECK_EQ(sc_get_u16(&f.payload[SC_RECORD_OFF_STATUS]), SC_ST_AUTO_TARE);
+    CHECK(sc_get_u16(&f.payload[SC_RECORD_OFF_EQ1]) != SC_NO_ANGLE_CDEG);
+    CHECK(sc_get_u16(&f.payload[SC_RECORD_OFF_MLP]) != SC_NO_ANGLE_CDEG);
     /* 't' replaces it: the bit and the INFO flag are cleared */
     set_all(base[0], base[1], base[2], base[3]);
     t_feed_str("t");
@@ -213,9 +253,9 @@ static void test_auto_tare(void)
     CHECK_EQ(app_state()->tared, 1);
     CHECK_EQ(app_state()->auto_tared, 0);
     t_sample(&f, 3);
-    CHECK_EQ(sc_get_u16(&f.payload[46]) & SC_ST_AUTO_TARE, 0);
+    CHECK_EQ(sc_get_u16(&f.payload[SC_RECORD_OFF_STATUS]) & SC_ST_AUTO_TARE, 0);
     info(&f);
-    CHECK_EQ(f.payload[43] & 0x21u, 0x01u);
+    CHECK_EQ(f.payload[SC_INFO_OFF_FLAGS] & 0x21u, 0x01u);
 
     /* refused: 80 kPa is not the atmosphere; cycles go on, state unknown */
     t_reset();
@@ -224,10 +264,10 @@ static void test_auto_tare(void)
     CHECK_EQ(app_state()->tared, 0);
     CHECK(sc_app_cycles_started(app_state()) >= 4u * SC_AUTO_TARE_SAMPLES);
     t_sample(&f, 4);
-    CHECK_EQ(sc_get_u16(&f.payload[46]), SC_ST_NOT_TARED | SC_ST_NO_ANGLE);
-    CHECK_EQ(f.payload[45], SC_STATE_UNKNOWN);
+    CHECK_EQ(sc_get_u16(&f.payload[SC_RECORD_OFF_STATUS]), SC_ST_NOT_TARED | SC_ST_NO_ANGLE);
+    CHECK_EQ(f.payload[SC_RECORD_OFF_CUP], SC_STATE_UNKNOWN);
     info(&f);
-    CHECK_EQ(f.payload[43] & 0x21u, 0);
+    CHECK_EQ(f.payload[SC_INFO_OFF_FLAGS] & 0x21u, 0);
     /* refused: chambers 4 kPa apart */
     t_reset();
     set_all(10132500u, 10132500u, 10132500u, 10532500u);
@@ -241,8 +281,8 @@ static void test_auto_tare(void)
     set_all(base[0], base[1], base[2], base[3]);
     CHECK(run_until_tared(1000));
     CHECK_EQ(sc_app_cycles_started(app_state()), 2u * SC_AUTO_TARE_SAMPLES);
-    for (i = 0; i < 4; i++) {
-        CHECK_EQ(app_state()->tare[i], (int32_t)rt(base[i]));
+    for (i = 0; i < SC_N_CH; i++) {
+        CHECK_EQ(app_state()->tare[i], (int32_t)rt(base[q4(i)]));
     }
     /* a window straddling the change averages both (10132500 x 4 + 10140000 x 4) */
     t_reset();
@@ -267,10 +307,7 @@ static void test_auto_tare(void)
     t_reset();
     set_all(8000000u, 8000000u, 8000000u, 8000000u);
     t_run_ms(20);
-    {
-        int32_t t[4] = {8000000, 8000000, 8000000, 8000000};
-        tare_values(t);
-    }
+    tare4(8000000, 8000000, 8000000, 8000000);
     CHECK_EQ(app_state()->tared, 1);
     CHECK_EQ(app_state()->auto_tared, 0);
     /* a failed explicit averaging tare leaves no tare: the automatic one resumes */
@@ -286,23 +323,21 @@ static void test_auto_tare(void)
     set_all(base[0], base[1], base[2], base[3]);
     CHECK(run_until_tared(1000));
     CHECK_EQ(app_state()->auto_tared, 1);
-    CHECK_EQ(app_state()->tare[3], (int32_t)rt(base[3]));
+    CHECK_EQ(app_state()->tare[SC_N_CH - 1u], (int32_t)rt(base[3]));
 
     /* explicit tare bounds: the sensor's full scale */
-    {
-        int32_t t[4] = {0, 17236893, 1, 10132500};
-        tare_values(t);
-        CHECK_EQ(app_state()->tare[1], 17236893);
-    }
+    tare4(0, 17236893, 1, 10132500);
+    CHECK_EQ(app_state()->tare[1], 17236893);
 }
 
 static void test_states_and_thresholds(void)
 {
     const int32_t r = (int32_t)rt(10132500u);
     const int32_t S = (int32_t)SC_DEFAULT_SEAL_CPA, C = (int32_t)SC_DEFAULT_CONTACT_CPA;
+    const int32_t EV = SC_N_CH >= 4u ? 2000 : 4000;
     t_frame_t f;
     uint8_t p[16];
-    int32_t g[4];
+    int32_t g[SC_N_CH];
     uint8_t i;
 
     t_reset();
@@ -310,85 +345,66 @@ static void test_states_and_thresholds(void)
     expect_thresholds(SC_DEFAULT_CONTACT_CPA, SC_DEFAULT_SEAL_CPA);
 
     /* exactly at the contact threshold (chips at 101325 Pa, tare shifted) */
-    {
-        int32_t t[4] = {r + C, r, r, r};
-        tare_values(t);
-    }
+    tare4(r + C, r, r, r);
     t_sample(&f, 10);
-    for (i = 0; i < 4; i++) {
-        g[i] = sc_get_i32(&f.payload[24 + 4 * i]);
+    for (i = 0; i < SC_N_CH; i++) {
+        g[i] = sc_get_i32(&f.payload[SC_RECORD_OFF_GAUGE_CPA + 4 * i]);
+        CHECK_EQ(g[i], i == 0 ? -C : 0);
     }
-    CHECK(g[0] == -C && g[1] == 0 && g[2] == 0 && g[3] == 0);
-    CHECK_EQ(f.payload[45], SC_STATE_CONTACT);
-    CHECK_EQ(sc_get_u16(&f.payload[46]), 0);
-    CHECK_EQ(sc_get_u16(&f.payload[48]), sc_eq1_predict(g, SC_DEADBAND_DEFAULT_CPA));
-    CHECK_EQ(sc_get_u16(&f.payload[50]), sc_mlp_predict(g));
-    CHECK(sc_get_u16(&f.payload[48]) != SC_NO_ANGLE_CDEG);
-    {
-        int32_t t[4] = {r + C - 1, r, r, r};
-        tare_values(t);
-    }
+    CHECK_EQ(f.payload[SC_RECORD_OFF_CUP], SC_STATE_CONTACT);
+    CHECK_EQ(sc_get_u16(&f.payload[SC_RECORD_OFF_STATUS]), 0);
+    CHECK_EQ(sc_get_u16(&f.payload[SC_RECORD_OFF_EQ1]), sc_eq1_predict(g, SC_DEADBAND_DEFAULT_CPA));
+    CHECK_EQ(sc_get_u16(&f.payload[SC_RECORD_OFF_MLP]), sc_mlp_predict(g));
+    CHECK(sc_get_u16(&f.payload[SC_RECORD_OFF_EQ1]) != SC_NO_ANGLE_CDEG);
+    tare4(r + C - 1, r, r, r);
     t_sample(&f, 11);
-    CHECK_EQ(f.payload[45], SC_STATE_FREE);
-    CHECK_EQ(sc_get_u16(&f.payload[46]), SC_ST_NO_ANGLE);
-    CHECK_EQ(sc_get_u16(&f.payload[48]), SC_NO_ANGLE_CDEG);
-    CHECK_EQ(sc_get_u16(&f.payload[50]), SC_NO_ANGLE_CDEG);
+    CHECK_EQ(f.payload[SC_RECORD_OFF_CUP], SC_STATE_FREE);
+    CHECK_EQ(sc_get_u16(&f.payload[SC_RECORD_OFF_STATUS]), SC_ST_NO_ANGLE);
+    CHECK_EQ(sc_get_u16(&f.payload[SC_RECORD_OFF_EQ1]), SC_NO_ANGLE_CDEG);
+    CHECK_EQ(sc_get_u16(&f.payload[SC_RECORD_OFF_MLP]), SC_NO_ANGLE_CDEG);
     /* exactly at the seal threshold */
-    {
-        int32_t t[4] = {r + S, r + S, r + S, r + S};
-        tare_values(t);
-    }
+    tare4(r + S, r + S, r + S, r + S);
     t_sample(&f, 12);
-    CHECK_EQ(f.payload[45], SC_STATE_SEALED);
-    CHECK_EQ(sc_get_u16(&f.payload[46]), SC_ST_NO_ANGLE);
-    CHECK_EQ(sc_get_u16(&f.payload[50]), SC_NO_ANGLE_CDEG);
-    {
-        int32_t t[4] = {r + S, r + S - 1, r + S, r + S};
-        tare_values(t);
-    }
+    CHECK_EQ(f.payload[SC_RECORD_OFF_CUP], SC_STATE_SEALED);
+    CHECK_EQ(sc_get_u16(&f.payload[SC_RECORD_OFF_STATUS]), SC_ST_NO_ANGLE);
+    CHECK_EQ(sc_get_u16(&f.payload[SC_RECORD_OFF_MLP]), SC_NO_ANGLE_CDEG);
+    tare4(r + S, r + S - 1, r + S, r + S);
     t_sample(&f, 13);
     {
         /* 15 kPa of vacuum is far beyond the calibrated inputs: the MLP still answers,
          * and the cup byte flags it out of its envelope, as the core does */
-        int32_t go[4] = {-S, -S + 1, -S, -S};
+        int32_t go[SC_N_CH];
         uint8_t fl = 0;
-        CHECK_EQ(sc_get_u16(&f.payload[50]), sc_mlp_predict_flags(go, &fl));
+        fill4(go, -S, -S + 1, -S, -S);
+        CHECK_EQ(sc_get_u16(&f.payload[SC_RECORD_OFF_MLP]), sc_mlp_predict_flags(go, &fl));
         CHECK(fl != 0u);
-        CHECK_EQ(f.payload[45], SC_STATE_CONTACT | SC_CUP_MLP_OUT_OF_ENVELOPE);
+        CHECK_EQ(f.payload[SC_RECORD_OFF_CUP], SC_STATE_CONTACT | SC_CUP_MLP_OUT_OF_ENVELOPE);
     }
-    /* in contact with eq. 1 balanced: DEADBAND, the MLP still answers */
-    {
-        int32_t t[4] = {r + 2000, r + 2000, r + 2000, r + 2000};
-        tare_values(t);
-    }
+    /* in contact with eq. 1 balanced: DEADBAND, the MLP still answers (every chamber at
+     * the same vacuum, 20 Pa, 40 Pa for 3 chambers: the sum above the contact threshold) */
+    tare4(r + EV, r + EV, r + EV, r + EV);
     t_sample(&f, 14);
-    CHECK_EQ(f.payload[45], SC_STATE_CONTACT);
-    CHECK_EQ(sc_get_u16(&f.payload[46]), SC_ST_DEADBAND);
-    CHECK_EQ(sc_get_u16(&f.payload[48]), SC_NO_ANGLE_CDEG);
-    g[0] = g[1] = g[2] = g[3] = -2000;
-    CHECK_EQ(sc_get_u16(&f.payload[50]), sc_mlp_predict(g));
-    CHECK(sc_get_u16(&f.payload[50]) != SC_NO_ANGLE_CDEG);
+    CHECK_EQ(f.payload[SC_RECORD_OFF_CUP], SC_STATE_CONTACT);
+    CHECK_EQ(sc_get_u16(&f.payload[SC_RECORD_OFF_STATUS]), SC_ST_DEADBAND);
+    CHECK_EQ(sc_get_u16(&f.payload[SC_RECORD_OFF_EQ1]), SC_NO_ANGLE_CDEG);
+    fill(g, -EV);
+    CHECK_EQ(sc_get_u16(&f.payload[SC_RECORD_OFF_MLP]), sc_mlp_predict(g));
+    CHECK(sc_get_u16(&f.payload[SC_RECORD_OFF_MLP]) != SC_NO_ANGLE_CDEG);
 
     /* the extended text line names the state in field 8, the envelope flag in field 9 */
     t_out_clear();
     t_feed_str("es");
     t_run_ms(30);
     CHECK(last_line_state("contact 0\r\n"));
-    {
-        int32_t t[4] = {r + S, r + S, r + S, r + S};
-        tare_values(t);
-    }
+    tare4(r + S, r + S, r + S, r + S);
     t_out_clear();
     t_run_ms(30);
     CHECK(last_line_state("sealed 0\r\n"));
-    {
-        int32_t t[4] = {r, r, r, r};
-        tare_values(t);
-    }
+    tare4(r, r, r, r);
     t_out_clear();
     t_run_ms(30);
     CHECK(last_line_state("free 0\r\n"));
-    sim_bus_set_fault(3, SC_FAULT_NACK);
+    sim_bus_set_fault(SC_N_CH - 1u, SC_FAULT_NACK);
     t_out_clear();
     t_run_ms(30);
     CHECK(last_line_state("unknown 0\r\n"));
@@ -404,26 +420,20 @@ static void test_states_and_thresholds(void)
           sc_get_u32(&f.payload[0]) == 1u && sc_get_u32(&f.payload[4]) == SC_THRESHOLD_MAX_CPA);
     expect_thresholds(1u, SC_THRESHOLD_MAX_CPA);
     info(&f);
-    CHECK_EQ(sc_get_u32(&f.payload[128]), 1u);
-    CHECK_EQ(sc_get_u32(&f.payload[132]), SC_THRESHOLD_MAX_CPA);
-    {
-        int32_t t[4] = {r + 1, r, r, r};
-        tare_values(t); /* a TARE keeps the thresholds */
-    }
+    CHECK_EQ(sc_get_u32(&f.payload[SC_INFO_OFF_CONTACT_CPA]), 1u);
+    CHECK_EQ(sc_get_u32(&f.payload[SC_INFO_OFF_SEAL_CPA]), SC_THRESHOLD_MAX_CPA);
+    tare4(r + 1, r, r, r); /* a TARE keeps the thresholds */
     expect_thresholds(1u, SC_THRESHOLD_MAX_CPA);
     t_sample(&f, 15);
-    CHECK_EQ(f.payload[45], SC_STATE_CONTACT);
+    CHECK_EQ(f.payload[SC_RECORD_OFF_CUP], SC_STATE_CONTACT);
     sc_put_u32(&p[0], 2u);
     sc_put_u32(&p[4], 1u);
     thresholds(p, 8, &f);
     t_sample(&f, 16);
-    CHECK_EQ(f.payload[45], SC_STATE_FREE);
-    {
-        int32_t t[4] = {r + 1, r + 1, r + 1, r + 1};
-        tare_values(t);
-    }
+    CHECK_EQ(f.payload[SC_RECORD_OFF_CUP], SC_STATE_FREE);
+    tare4(r + 1, r + 1, r + 1, r + 1);
     t_sample(&f, 17);
-    CHECK_EQ(f.payload[45], SC_STATE_SEALED);
+    CHECK_EQ(f.payload[SC_RECORD_OFF_CUP], SC_STATE_SEALED);
 
     /* malformed payloads: nothing changes */
     {
@@ -455,11 +465,11 @@ static void test_states_and_thresholds(void)
 
 static void send_tare_all(uint8_t seq, int32_t t)
 {
-    uint8_t p[16], i;
-    for (i = 0; i < 4; i++) {
+    uint8_t p[SC_TARE_VALUES_LEN], i;
+    for (i = 0; i < SC_N_CH; i++) {
         sc_put_i32(&p[4 * i], t);
     }
-    t_send(SC_CMD_TARE, seq, p, 16);
+    t_send(SC_CMD_TARE, seq, p, sizeof p);
 }
 
 static void test_record_byte(void)
@@ -473,7 +483,7 @@ static void test_record_byte(void)
     t_out_clear();
     t_send(SC_CMD_STREAM_START, 1, NULL, 0);
     t_run_ms(60);                        /* unknown */
-    send_tare_all(2, 8000000 + 4000);    /* 4 x 40 Pa: contact */
+    send_tare_all(2, 8000000 + 4000);    /* N x 40 Pa: contact */
     t_run_ms(60);
     send_tare_all(3, 8000000 + 1600000); /* sealed */
     t_run_ms(60);
@@ -485,10 +495,10 @@ static void test_record_byte(void)
     CHECK(n > 20u && n < 200u);
     for (k = 0; k < n; k++) {
         if (fr[k].cmd == SC_CMD_STREAM_DATA) {
-            CHECK_EQ(fr[k].payload[45] & 0xF8u, 0);
-            CHECK(!(fr[k].payload[45] & SC_CUP_MLP_OUT_OF_ENVELOPE) ||
-                  (fr[k].payload[45] & SC_STATE_MASK) == SC_STATE_CONTACT);
-            seen[fr[k].payload[45] & 3u]++;
+            CHECK_EQ(fr[k].payload[SC_RECORD_OFF_CUP] & 0xF8u, 0);
+            CHECK(!(fr[k].payload[SC_RECORD_OFF_CUP] & SC_CUP_MLP_OUT_OF_ENVELOPE) ||
+                  (fr[k].payload[SC_RECORD_OFF_CUP] & SC_STATE_MASK) == SC_STATE_CONTACT);
+            seen[fr[k].payload[SC_RECORD_OFF_CUP] & 3u]++;
         }
     }
     for (k = 0; k < 4; k++) {

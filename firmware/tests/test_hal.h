@@ -6,6 +6,15 @@
 #include <stdint.h>
 #include <stdio.h>
 
+#include "sc_chambers.h"
+#include "sc_status.h"
+
+/* The tests run on an image of SC_N_CH chambers (3..8, on the mux ports of the model's
+ * channel map): the valid mask with chamber i cleared, and the CHi_INVALID bits of a
+ * valid mask (chambers 0..3 only: the status word has no bit for chambers 4..7). */
+#define T_VALID_BUT(i) ((uint8_t)(SC_ALL_VALID & ~(1u << (i))))
+#define T_INV_BITS(valid) ((uint16_t)(~(unsigned)(valid)&SC_ALL_VALID & SC_ST_CH_INVALID_MASK))
+
 extern int t_failures;
 extern int t_checks;
 #define CHECK(c)                                                                   \

@@ -3,11 +3,8 @@
 #include "sc_chambers.h"
 #include "test_hal.h"
 
-/* The unit tests' frames and expectations are those of the paper's 4-chamber cup; images
- * of other chamber counts are tested end to end by tests/firmware/test_firmware_n_chambers.py. */
-#if SC_MODEL_N_CHAMBERS != 4
-#error "the C unit tests are written for the 4-chamber image"
-#endif
+/* The unit tests run on an image of any chamber count, 3..8 (MODEL_HEADER_DIR: the
+ * model header of that cup); their frames and expectations follow SC_N_CH. */
 
 int main(void)
 {
@@ -16,6 +13,6 @@ int main(void)
     test_sensors();
     test_app();
     test_cupstate();
-    printf("%d checks, %d failures\n", t_checks, t_failures);
+    printf("%d checks, %d failures, %u chambers\n", t_checks, t_failures, (unsigned)SC_N_CH);
     return t_failures ? 1 : 0;
 }

@@ -41,6 +41,10 @@ static void expect_err(uint8_t cmd, const uint8_t *p, size_t len, uint8_t code)
     t_send(cmd, 77, p, len);
     t_run_ms(5); /* app_poll reads at most 64 bytes per call */
     CHECK(last_error(77, code, cmd));
+    if (!last_error(77, code, cmd)) {
+        fprintf(stderr, "  (command 0x%02x, %u bytes, expected error %u)\n", cmd, (unsigned)len,
+                code);
+    }
 }
 
 void test_protocol(void)
@@ -62,13 +66,15 @@ void test_protocol(void)
     CHECK_EQ(f.len, SC_INFO_LEN);
     CHECK_EQ(f.payload[0], SC_PROTO_VERSION);
     CHECK(memcmp(&f.payload[8], "test\0", 5) == 0);
-    CHECK_EQ(sc_get_u16(&f.payload[44]), SC_MAX_PAYLOAD);
-    CHECK_EQ(sc_get_u32(&f.payload[52]), SC_DEADBAND_DEFAULT_CPA);
-    CHECK_EQ(sc_get_u32(&f.payload[128]), SC_DEFAULT_CONTACT_CPA);
-    CHECK_EQ(sc_get_u32(&f.payload[132]), SC_DEFAULT_SEAL_CPA);
-    CHECK_EQ(sc_get_u32(&f.payload[72]), 1234);
-    CHECK_EQ(f.payload[43] & 0x08, 0x08);
-    CHECK_EQ(sc_get_u32(&f.payload[84]), 2); /* frames ok: ping + info */
+    CHECK_EQ(f.payload[SC_INFO_OFF_DIMS], SC_N_CH);
+    CHECK_EQ(sc_get_u16(&f.payload[SC_INFO_OFF_MAX_PAYLOAD]), SC_MAX_PAYLOAD);
+    CHECK_EQ(sc_get_u32(&f.payload[SC_INFO_OFF_DEADBAND_CPA]), SC_DEADBAND_DEFAULT_CPA);
+    CHECK_EQ(sc_get_u32(&f.payload[SC_INFO_OFF_CONTACT_CPA]), SC_DEFAULT_CONTACT_CPA);
+    CHECK_EQ(sc_get_u32(&f.payload[SC_INFO_OFF_SEAL_CPA]), SC_DEFAULT_SEAL_CPA);
+    CHECK_EQ(sc_get_u32(&f.payload[SC_INFO_OFF_STACK_UNUSED]), 1234);
+    CHECK_EQ(f.payload[SC_INFO_OFF_FLAGS] & 0x08, 0x08);
+    /* frames ok: ping + info */
+    CHECK_EQ(sc_get_u32(&f.payload[SC_INFO_OFF_COUNTERS]), 2);
 
     /* garbage in TEXT state: counted, ignored */
     t_feed_str("hallo world\x7f\xfe");
@@ -163,25 +169,26 @@ void test_protocol(void)
         } cases[] = {
             {SC_CMD_INFO, 0, 1, SC_ERR_BAD_LENGTH},
             {SC_CMD_TARE, 0, 2, SC_ERR_BAD_LENGTH},
-            {SC_CMD_TARE, 0, 15, SC_ERR_BAD_LENGTH},
+            {SC_CMD_TARE, 0, SC_TARE_VALUES_LEN - 1u, SC_ERR_BAD_LENGTH},
             {SC_CMD_PREDICT, 0, 0, SC_ERR_BAD_LENGTH},
-            {SC_CMD_PREDICT, 1, 16, SC_ERR_BAD_LENGTH},
-            {SC_CMD_PREDICT, 1, 18, SC_ERR_BAD_LENGTH},
+            {SC_CMD_PREDICT, 1, SC_PREDICT_VECTOR_LEN, SC_ERR_BAD_LENGTH},
+            {SC_CMD_PREDICT, 1, SC_PREDICT_VECTOR_LEN + 2u, SC_ERR_BAD_LENGTH},
             {SC_CMD_PREDICT, 0, 1, SC_ERR_BAD_VALUE},
-            {SC_CMD_PREDICT, 15, 1 + 16 * 14, SC_ERR_BAD_VALUE},
+            {SC_CMD_PREDICT, SC_PREDICT_MAX + 1u, 1u + SC_PREDICT_VECTOR_LEN * SC_PREDICT_MAX,
+             SC_ERR_BAD_VALUE},
             {SC_CMD_SAMPLE, 0, 1, SC_ERR_BAD_LENGTH},
-            {SC_CMD_SET_SIM_PRESSURE, 0, 12, SC_ERR_BAD_LENGTH},
+            {SC_CMD_SET_SIM_PRESSURE, 0, SC_SET_SIM_PRESSURE_LEN - 4u, SC_ERR_BAD_LENGTH},
             {SC_CMD_SET_FAULT, 0, 1, SC_ERR_BAD_LENGTH},
             {SC_CMD_SELFTEST, 0, 1, SC_ERR_BAD_LENGTH},
             {SC_CMD_STREAM_START, 0, 2, SC_ERR_BAD_LENGTH},
             {SC_CMD_STREAM_START, 0, 1, SC_ERR_BAD_VALUE},
             {SC_CMD_STREAM_STOP, 0, 1, SC_ERR_BAD_LENGTH},
-            {SC_CMD_TRACE, 0, 16, SC_ERR_BAD_LENGTH},
+            {SC_CMD_TRACE, 0, SC_TRACE_REQUEST_LEN - 2u, SC_ERR_BAD_LENGTH},
             {SC_CMD_SET_DEADBAND, 0, 3, SC_ERR_BAD_LENGTH},
             {SC_CMD_SET_RATE, 0, 1, SC_ERR_BAD_LENGTH},
             {SC_CMD_SET_RATE, 0, 3, SC_ERR_BAD_LENGTH},
-            {SC_CMD_SET_MUX, 0, 4, SC_ERR_BAD_LENGTH},
-            {SC_CMD_SET_MUX, 0, 6, SC_ERR_BAD_LENGTH},
+            {SC_CMD_SET_MUX, 0, SC_N_CH, SC_ERR_BAD_LENGTH},
+            {SC_CMD_SET_MUX, 0, SC_N_CH + 2u, SC_ERR_BAD_LENGTH},
             /* bad values */
             {SC_CMD_TARE, 33, 1, SC_ERR_BAD_VALUE},
             {SC_CMD_TARE, 0, 1, SC_ERR_BAD_VALUE},
@@ -192,12 +199,13 @@ void test_protocol(void)
             expect_err(cases[i].cmd, p, cases[i].len, cases[i].code);
         }
         sc_put_i32(p, -1);
-        expect_err(SC_CMD_TARE, p, 16, SC_ERR_BAD_VALUE);
+        expect_err(SC_CMD_TARE, p, SC_TARE_VALUES_LEN, SC_ERR_BAD_VALUE);
         sc_put_i32(p, 0);
-        sc_put_i32(&p[12], SC_TARE_MAX_CPA + 1); /* above the sensor's full scale */
-        expect_err(SC_CMD_TARE, p, 16, SC_ERR_BAD_VALUE);
-        sc_put_i32(&p[12], 0);
-        p[0] = 5;
+        /* above the sensor's full scale, in the last chamber */
+        sc_put_i32(&p[4u * (SC_N_CH - 1u)], SC_TARE_MAX_CPA + 1);
+        expect_err(SC_CMD_TARE, p, SC_TARE_VALUES_LEN, SC_ERR_BAD_VALUE);
+        sc_put_i32(&p[4u * (SC_N_CH - 1u)], 0);
+        p[0] = SC_N_CH + 1u; /* past the mux target */
         p[1] = 1;
         expect_err(SC_CMD_SET_FAULT, p, 2, SC_ERR_BAD_VALUE);
         p[0] = 0;
@@ -214,19 +222,30 @@ void test_protocol(void)
         sc_put_u16(p, SC_SAMPLE_HZ_MAX + 1u);
         expect_err(SC_CMD_SET_RATE, p, 2, SC_ERR_BAD_VALUE);
         {
-            /* mux: 4 or 8 ports; each chamber's port distinct and < ports */
-            static const uint8_t bad_mux[][5] = {
-                {5, 0, 1, 2, 3}, {0, 0, 1, 2, 3}, {4, 0, 1, 2, 4}, {8, 0, 1, 2, 8},
-                {8, 0, 1, 1, 3}, {4, 3, 2, 1, 3},
+            /* mux: 4 or 8 ports; each chamber's port distinct and < ports. Each case:
+             * the port count, then chamber c on port c except the last chamber's port. */
+            static const uint8_t bad_mux[][2] = {
+                {5, SC_N_CH - 1u}, {0, SC_N_CH - 1u}, {4, 4}, {8, 8}, {8, 0}, {4, SC_N_CH - 2u},
             };
-            size_t k;
+            uint8_t m[1 + SC_N_CH];
+            size_t k, c;
             for (k = 0; k < sizeof bad_mux / sizeof bad_mux[0]; k++) {
-                expect_err(SC_CMD_SET_MUX, bad_mux[k], 5, SC_ERR_BAD_VALUE);
+                m[0] = bad_mux[k][0];
+                for (c = 0; c < SC_N_CH; c++) {
+                    m[1 + c] = (uint8_t)c;
+                }
+                m[SC_N_CH] = bad_mux[k][1];
+                expect_err(SC_CMD_SET_MUX, m, sizeof m, SC_ERR_BAD_VALUE);
             }
         }
-        memset(p, 0, sizeof p);
-        sc_put_u16(p, 135);
-        expect_err(SC_CMD_TRACE, p, 18, SC_ERR_BAD_VALUE);
+        {
+            /* an offset at the trace's length (g all zero) */
+            static int32_t tr0[SC_MODEL_TRACE_LEN];
+            static const int32_t g0[SC_N_CH];
+            memset(p, 0, sizeof p);
+            sc_put_u16(p, (uint16_t)sc_mlp_trace(g0, tr0, SC_MODEL_TRACE_LEN));
+            expect_err(SC_CMD_TRACE, p, SC_TRACE_REQUEST_LEN, SC_ERR_BAD_VALUE);
+        }
     }
     ping_ok(13);
 
@@ -247,14 +266,14 @@ void test_protocol(void)
         CHECK(last_error(3, SC_ERR_OVERSIZE, SC_CMD_PING));
     }
 
-    /* PREDICT equals the core, batch of 14 */
+    /* PREDICT equals the core, the largest batch (14 vectors of 4 chambers) */
     {
-        uint8_t p[1 + 16 * 14];
-        int32_t g[14][4];
+        uint8_t p[1 + SC_PREDICT_VECTOR_LEN * SC_PREDICT_MAX];
+        int32_t g[SC_PREDICT_MAX][SC_N_CH];
         size_t k, c;
-        p[0] = 14;
-        for (k = 0; k < 14; k++) {
-            for (c = 0; c < 4; c++) {
+        p[0] = SC_PREDICT_MAX;
+        for (k = 0; k < SC_PREDICT_MAX; k++) {
+            for (c = 0; c < SC_N_CH; c++) {
                 g[k][c] = (int32_t)(t_rand() % 4000000u) - 3000000;
                 if (k == 0) {
                     g[k][c] = 0;
@@ -262,15 +281,16 @@ void test_protocol(void)
                 if (k == 1) {
                     g[k][c] = (c & 1) ? INT32_MIN : INT32_MAX;
                 }
-                sc_put_i32(&p[1 + 16 * k + 4 * c], g[k][c]);
+                sc_put_i32(&p[1 + SC_PREDICT_VECTOR_LEN * k + 4 * c], g[k][c]);
             }
         }
         t_out_clear();
         t_send(SC_CMD_PREDICT, 20, p, sizeof p);
         t_run_ms(5);
         CHECK(t_last_frame(&f));
-        CHECK(f.cmd == (SC_CMD_PREDICT | SC_REPLY_FLAG) && f.len == 57 && f.payload[0] == 14);
-        for (k = 0; k < 14; k++) {
+        CHECK(f.cmd == (SC_CMD_PREDICT | SC_REPLY_FLAG) &&
+              f.len == 1u + SC_PREDICT_RESULT_LEN * SC_PREDICT_MAX && f.payload[0] == SC_PREDICT_MAX);
+        for (k = 0; k < SC_PREDICT_MAX; k++) {
             CHECK_EQ(sc_get_u16(&f.payload[1 + 4 * k]), sc_eq1_predict(g[k], SC_DEADBAND_DEFAULT_CPA));
             CHECK_EQ(sc_get_u16(&f.payload[3 + 4 * k]), sc_mlp_predict(g[k]));
         }
@@ -279,7 +299,7 @@ void test_protocol(void)
 
     /* SET_DEADBAND then PREDICT of zeros gives atan2(0,0) = 0 */
     {
-        uint8_t p[17];
+        uint8_t p[1 + SC_PREDICT_VECTOR_LEN];
         memset(p, 0, sizeof p);
         t_out_clear();
         t_send(SC_CMD_SET_DEADBAND, 21, p, 4);
@@ -287,7 +307,7 @@ void test_protocol(void)
         CHECK(last_is(SC_CMD_SET_DEADBAND | SC_REPLY_FLAG, 21));
         p[0] = 1;
         t_out_clear();
-        t_send(SC_CMD_PREDICT, 22, p, 17);
+        t_send(SC_CMD_PREDICT, 22, p, sizeof p);
         t_run_ms(1);
         CHECK(t_last_frame(&f) && f.len == 5 && sc_get_u16(&f.payload[1]) == 0);
     }
@@ -300,18 +320,24 @@ void test_protocol(void)
     CHECK(sc_get_u16(f.payload) > 0 && sc_get_u16(f.payload) == sc_get_u16(&f.payload[2]));
     CHECK_EQ(f.payload[4], 0xFF);
     {
-        uint8_t p[18];
-        int32_t g[4] = {-100000, -2000, 0, -50000};
-        int32_t tr[160];
-        size_t total = sc_mlp_trace(g, tr, 160), off = 0;
+        uint8_t p[SC_TRACE_REQUEST_LEN];
+        int32_t g[SC_N_CH];
+        int32_t tr[SC_MODEL_TRACE_LEN];
+        size_t total, off = 0;
+        static const int32_t g4[4] = {-100000, -2000, 0, -50000};
+        for (i = 0; i < SC_N_CH; i++) {
+            g[i] = g4[i % 4u] - (int32_t)(i / 4u) * 7000;
+        }
+        total = sc_mlp_trace(g, tr, SC_MODEL_TRACE_LEN);
+        CHECK_EQ(total, SC_MODEL_TRACE_LEN);
         memset(p, 0, sizeof p);
-        for (i = 0; i < 4; i++) {
+        for (i = 0; i < SC_N_CH; i++) {
             sc_put_i32(&p[2 + 4 * i], g[i]);
         }
         while (off < total) {
             sc_put_u16(p, (uint16_t)off);
             t_out_clear();
-            t_send(SC_CMD_TRACE, 24, p, 18);
+            t_send(SC_CMD_TRACE, 24, p, sizeof p);
             t_run_ms(1);
             CHECK(t_last_frame(&f) && f.cmd == (SC_CMD_TRACE | SC_REPLY_FLAG));
             CHECK_EQ(sc_get_u16(f.payload), total);

@@ -33,8 +33,8 @@ static void fault_case(uint8_t target, uint8_t fault, uint16_t expect_bit, uint8
     cycle(&r);
     CHECK_EQ(r.valid, expect_valid);
     CHECK((r.status & expect_bit) == expect_bit);
-    CHECK_EQ(r.status & SC_ST_CH_INVALID_MASK, (~expect_valid) & 0x0F);
-    for (i = 0; i < 4; i++) {
+    CHECK_EQ(r.status & SC_ST_CH_INVALID_MASK, T_INV_BITS(expect_valid));
+    for (i = 0; i < SC_N_CH; i++) {
         if (!(expect_valid & (1u << i))) {
             CHECK_EQ(r.p_cpa[i], 0); /* nothing stale */
         }
@@ -43,7 +43,7 @@ static void fault_case(uint8_t target, uint8_t fault, uint16_t expect_bit, uint8
     sim_bus_set_fault(SC_FAULT_TARGET_ALL, SC_FAULT_NONE);
     t_now += 3;
     cycle(&r);
-    CHECK_EQ(r.valid, 0x0F);
+    CHECK_EQ(r.valid, SC_ALL_VALID);
     CHECK_EQ(r.status, 0);
 }
 
@@ -84,18 +84,18 @@ void test_sensors(void)
     /* no channel connected: the MPRLS address is NACKed */
     CHECK_EQ(mprls_start(), HAL_I2C_NACK_ADDR);
 
-    /* a healthy cycle: 4 conversions, 5 ms, exact pressures */
+    /* a healthy cycle: N conversions, 5 ms, exact pressures */
     t_reset();
     sc_sensors_init(&sens, &counters);
-    for (i = 0; i < 4; i++) {
+    for (i = 0; i < SC_N_CH; i++) {
         sim_bus_set_pressure(i, 10000000u + 12345u * i);
     }
     d = cycle(&r);
     CHECK_EQ(d, SC_SENS_WAIT_MS);
-    CHECK_EQ(r.valid, 0x0F);
+    CHECK_EQ(r.valid, SC_ALL_VALID);
     CHECK_EQ(r.status, 0);
-    CHECK_EQ(sim_bus_stats()->conversions, 4);
-    for (i = 0; i < 4; i++) {
+    CHECK_EQ(sim_bus_stats()->conversions, SC_N_CH);
+    for (i = 0; i < SC_N_CH; i++) {
         CHECK_EQ(r.p_cpa[i], mprls_counts_to_cpa(sim_counts_from_cpa(10000000u + 12345u * i)));
         CHECK_EQ(r.raw_status[i], 0x40);
     }
@@ -105,41 +105,42 @@ void test_sensors(void)
     sim_bus_set_conv_ms(8);
     d = cycle(&r);
     CHECK_EQ(d, 8);
-    CHECK_EQ(r.valid, 0x0F);
+    CHECK_EQ(r.valid, SC_ALL_VALID);
     /* conversion slower than the timeout: every chamber times out, no stale value */
     sim_bus_set_conv_ms(30);
     d = cycle(&r);
     CHECK(d >= SC_SENS_TIMEOUT_MS && d <= SC_SENS_TIMEOUT_MS + 2u);
     CHECK_EQ(r.valid, 0);
-    CHECK_EQ(r.status, 0x0F | SC_ST_BUSY_TIMEOUT);
-    for (i = 0; i < 4; i++) {
+    CHECK_EQ(r.status, T_INV_BITS(0) | SC_ST_BUSY_TIMEOUT);
+    for (i = 0; i < SC_N_CH; i++) {
         CHECK_EQ(r.p_cpa[i], 0);
         CHECK_EQ(r.raw_status[i], 0x60);
     }
     sim_bus_set_conv_ms(SIM_DEFAULT_CONV_MS);
     t_now += 40;
     cycle(&r);
-    CHECK_EQ(r.valid, 0x0F);
+    CHECK_EQ(r.valid, SC_ALL_VALID);
 
-    /* every fault kind on chamber 1, then on the mux */
-    fault_case(1, SC_FAULT_NACK, SC_ST_SENSOR_NACK, 0x0D);
-    fault_case(1, SC_FAULT_BUSY_FOREVER, SC_ST_BUSY_TIMEOUT, 0x0D);
-    fault_case(1, SC_FAULT_INTEGRITY, SC_ST_INTEGRITY, 0x0D);
-    fault_case(1, SC_FAULT_SATURATION, SC_ST_SATURATION, 0x0D);
-    fault_case(1, SC_FAULT_NOT_POWERED, SC_ST_NOT_POWERED, 0x0D);
-    fault_case(1, SC_FAULT_BUS_ERROR, SC_ST_SENSOR_NACK, 0x0D);
-    fault_case(3, SC_FAULT_NACK, SC_ST_SENSOR_NACK, 0x07);
+    /* every fault kind on chamber 1, then on the last chamber, then on the mux */
+    fault_case(1, SC_FAULT_NACK, SC_ST_SENSOR_NACK, T_VALID_BUT(1));
+    fault_case(1, SC_FAULT_BUSY_FOREVER, SC_ST_BUSY_TIMEOUT, T_VALID_BUT(1));
+    fault_case(1, SC_FAULT_INTEGRITY, SC_ST_INTEGRITY, T_VALID_BUT(1));
+    fault_case(1, SC_FAULT_SATURATION, SC_ST_SATURATION, T_VALID_BUT(1));
+    fault_case(1, SC_FAULT_NOT_POWERED, SC_ST_NOT_POWERED, T_VALID_BUT(1));
+    fault_case(1, SC_FAULT_BUS_ERROR, SC_ST_SENSOR_NACK, T_VALID_BUT(1));
+    fault_case(SC_N_CH - 1u, SC_FAULT_NACK, SC_ST_SENSOR_NACK, T_VALID_BUT(SC_N_CH - 1u));
+    fault_case(SC_N_CH - 1u, SC_FAULT_INTEGRITY, SC_ST_INTEGRITY, T_VALID_BUT(SC_N_CH - 1u));
     fault_case(SC_FAULT_TARGET_MUX, SC_FAULT_NACK, SC_ST_MUX_NACK, 0x00);
     fault_case(SC_FAULT_TARGET_MUX, SC_FAULT_BUS_ERROR, SC_ST_MUX_NACK, 0x00);
 
     /* pressure beyond full scale: out of range, invalid */
     sim_bus_set_pressure(0, 18000000u);
     cycle(&r);
-    CHECK_EQ(r.valid, 0x0E);
+    CHECK_EQ(r.valid, T_VALID_BUT(0));
     CHECK_EQ(r.status, 0x01 | SC_ST_OUT_OF_RANGE);
     sim_bus_set_pressure(0, 10132500u);
     cycle(&r);
-    CHECK_EQ(r.valid, 0x0F);
+    CHECK_EQ(r.valid, SC_ALL_VALID);
 
     /* a fault that appears mid-cycle (after the start, before the read) */
     t_now += 1;
@@ -147,7 +148,7 @@ void test_sensors(void)
     sim_bus_set_fault(2, SC_FAULT_NACK);
     t_now += 5;
     CHECK(sc_sensors_poll(&sens, t_now, &r));
-    CHECK_EQ(r.valid, 0x0B);
+    CHECK_EQ(r.valid, T_VALID_BUT(2));
     CHECK(r.status & SC_ST_SENSOR_NACK);
     sim_bus_set_fault(SC_FAULT_TARGET_ALL, SC_FAULT_NONE);
 
@@ -155,5 +156,5 @@ void test_sensors(void)
     t_now = 0xFFFFFFFEu;
     d = cycle(&r);
     CHECK_EQ(d, SC_SENS_WAIT_MS);
-    CHECK_EQ(r.valid, 0x0F);
+    CHECK_EQ(r.valid, SC_ALL_VALID);
 }
