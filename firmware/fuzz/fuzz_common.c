@@ -9,10 +9,9 @@
 #include "sc_proto.h"
 #include "sc_status.h"
 
-/* The oracle models the image of the paper's cup (its records, text lines and tares). */
-#if SC_MODEL_N_CHAMBERS != 4
-#error "the fuzz oracle is written for a 4-chamber image"
-#endif
+/* The oracle checks an image of any chamber count N = SC_N_CH (its records, text lines
+ * and tares of N chambers); the status word has CHi_INVALID bits for chambers 0..3 only. */
+#define FZ_CH_BITS(valid) ((uint16_t)(~(unsigned)(valid)&SC_ALL_VALID & SC_ST_CH_INVALID_MASK))
 
 
 void fz_fail(const char *msg)
@@ -119,7 +118,7 @@ void fz_record(const uint8_t *p, fz_record_t *r)
     unsigned i;
     r->cycle = le32(p + SC_RECORD_OFF_CYCLE);
     r->t_ms = le32(p + SC_RECORD_OFF_T_MS);
-    for (i = 0; i < 4u; i++) {
+    for (i = 0; i < SC_N_CH; i++) {
         r->p[i] = le32(p + SC_RECORD_OFF_P_CPA + 4 * i);
         r->g[i] = (int32_t)le32(p + SC_RECORD_OFF_GAUGE_CPA + 4 * i);
         r->raw_status[i] = p[SC_RECORD_OFF_RAW_STATUS + i];
@@ -129,7 +128,7 @@ void fz_record(const uint8_t *p, fz_record_t *r)
     r->status = le16(p + SC_RECORD_OFF_STATUS);
     r->eq1 = le16(p + SC_RECORD_OFF_EQ1);
     r->mlp = le16(p + SC_RECORD_OFF_MLP);
-    FZ_ASSERT((r->valid & 0xF0u) == 0u, "record: valid mask has bits above 3");
+    FZ_ASSERT((r->valid & ~SC_ALL_VALID) == 0u, "record: valid mask has bits above N - 1");
     FZ_ASSERT((r->cup & ~(SC_STATE_MASK | SC_CUP_MLP_OUT_OF_ENVELOPE)) == 0u,
               "record: cup-state byte has reserved bits set");
     FZ_ASSERT(!(r->cup & SC_CUP_MLP_OUT_OF_ENVELOPE) ||
@@ -137,11 +136,11 @@ void fz_record(const uint8_t *p, fz_record_t *r)
               "record: MLP_OUT_OF_ENVELOPE outside CONTACT (no MLP ran)");
     FZ_ASSERT(!((r->status & SC_ST_AUTO_TARE) && (r->status & SC_ST_NOT_TARED)),
               "record: AUTO_TARE without a tare");
-    FZ_ASSERT((r->status & SC_ST_CH_INVALID_MASK) == (~r->valid & 0x0Fu),
+    FZ_ASSERT((r->status & SC_ST_CH_INVALID_MASK) == FZ_CH_BITS(r->valid),
               "record: CHi_INVALID bits disagree with the valid mask");
-    FZ_ASSERT(((r->status & 0x07F0u) != 0u) == ((r->status & 0x000Fu) != 0u),
+    FZ_ASSERT(((r->status & 0x07F0u) != 0u) == (r->valid != SC_ALL_VALID),
               "record: an invalid chamber without a reason bit (or a reason without one)");
-    for (i = 0; i < 4u; i++) {
+    for (i = 0; i < SC_N_CH; i++) {
         if (!(r->valid & (1u << i))) {
             FZ_ASSERT(r->p[i] == 0u && r->g[i] == 0, "record: invalid chamber reports a value");
         } else {
@@ -152,7 +151,7 @@ void fz_record(const uint8_t *p, fz_record_t *r)
     check_angle(r->eq1);
     check_angle(r->mlp);
     FZ_ASSERT(((r->cup & SC_STATE_MASK) == SC_STATE_UNKNOWN) ==
-                  (r->valid != 0x0Fu || (r->status & SC_ST_NOT_TARED) != 0u),
+                  (r->valid != SC_ALL_VALID || (r->status & SC_ST_NOT_TARED) != 0u),
               "record: state UNKNOWN iff a chamber is invalid or no tare");
     if ((r->cup & SC_STATE_MASK) != SC_STATE_CONTACT) {
         FZ_ASSERT(r->eq1 == SC_NO_ANGLE_CDEG && r->mlp == SC_NO_ANGLE_CDEG,
@@ -166,7 +165,7 @@ void fz_record(const uint8_t *p, fz_record_t *r)
                   "record: DEADBAND disagrees with eq1");
     }
     if (r->status & SC_ST_NOT_TARED) {
-        for (i = 0; i < 4u; i++) {
+        for (i = 0; i < SC_N_CH; i++) {
             FZ_ASSERT(r->g[i] == 0, "record: gauge pressure without a tare");
         }
     }
@@ -206,7 +205,7 @@ static void check_frame(const fz_frame_t *f)
         break;
     case SC_CMD_TARE | SC_REPLY_FLAG:
         FZ_ASSERT(n == SC_TARE_VALUES_LEN, "TARE length");
-        for (k = 0; k < 4u; k++) {
+        for (k = 0; k < SC_N_CH; k++) {
             FZ_ASSERT(le32(p + SC_TARE_VALUES_OFF_TARE_CPA + 4 * k) <= (uint32_t)SC_TARE_MAX_CPA,
                       "TARE value range");
         }
@@ -270,9 +269,10 @@ static void check_frame(const fz_frame_t *f)
         FZ_ASSERT(n == 2u && le16(p) <= SC_SAMPLE_HZ_MAX, "SET_RATE reply");
         break;
     case SC_CMD_SET_MUX | SC_REPLY_FLAG:
-        FZ_ASSERT(n == 5u && (p[0] == SC_MUX_PORTS_PCA9546A || p[0] == SC_MUX_PORTS_PCA9548A),
+        FZ_ASSERT(n == SC_SET_MUX_LEN &&
+                      (p[0] == SC_MUX_PORTS_PCA9546A || p[0] == SC_MUX_PORTS_PCA9548A),
                   "SET_MUX reply");
-        for (k = 0; k < 4u; k++) {
+        for (k = 0; k < SC_N_CH; k++) {
             FZ_ASSERT(p[1 + k] < p[0], "SET_MUX port out of range");
         }
         break;
@@ -311,7 +311,7 @@ static long parse_fixed2(const uint8_t *s, size_t n)
     return v;
 }
 
-/* The lab line: exactly four fields, each "nan" or a pressure in Pa with one
+/* The lab line: exactly N fields, each "nan" or a pressure in Pa with one
  * decimal (no sign, no leading zero), at most the full scale rounded to 0.1 Pa. */
 static void check_lab_line(const uint8_t *s, size_t n)
 {
@@ -338,14 +338,18 @@ static void check_lab_line(const uint8_t *s, size_t n)
             start = i + 1;
         }
     }
-    FZ_ASSERT(f == 4u, "text: lab line without 4 fields");
+    FZ_ASSERT(f == SC_N_CH, "text: lab line without N fields");
 }
 
 static void check_text_line(const uint8_t *s, size_t n)
 {
+    /* the extended line: N pressures, eq1, mlp (fields N, N + 1), the status (N + 2), the
+     * state (N + 3) and the out-of-envelope flag (N + 4) */
+    const size_t F_EQ1 = SC_N_CH, F_MLP = SC_N_CH + 1u, F_STATUS = SC_N_CH + 2u;
+    const size_t F_STATE = SC_N_CH + 3u, F_OOE = SC_N_CH + 4u, FIELDS = SC_N_CH + 5u;
     size_t i, f = 0, start = 0, spaces = 0;
-    long v[6];
-    unsigned status = 0, state = 4, ooe = 0;
+    long v[SC_N_CH + 2u];
+    unsigned status = 0, state = 4, ooe = 0, any_nan = 0;
     static const char *const names[4] = {"unknown", "free", "contact", "sealed"};
     if (n > 0 && s[0] == '#') {
         for (i = 0; i < n; i++) {
@@ -356,20 +360,20 @@ static void check_text_line(const uint8_t *s, size_t n)
     for (i = 0; i < n; i++) {
         spaces += s[i] == ' ';
     }
-    if (spaces == 3u) {
+    if (spaces == SC_N_CH - 1u) {
         check_lab_line(s, n);
         return;
     }
     for (i = 0; i <= n; i++) {
         if (i == n || s[i] == ' ') {
-            FZ_ASSERT(f < 9u, "text: more than 9 fields");
-            if (f == 8u) {
+            FZ_ASSERT(f < FIELDS, "text: more than N + 5 fields");
+            if (f == F_OOE) {
                 FZ_ASSERT(i - start == 1u && (s[start] == '0' || s[start] == '1'),
-                          "text: field 9 is not 0 or 1");
+                          "text: the last field is not 0 or 1");
                 ooe = s[start] == '1';
-            } else if (f < 6u) {
+            } else if (f <= F_MLP) {
                 v[f] = parse_fixed2(s + start, i - start);
-            } else if (f == 7u) {
+            } else if (f == F_STATE) {
                 unsigned k;
                 for (k = 0; k < 4u; k++) {
                     if (i - start == strlen(names[k]) &&
@@ -377,8 +381,8 @@ static void check_text_line(const uint8_t *s, size_t n)
                         state = k;
                     }
                 }
-                FZ_ASSERT(state < 4u, "text: field 8 is no state name");
-            } else {
+                FZ_ASSERT(state < 4u, "text: field N + 4 is no state name");
+            } else if (f == F_STATUS) {
                 size_t k;
                 FZ_ASSERT(i - start == 4u, "text: status not 4 hex digits");
                 for (k = start; k < i; k++) {
@@ -396,25 +400,30 @@ static void check_text_line(const uint8_t *s, size_t n)
             start = i + 1;
         }
     }
-    FZ_ASSERT(f == 9u, "text: data line without 9 fields");
-    FZ_ASSERT(!ooe || (state == SC_STATE_CONTACT && v[5] >= 0),
+    FZ_ASSERT(f == FIELDS, "text: data line without N + 5 fields");
+    FZ_ASSERT(!ooe || (state == SC_STATE_CONTACT && v[F_MLP] >= 0),
               "text: out-of-envelope flag without an MLP angle");
-    for (i = 0; i < 4u; i++) {
-        FZ_ASSERT((v[i] < 0) == ((status & (1u << i)) != 0u), "text: nan disagrees with status");
+    for (i = 0; i < SC_N_CH; i++) {
+        if (i < 4u) {
+            FZ_ASSERT((v[i] < 0) == ((status & (1u << i)) != 0u), "text: nan disagrees with status");
+        }
+        any_nan |= v[i] < 0;
         FZ_ASSERT(v[i] <= (long)SC_FULL_SCALE_CPA, "text: pressure above full scale");
     }
-    FZ_ASSERT(v[4] < 36000 && v[5] < 36000, "text: angle out of range");
-    if (status & 0x000Fu) {
-        FZ_ASSERT(v[4] < 0 && v[5] < 0, "text: angle printed with an invalid chamber");
+    FZ_ASSERT(((status & 0x07F0u) != 0u) == (any_nan != 0u),
+              "text: a nan without a reason bit (or a reason without one)");
+    FZ_ASSERT(v[F_EQ1] < 36000 && v[F_MLP] < 36000, "text: angle out of range");
+    if (any_nan) {
+        FZ_ASSERT(v[F_EQ1] < 0 && v[F_MLP] < 0, "text: angle printed with an invalid chamber");
     }
     FZ_ASSERT(((status & SC_ST_NO_ANGLE) != 0u) == (state != SC_STATE_CONTACT),
               "text: NO_ANGLE disagrees with the state");
-    FZ_ASSERT((state == SC_STATE_UNKNOWN) == ((status & (0x000Fu | SC_ST_NOT_TARED)) != 0u),
+    FZ_ASSERT((state == SC_STATE_UNKNOWN) == (any_nan || (status & SC_ST_NOT_TARED) != 0u),
               "text: state unknown iff a chamber is invalid or no tare");
     if (status & SC_ST_NO_ANGLE) {
-        FZ_ASSERT(v[4] < 0 && v[5] < 0, "text: angle printed with NO_ANGLE");
+        FZ_ASSERT(v[F_EQ1] < 0 && v[F_MLP] < 0, "text: angle printed with NO_ANGLE");
     } else {
-        FZ_ASSERT(v[5] >= 0, "text: no MLP angle without NO_ANGLE");
+        FZ_ASSERT(v[F_MLP] >= 0, "text: no MLP angle without NO_ANGLE");
     }
 }
 

@@ -10,6 +10,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "sc_chambers.h"
+
 #define FZ_OUT_CAP (1u << 18)
 #define FZ_MAX_FRAMES 512u
 
@@ -27,9 +29,9 @@ typedef struct {
 } fz_frame_t;
 
 typedef struct {
-    uint32_t cycle, t_ms, p[4];
-    int32_t g[4];
-    uint8_t raw_status[4], valid, cup;
+    uint32_t cycle, t_ms, p[SC_N_CH];
+    int32_t g[SC_N_CH];
+    uint8_t raw_status[SC_N_CH], valid, cup;
     uint16_t status, eq1, mlp;
 } fz_record_t;
 
@@ -57,9 +59,9 @@ size_t fz_encode_frame(uint8_t cmd, uint8_t seq, const uint8_t *p, size_t len, u
  * consistent with their status field). Frames go into frames[] (up to cap);
  * returns their number. */
 size_t fz_take_output(fz_frame_t *frames, size_t cap);
-/* Decodes and checks a 52-byte sample record (generic consistency: invalid
- * chambers report 0, status bits agree with the valid mask, angles only
- * when all four chambers are valid and tared). */
+/* Decodes and checks a sample record of SC_RECORD_LEN bytes (generic consistency:
+ * invalid chambers report 0, status bits agree with the valid mask, angles only
+ * when all N chambers are valid and tared). */
 void fz_record(const uint8_t *p, fz_record_t *r);
 /* The reply to PING / the last frame: 1 if frames[] holds f. */
 int fz_same_frame(const fz_frame_t *f, uint8_t cmd, uint8_t seq, const uint8_t *p, size_t len);

@@ -1,6 +1,6 @@
 /*
  * libFuzzer target: the command dispatcher, with the application running
- * (sensor cycles over the host port's simulated PCA9546A + MPRLS bus,
+ * (sensor cycles over the host port's simulated PCA9546A / PCA9548A + N MPRLS bus,
  * deferred replies, streams, tare, faults), on a virtual clock that starts
  * 256 ms before hal_millis() wraps.
  *
@@ -52,10 +52,26 @@ static fz_frame_t frames[FZ_MAX_FRAMES];
 
 typedef struct {
     uint8_t mux;
-    uint8_t sens[4];
-    uint32_t p[4];
-    uint8_t port[4]; /* the firmware's mux port of chamber i (SET_MUX) */
+    uint8_t sens[SC_N_CH];  /* the fault of chamber i's MPRLS */
+    uint32_t p[SC_N_CH];    /* the pressure of chamber i's MPRLS */
+    uint8_t port[SC_N_CH];  /* the firmware's mux port of chamber i (SET_MUX) */
 } simstate_t;
+
+/* The chips of the image's cup: chamber i's MPRLS on mux port chip_port[i] (the model's
+ * channel map) of a PCA9546A if N <= 4 and every port is below 4, else a PCA9548A. SET_MUX
+ * moves the ports the firmware selects, never the chips. */
+static const uint8_t chip_port[SC_N_CH] = SC_MODEL_CHANNEL_MAP_INIT;
+
+static unsigned chip_mux_ports(void)
+{
+    unsigned i;
+    for (i = 0; i < SC_N_CH; i++) {
+        if (SC_N_CH > 4u || chip_port[i] >= 4u) {
+            return SC_MUX_PORTS_PCA9548A;
+        }
+    }
+    return SC_MUX_PORTS_PCA9546A;
+}
 
 static struct {
     simstate_t sim;
@@ -77,7 +93,7 @@ static struct {
     /* the automatic tare's window as the model sees it */
     unsigned auto_got;
     int auto_unknown; /* a cycle of the window ran while the faults changed */
-    uint32_t auto_sum[4];
+    uint32_t auto_sum[SC_N_CH];
     uint8_t tare_seq;
     /* last record seen by the final recovery check */
     int got_sample;
@@ -113,7 +129,7 @@ static int fault_valid(uint8_t target, uint8_t fault)
     if (fault > SC_FAULT_MAX) {
         return 0;
     }
-    if (target < 4u) {
+    if (target < SC_N_CH) {
         return 1;
     }
     if (target == SC_FAULT_TARGET_MUX) {
@@ -144,7 +160,7 @@ static uint8_t expected_code(uint8_t cmd, const uint8_t *p, size_t len)
             return SC_ERR_BUSY;
         }
         if (len == SC_TARE_VALUES_LEN) {
-            for (i = 0; i < 4u; i++) {
+            for (i = 0; i < SC_N_CH; i++) {
                 int32_t t = lei32(p + SC_TARE_VALUES_OFF_TARE_CPA + 4 * i);
                 if (t < 0 || t > SC_TARE_MAX_CPA) {
                     return SC_ERR_BAD_VALUE;
@@ -215,7 +231,7 @@ static uint8_t expected_code(uint8_t cmd, const uint8_t *p, size_t len)
             if (p[SC_SET_MUX_OFF_PORTS] != SC_MUX_PORTS_PCA9546A && p[SC_SET_MUX_OFF_PORTS] != SC_MUX_PORTS_PCA9548A) {
                 return SC_ERR_BAD_VALUE;
             }
-            for (k = 0; k < 4u; k++) {
+            for (k = 0; k < SC_N_CH; k++) {
                 if (p[SC_SET_MUX_OFF_PORT + k] >= p[SC_SET_MUX_OFF_PORTS] || (seen & (1u << p[SC_SET_MUX_OFF_PORT + k]))) {
                     return SC_ERR_BAD_VALUE;
                 }
@@ -288,18 +304,24 @@ static void check_counters(const sc_counters_t *c)
  * (0: valid) and the pressure. */
 static uint16_t expect_chamber(const simstate_t *s, unsigned c, uint32_t *p)
 {
-    /* the chips: a PCA9546A with chamber j's MPRLS on port j; the firmware reads
-     * chamber c on port[c], where a port above 3 connects nothing */
-    unsigned i = s->port[c];
-    uint32_t counts = sim_counts_from_cpa(i < 4u ? s->p[i] : 0u);
+    /* the firmware reads chamber c on port[c]: the MPRLS of the chamber whose chip is on
+     * that port, if the chips' switch has that port (chip_port, chip_mux_ports) */
+    unsigned q = s->port[c], i = SC_N_CH, j;
+    uint32_t counts;
     uint16_t bits = 0;
     *p = 0;
+    for (j = 0; j < SC_N_CH; j++) {
+        if (chip_port[j] == q && q < chip_mux_ports()) {
+            i = j;
+        }
+    }
     if (s->mux != SC_FAULT_NONE) {
         return SC_ST_MUX_NACK;
     }
-    if (i >= 4u) {
+    if (i == SC_N_CH) {
         return SC_ST_SENSOR_NACK;
     }
+    counts = sim_counts_from_cpa(s->p[i]);
     switch (s->sens[i]) {
     case SC_FAULT_NACK:
     case SC_FAULT_BUS_ERROR:
@@ -329,7 +351,7 @@ static uint16_t expect_chamber(const simstate_t *s, unsigned c, uint32_t *p)
 
 typedef struct {
     int tared, auto_tared;
-    int32_t tare[4];
+    int32_t tare[SC_N_CH];
     uint32_t deadband, contact, seal;
 } pre_t;
 
@@ -339,10 +361,10 @@ static unsigned model_state(const fz_record_t *r, const pre_t *pre)
     int64_t sum = 0;
     int sealed = 1;
     unsigned i;
-    if (!pre->tared || r->valid != 0x0Fu) {
+    if (!pre->tared || r->valid != SC_ALL_VALID) {
         return SC_STATE_UNKNOWN;
     }
-    for (i = 0; i < 4u; i++) {
+    for (i = 0; i < SC_N_CH; i++) {
         int64_t vac = -(int64_t)r->g[i];
         sum += vac;
         if (vac < (int64_t)pre->seal) {
@@ -369,7 +391,7 @@ static void check_record(const fz_record_t *r, const pre_t *pre)
         uint16_t why = 0;
         uint8_t valid = 0;
         uint32_t i2c = 0, busy = 0, stat = 0;
-        for (i = 0; i < 4u; i++) {
+        for (i = 0; i < SC_N_CH; i++) {
             uint32_t p;
             uint16_t b = expect_chamber(&m.cyc_sim, i, &p);
             why |= b;
@@ -393,7 +415,7 @@ static void check_record(const fz_record_t *r, const pre_t *pre)
         FZ_ASSERT(app_state()->counters.status_errors - m.cyc_cnt.status_errors == stat,
                   "status error counter");
     }
-    for (i = 0; i < 4u; i++) {
+    for (i = 0; i < SC_N_CH; i++) {
         if (pre->tared && (r->valid & (1u << i))) {
             int32_t g = (int32_t)r->p[i] - pre->tare[i];
             FZ_ASSERT(r->g[i] == g, "gauge is not p - tare");
@@ -445,7 +467,7 @@ static void handle_async(const fz_frame_t *f, const pre_t *pre)
             FZ_ASSERT(f->payload[1] == SC_CMD_TARE, "SENSOR error not naming TARE");
         } else {
             FZ_ASSERT(app_state()->tared, "TARE reply but not tared");
-            for (i = 0; i < 4u; i++) {
+            for (i = 0; i < SC_N_CH; i++) {
                 FZ_ASSERT(lei32(f->payload + 4 * i) == app_state()->tare[i], "TARE reply value");
             }
         }
@@ -459,15 +481,15 @@ static void handle_async(const fz_frame_t *f, const pre_t *pre)
  * pressures at the cycle's start) and predicts acceptance or refusal. */
 static void auto_cycle_done(void)
 {
-    uint32_t p[4];
+    uint32_t p[SC_N_CH];
     uint8_t valid = 0;
     unsigned i;
-    int32_t mean[4], lo, hi;
+    int32_t mean[SC_N_CH], lo, hi;
     int ok;
     if (!m.cyc_clean) {
         m.auto_unknown = 1;
     }
-    for (i = 0; i < 4u; i++) {
+    for (i = 0; i < SC_N_CH; i++) {
         if (!expect_chamber(&m.cyc_sim, i, &p[i])) {
             valid |= (uint8_t)(1u << i);
         }
@@ -476,11 +498,11 @@ static void auto_cycle_done(void)
         FZ_ASSERT(!app_state()->tared || app_state()->auto_tared, "a tare appeared, not flagged AUTO");
         return; /* the window's alignment is not known any more */
     }
-    if (valid != 0x0Fu) {
+    if (valid != SC_ALL_VALID) {
         FZ_ASSERT(!app_state()->tared, "automatic tare taken on a cycle with an invalid chamber");
         return;
     }
-    for (i = 0; i < 4u; i++) {
+    for (i = 0; i < SC_N_CH; i++) {
         m.auto_sum[i] += p[i];
     }
     if (++m.auto_got < 8u) {
@@ -488,12 +510,12 @@ static void auto_cycle_done(void)
         return;
     }
     ok = 1;
-    for (i = 0; i < 4u; i++) {
+    for (i = 0; i < SC_N_CH; i++) {
         mean[i] = (int32_t)((m.auto_sum[i] + 4u) / 8u);
         ok = ok && mean[i] >= 9000000 && mean[i] <= 10600000;
     }
     lo = hi = mean[0];
-    for (i = 1; i < 4u; i++) {
+    for (i = 1; i < SC_N_CH; i++) {
         lo = mean[i] < lo ? mean[i] : lo;
         hi = mean[i] > hi ? mean[i] : hi;
     }
@@ -501,7 +523,7 @@ static void auto_cycle_done(void)
     FZ_ASSERT(app_state()->tared == ok, "automatic tare accepted/refused against the rule");
     if (ok) {
         FZ_ASSERT(app_state()->auto_tared, "automatic tare not flagged");
-        for (i = 0; i < 4u; i++) {
+        for (i = 0; i < SC_N_CH; i++) {
             FZ_ASSERT(app_state()->tare[i] == mean[i], "automatic tare is not the window's mean");
         }
     }
@@ -521,7 +543,7 @@ static void poll_ms(unsigned ms)
         int was_busy = sc_sensors_busy(&app_state()->sensors), auto_on = !app_state()->tared && !app_state()->tare_pending;
         pre.tared = app_state()->tared;
         pre.auto_tared = app_state()->auto_tared;
-        for (i = 0; i < 4u; i++) {
+        for (i = 0; i < SC_N_CH; i++) {
             pre.tare[i] = app_state()->tare[i];
         }
         pre.deadband = app_state()->deadband_cpa;
@@ -604,7 +626,7 @@ static void check_immediate(uint8_t cmd, uint8_t seq, const uint8_t *p, size_t l
         unsigned i;
         FZ_ASSERT(len == SC_TARE_VALUES_LEN, "immediate TARE reply to an averaging request");
         FZ_ASSERT(f->len == SC_TARE_VALUES_LEN, "TARE reply length");
-        for (i = 0; i < 4u; i++) {
+        for (i = 0; i < SC_N_CH; i++) {
             FZ_ASSERT(le32(f->payload + SC_TARE_VALUES_OFF_TARE_CPA + 4 * i) ==
                           le32(p + SC_TARE_VALUES_OFF_TARE_CPA + 4 * i),
                       "explicit TARE echo");
@@ -617,10 +639,10 @@ static void check_immediate(uint8_t cmd, uint8_t seq, const uint8_t *p, size_t l
         FZ_ASSERT(f->payload[SC_PREDICT_REPLY_OFF_N] == n, "PREDICT count");
         FZ_ASSERT(f->len == SC_PREDICT_REPLY_LEN + SC_PREDICT_RESULT_LEN * n, "PREDICT reply length");
         for (k = 0; k < n; k++) {
-            int32_t g[4];
+            int32_t g[SC_N_CH];
             const uint8_t *o = f->payload + SC_PREDICT_REPLY_LEN + SC_PREDICT_RESULT_LEN * k;
             const uint8_t *v = p + SC_PREDICT_REQUEST_LEN + SC_PREDICT_VECTOR_LEN * k;
-            for (i = 0; i < 4u; i++) {
+            for (i = 0; i < SC_N_CH; i++) {
                 g[i] = lei32(v + SC_PREDICT_VECTOR_OFF_G_CPA + 4 * i);
             }
             FZ_ASSERT((uint16_t)(o[SC_PREDICT_RESULT_OFF_EQ1] | (o[SC_PREDICT_RESULT_OFF_EQ1 + 1] << 8)) ==
@@ -637,7 +659,7 @@ static void check_immediate(uint8_t cmd, uint8_t seq, const uint8_t *p, size_t l
         unsigned total = (unsigned)(h[SC_TRACE_REPLY_OFF_TOTAL] | (h[SC_TRACE_REPLY_OFF_TOTAL + 1] << 8)), i;
         unsigned off = (unsigned)(h[SC_TRACE_REPLY_OFF_OFFSET] | (h[SC_TRACE_REPLY_OFF_OFFSET + 1] << 8));
         unsigned count = h[SC_TRACE_REPLY_OFF_COUNT];
-        int32_t g[4];
+        int32_t g[SC_N_CH];
         FZ_ASSERT(total == trace_total() &&
                       off == (unsigned)(p[SC_TRACE_REQUEST_OFF_OFFSET] |
                                         (p[SC_TRACE_REQUEST_OFF_OFFSET + 1] << 8)),
@@ -645,7 +667,7 @@ static void check_immediate(uint8_t cmd, uint8_t seq, const uint8_t *p, size_t l
         FZ_ASSERT(count >= 1u && count <= SC_TRACE_WINDOW &&
                       f->len == SC_TRACE_REPLY_LEN + SC_TRACE_VALUE_LEN * count,
                   "TRACE reply length");
-        for (i = 0; i < 4u; i++) {
+        for (i = 0; i < SC_N_CH; i++) {
             g[i] = lei32(p + SC_TRACE_REQUEST_OFF_G_CPA + 4 * i);
         }
         if (off + count == total) {
@@ -701,8 +723,9 @@ static void apply_success(uint8_t cmd, const uint8_t *p, size_t len)
     unsigned i;
     switch (cmd) {
     case SC_CMD_SET_MUX:
-        if (len == 5u) {
-            memcpy(m.sim.port, &p[1], 4); /* in force from the next cycle (cyc_sim) */
+        if (len == SC_SET_MUX_LEN) {
+            /* in force from the next cycle (cyc_sim) */
+            memcpy(m.sim.port, &p[SC_SET_MUX_OFF_PORT], SC_N_CH);
         }
         break;
     case SC_CMD_SET_FAULT:
@@ -719,7 +742,7 @@ static void apply_success(uint8_t cmd, const uint8_t *p, size_t len)
         }
         break;
     case SC_CMD_SET_SIM_PRESSURE:
-        for (i = 0; i < 4u; i++) {
+        for (i = 0; i < SC_N_CH; i++) {
             m.sim.p[i] = le32(p + SC_SET_SIM_PRESSURE_OFF_P_CPA + 4 * i);
         }
         break;
@@ -869,9 +892,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     size_t wn, nf;
 
     memset(&m, 0, sizeof m);
-    for (i = 0; i < 4u; i++) {
+    for (i = 0; i < SC_N_CH; i++) {
         m.sim.p[i] = SIM_DEFAULT_P_CPA;
-        m.sim.port[i] = (uint8_t)i;
+        m.sim.port[i] = chip_port[i];
     }
     fz_now = 0xFFFFFF00u;
     fz_out_len = 0;
@@ -917,7 +940,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     FZ_ASSERT(m.got_sample, "SAMPLE after clearing the faults never answered");
     if (m.cyc_clean) {
         uint8_t expect = 0;
-        for (i = 0; i < 4u; i++) {
+        for (i = 0; i < SC_N_CH; i++) {
             uint32_t p;
             if (!expect_chamber(&m.sim, i, &p)) {
                 expect |= (uint8_t)(1u << i);

@@ -9,6 +9,8 @@
 #                                      seed corpus (fuzz/corpus/<target>/)
 #   make -C firmware fuzz-cov          coverage build + llvm-cov report of the
 #                                      corpus in FUZZ_COV_CORPUS (default: seeds)
+# MODEL_HEADER_DIR=dir builds the targets for the image of dir's model header (any
+# chamber count 3..8; give it its own BUILD).
 
 FUZZ_CC ?= clang
 FUZZ_DIR := fuzz

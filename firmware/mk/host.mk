@@ -3,7 +3,9 @@
 #   make -C firmware host          -> $(BUILD)/host/smartcup_host
 #   make -C firmware host-asan     -> $(BUILD)/host-asan/smartcup_host (ASan + UBSan)
 #   make -C firmware host-tests    builds and runs the C unit tests (firmware/tests/)
-#                                  under -fsanitize=undefined,address
+#                                  under -fsanitize=undefined,address; with
+#                                  MODEL_HEADER_DIR=dir for the image of dir's model
+#                                  header (any chamber count 3..8; use its own BUILD)
 #
 # HOST_CORE_SRCS / HOST_CORE_INC: the C core sources and include flags (default: the
 # real core in lib/smartcup/src and MODEL_HEADER_DIR).
