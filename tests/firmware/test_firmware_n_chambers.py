@@ -382,3 +382,51 @@ def test_host_parses_info_and_records_of_any_count(n: int) -> None:
     for length in (spec.record_len(n) - 1, spec.record_len(n) + 1, spec.record_len(8) + 9):
         with pytest.raises(proto.ProtocolError, match="sample record"):
             proto.Sample.parse(bytes(length))
+
+
+def test_chambers_5_and_6_failing_show_in_valid_only(dev: tuple[int, proto.Device]) -> None:
+    """The status word (u16) has every bit assigned, so chambers 5..8 have no CHk_INVALID
+    bit: a 6-chamber image whose chambers 5 and 6 fail reports them by their clear bits
+    of `valid`, 0 pressures, the reason bits, `nan` in the text line and the `?` lines."""
+    n, d = dev
+    if n < 6:
+        pytest.skip("a cup of at least 6 chambers")
+    d.set_fault(4, "nack")
+    d.set_fault(5, "integrity")
+    d.sample()
+    s = d.sample()
+    assert s.valid == 0b001111
+    assert s.status & sens.ST_CH_INVALID_MASK == 0  # chambers 1..4 all valid
+    assert s.status & 0x07F0 == sens.ST_SENSOR_NACK | sens.ST_INTEGRITY
+    assert s.status & sens.ST_NO_ANGLE and s.state == 0  # UNKNOWN
+    assert s.p_cpa[4:] == (0, 0) and s.gauge_cpa[4:] == (0, 0)
+    assert s.raw_status[4:] == (0xFF, 0x44)  # chamber 5 unread, chamber 6's status byte
+    assert all(p == sens.sensor_roundtrip_cpa(ATM) for p in s.p_cpa[:4])
+    d.start_text_stream(extended=True)
+    line = None
+    end = time.monotonic() + 2.0
+    while line is None and time.monotonic() < end:
+        ln = d.read_text_line(timeout=0.5)
+        if ln is not None and not ln.startswith("#"):
+            line = ln.split(" ")
+    d.write_raw(bytes([proto.TEXT_IDLE]))
+    assert line is not None and len(line) == n + 5
+    assert line[4:6] == ["nan", "nan"] and all(v != "nan" for v in line[:4])
+    assert int(line[n + 2], 16) == s.status and line[n + 3] == "unknown"
+    time.sleep(0.05)
+    d.pump(0.05)
+    d.text_lines.clear()
+    d.write_raw(bytes([proto.TEXT_STATUS]))
+    status: list[str] = []
+    end = time.monotonic() + 2.0
+    while time.monotonic() < end and not any(ln.startswith("# line") for ln in status):
+        if (ln := d.read_text_line(timeout=0.2)) is not None:
+            status.append(ln)
+    chambers = {int(ln.split()[2]): ln for ln in status if ln.startswith("# chamber ")}
+    assert "): NOT RESPONDING, read errors " in chambers[5]  # NACKed: absent from the scan
+    assert "): ok, read errors " in chambers[6] and not chambers[6].endswith(" errors 0")
+    # (chambers 1..4 answer; their error counts hold the module's earlier faults)
+    assert all("): ok, read errors " in chambers[i] for i in range(1, 5))
+    d.clear_faults()
+    d.sample()
+    assert d.sample().all_valid
