@@ -91,6 +91,14 @@ def add_train_options(p: argparse.ArgumentParser) -> None:
         f"drawn afresh every batch from the seed (default: {d.aug_offset_pa:g} = off)",
     )
     p.add_argument(
+        "--aug-symmetry",
+        action="store_true",
+        help="augmentation: replace each training row, every batch, by one of its 2n images "
+        "under the cup's turns by whole chambers and mirrors (chamber pressures permuted, yaw "
+        "label turned/mirrored to match), drawn from the seed; the input scaling is then "
+        "pooled over the chambers (default: off)",
+    )
+    p.add_argument(
         "--weight-decay",
         type=float,
         default=d.weight_decay,
@@ -181,6 +189,7 @@ def config_from_args(args: argparse.Namespace, seed: int):
         aug_gain_sigma=args.aug_gain,
         aug_offset_pa=args.aug_offset,
         weight_decay=args.weight_decay,
+        aug_symmetry=bool(getattr(args, "aug_symmetry", False)),
         seed=seed,
         record_seconds=getattr(args, "record_time", False),
     )

@@ -66,6 +66,11 @@ class TrainConfig:
     aug_gain_sigma: float = 0.0
     aug_offset_pa: float = 0.0
     weight_decay: float = 0.0  # decoupled weight decay (AdamW / RMSprop's L2), 0 = off
+    # training-time symmetry augmentation: every row of every mini-batch is replaced by one
+    # of its 2n images under the cup's symmetry group (turns by whole chambers, mirrors;
+    # :func:`symmetry_images`), drawn from a generator seeded by the seed; the input
+    # scaling is then the same for every chamber (statistics of all chambers pooled)
+    aug_symmetry: bool = False
 
     def loss_name(self) -> str:
         if self.head == "sincos":
@@ -197,6 +202,65 @@ def _loss(head: str, out: torch.Tensor, phi_rad: torch.Tensor, kind: str = "mse"
     return torch.mean(d * d)
 
 
+def symmetry_images(n: int) -> list[tuple[tuple[int, ...], int, float]]:
+    """The 2n symmetries of an n-chamber cup (:mod:`smartcup.chambers`: chamber i, 1..n, centred
+    at theta_i = -(180 + 360 (i - 1)) / n deg) as maps of a row of chamber pressures ``x``
+    (0-based inputs) and its yaw label ``phi`` (deg): ``(perm, sign, shift)`` gives the row
+    ``x'[j] = x[perm[j]]`` with label ``phi' = sign * phi + shift`` (mod 360).
+
+    Image ``r`` (0..n-1) turns the plate by -360 r / n deg about the cup: the pressure that
+    chamber ``j - r`` read is now read at chamber ``j`` (theta_j = theta_{j-r} - 360 r / n),
+    so ``perm[j] = (j - r) mod n``, ``phi' = phi - 360 r / n``. Image ``n + r`` first mirrors
+    about chamber 1's axis theta_1 = -180 / n (theta -> 2 theta_1 - theta maps chamber j to
+    chamber (-j) mod n, 0-based; ``phi' = -360 / n - phi``), then turns by r chambers.
+    A population whose per-chamber non-idealities are drawn i.i.d. (and symmetric about 0,
+    as the wall errors) is invariant under all of them; image 0 is the identity."""
+    from smartcup.chambers import check_n_chambers
+
+    n = check_n_chambers(n)
+    step = 360.0 / n
+    out: list[tuple[tuple[int, ...], int, float]] = []
+    for r in range(n):
+        out.append((tuple((j - r) % n for j in range(n)), 1, -step * r))
+    for r in range(n):
+        # mirror m[j] = (-j) mod n, then turn by r: x''[j] = x'[(j - r)] = x[(r - j) mod n]
+        out.append((tuple((r - j) % n for j in range(n)), -1, -step - step * r))
+    return out
+
+
+def apply_symmetry(x: np.ndarray, phi_deg: np.ndarray, image: tuple[tuple[int, ...], int, float]
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Rows ``x`` (m, n) and labels ``phi_deg`` under one image of :func:`symmetry_images`
+    (labels wrapped to [0, 360))."""
+    perm, sign, shift = image
+    return x[:, list(perm)], np.mod(sign * np.asarray(phi_deg, dtype=np.float64) + shift, 360.0)
+
+
+class _Symmetry:
+    """The symmetry augmentation of ``cfg`` (identity when off): per row a uniform draw of
+    one of the 2n images of :func:`symmetry_images`, from its own generator (seeded by
+    ``SeedSequence([seed, 0x5E7])``), so runs without it draw exactly what they drew."""
+
+    def __init__(self, cfg: TrainConfig, n: int) -> None:
+        import torch
+
+        self.on = bool(cfg.aug_symmetry)
+        imgs = symmetry_images(n)
+        self.perm = torch.tensor([p for p, _, _ in imgs], dtype=torch.int64)
+        self.sign = torch.tensor([s for _, s, _ in imgs], dtype=torch.float32)
+        self.shift = torch.tensor([np.radians(h) for _, _, h in imgs], dtype=torch.float32)
+        s = np.random.SeedSequence([int(cfg.seed), 0x5E7]).generate_state(1, np.uint64)[0]
+        self.gen = torch.Generator().manual_seed(int(s >> np.uint64(1)))
+
+    def __call__(self, x: torch.Tensor, y: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        import torch
+
+        if not self.on:
+            return x, y
+        k = torch.randint(0, self.perm.shape[0], (x.shape[0],), generator=self.gen)
+        return torch.gather(x, 1, self.perm[k]), self.sign[k] * y + self.shift[k]
+
+
 class _Augment:
     """The input augmentation of ``cfg`` (identity when off): per row and chamber a gain
     exp(aug_gain_sigma * N(0, 1)) and an offset aug_offset_pa * N(0, 1) Pa, from its own
@@ -223,9 +287,11 @@ class _Augment:
 
 
 def _epoch(net: SmartcupMLP, opt: Any, cfg: TrainConfig, x_all: torch.Tensor,
-           y_all: torch.Tensor, gen: torch.Generator, aug: _Augment) -> float:
+           y_all: torch.Tensor, gen: torch.Generator, aug: _Augment,
+           sym: _Symmetry | None = None) -> float:
     """One pass over the rows in the order of a permutation drawn from ``gen``, in
-    mini-batches of cfg.batch_size (augmented by ``aug``); returns the summed loss."""
+    mini-batches of cfg.batch_size (each row turned/mirrored by ``sym``, then augmented by
+    ``aug``); returns the summed loss."""
     import torch
 
     n = x_all.shape[0]
@@ -234,8 +300,11 @@ def _epoch(net: SmartcupMLP, opt: Any, cfg: TrainConfig, x_all: torch.Tensor,
     for s in range(0, n, cfg.batch_size):
         idx = perm[s : s + cfg.batch_size]
         opt.zero_grad(set_to_none=True)
-        out = net(aug(x_all[idx]))
-        loss = _loss(cfg.head, out, y_all[idx], cfg.loss, cfg.norm_weight)
+        xb, yb = x_all[idx], y_all[idx]
+        if sym is not None:
+            xb, yb = sym(xb, yb)
+        out = net(aug(xb))
+        loss = _loss(cfg.head, out, yb, cfg.loss, cfg.norm_weight)
         loss.backward()
         opt.step()
         total += float(loss.detach()) * idx.numel()
@@ -301,6 +370,12 @@ def fit(
     std = g_tr.astype(np.float64).std(axis=0).astype(np.float32)
     std = np.where(std > 1e-3, std, np.float32(1.0)).astype(np.float32)
     abs_max = np.abs(g_tr).max(axis=0).astype(np.float32)
+    if cfg.aug_symmetry:  # the rows' images have every chamber in every input
+        all64 = g_tr.astype(np.float64).reshape(-1)
+        sd = float(all64.std())
+        mean = np.full(n_in, all64.mean(), dtype=np.float32)
+        std = np.full(n_in, sd if sd > 1e-3 else 1.0, dtype=np.float32)
+        abs_max = np.full(n_in, abs_max.max(), dtype=np.float32)
     if init is not None:
         if init.inputs != n_in:
             raise SmartcupError(f"the base model has {init.inputs} inputs; {ds.name} has "
@@ -333,6 +408,7 @@ def fit(
         y_all = torch.from_numpy(np.radians(phi_tr.astype(np.float64)).astype(np.float32))
         gen = torch.Generator().manual_seed(int(cfg.seed))
         aug = _Augment(cfg)
+        sym = _Symmetry(cfg, n_in) if cfg.aug_symmetry else None
         n = x_all.shape[0]
         epochs = range(cfg.epochs)
         bar = None
@@ -343,13 +419,13 @@ def fit(
             epochs = bar
         net.train()
         for _ in epochs:
-            total = _epoch(net, opt, cfg, x_all, y_all, gen, aug)
+            total = _epoch(net, opt, cfg, x_all, y_all, gen, aug, sym)
             if sched is not None:
                 sched.step()
             if bar is not None:
                 bar.set_postfix(loss=f"{total / n:.4g}")
         if cfg.snap_epochs > 0:
-            _snap_train(net, cfg, x_all, y_all, gen, abs_max, std, aug)
+            _snap_train(net, cfg, x_all, y_all, gen, abs_max, std, aug, sym)
         net.eval()
         with torch.no_grad():
             acts = net.hidden_activations(x_all)
@@ -410,6 +486,8 @@ def fit(
         model.training["aug_offset_pa"] = cfg.aug_offset_pa
     if cfg.weight_decay:
         model.training["weight_decay"] = cfg.weight_decay
+    if cfg.aug_symmetry:
+        model.training["aug_symmetry"] = True
     if cfg.record_seconds:
         model.training["seconds"] = round(seconds, 1)
     return TrainResult(model, seconds, tr, va)
@@ -433,7 +511,7 @@ def snap_to_int8_grid(w: np.ndarray, col_scale: np.ndarray | None, one_scale: bo
 
 def _snap_train(net: SmartcupMLP, cfg: TrainConfig, x_all: torch.Tensor, y_all: torch.Tensor,
                 gen: torch.Generator, abs_max: np.ndarray, std: np.ndarray,
-                aug: _Augment) -> None:
+                aug: _Augment, sym: _Symmetry | None = None) -> None:
     """Snap layer 1, train the layers after it ``cfg.snap_epochs`` epochs (Adam, lr / 10),
     then layer 2, ...; the head last. Each snapped layer stays frozen, so the float model's
     weights are exactly the integer model's."""
@@ -455,7 +533,7 @@ def _snap_train(net: SmartcupMLP, cfg: TrainConfig, x_all: torch.Tensor, y_all: 
             break
         opt = torch.optim.Adam(rest, lr=cfg.lr / 10.0)
         for _ in range(cfg.snap_epochs):
-            _epoch(net, opt, cfg, x_all, y_all, gen, aug)
+            _epoch(net, opt, cfg, x_all, y_all, gen, aug, sym)
     for p in net.parameters():
         p.requires_grad_(True)
 
