@@ -109,3 +109,71 @@ def test_train_cli_aug_symmetry(small_sweep_csv, run_cli, tmp_path):
     code, _, _ = run_cli("train", "--data", small_sweep_csv, "--epochs", "2", "--optimizer",
                          "adam", "--aug-symmetry", "--seed", "3", "--out", out)
     assert code == 0 and load_model(out).training["aug_symmetry"] is True
+
+
+def test_cup_weights_are_inverse_eq1_rmse_per_cup():
+    from smartcup.dataset.table import Dataset
+    from smartcup.model.eq1 import predict_eq1_deg
+    from smartcup.model.training import cup_weights
+
+    # two cups of 3 chambers: cup 0 where eq. 1 is off by 10 deg on every row, cup 1 by 40
+    phi = np.array([0.0, 90.0, 0.0, 90.0, 180.0])
+    cid = np.array([0, 0, 1, 1, 1])
+    g = np.zeros((5, 3))
+    err = np.array([10.0, -10.0, 40.0, -40.0, 40.0])
+    th = np.radians(np.array(chamber_centres_deg(3)))
+    for r in range(5):  # a vacuum pattern whose eq. 1 direction is phi + err
+        a = np.radians(phi[r] + err[r])
+        g[r] = -(1000.0 + 500.0 * np.cos(a - th))
+    np.testing.assert_allclose(predict_eq1_deg(g), np.mod(phi + err, 360.0), atol=1e-9)
+    ds = Dataset(p=g + 101325.0, p_atm=np.full(5, 101325.0), phi_deg=phi, delta_mm=None,
+                 pose_id=None, name="two_cups", sha256="0" * 64, cup_id=cid)
+    w = cup_weights(ds, np.arange(5))
+    raw = np.array([1 / 10, 1 / 10, 1 / 40, 1 / 40, 1 / 40])
+    np.testing.assert_allclose(w, raw / raw.mean(), rtol=1e-6)
+    # only the given rows count: cup 1 by its rows 2 and 4 alone (still 40 deg)
+    np.testing.assert_allclose(cup_weights(ds, np.array([0, 2, 4])),
+                               np.array([0.1, 0.025, 0.025]) / 0.05, rtol=1e-6)
+
+
+@pytest.fixture(scope="module")
+def cups3_csv(tmp_path_factory: pytest.TempPathFactory):
+    """4 simulated 3-chamber cups, yaw every 30 deg, 2 samples per pose (384 rows)."""
+    from smartcup.dataset.simulator import SimParams, simulate_cups
+    from smartcup.dataset.table import Dataset, write_dataset
+
+    res = simulate_cups(4, SimParams(n_chambers=3, yaw_step_deg=30.0, samples_per_pose=2),
+                        seed=21)
+    path = tmp_path_factory.mktemp("data") / "cups3_small.csv"
+    write_dataset(path, Dataset(res.p, res.p_atm, res.phi_deg, res.delta_mm, res.pose_id,
+                                cup_id=res.cup_id))
+    return path
+
+
+def test_cup_weight_trains_a_seeded_model(cups3_csv, run_cli, tmp_path):
+    ds = load_dataset(cups3_csv)
+    cfg = {**FAST, "split": "cup", "aug_symmetry": True}
+    plain = model_to_bytes(train(ds, TrainConfig(seed=1, **cfg)))
+    a = train(ds, TrainConfig(seed=1, cup_weight="eq1", **cfg))
+    assert model_to_bytes(a) == model_to_bytes(train(ds, TrainConfig(seed=1, cup_weight="eq1",
+                                                                      **cfg)))
+    assert model_to_bytes(a) != plain and a.training["cup_weight"] == "eq1"
+    assert a.inputs == 3 and a.training["aug_symmetry"] is True
+    out = tmp_path / "m.json"
+    code, _, _ = run_cli("train", "--data", cups3_csv, "--epochs", "2", "--split", "cup",
+                         "--cup-weight", "eq1", "--aug-symmetry", "--out", out)
+    assert code == 0
+
+
+def test_cup_weight_refuses_data_without_cup_ids(small_sweep_csv, run_cli, tmp_path):
+    from smartcup.errors import SmartcupError
+
+    ds = load_dataset(small_sweep_csv)  # one cup's sweep: no cup_id column
+    with pytest.raises(SmartcupError, match="cup_id"):
+        train(ds, TrainConfig(seed=1, cup_weight="eq1", **FAST))
+    code, _, err = run_cli("train", "--data", small_sweep_csv, "--epochs", "2",
+                           "--cup-weight", "eq1", "--out", tmp_path / "m.json")
+    assert code != 0 and err.strip().startswith("smartcup: error:") and "cup_id" in err
+    assert len(err.strip().splitlines()) == 1
+    with pytest.raises(SmartcupError, match="cup weight"):
+        train(ds, TrainConfig(seed=1, cup_weight="pose", **FAST))

@@ -99,6 +99,14 @@ def add_train_options(p: argparse.ArgumentParser) -> None:
         "pooled over the chambers (default: off)",
     )
     p.add_argument(
+        "--cup-weight",
+        choices=["none", "eq1"],
+        default=d.cup_weight,
+        help="loss weight of each training row: none, or eq1: 1 / (eq. 1's RMSE on the "
+        "training rows of its cup), normalised to mean 1, so that training follows the mean "
+        f"per-cup RMSE (needs cup_id; default: {d.cup_weight})",
+    )
+    p.add_argument(
         "--weight-decay",
         type=float,
         default=d.weight_decay,
@@ -190,6 +198,7 @@ def config_from_args(args: argparse.Namespace, seed: int):
         aug_offset_pa=args.aug_offset,
         weight_decay=args.weight_decay,
         aug_symmetry=bool(getattr(args, "aug_symmetry", False)),
+        cup_weight=getattr(args, "cup_weight", "none"),
         seed=seed,
         record_seconds=getattr(args, "record_time", False),
     )

@@ -71,6 +71,11 @@ class TrainConfig:
     # :func:`symmetry_images`), drawn from a generator seeded by the seed; the input
     # scaling is then the same for every chamber (statistics of all chambers pooled)
     aug_symmetry: bool = False
+    # per-row loss weights: "none", or "eq1": each row weighted by 1 / (eq. 1's RMSE over its
+    # cup's training rows), normalised to mean 1, so that the loss follows the mean over
+    # cups of the per-cup RMSE (d RMSE_c = d MSE_c / (2 RMSE_c)) rather than the pooled MSE
+    # (needs cup_id)
+    cup_weight: str = "none"
 
     def loss_name(self) -> str:
         if self.head == "sincos":
@@ -182,9 +187,11 @@ def deterministic_torch(seed: int) -> Iterator[None]:
 
 
 def _loss(head: str, out: torch.Tensor, phi_rad: torch.Tensor, kind: str = "mse",
-          norm_weight: float = 0.1) -> torch.Tensor:
+          norm_weight: float = 0.1, w: torch.Tensor | None = None) -> torch.Tensor:
     import torch
 
+    if w is not None:
+        return _weighted_loss(head, out, phi_rad, kind, norm_weight, w)
     if head == "sincos" and kind == "angle":
         c, s = torch.cos(phi_rad), torch.sin(phi_rad)
         # wrapped error = atan2(cross, dot) of the output vector and the true direction;
@@ -261,6 +268,41 @@ class _Symmetry:
         return torch.gather(x, 1, self.perm[k]), self.sign[k] * y + self.shift[k]
 
 
+def _weighted_loss(head: str, out: torch.Tensor, phi_rad: torch.Tensor, kind: str,
+                   norm_weight: float, w: torch.Tensor) -> torch.Tensor:
+    """:func:`_loss` with each row's terms multiplied by its weight ``w`` (then the mean)."""
+    import torch
+
+    if head == "sincos" and kind == "angle":
+        c, s = torch.cos(phi_rad), torch.sin(phi_rad)
+        d = torch.atan2(out[:, 1] * c - out[:, 0] * s, out[:, 0] * c + out[:, 1] * s)
+        norm = torch.sqrt(out[:, 0] ** 2 + out[:, 1] ** 2)
+        return torch.mean(w * d * d) + norm_weight * torch.mean(w * (norm - 1.0) ** 2)
+    if head == "sincos":
+        target = torch.stack([torch.cos(phi_rad), torch.sin(phi_rad)], dim=1)
+        return torch.mean(w[:, None] * (out - target) ** 2)
+    pred = 360.0 * torch.sigmoid(out[:, 0])
+    d = torch.abs(pred - torch.rad2deg(phi_rad))
+    d = torch.minimum(d, 360.0 - d)
+    return torch.mean(w * d * d)
+
+
+def cup_weights(ds: Dataset, rows: np.ndarray) -> np.ndarray:
+    """Loss weights of the training ``rows`` for ``cup_weight = "eq1"``: 1 / (eq. 1's RMSE
+    over the rows of the same cup among ``rows``), normalised to mean 1 (float32)."""
+    if ds.cup_id is None or ds.phi_deg is None:
+        raise SmartcupError(f"{ds.name}: --cup-weight eq1 needs cup_id and phi_deg columns")
+    cid = ds.cup_id[rows]
+    err = predict_eq1_deg(ds.gauge_pa[rows]) - ds.phi_deg[rows]
+    err = (err + 180.0) % 360.0 - 180.0
+    uniq, inv = np.unique(cid, return_inverse=True)
+    sq = np.bincount(inv, weights=err * err, minlength=uniq.size)
+    cnt = np.bincount(inv, minlength=uniq.size)
+    rmse = np.sqrt(sq / cnt)
+    w = 1.0 / np.maximum(rmse, 1e-3)[inv]
+    return (w / w.mean()).astype(np.float32)
+
+
 class _Augment:
     """The input augmentation of ``cfg`` (identity when off): per row and chamber a gain
     exp(aug_gain_sigma * N(0, 1)) and an offset aug_offset_pa * N(0, 1) Pa, from its own
@@ -288,7 +330,7 @@ class _Augment:
 
 def _epoch(net: SmartcupMLP, opt: Any, cfg: TrainConfig, x_all: torch.Tensor,
            y_all: torch.Tensor, gen: torch.Generator, aug: _Augment,
-           sym: _Symmetry | None = None) -> float:
+           sym: _Symmetry | None = None, w_all: torch.Tensor | None = None) -> float:
     """One pass over the rows in the order of a permutation drawn from ``gen``, in
     mini-batches of cfg.batch_size (each row turned/mirrored by ``sym``, then augmented by
     ``aug``); returns the summed loss."""
@@ -304,7 +346,8 @@ def _epoch(net: SmartcupMLP, opt: Any, cfg: TrainConfig, x_all: torch.Tensor,
         if sym is not None:
             xb, yb = sym(xb, yb)
         out = net(aug(xb))
-        loss = _loss(cfg.head, out, yb, cfg.loss, cfg.norm_weight)
+        loss = _loss(cfg.head, out, yb, cfg.loss, cfg.norm_weight,
+                     None if w_all is None else w_all[idx])
         loss.backward()
         opt.step()
         total += float(loss.detach()) * idx.numel()
@@ -357,6 +400,8 @@ def fit(
         raise SmartcupError(f"unknown loss {cfg.loss!r} (mse or angle)")
     if cfg.optimizer not in ("rmsprop", "adam") or cfg.schedule not in ("constant", "cosine"):
         raise SmartcupError(f"unknown optimizer/schedule {cfg.optimizer!r}/{cfg.schedule!r}")
+    if cfg.cup_weight not in ("none", "eq1"):
+        raise SmartcupError(f"unknown cup weight {cfg.cup_weight!r} (none or eq1)")
     for name in ("aug_gain_sigma", "aug_offset_pa", "weight_decay"):
         v = float(getattr(cfg, name))
         if not (v >= 0 and np.isfinite(v)):
@@ -409,6 +454,7 @@ def fit(
         gen = torch.Generator().manual_seed(int(cfg.seed))
         aug = _Augment(cfg)
         sym = _Symmetry(cfg, n_in) if cfg.aug_symmetry else None
+        w_all = (torch.from_numpy(cup_weights(ds, tr)) if cfg.cup_weight == "eq1" else None)
         n = x_all.shape[0]
         epochs = range(cfg.epochs)
         bar = None
@@ -419,13 +465,13 @@ def fit(
             epochs = bar
         net.train()
         for _ in epochs:
-            total = _epoch(net, opt, cfg, x_all, y_all, gen, aug, sym)
+            total = _epoch(net, opt, cfg, x_all, y_all, gen, aug, sym, w_all)
             if sched is not None:
                 sched.step()
             if bar is not None:
                 bar.set_postfix(loss=f"{total / n:.4g}")
         if cfg.snap_epochs > 0:
-            _snap_train(net, cfg, x_all, y_all, gen, abs_max, std, aug, sym)
+            _snap_train(net, cfg, x_all, y_all, gen, abs_max, std, aug, sym, w_all)
         net.eval()
         with torch.no_grad():
             acts = net.hidden_activations(x_all)
@@ -488,6 +534,8 @@ def fit(
         model.training["weight_decay"] = cfg.weight_decay
     if cfg.aug_symmetry:
         model.training["aug_symmetry"] = True
+    if cfg.cup_weight != "none":
+        model.training["cup_weight"] = cfg.cup_weight
     if cfg.record_seconds:
         model.training["seconds"] = round(seconds, 1)
     return TrainResult(model, seconds, tr, va)
@@ -511,7 +559,8 @@ def snap_to_int8_grid(w: np.ndarray, col_scale: np.ndarray | None, one_scale: bo
 
 def _snap_train(net: SmartcupMLP, cfg: TrainConfig, x_all: torch.Tensor, y_all: torch.Tensor,
                 gen: torch.Generator, abs_max: np.ndarray, std: np.ndarray,
-                aug: _Augment, sym: _Symmetry | None = None) -> None:
+                aug: _Augment, sym: _Symmetry | None = None,
+                w_all: torch.Tensor | None = None) -> None:
     """Snap layer 1, train the layers after it ``cfg.snap_epochs`` epochs (Adam, lr / 10),
     then layer 2, ...; the head last. Each snapped layer stays frozen, so the float model's
     weights are exactly the integer model's."""
@@ -533,7 +582,7 @@ def _snap_train(net: SmartcupMLP, cfg: TrainConfig, x_all: torch.Tensor, y_all: 
             break
         opt = torch.optim.Adam(rest, lr=cfg.lr / 10.0)
         for _ in range(cfg.snap_epochs):
-            _epoch(net, opt, cfg, x_all, y_all, gen, aug, sym)
+            _epoch(net, opt, cfg, x_all, y_all, gen, aug, sym, w_all)
     for p in net.parameters():
         p.requires_grad_(True)
 
