@@ -134,6 +134,9 @@ def test_cup_weights_are_inverse_eq1_rmse_per_cup():
     # only the given rows count: cup 1 by its rows 2 and 4 alone (still 40 deg)
     np.testing.assert_allclose(cup_weights(ds, np.array([0, 2, 4])),
                                np.array([0.1, 0.025, 0.025]) / 0.05, rtol=1e-6)
+    # the power: RMSE ** -2
+    raw2 = raw ** 2
+    np.testing.assert_allclose(cup_weights(ds, np.arange(5), 2.0), raw2 / raw2.mean(), rtol=1e-6)
 
 
 @pytest.fixture(scope="module")
@@ -154,15 +157,19 @@ def test_cup_weight_trains_a_seeded_model(cups3_csv, run_cli, tmp_path):
     ds = load_dataset(cups3_csv)
     cfg = {**FAST, "split": "cup", "aug_symmetry": True}
     plain = model_to_bytes(train(ds, TrainConfig(seed=1, **cfg)))
-    a = train(ds, TrainConfig(seed=1, cup_weight="eq1", **cfg))
-    assert model_to_bytes(a) == model_to_bytes(train(ds, TrainConfig(seed=1, cup_weight="eq1",
+    a = train(ds, TrainConfig(seed=1, cup_weight=2.0, **cfg))
+    assert model_to_bytes(a) == model_to_bytes(train(ds, TrainConfig(seed=1, cup_weight=2.0,
                                                                       **cfg)))
-    assert model_to_bytes(a) != plain and a.training["cup_weight"] == "eq1"
+    assert model_to_bytes(a) != plain and a.training["cup_weight"] == 2.0
+    assert model_to_bytes(train(ds, TrainConfig(seed=1, cup_weight=1.0, **cfg))) != (
+        model_to_bytes(a))
     assert a.inputs == 3 and a.training["aug_symmetry"] is True
     out = tmp_path / "m.json"
     code, _, _ = run_cli("train", "--data", cups3_csv, "--epochs", "2", "--split", "cup",
-                         "--cup-weight", "eq1", "--aug-symmetry", "--out", out)
+                         "--cup-weight", "2", "--aug-symmetry", "--out", out)
     assert code == 0
+    code, _, err = run_cli("train", "--data", cups3_csv, "--cup-weight", "-1", "--out", out)
+    assert code != 0 and err.strip() == "smartcup: error: --cup-weight must be >= 0"
 
 
 def test_cup_weight_refuses_data_without_cup_ids(small_sweep_csv, run_cli, tmp_path):
@@ -170,10 +177,10 @@ def test_cup_weight_refuses_data_without_cup_ids(small_sweep_csv, run_cli, tmp_p
 
     ds = load_dataset(small_sweep_csv)  # one cup's sweep: no cup_id column
     with pytest.raises(SmartcupError, match="cup_id"):
-        train(ds, TrainConfig(seed=1, cup_weight="eq1", **FAST))
+        train(ds, TrainConfig(seed=1, cup_weight=1.0, **FAST))
     code, _, err = run_cli("train", "--data", small_sweep_csv, "--epochs", "2",
-                           "--cup-weight", "eq1", "--out", tmp_path / "m.json")
+                           "--cup-weight", "1", "--out", tmp_path / "m.json")
     assert code != 0 and err.strip().startswith("smartcup: error:") and "cup_id" in err
     assert len(err.strip().splitlines()) == 1
-    with pytest.raises(SmartcupError, match="cup weight"):
-        train(ds, TrainConfig(seed=1, cup_weight="pose", **FAST))
+    with pytest.raises(SmartcupError, match="cup_weight"):
+        train(ds, TrainConfig(seed=1, cup_weight=float("nan"), **FAST))

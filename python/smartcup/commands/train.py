@@ -100,11 +100,12 @@ def add_train_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--cup-weight",
-        choices=["none", "eq1"],
+        type=float,
         default=d.cup_weight,
-        help="loss weight of each training row: none, or eq1: 1 / (eq. 1's RMSE on the "
-        "training rows of its cup), normalised to mean 1, so that training follows the mean "
-        f"per-cup RMSE (needs cup_id; default: {d.cup_weight})",
+        metavar="P",
+        help="loss weight of each training row: (eq. 1's RMSE on the training rows of its "
+        "cup) ** -P, normalised to mean 1; 1 makes training follow the mean per-cup RMSE "
+        f"rather than the pooled one (needs cup_id; default: {d.cup_weight:g} = off)",
     )
     p.add_argument(
         "--weight-decay",
@@ -177,7 +178,8 @@ def config_from_args(args: argparse.Namespace, seed: int):
     if not (args.norm_weight >= 0 and math.isfinite(args.norm_weight)):
         raise SmartcupError("--norm-weight must be >= 0")
     for flag, v in (("--aug-gain", args.aug_gain), ("--aug-offset", args.aug_offset),
-                    ("--weight-decay", args.weight_decay)):
+                    ("--weight-decay", args.weight_decay),
+                    ("--cup-weight", getattr(args, "cup_weight", 0.0))):
         if not (v >= 0 and math.isfinite(v)):
             raise SmartcupError(f"{flag} must be >= 0")
     if not 0.0 <= args.rho < 1.0:  # RMSprop's smoothing constant of the squared gradients
@@ -198,7 +200,7 @@ def config_from_args(args: argparse.Namespace, seed: int):
         aug_offset_pa=args.aug_offset,
         weight_decay=args.weight_decay,
         aug_symmetry=bool(getattr(args, "aug_symmetry", False)),
-        cup_weight=getattr(args, "cup_weight", "none"),
+        cup_weight=getattr(args, "cup_weight", 0.0),
         seed=seed,
         record_seconds=getattr(args, "record_time", False),
     )

@@ -71,11 +71,12 @@ class TrainConfig:
     # :func:`symmetry_images`), drawn from a generator seeded by the seed; the input
     # scaling is then the same for every chamber (statistics of all chambers pooled)
     aug_symmetry: bool = False
-    # per-row loss weights: "none", or "eq1": each row weighted by 1 / (eq. 1's RMSE over its
-    # cup's training rows), normalised to mean 1, so that the loss follows the mean over
-    # cups of the per-cup RMSE (d RMSE_c = d MSE_c / (2 RMSE_c)) rather than the pooled MSE
-    # (needs cup_id)
-    cup_weight: str = "none"
+    # per-row loss weights: each row weighted by (eq. 1's RMSE over its cup's training
+    # rows) ** -cup_weight, normalised to mean 1 (needs cup_id; 0 = off). 1 makes the loss
+    # follow the mean over cups of the per-cup RMSE (d RMSE_c = d MSE_c / (2 RMSE_c), with
+    # eq. 1's RMSE standing in for the model's) rather than the pooled MSE; more leans
+    # further toward the cups where eq. 1 is good (where the model's lead is largest)
+    cup_weight: float = 0.0
 
     def loss_name(self) -> str:
         if self.head == "sincos":
@@ -287,11 +288,11 @@ def _weighted_loss(head: str, out: torch.Tensor, phi_rad: torch.Tensor, kind: st
     return torch.mean(w * d * d)
 
 
-def cup_weights(ds: Dataset, rows: np.ndarray) -> np.ndarray:
-    """Loss weights of the training ``rows`` for ``cup_weight = "eq1"``: 1 / (eq. 1's RMSE
-    over the rows of the same cup among ``rows``), normalised to mean 1 (float32)."""
+def cup_weights(ds: Dataset, rows: np.ndarray, power: float = 1.0) -> np.ndarray:
+    """Loss weights of the training ``rows``: (eq. 1's RMSE, deg, over the rows of the same
+    cup among ``rows``) ** -power, normalised to mean 1 (float32)."""
     if ds.cup_id is None or ds.phi_deg is None:
-        raise SmartcupError(f"{ds.name}: --cup-weight eq1 needs cup_id and phi_deg columns")
+        raise SmartcupError(f"{ds.name}: --cup-weight needs cup_id and phi_deg columns")
     cid = ds.cup_id[rows]
     err = predict_eq1_deg(ds.gauge_pa[rows]) - ds.phi_deg[rows]
     err = (err + 180.0) % 360.0 - 180.0
@@ -299,7 +300,7 @@ def cup_weights(ds: Dataset, rows: np.ndarray) -> np.ndarray:
     sq = np.bincount(inv, weights=err * err, minlength=uniq.size)
     cnt = np.bincount(inv, minlength=uniq.size)
     rmse = np.sqrt(sq / cnt)
-    w = 1.0 / np.maximum(rmse, 1e-3)[inv]
+    w = np.maximum(rmse, 1e-3)[inv] ** -float(power)
     return (w / w.mean()).astype(np.float32)
 
 
@@ -400,9 +401,7 @@ def fit(
         raise SmartcupError(f"unknown loss {cfg.loss!r} (mse or angle)")
     if cfg.optimizer not in ("rmsprop", "adam") or cfg.schedule not in ("constant", "cosine"):
         raise SmartcupError(f"unknown optimizer/schedule {cfg.optimizer!r}/{cfg.schedule!r}")
-    if cfg.cup_weight not in ("none", "eq1"):
-        raise SmartcupError(f"unknown cup weight {cfg.cup_weight!r} (none or eq1)")
-    for name in ("aug_gain_sigma", "aug_offset_pa", "weight_decay"):
+    for name in ("aug_gain_sigma", "aug_offset_pa", "weight_decay", "cup_weight"):
         v = float(getattr(cfg, name))
         if not (v >= 0 and np.isfinite(v)):
             raise SmartcupError(f"{name} must be a finite number >= 0, got {v:g}")
@@ -454,7 +453,8 @@ def fit(
         gen = torch.Generator().manual_seed(int(cfg.seed))
         aug = _Augment(cfg)
         sym = _Symmetry(cfg, n_in) if cfg.aug_symmetry else None
-        w_all = (torch.from_numpy(cup_weights(ds, tr)) if cfg.cup_weight == "eq1" else None)
+        w_all = (torch.from_numpy(cup_weights(ds, tr, cfg.cup_weight)) if cfg.cup_weight
+                 else None)
         n = x_all.shape[0]
         epochs = range(cfg.epochs)
         bar = None
@@ -534,7 +534,7 @@ def fit(
         model.training["weight_decay"] = cfg.weight_decay
     if cfg.aug_symmetry:
         model.training["aug_symmetry"] = True
-    if cfg.cup_weight != "none":
+    if cfg.cup_weight:
         model.training["cup_weight"] = cfg.cup_weight
     if cfg.record_seconds:
         model.training["seconds"] = round(seconds, 1)
