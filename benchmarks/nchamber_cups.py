@@ -1,5 +1,5 @@
 """The cups models of 3, 4 and 6 chambers on fresh simulated cups of their chamber count:
-the float MLP's mean per-cup RMSE against eq. 1's (docs/calibration.md, "Cups models for
+the float MLP's mean per-cup RMSE against eq. 1's (docs/usage.md, "Cups models for
 3 and 6 chambers").
 
     python benchmarks/nchamber_cups.py [--chambers 3,4,6] [--cups 96] [--seeds 8,9,10]
@@ -8,7 +8,9 @@ the float MLP's mean per-cup RMSE against eq. 1's (docs/calibration.md, "Cups mo
 For every chamber count n and every seed S: ``--cups`` cups of ``smartcup simulate
 --chambers n --cups CUPS --seed S`` (5 samples per pose, the yaw grid at continuous
 offsets; the seeds must be ones never used to train or choose the model: the cups models
-are trained on seed 11, their recipes chosen on seed 5), then all those cups pooled;
+are trained on seed 11, their recipes chosen on seed 5, the 3-chamber options on seeds
+5, 6 and 7; 8, 9, 10 test the shipped models, 13 and 14 are further fresh sets for
+3 chambers), then all those cups pooled;
 the model of that n (default: the committed cups model, ``cups<n>_model.json``,
 ``cups_model.json`` for 4). Prints per n the mean over cups of the per-cup RMSE of the
 float MLP and of eq. 1 (float, n chambers), how far the MLP lies below eq. 1 (percent of

@@ -18,17 +18,19 @@ from smartcup.model.eq1 import predict_eq1_deg
 from smartcup.model.modelfile import load_model, predict_deg
 
 DATA = Path(smartcup.__file__).parent / "data"
-# chambers -> (training cups, SHA-256 of the training CSV of the documented command)
+# chambers -> (training cups, SHA-256 of the training CSV of the documented command, the
+# recipe's options beyond the common ones: symmetry augmentation, per-cup loss weight)
 RECIPES = {
-    3: (1600, "88e4cf0444725d58039f184e805e39850427565ebc0f25891754c0425b7430e0"),
-    6: (400, "fb653504ea813b72914f47d69a3dd8f75abcf57d71c1afa3120c945c0c463566"),
+    3: (1600, "88e4cf0444725d58039f184e805e39850427565ebc0f25891754c0425b7430e0",
+        {"aug_symmetry": True, "cup_weight": 2.0}),
+    6: (400, "fb653504ea813b72914f47d69a3dd8f75abcf57d71c1afa3120c945c0c463566", {}),
 }
 
 
 @pytest.mark.parametrize("n", sorted(RECIPES))
 def test_cups_model_recipe_and_unseen_cups(n):
     model = load_model(DATA / f"cups{n}_model.json")
-    cups, sha = RECIPES[n]
+    cups, sha, extra = RECIPES[n]
     assert model.inputs == n
     assert (model.format_version, model.channel_map, model.body_offset_deg) == (
         2, tuple(range(n)), 0.0)
@@ -42,6 +44,7 @@ def test_cups_model_recipe_and_unseen_cups(n):
     assert (t["split"], t["snap_epochs"], t["aug_gain_sigma"], t["epochs"], t["batch_size"],
             t["lr"], t["schedule"], t["loss"]) == (
         "cup", 2, 0.1, 30, 256, 3e-3, "cosine", "mean_wrapped_sq_rad_sincos")
+    assert {k: t[k] for k in ("aug_symmetry", "cup_weight") if k in t} == extra
     # 6 unseen cups (population seed 2, never trained on), 10 deg yaw steps
     res = simulate_cups(6, SimParams(yaw_step_deg=10.0, samples_per_pose=2, n_chambers=n),
                         seed=2)

@@ -67,8 +67,8 @@ SHIPPED: tuple[ShippedModel, ...] = (
         "cups3_model.json",
         "the 3-chamber default (search --chambers 3)",
         "the sweeps of 1,600 simulated 3-chamber cups (docs/usage.md)",
-        (Figure("288 fresh cups: MLP 19.97 deg vs eq. 1 22.02 deg (9.3 % below), below eq. 1 "
-                "on 260 (90.3 %)", "python benchmarks/nchamber_cups.py"),),
+        (Figure("288 fresh cups: MLP 19.96 deg vs eq. 1 22.02 deg (9.4 % below), below eq. 1 "
+                "on 248 (86.1 %)", "python benchmarks/nchamber_cups.py"),),
     ),
     ShippedModel(
         "cups6_model.json",
