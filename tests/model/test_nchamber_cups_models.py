@@ -23,7 +23,8 @@ DATA = Path(smartcup.__file__).parent / "data"
 RECIPES = {
     3: (1600, "88e4cf0444725d58039f184e805e39850427565ebc0f25891754c0425b7430e0",
         {"aug_symmetry": True, "cup_weight": 2.0}),
-    6: (400, "fb653504ea813b72914f47d69a3dd8f75abcf57d71c1afa3120c945c0c463566", {}),
+    6: (400, "fb653504ea813b72914f47d69a3dd8f75abcf57d71c1afa3120c945c0c463566",
+        {"aug_symmetry": True, "cup_weight": 2.0}),
 }
 
 

@@ -74,8 +74,8 @@ SHIPPED: tuple[ShippedModel, ...] = (
         "cups6_model.json",
         "the 6-chamber default (search --chambers 6)",
         "the sweeps of 400 simulated 6-chamber cups (docs/usage.md)",
-        (Figure("288 fresh cups: MLP 8.79 deg vs eq. 1 10.71 deg (17.9 % below), below eq. 1 "
-                "on 281 (97.6 %)", "python benchmarks/nchamber_cups.py"),),
+        (Figure("288 fresh cups: MLP 8.73 deg vs eq. 1 10.71 deg (18.5 % below), below eq. 1 "
+                "on 285 (99.0 %)", "python benchmarks/nchamber_cups.py"),),
     ),
 )
 
