@@ -91,6 +91,23 @@ def add_train_options(p: argparse.ArgumentParser) -> None:
         f"drawn afresh every batch from the seed (default: {d.aug_offset_pa:g} = off)",
     )
     p.add_argument(
+        "--aug-symmetry",
+        action="store_true",
+        help="augmentation: replace each training row, every batch, by one of its 2n images "
+        "under the cup's turns by whole chambers and mirrors (chamber pressures permuted, yaw "
+        "label turned/mirrored to match), drawn from the seed; the input scaling is then "
+        "pooled over the chambers (default: off)",
+    )
+    p.add_argument(
+        "--cup-weight",
+        type=float,
+        default=d.cup_weight,
+        metavar="P",
+        help="loss weight of each training row: (eq. 1's RMSE on the training rows of its "
+        "cup) ** -P, normalised to mean 1; 1 makes training follow the mean per-cup RMSE "
+        f"rather than the pooled one (needs cup_id; default: {d.cup_weight:g} = off)",
+    )
+    p.add_argument(
         "--weight-decay",
         type=float,
         default=d.weight_decay,
@@ -161,7 +178,8 @@ def config_from_args(args: argparse.Namespace, seed: int):
     if not (args.norm_weight >= 0 and math.isfinite(args.norm_weight)):
         raise SmartcupError("--norm-weight must be >= 0")
     for flag, v in (("--aug-gain", args.aug_gain), ("--aug-offset", args.aug_offset),
-                    ("--weight-decay", args.weight_decay)):
+                    ("--weight-decay", args.weight_decay),
+                    ("--cup-weight", getattr(args, "cup_weight", 0.0))):
         if not (v >= 0 and math.isfinite(v)):
             raise SmartcupError(f"{flag} must be >= 0")
     if not 0.0 <= args.rho < 1.0:  # RMSprop's smoothing constant of the squared gradients
@@ -181,6 +199,8 @@ def config_from_args(args: argparse.Namespace, seed: int):
         aug_gain_sigma=args.aug_gain,
         aug_offset_pa=args.aug_offset,
         weight_decay=args.weight_decay,
+        aug_symmetry=bool(getattr(args, "aug_symmetry", False)),
+        cup_weight=getattr(args, "cup_weight", 0.0),
         seed=seed,
         record_seconds=getattr(args, "record_time", False),
     )

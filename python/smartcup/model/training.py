@@ -66,6 +66,17 @@ class TrainConfig:
     aug_gain_sigma: float = 0.0
     aug_offset_pa: float = 0.0
     weight_decay: float = 0.0  # decoupled weight decay (AdamW / RMSprop's L2), 0 = off
+    # training-time symmetry augmentation: every row of every mini-batch is replaced by one
+    # of its 2n images under the cup's symmetry group (turns by whole chambers, mirrors;
+    # :func:`symmetry_images`), drawn from a generator seeded by the seed; the input
+    # scaling is then the same for every chamber (statistics of all chambers pooled)
+    aug_symmetry: bool = False
+    # per-row loss weights: each row weighted by (eq. 1's RMSE over its cup's training
+    # rows) ** -cup_weight, normalised to mean 1 (needs cup_id; 0 = off). 1 makes the loss
+    # follow the mean over cups of the per-cup RMSE (d RMSE_c = d MSE_c / (2 RMSE_c), with
+    # eq. 1's RMSE standing in for the model's) rather than the pooled MSE; more leans
+    # further toward the cups where eq. 1 is good (where the model's lead is largest)
+    cup_weight: float = 0.0
 
     def loss_name(self) -> str:
         if self.head == "sincos":
@@ -177,9 +188,11 @@ def deterministic_torch(seed: int) -> Iterator[None]:
 
 
 def _loss(head: str, out: torch.Tensor, phi_rad: torch.Tensor, kind: str = "mse",
-          norm_weight: float = 0.1) -> torch.Tensor:
+          norm_weight: float = 0.1, w: torch.Tensor | None = None) -> torch.Tensor:
     import torch
 
+    if w is not None:
+        return _weighted_loss(head, out, phi_rad, kind, norm_weight, w)
     if head == "sincos" and kind == "angle":
         c, s = torch.cos(phi_rad), torch.sin(phi_rad)
         # wrapped error = atan2(cross, dot) of the output vector and the true direction;
@@ -195,6 +208,100 @@ def _loss(head: str, out: torch.Tensor, phi_rad: torch.Tensor, kind: str = "mse"
     d = torch.abs(pred - torch.rad2deg(phi_rad))
     d = torch.minimum(d, 360.0 - d)
     return torch.mean(d * d)
+
+
+def symmetry_images(n: int) -> list[tuple[tuple[int, ...], int, float]]:
+    """The 2n symmetries of an n-chamber cup (:mod:`smartcup.chambers`: chamber i, 1..n, centred
+    at theta_i = -(180 + 360 (i - 1)) / n deg) as maps of a row of chamber pressures ``x``
+    (0-based inputs) and its yaw label ``phi`` (deg): ``(perm, sign, shift)`` gives the row
+    ``x'[j] = x[perm[j]]`` with label ``phi' = sign * phi + shift`` (mod 360).
+
+    Image ``r`` (0..n-1) turns the plate by -360 r / n deg about the cup: the pressure that
+    chamber ``j - r`` read is now read at chamber ``j`` (theta_j = theta_{j-r} - 360 r / n),
+    so ``perm[j] = (j - r) mod n``, ``phi' = phi - 360 r / n``. Image ``n + r`` first mirrors
+    about chamber 1's axis theta_1 = -180 / n (theta -> 2 theta_1 - theta maps chamber j to
+    chamber (-j) mod n, 0-based; ``phi' = -360 / n - phi``), then turns by r chambers.
+    A population whose per-chamber non-idealities are drawn i.i.d. (and symmetric about 0,
+    as the wall errors) is invariant under all of them; image 0 is the identity."""
+    from smartcup.chambers import check_n_chambers
+
+    n = check_n_chambers(n)
+    step = 360.0 / n
+    out: list[tuple[tuple[int, ...], int, float]] = []
+    for r in range(n):
+        out.append((tuple((j - r) % n for j in range(n)), 1, -step * r))
+    for r in range(n):
+        # mirror m[j] = (-j) mod n, then turn by r: x''[j] = x'[(j - r)] = x[(r - j) mod n]
+        out.append((tuple((r - j) % n for j in range(n)), -1, -step - step * r))
+    return out
+
+
+def apply_symmetry(x: np.ndarray, phi_deg: np.ndarray, image: tuple[tuple[int, ...], int, float]
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Rows ``x`` (m, n) and labels ``phi_deg`` under one image of :func:`symmetry_images`
+    (labels wrapped to [0, 360))."""
+    perm, sign, shift = image
+    return x[:, list(perm)], np.mod(sign * np.asarray(phi_deg, dtype=np.float64) + shift, 360.0)
+
+
+class _Symmetry:
+    """The symmetry augmentation of ``cfg`` (identity when off): per row a uniform draw of
+    one of the 2n images of :func:`symmetry_images`, from its own generator (seeded by
+    ``SeedSequence([seed, 0x5E7])``), so runs without it draw exactly what they drew."""
+
+    def __init__(self, cfg: TrainConfig, n: int) -> None:
+        import torch
+
+        self.on = bool(cfg.aug_symmetry)
+        imgs = symmetry_images(n)
+        self.perm = torch.tensor([p for p, _, _ in imgs], dtype=torch.int64)
+        self.sign = torch.tensor([s for _, s, _ in imgs], dtype=torch.float32)
+        self.shift = torch.tensor([np.radians(h) for _, _, h in imgs], dtype=torch.float32)
+        s = np.random.SeedSequence([int(cfg.seed), 0x5E7]).generate_state(1, np.uint64)[0]
+        self.gen = torch.Generator().manual_seed(int(s >> np.uint64(1)))
+
+    def __call__(self, x: torch.Tensor, y: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        import torch
+
+        if not self.on:
+            return x, y
+        k = torch.randint(0, self.perm.shape[0], (x.shape[0],), generator=self.gen)
+        return torch.gather(x, 1, self.perm[k]), self.sign[k] * y + self.shift[k]
+
+
+def _weighted_loss(head: str, out: torch.Tensor, phi_rad: torch.Tensor, kind: str,
+                   norm_weight: float, w: torch.Tensor) -> torch.Tensor:
+    """:func:`_loss` with each row's terms multiplied by its weight ``w`` (then the mean)."""
+    import torch
+
+    if head == "sincos" and kind == "angle":
+        c, s = torch.cos(phi_rad), torch.sin(phi_rad)
+        d = torch.atan2(out[:, 1] * c - out[:, 0] * s, out[:, 0] * c + out[:, 1] * s)
+        norm = torch.sqrt(out[:, 0] ** 2 + out[:, 1] ** 2)
+        return torch.mean(w * d * d) + norm_weight * torch.mean(w * (norm - 1.0) ** 2)
+    if head == "sincos":
+        target = torch.stack([torch.cos(phi_rad), torch.sin(phi_rad)], dim=1)
+        return torch.mean(w[:, None] * (out - target) ** 2)
+    pred = 360.0 * torch.sigmoid(out[:, 0])
+    d = torch.abs(pred - torch.rad2deg(phi_rad))
+    d = torch.minimum(d, 360.0 - d)
+    return torch.mean(w * d * d)
+
+
+def cup_weights(ds: Dataset, rows: np.ndarray, power: float = 1.0) -> np.ndarray:
+    """Loss weights of the training ``rows``: (eq. 1's RMSE, deg, over the rows of the same
+    cup among ``rows``) ** -power, normalised to mean 1 (float32)."""
+    if ds.cup_id is None or ds.phi_deg is None:
+        raise SmartcupError(f"{ds.name}: --cup-weight needs cup_id and phi_deg columns")
+    cid = ds.cup_id[rows]
+    err = predict_eq1_deg(ds.gauge_pa[rows]) - ds.phi_deg[rows]
+    err = (err + 180.0) % 360.0 - 180.0
+    uniq, inv = np.unique(cid, return_inverse=True)
+    sq = np.bincount(inv, weights=err * err, minlength=uniq.size)
+    cnt = np.bincount(inv, minlength=uniq.size)
+    rmse = np.sqrt(sq / cnt)
+    w = np.maximum(rmse, 1e-3)[inv] ** -float(power)
+    return (w / w.mean()).astype(np.float32)
 
 
 class _Augment:
@@ -223,9 +330,11 @@ class _Augment:
 
 
 def _epoch(net: SmartcupMLP, opt: Any, cfg: TrainConfig, x_all: torch.Tensor,
-           y_all: torch.Tensor, gen: torch.Generator, aug: _Augment) -> float:
+           y_all: torch.Tensor, gen: torch.Generator, aug: _Augment,
+           sym: _Symmetry | None = None, w_all: torch.Tensor | None = None) -> float:
     """One pass over the rows in the order of a permutation drawn from ``gen``, in
-    mini-batches of cfg.batch_size (augmented by ``aug``); returns the summed loss."""
+    mini-batches of cfg.batch_size (each row turned/mirrored by ``sym``, then augmented by
+    ``aug``); returns the summed loss."""
     import torch
 
     n = x_all.shape[0]
@@ -234,8 +343,12 @@ def _epoch(net: SmartcupMLP, opt: Any, cfg: TrainConfig, x_all: torch.Tensor,
     for s in range(0, n, cfg.batch_size):
         idx = perm[s : s + cfg.batch_size]
         opt.zero_grad(set_to_none=True)
-        out = net(aug(x_all[idx]))
-        loss = _loss(cfg.head, out, y_all[idx], cfg.loss, cfg.norm_weight)
+        xb, yb = x_all[idx], y_all[idx]
+        if sym is not None:
+            xb, yb = sym(xb, yb)
+        out = net(aug(xb))
+        loss = _loss(cfg.head, out, yb, cfg.loss, cfg.norm_weight,
+                     None if w_all is None else w_all[idx])
         loss.backward()
         opt.step()
         total += float(loss.detach()) * idx.numel()
@@ -288,7 +401,7 @@ def fit(
         raise SmartcupError(f"unknown loss {cfg.loss!r} (mse or angle)")
     if cfg.optimizer not in ("rmsprop", "adam") or cfg.schedule not in ("constant", "cosine"):
         raise SmartcupError(f"unknown optimizer/schedule {cfg.optimizer!r}/{cfg.schedule!r}")
-    for name in ("aug_gain_sigma", "aug_offset_pa", "weight_decay"):
+    for name in ("aug_gain_sigma", "aug_offset_pa", "weight_decay", "cup_weight"):
         v = float(getattr(cfg, name))
         if not (v >= 0 and np.isfinite(v)):
             raise SmartcupError(f"{name} must be a finite number >= 0, got {v:g}")
@@ -301,6 +414,12 @@ def fit(
     std = g_tr.astype(np.float64).std(axis=0).astype(np.float32)
     std = np.where(std > 1e-3, std, np.float32(1.0)).astype(np.float32)
     abs_max = np.abs(g_tr).max(axis=0).astype(np.float32)
+    if cfg.aug_symmetry:  # the rows' images have every chamber in every input
+        all64 = g_tr.astype(np.float64).reshape(-1)
+        sd = float(all64.std())
+        mean = np.full(n_in, all64.mean(), dtype=np.float32)
+        std = np.full(n_in, sd if sd > 1e-3 else 1.0, dtype=np.float32)
+        abs_max = np.full(n_in, abs_max.max(), dtype=np.float32)
     if init is not None:
         if init.inputs != n_in:
             raise SmartcupError(f"the base model has {init.inputs} inputs; {ds.name} has "
@@ -333,6 +452,9 @@ def fit(
         y_all = torch.from_numpy(np.radians(phi_tr.astype(np.float64)).astype(np.float32))
         gen = torch.Generator().manual_seed(int(cfg.seed))
         aug = _Augment(cfg)
+        sym = _Symmetry(cfg, n_in) if cfg.aug_symmetry else None
+        w_all = (torch.from_numpy(cup_weights(ds, tr, cfg.cup_weight)) if cfg.cup_weight
+                 else None)
         n = x_all.shape[0]
         epochs = range(cfg.epochs)
         bar = None
@@ -343,13 +465,13 @@ def fit(
             epochs = bar
         net.train()
         for _ in epochs:
-            total = _epoch(net, opt, cfg, x_all, y_all, gen, aug)
+            total = _epoch(net, opt, cfg, x_all, y_all, gen, aug, sym, w_all)
             if sched is not None:
                 sched.step()
             if bar is not None:
                 bar.set_postfix(loss=f"{total / n:.4g}")
         if cfg.snap_epochs > 0:
-            _snap_train(net, cfg, x_all, y_all, gen, abs_max, std, aug)
+            _snap_train(net, cfg, x_all, y_all, gen, abs_max, std, aug, sym, w_all)
         net.eval()
         with torch.no_grad():
             acts = net.hidden_activations(x_all)
@@ -410,6 +532,10 @@ def fit(
         model.training["aug_offset_pa"] = cfg.aug_offset_pa
     if cfg.weight_decay:
         model.training["weight_decay"] = cfg.weight_decay
+    if cfg.aug_symmetry:
+        model.training["aug_symmetry"] = True
+    if cfg.cup_weight:
+        model.training["cup_weight"] = cfg.cup_weight
     if cfg.record_seconds:
         model.training["seconds"] = round(seconds, 1)
     return TrainResult(model, seconds, tr, va)
@@ -433,7 +559,8 @@ def snap_to_int8_grid(w: np.ndarray, col_scale: np.ndarray | None, one_scale: bo
 
 def _snap_train(net: SmartcupMLP, cfg: TrainConfig, x_all: torch.Tensor, y_all: torch.Tensor,
                 gen: torch.Generator, abs_max: np.ndarray, std: np.ndarray,
-                aug: _Augment) -> None:
+                aug: _Augment, sym: _Symmetry | None = None,
+                w_all: torch.Tensor | None = None) -> None:
     """Snap layer 1, train the layers after it ``cfg.snap_epochs`` epochs (Adam, lr / 10),
     then layer 2, ...; the head last. Each snapped layer stays frozen, so the float model's
     weights are exactly the integer model's."""
@@ -455,7 +582,7 @@ def _snap_train(net: SmartcupMLP, cfg: TrainConfig, x_all: torch.Tensor, y_all: 
             break
         opt = torch.optim.Adam(rest, lr=cfg.lr / 10.0)
         for _ in range(cfg.snap_epochs):
-            _epoch(net, opt, cfg, x_all, y_all, gen, aug)
+            _epoch(net, opt, cfg, x_all, y_all, gen, aug, sym, w_all)
     for p in net.parameters():
         p.requires_grad_(True)
 
