@@ -79,6 +79,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="chambers of the simulated cup, 3..8 (default: 4); the MLP methods "
                    "need a model of N inputs (default for 3 and 6: the committed cups model "
                    "of that count)")
+    p.add_argument("--policy", default=None, metavar="PATH",
+                   help="methods policy, policy_int: the search policy file (default: the "
+                   "committed python/smartcup/data/search_policy.json)")
+    p.add_argument("--train-policy", default=None, metavar="OUT",
+                   help="train a search policy (DAgger from the oracle, lab polygons, cup 0, "
+                   "--trials rollouts per iteration, --seed the training seed), write it to "
+                   "OUT and exit (docs/search.md)")
     p.add_argument("--json", default=None, metavar="PATH", help="write the cells as JSON")
     p.add_argument("--plot", default=None, metavar="PNG",
                    help="write a trajectory grid to PNG and box plots beside it "
@@ -123,6 +130,8 @@ def run(args: argparse.Namespace) -> int:
         else:
             print(controllers_help())
         return 0
+    if args.train_policy is not None:
+        return _train_policy(args)
     continuous = ContinuousParams() if args.timing == "continuous" else None
     methods = _split(args.method, "method")
     known = CONTINUOUS_CONTROLLERS if continuous is not None else CONTROLLERS
@@ -216,8 +225,10 @@ def run(args: argparse.Namespace) -> int:
     from smartcup.search.physics import PhysicsParams
     from smartcup.search.runner import device_agreement, format_table, run_benchmark
 
+    if args.policy is not None and not any(m.startswith("policy") for m in methods):
+        raise SmartcupError("--policy applies to the methods policy and policy_int only")
     sources = make_sources(methods, model, model_path=model_path, board=args.board,
-                           url=args.port)
+                           url=args.port, policy_path=args.policy)
     try:
         total = len(sources) * len(controllers) * args.trials
         with tqdm(total=total, desc="search", unit="trial", leave=False,
@@ -270,6 +281,19 @@ def run(args: argparse.Namespace) -> int:
                        title=f"world {args.world}, R = {args.radius_mm:g} mm")
         boxplot_png(cells, plot.with_name(plot.stem + "_box.png"),
                     title=f"world {args.world}, {args.trials} trials per cell")
+    return 0
+
+
+def _train_policy(args: argparse.Namespace) -> int:
+    from smartcup.search.policy import save_policy
+    from smartcup.search.policy_train import TrainConfig, train_policy
+
+    if args.trials < 1:
+        raise SmartcupError("--trials must be >= 1")
+    cfg = TrainConfig(seed=args.seed, trials=args.trials)  # rollouts per DAgger iteration
+    pol = train_policy(cfg, log=lambda s: print(s, file=sys.stderr, flush=True))
+    save_policy(pol, args.train_policy)
+    print(f"wrote {args.train_policy} ({pol.training['readings']} readings)")
     return 0
 
 

@@ -101,6 +101,11 @@ def prove(model: IntModel) -> list[LayerBound]:
     first."""
     _check_cup(model)
     eq1_bound(model.eq1)
+    return prove_network(model)
+
+
+def prove_network(model: IntModel) -> list[LayerBound]:
+    """The network part of :func:`prove` (input shifts, every layer), for any input count."""
     if P_MAX_CPA + 2 ** (IN_SHIFT_MAX - 1) >= 2**31:
         _fail("input stage |g| + 2**23", "input", None, P_MAX_CPA + 2**23, "2**31")
     for i, k in enumerate(model.in_shift.tolist()):

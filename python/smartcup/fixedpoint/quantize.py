@@ -85,17 +85,9 @@ def eq1_of_model(model: MLPModel) -> tuple[IntEq1, int]:
     return eq1_params(n), body_offset_cdeg(model.body_offset_deg)
 
 
-def quantize(model: MLPModel) -> IntModel:
-    """Quantise a float model (head 'sincos', n = 3..8 gauge inputs) and prove it cannot
-    overflow."""
-    if model.head not in HEAD_CODES:
-        if model.head == "sigmoid360":
-            raise SmartcupError(SIGMOID360_REFUSAL)
-        raise SmartcupError(f"head {model.head!r} has no integer path")
-    eq1, offset_cdeg = eq1_of_model(model)
-    fv = FORMAT_VERSION if model.format_version == 1 else FORMAT_VERSION_CHAMBERS
-    if max(model.hidden) > 255 or len(model.hidden) > 6:
-        raise SmartcupError("the integer path supports at most 6 hidden layers of <= 255 units")
+def quantize_network(model: MLPModel) -> tuple[np.ndarray, tuple[IntLayer, ...], dict]:
+    """The network part of :func:`quantize` for any input count: (input shifts uint8,
+    the integer layers, the float scales); no overflow proof (the caller proves)."""
     mean = np.asarray(model.mean, dtype=np.float64)
     std = np.asarray(model.std, dtype=np.float64)
     amax_in = np.asarray(model.abs_max_pa, dtype=np.float64)
@@ -139,12 +131,28 @@ def quantize(model: MLPModel) -> IntModel:
         else:
             layers.append(IntLayer(wq.astype(np.int8), bq.astype(np.int32)))
             head_scale = sa[idx] * float(sw[0])
+    scales = {"act_scale": sa, "act_max": act_max, "head_scale": head_scale}
+    return shifts.astype(np.uint8), tuple(layers), scales
+
+
+def quantize(model: MLPModel) -> IntModel:
+    """Quantise a float model (head 'sincos', n = 3..8 gauge inputs) and prove it cannot
+    overflow."""
+    if model.head not in HEAD_CODES:
+        if model.head == "sigmoid360":
+            raise SmartcupError(SIGMOID360_REFUSAL)
+        raise SmartcupError(f"head {model.head!r} has no integer path")
+    eq1, offset_cdeg = eq1_of_model(model)
+    fv = FORMAT_VERSION if model.format_version == 1 else FORMAT_VERSION_CHAMBERS
+    if max(model.hidden) > 255 or len(model.hidden) > 6:
+        raise SmartcupError("the integer path supports at most 6 hidden layers of <= 255 units")
+    shifts, layers, scales = quantize_network(model)
     im = IntModel(
         format_version=fv,
         head=model.head,
-        in_shift=shifts.astype(np.uint8),
-        layers=tuple(layers),
-        scales={"act_scale": sa, "act_max": act_max, "head_scale": head_scale},
+        in_shift=shifts,
+        layers=layers,
+        scales=scales,
         eq1=eq1,
         channel_map=tuple(int(c) for c in model.channel_map),
         body_offset_cdeg=offset_cdeg,

@@ -47,11 +47,11 @@ def rshift_round(v: np.ndarray, s: np.ndarray | int) -> np.ndarray:
 
 def clamp_gauge(g: np.ndarray, n: int | None = None) -> np.ndarray:
     """Step 0: clamp every gauge pressure to +-SC_P_MAX_CPA (int64 result); ``g`` is
-    (N, n) with n = 3..8 chambers (exactly ``n`` when given)."""
+    (N, n) with n = 3..8 chambers, or exactly ``n`` values when given (a model's inputs)."""
     g = np.asarray(g, dtype=np.int64)
     if n is not None and (g.ndim != 2 or g.shape[1] != n):
         raise ValueError(f"gauge pressures must have shape (N, {n}), got {g.shape}")
-    if g.ndim != 2 or not N_CHAMBERS_MIN <= g.shape[1] <= N_CHAMBERS_MAX:
+    if n is None and (g.ndim != 2 or not N_CHAMBERS_MIN <= g.shape[1] <= N_CHAMBERS_MAX):
         raise ValueError("gauge pressures must have shape "
                          f"(N, {N_CHAMBERS_MIN}..{N_CHAMBERS_MAX}), got {g.shape}")
     return np.clip(g, -P_MAX_CPA, P_MAX_CPA)

@@ -204,6 +204,15 @@ class Plain(Controller):
 
 
 @dataclass
+class Follow(Plain):
+    NAME: ClassVar[str] = "follow"
+    HELP: ClassVar[str] = ("move `step` along the direction, stay without one (for the "
+                           "search policy, whose direction is its command)")
+    step_mm: float = 1.0
+    free_air: str = "stay"
+
+
+@dataclass
 class Yaw(Plain):
     NAME: ClassVar[str] = "yaw"
     HELP: ClassVar[str] = "the lab's: plain, turning +yaw_rate every step"
@@ -521,7 +530,7 @@ class Trek(Probe):
 
 
 CONTROLLERS: dict[str, type[Controller]] = {
-    c.NAME: c for c in (Plain, Momentum, Yaw, YawMomentum, Adaptive, Probe, Trek)
+    c.NAME: c for c in (Plain, Momentum, Yaw, YawMomentum, Adaptive, Probe, Trek, Follow)
 }
 LAB_CONTROLLERS = ("plain", "momentum", "yaw", "yaw_momentum")
 

@@ -49,8 +49,11 @@ METHODS: dict[str, tuple[str, str]] = {
     "device": ("device", "mlp"),
     "device_eq1": ("device", "eq1"),
     "lab": ("lab", "eq1"),
+    "policy": ("policy", "mlp"),
+    "policy_int": ("policy_int", "mlp"),
 }
-"""Method name -> (predictor name, output); ``lab`` is no predictor but the lab's rule."""
+"""Method name -> (predictor name, output); ``lab`` is no predictor but the lab's rule,
+``policy``/``policy_int`` the search policy (:mod:`smartcup.search.policy`)."""
 METHOD_NAMES = tuple(METHODS)
 
 
@@ -162,15 +165,17 @@ class DeviceSource(DirectionSource):
 
 
 def make_sources(names: list[str], model: Any, *, model_path: str | None = None,
-                 board: str | None = None, url: str | None = None) -> list[DirectionSource]:
+                 board: str | None = None, url: str | None = None,
+                 policy_path: str | None = None) -> list[DirectionSource]:
     """Direction sources by name; sources of one predictor share one session (the device
-    ones one board). Close them with :func:`close_sources`."""
+    ones one board); the policy methods load ``policy_path`` (default: the committed
+    policy). Close them with :func:`close_sources`."""
     from smartcup.predictors import OpenOptions, get
 
     for n in names:
         if n not in METHODS:
             raise SmartcupError(f"unknown method {n!r} (known: {', '.join(METHOD_NAMES)})")
-    if any(METHODS[n][0] not in ("float", "lab") for n in names):
+    if any(METHODS[n][0] not in ("float", "lab", "policy", "policy_int") for n in names):
         from smartcup.fixedpoint.quantize import int_model
 
         int_model(model)  # refuses a model that fails the overflow proof
@@ -181,6 +186,13 @@ def make_sources(names: list[str], model: Any, *, model_path: str | None = None,
             pname, output = METHODS[n]
             if pname == "lab":
                 out.append(LabSource(n, None, output))
+                continue
+            if pname in ("policy", "policy_int"):
+                from smartcup.search.policy import PolicySource, default_policy_path, load_policy
+
+                if "policy" not in sessions:
+                    sessions["policy"] = load_policy(policy_path or default_policy_path())
+                out.append(PolicySource(n, sessions["policy"], pname == "policy_int"))  # type: ignore[arg-type]
                 continue
             pred = get(pname)
             if pname not in sessions:
@@ -199,7 +211,8 @@ def make_sources(names: list[str], model: Any, *, model_path: str | None = None,
                 out.append(FloatSource(n, session, output))
     except BaseException:
         for s in sessions.values():
-            s.close()
+            if hasattr(s, "close"):
+                s.close()
         raise
     return out
 
