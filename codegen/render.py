@@ -126,9 +126,44 @@ def model_header(model: Any, model_bytes: bytes | None = None) -> str:
     return render_header(int_model(model), header_meta(model, model_bytes))
 
 
-def render_header(im: IntModel, meta: dict[str, Any]) -> str:
-    """The complete smartcup_model.h text for ``im``."""
-    bounds = prove(im)
+def policy_selftest_vectors(im: IntModel) -> list[dict[str, Any]]:
+    """A policy header's self-test vectors: N_TESTS feature vectors (deterministic: all
+    zero, saturating, then pseudo-random within the input stage's range), eq. 1 expected
+    on the first n_chambers values."""
+    from smartcup.fixedpoint import reference as ref
+
+    n, k = im.n_in, im.n_chambers
+    span = [int(32767 << int(s)) for s in im.in_shift]
+    sat = [-(2**31), 2**31 - 1, -P_MAX_CPA - 1, P_MAX_CPA + 1]
+    rows: list[tuple[str, list[int], int]] = [
+        ("all zero", [0] * n, 0), ("saturating inputs", [sat[i % 4] for i in range(n)], 0)]
+    rng = np.random.default_rng(20240113)
+    while len(rows) < N_TESTS:
+        g = [int(rng.integers(-s, s + 1)) for s in span]
+        rows.append((f"pseudo-random {len(rows) - 1}", g, 1000 * (len(rows) % 2)))
+    g = np.array([r[1] for r in rows], dtype=np.int64)
+    db = np.array([r[2] for r in rows], dtype=np.int64)
+    eq1 = ref.model_eq1_predict(im, g[:, :k], db)
+    mlp = ref.mlp_predict(im, g)
+    return [
+        {"name": rows[i][0], "g": ", ".join(_c_int(v) for v in rows[i][1]), "db": f"{rows[i][2]}u",
+         "eq1": f"{int(eq1[i])}u", "mlp": f"{int(mlp[i])}u", "g_list": rows[i][1],
+         "db_int": rows[i][2], "eq1_int": int(eq1[i]), "mlp_int": int(mlp[i])}
+        for i in range(len(rows))
+    ]
+
+
+def render_header(im: IntModel, meta: dict[str, Any], policy: dict[str, Any] | None = None
+                  ) -> str:
+    """The complete smartcup_model.h text for ``im``; with ``policy`` (history, dirs, cos,
+    sin: :func:`smartcup.search.policy.header_policy`) the header of a search policy,
+    whose network takes the policy's features (proved by the network part of the proof)."""
+    if policy is None:
+        bounds = prove(im)
+    else:
+        from smartcup.fixedpoint.overflow import prove_network
+
+        bounds = prove_network(im)
     env = jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
         undefined=jinja2.StrictUndefined,
@@ -169,8 +204,9 @@ def render_header(im: IntModel, meta: dict[str, Any]) -> str:
         shifts_text=", ".join(str(int(k)) for k in im.in_shift),
         acc_bounds=", ".join(str(b.acc_max) for b in bounds),
         layers=layers,
-        tests=selftest_vectors(im),
+        tests=selftest_vectors(im) if policy is None else policy_selftest_vectors(im),
         cup=_cup(im),
+        policy=policy,
     )
     return text
 

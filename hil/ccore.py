@@ -185,6 +185,7 @@ class CCore:
         self.lib.sc_host_atan2_batch.argtypes = [vp, vp, sz, vp]
         self.lib.sc_host_trace_len.restype = sz
         self.lib.sc_host_n_chambers.restype = sz
+        self.lib.sc_host_n_in.restype = sz
         self.lib.sc_host_model_info_size.restype = sz
         self.lib.sc_host_model_info.argtypes = [vp]
         self.lib.sc_selftest.argtypes = [vp]
@@ -193,11 +194,12 @@ class CCore:
             raise SmartcupError("C core sc_model_info_t layout does not match _Info")
         self.trace_len = int(self.lib.sc_host_trace_len())
         self.n_chambers = int(self.lib.sc_host_n_chambers())
+        self.n_in = int(self.lib.sc_host_n_in())  # values per vector (a policy: its features)
 
     def _g(self, g: Any) -> np.ndarray:
         g = np.ascontiguousarray(g, dtype=np.int64)
-        if g.ndim != 2 or g.shape[1] != self.n_chambers:
-            raise ValueError(f"gauge vectors must have shape (N, {self.n_chambers}), "
+        if g.ndim != 2 or g.shape[1] != self.n_in:
+            raise ValueError(f"gauge vectors must have shape (N, {self.n_in}), "
                              f"got {g.shape}")
         if g.size and (g.min() < -(2**31) or g.max() > 2**31 - 1):
             raise ValueError("gauge vectors must be int32")

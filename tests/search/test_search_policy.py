@@ -145,3 +145,36 @@ def test_policy_errors(run_cli, tmp_path):
     assert "invalid policy" in err and "Traceback" not in err
     code, _, err = run_cli("search", "--method", "mlp", "--trials", "1", "--policy", bad)
     assert code == 2 and "--policy applies to the methods policy" in err
+
+
+def test_c_policy_equals_the_integer_reference(tiny_policy):
+    """The policy header (the direction model's template, SC_MODEL_POLICY) built into the
+    host C core: angle, trace and flags equal the Python integer reference bit for bit on
+    random histories (features within and beyond the input stage's range), and the
+    header's self-test passes."""
+    from smartcup.fixedpoint import reference as ref
+    from smartcup.hil.ccore import load_core
+    from smartcup.search.policy import policy_header
+
+    pol, _ = tiny_policy
+    im = int_policy(pol)
+    text = policy_header(pol)
+    assert "#define SC_MODEL_POLICY 1" in text and "#define SC_MODEL_N_IN 22" in text
+    assert text == policy_header(pol)  # deterministic
+    core = load_core(im, header_text=text)
+    assert (core.n_in, core.n_chambers) == (N_FEATURES, 4)
+    assert core.selftest() == (0, 0xFF)
+    rng = np.random.default_rng(11)
+    n = 3000
+    g = -rng.integers(0, 1_200_000, size=(n, HISTORY * 4))
+    g[:50] = rng.integers(-(2**31), 2**31, size=(50, HISTORY * 4))  # saturating inputs
+    u = np.array([DIR_TABLE[k] for k in rng.integers(0, 16, size=n * (HISTORY - 1))])
+    u[::7] = 0  # no command yet
+    feats = np.concatenate([g, u.reshape(n, -1)], axis=1).astype(np.int64)
+    want, trace = ref.mlp_forward(im, feats, trace=True)
+    assert np.array_equal(core.mlp_ref(feats), want)
+    assert np.array_equal(core.trace(feats), trace)
+    got, flags = core.predict_flags(feats)
+    assert np.array_equal(got, want)
+    assert np.array_equal(flags, ref.mlp_predict_flags(im, feats)[1])
+    assert np.array_equal(int_predict_cdeg(pol, feats), want)

@@ -7,7 +7,8 @@
 #include "smartcup_model.h"
 #include "sc_cup.h"
 
-#define N SC_MODEL_N_CHAMBERS /* values per vector */
+#define N SC_MODEL_N_IN /* values per vector: the MLP's inputs (eq. 1 reads the first
+                          * SC_MODEL_N_CHAMBERS; the same count but in a policy header) */
 
 /* eq1[k], mlp[k] for the k-th vector g[N k .. N k + N - 1] with dead-band deadband[k]. */
 void sc_host_predict_batch(const int32_t *g, const uint32_t *deadband, size_t n, uint16_t *eq1,
@@ -59,6 +60,11 @@ void sc_host_atan2_batch(const int32_t *y, const int32_t *x, size_t n, uint16_t 
 size_t sc_host_n_chambers(void)
 {
     return SC_MODEL_N_CHAMBERS;
+}
+
+size_t sc_host_n_in(void)
+{
+    return SC_MODEL_N_IN;
 }
 
 size_t sc_host_trace_len(void)

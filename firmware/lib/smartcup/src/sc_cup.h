@@ -42,7 +42,10 @@
 #define SC_MODEL_EQ1_PAPER 0
 #endif
 
-#if SC_MODEL_N_CHAMBERS < 3 || SC_MODEL_N_CHAMBERS > 8 || SC_MODEL_N_CHAMBERS != SC_MODEL_N_IN
+/* A search policy header (SC_MODEL_POLICY, docs/search.md "The search policy") has an MLP
+ * of the policy's features; every other header an MLP of the chamber pressures. */
+#if SC_MODEL_N_CHAMBERS < 3 || SC_MODEL_N_CHAMBERS > 8 || \
+    (SC_MODEL_N_CHAMBERS != SC_MODEL_N_IN && !defined(SC_MODEL_POLICY))
 #error "smartcup_model.h: the chamber count must be 3..8 and equal the MLP's inputs"
 #endif
 #if SC_MODEL_EQ1_DB_SHIFT < 0 || SC_MODEL_EQ1_DB_SHIFT > 8

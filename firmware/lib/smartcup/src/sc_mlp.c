@@ -333,9 +333,10 @@ uint8_t sc_selftest(uint8_t *first_fail)
         *first_fail = 0xFFu;
     }
     for (t = 0; t < SC_MODEL_N_TESTS; t++) {
-        int32_t g[SC_MODEL_N_CHAMBERS];
-        for (k = 0; k < (unsigned)SC_MODEL_N_CHAMBERS; k++) {
-            g[k] = SC_READ_I32(&sc_model_test_g[t * (unsigned)SC_MODEL_N_CHAMBERS + k]);
+        /* a vector of the MLP's inputs; eq. 1 reads the first SC_MODEL_N_CHAMBERS */
+        int32_t g[SC_MODEL_N_IN];
+        for (k = 0; k < (unsigned)SC_MODEL_N_IN; k++) {
+            g[k] = SC_READ_I32(&sc_model_test_g[t * (unsigned)SC_MODEL_N_IN + k]);
         }
         if (sc_eq1_predict(g, SC_READ_U32(&sc_model_test_deadband[t])) !=
                 SC_READ_U16(&sc_model_test_eq1[t]) ||
