@@ -229,6 +229,12 @@ def run(args: argparse.Namespace) -> int:
         raise SmartcupError("--policy applies to the methods policy and policy_int only")
     sources = make_sources(methods, model, model_path=model_path, board=args.board,
                            url=args.port, policy_path=args.policy)
+    if continuous is not None:
+        from smartcup.search.policy import CONTINUOUS_HOLD_TICKS, PolicySource
+
+        for src in sources:
+            if isinstance(src, PolicySource):
+                src.hold = CONTINUOUS_HOLD_TICKS
     try:
         total = len(sources) * len(controllers) * args.trials
         with tqdm(total=total, desc="search", unit="trial", leave=False,

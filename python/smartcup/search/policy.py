@@ -42,6 +42,9 @@ N_FEATURES = HISTORY * CHAMBERS + 2 * (HISTORY - 1)
 POLICY_FORMAT = "smartcup-policy"
 POLICY_FORMAT_VERSION = 1
 DEFAULT_POLICY_NAME = "search_policy.json"
+#: ``--timing continuous``: the policy steps every 5 ticks (1 mm at 10 mm/s, the step it
+#: was trained with) and its command holds in between
+CONTINUOUS_HOLD_TICKS = 5
 
 
 def default_policy_path() -> str:
@@ -288,12 +291,17 @@ class PolicySource:
 
     angle = "mlp"
 
-    def __init__(self, name: str, policy: Policy, integer: bool) -> None:
+    def __init__(self, name: str, policy: Policy, integer: bool, hold: int = 1) -> None:
         self.name = name
         self.policy = policy
         self.integer = integer
+        #: readings per policy step: the policy runs at every ``hold``-th reading of a
+        #: trial (the first included) and its command holds in between
+        self.hold = int(hold)
         self.session = None
         self.hist = History()
+        self._n = 0
+        self._deg = 0.0
         self.tare_cpa = np.zeros(CHAMBERS, np.int64)
         if integer:
             int_policy(policy)
@@ -302,6 +310,7 @@ class PolicySource:
         from smartcup.search.methods import roundtrip_cpa, to_cpa
 
         self.hist.reset()
+        self._n = 0
         self.tare_cpa = roundtrip_cpa(to_cpa(tare_pa))
 
     def observe(self, r: Any) -> Any:
@@ -319,6 +328,9 @@ class PolicySource:
         gauge = tuple(float(v) for v in gpa)
         if sealed:
             return Observation(CupState.SEALED, None, None, gauge)  # type: ignore[arg-type]
+        self._n += 1
+        if (self._n - 1) % self.hold:
+            return Observation(CupState.CONTACT, None, self._deg, gauge)  # type: ignore[arg-type]
         if self.integer:
             self.hist.push_reading(g)
             cdeg = int(int_predict_cdeg(self.policy, int_features(self.hist))[0])
@@ -328,6 +340,7 @@ class PolicySource:
             deg = float(self.policy.predict_deg(float_features(self.hist)[None, :])[0])
             cdeg = deg_to_cdeg(deg)
         self.hist.push_command(cdeg)
+        self._deg = deg
         return Observation(CupState.CONTACT, None, deg, gauge)  # type: ignore[arg-type]
 
     def close(self) -> None:
