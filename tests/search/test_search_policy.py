@@ -178,3 +178,48 @@ def test_c_policy_equals_the_integer_reference(tiny_policy):
     assert np.array_equal(got, want)
     assert np.array_equal(flags, ref.mlp_predict_flags(im, feats)[1])
     assert np.array_equal(int_predict_cdeg(pol, feats), want)
+
+
+def test_policy_source_holds_its_command_between_steps(tiny_policy):
+    """hold = 5 (continuous timing): the policy runs at readings 1, 6, 11, ... and its
+    command holds in between; hold = 1 runs it at every reading."""
+    from smartcup.search.physics import Reading
+    from smartcup.search.policy import PolicySource
+
+    pol, _ = tiny_policy
+    rng = np.random.default_rng(3)
+    tare = np.full(4, 101_325.0)
+    reads = [Reading(tare - rng.uniform(0, 3000, 4), tare, np.zeros(4), False)
+             for _ in range(11)]
+    one = PolicySource("policy", pol, False, hold=1)
+    one.begin(tare)
+    every = [one.observe(r).mlp_deg for r in reads]
+    five = PolicySource("policy", pol, False, hold=5)
+    five.begin(tare)
+    held = [five.observe(r).mlp_deg for r in reads]
+    assert held[:5] == [every[0]] * 5
+    assert len(five.hist.u) == 3 and five.hist.g[-1].tolist() == reads[10].gauge_pa.tolist()
+    h = History()
+    for k in (0, 5, 10):
+        h.push_reading(reads[k].gauge_pa)
+        d = float(pol.predict_deg(float_features(h)[None, :])[0])
+        assert held[k] == d
+        h.push_command(round(d * 100) % 36000)
+    assert held[6:10] == [held[5]] * 4
+    five.begin(tare)  # a new trial starts over: a fresh history
+    h = History()
+    h.push_reading(reads[3].gauge_pa)
+    assert five.observe(reads[3]).mlp_deg == float(pol.predict_deg(float_features(h)[None, :])[0])
+    assert len(five.hist.u) == 1
+
+
+def test_policy_in_continuous_timing(run_cli, tiny_policy, tmp_path):
+    _pol, path = tiny_policy
+    out = tmp_path / "c.json"
+    code, _, _ = run_cli("search", "--timing", "continuous", "--world", "lab", "--method",
+                         "policy_int", "--controller", "greedy", "--trials", "2", "--seed", "4",
+                         "--policy", path, "--json", out)
+    assert code == 0
+    doc = json.loads(out.read_text())
+    assert [(c["method"], c["controller"]) for c in doc["cells"]] == [
+        ("eq1", "greedy"), ("policy_int", "greedy")]
