@@ -223,3 +223,19 @@ def test_policy_in_continuous_timing(run_cli, tiny_policy, tmp_path):
     doc = json.loads(out.read_text())
     assert [(c["method"], c["controller"]) for c in doc["cells"]] == [
         ("eq1", "greedy"), ("policy_int", "greedy")]
+
+
+def test_the_committed_policy(run_cli):
+    from smartcup.search.policy import default_policy_path, policy_header
+
+    pol = load_policy(default_policy_path())
+    assert list(pol.net.hidden) == [32, 32]
+    t = pol.training
+    assert (t["method"], t["iterations"], t["trials_per_iteration"], t["epochs"]) == (
+        "dagger", 12, 800, 15)
+    assert min(t["train_seeds"]) >= 1000  # disjoint from the benchmark seeds 0-3
+    assert int_policy(pol).dims == (N_FEATURES, 32, 32, 2)  # the overflow proof passes
+    assert "#define SC_MODEL_POLICY 1" in policy_header(pol)
+    code, out, _ = run_cli("search", "--world", "lab", "--method", "policy", "--controller",
+                           "follow", "--trials", "2", "--steps", "10")
+    assert code == 0 and "policy" in out

@@ -77,6 +77,17 @@ SHIPPED: tuple[ShippedModel, ...] = (
         (Figure("288 fresh cups: MLP 8.79 deg vs eq. 1 10.71 deg (17.9 % below), below eq. 1 "
                 "on 281 (97.6 %)", "python benchmarks/nchamber_cups.py"),),
     ),
+    ShippedModel(
+        "search_policy.json",
+        "the search policy (search --method policy, policy_int; docs/search.md, \"The search "
+        "policy\"): not a direction model, its own file kind",
+        "DAgger rollouts on the lab polygons with cup 0, seeds 1000-1011 (search "
+        "--train-policy OUT --trials 800 --seed 0)",
+        (Figure("lab polygons, cup 0, seeds 0-3 x 500 trials, of the 1,640 that do not start "
+                "sealed: 93.2 % sealed within 100 steps of 1 mm (integer 93.0, mlp/trek 95.6), "
+                "88.8 % at 0.5 mm (integer 87.1, mlp/trek 87.0)",
+                "python benchmarks/search_policy_goals.py"),),
+    ),
 )
 
 

@@ -45,7 +45,7 @@ TRAIN_SEED_BASE = 1000
 
 @dataclass(frozen=True)
 class TrainConfig:
-    iterations: int = 8
+    iterations: int = 12
     trials: int = 800  # rollouts per iteration
     hidden: tuple[int, ...] = (32, 32)
     epochs: int = 15
