@@ -26,6 +26,10 @@ A method is a predictor of :mod:`smartcup.predictors` and one of its outputs (``
   state: every reading short of SEALED is reported as CONTACT with that direction (in free
   air it follows the noise, as the lab's does); none only when the sum is exactly zero.
   It fills the eq. 1 slot (for four chambers it is eq. 1 without a dead-band).
+* ``policy``, ``policy_int`` (no predictor): the search policy
+  (:class:`smartcup.search.policy.PolicySource`): its command is the direction, in the
+  mlp slot, at every reading short of SEALED; float on gauge Pa, or the integer
+  reference of the quantised policy on the sensor round trip's gauge cPa.
 """
 
 from __future__ import annotations
