@@ -83,22 +83,24 @@ def default_header_text(im: IntModel) -> str:
 
 
 def run_vectors_sanitized(im: IntModel, g: np.ndarray, deadband: np.ndarray, work: Path,
-                          cc: str) -> tuple[subprocess.CompletedProcess[str],
-                                            subprocess.CompletedProcess[str] | None]:
+                          cc: str, header_text: str | None = None
+                          ) -> tuple[subprocess.CompletedProcess[str],
+                                     subprocess.CompletedProcess[str] | None]:
     """The standalone vector program (host/sc_vectors_main.c) built from the core and
-    ``im``'s header under SANITIZE_FLAGS and run over ``g`` with the Python reference's
-    eq. 1, MLP and trace written beside each vector (a file in ``work``): (the build,
-    the run; None when the build failed)."""
+    ``im``'s header (``header_text``, default :func:`default_header_text`) under
+    SANITIZE_FLAGS and run over ``g`` (the MLP's inputs; eq. 1 on the first chambers'
+    values) with the Python reference's eq. 1, MLP and trace written beside each vector
+    (a file in ``work``): (the build, the run; None when the build failed)."""
     from smartcup.fixedpoint import reference as ref
 
     g = np.asarray(g, dtype=np.int64)
     db = np.asarray(deadband, dtype=np.int64)
-    eq1 = ref.model_eq1_predict(im, g, db)
+    eq1 = ref.model_eq1_predict(im, g[:, :im.n_chambers], db)
     mlp, tr = ref.mlp_forward(im, g, trace=True)
     vec = work / "vectors.txt"
     np.savetxt(vec, np.concatenate([g, db[:, None], eq1[:, None], mlp[:, None], tr], axis=1),
                fmt="%d")
-    (work / "smartcup_model.h").write_text(default_header_text(im))
+    (work / "smartcup_model.h").write_text(header_text or default_header_text(im))
     exe = work / "sc_vectors"
     srcs = [*map(str, core_sources()), str(core_dir() / "host" / "sc_vectors_main.c")]
     build = subprocess.run(

@@ -239,3 +239,19 @@ def test_the_committed_policy(run_cli):
     code, out, _ = run_cli("search", "--world", "lab", "--method", "policy", "--controller",
                            "follow", "--trials", "2", "--steps", "10")
     assert code == 0 and "policy" in out
+
+
+def test_c_policy_under_the_sanitizers(tiny_policy, tmp_path):
+    """The standalone vector program over the policy header under
+    -fsanitize=undefined,address: every vector, the self-test and the model info match."""
+    from smartcup.hil.ccore import find_compiler, run_vectors_sanitized
+    from smartcup.search.policy import policy_header
+
+    pol, _ = tiny_policy
+    rng = np.random.default_rng(5)
+    g = rng.integers(-(2**31), 2**31, size=(200, N_FEATURES))
+    g[100:] //= 2000  # within the input stage's range
+    build, run = run_vectors_sanitized(int_policy(pol), g, rng.integers(0, 3000, 200),
+                                       tmp_path, find_compiler(), policy_header(pol))
+    assert build.returncode == 0, build.stderr
+    assert run is not None and run.returncode == 0, run.stderr

@@ -2,7 +2,8 @@
  * -fsanitize=undefined,address). Reads vectors with their expected outputs, one per
  * line, written by the Python reference:
  *     g0 ... g(n-1) deadband eq1 mlp t0 t1 ... t(SC_MODEL_TRACE_LEN-1)
- * with n = SC_MODEL_N_CHAMBERS
+ * with n = SC_MODEL_N_IN (the chambers; a policy header's features, eq. 1 on the first
+ * SC_MODEL_N_CHAMBERS)
  * and checks sc_eq1_predict, sc_mlp_predict, sc_mlp_predict_ref, sc_mlp_trace (full,
  * short buffer, NULL buffer), sc_selftest and sc_model_info. Prints a summary; exit 0
  * when everything matched, 1 on a mismatch, 2 on bad input. */
@@ -12,7 +13,7 @@
 #include "smartcup_model.h"
 #include "sc_cup.h"
 
-#define N SC_MODEL_N_CHAMBERS
+#define N SC_MODEL_N_IN
 
 static int check_vector(const int32_t *g, uint32_t deadband, uint16_t eq1, uint16_t mlp,
                         const int32_t *expect)
