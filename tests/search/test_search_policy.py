@@ -255,3 +255,10 @@ def test_c_policy_under_the_sanitizers(tiny_policy, tmp_path):
                                        tmp_path, find_compiler(), policy_header(pol))
     assert build.returncode == 0, build.stderr
     assert run is not None and run.returncode == 0, run.stderr
+
+
+def test_train_policy_command(run_cli, tmp_path):
+    code, _, err = run_cli("search", "--train-policy", tmp_path, "--trials", "2")
+    assert code == 2 and "is a directory" in err and "Traceback" not in err
+    code, _, err = run_cli("search", "--train-policy", tmp_path / "p.json", "--trials", "0")
+    assert code == 2 and "--trials must be >= 1" in err

@@ -296,6 +296,8 @@ def _train_policy(args: argparse.Namespace) -> int:
 
     if args.trials < 1:
         raise SmartcupError("--trials must be >= 1")
+    if Path(args.train_policy).is_dir():
+        raise SmartcupError(f"{args.train_policy}: is a directory; give a file name to write")
     cfg = TrainConfig(seed=args.seed, trials=args.trials)  # rollouts per DAgger iteration
     pol = train_policy(cfg, log=lambda s: print(s, file=sys.stderr, flush=True))
     save_policy(pol, args.train_policy)
