@@ -262,3 +262,9 @@ def test_train_policy_command(run_cli, tmp_path):
     assert code == 2 and "is a directory" in err and "Traceback" not in err
     code, _, err = run_cli("search", "--train-policy", tmp_path / "p.json", "--trials", "0")
     assert code == 2 and "--trials must be >= 1" in err
+    out = tmp_path / "p.json"
+    code, stdout, _ = run_cli("search", "--train-policy", out, "--trials", "2", "--seed", "1")
+    assert code == 0 and f"wrote {out}" in stdout
+    pol = load_policy(out)
+    assert pol.training["trials_per_iteration"] == 2 and pol.net.seed == 1
+    assert pol.training["train_seeds"] == list(range(1100, 1112))
