@@ -97,12 +97,13 @@ def test_commands_select_from_the_registry():
     assert SEARCH == {"eq1": ("float", "eq1"), "mlp": ("float", "mlp"),
                       "eq1_int": ("int", "eq1"), "mlp_int": ("int", "mlp"),
                       "device": ("device", "mlp"), "device_eq1": ("device", "eq1"),
-                      "lab": ("lab", "eq1")}
-    # every search method but the lab's rule (no predictor: its own direction rule) is a
-    # registered predictor's output
+                      "lab": ("lab", "eq1"), "policy": ("policy", "mlp"),
+                      "policy_int": ("policy_int", "mlp")}
+    # every search method but the lab's rule and the search policy (no predictor: their
+    # own direction rule) is a registered predictor's output
     from smartcup.predictors import names
 
-    assert {p for p, _ in SEARCH.values()} - {"lab"} <= set(names())
+    assert {p for p, _ in SEARCH.values()} - {"lab", "policy", "policy_int"} <= set(names())
 
 
 def _one_error_line(err: str) -> str:

@@ -152,9 +152,9 @@ def test_c_policy_equals_the_integer_reference(tiny_policy):
     host C core: angle, trace and flags equal the Python integer reference bit for bit on
     random histories (features within and beyond the input stage's range), and the
     header's self-test passes."""
+    from smartcup.codegen.render_policy import policy_header
     from smartcup.fixedpoint import reference as ref
     from smartcup.hil.ccore import load_core
-    from smartcup.search.policy import policy_header
 
     pol, _ = tiny_policy
     im = int_policy(pol)
@@ -226,7 +226,8 @@ def test_policy_in_continuous_timing(run_cli, tiny_policy, tmp_path):
 
 
 def test_the_committed_policy(run_cli):
-    from smartcup.search.policy import default_policy_path, policy_header
+    from smartcup.codegen.render_policy import policy_header
+    from smartcup.search.policy import default_policy_path
 
     pol = load_policy(default_policy_path())
     assert list(pol.net.hidden) == [32, 32]
@@ -244,8 +245,8 @@ def test_the_committed_policy(run_cli):
 def test_c_policy_under_the_sanitizers(tiny_policy, tmp_path):
     """The standalone vector program over the policy header under
     -fsanitize=undefined,address: every vector, the self-test and the model info match."""
+    from smartcup.codegen.render_policy import policy_header
     from smartcup.hil.ccore import find_compiler, run_vectors_sanitized
-    from smartcup.search.policy import policy_header
 
     pol, _ = tiny_policy
     rng = np.random.default_rng(5)
