@@ -603,7 +603,7 @@ def test_avr_mlp_equals_python() -> None:
 @pytest.mark.cross
 @pytest.mark.emu
 def test_avr_eq1_deadband_equals_python() -> None:
-    """sc_eq1_predict on the ATmega328P (dead-band compare in byte arithmetic) with
+    """sc_eq1_predict on the ATmega328P (the dead-band compare of sc_eq1_avr.S) with
     dead-bands at, below and above |v|, against the Python reference."""
     avr = _avr_bench()
     from smartcup.fixedpoint.reference import eq1_predict, eq1_vector
@@ -623,9 +623,10 @@ def test_avr_eq1_deadband_equals_python() -> None:
                        "sc_eq1_predict(buf, (uint32_t)buf[4])", "int32_t", "uint16_t")
     vec32 = vec.copy()
     vec32[:, 4] = vec[:, 4].astype(np.uint32).astype(np.int32)  # the bits, as int32
-    res = avr.measure(build.TARGETS["atmega328p"], "-Os", "t-eq1", ours.core_sources(
-        models.random_bench_model(15)), spec, vec32, include_dirs=[core_src_dir()])
-    assert [int(v) for v in res.results] == [int(v) for v in want]
+    for opt in ("-Os", "-O2"):
+        res = avr.measure(build.TARGETS["atmega328p"], opt, "t-eq1", ours.core_sources(
+            models.random_bench_model(15)), spec, vec32, include_dirs=[core_src_dir()])
+        assert [int(v) for v in res.results] == [int(v) for v in want]
     assert 0xFFFF in want.tolist() and (want != 0xFFFF).any()
 
 

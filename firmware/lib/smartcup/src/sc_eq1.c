@@ -3,16 +3,16 @@
 #include "smartcup_model.h"
 #include "sc_cup.h" /* the chamber count, eq. 1's vectors and shifts, the body offset */
 #include "smartcup.h"
+#include "sc_kernels.h" /* sc_deadband_avr */
 
-/* The dead-band compare vx^2 + vy^2 < db^2 without 64-bit arithmetic: on AVR the
- * uint64 products and compare link __muldi3/__umulsidi3/__adddi3/__cmpdi2 (~600 B
- * with the inline code) and avr-gcc's 32-bit code for it is no smaller; byte loops
- * are. The switch SC_EQ1_DEADBAND_32 (smartcup.h), defined there by default. */
+/* The dead-band compare vx^2 + vy^2 < db^2, exact. On AVR sc_deadband_avr
+ * (sc_eq1_avr.S: three 32 x 32 -> 64 bit squares by shift-and-add and an 8-byte
+ * compare; the uint64 C form links __muldi3/__umulsidi3/__adddi3/__cmpdi2). The switch
+ * SC_EQ1_DEADBAND_32 (smartcup.h) selects a portable C form without 64-bit arithmetic
+ * (byte loops) instead, on any target. */
 #if defined(__AVR__) && !defined(SC_EQ1_DEADBAND_32)
-#define SC_EQ1_DEADBAND_32
-#endif
-
-#if defined(SC_EQ1_DEADBAND_32)
+#define inside_deadband(vx, vy, db) sc_deadband_avr((vx), (vy), (db))
+#elif defined(SC_EQ1_DEADBAND_32)
 /* acc += x^2, acc a little-endian base-256 number of 8 digits: the 16 byte products
  * x_i x_j (each <= 255^2 < 2^16) are added at digit i + j with the carry propagated
  * until nothing is left to add: exact schoolbook multiplication. The callers' sums

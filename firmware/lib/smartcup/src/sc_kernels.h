@@ -202,6 +202,8 @@ void sc_dense_avr_small(const int8_t *w, const int32_t *b, const int16_t *in, ui
                         uint16_t n_out, int32_t *acc);
 void sc_requant_avr(const int32_t *acc, const int32_t *m, const uint8_t *s, uint16_t n,
                     int16_t *out);
+/* sc_deadband_avr (sc_eq1_avr.S): 1 if vx^2 + vy^2 < db^2 exactly, else 0. */
+uint8_t sc_deadband_avr(int32_t vx, int32_t vy, uint32_t db);
 #endif
 
 /* Exact r = floor(num * 2^16 / den) for 0 <= num < den (the atan2 ratio), used by
