@@ -610,8 +610,11 @@ def test_avr_eq1_deadband_equals_python() -> None:
 
     rng = np.random.default_rng(RNG_SEED + 7)
     g = rng.integers(-(2**25), 2**25, (60, 4))
-    g[:4] = [[-(2**31), 2**31 - 1, -(2**31), 2**31 - 1], [0, 3, 4, 0], [0, 0, 0, 0],
-             [-17236893, 17236893, 17236893, -17236893]]
+    # the clamp at, just inside and just past +-SC_P_MAX_CPA (17236893), the extremes
+    g[:6] = [[-(2**31), 2**31 - 1, -(2**31), 2**31 - 1], [0, 3, 4, 0], [0, 0, 0, 0],
+             [-17236893, 17236893, 17236893, -17236893],
+             [17236894, -17236894, 17236892, -17236892],
+             [-17236892, 17236894, -17236894, 17236892]]
     vx, vy = eq1_vector(g)
     mag = np.floor(np.sqrt((vx * vx + vy * vy).astype(np.float64))).astype(np.int64)
     rows = [[*r, int(np.clip(m + d, 0, 2**32 - 1))] for r, m in zip(g, mag, strict=True)

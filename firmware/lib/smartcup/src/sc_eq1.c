@@ -84,18 +84,30 @@ uint16_t sc_eq1_predict(const int32_t *gauge_cpa, uint32_t deadband_cpa)
 {
     int32_t vx, vy;
 #if defined(__AVR__)
-    /* One copy of the clamp, not four inlined ones (~56 B each on AVR); vx, vy as
-     * u + w and u - w with u = g2 - g4, w = g3 - g1 (chambers 1..4 = g[0..3]): the
-     * same values as below. (Elsewhere the unrolled form is faster and no larger.) */
-    int32_t g[4];
+    /* One copy of the clamp, not four inlined ones (~56 B each on AVR), and no array:
+     * each clamped g_i added to or subtracted from vx and vy as it comes (chambers 1..4
+     * = g[0..3]): the same sums as below, |v| < 2^27 at every step. */
     uint8_t i;
+    vx = 0;
+    vy = 0;
     for (i = 0; i < 4u; i++) {
-        g[i] = sc_clamp_gauge(gauge_cpa[i]);
+        int32_t t = sc_clamp_gauge(gauge_cpa[i]);
+        if (i == 0u || i == 3u) {
+            vx -= t;
+        } else {
+            vx += t;
+        }
+        if (i < 2u) {
+            vy += t;
+        } else {
+            vy -= t;
+        }
     }
-    vx = g[1] - g[3];
-    vy = g[2] - g[0];
-    vx += vy;
-    vy = vx - 2 * vy;
+    /* no deadband_cpa > 0 test: for 0, vx^2 + vy^2 < 0 is false */
+    if (inside_deadband(vx, vy, deadband_cpa)) {
+        return (uint16_t)SC_NO_ANGLE;
+    }
+    return sc_atan2_cdeg(vy, vx);
 #else
     int32_t g1 = sc_clamp_gauge(gauge_cpa[0]);
     int32_t g2 = sc_clamp_gauge(gauge_cpa[1]);
