@@ -636,7 +636,8 @@ def test_avr_eq1_deadband_equals_python() -> None:
 @pytest.mark.cross
 @pytest.mark.emu
 def test_avr_atan2_equals_python() -> None:
-    """sc_atan2_cdeg on the ATmega328P (16-bit interpolation and scaling steps)."""
+    """sc_atan2_cdeg on the ATmega328P (sc_atan2_avr.S) at the axes, the octant borders,
+    the extremes, the table's ends and the interpolation's ties and zero terms."""
     avr = _avr_bench()
     from smartcup.fixedpoint.atan2 import atan2_cdeg
 
@@ -646,7 +647,14 @@ def test_avr_atan2_equals_python() -> None:
     # r = 65536 (the table's end), r just below it, the axes, every octant boundary
     edges = [(-(2**31), -(2**31)), (2**31 - 1, -(2**31)), (1, 2**31 - 1), (65535, 65536),
              (-(2**31), 3), (0, 0), (0, -5), (7, 7), (-65536, 65535), (1, -1), (5, 0),
-             (-5, 0), (0, 9), (-7, -7), (7, -7), (-7, 7), (1023, 1024), (-1024, 1023)]
+             (-5, 0), (0, 9), (-7, -7), (7, -7), (-7, 7), (1023, 1024), (-1024, 1023),
+             (2**31 - 1, 2**31 - 1), (-(2**31), 0), (0, -(2**31)), (-(2**31), 2**31 - 1),
+             (1, 0), (-1, 0), (0, 1), (0, -1), (-1, -(2**31)), (2**31 - 1, 1)]
+    # f = 0 (r a multiple of 1024: no interpolation term) in every quadrant, both sides
+    # of the diagonal
+    for i in range(0, 64, 7):
+        for sy, sx in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+            edges += [(sy * i * 1024, sx * 65536), (sy * 65536, sx * i * 1024)]
     # interpolation ties: (t1 - t0) f = 512 modulo 1024 (num = r, den = 2^16 gives r)
     table = [round(math.degrees(math.atan(k / 64)) * 1024) for k in range(65)]
     for i in range(64):
