@@ -305,12 +305,7 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t *gauge_cpa, sc_dense_fn dense,
 
 uint16_t sc_mlp_predict(const int32_t *gauge_cpa)
 {
-#if defined(__AVR__) && defined(__OPTIMIZE_SIZE__)
-    /* AVR -Os: flash first, one MLP body (the flags entry's) serves both entries */
-    return sc_mlp_predict_flags(gauge_cpa, NULL);
-#else
     return mlp_run(gauge_cpa, SC_DENSE_KERNEL, SC_REQUANT_KERNEL, SC_LAYER_KERNEL, NULL, NULL);
-#endif
 }
 
 uint16_t sc_mlp_predict_flags(const int32_t *gauge_cpa, uint8_t *flags)
