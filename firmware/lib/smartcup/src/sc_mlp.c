@@ -211,7 +211,15 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t *gauge_cpa, sc_dense_fn dense,
     uint8_t cur = 0;
     uint8_t l;
     uint16_t i;
+#if defined(__AVR__)
+    /* the requantisation tables' offset is boff: only the last layer is not hidden, so
+     * at every hidden layer both offsets are the sum of the earlier layers' n_out (one
+     * register pair fewer live across the kernel calls on AVR) */
+    size_t woff = 0, boff = 0;
+#define qoff boff
+#else
     size_t woff = 0, boff = 0, qoff = 0;
+#endif
 #if SC_MLP_DSP_BLOCKS
     size_t doff = 0; /* the layer's first word in sc_model_dsp_blocks */
 #endif
@@ -286,12 +294,17 @@ SC_MLP_INLINE uint16_t mlp_run(const int32_t *gauge_cpa, sc_dense_fn dense,
             if (flags != NULL) {
                 *flags |= envelope_bits(act[cur], n_out, 0, 0u, SC_ACT_MAX, SC_MLP_OOE_ACT);
             }
+#if !defined(__AVR__)
             qoff += n_out;
+#endif
         }
         woff += (size_t)n_in * n_out;
         boff += n_out;
     }
 
+#if defined(__AVR__)
+#undef qoff
+#endif
     /* 4. head sincos: the angle of (acc[0], acc[1]), the body offset added */
     SC_BENCH_MARK(0x50);
     angle = SC_BODY_OFFSET(sc_atan2_cdeg(acc[1], acc[0]));
