@@ -210,3 +210,6 @@
 	.size sc_atan2_cdeg, . - sc_atan2_cdeg
 
 #endif /* __AVR__ */
+#if defined(__ELF__) && defined(__linux__)
+	.section .note.GNU-stack, "", %progbits /* a host build: no executable stack */
+#endif

@@ -98,3 +98,6 @@
 	.size sc_deadband_avr, . - sc_deadband_avr
 
 #endif /* __AVR__ */
+#if defined(__ELF__) && defined(__linux__)
+	.section .note.GNU-stack, "", %progbits /* a host build: no executable stack */
+#endif
