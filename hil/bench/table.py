@@ -262,9 +262,12 @@ layers in `sc_dense_avr.S` while every layer has at most 32 inputs, a layer of
 non-negative inputs (the hidden layers) over the list of its nonzero inputs with its rows
 in pairs (19 cycles per multiply-accumulate: MUL of w + 128 by each activation byte), a
 layer with a negative input (the input layer) every row over every input with MULSU/MULS
-(23 cycles per multiply-accumulate); the requantisation in `sc_requant_avr.S`; at `-Os`
-`sc_mlp_predict` skips the out-of-envelope checks (`sc_mlp_predict_flags` without flags).
-Where the cycles go, per stage and layer: `python benchmarks/bench_avr_profile.py`.
+(23 cycles per multiply-accumulate); the requantisation in `sc_requant_avr.S`;
+`sc_mlp_predict` without the out-of-envelope checks (its own body; `sc_mlp_predict_flags`
+has them); the atan2 in `sc_atan2_avr.S` (restoring division by 16 shift-subtract
+steps, the interpolation and the centidegree scaling by MUL) and eq. 1's dead-band
+compare in `sc_eq1_avr.S` (three 32 x 32 -> 64-bit squares by shift-and-add, one 8-byte
+compare). Where the cycles go, per stage and layer: `python benchmarks/bench_avr_profile.py`.
 
 **Xtensa instructions** (qemu-system-xtensa `-M sim`; a proxy of the cup board's ESP32-S3,
 an Xtensa LX7, never its cycles): `xtensa-lx106` = our core built by GCC 12 for the LX106
