@@ -19,7 +19,8 @@
  *   anything else (hosts, ARM       sc_dense_ref + sc_requant_ref (sc_dense_ref.c; the
  *   without DSP or ARMv6-M, ...)    fastest on hosts)
  * atan2's division: UDIV on ARMv7E-M (SC_DIV_Q16 = sc_div_q16_udiv, below), the 16-step
- * restoring loop elsewhere.
+ * restoring loop elsewhere (on AVR in sc_atan2_avr.S, the whole atan2 in assembler; and
+ * eq. 1's dead-band compare there in sc_eq1_avr.S, sc_deadband_avr).
  *
  * Every kernel equals the plain reference kernels bit for bit
  * (tests/bench/test_bench_kernels.py).

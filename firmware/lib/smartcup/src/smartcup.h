@@ -46,8 +46,9 @@
  *                            sc_requant_ref elsewhere.
  *   SC_DIV_Q16(num, den)     a function-like macro giving exactly
  *                            floor(num * 2^16 / den) for 0 <= num < den, used by
- *                            sc_atan2_cdeg. Default: sc_div_q16_udiv (UDIV, sc_kernels.h)
- *                            on ARMv7E-M, else undefined (a 16-step restoring division).
+ *                            sc_atan2_cdeg in C (not on AVR: sc_atan2_avr.S). Default:
+ *                            sc_div_q16_udiv (UDIV, sc_kernels.h) on ARMv7E-M, else
+ *                            undefined (a 16-step restoring division).
  *   SC_EQ1_DEADBAND_32       eq. 1's dead-band compare vx^2 + vy^2 < db^2 in portable
  *                            byte loops (sc_eq1.c) instead of uint64 products (or, on
  *                            AVR, sc_deadband_avr in sc_eq1_avr.S); same results.
