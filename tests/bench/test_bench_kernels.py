@@ -611,10 +611,13 @@ def test_avr_eq1_deadband_equals_python() -> None:
     rng = np.random.default_rng(RNG_SEED + 7)
     g = rng.integers(-(2**25), 2**25, (60, 4))
     # the clamp at, just inside and just past +-SC_P_MAX_CPA (17236893), the extremes
-    g[:6] = [[-(2**31), 2**31 - 1, -(2**31), 2**31 - 1], [0, 3, 4, 0], [0, 0, 0, 0],
+    g[:10] = [[-(2**31), 2**31 - 1, -(2**31), 2**31 - 1], [0, 3, 4, 0], [0, 0, 0, 0],
              [-17236893, 17236893, 17236893, -17236893],
              [17236894, -17236894, 17236892, -17236892],
-             [-17236892, 17236894, -17236894, 17236892]]
+             [-17236892, 17236894, -17236894, 17236892],
+             # |vx|, |vy| multiples of 2^24 (every borrow of the negation), -vx = -vy
+             [0, 0, 2**23, 2**23], [2**23, 0, 0, 2**23], [2**24, 0, 2**24, 2**24],
+             [2**24, -(2**24), 0, 0]]
     vx, vy = eq1_vector(g)
     mag = np.floor(np.sqrt((vx * vx + vy * vy).astype(np.float64))).astype(np.int64)
     rows = [[*r, int(np.clip(m + d, 0, 2**32 - 1))] for r, m in zip(g, mag, strict=True)
@@ -631,6 +634,35 @@ def test_avr_eq1_deadband_equals_python() -> None:
             models.random_bench_model(15)), spec, vec32, include_dirs=[core_src_dir()])
         assert [int(v) for v in res.results] == [int(v) for v in want]
     assert 0xFFFF in want.tolist() and (want != 0xFFFF).any()
+
+
+@pytest.mark.cross
+@pytest.mark.emu
+def test_avr_deadband_compare_exact() -> None:
+    """sc_deadband_avr (sc_eq1_avr.S) over the whole int32 / uint32 range (format-2
+    models reach |v| < 2^31, beyond the paper path's 2^27): vx^2 + vy^2 < db^2 exactly,
+    with db at floor(|v|) - 1 .. + 2, 0 and the extremes."""
+    avr = _avr_bench()
+    rng = np.random.default_rng(RNG_SEED + 9)
+    v = np.concatenate([rng.integers(-(2**31), 2**31, (40, 2)),
+                        rng.integers(-(2**16), 2**16, (10, 2)),
+                        [[-(2**31), -(2**31)], [-(2**31), 0], [0, 2**31 - 1],
+                         [2**31 - 1, -(2**31)], [-(2**24), 2**24], [0, 0]]])
+    rows = []
+    for vx, vy in v.tolist():
+        mag = math.isqrt(vx * vx + vy * vy)
+        rows += [[vx, vy, min(max(mag + d, 0), 2**32 - 1)] for d in (-1, 0, 1, 2)]
+    rows += [[-(2**31), -(2**31), 2**32 - 1], [5, 5, 0], [0, 0, 0], [0, 0, 1]]
+    want = [int(vx * vx + vy * vy < db * db) for vx, vy, db in rows]
+    vec = np.array(rows, dtype=np.int64)
+    vec[:, 2] = vec[:, 2].astype(np.uint32).astype(np.int32)  # the bits, as int32
+    spec = avr.AvrCall("uint8_t sc_deadband_avr(int32_t vx, int32_t vy, uint32_t db)",
+                       "(uint16_t)sc_deadband_avr(buf[0], buf[1], (uint32_t)buf[2])",
+                       "int32_t", "uint16_t")
+    res = avr.measure(build.TARGETS["atmega328p"], "-Os", "t-deadband", ours.core_sources(
+        models.random_bench_model(15)), spec, vec, include_dirs=[core_src_dir()])
+    assert [int(r) for r in res.results] == want
+    assert 0 < sum(want) < len(want)
 
 
 @pytest.mark.cross
