@@ -56,6 +56,10 @@
  *   SC_TEST_FLIP_ROUNDING    test only: the one rounding rule (sc_internal.h) rounds
  *                            half down, a deliberately wrong core that verification
  *                            must catch. Default: undefined.
+ *   SC_BENCH_MARK(id)        profiling only: a statement-like macro run between the
+ *                            MLP's stages (sc_mlp.c lists the ids), defined by
+ *                            benchmarks/bench_avr_profile.py. Default: undefined (no
+ *                            code).
  *
  * Not switches (derived from the target, defined once each): SC_ACT_INTERLEAVED and
  * SC_ACT_POS, the activation layout (sc_kernels.h); SC_AVR_MODEL_DIMS_SMALL
