@@ -22,13 +22,14 @@
  *     so 0 counts as >= 0) a = -a; then + 184320 for x < 0, + 368640 for x >= 0 > y.
  *     big = a for x, y >= 0, 368640 - a, 184320 - a, 184320 + a: 0 <= big <= 368640.
  *  6. c = (big * 100 + 512) >> 10 = (big * 25 + 128) >> 8 (numerator and denominator
- *     divided by 4; big * 25 <= 9216000 < 2^24: three bytes from three MULs by 25,
- *     c = their bytes 1..2 after + 128), then c - 36000 when c >= 36000.
+ *     divided by 4; big * 25 <= 9216000 < 2^24: three bytes from three MULs by 25;
+ *     c = bytes 1..2, plus 1 when byte 0 >= 128, the carry of + 128), then c - 36000
+ *     when c >= 36000.
  *
  * Registers: flags in r31 during steps 1-2, then r18: bit 0 swap, bit 1 y < 0, bit 2
  * x < 0, bit 3 the signs differ (y < 0 sets bits 1 and 3, then x < 0 adds 12: bit 2
  * set and bit 3 toggled); num = rem in r22..r25, den in r18..r21, r in r26:r27, the
- * step count in r30; Z reads T.
+ * step count in r30; Z reads T; a (then big) in r22, r23, r26.
  */
 
 #if defined(__AVR__)
@@ -120,85 +121,80 @@
 	lsl r30	/* Z = T + 2 i */
 	subi r30, lo8(-(sc_atan_table))
 	sbci r31, hi8(-(sc_atan_table))
-	lpm r24, Z+	/* a = T[i] */
-	lpm r25, Z+
+	lpm r22, Z+	/* a = T[i] */
+	lpm r23, Z+
 	cp r26, r1
 	cpc r27, r1
 	breq 7f	/* f = 0 */
 	lpm r20, Z+	/* d = T[i+1] - T[i] */
 	lpm r21, Z
-	sub r20, r24
-	sbc r21, r25
-	mul r20, r26	/* d * f in r19:r23:r22 */
-	movw r22, r0
+	sub r20, r22
+	sbc r21, r23
+	mul r20, r26	/* d * f in r19:r25:r24 */
+	movw r24, r0
 	clr r19
 	mul r20, r27
-	add r23, r0
+	add r25, r0
 	adc r19, r1
 	mul r21, r26
-	add r23, r0
+	add r25, r0
 	adc r19, r1
 	mul r21, r27
 	add r19, r0
 	clr r1
-	ldi r20, 2	/* + 512 */
-	add r23, r20
-	adc r19, r1
+	subi r25, 0xfe	/* + 512: bytes 1..2 + 2 */
+	sbci r19, 0xff
 	lsr r19	/* >> 10: bytes 1..2 >> 2 */
-	ror r23
+	ror r25
 	lsr r19
-	ror r23
-	add r24, r23
-	adc r25, r19
+	ror r25
+	add r22, r25
+	adc r23, r19
 7:
-	clr r26	/* a in r26:r25:r24 */
+	clr r26	/* a in r26:r23:r22 */
 	sbrs r18, 0
 	rjmp 8f
 	ldi r20, lo8(92160)	/* a = 92160 - a */
 	ldi r21, hi8(92160)
-	ldi r22, hh8(92160)
-	sub r20, r24
-	sbc r21, r25
-	sbc r22, r26
-	movw r24, r20
-	mov r26, r22
+	ldi r24, hh8(92160)
+	sub r20, r22
+	sbc r21, r23
+	sbc r24, r26
+	movw r22, r20
+	mov r26, r24
 8:
 	sbrs r18, 3
 	rjmp 9f
 	com r26	/* signs differ: a = -a */
-	com r25
-	neg r24
-	sbci r25, 0xff
+	com r23
+	neg r22
+	sbci r23, 0xff
 	sbci r26, 0xff
 9:
 	sbrc r18, 2
 	rjmp 10f
 	sbrs r18, 1
 	rjmp 11f
-	subi r24, lo8(-368640)	/* x >= 0 > y */
-	sbci r25, hi8(-368640)
+	subi r22, lo8(-368640)	/* x >= 0 > y */
+	sbci r23, hi8(-368640)
 	sbci r26, hh8(-368640)
 	rjmp 11f
 10:
-	subi r24, lo8(-184320)	/* x < 0 */
-	sbci r25, hi8(-184320)
+	subi r22, lo8(-184320)	/* x < 0 */
+	sbci r23, hi8(-184320)
 	sbci r26, hh8(-184320)
 11:
-	ldi r20, 25	/* big * 25 in r19:r23:r22 */
-	mul r24, r20
-	movw r22, r0
-	mul r26, r20
-	mov r19, r0
-	mul r25, r20
-	add r23, r0
-	adc r19, r1
-	clr r1
-	ldi r20, 128	/* + 128 */
-	add r22, r20
-	adc r23, r1
-	adc r19, r1
-	mov r24, r23	/* c = bytes 1..2 */
-	mov r25, r19
+	ldi r20, 25	/* c = (big * 25 + 128) >> 8 in r25:r24 */
+	mul r23, r20	/* big byte 1 * 25: bytes 1..2 */
+	movw r24, r0
+	mul r26, r20	/* byte 2 * 25: byte 2 */
+	add r25, r0
+	mul r22, r20	/* byte 0 * 25: bytes 0..1 */
+	add r24, r1
+	clr r1	/* EOR leaves C */
+	adc r25, r1
+	sbrc r0, 7	/* + 128 carries into byte 1 iff byte 0 >= 128 */
+	adiw r24, 1
 	cpi r24, lo8(36000)
 	ldi r20, hi8(36000)
 	cpc r25, r20
