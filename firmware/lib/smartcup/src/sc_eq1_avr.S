@@ -12,6 +12,9 @@
  * schoolbook sum of x << i over the set bits i, low bits first). S = |vx|^2 + |vy|^2
  * < 2 * 2^62 = 2^63 fits 8 bytes without overflow; db^2 < 2^64 does too. The compare
  * S < db^2 is one 8-byte subtract chain (CP/CPC): its final carry is the result.
+ * Pre-check, exact: |vy| >= db or |vx| >= db gives vx^2 + vy^2 >= db^2, not inside
+ * (returned before any square; so db = 0 is never inside), the square routine's entry
+ * for |vx|, |vy| compares each magnitude with db and reports it in T.
  *
  * Registers: S = r2..r9, vx kept in r10..r13 while |vy|^2 is formed; the square
  * routine takes x in r18..r21, returns x * x in r18..r25 (r18 the lowest byte), uses
@@ -26,6 +29,7 @@
 	movw r10, r22	/* vx kept */
 	movw r12, r24
 	rcall 10f	/* |vy|^2 */
+	brts 20f	/* |vy| >= db: not inside */
 	movw r2, r18	/* S = |vy|^2 */
 	movw r4, r20
 	movw r6, r22
@@ -33,6 +37,7 @@
 	movw r18, r10	/* |vx|^2 */
 	movw r20, r12
 	rcall 10f
+	brts 20f	/* |vx| >= db: not inside */
 	add r2, r18	/* S += |vx|^2 (< 2^63: no carry out) */
 	adc r3, r19
 	adc r4, r20
@@ -52,14 +57,17 @@
 	cpc r7, r23
 	cpc r8, r24
 	cpc r9, r25
+20:	/* from a pre-check: C = 0 */
 	clr r24	/* EOR leaves C */
 	rol r24
 	sc_avr_pop r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13
 	ret
 
-10:	/* x = |r18..r21| (two's complement negation; 0x80000000 stays, = 2^31 unsigned) */
+10:	/* x = |r18..r21| (two's complement negation; 0x80000000 stays, = 2^31 unsigned);
+	 * x >= db: T = 1 and C = 0, no square; else T = 0 and x * x */
+	clt
 	sbrs r21, 7
-	rjmp 11f
+	rjmp 14f
 	com r21
 	com r20
 	com r19
@@ -67,6 +75,14 @@
 	sbci r19, 0xff
 	sbci r20, 0xff
 	sbci r21, 0xff
+14:
+	cp r18, r14
+	cpc r19, r15
+	cpc r20, r16
+	cpc r21, r17
+	brcs 11f
+	set
+	ret
 11:	/* r18..r25 = x * x, x = r18..r21 */
 	movw r26, r18	/* x */
 	movw r30, r20
