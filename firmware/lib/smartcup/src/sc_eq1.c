@@ -6,8 +6,9 @@
 #include "sc_kernels.h" /* sc_deadband_avr */
 
 /* The dead-band compare vx^2 + vy^2 < db^2, exact. On AVR sc_deadband_avr
- * (sc_eq1_avr.S: three 32 x 32 -> 64 bit squares by shift-and-add and an 8-byte
- * compare; the uint64 C form links __muldi3/__umulsidi3/__adddi3/__cmpdi2). The switch
+ * (sc_eq1_avr.S: max(|vx|, |vy|) >= db is outside, else three 32 x 32 -> 64 bit
+ * squares by shift-and-add and an 8-byte compare; the uint64 C form links
+ * __muldi3/__umulsidi3/__adddi3/__cmpdi2). The switch
  * SC_EQ1_DEADBAND_32 (smartcup.h) selects a portable C form without 64-bit arithmetic
  * (byte loops) instead, on any target. */
 #if defined(__AVR__) && !defined(SC_EQ1_DEADBAND_32)
