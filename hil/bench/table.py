@@ -267,7 +267,8 @@ layer with a negative input (the input layer) every row over every input with MU
 has them); the atan2 in `sc_atan2_avr.S` (restoring division by 16 shift-subtract
 steps, the interpolation and the centidegree scaling by MUL) and eq. 1's dead-band
 compare in `sc_eq1_avr.S` (max(|vx|, |vy|) >= dead-band is outside, else three
-32 x 32 -> 64-bit squares by shift-and-add and one 8-byte compare). Where the cycles go, per stage and layer: `python benchmarks/bench_avr_profile.py`.
+32 x 32 -> 64-bit squares by shift-and-add and one 8-byte compare). Where the cycles
+go, per stage and layer: `python benchmarks/bench_avr_profile.py`.
 
 **Xtensa instructions** (qemu-system-xtensa `-M sim`; a proxy of the cup board's ESP32-S3,
 an Xtensa LX7, never its cycles): `xtensa-lx106` = our core built by GCC 12 for the LX106
