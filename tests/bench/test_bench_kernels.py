@@ -603,15 +603,21 @@ def test_avr_mlp_equals_python() -> None:
 @pytest.mark.cross
 @pytest.mark.emu
 def test_avr_eq1_deadband_equals_python() -> None:
-    """sc_eq1_predict on the ATmega328P (dead-band compare in byte arithmetic) with
+    """sc_eq1_predict on the ATmega328P (the dead-band compare of sc_eq1_avr.S) with
     dead-bands at, below and above |v|, against the Python reference."""
     avr = _avr_bench()
     from smartcup.fixedpoint.reference import eq1_predict, eq1_vector
 
     rng = np.random.default_rng(RNG_SEED + 7)
     g = rng.integers(-(2**25), 2**25, (60, 4))
-    g[:4] = [[-(2**31), 2**31 - 1, -(2**31), 2**31 - 1], [0, 3, 4, 0], [0, 0, 0, 0],
-             [-17236893, 17236893, 17236893, -17236893]]
+    # the clamp at, just inside and just past +-SC_P_MAX_CPA (17236893), the extremes
+    g[:10] = [[-(2**31), 2**31 - 1, -(2**31), 2**31 - 1], [0, 3, 4, 0], [0, 0, 0, 0],
+             [-17236893, 17236893, 17236893, -17236893],
+             [17236894, -17236894, 17236892, -17236892],
+             [-17236892, 17236894, -17236894, 17236892],
+             # |vx|, |vy| multiples of 2^24 (every borrow of the negation), -vx = -vy
+             [0, 0, 2**23, 2**23], [2**23, 0, 0, 2**23], [2**24, 0, 2**24, 2**24],
+             [2**24, -(2**24), 0, 0]]
     vx, vy = eq1_vector(g)
     mag = np.floor(np.sqrt((vx * vx + vy * vy).astype(np.float64))).astype(np.int64)
     rows = [[*r, int(np.clip(m + d, 0, 2**32 - 1))] for r, m in zip(g, mag, strict=True)
@@ -623,16 +629,47 @@ def test_avr_eq1_deadband_equals_python() -> None:
                        "sc_eq1_predict(buf, (uint32_t)buf[4])", "int32_t", "uint16_t")
     vec32 = vec.copy()
     vec32[:, 4] = vec[:, 4].astype(np.uint32).astype(np.int32)  # the bits, as int32
-    res = avr.measure(build.TARGETS["atmega328p"], "-Os", "t-eq1", ours.core_sources(
-        models.random_bench_model(15)), spec, vec32, include_dirs=[core_src_dir()])
-    assert [int(v) for v in res.results] == [int(v) for v in want]
+    for opt in ("-Os", "-O2"):
+        res = avr.measure(build.TARGETS["atmega328p"], opt, "t-eq1", ours.core_sources(
+            models.random_bench_model(15)), spec, vec32, include_dirs=[core_src_dir()])
+        assert [int(v) for v in res.results] == [int(v) for v in want]
     assert 0xFFFF in want.tolist() and (want != 0xFFFF).any()
 
 
 @pytest.mark.cross
 @pytest.mark.emu
+def test_avr_deadband_compare_exact() -> None:
+    """sc_deadband_avr (sc_eq1_avr.S) over the whole int32 / uint32 range (format-2
+    models reach |v| < 2^31, beyond the paper path's 2^27): vx^2 + vy^2 < db^2 exactly,
+    with db at floor(|v|) - 1 .. + 2, 0 and the extremes."""
+    avr = _avr_bench()
+    rng = np.random.default_rng(RNG_SEED + 9)
+    v = np.concatenate([rng.integers(-(2**31), 2**31, (40, 2)),
+                        rng.integers(-(2**16), 2**16, (10, 2)),
+                        [[-(2**31), -(2**31)], [-(2**31), 0], [0, 2**31 - 1],
+                         [2**31 - 1, -(2**31)], [-(2**24), 2**24], [0, 0]]])
+    rows = []
+    for vx, vy in v.tolist():
+        mag = math.isqrt(vx * vx + vy * vy)
+        rows += [[vx, vy, min(max(mag + d, 0), 2**32 - 1)] for d in (-1, 0, 1, 2)]
+    rows += [[-(2**31), -(2**31), 2**32 - 1], [5, 5, 0], [0, 0, 0], [0, 0, 1]]
+    want = [int(vx * vx + vy * vy < db * db) for vx, vy, db in rows]
+    vec = np.array(rows, dtype=np.int64)
+    vec[:, 2] = vec[:, 2].astype(np.uint32).astype(np.int32)  # the bits, as int32
+    spec = avr.AvrCall("uint8_t sc_deadband_avr(int32_t vx, int32_t vy, uint32_t db)",
+                       "(uint16_t)sc_deadband_avr(buf[0], buf[1], (uint32_t)buf[2])",
+                       "int32_t", "uint16_t")
+    res = avr.measure(build.TARGETS["atmega328p"], "-Os", "t-deadband", ours.core_sources(
+        models.random_bench_model(15)), spec, vec, include_dirs=[core_src_dir()])
+    assert [int(r) for r in res.results] == want
+    assert 0 < sum(want) < len(want)
+
+
+@pytest.mark.cross
+@pytest.mark.emu
 def test_avr_atan2_equals_python() -> None:
-    """sc_atan2_cdeg on the ATmega328P (16-bit interpolation and scaling steps)."""
+    """sc_atan2_cdeg on the ATmega328P (sc_atan2_avr.S) at the axes, the octant borders,
+    the extremes, the table's ends and the interpolation's ties and zero terms."""
     avr = _avr_bench()
     from smartcup.fixedpoint.atan2 import atan2_cdeg
 
@@ -642,7 +679,14 @@ def test_avr_atan2_equals_python() -> None:
     # r = 65536 (the table's end), r just below it, the axes, every octant boundary
     edges = [(-(2**31), -(2**31)), (2**31 - 1, -(2**31)), (1, 2**31 - 1), (65535, 65536),
              (-(2**31), 3), (0, 0), (0, -5), (7, 7), (-65536, 65535), (1, -1), (5, 0),
-             (-5, 0), (0, 9), (-7, -7), (7, -7), (-7, 7), (1023, 1024), (-1024, 1023)]
+             (-5, 0), (0, 9), (-7, -7), (7, -7), (-7, 7), (1023, 1024), (-1024, 1023),
+             (2**31 - 1, 2**31 - 1), (-(2**31), 0), (0, -(2**31)), (-(2**31), 2**31 - 1),
+             (1, 0), (-1, 0), (0, 1), (0, -1), (-1, -(2**31)), (2**31 - 1, 1)]
+    # f = 0 (r a multiple of 1024: no interpolation term) in every quadrant, both sides
+    # of the diagonal
+    for i in range(0, 64, 7):
+        for sy, sx in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+            edges += [(sy * i * 1024, sx * 65536), (sy * 65536, sx * i * 1024)]
     # interpolation ties: (t1 - t0) f = 512 modulo 1024 (num = r, den = 2^16 gives r)
     table = [round(math.degrees(math.atan(k / 64)) * 1024) for k in range(65)]
     for i in range(64):

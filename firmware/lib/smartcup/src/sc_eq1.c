@@ -3,16 +3,17 @@
 #include "smartcup_model.h"
 #include "sc_cup.h" /* the chamber count, eq. 1's vectors and shifts, the body offset */
 #include "smartcup.h"
+#include "sc_kernels.h" /* sc_deadband_avr */
 
-/* The dead-band compare vx^2 + vy^2 < db^2 without 64-bit arithmetic: on AVR the
- * uint64 products and compare link __muldi3/__umulsidi3/__adddi3/__cmpdi2 (~600 B
- * with the inline code) and avr-gcc's 32-bit code for it is no smaller; byte loops
- * are. The switch SC_EQ1_DEADBAND_32 (smartcup.h), defined there by default. */
+/* The dead-band compare vx^2 + vy^2 < db^2, exact. On AVR sc_deadband_avr
+ * (sc_eq1_avr.S: max(|vx|, |vy|) >= db is outside, else three 32 x 32 -> 64 bit
+ * squares by shift-and-add and an 8-byte compare; the uint64 C form links
+ * __muldi3/__umulsidi3/__adddi3/__cmpdi2). The switch
+ * SC_EQ1_DEADBAND_32 (smartcup.h) selects a portable C form without 64-bit arithmetic
+ * (byte loops) instead, on any target. */
 #if defined(__AVR__) && !defined(SC_EQ1_DEADBAND_32)
-#define SC_EQ1_DEADBAND_32
-#endif
-
-#if defined(SC_EQ1_DEADBAND_32)
+#define inside_deadband(vx, vy, db) sc_deadband_avr((vx), (vy), (db))
+#elif defined(SC_EQ1_DEADBAND_32)
 /* acc += x^2, acc a little-endian base-256 number of 8 digits: the 16 byte products
  * x_i x_j (each <= 255^2 < 2^16) are added at digit i + j with the carry propagated
  * until nothing is left to add: exact schoolbook multiplication. The callers' sums
@@ -84,18 +85,30 @@ uint16_t sc_eq1_predict(const int32_t *gauge_cpa, uint32_t deadband_cpa)
 {
     int32_t vx, vy;
 #if defined(__AVR__)
-    /* One copy of the clamp, not four inlined ones (~56 B each on AVR); vx, vy as
-     * u + w and u - w with u = g2 - g4, w = g3 - g1 (chambers 1..4 = g[0..3]): the
-     * same values as below. (Elsewhere the unrolled form is faster and no larger.) */
-    int32_t g[4];
+    /* One copy of the clamp, not four inlined ones (~56 B each on AVR), and no array:
+     * each clamped g_i added to or subtracted from vx and vy as it comes (chambers 1..4
+     * = g[0..3]): the same sums as below, |v| < 2^27 at every step. */
     uint8_t i;
+    vx = 0;
+    vy = 0;
     for (i = 0; i < 4u; i++) {
-        g[i] = sc_clamp_gauge(gauge_cpa[i]);
+        int32_t t = sc_clamp_gauge(gauge_cpa[i]);
+        if (i == 0u || i == 3u) {
+            vx -= t;
+        } else {
+            vx += t;
+        }
+        if (i < 2u) {
+            vy += t;
+        } else {
+            vy -= t;
+        }
     }
-    vx = g[1] - g[3];
-    vy = g[2] - g[0];
-    vx += vy;
-    vy = vx - 2 * vy;
+    /* no deadband_cpa > 0 test: for 0, vx^2 + vy^2 < 0 is false */
+    if (inside_deadband(vx, vy, deadband_cpa)) {
+        return (uint16_t)SC_NO_ANGLE;
+    }
+    return sc_atan2_cdeg(vy, vx);
 #else
     int32_t g1 = sc_clamp_gauge(gauge_cpa[0]);
     int32_t g2 = sc_clamp_gauge(gauge_cpa[1]);

@@ -19,7 +19,8 @@
  *   anything else (hosts, ARM       sc_dense_ref + sc_requant_ref (sc_dense_ref.c; the
  *   without DSP or ARMv6-M, ...)    fastest on hosts)
  * atan2's division: UDIV on ARMv7E-M (SC_DIV_Q16 = sc_div_q16_udiv, below), the 16-step
- * restoring loop elsewhere.
+ * restoring loop elsewhere (on AVR in sc_atan2_avr.S, the whole atan2 in assembler; and
+ * eq. 1's dead-band compare there in sc_eq1_avr.S, sc_deadband_avr).
  *
  * Every kernel equals the plain reference kernels bit for bit
  * (tests/bench/test_bench_kernels.py).
@@ -202,6 +203,8 @@ void sc_dense_avr_small(const int8_t *w, const int32_t *b, const int16_t *in, ui
                         uint16_t n_out, int32_t *acc);
 void sc_requant_avr(const int32_t *acc, const int32_t *m, const uint8_t *s, uint16_t n,
                     int16_t *out);
+/* sc_deadband_avr (sc_eq1_avr.S): 1 if vx^2 + vy^2 < db^2 exactly, else 0. */
+uint8_t sc_deadband_avr(int32_t vx, int32_t vy, uint32_t db);
 #endif
 
 /* Exact r = floor(num * 2^16 / den) for 0 <= num < den (the atan2 ratio), used by
