@@ -145,6 +145,9 @@ def test_policy_errors(run_cli, tmp_path):
     assert "invalid policy" in err and "Traceback" not in err
     code, _, err = run_cli("search", "--method", "mlp", "--trials", "1", "--policy", bad)
     assert code == 2 and "--policy applies to the methods policy" in err
+    code, _, err = run_cli("search", "--method", "policy_int", "--trials", "1",
+                           "--chambers", "3")
+    assert code == 2 and err.count("\n") == 1 and "reads 4 chambers" in err
 
 
 def test_c_policy_equals_the_integer_reference(tiny_policy):

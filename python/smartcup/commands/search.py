@@ -227,6 +227,11 @@ def run(args: argparse.Namespace) -> int:
 
     if args.policy is not None and not any(m.startswith("policy") for m in methods):
         raise SmartcupError("--policy applies to the methods policy and policy_int only")
+    if n_ch != 4 and any(m.startswith("policy") for m in methods):
+        from smartcup.search.policy import CHAMBERS as POLICY_CHAMBERS
+
+        raise SmartcupError(f"--chambers {n_ch}: the search policy reads {POLICY_CHAMBERS} "
+                            "chambers; the policy methods run on a 4-chamber cup only")
     sources = make_sources(methods, model, model_path=model_path, board=args.board,
                            url=args.port, policy_path=args.policy)
     if continuous is not None:
