@@ -384,13 +384,12 @@ def test_host_parses_info_and_records_of_any_count(n: int) -> None:
             proto.Sample.parse(bytes(length))
 
 
+@pytest.mark.parametrize("fw", [n for n in sorted(CUPS) if n >= 6], indirect=True)
 def test_chambers_5_and_6_failing_show_in_valid_only(dev: tuple[int, proto.Device]) -> None:
     """The status word (u16) has every bit assigned, so chambers 5..8 have no CHk_INVALID
     bit: a 6-chamber image whose chambers 5 and 6 fail reports them by their clear bits
     of `valid`, 0 pressures, the reason bits, `nan` in the text line and the `?` lines."""
     n, d = dev
-    if n < 6:
-        pytest.skip("a cup of at least 6 chambers")
     d.set_fault(4, "nack")
     d.set_fault(5, "integrity")
     d.sample()
