@@ -42,6 +42,7 @@ from smartcup.protocol_spec import BOARD_NAMES as BOARD_NAMES
 from smartcup.protocol_spec import CMD_ERROR as CMD_ERROR
 from smartcup.protocol_spec import CMD_INFO as CMD_INFO
 from smartcup.protocol_spec import CMD_PING as CMD_PING
+from smartcup.protocol_spec import CMD_POLICY_STEP as CMD_POLICY_STEP
 from smartcup.protocol_spec import CMD_PREDICT as CMD_PREDICT
 from smartcup.protocol_spec import CMD_SAMPLE as CMD_SAMPLE
 from smartcup.protocol_spec import CMD_SELFTEST as CMD_SELFTEST
@@ -67,6 +68,7 @@ from smartcup.protocol_spec import ERR_BAD_LENGTH as ERR_BAD_LENGTH
 from smartcup.protocol_spec import ERR_BAD_SYNC as ERR_BAD_SYNC
 from smartcup.protocol_spec import ERR_BAD_VALUE as ERR_BAD_VALUE
 from smartcup.protocol_spec import ERR_BUSY as ERR_BUSY
+from smartcup.protocol_spec import ERR_NO_POLICY as ERR_NO_POLICY
 from smartcup.protocol_spec import ERR_OVERSIZE as ERR_OVERSIZE
 from smartcup.protocol_spec import ERR_SENSOR as ERR_SENSOR
 from smartcup.protocol_spec import ERR_TOO_SHORT as ERR_TOO_SHORT
@@ -488,6 +490,37 @@ def _chambers_of_len(what: str, length: int, a: int, b: int) -> int:
     return n
 
 
+@dataclass(frozen=True)
+class PolicyStep:
+    """A POLICY_STEP reply: one sensor cycle and the search policy's command for it."""
+
+    cycle: int
+    gauge_cpa: tuple[int, ...]  # one per chamber
+    valid: int
+    cup_flags: int
+    status: int
+    #: centidegrees 0..35999 in the tool frame, NO_ANGLE when no move is commanded
+    command: int
+    #: gauge frames in the policy's history after this step (0..H)
+    frames: int
+
+    @classmethod
+    def parse(cls, p: bytes) -> PolicyStep:
+        a = spec.policy_step_len(spec.N_CHAMBERS_MIN)
+        b = spec.policy_step_len(spec.N_CHAMBERS_MIN + 1) - a
+        n = _chambers_of_len("policy step", len(p), a - b * spec.N_CHAMBERS_MIN, b)
+        f = unpack(spec.policy_step_fields(n), spec.policy_step_struct(n), p)
+        return cls(cycle=f["cycle"], gauge_cpa=f["gauge_cpa"],  # type: ignore[arg-type]
+                   valid=f["valid"], cup_flags=f["cup"],  # type: ignore[arg-type]
+                   status=f["status"], command=f["command"],  # type: ignore[arg-type]
+                   frames=f["frames"])  # type: ignore[arg-type]
+
+    @property
+    def state(self) -> int:
+        """The cup state code (:class:`smartcup.cupstate.CupState` values)."""
+        return self.cup_flags & STATE_MASK
+
+
 def record_chambers(p: bytes) -> int:
     """The chamber count of a record payload, from its length."""
     a = spec.record_len(spec.N_CHAMBERS_MIN)
@@ -754,6 +787,14 @@ class Device:
 
     def sample(self) -> Sample:
         return Sample.parse(self.request(CMD_SAMPLE, timeout=self.timeout + 0.1))
+
+    def policy_step(self, reset: bool = False) -> PolicyStep:
+        """One control tick of the device's search policy (POLICY_STEP): the next sensor
+        cycle, and the policy's command for it; ``reset`` forgets the history first. Not
+        retransmitted (a tick changes the history): a lost reply is an error."""
+        payload = spec.POLICY_STEP_REQUEST_STRUCT.pack(1) if reset else b""
+        return PolicyStep.parse(self.request(CMD_POLICY_STEP, payload,
+                                             timeout=self.timeout + 0.1, retries=0))
 
     def set_sim_pressure(self, p_cpa: Sequence[int]) -> None:
         """The emulated chips' N absolute pressures (cPa, one per chamber)."""

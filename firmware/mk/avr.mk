@@ -74,7 +74,11 @@ $(call our_obj,$(1)): $(1) $(UNO_DEPS)
 	$$(if $$(filter %.c %.S,$(1)),$(AVR_CC) $(OUR_C_FLAGS),$(AVR_CXX) $(OUR_CXX_FLAGS)) -c $$< -o $$@
 endef
 $(foreach s,$(ARD_SRCS),$(eval $(call ard_rule,$(s))))
-$(foreach s,$(OUR_C_SRCS) $(OUR_S_SRCS) $(OUR_CXX_SRCS),$(eval $(call our_rule,$(s))))
+$(foreach s,$(filter-out $(POLICY_SRC),$(OUR_C_SRCS)) $(OUR_S_SRCS) $(OUR_CXX_SRCS),$(eval $(call our_rule,$(s))))
+# the policy's translation unit: its own include path (POLICY_INC, Makefile)
+$(call our_obj,$(POLICY_SRC)): $(POLICY_SRC) $(UNO_DEPS) $(POLICY_HDRS)
+	@mkdir -p $(dir $@)
+	$(AVR_CC) $(AVR_TARGET) $(AVR_OPT) $(WARN) $(POLICY_INC) -c $< -o $@
 
 .PHONY: uno uno-size simavr-runner
 uno: $(UNO_DIR)/smartcup.hex uno-size

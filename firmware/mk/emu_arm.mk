@@ -37,6 +37,11 @@ $(EMU_ARM_OUT)/obj/%.o: %.c
 	@mkdir -p $(dir $@)
 	$(EMU_ARM_CC) $(EMU_ARM_CFLAGS) -c -o $@ $<
 
+# the policy's translation unit: its own include path (POLICY_INC, Makefile)
+$(EMU_ARM_OUT)/obj/$(POLICY_SRC:.c=.o): $(POLICY_SRC) $(POLICY_HDRS)
+	@mkdir -p $(dir $@)
+	$(EMU_ARM_CC) $(filter-out -I%,$(EMU_ARM_CFLAGS)) $(POLICY_INC) -c -o $@ $<
+
 $(EMU_ARM_OUT)/obj/%.o: %.S
 	@mkdir -p $(dir $@)
 	$(EMU_ARM_CC) $(EMU_ARM_CFLAGS) -c -o $@ $<

@@ -22,15 +22,30 @@ HOST_CFLAGS ?= -O2 -g
 HOST_SAN := -fsanitize=undefined,address -fno-sanitize-recover=all -fno-omit-frame-pointer
 HOST_TEST_SRCS = $(sort $(wildcard tests/*.c))
 
-$(BUILD)/host/smartcup_host: $(HOST_APP_SRCS) $(HOST_PORT_SRCS) $(HOST_CORE_SRCS) $(HOST_HDRS)
-	@mkdir -p $(@D)
-	$(HOST_CC) $(WARN) $(HOST_CFLAGS) $(HOST_INC) $(HOST_APP_SRCS) $(HOST_PORT_SRCS) \
-	  $(HOST_CORE_SRCS) -o $@
+# the host images: the policy's translation unit compiled on its own (POLICY_INC)
+HOST_IMG_APP_SRCS = $(filter-out $(POLICY_SRC),$(HOST_APP_SRCS))
+HOST_POLICY_DEPS = $(POLICY_SRC) $(APP_DIR)/sc_policy.h $(wildcard $(CORE_DIR)/*.c $(CORE_DIR)/*.h) \
+                   $(POLICY_HDRS)
 
-$(BUILD)/host-asan/smartcup_host: $(HOST_APP_SRCS) $(HOST_PORT_SRCS) $(HOST_CORE_SRCS) $(HOST_HDRS)
+$(BUILD)/host/sc_policy.o: $(HOST_POLICY_DEPS)
 	@mkdir -p $(@D)
-	$(HOST_CC) $(WARN) -O1 -g $(HOST_SAN) $(HOST_INC) $(HOST_APP_SRCS) $(HOST_PORT_SRCS) \
-	  $(HOST_CORE_SRCS) -o $@
+	$(HOST_CC) $(WARN) $(HOST_CFLAGS) $(POLICY_INC) -c $(POLICY_SRC) -o $@
+
+$(BUILD)/host-asan/sc_policy.o: $(HOST_POLICY_DEPS)
+	@mkdir -p $(@D)
+	$(HOST_CC) $(WARN) -O1 -g $(HOST_SAN) $(POLICY_INC) -c $(POLICY_SRC) -o $@
+
+$(BUILD)/host/smartcup_host: $(HOST_APP_SRCS) $(HOST_PORT_SRCS) $(HOST_CORE_SRCS) $(HOST_HDRS) \
+                             $(BUILD)/host/sc_policy.o
+	@mkdir -p $(@D)
+	$(HOST_CC) $(WARN) $(HOST_CFLAGS) $(HOST_INC) $(HOST_IMG_APP_SRCS) $(HOST_PORT_SRCS) \
+	  $(HOST_CORE_SRCS) $(BUILD)/host/sc_policy.o -o $@
+
+$(BUILD)/host-asan/smartcup_host: $(HOST_APP_SRCS) $(HOST_PORT_SRCS) $(HOST_CORE_SRCS) \
+                                  $(HOST_HDRS) $(BUILD)/host-asan/sc_policy.o
+	@mkdir -p $(@D)
+	$(HOST_CC) $(WARN) -O1 -g $(HOST_SAN) $(HOST_INC) $(HOST_IMG_APP_SRCS) $(HOST_PORT_SRCS) \
+	  $(HOST_CORE_SRCS) $(BUILD)/host-asan/sc_policy.o -o $@
 
 $(BUILD)/host-tests/run_tests: $(HOST_APP_SRCS) $(SIM_BUS_SRCS) $(HOST_CORE_SRCS) \
                                $(HOST_TEST_SRCS) $(wildcard tests/*.h) $(HOST_HDRS)

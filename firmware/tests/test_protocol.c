@@ -153,7 +153,7 @@ void test_protocol(void)
 
     /* unknown commands (incl. reply codes and 0x20/0x7F/0xA0) */
     {
-        static const uint8_t cmds[] = {0x00, 0x10, 0x20, 0x7F, 0x81, 0xA0, 0xFF};
+        static const uint8_t cmds[] = {0x00, 0x11, 0x20, 0x7F, 0x81, 0xA0, 0xFF};
         for (i = 0; i < sizeof cmds; i++) {
             expect_err(cmds[i], NULL, 0, SC_ERR_UNKNOWN_CMD);
         }

@@ -42,6 +42,7 @@ CMD_SET_DEADBAND = 0x0C  # set the eq. 1 dead-band
 CMD_SET_THRESHOLDS = 0x0D  # read or set the contact and seal thresholds
 CMD_SET_RATE = 0x0E  # read or set the sample rate
 CMD_SET_MUX = 0x0F  # read or set the mux type and the mux port of each chamber
+CMD_POLICY_STEP = 0x10  # one sensor cycle and the search policy's command for it
 CMD_STREAM_DATA = 0xA0  # unsolicited stream record, device -> host
 CMD_ERROR = 0xFF  # error reply
 
@@ -56,6 +57,7 @@ ERR_BUSY = 0x08  # a deferred request of this kind is pending
 ERR_BAD_VALUE = 0x09  # a field is out of its range
 ERR_SENSOR = 0x0A  # the sensors gave no valid cycle in time
 ERR_BAD_SYNC = 0x0B  # the frame does not start with the sync byte
+ERR_NO_POLICY = 0x0C  # the image carries no search policy (or one for another chamber count)
 ERROR_NAMES: dict[int, str] = {
     0x01: "BAD_CRC",
     0x02: "BAD_COBS",
@@ -68,6 +70,7 @@ ERROR_NAMES: dict[int, str] = {
     0x09: "BAD_VALUE",
     0x0A: "SENSOR",
     0x0B: "BAD_SYNC",
+    0x0C: "NO_POLICY",
 }
 
 FAULT_TARGET_MUX = 0x04  # the mux: target N, the chamber count; targets 0..N-1 are the MPRLS of chamber i (a 4-chamber image)
@@ -226,6 +229,10 @@ SET_RATE_FIELDS: tuple[Field, ...] = (Field("hz", 0, "u16", 1),)
 SET_RATE_LEN, SET_RATE_STRUCT = 2, struct.Struct("<H")
 SET_MUX_FIELDS: tuple[Field, ...] = (Field("ports", 0, "u8", 1), Field("port", 1, "u8", 4),)
 SET_MUX_LEN, SET_MUX_STRUCT = 5, struct.Struct("<B4B")
+POLICY_STEP_REQUEST_FIELDS: tuple[Field, ...] = (Field("reset", 0, "u8", 1),)
+POLICY_STEP_REQUEST_LEN, POLICY_STEP_REQUEST_STRUCT = 1, struct.Struct("<B")
+POLICY_STEP_FIELDS: tuple[Field, ...] = (Field("cycle", 0, "u32", 1), Field("gauge_cpa", 4, "i32", 4), Field("valid", 20, "u8", 1), Field("cup", 21, "u8", 1), Field("status", 22, "u16", 1), Field("command", 24, "u16", 1), Field("frames", 26, "u8", 1),)
+POLICY_STEP_LEN, POLICY_STEP_STRUCT = 27, struct.Struct("<I4iBBHHB")
 
 #: Every layout's fields: (name, type, count), count None = one per chamber (N).
 LAYOUT_SPECS: dict[str, tuple[tuple[str, str, int | None], ...]] = {
@@ -250,9 +257,11 @@ LAYOUT_SPECS: dict[str, tuple[tuple[str, str, int | None], ...]] = {
     "set_thresholds": (("contact_cpa", "u32", 1), ("seal_cpa", "u32", 1),),
     "set_rate": (("hz", "u16", 1),),
     "set_mux": (("ports", "u8", 1), ("port", "u8", None),),
+    "policy_step_request": (("reset", "u8", 1),),
+    "policy_step": (("cycle", "u32", 1), ("gauge_cpa", "i32", None), ("valid", "u8", 1), ("cup", "u8", 1), ("status", "u16", 1), ("command", "u16", 1), ("frames", "u8", 1),),
 }
 #: The layouts with per-chamber fields (their lengths depend on the chamber count).
-PER_CHAMBER_LAYOUTS: frozenset[str] = frozenset({"record", "info", "tare_values", "predict_vector", "set_sim_pressure", "trace_request", "set_mux"})
+PER_CHAMBER_LAYOUTS: frozenset[str] = frozenset({"record", "info", "tare_values", "predict_vector", "set_sim_pressure", "trace_request", "set_mux", "policy_step"})
 
 _TYPES: dict[str, tuple[int, str]] = {"u8": (1, "B"), "i8": (1, "b"), "u16": (2, "H"),
                                       "i16": (2, "h"), "u32": (4, "I"), "i32": (4, "i"),
@@ -385,6 +394,19 @@ def set_mux_len(n: int) -> int:
     return layout_len("set_mux", n)
 
 
+def policy_step_fields(n: int) -> tuple[Field, ...]:
+    """``policy_step`` for n chambers: 11 + 4 * n bytes."""
+    return layout_fields("policy_step", n)
+
+
+def policy_step_struct(n: int) -> struct.Struct:
+    return layout_struct("policy_step", n)
+
+
+def policy_step_len(n: int) -> int:
+    return layout_len("policy_step", n)
+
+
 def predict_max(n: int) -> int:
     """PREDICT's batch bound for n chambers: the most vectors whose request fits
     MAX_PAYLOAD (the reply of as many results fits as well)."""
@@ -470,6 +492,10 @@ PAYLOADS: dict[int, tuple[tuple[Form, ...], tuple[Form, ...]]] = {
     CMD_SET_MUX: (
         (Form(None), Form("set_mux")),
         (Form("set_mux"),),
+    ),
+    CMD_POLICY_STEP: (
+        (Form(None), Form("policy_step_request")),
+        (Form("policy_step"),),
     ),
     CMD_STREAM_DATA: (
         (),

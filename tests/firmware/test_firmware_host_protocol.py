@@ -113,7 +113,7 @@ def test_truncated_then_silence_times_out(dev: proto.Device) -> None:
 
 
 def test_unknown_and_bad_length(dev: proto.Device) -> None:
-    for cmd in (0x00, 0x10, 0x20, 0x7E, 0x7F, 0x80, 0x81, 0xA0, 0xFE, 0xFF):
+    for cmd in (0x00, 0x11, 0x20, 0x7E, 0x7F, 0x80, 0x81, 0xA0, 0xFE, 0xFF):
         with pytest.raises(proto.DeviceError) as ei:
             dev.request(cmd, b"\x01\x02")
         assert ei.value.code == proto.ERR_UNKNOWN_CMD and ei.value.cmd == cmd

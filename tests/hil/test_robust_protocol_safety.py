@@ -29,7 +29,7 @@ REQUESTS = {
     pr.CMD_STREAM_START: "STREAM_START", pr.CMD_STREAM_STOP: "STREAM_STOP",
     pr.CMD_TRACE: "TRACE", pr.CMD_SET_DEADBAND: "SET_DEADBAND",
     pr.CMD_SET_THRESHOLDS: "SET_THRESHOLDS", pr.CMD_SET_RATE: "SET_RATE",
-    pr.CMD_SET_MUX: "SET_MUX",
+    pr.CMD_SET_MUX: "SET_MUX", pr.CMD_POLICY_STEP: "POLICY_STEP",
 }
 #: payload lengths each request accepts (docs/protocol.md); anything else: BAD_LENGTH
 LENGTHS = {
@@ -38,7 +38,7 @@ LENGTHS = {
     pr.CMD_SET_SIM_PRESSURE: {16}, pr.CMD_SET_FAULT: {2}, pr.CMD_SELFTEST: {0},
     pr.CMD_STREAM_START: {0, 1}, pr.CMD_STREAM_STOP: {0}, pr.CMD_TRACE: {18},
     pr.CMD_SET_DEADBAND: {4}, pr.CMD_SET_THRESHOLDS: {0, 8}, pr.CMD_SET_RATE: {0, 2},
-    pr.CMD_SET_MUX: {0, 5},
+    pr.CMD_SET_MUX: {0, 5}, pr.CMD_POLICY_STEP: {0, 1},
 }
 
 
@@ -146,7 +146,8 @@ def test_every_payload_length_of_every_request(host_dev: pr.Device) -> None:
     reqs: list[tuple[int, bytes]] = []
     for cmd in REQUESTS:
         for n in range(241):
-            if n in LENGTHS[cmd] and cmd in (pr.CMD_SAMPLE, pr.CMD_TARE, pr.CMD_STREAM_START):
+            if n in LENGTHS[cmd] and cmd in (pr.CMD_SAMPLE, pr.CMD_TARE, pr.CMD_STREAM_START,
+                                             pr.CMD_POLICY_STEP):
                 continue  # deferred / stateful: covered elsewhere
             payload = bytes((7 * i + n) % 256 for i in range(n))
             if cmd == pr.CMD_PREDICT and n:

@@ -10,6 +10,7 @@
 
 #include "app.h"
 #include "app_core.h"
+#include "sc_policy.h"
 #include "app_state.h"
 #include "dispatch.h"
 #include "hal.h"
@@ -387,12 +388,14 @@ void app_init(void)
     hal_led(0);
     sc_link_init(&app.link, hal_uart_write, &app.counters);
     sc_sensors_init(&app.sensors, &app.counters);
+    sc_policy_reset();
     banner();
 }
 
 int app_busy(void)
 {
-    return app.sample_pending || app.tare_pending || sc_sensors_busy(&app.sensors);
+    return app.sample_pending || app.policy_pending || app.tare_pending ||
+           sc_sensors_busy(&app.sensors);
 }
 
 /* The automatic tare collects cycles while no tare is in force and no
@@ -551,6 +554,7 @@ static void auto_tare_step(const sc_sample_t *s)
     if (app_auto_tare_plausible(app.tare)) {
         app.tared = 1;
         app.auto_tared = 1;
+        sc_policy_reset();
     }
 }
 
@@ -578,6 +582,7 @@ static void tare_step(const sc_sample_t *s)
         app.tared = 1;
         app.auto_tared = 0;
         app.tare_pending = 0;
+        sc_policy_reset();
         if (how == SC_TARE_BINARY) {
             sc_reply_tare(&app, app.tare_seq);
         } else {
@@ -592,6 +597,29 @@ static void tare_step(const sc_sample_t *s)
             text_tare(0);
         }
     }
+}
+
+/* The POLICY_STEP reply of cycle s: the policy ticks in FREE and CONTACT (the history
+ * takes the cycle's gauge frame); SEALED and UNKNOWN leave the history alone and
+ * command no move. */
+static void policy_reply(const sc_sample_t *s)
+{
+    uint8_t i, st = s->cup & SC_STATE_MASK;
+    uint16_t cmd = SC_NO_ANGLE_CDEG;
+    if (st == SC_STATE_FREE || st == SC_STATE_CONTACT) {
+        cmd = sc_policy_step(s->g_cpa);
+    }
+    sc_put_u32(&app.tx[SC_POLICY_STEP_OFF_CYCLE], s->cycle);
+    for (i = 0; i < SC_N_CH; i++) {
+        sc_put_i32(&app.tx[SC_POLICY_STEP_OFF_GAUGE_CPA + 4u * i], s->g_cpa[i]);
+    }
+    app.tx[SC_POLICY_STEP_OFF_VALID] = s->valid;
+    app.tx[SC_POLICY_STEP_OFF_CUP] = s->cup;
+    sc_put_u16(&app.tx[SC_POLICY_STEP_OFF_STATUS], s->status);
+    sc_put_u16(&app.tx[SC_POLICY_STEP_OFF_COMMAND], cmd);
+    app.tx[SC_POLICY_STEP_OFF_FRAMES] = sc_policy_frames();
+    sc_send_frame(&app.link, SC_CMD_POLICY_STEP | SC_REPLY_FLAG, app.policy_seq, app.tx,
+                  SC_POLICY_STEP_LEN);
 }
 
 static void cycle_done(const sc_reading_t *r, uint32_t now)
@@ -629,6 +657,10 @@ static void cycle_done(const sc_reading_t *r, uint32_t now)
         encode_record(&s, app.tx);
         sc_send_frame(&app.link, SC_CMD_SAMPLE | SC_REPLY_FLAG, app.sample_seq, app.tx,
                       SC_RECORD_LEN);
+    }
+    if (app.policy_pending && s.cycle > app.policy_after) {
+        app.policy_pending = 0;
+        policy_reply(&s);
     }
     tare_step(&s);
 }
@@ -707,7 +739,7 @@ void app_poll(void)
     }
     now = hal_millis();
     sc_rx_tick(&app.link, now);
-    if (app.text_stream || app.bin_stream || app.sample_pending ||
+    if (app.text_stream || app.bin_stream || app.sample_pending || app.policy_pending ||
         app.tare_pending || !app.tared || sc_sensors_busy(&app.sensors)) {
         if ((sc_sensors_busy(&app.sensors) || slot_due(now)) &&
             sc_sensors_poll(&app.sensors, now, NULL)) {

@@ -69,6 +69,10 @@ typedef struct sc_app_state {
     uint8_t sample_pending;
     uint8_t sample_seq;
     uint32_t sample_after; /* reply with the first cycle whose number > this */
+    /* deferred POLICY_STEP: served by the first cycle whose number > policy_after */
+    uint8_t policy_pending;
+    uint8_t policy_seq;
+    uint32_t policy_after;
     /* deferred averaging TARE; while no tare is in force and none is pending,
      * tare_got/tare_sum collect the automatic tare's window instead */
     uint8_t tare_pending;  /* SC_TARE_* */

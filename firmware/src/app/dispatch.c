@@ -14,6 +14,7 @@
 #include "app_core.h"
 #include "hal.h"
 #include "sc_bytes.h"
+#include "sc_policy.h"
 #include "sc_version.h"
 #include "smartcup.h"
 
@@ -127,6 +128,7 @@ static void do_tare(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t len)
         }
         a->tared = 1;
         a->auto_tared = 0;
+        sc_policy_reset();
         sc_reply_tare(a, seq);
         return;
     }
@@ -399,6 +401,34 @@ static void do_mux(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t len)
     sc_send_frame(&a->link, SC_CMD_SET_MUX | SC_REPLY_FLAG, seq, a->tx, SC_SET_MUX_LEN);
 }
 
+/* POLICY_STEP: deferred to the next sensor cycle (cycle_done in app.c); the request's
+ * reset byte 1 forgets the history first. */
+static void do_policy_step(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t len)
+{
+    if (len != 0u && len != SC_POLICY_STEP_REQUEST_LEN) {
+        bad_length(a, seq, SC_CMD_POLICY_STEP);
+        return;
+    }
+    if (sc_policy_chambers() != SC_N_CH) {
+        sc_send_error(&a->link, seq, SC_ERR_NO_POLICY, SC_CMD_POLICY_STEP);
+        return;
+    }
+    if (len == SC_POLICY_STEP_REQUEST_LEN && p[SC_POLICY_STEP_REQUEST_OFF_RESET] > 1u) {
+        sc_send_error(&a->link, seq, SC_ERR_BAD_VALUE, SC_CMD_POLICY_STEP);
+        return;
+    }
+    if (a->policy_pending) {
+        sc_send_error(&a->link, seq, SC_ERR_BUSY, SC_CMD_POLICY_STEP);
+        return;
+    }
+    if (len == SC_POLICY_STEP_REQUEST_LEN && p[SC_POLICY_STEP_REQUEST_OFF_RESET] == 1u) {
+        sc_policy_reset();
+    }
+    a->policy_pending = 1;
+    a->policy_seq = seq;
+    a->policy_after = sc_app_cycles_started(a);
+}
+
 void sc_dispatch_cmd(sc_app_t *a, uint8_t cmd, uint8_t seq, const uint8_t *payload,
                      size_t len)
 {
@@ -472,6 +502,9 @@ void sc_dispatch_cmd(sc_app_t *a, uint8_t cmd, uint8_t seq, const uint8_t *paylo
         break;
     case SC_CMD_SET_MUX:
         do_mux(a, seq, payload, len);
+        break;
+    case SC_CMD_POLICY_STEP:
+        do_policy_step(a, seq, payload, len);
         break;
     default:
         a->counters.unknown_cmd++;

@@ -50,6 +50,7 @@
 #define SC_CMD_SET_THRESHOLDS 0x0Du /* read or set the contact and seal thresholds */
 #define SC_CMD_SET_RATE 0x0Eu /* read or set the sample rate */
 #define SC_CMD_SET_MUX 0x0Fu /* read or set the mux type and the mux port of each chamber */
+#define SC_CMD_POLICY_STEP 0x10u /* one sensor cycle and the search policy's command for it */
 #define SC_CMD_STREAM_DATA 0xA0u /* unsolicited stream record, device -> host */
 #define SC_CMD_ERROR 0xFFu /* error reply */
 
@@ -65,6 +66,7 @@
 #define SC_ERR_BAD_VALUE 0x09u /* a field is out of its range */
 #define SC_ERR_SENSOR 0x0Au /* the sensors gave no valid cycle in time */
 #define SC_ERR_BAD_SYNC 0x0Bu /* the frame does not start with the sync byte */
+#define SC_ERR_NO_POLICY 0x0Cu /* the image carries no search policy (or one for another chamber count) */
 
 /* SET_FAULT / hal_sim_set_fault(target, fault). */
 #define SC_FAULT_TARGET_MUX SC_N_CH /* the mux: target N, the chamber count; targets 0..N-1 are the MPRLS of chamber i */
@@ -201,6 +203,16 @@
 #define SC_SET_MUX_LEN (1u + 1u * SC_N_CH)
 #define SC_SET_MUX_OFF_PORTS 0u /* u8 */
 #define SC_SET_MUX_OFF_PORT 1u /* u8[N] */
+#define SC_POLICY_STEP_REQUEST_LEN 1u
+#define SC_POLICY_STEP_REQUEST_OFF_RESET 0u /* u8 */
+#define SC_POLICY_STEP_LEN (11u + 4u * SC_N_CH)
+#define SC_POLICY_STEP_OFF_CYCLE 0u /* u32 */
+#define SC_POLICY_STEP_OFF_GAUGE_CPA 4u /* i32[N] */
+#define SC_POLICY_STEP_OFF_VALID (4u + 4u * SC_N_CH) /* u8 */
+#define SC_POLICY_STEP_OFF_CUP (5u + 4u * SC_N_CH) /* u8 */
+#define SC_POLICY_STEP_OFF_STATUS (6u + 4u * SC_N_CH) /* u16 */
+#define SC_POLICY_STEP_OFF_COMMAND (8u + 4u * SC_N_CH) /* u16 */
+#define SC_POLICY_STEP_OFF_FRAMES (10u + 4u * SC_N_CH) /* u8 */
 
 /* PREDICT batch bound: the most vectors whose request fits SC_MAX_PAYLOAD (14 for 4
  * chambers); the reply of as many results fits as well. */

@@ -1,0 +1,110 @@
+"""The search policy on the host image (POLICY_STEP, docs/protocol.md): the device's
+command at every tick equals the Python integer reference fed the same gauge frames and
+commands (smartcup.search.policy.History), the history fills, saturates, and restarts
+on a reset request and at TARE; SEALED commands no move and leaves the history alone; an
+image built without a policy refuses with NO_POLICY. Under ASan + UBSan."""
+
+from __future__ import annotations
+
+import subprocess
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from smartcup.hil import protocol as proto
+from smartcup.hil.hostport import HostFirmware
+from smartcup.paths import firmware_dir
+from smartcup.protocol_spec import STATE_SEALED
+from smartcup.search.policy import (
+    HISTORY,
+    History,
+    default_policy_path,
+    int_features,
+    int_predict_cdeg,
+    load_policy,
+)
+from smartcup.sensors import sensor_roundtrip_cpa
+
+TARE = (10_132_500, 10_130_000, 10_135_000, 10_131_000)
+
+
+@pytest.fixture(scope="module")
+def fw() -> Iterator[HostFirmware]:
+    with HostFirmware("pty", sanitize=True) as f:
+        yield f
+        assert f.alive(), f.stderr_text()
+        assert not f.sanitizer_report(), f.sanitizer_report()
+
+
+@pytest.fixture()
+def dev(fw: HostFirmware) -> Iterator[proto.Device]:
+    d = proto.Device(fw.url, timeout=1.0)
+    d.sync()
+    d.clear_faults()
+    d.set_thresholds(proto.DEFAULT_CONTACT_CPA, proto.DEFAULT_SEAL_CPA)
+    yield d
+    d.close()
+
+
+def _gauge(p: list[int]) -> list[int]:
+    return [sensor_roundtrip_cpa(v) - t for v, t in zip(p, TARE, strict=True)]
+
+
+def test_policy_steps_equal_the_integer_reference(dev: proto.Device) -> None:
+    pol = load_policy(default_policy_path())
+    rng = np.random.default_rng(21)
+    assert tuple(dev.tare(values=list(TARE))) == TARE
+    hist = History()
+    for k in range(12):
+        vac = rng.integers(0, 1_400_000, 4)  # contact and free air, never sealed
+        p = [int(t - v) for t, v in zip(TARE, vac, strict=True)]
+        dev.set_sim_pressure(p)
+        s = dev.policy_step()
+        g = _gauge(p)
+        assert list(s.gauge_cpa) == g and s.valid == 0xF
+        hist.push_reading(np.array(g))
+        want = int(int_predict_cdeg(pol, int_features(hist))[0])
+        hist.push_command(want)
+        assert s.command == want, k
+        assert s.frames == min(k + 1, HISTORY)
+    # SEALED: no move commanded, the history is left alone
+    dev.set_sim_pressure([t - 2_000_000 for t in TARE])
+    s = dev.policy_step()
+    assert s.state == STATE_SEALED and s.command == proto.NO_ANGLE
+    assert s.frames == HISTORY
+    # a reset request starts a new search: the first frame fills the history
+    p = [t - 50_000 for t in TARE]
+    dev.set_sim_pressure(p)
+    s = dev.policy_step(reset=True)
+    h = History()
+    h.push_reading(np.array(_gauge(p)))
+    assert s.frames == 1 and s.command == int(int_predict_cdeg(pol, int_features(h))[0])
+    # so does a TARE
+    dev.tare(values=list(TARE))
+    assert dev.policy_step().frames == 1
+
+
+def test_policy_step_bad_requests(dev: proto.Device) -> None:
+    with pytest.raises(proto.DeviceError) as ei:
+        dev.request(proto.CMD_POLICY_STEP, b"\x02")
+    assert ei.value.code == proto.ERR_BAD_VALUE
+    with pytest.raises(proto.DeviceError) as ei:
+        dev.request(proto.CMD_POLICY_STEP, b"\x00\x00")
+    assert ei.value.code == proto.ERR_BAD_LENGTH
+
+
+def test_an_image_without_a_policy_refuses(tmp_path: Path) -> None:
+    build = tmp_path / "b"
+    res = subprocess.run(["make", "-s", "-C", str(firmware_dir()), "host", f"BUILD={build}",
+                          "POLICY_HEADER_DIR="], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    with HostFirmware("pty", exe=build / "host" / "smartcup_host") as f:
+        d = proto.Device(f.url, timeout=1.0)
+        d.sync()
+        with pytest.raises(proto.DeviceError) as ei:
+            d.policy_step()
+        assert ei.value.code == proto.ERR_NO_POLICY and ei.value.name == "NO_POLICY"
+        assert d.ping(b"ok") == b"ok"
+        d.close()
