@@ -285,6 +285,21 @@ class DeviceSession(IntegerSession):
                                 f"the chips were set to {want}")
         return s
 
+    def policy_cycle(self, p_cpa: Sequence[int], tare_cpa: Sequence[int]) -> Any:
+        """Set the chips to ``p_cpa`` (absolute cPa), run one control tick of the device's
+        search policy (POLICY_STEP); error unless every chamber is valid and its gauge is
+        the sensor round trip of what was set minus ``tare_cpa``."""
+        from smartcup.sensors import sensor_roundtrip_cpa
+
+        p = [int(v) for v in p_cpa]
+        self.dev.set_sim_pressure(p)
+        s = self.dev.policy_step()
+        want = tuple(sensor_roundtrip_cpa(v) - int(t) for v, t in zip(p, tare_cpa, strict=True))
+        if s.valid != (1 << len(p)) - 1 or tuple(s.gauge_cpa) != want:
+            raise SmartcupError(f"device read gauge {tuple(s.gauge_cpa)} (valid {s.valid:#x}), "
+                                f"expected {want}")
+        return s
+
     def close(self) -> None:
         dev = getattr(self, "dev", None)
         if dev is not None:

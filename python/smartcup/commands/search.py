@@ -227,13 +227,17 @@ def run(args: argparse.Namespace) -> int:
 
     if args.policy is not None and not any(m.startswith("policy") for m in methods):
         raise SmartcupError("--policy applies to the methods policy and policy_int only")
+    if args.policy is not None and "device_policy" in methods:
+        raise SmartcupError("device_policy runs the policy of the firmware image (the "
+                            "committed one): drop --policy")
     sources = make_sources(methods, model, model_path=model_path, board=args.board,
                            url=args.port, policy_path=args.policy)
     if continuous is not None:
+        from smartcup.search.methods import DevicePolicySource
         from smartcup.search.policy import CONTINUOUS_HOLD_TICKS, PolicySource
 
         for src in sources:
-            if isinstance(src, PolicySource):
+            if isinstance(src, (PolicySource, DevicePolicySource)):
                 src.hold = CONTINUOUS_HOLD_TICKS
     try:
         total = len(sources) * len(controllers) * args.trials

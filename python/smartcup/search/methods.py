@@ -20,6 +20,11 @@ A method is a predictor of :mod:`smartcup.predictors` and one of its outputs (``
   tare is set explicitly (TARE with values) to the round trip of the trial's tare,
   the dead-band to 1,000 cPa and (protocol 2) the contact/seal thresholds to the
   defaults, so the device sees exactly what ``mlp_int``/``eq1_int`` compute.
+* ``device_policy`` (predictor ``device``): the search policy the firmware image carries
+  (:class:`DevicePolicySource`): every step the pressures are set (SET_SIM_PRESSURE) and
+  the device's policy ticks on its own sensor cycle (POLICY_STEP); its history restarts
+  at every trial's TARE. The same trajectories, step for step, as ``policy_int`` with the
+  policy the image was built with (by default the committed one).
 * ``lab`` (no predictor): the lab's own direction rule (2D_Haptic_Search and its 2026
   continuous controllers): the vacuum V_k = tare_k - p_k (Pa, float, noise included)
   times chamber k's unit vector, summed and normalised, with no dead-band and no free-air
@@ -52,6 +57,7 @@ METHODS: dict[str, tuple[str, str]] = {
     "mlp_int": ("int", "mlp"),
     "device": ("device", "mlp"),
     "device_eq1": ("device", "eq1"),
+    "device_policy": ("device", "policy"),
     "lab": ("lab", "eq1"),
     "policy": ("policy", "mlp"),
     "policy_int": ("policy_int", "mlp"),
@@ -168,6 +174,41 @@ class DeviceSource(DirectionSource):
                          np.asarray(s.gauge_cpa, float) / 100.0)
 
 
+class DevicePolicySource(DirectionSource):
+    """``device_policy``: the device's own search policy over its sensor path. As
+    :class:`~smartcup.search.policy.PolicySource`: SEALED as the device classifies the
+    cycle, every other reading CONTACT with the command; the policy ticks at every
+    ``hold``-th reading short of SEALED (POLICY_STEP), in between a plain SAMPLE keeps
+    the command."""
+
+    def __init__(self, name: str, session: Any, output: str, hold: int = 1) -> None:
+        super().__init__(name, session, output)
+        self.hold = int(hold)
+        self._n = 0
+        self._deg = 0.0
+
+    def begin(self, tare_pa: NDArray[np.float64]) -> None:
+        self.tare_cpa = roundtrip_cpa(to_cpa(tare_pa))
+        self.session.set_tare([int(v) for v in self.tare_cpa])  # a TARE resets the history
+        self._n = 0
+
+    def observe(self, r: Reading) -> Observation:
+        p = to_cpa(r.p_pa)
+        if self._n % self.hold:
+            s = self.session.sensor_cycle(p)
+            cmd = None
+        else:
+            s = self.session.policy_cycle(p, self.tare_cpa)
+            cmd = int(s.command)
+        gauge = tuple(float(v) / 100.0 for v in s.gauge_cpa)
+        if int(s.state) == CupState.SEALED:
+            return Observation(CupState.SEALED, None, None, gauge)  # type: ignore[arg-type]
+        self._n += 1
+        if cmd is not None:
+            self._deg = cmd / 100.0
+        return Observation(CupState.CONTACT, None, self._deg, gauge)  # type: ignore[arg-type]
+
+
 def make_sources(names: list[str], model: Any, *, model_path: str | None = None,
                  board: str | None = None, url: str | None = None,
                  policy_path: str | None = None) -> list[DirectionSource]:
@@ -207,7 +248,9 @@ def make_sources(names: list[str], model: Any, *, model_path: str | None = None,
                 if pred.device:
                     sessions[pname].use_sensor_path()
             session = sessions[pname]
-            if pred.device:
+            if pred.device and output == "policy":
+                out.append(DevicePolicySource(n, session, "mlp"))
+            elif pred.device:
                 out.append(DeviceSource(n, session, output))
             elif pred.kind == "integer":
                 out.append(IntSource(n, session, output))

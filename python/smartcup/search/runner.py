@@ -197,7 +197,7 @@ def cup_label(physics: PhysicsParams | None) -> str:
 
 
 #: The integer method each device method must equal step for step.
-DEVICE_TWINS = {"device": "mlp_int", "device_eq1": "eq1_int"}
+DEVICE_TWINS = {"device": "mlp_int", "device_eq1": "eq1_int", "device_policy": "policy_int"}
 
 
 def device_agreement(cells: list[Cell]) -> list[dict[str, Any]]:

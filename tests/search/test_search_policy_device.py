@@ -1,0 +1,53 @@
+"""`search --method device_policy`: the search policy the firmware image carries, ticking
+on the device's own sensor cycles (POLICY_STEP), gives the trajectories of `policy_int`
+step for step on emu-arm and emu-avr; the continuous timing (a tick every 5 readings, a
+plain SAMPLE in between) as well; --policy is refused with device_policy."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+
+def _agreement(doc: dict) -> dict:
+    return {(a["device"], a["controller"]): a for a in doc["device_agreement"]}
+
+
+@pytest.mark.emu
+@pytest.mark.parametrize(("board", "trials"), [("emu-arm", 4), ("emu-avr", 3)])
+def test_device_policy_identical_step_for_step(board: str, trials: int, tmp_path: Path,
+                                               run_cli) -> None:
+    out = tmp_path / "s.json"
+    code, stdout, err = run_cli("search", "--world", "lab", "--method",
+                                "policy_int,device_policy", "--controller", "follow",
+                                "--board", board, "--trials", trials, "--steps", 40,
+                                "--seed", 3, "--json", out)
+    assert code == 0, err
+    doc = json.loads(out.read_text())
+    cells = {(c["method"], c["controller"]): c for c in doc["cells"]}
+    assert cells[("device_policy", "follow")]["sealed"] == cells[("policy_int", "follow")][
+        "sealed"] > 0
+    a = _agreement(doc)[("device_policy", "follow")]
+    assert a["reference"] == "policy_int" and a["identical"] == a["trials"] == trials
+    assert f"device_policy vs policy_int (follow): {trials} of {trials}" in stdout
+
+
+@pytest.mark.emu
+def test_device_policy_in_continuous_timing(tmp_path: Path, run_cli) -> None:
+    out = tmp_path / "c.json"
+    code, _, err = run_cli("search", "--timing", "continuous", "--world", "lab", "--method",
+                           "policy_int,device_policy", "--controller", "greedy",
+                           "--board", "emu-arm", "--trials", 2, "--seed", 4, "--json", out)
+    assert code == 0, err
+    a = _agreement(json.loads(out.read_text()))[("device_policy", "greedy")]
+    assert a["identical"] == a["trials"] == 2
+
+
+def test_device_policy_refuses_a_policy_file(run_cli, tmp_path: Path) -> None:
+    code, _, err = run_cli("search", "--method", "policy_int,device_policy", "--board",
+                           "emu-arm", "--trials", 1, "--policy", tmp_path / "p.json")
+    assert code == 2 and err.strip().startswith("smartcup: error:")
+    assert "device_policy runs the policy of the firmware image" in err
+    assert "Traceback" not in err
