@@ -85,4 +85,4 @@ def test_the_only_state_is_the_app_struct(tmp_path: Path) -> None:
     out = subprocess.run([nm, str(obj)], check=True, capture_output=True, text=True).stdout
     syms = [line.split() for line in out.splitlines() if len(line.split()) == 3]
     assert not [n for _, t, n in syms if t in "BDCG"]
-    assert {n.split(".")[0] for _, t, n in syms if t in "bdg"} == {"pol_feat", "pol_frames"}
+    assert {n.split(".")[0] for _, t, n in syms if t in "bdg"} == {"pol_g", "pol_k", "pol_frames"}

@@ -34,9 +34,12 @@
 static const int16_t pol_cos[SC_MODEL_POLICY_DIRS] SC_PROGMEM = SC_MODEL_POLICY_DIR_COS_INIT;
 static const int16_t pol_sin[SC_MODEL_POLICY_DIRS] SC_PROGMEM = SC_MODEL_POLICY_DIR_SIN_INIT;
 
-/* The history, oldest first: the features' own layout, so a tick shifts and predicts
- * in place. */
-static int32_t pol_feat[SC_MODEL_N_IN];
+/* The history, oldest first: the last H gauge frames, and 1 + the direction-table index
+ * of the last H - 1 commands (0: no command; all zero is the reset state). The feature
+ * vector is built on the stack at each tick: 21 B less static RAM than keeping it whole
+ * (the Uno's stack). */
+static int32_t pol_g[SC_POL_G];
+static uint8_t pol_k[SC_POL_H - 1];
 static uint8_t pol_frames;
 
 uint8_t sc_policy_chambers(void)
@@ -47,8 +50,11 @@ uint8_t sc_policy_chambers(void)
 void sc_policy_reset(void)
 {
     uint8_t i;
-    for (i = 0; i < SC_MODEL_N_IN; i++) {
-        pol_feat[i] = 0;
+    for (i = 0; i < SC_POL_G; i++) {
+        pol_g[i] = 0;
+    }
+    for (i = 0; i < SC_POL_H - 1; i++) {
+        pol_k[i] = 0;
     }
     pol_frames = 0;
 }
@@ -60,36 +66,41 @@ uint8_t sc_policy_frames(void)
 
 uint16_t sc_policy_step(const int32_t *g)
 {
-    uint8_t i, k;
+    int32_t feat[SC_MODEL_N_IN];
+    uint8_t i;
     uint16_t cmd;
     if (pol_frames == 0u) {
         for (i = 0; i < SC_POL_G; i++) {
-            pol_feat[i] = g[i % SC_POL_N];
+            pol_g[i] = g[i % SC_POL_N];
         }
     } else {
         for (i = 0; i < SC_POL_G - SC_POL_N; i++) {
-            pol_feat[i] = pol_feat[i + SC_POL_N];
+            pol_g[i] = pol_g[i + SC_POL_N];
         }
         for (i = 0; i < SC_POL_N; i++) {
-            pol_feat[SC_POL_G - SC_POL_N + i] = g[i];
+            pol_g[SC_POL_G - SC_POL_N + i] = g[i];
         }
     }
     if (pol_frames < SC_POL_H) {
         pol_frames++;
     }
-    cmd = sc_policy_mlp_predict(pol_feat);
-    for (i = SC_POL_G; i < SC_MODEL_N_IN - 2; i++) {
-        pol_feat[i] = pol_feat[i + 2];
+    for (i = 0; i < SC_POL_G; i++) {
+        feat[i] = pol_g[i];
     }
-    if (cmd == SC_NO_ANGLE) {
-        pol_feat[SC_MODEL_N_IN - 2] = 0;
-        pol_feat[SC_MODEL_N_IN - 1] = 0;
-    } else {
-        /* k = floor((cdeg + 1125) / 2250) mod 16: the 22.5 deg sector of the command */
-        k = (uint8_t)((((uint32_t)cmd + 1125u) / 2250u) % SC_MODEL_POLICY_DIRS);
-        pol_feat[SC_MODEL_N_IN - 2] = SC_READ_I16(&pol_cos[k]);
-        pol_feat[SC_MODEL_N_IN - 1] = SC_READ_I16(&pol_sin[k]);
+    for (i = 0; i < SC_POL_H - 1; i++) {
+        uint8_t k = pol_k[i];
+        feat[SC_POL_G + 2u * i] = k == 0u ? 0 : SC_READ_I16(&pol_cos[k - 1u]);
+        feat[SC_POL_G + 2u * i + 1u] = k == 0u ? 0 : SC_READ_I16(&pol_sin[k - 1u]);
     }
+    cmd = sc_policy_mlp_predict(feat);
+    for (i = 0; i + 1u < SC_POL_H - 1; i++) {
+        pol_k[i] = pol_k[i + 1u];
+    }
+    /* k = floor((cdeg + 1125) / 2250) mod 16: the 22.5 deg sector of the command */
+    pol_k[SC_POL_H - 2] = cmd == SC_NO_ANGLE
+                              ? (uint8_t)0
+                              : (uint8_t)(1u + (((uint32_t)cmd + 1125u) / 2250u) %
+                                                   SC_MODEL_POLICY_DIRS);
     return cmd;
 }
 
