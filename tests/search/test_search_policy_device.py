@@ -51,3 +51,25 @@ def test_device_policy_refuses_a_policy_file(run_cli, tmp_path: Path) -> None:
     assert code == 2 and err.strip().startswith("smartcup: error:")
     assert "device_policy runs the policy of the firmware image" in err
     assert "Traceback" not in err
+
+
+@pytest.mark.emu
+def test_the_uno_keeps_its_stack_reserve_with_the_policy() -> None:
+    """The Uno image (emu-avr) after a full PREDICT batch, SELFTEST and policy ticks with a
+    full history: at least 256 B of stack never used (INFO, stack painting)."""
+    from smartcup import protocol_spec as spec
+    from smartcup.hil import protocol as pr
+    from smartcup.hil.launchers import launch
+
+    tare = [10_132_500, 10_130_000, 10_135_000, 10_131_000]
+    with launch("emu-avr") as eb, pr.Device(eb.url, timeout=2.0, retries=3) as d:
+        d.sync()
+        d.predict([[-1000 * i - j for i in range(4)] for j in range(spec.predict_max(4))])
+        d.selftest()
+        d.tare(values=tare)
+        for k in range(8):
+            d.set_sim_pressure([t - 20_000 * (k + i) for i, t in enumerate(tare)])
+            s = d.policy_step()
+            assert s.command != pr.NO_ANGLE and s.frames == min(k + 1, 4)
+        unused = d.info().stack_unused
+        assert unused is not None and unused >= 256
