@@ -1,6 +1,6 @@
 """The search policy's cost per control tick on each target, and the Uno's stack.
 
-    python benchmarks/bench_policy_tick.py [--ticks 200] [--opt -Os,-O2] [--no-uno]
+    python benchmarks/bench_policy_tick.py [--ticks 200] [--opt=-Os,-O2] [--no-uno]
 
 A tick is ``sc_policy_step`` (firmware/src/app/sc_policy.c): the history shift, the policy
 MLP (the core's driver and kernels over the committed policy header,

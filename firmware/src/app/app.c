@@ -388,7 +388,9 @@ void app_init(void)
     hal_led(0);
     sc_link_init(&app.link, hal_uart_write, &app.counters);
     sc_sensors_init(&app.sensors, &app.counters);
-    sc_policy_reset();
+    if (SC_POLICY_USABLE) {
+        sc_policy_reset();
+    }
     banner();
 }
 
@@ -554,7 +556,9 @@ static void auto_tare_step(const sc_sample_t *s)
     if (app_auto_tare_plausible(app.tare)) {
         app.tared = 1;
         app.auto_tared = 1;
-        sc_policy_reset();
+        if (SC_POLICY_USABLE) {
+            sc_policy_reset();
+        }
     }
 }
 
@@ -582,7 +586,9 @@ static void tare_step(const sc_sample_t *s)
         app.tared = 1;
         app.auto_tared = 0;
         app.tare_pending = 0;
-        sc_policy_reset();
+        if (SC_POLICY_USABLE) {
+            sc_policy_reset();
+        }
         if (how == SC_TARE_BINARY) {
             sc_reply_tare(&app, app.tare_seq);
         } else {
@@ -606,6 +612,9 @@ static void policy_reply(const sc_sample_t *s)
 {
     uint8_t i, st = s->cup & SC_STATE_MASK;
     uint16_t cmd = SC_NO_ANGLE_CDEG;
+    if (!SC_POLICY_USABLE) {
+        return; /* never pending: dispatch.c refuses POLICY_STEP */
+    }
     if (st == SC_STATE_FREE || st == SC_STATE_CONTACT) {
         cmd = sc_policy_step(s->g_cpa);
     }

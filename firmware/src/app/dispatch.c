@@ -128,7 +128,9 @@ static void do_tare(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t len)
         }
         a->tared = 1;
         a->auto_tared = 0;
-        sc_policy_reset();
+        if (SC_POLICY_USABLE) {
+            sc_policy_reset();
+        }
         sc_reply_tare(a, seq);
         return;
     }
@@ -409,7 +411,7 @@ static void do_policy_step(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t le
         bad_length(a, seq, SC_CMD_POLICY_STEP);
         return;
     }
-    if (sc_policy_chambers() != SC_N_CH) {
+    if (!SC_POLICY_USABLE || sc_policy_chambers() != SC_N_CH) {
         sc_send_error(&a->link, seq, SC_ERR_NO_POLICY, SC_CMD_POLICY_STEP);
         return;
     }
@@ -421,7 +423,8 @@ static void do_policy_step(sc_app_t *a, uint8_t seq, const uint8_t *p, size_t le
         sc_send_error(&a->link, seq, SC_ERR_BUSY, SC_CMD_POLICY_STEP);
         return;
     }
-    if (len == SC_POLICY_STEP_REQUEST_LEN && p[SC_POLICY_STEP_REQUEST_OFF_RESET] == 1u) {
+    if (SC_POLICY_USABLE && len == SC_POLICY_STEP_REQUEST_LEN &&
+        p[SC_POLICY_STEP_REQUEST_OFF_RESET] == 1u) {
         sc_policy_reset();
     }
     a->policy_pending = 1;

@@ -19,6 +19,10 @@
 #error "POLICY_HEADER_DIR: smartcup_model.h is not a search policy header"
 #endif
 
+#if SC_MODEL_N_CHAMBERS != SC_POLICY_CHAMBERS
+#error "policy header: its chamber count is not the policy format's (SC_POLICY_CHAMBERS)"
+#endif
+
 #define SC_POL_H SC_MODEL_POLICY_HISTORY
 #define SC_POL_N SC_MODEL_N_CHAMBERS
 #define SC_POL_G (SC_POL_H * SC_POL_N)           /* gauge features */

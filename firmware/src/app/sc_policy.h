@@ -20,6 +20,14 @@
 extern "C" {
 #endif
 
+/* The policy format's chamber count (smartcup.search.policy.CHAMBERS; sc_policy.c checks
+ * the policy header against it). SC_POLICY_USABLE (where SC_MODEL_N_CHAMBERS, the image's
+ * chamber count, is known): 0 in an image of another chamber count, which then calls
+ * none of the functions below, so that the linker drops the policy (its flash and RAM
+ * as without one) and POLICY_STEP replies NO_POLICY. */
+#define SC_POLICY_CHAMBERS 4
+#define SC_POLICY_USABLE (SC_MODEL_N_CHAMBERS == SC_POLICY_CHAMBERS)
+
 /* The policy's chamber count (its gauge frames' length); 0 without a policy. */
 uint8_t sc_policy_chambers(void);
 
