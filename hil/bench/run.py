@@ -514,6 +514,10 @@ def run_bench(model: MLPModel, quick: bool = False, model_path: Path | None = No
         from smartcup.hil.bench.xtensa import bench_xtensa
 
         bench_xtensa(model, plan, rows, log, required=xtensa_required)
+    if "policy" in sections:
+        from smartcup.hil.bench.policy import bench_policy
+
+        bench_policy(plan.opts, 8 if quick else 200, rows, log)
     add_ratios(rows)
     if not rows.rows:
         raise SmartcupError("nothing measured")

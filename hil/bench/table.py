@@ -17,7 +17,7 @@ IMPL_ORDER = ("smartcup-int", "smartcup-int-ref", "python-int", "emlearn", "floa
 SOURCE_ORDER = ("", "train", "sim", "uniform")
 TARGET_ORDER = ("cortex-m4", "cortex-m0plus", "atmega328p", "xtensa-lx106", "xtensa-lx7-sample",
                 "host")
-WHAT_ORDER = ("eq1", "mlp", "core+model", "full-api", "eq1+mlp", "verify")
+WHAT_ORDER = ("eq1", "mlp", "core+model", "full-api", "eq1+mlp", "verify", "policy-tick")
 METRIC_ORDER = ("instructions", "instructions_max", "instructions_draw_mean",
                 "instructions_draw_p95", "instructions_vec_max", "cycles_est", "cycles_est_max",
                 "cycles_est_draw_mean", "cycles_est_draw_p95", "cycles_est_vec_max", "cycles",
@@ -198,8 +198,12 @@ METHOD = """\
 ## How the figures are made
 
 Command: `smartcup bench [--json PATH] [--markdown PATH] [--quick] [--model PATH]
-[--only arm,avr,host,xtensa] [--no-verify] [--cmsis-nn DIR]`. This document is written by
-`smartcup bench --markdown docs/bench.md` (the full run); `--json` writes the same rows.
+[--only arm,avr,host,xtensa,policy] [--no-verify] [--cmsis-nn DIR]`. This document is written
+by `smartcup bench --markdown docs/bench.md` (the full run); `--json` writes the same rows.
+`--only policy` (not in the default run) measures the search policy's control tick per
+target instead (`smartcup.hil.bench.policy`; what `policy-tick`, source `ticks`: 200 ticks
+from boot, 8 with `--quick`; every command checked against the Python integer reference;
+docs/firmware.md "The search policy" gives the figures).
 
 **Implementations.** `smartcup-int`: the C core of `firmware/lib/smartcup/src` with the
 kernels the firmware uses by default and the model's headers (`smartcup export --header`

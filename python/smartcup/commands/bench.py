@@ -26,8 +26,9 @@ from pathlib import Path
 from smartcup.errors import SmartcupError
 
 DEFAULT_ONLY = "arm,avr,host,xtensa"
-"""Every section; the xtensa rows are skipped (logged) where its tools are missing, unless
---only names it."""
+"""Every default section; the xtensa rows are skipped (logged) where its tools are missing,
+unless --only names it. ``policy`` (the search policy's control tick per target,
+:mod:`smartcup.hil.bench.policy`) runs only when --only names it."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -50,7 +51,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="a CMSIS-NN checkout: add its s8/s16 fully-connected kernels as peers")
     p.add_argument("--model", metavar="PATH", help="model file (default: the committed model)")
     p.add_argument("--only", metavar="SECTIONS", default=DEFAULT_ONLY,
-                   help="comma-separated subset of arm,avr,host,xtensa (default: all)")
+                   help="comma-separated subset of arm,avr,host,xtensa,policy (default: "
+                        "arm,avr,host,xtensa; policy: the search policy's tick per target)")
     p.add_argument("--no-verify", action="store_true", help="skip timing `smartcup verify`")
     p.set_defaults(func=run)
 
@@ -70,10 +72,10 @@ def run(args: argparse.Namespace) -> int:
     from smartcup.hil.bench.table import format_table, goal_lines
 
     sections = tuple(s.strip() for s in args.only.split(",") if s.strip())
-    bad = [s for s in sections if s not in ("arm", "avr", "host", "xtensa")]
+    bad = [s for s in sections if s not in ("arm", "avr", "host", "xtensa", "policy")]
     if bad or not sections:
         raise SmartcupError(f"--only: unknown section(s) {', '.join(bad) or '(none)'}; "
-                            "use arm, avr, host, xtensa")
+                            "use arm, avr, host, xtensa, policy")
     cmsis = None
     if args.cmsis_nn is not None:
         from smartcup.hil.bench.cmsisnn import check_dir
