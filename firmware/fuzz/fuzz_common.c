@@ -276,9 +276,13 @@ static void check_frame(const fz_frame_t *f)
             FZ_ASSERT(p[1 + k] < p[0], "SET_MUX port out of range");
         }
         break;
+    case SC_CMD_POLICY_STEP | SC_REPLY_FLAG:
+        FZ_ASSERT(n == SC_POLICY_STEP_LEN && p[SC_POLICY_STEP_OFF_FRAMES] <= 4u,
+                  "POLICY_STEP reply");
+        break;
     case SC_CMD_ERROR:
         FZ_ASSERT(n == SC_ERROR_LEN, "error reply length");
-        FZ_ASSERT(p[SC_ERROR_OFF_CODE] >= SC_ERR_BAD_CRC && p[SC_ERROR_OFF_CODE] <= SC_ERR_BAD_SYNC,
+        FZ_ASSERT(p[SC_ERROR_OFF_CODE] >= SC_ERR_BAD_CRC && p[SC_ERROR_OFF_CODE] <= SC_ERR_NO_POLICY,
                   "unknown error code");
         if (p[SC_ERROR_OFF_CODE] == SC_ERR_BAD_CRC || p[SC_ERROR_OFF_CODE] == SC_ERR_BAD_COBS ||
             p[SC_ERROR_OFF_CODE] == SC_ERR_TOO_SHORT || p[SC_ERROR_OFF_CODE] == SC_ERR_BAD_SYNC) {

@@ -239,6 +239,10 @@ static uint8_t expected_code(uint8_t cmd, const uint8_t *p, size_t len)
             }
         }
         return 0;
+    case SC_CMD_POLICY_STEP:
+        /* the fuzz image carries no search policy (src/app/sc_policy.c without one) */
+        return (len != 0u && len != SC_POLICY_STEP_REQUEST_LEN) ? SC_ERR_BAD_LENGTH
+                                                                  : SC_ERR_NO_POLICY;
     case SC_CMD_SET_THRESHOLDS:
         if (len != 0u && len != SC_SET_THRESHOLDS_LEN) {
             return SC_ERR_BAD_LENGTH;

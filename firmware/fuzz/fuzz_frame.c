@@ -74,7 +74,7 @@ static void expect_reply_to(const uint8_t *enc, size_t n, size_t nf)
             FZ_ASSERT(frames[0].cmd == (cmd | SC_REPLY_FLAG) && cmd < 0x80u,
                       "reply cmd is not request | 0x80");
         }
-        if (cmd == 0u || cmd > SC_CMD_SET_MUX) {
+        if (cmd == 0u || cmd > SC_CMD_POLICY_STEP) {
             FZ_ASSERT(frames[0].cmd == SC_CMD_ERROR && frames[0].payload[0] == SC_ERR_UNKNOWN_CMD,
                       "unknown cmd not refused");
         }
