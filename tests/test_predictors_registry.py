@@ -97,6 +97,7 @@ def test_commands_select_from_the_registry():
     assert SEARCH == {"eq1": ("float", "eq1"), "mlp": ("float", "mlp"),
                       "eq1_int": ("int", "eq1"), "mlp_int": ("int", "mlp"),
                       "device": ("device", "mlp"), "device_eq1": ("device", "eq1"),
+                      "device_policy": ("device", "policy"),
                       "lab": ("lab", "eq1"), "policy": ("policy", "mlp"),
                       "policy_int": ("policy_int", "mlp")}
     # every search method but the lab's rule and the search policy (no predictor: their
