@@ -52,23 +52,33 @@ def _gauge(p: list[int]) -> list[int]:
     return [sensor_roundtrip_cpa(v) - t for v, t in zip(p, TARE, strict=True)]
 
 
-def test_policy_steps_equal_the_integer_reference(dev: proto.Device) -> None:
+def _ticks(dev: proto.Device, n: int) -> list[tuple[int, int]]:
+    """n ticks on seeded frames (contact and free air, never sealed) from a fresh history:
+    (device command, the integer reference's command) per tick."""
     pol = load_policy(default_policy_path())
     rng = np.random.default_rng(21)
     assert tuple(dev.tare(values=list(TARE))) == TARE
     hist = History()
-    for k in range(12):
-        vac = rng.integers(0, 1_400_000, 4)  # contact and free air, never sealed
+    out = []
+    for k in range(n):
+        vac = rng.integers(0, 1_400_000, 4)
         p = [int(t - v) for t, v in zip(TARE, vac, strict=True)]
         dev.set_sim_pressure(p)
         s = dev.policy_step()
         g = _gauge(p)
         assert list(s.gauge_cpa) == g and s.valid == 0xF
+        assert s.frames == min(k + 1, HISTORY)
         hist.push_reading(np.array(g))
         want = int(int_predict_cdeg(pol, int_features(hist))[0])
         hist.push_command(want)
-        assert s.command == want, k
-        assert s.frames == min(k + 1, HISTORY)
+        out.append((s.command, want))
+    return out
+
+
+def test_policy_steps_equal_the_integer_reference(dev: proto.Device) -> None:
+    pol = load_policy(default_policy_path())
+    ticks = _ticks(dev, 12)
+    assert [d for d, _ in ticks] == [w for _, w in ticks]
     # SEALED: no move commanded, the history is left alone
     dev.set_sim_pressure([t - 2_000_000 for t in TARE])
     s = dev.policy_step()
@@ -108,3 +118,20 @@ def test_an_image_without_a_policy_refuses(tmp_path: Path) -> None:
         assert ei.value.code == proto.ERR_NO_POLICY and ei.value.name == "NO_POLICY"
         assert d.ping(b"ok") == b"ok"
         d.close()
+
+
+def test_a_policy_that_forgets_its_commands_is_caught(tmp_path: Path) -> None:
+    """The mutant SC_TEST_POLICY_NO_COMMAND_HISTORY (its commands never enter the
+    history) gives other commands than the reference on the same ticks."""
+    build = tmp_path / "m"
+    res = subprocess.run(["make", "-s", "-C", str(firmware_dir()), "host", f"BUILD={build}",
+                          "TEST_MUTANTS=SC_TEST_POLICY_NO_COMMAND_HISTORY"],
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    with HostFirmware("pty", exe=build / "host" / "smartcup_host") as f:
+        d = proto.Device(f.url, timeout=1.0)
+        d.sync()
+        ticks = _ticks(d, 12)
+        d.close()
+    assert ticks[0][0] == ticks[0][1]  # no command yet: the first tick agrees
+    assert any(dv != w for dv, w in ticks[1:])

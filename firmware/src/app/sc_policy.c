@@ -97,6 +97,9 @@ uint16_t sc_policy_step(const int32_t *g)
         feat[SC_POL_G + 2u * i + 1u] = k == 0u ? 0 : SC_READ_I16(&pol_sin[k - 1u]);
     }
     cmd = sc_policy_mlp_predict(feat);
+#ifdef SC_TEST_POLICY_NO_COMMAND_HISTORY
+    return cmd; /* test only: the commands never enter the history (sc_policy.h) */
+#endif
     for (i = 0; i + 1u < SC_POL_H - 1; i++) {
         pol_k[i] = pol_k[i + 1u];
     }

@@ -10,6 +10,9 @@
  * The history (static in sc_policy.c, the one piece of application state outside
  * sc_app_t, sized by the policy header): the gauge frames (cPa, chambers 1..n) of the
  * last H ticks and the policy's own last H - 1 commands as direction-table vectors.
+ *
+ * Test-only switch (TEST_MUTANTS): SC_TEST_POLICY_NO_COMMAND_HISTORY, the commands never
+ * enter the history, a deliberately wrong policy the tests must catch.
  */
 #ifndef SMARTCUP_SC_POLICY_H
 #define SMARTCUP_SC_POLICY_H
