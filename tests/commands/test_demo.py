@@ -87,6 +87,12 @@ def test_demo_fast_variant_takes_the_users_path(run_cli, tmp_path):
     agree = json.loads((out / "search_device.json").read_text())["device_agreement"]
     assert [(a["device"], a["trials"], a["identical"]) for a in agree] == [("device", 2, 2)]
     assert "2 of 2 trials identical step for step" in stdout
+    # and the search policy on the board, against its integer reference
+    pol = json.loads((out / "search_policy_device.json").read_text())["device_agreement"]
+    assert {(a["device"], a["controller"], a["trials"], a["identical"]) for a in pol} >= {
+        ("device_policy", "follow", 2, 2)}
+    assert all(a["identical"] == a["trials"] for a in pol)
+    assert "the search policy on emu-arm: 2 of 2 trials identical step for step" in stdout
     for f in ("stream.csv", "stream.png", "evaluate_calibrated.png", "search_calibrated.png",
               "fresh_sweep.csv", "calibrated_model.json", "firmware/smartcup_model_dsp.h"):
         assert (out / f).stat().st_size > 0

@@ -17,7 +17,9 @@ population of seed 11, its choosing cups seeds 5 and 7, its measured cups 2, 3, 
 6. ``stream`` a simulated sweep through the board's emulated sensors;
 7. ``search`` with the board in the loop: DEVICE_TRIALS (10) lab polygons with the cup,
    the calibrated MLP on the board against the integer reference, step for step (with
-   ``--search-trials`` 0 this step and step 9 are skipped);
+   ``--search-trials`` 0 this step and step 9 are skipped); then the search policy
+   on the board (``--method policy_int,device_policy --controller follow``, POLICY_STEP
+   over the board's sensor path) against its integer reference, the same trials;
 8. ``simulate`` a fresh sweep of the same cup (its whole offset band, new noise) and
    ``evaluate`` eq. 1, the uncalibrated and the calibrated MLP on it (RMSE, plots);
 9. ``search`` on the lab polygons with the same cup (``--cup cups:SEED``: its chamber
@@ -184,6 +186,13 @@ def run(args: argparse.Namespace) -> int:
                  "--world", "lab", "--controller", "plain", "--trials", dev_trials,
                  "--cup", f"cups:{seed}", "--seed", seed, "--json",
                  out / "search_device.json", quiet=True)
+            print(f"    the search policy on {args.board} (POLICY_STEP) against its integer "
+                  f"reference, the follow controller -> {out / 'search_policy_device.json'}",
+                  flush=True)
+            _cli("search", "--method", "policy_int,device_policy", "--port", board.url,
+                 "--model", cal, "--world", "lab", "--controller", "follow", "--trials",
+                 dev_trials, "--cup", f"cups:{seed}", "--seed", seed, "--json",
+                 out / "search_policy_device.json", quiet=True)
     _step(total - 1 if args.search_trials else 7, total, f"a fresh sweep of cup {seed} -> "
           f"{fresh}; evaluate eq. 1, the uncalibrated and the calibrated MLP on it")
     _cli("simulate", "--cups", 1, "--seed", seed, "--out", fresh, quiet=True)
@@ -223,12 +232,19 @@ def run(args: argparse.Namespace) -> int:
         for a in json.loads((out / "search_device.json").read_text())["device_agreement"]:
             print(f"    search with {args.board} in the loop: {a['identical']} of "
                   f"{a['trials']} trials identical step for step to the integer reference")
+        pol = json.loads((out / "search_policy_device.json").read_text())
+        sealed = {c["method"]: c["sealed"] for c in pol["cells"] if c["controller"] == "follow"}
+        for a in (a for a in pol["device_agreement"] if a["controller"] == "follow"):
+            print(f"    the search policy on {args.board}: {a['identical']} of {a['trials']} "
+                  "trials identical step for step to its integer reference, sealed "
+                  f"{sealed.get('device_policy', '?')} of {a['trials']} (follow)")
     if not (rmse["mlp"] < rmse["eq1"] and rmse["cal"] < rmse["eq1"]):
         print("    note: on this cup the MLP is not ahead of eq. 1 (see docs/calibration.md)")
     print(f"outputs in {out}/: recording.csv calibrate.json calibrated_model.json "
           "firmware/smartcup_model.h firmware/smartcup_model_dsp.h verify.json stream.csv "
           "stream.png fresh_sweep.csv evaluate_{uncalibrated,calibrated}.{json,png}"
-          + (" search_device.json search_{uncalibrated,calibrated}{.json,.png,_box.png}"
+          + (" search_device.json search_policy_device.json"
+             " search_{uncalibrated,calibrated}{.json,.png,_box.png}"
              if args.search_trials else ""))
     sys.stdout.flush()
     return 0
