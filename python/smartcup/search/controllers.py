@@ -81,6 +81,17 @@ class Observation:
         return cls(CupState(int(st)), eq1, mlp, g)  # type: ignore[arg-type]
 
     @classmethod
+    def from_policy_step(cls, s: Any) -> Observation:
+        """From a POLICY_STEP reply (:class:`smartcup.hil.protocol.PolicyStep`): the cup's
+        own search policy's command in the ``mlp`` slot (None when it commands no move),
+        the reply's cup state and gauge; no eq. 1. With ``HapticSearch("follow")`` the
+        robot moves along the cup's commands."""
+        cmd = None if s.command == NO_ANGLE else s.command / 100.0
+        full = (1 << len(s.gauge_cpa)) - 1
+        g = tuple(v / 100.0 for v in s.gauge_cpa) if s.valid == full else None
+        return cls(CupState(int(s.state)), None, cmd, g)  # type: ignore[arg-type]
+
+    @classmethod
     def from_text_line(cls, line: str) -> Observation | None:
         """From an extended text stream line ``p0 p1 p2 p3 eq1 mlp status [state]``; None
         if it does not parse (``#`` lines, the lab line, noise)."""
