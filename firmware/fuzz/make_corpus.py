@@ -33,9 +33,15 @@ ATM = 10132500  # cPa
 _CODES = {"u8": "B", "i8": "b", "u16": "H", "i16": "h", "u32": "I", "i32": "i"}
 
 
+#: the chamber count of the seeds: the 4-chamber image (a count "N" in a layout is one
+#: element per chamber)
+N_CHAMBERS = 4
+
+
 def pack(layout: str, *values: int) -> bytes:
     """``values`` (arrays flattened) in the spec's layout ``layout``."""
-    fmt = "".join(f"{count}{_CODES[typ]}" for _name, typ, count in SPEC["layouts"][layout])
+    fmt = "".join(f"{N_CHAMBERS if count == 'N' else count}{_CODES[typ]}"
+                  for _name, typ, count in SPEC["layouts"][layout])
     return struct.pack("<" + fmt, *values)
 
 
