@@ -13,8 +13,9 @@ from __future__ import annotations
 import binascii
 import shutil
 import struct
-import tomllib
 from pathlib import Path
+
+import tomllib
 
 HERE = Path(__file__).resolve().parent
 SPEC = tomllib.loads((HERE.parents[1] / "codegen" / "protocol.toml").read_text())
