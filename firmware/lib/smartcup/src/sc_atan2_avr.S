@@ -33,31 +33,19 @@
  */
 
 #if defined(__AVR__)
-#include "sc_asm_avr.h" /* sc_avr_func */
+#include "sc_asm_avr.h" /* sc_avr_func, sc_avr_neg32 */
 
 	sc_avr_func sc_atan2_cdeg
 	clr r31
 	sbrs r25, 7
 	rjmp 1f
 	ori r31, 0x0a	/* y < 0, signs differ (so far) */
-	com r25	/* ay = -y */
-	com r24
-	com r23
-	neg r22
-	sbci r23, 0xff
-	sbci r24, 0xff
-	sbci r25, 0xff
+	sc_avr_neg32 r22, r23, r24, r25	/* ay = -y */
 1:
 	sbrs r21, 7
 	rjmp 2f
 	subi r31, 0xf4	/* x < 0: + 12 */
-	com r21	/* ax = -x */
-	com r20
-	com r19
-	neg r18
-	sbci r19, 0xff
-	sbci r20, 0xff
-	sbci r21, 0xff
+	sc_avr_neg32 r18, r19, r20, r21	/* ax = -x */
 2:
 	cp r18, r22	/* ax - ay */
 	cpc r19, r23

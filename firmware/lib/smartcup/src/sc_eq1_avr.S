@@ -22,7 +22,7 @@
  */
 
 #if defined(__AVR__)
-#include "sc_asm_avr.h" /* sc_avr_func, sc_avr_push, sc_avr_pop */
+#include "sc_asm_avr.h" /* sc_avr_func, sc_avr_push, sc_avr_pop, sc_avr_neg32 */
 
 	sc_avr_func sc_deadband_avr
 	sc_avr_push r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13
@@ -68,13 +68,7 @@
 	clt
 	sbrs r21, 7
 	rjmp 14f
-	com r21
-	com r20
-	com r19
-	neg r18
-	sbci r19, 0xff
-	sbci r20, 0xff
-	sbci r21, 0xff
+	sc_avr_neg32 r18, r19, r20, r21
 14:
 	cp r18, r14
 	cpc r19, r15
