@@ -20,17 +20,13 @@ stack never used (INFO ``stack_unused``, stack painting) after the deepest paths
 from __future__ import annotations
 
 import argparse
-import subprocess
 import sys
-import time
-from pathlib import Path
 
 import numpy as np
 
-from smartcup import protocol_spec as spec
 from smartcup.hil import launchers
 from smartcup.hil import protocol as pr
-from smartcup.hil.bench import policy
+from smartcup.hil.bench import policy, uno
 
 TARE = (10_132_500, 10_130_000, 10_135_000, 10_131_000)
 
@@ -51,40 +47,12 @@ def avr_row(opt: str, g: np.ndarray, want: list[int]) -> str:
             f"| {f['flash_bytes']:,} B | {f['ram_bytes']} B |")
 
 
-def uno_sizes(elf: Path) -> tuple[int, int]:
-    out = subprocess.run(["avr-size", "-A", str(elf)], capture_output=True, text=True,
-                         check=True).stdout
-    sec = {p[0]: int(p[1]) for p in (ln.split() for ln in out.splitlines())
-           if len(p) >= 2 and p[1].isdigit()}
-    return sec[".text"] + sec[".data"], sec[".data"] + sec[".bss"] + sec.get(".noinit", 0)
-
-
-def battery(d: pr.Device, policy: bool) -> int:
-    """The deepest paths (as bench_uno_chambers.py), then policy ticks; INFO's
-    stack_unused afterwards."""
-    n = 4
-    k = spec.predict_max(n)
-    d.predict([[-1000 * i - j for i in range(n)] for j in range(k)])
-    d.selftest()
-    d.tare(n=4)
-    d.set_mux()
-    d.write_raw(bytes([pr.TEXT_STATUS]))
-    d.start_text_stream(extended=True)
-    end = time.monotonic() + 5.0
-    data = 0
-    while time.monotonic() < end and data < 3:
-        ln = d.read_text_line(timeout=1.0)
-        data += ln is not None and not ln.startswith("#")
-    d.write_raw(bytes([pr.TEXT_IDLE]))
-    time.sleep(0.2)
-    d.pump(0.2)
-    if policy:
-        d.tare(values=list(TARE))
-        for row in policy.tick_frames(40):
-            d.set_sim_pressure([int(t + v) for t, v in zip(TARE, row, strict=True)])
-            d.policy_step()
-    unused = d.info().stack_unused
-    return -1 if unused is None else unused
+def with_ticks(d: pr.Device) -> None:
+    """40 policy ticks on seeded frames from a fresh tare (a full history)."""
+    d.tare(values=list(TARE))
+    for row in policy.tick_frames(40):
+        d.set_sim_pressure([int(t + v) for t, v in zip(TARE, row, strict=True)])
+        d.policy_step()
 
 
 def uno_rows() -> list[str]:
@@ -93,11 +61,14 @@ def uno_rows() -> list[str]:
                                                          {"POLICY_HEADER_DIR": ""})):
         img = launchers.make_image("uno", "uno/smartcup.elf", None, tools=("avr-gcc",),
                                    make_vars=make_vars)
-        flash, ram = uno_sizes(img)
+        flash, ram = uno.image_sizes(img)
         with launchers.launch("emu-avr", image=img) as eb, \
                 pr.Device(eb.url, timeout=2.0, retries=3) as d:
             d.sync()
-            unused = battery(d, make_vars is None)
+            uno.deepest_paths(d, 4)
+            if make_vars is None:
+                with_ticks(d)
+            unused = uno.stack_unused(d)
         out.append(f"| {label} | {flash:,} B | {ram:,} B | {unused:,} B |")
     return out
 

@@ -14,16 +14,15 @@ PREDICT batch of ``predict_max(N)`` vectors, SELFTEST, an averaging TARE, SET_MU
 from __future__ import annotations
 
 import argparse
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 from smartcup import protocol_spec as spec
 from smartcup.fixedpoint.testing import random_model
 from smartcup.hil import launchers
 from smartcup.hil import protocol as pr
+from smartcup.hil.bench import uno
 from smartcup.model.modelfile import save_model
 
 
@@ -38,35 +37,6 @@ def chamber_header(d: Path, n: int) -> Path | None:
     return launchers.model_header_dir(path)
 
 
-def sizes(elf: Path) -> tuple[int, int]:
-    out = subprocess.run(["avr-size", "-A", str(elf)], capture_output=True, text=True,
-                         check=True).stdout
-    sec = {p[0]: int(p[1]) for p in (ln.split() for ln in out.splitlines())
-           if len(p) >= 2 and p[1].isdigit()}
-    return sec[".text"] + sec[".data"], sec[".data"] + sec[".bss"] + sec.get(".noinit", 0)
-
-
-def battery(d: pr.Device, n: int) -> int:
-    """The deepest paths; returns INFO's stack_unused afterwards."""
-    k = spec.predict_max(n)
-    d.predict([[-1000 * i - j for i in range(n)] for j in range(k)])
-    d.selftest()
-    d.tare(n=4)
-    d.set_mux()
-    d.write_raw(bytes([pr.TEXT_STATUS]))
-    d.start_text_stream(extended=True)
-    end = time.monotonic() + 5.0
-    data = 0
-    while time.monotonic() < end and data < 3:
-        ln = d.read_text_line(timeout=1.0)
-        data += ln is not None and not ln.startswith("#")
-    d.write_raw(bytes([pr.TEXT_IDLE]))
-    time.sleep(0.2)
-    d.pump(0.2)
-    unused = d.info().stack_unused
-    return -1 if unused is None else unused
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--chambers", default="3,4,6,8", help="chamber counts (default 3,4,6,8)")
@@ -78,10 +48,11 @@ def main(argv: list[str] | None = None) -> int:
         for n in counts:
             hdr = chamber_header(Path(tmp) / f"h{n}", n)
             with launchers.launch("emu-avr", model_header_dir=hdr) as eb:
-                flash, ram = sizes(eb.image)
+                flash, ram = uno.image_sizes(eb.image)
                 with pr.Device(eb.url, timeout=2.0, retries=3) as d:
                     d.sync()
-                    unused = battery(d, n)
+                    uno.deepest_paths(d, n)
+                    unused = uno.stack_unused(d)
             print(f"| {n} | {flash:,} B | {ram:,} B | {unused:,} B |", flush=True)
     return 0
 
