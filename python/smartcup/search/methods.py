@@ -80,6 +80,12 @@ def roundtrip_cpa(p_cpa: NDArray[np.int64]) -> NDArray[np.int64]:
     return np.array([sensor_roundtrip_cpa(int(v)) for v in p_cpa], dtype=np.int64)
 
 
+def int_gauge_cpa(p_pa: NDArray[np.float64], tare_cpa: NDArray[np.int64]) -> NDArray[np.int64]:
+    """The integer gauge of a reading as a firmware computes it: the sensor round trip of
+    the absolute pressures (cPa) minus ``tare_cpa`` (the round trip of the tare)."""
+    return roundtrip_cpa(to_cpa(p_pa)) - tare_cpa
+
+
 class DirectionSource:
     """A method: ``session`` (an open predictor) and ``angle``, the output it reads."""
 
@@ -146,7 +152,7 @@ class IntSource(DirectionSource):
         self.tare_cpa = roundtrip_cpa(to_cpa(tare_pa))
 
     def gauge(self, r: Reading) -> NDArray[np.int64]:
-        return roundtrip_cpa(to_cpa(r.p_pa)) - self.tare_cpa
+        return int_gauge_cpa(r.p_pa, self.tare_cpa)
 
     def observe(self, r: Reading) -> Observation:
         g = self.gauge(r)[None, :]
@@ -174,7 +180,7 @@ class DeviceSource(DirectionSource):
                          np.asarray(s.gauge_cpa, float) / 100.0)
 
 
-class DevicePolicySource(DirectionSource):
+class DevicePolicySource(DeviceSource):
     """``device_policy``: the device's own search policy over its sensor path. As
     :class:`~smartcup.search.policy.PolicySource`: SEALED as the device classifies the
     cycle, every other reading CONTACT with the command; the policy ticks at every
@@ -188,8 +194,7 @@ class DevicePolicySource(DirectionSource):
         self._deg = 0.0
 
     def begin(self, tare_pa: NDArray[np.float64]) -> None:
-        self.tare_cpa = roundtrip_cpa(to_cpa(tare_pa))
-        self.session.set_tare([int(v) for v in self.tare_cpa])  # a TARE resets the history
+        super().begin(tare_pa)  # the device's TARE also resets its policy's history
         self._n = 0
 
     def observe(self, r: Reading) -> Observation:

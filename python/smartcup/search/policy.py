@@ -290,10 +290,10 @@ class PolicySource:
     def observe(self, r: Any) -> Any:
         from smartcup.cupstate import CupState, classify_cpa, classify_pa
         from smartcup.search.controllers import Observation
-        from smartcup.search.methods import roundtrip_cpa, to_cpa
+        from smartcup.search.methods import int_gauge_cpa
 
         if self.integer:
-            g = roundtrip_cpa(to_cpa(r.p_pa)) - self.tare_cpa
+            g = int_gauge_cpa(r.p_pa, self.tare_cpa)
             gpa = g / 100.0
             sealed = int(classify_cpa(g[None, :])[0]) == CupState.SEALED
         else:
