@@ -25,13 +25,6 @@ from smartcup.hil.hostport import HostFirmware
 ATM = 10132500
 
 
-@pytest.fixture(scope="module")
-def fw() -> Iterator[HostFirmware]:
-    with HostFirmware("pty", sanitize=True) as f:
-        yield f
-        assert not f.sanitizer_report(), f.sanitizer_report()
-
-
 @pytest.fixture()
 def dev(fw: HostFirmware) -> Iterator[proto.Device]:
     d = proto.Device(fw.url, timeout=1.0)

@@ -30,14 +30,6 @@ from smartcup.sensors import sensor_roundtrip_cpa
 TARE = (10_132_500, 10_130_000, 10_135_000, 10_131_000)
 
 
-@pytest.fixture(scope="module")
-def fw() -> Iterator[HostFirmware]:
-    with HostFirmware("pty", sanitize=True) as f:
-        yield f
-        assert f.alive(), f.stderr_text()
-        assert not f.sanitizer_report(), f.sanitizer_report()
-
-
 @pytest.fixture()
 def dev(fw: HostFirmware) -> Iterator[proto.Device]:
     d = proto.Device(fw.url, timeout=1.0)

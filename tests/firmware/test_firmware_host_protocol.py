@@ -17,14 +17,6 @@ from smartcup.hil import protocol as proto
 from smartcup.hil.hostport import HostFirmware
 
 
-@pytest.fixture(scope="module")
-def fw() -> Iterator[HostFirmware]:
-    with HostFirmware("pty", sanitize=True) as f:
-        yield f
-        assert f.alive(), f.stderr_text()
-        assert not f.sanitizer_report(), f.sanitizer_report()
-
-
 @pytest.fixture()
 def dev(fw: HostFirmware) -> Iterator[proto.Device]:
     d = proto.Device(fw.url, timeout=1.0)
